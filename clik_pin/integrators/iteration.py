@@ -1,0 +1,99 @@
+"""How many iterations of Algorithm 1 (steps 2-3) an implicit step does."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from clik_pin.exceptions import InvalidArgument
+from clik_pin.validation import positive, positive_int
+
+#: Default cap on iterations when stopping on a tolerance.
+DEFAULT_CAP = 1000
+#: With a fixed iteration count, a step counts as converged if its last alteration is below this.
+CONVERGED_ALTERATION = 1e-8  # [rad] (∞-norm of the tangent vector)
+
+
+@dataclass(frozen=True)
+class IterationRule:
+    """A rule for the number of iterations of an implicit step.
+
+    Exactly one of three forms:
+
+    - ``IterationRule.from_paper()``: M = ⌊5(1+α)⌋ iterations, eq. (52);
+    - ``IterationRule.fixed(M)``: M iterations;
+    - ``IterationRule.tolerance(tol, cap)``: iterate until the alteration of θ̃[k+1]
+      (∞-norm) is at most ``tol``, at most ``cap`` times (Algorithm 1, step 4).
+
+    With a fixed count, a step counts as converged when its last alteration is at most
+    :data:`CONVERGED_ALTERATION`.
+
+    Attributes:
+        count: Fixed iteration count, or ``None``.
+        tol: Alteration tolerance, or ``None``.
+        cap: Iteration cap with a tolerance.
+        paper: Whether the count follows eq. (52).
+    """
+
+    count: int | None = None
+    tol: float | None = None
+    cap: int = DEFAULT_CAP
+    paper: bool = False
+
+    @classmethod
+    def from_paper(cls) -> IterationRule:
+        """M = ⌊5(1+α)⌋, eq. (52)."""
+        return cls(paper=True)
+
+    @classmethod
+    def fixed(cls, count: int) -> IterationRule:
+        """Exactly ``count`` iterations."""
+        return cls(count=positive_int(count, "iteration count"))
+
+    @classmethod
+    def tolerance(cls, tol: float, cap: int = DEFAULT_CAP) -> IterationRule:
+        """Iterate until the alteration is ≤ ``tol``, at most ``cap`` times."""
+        return cls(tol=positive(tol, "iteration tolerance"), cap=positive_int(cap, "iteration cap"))
+
+    @classmethod
+    def parse(cls, text: str | int | IterationRule) -> IterationRule:
+        """Parse ``"paper"``, ``"30"`` or ``"tol:1e-10"`` / ``"tol:1e-10,cap:200"``.
+
+        Raises:
+            InvalidArgument: If the text is none of these forms.
+        """
+        if isinstance(text, IterationRule):
+            return text
+        if isinstance(text, int) and not isinstance(text, bool):
+            return cls.fixed(text)
+        spec = str(text).strip().lower()
+        if spec == "paper":
+            return cls.from_paper()
+        if spec.isdigit():
+            return cls.fixed(int(spec))
+        if spec.startswith("tol:"):
+            fields = dict(part.split(":", 1) for part in spec.split(",") if ":" in part)
+            try:
+                tol = float(fields["tol"])
+                cap = int(fields.get("cap", DEFAULT_CAP))
+            except ValueError:
+                raise InvalidArgument(f"cannot read iteration rule {text!r}; write e.g. tol:1e-10 or tol:1e-10,cap:200") from None
+            return cls.tolerance(tol, cap)
+        raise InvalidArgument(f"unknown iteration rule {text!r}; use paper, a count such as 30, or tol:1e-10[,cap:200]")
+
+    def budget(self, alpha: float) -> tuple[int, float | None]:
+        """``(max_iterations, tol)`` for gain ``alpha`` [1/s]."""
+        if self.paper:
+            return math.floor(5.0 * (1.0 + alpha)), None
+        if self.count is not None:
+            return self.count, None
+        return self.cap, self.tol
+
+    @property
+    def label(self) -> str:
+        """The rule as :meth:`parse` reads it."""
+        if self.paper:
+            return "paper"
+        if self.count is not None:
+            return str(self.count)
+        return f"tol:{self.tol:g},cap:{self.cap}"

@@ -1,0 +1,221 @@
+"""The result of a CLIK run, and its ``.npz`` file format.
+
+A result file is a NumPy ``.npz`` archive (no pickles) holding the arrays below and one
+entry ``meta``: UTF-8 JSON with ``format`` (``"clik_pin.result"``), ``format_version``,
+the package version, the time of the run, every parameter, and the robot's provenance
+(source, URDF path and SHA-256). Files are written atomically: to a temporary file in the
+same folder, then renamed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from clik_pin.exceptions import OutputError, ResultFileError
+
+FORMAT = "clik_pin.result"
+FORMAT_VERSION = 1
+
+_ARRAYS = ("t", "q", "x", "x_desired", "error", "iterations", "alteration", "ratio", "converged", "evaluations", "residual")
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """One CLIK trajectory, k = 0..K (K = N unless the run stopped early).
+
+    Attributes:
+        t: Time stamps k·T_s, shape (K+1,) [s].
+        q: Configurations θ[k], shape (K+1, nq).
+        x: Task values f(θ[k]), shape (K+1, value_size).
+        x_desired: Desired task values x_d[k], shape (K+1, value_size).
+        error: Tracking errors x_d[k] ⊖ f(θ[k]), shape (K+1, dim).
+        iterations: Implicit-solver iterations of each step, shape (K,).
+        alteration: Last alteration of each step's iterate, shape (K,) [rad]; NaN if none.
+        ratio: Observed ratio of successive alterations per step (estimate of q, eq. 18),
+            shape (K,); NaN if not measurable.
+        converged: Whether each step's implicit iteration converged, shape (K,).
+        evaluations: Kinematics passes (Jacobians) of each step, shape (K,).
+        residual: Final residual of each step's implicit equation, shape (K,); NaN if none.
+        diverged: Whether the run stopped early because values became non-finite, exploded,
+            or the Jacobian became singular.
+        stop_step: The step at which the run stopped (first bad θ[k]), or ``None``.
+        stop_reason: Why it stopped (empty if it did not).
+        params: Every parameter of the run (robot, frame, task, method, theta, alpha, dt,
+            n_steps, scenario, solver, iterations, q0, …), JSON-ready.
+        meta: Provenance (package version, time of the run, robot source and URDF hash).
+    """
+
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    x: NDArray[np.float64]
+    x_desired: NDArray[np.float64]
+    error: NDArray[np.float64]
+    iterations: NDArray[np.int64]
+    alteration: NDArray[np.float64]
+    ratio: NDArray[np.float64]
+    converged: NDArray[np.bool_]
+    evaluations: NDArray[np.int64]
+    residual: NDArray[np.float64]
+    diverged: bool = False
+    stop_step: int | None = None
+    stop_reason: str = ""
+    params: dict[str, Any] = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_steps(self) -> int:
+        """K, the number of steps done (N for a complete run)."""
+        return int(self.q.shape[0] - 1)
+
+    @property
+    def all_converged(self) -> bool:
+        """Whether every step's implicit iteration converged."""
+        return bool(np.all(self.converged))
+
+    @property
+    def max_abs_error(self) -> NDArray[np.float64]:
+        """max_k |e_i[k]| per task axis, shape (dim,)."""
+        return np.max(np.abs(self.error), axis=0)
+
+    @property
+    def max_error_norm(self) -> float:
+        """max_k ‖e[k]‖₂ over the run, [task unit]."""
+        return float(np.max(np.linalg.norm(self.error, axis=1)))
+
+    @property
+    def label(self) -> str:
+        """A short label, e.g. ``"it α=10"`` or ``"theta=0.65 α=5 newton"``."""
+        method = self.params.get("method", "?")
+        if method == "theta":
+            method = f"theta={self.params.get('theta')}"
+        text = f"{method} α={self.params.get('alpha', '?'):g}" if isinstance(self.params.get("alpha"), (int, float)) else str(method)
+        solver = self.params.get("solver")
+        if solver and solver != "fixed-point" and self.params.get("implicit"):
+            text += f" {solver}"
+        return text
+
+    def summary(self) -> str:
+        """A few lines for a terminal: errors per axis, iterations, convergence, stop."""
+        lines = [f"{self.label}: {self.n_steps} of {self.params.get('n_steps', self.n_steps)} steps"]
+        axes = ", ".join(f"{value:.3e}" for value in self.max_abs_error)
+        lines.append(f"  max |error| per axis: [{axes}]   max ‖error‖: {self.max_error_norm:.3e}")
+        if self.iterations.size and np.any(self.iterations > 0):
+            lines.append(
+                f"  implicit iterations per step: mean {np.mean(self.iterations):.1f}, max {int(np.max(self.iterations))};"
+                f" converged in {int(np.sum(self.converged))}/{self.converged.size} steps"
+            )
+        if self.diverged:
+            lines.append(f"  STOPPED at step {self.stop_step}: {self.stop_reason}")
+        return "\n".join(lines)
+
+    def save(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
+        """Write the result to ``path`` (``.npz`` is appended if missing), atomically.
+
+        Raises:
+            OutputError: If the file exists and ``overwrite`` is false, or the folder is not
+                writable.
+        """
+        target = Path(path)
+        if target.suffix != ".npz":
+            target = target.with_name(target.name + ".npz")
+        header = {"format": FORMAT, "format_version": FORMAT_VERSION, **self._header()}
+        arrays = {name: getattr(self, name) for name in _ARRAYS}
+        arrays["meta"] = np.frombuffer(json.dumps(header, allow_nan=True).encode(), dtype=np.uint8)
+        return atomic_write(target, lambda handle: np.savez_compressed(handle, **arrays), overwrite=overwrite)
+
+    def _header(self) -> dict[str, Any]:
+        return {
+            "diverged": self.diverged,
+            "stop_step": self.stop_step,
+            "stop_reason": self.stop_reason,
+            "params": self.params,
+            "meta": self.meta,
+        }
+
+    def equals(self, other: Result) -> bool:
+        """Whether two results hold the same arrays (NaN equal to NaN) and parameters."""
+        for item in fields(self):
+            mine, theirs = getattr(self, item.name), getattr(other, item.name)
+            if isinstance(mine, np.ndarray):
+                if mine.shape != theirs.shape or not np.array_equal(mine, theirs, equal_nan=mine.dtype.kind == "f"):
+                    return False
+            elif mine != theirs:
+                return False
+        return True
+
+
+def atomic_write(target: Path, write: Any, *, overwrite: bool = False) -> Path:
+    """Call ``write(handle)`` on a temporary file next to ``target``, then rename it.
+
+    Nothing is left at ``target`` unless the write completed.
+
+    Raises:
+        OutputError: If ``target`` exists and ``overwrite`` is false, or the folder cannot
+            be written.
+    """
+    target = Path(target)
+    if target.exists() and not overwrite:
+        raise OutputError(f"{str(target)!r} exists; pass overwrite=True (--force) to replace it")
+    folder = target.parent if str(target.parent) else Path(".")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        descriptor, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    except OSError as error:
+        raise OutputError(f"cannot write to folder {str(folder)!r}: {error.strerror}; choose a writable folder") from None
+    try:
+        with os.fdopen(descriptor, "wb") as handle:
+            write(handle)
+        os.replace(temporary, target)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return target
+
+
+def load_result(path: str | os.PathLike[str]) -> Result:
+    """Read a result written by :meth:`Result.save`.
+
+    Raises:
+        ResultFileError: If the file is missing, truncated, or not a clik_pin result.
+    """
+    source = Path(path)
+    if not source.is_file():
+        raise ResultFileError(f"result file {str(source)!r} does not exist; give the .npz written by `clik-pin run --out`")
+    try:
+        with np.load(source, allow_pickle=False) as archive:
+            if "meta" not in archive.files:
+                raise ResultFileError(f"{str(source)!r} is an .npz archive but not a clik_pin result (no 'meta' entry)")
+            header = json.loads(archive["meta"].tobytes().decode())
+            if header.get("format") != FORMAT:
+                raise ResultFileError(f"{str(source)!r} is not a clik_pin result (format {header.get('format')!r})")
+            missing = [name for name in _ARRAYS if name not in archive.files]
+            if missing:
+                raise ResultFileError(f"{str(source)!r} is missing arrays {missing}; it is truncated or from another program")
+            arrays = {name: archive[name] for name in _ARRAYS}
+    except ResultFileError:
+        raise
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise ResultFileError(f"cannot read result file {str(source)!r} ({type(error).__name__}); it is truncated or not a clik_pin result") from None
+    return Result(
+        **arrays,
+        diverged=bool(header["diverged"]),
+        stop_step=header["stop_step"],
+        stop_reason=header["stop_reason"],
+        params=header["params"],
+        meta=header["meta"],
+    )
+
+
+def finite_or_none(value: float) -> float | None:
+    """``value`` for JSON, ``None`` if not finite."""
+    return value if math.isfinite(value) else None

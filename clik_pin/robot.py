@@ -1,0 +1,207 @@
+"""Load a robot for clik_pin: a URDF file, an example-robot-data robot, or a ``pin.Model``.
+
+A :class:`Robot` bundles the Pinocchio model with its visual geometry (for the viewer) and a
+description of where it came from, so a result file can say which robot produced it and a
+viewer can load it again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pinocchio as pin
+
+from clik_pin.exceptions import FrameNotFound, RobotLoadError, UnknownName
+
+#: Name of the bundled paper arm (Section 4 of the paper, eqs. 47-49).
+ELBOW3R = "elbow3r"
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def bundled_urdf_path() -> Path:
+    """Path of the bundled elbow arm URDF.
+
+    In an installed wheel the file ships as ``clik_pin/data/elbow3r.urdf``; in a source
+    checkout it is ``urdf/elbow3r.urdf`` at the repository root.
+
+    Raises:
+        RobotLoadError: If neither file exists.
+    """
+    for candidate in (_PACKAGE_DIR / "data" / "elbow3r.urdf", _PACKAGE_DIR.parent / "urdf" / "elbow3r.urdf"):
+        if candidate.is_file():
+            return candidate
+    raise RobotLoadError(
+        "the bundled urdf/elbow3r.urdf is missing; reinstall clik-pin or regenerate it with "
+        "`python scripts/make_elbow3r.py`"
+    )
+
+
+def example_robot_names() -> list[str]:
+    """Names of the robots example-robot-data provides (e.g. ``panda``, ``ur5``)."""
+    from example_robot_data.robots_loader import ROBOTS
+
+    return sorted(ROBOTS)
+
+
+@dataclass(eq=False)
+class Robot:
+    """A Pinocchio model with its geometry and provenance.
+
+    Attributes:
+        model: The kinematic model.
+        name: A short name, e.g. ``"elbow3r"`` or ``"panda"``.
+        source: What to hand to :func:`load_robot` to load this robot again: a bundled or
+            example-robot-data name, or an absolute URDF path; ``"<pin.Model>"`` for a model
+            that came from the caller's code.
+        urdf_path: The URDF file, if there is one.
+        urdf_sha256: SHA-256 of the URDF file's bytes, if there is one.
+        visual_model: Visual geometry, or ``None`` when unknown.
+        collision_model: Collision geometry, or ``None`` when unknown.
+    """
+
+    model: pin.Model
+    name: str
+    source: str
+    urdf_path: Path | None = None
+    urdf_sha256: str | None = None
+    visual_model: pin.GeometryModel | None = None
+    collision_model: pin.GeometryModel | None = None
+    package_dirs: list[str] = field(default_factory=list)
+
+    @property
+    def frame_names(self) -> list[str]:
+        """Names of every frame of the model, in model order."""
+        return [frame.name for frame in self.model.frames]
+
+    def frame_id(self, frame: str | int) -> int:
+        """Index of a frame given by name or index.
+
+        Raises:
+            FrameNotFound: If there is no such frame; the message lists the frames.
+        """
+        return resolve_frame(self.model, frame)
+
+    def describe(self) -> dict[str, object]:
+        """JSON-ready provenance: name, source, URDF path and hash, nq and nv."""
+        return {
+            "name": self.name,
+            "source": self.source,
+            "urdf_path": str(self.urdf_path) if self.urdf_path else None,
+            "urdf_sha256": self.urdf_sha256,
+            "nq": int(self.model.nq),
+            "nv": int(self.model.nv),
+        }
+
+
+def resolve_frame(model: pin.Model, frame: str | int) -> int:
+    """Index of ``frame`` (a name or an index) in ``model.frames``.
+
+    Raises:
+        FrameNotFound: If the frame does not exist; the message lists the frames.
+    """
+    names = [f.name for f in model.frames]
+    if isinstance(frame, (int,)) and not isinstance(frame, bool):
+        if 0 <= frame < len(names):
+            return int(frame)
+        raise FrameNotFound(frame, names)
+    if not isinstance(frame, str) or frame not in names:
+        raise FrameNotFound(frame, names)
+    return names.index(frame)
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _load_urdf(path: Path, name: str, source: str) -> Robot:
+    if not path.is_file():
+        raise RobotLoadError(f"URDF file {str(path)!r} does not exist; give an existing .urdf path or a robot name")
+    package_dirs = [str(path.parent), str(path.parent.parent)]
+    stderr = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(stderr):
+            model = pin.buildModelFromUrdf(str(path))
+    except Exception as error:  # pinocchio raises ValueError/RuntimeError with long texts
+        first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise RobotLoadError(f"cannot parse URDF {str(path)!r}: {first_line}; check that it is valid URDF XML") from None
+    visual_model = collision_model = None
+    try:
+        visual_model = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=package_dirs)
+        collision_model = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=package_dirs)
+    except Exception:  # noqa: BLE001 - geometry is only needed by the viewer
+        visual_model = collision_model = None
+    return Robot(
+        model=model,
+        name=name,
+        source=source,
+        urdf_path=path,
+        urdf_sha256=_sha256(path),
+        visual_model=visual_model,
+        collision_model=collision_model,
+        package_dirs=package_dirs,
+    )
+
+
+def _load_example_robot(name: str) -> Robot:
+    from example_robot_data.robots_loader import ROBOTS
+
+    stderr = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
+            loader = ROBOTS[name]()
+    except Exception as error:  # noqa: BLE001
+        raise RobotLoadError(f"example-robot-data could not load {name!r}: {error}") from None
+    wrapper = loader.robot
+    path = Path(loader.df_path)
+    return Robot(
+        model=wrapper.model,
+        name=name,
+        source=name,
+        urdf_path=path if path.suffix == ".urdf" else None,
+        urdf_sha256=_sha256(path) if path.is_file() else None,
+        visual_model=wrapper.visual_model,
+        collision_model=wrapper.collision_model,
+        package_dirs=[str(loader.model_path)],
+    )
+
+
+def load_robot(spec: str | Path | pin.Model | Robot, *, visual_model: pin.GeometryModel | None = None) -> Robot:
+    """Load a robot.
+
+    Args:
+        spec: One of
+            - ``"elbow3r"``: the paper's arm, bundled as ``urdf/elbow3r.urdf``;
+            - a path to a URDF file (``str`` ending in ``.urdf`` or a ``Path``);
+            - an example-robot-data name such as ``"panda"`` or ``"ur5"``
+              (see :func:`example_robot_names`);
+            - a ``pin.Model`` from the caller's own code (optionally with ``visual_model``);
+            - a :class:`Robot`, returned as is.
+        visual_model: Visual geometry to attach to a ``pin.Model`` spec.
+
+    Returns:
+        The loaded robot.
+
+    Raises:
+        RobotLoadError: If a URDF is missing or does not parse.
+        UnknownName: If a name is neither bundled, nor a file, nor an example-robot-data robot.
+    """
+    if isinstance(spec, Robot):
+        return spec
+    if isinstance(spec, pin.Model):
+        return Robot(model=spec, name=spec.name or "model", source="<pin.Model>", visual_model=visual_model)
+    if isinstance(spec, Path) or (isinstance(spec, str) and (spec.endswith(".urdf") or "/" in spec)):
+        path = Path(spec).expanduser().resolve()
+        return _load_urdf(path, name=path.stem, source=str(path))
+    if not isinstance(spec, str):
+        raise UnknownName("robot", spec, [ELBOW3R], "give a robot name, a URDF path or a pin.Model")
+    if spec == ELBOW3R:
+        return _load_urdf(bundled_urdf_path(), name=ELBOW3R, source=ELBOW3R)
+    names = example_robot_names()
+    if spec in names:
+        return _load_example_robot(spec)
+    raise UnknownName("robot", spec, [ELBOW3R, *names], "or give the path of a .urdf file")

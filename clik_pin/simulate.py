@@ -1,0 +1,245 @@
+"""Run CLIK along a whole path: the loop over k = 0..N-1 and the stop rules."""
+
+from __future__ import annotations
+
+import datetime
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from clik_pin._version import __version__
+from clik_pin.exceptions import InvalidArgument, SingularJacobian
+from clik_pin.integrators import Integrator, IterationRule, PinocchioSpace, StepRecord, get_method, make_solver
+from clik_pin.integrators.base import ImplicitSolver
+from clik_pin.inverse import GeneralizedInverse
+from clik_pin.law import ClikLaw
+from clik_pin.paths import DesiredPath
+from clik_pin.result import Result
+from clik_pin.robot import Robot, load_robot
+from clik_pin.scenarios import get_scenario
+from clik_pin.tasks import Task, make_task
+from clik_pin.validation import as_vector
+
+#: A run stops when the task error norm exceeds this: the method has blown up.
+MAX_ERROR = 1e6  # [task unit]
+#: A run stops when a joint coordinate exceeds this in magnitude.
+MAX_CONFIGURATION = 1e6  # [rad or m]
+
+ON_SINGULAR = ("raise", "stop")
+
+
+@dataclass(frozen=True)
+class StopRule:
+    """When a run counts as diverged and stops (it then returns what it has, marked).
+
+    Attributes:
+        max_error: Largest allowed ‖e[k]‖₂ [task unit].
+        max_configuration: Largest allowed |θ_i[k]| [rad or m].
+    """
+
+    max_error: float = MAX_ERROR
+    max_configuration: float = MAX_CONFIGURATION
+
+    def check(self, q: npt.NDArray[np.float64], error: npt.NDArray[np.float64]) -> str:
+        """Why θ[k] and e[k] mean divergence, or ``""`` if they do not."""
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(error))):
+            return "values became non-finite"
+        if float(np.max(np.abs(q))) > self.max_configuration:
+            return f"a joint coordinate exceeded {self.max_configuration:g}"
+        norm = float(np.linalg.norm(error))
+        if norm > self.max_error:
+            return f"the tracking error exploded (‖e‖ = {norm:.3g} > {self.max_error:g})"
+        return ""
+
+
+def simulate(
+    law: ClikLaw,
+    integrator: Integrator,
+    q0: npt.ArrayLike,
+    *,
+    on_singular: str = "raise",
+    stop_rule: StopRule | None = None,
+    params: dict[str, object] | None = None,
+    meta: dict[str, object] | None = None,
+    callback: Callable[[int, StepRecord], None] | None = None,
+) -> Result:
+    """Integrate from θ[0] = ``q0`` over the law's path, k = 0..N−1.
+
+    Args:
+        law: The CLIK law (task, path, gain, inverse).
+        integrator: The method and solver, built on the same law.
+        q0: θ[0], shape (nq,).
+        on_singular: ``"raise"`` (default) re-raises :class:`SingularJacobian` naming the
+            step; ``"stop"`` ends the run there and marks it (for sweeps).
+        stop_rule: Divergence limits; :class:`StopRule` defaults.
+        params: Parameters to store in the result.
+        meta: Provenance to store in the result.
+        callback: Called as ``callback(k, record)`` after each step θ[k] → θ[k+1].
+
+    Returns:
+        The result; if the run diverged, it holds θ[0..K] up to the last good step.
+
+    Raises:
+        SingularJacobian: With ``on_singular="raise"``.
+        InvalidArgument: For a bad ``q0`` or ``on_singular``.
+    """
+    if on_singular not in ON_SINGULAR:
+        raise InvalidArgument(f"on_singular must be one of {ON_SINGULAR}, got {on_singular!r}")
+    model = law.task.model
+    q = as_vector(q0, "q0", model.nq)
+    rule = stop_rule or StopRule()
+    n_steps = law.n_steps
+    path = law.path
+
+    qs = np.empty((n_steps + 1, model.nq))
+    xs = np.empty((n_steps + 1, law.task.value_size))
+    errors = np.empty((n_steps + 1, law.task.dim))
+    iterations = np.zeros(n_steps, dtype=np.int64)
+    evaluations = np.zeros(n_steps, dtype=np.int64)
+    alteration = np.full(n_steps, math.nan)
+    ratio = np.full(n_steps, math.nan)
+    residual = np.full(n_steps, math.nan)
+    converged = np.ones(n_steps, dtype=bool)
+
+    def record_state(k: int, q_k: npt.NDArray[np.float64]) -> str:
+        x = law.task.value(law.data, q_k)
+        errors[k] = law.task.error(path.x_d[k], x)
+        qs[k], xs[k] = q_k, x
+        return rule.check(q_k, errors[k])
+
+    stop_reason = record_state(0, q)
+    stop_step: int | None = 0 if stop_reason else None
+    kept = 1  # rows of θ[k] recorded and kept
+    for k in range(n_steps):
+        if stop_reason:
+            break
+        try:
+            step = integrator.step(qs[k], k)
+        except SingularJacobian as error:
+            if on_singular == "raise":
+                raise
+            stop_reason, stop_step = str(error), k
+            break
+        iterations[k], evaluations[k] = step.iterations, step.evaluations
+        alteration[k], ratio[k], residual[k], converged[k] = step.alteration, step.ratio, step.residual, step.converged
+        if callback is not None:
+            callback(k, step)
+        if not np.all(np.isfinite(step.q)):
+            stop_reason, stop_step = "values became non-finite", k + 1
+            break
+        stop_reason = record_state(k + 1, step.q)
+        kept = k + 2
+        if stop_reason:
+            stop_step = k + 1
+            if not (np.all(np.isfinite(qs[k + 1])) and np.all(np.isfinite(errors[k + 1]))):
+                kept = k + 1
+    return Result(
+        t=path.times[:kept].copy(),
+        q=qs[:kept].copy(),
+        x=xs[:kept].copy(),
+        x_desired=np.array(path.x_d[:kept]),
+        error=errors[:kept].copy(),
+        iterations=iterations[: kept - 1].copy(),
+        alteration=alteration[: kept - 1].copy(),
+        ratio=ratio[: kept - 1].copy(),
+        converged=converged[: kept - 1].copy(),
+        evaluations=evaluations[: kept - 1].copy(),
+        residual=residual[: kept - 1].copy(),
+        diverged=bool(stop_reason),
+        stop_step=stop_step,
+        stop_reason=stop_reason,
+        params=dict(params or {}),
+        meta=dict(meta or {}),
+    )
+
+
+def run(
+    robot: str | pin.Model | Robot = "elbow3r",
+    frame: str | int = "ee",
+    path: DesiredPath | None = None,
+    q0: npt.ArrayLike | None = None,
+    *,
+    method: str = "ee",
+    alpha: float = 1.0,
+    theta: float | None = None,
+    task: str | Task = "position",
+    solver: str | ImplicitSolver = "fixed-point",
+    iterations: str | int | IterationRule = "paper",
+    inverse: GeneralizedInverse | None = None,
+    on_singular: str = "raise",
+    stop_rule: StopRule | None = None,
+    scenario: str | None = None,
+    callback: Callable[[int, StepRecord], None] | None = None,
+) -> Result:
+    """Run CLIK with one method over a whole path.
+
+    Either give ``scenario`` (e.g. ``"paper"``, which sets robot, frame and task, and the
+    path and q0 unless they are given), or ``robot``, ``frame``, ``path`` and ``q0``.
+
+    Args:
+        robot: Robot spec (see :func:`clik_pin.robot.load_robot`) or a loaded :class:`Robot`.
+        frame: Task frame name or index.
+        path: Desired path.
+        q0: θ[0], shape (nq,).
+        method: ``"ee"``, ``"ie"``, ``"et"``, ``"it"`` or ``"theta"``.
+        alpha: Feedback gain α ≥ 0 [1/s].
+        theta: ϑ ∈ [0, 1] for ``method="theta"``.
+        task: Task kind (``"position"``) or a :class:`~clik_pin.tasks.Task`.
+        solver: Implicit solver name (``"fixed-point"`` = Algorithm 1) or instance.
+        iterations: Iteration rule of the fixed-point solver: ``"paper"`` (eq. 52), a count,
+            or ``"tol:1e-10[,cap:N]"``.
+        inverse: Generalized inverse; minimum-norm by default.
+        on_singular: ``"raise"`` or ``"stop"`` (see :func:`simulate`).
+        stop_rule: Divergence limits.
+        scenario: A named scenario (see :data:`clik_pin.scenarios.SCENARIOS`).
+        callback: Called after each step (e.g. by a live viewer).
+
+    Returns:
+        The result with all parameters recorded.
+
+    Raises:
+        ClikError: For bad input (its subclasses name the problem) or a singular Jacobian.
+    """
+    scenario_obj = None
+    if scenario is not None:
+        scenario_obj = get_scenario(scenario)
+        robot, frame, task = scenario_obj.robot, scenario_obj.frame, scenario_obj.task
+        path = scenario_obj.path if path is None else path
+        q0 = scenario_obj.q0 if q0 is None else q0
+    if path is None:
+        raise InvalidArgument("no desired path: pass path=DesiredPath(...) (e.g. straight_line) or scenario='paper'")
+    loaded = load_robot(robot)
+    task_obj = task if isinstance(task, Task) else make_task(task, loaded.model, frame)
+    if q0 is None:
+        q0 = pin.neutral(loaded.model)
+    q0 = as_vector(q0, "q0", loaded.model.nq)
+    method_obj = get_method(method, theta)
+    law = ClikLaw(task_obj, path, alpha, inverse=inverse)
+    solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
+    integrator = Integrator(method_obj, law, PinocchioSpace(loaded.model), path.dt, solver=solver_obj, alpha=law.alpha)
+    params: dict[str, object] = {
+        "robot": loaded.source,
+        "frame": task_obj.frame,
+        "task": task_obj.kind,
+        "method": method_obj.name,
+        "theta": method_obj.weight if method_obj.name == "theta" else None,
+        "weight": method_obj.weight,
+        "implicit": method_obj.implicit,
+        "alpha": law.alpha,
+        "dt": path.dt,
+        "n_steps": path.n_steps,
+        "scenario": scenario,
+        "q0": q0.tolist(),
+        **solver_obj.describe(),
+        **law.inverse.describe(),
+    }
+    meta = {
+        "clik_pin_version": __version__,
+        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "robot": loaded.describe(),
+    }
+    return simulate(law, integrator, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=callback)

@@ -1,0 +1,62 @@
+"""The task interface: the map θ ↦ x = f(θ) and its task Jacobian J(θ) (paper, Section 2)."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from clik_pin.robot import resolve_frame
+
+
+class Task(ABC):
+    """A task: forward kinematics into the task space and its Jacobian.
+
+    Subclasses set :attr:`dim` (the dimension of the task space, i.e. of task errors and
+    velocities) and :attr:`value_size` (the length of the stored task value x, which equals
+    ``dim`` for vector-valued tasks and is larger for tasks on a Lie group, e.g. a pose stored
+    as position and quaternion), and implement :meth:`kinematics`.
+
+    The CLIK convention is used throughout: :meth:`jacobian` is ∂x/∂θ (not the Jacobian of the
+    error, as in pink or mink), and :meth:`error` is e = x_d ⊖ x.
+
+    Attributes:
+        model: The Pinocchio model.
+        frame: Name of the task frame.
+        frame_id: Index of the task frame in ``model.frames``.
+    """
+
+    dim: int
+    value_size: int
+    kind: str
+
+    def __init__(self, model: pin.Model, frame: str | int) -> None:
+        self.model = model
+        self.frame_id = resolve_frame(model, frame)
+        self.frame = model.frames[self.frame_id].name
+
+    @abstractmethod
+    def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """One kinematics pass: the task value and the task Jacobian at ``q``.
+
+        Args:
+            data: Workspace for ``model`` (modified).
+            q: Configuration, shape (nq,).
+
+        Returns:
+            ``(x, J)``: task value, shape (value_size,), and task Jacobian, shape (dim, nv).
+        """
+
+    def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Task error e = x_d ⊖ x, shape (dim,); plain difference for vector tasks."""
+        return x_d - x
+
+    def value(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Task value x = f(q), shape (value_size,)."""
+        return self.kinematics(data, q)[0]
+
+    def describe(self) -> dict[str, object]:
+        """JSON-ready description of the task."""
+        return {"task": self.kind, "frame": self.frame, "dim": self.dim}

@@ -1,0 +1,27 @@
+"""Position task of a frame: x = world position of the frame origin (3D)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from clik_pin.tasks.base import Task
+
+
+class PositionTask(Task):
+    """World position of a frame, x ∈ ℝ³ [m], with the world-aligned linear Jacobian.
+
+    The Jacobian is the linear part of the frame Jacobian in ``pin.LOCAL_WORLD_ALIGNED``:
+    the velocity of the frame origin, expressed in world axes, J ∈ ℝ^{3×nv} [m/rad].
+    One call of ``pin.computeFrameJacobian`` gives both the placement and the Jacobian.
+    """
+
+    dim = 3
+    value_size = 3
+    kind = "position"
+
+    def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Frame position, shape (3,) [m], and world-aligned linear Jacobian, shape (3, nv)."""
+        jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        return data.oMf[self.frame_id].translation.copy(), jacobian[:3]
