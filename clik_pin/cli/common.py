@@ -1,0 +1,59 @@
+"""Options shared by the subcommands, with one vocabulary everywhere."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from clik_pin.integrators import METHOD_NAMES, SOLVERS
+from clik_pin.scenarios import SCENARIOS
+
+
+class Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+    """Keeps example layout in epilogs and shows defaults."""
+
+
+def add_subparser(subparsers: argparse._SubParsersAction, name: str, help_text: str, examples: str) -> argparse.ArgumentParser:
+    """A subparser with the shared formatter and an ``examples:`` epilog."""
+    return subparsers.add_parser(
+        name, help=help_text, description=help_text, epilog="examples:\n" + examples, formatter_class=Formatter
+    )
+
+
+def add_robot_options(parser: argparse.ArgumentParser) -> None:
+    """``--robot``, ``--frame``, ``--scenario``."""
+    group = parser.add_argument_group("robot and path")
+    group.add_argument("--robot", default="elbow3r", help="elbow3r (bundled), a .urdf path, or an example-robot-data name")
+    group.add_argument("--frame", default=None, help="task frame name (default: the scenario's, 'ee' for elbow3r)")
+    group.add_argument("--scenario", default="paper", choices=sorted(SCENARIOS), help="named scenario giving q0 and the path")
+
+
+def add_method_options(parser: argparse.ArgumentParser, *, many: bool = False) -> None:
+    """``--method``, ``--theta``, ``--alpha``, ``--iterations``, ``--solver``.
+
+    With ``many``, methods, thetas and alphas take lists (for sweeps).
+    """
+    group = parser.add_argument_group("method")
+    if many:
+        group.add_argument("--methods", nargs="+", default=["ee", "ie", "et", "it"], choices=METHOD_NAMES, metavar="METHOD",
+                           help=f"methods, from {', '.join(METHOD_NAMES)}")
+        group.add_argument("--thetas", nargs="+", type=float, default=[], metavar="THETA",
+                           help="ϑ values for method 'theta'")
+    else:
+        group.add_argument("--method", default="ee", choices=METHOD_NAMES,
+                           help="ee explicit Euler, ie implicit Euler, et explicit trapezoid, it implicit trapezoid, theta ϑ-method")
+        group.add_argument("--theta", type=float, default=None, help="ϑ in [0, 1] for --method theta (0 = ee, 1 = ie)")
+        group.add_argument("--alpha", type=float, default=5.0, help="feedback gain α [1/s]")
+    group.add_argument("--solver", default="fixed-point", choices=sorted(SOLVERS), help="implicit-step solver")
+    group.add_argument("--iterations", default="paper",
+                       help="fixed-point iterations: paper (M = floor(5(1+α)), eq. 52), a count N, or tol:1e-10[,cap:N]")
+
+
+def add_quiet(parser: argparse.ArgumentParser) -> None:
+    """``-q/--quiet``."""
+    parser.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors (no progress bar)")
+
+
+def show_progress(args: argparse.Namespace) -> bool:
+    """Whether to show a progress bar: not with ``-q`` and only on a terminal."""
+    return not getattr(args, "quiet", False) and sys.stderr.isatty()
