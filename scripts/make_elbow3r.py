@@ -33,7 +33,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--out", type=Path, default=DEFAULT_OUT, help=f"output file (default: {DEFAULT_OUT})"
+        "--out",
+        type=Path,
+        default=DEFAULT_OUT,
+        help="output file (default: urdf/elbow3r.urdf in the repository)",
     )
     parser.add_argument("--l1", type=float, default=1.0, help="segment length l1 [m]")
     parser.add_argument("--l2", type=float, default=1.0, help="segment length l2 [m]")
