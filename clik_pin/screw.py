@@ -37,7 +37,7 @@ import math
 import os
 import tempfile
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
@@ -294,6 +294,11 @@ def _home_pose(value: npt.ArrayLike) -> tuple[tuple[float, ...], ...]:
     return tuple(tuple(float(x) for x in row) for row in pose)
 
 
+def _link_names(n_joints: int) -> tuple[str, ...]:
+    """Names ``link1`` ... ``link<n>`` of the moving links, base to tip."""
+    return tuple(f"link{i}" for i in range(1, n_joints + 1))
+
+
 @dataclass(frozen=True)
 class ScrewArm:
     """A serial arm in product-of-exponentials form.
@@ -321,7 +326,6 @@ class ScrewArm:
     ee_frame: str = "ee"
     base_link: str = "base_link"
     link_radius: float = DEFAULT_LINK_RADIUS
-    _link_names: tuple[str, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         """Validate and normalise the fields (see the class docstring)."""
@@ -345,7 +349,7 @@ class ScrewArm:
                 )
         ee_frame = _check_name(self.ee_frame, "ee_frame")
         base_link = _check_name(self.base_link, "base_link")
-        link_names = tuple(f"link{i}" for i in range(1, len(joints) + 1))
+        link_names = _link_names(len(joints))
         seen: dict[str, str] = {}
         for name, role in (
             [(base_link, "base_link"), (ee_frame, "ee_frame")]
@@ -364,7 +368,6 @@ class ScrewArm:
         object.__setattr__(self, "joints", joints)
         object.__setattr__(self, "home_ee", _home_pose(self.home_ee))
         object.__setattr__(self, "link_radius", radius)
-        object.__setattr__(self, "_link_names", link_names)
 
     @property
     def n_joints(self) -> int:
@@ -374,7 +377,7 @@ class ScrewArm:
     @property
     def link_names(self) -> tuple[str, ...]:
         """Names of the moving links, ``link1`` ... ``link<n>``, base to tip."""
-        return self._link_names
+        return _link_names(self.n_joints)
 
     @property
     def home_pose(self) -> np.ndarray:

@@ -363,10 +363,19 @@ GOOD = {"name": "j1", "axis": (0, 0, 1)}
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"axis": (0, 0, 0)}, r"joint 'j1' axis must be a nonzero 3-vector, got \[0\.0, 0\.0, 0\.0\]"),
-        ({"axis": (0, 0, 2)}, r"joint 'j1' axis must be a unit vector, got norm 2; divide"),
+        (
+            {"axis": (0, 0, 0)},
+            r"joint 'j1' axis must be a nonzero 3-vector, got \[0\.0, 0\.0, 0\.0\]",
+        ),
+        (
+            {"axis": (0, 0, 2)},
+            r"joint 'j1' axis must be a unit vector, got norm 2; divide",
+        ),
         ({"axis": (0, 1)}, r"joint 'j1' axis must have shape \(3,\), got shape \(2,\)"),
-        ({"axis": np.eye(3)}, r"joint 'j1' axis must have shape \(3,\), got shape \(3, 3\)"),
+        (
+            {"axis": np.eye(3)},
+            r"joint 'j1' axis must have shape \(3,\), got shape \(3, 3\)",
+        ),
         ({"axis": (0, np.nan, 1)}, r"joint 'j1' axis must be finite"),
         ({"axis": ("x", 0, 1)}, r"joint 'j1' axis must be a numeric 3-vector"),
         ({"point": (0, 0, np.inf)}, r"joint 'j1' point must be finite"),
@@ -374,11 +383,23 @@ GOOD = {"name": "j1", "axis": (0, 0, 1)}
         ({"name": ""}, r"joint name must be a non-empty string"),
         ({"name": "a b"}, r"joint name must be a non-empty string without whitespace"),
         ({"name": 3}, r"joint name must be a non-empty string"),
-        ({"kind": "ball"}, r"joint 'j1' kind must be one of \['revolute', 'prismatic', 'continuous'\], got 'ball'"),
-        ({"lower": 1.0, "upper": -1.0}, r"joint 'j1' limits must satisfy lower < upper"),
+        (
+            {"kind": "ball"},
+            r"joint 'j1' kind must be one of \['revolute', 'prismatic', 'continuous'\], got 'ball'",
+        ),
+        (
+            {"lower": 1.0, "upper": -1.0},
+            r"joint 'j1' limits must satisfy lower < upper",
+        ),
         ({"lower": -np.inf}, r"joint 'j1' lower limit must be a finite number"),
-        ({"upper": "high"}, r"joint 'j1' upper limit must be a finite number, got 'high'"),
-        ({"kind": "continuous", "lower": -1.0}, r"joint 'j1' is continuous and takes no lower/upper"),
+        (
+            {"upper": "high"},
+            r"joint 'j1' upper limit must be a finite number, got 'high'",
+        ),
+        (
+            {"kind": "continuous", "lower": -1.0},
+            r"joint 'j1' is continuous and takes no lower/upper",
+        ),
         ({"velocity": 0.0}, r"joint 'j1' velocity limit must be > 0"),
         ({"effort": -1.0}, r"joint 'j1' effort limit must be > 0"),
     ],
@@ -396,19 +417,43 @@ def _joint(name: str = "j1") -> ScrewJoint:
     ("kwargs", "match"),
     [
         ({"joints": ()}, r"arm must have at least one joint, got 0"),
-        ({"joints": _joint()}, r"joints must be a sequence of ScrewJoint, got ScrewJoint"),
+        (
+            {"joints": _joint()},
+            r"joints must be a sequence of ScrewJoint, got ScrewJoint",
+        ),
         ({"joints": (_joint(), "j2")}, r"joints\[1\] must be a ScrewJoint, got str"),
-        ({"joints": (_joint(), _joint())}, r"duplicate name 'j1', used as a joint name and as a joint name"),
-        ({"joints": (_joint("ee"),)}, r"duplicate name 'ee', used as ee_frame and as a joint name"),
-        ({"joints": (_joint("link1"),)}, r"duplicate name 'link1', used as a joint name and as a generated link name"),
-        ({"ee_frame": "base_link"}, r"duplicate name 'base_link', used as base_link and as ee_frame"),
+        (
+            {"joints": (_joint(), _joint())},
+            r"duplicate name 'j1', used as a joint name and as a joint name",
+        ),
+        (
+            {"joints": (_joint("ee"),)},
+            r"duplicate name 'ee', used as ee_frame and as a joint name",
+        ),
+        (
+            {"joints": (_joint("link1"),)},
+            r"duplicate name 'link1', used as a joint name and as a generated link name",
+        ),
+        (
+            {"ee_frame": "base_link"},
+            r"duplicate name 'base_link', used as base_link and as ee_frame",
+        ),
         ({"ee_frame": ""}, r"ee_frame must be a non-empty string"),
         ({"base_link": None}, r"base_link must be a non-empty string"),
-        ({"home_ee": (0, 0)}, r"home_ee must have shape \(3,\) or \(4, 4\), got shape \(2,\)"),
+        (
+            {"home_ee": (0, 0)},
+            r"home_ee must have shape \(3,\) or \(4, 4\), got shape \(2,\)",
+        ),
         ({"home_ee": (0, 0, np.nan)}, r"home_ee must be finite"),
         ({"home_ee": np.zeros((4, 4))}, r"home_ee bottom row must be \[0, 0, 0, 1\]"),
-        ({"home_ee": np.diag([1.0, 1.0, -1.0, 1.0])}, r"home_ee rotation block must be a rotation matrix"),
-        ({"home_ee": np.diag([2.0, 1.0, 1.0, 1.0])}, r"home_ee rotation block must be a rotation matrix"),
+        (
+            {"home_ee": np.diag([1.0, 1.0, -1.0, 1.0])},
+            r"home_ee rotation block must be a rotation matrix",
+        ),
+        (
+            {"home_ee": np.diag([2.0, 1.0, 1.0, 1.0])},
+            r"home_ee rotation block must be a rotation matrix",
+        ),
         ({"link_radius": 0.0}, r"link_radius must be > 0 \[m\], got 0.0"),
         ({"link_radius": np.nan}, r"link_radius must be a finite number"),
     ],
@@ -422,8 +467,14 @@ def test_bad_arm_raises(kwargs: dict, match: str) -> None:
     ("call", "match"),
     [
         (lambda: build_urdf("arm", "x"), r"arm must be a ScrewArm, got str"),
-        (lambda: urdf_string(elbow3r_arm(), "my robot"), r"robot name must be a non-empty string"),
-        (lambda: elbow3r_arm(l1=-1.0), r"segment lengths must be > 0 \[m\], got l1=-1.0, l2=1.0"),
+        (
+            lambda: urdf_string(elbow3r_arm(), "my robot"),
+            r"robot name must be a non-empty string",
+        ),
+        (
+            lambda: elbow3r_arm(l1=-1.0),
+            r"segment lengths must be > 0 \[m\], got l1=-1.0, l2=1.0",
+        ),
         (lambda: elbow3r_arm(l2=np.inf), r"l2 must be a finite number"),
     ],
 )
