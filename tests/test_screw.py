@@ -303,6 +303,22 @@ def test_ur5_home_is_modern_robotics_m() -> None:
     )
 
 
+def test_ur5_screw_axes_are_modern_robotics_example_4_5() -> None:
+    L1, L2, W1, H1, H2 = 0.425, 0.39225, 0.10915, 0.089159, 0.09465
+    S_list = np.array(  # Modern Robotics Eq. (4.15) layout, one column per joint
+        [
+            [0, 0, 0, 0, 0, 0],
+            [0, 1, 1, 1, 0, 1],
+            [1, 0, 0, 0, -1, 0],
+            [0, -H1, -H1, -H1, -W1, H2 - H1],
+            [0, 0, 0, 0, L1 + L2, 0],
+            [0, 0, L1, L1 + L2, 0, L1 + L2],
+        ],
+        float,
+    )
+    np.testing.assert_allclose(ur5_arm().screw_axes, S_list, rtol=0, atol=1e-15)
+
+
 # --- Visuals --------------------------------------------------------------------
 
 
