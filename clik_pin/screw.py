@@ -26,9 +26,11 @@ Visuals (spheres at the joints, cylinders along the segments, a small sphere
 at the end effector) carry no mass and do not change the kinematics. Links get
 no ``<inertial>``: the URDF is meant for kinematics.
 
-Example:
-    >>> from clik_pin.screw import elbow3r_arm, write_urdf
-    >>> write_urdf(elbow3r_arm(), "urdf/elbow3r.urdf", name="elbow3r")
+Example::
+
+    from clik_pin.screw import elbow3r_arm, write_urdf
+
+    write_urdf(elbow3r_arm(), "urdf/elbow3r.urdf", name="elbow3r")
 """
 
 from __future__ import annotations
