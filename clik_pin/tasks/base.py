@@ -49,6 +49,21 @@ class Task(ABC):
             ``(x, J)``: task value, shape (value_size,), and task Jacobian, shape (dim, nv).
         """
 
+    def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """∂J/∂θ_i for every tangent direction i (Theorem 1's ν, eq. 16; Newton's eq. 26).
+
+        Args:
+            data: Workspace for ``model`` (modified).
+            q: Configuration, shape (nq,).
+
+        Returns:
+            Array of shape (nv, dim, nv) whose ``[i]`` is ∂J/∂θ_i.
+
+        Raises:
+            NotImplementedError: If the task does not provide them.
+        """
+        raise NotImplementedError(f"the {self.kind} task does not provide Jacobian derivatives")
+
     def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Task error e = x_d ⊖ x, shape (dim,); plain difference for vector tasks."""
         return x_d - x

@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin.hessian import frame_jacobian_derivatives
 from clik_pin.tasks.base import Task
 
 
@@ -25,3 +26,8 @@ class PositionTask(Task):
         """Frame position, shape (3,) [m], and world-aligned linear Jacobian, shape (3, nv)."""
         jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
         return data.oMf[self.frame_id].translation.copy(), jacobian[:3]
+
+    def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """∂J/∂θ_i of the linear world-aligned Jacobian from the kinematic Hessian, shape (nv, 3, nv)."""
+        hessian = frame_jacobian_derivatives(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        return np.ascontiguousarray(np.moveaxis(hessian[:3], 2, 0))
