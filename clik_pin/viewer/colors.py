@@ -1,0 +1,39 @@
+"""Colours of the replay scene, chosen to be told apart on screen and in screenshots.
+
+Colours are RGBA floats in [0, 1]. The arm colours are saturated and far from the
+grey grid, the blue background and the green desired path, so a test can find the
+arm by its hue.
+"""
+
+from __future__ import annotations
+
+RGBA = tuple[float, float, float, float]
+
+#: Arm (and its end-effector trace) colours, one per compared result, in order.
+ARM_COLORS: tuple[RGBA, ...] = (
+    (1.0, 0.45, 0.0, 1.0),  # orange
+    (0.75, 0.0, 0.9, 1.0),  # purple
+    (0.0, 0.75, 0.85, 1.0),  # cyan
+    (0.9, 0.1, 0.3, 1.0),  # crimson
+    (0.95, 0.85, 0.0, 1.0),  # yellow
+)
+#: Desired path polyline and target marker colour.
+PATH_COLOR: RGBA = (0.0, 0.85, 0.0, 1.0)  # green
+
+
+def to_hex(color: RGBA) -> int:
+    """Pack an RGBA float colour into the ``0xRRGGBB`` integer three.js uses.
+
+    Args:
+        color: Red, green, blue, alpha in [0, 1]; alpha is ignored.
+
+    Returns:
+        The colour as an integer ``0xRRGGBB``.
+    """
+    r, g, b = (min(255, max(0, round(255 * c))) for c in color[:3])
+    return (r << 16) | (g << 8) | b
+
+
+def arm_color(index: int) -> RGBA:
+    """Return the arm colour of the ``index``-th compared result (cycling)."""
+    return ARM_COLORS[index % len(ARM_COLORS)]

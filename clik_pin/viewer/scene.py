@@ -1,0 +1,223 @@
+"""Scene pieces of a replay: the arm, polylines and markers, under ``/clik_pin``.
+
+Scene-tree layout (below meshcat's root ``/meshcat``), which is also the legend the
+browser's scene panel shows:
+
+- ``clik_pin/desired path``: the desired end-effector path, a green polyline;
+- ``clik_pin/target``: a green sphere at the desired position of the current step;
+- ``clik_pin/<label>/robot/visuals/...``: one arm per result, recoloured;
+- ``clik_pin/<label>/ee trace``: the actual end-effector path, in the arm's colour;
+- ``clik_pin/<label>/ee``: a sphere at the actual end-effector position.
+
+``<label>`` is the result's label (e.g. ``it α=10``). Positions are the first three
+columns of a result's ``x`` and ``x_desired`` (the task position in the world frame,
+[m]); the viewer relies on that layout for every task type.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from clik_pin.viewer._meshcat import require_meshcat
+from clik_pin.viewer.colors import RGBA, to_hex
+
+ROOT = "clik_pin"
+DESIRED_PATH = f"{ROOT}/desired path"
+TARGET = f"{ROOT}/target"
+
+
+def safe_name(label: str) -> str:
+    """Return ``label`` usable as one scene-tree path element (no ``/``)."""
+    name = label.replace("/", "∕").strip()
+    return name or "run"
+
+
+def unique_names(labels: Iterable[str]) -> list[str]:
+    """Return scene-tree names for ``labels``, suffixing ``#2``, ``#3`` on repeats."""
+    out: list[str] = []
+    seen: dict[str, int] = {}
+    for label in labels:
+        name = safe_name(label)
+        seen[name] = seen.get(name, 0) + 1
+        out.append(name if seen[name] == 1 else f"{name} #{seen[name]}")
+    return out
+
+
+def translation(p: npt.ArrayLike) -> np.ndarray:
+    """Return the 4x4 homogeneous transform that translates by ``p`` (shape (3,), [m])."""
+    T = np.eye(4)
+    T[:3, 3] = np.asarray(p, dtype=float)[:3]
+    return T
+
+
+def draw_polyline(vis, points: npt.ArrayLike, color: RGBA) -> None:
+    """Draw a polyline through ``points``.
+
+    Args:
+        vis: The meshcat ``Visualizer`` node to draw at.
+        points: Vertices, shape (n, 3), [m], in the world frame.
+        color: RGBA in [0, 1].
+    """
+    meshcat = require_meshcat()
+    mg = meshcat.geometry
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float32)[:, :3].T)
+    vis.set_object(mg.Line(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=to_hex(color))))
+
+
+def draw_marker(vis, radius: float, color: RGBA) -> None:
+    """Draw a sphere marker of ``radius`` [m] at ``vis``, centred on its origin."""
+    meshcat = require_meshcat()
+    mg = meshcat.geometry
+    material = mg.MeshLambertMaterial(color=to_hex(color), emissive=to_hex(color))
+    vis.set_object(mg.Sphere(radius), material)
+
+
+class ArmView:
+    """One arm in the scene: the robot's visual geometry, recoloured, at ``root``.
+
+    Wraps :class:`pinocchio.visualize.MeshcatVisualizer` for loading the geometry
+    (primitives and mesh files, with the package paths already resolved by the
+    robot's loader) and computes the geometry placements itself, so that they can
+    be sent now (:meth:`display`) or written as animation key frames (:meth:`key`).
+
+    Args:
+        vis: The meshcat ``Visualizer`` (root ``/meshcat``).
+        model: The kinematic model.
+        visual_model: The visual geometry; ``None`` draws nothing for the arm.
+        root: Scene-tree path of the arm, e.g. ``"clik_pin/it α=10/robot"``.
+        color: RGBA the whole arm is painted in; ``None`` keeps the URDF colours.
+    """
+
+    def __init__(
+        self,
+        vis,
+        model: pin.Model,
+        visual_model: pin.GeometryModel | None,
+        root: str,
+        color: RGBA | None = None,
+    ) -> None:
+        from pinocchio.visualize import MeshcatVisualizer
+
+        self.vis = vis
+        self.root = root
+        self.model = model
+        self.data = model.createData()
+        if visual_model is None:
+            visual_model = pin.GeometryModel()
+        else:
+            visual_model = copy.deepcopy(visual_model)
+        self.visual_model = visual_model
+        self.visual_data = visual_model.createData()
+        viz_class = _recolouring_visualizer_class() if color is not None else MeshcatVisualizer
+        self._viz = viz_class(model, None, visual_model, data=self.data,
+                              visual_data=self.visual_data)
+        self._viz.initViewer(viewer=vis)
+        self._viz.loadViewerModel(
+            rootNodeName=root, visual_color=None if color is None else list(color)
+        )
+        self._names = [
+            self._viz.getViewerNodeName(g, pin.GeometryType.VISUAL)
+            for g in visual_model.geometryObjects
+        ]
+
+    @property
+    def node_names(self) -> list[str]:
+        """Scene-tree paths (relative to ``/meshcat``) of the arm's geometries."""
+        return list(self._names)
+
+    def placements(self, q: npt.ArrayLike) -> list[tuple[str, np.ndarray]]:
+        """Return ``(node name, 4x4 transform)`` of every geometry at ``q``.
+
+        Args:
+            q: Configuration, shape (nq,), [rad] or [m] per joint.
+        """
+        from pinocchio.visualize.meshcat_visualizer import (
+            applyScalingOnHomegeneousTransform,
+        )
+
+        q = np.asarray(q, dtype=float)
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateGeometryPlacements(self.model, self.data, self.visual_model,
+                                     self.visual_data)
+        out = []
+        for name, geom, oMg in zip(self._names, self.visual_model.geometryObjects,
+                                   self.visual_data.oMg):
+            T = applyScalingOnHomegeneousTransform(oMg.homogeneous, geom.meshScale)
+            out.append((name, T))
+        return out
+
+    def display(self, q: npt.ArrayLike) -> None:
+        """Place the arm at configuration ``q`` (shape (nq,)) now."""
+        for name, T in self.placements(q):
+            self.vis[name].set_transform(T)
+
+    def key(self, frame_vis, q: npt.ArrayLike) -> None:
+        """Write the arm's placements at ``q`` as key frames of ``frame_vis``.
+
+        Args:
+            frame_vis: ``animation.at_frame(vis, time)`` for the key's time.
+            q: Configuration, shape (nq,).
+        """
+        for name, T in self.placements(q):
+            frame_vis[name].set_transform(T)
+
+
+def _recolouring_visualizer_class():
+    from pinocchio.visualize import MeshcatVisualizer
+
+    meshcat = require_meshcat()
+    mg = meshcat.geometry
+    loaders = {".dae": mg.DaeMeshGeometry, ".obj": mg.ObjMeshGeometry,
+               ".stl": mg.StlMeshGeometry}
+
+    class RecolouringVisualizer(MeshcatVisualizer):
+        """Loads mesh files as plain geometry, so that the arm colour applies.
+
+        Pinocchio sends Collada files as meshcat "mesh file objects" that keep the
+        file's own materials; as bare geometry they get the visualizer's material.
+        """
+
+        def loadMeshFromFile(self, geometry_object):  # noqa: N802 - pinocchio's name
+            suffix = Path(geometry_object.meshPath).suffix.lower()
+            if suffix in loaders:
+                return loaders[suffix].from_file(geometry_object.meshPath)
+            return super().loadMeshFromFile(geometry_object)
+
+    return RecolouringVisualizer
+
+
+def scene_extent(points: Sequence[np.ndarray]) -> tuple[np.ndarray, float]:
+    """Return the centre (shape (3,), [m]) and size [m] of a set of point clouds."""
+    pts = np.vstack([np.asarray(p, dtype=float).reshape(-1, 3) for p in points])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    return (lo + hi) / 2.0, float(max(np.linalg.norm(hi - lo), 0.2))
+
+
+def set_camera(vis, center: npt.ArrayLike, size: float) -> None:
+    """Point the default camera at ``center`` from a distance suited to ``size`` [m].
+
+    meshcat orbits its camera around the origin of ``/Cameras/default``; the camera
+    itself sits in a y-up child frame, so a world offset (dx, dy, dz) is written as
+    (dx, dz, -dy) there.
+    """
+    offset = np.array([1.0, 0.9, 0.55])
+    offset *= 0.95 * size / np.linalg.norm(offset)
+    vis["/Cameras/default"].set_transform(translation(center))
+    vis["/Cameras/default/rotated/<object>"].set_property(
+        "position", [float(offset[0]), float(offset[2]), float(-offset[1])]
+    )
+
+
+def set_background(vis) -> None:
+    """Hide meshcat's gradient background (the page shows white) and its axes.
+
+    The axes are hidden because their green y axis would read as the desired path.
+    """
+    vis["/Background"].set_property("visible", False)
+    vis["/Axes"].set_property("visible", False)
