@@ -1,0 +1,150 @@
+"""Live mode: load results into a running viewer, or draw a run step by step."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from clik_pin.exceptions import InvalidArgument
+from clik_pin.viewer.animation import MAX_FRAMES
+from clik_pin.viewer.colors import PATH_COLOR, RGBA, arm_color
+from clik_pin.viewer.replay import Replay, check_result, load_replay_robot
+from clik_pin.viewer.scene import (
+    DESIRED_PATH,
+    ROOT,
+    TARGET,
+    ArmView,
+    draw_marker,
+    draw_polyline,
+    safe_name,
+    set_background,
+    set_camera,
+    translation,
+)
+
+
+def show_replay(vis, results: Sequence, robot=None, *, labels: Sequence[str] | None = None,
+                play: bool = True, max_frames: int | None = MAX_FRAMES) -> Replay:
+    """Draw ``results`` into a live visualizer and load their animation.
+
+    Args:
+        vis: A ``meshcat.Visualizer`` (e.g. :attr:`ViewerServer.visualizer`).
+        results: Results of one robot.
+        robot: Optional robot or spec; by default ``results[0].params["robot"]``.
+        labels: Optional legend names.
+        play: Start playing in the browser at once.
+        max_frames: Most key frames per result.
+
+    Returns:
+        The :class:`Replay` drawn.
+    """
+    replay = Replay(results, robot, labels=labels)
+    replay.show(vis, play=play, max_frames=max_frames)
+    return replay
+
+
+class LiveReplay:
+    """Draw a run while it is computed: call :meth:`step` once per step.
+
+    The arm follows each configuration, the actual end-effector trace grows and the
+    target marker moves to the desired position. :meth:`play` feeds a stored result
+    through the same path at real speed.
+
+    Args:
+        vis: A ``meshcat.Visualizer`` (live server).
+        robot: A :class:`clik_pin.robot.Robot` or a spec for ``load_robot``.
+        label: Legend name in the scene tree (``/clik_pin/<label>/...``).
+        color: Arm and trace colour, RGBA in [0, 1].
+        x_desired: Optional whole desired path, shape (n, m >= 3), [m], drawn at once.
+        trace_every: Resend the growing trace every this many steps (>= 1).
+
+    Raises:
+        RobotLoadError: The robot cannot be loaded.
+        InvalidArgument: ``trace_every`` < 1.
+    """
+
+    def __init__(self, vis, robot, *, label: str = "live", color: RGBA | None = None,
+                 x_desired: npt.ArrayLike | None = None, trace_every: int = 1) -> None:
+        if trace_every < 1:
+            raise InvalidArgument(f"`trace_every` must be >= 1, got {trace_every}")
+        if not hasattr(robot, "model"):
+            robot = load_replay_robot(robot)
+        self.vis = vis
+        self.robot = robot
+        self.name = safe_name(label)
+        self.color = tuple(color) if color is not None else arm_color(0)
+        self.trace_every = trace_every
+        self.trace_path = f"{ROOT}/{self.name}/ee trace"
+        self.ee_path = f"{ROOT}/{self.name}/ee"
+        self._trace: list[np.ndarray] = []
+        self._k = 0
+        set_background(vis)
+        self._radius = 0.01
+        if x_desired is not None:
+            xd = np.asarray(x_desired, dtype=float)
+            if xd.ndim != 2 or xd.shape[1] < 3:
+                raise InvalidArgument(f"`x_desired` must have shape (n, m>=3), got {xd.shape}")
+            lo, hi = xd[:, :3].min(axis=0), xd[:, :3].max(axis=0)
+            size = float(max(np.linalg.norm(hi - lo), 0.5))
+            set_camera(vis, (lo + hi) / 2, 1.5 * size)
+            self._radius = 0.012 * size
+            draw_polyline(vis[DESIRED_PATH], xd[:, :3], PATH_COLOR)
+        draw_marker(vis[TARGET], self._radius, PATH_COLOR)
+        self.arm = ArmView(vis, robot.model, robot.visual_model, f"{ROOT}/{self.name}/robot",
+                           self.color)
+        draw_marker(vis[self.ee_path], 0.7 * self._radius, self.color)
+
+    def step(self, q: npt.ArrayLike, x: npt.ArrayLike | None = None,
+             x_desired: npt.ArrayLike | None = None) -> None:
+        """Show one step.
+
+        Args:
+            q: Configuration, shape (nq,).
+            x: Actual task value, shape (m >= 3,), position first [m]; appended to
+                the trace.
+            x_desired: Desired task value, shape (m >= 3,); moves the target.
+        """
+        self.arm.display(q)
+        if x_desired is not None:
+            self.vis[TARGET].set_transform(translation(np.asarray(x_desired)[:3]))
+        if x is not None:
+            p = np.asarray(x, dtype=float)[:3]
+            self._trace.append(p)
+            self.vis[self.ee_path].set_transform(translation(p))
+            if len(self._trace) >= 2 and self._k % self.trace_every == 0:
+                draw_polyline(self.vis[self.trace_path], np.array(self._trace), self.color)
+        self._k += 1
+
+    __call__ = step
+
+    def finish(self) -> None:
+        """Send the complete trace (after the last :meth:`step`)."""
+        if len(self._trace) >= 2:
+            draw_polyline(self.vis[self.trace_path], np.array(self._trace), self.color)
+
+    def play(self, result, speed: float = 1.0,
+             sleep: Callable[[float], None] = time.sleep) -> None:
+        """Feed a stored result through :meth:`step`, paced at its time stamps.
+
+        Args:
+            result: A :class:`clik_pin.result.Result` of this robot.
+            speed: Playback speed factor (2 is twice as fast); ``inf`` does not wait.
+            sleep: The waiting function (tests pass a no-op).
+
+        Raises:
+            InvalidArgument: Bad result shapes or ``speed`` <= 0.
+        """
+        check_result(result)
+        if not speed > 0:
+            raise InvalidArgument(f"`speed` must be > 0, got {speed}")
+        t = np.asarray(result.t, dtype=float)
+        start = time.monotonic()
+        for k in range(len(t)):
+            self.step(result.q[k], result.x[k], result.x_desired[k])
+            due = (t[k] - t[0]) / speed - (time.monotonic() - start)
+            if due > 0 and np.isfinite(due):
+                sleep(due)
+        self.finish()
