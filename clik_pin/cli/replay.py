@@ -1,0 +1,148 @@
+"""``clik-pin replay``: replay result files in the browser (meshcat)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from clik_pin.exceptions import ClikError, ResultFileError
+
+EXAMPLES = """\
+examples:
+  clik-pin replay run.npz
+      serve a live viewer on 127.0.0.1 and print its URL; Ctrl-C stops it
+  clik-pin replay euler.npz trapezoid.npz --html compare.html
+      write one self-contained page (plays offline from disk) comparing two runs
+  clik-pin replay run.npz --live --speed 0.5
+      play the run step by step in the live viewer, at half speed
+"""
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"port must be an integer, got {text!r}") from None
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"port must be in 1..65535, got {value}")
+    return value
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
+    return value
+
+
+def add_parser(subparsers) -> None:
+    """Add the ``replay`` subcommand to an ``argparse`` subparsers object."""
+    parser = subparsers.add_parser(
+        "replay",
+        help="replay result files in the browser (meshcat)",
+        description=(
+            "Replay clik_pin results (.npz) of one robot in meshcat: the arm, the "
+            "desired path (green), the actual end-effector trace (arm colour) and the "
+            "target. Several files are drawn side by side as differently coloured arms; "
+            "the scene tree names them (/clik_pin/<label>/...)."
+        ),
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("results", nargs="+", type=Path, metavar="RESULT.npz",
+                        help="result files written by `clik-pin run`")
+    parser.add_argument("--html", type=Path, metavar="OUT.html",
+                        help="write one self-contained HTML replay instead of serving")
+    parser.add_argument("--live", action="store_true",
+                        help="play the runs step by step in the live viewer")
+    parser.add_argument("--speed", type=_positive, default=1.0,
+                        help="playback speed factor for --live (default: 1)")
+    parser.add_argument("--port", type=_port, default=None,
+                        help="web port on 127.0.0.1 (default: first free from 7000)")
+    parser.add_argument("--zmq-port", type=_port, default=None,
+                        help="ZeroMQ port on 127.0.0.1 (default: first free from 6000)")
+    parser.add_argument("--max-frames", type=int, default=None,
+                        help="most animation key frames per run (default: 2000)")
+    parser.add_argument("--no-wait", action="store_true",
+                        help="do not keep serving (or wait for a browser); for tests")
+    parser.set_defaults(func=run)
+
+
+def _load(paths: list[Path]) -> list:
+    from clik_pin.result import load_result
+
+    results = []
+    for path in paths:
+        try:
+            results.append(load_result(path))
+        except ClikError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - anything unreadable is a bad file
+            raise ResultFileError(f"{str(path)!r} is not a clik_pin result: {exc}") from exc
+    return results
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``clik-pin replay``; returns the exit code (0, or 1 on a ClikError)."""
+    try:
+        return _run(args)
+    except ClikError as exc:
+        print(f"clik-pin replay: error: {exc}", file=sys.stderr)
+        return 1
+
+
+def _run(args: argparse.Namespace) -> int:
+    from clik_pin.viewer import LiveReplay, ViewerServer, show_replay, write_replay_html
+    from clik_pin.viewer.animation import MAX_FRAMES
+    from clik_pin.viewer.colors import arm_color
+
+    results = _load(args.results)
+    max_frames = args.max_frames if args.max_frames is not None else MAX_FRAMES
+    if args.html is not None:
+        path = write_replay_html(results, args.html, max_frames=max_frames)
+        print(f"wrote {path}")
+        return 0
+    with ViewerServer(port=args.port, zmq_port=args.zmq_port) as server:
+        vis = server.visualizer
+        print(f"meshcat viewer: {server.web_url}", flush=True)
+        if args.live:
+            if not args.no_wait:
+                print("waiting for a browser to connect...", flush=True)
+                vis.wait()
+            from clik_pin.viewer.replay import Replay
+
+            replay = Replay(results)  # checks shapes and robot; gives the labels
+            for i, (result, view) in enumerate(zip(results, replay.views)):
+                live = LiveReplay(vis, replay.robot, label=view.name, color=arm_color(i),
+                                  x_desired=result.x_desired)
+                live.play(result, speed=float("inf") if args.no_wait else args.speed)
+        else:
+            show_replay(vis, results, max_frames=max_frames)
+        if args.no_wait:
+            return 0
+        print("serving; press Ctrl-C to stop", flush=True)
+        try:
+            while server.running():
+                time.sleep(0.5)
+        except KeyboardInterrupt:
+            print("", flush=True)
+            return 0
+        print("clik-pin replay: error: the meshcat server stopped", file=sys.stderr)
+        return 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``replay`` alone (``python -m clik_pin.cli.replay ...``)."""
+    parser = argparse.ArgumentParser(prog="clik-pin")
+    add_parser(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(["replay", *(sys.argv[1:] if argv is None else argv)])
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
