@@ -88,15 +88,7 @@ def _load(paths: list[Path]) -> list:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``clik-pin replay``; returns the exit code (0, or 1 on a ClikError)."""
-    try:
-        return _run(args)
-    except ClikError as exc:
-        print(f"clik-pin replay: error: {exc}", file=sys.stderr)
-        return 1
-
-
-def _run(args: argparse.Namespace) -> int:
+    """Run ``clik-pin replay``; returns the exit code (ClikError is left to the CLI)."""
     from clik_pin.viewer import LiveReplay, ViewerServer, show_replay, write_replay_html
     from clik_pin.viewer.animation import MAX_FRAMES
     from clik_pin.viewer.colors import arm_color
@@ -134,15 +126,3 @@ def _run(args: argparse.Namespace) -> int:
             return 0
         print("clik-pin replay: error: the meshcat server stopped", file=sys.stderr)
         return 1
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Run ``replay`` alone (``python -m clik_pin.cli.replay ...``)."""
-    parser = argparse.ArgumentParser(prog="clik-pin")
-    add_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(["replay", *(sys.argv[1:] if argv is None else argv)])
-    return args.func(args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -58,7 +58,10 @@ class LiveReplay:
         robot: A :class:`clik_pin.robot.Robot` or a spec for ``load_robot``.
         label: Legend name in the scene tree (``/clik_pin/<label>/...``).
         color: Arm and trace colour, RGBA in [0, 1].
-        x_desired: Optional whole desired path, shape (n, m >= 3), [m], drawn at once.
+        x_desired: Optional whole desired path, shape (N+1, m >= 3), [m], drawn at
+            once; :meth:`on_step` also moves the target along it.
+        frame: Optional end-effector frame (name or index); with it :meth:`on_step`
+            computes the actual position by forward kinematics.
         trace_every: Resend the growing trace every this many steps (>= 1).
 
     Raises:
@@ -67,7 +70,8 @@ class LiveReplay:
     """
 
     def __init__(self, vis, robot, *, label: str = "live", color: RGBA | None = None,
-                 x_desired: npt.ArrayLike | None = None, trace_every: int = 1) -> None:
+                 x_desired: npt.ArrayLike | None = None, frame: str | int | None = None,
+                 trace_every: int = 1) -> None:
         if trace_every < 1:
             raise InvalidArgument(f"`trace_every` must be >= 1, got {trace_every}")
         if not hasattr(robot, "model"):
@@ -83,6 +87,9 @@ class LiveReplay:
         self._k = 0
         set_background(vis)
         self._radius = 0.01
+        self._frame_id = None if frame is None else robot.frame_id(frame)
+        self._data = robot.model.createData()
+        self._x_desired = None if x_desired is None else np.asarray(x_desired, dtype=float)
         if x_desired is not None:
             xd = np.asarray(x_desired, dtype=float)
             if xd.ndim != 2 or xd.shape[1] < 3:
@@ -119,6 +126,29 @@ class LiveReplay:
         self._k += 1
 
     __call__ = step
+
+    def on_step(self, k: int, record) -> None:
+        """Per-step callback for :func:`clik_pin.simulate.run` (``callback=live.on_step``).
+
+        Shows θ[k+1] (``record.q``), with the end-effector position from forward
+        kinematics of ``frame`` and the target at ``x_desired[k+1]`` when those were
+        given.
+
+        Args:
+            k: The step index; the record holds θ[k+1].
+            record: A :class:`clik_pin.integrators.base.StepRecord` (needs ``.q``).
+        """
+        import pinocchio as pin
+
+        q = np.asarray(record.q, dtype=float)
+        x = None
+        if self._frame_id is not None:
+            pin.framesForwardKinematics(self.robot.model, self._data, q)
+            x = self._data.oMf[self._frame_id].translation.copy()
+        xd = None
+        if self._x_desired is not None and k + 1 < len(self._x_desired):
+            xd = self._x_desired[k + 1]
+        self.step(q, x, xd)
 
     def finish(self) -> None:
         """Send the complete trace (after the last :meth:`step`)."""

@@ -200,15 +200,19 @@ def scene_extent(points: Sequence[np.ndarray]) -> tuple[np.ndarray, float]:
 
 
 def set_camera(vis, center: npt.ArrayLike, size: float) -> None:
-    """Point the default camera at ``center`` from a distance suited to ``size`` [m].
+    """Frame the scene: ``center`` [m] in the middle, seen from about ``size`` [m] away.
 
-    meshcat orbits its camera around the origin of ``/Cameras/default``; the camera
-    itself sits in a y-up child frame, so a world offset (dx, dy, dz) is written as
-    (dx, dz, -dy) there.
+    meshcat 0.3's orbit controls always look at the world origin, so instead of
+    moving the camera the ``/clik_pin`` subtree is shifted by ``-center`` (and
+    the grid hidden); the camera sits in a y-up child frame of ``/Cameras/default``, so a
+    world offset (dx, dy, dz) is written as (dx, dz, -dy) there.
     """
+    shift = translation(-np.asarray(center, dtype=float))
+    vis[ROOT].set_transform(shift)
+    # meshcat's grid lies at the world origin; shifted scenes would float above it.
+    vis["/Grid"].set_property("visible", False)
     offset = np.array([1.0, 0.9, 0.55])
-    offset *= 0.95 * size / np.linalg.norm(offset)
-    vis["/Cameras/default"].set_transform(translation(center))
+    offset *= 1.3 * size / np.linalg.norm(offset)
     vis["/Cameras/default/rotated/<object>"].set_property(
         "position", [float(offset[0]), float(offset[2]), float(-offset[1])]
     )
