@@ -1,0 +1,127 @@
+"""Unit tests of the replay viewer: bad inputs, key frames, the offline recorder."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import meshcat
+import numpy as np
+import pytest
+
+from clik_pin.cli import main
+from clik_pin.exceptions import InvalidArgument, ResultFileError, RobotLoadError
+from clik_pin.simulate import run
+from clik_pin.viewer import Replay, external_references, replay_html, write_replay_html
+from clik_pin.viewer.animation import key_indices
+from clik_pin.viewer.recorder import RecordingWindow
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    return run(scenario="paper", method="it", alpha=10.0)
+
+
+def test_missing_result_file_is_one_line_exit_1(tmp_path, capsys):
+    assert main(["replay", str(tmp_path / "nope.npz"), "--html", str(tmp_path / "o.html")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "does not exist" in err and "\n" not in err
+
+
+def test_not_a_result_file_exit_1(tmp_path, capsys):
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, a=np.zeros(3))
+    text = tmp_path / "text.npz"
+    text.write_text("hello")
+    for path in (bad, text):
+        assert main(["replay", str(path), "--html", str(tmp_path / "o.html")]) == 1
+        assert "not a clik_pin result" in capsys.readouterr().err
+
+
+def test_usage_errors_exit_2(tmp_path):
+    with pytest.raises(SystemExit) as info:
+        main(["replay", "run.npz", "--port", "0"])
+    assert info.value.code == 2
+    with pytest.raises(SystemExit) as info:
+        main(["replay"])
+    assert info.value.code == 2
+
+
+def test_help_has_a_working_example(capsys):
+    with pytest.raises(SystemExit):
+        main(["replay", "--help"])
+    assert "clik-pin replay run.npz" in capsys.readouterr().out
+
+
+def test_robot_that_cannot_be_loaded(paper_run, tmp_path, capsys):
+    broken = dataclasses.replace(paper_run, params={**paper_run.params, "robot": "no_such_robot"})
+    with pytest.raises(RobotLoadError, match="no_such_robot"):
+        replay_html([broken])
+    path = broken.save(tmp_path / "broken.npz")
+    assert main(["replay", str(path), "--html", str(tmp_path / "o.html")]) == 1
+    assert "no_such_robot" in capsys.readouterr().err
+
+
+def test_results_of_different_robots_are_refused(paper_run):
+    other = dataclasses.replace(paper_run, params={**paper_run.params, "robot": "panda"})
+    with pytest.raises(InvalidArgument, match="same robot"):
+        Replay([paper_run, other])
+
+
+def test_bad_shapes_are_refused(paper_run):
+    with pytest.raises(InvalidArgument, match="at least one"):
+        Replay([])
+    short = dataclasses.replace(paper_run, x=paper_run.x[:, :2])
+    with pytest.raises(InvalidArgument, match="`x` must have shape"):
+        Replay([short])
+    wrong_nq = dataclasses.replace(paper_run, q=np.zeros((len(paper_run.t), 5)))
+    with pytest.raises(InvalidArgument, match="nq=3"):
+        Replay([wrong_nq])
+    with pytest.raises(InvalidArgument, match="not a clik_pin Result|has no `t`"):
+        Replay([object()])
+
+
+def test_unwritable_output(paper_run, tmp_path):
+    from clik_pin.exceptions import OutputError
+
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    with pytest.raises(OutputError):
+        write_replay_html([paper_run], blocker / "sub" / "o.html")
+
+
+def test_key_indices_keep_ends():
+    t = np.linspace(0.0, 10.0, 10001)
+    idx = key_indices(t, 100)
+    assert idx[0] == 0 and idx[-1] == 10000 and len(idx) <= 100
+    assert np.array_equal(key_indices(t[:50], 100), np.arange(50))
+    with pytest.raises(InvalidArgument):
+        key_indices(t, 1)
+
+
+def test_keys_at_run_time_stamps(paper_run):
+    window = RecordingWindow()
+    vis = meshcat.Visualizer(window=window)
+    replay = Replay([paper_run])
+    replay.draw(vis)
+    anim = replay.animation(vis)
+    lowered = anim.lower()
+    times = {k["time"] for clip in lowered for track in clip["clip"]["tracks"] for k in track["keys"]}
+    np.testing.assert_allclose(sorted(times), paper_run.t - paper_run.t[0], rtol=0, atol=1e-12)
+    assert all(clip["clip"]["fps"] == 1 for clip in lowered)  # key time = seconds
+
+
+def test_legend_names_in_scene_tree(paper_run):
+    other = run(scenario="paper", method="ee", alpha=10.0)
+    window = RecordingWindow()
+    vis = meshcat.Visualizer(window=window)
+    Replay([paper_run, other, other]).draw(vis)
+    paths = window.paths()
+    for name in ("it α=10", "ee α=10", "ee α=10 #2"):
+        assert f"/meshcat/clik_pin/{name}/ee trace" in paths
+
+
+def test_external_references_detects_loads():
+    assert external_references('<script src="https://x.org/a.js"></script>')
+    assert external_references("<style>@import 'x.css';</style>")
+    assert external_references('<link href="//cdn.example/x.css">')
+    assert not external_references('<svg xmlns="http://www.w3.org/2000/svg"></svg>')
