@@ -59,7 +59,8 @@ import numpy.typing as npt
 
 from clik_pin.analysis.decomposition import DIRECTIONS, decompose, safe_log10
 from clik_pin.analysis.theorem1 import run_bound
-from clik_pin.exceptions import InvalidArgument, ResultFileError
+from clik_pin.analysis.fast_inverse import SWEEP_INVERSES
+from clik_pin.exceptions import InvalidArgument, ResultFileError, UnknownName
 from clik_pin.integrators import IterationRule, get_method
 from clik_pin.law import ClikLaw
 from clik_pin.result import atomic_write
@@ -75,6 +76,8 @@ NOT_USED = "-"
 DEFAULT_WORKERS = 2
 #: Default seconds between atomic rewrites of the CSV.
 CHECKPOINT_SECONDS = 5.0  # [s]
+#: Default generalized inverse of sweep runs (the library's).
+DEFAULT_INVERSE = "minimum-norm"
 #: Sentinel for "make a process pool" (the default ``executor``).
 PROCESS = "process"
 
@@ -112,6 +115,7 @@ COLUMN_TYPES: dict[str, type] = {
     "theorem1_holds": bool,  # α < theorem1_bound
     "spectral_radius": float,  # max_k ρ(∂φ/∂θ[k+1]) (≥ 1: no contraction)
     "lipschitz": float,  # max_k ‖∂φ/∂θ[k+1]‖∞ (what eq. 27 bounds)
+    "inverse": str,  # generalized-inverse implementation (see fast_inverse.SWEEP_INVERSES)
     "seconds": float,  # wall time of the run [s]
 }
 #: Column names, in file order.
@@ -232,7 +236,12 @@ def _scenario_context(name: str) -> tuple[Any, Any, Any]:
     return scenario, robot, task
 
 
-def evaluate_point(point: SweepPoint, first_singular: npt.ArrayLike | None = None, bound: bool = True) -> dict[str, Any]:
+def evaluate_point(
+    point: SweepPoint,
+    first_singular: npt.ArrayLike | None = None,
+    bound: bool = True,
+    inverse: str = DEFAULT_INVERSE,
+) -> dict[str, Any]:
     """Run one point and summarise it as a row of :data:`COLUMNS`.
 
     The run uses ``on_singular="stop"``: a run that blows up or meets a singular Jacobian is
@@ -244,6 +253,9 @@ def evaluate_point(point: SweepPoint, first_singular: npt.ArrayLike | None = Non
             :mod:`clik_pin.analysis.decomposition`); world z by default.
         bound: Also evaluate Theorem 1's quantities and the exact contraction along the run
             (about 30 kinematic Hessians; NaN columns when false).
+        inverse: ``"minimum-norm"`` (the library's default) or ``"cramer3"`` (same math in
+            closed form for 3×3 Jacobians, about twice as fast; see
+            :mod:`clik_pin.analysis.fast_inverse`).
 
     Returns:
         The row.
@@ -252,11 +264,14 @@ def evaluate_point(point: SweepPoint, first_singular: npt.ArrayLike | None = Non
     method = get_method(point.method, point.theta)
     solver = point.solver if method.implicit else "fixed-point"
     rule = point.iterations if method.implicit else "paper"
+    if inverse not in SWEEP_INVERSES:
+        raise UnknownName("inverse", inverse, SWEEP_INVERSES)
+    inverse_obj = SWEEP_INVERSES[inverse]()
     started = time.perf_counter()
     result = run(
         robot, scenario.frame, scenario.path, scenario.q0,
         method=point.method, theta=point.theta, alpha=point.alpha, task=task,
-        solver=solver, iterations=rule, on_singular="stop",
+        solver=solver, iterations=rule, inverse=inverse_obj, on_singular="stop",
     )
     seconds = time.perf_counter() - started
     decomposition = decompose(result, scenario.path.dx_d, first_singular)
@@ -282,12 +297,13 @@ def evaluate_point(point: SweepPoint, first_singular: npt.ArrayLike | None = Non
         "mean_iterations": float(np.mean(result.iterations)) if result.iterations.size else 0.0,
         "max_ratio": float(np.max(ratios)) if ratios.size else math.nan,
         "evaluations": int(np.sum(result.evaluations)),
+        "inverse": inverse,
         "seconds": seconds,
     }
     nan_columns = ("eta", "nu", "dtheta_next", "theorem1_bound", "spectral_radius", "lipschitz")
     row.update({name: math.nan for name in nan_columns}, theorem1_holds=None)
     if bound:
-        law = ClikLaw(task, scenario.path, point.alpha)
+        law = ClikLaw(task, scenario.path, point.alpha, inverse=inverse_obj)
         quantities = run_bound(result, law)
         row.update(
             eta=quantities.eta,
@@ -309,6 +325,11 @@ def _ignore_sigint() -> None:  # pragma: no cover - runs in worker processes
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def process_pool(workers: int = DEFAULT_WORKERS) -> ProcessPoolExecutor:
+    """A process pool whose workers ignore SIGINT (Ctrl-C interrupts only the parent)."""
+    return ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+
+
 def sweep(
     points: Sequence[SweepPoint],
     *,
@@ -319,6 +340,7 @@ def sweep(
     progress: bool | None = None,
     evaluate: Callable[[SweepPoint], dict[str, Any]] | None = None,
     first_singular: npt.ArrayLike | None = None,
+    inverse: str = DEFAULT_INVERSE,
     chunk_size: int = 4,
     checkpoint_seconds: float = CHECKPOINT_SECONDS,
     description: str = "sweep",
@@ -337,6 +359,7 @@ def sweep(
         evaluate: ``evaluate(point) -> row``; default :func:`evaluate_point` with
             ``first_singular``. Must be picklable for process or cluster executors.
         first_singular: Passed to :func:`evaluate_point` when ``evaluate`` is not given.
+        inverse: Passed to :func:`evaluate_point` when ``evaluate`` is not given.
         chunk_size: Points per submitted task (fewer, larger tasks cut executor overhead).
         checkpoint_seconds: Seconds between CSV rewrites.
         description: Label of the progress bar.
@@ -353,9 +376,11 @@ def sweep(
 
     if isinstance(executor, str) and executor != PROCESS:
         raise InvalidArgument(f"executor must be 'process', None or a concurrent.futures.Executor, got {executor!r}")
+    if inverse not in SWEEP_INVERSES:
+        raise UnknownName("inverse", inverse, SWEEP_INVERSES)
     if workers < 1 or chunk_size < 1:
         raise InvalidArgument(f"workers and chunk_size must be >= 1, got {workers} and {chunk_size}")
-    function = evaluate or functools.partial(evaluate_point, first_singular=first_singular)
+    function = evaluate or functools.partial(evaluate_point, first_singular=first_singular, inverse=inverse)
     target = Path(csv_path) if csv_path is not None else None
 
     done: dict[tuple[str, ...], dict[str, Any]] = {}
@@ -390,7 +415,7 @@ def sweep(
     own_pool = None
     pool: Executor | None
     if executor == PROCESS:
-        pool = own_pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint) if workers > 1 and len(chunks) > 1 else None
+        pool = own_pool = process_pool(workers) if workers > 1 and len(chunks) > 1 else None
     else:
         pool = executor  # type: ignore[assignment]
     try:
@@ -517,6 +542,7 @@ __all__ = [
     "evaluate_point",
     "grid",
     "point_of",
+    "process_pool",
     "read_csv",
     "row_key",
     "safe_log10",

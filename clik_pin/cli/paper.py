@@ -1,0 +1,45 @@
+"""``clik-pin paper``: reproduce Section 4 (Figs. 1-2, margins, claims) for both readings of eq. (51)."""
+
+from __future__ import annotations
+
+import argparse
+
+from clik_pin.analysis.fast_inverse import SWEEP_INVERSES
+from clik_pin.cli.common import add_quiet, add_subparser, show_progress
+from clik_pin.reproduce import DEFAULT_OUT, INVERSE, SCENARIOS, reproduce
+
+EXAMPLES = """  clik-pin paper                      # everything into results/paper/ (about a minute on 2 cores)
+  clik-pin paper --out /tmp/paper --quick
+  clik-pin paper --scenarios paper-consistent --workers 1
+  clik-pin paper --resume             # after Ctrl-C: keep the finished runs
+"""
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``paper``."""
+    parser = add_subparser(subparsers, "paper", "reproduce the paper's Section 4: Figs. 1 and 2, stability margins, claims", EXAMPLES)
+    parser.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (one subfolder per scenario)")
+    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS, help="readings of eq. (51)")
+    parser.add_argument("--workers", type=int, default=2, help="worker processes (1: serial)")
+    parser.add_argument("--quick", action="store_true", help="α step 0.5 instead of 0.1 (a quick look)")
+    parser.add_argument("--resume", action="store_true", help="reuse the runs already in <out>/<scenario>/sweep.csv")
+    parser.add_argument("--no-budget", action="store_true", help="skip the converged-iteration check near the onsets")
+    parser.add_argument("--inverse", default=INVERSE, choices=sorted(SWEEP_INVERSES), help="inverse implementation of the runs")
+    add_quiet(parser)
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the reproduction and print the margins tables."""
+    reproduce(
+        args.out,
+        scenarios=args.scenarios,
+        workers=args.workers,
+        quick=args.quick,
+        resume=args.resume,
+        budget=not args.no_budget,
+        inverse=args.inverse,
+        progress=show_progress(args),
+        echo=None if args.quiet else print,
+    )
+    return 0
