@@ -1,4 +1,4 @@
-"""Stability margins per method from sweep rows: onset, contraction, Theorem 1, and the paper's.
+r"""Stability margins per method from sweep rows: onset, contraction, Theorem 1, and the paper's.
 
 All three computed margins use one convention: the smallest α on the sweep's grid at which
 the criterion fails (so the true crossing lies between the previous grid value and it).
