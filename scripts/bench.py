@@ -1,0 +1,623 @@
+"""Benchmarks of clik_pin's per-step cost, its implicit methods' price and the reproduction's wall time.
+
+Everything is measured in one process, on the same robot, task and path, with a warm-up and
+the median of many repetitions, next to the references of issue 8:
+
+- the raw Pinocchio calls a CLIK step needs (their sum is the floor of any Python-level step);
+- a minimal hand-written Pinocchio CLIK step (FK + frame Jacobian in one call,
+  ``np.linalg.solve`` on JJᵀ + λ²I, ``pin.integrate``);
+- pink's step (``solve_ik`` + ``integrate_inplace``) when pink is installed (``bench`` extra).
+
+It writes ``bench.json`` and ``bench.md`` into ``--out``. ``--quick`` uses tiny repetition
+counts (for the test suite: the script must not rot; its figures mean nothing then).
+
+Usage::
+
+    PYTHONPATH=. python scripts/bench.py --out bench-results
+    PYTHONPATH=. python scripts/bench.py --quick --out /tmp/bench-quick
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+import clik_pin
+from clik_pin.integrators import SOLVERS, Integrator, IterationRule, PinocchioSpace, get_method, make_solver
+from clik_pin.law import ClikLaw
+from clik_pin.paths import DesiredPath, straight_line
+from clik_pin.robot import load_robot
+from clik_pin.scenarios import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, PAPER_START
+from clik_pin.tasks import TASKS, make_task
+
+#: Keys of the JSON report (documented in docs/bench.md; checked by tests/test_bench.py).
+REPORT_KEYS = ("machine", "settings", "steps", "implicit", "sweep", "paper", "memory", "targets")
+#: Damping λ of the hand-written reference step (JJᵀ + λ²I).
+HAND_DAMPING = 1e-6  # [m]
+#: ϑ of the weighted-average method in the step table.
+THETA = 0.75
+#: Gains of the implicit-price table, as in issue 8.
+IMPLICIT_ALPHAS = (5.0, 18.0)
+#: Tolerance of "Algorithm 1 with a tolerance".
+IMPLICIT_TOL = "tol:1e-10,cap:1000"
+IMPLICIT_TOL_QUICK = "tol:1e-10,cap:40"
+#: Fixed iteration counts whose time difference gives the marginal cost of one implicit iteration.
+ITERATIONS_LOW, ITERATIONS_HIGH = 2, 12
+
+
+@dataclass(frozen=True)
+class Effort:
+    """Repetition counts: each timing is the median over ``repeats`` blocks of ``inner`` calls."""
+
+    inner: int
+    repeats: int
+    warmup: int
+    memory_steps: int
+    sweep_alphas: int
+    sweep_n: int
+
+
+FULL = Effort(inner=200, repeats=25, warmup=200, memory_steps=100_000, sweep_alphas=8, sweep_n=PAPER_N)
+QUICK = Effort(inner=3, repeats=3, warmup=2, memory_steps=500, sweep_alphas=2, sweep_n=6)
+
+
+# ----------------------------------------------------------------------------- timing
+
+
+def time_call(fn: Callable[[], object], effort: Effort) -> float:
+    """Median wall time of one ``fn()`` call [µs], over ``effort.repeats`` blocks of ``effort.inner`` calls."""
+    for _ in range(effort.warmup):
+        fn()
+    samples = []
+    for _ in range(effort.repeats):
+        start = time.perf_counter()
+        for _ in range(effort.inner):
+            fn()
+        samples.append((time.perf_counter() - start) / effort.inner)
+    return statistics.median(samples) * 1e6
+
+
+def ratio(a: float | None, b: float | None) -> float | None:
+    """a / b, or ``None`` when either is missing."""
+    if a is None or b is None or b == 0.0:
+        return None
+    return a / b
+
+
+# ----------------------------------------------------------------------------- problems
+
+
+@dataclass
+class Problem:
+    """One robot, task frame, start configuration and desired path."""
+
+    robot: str
+    model: pin.Model
+    frame: str
+    q0: np.ndarray
+    path: DesiredPath
+
+
+def elbow_problem(n_steps: int = PAPER_N) -> Problem:
+    """The paper's arm and line (scenario ``paper-consistent``), with ``n_steps`` steps over the same line."""
+    robot = load_robot("elbow3r")
+    path = straight_line(PAPER_START, PAPER_DISPLACEMENT, n_steps, PAPER_DT * PAPER_N / n_steps, velocity_per_step=False)
+    return Problem("elbow3r", robot.model, "ee", np.array(PAPER_Q0), path)
+
+
+#: A configuration of panda inside its joint limits (arm joints, then the two fingers).
+PANDA_Q0 = (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.02, 0.02)
+
+
+def panda_problem() -> Problem:
+    """Panda (example-robot-data) moving its hand 10 cm along a diagonal in 1 s."""
+    robot = load_robot("panda")
+    model = robot.model
+    frame = "panda_hand" if model.existFrame("panda_hand") else model.frames[model.nframes - 1].name
+    q0 = np.array(PANDA_Q0) if model.nq == len(PANDA_Q0) else pin.neutral(model)
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q0)
+    start = data.oMf[model.getFrameId(frame)].translation.copy()
+    path = straight_line(start, (0.1, 0.05, -0.05), 100, 0.01, velocity_per_step=False)
+    return Problem("panda", model, frame, q0, path)
+
+
+def make_integrator(problem: Problem, task: str, method: str, alpha: float, solver: str = "fixed-point",
+                    iterations: str | int = "paper") -> Integrator:
+    """A clik_pin integrator for ``problem`` (the objects ``clik_pin.run`` builds)."""
+    task_obj = make_task(task, problem.model, problem.frame)
+    method_obj = get_method(method, THETA if method == "theta" else None)
+    law = ClikLaw(task_obj, path_for(task_obj, problem), alpha)
+    return Integrator(method_obj, law, PinocchioSpace(problem.model), problem.path.dt,
+                      solver=make_solver(solver, iterations), alpha=alpha)
+
+
+def path_for(task, problem: Problem) -> DesiredPath:  # noqa: ANN001 - a clik_pin Task
+    """The problem's path for a position task; for other tasks, hold the start value of the task."""
+    if task.kind == "position":
+        return problem.path
+    data = problem.model.createData()
+    x0 = task.value(data, problem.q0)
+    n = problem.path.n_steps
+    return DesiredPath(np.tile(x0, (n + 1, 1)), np.zeros((n + 1, task.dim)), problem.path.dt)
+
+
+# ----------------------------------------------------------------------------- references
+
+
+def floor_calls(problem: Problem, effort: Effort) -> dict[str, float]:
+    """µs of each raw Pinocchio call of a position step, and their sum (the floor)."""
+    model, data = problem.model, problem.model.createData()
+    fid = model.getFrameId(problem.frame)
+    q, v = problem.q0.copy(), np.full(model.nv, 1e-3)
+    rf = pin.LOCAL_WORLD_ALIGNED
+    calls = {
+        "computeFrameJacobian": lambda: pin.computeFrameJacobian(model, data, q, fid, rf),
+        "oMf[frame].translation": lambda: data.oMf[fid].translation,
+        "integrate": lambda: pin.integrate(model, q, v),
+    }
+    timings = {name: time_call(fn, effort) for name, fn in calls.items()}
+    timings["sum"] = sum(timings.values())
+    return timings
+
+
+def hand_written_step(problem: Problem, alpha: float) -> Callable[[], object]:
+    """A minimal hand-written CLIK position step on Pinocchio (the issue's reference)."""
+    model, data = problem.model, problem.model.createData()
+    fid = model.getFrameId(problem.frame)
+    q = problem.q0.copy()
+    x_d, dx_d, dt = problem.path.x_d[0], problem.path.dx_d[0], problem.path.dt
+    damping = HAND_DAMPING**2 * np.eye(3)
+
+    def step() -> np.ndarray:
+        jacobian = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+        t = dx_d + alpha * (x_d - data.oMf[fid].translation)
+        dq = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + damping, t)
+        return pin.integrate(model, q, dt * dq)
+
+    return step
+
+
+def pink_step(problem: Problem) -> tuple[Callable[[], object] | None, str]:
+    """pink's position step (``solve_ik`` + ``integrate_inplace``), or ``None`` and why not."""
+    try:
+        import pink
+        from pink.tasks import FrameTask
+    except ImportError as error:
+        return None, f"pink not installed ({error}); pip install 'clik-pin[bench]'"
+    try:
+        import qpsolvers
+
+        solver = "daqp" if "daqp" in qpsolvers.available_solvers else qpsolvers.available_solvers[0]
+        model = problem.model
+        configuration = pink.Configuration(model, model.createData(), problem.q0.copy())
+        task = FrameTask(problem.frame, position_cost=1.0, orientation_cost=0.0)
+        target = configuration.get_transform_frame_to_world(problem.frame).copy()
+        target.translation = problem.path.x_d[1]
+        task.set_target(target)
+        dt = problem.path.dt
+        start = problem.q0.copy()
+
+        def step() -> object:
+            configuration.update(start)  # same state every call, as for clik_pin's step
+            velocity = pink.solve_ik(configuration, [task], dt, solver=solver, safety_break=False)
+            configuration.integrate_inplace(velocity, dt)
+            return velocity
+
+        step()
+        return step, f"pink {getattr(pink, '__version__', '?')} with {solver}"
+    except Exception as error:  # noqa: BLE001 - any pink failure only drops this reference
+        return None, f"pink failed on {problem.robot}: {type(error).__name__}: {error}"
+
+
+# ----------------------------------------------------------------------------- steps
+
+
+def step_table(problem: Problem, task: str, effort: Effort, alpha: float) -> dict[str, object]:
+    """µs per step of every method (per iteration for implicit ones) and the references."""
+    q, k = problem.q0.copy(), 0
+    methods: dict[str, object] = {}
+    for name in ("ee", "et"):
+        integrator = make_integrator(problem, task, name, alpha)
+        methods[name] = {"step_us": time_call(lambda it=integrator: it.step(q, k), effort)}
+    for name in ("ie", "it", "theta"):
+        for solver in SOLVERS:
+            timings = {}
+            records = {}
+            for count in (ITERATIONS_LOW, ITERATIONS_HIGH):
+                integrator = make_integrator(problem, task, name, alpha, solver, count)
+                records[count] = integrator.step(q, k)
+                timings[count] = time_call(lambda it=integrator: it.step(q, k), effort)
+            evaluations = records[ITERATIONS_HIGH].evaluations - records[ITERATIONS_LOW].evaluations
+            marginal = (timings[ITERATIONS_HIGH] - timings[ITERATIONS_LOW]) / (ITERATIONS_HIGH - ITERATIONS_LOW)
+            methods[f"{name}/{solver}"] = {
+                f"step_us_M{ITERATIONS_LOW}": timings[ITERATIONS_LOW],
+                f"step_us_M{ITERATIONS_HIGH}": timings[ITERATIONS_HIGH],
+                "per_iteration_us": marginal,
+                "per_evaluation_us": timings[ITERATIONS_HIGH] / records[ITERATIONS_HIGH].evaluations,
+                "evaluations_per_iteration": evaluations / (ITERATIONS_HIGH - ITERATIONS_LOW),
+            }
+    references: dict[str, object] = {}
+    if task == "position":
+        references["floor"] = floor_calls(problem, effort)
+        references["hand_written_us"] = time_call(hand_written_step(problem, alpha), effort)
+        fn, note = pink_step(problem)
+        references["pink_us"] = time_call(fn, effort) if fn is not None else None
+        references["pink_note"] = note
+    ee = methods["ee"]["step_us"]
+    floor = references.get("floor", {}).get("sum") if references else None
+    it_key = "it/fixed-point"
+    ratios = {
+        "ee/floor": ratio(ee, floor),
+        "ee/hand_written": ratio(ee, references.get("hand_written_us")),
+        "pink/ee": ratio(references.get("pink_us"), ee),
+        "it_iteration/ee": ratio(methods[it_key]["per_iteration_us"], ee) if it_key in methods else None,
+    }
+    return {
+        "robot": problem.robot,
+        "nv": int(problem.model.nv),
+        "frame": problem.frame,
+        "task": task,
+        "alpha": alpha,
+        "methods": methods,
+        "references": references,
+        "ratios": ratios,
+    }
+
+
+# ----------------------------------------------------------------------------- implicit price
+
+
+def implicit_table(effort: Effort, quick: bool) -> list[dict[str, object]]:
+    """Jacobian evaluations and wall time per step of whole paper-consistent runs, α = 5 and 18."""
+    problem = elbow_problem(PAPER_N)
+    rows = []
+    tolerance = IMPLICIT_TOL_QUICK if quick else IMPLICIT_TOL
+    configurations = [("fixed-point", "paper"), ("fixed-point", tolerance)]
+    configurations += [(name, "paper") for name in SOLVERS if name != "fixed-point"]
+    for alpha in IMPLICIT_ALPHAS:
+        for method in ("ie", "it"):
+            for solver, rule in configurations:
+                def one_run(solver=solver, rule=rule, method=method, alpha=alpha):  # noqa: ANN202
+                    return clik_pin.run("elbow3r", problem.frame, problem.path, problem.q0, method=method,
+                                        alpha=alpha, solver=solver, iterations=rule, on_singular="stop")
+
+                result = one_run()
+                repeats = 1 if quick else 5
+                seconds = statistics.median(_wall(one_run) for _ in range(repeats))
+                steps = max(len(result.evaluations), 1)
+                rows.append({
+                    "alpha": alpha,
+                    "method": method,
+                    "solver": solver,
+                    "rule": rule,
+                    "budget_M": IterationRule.parse(rule).budget(alpha)[0],
+                    "evaluations_per_step": float(np.mean(result.evaluations)) if result.evaluations.size else 0.0,
+                    "us_per_step": seconds / steps * 1e6,
+                    "us_per_evaluation": seconds / max(int(np.sum(result.evaluations)), 1) * 1e6,
+                    "converged_fraction": float(np.mean(result.converged)) if result.converged.size else 0.0,
+                    "diverged": bool(result.diverged),
+                    "max_error_norm": float(np.max(np.linalg.norm(result.error, axis=1))),
+                })
+    return rows
+
+
+def _wall(fn: Callable[[], object]) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+# ----------------------------------------------------------------------------- sweeps and paper
+
+
+def sweep_table(effort: Effort) -> dict[str, object]:
+    """Wall time of a (method × α) sweep of ``clik_pin.run`` calls, then with N doubled, then the α grid doubled."""
+    methods = ("ee", "ie", "et", "it")
+
+    def sweep(n_alphas: int, n_steps: int) -> dict[str, object]:
+        problem = elbow_problem(n_steps)
+        alphas = np.linspace(1.0, 18.0, n_alphas)
+        start = time.perf_counter()
+        for method in methods:
+            for alpha in alphas:
+                clik_pin.run("elbow3r", problem.frame, problem.path, problem.q0, method=method, alpha=float(alpha),
+                             iterations=30, on_singular="stop")
+        seconds = time.perf_counter() - start
+        return {"runs": len(methods) * n_alphas, "n_steps": n_steps, "seconds": seconds,
+                "ms_per_run": seconds / (len(methods) * n_alphas) * 1e3}
+
+    sweep(1, 2)  # warm-up (robot cache, imports)
+    base = sweep(effort.sweep_alphas, effort.sweep_n)
+    double_n = sweep(effort.sweep_alphas, 2 * effort.sweep_n)
+    double_grid = sweep(2 * effort.sweep_alphas, effort.sweep_n)
+    return {
+        "note": "fixed 30 iterations for implicit methods, so the work per step is the same at every α",
+        "engine": "clik_pin.run loop",
+        "base": base,
+        "double_n": double_n,
+        "double_grid": double_grid,
+        "growth_n": double_n["seconds"] / base["seconds"],
+        "growth_grid": double_grid["seconds"] / base["seconds"],
+    }
+
+
+def paper_table(quick: bool) -> dict[str, object]:
+    """Wall time of ``clik-pin paper`` serial and with the process pool, when that command exists."""
+    try:
+        import clik_pin.reproduce  # noqa: F401
+        from clik_pin.cli import SUBCOMMANDS
+    except ImportError:
+        return {"available": False, "note": "clik_pin.reproduce is not on this branch yet; skipped"}
+    if "paper" not in SUBCOMMANDS or quick:
+        return {"available": False, "note": "skipped in --quick mode" if quick else "no 'paper' subcommand"}
+    rows = {}
+    for label, extra in (("serial", ["--jobs", "1"]), ("pool", ["--jobs", str(os.cpu_count() or 2)])):
+        with tempfile.TemporaryDirectory() as folder:
+            command = [sys.executable, "-m", "clik_pin", "paper", "--out", folder, *extra]
+            start = time.perf_counter()
+            completed = subprocess.run(command, capture_output=True, text=True, env=_child_env())
+            rows[label] = {"seconds": time.perf_counter() - start, "returncode": completed.returncode,
+                           "command": " ".join(command[1:]), "stderr_tail": completed.stderr[-300:]}
+    return {"available": True, **rows}
+
+
+# ----------------------------------------------------------------------------- memory
+
+MEMORY_CHILD = textwrap.dedent(
+    """
+    import json, resource, sys, tracemalloc
+    import numpy as np
+    import clik_pin
+    from clik_pin.paths import straight_line
+    from clik_pin.scenarios import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, PAPER_START
+    n = int(sys.argv[1])
+    clik_pin.run(scenario="paper-consistent", method="ee", alpha=5.0)  # import and cache everything
+    rest_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    path = straight_line(PAPER_START, PAPER_DISPLACEMENT, n, PAPER_DT * PAPER_N / n, velocity_per_step=False)
+    path_bytes = sum(a.nbytes for a in (path.x_d, path.dx_d, path.times))
+    tracemalloc.start()
+    result = clik_pin.run("elbow3r", "ee", path, PAPER_Q0, method="ee", alpha=5.0)
+    traced_current, traced_peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    arrays = [v for v in vars(result).values() if isinstance(v, np.ndarray)]
+    print(json.dumps({"n_steps": n, "rss_rest_bytes": rest_kib * 1024, "rss_peak_bytes": peak_kib * 1024,
+                      "path_bytes": path_bytes, "result_bytes": sum(a.nbytes for a in arrays),
+                      "traced_peak_bytes": traced_peak, "traced_retained_bytes": traced_current}))
+    """
+)
+
+
+def _child_env() -> dict[str, str]:
+    env = dict(os.environ)
+    root = str(Path(__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
+
+
+def memory_table(effort: Effort) -> dict[str, object]:
+    """Peak memory of an N-step elbow run (subprocess) against the size of its result arrays."""
+    completed = subprocess.run([sys.executable, "-c", MEMORY_CHILD, str(effort.memory_steps)],
+                               capture_output=True, text=True, env=_child_env(), check=False)
+    if completed.returncode != 0:
+        return {"error": completed.stderr[-500:]}
+    row = json.loads(completed.stdout.strip().splitlines()[-1])
+    row["rss_growth_bytes"] = row["rss_peak_bytes"] - row["rss_rest_bytes"]
+    row["traced_peak_over_result"] = row["traced_peak_bytes"] / row["result_bytes"]
+    row["rss_growth_over_result"] = row["rss_growth_bytes"] / row["result_bytes"]
+    return row
+
+
+# ----------------------------------------------------------------------------- report
+
+
+def machine() -> dict[str, object]:
+    """Where the benchmark ran."""
+    cpu = platform.processor()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    versions = {"python": platform.python_version(), "numpy": np.__version__, "pinocchio": pin.__version__,
+                "clik_pin": clik_pin.__version__}
+    try:
+        import pink
+
+        versions["pink"] = getattr(pink, "__version__", "?")
+    except ImportError:
+        versions["pink"] = None
+    return {"cpu": cpu, "cores": os.cpu_count(), "platform": platform.platform(),
+            "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None, **versions}
+
+
+def targets(steps: list[dict[str, object]], sweep: dict[str, object], paper: dict[str, object],
+            memory: dict[str, object]) -> list[dict[str, object]]:
+    """Issue 8's targets, each with its measured value and whether it is met."""
+    rows = []
+
+    def add(name: str, value: float | None, limit: float, below: bool = True) -> None:
+        met = None if value is None else (value <= limit if below else value >= limit)
+        rows.append({"target": name, "value": value, "limit": limit, "met": met})
+
+    panda = next((s for s in steps if s["robot"] == "panda" and s["task"] == "position"), None)
+    if panda is not None:
+        add("panda EE step / floor ≤ 2", panda["ratios"]["ee/floor"], 2.0)
+        add("panda EE step / hand-written ≤ 0.5", panda["ratios"]["ee/hand_written"], 0.5)
+        add("pink / panda EE step ≥ 10", panda["ratios"]["pink/ee"], 10.0, below=False)
+    for s in steps:
+        if s["task"] == "position":
+            add(f"{s['robot']} IT iteration / EE step ≤ 1.2", s["ratios"]["it_iteration/ee"], 1.2)
+    if paper.get("available"):
+        add("clik-pin paper (pool) ≤ 30 s", paper.get("pool", {}).get("seconds"), 30.0)
+    add("sweep time ×2 N ≈ 2 (≤ 2.2)", sweep["growth_n"], 2.2)
+    add("sweep time ×2 grid ≈ 2 (≤ 2.2)", sweep["growth_grid"], 2.2)
+    if "traced_peak_over_result" in memory:
+        extra = (memory["traced_peak_bytes"]) / (memory["result_bytes"] + memory["path_bytes"])
+        add("1e5-step run: traced peak / (result + path arrays) ≤ 2", extra, 2.0)
+    return rows
+
+
+def fmt(value: object, digits: int = 1) -> str:
+    """A table cell."""
+    if value is None:
+        return "–"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return str(value)
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def markdown(report: dict[str, object]) -> str:
+    """The report as Markdown tables."""
+    m = report["machine"]
+    lines = [
+        "# clik_pin benchmark",
+        "",
+        f"Machine: {m['cpu']}, {m['cores']} cores, {m['platform']}; load average {fmt(m['load_average'])}.",
+        f"Python {m['python']}, numpy {m['numpy']}, pinocchio {m['pinocchio']}, pink {fmt(m['pink'])}, "
+        f"clik_pin {m['clik_pin']}. Mode: {'quick (figures meaningless)' if report['settings']['quick'] else 'full'}; "
+        f"median of {report['settings']['repeats']} blocks of {report['settings']['inner']} calls.",
+        "",
+        "## µs per CLIK step",
+        "",
+        "| robot | task | EE | ET | IT iter. | IE iter. | ϑ iter. | floor | hand-written | pink | EE/floor | EE/hand | pink/EE | IT iter./EE |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for s in report["steps"]:
+        meth, refs, rat = s["methods"], s["references"], s["ratios"]
+        def it(name: str) -> object:
+            row = meth.get(f"{name}/fixed-point")
+            return row["per_iteration_us"] if row else None
+        lines.append(
+            f"| {s['robot']} (nv={s['nv']}) | {s['task']} | {fmt(meth['ee']['step_us'])} | {fmt(meth['et']['step_us'])} | "
+            f"{fmt(it('it'))} | {fmt(it('ie'))} | {fmt(it('theta'))} | {fmt(refs.get('floor', {}).get('sum'))} | "
+            f"{fmt(refs.get('hand_written_us'))} | {fmt(refs.get('pink_us'))} | {fmt(rat['ee/floor'], 2)} | "
+            f"{fmt(rat['ee/hand_written'], 2)} | {fmt(rat['pink/ee'], 1)} | {fmt(rat['it_iteration/ee'], 2)} |"
+        )
+    lines += ["", "Floor = sum of the raw Pinocchio calls of a position step:", ""]
+    for s in report["steps"]:
+        floor = s["references"].get("floor")
+        if floor:
+            parts = ", ".join(f"`{k}` {fmt(v, 2)}" for k, v in floor.items() if k != "sum")
+            lines.append(f"- {s['robot']}: {parts} µs.")
+    lines += ["", "Implicit iterations: marginal cost of one more fixed-point iteration, from "
+              f"M = {ITERATIONS_LOW} vs M = {ITERATIONS_HIGH}. Other solvers in SOLVERS:", ""]
+    for s in report["steps"]:
+        for key, row in s["methods"].items():
+            if "/" in key and not key.endswith("/fixed-point"):
+                lines.append(f"- {s['robot']} {s['task']} {key}: {fmt(row['per_iteration_us'])} µs per iteration, "
+                             f"{fmt(row['evaluations_per_iteration'], 2)} Jacobians per iteration.")
+    lines += ["", "## The implicit methods' price (elbow arm, paper-consistent line)", "",
+              "| α | method | solver | rule | M | Jacobians/step | µs/step | µs/Jacobian | converged | diverged | max ‖e‖ |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in report["implicit"]:
+        lines.append(f"| {fmt(r['alpha'], 0)} | {r['method']} | {r['solver']} | `{r['rule']}` | {r['budget_M']} | "
+                     f"{fmt(r['evaluations_per_step'])} | {fmt(r['us_per_step'])} | {fmt(r['us_per_evaluation'])} | "
+                     f"{fmt(r['converged_fraction'], 2)} | {fmt(r['diverged'])} | {r['max_error_norm']:.2e} |")
+    sw = report["sweep"]
+    lines += ["", f"## Sweep growth ({sw['engine']}; {sw['note']})", "",
+              "| sweep | runs | N | s | ms/run | growth |", "|---|---|---|---|---|---|"]
+    for label, key, growth in (("base", "base", None), ("N doubled", "double_n", sw["growth_n"]),
+                               ("α grid doubled", "double_grid", sw["growth_grid"])):
+        row = sw[key]
+        lines.append(f"| {label} | {row['runs']} | {row['n_steps']} | {fmt(row['seconds'], 2)} | "
+                     f"{fmt(row['ms_per_run'], 2)} | {fmt(growth, 2)} |")
+    paper = report["paper"]
+    lines += ["", "## `clik-pin paper`", ""]
+    if paper.get("available"):
+        for label in ("serial", "pool"):
+            row = paper[label]
+            lines.append(f"- {label}: {fmt(row['seconds'], 1)} s (`{row['command']}`, exit {row['returncode']})")
+    else:
+        lines.append(f"- {paper['note']}")
+    mem = report["memory"]
+    lines += ["", "## Memory of a long run (elbow arm, EE)", ""]
+    if "error" in mem:
+        lines.append(f"- failed: {mem['error']}")
+    else:
+        mib = 1024.0**2
+        lines += [
+            f"- N = {mem['n_steps']}: result arrays {mem['result_bytes'] / mib:.1f} MiB, path arrays "
+            f"{mem['path_bytes'] / mib:.1f} MiB;",
+            f"- tracemalloc peak during `run` {mem['traced_peak_bytes'] / mib:.1f} MiB "
+            f"({fmt(mem['traced_peak_over_result'], 2)}× the result arrays);",
+            f"- RSS at rest {mem['rss_rest_bytes'] / mib:.1f} MiB, peak {mem['rss_peak_bytes'] / mib:.1f} MiB "
+            f"(growth {fmt(mem['rss_growth_over_result'], 2)}× the result arrays).",
+        ]
+    lines += ["", "## Targets (issue 8)", "", "| target | measured | met |", "|---|---|---|"]
+    for t in report["targets"]:
+        lines.append(f"| {t['target']} | {fmt(t['value'], 2)} | {fmt(t['met'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    """Command-line options."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="tiny repetition counts (for tests; figures meaningless)")
+    parser.add_argument("--out", default="bench-results", help="folder for bench.json and bench.md")
+    parser.add_argument("--skip", default="", help="comma-separated sections to skip: implicit,sweep,paper,memory")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark, write ``bench.json`` and ``bench.md`` into ``--out``; returns 0."""
+    args = parse_args(argv)
+    effort = QUICK if args.quick else FULL
+    skip = {s.strip() for s in args.skip.split(",") if s.strip()}
+    started = time.perf_counter()
+    report: dict[str, object] = {
+        "machine": machine(),
+        "settings": {"quick": args.quick, "inner": effort.inner, "repeats": effort.repeats, "warmup": effort.warmup,
+                     "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+                     "solvers": list(SOLVERS), "tasks": list(TASKS)},
+    }
+    steps = []
+    problems = [(elbow_problem(), 5.0), (panda_problem(), 5.0)]
+    for problem, alpha in problems:
+        for task in ("position", "pose"):
+            if task not in TASKS:
+                continue
+            steps.append(step_table(problem, task, effort, alpha))
+    report["steps"] = steps
+    report["implicit"] = [] if "implicit" in skip else implicit_table(effort, args.quick)
+    empty_sweep = {"note": "skipped", "engine": "-", "growth_n": None, "growth_grid": None,
+                   **{k: {"runs": 0, "n_steps": 0, "seconds": 0.0, "ms_per_run": 0.0} for k in ("base", "double_n", "double_grid")}}
+    report["sweep"] = empty_sweep if "sweep" in skip else sweep_table(effort)
+    report["paper"] = {"available": False, "note": "skipped"} if "paper" in skip else paper_table(args.quick)
+    report["memory"] = {"error": "skipped"} if "memory" in skip else memory_table(effort)
+    report["targets"] = targets(steps, report["sweep"], report["paper"], report["memory"])
+    report["settings"]["seconds"] = time.perf_counter() - started
+    report["machine"]["load_average_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
+    (out / "bench.md").write_text(markdown(report))
+    print(markdown(report))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
