@@ -27,19 +27,82 @@ def singularity_measure(jacobian: NDArray[np.float64]) -> float:
     orthogonal, 0 when they are linearly dependent (J loses rank). It does not change when a
     row is scaled, so mixed units (metres and radians) do not distort it.
 
+    Computed from the Gram matrix G = J·Jᵀ (its diagonal holds the squared row norms); for
+    m ≤ 3 rows in closed form on Python floats (numpy's generic dispatch costs more than the
+    arithmetic at this size). Round-off in det(G) is about ε·∏ᵢ‖Jᵢ‖², so the ratio carries
+    an absolute error of about √ε ≈ 1e-8 near zero.
+
     Args:
         jacobian: Task Jacobian, shape (m, n) with m ≤ n.
 
     Returns:
         The ratio; 0.0 when a row is zero.
     """
-    row_norms = np.sqrt(np.einsum("ij,ij->i", jacobian, jacobian))
-    scale = float(np.prod(row_norms))
+    rows = jacobian.shape[0]
+    if rows <= 3:
+        measure, _ = _small_gram(jacobian)
+        return measure
+    return _gram_measure(jacobian @ jacobian.T)
+
+
+def _gram_measure(gram: NDArray[np.float64]) -> float:
+    """The Hadamard ratio from the Gram matrix G = J·Jᵀ, shape (m, m) (numpy route, any m)."""
+    scale = float(np.prod(np.diagonal(gram)))
     if scale == 0.0:
         return 0.0
-    gram = jacobian @ jacobian.T
     det = float(np.linalg.det(gram))
-    return math.sqrt(max(det, 0.0)) / scale
+    return math.sqrt(max(det, 0.0)) / math.sqrt(scale)
+
+
+def _small_gram(jacobian: NDArray[np.float64]) -> tuple[float, list[list[float]]]:
+    """Hadamard ratio and Gram matrix G = J·Jᵀ (nested lists) of a J with 1 to 3 rows, in Python floats.
+
+    G comes from one BLAS product; its determinant and the ratio are closed-form.
+    """
+    gram = np.dot(jacobian, jacobian.T).tolist()
+    rows = len(gram)
+    if rows == 1:
+        scale = gram[0][0]
+        det = scale
+    elif rows == 2:
+        (a, b), (_, d) = gram
+        scale = a * d
+        det = a * d - b * b
+    else:
+        (a, b, c), (_, d, e), (_, _, f) = gram
+        scale = a * d * f
+        det = a * (d * f - e * e) - b * (b * f - c * e) + c * (b * e - c * d)
+    if scale == 0.0:
+        return 0.0, gram
+    return math.sqrt(max(det, 0.0)) / math.sqrt(scale), gram
+
+
+def _solve_small(matrix: list[list[float]], rhs: list[float]) -> list[float]:
+    """x with A·x = b for a non-singular 1×1, 2×2 or 3×3 A (nested lists), by the adjugate (Cramer's rule)."""
+    size = len(matrix)
+    if size == 1:
+        det = matrix[0][0]
+        if det == 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        return [rhs[0] / det]
+    if size == 2:
+        (a, b), (c, d) = matrix
+        u, v = rhs
+        det = a * d - b * c
+        if det == 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        return [(d * u - b * v) / det, (a * v - c * u) / det]
+    (a, b, c), (d, e, f), (g, h, i) = matrix
+    u, v, w = rhs
+    c00, c01, c02 = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * c00 + b * c01 + c * c02
+    if det == 0.0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    return [
+        (c00 * u + (c * h - b * i) * v + (b * f - c * e) * w) / det,
+        (c01 * u + (a * i - c * g) * v + (c * d - a * f) * w) / det,
+        (c02 * u + (b * g - a * h) * v + (a * e - b * d) * w) / det,
+    ]
 
 
 class GeneralizedInverse(ABC):
@@ -91,12 +154,20 @@ class MinimumNorm(GeneralizedInverse):
                 f"the task has {rows} dimensions but the robot only {columns} degrees of freedom; "
                 "no exact inverse exists: track fewer axes (a task mask) or use a damped inverse"
             )
-        measure = singularity_measure(jacobian)
+        if rows <= 3:  # closed form on Python floats: cheaper than numpy's dispatch at this size
+            measure, gram = _small_gram(jacobian)
+            if measure < self.threshold:
+                raise SingularJacobian(None, measure)
+            if rows == columns:
+                return np.array(_solve_small(jacobian.tolist(), np.asarray(task_vector, dtype=float).tolist()))
+            return np.dot(_solve_small(gram, np.asarray(task_vector, dtype=float).tolist()), jacobian)
+        gram = jacobian @ jacobian.T
+        measure = _gram_measure(gram)
         if measure < self.threshold:
             raise SingularJacobian(None, measure)
         if rows == columns:
             return np.linalg.solve(jacobian, task_vector)
-        return jacobian.T @ np.linalg.solve(jacobian @ jacobian.T, task_vector)
+        return jacobian.T @ np.linalg.solve(gram, task_vector)
 
     def describe(self) -> dict[str, object]:
         """JSON-ready description."""

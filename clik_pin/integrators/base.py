@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -86,10 +86,24 @@ class ImplicitProblem:
     q_guess: NDArray[np.float64]
     alpha: float
     evaluations: int
+    #: (Δθ[k], (1−ϑ)Δθ[k]): the explicit part of eq. (11), computed once per step, not per iteration.
+    _explicit_part: tuple[NDArray[np.float64], NDArray[np.float64]] | None = field(
+        default=None, init=False, repr=False, compare=False
+    )
 
     def update(self, dq_next: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The update law (11)/(43): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1])."""
-        return update_law(self.space, self.q_k, self.dt, self.weight, self.dq_k, dq_next)
+        """The update law (11)/(43): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1]).
+
+        The same arithmetic as :func:`update_law`, with (1−ϑ)Δθ[k] reused across the
+        iterations of the step (recomputed if ``dq_k`` is replaced).
+        """
+        weight = self.weight
+        if weight == 0.0 or dq_next is None:
+            return update_law(self.space, self.q_k, self.dt, weight, self.dq_k, dq_next)
+        cached = self._explicit_part
+        if cached is None or cached[0] is not self.dq_k:
+            cached = self._explicit_part = (self.dq_k, (1.0 - weight) * self.dq_k)
+        return self.space.integrate(self.q_k, self.dt * (cached[1] + weight * dq_next))
 
 
 def update_law(

@@ -34,17 +34,20 @@ class FixedPoint(ImplicitSolver):
     def solve(self, problem: ImplicitProblem) -> StepRecord:
         """Iterate eqs. (14)-(15) from ``problem.q_guess``."""
         max_iterations, tol = self.rule.budget(problem.alpha)
-        law, space, k1 = problem.law, problem.space, problem.k + 1
+        k1 = problem.k + 1
+        evaluate, velocity = problem.law.evaluate, problem.law.velocity
+        update, difference = problem.update, problem.space.difference
         q_tilde = problem.q_guess
         evaluations = problem.evaluations
         alteration = previous = ratio = math.nan
         converged = False
         iterations = 0
         for iterations in range(1, max_iterations + 1):
-            dq_next = law.velocity(law.evaluate(q_tilde), k1)  # eq. (14)
+            dq_next = velocity(evaluate(q_tilde), k1)  # eq. (14)
             evaluations += 1
-            q_new = problem.update(dq_next)  # eq. (15)
-            alteration = float(np.max(np.abs(space.difference(q_tilde, q_new)))) if q_new.size else 0.0
+            q_new = update(dq_next)  # eq. (15)
+            # ndarray.max: the same NaN-propagating reduction as np.max, without its Python dispatch
+            alteration = float(np.abs(difference(q_tilde, q_new)).max()) if q_new.size else 0.0
             if previous > ROUND_OFF_ALTERATION and alteration > ROUND_OFF_ALTERATION:
                 ratio = alteration / previous
             previous = alteration

@@ -1,0 +1,195 @@
+"""The hot path's fast routes against numpy/LAPACK and against the plain formulas they replace."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from clik_pin.exceptions import InvalidArgument, SingularJacobian
+from clik_pin.integrators import FixedPoint, ImplicitProblem, IterationRule, VectorSpace, update_law
+from clik_pin.inverse import MinimumNorm, singularity_measure
+
+EPS = np.finfo(float).eps
+#: Safety factor on the condition-number bound of the forward error of a linear solve.
+SOLVE_FACTOR = 50.0
+#: Agreement of the closed-form Hadamard ratio with the numpy formula on well-conditioned J.
+MEASURE_TOL = 1e-12
+SHAPES = [(1, 1), (2, 2), (3, 3), (1, 4), (2, 3), (2, 7), (3, 4), (3, 9), (4, 4), (4, 7)]
+
+
+def reference_measure(jacobian: np.ndarray) -> float:
+    """The Hadamard ratio by its definition, with numpy."""
+    norms = np.linalg.norm(jacobian, axis=1)
+    det = np.linalg.det(jacobian @ jacobian.T)
+    return math.sqrt(max(det, 0.0)) / float(np.prod(norms))
+
+
+def reference_apply(jacobian: np.ndarray, task_vector: np.ndarray) -> np.ndarray:
+    """J⁻¹t (square) or Jᵀ(JJᵀ)⁻¹t (wide) with np.linalg.solve."""
+    rows, columns = jacobian.shape
+    if rows == columns:
+        return np.linalg.solve(jacobian, task_vector)
+    return jacobian.T @ np.linalg.solve(jacobian @ jacobian.T, task_vector)
+
+
+def near_singular(rng: np.random.Generator, rows: int, columns: int, gap: float) -> np.ndarray:
+    """A random J whose last row is a combination of the others plus ``gap`` times noise."""
+    jacobian = rng.normal(size=(rows, columns))
+    if rows > 1:
+        jacobian[-1] = rng.normal(size=rows - 1) @ jacobian[:-1] + gap * rng.normal(size=columns)
+    return jacobian
+
+
+def solve_tolerance(jacobian: np.ndarray) -> float:
+    """Forward-error bound of the solve, relative to ‖Δθ‖∞: κ(J)·ε (square) or κ(J)²·ε (wide, via JJᵀ)."""
+    cond = np.linalg.cond(jacobian)
+    rows, columns = jacobian.shape
+    return SOLVE_FACTOR * EPS * (cond if rows == columns else cond**2)
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+@pytest.mark.parametrize("gap", [None, 1e-3, 1e-5])
+def test_minimum_norm_matches_numpy_solve(shape: tuple[int, int], gap: float | None) -> None:
+    rng = np.random.default_rng(hash((shape, gap)) % 2**32)
+    inverse = MinimumNorm()
+    for _ in range(50):
+        jacobian = rng.normal(size=shape) if gap is None else near_singular(rng, *shape, gap)
+        task_vector = rng.normal(size=shape[0])
+        expected = reference_apply(jacobian, task_vector)
+        got = inverse.apply(jacobian, task_vector)
+        assert got.shape == (shape[1],)
+        scale = float(np.max(np.abs(expected)))
+        assert np.max(np.abs(got - expected)) <= solve_tolerance(jacobian) * scale
+        # independent of numpy's answer: it solves J·Δθ = t and lies in the row space of J
+        np.testing.assert_allclose(jacobian @ got, task_vector, atol=solve_tolerance(jacobian) * scale * np.abs(jacobian).sum())
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_singularity_measure_matches_definition(shape: tuple[int, int]) -> None:
+    rng = np.random.default_rng(shape[0] * 100 + shape[1])
+    for _ in range(50):
+        jacobian = rng.normal(size=shape)
+        assert singularity_measure(jacobian) == pytest.approx(reference_measure(jacobian), abs=MEASURE_TOL)
+
+
+@pytest.mark.parametrize("rows", [1, 2, 3, 4])
+def test_singularity_measure_extremes(rows: int) -> None:
+    orthogonal = np.linalg.qr(np.random.default_rng(rows).normal(size=(6, rows)))[0].T * np.arange(1, rows + 1)[:, None]
+    assert singularity_measure(orthogonal) == pytest.approx(1.0, abs=MEASURE_TOL)
+    with_zero_row = orthogonal.copy()
+    with_zero_row[-1] = 0.0
+    assert singularity_measure(with_zero_row) == 0.0
+
+
+@pytest.mark.parametrize("shape", [(2, 2), (3, 3), (2, 5), (3, 9), (4, 6)])
+def test_rank_deficient_jacobian_raises(shape: tuple[int, int]) -> None:
+    rng = np.random.default_rng(7)
+    jacobian = rng.normal(size=shape)
+    jacobian[-1] = 2.0 * jacobian[0]
+    with pytest.raises(SingularJacobian, match="singular"):
+        MinimumNorm().apply(jacobian, np.ones(shape[0]))
+
+
+def test_apply_raises_exactly_when_measure_is_below_threshold() -> None:
+    rng = np.random.default_rng(11)
+    inverse = MinimumNorm(threshold=1e-3)
+    raised = kept = 0
+    for gap in np.geomspace(1e-6, 1e-1, 60):
+        jacobian = near_singular(rng, 3, 3, gap)
+        if singularity_measure(jacobian) < inverse.threshold:
+            with pytest.raises(SingularJacobian, match="singular"):
+                inverse.apply(jacobian, np.ones(3))
+            raised += 1
+        else:
+            inverse.apply(jacobian, np.ones(3))
+            kept += 1
+    assert raised and kept  # both sides of the threshold were exercised
+
+
+@pytest.mark.parametrize("shape", [(2, 1), (4, 3), (6, 3)])
+def test_tall_jacobian_is_invalid(shape: tuple[int, int]) -> None:
+    with pytest.raises(InvalidArgument, match="degrees of freedom"):
+        MinimumNorm().apply(np.ones(shape), np.ones(shape[0]))
+
+
+@pytest.mark.parametrize("size", [1, 2, 3])
+def test_exactly_singular_with_zero_threshold_raises_like_numpy(size: int) -> None:
+    jacobian = np.ones((size, size))
+    jacobian[0, 0] = 0.0 if size == 1 else 1.0
+    with pytest.raises(np.linalg.LinAlgError):
+        np.linalg.solve(jacobian, np.ones(size))
+    with pytest.raises(np.linalg.LinAlgError):
+        MinimumNorm(threshold=0.0).apply(jacobian, np.ones(size))
+
+
+def test_list_task_vector_is_accepted() -> None:
+    jacobian = np.array([[2.0, 0.0], [0.0, 4.0]])
+    np.testing.assert_array_equal(MinimumNorm().apply(jacobian, [1.0, 1.0]), [0.5, 0.25])
+
+
+# ----------------------------------------------------------------------------- implicit step reuse
+
+
+class LinearLaw:
+    """Δθ = −a·θ on ℝⁿ (an analytic law: the implicit Euler step is θ/(1 + a·T_s))."""
+
+    def __init__(self, a: float) -> None:
+        self.a = a
+        self.evaluations = 0
+
+    def evaluate(self, q: np.ndarray) -> np.ndarray:
+        self.evaluations += 1
+        return q
+
+    def velocity(self, kinematics: np.ndarray, k: int) -> np.ndarray:
+        return -self.a * kinematics
+
+
+def make_problem(law: object, q_k: np.ndarray, weight: float, dt: float) -> ImplicitProblem:
+    dq_k = law.velocity(q_k, 0)
+    guess = update_law(VectorSpace(q_k.size), q_k, dt, weight, dq_k, dq_k)
+    return ImplicitProblem(law=law, space=VectorSpace(q_k.size), dt=dt, weight=weight, k=0, q_k=q_k, dq_k=dq_k,
+                           q_guess=guess, alpha=1.0, evaluations=1)
+
+
+@pytest.mark.parametrize("weight", [0.0, 0.3, 0.5, 1.0])
+def test_problem_update_is_bitwise_update_law(weight: float) -> None:
+    rng = np.random.default_rng(3)
+    problem = make_problem(LinearLaw(2.0), rng.normal(size=5), weight, 0.1)
+    for _ in range(3):  # the cached explicit part is reused on later calls
+        dq_next = rng.normal(size=5)
+        expected = update_law(problem.space, problem.q_k, problem.dt, weight, problem.dq_k, dq_next)
+        np.testing.assert_array_equal(problem.update(dq_next), expected)
+    problem.dq_k = rng.normal(size=5)  # replacing Δθ[k] invalidates the cache
+    dq_next = rng.normal(size=5)
+    expected = update_law(problem.space, problem.q_k, problem.dt, weight, problem.dq_k, dq_next)
+    np.testing.assert_array_equal(problem.update(dq_next), expected)
+
+
+@pytest.mark.parametrize("weight", [0.5, 1.0])
+def test_fixed_point_reaches_analytic_implicit_step(weight: float) -> None:
+    a, dt, q_k = 3.0, 0.1, np.array([1.0, -2.0, 0.5])
+    record = FixedPoint(IterationRule.tolerance(1e-14)).solve(make_problem(LinearLaw(a), q_k, weight, dt))
+    # θ⁺ = θ + T_s((1−ϑ)(−aθ) + ϑ(−aθ⁺))  ⇒  θ⁺ = θ(1 − (1−ϑ)aT_s) / (1 + ϑaT_s)
+    expected = q_k * (1.0 - (1.0 - weight) * a * dt) / (1.0 + weight * a * dt)
+    np.testing.assert_allclose(record.q, expected, rtol=1e-12)
+    assert record.converged
+    assert record.ratio == pytest.approx(weight * a * dt, rel=1e-2)  # the contraction factor, eq. (32)
+
+
+class NanLaw(LinearLaw):
+    """A law whose velocity turns non-finite after the first evaluation."""
+
+    def velocity(self, kinematics: np.ndarray, k: int) -> np.ndarray:
+        return np.array([1.0, math.nan]) if self.evaluations > 1 else np.array([1.0, 1.0])
+
+
+def test_fixed_point_stops_on_non_finite_alteration() -> None:
+    law = NanLaw(1.0)
+    law.evaluations = 1
+    record = FixedPoint(IterationRule.fixed(10)).solve(make_problem(law, np.zeros(2), 0.5, 0.1))
+    assert record.iterations == 1
+    assert math.isnan(record.alteration)
+    assert not record.converged
