@@ -59,7 +59,7 @@ def _small_gram(jacobian: NDArray[np.float64]) -> tuple[float, list[list[float]]
 
     G comes from one BLAS product; its determinant and the ratio are closed-form.
     """
-    gram = np.dot(jacobian, jacobian.T).tolist()
+    gram = jacobian.dot(jacobian.T).tolist()
     rows = len(gram)
     if rows == 1:
         scale = gram[0][0]
@@ -160,7 +160,7 @@ class MinimumNorm(GeneralizedInverse):
                 raise SingularJacobian(None, measure)
             if rows == columns:
                 return np.array(_solve_small(jacobian.tolist(), np.asarray(task_vector, dtype=float).tolist()))
-            return np.dot(_solve_small(gram, np.asarray(task_vector, dtype=float).tolist()), jacobian)
+            return np.array(_solve_small(gram, np.asarray(task_vector, dtype=float).tolist())).dot(jacobian)
         gram = jacobian @ jacobian.T
         measure = _gram_measure(gram)
         if measure < self.threshold:

@@ -80,17 +80,29 @@ QUICK = Effort(inner=3, repeats=3, warmup=2, memory_steps=500, sweep_alphas=2, s
 # ----------------------------------------------------------------------------- timing
 
 
-def time_call(fn: Callable[[], object], effort: Effort) -> float:
-    """Median wall time of one ``fn()`` call [µs], over ``effort.repeats`` blocks of ``effort.inner`` calls."""
-    for _ in range(effort.warmup):
-        fn()
-    samples = []
-    for _ in range(effort.repeats):
-        start = time.perf_counter()
-        for _ in range(effort.inner):
+def time_calls(calls: dict[str, Callable[[], object]], effort: Effort) -> dict[str, float]:
+    """Median wall time of one call of each function [µs].
+
+    The functions are timed interleaved: each repetition runs one block of ``effort.inner``
+    calls of every function in turn, so a load change on the shared machine hits all of them
+    alike and their ratios stay meaningful. The median is over ``effort.repeats`` blocks.
+    """
+    for fn in calls.values():
+        for _ in range(effort.warmup):
             fn()
-        samples.append((time.perf_counter() - start) / effort.inner)
-    return statistics.median(samples) * 1e6
+    samples: dict[str, list[float]] = {name: [] for name in calls}
+    for _ in range(effort.repeats):
+        for name, fn in calls.items():
+            start = time.perf_counter()
+            for _ in range(effort.inner):
+                fn()
+            samples[name].append((time.perf_counter() - start) / effort.inner)
+    return {name: statistics.median(values) * 1e6 for name, values in samples.items()}
+
+
+def time_call(fn: Callable[[], object], effort: Effort) -> float:
+    """Median wall time of one ``fn()`` call [µs] (see :func:`time_calls`)."""
+    return time_calls({"fn": fn}, effort)["fn"]
 
 
 def ratio(a: float | None, b: float | None) -> float | None:
@@ -161,20 +173,17 @@ def path_for(task, problem: Problem) -> DesiredPath:  # noqa: ANN001 - a clik_pi
 # ----------------------------------------------------------------------------- references
 
 
-def floor_calls(problem: Problem, effort: Effort) -> dict[str, float]:
-    """µs of each raw Pinocchio call of a position step, and their sum (the floor)."""
+def floor_calls(problem: Problem) -> dict[str, Callable[[], object]]:
+    """The raw Pinocchio calls of a position step (their summed time is the floor)."""
     model, data = problem.model, problem.model.createData()
     fid = model.getFrameId(problem.frame)
     q, v = problem.q0.copy(), np.full(model.nv, 1e-3)
     rf = pin.LOCAL_WORLD_ALIGNED
-    calls = {
+    return {
         "computeFrameJacobian": lambda: pin.computeFrameJacobian(model, data, q, fid, rf),
         "oMf[frame].translation": lambda: data.oMf[fid].translation,
         "integrate": lambda: pin.integrate(model, q, v),
     }
-    timings = {name: time_call(fn, effort) for name, fn in calls.items()}
-    timings["sum"] = sum(timings.values())
-    return timings
 
 
 def hand_written_step(problem: Problem, alpha: float) -> Callable[[], object]:
@@ -230,41 +239,52 @@ def pink_step(problem: Problem) -> tuple[Callable[[], object] | None, str]:
 
 
 def step_table(problem: Problem, task: str, effort: Effort, alpha: float) -> dict[str, object]:
-    """µs per step of every method (per iteration for implicit ones) and the references."""
+    """µs per step of every method (per iteration for implicit ones) and the references, timed interleaved."""
     q, k = problem.q0.copy(), 0
-    methods: dict[str, object] = {}
+    calls: dict[str, Callable[[], object]] = {}
     for name in ("ee", "et"):
         integrator = make_integrator(problem, task, name, alpha)
-        methods[name] = {"step_us": time_call(lambda it=integrator: it.step(q, k), effort)}
+        calls[name] = lambda it=integrator: it.step(q, k)
+    records = {}
     for name in ("ie", "it", "theta"):
         for solver in SOLVERS:
-            timings = {}
-            records = {}
             for count in (ITERATIONS_LOW, ITERATIONS_HIGH):
                 integrator = make_integrator(problem, task, name, alpha, solver, count)
-                records[count] = integrator.step(q, k)
-                timings[count] = time_call(lambda it=integrator: it.step(q, k), effort)
-            evaluations = records[ITERATIONS_HIGH].evaluations - records[ITERATIONS_LOW].evaluations
-            marginal = (timings[ITERATIONS_HIGH] - timings[ITERATIONS_LOW]) / (ITERATIONS_HIGH - ITERATIONS_LOW)
+                records[name, solver, count] = integrator.step(q, k)
+                calls[f"{name}/{solver}/M{count}"] = lambda it=integrator: it.step(q, k)
+    pink_note = None
+    if task == "position":
+        for call, fn in floor_calls(problem).items():
+            calls[f"floor:{call}"] = fn
+        calls["hand_written"] = hand_written_step(problem, alpha)
+        fn, pink_note = pink_step(problem)
+        if fn is not None:
+            calls["pink"] = fn
+    timings = time_calls(calls, effort)
+
+    methods: dict[str, object] = {name: {"step_us": timings[name]} for name in ("ee", "et")}
+    for name in ("ie", "it", "theta"):
+        for solver in SOLVERS:
+            low, high = timings[f"{name}/{solver}/M{ITERATIONS_LOW}"], timings[f"{name}/{solver}/M{ITERATIONS_HIGH}"]
+            record_low, record_high = records[name, solver, ITERATIONS_LOW], records[name, solver, ITERATIONS_HIGH]
             methods[f"{name}/{solver}"] = {
-                f"step_us_M{ITERATIONS_LOW}": timings[ITERATIONS_LOW],
-                f"step_us_M{ITERATIONS_HIGH}": timings[ITERATIONS_HIGH],
-                "per_iteration_us": marginal,
-                "per_evaluation_us": timings[ITERATIONS_HIGH] / records[ITERATIONS_HIGH].evaluations,
-                "evaluations_per_iteration": evaluations / (ITERATIONS_HIGH - ITERATIONS_LOW),
+                f"step_us_M{ITERATIONS_LOW}": low,
+                f"step_us_M{ITERATIONS_HIGH}": high,
+                "per_iteration_us": (high - low) / (ITERATIONS_HIGH - ITERATIONS_LOW),
+                "per_evaluation_us": high / record_high.evaluations,
+                "evaluations_per_iteration": (record_high.evaluations - record_low.evaluations)
+                / (ITERATIONS_HIGH - ITERATIONS_LOW),
             }
     references: dict[str, object] = {}
     if task == "position":
-        references["floor"] = floor_calls(problem, effort)
-        references["hand_written_us"] = time_call(hand_written_step(problem, alpha), effort)
-        fn, note = pink_step(problem)
-        references["pink_us"] = time_call(fn, effort) if fn is not None else None
-        references["pink_note"] = note
+        floor = {key.split(":", 1)[1]: value for key, value in timings.items() if key.startswith("floor:")}
+        floor["sum"] = sum(floor.values())
+        references = {"floor": floor, "hand_written_us": timings["hand_written"],
+                      "pink_us": timings.get("pink"), "pink_note": pink_note}
     ee = methods["ee"]["step_us"]
-    floor = references.get("floor", {}).get("sum") if references else None
     it_key = "it/fixed-point"
     ratios = {
-        "ee/floor": ratio(ee, floor),
+        "ee/floor": ratio(ee, references.get("floor", {}).get("sum")),
         "ee/hand_written": ratio(ee, references.get("hand_written_us")),
         "pink/ee": ratio(references.get("pink_us"), ee),
         "it_iteration/ee": ratio(methods[it_key]["per_iteration_us"], ee) if it_key in methods else None,
