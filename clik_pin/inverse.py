@@ -18,6 +18,10 @@ from clik_pin.exceptions import InvalidArgument, SingularJacobian
 
 #: Below this singularity measure (see :func:`singularity_measure`) J counts as singular.
 SINGULARITY_THRESHOLD = 1e-10  # [-], a ratio in [0, 1]
+#: Below this the Gram-matrix value of the measure is recomputed from a QR factorization:
+#: forming J·Jᵀ squares the condition number, so near zero its det carries round-off of
+#: about √ε ≈ 1.5e-8 in the ratio, far above :data:`SINGULARITY_THRESHOLD`.
+REFINE_BELOW = 1e-4  # [-]
 
 
 def singularity_measure(jacobian: NDArray[np.float64]) -> float:
@@ -29,8 +33,9 @@ def singularity_measure(jacobian: NDArray[np.float64]) -> float:
 
     Computed from the Gram matrix G = J·Jᵀ (its diagonal holds the squared row norms); for
     m ≤ 3 rows in closed form on Python floats (numpy's generic dispatch costs more than the
-    arithmetic at this size). Round-off in det(G) is about ε·∏ᵢ‖Jᵢ‖², so the ratio carries
-    an absolute error of about √ε ≈ 1e-8 near zero.
+    arithmetic at this size). Round-off in det(G) is about ε·∏ᵢ‖Jᵢ‖², which puts an absolute
+    error of about √ε ≈ 1e-8 on the ratio; so below :data:`REFINE_BELOW` it is recomputed as
+    ∏|Rᵢᵢ| / ∏ᵢ‖Jᵢ‖ from a QR factorization Jᵀ = QR, accurate to about ε.
 
     Args:
         jacobian: Task Jacobian, shape (m, n) with m ≤ n.
@@ -39,10 +44,17 @@ def singularity_measure(jacobian: NDArray[np.float64]) -> float:
         The ratio; 0.0 when a row is zero.
     """
     rows = jacobian.shape[0]
-    if rows <= 3:
-        measure, _ = _small_gram(jacobian)
-        return measure
-    return _gram_measure(jacobian @ jacobian.T)
+    measure = _small_gram(jacobian)[0] if rows <= 3 else _gram_measure(jacobian @ jacobian.T)
+    return _qr_measure(jacobian) if measure < REFINE_BELOW else measure
+
+
+def _qr_measure(jacobian: NDArray[np.float64]) -> float:
+    """The Hadamard ratio ∏|Rᵢᵢ| / ∏ᵢ‖Jᵢ‖ with Jᵀ = QR (Householder): accurate to about ε near zero."""
+    scale = float(np.prod(np.linalg.norm(jacobian, axis=1)))
+    if scale == 0.0:
+        return 0.0
+    triangle = np.linalg.qr(jacobian.T, mode="r")
+    return float(np.prod(np.abs(np.diagonal(triangle)))) / scale
 
 
 def _gram_measure(gram: NDArray[np.float64]) -> float:
@@ -156,6 +168,8 @@ class MinimumNorm(GeneralizedInverse):
             )
         if rows <= 3:  # closed form on Python floats: cheaper than numpy's dispatch at this size
             measure, gram = _small_gram(jacobian)
+            if measure < REFINE_BELOW:
+                measure = _qr_measure(jacobian)
             if measure < self.threshold:
                 raise SingularJacobian(None, measure)
             if rows == columns:
@@ -163,6 +177,8 @@ class MinimumNorm(GeneralizedInverse):
             return np.array(_solve_small(gram, np.asarray(task_vector, dtype=float).tolist())).dot(jacobian)
         gram = jacobian @ jacobian.T
         measure = _gram_measure(gram)
+        if measure < REFINE_BELOW:
+            measure = _qr_measure(jacobian)
         if measure < self.threshold:
             raise SingularJacobian(None, measure)
         if rows == columns:

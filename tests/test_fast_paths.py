@@ -9,7 +9,7 @@ import pytest
 
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import FixedPoint, ImplicitProblem, IterationRule, VectorSpace, update_law
-from clik_pin.inverse import MinimumNorm, singularity_measure
+from clik_pin.inverse import REFINE_BELOW, MinimumNorm, singularity_measure
 
 EPS = np.finfo(float).eps
 #: Safety factor on the condition-number bound of the forward error of a linear solve.
@@ -193,3 +193,37 @@ def test_fixed_point_stops_on_non_finite_alteration() -> None:
     assert record.iterations == 1
     assert math.isnan(record.alteration)
     assert not record.converged
+
+
+# ----------------------------------------------------------------------------- accuracy near singularity
+
+#: Absolute accuracy of the measure near zero (QR route): a few ε times the row-scale spread.
+NEAR_ZERO_TOL = 1e-14
+
+
+@pytest.mark.parametrize("angle", [1e-3, 1e-6, 1e-9, 1e-12])
+@pytest.mark.parametrize("columns", [2, 3, 9])
+def test_measure_of_two_rows_at_a_known_angle(angle: float, columns: int) -> None:
+    # two rows at angle φ have Hadamard ratio sin φ; a random rotation hides the structure
+    rotation = np.linalg.qr(np.random.default_rng(columns).normal(size=(columns, columns)))[0]
+    rows = np.zeros((2, columns))
+    rows[0, 0] = 1.0
+    rows[1, 0], rows[1, 1] = 3.0 * math.cos(angle), 3.0 * math.sin(angle)
+    # above REFINE_BELOW the Gram route is used: its round-off is about ε / ratio
+    tol = NEAR_ZERO_TOL if angle < REFINE_BELOW else 100.0 * EPS / angle
+    assert singularity_measure(rows @ rotation.T) == pytest.approx(math.sin(angle), abs=tol)
+
+
+@pytest.mark.parametrize("elbow", [0.0, 1e-12, 1e-11])
+def test_stretched_elbow_arm_is_singular(elbow: float) -> None:
+    # θ3 = 0 stretches the paper's arm; its ratio is ≈ 0.57·|θ3|, below the 1e-10 threshold here
+    from clik_pin.robot import load_robot
+    from clik_pin.tasks import make_task
+
+    robot = load_robot("elbow3r")
+    task = make_task("position", robot.model, "ee")
+    _, jacobian = task.kinematics(robot.model.createData(), np.array([0.3, 0.2, elbow]))
+    exact = abs(np.linalg.det(jacobian)) / float(np.prod(np.linalg.norm(jacobian, axis=1)))
+    assert singularity_measure(jacobian) == pytest.approx(exact, abs=NEAR_ZERO_TOL)
+    with pytest.raises(SingularJacobian, match="singular"):
+        MinimumNorm().apply(jacobian, np.ones(3))
