@@ -227,3 +227,26 @@ def test_stretched_elbow_arm_is_singular(elbow: float) -> None:
     assert singularity_measure(jacobian) == pytest.approx(exact, abs=NEAR_ZERO_TOL)
     with pytest.raises(SingularJacobian, match="singular"):
         MinimumNorm().apply(jacobian, np.ones(3))
+
+
+@pytest.mark.parametrize(
+    "vector",
+    [[0.0], [-0.0, 0.0], [1.0, -3.0, 2.0], [-1e-300, 5e-324], [math.inf, 1.0], [1.0, -math.inf], [math.inf, -math.inf],
+     [math.nan, 1.0], [1.0, math.nan], [1.0, math.nan, math.inf], [math.inf, -math.inf, math.nan, 2.0]],
+)
+def test_max_abs_matches_numpy(vector: list[float]) -> None:
+    from clik_pin.integrators.fixed_point import max_abs
+
+    expected = float(np.max(np.abs(np.array(vector))))
+    got = max_abs(np.array(vector))
+    assert (math.isnan(got) and math.isnan(expected)) or got == expected
+
+
+def test_max_abs_random_vectors() -> None:
+    from clik_pin.integrators.fixed_point import max_abs
+
+    rng = np.random.default_rng(5)
+    for size in (1, 3, 9, 40):
+        for _ in range(20):
+            vector = rng.normal(size=size) * 10.0 ** rng.integers(-20, 20)
+            assert max_abs(vector) == float(np.max(np.abs(vector)))

@@ -13,6 +13,20 @@ from clik_pin.integrators.iteration import CONVERGED_ALTERATION, IterationRule
 ROUND_OFF_ALTERATION = 1e-13  # [rad]
 
 
+def max_abs(vector: np.ndarray) -> float:
+    """‖v‖∞ = max |vᵢ| of a non-empty vector, NaN if any vᵢ is NaN: ``float(np.max(np.abs(v)))``.
+
+    In Python floats, which is about twice as fast as numpy's reduction for the few
+    coordinates of a robot. Python's ``max`` skips a NaN unless it comes first, so a
+    non-finite sum (NaN or ±∞ present) triggers an explicit NaN check.
+    """
+    values = vector.tolist()
+    largest = max(map(abs, values))
+    if not math.isfinite(sum(values)) and any(value != value for value in values):
+        return math.nan
+    return float(largest)
+
+
 class FixedPoint(ImplicitSolver):
     """Algorithm 1 as written: repeat eq. (14) and eq. (15) from the guess of step 1.
 
@@ -46,8 +60,7 @@ class FixedPoint(ImplicitSolver):
             dq_next = velocity(evaluate(q_tilde), k1)  # eq. (14)
             evaluations += 1
             q_new = update(dq_next)  # eq. (15)
-            # ndarray.max: the same NaN-propagating reduction as np.max, without its Python dispatch
-            alteration = float(np.abs(difference(q_tilde, q_new)).max()) if q_new.size else 0.0
+            alteration = max_abs(difference(q_tilde, q_new)) if q_new.size else 0.0
             if previous > ROUND_OFF_ALTERATION and alteration > ROUND_OFF_ALTERATION:
                 ratio = alteration / previous
             previous = alteration
