@@ -403,24 +403,40 @@ def paper_table(quick: bool) -> dict[str, object]:
 MEMORY_CHILD = textwrap.dedent(
     """
     import json, resource, sys, tracemalloc
+    from pathlib import Path
     import numpy as np
     import clik_pin
     from clik_pin.paths import straight_line
     from clik_pin.scenarios import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, PAPER_START
-    n = int(sys.argv[1])
+
+    def status(key):
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith(key + ":"):
+                return int(line.split()[1]) * 1024
+        return None
+
+    def reset_peak():
+        try:
+            Path("/proc/self/clear_refs").write_text("5")  # Linux: reset VmHWM to the current RSS
+            return True
+        except OSError:
+            return False
+
+    n, traced = int(sys.argv[1]), sys.argv[2] == "traced"
     clik_pin.run(scenario="paper-consistent", method="ee", alpha=5.0)  # import and cache everything
-    rest_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     path = straight_line(PAPER_START, PAPER_DISPLACEMENT, n, PAPER_DT * PAPER_N / n, velocity_per_step=False)
     path_bytes = sum(a.nbytes for a in (path.x_d, path.dx_d, path.times))
-    tracemalloc.start()
+    rest = status("VmRSS")
+    peak_reset = reset_peak()
+    if traced:
+        tracemalloc.start()
     result = clik_pin.run("elbow3r", "ee", path, PAPER_Q0, method="ee", alpha=5.0)
-    traced_current, traced_peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    arrays = [v for v in vars(result).values() if isinstance(v, np.ndarray)]
-    print(json.dumps({"n_steps": n, "rss_rest_bytes": rest_kib * 1024, "rss_peak_bytes": peak_kib * 1024,
-                      "path_bytes": path_bytes, "result_bytes": sum(a.nbytes for a in arrays),
-                      "traced_peak_bytes": traced_peak, "traced_retained_bytes": traced_current}))
+    row = {"n_steps": n, "peak_reset": peak_reset, "rss_rest_bytes": rest, "rss_peak_bytes": status("VmHWM"),
+           "maxrss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, "path_bytes": path_bytes,
+           "result_bytes": sum(v.nbytes for v in vars(result).values() if isinstance(v, np.ndarray))}
+    if traced:
+        row["traced_retained_bytes"], row["traced_peak_bytes"] = tracemalloc.get_traced_memory()
+    print(json.dumps(row))
     """
 )
 
@@ -433,12 +449,22 @@ def _child_env() -> dict[str, str]:
 
 
 def memory_table(effort: Effort) -> dict[str, object]:
-    """Peak memory of an N-step elbow run (subprocess) against the size of its result arrays."""
-    completed = subprocess.run([sys.executable, "-c", MEMORY_CHILD, str(effort.memory_steps)],
-                               capture_output=True, text=True, env=_child_env(), check=False)
-    if completed.returncode != 0:
-        return {"error": completed.stderr[-500:]}
-    row = json.loads(completed.stdout.strip().splitlines()[-1])
+    """Peak memory of an N-step elbow run against the size of its result arrays.
+
+    Two fresh subprocesses: one reads the resident-set peak (VmHWM, reset just before the run,
+    so the import-time peak does not hide it), one traces Python allocations (tracemalloc
+    slows the run, so it does not share the RSS measurement).
+    """
+    rows = {}
+    for mode in ("rss", "traced"):
+        completed = subprocess.run([sys.executable, "-c", MEMORY_CHILD, str(effort.memory_steps), mode],
+                                   capture_output=True, text=True, env=_child_env(), check=False)
+        if completed.returncode != 0:
+            return {"error": completed.stderr[-500:]}
+        rows[mode] = json.loads(completed.stdout.strip().splitlines()[-1])
+    row = dict(rows["rss"])
+    row["traced_peak_bytes"] = rows["traced"]["traced_peak_bytes"]
+    row["traced_retained_bytes"] = rows["traced"]["traced_retained_bytes"]
     row["rss_growth_bytes"] = row["rss_peak_bytes"] - row["rss_rest_bytes"]
     row["traced_peak_over_result"] = row["traced_peak_bytes"] / row["result_bytes"]
     row["rss_growth_over_result"] = row["rss_growth_bytes"] / row["result_bytes"]
@@ -492,8 +518,8 @@ def targets(steps: list[dict[str, object]], sweep: dict[str, object], paper: dic
     add("sweep time ×2 N ≈ 2 (≤ 2.2)", sweep["growth_n"], 2.2)
     add("sweep time ×2 grid ≈ 2 (≤ 2.2)", sweep["growth_grid"], 2.2)
     if "traced_peak_over_result" in memory:
-        extra = (memory["traced_peak_bytes"]) / (memory["result_bytes"] + memory["path_bytes"])
-        add("1e5-step run: traced peak / (result + path arrays) ≤ 2", extra, 2.0)
+        add("long run: RSS growth / result arrays ≤ 2", memory["rss_growth_over_result"], 2.0)
+        add("long run: traced peak / result arrays ≤ 2", memory["traced_peak_over_result"], 2.0)
     return rows
 
 
@@ -584,8 +610,10 @@ def markdown(report: dict[str, object]) -> str:
             f"{mem['path_bytes'] / mib:.1f} MiB;",
             f"- tracemalloc peak during `run` {mem['traced_peak_bytes'] / mib:.1f} MiB "
             f"({fmt(mem['traced_peak_over_result'], 2)}× the result arrays);",
-            f"- RSS at rest {mem['rss_rest_bytes'] / mib:.1f} MiB, peak {mem['rss_peak_bytes'] / mib:.1f} MiB "
-            f"(growth {fmt(mem['rss_growth_over_result'], 2)}× the result arrays).",
+            f"- RSS at rest (interpreter, libraries, path) {mem['rss_rest_bytes'] / mib:.1f} MiB, peak during `run` "
+            f"{mem['rss_peak_bytes'] / mib:.1f} MiB: growth {mem['rss_growth_bytes'] / mib:.1f} MiB = "
+            f"{fmt(mem['rss_growth_over_result'], 2)}× the result arrays (peak reset before the run: "
+            f"{fmt(mem['peak_reset'])}).",
         ]
     lines += ["", "## Targets (issue 8)", "", "| target | measured | met |", "|---|---|---|"]
     for t in report["targets"]:
