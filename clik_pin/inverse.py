@@ -90,7 +90,7 @@ def _small_gram(jacobian: NDArray[np.float64]) -> tuple[float, list[list[float]]
 
 
 def _solve_small(matrix: list[list[float]], rhs: list[float]) -> list[float]:
-    """x with A·x = b for a non-singular 1×1, 2×2 or 3×3 A (nested lists), by the adjugate (Cramer's rule)."""
+    """Solve A·x = b for a non-singular 1×1, 2×2 or 3×3 A (nested lists), by the adjugate (Cramer's rule)."""
     size = len(matrix)
     if size == 1:
         det = matrix[0][0]

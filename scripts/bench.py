@@ -106,7 +106,7 @@ def time_call(fn: Callable[[], object], effort: Effort) -> float:
 
 
 def ratio(a: float | None, b: float | None) -> float | None:
-    """a / b, or ``None`` when either is missing."""
+    """The ratio a / b, or ``None`` when either is missing."""
     if a is None or b is None or b == 0.0:
         return None
     return a / b
@@ -127,9 +127,10 @@ class Problem:
 
 
 def elbow_problem(n_steps: int = PAPER_N) -> Problem:
-    """The paper's arm and line (scenario ``paper-consistent``), with ``n_steps`` steps over the same line."""
+    """The paper's arm and line (scenario ``paper-consistent``) in ``n_steps`` steps."""
     robot = load_robot("elbow3r")
-    path = straight_line(PAPER_START, PAPER_DISPLACEMENT, n_steps, PAPER_DT * PAPER_N / n_steps, velocity_per_step=False)
+    dt = PAPER_DT * PAPER_N / n_steps
+    path = straight_line(PAPER_START, PAPER_DISPLACEMENT, n_steps, dt, velocity_per_step=False)
     return Problem("elbow3r", robot.model, "ee", np.array(PAPER_Q0), path)
 
 
@@ -204,7 +205,7 @@ def hand_written_step(problem: Problem, alpha: float) -> Callable[[], object]:
 
 
 def pink_step(problem: Problem) -> tuple[Callable[[], object] | None, str]:
-    """pink's position step (``solve_ik`` + ``integrate_inplace``), or ``None`` and why not."""
+    """The pink position step (``solve_ik`` + ``integrate_inplace``), or ``None`` and why not."""
     try:
         import pink
         from pink.tasks import FrameTask
@@ -382,6 +383,7 @@ def paper_table(quick: bool) -> dict[str, object]:
     """Wall time of ``clik-pin paper`` serial and with the process pool, when that command exists."""
     try:
         import clik_pin.reproduce  # noqa: F401
+
         from clik_pin.cli import SUBCOMMANDS
     except ImportError:
         return {"available": False, "note": "clik_pin.reproduce is not on this branch yet; skipped"}
@@ -549,17 +551,17 @@ def markdown(report: dict[str, object]) -> str:
         "",
         "## µs per CLIK step",
         "",
-        "| robot | task | EE | ET | IT iter. | IE iter. | ϑ iter. | floor | hand-written | pink | EE/floor | EE/hand | pink/EE | IT iter./EE |",
+        "| robot | task | EE | ET | IT iter. | IE iter. | ϑ iter. | floor | hand-written | pink "
+        "| EE/floor | EE/hand | pink/EE | IT iter./EE |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in report["steps"]:
         meth, refs, rat = s["methods"], s["references"], s["ratios"]
-        def it(name: str) -> object:
-            row = meth.get(f"{name}/fixed-point")
-            return row["per_iteration_us"] if row else None
+        it = {name: meth.get(f"{name}/fixed-point", {}).get("per_iteration_us") for name in ("ie", "it", "theta")}
         lines.append(
-            f"| {s['robot']} (nv={s['nv']}) | {s['task']} | {fmt(meth['ee']['step_us'])} | {fmt(meth['et']['step_us'])} | "
-            f"{fmt(it('it'))} | {fmt(it('ie'))} | {fmt(it('theta'))} | {fmt(refs.get('floor', {}).get('sum'))} | "
+            f"| {s['robot']} (nv={s['nv']}) | {s['task']} | {fmt(meth['ee']['step_us'])} | "
+            f"{fmt(meth['et']['step_us'])} | "
+            f"{fmt(it['it'])} | {fmt(it['ie'])} | {fmt(it['theta'])} | {fmt(refs.get('floor', {}).get('sum'))} | "
             f"{fmt(refs.get('hand_written_us'))} | {fmt(refs.get('pink_us'))} | {fmt(rat['ee/floor'], 2)} | "
             f"{fmt(rat['ee/hand_written'], 2)} | {fmt(rat['pink/ee'], 1)} | {fmt(rat['it_iteration/ee'], 2)} |"
         )
@@ -577,7 +579,8 @@ def markdown(report: dict[str, object]) -> str:
                 lines.append(f"- {s['robot']} {s['task']} {key}: {fmt(row['per_iteration_us'])} µs per iteration, "
                              f"{fmt(row['evaluations_per_iteration'], 2)} Jacobians per iteration.")
     lines += ["", "## The implicit methods' price (elbow arm, paper-consistent line)", "",
-              "| α | method | solver | rule | M | Jacobians/step | µs/step | µs/Jacobian | converged | diverged | max ‖e‖ |",
+              "| α | method | solver | rule | M | Jacobians/step | µs/step | µs/Jacobian | converged | diverged "
+              "| max ‖e‖ |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in report["implicit"]:
         lines.append(f"| {fmt(r['alpha'], 0)} | {r['method']} | {r['solver']} | `{r['rule']}` | {r['budget_M']} | "
@@ -651,8 +654,9 @@ def main(argv: list[str] | None = None) -> int:
             steps.append(step_table(problem, task, effort, alpha))
     report["steps"] = steps
     report["implicit"] = [] if "implicit" in skip else implicit_table(effort, args.quick)
+    empty = {"runs": 0, "n_steps": 0, "seconds": 0.0, "ms_per_run": 0.0}
     empty_sweep = {"note": "skipped", "engine": "-", "growth_n": None, "growth_grid": None,
-                   **{k: {"runs": 0, "n_steps": 0, "seconds": 0.0, "ms_per_run": 0.0} for k in ("base", "double_n", "double_grid")}}
+                   **{key: dict(empty) for key in ("base", "double_n", "double_grid")}}
     report["sweep"] = empty_sweep if "sweep" in skip else sweep_table(effort)
     report["paper"] = {"available": False, "note": "skipped"} if "paper" in skip else paper_table(args.quick)
     report["memory"] = {"error": "skipped"} if "memory" in skip else memory_table(effort)

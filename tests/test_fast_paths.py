@@ -63,7 +63,8 @@ def test_minimum_norm_matches_numpy_solve(shape: tuple[int, int], gap: float | N
         scale = float(np.max(np.abs(expected)))
         assert np.max(np.abs(got - expected)) <= solve_tolerance(jacobian) * scale
         # independent of numpy's answer: it solves J·Δθ = t and lies in the row space of J
-        np.testing.assert_allclose(jacobian @ got, task_vector, atol=solve_tolerance(jacobian) * scale * np.abs(jacobian).sum())
+        residual_tol = solve_tolerance(jacobian) * scale * np.abs(jacobian).sum()
+        np.testing.assert_allclose(jacobian @ got, task_vector, atol=residual_tol)
 
 
 @pytest.mark.parametrize("shape", SHAPES)
