@@ -204,6 +204,25 @@ def hand_written_step(problem: Problem, alpha: float) -> Callable[[], object]:
     return step
 
 
+def tutorial_step(problem: Problem, alpha: float) -> Callable[[], object]:
+    """The same step written the common tutorial way: FK, frame placements and Jacobian as three calls."""
+    model, data = problem.model, problem.model.createData()
+    fid = model.getFrameId(problem.frame)
+    q = problem.q0.copy()
+    x_d, dx_d, dt = problem.path.x_d[0], problem.path.dx_d[0], problem.path.dt
+    damping = HAND_DAMPING**2 * np.eye(3)
+
+    def step() -> np.ndarray:
+        pin.forwardKinematics(model, data, q)
+        pin.updateFramePlacements(model, data)
+        jacobian = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+        t = dx_d + alpha * (x_d - data.oMf[fid].translation)
+        dq = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + damping, t)
+        return pin.integrate(model, q, dt * dq)
+
+    return step
+
+
 def pink_step(problem: Problem) -> tuple[Callable[[], object] | None, str]:
     """The pink position step (``solve_ik`` + ``integrate_inplace``), or ``None`` and why not."""
     try:
@@ -258,6 +277,7 @@ def step_table(problem: Problem, task: str, effort: Effort, alpha: float) -> dic
         for call, fn in floor_calls(problem).items():
             calls[f"floor:{call}"] = fn
         calls["hand_written"] = hand_written_step(problem, alpha)
+        calls["hand_written_tutorial"] = tutorial_step(problem, alpha)
         fn, pink_note = pink_step(problem)
         if fn is not None:
             calls["pink"] = fn
@@ -281,6 +301,7 @@ def step_table(problem: Problem, task: str, effort: Effort, alpha: float) -> dic
         floor = {key.split(":", 1)[1]: value for key, value in timings.items() if key.startswith("floor:")}
         floor["sum"] = sum(floor.values())
         references = {"floor": floor, "hand_written_us": timings["hand_written"],
+                      "hand_written_tutorial_us": timings["hand_written_tutorial"],
                       "pink_us": timings.get("pink"), "pink_note": pink_note}
     ee = methods["ee"]["step_us"]
     it_key = "it/fixed-point"
@@ -551,9 +572,9 @@ def markdown(report: dict[str, object]) -> str:
         "",
         "## µs per CLIK step",
         "",
-        "| robot | task | EE | ET | IT iter. | IE iter. | ϑ iter. | floor | hand-written | pink "
+        "| robot | task | EE | ET | IT iter. | IE iter. | ϑ iter. | floor | hand-written | hand (tutorial) | pink "
         "| EE/floor | EE/hand | pink/EE | IT iter./EE |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in report["steps"]:
         meth, refs, rat = s["methods"], s["references"], s["ratios"]
@@ -562,17 +583,21 @@ def markdown(report: dict[str, object]) -> str:
             f"| {s['robot']} (nv={s['nv']}) | {s['task']} | {fmt(meth['ee']['step_us'])} | "
             f"{fmt(meth['et']['step_us'])} | "
             f"{fmt(it['it'])} | {fmt(it['ie'])} | {fmt(it['theta'])} | {fmt(refs.get('floor', {}).get('sum'))} | "
-            f"{fmt(refs.get('hand_written_us'))} | {fmt(refs.get('pink_us'))} | {fmt(rat['ee/floor'], 2)} | "
+            f"{fmt(refs.get('hand_written_us'))} | {fmt(refs.get('hand_written_tutorial_us'))} | "
+            f"{fmt(refs.get('pink_us'))} | {fmt(rat['ee/floor'], 2)} | "
             f"{fmt(rat['ee/hand_written'], 2)} | {fmt(rat['pink/ee'], 1)} | {fmt(rat['it_iteration/ee'], 2)} |"
         )
-    lines += ["", "Floor = sum of the raw Pinocchio calls of a position step:", ""]
+    lines += ["", "EE/ET: one step; IT/IE/ϑ iter.: marginal cost of one more fixed-point iteration "
+              f"(M = {ITERATIONS_LOW} vs M = {ITERATIONS_HIGH}). Hand-written: `computeFrameJacobian` (which also "
+              "places the frame), `np.linalg.solve` on JJᵀ + λ²I, `integrate`; tutorial: the same with "
+              "`forwardKinematics` + `updateFramePlacements` first. Floor = sum of the raw Pinocchio calls of a "
+              "position step:", ""]
     for s in report["steps"]:
         floor = s["references"].get("floor")
         if floor:
             parts = ", ".join(f"`{k}` {fmt(v, 2)}" for k, v in floor.items() if k != "sum")
             lines.append(f"- {s['robot']}: {parts} µs.")
-    lines += ["", "Implicit iterations: marginal cost of one more fixed-point iteration, from "
-              f"M = {ITERATIONS_LOW} vs M = {ITERATIONS_HIGH}. Other solvers in SOLVERS:", ""]
+    lines += ["", "Other solvers in SOLVERS (marginal cost of one iteration):", ""]
     for s in report["steps"]:
         for key, row in s["methods"].items():
             if "/" in key and not key.endswith("/fixed-point"):

@@ -65,6 +65,7 @@ def test_step_table_covers_robots_tasks_methods_and_solvers(report) -> None:
             assert {"computeFrameJacobian", "oMf[frame].translation", "integrate", "sum"} <= set(floor)
             assert floor["sum"] == pytest.approx(sum(v for k, v in floor.items() if k != "sum"))
             assert is_time(step["references"]["hand_written_us"])
+            assert is_time(step["references"]["hand_written_tutorial_us"])
             assert step["references"]["pink_us"] is None or is_time(step["references"]["pink_us"])
 
 
