@@ -369,29 +369,40 @@ def _wall(fn: Callable[[], object]) -> float:
 # ----------------------------------------------------------------------------- sweeps and paper
 
 
+#: Gains of the sweep grid: every method is stable and every fixed-point iteration contracts
+#: (α·T_s < 1), so doubling the grid doubles the work instead of adding early-stopping runs.
+SWEEP_ALPHAS = (0.5, 8.0)  # [1/s]
+
+
 def sweep_table(effort: Effort) -> dict[str, object]:
     """Wall time of a (method × α) sweep of ``clik_pin.run`` calls, then with N doubled, then the α grid doubled."""
     methods = ("ee", "ie", "et", "it")
+    robot = load_robot("elbow3r")  # loaded once, as a sweep engine would
 
     def sweep(n_alphas: int, n_steps: int) -> dict[str, object]:
         problem = elbow_problem(n_steps)
-        alphas = np.linspace(1.0, 18.0, n_alphas)
+        alphas = np.linspace(*SWEEP_ALPHAS, n_alphas)
         start = time.perf_counter()
         for method in methods:
             for alpha in alphas:
-                clik_pin.run("elbow3r", problem.frame, problem.path, problem.q0, method=method, alpha=float(alpha),
+                clik_pin.run(robot, problem.frame, problem.path, problem.q0, method=method, alpha=float(alpha),
                              iterations=30, on_singular="stop")
         seconds = time.perf_counter() - start
         return {"runs": len(methods) * n_alphas, "n_steps": n_steps, "seconds": seconds,
                 "ms_per_run": seconds / (len(methods) * n_alphas) * 1e3}
 
     sweep(1, 2)  # warm-up (robot cache, imports)
+    one_step = elbow_problem(1)
+    overhead = time_call(lambda: clik_pin.run(robot, one_step.frame, one_step.path, one_step.q0, method="ee"),
+                         Effort(inner=5, repeats=5, warmup=2, memory_steps=0, sweep_alphas=0, sweep_n=0))
     base = sweep(effort.sweep_alphas, effort.sweep_n)
     double_n = sweep(effort.sweep_alphas, 2 * effort.sweep_n)
     double_grid = sweep(2 * effort.sweep_alphas, effort.sweep_n)
     return {
-        "note": "fixed 30 iterations for implicit methods, so the work per step is the same at every α",
+        "note": f"α in [{SWEEP_ALPHAS[0]:g}, {SWEEP_ALPHAS[1]:g}] 1/s; 30 fixed iterations for implicit methods, "
+        "so the work per step is the same at every α",
         "engine": "clik_pin.run loop",
+        "run_overhead_us": overhead,
         "base": base,
         "double_n": double_n,
         "double_grid": double_grid,
@@ -400,16 +411,40 @@ def sweep_table(effort: Effort) -> dict[str, object]:
     }
 
 
+#: The stand-in for ``clik-pin paper`` while it is not on main: both readings of eq. (51), the five
+#: methods (ϑ = 0.75 for the weighted average) and a gain grid up to 2/T_s, with the paper's M (eq. 52).
+PROXY_ALPHAS = tuple(float(a) for a in np.arange(0.5, 20.01, 0.5))  # [1/s]
+
+
+def paper_proxy(quick: bool) -> dict[str, object]:
+    """Serial wall time of a ``clik_pin.run`` loop doing the paper's sweep (a lower bound for ``clik-pin paper``)."""
+    alphas = PROXY_ALPHAS[::10] if quick else PROXY_ALPHAS
+    robot = load_robot("elbow3r")
+    runs = 0
+    start = time.perf_counter()
+    for scenario in ("paper", "paper-consistent"):
+        for method in ("ee", "ie", "et", "it", "theta"):
+            for alpha in alphas:
+                clik_pin.run(robot, scenario=scenario, method=method, alpha=alpha,
+                             theta=THETA if method == "theta" else None, on_singular="stop")
+                runs += 1
+    seconds = time.perf_counter() - start
+    return {"runs": runs, "alphas": [alphas[0], alphas[-1], len(alphas)], "seconds": seconds,
+            "note": "clik_pin.run loop over 2 scenarios x 5 methods x the alpha grid, paper M, serial, no figures"}
+
+
 def paper_table(quick: bool) -> dict[str, object]:
     """Wall time of ``clik-pin paper`` serial and with the process pool, when that command exists."""
+    proxy = paper_proxy(quick)
     try:
         import clik_pin.reproduce  # noqa: F401
 
         from clik_pin.cli import SUBCOMMANDS
     except ImportError:
-        return {"available": False, "note": "clik_pin.reproduce is not on this branch yet; skipped"}
+        return {"available": False, "note": "clik_pin.reproduce is not on this branch yet; skipped", "proxy": proxy}
     if "paper" not in SUBCOMMANDS or quick:
-        return {"available": False, "note": "skipped in --quick mode" if quick else "no 'paper' subcommand"}
+        note = "skipped in --quick mode" if quick else "no 'paper' subcommand"
+        return {"available": False, "note": note, "proxy": proxy}
     rows = {}
     for label, extra in (("serial", ["--jobs", "1"]), ("pool", ["--jobs", str(os.cpu_count() or 2)])):
         with tempfile.TemporaryDirectory() as folder:
@@ -418,7 +453,7 @@ def paper_table(quick: bool) -> dict[str, object]:
             completed = subprocess.run(command, capture_output=True, text=True, env=_child_env())
             rows[label] = {"seconds": time.perf_counter() - start, "returncode": completed.returncode,
                            "command": " ".join(command[1:]), "stderr_tail": completed.stderr[-300:]}
-    return {"available": True, **rows}
+    return {"available": True, **rows, "proxy": proxy}
 
 
 # ----------------------------------------------------------------------------- memory
@@ -538,6 +573,8 @@ def targets(steps: list[dict[str, object]], sweep: dict[str, object], paper: dic
             add(f"{s['robot']} IT iteration / EE step ≤ 1.2", s["ratios"]["it_iteration/ee"], 1.2)
     if paper.get("available"):
         add("clik-pin paper (pool) ≤ 30 s", paper.get("pool", {}).get("seconds"), 30.0)
+    elif "proxy" in paper:
+        add("paper sweep stand-in, serial, no figures ≤ 30 s", paper["proxy"]["seconds"], 30.0)
     add("sweep time ×2 N ≈ 2 (≤ 2.2)", sweep["growth_n"], 2.2)
     add("sweep time ×2 grid ≈ 2 (≤ 2.2)", sweep["growth_grid"], 2.2)
     if "traced_peak_over_result" in memory:
@@ -613,6 +650,8 @@ def markdown(report: dict[str, object]) -> str:
                      f"{fmt(r['converged_fraction'], 2)} | {fmt(r['diverged'])} | {r['max_error_norm']:.2e} |")
     sw = report["sweep"]
     lines += ["", f"## Sweep growth ({sw['engine']}; {sw['note']})", "",
+              f"Fixed cost of one `clik_pin.run` call (N = 1, EE, robot loaded): {fmt(sw.get('run_overhead_us'))} µs.",
+              "",
               "| sweep | runs | N | s | ms/run | growth |", "|---|---|---|---|---|---|"]
     for label, key, growth in (("base", "base", None), ("N doubled", "double_n", sw["growth_n"]),
                                ("α grid doubled", "double_grid", sw["growth_grid"])):
@@ -627,6 +666,10 @@ def markdown(report: dict[str, object]) -> str:
             lines.append(f"- {label}: {fmt(row['seconds'], 1)} s (`{row['command']}`, exit {row['returncode']})")
     else:
         lines.append(f"- {paper['note']}")
+    if "proxy" in paper:
+        proxy = paper["proxy"]
+        lines.append(f"- stand-in ({proxy['note']}): {proxy['runs']} runs, α from {proxy['alphas'][0]:g} to "
+                     f"{proxy['alphas'][1]:g} ({proxy['alphas'][2]} values): {fmt(proxy['seconds'], 2)} s.")
     mem = report["memory"]
     lines += ["", "## Memory of a long run (elbow arm, EE)", ""]
     if "error" in mem:

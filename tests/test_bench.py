@@ -92,7 +92,7 @@ def test_implicit_sweep_memory_and_targets(report) -> None:
         assert data["sweep"][key]["runs"] > 0
     assert data["sweep"]["double_n"]["n_steps"] == 2 * data["sweep"]["base"]["n_steps"]
     assert data["sweep"]["double_grid"]["runs"] == 2 * data["sweep"]["base"]["runs"]
-    assert "available" in data["paper"]
+    assert "available" in data["paper"] and data["paper"]["proxy"]["runs"] > 0
     memory = data["memory"]
     assert "error" not in memory, memory.get("error")
     assert memory["result_bytes"] > 0 and memory["traced_peak_bytes"] > 0
