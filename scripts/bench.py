@@ -717,9 +717,8 @@ def main(argv: list[str] | None = None) -> int:
     problems = [(elbow_problem(), 5.0), (panda_problem(), 5.0)]
     for problem, alpha in problems:
         for task in ("position", "pose"):
-            if task not in TASKS:
-                continue
-            steps.append(step_table(problem, task, effort, alpha))
+            if task in TASKS and TASKS[task].dim <= problem.model.nv:  # the exact inverse needs dim ≤ nv
+                steps.append(step_table(problem, task, effort, alpha))
     report["steps"] = steps
     report["implicit"] = [] if "implicit" in skip else implicit_table(effort, args.quick)
     empty = {"runs": 0, "n_steps": 0, "seconds": 0.0, "ms_per_run": 0.0}

@@ -49,7 +49,9 @@ def test_report_has_documented_sections(bench, report) -> None:
 
 def test_step_table_covers_robots_tasks_methods_and_solvers(report) -> None:
     data, _ = report
-    expected = {(robot, task) for robot in ("elbow3r", "panda") for task in ("position", "pose") if task in TASKS}
+    robots = {"elbow3r": 3, "panda": 9}  # nv
+    expected = {(robot, task) for robot, nv in robots.items() for task in ("position", "pose")
+                if task in TASKS and TASKS[task].dim <= nv}
     assert {(s["robot"], s["task"]) for s in data["steps"]} == expected
     for step in data["steps"]:
         methods = step["methods"]
