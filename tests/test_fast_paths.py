@@ -52,7 +52,7 @@ def solve_tolerance(jacobian: np.ndarray) -> float:
 @pytest.mark.parametrize("shape", SHAPES)
 @pytest.mark.parametrize("gap", [None, 1e-3, 1e-5])
 def test_minimum_norm_matches_numpy_solve(shape: tuple[int, int], gap: float | None) -> None:
-    rng = np.random.default_rng(hash((shape, gap)) % 2**32)
+    rng = np.random.default_rng(shape[0] * 1000 + shape[1] * 10 + (0 if gap is None else round(-math.log10(gap))))
     inverse = MinimumNorm()
     for _ in range(50):
         jacobian = rng.normal(size=shape) if gap is None else near_singular(rng, *shape, gap)
