@@ -26,6 +26,7 @@ from clik_pin.exceptions import OutputError, ResultFileError
 FORMAT = "clik_pin.result"
 FORMAT_VERSION = 1
 
+_HEADER_KEYS = ("diverged", "stop_step", "stop_reason", "params", "meta")
 _ARRAYS = ("t", "q", "x", "x_desired", "error", "iterations", "alteration", "ratio", "converged", "evaluations", "residual")
 
 
@@ -130,7 +131,7 @@ class Result:
             target = target.with_name(target.name + ".npz")
         header = {"format": FORMAT, "format_version": FORMAT_VERSION, **self._header()}
         arrays = {name: getattr(self, name) for name in _ARRAYS}
-        arrays["meta"] = np.frombuffer(json.dumps(header, allow_nan=True).encode(), dtype=np.uint8)
+        arrays["meta"] = np.frombuffer(json.dumps(header, allow_nan=True, default=_json_default).encode(), dtype=np.uint8)
         return atomic_write(target, lambda handle: np.savez_compressed(handle, **arrays), overwrite=overwrite)
 
     def _header(self) -> dict[str, Any]:
@@ -175,11 +176,33 @@ def atomic_write(target: Path, write: Any, *, overwrite: bool = False) -> Path:
     try:
         with os.fdopen(descriptor, "wb") as handle:
             write(handle)
+        os.chmod(temporary, _default_file_mode())  # mkstemp creates 0600; give a normal file's mode
         os.replace(temporary, target)
+    except OSError as error:
+        Path(temporary).unlink(missing_ok=True)
+        raise OutputError(f"cannot write {str(target)!r}: {error.strerror or error}; choose another file or folder") from None
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
     return target
+
+
+def _default_file_mode() -> int:
+    """0o666 minus the process umask: the mode ``open()`` would give a new file."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+def _json_default(value: Any) -> Any:
+    """JSON for NumPy scalars and arrays that end up in ``params`` or ``meta``."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"{type(value).__name__} is not JSON serializable")
 
 
 def load_result(path: str | os.PathLike[str]) -> Result:
@@ -189,6 +212,8 @@ def load_result(path: str | os.PathLike[str]) -> Result:
         ResultFileError: If the file is missing, truncated, or not a clik_pin result.
     """
     source = Path(path)
+    if source.is_dir():
+        raise ResultFileError(f"{str(source)!r} is a folder, not a result file; give the .npz written by `clik-pin run --out`")
     if not source.is_file():
         raise ResultFileError(f"result file {str(source)!r} does not exist; give the .npz written by `clik-pin run --out`")
     try:
@@ -196,12 +221,25 @@ def load_result(path: str | os.PathLike[str]) -> Result:
             if "meta" not in archive.files:
                 raise ResultFileError(f"{str(source)!r} is an .npz archive but not a clik_pin result (no 'meta' entry)")
             header = json.loads(archive["meta"].tobytes().decode())
-            if header.get("format") != FORMAT:
-                raise ResultFileError(f"{str(source)!r} is not a clik_pin result (format {header.get('format')!r})")
+            if not isinstance(header, dict) or header.get("format") != FORMAT:
+                found = header.get("format") if isinstance(header, dict) else type(header).__name__
+                raise ResultFileError(f"{str(source)!r} is not a clik_pin result (format {found!r})")
+            version = header.get("format_version")
+            if not isinstance(version, int) or isinstance(version, bool) or version < 1:
+                raise ResultFileError(f"{str(source)!r} has no valid format_version; it is damaged or from another program")
+            if version > FORMAT_VERSION:
+                raise ResultFileError(
+                    f"{str(source)!r} has result format version {version!r}, this clik_pin reads up to "
+                    f"{FORMAT_VERSION}; upgrade clik-pin"
+                )
+            absent = [key for key in _HEADER_KEYS if key not in header]
+            if absent:
+                raise ResultFileError(f"{str(source)!r} has a header without {absent}; it is damaged or from another program")
             missing = [name for name in _ARRAYS if name not in archive.files]
             if missing:
                 raise ResultFileError(f"{str(source)!r} is missing arrays {missing}; it is truncated or from another program")
             arrays = {name: archive[name] for name in _ARRAYS}
+        _check_shapes(source, arrays)
     except ResultFileError:
         raise
     except (OSError, ValueError, zipfile.BadZipFile, EOFError, json.JSONDecodeError, UnicodeDecodeError) as error:
@@ -214,6 +252,19 @@ def load_result(path: str | os.PathLike[str]) -> Result:
         params=header["params"],
         meta=header["meta"],
     )
+
+
+def _check_shapes(source: Path, arrays: dict[str, NDArray[Any]]) -> None:
+    """Raise :class:`ResultFileError` unless the arrays have the shapes a result has."""
+    rows = arrays["t"].shape[0] if arrays["t"].ndim == 1 else -1
+    per_state = ("q", "x", "x_desired", "error")
+    per_step = ("iterations", "alteration", "ratio", "converged", "evaluations", "residual")
+    bad = [name for name in per_state if arrays[name].ndim != 2 or arrays[name].shape[0] != rows]
+    bad += [name for name in per_step if arrays[name].shape != (max(rows - 1, 0),)]
+    if rows < 1 or bad:
+        raise ResultFileError(
+            f"{str(source)!r} has inconsistent arrays {bad or ['t']}; it is damaged or from another program"
+        )
 
 
 def finite_or_none(value: float) -> float | None:
