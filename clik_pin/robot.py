@@ -10,6 +10,10 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import io
+import os
+import sys
+import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -62,6 +66,9 @@ class Robot:
         urdf_sha256: SHA-256 of the URDF file's bytes, if there is one.
         visual_model: Visual geometry, or ``None`` when unknown.
         collision_model: Collision geometry, or ``None`` when unknown.
+        package_dirs: Folders searched for ``package://`` mesh paths.
+        geometry_error: Why the geometry could not be loaded (e.g. a missing mesh file), or
+            ``""``; kinematics do not need it, a viewer does (see :meth:`require_geometry`).
     """
 
     model: pin.Model
@@ -72,6 +79,22 @@ class Robot:
     visual_model: pin.GeometryModel | None = None
     collision_model: pin.GeometryModel | None = None
     package_dirs: list[str] = field(default_factory=list)
+    geometry_error: str = ""
+
+    def require_geometry(self) -> pin.GeometryModel:
+        """The visual model, for a viewer.
+
+        Raises:
+            RobotLoadError: If it could not be loaded (the message says why, e.g. which mesh
+                file is missing) or the robot came without one.
+        """
+        if self.visual_model is not None:
+            return self.visual_model
+        if self.geometry_error:
+            raise RobotLoadError(f"cannot load the geometry of {self.name!r}: {self.geometry_error}")
+        raise RobotLoadError(
+            f"robot {self.name!r} has no visual geometry; load it from a URDF or pass visual_model= with the pin.Model"
+        )
 
     @property
     def frame_names(self) -> list[str]:
@@ -118,23 +141,68 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+@contextlib.contextmanager
+def _captured_stderr() -> Iterator[list[str]]:
+    """Capture what C++ code (urdfdom) writes to file descriptor 2, and Python's ``sys.stderr``.
+
+    Yields a list that holds the captured text once the block has ended, so parse errors
+    become part of our one-line message instead of noise above it.
+    """
+    captured: list[str] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no usable fd 2 (embedded interpreters): capture Python's only
+        buffer = io.StringIO()
+        with contextlib.redirect_stderr(buffer):
+            yield captured
+        captured.append(buffer.getvalue())
+        return
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+        buffer = io.StringIO()
+        try:
+            with contextlib.redirect_stderr(buffer):
+                yield captured
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            captured.append(sink.read().decode(errors="replace") + buffer.getvalue())
+
+
+def _first_error_line(text: str) -> str:
+    """The first ``Error:`` line of urdfdom's output, without the prefix, or ``""``."""
+    for line in text.splitlines():
+        if line.strip().startswith("Error:"):
+            return line.strip()[len("Error:") :].strip()
+    return ""
+
+
 def _load_urdf(path: Path, name: str, source: str) -> Robot:
+    if path.is_dir():
+        raise RobotLoadError(f"{str(path)!r} is a folder, not a URDF file; give the path of a .urdf file")
     if not path.is_file():
         raise RobotLoadError(f"URDF file {str(path)!r} does not exist; give an existing .urdf path or a robot name")
     package_dirs = [str(path.parent), str(path.parent.parent)]
-    stderr = io.StringIO()
     try:
-        with contextlib.redirect_stderr(stderr):
+        with _captured_stderr() as parser_output:
             model = pin.buildModelFromUrdf(str(path))
     except Exception as error:  # pinocchio raises ValueError/RuntimeError with long texts
-        first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise RobotLoadError(f"cannot parse URDF {str(path)!r}: {first_line}; check that it is valid URDF XML") from None
+        detail = _first_error_line("".join(parser_output))
+        if not detail:
+            detail = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise RobotLoadError(f"cannot parse URDF {str(path)!r}: {detail}; fix the file (it must be valid URDF XML)") from None
     visual_model = collision_model = None
+    geometry_error = ""
     try:
-        visual_model = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=package_dirs)
-        collision_model = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=package_dirs)
-    except Exception:  # noqa: BLE001 - geometry is only needed by the viewer
+        with _captured_stderr():
+            visual_model = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=package_dirs)
+            collision_model = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=package_dirs)
+    except Exception as error:  # noqa: BLE001 - geometry is only needed by the viewer
         visual_model = collision_model = None
+        text = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        geometry_error = f"{text} (searched {package_dirs}); fix the mesh paths in the URDF or put the meshes there"
     return Robot(
         model=model,
         name=name,
@@ -144,6 +212,7 @@ def _load_urdf(path: Path, name: str, source: str) -> Robot:
         visual_model=visual_model,
         collision_model=collision_model,
         package_dirs=package_dirs,
+        geometry_error=geometry_error,
     )
 
 
