@@ -158,15 +158,15 @@ def simulate(
 
 
 def run(
-    robot: str | pin.Model | Robot = "elbow3r",
-    frame: str | int = "ee",
+    robot: str | pin.Model | Robot | None = None,
+    frame: str | int | None = None,
     path: DesiredPath | None = None,
     q0: npt.ArrayLike | None = None,
     *,
     method: str = "ee",
     alpha: float = 1.0,
     theta: float | None = None,
-    task: str | Task = "position",
+    task: str | Task | None = None,
     solver: str | ImplicitSolver = "fixed-point",
     iterations: str | int | IterationRule = "paper",
     inverse: GeneralizedInverse | None = None,
@@ -177,8 +177,9 @@ def run(
 ) -> Result:
     """Run CLIK with one method over a whole path.
 
-    Either give ``scenario`` (e.g. ``"paper"``, which sets robot, frame and task, and the
-    path and q0 unless they are given), or ``robot``, ``frame``, ``path`` and ``q0``.
+    Either give ``scenario`` (e.g. ``"paper"``, which supplies robot, frame, task, path and
+    q0 wherever they are not given), or ``path`` with ``robot``, ``frame`` and ``q0``
+    (defaults: ``"elbow3r"``, ``"ee"``, the model's neutral configuration).
 
     Args:
         robot: Robot spec (see :func:`clik_pin.robot.load_robot`) or a loaded :class:`Robot`.
@@ -188,7 +189,8 @@ def run(
         method: ``"ee"``, ``"ie"``, ``"et"``, ``"it"`` or ``"theta"``.
         alpha: Feedback gain α ≥ 0 [1/s].
         theta: ϑ ∈ [0, 1] for ``method="theta"``.
-        task: Task kind (``"position"``) or a :class:`~clik_pin.tasks.Task`.
+        task: Task kind (``"position"`` by default) or a :class:`~clik_pin.tasks.Task` (whose
+            model must match the robot's).
         solver: Implicit solver name (``"fixed-point"`` = Algorithm 1) or instance.
         iterations: Iteration rule of the fixed-point solver: ``"paper"`` (eq. 52), a count,
             or ``"tol:1e-10[,cap:N]"``.
@@ -204,16 +206,26 @@ def run(
     Raises:
         ClikError: For bad input (its subclasses name the problem) or a singular Jacobian.
     """
-    scenario_obj = None
     if scenario is not None:
         scenario_obj = get_scenario(scenario)
-        robot, frame, task = scenario_obj.robot, scenario_obj.frame, scenario_obj.task
+        # The scenario fills in what the caller left out; what the caller gave wins.
+        robot = scenario_obj.robot if robot is None else robot
+        frame = scenario_obj.frame if frame is None else frame
+        task = scenario_obj.task if task is None else task
         path = scenario_obj.path if path is None else path
         q0 = scenario_obj.q0 if q0 is None else q0
     if path is None:
         raise InvalidArgument("no desired path: pass path=DesiredPath(...) (e.g. straight_line) or scenario='paper'")
-    loaded = load_robot(robot)
-    task_obj = task if isinstance(task, Task) else make_task(task, loaded.model, frame)
+    loaded = load_robot("elbow3r" if robot is None else robot)
+    if isinstance(task, Task):
+        if task.model.nq != loaded.model.nq or task.model.nv != loaded.model.nv:
+            raise InvalidArgument(
+                f"the task's model (nq={task.model.nq}) is not the robot's (nq={loaded.model.nq}); "
+                "build the task on robot.model or pass that robot"
+            )
+        task_obj = task
+    else:
+        task_obj = make_task("position" if task is None else task, loaded.model, "ee" if frame is None else frame)
     if q0 is None:
         q0 = pin.neutral(loaded.model)
     q0 = as_vector(q0, "q0", loaded.model.nq)
