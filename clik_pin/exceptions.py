@@ -3,6 +3,11 @@
 Every error the package raises on purpose derives from :class:`ClikError`, so a caller
 can catch one class. Errors caused by a bad argument also derive from ``ValueError``.
 Messages are one line: what was wrong, and what would be right.
+
+Each class has an ``exit_code`` for the command line: 2 for usage errors (a bad argument, an
+input file that is missing or not what it should be, an output that cannot or must not be
+written: the command line has to change), 1 for runs that failed (a singular Jacobian, an
+iteration that did not converge in strict mode).
 """
 
 from __future__ import annotations
@@ -11,11 +16,19 @@ from collections.abc import Iterable
 
 
 class ClikError(Exception):
-    """Base class of every error raised by clik_pin."""
+    """Base class of every error raised by clik_pin.
+
+    Attributes:
+        exit_code: The command line's exit code for this error (1: the run failed).
+    """
+
+    exit_code: int = 1
 
 
 class InvalidArgument(ClikError, ValueError):
-    """An argument has the wrong shape, type, range or value."""
+    """An argument has the wrong shape, type, range or value (exit code 2)."""
+
+    exit_code = 2
 
 
 class UnknownName(InvalidArgument):
@@ -46,7 +59,9 @@ class FrameNotFound(UnknownName):
 
 
 class RobotLoadError(ClikError):
-    """A robot description (URDF path, example-robot-data name) could not be loaded."""
+    """A robot description (URDF path, example-robot-data name) could not be loaded (exit code 2)."""
+
+    exit_code = 2
 
 
 class SingularJacobian(ClikError):
@@ -91,8 +106,12 @@ class NotConverged(ClikError):
 
 
 class ResultFileError(ClikError):
-    """A result file is missing, truncated, or not a clik_pin result."""
+    """A result file is missing, truncated, or not a clik_pin result (exit code 2)."""
+
+    exit_code = 2
 
 
 class OutputError(ClikError):
-    """An output file or folder cannot be written, or exists and must not be overwritten."""
+    """An output file or folder cannot be written, or exists and must not be overwritten (exit code 2)."""
+
+    exit_code = 2

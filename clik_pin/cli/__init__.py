@@ -2,7 +2,8 @@
 
 Each subcommand module defines ``add_parser(subparsers)`` (which registers the subparser and
 sets ``func``) and a ``run(args) -> int``. Errors of the package's family become a one-line
-message and exit code 1; usage errors exit with 2.
+message on stderr and the error's ``exit_code``: 2 for usage errors (bad arguments, missing or
+foreign input files, outputs that cannot or must not be written), 1 for failed runs.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import sys
 from collections.abc import Sequence
 
 from clik_pin._version import __version__
-from clik_pin.exceptions import ClikError, InvalidArgument
+from clik_pin.exceptions import ClikError
 
 #: Subcommand modules, in the order ``--help`` lists them.
 SUBCOMMANDS: tuple[str, ...] = ("run",)
@@ -41,20 +42,26 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit code (0 ok, 1 failed run, 2 usage error)."""
+    """Run the command line; returns the exit code (0 ok, 1 failed run, 2 usage error).
+
+    It never raises for bad input or ``--help``, so it can be called in-process
+    (``main(["run", "--help"])`` returns 0).
+    """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as stop:  # argparse: --help/--version (0) or a usage error (2)
+        if stop.code is None:
+            return 0
+        return stop.code if isinstance(stop.code, int) else 2
     if not getattr(args, "func", None):
-        parser.print_help()
+        parser.print_help(sys.stderr)
         return 2
     try:
         return int(args.func(args) or 0)
-    except InvalidArgument as error:
-        print(f"clik-pin {args.command}: error: {error}", file=sys.stderr)
-        return 2
     except ClikError as error:
         print(f"clik-pin {args.command}: error: {error}", file=sys.stderr)
-        return 1
+        return error.exit_code
     except KeyboardInterrupt:
         print(f"clik-pin {args.command}: interrupted", file=sys.stderr)
         return 130
