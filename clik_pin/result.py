@@ -111,10 +111,15 @@ class Result:
         axes = ", ".join(f"{value:.3e}" for value in self.max_abs_error)
         lines.append(f"  max |error| per axis: [{axes}]   max ‖error‖: {self.max_error_norm:.3e}")
         if self.iterations.size and np.any(self.iterations > 0):
-            lines.append(
+            text = (
                 f"  implicit iterations per step: mean {np.mean(self.iterations):.1f}, max {int(np.max(self.iterations))};"
                 f" converged in {int(np.sum(self.converged))}/{self.converged.size} steps"
             )
+            if not self.all_converged:
+                text += f" (first failure at step k={int(np.argmin(self.converged))})"
+            lines.append(text)
+        elif self.iterations.size:
+            lines.append("  explicit method: no implicit iteration")
         if self.diverged:
             lines.append(f"  STOPPED at step {self.stop_step}: {self.stop_reason}")
         return "\n".join(lines)
@@ -126,9 +131,7 @@ class Result:
             OutputError: If the file exists and ``overwrite`` is false, or the folder is not
                 writable.
         """
-        target = Path(path)
-        if target.suffix != ".npz":
-            target = target.with_name(target.name + ".npz")
+        target = result_path(path)
         header = {"format": FORMAT, "format_version": FORMAT_VERSION, **self._header()}
         arrays = {name: getattr(self, name) for name in _ARRAYS}
         arrays["meta"] = np.frombuffer(json.dumps(header, allow_nan=True, default=_json_default).encode(), dtype=np.uint8)
@@ -153,6 +156,34 @@ class Result:
             elif mine != theirs:
                 return False
         return True
+
+
+def result_path(path: str | os.PathLike[str]) -> Path:
+    """Where :meth:`Result.save` writes ``path``: with ``.npz`` appended if it lacks it."""
+    target = Path(path)
+    return target if target.suffix == ".npz" else target.with_name(target.name + ".npz")
+
+
+def check_writable(target: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
+    """Check before a long computation that ``target`` could be written.
+
+    Raises:
+        OutputError: If ``target`` exists and ``overwrite`` is false, is a folder, or its
+            nearest existing parent is not a writable folder.
+    """
+    target = Path(target)
+    if target.is_dir():
+        raise OutputError(f"{str(target)!r} is a folder; give a file name inside it")
+    if target.exists() and not overwrite:
+        raise OutputError(f"{str(target)!r} exists; pass overwrite=True (--force) to replace it")
+    parent = target.absolute().parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"{str(parent)!r} is a file, not a folder; choose a folder for {target.name!r}")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"cannot write to folder {str(parent)!r}; choose a writable folder")
+    return target
 
 
 def atomic_write(target: Path, write: Any, *, overwrite: bool = False) -> Path:

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
 
 from clik_pin.integrators import METHOD_NAMES, SOLVERS
 from clik_pin.scenarios import SCENARIOS
@@ -57,3 +60,32 @@ def add_quiet(parser: argparse.ArgumentParser) -> None:
 def show_progress(args: argparse.Namespace) -> bool:
     """Whether to show a progress bar: not with ``-q`` and only on a terminal."""
     return not getattr(args, "quiet", False) and sys.stderr.isatty()
+
+
+class _NoProgress:
+    """Stands in for a tqdm bar when progress is not shown."""
+
+    def update(self, n: int = 1) -> None:
+        """Do nothing."""
+
+    def set_postfix_str(self, text: str) -> None:
+        """Do nothing."""
+
+
+@contextmanager
+def progress(args: argparse.Namespace, total: int, desc: str) -> Iterator[Any]:
+    """A progress bar on stderr, or a silent stand-in (see :func:`show_progress`).
+
+    Use as ``with progress(args, n, "run") as bar: ... bar.update()``; the bar is removed
+    when the block ends.
+    """
+    if not show_progress(args):
+        yield _NoProgress()
+        return
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=desc, file=sys.stderr, leave=False, dynamic_ncols=True)
+    try:
+        yield bar
+    finally:
+        bar.close()

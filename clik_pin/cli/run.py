@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from clik_pin.cli.common import add_method_options, add_quiet, add_robot_options, add_subparser
+from clik_pin.cli.common import add_method_options, add_quiet, add_robot_options, add_subparser, progress
+from clik_pin.result import check_writable, result_path
 from clik_pin.scenarios import get_scenario
 from clik_pin.simulate import run as run_clik
 
@@ -27,23 +28,27 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run, print the summary, save; exit 1 if the run diverged."""
+    if args.out:  # fail before computing, not after
+        check_writable(result_path(args.out), overwrite=args.force)
     scenario = get_scenario(args.scenario)
     robot = args.robot
     frame = args.frame or scenario.frame
     same_robot = robot in (scenario.robot,) or robot.endswith("elbow3r.urdf")
-    result = run_clik(
-        robot,
-        frame,
-        scenario.path,
-        scenario.q0 if same_robot else None,
-        method=args.method,
-        alpha=args.alpha,
-        theta=args.theta,
-        task=scenario.task,
-        solver=args.solver,
-        iterations=args.iterations,
-        on_singular="stop",
-    )
+    with progress(args, scenario.path.n_steps, "run") as bar:
+        result = run_clik(
+            robot,
+            frame,
+            scenario.path,
+            scenario.q0 if same_robot else None,
+            method=args.method,
+            alpha=args.alpha,
+            theta=args.theta,
+            task=scenario.task,
+            solver=args.solver,
+            iterations=args.iterations,
+            on_singular="stop",
+            callback=lambda k, record: bar.update(1),
+        )
     result.params["scenario"] = args.scenario
     if not args.quiet:
         print(result.summary())
