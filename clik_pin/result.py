@@ -14,6 +14,7 @@ import math
 import os
 import tempfile
 import zipfile
+import zlib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -273,7 +274,8 @@ def load_result(path: str | os.PathLike[str]) -> Result:
         _check_shapes(source, arrays)
     except ResultFileError:
         raise
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError, json.JSONDecodeError, UnicodeDecodeError) as error:
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, KeyError, TypeError) as error:
+        # Damaged bytes surface from zipfile/zlib/numpy as any of these; all mean "not readable".
         raise ResultFileError(f"cannot read result file {str(source)!r} ({type(error).__name__}); it is truncated or not a clik_pin result") from None
     return Result(
         **arrays,
