@@ -1,0 +1,151 @@
+"""The command line in-process: exit codes (0 ok, 1 failed run, 2 usage error) and messages on stderr."""
+
+from __future__ import annotations
+
+import importlib
+import re
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import clik_pin
+from clik_pin.cli import main
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def cli(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_console_script_target_exists() -> None:
+    scripts = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]
+    module, _, function = scripts["clik-pin"].partition(":")
+    assert callable(getattr(importlib.import_module(module), function))
+
+
+def test_help_shows_examples(capsys) -> None:
+    code, out, _ = cli(capsys, "--help")
+    assert code == 0 and "examples:" in out and "clik-pin run" in out
+    code, out, _ = cli(capsys, "run", "--help")
+    assert code == 0 and "examples:" in out and "--method" in out
+
+
+def test_no_command_is_usage_error(capsys) -> None:
+    code, _, err = cli(capsys)
+    assert code == 2 and "usage:" in err
+
+
+def test_run_prints_summary_and_writes(capsys, tmp_path) -> None:
+    out_file = tmp_path / "run.npz"
+    code, out, err = cli(capsys, "run", "--scenario", "paper", "--method", "it", "--alpha", "5", "--out", str(out_file))
+    assert code == 0, err
+    assert "max |error| per axis" in out and "converged in 30/30 steps" in out and "wrote" in out
+    result = clik_pin.load(out_file)
+    api = clik_pin.run(scenario="paper", method="it", alpha=5.0)
+    np.testing.assert_array_equal(result.q, api.q)
+    assert result.params["method"] == "it" and result.params["scenario"] == "paper"
+
+
+def test_quiet_prints_nothing(capsys, tmp_path) -> None:
+    code, out, err = cli(capsys, "run", "--method", "ee", "-q", "--out", str(tmp_path / "q.npz"))
+    assert code == 0 and out == "" and err == ""
+
+
+def test_existing_out_needs_force(capsys, tmp_path) -> None:
+    target = tmp_path / "run.npz"
+    target.write_bytes(b"keep me")
+    code, out, err = cli(capsys, "run", "--out", str(target))
+    assert code == 2 and "exists" in err and "--force" in err
+    assert out == ""  # refused before computing
+    assert target.read_bytes() == b"keep me"
+    code, _, err = cli(capsys, "run", "--out", str(target), "--force", "-q")
+    assert code == 0, err
+    assert clik_pin.load(target).n_steps == 30
+
+
+def test_unwritable_out_is_usage_error(capsys, tmp_path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code, _, err = cli(capsys, "run", "--out", str(blocker / "run.npz"))
+    assert code == 2 and "not a folder" in err
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["run", "--method", "rk4"], "invalid choice: 'rk4'"),
+        (["run", "--alpha", "abc"], "invalid float value: 'abc'"),
+        (["run", "--alpha", "-1"], "alpha must be >= 0"),
+        (["run", "--alpha", "nan"], "alpha must be finite"),
+        (["run", "--method", "theta", "--theta", "2"], r"theta must lie in \[0, 1\]"),
+        (["run", "--method", "theta"], "needs its weight"),
+        (["run", "--method", "ee", "--theta", "0.5"], "theta is only used by method 'theta'"),
+        (["run", "--frame", "hand"], "unknown frame 'hand'; valid frames: .*ee"),
+        (["run", "--robot", "nosuchbot"], "unknown robot 'nosuchbot'"),
+        (["run", "--scenario", "paper2"], "invalid choice: 'paper2'"),
+        (["run", "--solver", "newtonish"], "invalid choice: 'newtonish'"),
+        (["run", "--method", "it", "--iterations", "0"], "iteration count must be an integer >= 1"),
+        (["run", "--method", "it", "--iterations", "tol:0"], "iteration tolerance must be > 0"),
+        (["run", "--method", "it", "--iterations", "tol:1e-9,cap:0"], "iteration cap must be an integer >= 1"),
+        (["run", "--method", "it", "--iterations", "lots"], "unknown iteration rule 'lots'"),
+        (["nosuch"], "invalid choice: 'nosuch'"),
+    ],
+)
+def test_usage_errors_exit_2(capsys, argv: list[str], match: str) -> None:
+    code, _, err = cli(capsys, *argv)
+    assert code == 2
+    assert re.search(match, err), err
+    assert "Traceback" not in err
+
+
+def test_bad_urdf_files_exit_2(capsys, tmp_path) -> None:
+    code, _, err = cli(capsys, "run", "--robot", str(tmp_path / "nope.urdf"))
+    assert code == 2 and "does not exist" in err
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'/><link name='b'/><joint name='j' type='revolute'>"
+                   "<parent link='a'/><child link='b'/></joint></robot>")
+    code, _, err = cli(capsys, "run", "--robot", str(bad))
+    assert code == 2 and "does not specify limits" in err
+    assert "joint.cpp" not in err  # no C++ noise
+
+
+def test_unstable_run_reports_non_convergence(capsys) -> None:
+    code, out, _ = cli(capsys, "run", "--method", "ie", "--alpha", "12")
+    assert code == 0  # the run finished; its record says the iteration failed
+    assert "converged in 0/30 steps" in out and "first failure at step k=0" in out
+
+
+def test_singular_start_is_failed_run(capsys, tmp_path, monkeypatch) -> None:
+    """A run that cannot proceed (singular J) exits 1, keeps what it has and says why."""
+    from clik_pin import scenarios
+
+    singular = scenarios.Scenario(
+        "singular", "elbow3r", "ee", "position", np.zeros(3),
+        clik_pin.straight_line([0, 0, 2], [0, 0.1, 0], 5, 0.1), "stretched arm",
+    )
+    monkeypatch.setitem(scenarios.SCENARIOS, "singular", lambda: singular)
+    monkeypatch.setattr("clik_pin.cli.run.get_scenario", lambda name: singular)
+    out_file = tmp_path / "s.npz"
+    code, out, _ = cli(capsys, "run", "--scenario", "paper", "--out", str(out_file))
+    assert code == 1
+    assert "STOPPED at step 0" in out and "singular" in out
+    assert clik_pin.load(out_file).diverged
+
+
+def test_progress_policy(monkeypatch) -> None:
+    import argparse
+
+    from clik_pin.cli import common
+
+    quiet, loud = argparse.Namespace(quiet=True), argparse.Namespace(quiet=False)
+    monkeypatch.setattr("sys.stderr.isatty", lambda: True, raising=False)
+    assert not common.show_progress(quiet) and common.show_progress(loud)
+    monkeypatch.setattr("sys.stderr.isatty", lambda: False, raising=False)
+    assert not common.show_progress(loud)
+    with common.progress(loud, 5, "x") as bar:
+        bar.update(1)  # the silent stand-in accepts tqdm's calls
