@@ -149,3 +149,17 @@ def test_progress_policy(monkeypatch) -> None:
     assert not common.show_progress(loud)
     with common.progress(loud, 5, "x") as bar:
         bar.update(1)  # the silent stand-in accepts tqdm's calls
+
+
+def test_closed_pipe_is_not_a_traceback() -> None:
+    """``clik-pin run | head -1``: the reader closes early; no BrokenPipeError traceback."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.run(
+        f"{sys.executable} -m clik_pin run --method ee | head -c 1",
+        shell=True, capture_output=True, text=True, env=env, cwd=REPO, timeout=120,
+    )
+    assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr
