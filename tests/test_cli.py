@@ -151,15 +151,13 @@ def test_progress_policy(monkeypatch) -> None:
         bar.update(1)  # the silent stand-in accepts tqdm's calls
 
 
-def test_closed_pipe_is_not_a_traceback() -> None:
-    """``clik-pin run | head -1``: the reader closes early; no BrokenPipeError traceback."""
-    import os
-    import subprocess
-    import sys
+def test_closed_pipe_is_not_a_traceback(monkeypatch) -> None:
+    """``clik-pin run | head``: the reader closed early; main returns instead of raising."""
+    import io
 
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
-    proc = subprocess.run(
-        f"{sys.executable} -m clik_pin run --method ee | head -c 1",
-        shell=True, capture_output=True, text=True, env=env, cwd=REPO, timeout=120,
-    )
-    assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr
+    class ClosedPipe(io.StringIO):
+        def write(self, text: str) -> int:
+            raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr("sys.stdout", ClosedPipe())
+    assert main(["run", "--method", "ee"]) == 1

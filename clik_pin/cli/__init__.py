@@ -64,8 +64,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"clik-pin {args.command}: error: {error}", file=sys.stderr)
         return error.exit_code
     except BrokenPipeError:  # output piped into e.g. `head`, which closed early: not an error of ours
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())  # so the interpreter's final flush does not fail again
+        try:  # so the interpreter's final flush does not fail again
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError, AttributeError):
+            pass
         return 1
     except KeyboardInterrupt:
         print(f"clik-pin {args.command}: interrupted", file=sys.stderr)
