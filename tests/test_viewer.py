@@ -21,34 +21,29 @@ def paper_run():
     return run(scenario="paper", method="it", alpha=10.0)
 
 
-def test_missing_result_file_is_one_line_exit_1(tmp_path, capsys):
-    assert main(["replay", str(tmp_path / "nope.npz"), "--html", str(tmp_path / "o.html")]) == 1
+def test_missing_result_file_is_one_line_usage_error(tmp_path, capsys):
+    assert main(["replay", str(tmp_path / "nope.npz"), "--html", str(tmp_path / "o.html")]) == 2
     err = capsys.readouterr().err.strip()
     assert "does not exist" in err and "\n" not in err
 
 
-def test_not_a_result_file_exit_1(tmp_path, capsys):
+def test_not_a_result_file_is_a_usage_error(tmp_path, capsys):
     bad = tmp_path / "bad.npz"
     np.savez(bad, a=np.zeros(3))
     text = tmp_path / "text.npz"
     text.write_text("hello")
     for path in (bad, text):
-        assert main(["replay", str(path), "--html", str(tmp_path / "o.html")]) == 1
+        assert main(["replay", str(path), "--html", str(tmp_path / "o.html")]) == 2
         assert "not a clik_pin result" in capsys.readouterr().err
 
 
 def test_usage_errors_exit_2(tmp_path):
-    with pytest.raises(SystemExit) as info:
-        main(["replay", "run.npz", "--port", "0"])
-    assert info.value.code == 2
-    with pytest.raises(SystemExit) as info:
-        main(["replay"])
-    assert info.value.code == 2
+    assert main(["replay", "run.npz", "--port", "0"]) == 2
+    assert main(["replay"]) == 2
 
 
 def test_help_has_a_working_example(capsys):
-    with pytest.raises(SystemExit):
-        main(["replay", "--help"])
+    assert main(["replay", "--help"]) == 0
     assert "clik-pin replay run.npz" in capsys.readouterr().out
 
 
@@ -57,7 +52,7 @@ def test_robot_that_cannot_be_loaded(paper_run, tmp_path, capsys):
     with pytest.raises(RobotLoadError, match="no_such_robot"):
         replay_html([broken])
     path = broken.save(tmp_path / "broken.npz")
-    assert main(["replay", str(path), "--html", str(tmp_path / "o.html")]) == 1
+    assert main(["replay", str(path), "--html", str(tmp_path / "o.html")]) == 2
     assert "no_such_robot" in capsys.readouterr().err
 
 
