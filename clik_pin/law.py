@@ -52,6 +52,8 @@ class ClikLaw:
 
     Attributes:
         evaluations: Number of kinematics passes (each gives one Jacobian) so far.
+        derivative_evaluations: Number of kinematic-Hessian passes (∂J/∂θ_i) so far, made by
+            :meth:`jacobian_derivatives` for the Newton solver.
     """
 
     def __init__(
@@ -73,6 +75,7 @@ class ClikLaw:
         self.inverse = inverse if inverse is not None else MinimumNorm()
         self.data = data if data is not None else task.model.createData()
         self.evaluations = 0
+        self.derivative_evaluations = 0
 
     @property
     def n_steps(self) -> int:
@@ -100,3 +103,83 @@ class ClikLaw:
             return self.inverse.apply(kinematics.jacobian, self.task_vector(kinematics, k))
         except SingularJacobian as error:
             raise SingularJacobian(k, error.measure) from None
+
+    def jacobian_derivatives(self, kinematics: Kinematics) -> NDArray[np.float64]:
+        """∂J/∂θ_i at ``kinematics.q`` for every tangent direction i, shape (nv, dim, nv).
+
+        One kinematic-Hessian pass (counted in :attr:`derivative_evaluations`), from
+        :meth:`clik_pin.tasks.Task.jacobian_derivatives`; ``[i]`` is ∂J/∂θ_i, the derivative
+        along q ⊕ ε e_i.
+        """
+        self.derivative_evaluations += 1
+        return self.task.jacobian_derivatives(self.data, kinematics.q)
+
+    def velocity_jacobian(
+        self,
+        kinematics: Kinematics,
+        dtheta: NDArray[np.float64],
+        k: int | None = None,
+        *,
+        exact: bool = True,
+        jacobian_derivatives: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
+        """∂Δθ/∂θ of the law at ``kinematics.q``, shape (nv, nv): eq. (26), generalised.
+
+        For a square J this is eq. (26), column by column:
+
+        .. math::
+            ∂_{θ_i} Δθ = -J^\\# (∂_{θ_i} J) Δθ - α e_i .
+
+        For a wide (redundant) J and the minimum-norm inverse J# = Jᵀ(JJᵀ)⁻¹ the derivative of
+        eq. (24) gains a null-space term, ∂_i J# = -J#(∂_i J)J# + N(∂_i J)ᵀ(JJᵀ)⁻¹ with
+        N = I - J#J, and eq. (23) becomes -α J#J e_i (the row-space projector P = J#J in place
+        of I), so that
+
+        .. math::
+            ∂_{θ_i} Δθ = -J^\\# (∂_{θ_i} J) Δθ + N (∂_{θ_i} J)^T w - α P e_i,
+            \\qquad w = (J J^T)^{-1} t,\\; Δθ = J^T w .
+
+        Both reduce to eq. (26) when J is square (N = 0, P = I). Derivatives are along the
+        tangent space, θ ⊕ ε e_i, so they hold for nq ≠ nv models too. The task error is taken
+        as x_d - f(θ) (vector-valued tasks, eq. 22).
+
+        Args:
+            kinematics: The kinematics at θ, from :meth:`evaluate`.
+            dtheta: Δθ = J#(θ)·t(θ, k) at that θ, shape (nv,) (from :meth:`velocity`).
+            k: Unused (the derivative does not depend on the step for vector tasks); accepted
+                for symmetry with :meth:`velocity`.
+            exact: ``False`` drops the Hessian terms and returns -α P (the quasi-Newton
+                approximation, -α I for a square J); no Hessian pass is made then.
+            jacobian_derivatives: ∂J/∂θ_i from :meth:`jacobian_derivatives`, if already
+                computed at this θ; computed here otherwise (one Hessian pass).
+
+        Raises:
+            InvalidArgument: If the law's inverse is not the minimum-norm inverse (the
+                derivative of other inverses is not implemented; use ``exact=False``).
+            SingularJacobian: If J(θ)J(θ)ᵀ is singular.
+        """
+        jacobian = kinematics.jacobian
+        rows, nv = jacobian.shape
+        square = rows == nv
+        try:
+            projector = np.eye(nv) if square else self.inverse.matrix(jacobian) @ jacobian
+        except SingularJacobian as error:
+            raise SingularJacobian(k, error.measure) from None
+        derivative = -self.alpha * projector  # eq. (23): J#·∂t/∂θ_i = -α P e_i
+        if not exact:
+            return derivative
+        if not isinstance(self.inverse, MinimumNorm):
+            raise InvalidArgument(
+                f"the exact law derivative needs the minimum-norm inverse, not {self.inverse.name!r}; "
+                "use the quasi-newton solver or the minimum-norm inverse"
+            )
+        d_jacobian = self.jacobian_derivatives(kinematics) if jacobian_derivatives is None else jacobian_derivatives
+        dtheta = np.asarray(dtheta, dtype=float)
+        d_jacobian_dtheta = np.einsum("imn,n->mi", d_jacobian, dtheta)  # column i: (∂_i J) Δθ
+        if square:
+            return derivative - np.linalg.solve(jacobian, d_jacobian_dtheta)  # eq. (25)-(26)
+        gram = jacobian @ jacobian.T
+        w = np.linalg.solve(gram, jacobian @ dtheta)  # Δθ = Jᵀ w, so w = (JJᵀ)⁻¹JΔθ
+        pinv_term = jacobian.T @ np.linalg.solve(gram, d_jacobian_dtheta)  # J#(∂_i J)Δθ
+        null_term = (np.eye(nv) - projector) @ np.einsum("imn,m->ni", d_jacobian, w)  # N(∂_i J)ᵀ w
+        return derivative - pinv_term + null_term

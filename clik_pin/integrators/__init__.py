@@ -8,11 +8,16 @@ from clik_pin.exceptions import UnknownName
 from clik_pin.integrators.base import ImplicitProblem, ImplicitSolver, Integrator, StepRecord, update_law
 from clik_pin.integrators.fixed_point import FixedPoint
 from clik_pin.integrators.iteration import IterationRule
+from clik_pin.integrators.newton import Newton, QuasiNewton
 from clik_pin.integrators.methods import METHOD_NAMES, METHODS, Method, get_method
 from clik_pin.integrators.space import ConfigurationSpace, PinocchioSpace, VectorSpace
 
 #: Implicit-step solvers by name; each factory takes the iteration rule.
-SOLVERS: dict[str, Callable[[IterationRule], ImplicitSolver]] = {"fixed-point": FixedPoint}
+SOLVERS: dict[str, Callable[[IterationRule], ImplicitSolver]] = {
+    "fixed-point": FixedPoint,
+    "newton": Newton,
+    "quasi-newton": QuasiNewton,
+}
 
 
 def make_solver(name: str, iterations: IterationRule | str | int = "paper") -> ImplicitSolver:
@@ -37,7 +42,9 @@ __all__ = [
     "Integrator",
     "IterationRule",
     "Method",
+    "Newton",
     "PinocchioSpace",
+    "QuasiNewton",
     "StepRecord",
     "VectorSpace",
     "get_method",
