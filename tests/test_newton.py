@@ -1,0 +1,242 @@
+"""Tests of the Newton and quasi-Newton implicit solvers and of the law derivative (eq. 26).
+
+Independent truths: the closed-form implicit-Euler factor 1/(1 + T_sα) of a scalar linear
+law; finite differences of the law for its derivative; Algorithm 1 run to a tight tolerance
+where it is a contraction (α = 5, Theorem 1); and a problem whose implicit equation has no
+root, for failure reporting.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import clik_pin
+from clik_pin.cli import main as cli_main
+from clik_pin.exceptions import InvalidArgument
+from clik_pin.integrators import (
+    SOLVERS,
+    FixedPoint,
+    Integrator,
+    Newton,
+    PinocchioSpace,
+    QuasiNewton,
+    VectorSpace,
+    get_method,
+    make_solver,
+)
+from clik_pin.law import ClikLaw
+from clik_pin.paths import straight_line
+from clik_pin.screw import ScrewArm, ScrewJoint, elbow3r_arm, urdf_string
+from clik_pin.tasks import make_task
+
+DT = 0.1  # [s], the paper's T_s
+ROUND_OFF = 1e-14  # relative: a handful of ulps of the closed form
+AGREE_TOL = 1e-9  # [rad], the issue's agreement between solvers at α = 5
+FD_STEP = 1e-6  # [rad] central differences
+FD_TOL = 1e-6  # O(h²)·‖∂³f‖ + O(eps/h)·‖Δθ‖ ~ 1e-9 here; generous
+TIGHT = "tol:1e-14,cap:2000"  # Algorithm 1 to round-off (contraction factor ~0.5 at α = 5)
+
+
+# -- an analytic scalar law on ℝ (f(θ) = θ, J = 1) -----------------------------------------
+
+
+@dataclass(frozen=True)
+class _ScalarKinematics:
+    q: np.ndarray
+    x: np.ndarray
+    jacobian: np.ndarray
+
+
+class LinearLaw:
+    """Δθ = Δx_d + α(x_d − θ) for f(θ) = θ (J = 1, ∂J = 0): the scalar linear test problem."""
+
+    def __init__(self, alpha: float, x_d: float = 0.0, dx_d: float = 0.0) -> None:
+        self.alpha, self.x_d, self.dx_d = alpha, x_d, dx_d
+
+    def evaluate(self, q: np.ndarray) -> _ScalarKinematics:
+        return _ScalarKinematics(q=q, x=q.copy(), jacobian=np.ones((1, 1)))
+
+    def velocity(self, kinematics: _ScalarKinematics, k: int) -> np.ndarray:
+        return self.dx_d + self.alpha * (self.x_d - kinematics.x)
+
+    def jacobian_derivatives(self, kinematics: _ScalarKinematics) -> np.ndarray:
+        return np.zeros((1, 1, 1))
+
+    def velocity_jacobian(self, kinematics, dtheta, k=None, *, exact=True, jacobian_derivatives=None):  # noqa: ANN001
+        return -self.alpha * np.eye(1)
+
+
+class RootlessLaw(LinearLaw):
+    """Δθ(z) = (z − 1 − z²)/T_s: implicit Euler from θ[k] = 0 gives R(z) = 1 + z², no real root."""
+
+    def velocity(self, kinematics: _ScalarKinematics, k: int) -> np.ndarray:
+        z = kinematics.x
+        return (z - 1.0 - z**2) / DT
+
+    def velocity_jacobian(self, kinematics, dtheta, k=None, *, exact=True, jacobian_derivatives=None):  # noqa: ANN001
+        return np.atleast_2d((1.0 - 2.0 * kinematics.x) / DT)
+
+
+@pytest.mark.parametrize("alpha", [1.0, 1e2, 1e4])
+def test_newton_ie_scalar_linear_factor_is_exact(alpha: float) -> None:
+    theta0 = np.array([0.7])
+    law = LinearLaw(alpha)
+    integrator = Integrator(get_method("ie"), law, VectorSpace(1), DT, solver=Newton(), alpha=alpha)
+    step = integrator.step(theta0, 0)
+    np.testing.assert_allclose(step.q, theta0 / (1.0 + DT * alpha), rtol=ROUND_OFF, atol=0.0)
+    assert step.converged
+    assert step.iterations <= 2
+
+
+def test_quasi_newton_is_exact_on_the_linear_problem() -> None:
+    # With ∂J = 0 the quasi-Newton derivative is exact, so it too needs one step.
+    alpha, theta0 = 1e4, np.array([-0.3])
+    integrator = Integrator(get_method("ie"), LinearLaw(alpha), VectorSpace(1), DT, solver=QuasiNewton(), alpha=alpha)
+    step = integrator.step(theta0, 0)
+    np.testing.assert_allclose(step.q, theta0 / (1.0 + DT * alpha), rtol=ROUND_OFF, atol=0.0)
+    assert step.converged and step.iterations <= 2
+
+
+def test_fixed_point_diverges_where_newton_does_not() -> None:
+    # The contrast the issue is about: T_sα = 1000 ≫ 1 breaks Algorithm 1 (factor −T_sα).
+    alpha, theta0 = 1e4, np.array([0.7])
+    integrator = Integrator(get_method("ie"), LinearLaw(alpha), VectorSpace(1), DT, solver=FixedPoint("tol:1e-12,cap:20"), alpha=alpha)
+    assert not integrator.step(theta0, 0).converged
+
+
+def test_rootless_step_is_reported_not_converged() -> None:
+    for solver in (Newton("tol:1e-12,cap:40"), QuasiNewton("tol:1e-12,cap:40")):
+        integrator = Integrator(get_method("ie"), RootlessLaw(1.0), VectorSpace(1), DT, solver=solver, alpha=1.0)
+        step = integrator.step(np.array([0.0]), 0)
+        assert not step.converged
+        assert step.iterations <= 40
+        assert step.residual >= 1.0 - 1e-12  # R(z) = 1 + z² ≥ 1 everywhere
+
+
+# -- the paper scenario --------------------------------------------------------------------
+
+
+def _max_error(result: clik_pin.Result) -> float:
+    return float(np.max(np.abs(result.error)))
+
+
+@pytest.mark.parametrize("scenario", ["paper", "paper-consistent"])
+@pytest.mark.parametrize(("method", "theta"), [("ie", None), ("it", None), ("theta", 0.65)])
+def test_all_solvers_agree_where_fixed_point_converges(scenario: str, method: str, theta: float | None) -> None:
+    runs = {
+        name: clik_pin.run(scenario=scenario, method=method, theta=theta, alpha=5.0, solver=name, iterations=TIGHT)
+        for name in SOLVERS
+    }
+    reference = runs["fixed-point"]
+    assert reference.converged.all()
+    for name, result in runs.items():
+        assert result.converged.all(), name
+        np.testing.assert_allclose(result.q, reference.q, rtol=0.0, atol=AGREE_TOL, err_msg=name)
+
+
+def test_newton_respects_its_cap_and_reports_failure() -> None:
+    result = clik_pin.run(scenario="paper", method="ie", alpha=50.0, solver=Newton("tol:1e-12,cap:1"))
+    assert result.iterations.max() == 1
+    assert not result.converged.any()  # one Newton step cannot verify a 1e-12 step size
+
+
+def test_newton_ie_at_high_gain_beats_moderate_gain() -> None:
+    errors = {alpha: _max_error(clik_pin.run(scenario="paper", method="ie", alpha=alpha, solver="newton")) for alpha in (15.0, 1000.0)}
+    assert errors[1000.0] < errors[15.0]
+
+
+@pytest.mark.parametrize("alpha", [25.0, 1e4])
+def test_newton_it_stable_beyond_fixed_point_margin(alpha: float) -> None:
+    result = clik_pin.run(scenario="paper-consistent", method="it", alpha=alpha, solver="newton")
+    assert not result.diverged and result.converged.all()
+    assert result.iterations.mean() <= 6
+    assert _max_error(result) < 1e-3  # [m]; Algorithm 1 with M = ⌊5(1+α)⌋ blows up here
+
+
+def test_options_give_the_same_solution() -> None:
+    reference = clik_pin.run(scenario="paper", method="it", alpha=15.0, solver="newton")
+    for solver in (Newton(residual="task"), Newton(guess="predictor")):
+        result = clik_pin.run(scenario="paper", method="it", alpha=15.0, solver=solver)
+        np.testing.assert_allclose(result.q, reference.q, rtol=0.0, atol=AGREE_TOL)
+
+
+def test_bad_options_are_rejected() -> None:
+    with pytest.raises(InvalidArgument, match="initial guess"):
+        Newton(guess="explicit")
+    with pytest.raises(InvalidArgument, match="residual space"):
+        Newton(residual="cartesian")
+    with pytest.raises(InvalidArgument, match="joint-space residual only"):
+        QuasiNewton(residual="task")
+
+
+def test_make_solver_and_cli_know_the_solvers() -> None:
+    assert isinstance(make_solver("newton", "tol:1e-10,cap:7"), Newton)
+    solver = make_solver("quasi-newton", 12)
+    assert (solver.cap, solver.tol) == (12, 1e-12)
+    assert cli_main(["run", "--scenario", "paper", "--method", "ie", "--alpha", "100", "--solver", "newton", "--quiet"]) == 0
+
+
+# -- the law derivative and nq ≠ nv ---------------------------------------------------------
+
+
+def _arm_model(arm: ScrewArm) -> pin.Model:
+    return pin.buildModelFromXML(urdf_string(arm))
+
+
+def _continuous_elbow() -> ScrewArm:
+    base = elbow3r_arm()
+    first = base.joints[0]
+    joints = (ScrewJoint(first.name, axis=first.axis, point=first.point, kind="continuous"), *base.joints[1:])
+    return ScrewArm(joints=joints, home_ee=base.home_pose, ee_frame=base.ee_frame)
+
+
+def _redundant_arm() -> ScrewArm:
+    base = elbow3r_arm()
+    extra = ScrewJoint("joint4", axis=(0.0, 1.0, 0.0), point=(0.0, 0.0, 1.5))
+    return ScrewArm(joints=(*base.joints, extra), home_ee=base.home_pose, ee_frame=base.ee_frame)
+
+
+@pytest.mark.parametrize("arm", [elbow3r_arm, _continuous_elbow, _redundant_arm], ids=["square", "continuous", "wide"])
+def test_velocity_jacobian_matches_finite_differences(arm) -> None:  # noqa: ANN001
+    model = _arm_model(arm())
+    rng = np.random.default_rng(4)
+    space = PinocchioSpace(model)
+    task = make_task("position", model, "ee")
+    q = pin.integrate(model, pin.neutral(model), rng.uniform(-1.0, 1.0, model.nv) + np.r_[0.0, 0.5, 1.2, np.zeros(model.nv - 3)])
+    path = straight_line(task.value(model.createData(), q) + rng.normal(0.0, 0.1, 3), (0.1, 0.0, -0.1), 4, DT)
+    law = ClikLaw(task, path, alpha=7.0)
+    kinematics = law.evaluate(q)
+    analytic = law.velocity_jacobian(kinematics, law.velocity(kinematics, 2), 2)
+    numeric = np.empty_like(analytic)
+    for i in range(model.nv):
+        offset = np.zeros(model.nv)
+        offset[i] = FD_STEP
+        plus = law.velocity(law.evaluate(space.integrate(q, offset)), 2)
+        minus = law.velocity(law.evaluate(space.integrate(q, -offset)), 2)
+        numeric[:, i] = (plus - minus) / (2.0 * FD_STEP)
+    np.testing.assert_allclose(analytic, numeric, rtol=0.0, atol=FD_TOL)
+
+
+def test_newton_on_a_continuous_joint_model() -> None:
+    model = _arm_model(_continuous_elbow())
+    assert model.nq == model.nv + 1
+    scenario = clik_pin.get_scenario("paper-consistent")
+    q0 = np.r_[1.0, 0.0, scenario.q0[1:]]  # (cos, sin) of joint 1 at angle 0
+    for method in ("ie", "it"):
+        result = clik_pin.run(model, "ee", scenario.path, q0, method=method, alpha=1000.0, solver="newton")
+        assert not result.diverged and result.converged.all()
+        reference = clik_pin.run(scenario=scenario.name, method=method, alpha=1000.0, solver="newton")
+        np.testing.assert_allclose(result.x, reference.x, rtol=0.0, atol=AGREE_TOL)
+
+
+def test_task_residual_needs_a_square_jacobian() -> None:
+    model = _arm_model(_redundant_arm())
+    task = make_task("position", model, "ee")
+    q0 = np.array([0.0, 0.0, np.pi / 2, 0.1])
+    path = straight_line(task.value(model.createData(), q0), (0.0, 0.1, -0.1), 3, DT)
+    with pytest.raises(InvalidArgument, match="square task Jacobian"):
+        clik_pin.run(model, "ee", path, q0, method="ie", alpha=5.0, solver=Newton(residual="task"))
