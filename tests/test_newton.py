@@ -240,3 +240,14 @@ def test_task_residual_needs_a_square_jacobian() -> None:
     path = straight_line(task.value(model.createData(), q0), (0.0, 0.1, -0.1), 3, DT)
     with pytest.raises(InvalidArgument, match="square task Jacobian"):
         clik_pin.run(model, "ee", path, q0, method="ie", alpha=5.0, solver=Newton(residual="task"))
+
+
+def test_bench_script_quick(tmp_path) -> None:  # noqa: ANN001
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("bench_newton", Path(__file__).resolve().parent.parent / "scripts" / "bench_newton.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main(["--quick", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "bench_newton.json").is_file() and (tmp_path / "bench_newton.md").is_file()
