@@ -112,6 +112,8 @@ def plot_fig1(rows: Sequence[dict[str, Any]], path: Path) -> Path:
                 values = np.array([float(row[f"log10_{direction}"]) for row in series])
                 values[~np.isfinite(values)] = np.nan
                 ax.plot([float(row["alpha"]) for row in series], values, label=label.upper(), linewidth=1.2)
+            if not any(np.isfinite(float(row[f"log10_{direction}"])) for row in rows):
+                ax.text(0.5, 0.5, f"e_{direction} ≡ 0 (planar motion)", ha="center", va="center", transform=ax.transAxes)
             ax.grid(alpha=0.3)
             if line == 0:
                 ax.set_title(f"solver: {solver}")
