@@ -22,6 +22,7 @@ SINGULARITY_THRESHOLD = 1e-10  # [-], a ratio in [0, 1]
 #: forming J·Jᵀ squares the condition number, so near zero its det carries round-off of
 #: about √ε ≈ 1.5e-8 in the ratio, far above :data:`SINGULARITY_THRESHOLD`.
 REFINE_BELOW = 1e-4  # [-]
+_EPS = float(np.finfo(float).eps)
 
 
 def singularity_measure(jacobian: NDArray[np.float64]) -> float:
@@ -50,11 +51,18 @@ def singularity_measure(jacobian: NDArray[np.float64]) -> float:
 
 def _qr_measure(jacobian: NDArray[np.float64]) -> float:
     """The Hadamard ratio ∏|Rᵢᵢ| / ∏ᵢ‖Jᵢ‖ with Jᵀ = QR (Householder): accurate to about ε near zero."""
+    return _qr_factors(jacobian)[0]
+
+
+def _qr_factors(
+    jacobian: NDArray[np.float64],
+) -> tuple[float, NDArray[np.float64] | None, NDArray[np.float64] | None]:
+    """Hadamard ratio from Jᵀ = QR, and Q (n, m), R (m, m); ``(0.0, None, None)`` when a row is zero."""
     scale = float(np.prod(np.linalg.norm(jacobian, axis=1)))
     if scale == 0.0:
-        return 0.0
-    triangle = np.linalg.qr(jacobian.T, mode="r")
-    return float(np.prod(np.abs(np.diagonal(triangle)))) / scale
+        return 0.0, None, None
+    orthonormal, triangle = np.linalg.qr(jacobian.T)
+    return float(np.prod(np.abs(np.diagonal(triangle)))) / scale, orthonormal, triangle
 
 
 def _gram_measure(gram: NDArray[np.float64]) -> float:
@@ -149,6 +157,11 @@ class GeneralizedInverse(ABC):
 class MinimumNorm(GeneralizedInverse):
     """Exact solve for a square J, minimum-norm solution Jᵀ(JJᵀ)⁻¹t for a wide (redundant) J.
 
+    Away from singularities (measure ≥ :data:`REFINE_BELOW`) the solve is closed-form for up to
+    3 rows (Cramer's rule on J, or on J·Jᵀ for a wide J) and LAPACK otherwise; closer to one a
+    square J is solved by LU and a wide J through Jᵀ = QR (Δθ = Q·R⁻ᵀt): errors that grow with
+    κ(J), not κ(J)² as through J·Jᵀ.
+
     Args:
         threshold: J counts as singular when :func:`singularity_measure` falls below this.
     """
@@ -168,19 +181,26 @@ class MinimumNorm(GeneralizedInverse):
             )
         if rows <= 3:  # closed form on Python floats: cheaper than numpy's dispatch at this size
             measure, gram = _small_gram(jacobian)
-            if measure < REFINE_BELOW:
-                measure = _qr_measure(jacobian)
+        else:
+            gram = jacobian @ jacobian.T
+            measure = _gram_measure(gram)
+        if measure < REFINE_BELOW:
+            # near a singularity: J·Jᵀ has lost the accuracy (κ² round-off), so measure and solve use
+            # Jᵀ = QR instead: J = RᵀQᵀ, and the minimum-norm (or exact) solution is Q·R⁻ᵀt
+            measure, orthonormal, triangle = _qr_factors(jacobian)
             if measure < self.threshold:
                 raise SingularJacobian(None, measure)
+            if rows == columns:  # LU on J itself: its error already grows with κ(J) only
+                return np.linalg.solve(jacobian, task_vector)
+            if orthonormal is None or triangle is None or measure < _EPS:  # rank-deficient, threshold ≈ 0
+                raise np.linalg.LinAlgError("Singular matrix")
+            return orthonormal @ np.linalg.solve(triangle.T, task_vector)
+        if measure < self.threshold:
+            raise SingularJacobian(None, measure)
+        if rows <= 3:
             if rows == columns:
                 return np.array(_solve_small(jacobian.tolist(), np.asarray(task_vector, dtype=float).tolist()))
             return np.array(_solve_small(gram, np.asarray(task_vector, dtype=float).tolist())).dot(jacobian)
-        gram = jacobian @ jacobian.T
-        measure = _gram_measure(gram)
-        if measure < REFINE_BELOW:
-            measure = _qr_measure(jacobian)
-        if measure < self.threshold:
-            raise SingularJacobian(None, measure)
         if rows == columns:
             return np.linalg.solve(jacobian, task_vector)
         return jacobian.T @ np.linalg.solve(gram, task_vector)

@@ -286,16 +286,10 @@ def step_table(problem: Problem, task: str, effort: Effort, alpha: float) -> dic
     methods: dict[str, object] = {name: {"step_us": timings[name]} for name in ("ee", "et")}
     for name in ("ie", "it", "theta"):
         for solver in SOLVERS:
-            low, high = timings[f"{name}/{solver}/M{ITERATIONS_LOW}"], timings[f"{name}/{solver}/M{ITERATIONS_HIGH}"]
-            record_low, record_high = records[name, solver, ITERATIONS_LOW], records[name, solver, ITERATIONS_HIGH]
-            methods[f"{name}/{solver}"] = {
-                f"step_us_M{ITERATIONS_LOW}": low,
-                f"step_us_M{ITERATIONS_HIGH}": high,
-                "per_iteration_us": (high - low) / (ITERATIONS_HIGH - ITERATIONS_LOW),
-                "per_evaluation_us": high / record_high.evaluations,
-                "evaluations_per_iteration": (record_high.evaluations - record_low.evaluations)
-                / (ITERATIONS_HIGH - ITERATIONS_LOW),
-            }
+            methods[f"{name}/{solver}"] = iteration_cost(
+                timings[f"{name}/{solver}/M{ITERATIONS_LOW}"], timings[f"{name}/{solver}/M{ITERATIONS_HIGH}"],
+                records[name, solver, ITERATIONS_LOW], records[name, solver, ITERATIONS_HIGH],
+            )
     references: dict[str, object] = {}
     if task == "position":
         floor = {key.split(":", 1)[1]: value for key, value in timings.items() if key.startswith("floor:")}
@@ -320,6 +314,29 @@ def step_table(problem: Problem, task: str, effort: Effort, alpha: float) -> dic
         "methods": methods,
         "references": references,
         "ratios": ratios,
+    }
+
+
+def iteration_cost(low_us: float, high_us: float, low, high) -> dict[str, object]:  # noqa: ANN001 - StepRecords
+    """Cost of one implicit iteration from steps with the iteration cap at M_low and M_high.
+
+    Algorithm 1 with a fixed count does exactly M iterations, so the time difference over the
+    iteration difference is the marginal cost of one iteration (step 1 cancels). Solvers that
+    stop on their own tolerance (Newton) may do the same number under both caps; then the
+    step time per iteration, step 1 included, is reported instead.
+    """
+    extra = high.iterations - low.iterations
+    marginal = extra > 0
+    return {
+        f"step_us_M{ITERATIONS_LOW}": low_us,
+        f"step_us_M{ITERATIONS_HIGH}": high_us,
+        "iterations": high.iterations,
+        "evaluations": high.evaluations,
+        "per_iteration_us": (high_us - low_us) / extra if marginal else high_us / max(high.iterations, 1),
+        "per_iteration_kind": "marginal" if marginal else "step/iterations",
+        "evaluations_per_iteration": (high.evaluations - low.evaluations) / extra if marginal
+        else high.evaluations / max(high.iterations, 1),
+        "per_evaluation_us": high_us / max(high.evaluations, 1),
     }
 
 
@@ -634,12 +651,15 @@ def markdown(report: dict[str, object]) -> str:
         if floor:
             parts = ", ".join(f"`{k}` {fmt(v, 2)}" for k, v in floor.items() if k != "sum")
             lines.append(f"- {s['robot']}: {parts} µs.")
-    lines += ["", "Other solvers in SOLVERS (marginal cost of one iteration):", ""]
+    lines += ["", f"Every implicit solver, cap M = {ITERATIONS_HIGH} (Algorithm 1 does all M; Newton stops at its "
+              "tolerance):", "", "| robot | task | method/solver | iterations | kinematics passes | µs/step | "
+              "µs/iteration | how | passes/iteration |", "|---|---|---|---|---|---|---|---|---|"]
     for s in report["steps"]:
         for key, row in s["methods"].items():
-            if "/" in key and not key.endswith("/fixed-point"):
-                lines.append(f"- {s['robot']} {s['task']} {key}: {fmt(row['per_iteration_us'])} µs per iteration, "
-                             f"{fmt(row['evaluations_per_iteration'], 2)} Jacobians per iteration.")
+            if "/" in key:
+                lines.append(f"| {s['robot']} | {s['task']} | {key} | {row['iterations']} | {row['evaluations']} | "
+                             f"{fmt(row[f'step_us_M{ITERATIONS_HIGH}'])} | {fmt(row['per_iteration_us'])} | "
+                             f"{row['per_iteration_kind']} | {fmt(row['evaluations_per_iteration'], 2)} |")
     lines += ["", "## The implicit methods' price (elbow arm, paper-consistent line)", "",
               "| α | method | solver | rule | M | Jacobians/step | µs/step | µs/Jacobian | converged | diverged "
               "| max ‖e‖ |",

@@ -59,8 +59,10 @@ def test_step_table_covers_robots_tasks_methods_and_solvers(report) -> None:
         for name in ("ie", "it", "theta"):
             for solver in SOLVERS:
                 row = methods[f"{name}/{solver}"]
-                assert {"per_iteration_us", "per_evaluation_us", "evaluations_per_iteration"} <= set(row)
-                assert row["evaluations_per_iteration"] >= 1.0
+                assert {"per_iteration_us", "per_evaluation_us", "evaluations_per_iteration", "iterations"} <= set(row)
+                assert row["evaluations_per_iteration"] > 0.0
+                if solver == "fixed-point":  # Algorithm 1: one kinematics pass per iteration, all M done
+                    assert row["evaluations_per_iteration"] == 1.0 and row["per_iteration_kind"] == "marginal"
         assert set(step["ratios"]) == {"ee/floor", "ee/hand_written", "pink/ee", "it_iteration/ee"}
         if step["task"] == "position":
             floor = step["references"]["floor"]

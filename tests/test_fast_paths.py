@@ -115,14 +115,16 @@ def test_tall_jacobian_is_invalid(shape: tuple[int, int]) -> None:
         MinimumNorm().apply(np.ones(shape), np.ones(shape[0]))
 
 
-@pytest.mark.parametrize("size", [1, 2, 3])
-def test_exactly_singular_with_zero_threshold_raises_like_numpy(size: int) -> None:
-    jacobian = np.ones((size, size))
-    jacobian[0, 0] = 0.0 if size == 1 else 1.0
+@pytest.mark.parametrize("shape", [(1, 1), (2, 2), (3, 3), (1, 3), (2, 5), (3, 9), (4, 4), (4, 6)])
+def test_exactly_singular_with_zero_threshold_raises_like_numpy(shape: tuple[int, int]) -> None:
+    jacobian = np.ones(shape)
+    if shape[0] == 1:
+        jacobian[:] = 0.0
+    gram = jacobian @ jacobian.T
     with pytest.raises(np.linalg.LinAlgError):
-        np.linalg.solve(jacobian, np.ones(size))
+        np.linalg.solve(jacobian if shape[0] == shape[1] else gram, np.ones(shape[0]))
     with pytest.raises(np.linalg.LinAlgError):
-        MinimumNorm(threshold=0.0).apply(jacobian, np.ones(size))
+        MinimumNorm(threshold=0.0).apply(jacobian, np.ones(shape[0]))
 
 
 def test_list_task_vector_is_accepted() -> None:
@@ -251,3 +253,21 @@ def test_max_abs_random_vectors() -> None:
         for _ in range(20):
             vector = rng.normal(size=size) * 10.0 ** rng.integers(-20, 20)
             assert max_abs(vector) == float(np.max(np.abs(vector)))
+
+
+@pytest.mark.parametrize("angle", [1e-9, 1e-7, 1e-5])
+@pytest.mark.parametrize("columns", [2, 3, 9])
+@pytest.mark.parametrize("scale", [1.0, 1e8])
+def test_rows_at_a_tiny_angle_are_solved_to_kappa_eps(angle: float, columns: int, scale: float) -> None:
+    # above the 1e-10 threshold but where J·Jᵀ has lost all its digits (κ² ≥ 1e10·…): the
+    # closed-form Gram solve would divide by a zero or noise determinant
+    rotation = np.linalg.qr(np.random.default_rng(columns).normal(size=(columns, columns)))[0]
+    plane = np.zeros((2, columns))
+    plane[0, 0] = scale
+    plane[1, 0], plane[1, 1] = 3.0 * scale * math.cos(angle), 3.0 * scale * math.sin(angle)
+    jacobian = plane @ rotation.T
+    expected = rotation[:, :2] @ np.array([1.0, -2.0])  # in the row space: the minimum-norm solution
+    task_vector = jacobian @ expected
+    got = MinimumNorm().apply(jacobian, task_vector)
+    kappa = np.linalg.cond(jacobian)
+    assert np.max(np.abs(got - expected)) <= SOLVE_FACTOR * EPS * kappa * np.max(np.abs(expected))
