@@ -271,3 +271,26 @@ def test_rows_at_a_tiny_angle_are_solved_to_kappa_eps(angle: float, columns: int
     got = MinimumNorm().apply(jacobian, task_vector)
     kappa = np.linalg.cond(jacobian)
     assert np.max(np.abs(got - expected)) <= SOLVE_FACTOR * EPS * kappa * np.max(np.abs(expected))
+
+
+@pytest.mark.parametrize("robot_name, frame", [("elbow3r", "ee"), ("panda", "panda_hand")])
+def test_position_jacobian_derivatives_layout(robot_name: str, frame: str) -> None:
+    # [i] must be ∂J/∂θ_i: compare with central finite differences of the task Jacobian
+    import pinocchio as pin
+
+    from clik_pin.robot import load_robot
+    from clik_pin.tasks import make_task
+
+    robot = load_robot(robot_name)
+    task = make_task("position", robot.model, frame)
+    data = robot.model.createData()
+    q = pin.neutral(robot.model) + 0.3
+    derivatives = task.jacobian_derivatives(data, q)
+    assert derivatives.shape == (robot.model.nv, 3, robot.model.nv) and derivatives.flags.c_contiguous
+    step = 1e-6
+    for i in range(robot.model.nv):
+        dq = np.zeros(robot.model.nv)
+        dq[i] = step
+        plus = task.kinematics(data, pin.integrate(robot.model, q, dq))[1].copy()
+        minus = task.kinematics(data, pin.integrate(robot.model, q, -dq))[1].copy()
+        np.testing.assert_allclose(derivatives[i], (plus - minus) / (2 * step), atol=1e-7)
