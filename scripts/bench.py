@@ -71,9 +71,10 @@ class Effort:
     memory_steps: int
     sweep_alphas: int
     sweep_n: int
+    sweep_repeats: int = 1
 
 
-FULL = Effort(inner=200, repeats=25, warmup=200, memory_steps=100_000, sweep_alphas=8, sweep_n=PAPER_N)
+FULL = Effort(inner=200, repeats=25, warmup=200, memory_steps=100_000, sweep_alphas=8, sweep_n=PAPER_N, sweep_repeats=5)
 QUICK = Effort(inner=3, repeats=3, warmup=2, memory_steps=500, sweep_alphas=2, sweep_n=6)
 
 
@@ -399,12 +400,15 @@ def sweep_table(effort: Effort) -> dict[str, object]:
     def sweep(n_alphas: int, n_steps: int) -> dict[str, object]:
         problem = elbow_problem(n_steps)
         alphas = np.linspace(*SWEEP_ALPHAS, n_alphas)
-        start = time.perf_counter()
-        for method in methods:
-            for alpha in alphas:
-                clik_pin.run(robot, problem.frame, problem.path, problem.q0, method=method, alpha=float(alpha),
-                             iterations=30, on_singular="stop")
-        seconds = time.perf_counter() - start
+        samples = []
+        for _ in range(effort.sweep_repeats):  # the median of a few, against load spikes
+            start = time.perf_counter()
+            for method in methods:
+                for alpha in alphas:
+                    clik_pin.run(robot, problem.frame, problem.path, problem.q0, method=method, alpha=float(alpha),
+                                 iterations=30, on_singular="stop")
+            samples.append(time.perf_counter() - start)
+        seconds = statistics.median(samples)
         return {"runs": len(methods) * n_alphas, "n_steps": n_steps, "seconds": seconds,
                 "ms_per_run": seconds / (len(methods) * n_alphas) * 1e3}
 
@@ -592,8 +596,8 @@ def targets(steps: list[dict[str, object]], sweep: dict[str, object], paper: dic
         add("clik-pin paper (pool) ≤ 30 s", paper.get("pool", {}).get("seconds"), 30.0)
     elif "proxy" in paper:
         add("paper sweep stand-in, serial, no figures ≤ 30 s", paper["proxy"]["seconds"], 30.0)
-    add("sweep time ×2 N ≈ 2 (≤ 2.2)", sweep["growth_n"], 2.2)
-    add("sweep time ×2 grid ≈ 2 (≤ 2.2)", sweep["growth_grid"], 2.2)
+    add("sweep time ×2 N ≈ 2 (linear: ≤ 2.2)", sweep["growth_n"], 2.2)
+    add("sweep time ×2 grid ≈ 2 (linear: ≤ 2.2)", sweep["growth_grid"], 2.2)
     if "traced_peak_over_result" in memory:
         add("long run: RSS growth / result arrays ≤ 2", memory["rss_growth_over_result"], 2.0)
         add("long run: traced peak / result arrays ≤ 2", memory["traced_peak_over_result"], 2.0)
