@@ -188,14 +188,14 @@ class MinimumNorm(GeneralizedInverse):
             # near a singularity: J·Jᵀ has lost the accuracy (κ² round-off), so measure and solve use
             # Jᵀ = QR instead: J = RᵀQᵀ, and the minimum-norm (or exact) solution is Q·R⁻ᵀt
             measure, orthonormal, triangle = _qr_factors(jacobian)
-            if measure < self.threshold:
+            if not measure >= self.threshold:  # also catches NaN entries
                 raise SingularJacobian(None, measure)
             if rows == columns:  # LU on J itself: its error already grows with κ(J) only
                 return np.linalg.solve(jacobian, task_vector)
             if orthonormal is None or triangle is None or measure < _EPS:  # rank-deficient, threshold ≈ 0
-                raise np.linalg.LinAlgError("Singular matrix")
+                raise SingularJacobian(None, measure)
             return orthonormal @ np.linalg.solve(triangle.T, task_vector)
-        if measure < self.threshold:
+        if not measure >= self.threshold:  # also catches NaN entries
             raise SingularJacobian(None, measure)
         if rows <= 3:
             if rows == columns:

@@ -11,6 +11,7 @@ from clik_pin import (
     DesiredPath,
     FrameNotFound,
     InvalidArgument,
+    IterationRule,
     RobotLoadError,
     SingularJacobian,
     UnknownName,
@@ -226,3 +227,24 @@ def test_messages_are_one_line() -> None:
         with pytest.raises(ClikError) as caught:
             call()
         assert "\n" not in str(caught.value)
+
+
+def test_jacobian_with_nan_counts_as_singular():
+    """A NaN entry gives a NaN measure, which must not slip past the threshold check."""
+    from clik_pin.inverse import MinimumNorm
+
+    jacobian = np.array([[np.nan, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    with pytest.raises(SingularJacobian):
+        MinimumNorm().apply(jacobian, np.ones(3))
+
+
+def test_negative_iteration_count_names_the_range():
+    with pytest.raises(InvalidArgument, match="integer >= 1"):
+        IterationRule.parse("-3")
+
+
+def test_implicit_method_without_solver_is_a_clik_error():
+    from clik_pin.integrators import Integrator, VectorSpace, get_method
+
+    with pytest.raises(InvalidArgument, match="needs an implicit solver"):
+        Integrator(get_method("ie"), law=None, space=VectorSpace(1), dt=0.1)

@@ -16,6 +16,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators.methods import Method
 from clik_pin.integrators.space import ConfigurationSpace
 from clik_pin.validation import positive
@@ -170,7 +171,7 @@ class Integrator:
         alpha: float = 0.0,
     ) -> None:
         if method.implicit and solver is None:
-            raise TypeError(f"implicit method {method.label!r} needs an implicit solver")
+            raise InvalidArgument(f"implicit method {method.label!r} needs an implicit solver (e.g. FixedPoint())")
         self.method = method
         self.law = law
         self.space = space

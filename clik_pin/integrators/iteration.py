@@ -69,7 +69,7 @@ class IterationRule:
         spec = str(text).strip().lower()
         if spec == "paper":
             return cls.from_paper()
-        if spec.isdigit():
+        if spec.lstrip("+-").isdigit():
             return cls.fixed(int(spec))
         if spec.startswith("tol:"):
             fields = dict(part.split(":", 1) for part in spec.split(",") if ":" in part)
