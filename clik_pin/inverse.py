@@ -172,7 +172,19 @@ class MinimumNorm(GeneralizedInverse):
         self.threshold = float(threshold)
 
     def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Δθ = J⁻¹t (square J) or Jᵀ(JJᵀ)⁻¹t (wide J), shape (n,)."""
+        """Δθ = J⁻¹t (square J) or Jᵀ(JJᵀ)⁻¹t (wide J), shape (n,).
+
+        Raises:
+            SingularJacobian: Below the threshold, or when LAPACK finds J exactly singular
+                (possible with ``threshold=0``).
+            InvalidArgument: For a tall J (more task dimensions than joints).
+        """
+        try:
+            return self._apply(jacobian, task_vector)
+        except np.linalg.LinAlgError:
+            raise SingularJacobian(None, 0.0) from None
+
+    def _apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
         rows, columns = jacobian.shape
         if rows > columns:
             raise InvalidArgument(

@@ -116,14 +116,15 @@ def test_tall_jacobian_is_invalid(shape: tuple[int, int]) -> None:
 
 
 @pytest.mark.parametrize("shape", [(1, 1), (2, 2), (3, 3), (1, 3), (2, 5), (3, 9), (4, 4), (4, 6)])
-def test_exactly_singular_with_zero_threshold_raises_like_numpy(shape: tuple[int, int]) -> None:
+def test_exactly_singular_with_zero_threshold_raises_singular_jacobian(shape: tuple[int, int]) -> None:
+    """Where numpy's solve fails, the package's own error comes out, never a LinAlgError."""
     jacobian = np.ones(shape)
     if shape[0] == 1:
         jacobian[:] = 0.0
     gram = jacobian @ jacobian.T
     with pytest.raises(np.linalg.LinAlgError):
         np.linalg.solve(jacobian if shape[0] == shape[1] else gram, np.ones(shape[0]))
-    with pytest.raises(np.linalg.LinAlgError):
+    with pytest.raises(SingularJacobian):
         MinimumNorm(threshold=0.0).apply(jacobian, np.ones(shape[0]))
 
 
