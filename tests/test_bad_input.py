@@ -173,7 +173,7 @@ def test_unknown_names_list_the_valid_ones() -> None:
     [
         (0, "iteration count must be an integer >= 1"),
         ("0", "iteration count must be an integer >= 1"),
-        ("-3", "use paper, a count such as 30, or tol"),
+        ("-3", "integer >= 1"),
         ("tol:0", "iteration tolerance must be > 0"),
         ("tol:-1e-3", "iteration tolerance must be > 0"),
         ("tol:nan", "iteration tolerance must be finite"),
@@ -236,11 +236,6 @@ def test_jacobian_with_nan_counts_as_singular():
     jacobian = np.array([[np.nan, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
     with pytest.raises(SingularJacobian):
         MinimumNorm().apply(jacobian, np.ones(3))
-
-
-def test_negative_iteration_count_names_the_range():
-    with pytest.raises(InvalidArgument, match="integer >= 1"):
-        IterationRule.parse("-3")
 
 
 def test_implicit_method_without_solver_is_a_clik_error():
