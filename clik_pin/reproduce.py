@@ -50,9 +50,8 @@ QUICK_STEP = 0.5
 #: The converged-iteration check near the onsets: rule and local grids (start, stop, step).
 BUDGET_RULE = "tol:1e-12,cap:1000"
 BUDGET_GRIDS = {"ie": (8.6, 10.0, 0.2), "it": (17.6, 20.0, 0.2)}
-#: Generalized inverse of the reproduction's runs (closed-form 3×3 minimum-norm; measured
-#: equivalent to the library default in the stable region, see docs/paper.md).
-INVERSE = "cramer3"
+#: Generalized inverse of the reproduction's runs (the library's default).
+INVERSE = "minimum-norm"
 #: Table order of the methods.
 ORDER = ("ee", "ie", "et", "it", *(f"theta={theta:g}" for theta in FIG2_THETAS))
 
@@ -146,7 +145,7 @@ def reproduce(
         resume: Reuse rows already in the scenarios' ``sweep.csv``.
         progress: Progress bars (default: when stderr is a terminal).
         budget: Also run the converged-iteration check near IE's and IT's onsets.
-        inverse: Inverse implementation of the runs (see :mod:`clik_pin.analysis.fast_inverse`).
+        inverse: Inverse implementation of the runs (a key of :data:`clik_pin.inverse.INVERSES`).
         extra_reports: Reports to run after the paper's; :data:`EXTRA_REPORTS` by default.
         echo: Where to print the margins tables (``None``: silent).
 

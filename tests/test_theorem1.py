@@ -84,7 +84,7 @@ def test_contraction_factor_is_close_to_ts_theta_alpha() -> None:
 def test_theorem1_lies_below_the_contraction_loss() -> None:
     """On a coarse grid through both margins of IE, the bound fails no later than contraction."""
     points = grid(["ie"], [0.0, 1.0, 2.0, 4.0, 6.0, 8.0, 9.5, 10.0, 10.5], scenarios=["paper"])
-    rows = sweep(points, executor=None, inverse="cramer3")
+    rows = sweep(points, executor=None)
     entry = margins(rows)["ie"]
     assert entry["theorem1"] is not None and entry["contraction"] is not None
     assert entry["theorem1"] <= entry["contraction"]

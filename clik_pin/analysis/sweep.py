@@ -59,9 +59,9 @@ import numpy.typing as npt
 
 from clik_pin.analysis.decomposition import DIRECTIONS, decompose, safe_log10
 from clik_pin.analysis.theorem1 import run_bound
-from clik_pin.analysis.fast_inverse import SWEEP_INVERSES
 from clik_pin.exceptions import InvalidArgument, ResultFileError, UnknownName
 from clik_pin.integrators import IterationRule, get_method
+from clik_pin.inverse import INVERSES
 from clik_pin.law import ClikLaw
 from clik_pin.result import atomic_write
 from clik_pin.robot import load_robot
@@ -115,7 +115,7 @@ COLUMN_TYPES: dict[str, type] = {
     "theorem1_holds": bool,  # α < theorem1_bound
     "spectral_radius": float,  # max_k ρ(∂φ/∂θ[k+1]) (≥ 1: no contraction)
     "lipschitz": float,  # max_k ‖∂φ/∂θ[k+1]‖∞ (what eq. 27 bounds)
-    "inverse": str,  # generalized-inverse implementation (see fast_inverse.SWEEP_INVERSES)
+    "inverse": str,  # generalized-inverse implementation (a key of clik_pin.inverse.INVERSES)
     "seconds": float,  # wall time of the run [s]
 }
 #: Column names, in file order.
@@ -253,9 +253,7 @@ def evaluate_point(
             :mod:`clik_pin.analysis.decomposition`); world z by default.
         bound: Also evaluate Theorem 1's quantities and the exact contraction along the run
             (about 30 kinematic Hessians; NaN columns when false).
-        inverse: ``"minimum-norm"`` (the library's default) or ``"cramer3"`` (same math in
-            closed form for 3×3 Jacobians, about twice as fast; see
-            :mod:`clik_pin.analysis.fast_inverse`).
+        inverse: Name of the generalized inverse (a key of :data:`clik_pin.inverse.INVERSES`).
 
     Returns:
         The row.
@@ -264,9 +262,9 @@ def evaluate_point(
     method = get_method(point.method, point.theta)
     solver = point.solver if method.implicit else "fixed-point"
     rule = point.iterations if method.implicit else "paper"
-    if inverse not in SWEEP_INVERSES:
-        raise UnknownName("inverse", inverse, SWEEP_INVERSES)
-    inverse_obj = SWEEP_INVERSES[inverse]()
+    if inverse not in INVERSES:
+        raise UnknownName("inverse", inverse, INVERSES)
+    inverse_obj = INVERSES[inverse]()
     started = time.perf_counter()
     result = run(
         robot, scenario.frame, scenario.path, scenario.q0,
@@ -376,8 +374,8 @@ def sweep(
 
     if isinstance(executor, str) and executor != PROCESS:
         raise InvalidArgument(f"executor must be 'process', None or a concurrent.futures.Executor, got {executor!r}")
-    if inverse not in SWEEP_INVERSES:
-        raise UnknownName("inverse", inverse, SWEEP_INVERSES)
+    if inverse not in INVERSES:
+        raise UnknownName("inverse", inverse, INVERSES)
     if workers < 1 or chunk_size < 1:
         raise InvalidArgument(f"workers and chunk_size must be >= 1, got {workers} and {chunk_size}")
     function = evaluate or functools.partial(evaluate_point, first_singular=first_singular, inverse=inverse)

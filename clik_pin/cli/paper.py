@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from clik_pin.analysis.fast_inverse import SWEEP_INVERSES
 from clik_pin.cli.common import add_quiet, add_subparser, show_progress
+from clik_pin.inverse import INVERSES
 from clik_pin.reproduce import DEFAULT_OUT, INVERSE, SCENARIOS, reproduce
 
 EXAMPLES = """  clik-pin paper                      # everything into results/paper/ (about a minute on 2 cores)
@@ -24,7 +24,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--quick", action="store_true", help="α step 0.5 instead of 0.1 (a quick look)")
     parser.add_argument("--resume", action="store_true", help="reuse the runs already in <out>/<scenario>/sweep.csv")
     parser.add_argument("--no-budget", action="store_true", help="skip the converged-iteration check near the onsets")
-    parser.add_argument("--inverse", default=INVERSE, choices=sorted(SWEEP_INVERSES), help="inverse implementation of the runs")
+    parser.add_argument("--inverse", default=INVERSE, choices=sorted(INVERSES), help="inverse implementation of the runs")
     add_quiet(parser)
     parser.set_defaults(func=run)
 

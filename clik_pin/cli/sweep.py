@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import argparse
 
-from clik_pin.analysis.fast_inverse import SWEEP_INVERSES
 from clik_pin.analysis.margins import margins, text_table
 from clik_pin.analysis.sweep import DEFAULT_INVERSE, alpha_grid, grid, sweep
 from clik_pin.cli.common import add_method_options, add_quiet, add_subparser, show_progress
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators import SOLVERS
+from clik_pin.inverse import INVERSES
 from clik_pin.scenarios import SCENARIOS
 
 EXAMPLES = """  clik-pin sweep --methods ee ie et it --alpha 0 21 0.1 --out fig1.csv
@@ -39,7 +39,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", required=True, help="CSV file to write (atomically, at checkpoints)")
     parser.add_argument("--resume", action="store_true", help="skip points already in --out")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (1: serial)")
-    parser.add_argument("--inverse", default=DEFAULT_INVERSE, choices=sorted(SWEEP_INVERSES), help="inverse implementation")
+    parser.add_argument("--inverse", default=DEFAULT_INVERSE, choices=sorted(INVERSES), help="inverse implementation")
     parser.add_argument("--margins", action="store_true", help="print the stability margins of the sweep at the end")
     add_quiet(parser)
     parser.set_defaults(func=run)

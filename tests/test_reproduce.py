@@ -1,0 +1,90 @@
+"""Tests of clik-pin paper (on tiny grids), the sweep/bound subcommands and the figure scripts."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+from clik_pin import reproduce as reproduce_module
+from clik_pin.analysis.claims import CLAIMS
+from clik_pin.analysis.sweep import COLUMNS, read_csv
+from clik_pin.cli import main
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+FIGURE_COLUMNS = ("method", "theta", "alpha", "log10_reg", "log10_sin1", "log10_sin2", "diverged", "converged_steps")
+MARGIN_KEYS = ("onset", "contraction", "theorem1", "paper")
+VERDICTS = {"agrees", "partly", "disagrees", "n/a"}
+
+
+@pytest.fixture()
+def tiny_grids(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(reproduce_module, "FIG1_ALPHA", (0.0, 2.0, 1.0))
+    monkeypatch.setattr(reproduce_module, "FIG2_ALPHA", (0.0, 2.0, 1.0))
+    monkeypatch.setattr(reproduce_module, "BUDGET_GRIDS", {"ie": (1.0, 2.0, 1.0)})
+
+
+def test_reproduce_writes_every_file_for_both_scenarios(tmp_path: Path, tiny_grids: None) -> None:
+    calls: list[Path] = []
+    reports = reproduce_module.reproduce(tmp_path, executor=None, extra_reports=[lambda out, executor: calls.append(out)], echo=None)
+    assert [report.scenario for report in reports] == ["paper", "paper-consistent"]
+    assert calls == [tmp_path]
+    for scenario in ("paper", "paper-consistent"):
+        folder = tmp_path / scenario
+        for name in ("fig1.png", "fig2.png"):
+            assert (folder / name).read_bytes()[:8] == PNG_MAGIC
+        for name in ("fig1.csv", "fig2.csv", "sweep.csv", "budget.csv"):
+            with open(folder / name, newline="") as handle:
+                header = next(csv.reader(handle))
+            assert set(FIGURE_COLUMNS) <= set(header) and list(COLUMNS) == header[: len(COLUMNS)]
+        assert {row["method"] for row in read_csv(folder / "fig1.csv")} == {"ee", "ie", "et", "it"}
+        assert {row["theta"] for row in read_csv(folder / "fig2.csv")} == {0.1, 0.35, 0.5, 0.65, 0.9}
+        table = json.loads((folder / "margins.json").read_text())
+        assert set(table) == {"ee", "ie", "et", "it", "theta=0.1", "theta=0.35", "theta=0.5", "theta=0.65", "theta=0.9"}
+        for entry in table.values():
+            assert all(key in entry for key in MARGIN_KEYS)
+        claims = json.loads((folder / "claims.json").read_text())
+        assert [claim["key"] for claim in claims] == [claim.key for claim in CLAIMS]
+        assert {claim["verdict"] for claim in claims} <= VERDICTS
+    assert (tmp_path / "claims.md").read_text().count("\n") == len(CLAIMS) + 2
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["runs"]["paper"] == 3 * 4 + 3 * 5 and summary["seconds"]["total"] > 0
+
+
+def test_cli_paper_prints_the_margins_table(tmp_path: Path, tiny_grids: None, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["paper", "--out", str(tmp_path), "--scenarios", "paper", "--workers", "1", "--no-budget"]) == 0
+    out = capsys.readouterr().out
+    assert "stability margins" in out and "theta=0.65" in out and "paper" in out
+
+
+def test_cli_sweep_and_resume(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    target = tmp_path / "s.csv"
+    assert main(["sweep", "--methods", "ee", "it", "--alphas", "1", "2", "--out", str(target), "--workers", "1", "-q"]) == 0
+    assert len(read_csv(target)) == 4
+    assert main(["sweep", "--methods", "ee", "it", "theta", "--thetas", "0.35", "--alpha", "1", "3", "1", "--out", str(target),
+                 "--workers", "1", "--resume", "--margins"]) == 0
+    assert len(read_csv(target)) == 9
+    assert "margins" in capsys.readouterr().out
+    assert main(["sweep", "--methods", "ee", "--out", str(target)]) == 2
+
+
+def test_cli_bound(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bound", "--scenario", "paper", "--method", "it", "--alpha", "10"]) == 0
+    assert "holds" in capsys.readouterr().out
+    assert main(["bound", "--scenario", "paper", "--method", "ie", "--alpha", "9"]) == 1
+    assert "VIOLATED" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("script", ["fig1_gain_sweep.py", "fig2_theta_sweep.py"])
+def test_figure_scripts_run_quick(script: str, tmp_path: Path) -> None:
+    spec = importlib.util.spec_from_file_location(script[:-3], REPO_ROOT / "scripts" / script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main(["--quick", "--out", str(tmp_path), "--workers", "1"]) == 0
+    stem = script[:4]
+    assert (tmp_path / f"{stem}.png").read_bytes()[:8] == PNG_MAGIC
+    assert len(read_csv(tmp_path / f"{stem}.csv")) > 0

@@ -1,0 +1,123 @@
+"""Tests of the sweep engine: grids, work sharing, executors, CSV files, interrupt and resume."""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import clik_pin
+from clik_pin.analysis.decomposition import decompose
+from clik_pin.analysis.sweep import COLUMNS, NOT_USED, SweepPoint, alpha_grid, evaluate_point, grid, read_csv, sweep
+from clik_pin.exceptions import InvalidArgument, UnknownName
+
+LOG_TOL = 1e-12  # same computation in another process or order: bitwise equal up to printing
+
+
+def test_alpha_grid_is_inclusive_and_clean() -> None:
+    assert alpha_grid(0, 1, 0.1) == [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
+    assert len(alpha_grid(0, 21, 0.1)) == 211
+    with pytest.raises(InvalidArgument, match="step"):
+        alpha_grid(0, 1, 0)
+
+
+def test_grid_expands_theta_and_collapses_explicit_solvers() -> None:
+    points = grid(["ee", "it", "theta"], [1.0, 2.0], thetas=[0.35, 0.65], iterations=["paper", "5"])
+    ee = [point for point in points if point.method == "ee"]
+    assert len(ee) == 2 and all(point.solver == NOT_USED and point.iterations == NOT_USED for point in ee)
+    assert len([point for point in points if point.method == "it"]) == 4
+    assert {point.label for point in points if point.method == "theta"} == {"theta=0.35", "theta=0.65"}
+    with pytest.raises(InvalidArgument, match="thetas"):
+        grid(["theta"], [1.0])
+    with pytest.raises(UnknownName, match="scenario"):
+        grid(["ee"], [1.0], scenarios=["nope"])
+
+
+def test_row_matches_a_direct_run() -> None:
+    row = evaluate_point(SweepPoint("it", 5.0, scenario="paper-consistent"))
+    result = clik_pin.run(scenario="paper-consistent", method="it", alpha=5.0)
+    maxima = decompose(result).maxima
+    assert set(COLUMNS) <= set(row)
+    assert row["log10_reg"] == pytest.approx(math.log10(maxima[0]), abs=LOG_TOL)
+    assert row["log10_sin1"] == pytest.approx(math.log10(maxima[1]), abs=LOG_TOL)
+    assert row["max_iterations"] == math.floor(5 * (1 + 5.0))  # eq. (52)
+    assert row["evaluations"] == int(np.sum(result.evaluations))
+
+
+def test_theta_half_is_run_once_and_equals_it() -> None:
+    calls: list[SweepPoint] = []
+
+    def counting(point: SweepPoint) -> dict:
+        calls.append(point)
+        return evaluate_point(point, bound=False)
+
+    rows = sweep(grid(["it", "theta"], [3.0], thetas=[0.5]), executor=None, evaluate=counting)
+    assert len(calls) == 1 and len(rows) == 2
+    assert [row["label"] for row in rows] == ["it", "theta=0.5"]
+    assert rows[0]["log10_sin1"] == rows[1]["log10_sin1"]
+
+
+def test_executors_give_the_same_rows(tmp_path: Path) -> None:
+    points = grid(["ee", "et", "ie"], [0.5, 2.0], scenarios=["paper"])
+    serial = sweep(points, executor=None)
+    with ThreadPoolExecutor(2) as pool:
+        threaded = sweep(points, executor=pool, chunk_size=1)
+    processes = sweep(points, workers=2, chunk_size=1, csv_path=tmp_path / "p.csv")
+    for other in (threaded, processes):
+        assert [row["label"] for row in other] == [row["label"] for row in serial]
+        for a, b in zip(serial, other):
+            assert a["log10_reg"] == pytest.approx(b["log10_reg"], abs=LOG_TOL)
+    assert len(read_csv(tmp_path / "p.csv")) == len(points)
+
+
+def test_csv_round_trip_keeps_types(tmp_path: Path) -> None:
+    target = tmp_path / "s.csv"
+    rows = sweep(grid(["ee", "it"], [1.0]), csv_path=target, executor=None)
+    back = read_csv(target)
+    header = target.read_text().splitlines()[0].split(",")
+    assert header[: len(COLUMNS)] == list(COLUMNS)
+    for key in ("method", "theta", "alpha", "log10_reg", "log10_sin1", "log10_sin2", "diverged", "onset" if False else "steps"):
+        assert key in back[0]
+    assert back[0]["theta"] is None and back[0]["implicit"] is False and back[0]["log10_sin2"] == -math.inf
+    assert back[1]["max_iterations"] == rows[1]["max_iterations"] == 10
+    assert back[1]["log10_reg"] == rows[1]["log10_reg"]
+
+
+def test_interrupt_keeps_finished_rows_and_resume_skips_them(tmp_path: Path) -> None:
+    target = tmp_path / "r.csv"
+    points = grid(["ee"], [0.0, 1.0, 2.0, 3.0])
+    done: list[float] = []
+
+    def interrupting(point: SweepPoint) -> dict:
+        if len(done) == 2:
+            raise KeyboardInterrupt
+        done.append(point.alpha)
+        return evaluate_point(point, bound=False)
+
+    with pytest.raises(KeyboardInterrupt):
+        sweep(points, csv_path=target, executor=None, evaluate=interrupting, chunk_size=1)
+    kept = read_csv(target)
+    assert len(kept) == 2
+    rerun: list[float] = []
+
+    def recording(point: SweepPoint) -> dict:
+        rerun.append(point.alpha)
+        return evaluate_point(point, bound=False)
+
+    rows = sweep(points, csv_path=target, executor=None, evaluate=recording, resume=True)
+    assert sorted(rerun) == sorted(set(alpha for alpha in (0.0, 1.0, 2.0, 3.0)) - {row["alpha"] for row in kept})
+    assert [row["alpha"] for row in rows] == [0.0, 1.0, 2.0, 3.0]
+    assert [row["alpha"] for row in read_csv(target)] == [0.0, 1.0, 2.0, 3.0]
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_bad_arguments() -> None:
+    with pytest.raises(InvalidArgument, match="executor"):
+        sweep([], executor="threads")
+    with pytest.raises(InvalidArgument, match="workers"):
+        sweep([], workers=0)
+    with pytest.raises(UnknownName, match="inverse"):
+        sweep([], inverse="nope")
