@@ -167,8 +167,16 @@ def reproduce(
             scenario_started = time.perf_counter()
             target = folder / scenario
             fig1, fig2 = paper_points(scenario, quick=quick)
-            rows = sweep(fig1 + fig2, csv_path=target / "sweep.csv", executor=pool, workers=workers, resume=resume,
-                         progress=progress, inverse=inverse, description=f"{scenario} Figs. 1-2")
+            rows = sweep(
+                fig1 + fig2,
+                csv_path=target / "sweep.csv",
+                executor=pool,
+                workers=workers,
+                resume=resume,
+                progress=progress,
+                inverse=inverse,
+                description=f"{scenario} Figs. 1-2",
+            )
             keys1 = {point.key for point in fig1}
             rows1 = [row for row in rows if row_key(row) in keys1]
             rows2 = [row for row in rows if row_key(row) not in keys1]
@@ -177,26 +185,41 @@ def reproduce(
             table = margins(rows)
             budget_table: dict[str, dict[str, Any]] = {}
             if budget:
-                budget_rows = sweep(budget_points(scenario), csv_path=target / "budget.csv", executor=pool, workers=workers,
-                                    resume=resume, progress=progress, inverse=inverse, description=f"{scenario} converged iteration")
+                budget_rows = sweep(
+                    budget_points(scenario),
+                    csv_path=target / "budget.csv",
+                    executor=pool,
+                    workers=workers,
+                    resume=resume,
+                    progress=progress,
+                    inverse=inverse,
+                    description=f"{scenario} converged iteration",
+                )
                 budget_table = margins(budget_rows)
                 for label, entry in budget_table.items():
                     if label in table:
                         table[label]["onset_converged_iteration"] = entry["onset"]
             onsets = {label: entry["onset"] for label, entry in table.items()}
             title = f"scenario {scenario!r}"
-            gain_sweep_figure(rows1, FIG1_LABELS, target / "fig1.png", title=f"Fig. 1 (EE, IE, ET, IT), {title}", onsets=onsets)
-            gain_sweep_figure(rows2, FIG2_LABELS, target / "fig2.png", title=f"Fig. 2 (ϑ-method), {title}", onsets=onsets)
+            gain_sweep_figure(
+                rows1, FIG1_LABELS, target / "fig1.png", title=f"Fig. 1 (EE, IE, ET, IT), {title}", onsets=onsets
+            )
+            gain_sweep_figure(
+                rows2, FIG2_LABELS, target / "fig2.png", title=f"Fig. 2 (ϑ-method), {title}", onsets=onsets
+            )
             claims = check_claims(ScenarioData(scenario, rows, table, budget_table))
             _write_json(target / "margins.json", _clean(table))
             _write_text(target / "margins.md", markdown_table(table, ORDER) + "\n")
             _write_json(target / "claims.json", _clean(claims))
             timings[scenario] = time.perf_counter() - scenario_started
             reports.append(ScenarioReport(scenario, target, table, claims, len(rows)))
-        _write_text(folder / "claims.md", claims_markdown({report.scenario: report.claims for report in reports}) + "\n")
+        _write_text(
+            folder / "claims.md", claims_markdown({report.scenario: report.claims for report in reports}) + "\n"
+        )
         _write_text(
             folder / "margins.md",
-            "\n\n".join(f"### `{report.scenario}`\n\n{markdown_table(report.margins, ORDER)}" for report in reports) + "\n",
+            "\n\n".join(f"### `{report.scenario}`\n\n{markdown_table(report.margins, ORDER)}" for report in reports)
+            + "\n",
         )
         hooks = EXTRA_REPORTS if extra_reports is None else extra_reports
         for hook in hooks:
@@ -205,15 +228,18 @@ def reproduce(
         if own_pool is not None:
             own_pool.shutdown()
     total = time.perf_counter() - started
-    _write_json(folder / "summary.json", {
-        "scenarios": list(scenarios),
-        "quick": quick,
-        "workers": workers if executor == PROCESS else None,
-        "inverse": inverse,
-        "iterations": "paper (M = floor(5(1+alpha)), eq. 52)",
-        "runs": {report.scenario: report.runs for report in reports},
-        "seconds": {**{name: round(value, 2) for name, value in timings.items()}, "total": round(total, 2)},
-    })
+    _write_json(
+        folder / "summary.json",
+        {
+            "scenarios": list(scenarios),
+            "quick": quick,
+            "workers": workers if executor == PROCESS else None,
+            "inverse": inverse,
+            "iterations": "paper (M = floor(5(1+alpha)), eq. 52)",
+            "runs": {report.scenario: report.runs for report in reports},
+            "seconds": {**{name: round(value, 2) for name, value in timings.items()}, "total": round(total, 2)},
+        },
+    )
     if echo is not None:
         for report in reports:
             echo(f"\nstability margins, scenario {report.scenario!r} (α [1/s]; '> x': none up to x):")

@@ -30,11 +30,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)
     out = Path(args.out)
-    points = grid(["ee", "ie", "et", "it"], alpha_grid(0.0, 21.0, QUICK_STEP if args.quick else FULL_STEP), scenarios=[args.scenario])
+    points = grid(
+        ["ee", "ie", "et", "it"],
+        alpha_grid(0.0, 21.0, QUICK_STEP if args.quick else FULL_STEP),
+        scenarios=[args.scenario],
+    )
     rows = sweep(points, csv_path=out / "fig1.csv", workers=args.workers)
     table = margins(rows)
-    gain_sweep_figure(rows, FIG1_LABELS, out / "fig1.png", title=f"Fig. 1, scenario {args.scenario!r}",
-                      onsets={label: entry["onset"] for label, entry in table.items()})
+    gain_sweep_figure(
+        rows,
+        FIG1_LABELS,
+        out / "fig1.png",
+        title=f"Fig. 1, scenario {args.scenario!r}",
+        onsets={label: entry["onset"] for label, entry in table.items()},
+    )
     print(text_table(table, FIG1_LABELS))
     print(f"wrote {out / 'fig1.png'} and {out / 'fig1.csv'}")
     return 0

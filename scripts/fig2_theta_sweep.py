@@ -31,11 +31,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)
     out = Path(args.out)
-    points = grid(["theta"], alpha_grid(0.0, 20.0, QUICK_STEP if args.quick else FULL_STEP), thetas=THETAS, scenarios=[args.scenario])
+    points = grid(
+        ["theta"],
+        alpha_grid(0.0, 20.0, QUICK_STEP if args.quick else FULL_STEP),
+        thetas=THETAS,
+        scenarios=[args.scenario],
+    )
     rows = sweep(points, csv_path=out / "fig2.csv", workers=args.workers)
     table = margins(rows)
-    gain_sweep_figure(rows, FIG2_LABELS, out / "fig2.png", title=f"Fig. 2, scenario {args.scenario!r}",
-                      onsets={label: entry["onset"] for label, entry in table.items()})
+    gain_sweep_figure(
+        rows,
+        FIG2_LABELS,
+        out / "fig2.png",
+        title=f"Fig. 2, scenario {args.scenario!r}",
+        onsets={label: entry["onset"] for label, entry in table.items()},
+    )
     print(text_table(table, FIG2_LABELS))
     print(f"wrote {out / 'fig2.png'} and {out / 'fig2.csv'}")
     return 0

@@ -34,7 +34,9 @@ def test_components_reconstruct_the_error(rng: np.random.Generator) -> None:
     decomposition = decompose_errors(errors, directions)
     rebuilt = np.einsum("kij,ki->kj", decomposition.basis, decomposition.components)
     np.testing.assert_allclose(rebuilt, errors, atol=RECON_TOL)
-    np.testing.assert_allclose(np.linalg.norm(decomposition.components, axis=1), np.linalg.norm(errors, axis=1), atol=RECON_TOL)
+    np.testing.assert_allclose(
+        np.linalg.norm(decomposition.components, axis=1), np.linalg.norm(errors, axis=1), atol=RECON_TOL
+    )
 
 
 def test_default_first_singular_lies_in_the_vertical_plane_of_the_motion() -> None:
@@ -67,7 +69,9 @@ def test_paper_run_has_no_error_out_of_the_plane_and_keeps_the_norm() -> None:
     # The path lies in x = 0 and joint 1 never moves by symmetry: the x error is exactly 0.
     assert np.all(result.error[:, 0] == 0.0)
     assert decomposition.maxima[2] == 0.0
-    np.testing.assert_allclose(np.linalg.norm(decomposition.components, axis=1), np.linalg.norm(result.error, axis=1), atol=RECON_TOL)
+    np.testing.assert_allclose(
+        np.linalg.norm(decomposition.components, axis=1), np.linalg.norm(result.error, axis=1), atol=RECON_TOL
+    )
     assert decomposition.as_dict()["log10_sin2"] == -np.inf
 
 
@@ -76,7 +80,9 @@ def test_the_choice_of_first_singular_only_rotates_the_singular_plane() -> None:
     default = decompose(result)
     tilted = decompose(result, first_singular=(1.0, 1.0, 1.0))
     np.testing.assert_allclose(tilted.components[:, 0], default.components[:, 0], atol=RECON_TOL)
-    np.testing.assert_allclose(np.hypot(tilted.components[:, 1], tilted.components[:, 2]), np.abs(default.components[:, 1]), atol=RECON_TOL)
+    np.testing.assert_allclose(
+        np.hypot(tilted.components[:, 1], tilted.components[:, 2]), np.abs(default.components[:, 1]), atol=RECON_TOL
+    )
 
 
 def test_bad_input_is_rejected_with_a_message() -> None:

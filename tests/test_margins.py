@@ -9,7 +9,9 @@ from clik_pin.analysis.sweep import alpha_grid, grid, sweep
 
 
 def _rows(values: list[float], diverged_at: int | None = None) -> list[dict]:
-    return [{"alpha": float(i), "max_error_norm": value, "diverged": i == diverged_at} for i, value in enumerate(values)]
+    return [
+        {"alpha": float(i), "max_error_norm": value, "diverged": i == diverged_at} for i, value in enumerate(values)
+    ]
 
 
 def test_onset_is_the_first_doubling_over_the_best_so_far() -> None:

@@ -30,7 +30,9 @@ def tiny_grids(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_reproduce_writes_every_file_for_both_scenarios(tmp_path: Path, tiny_grids: None) -> None:
     calls: list[Path] = []
-    reports = reproduce_module.reproduce(tmp_path, executor=None, extra_reports=[lambda out, executor: calls.append(out)], echo=None)
+    reports = reproduce_module.reproduce(
+        tmp_path, executor=None, extra_reports=[lambda out, executor: calls.append(out)], echo=None
+    )
     assert [report.scenario for report in reports] == ["paper", "paper-consistent"]
     assert calls == [tmp_path]
     for scenario in ("paper", "paper-consistent"):
@@ -55,7 +57,9 @@ def test_reproduce_writes_every_file_for_both_scenarios(tmp_path: Path, tiny_gri
     assert summary["runs"]["paper"] == 3 * 4 + 3 * 5 and summary["seconds"]["total"] > 0
 
 
-def test_cli_paper_prints_the_margins_table(tmp_path: Path, tiny_grids: None, capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_paper_prints_the_margins_table(
+    tmp_path: Path, tiny_grids: None, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert main(["paper", "--out", str(tmp_path), "--scenarios", "paper", "--workers", "1", "--no-budget"]) == 0
     out = capsys.readouterr().out
     assert "stability margins" in out and "theta=0.65" in out and "paper" in out
@@ -63,10 +67,35 @@ def test_cli_paper_prints_the_margins_table(tmp_path: Path, tiny_grids: None, ca
 
 def test_cli_sweep_and_resume(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     target = tmp_path / "s.csv"
-    assert main(["sweep", "--methods", "ee", "it", "--alphas", "1", "2", "--out", str(target), "--workers", "1", "-q"]) == 0
+    assert (
+        main(["sweep", "--methods", "ee", "it", "--alphas", "1", "2", "--out", str(target), "--workers", "1", "-q"])
+        == 0
+    )
     assert len(read_csv(target)) == 4
-    assert main(["sweep", "--methods", "ee", "it", "theta", "--thetas", "0.35", "--alpha", "1", "3", "1", "--out", str(target),
-                 "--workers", "1", "--resume", "--margins"]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                "--methods",
+                "ee",
+                "it",
+                "theta",
+                "--thetas",
+                "0.35",
+                "--alpha",
+                "1",
+                "3",
+                "1",
+                "--out",
+                str(target),
+                "--workers",
+                "1",
+                "--resume",
+                "--margins",
+            ]
+        )
+        == 0
+    )
     assert len(read_csv(target)) == 9
     assert "margins" in capsys.readouterr().out
     assert main(["sweep", "--methods", "ee", "--out", str(target)]) == 2

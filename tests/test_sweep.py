@@ -68,7 +68,7 @@ def test_executors_give_the_same_rows(tmp_path: Path) -> None:
     processes = sweep(points, workers=2, chunk_size=1, csv_path=tmp_path / "p.csv")
     for other in (threaded, processes):
         assert [row["label"] for row in other] == [row["label"] for row in serial]
-        for a, b in zip(serial, other):
+        for a, b in zip(serial, other, strict=True):
             assert a["log10_reg"] == pytest.approx(b["log10_reg"], abs=LOG_TOL)
     assert len(read_csv(tmp_path / "p.csv")) == len(points)
 
@@ -79,7 +79,16 @@ def test_csv_round_trip_keeps_types(tmp_path: Path) -> None:
     back = read_csv(target)
     header = target.read_text().splitlines()[0].split(",")
     assert header[: len(COLUMNS)] == list(COLUMNS)
-    for key in ("method", "theta", "alpha", "log10_reg", "log10_sin1", "log10_sin2", "diverged", "onset" if False else "steps"):
+    for key in (
+        "method",
+        "theta",
+        "alpha",
+        "log10_reg",
+        "log10_sin1",
+        "log10_sin2",
+        "diverged",
+        "onset" if False else "steps",
+    ):
         assert key in back[0]
     assert back[0]["theta"] is None and back[0]["implicit"] is False and back[0]["log10_sin2"] == -math.inf
     assert back[1]["max_iterations"] == rows[1]["max_iterations"] == 10

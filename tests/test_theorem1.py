@@ -62,7 +62,9 @@ def test_map_derivative_matches_finite_differences() -> None:
         columns.append((plus - minus) / (2 * FD_STEP))
     derivative = np.column_stack(columns)
     assert quantities.derivative_norm[k] == pytest.approx(inf_norm(derivative), abs=1e-4)
-    assert quantities.derivative_radius[k] == pytest.approx(float(np.max(np.abs(np.linalg.eigvals(derivative)))), abs=1e-4)
+    assert quantities.derivative_radius[k] == pytest.approx(
+        float(np.max(np.abs(np.linalg.eigvals(derivative)))), abs=1e-4
+    )
 
 
 def test_bound_is_the_formula_of_eq_46() -> None:

@@ -9,7 +9,13 @@ Modules:
     claims: the paper's qualitative claims, each checked by computation.
 """
 
-from clik_pin.analysis.decomposition import DEFAULT_FIRST_SINGULAR, Decomposition, decompose, decompose_errors, path_basis
+from clik_pin.analysis.decomposition import (
+    DEFAULT_FIRST_SINGULAR,
+    Decomposition,
+    decompose,
+    decompose_errors,
+    path_basis,
+)
 from clik_pin.analysis.sweep import COLUMNS, SweepPoint, alpha_grid, evaluate_point, grid, read_csv, sweep, write_csv
 from clik_pin.analysis.theorem1 import RunBound, run_bound
 

@@ -106,8 +106,12 @@ def _fraction_verdict(holds: Sequence[bool], numbers: str) -> Verdict:
     return Verdict(verdict, f"holds at {sum(holds)}/{len(holds)} α; " + numbers)
 
 
-def _log_gap(a: dict[float, float], b: dict[float, float], alphas: Sequence[float], column_name: str = "") -> list[float]:
-    return [math.log10(a[alpha]) - math.log10(b[alpha]) for alpha in alphas if a.get(alpha, 0) > 0 and b.get(alpha, 0) > 0]
+def _log_gap(
+    a: dict[float, float], b: dict[float, float], alphas: Sequence[float], column_name: str = ""
+) -> list[float]:
+    return [
+        math.log10(a[alpha]) - math.log10(b[alpha]) for alpha in alphas if a.get(alpha, 0) > 0 and b.get(alpha, 0) > 0
+    ]
 
 
 def _common(data: ScenarioData, labels: Sequence[str], low: float = -math.inf) -> list[float]:
@@ -127,7 +131,10 @@ def _onset_claim(label: str, paper: float, tolerance: float = 0.5) -> Callable[[
             return Verdict("disagrees", f"onset {_fmt(measured)} (paper {paper:g})")
         gap = measured - paper
         verdict = "agrees" if abs(gap) <= tolerance else "partly" if abs(gap) <= 2 * tolerance else "disagrees"
-        return Verdict(verdict, f"onset {measured:g} vs paper {paper:g} (difference {gap:+.1f}; agreement means within ±{tolerance:g})")
+        return Verdict(
+            verdict,
+            f"onset {measured:g} vs paper {paper:g} (difference {gap:+.1f}; agreement means within ±{tolerance:g})",
+        )
 
     return check
 
@@ -148,14 +155,18 @@ def _regular_similar(data: ScenarioData) -> Verdict:
         spreads.append(max(values) - min(values))
     worst = max(spreads) if spreads else math.nan
     holds = [spread <= math.log10(SAME_FACTOR) for spread in spreads]
-    return _fraction_verdict(holds, f"largest spread of log10 max|e_reg| across EE/IE/ET/IT: {worst:.2f} (α < {max(alphas, default=0):g})")
+    return _fraction_verdict(
+        holds, f"largest spread of log10 max|e_reg| across EE/IE/ET/IT: {worst:.2f} (α < {max(alphas, default=0):g})"
+    )
 
 
 def _euler_same_singular(data: ScenarioData) -> Verdict:
     alphas = _common(data, ("ee", "ie"))
     gaps = _log_gap(data.series("ee", "max_sin1"), data.series("ie", "max_sin1"), alphas)
     holds = [abs(gap) <= math.log10(SAME_FACTOR) for gap in gaps]
-    return _fraction_verdict(holds, f"max |log10 EE/IE| in sin1: {max(map(abs, gaps), default=math.nan):.2f} for α < IE's onset")
+    return _fraction_verdict(
+        holds, f"max |log10 EE/IE| in sin1: {max(map(abs, gaps), default=math.nan):.2f} for α < IE's onset"
+    )
 
 
 def _et_better_low(data: ScenarioData) -> Verdict:
@@ -163,14 +174,20 @@ def _et_better_low(data: ScenarioData) -> Verdict:
     alphas = [alpha for alpha in sorted(ee) if 0 < alpha <= LOW_ALPHA and alpha in et]
     gaps = _log_gap(ee, et, alphas)
     holds = [gap >= math.log10(SAME_FACTOR) for gap in gaps]
-    return _fraction_verdict(holds, f"log10(EE/ET) in sin1 for 0 < α ≤ {LOW_ALPHA:g}: {min(gaps, default=math.nan):.2f} .. {max(gaps, default=math.nan):.2f}")
+    return _fraction_verdict(
+        holds,
+        f"log10(EE/ET) in sin1 for 0 < α ≤ {LOW_ALPHA:g}: {min(gaps, default=math.nan):.2f} .. {max(gaps, default=math.nan):.2f}",
+    )
 
 
 def _et_similar_high(data: ScenarioData) -> Verdict:
     alphas = [alpha for alpha in _common(data, ("ee", "et")) if alpha > ET_SIMILAR_FROM]
     gaps = _log_gap(data.series("ee", "max_sin1"), data.series("et", "max_sin1"), alphas)
     holds = [abs(gap) <= math.log10(SAME_FACTOR) for gap in gaps]
-    return _fraction_verdict(holds, f"max |log10 EE/ET| in sin1 for {ET_SIMILAR_FROM:g} < α < onsets: {max(map(abs, gaps), default=math.nan):.2f}")
+    return _fraction_verdict(
+        holds,
+        f"max |log10 EE/ET| in sin1 for {ET_SIMILAR_FROM:g} < α < onsets: {max(map(abs, gaps), default=math.nan):.2f}",
+    )
 
 
 def _it_two_orders(data: ScenarioData) -> Verdict:
@@ -180,8 +197,11 @@ def _it_two_orders(data: ScenarioData) -> Verdict:
     for alpha in sorted(it):
         if not (LOW_ALPHA <= alpha < limit):
             continue
-        others = [data.series(label, "max_sin1")[alpha] for label in ("ee", "ie", "et")
-                  if alpha < data.stable_until(label) and alpha in data.series(label, "max_sin1")]
+        others = [
+            data.series(label, "max_sin1")[alpha]
+            for label in ("ee", "ie", "et")
+            if alpha < data.stable_until(label) and alpha in data.series(label, "max_sin1")
+        ]
         if not others:
             continue
         ratio = min(others) / it[alpha] if it[alpha] > 0 else math.inf
@@ -200,8 +220,11 @@ def _half_best(data: ScenarioData) -> Verdict:
     for alpha in sorted(half):
         if alpha <= 0 or alpha >= data.stable_until("theta=0.5"):
             continue
-        others = [data.series(label, "max_sin1")[alpha] for label in thetas
-                  if alpha < data.stable_until(label) and alpha in data.series(label, "max_sin1")]
+        others = [
+            data.series(label, "max_sin1")[alpha]
+            for label in thetas
+            if alpha < data.stable_until(label) and alpha in data.series(label, "max_sin1")
+        ]
         if others:
             holds.append(half[alpha] <= min(others))
             margins.append(min(others) / half[alpha] if half[alpha] > 0 else math.inf)
@@ -217,7 +240,10 @@ def _distance_order(data: ScenarioData) -> Verdict:
         levels = [max(data.series(label, "max_sin1")[alpha] for label in group) for group in pairs]
         floors = [min(data.series(label, "max_sin1")[alpha] for label in group) for group in pairs]
         holds.append(levels[0] < floors[1] and levels[1] < floors[2])
-    return _fraction_verdict(holds, f"ordering ϑ=0.5 < {{0.35, 0.65}} < {{0.1, 0.9}} in sin1 over the common stable region α < {max(alphas, default=0):g}")
+    return _fraction_verdict(
+        holds,
+        f"ordering ϑ=0.5 < {{0.35, 0.65}} < {{0.1, 0.9}} in sin1 over the common stable region α < {max(alphas, default=0):g}",
+    )
 
 
 def _pairs_same(data: ScenarioData) -> Verdict:
@@ -235,7 +261,10 @@ def _low_theta_stable(data: ScenarioData) -> Verdict:
     entries = {label: data.margins.get(label, {}) for label in ("theta=0.1", "theta=0.35")}
     holds = [entry.get("onset") is None or entry["onset"] >= 20.0 for entry in entries.values()]
     holds += [entry.get("contraction") is None or entry["contraction"] >= 20.0 for entry in entries.values()]
-    text = ", ".join(f"ϑ={label[6:]}: onset {_fmt(entry.get('onset'))}, contraction {_fmt(entry.get('contraction'))}" for label, entry in entries.items())
+    text = ", ".join(
+        f"ϑ={label[6:]}: onset {_fmt(entry.get('onset'))}, contraction {_fmt(entry.get('contraction'))}"
+        for label, entry in entries.items()
+    )
     return Verdict("agrees" if all(holds) else "disagrees", text)
 
 
@@ -263,14 +292,19 @@ def _second_order_better(data: ScenarioData) -> Verdict:
         gaps = _log_gap(data.series(first, "max_error_norm"), data.series(second, "max_error_norm"), alphas)
         better = [gap > 0 for gap in gaps]
         holds.extend(better)
-        notes.append(f"{second.upper()} < {first.upper()} in max‖e‖ at {sum(better)}/{len(better)} α (median log10 ratio {float(np.median(gaps)) if gaps else math.nan:+.2f})")
+        notes.append(
+            f"{second.upper()} < {first.upper()} in max‖e‖ at {sum(better)}/{len(better)} α (median log10 ratio {float(np.median(gaps)) if gaps else math.nan:+.2f})"
+        )
     return _fraction_verdict(holds, "; ".join(notes))
 
 
 def _theorem_below(data: ScenarioData) -> Verdict:
     implicit = {label: entry for label, entry in data.margins.items() if entry.get("implicit")}
     failing = [label for label, entry in implicit.items() if entry.get("theorem1_le_contraction") is False]
-    text = ", ".join(f"{label}: {_fmt(entry.get('theorem1'))} ≤ {_fmt(entry.get('contraction'))}" for label, entry in implicit.items())
+    text = ", ".join(
+        f"{label}: {_fmt(entry.get('theorem1'))} ≤ {_fmt(entry.get('contraction'))}"
+        for label, entry in implicit.items()
+    )
     return Verdict("agrees" if not failing else "disagrees", text + (f"; fails for {failing}" if failing else ""))
 
 
@@ -280,10 +314,16 @@ def _budget_cause(data: ScenarioData) -> Verdict:
     notes, holds = [], []
     for label, entry in data.budget_margins.items():
         paper_rule = data.margins.get(label, {})
-        budget_onset, rule_onset, contraction = entry.get("onset"), paper_rule.get("onset"), paper_rule.get("contraction")
+        budget_onset, rule_onset, contraction = (
+            entry.get("onset"),
+            paper_rule.get("onset"),
+            paper_rule.get("contraction"),
+        )
         later = budget_onset is None or (rule_onset is not None and budget_onset > rule_onset)
         holds.append(later)
-        notes.append(f"{label}: onset {_fmt(rule_onset)} with M = ⌊5(1+α)⌋, {_fmt(budget_onset)} iterating to convergence, contraction lost at {_fmt(contraction)}")
+        notes.append(
+            f"{label}: onset {_fmt(rule_onset)} with M = ⌊5(1+α)⌋, {_fmt(budget_onset)} iterating to convergence, contraction lost at {_fmt(contraction)}"
+        )
     verdict = "disagrees" if all(holds) else "partly" if any(holds) else "agrees"
     return Verdict(verdict, "; ".join(notes))
 
@@ -293,31 +333,126 @@ def _theta_to_ie(data: ScenarioData) -> Verdict:
     if onset_09 is None or onset_ie is None:
         return Verdict("n/a", f"onsets ϑ=0.9 {_fmt(onset_09)}, IE {_fmt(onset_ie)}")
     holds = onset_09 > onset_ie and onset_09 - onset_ie < 2.0
-    return Verdict("agrees" if holds else "disagrees", f"ϑ=0.9 onset {onset_09:g} > IE onset {onset_ie:g} (gap {onset_09 - onset_ie:.1f})")
+    return Verdict(
+        "agrees" if holds else "disagrees",
+        f"ϑ=0.9 onset {onset_09:g} > IE onset {onset_ie:g} (gap {onset_09 - onset_ie:.1f})",
+    )
 
 
 #: Every claim checked, in the order of the paper.
 CLAIMS: tuple[Claim, ...] = (
-    Claim("explicit-stable", "Sec. 4, Fig. 1", "The explicit methods provide stable operation for α < 20.", _explicit_stable),
-    Claim("ie-onset", "Sec. 4, Fig. 1", "The tracking errors start to increase at α = 9.3 for IE.", _onset_claim("ie", 9.3)),
-    Claim("it-onset", "Sec. 4, Fig. 1", "The tracking errors start to increase for IT at α = 18.5.", _onset_claim("it", 18.5)),
-    Claim("iteration-cause", "Sec. 4", "The onsets of IE and IT happen because the iteration of Algorithm 1 becomes unstable (not because of the finite iteration budget M).", _budget_cause),
-    Claim("regular-similar", "Sec. 4, Fig. 1", "All four methods have similar performance in their stable region in the regular path direction.", _regular_similar),
-    Claim("euler-same", "Sec. 4, Fig. 1", "EE and IE have the same performance in the singular directions until IE becomes unstable.", _euler_same_singular),
-    Claim("et-better-low", "Sec. 4, Fig. 1", "For low α, ET is better than the Euler methods in the singular directions.", _et_better_low),
-    Claim("et-similar-high", "Sec. 4, Fig. 1", "For α > 6, ET's singular-direction performance becomes similar to the Euler methods'.", _et_similar_high),
-    Claim("it-two-orders", "Sec. 4, Fig. 1", "IT is at least two orders of magnitude better than the other methods in the singular directions (except α close to 0) until it becomes unstable.", _it_two_orders),
-    Claim("half-best", "Sec. 4, Fig. 2; Conclusions", "ϑ = 0.5 gives the best tracking (singular directions) among the ϑ-methods.", _half_best),
-    Claim("distance-order", "Sec. 4, Fig. 2", "As |ϑ − 0.5| grows, the singular-direction error grows.", _distance_order),
-    Claim("pairs-same", "Sec. 4, Fig. 2", "The pairs ϑ ∈ {0.1, 0.9} and {0.35, 0.65} perform the same in their stable region.", _pairs_same),
-    Claim("low-theta-stable", "Sec. 4, Fig. 2", "For ϑ < 0.5 the iteration does not become unstable below α = 20.", _low_theta_stable),
-    Claim("theta065-onset", "Sec. 4, Fig. 2", "For ϑ = 0.65 the tracking error starts to increase at α = 14.5.", _onset_claim("theta=0.65", 14.5)),
-    Claim("theta09-onset", "Sec. 4, Fig. 2", "For ϑ = 0.9 the tracking error starts to increase at α = 10.2.", _onset_claim("theta=0.9", 10.2)),
+    Claim(
+        "explicit-stable",
+        "Sec. 4, Fig. 1",
+        "The explicit methods provide stable operation for α < 20.",
+        _explicit_stable,
+    ),
+    Claim(
+        "ie-onset",
+        "Sec. 4, Fig. 1",
+        "The tracking errors start to increase at α = 9.3 for IE.",
+        _onset_claim("ie", 9.3),
+    ),
+    Claim(
+        "it-onset",
+        "Sec. 4, Fig. 1",
+        "The tracking errors start to increase for IT at α = 18.5.",
+        _onset_claim("it", 18.5),
+    ),
+    Claim(
+        "iteration-cause",
+        "Sec. 4",
+        "The onsets of IE and IT happen because the iteration of Algorithm 1 becomes unstable (not because of the finite iteration budget M).",
+        _budget_cause,
+    ),
+    Claim(
+        "regular-similar",
+        "Sec. 4, Fig. 1",
+        "All four methods have similar performance in their stable region in the regular path direction.",
+        _regular_similar,
+    ),
+    Claim(
+        "euler-same",
+        "Sec. 4, Fig. 1",
+        "EE and IE have the same performance in the singular directions until IE becomes unstable.",
+        _euler_same_singular,
+    ),
+    Claim(
+        "et-better-low",
+        "Sec. 4, Fig. 1",
+        "For low α, ET is better than the Euler methods in the singular directions.",
+        _et_better_low,
+    ),
+    Claim(
+        "et-similar-high",
+        "Sec. 4, Fig. 1",
+        "For α > 6, ET's singular-direction performance becomes similar to the Euler methods'.",
+        _et_similar_high,
+    ),
+    Claim(
+        "it-two-orders",
+        "Sec. 4, Fig. 1",
+        "IT is at least two orders of magnitude better than the other methods in the singular directions (except α close to 0) until it becomes unstable.",
+        _it_two_orders,
+    ),
+    Claim(
+        "half-best",
+        "Sec. 4, Fig. 2; Conclusions",
+        "ϑ = 0.5 gives the best tracking (singular directions) among the ϑ-methods.",
+        _half_best,
+    ),
+    Claim(
+        "distance-order", "Sec. 4, Fig. 2", "As |ϑ − 0.5| grows, the singular-direction error grows.", _distance_order
+    ),
+    Claim(
+        "pairs-same",
+        "Sec. 4, Fig. 2",
+        "The pairs ϑ ∈ {0.1, 0.9} and {0.35, 0.65} perform the same in their stable region.",
+        _pairs_same,
+    ),
+    Claim(
+        "low-theta-stable",
+        "Sec. 4, Fig. 2",
+        "For ϑ < 0.5 the iteration does not become unstable below α = 20.",
+        _low_theta_stable,
+    ),
+    Claim(
+        "theta065-onset",
+        "Sec. 4, Fig. 2",
+        "For ϑ = 0.65 the tracking error starts to increase at α = 14.5.",
+        _onset_claim("theta=0.65", 14.5),
+    ),
+    Claim(
+        "theta09-onset",
+        "Sec. 4, Fig. 2",
+        "For ϑ = 0.9 the tracking error starts to increase at α = 10.2.",
+        _onset_claim("theta=0.9", 10.2),
+    ),
     Claim("theta-to-ie", "Sec. 4", "As ϑ → 1 the margin tends to IE's (9.3).", _theta_to_ie),
-    Claim("second-order-better", "Conclusions", "Second-order methods (ET, IT) track better than first-order ones (EE, IE).", _second_order_better),
-    Claim("implicit-smaller-margin", "Sec. 3.1; Conclusions", "Implicit methods decrease the stability range (IE below EE, IT below ET).", _implicit_smaller),
-    Claim("it-small-decrease", "Conclusions", "The decrease of the margin is small for IT and large for IE.", _it_small_decrease),
-    Claim("theorem1-bounds", "Sec. 3, Theorem 1", "Theorem 1's bound lies below the gain at which the iteration stops contracting.", _theorem_below),
+    Claim(
+        "second-order-better",
+        "Conclusions",
+        "Second-order methods (ET, IT) track better than first-order ones (EE, IE).",
+        _second_order_better,
+    ),
+    Claim(
+        "implicit-smaller-margin",
+        "Sec. 3.1; Conclusions",
+        "Implicit methods decrease the stability range (IE below EE, IT below ET).",
+        _implicit_smaller,
+    ),
+    Claim(
+        "it-small-decrease",
+        "Conclusions",
+        "The decrease of the margin is small for IT and large for IE.",
+        _it_small_decrease,
+    ),
+    Claim(
+        "theorem1-bounds",
+        "Sec. 3, Theorem 1",
+        "Theorem 1's bound lies below the gain at which the iteration stops contracting.",
+        _theorem_below,
+    ),
 )
 
 
@@ -326,7 +461,15 @@ def check_claims(data: ScenarioData) -> list[dict[str, str]]:
     out = []
     for claim in CLAIMS:
         verdict = claim.check(data)
-        out.append({"key": claim.key, "source": claim.source, "claim": claim.text, "verdict": verdict.verdict, "numbers": verdict.numbers})
+        out.append(
+            {
+                "key": claim.key,
+                "source": claim.source,
+                "claim": claim.text,
+                "verdict": verdict.verdict,
+                "numbers": verdict.numbers,
+            }
+        )
     return out
 
 

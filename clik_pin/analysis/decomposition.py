@@ -1,4 +1,4 @@
-"""Tracking errors in the path's own basis: regular and two singular directions (Section 4).
+r"""Tracking errors in the path's own basis: regular and two singular directions (Section 4).
 
 The paper expresses the error e[k] = x_d[k] − f(θ[k]) of a position task, at each step k, in
 an orthonormal basis attached to the path:
@@ -12,7 +12,7 @@ The paper does not say which perpendicular it took as u_sin1. Here it is a param
 normalised (one Gram-Schmidt step),
 
 .. math::
-    u_{sin1}[k] = \\frac{r - (r·u_{reg}[k])\\,u_{reg}[k]}{‖r - (r·u_{reg}[k])\\,u_{reg}[k]‖}.
+    u_{sin1}[k] = \frac{r - (r·u_{reg}[k])\,u_{reg}[k]}{‖r - (r·u_{reg}[k])\,u_{reg}[k]‖}.
 
 The default is r = world z, :data:`DEFAULT_FIRST_SINGULAR`: u_sin1 then lies in the vertical
 plane of the motion and u_sin2 is horizontal, normal to it. If r is (nearly) parallel to
@@ -76,7 +76,7 @@ class Decomposition:
     def as_dict(self) -> dict[str, float]:
         """``{"max_reg", "max_sin1", "max_sin2", "log10_reg", "log10_sin1", "log10_sin2"}``."""
         out: dict[str, float] = {}
-        for name, value, log in zip(DIRECTIONS, self.maxima, self.log10_maxima):
+        for name, value, log in zip(DIRECTIONS, self.maxima, self.log10_maxima, strict=True):
             out[f"max_{name}"] = float(value)
             out[f"log10_{name}"] = float(log)
         return out
@@ -165,7 +165,9 @@ def decompose_errors(
     errors = as_matrix(error, "error", 3)
     basis = path_basis(directions, first_singular)
     if basis.shape[0] != errors.shape[0]:
-        raise InvalidArgument(f"error and directions must have the same number of rows, got {errors.shape[0]} and {basis.shape[0]}")
+        raise InvalidArgument(
+            f"error and directions must have the same number of rows, got {errors.shape[0]} and {basis.shape[0]}"
+        )
     return Decomposition(basis=basis, components=np.einsum("kij,kj->ki", basis, errors))
 
 
@@ -202,7 +204,9 @@ def decompose(
     else:
         path_directions = as_matrix(directions, "directions", 3)
         if path_directions.shape[0] < rows:
-            raise InvalidArgument(f"directions has {path_directions.shape[0]} rows, the run {rows}; pass the path's dx_d")
+            raise InvalidArgument(
+                f"directions has {path_directions.shape[0]} rows, the run {rows}; pass the path's dx_d"
+            )
         path_directions = path_directions[:rows]
     return decompose_errors(result.error, path_directions, first_singular)
 

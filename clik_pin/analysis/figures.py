@@ -66,17 +66,23 @@ def gain_sweep_figure(
     marks = paper_marks if paper_marks is not None else {label: value for label, (value, _) in PAPER_MARGINS.items()}
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     figure, axes = plt.subplots(len(DIRECTIONS), 1, figsize=(7.5, 9.0), sharex=True)
-    for panel, (axis, direction) in enumerate(zip(axes, DIRECTIONS)):
+    for panel, (axis, direction) in enumerate(zip(axes, DIRECTIONS, strict=True)):
         plotted = False
         for index, label in enumerate(labels):
             group = groups.get(label, [])
             alphas = [float(row["alpha"]) for row in group]
             values = [float(row[f"log10_{direction}"]) for row in group]
             colour = colours[index % len(colours)]
-            finite = [(a, v) for a, v in zip(alphas, values) if math.isfinite(v)]
+            finite = [(a, v) for a, v in zip(alphas, values, strict=True) if math.isfinite(v)]
             if finite:
                 plotted = True
-                axis.plot(alphas, [v if math.isfinite(v) else math.nan for v in values], color=colour, lw=1.2, label=legend_name(label))
+                axis.plot(
+                    alphas,
+                    [v if math.isfinite(v) else math.nan for v in values],
+                    color=colour,
+                    lw=1.2,
+                    label=legend_name(label),
+                )
             mark = marks.get(label)
             if mark is not None:
                 axis.axvline(mark, color=colour, ls="--", lw=0.9, alpha=0.8)
@@ -86,8 +92,14 @@ def gain_sweep_figure(
                 if near is not None and math.isfinite(float(near["log10_reg"])):
                     axis.plot([onset], [float(near["log10_reg"])], "o", color=colour, ms=5, mfc="white")
         if not plotted:
-            axis.text(0.5, 0.5, f"e_{direction} ≡ 0 for every method and α\n(the motion stays in the plane of the path)",
-                      ha="center", va="center", transform=axis.transAxes)
+            axis.text(
+                0.5,
+                0.5,
+                f"e_{direction} ≡ 0 for every method and α\n(the motion stays in the plane of the path)",
+                ha="center",
+                va="center",
+                transform=axis.transAxes,
+            )
         axis.set_ylabel(f"log10 max|e_{direction}| [m]")
         axis.set_title(PANEL_TITLES[direction], fontsize=10)
         axis.grid(True, alpha=0.3)

@@ -135,7 +135,7 @@ def margins(rows: Iterable[dict[str, Any]], factor: float = ONSET_FACTOR) -> dic
 
 
 def _le(a: float | None, b: float | None) -> bool | None:
-    """a ≤ b, with ``None`` meaning "beyond the grid"."""
+    """A ≤ b, with ``None`` meaning "beyond the grid"."""
     if a is None and b is None:
         return None
     if a is None:

@@ -153,7 +153,14 @@ class SweepPoint:
     @property
     def key(self) -> tuple[str, ...]:
         """The point's identity in a CSV: scenario, method, ϑ, α, solver, iterations as text."""
-        return (self.scenario, self.method, _number_key(self.theta), _number_key(self.alpha), self.solver, self.iterations)
+        return (
+            self.scenario,
+            self.method,
+            _number_key(self.theta),
+            _number_key(self.alpha),
+            self.solver,
+            self.iterations,
+        )
 
     def work_key(self) -> tuple[object, ...]:
         """What the run computes: points with equal work keys give the same trajectory."""
@@ -267,9 +274,18 @@ def evaluate_point(
     inverse_obj = INVERSES[inverse]()
     started = time.perf_counter()
     result = run(
-        robot, scenario.frame, scenario.path, scenario.q0,
-        method=point.method, theta=point.theta, alpha=point.alpha, task=task,
-        solver=solver, iterations=rule, inverse=inverse_obj, on_singular="stop",
+        robot,
+        scenario.frame,
+        scenario.path,
+        scenario.q0,
+        method=point.method,
+        theta=point.theta,
+        alpha=point.alpha,
+        task=task,
+        solver=solver,
+        iterations=rule,
+        inverse=inverse_obj,
+        on_singular="stop",
     )
     seconds = time.perf_counter() - started
     decomposition = decompose(result, scenario.path.dx_d, first_singular)
@@ -315,7 +331,9 @@ def evaluate_point(
     return row
 
 
-def _evaluate_chunk(evaluate: Callable[[SweepPoint], dict[str, Any]], points: Sequence[SweepPoint]) -> list[dict[str, Any]]:
+def _evaluate_chunk(
+    evaluate: Callable[[SweepPoint], dict[str, Any]], points: Sequence[SweepPoint]
+) -> list[dict[str, Any]]:
     return [evaluate(point) for point in points]
 
 
@@ -400,7 +418,7 @@ def sweep(
 
     def accept(rows: list[dict[str, Any]], chunk: Sequence[SweepPoint]) -> None:
         nonlocal last_write
-        for leader, row in zip(chunk, rows):
+        for leader, row in zip(chunk, rows, strict=True):
             for point in by_work[leader.work_key()]:
                 copy = dict(row)
                 copy.update(method=point.method, theta=point.theta, label=point.label)
@@ -464,7 +482,9 @@ def row_key(row: dict[str, Any]) -> tuple[str, ...]:
 
 def point_of(row: dict[str, Any]) -> SweepPoint:
     """The point a row was computed for."""
-    return SweepPoint(row["method"], float(row["alpha"]), row.get("theta"), row["scenario"], row["solver"], row["iterations"])
+    return SweepPoint(
+        row["method"], float(row["alpha"]), row.get("theta"), row["scenario"], row["solver"], row["iterations"]
+    )
 
 
 def _format(value: Any) -> str:
@@ -522,11 +542,15 @@ def read_csv(path: str | Path) -> list[dict[str, Any]]:
     try:
         text = source.read_text()
     except OSError as error:
-        raise ResultFileError(f"cannot read sweep file {str(source)!r} ({error.strerror}); give a CSV written by a sweep") from None
+        raise ResultFileError(
+            f"cannot read sweep file {str(source)!r} ({error.strerror}); give a CSV written by a sweep"
+        ) from None
     reader = csv.DictReader(io.StringIO(text))
     missing = [name for name in KEY_COLUMNS if name not in (reader.fieldnames or [])]
     if missing:
-        raise ResultFileError(f"{str(source)!r} is not a sweep CSV (missing columns {missing}); delete it or drop --resume")
+        raise ResultFileError(
+            f"{str(source)!r} is not a sweep CSV (missing columns {missing}); delete it or drop --resume"
+        )
     return [{name: _parse(value or "", COLUMN_TYPES.get(name, str)) for name, value in row.items()} for row in reader]
 
 

@@ -1,9 +1,9 @@
-"""Theorem 1 along a run: the gain bound of eqs. (17), (38), (42), (46) and the exact contraction.
+r"""Theorem 1 along a run: the gain bound of eqs. (17), (38), (42), (46) and the exact contraction.
 
 Theorem 1 says Algorithm 1 converges (φ of eq. 10 is a contraction in the ∞-norm) when
 
 .. math::
-    α < \\frac{1}{T_s ‖∂_{Δθ[k+1]}ψ‖_∞} - n ν η ‖Δθ[k+1]‖_∞ ,
+    α < \frac{1}{T_s ‖∂_{Δθ[k+1]}ψ‖_∞} - n ν η ‖Δθ[k+1]‖_∞ ,
 
 with ‖∂ψ‖∞ = ϑ for the weighted-average law (eq. 45; 1 for implicit Euler, eq. 37; ½ for the
 trapezoid, eq. 41), so the bound is 1/(T_s ϑ) − nνη‖Δθ[k+1]‖∞ (eq. 46, and 38, 42). Here it is
@@ -19,7 +19,7 @@ evaluated *along a run*: every quantity is taken at the configurations the run v
 The same quantities give the exact derivative of the fixed-point map at θ[k+1] (eqs. 20, 26),
 
 .. math::
-    ∂_θ φ = T_s ϑ\\, D, \\qquad D_{·,i} = -J^\\#(∂_{θ_i}J)Δθ - α J^\\# J_{·,i},
+    ∂_θ φ = T_s ϑ\, D, \qquad D_{·,i} = -J^\#(∂_{θ_i}J)Δθ - α J^\# J_{·,i},
 
 (J#J_{·,i} = e_i for a square J, as in eq. 23), whose spectral radius decides whether the
 iteration is locally a contraction, and whose ∞-norm is what eq. (27) bounds.

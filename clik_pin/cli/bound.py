@@ -20,7 +20,9 @@ EXAMPLES = """  clik-pin bound --scenario paper --method it --alpha 10
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``bound``."""
-    parser = add_subparser(subparsers, "bound", "Theorem 1's bound on α along a run (η, ν from Pinocchio's kinematic Hessian)", EXAMPLES)
+    parser = add_subparser(
+        subparsers, "bound", "Theorem 1's bound on α along a run (η, ν from Pinocchio's kinematic Hessian)", EXAMPLES
+    )
     add_robot_options(parser)
     add_method_options(parser)
     add_quiet(parser)
@@ -35,19 +37,38 @@ def run(args: argparse.Namespace) -> int:
     task = make_task(scenario.task, robot.model, frame)
     same_robot = args.robot == scenario.robot or str(args.robot).endswith("elbow3r.urdf")
     q0 = scenario.q0 if same_robot else None
-    result = run_clik(robot, frame, scenario.path, q0, method=args.method, theta=args.theta, alpha=args.alpha, task=task,
-                      solver=args.solver, iterations=args.iterations, on_singular="stop")
+    result = run_clik(
+        robot,
+        frame,
+        scenario.path,
+        q0,
+        method=args.method,
+        theta=args.theta,
+        alpha=args.alpha,
+        task=task,
+        solver=args.solver,
+        iterations=args.iterations,
+        on_singular="stop",
+    )
     quantities = run_bound(result, ClikLaw(task, scenario.path, args.alpha))
     weight = float(result.params["weight"])
     bound = quantities.bound(weight)
     holds = quantities.holds(weight)
     if not args.quiet:
-        print(f"{result.label} on {robot.name}/{task.frame}, scenario {args.scenario!r}, T_s = {quantities.dt:g} s, n = {quantities.n}")
-        print(f"  η = max‖J#‖∞ = {quantities.eta:.4g}   ν = max_i‖∂_iJ‖∞ = {quantities.nu:.4g}   max‖Δθ[k+1]‖∞ = {quantities.dtheta_next:.4g}")
+        print(
+            f"{result.label} on {robot.name}/{task.frame}, scenario {args.scenario!r}, T_s = {quantities.dt:g} s, n = {quantities.n}"
+        )
+        print(
+            f"  η = max‖J#‖∞ = {quantities.eta:.4g}   ν = max_i‖∂_iJ‖∞ = {quantities.nu:.4g}   max‖Δθ[k+1]‖∞ = {quantities.dtheta_next:.4g}"
+        )
         if weight > 0:
-            print(f"  Theorem 1 (eq. 17): α < 1/(T_s·{weight:g}) − nνη‖Δθ‖∞ = {bound:.4g}   α = {args.alpha:g}: {'holds' if holds else 'VIOLATED'}")
-            print(f"  exact contraction along the run: max ρ(∂φ/∂θ) = {quantities.spectral_radius(weight):.4g}, "
-                  f"max ‖∂φ/∂θ‖∞ = {quantities.lipschitz(weight):.4g}")
+            print(
+                f"  Theorem 1 (eq. 17): α < 1/(T_s·{weight:g}) − nνη‖Δθ‖∞ = {bound:.4g}   α = {args.alpha:g}: {'holds' if holds else 'VIOLATED'}"
+            )
+            print(
+                f"  exact contraction along the run: max ρ(∂φ/∂θ) = {quantities.spectral_radius(weight):.4g}, "
+                f"max ‖∂φ/∂θ‖∞ = {quantities.lipschitz(weight):.4g}"
+            )
         else:
             print("  explicit Euler does not iterate: Theorem 1 does not restrict α (the bound is +inf)")
         if result.diverged:

@@ -17,14 +17,20 @@ EXAMPLES = """  clik-pin paper                      # everything into results/pa
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``paper``."""
-    parser = add_subparser(subparsers, "paper", "reproduce the paper's Section 4: Figs. 1 and 2, stability margins, claims", EXAMPLES)
+    parser = add_subparser(
+        subparsers, "paper", "reproduce the paper's Section 4: Figs. 1 and 2, stability margins, claims", EXAMPLES
+    )
     parser.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (one subfolder per scenario)")
-    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS, help="readings of eq. (51)")
+    parser.add_argument(
+        "--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS, help="readings of eq. (51)"
+    )
     parser.add_argument("--workers", type=int, default=2, help="worker processes (1: serial)")
     parser.add_argument("--quick", action="store_true", help="α step 0.5 instead of 0.1 (a quick look)")
     parser.add_argument("--resume", action="store_true", help="reuse the runs already in <out>/<scenario>/sweep.csv")
     parser.add_argument("--no-budget", action="store_true", help="skip the converged-iteration check near the onsets")
-    parser.add_argument("--inverse", default=INVERSE, choices=sorted(INVERSES), help="inverse implementation of the runs")
+    parser.add_argument(
+        "--inverse", default=INVERSE, choices=sorted(INVERSES), help="inverse implementation of the runs"
+    )
     add_quiet(parser)
     parser.set_defaults(func=run)
 

@@ -21,7 +21,9 @@ EXAMPLES = """  clik-pin sweep --methods ee ie et it --alpha 0 21 0.1 --out fig1
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``sweep``."""
-    parser = add_subparser(subparsers, "sweep", "run a grid of CLIK runs in parallel and write one CSV row per run", EXAMPLES)
+    parser = add_subparser(
+        subparsers, "sweep", "run a grid of CLIK runs in parallel and write one CSV row per run", EXAMPLES
+    )
     add_method_options(parser, many=True)
     # add_method_options(many=True) defines single --solver/--iterations; allow lists here
     for action in parser._actions:
@@ -32,8 +34,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         if action.dest == "solver":
             action.choices = sorted(SOLVERS)
     group = parser.add_argument_group("grid")
-    group.add_argument("--alpha", nargs=3, type=float, metavar=("START", "STOP", "STEP"), default=None,
-                       help="α from START to STOP (inclusive) in steps of STEP [1/s]")
+    group.add_argument(
+        "--alpha",
+        nargs=3,
+        type=float,
+        metavar=("START", "STOP", "STEP"),
+        default=None,
+        help="α from START to STOP (inclusive) in steps of STEP [1/s]",
+    )
     group.add_argument("--alphas", nargs="+", type=float, default=None, metavar="ALPHA", help="explicit α values [1/s]")
     group.add_argument("--scenarios", nargs="+", default=["paper"], choices=sorted(SCENARIOS), help="scenarios")
     parser.add_argument("--out", required=True, help="CSV file to write (atomically, at checkpoints)")
@@ -50,8 +58,22 @@ def run(args: argparse.Namespace) -> int:
     if (args.alpha is None) == (args.alphas is None):
         raise InvalidArgument("give the gains either as --alpha START STOP STEP or as --alphas A1 A2 ...")
     alphas = alpha_grid(*args.alpha) if args.alpha is not None else args.alphas
-    points = grid(args.methods, alphas, thetas=args.thetas, scenarios=args.scenarios, solvers=args.solver, iterations=args.iterations)
-    rows = sweep(points, csv_path=args.out, workers=args.workers, resume=args.resume, progress=show_progress(args), inverse=args.inverse)
+    points = grid(
+        args.methods,
+        alphas,
+        thetas=args.thetas,
+        scenarios=args.scenarios,
+        solvers=args.solver,
+        iterations=args.iterations,
+    )
+    rows = sweep(
+        points,
+        csv_path=args.out,
+        workers=args.workers,
+        resume=args.resume,
+        progress=show_progress(args),
+        inverse=args.inverse,
+    )
     if not args.quiet:
         print(f"wrote {len(rows)} rows to {args.out}")
         if args.margins:
