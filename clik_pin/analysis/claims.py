@@ -176,7 +176,8 @@ def _et_better_low(data: ScenarioData) -> Verdict:
     holds = [gap >= math.log10(SAME_FACTOR) for gap in gaps]
     return _fraction_verdict(
         holds,
-        f"log10(EE/ET) in sin1 for 0 < α ≤ {LOW_ALPHA:g}: {min(gaps, default=math.nan):.2f} .. {max(gaps, default=math.nan):.2f}",
+        f"log10(EE/ET) in sin1 for 0 < α ≤ {LOW_ALPHA:g}: "
+        f"{min(gaps, default=math.nan):.2f} .. {max(gaps, default=math.nan):.2f}",
     )
 
 
@@ -209,7 +210,8 @@ def _it_two_orders(data: ScenarioData) -> Verdict:
         holds.append(ratio >= TWO_ORDERS)
     return _fraction_verdict(
         holds,
-        f"best other stable method / IT in sin1, {LOW_ALPHA:g} ≤ α < IT onset: min {min(ratios, default=math.nan):.3g}, median {float(np.median(ratios)) if ratios else math.nan:.3g}",
+        f"best other stable method / IT in sin1, {LOW_ALPHA:g} ≤ α < IT onset: "
+        f"min {min(ratios, default=math.nan):.3g}, median {float(np.median(ratios)) if ratios else math.nan:.3g}",
     )
 
 
@@ -242,7 +244,8 @@ def _distance_order(data: ScenarioData) -> Verdict:
         holds.append(levels[0] < floors[1] and levels[1] < floors[2])
     return _fraction_verdict(
         holds,
-        f"ordering ϑ=0.5 < {{0.35, 0.65}} < {{0.1, 0.9}} in sin1 over the common stable region α < {max(alphas, default=0):g}",
+        f"ordering ϑ=0.5 < {{0.35, 0.65}} < {{0.1, 0.9}} in sin1 "
+        f"over the common stable region α < {max(alphas, default=0):g}",
     )
 
 
@@ -293,7 +296,8 @@ def _second_order_better(data: ScenarioData) -> Verdict:
         better = [gap > 0 for gap in gaps]
         holds.extend(better)
         notes.append(
-            f"{second.upper()} < {first.upper()} in max‖e‖ at {sum(better)}/{len(better)} α (median log10 ratio {float(np.median(gaps)) if gaps else math.nan:+.2f})"
+            f"{second.upper()} < {first.upper()} in max‖e‖ at {sum(better)}/{len(better)} α "
+            f"(median log10 ratio {float(np.median(gaps)) if gaps else math.nan:+.2f})"
         )
     return _fraction_verdict(holds, "; ".join(notes))
 
@@ -322,7 +326,8 @@ def _budget_cause(data: ScenarioData) -> Verdict:
         later = budget_onset is None or (rule_onset is not None and budget_onset > rule_onset)
         holds.append(later)
         notes.append(
-            f"{label}: onset {_fmt(rule_onset)} with M = ⌊5(1+α)⌋, {_fmt(budget_onset)} iterating to convergence, contraction lost at {_fmt(contraction)}"
+            f"{label}: onset {_fmt(rule_onset)} with M = ⌊5(1+α)⌋, "
+            f"{_fmt(budget_onset)} iterating to convergence, contraction lost at {_fmt(contraction)}"
         )
     verdict = "disagrees" if all(holds) else "partly" if any(holds) else "agrees"
     return Verdict(verdict, "; ".join(notes))
@@ -362,7 +367,8 @@ CLAIMS: tuple[Claim, ...] = (
     Claim(
         "iteration-cause",
         "Sec. 4",
-        "The onsets of IE and IT happen because the iteration of Algorithm 1 becomes unstable (not because of the finite iteration budget M).",
+        "The onsets of IE and IT happen because the iteration of Algorithm 1 becomes unstable "
+        "(not because of the finite iteration budget M).",
         _budget_cause,
     ),
     Claim(
@@ -392,7 +398,8 @@ CLAIMS: tuple[Claim, ...] = (
     Claim(
         "it-two-orders",
         "Sec. 4, Fig. 1",
-        "IT is at least two orders of magnitude better than the other methods in the singular directions (except α close to 0) until it becomes unstable.",
+        "IT is at least two orders of magnitude better than the other methods in the singular directions "
+        "(except α close to 0) until it becomes unstable.",
         _it_two_orders,
     ),
     Claim(

@@ -156,7 +156,8 @@ def markdown_table(table: dict[str, dict[str, Any]], order: Sequence[str] | None
     """The margins as a Markdown table (one row per method)."""
     labels = [label for label in (order or table) if label in table]
     lines = [
-        "| method | onset | contraction (ρ ≥ 1) | contraction (measured ratio ≥ 1) | theorem1 | theorem1 ≤ contraction | paper |",
+        "| method | onset | contraction (ρ ≥ 1) | contraction (measured ratio ≥ 1) "
+        "| theorem1 | theorem1 ≤ contraction | paper |",
         "|---|---|---|---|---|---|---|",
     ]
     for label in labels:

@@ -56,14 +56,17 @@ def run(args: argparse.Namespace) -> int:
     holds = quantities.holds(weight)
     if not args.quiet:
         print(
-            f"{result.label} on {robot.name}/{task.frame}, scenario {args.scenario!r}, T_s = {quantities.dt:g} s, n = {quantities.n}"
+            f"{result.label} on {robot.name}/{task.frame}, scenario {args.scenario!r}, "
+            f"T_s = {quantities.dt:g} s, n = {quantities.n}"
         )
         print(
-            f"  η = max‖J#‖∞ = {quantities.eta:.4g}   ν = max_i‖∂_iJ‖∞ = {quantities.nu:.4g}   max‖Δθ[k+1]‖∞ = {quantities.dtheta_next:.4g}"
+            f"  η = max‖J#‖∞ = {quantities.eta:.4g}   ν = max_i‖∂_iJ‖∞ = {quantities.nu:.4g}   "
+            f"max‖Δθ[k+1]‖∞ = {quantities.dtheta_next:.4g}"
         )
         if weight > 0:
             print(
-                f"  Theorem 1 (eq. 17): α < 1/(T_s·{weight:g}) − nνη‖Δθ‖∞ = {bound:.4g}   α = {args.alpha:g}: {'holds' if holds else 'VIOLATED'}"
+                f"  Theorem 1 (eq. 17): α < 1/(T_s·{weight:g}) − nνη‖Δθ‖∞ = {bound:.4g}   "
+                f"α = {args.alpha:g}: {'holds' if holds else 'VIOLATED'}"
             )
             print(
                 f"  exact contraction along the run: max ρ(∂φ/∂θ) = {quantities.spectral_radius(weight):.4g}, "

@@ -14,7 +14,8 @@ from clik_pin.scenarios import SCENARIOS
 
 EXAMPLES = """  clik-pin sweep --methods ee ie et it --alpha 0 21 0.1 --out fig1.csv
   clik-pin sweep --methods theta --thetas 0.1 0.35 0.5 0.65 0.9 --alpha 0 20 0.1 --out fig2.csv
-  clik-pin sweep --methods ie it --alphas 9 9.3 18.5 --iterations paper tol:1e-12,cap:1000 --scenarios paper paper-consistent --out near.csv
+  clik-pin sweep --methods ie it --alphas 9 9.3 18.5 --iterations paper tol:1e-12,cap:1000 \\
+      --scenarios paper paper-consistent --out near.csv
   clik-pin sweep --methods it --alpha 0 20 0.5 --out it.csv --resume   # skip rows already in it.csv
 """
 
