@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 from numpy.typing import NDArray
 
-from clik_pin.exceptions import InvalidArgument
+from clik_pin.exceptions import InvalidArgument, UnknownName
 from clik_pin.validation import as_matrix, as_vector, positive, positive_int
 
 
@@ -84,3 +86,303 @@ def straight_line(
     velocity = displacement / n_steps if velocity_per_step else displacement / (n_steps * dt)
     dx_d = np.tile(velocity, (n_steps + 1, 1))
     return DesiredPath(x_d=x_d, dx_d=dx_d, dt=dt)
+
+
+# --- Time scalings, geodesics, circles, user samples -------------------------------------------------
+
+#: Names of the time scalings s(t) ∈ [0, 1] of :func:`time_scaling`.
+SCALINGS = ("constant", "quintic")
+
+
+class GroupOps(Protocol):
+    """What a path needs of a task space: x_d ⊖ x and x ⊕ v (every :class:`~clik_pin.tasks.Task` has both)."""
+
+    def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """x_d ⊖ x, shape (dim,)."""
+        ...
+
+    def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """x ⊕ v, shape (value_size,)."""
+        ...
+
+
+class _VectorOps:
+    """ℝᵐ: x_d ⊖ x = x_d − x, x ⊕ v = x + v."""
+
+    @staticmethod
+    def error(x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(x_d, dtype=float) - x
+
+    @staticmethod
+    def integrate(x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(x, dtype=float) + v
+
+
+class _PoseOps:
+    """SE(3) poses as (position, quaternion), body-frame twists (see :mod:`clik_pin.tasks.pose`)."""
+
+    @staticmethod
+    def error(x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+        from clik_pin.tasks.pose import pose_difference
+
+        return pose_difference(x_d, x)
+
+    @staticmethod
+    def integrate(x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        from clik_pin.tasks.pose import pose_integrate
+
+        return pose_integrate(x, v)
+
+
+def time_scaling(kind: str, n_steps: int, dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A time scaling s(t) from 0 to 1 over T = N·T_s and its rate ṡ.
+
+    * ``"constant"``: s = t/T, ṡ = 1/T (constant speed; starts and ends with a velocity jump).
+    * ``"quintic"``: s = 10τ³ − 15τ⁴ + 6τ⁵ with τ = t/T, the rest-to-rest polynomial with
+      ṡ = s̈ = 0 at both ends, ṡ = 30τ²(1 − τ)²/T.
+
+    Args:
+        kind: One of :data:`SCALINGS`.
+        n_steps: N ≥ 1.
+        dt: T_s > 0 [s].
+
+    Returns:
+        ``(s, s_dot)``, each of shape (N+1,); ``s_dot`` in [1/s].
+
+    Raises:
+        UnknownName: For an unknown ``kind``.
+    """
+    n_steps = positive_int(n_steps, "n_steps (N)")
+    dt = positive(dt, "dt", " [s]")
+    tau = np.arange(n_steps + 1) / n_steps
+    duration = n_steps * dt
+    if kind == "constant":
+        return tau, np.full(n_steps + 1, 1.0 / duration)
+    if kind == "quintic":
+        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+        return s, 30.0 * tau**2 * (1.0 - tau) ** 2 / duration
+    raise UnknownName("time scaling", kind, SCALINGS)
+
+
+def geodesic(
+    start: npt.ArrayLike,
+    target: npt.ArrayLike,
+    n_steps: int,
+    dt: float,
+    *,
+    ops: GroupOps | None = None,
+    scaling: str = "quintic",
+) -> DesiredPath:
+    """The geodesic x_d(t) = start ⊕ s(t)·ξ with ξ = target ⊖ start, and Δx_d = ṡ(t)·ξ.
+
+    On a vector space this is the straight line; on SE(3) (``ops`` a pose task or
+    :func:`pose_path`) it is x_d = M₀·Exp(s·log6(M₀⁻¹M₁)), whose body twist is exactly ṡ·ξ
+    (one-parameter subgroup), so Δx_d is consistent with x_d in the pose task's convention.
+
+    Args:
+        start: x_d[0], shape (value_size,).
+        target: x_d[N], shape (value_size,).
+        n_steps: N ≥ 1.
+        dt: T_s > 0 [s].
+        ops: The task (or any object with ``error`` and ``integrate``); ℝᵐ by default.
+        scaling: A time scaling of :func:`time_scaling`.
+
+    Returns:
+        The path; ``dx_d`` has the task's ``dim`` columns.
+    """
+    ops = ops if ops is not None else _VectorOps()
+    start = as_vector(start, "start")
+    target = as_vector(target, "target", start.shape[0])
+    s, s_dot = time_scaling(scaling, n_steps, dt)
+    xi = np.asarray(ops.error(target, start), dtype=float)
+    x_d = np.array([ops.integrate(start, value * xi) for value in s])
+    x_d[-1] = target if np.allclose(ops.error(target, x_d[-1]), 0.0, atol=1e-12) else x_d[-1]
+    return DesiredPath(x_d=x_d, dx_d=s_dot[:, None] * xi, dt=dt)
+
+
+def pose_path(
+    start: npt.ArrayLike | pin.SE3,
+    target: npt.ArrayLike | pin.SE3,
+    n_steps: int,
+    dt: float,
+    *,
+    scaling: str = "quintic",
+) -> DesiredPath:
+    """Pose-to-pose geodesic on SE(3) for :class:`~clik_pin.tasks.PoseTask` (via exp/log).
+
+    Args:
+        start: Start pose, ``pin.SE3`` or (x, y, z, qx, qy, qz, qw).
+        target: Target pose, same forms.
+        n_steps: N ≥ 1.
+        dt: T_s > 0 [s].
+        scaling: ``"quintic"`` (rest to rest, default) or ``"constant"``.
+
+    Returns:
+        x_d of shape (N+1, 7) and Δx_d (body twists) of shape (N+1, 6).
+    """
+    from clik_pin.tasks.pose import se3_to_pose
+
+    start = se3_to_pose(start) if isinstance(start, pin.SE3) else as_vector(start, "start", 7)
+    target = se3_to_pose(target) if isinstance(target, pin.SE3) else as_vector(target, "target", 7)
+    return geodesic(start, target, n_steps, dt, ops=_PoseOps(), scaling=scaling)
+
+
+def circle(
+    center: npt.ArrayLike,
+    radius: float,
+    n_steps: int,
+    dt: float,
+    *,
+    normal: npt.ArrayLike = (0.0, 0.0, 1.0),
+    start_angle: float = 0.0,
+    turns: float = 1.0,
+    scaling: str = "constant",
+) -> DesiredPath:
+    """A circle (or arc) of positions: x_d = c + r(cos φ·u + sin φ·w), φ = φ₀ + 2π·turns·s(t).
+
+    Args:
+        center: c, shape (3,) [m] (or (2,) for a planar-position task; ``normal`` is then ignored).
+        radius: r > 0 [m].
+        n_steps: N ≥ 1.
+        dt: T_s > 0 [s].
+        normal: Normal of the circle's plane, shape (3,); u, w complete it to a right-handed
+            frame (u is the world axis most orthogonal to the normal, projected).
+        start_angle: φ₀ [rad].
+        turns: Number of turns (fractions give arcs; negative turns reverse the direction).
+        scaling: ``"constant"`` (default) or ``"quintic"`` (starts and ends at rest).
+
+    Returns:
+        x_d of shape (N+1, len(center)) and its exact velocity Δx_d [m/s].
+    """
+    center = as_vector(center, "center")
+    radius = positive(radius, "radius", " [m]")
+    if center.shape[0] == 2:
+        u, w = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    elif center.shape[0] == 3:
+        n = as_vector(normal, "normal", 3)
+        norm = float(np.linalg.norm(n))
+        if norm == 0.0:
+            raise InvalidArgument("the circle's normal must be a non-zero vector")
+        n = n / norm
+        u = np.eye(3)[int(np.argmin(np.abs(n)))]
+        u = u - (u @ n) * n
+        u /= np.linalg.norm(u)
+        w = np.cross(n, u)
+    else:
+        raise InvalidArgument(f"a circle's center must have 2 or 3 coordinates, got {center.shape[0]}")
+    s, s_dot = time_scaling(scaling, n_steps, dt)
+    phi = start_angle + 2.0 * np.pi * turns * s
+    phi_dot = 2.0 * np.pi * turns * s_dot
+    x_d = center + radius * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * w)
+    dx_d = radius * phi_dot[:, None] * (-np.sin(phi)[:, None] * u + np.cos(phi)[:, None] * w)
+    return DesiredPath(x_d=x_d, dx_d=dx_d, dt=dt)
+
+
+def from_samples(
+    x_d: npt.ArrayLike,
+    dt: float,
+    dx_d: npt.ArrayLike | None = None,
+    *,
+    ops: GroupOps | None = None,
+) -> DesiredPath:
+    """A path from the caller's samples x_d[k] (and optionally Δx_d[k]).
+
+    Without ``dx_d`` the velocities are finite differences on the task space (central inside,
+    one-sided at the ends: (x_d[k+1] ⊖ x_d[k−1]) / 2T_s), so they are consistent with x_d.
+
+    Args:
+        x_d: Samples, shape (N+1, value_size).
+        dt: T_s > 0 [s].
+        dx_d: Velocities, shape (N+1, dim); computed when omitted.
+        ops: The task (for x_d on a Lie group, e.g. poses); ℝᵐ by default.
+
+    Raises:
+        InvalidArgument: If the arrays are not 2-D, have fewer than 2 rows, or have different
+            numbers of rows.
+    """
+    samples = as_matrix(x_d, "x_d")
+    dt = positive(dt, "dt", " [s]")
+    if samples.shape[0] < 2:
+        raise InvalidArgument(f"x_d needs at least 2 samples (rows), got {samples.shape[0]}")
+    if dx_d is not None:
+        velocities = as_matrix(dx_d, "dx_d")
+        if velocities.shape[0] != samples.shape[0]:
+            raise InvalidArgument(
+                f"x_d has {samples.shape[0]} samples but dx_d has {velocities.shape[0]}; give one velocity per sample"
+            )
+        return DesiredPath(x_d=samples, dx_d=velocities, dt=dt)
+    ops = ops if ops is not None else _VectorOps()
+    last = samples.shape[0] - 1
+    rows = []
+    for k in range(last + 1):
+        lo, hi = max(k - 1, 0), min(k + 1, last)
+        rows.append(np.asarray(ops.error(samples[hi], samples[lo]), dtype=float) / ((hi - lo) * dt))
+    return DesiredPath(x_d=samples, dx_d=np.array(rows), dt=dt)
+
+
+def offset_target(
+    kind: str,
+    start: npt.ArrayLike,
+    offset: npt.ArrayLike = (0.0, 0.0, 0.0),
+    rotate_deg: npt.ArrayLike = (0.0, 0.0, 0.0),
+) -> NDArray[np.float64]:
+    """The task value reached by moving ``start`` by a world offset and a world rotation.
+
+    The rotation is R_off = R_z(rz)·R_y(ry)·R_x(rx) (roll-pitch-yaw about fixed world axes,
+    ``pin.rpy.rpyToMatrix``) applied about the frame origin: R_target = R_off·R_start.
+
+    Args:
+        kind: The task kind: ``position``, ``orientation``, ``pose``, ``planar-position``
+            or ``planar-pose`` (a masked task uses its inner kind).
+        start: Start value, shape (value_size,).
+        offset: World translation (dx, dy, dz) [m]; planar tasks use (dx, dy).
+        rotate_deg: (rx, ry, rz) [deg]; planar-pose uses rz only.
+
+    Raises:
+        InvalidArgument: For a task kind without a frame (e.g. a user task).
+    """
+    from clik_pin.tasks.orientation import quaternion_to_rotation, rotation_to_quaternion
+    from clik_pin.tasks.planar import wrap_angle
+
+    start = as_vector(start, "start")
+    offset = as_vector(offset, "offset", 3)
+    rpy = np.deg2rad(as_vector(rotate_deg, "rotate_deg", 3))
+    rotation = pin.rpy.rpyToMatrix(*rpy)
+    if kind == "position":
+        return start + offset
+    if kind == "planar-position":
+        return start + offset[:2]
+    if kind == "planar-pose":
+        return np.array([start[0] + offset[0], start[1] + offset[1], wrap_angle(start[2] + rpy[2])])
+    if kind == "orientation":
+        return rotation_to_quaternion(rotation @ quaternion_to_rotation(start))
+    if kind == "pose":
+        return np.concatenate([start[:3] + offset, rotation_to_quaternion(rotation @ quaternion_to_rotation(start[3:]))])
+    raise InvalidArgument(f"a target offset needs a frame task, not a {kind!r} task; build the path with from_samples")
+
+
+def pose_target(kind: str, pose: npt.ArrayLike) -> NDArray[np.float64]:
+    """The task value of a world pose (x, y, z [m], rx, ry, rz [deg], roll-pitch-yaw).
+
+    Args:
+        kind: The task kind (as in :func:`offset_target`).
+        pose: Shape (6,).
+
+    Raises:
+        InvalidArgument: For a task kind without a frame.
+    """
+    from clik_pin.tasks.orientation import rotation_to_quaternion
+
+    pose = as_vector(pose, "target pose", 6)
+    rotation = pin.rpy.rpyToMatrix(*np.deg2rad(pose[3:]))
+    quaternion = rotation_to_quaternion(rotation)
+    layouts = {
+        "position": pose[:3],
+        "planar-position": pose[:2],
+        "planar-pose": np.array([pose[0], pose[1], np.deg2rad(pose[5])]),
+        "orientation": quaternion,
+        "pose": np.concatenate([pose[:3], quaternion]),
+    }
+    if kind not in layouts:
+        raise InvalidArgument(f"a target pose needs a frame task, not a {kind!r} task")
+    return layouts[kind]

@@ -68,6 +68,33 @@ class Task(ABC):
         """Task error e = x_d ⊖ x, shape (dim,); plain difference for vector tasks."""
         return x_d - x
 
+    def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """x ⊕ v, the inverse of :meth:`error`: ``error(integrate(x, v), x) == v``.
+
+        Args:
+            x: Task value, shape (value_size,).
+            v: Task-space displacement, shape (dim,).
+
+        Returns:
+            The displaced task value, shape (value_size,); x + v for vector tasks.
+        """
+        return x + v
+
+    def error_jacobian(
+        self, x_d: NDArray[np.float64], x: NDArray[np.float64], jacobian: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """∂e/∂θ of the error e(θ) = x_d ⊖ f(θ) at fixed x_d, shape (dim, nv).
+
+        −J for vector tasks; tasks on a Lie group add the derivative of their log map
+        (e.g. ``-Jlog6(E)·Ad(E⁻¹)·J``). Newton solvers need it for ∂t/∂θ = α·∂e/∂θ.
+
+        Args:
+            x_d: Desired task value, shape (value_size,).
+            x: Task value f(θ), shape (value_size,).
+            jacobian: Task Jacobian J(θ), shape (dim, nv).
+        """
+        return -jacobian
+
     def value(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """Task value x = f(q), shape (value_size,)."""
         return self.kinematics(data, q)[0]

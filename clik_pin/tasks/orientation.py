@@ -1,0 +1,72 @@
+"""Orientation task of a frame: x = the frame's rotation R ∈ SO(3), stored as a unit quaternion.
+
+Frame convention (shared with :class:`~clik_pin.tasks.pose.PoseTask`): tangent vectors are
+expressed in the *current frame* (body, ``pin.LOCAL``), i.e. R ⊕ ω = R·Exp(ω) and
+
+.. math::
+    e = R_d ⊖ R = \\mathrm{Log}(R^\\top R_d) \\in ℝ^3,
+
+the rotation vector [rad] that turns the current frame into the desired one, in the current
+frame's axes. The task Jacobian is the angular part of the LOCAL frame Jacobian, so that
+f(θ ⊕ δ) = f(θ) ⊕ J·δ + O(‖δ‖²), and the desired velocity Δx_d of a path is the desired
+body angular velocity ω_d [rad/s] (in the desired frame's axes; at zero error they coincide).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from clik_pin.hessian import frame_jacobian_derivatives
+from clik_pin.tasks.base import Task
+
+
+def quaternion_to_rotation(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation matrix, shape (3, 3), of a quaternion stored as (qx, qy, qz, qw) (normalised here)."""
+    quaternion = pin.Quaternion(np.asarray(x, dtype=float))
+    quaternion.normalize()
+    return quaternion.toRotationMatrix()
+
+
+def rotation_to_quaternion(rotation: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Unit quaternion (qx, qy, qz, qw), shape (4,), of a rotation matrix, with qw ≥ 0."""
+    coeffs = np.array(pin.Quaternion(np.asarray(rotation, dtype=float)).coeffs())
+    return -coeffs if coeffs[3] < 0 else coeffs
+
+
+class OrientationTask(Task):
+    """Orientation of a frame, x ∈ SO(3) stored as a quaternion (qx, qy, qz, qw), dim 3 [rad].
+
+    The error is ``log3(Rᵀ·R_d)`` and the Jacobian the angular rows of the ``pin.LOCAL``
+    frame Jacobian (see the module docstring for the convention).
+    """
+
+    dim = 3
+    value_size = 4
+    kind = "orientation"
+
+    def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Frame quaternion, shape (4,), and local angular Jacobian, shape (3, nv) [1]."""
+        jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL)
+        return rotation_to_quaternion(data.oMf[self.frame_id].rotation), jacobian[3:]
+
+    def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """e = Log(Rᵀ·R_d), shape (3,) [rad], in the current frame's axes."""
+        return np.array(pin.log3(quaternion_to_rotation(x).T @ quaternion_to_rotation(x_d)))
+
+    def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """R·Exp(v) as a quaternion, shape (4,)."""
+        return rotation_to_quaternion(quaternion_to_rotation(x) @ pin.exp3(np.asarray(v, dtype=float)))
+
+    def error_jacobian(
+        self, x_d: NDArray[np.float64], x: NDArray[np.float64], jacobian: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """∂e/∂θ = −Jlog3(E)·Eᵀ·J with E = Rᵀ·R_d, shape (3, nv)."""
+        relative = quaternion_to_rotation(x).T @ quaternion_to_rotation(x_d)
+        return -pin.Jlog3(relative) @ relative.T @ jacobian
+
+    def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """∂J/∂θ_i of the local angular Jacobian, shape (nv, 3, nv)."""
+        hessian = frame_jacobian_derivatives(self.model, data, q, self.frame_id, pin.LOCAL)
+        return np.ascontiguousarray(np.moveaxis(hessian[3:], 2, 0))

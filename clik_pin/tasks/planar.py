@@ -1,0 +1,65 @@
+"""Planar tasks for arms moving in the world xy-plane: position (x, y) and pose (x, y, yaw)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from clik_pin.tasks.base import Task
+
+
+def wrap_angle(angle: NDArray[np.float64] | float) -> NDArray[np.float64] | float:
+    """Angle(s) wrapped to [−π, π) [rad]."""
+    return (np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class PlanarPositionTask(Task):
+    """World (x, y) of a frame origin [m], with the x and y rows of the world-aligned linear Jacobian."""
+
+    dim = 2
+    value_size = 2
+    kind = "planar-position"
+
+    def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(x, y), shape (2,) [m], and J, shape (2, nv) [m/rad]."""
+        jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        return data.oMf[self.frame_id].translation[:2].copy(), jacobian[:2]
+
+
+class PlanarPoseTask(Task):
+    """World (x, y) of a frame origin [m] and the yaw of its x axis [rad].
+
+    yaw = atan2(R₁₀, R₀₀), the heading of the frame's x axis projected on the world xy-plane.
+    Its Jacobian row is exact for any motion (not only planar ones): with r = R[:, 0] and the
+    world angular velocity ω, d(yaw)/dt = ω_z − r_z·(r_x ω_x + r_y ω_y)/(r_x² + r_y²). The yaw
+    error is wrapped to [−π, π), and yaw is undefined when the x axis is vertical.
+    """
+
+    dim = 3
+    value_size = 3
+    kind = "planar-pose"
+
+    def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(x, y, yaw), shape (3,), and J, shape (3, nv)."""
+        jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        placement = data.oMf[self.frame_id]
+        rx, ry, rz = placement.rotation[:, 0]
+        planar_norm2 = rx * rx + ry * ry
+        yaw_row = jacobian[5] - rz * (rx * jacobian[3] + ry * jacobian[4]) / planar_norm2
+        x = np.array([placement.translation[0], placement.translation[1], math.atan2(ry, rx)])
+        return x, np.vstack([jacobian[:2], yaw_row])
+
+    def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(x_d − x, y_d − y, wrap(yaw_d − yaw)), shape (3,)."""
+        e = np.asarray(x_d, dtype=float) - x
+        e[2] = wrap_angle(e[2])
+        return e
+
+    def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """x + v with the yaw wrapped, shape (3,)."""
+        out = np.asarray(x, dtype=float) + v
+        out[2] = wrap_angle(out[2])
+        return out

@@ -1,0 +1,90 @@
+"""Pose task of a frame: x = the frame placement M ∈ SE(3), stored as position + quaternion.
+
+Frame convention (shared with :class:`~clik_pin.tasks.orientation.OrientationTask`):
+tangent vectors ("twists") are expressed in the *current frame* (body, ``pin.LOCAL``),
+ordered (linear v [m], angular ω [rad]) as in Pinocchio's ``Motion``. Thus M ⊕ ξ = M·Exp(ξ)
+and the error is
+
+.. math::
+    e = M_d ⊖ M = \\mathrm{log6}(M^{-1} M_d) \\in ℝ^6,
+
+the twist that moves the current frame onto the desired one in unit time, in current-frame
+coordinates. The task Jacobian is the LOCAL frame Jacobian ``J``, so that
+f(θ ⊕ δ) = f(θ) ⊕ J·δ + O(‖δ‖²); the derivative of the error (for Newton solvers) is
+∂e/∂θ = −Jlog6(E)·Ad(E⁻¹)·J with E = M⁻¹M_d. A path's Δx_d is the desired body twist
+(M_d⁻¹·Ṁ_d, in the desired frame), which equals the twist in the current frame when the
+error is zero; so eq. (8) reads t = Δx_d + α·log6(M⁻¹M_d).
+
+The value x is stored as (x, y, z, qx, qy, qz, qw), ``value_size`` 7 (``pin.SE3ToXYZQUAT``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from clik_pin.hessian import frame_jacobian_derivatives
+from clik_pin.tasks.base import Task
+
+
+def pose_to_se3(x: NDArray[np.float64]) -> pin.SE3:
+    """``pin.SE3`` of a pose stored as (x, y, z, qx, qy, qz, qw); the quaternion is normalised."""
+    x = np.array(x, dtype=float)
+    x[3:] /= np.linalg.norm(x[3:])
+    return pin.XYZQUATToSE3(x)
+
+
+def se3_to_pose(placement: pin.SE3) -> NDArray[np.float64]:
+    """(x, y, z, qx, qy, qz, qw), shape (7,), of a ``pin.SE3``, with qw ≥ 0."""
+    x = np.array(pin.SE3ToXYZQUAT(placement))
+    if x[6] < 0:
+        x[3:] = -x[3:]
+    return x
+
+
+def pose_difference(x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """x_d ⊖ x = log6(M⁻¹·M_d), shape (6,): (linear [m], angular [rad]) in the frame of x."""
+    return np.array(pin.log6(pose_to_se3(x).actInv(pose_to_se3(x_d))).vector)
+
+
+def pose_integrate(x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """x ⊕ v = M·Exp(v) as (position, quaternion), shape (7,)."""
+    return se3_to_pose(pose_to_se3(x) * pin.exp6(np.asarray(v, dtype=float)))
+
+
+class PoseTask(Task):
+    """Placement of a frame, x ∈ SE(3) stored as (position [m], quaternion), dim 6.
+
+    Error ``log6(M⁻¹·M_d)`` (linear [m], angular [rad]) and the ``pin.LOCAL`` frame
+    Jacobian (see the module docstring for the convention).
+    """
+
+    dim = 6
+    value_size = 7
+    kind = "pose"
+
+    def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Frame pose, shape (7,), and local frame Jacobian, shape (6, nv)."""
+        jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL)
+        return se3_to_pose(data.oMf[self.frame_id]), jacobian
+
+    def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """e = log6(M⁻¹·M_d), shape (6,): (linear [m], angular [rad]) in the current frame."""
+        return pose_difference(x_d, x)
+
+    def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """M·Exp(v) as (position, quaternion), shape (7,)."""
+        return pose_integrate(x, v)
+
+    def error_jacobian(
+        self, x_d: NDArray[np.float64], x: NDArray[np.float64], jacobian: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """∂e/∂θ = −Jlog6(E)·Ad(E⁻¹)·J with E = M⁻¹·M_d, shape (6, nv)."""
+        relative = pose_to_se3(x).actInv(pose_to_se3(x_d))
+        return -pin.Jlog6(relative) @ relative.inverse().action @ jacobian
+
+    def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """∂J/∂θ_i of the local frame Jacobian, shape (nv, 6, nv)."""
+        hessian = frame_jacobian_derivatives(self.model, data, q, self.frame_id, pin.LOCAL)
+        return np.ascontiguousarray(np.moveaxis(hessian, 2, 0))
