@@ -48,8 +48,12 @@ class OrientationTask(Task):
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Frame quaternion, shape (4,), and local angular Jacobian, shape (3, nv) [1]."""
-        jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL)
-        return rotation_to_quaternion(data.oMf[self.frame_id].rotation), jacobian[3:]
+        # pin 4.1's computeFrameJacobian(..., LOCAL) leaves data.oMi/oMf stale, so run the
+        # joint pass (forward kinematics + joint Jacobians) and read the frame from it.
+        pin.computeJointJacobians(self.model, data, q)
+        placement = pin.updateFramePlacement(self.model, data, self.frame_id)
+        jacobian = pin.getFrameJacobian(self.model, data, self.frame_id, pin.LOCAL)
+        return rotation_to_quaternion(placement.rotation), jacobian[3:]
 
     def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
         """e = Log(Rᵀ·R_d), shape (3,) [rad], in the current frame's axes."""

@@ -66,8 +66,12 @@ class PoseTask(Task):
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Frame pose, shape (7,), and local frame Jacobian, shape (6, nv)."""
-        jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL)
-        return se3_to_pose(data.oMf[self.frame_id]), jacobian
+        # pin 4.1's computeFrameJacobian(..., LOCAL) leaves data.oMi/oMf stale, so run the
+        # joint pass (forward kinematics + joint Jacobians) and read the frame from it.
+        pin.computeJointJacobians(self.model, data, q)
+        placement = pin.updateFramePlacement(self.model, data, self.frame_id)
+        jacobian = pin.getFrameJacobian(self.model, data, self.frame_id, pin.LOCAL)
+        return se3_to_pose(placement), jacobian
 
     def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
         """e = log6(M⁻¹·M_d), shape (6,): (linear [m], angular [rad]) in the current frame."""
