@@ -287,8 +287,9 @@ def from_samples(
 ) -> DesiredPath:
     """A path from the caller's samples x_d[k] (and optionally Δx_d[k]).
 
-    Without ``dx_d`` the velocities are finite differences on the task space (central inside,
-    one-sided at the ends: (x_d[k+1] ⊖ x_d[k−1]) / 2T_s), so they are consistent with x_d.
+    Without ``dx_d`` the velocities are second-order finite differences on the task space,
+    taken in the chart at each sample: ((x_d[k+1] ⊖ x_d[k]) − (x_d[k−1] ⊖ x_d[k])) / 2T_s
+    inside, one-sided three-point formulas at the ends; so they are consistent with x_d.
 
     Args:
         x_d: Samples, shape (N+1, value_size).
@@ -313,10 +314,16 @@ def from_samples(
         return DesiredPath(x_d=samples, dx_d=velocities, dt=dt)
     ops = ops if ops is not None else _VectorOps()
     last = samples.shape[0] - 1
-    rows = []
-    for k in range(last + 1):
-        lo, hi = max(k - 1, 0), min(k + 1, last)
-        rows.append(np.asarray(ops.error(samples[hi], samples[lo]), dtype=float) / ((hi - lo) * dt))
+
+    def chart(k: int, j: int) -> NDArray[np.float64]:
+        return np.asarray(ops.error(samples[j], samples[k]), dtype=float)  # x[j] ⊖ x[k]
+
+    if last == 1:
+        velocity = chart(0, 1) / dt
+        return DesiredPath(x_d=samples, dx_d=np.array([velocity, velocity]), dt=dt)
+    rows = [(4.0 * chart(0, 1) - chart(0, 2)) / (2.0 * dt)]  # second-order one-sided, in the chart at x[0]
+    rows += [(chart(k, k + 1) - chart(k, k - 1)) / (2.0 * dt) for k in range(1, last)]
+    rows.append((chart(last, last - 2) - 4.0 * chart(last, last - 1)) / (2.0 * dt))
     return DesiredPath(x_d=samples, dx_d=np.array(rows), dt=dt)
 
 
