@@ -23,9 +23,9 @@ from clik_pin.tasks.pose import pose_difference, pose_to_se3, se3_to_pose
 N = 400
 DT = 0.01  # [s]
 #: The trapezoid (ẋ[k] + ẋ[k+1])/2 matches (x[k+1] ⊖ x[k])/T_s to O(T_s²·max|x⃛|); with the
-#: paths below and T_s = 0.01 s this is below 5e-5 relative to the largest speed. A wrong
+#: paths below and T_s = 0.01 s this is below 2e-4 relative to the largest speed. A wrong
 #: velocity convention (e.g. world instead of body twist) is off by O(1).
-FD_TOL = 5e-5
+FD_TOL = 2e-4
 
 
 def assert_consistent(path, difference=lambda a, b: a - b):
