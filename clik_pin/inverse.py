@@ -12,9 +12,11 @@ import math
 from abc import ABC, abstractmethod
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
-from clik_pin.exceptions import InvalidArgument, SingularJacobian
+from clik_pin.exceptions import InvalidArgument, SingularJacobian, UnknownName
+from clik_pin.validation import non_negative, positive
 
 #: Below this singularity measure (see :func:`singularity_measure`) J counts as singular.
 SINGULARITY_THRESHOLD = 1e-10  # [-], a ratio in [0, 1]
@@ -62,6 +64,16 @@ class GeneralizedInverse(ABC):
             SingularJacobian: If J# does not exist (``k`` is ``None``; the caller adds it).
         """
 
+    def apply_at(
+        self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64], q: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Δθ at configuration ``q``: :meth:`apply` unless the inverse adds a secondary objective.
+
+        :class:`~clik_pin.law.ClikLaw` calls this; :class:`TaskPriority` overrides it to add a
+        null-space velocity that depends on ``q``.
+        """
+        return self.apply(jacobian, task_vector)
+
     def matrix(self, jacobian: NDArray[np.float64]) -> NDArray[np.float64]:
         """J# as a matrix, shape (n, m): only for analysis (e.g. ‖J#‖∞ in Theorem 1)."""
         return np.column_stack([self.apply(jacobian, column) for column in np.eye(jacobian.shape[0])])
@@ -103,5 +115,208 @@ class MinimumNorm(GeneralizedInverse):
         return {"inverse": self.name, "threshold": self.threshold}
 
 
-#: Inverse classes by CLI name.
-INVERSES: dict[str, type[GeneralizedInverse]] = {"minimum-norm": MinimumNorm}
+class DampedLeastSquares(GeneralizedInverse):
+    """Damped least squares with a fixed damping λ: Δθ = Jᵀ(JJᵀ + λ²I)⁻¹t.
+
+    Minimises ‖JΔθ − t‖² + λ²‖Δθ‖²: defined at every configuration (also singular ones and
+    for tasks with more dimensions than joints), at the price of a tracking error of order
+    λ²/σ² along directions with singular value σ. λ = 0 is the minimum-norm solution.
+
+    Args:
+        damping: λ ≥ 0, in task units per joint unit (e.g. [m/rad]).
+    """
+
+    name = "damped"
+
+    def __init__(self, damping: float = 1e-2) -> None:
+        self.damping = non_negative(damping, "damping (λ)")
+
+    def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Jᵀ(JJᵀ + λ²I)⁻¹t, shape (n,); a least-squares solve when λ = 0."""
+        if self.damping == 0.0:
+            return np.linalg.lstsq(jacobian, task_vector, rcond=None)[0]
+        gram = jacobian @ jacobian.T + self.damping**2 * np.eye(jacobian.shape[0])
+        return jacobian.T @ np.linalg.solve(gram, task_vector)
+
+    def describe(self) -> dict[str, object]:
+        """JSON-ready description."""
+        return {"inverse": self.name, "damping": self.damping}
+
+
+class SingularityRobust(GeneralizedInverse):
+    """Damping that switches on near singular configurations, from the smallest singular value.
+
+    With the singular values σᵢ of J (SVD J = UΣVᵀ) and σ_min the smallest of the min(m, n),
+
+    .. math::
+        λ^2 = \begin{cases} 0 & σ_{min} ≥ ε \\ λ_{max}^2 (1 - (σ_{min}/ε)^2) & σ_{min} < ε \end{cases},
+        \qquad Δθ = \sum_i \frac{σ_i}{σ_i^2 + λ^2} v_i u_i^\top t,
+
+    (Maciejewski and Klein's / Chiaverini's damped least squares), so far from singularities it
+    is the exact minimum-norm inverse and near them the joint velocities stay bounded by
+    about ‖t‖/(2λ_max).
+
+    Args:
+        threshold: ε > 0, the singular value below which damping starts [task unit/joint unit].
+        max_damping: λ_max > 0, the damping at an exact singularity.
+
+    Attributes:
+        last_damping: λ used by the last call (for diagnostics).
+    """
+
+    name = "singularity-robust"
+
+    def __init__(self, threshold: float = 0.05, max_damping: float = 0.05) -> None:
+        self.threshold = positive(threshold, "threshold (ε)")
+        self.max_damping = positive(max_damping, "max_damping (λ_max)")
+        self.last_damping = 0.0
+
+    def damping(self, smallest_singular_value: float) -> float:
+        """λ for a given σ_min."""
+        if smallest_singular_value >= self.threshold:
+            return 0.0
+        return self.max_damping * math.sqrt(1.0 - (smallest_singular_value / self.threshold) ** 2)
+
+    def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Σ σᵢ/(σᵢ² + λ²)·vᵢuᵢᵀt, shape (n,)."""
+        u, sigma, vt = np.linalg.svd(jacobian, full_matrices=False)
+        smallest = float(sigma[-1]) if jacobian.shape[0] <= jacobian.shape[1] else 0.0
+        self.last_damping = lam = self.damping(smallest)
+        gains = sigma / (sigma**2 + lam**2) if lam > 0.0 else np.divide(1.0, sigma, out=np.zeros_like(sigma), where=sigma > 0)
+        return vt.T @ (gains * (u.T @ task_vector))
+
+    def describe(self) -> dict[str, object]:
+        """JSON-ready description."""
+        return {"inverse": self.name, "threshold": self.threshold, "max_damping": self.max_damping}
+
+
+class NullSpaceObjective(ABC):
+    """A secondary joint velocity z(θ) for redundant arms, projected into the null space of J."""
+
+    name: str
+
+    @abstractmethod
+    def velocity(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """z(θ), shape (nv,) [rad/s]."""
+
+    def describe(self) -> dict[str, object]:
+        """JSON-ready description."""
+        return {"objective": self.name}
+
+
+class Posture(NullSpaceObjective):
+    """Pull towards a posture: z = k·(θ_ref ⊖ θ), through ``pin.difference``.
+
+    Args:
+        model: The Pinocchio model.
+        q_ref: θ_ref, shape (nq,).
+        gain: k ≥ 0 [1/s].
+    """
+
+    name = "posture"
+
+    def __init__(self, model: pin.Model, q_ref: NDArray[np.float64], gain: float = 1.0) -> None:
+        self.model = model
+        self.q_ref = np.array(q_ref, dtype=float)
+        if self.q_ref.shape != (model.nq,):
+            raise InvalidArgument(f"q_ref must have shape ({model.nq},), got {self.q_ref.shape}")
+        self.gain = non_negative(gain, "gain", " [1/s]")
+
+    def velocity(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """k·pin.difference(model, q, q_ref), shape (nv,)."""
+        return self.gain * pin.difference(self.model, q, self.q_ref)
+
+    def describe(self) -> dict[str, object]:
+        """JSON-ready description."""
+        return {"objective": self.name, "gain": self.gain, "q_ref": self.q_ref.tolist()}
+
+
+class JointCentering(Posture):
+    """Joint centring: a posture at the middle of each joint's position limits.
+
+    Coordinates without finite limits (continuous joints, free-flyer bases) keep their current
+    value (z = 0 there).
+
+    Args:
+        model: The Pinocchio model.
+        gain: k ≥ 0 [1/s].
+    """
+
+    name = "joint-centering"
+
+    def __init__(self, model: pin.Model, gain: float = 1.0) -> None:
+        lower, upper = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
+        self.bounded = np.isfinite(lower) & np.isfinite(upper) & (upper - lower < 1e10)
+        super().__init__(model, pin.neutral(model), gain)
+        self.q_ref[self.bounded] = 0.5 * (lower + upper)[self.bounded]
+
+    def velocity(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """k·(θ_mid ⊖ θ) on the bounded coordinates, 0 elsewhere, shape (nv,)."""
+        target = np.array(q, dtype=float)
+        target[self.bounded] = self.q_ref[self.bounded]
+        return self.gain * pin.difference(self.model, q, target)
+
+
+class TaskPriority(GeneralizedInverse):
+    """The primary task first, a secondary objective in its null space.
+
+    .. math::
+        Δθ = J^\# t + (I - J^\# J)\, z(θ),
+
+    where J# is the ``primary`` inverse and z the objective's velocity. With the exact
+    (minimum-norm) J#, (I − J#J) is the orthogonal projector onto the null space of J, so the
+    secondary motion does not change the task velocity J·Δθ = t (the task error is kept);
+    with a damped J# it is only approximately so.
+
+    Args:
+        objective: The secondary objective (e.g. :class:`JointCentering`, :class:`Posture`).
+        primary: The inverse of the primary task; :class:`MinimumNorm` by default.
+    """
+
+    name = "task-priority"
+
+    def __init__(self, objective: NullSpaceObjective, primary: GeneralizedInverse | None = None) -> None:
+        self.objective = objective
+        self.primary = primary if primary is not None else MinimumNorm()
+
+    def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
+        """J#·t of the primary inverse (no configuration, so no secondary term)."""
+        return self.primary.apply(jacobian, task_vector)
+
+    def apply_at(
+        self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64], q: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """J#·t + (z − J#·(J·z)) with z = objective.velocity(q), shape (n,)."""
+        z = self.objective.velocity(q)
+        return self.primary.apply(jacobian, task_vector) + z - self.primary.apply(jacobian, jacobian @ z)
+
+    def describe(self) -> dict[str, object]:
+        """JSON-ready description."""
+        return {"inverse": self.name, "primary": self.primary.describe(), **self.objective.describe()}
+
+
+#: Inverse classes by CLI name (``task-priority`` needs an objective; see :func:`make_inverse`).
+INVERSES: dict[str, type[GeneralizedInverse]] = {
+    "minimum-norm": MinimumNorm,
+    "damped": DampedLeastSquares,
+    "singularity-robust": SingularityRobust,
+    "task-priority": TaskPriority,
+}
+
+
+def make_inverse(name: str, damping: float | None = None) -> GeneralizedInverse:
+    """The inverse called ``name``, with an optional damping (λ, or λ_max for singularity-robust).
+
+    Raises:
+        UnknownName: If ``name`` is unknown or needs more than a damping (``task-priority``).
+    """
+    simple = {key: value for key, value in INVERSES.items() if key != "task-priority"}
+    if name not in simple:
+        raise UnknownName("inverse", name, simple, "task-priority needs an objective: build TaskPriority(...) in Python")
+    if damping is None:
+        return simple[name]()
+    if name == "damped":
+        return DampedLeastSquares(damping)
+    if name == "singularity-robust":
+        return SingularityRobust(max_damping=damping)
+    raise InvalidArgument(f"the {name} inverse has no damping; use --inverse damped or singularity-robust")

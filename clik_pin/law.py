@@ -97,6 +97,6 @@ class ClikLaw:
             SingularJacobian: If J(θ) is singular; the error names step ``k``.
         """
         try:
-            return self.inverse.apply(kinematics.jacobian, self.task_vector(kinematics, k))
+            return self.inverse.apply_at(kinematics.jacobian, self.task_vector(kinematics, k), kinematics.q)
         except SingularJacobian as error:
             raise SingularJacobian(k, error.measure) from None
