@@ -114,6 +114,9 @@ class Result:
                 f"  implicit iterations per step: mean {np.mean(self.iterations):.1f}, max {int(np.max(self.iterations))};"
                 f" converged in {int(np.sum(self.converged))}/{self.converged.size} steps"
             )
+        limits = self.meta.get("limits") or {}
+        if limits.get("message"):
+            lines.append(f"  LIMITS: {limits['message']}")
         if self.diverged:
             lines.append(f"  STOPPED at step {self.stop_step}: {self.stop_reason}")
         return "\n".join(lines)

@@ -17,6 +17,7 @@ from clik_pin.integrators import Integrator, IterationRule, PinocchioSpace, Step
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.inverse import GeneralizedInverse
 from clik_pin.law import ClikLaw
+from clik_pin.limits import JointLimits, LimitedSpace, LimitLog
 from clik_pin.paths import DesiredPath
 from clik_pin.result import Result
 from clik_pin.robot import Robot, load_robot
@@ -174,6 +175,8 @@ def run(
     stop_rule: StopRule | None = None,
     scenario: str | None = None,
     callback: Callable[[int, StepRecord], None] | None = None,
+    limits: bool | JointLimits = False,
+    velocity_limits: npt.ArrayLike | str | None = None,
 ) -> Result:
     """Run CLIK with one method over a whole path.
 
@@ -197,6 +200,11 @@ def run(
         stop_rule: Divergence limits.
         scenario: A named scenario (see :data:`clik_pin.scenarios.SCENARIOS`).
         callback: Called after each step (e.g. by a live viewer).
+        limits: Keep the model's joint position limits (``True``) or the given
+            :class:`~clik_pin.limits.JointLimits`, by clamping after each ⊕ (see
+            :mod:`clik_pin.limits`); what they did is in ``result.meta["limits"]``.
+        velocity_limits: ``"model"`` (``model.velocityLimit``) or |θ̇| bounds, shape (nv,),
+            scaling each step; implies position limits.
 
     Returns:
         The result with all parameters recorded.
@@ -220,7 +228,8 @@ def run(
     method_obj = get_method(method, theta)
     law = ClikLaw(task_obj, path, alpha, inverse=inverse)
     solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
-    integrator = Integrator(method_obj, law, PinocchioSpace(loaded.model), path.dt, solver=solver_obj, alpha=law.alpha)
+    space, limit_log, callback = _limited_space(loaded.model, q0, path.dt, limits, velocity_limits, callback)
+    integrator = Integrator(method_obj, law, space, path.dt, solver=solver_obj, alpha=law.alpha)
     params: dict[str, object] = {
         "robot": loaded.source,
         "frame": task_obj.frame,
@@ -236,10 +245,46 @@ def run(
         "q0": q0.tolist(),
         **solver_obj.describe(),
         **law.inverse.describe(),
+        "limits": limit_log is not None,
+        "velocity_limits": velocity_limits if isinstance(velocity_limits, str) or velocity_limits is None
+        else np.asarray(velocity_limits, dtype=float).tolist(),
     }
     meta = {
         "clik_pin_version": __version__,
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "robot": loaded.describe(),
     }
-    return simulate(law, integrator, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=callback)
+    if limit_log is not None:
+        meta["limits"] = limit_log.summary()  # filled in by the callback during the run
+    result = simulate(law, integrator, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=callback)
+    if limit_log is not None:
+        result.meta["limits"] = limit_log.summary()
+    return result
+
+
+def _limited_space(
+    model: pin.Model,
+    q0: npt.NDArray[np.float64],
+    dt: float,
+    limits: bool | JointLimits,
+    velocity_limits: npt.ArrayLike | str | None,
+    callback: Callable[[int, StepRecord], None] | None,
+) -> tuple[PinocchioSpace | LimitedSpace, LimitLog | None, Callable[[int, StepRecord], None] | None]:
+    """The space of a run (limited or not), its limit log, and the callback that fills the log."""
+    if limits is False and velocity_limits is None:
+        return PinocchioSpace(model), None, callback
+    joint_limits = limits if isinstance(limits, JointLimits) else JointLimits.from_model(model)
+    joint_limits.check(q0)
+    if isinstance(velocity_limits, str):
+        if velocity_limits != "model":
+            raise InvalidArgument(f"velocity_limits must be 'model' or an array of shape (nv,), got {velocity_limits!r}")
+        velocity_limits = np.asarray(model.velocityLimit, dtype=float)
+    space = LimitedSpace(PinocchioSpace(model), joint_limits, velocity_limits=velocity_limits, dt=dt)
+    log = LimitLog(names=joint_limits.names)
+
+    def record(k: int, step: StepRecord) -> None:
+        log.record(k, space)
+        if callback is not None:
+            callback(k, step)
+
+    return space, log, record

@@ -1,0 +1,192 @@
+"""Joint limits: position limits kept by clamping after each ⊕, optional velocity limits.
+
+Mechanism (documented choice: *clamp after the step*). :class:`LimitedSpace` wraps a
+configuration space and replaces its ⊕ by
+
+.. math::
+    θ ⊕_{lim} v = \\mathrm{clamp}(θ ⊕ (s·v),\\ θ_{min},\\ θ_{max}),
+    \\qquad s = \\min\\big(1,\\ \\min_i \\frac{\\dot θ_{max,i}\\,T_s}{|v_i|}\\big),
+
+i.e. the tangent step v = T_s·ψ is first scaled uniformly (keeping its direction, hence the
+task direction) so that no joint moves faster than its velocity limit, then the bounded
+coordinates are clipped into [θ_min, θ_max]. Every integrator builds θ[k+1] only through ⊕
+(the update law 11, and each fixed-point iterate of eq. 15), so explicit and implicit methods
+alike never leave the limits: the implicit iteration then converges to the fixed point of the
+clamped map. Only scalar joints (revolute, prismatic; ``nq = nv = 1``) with finite limits are
+clamped; continuous joints and free-flyer or planar bases have no position limits.
+
+Clamping means the path is not followed while a joint sits on a bound; :class:`LimitedSpace`
+records what it did on its last ⊕ so a run can report it (see :func:`clik_pin.simulate.run`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from clik_pin.exceptions import InvalidArgument
+from clik_pin.integrators.space import ConfigurationSpace
+from clik_pin.validation import as_vector, positive
+
+#: Limits at or beyond this magnitude count as "no limit" (URDF continuous joints, pin defaults).
+UNBOUNDED = 1e10  # [rad or m]
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Position limits of the scalar joints of a model, per configuration coordinate.
+
+    Attributes:
+        lower: θ_min, shape (nq,) (−inf where unbounded) [rad or m].
+        upper: θ_max, shape (nq,) (+inf where unbounded) [rad or m].
+        bounded: Which coordinates are clamped, shape (nq,).
+        names: Name of the joint of each coordinate, length nq.
+    """
+
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
+    bounded: NDArray[np.bool_]
+    names: tuple[str, ...] = field(default=())
+
+    @classmethod
+    def from_model(cls, model: pin.Model) -> JointLimits:
+        """The limits in ``model.lowerPositionLimit`` / ``upperPositionLimit`` of its scalar joints."""
+        lower = np.full(model.nq, -np.inf)
+        upper = np.full(model.nq, np.inf)
+        names = [""] * model.nq
+        for joint_id in range(1, model.njoints):
+            joint = model.joints[joint_id]
+            for offset in range(joint.nq):
+                names[joint.idx_q + offset] = model.names[joint_id]
+            if joint.nq != 1 or joint.nv != 1:
+                continue
+            lo, hi = float(model.lowerPositionLimit[joint.idx_q]), float(model.upperPositionLimit[joint.idx_q])
+            if abs(lo) < UNBOUNDED and abs(hi) < UNBOUNDED and lo < hi:
+                lower[joint.idx_q], upper[joint.idx_q] = lo, hi
+        return cls(lower=lower, upper=upper, bounded=np.isfinite(lower) & np.isfinite(upper), names=tuple(names))
+
+    def clamp(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``q`` with its bounded coordinates clipped into the limits."""
+        return np.clip(q, self.lower, self.upper)
+
+    def violation(self, q: NDArray[np.float64]) -> float:
+        """How far ``q`` is outside the limits, max over coordinates (0 inside) [rad or m]."""
+        return float(np.max(np.maximum(np.maximum(self.lower - q, q - self.upper), 0.0), initial=0.0))
+
+    def check(self, q: NDArray[np.float64], name: str = "q0") -> None:
+        """Raise if ``q`` is outside the limits.
+
+        Raises:
+            InvalidArgument: Naming the first joint outside its limits.
+        """
+        outside = np.flatnonzero((q < self.lower) | (q > self.upper))
+        if outside.size:
+            i = int(outside[0])
+            raise InvalidArgument(
+                f"{name} is outside the joint limits: joint {self.names[i]!r} = {q[i]:.4g} not in "
+                f"[{self.lower[i]:.4g}, {self.upper[i]:.4g}]; start inside the limits or run without them"
+            )
+
+
+class LimitedSpace:
+    """A configuration space whose ⊕ respects joint position (and optionally velocity) limits.
+
+    Args:
+        space: The underlying space (e.g. :class:`~clik_pin.integrators.PinocchioSpace`).
+        limits: Position limits.
+        velocity_limits: |θ̇_i| ≤ this, shape (nv,) [rad/s or m/s]; ``None`` for none.
+        dt: T_s [s], needed with ``velocity_limits`` (the step v is T_s·ψ).
+
+    Attributes:
+        last_clamped: Coordinates clipped by the last :meth:`integrate` (indices into q).
+        last_scale: The velocity scaling s of the last :meth:`integrate` (1 when none).
+    """
+
+    def __init__(
+        self,
+        space: ConfigurationSpace,
+        limits: JointLimits,
+        *,
+        velocity_limits: npt.ArrayLike | None = None,
+        dt: float | None = None,
+    ) -> None:
+        self.space = space
+        self.limits = limits
+        self.nq, self.nv = space.nq, space.nv
+        self.max_step: NDArray[np.float64] | None = None
+        if velocity_limits is not None:
+            if dt is None:
+                raise InvalidArgument("velocity limits need the sample period dt to bound the step")
+            speeds = as_vector(velocity_limits, "velocity_limits", self.nv)
+            if np.any(speeds <= 0):
+                raise InvalidArgument("velocity limits must be positive [rad/s]; drop a joint's limit with inf")
+            self.max_step = speeds * positive(dt, "dt", " [s]")
+        self.last_clamped: NDArray[np.int64] = np.zeros(0, dtype=np.int64)
+        self.last_scale = 1.0
+
+    def integrate(self, q: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """clamp(q ⊕ s·v): velocity-scaled, then clipped into the position limits."""
+        scale = 1.0
+        if self.max_step is not None:
+            magnitude = np.abs(v)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratios = np.where(magnitude > self.max_step, self.max_step / magnitude, 1.0)
+            scale = float(np.min(ratios, initial=1.0))
+        moved = self.space.integrate(q, scale * v if scale < 1.0 else v)
+        clamped = self.limits.clamp(moved)
+        self.last_clamped = np.flatnonzero(clamped != moved)
+        self.last_scale = scale
+        return clamped
+
+    def difference(self, q0: NDArray[np.float64], q1: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The underlying q1 ⊖ q0."""
+        return self.space.difference(q0, q1)
+
+
+@dataclass
+class LimitLog:
+    """What the limits did during a run, step by step (filled by :meth:`record`)."""
+
+    names: tuple[str, ...]
+    clamped_steps: list[int] = field(default_factory=list)
+    scaled_steps: list[int] = field(default_factory=list)
+    joints: set[str] = field(default_factory=set)
+    min_scale: float = 1.0
+
+    def record(self, k: int, space: LimitedSpace) -> None:
+        """Note the last ⊕ of step k (the one that produced θ[k+1])."""
+        if space.last_clamped.size:
+            self.clamped_steps.append(k)
+            self.joints.update(self.names[i] for i in space.last_clamped)
+        if space.last_scale < 1.0:
+            self.scaled_steps.append(k)
+            self.min_scale = min(self.min_scale, space.last_scale)
+
+    def summary(self) -> dict[str, object]:
+        """JSON-ready report, with a one-line ``message`` when the limits changed the motion."""
+        report: dict[str, object] = {
+            "mechanism": "clamp after each step (⊕), velocity scaling of the step",
+            "active": bool(self.clamped_steps or self.scaled_steps),
+            "clamped_steps": len(self.clamped_steps),
+            "first_clamped_step": self.clamped_steps[0] if self.clamped_steps else None,
+            "clamped_joints": sorted(self.joints),
+            "velocity_scaled_steps": len(self.scaled_steps),
+            "min_velocity_scale": self.min_scale,
+        }
+        parts = []
+        if self.clamped_steps:
+            parts.append(
+                f"joint position limits held {', '.join(sorted(self.joints))} at {len(self.clamped_steps)} steps "
+                f"(first k={self.clamped_steps[0]})"
+            )
+        if self.scaled_steps:
+            parts.append(
+                f"velocity limits slowed {len(self.scaled_steps)} steps (first k={self.scaled_steps[0]}, "
+                f"down to {self.min_scale:.3g}×)"
+            )
+        report["message"] = "; ".join(parts) + ": the path was not followed exactly there" if parts else ""
+        return report
