@@ -144,7 +144,7 @@ class DampedLeastSquares(GeneralizedInverse):
 
 
 class SingularityRobust(GeneralizedInverse):
-    """Damping that switches on near singular configurations, from the smallest singular value.
+    r"""Damping that switches on near singular configurations, from the smallest singular value.
 
     With the singular values σᵢ of J (SVD J = UΣVᵀ) and σ_min the smallest of the min(m, n),
 
@@ -258,10 +258,10 @@ class JointCentering(Posture):
 
 
 class TaskPriority(GeneralizedInverse):
-    """The primary task first, a secondary objective in its null space.
+    r"""The primary task first, a secondary objective in its null space.
 
     .. math::
-        Δθ = J^\# t + (I - J^\# J)\, z(θ),
+        Δθ = J^{\#} t + (I - J^{\#} J)\, z(θ),
 
     where J# is the ``primary`` inverse and z the objective's velocity. With the exact
     (minimum-norm) J#, (I − J#J) is the orthogonal projector onto the null space of J, so the
