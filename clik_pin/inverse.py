@@ -153,8 +153,9 @@ class SingularityRobust(GeneralizedInverse):
         \qquad Δθ = \sum_i \frac{σ_i}{σ_i^2 + λ^2} v_i u_i^\top t,
 
     (Maciejewski and Klein's / Chiaverini's damped least squares), so far from singularities it
-    is the exact minimum-norm inverse and near them the joint velocities stay bounded by
-    about ‖t‖/(2λ_max).
+    is the exact minimum-norm inverse and near them the joint velocities stay bounded:
+    ‖Δθ‖ ≤ ‖t‖·max_σ σ/(σ² + λ(σ)²), which is 1/ε for λ_max ≥ ε and
+    max(1/ε, 1/(2λ_max·sqrt(1 − λ_max²/ε²))) for λ_max < ε.
 
     Args:
         threshold: ε > 0, the singular value below which damping starts [task unit/joint unit].
