@@ -1,0 +1,134 @@
+"""A CLIK solver for one control cycle at a time, to sit inside a user's own loop.
+
+Example:
+    .. code-block:: python
+
+        import pinocchio as pin
+        from clik_pin.controller import ClikController
+
+        solver = ClikController(model, "panda_hand", task="pose", alpha=5.0, dt=0.01, method="it")
+        for k in range(n):
+            q = solver.step(q, x_d[k], dx_d[k])   # next configuration for this cycle
+
+No global state: each solver owns its task, law, integrator and exactly one ``pin.Data``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from clik_pin.integrators import Integrator, PinocchioSpace, StepRecord, get_method, make_solver
+from clik_pin.integrators.base import ImplicitSolver
+from clik_pin.inverse import GeneralizedInverse
+from clik_pin.law import ClikLaw
+from clik_pin.limits import JointLimits, LimitedSpace
+from clik_pin.paths import DesiredPath
+from clik_pin.tasks import Task, make_task
+from clik_pin.validation import as_vector
+
+
+class ClikController:
+    """One CLIK step θ[k] → θ[k+1] per call, for a ``pin.Model`` and a task frame.
+
+    The implicit methods need x_d and Δx_d of the next cycle too (eq. 13-14 at k+1). Pass them
+    as ``x_d_next``/``dx_d_next`` when known; otherwise the next sample is predicted as
+    x_d ⊕ T_s·Δx_d with the same Δx_d (exact for constant velocities).
+
+    Args:
+        model: The Pinocchio model.
+        frame: Task frame name or index (ignored when ``task`` is a :class:`Task`).
+        task: Task kind (e.g. ``"pose"``) or a task instance on ``model``.
+        alpha: Feedback gain α [1/s].
+        dt: Control period T_s [s].
+        method: ``"ee"``, ``"ie"``, ``"et"``, ``"it"`` or ``"theta"``.
+        theta: ϑ for ``method="theta"``.
+        inverse: Generalized inverse; minimum-norm by default.
+        solver: Implicit solver name or instance.
+        iterations: Iteration rule of the fixed-point solver.
+        data: The ``pin.Data`` to work in (one per solver); a new one by default.
+        mask: Axes to track (see :class:`~clik_pin.tasks.MaskedTask`).
+        limits: Keep the model's joint position limits (clamp after each step).
+        velocity_limits: |θ̇| bounds, shape (nv,), scaling each step.
+
+    Attributes:
+        last_record: The :class:`~clik_pin.integrators.StepRecord` of the last step.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        frame: str | int,
+        *,
+        task: str | Task = "pose",
+        alpha: float = 5.0,
+        dt: float = 0.01,
+        method: str = "it",
+        theta: float | None = None,
+        inverse: GeneralizedInverse | None = None,
+        solver: str | ImplicitSolver = "fixed-point",
+        iterations: str | int = "paper",
+        data: pin.Data | None = None,
+        mask: Sequence[bool | int] | None = None,
+        limits: bool = False,
+        velocity_limits: npt.ArrayLike | None = None,
+    ) -> None:
+        self.model = model
+        self.data = data if data is not None else model.createData()
+        self.task = task if isinstance(task, Task) else make_task(task, model, frame, mask=mask)
+        self.dt = float(dt)
+        zeros = DesiredPath(
+            x_d=np.tile(self.task.value(self.data, pin.neutral(model)), (2, 1)), dx_d=np.zeros((2, self.task.dim)), dt=dt
+        )
+        self.law = ClikLaw(self.task, zeros, alpha, inverse=inverse, data=self.data)
+        space: PinocchioSpace | LimitedSpace = PinocchioSpace(model)
+        if limits or velocity_limits is not None:
+            space = LimitedSpace(space, JointLimits.from_model(model), velocity_limits=velocity_limits, dt=dt)
+        solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
+        self.integrator = Integrator(get_method(method, theta), self.law, space, self.dt, solver=solver_obj, alpha=self.law.alpha)
+        self.last_record: StepRecord | None = None
+
+    def step(
+        self,
+        q: npt.ArrayLike,
+        x_d: npt.ArrayLike,
+        dx_d: npt.ArrayLike,
+        x_d_next: npt.ArrayLike | None = None,
+        dx_d_next: npt.ArrayLike | None = None,
+    ) -> NDArray[np.float64]:
+        """θ[k+1] for this cycle.
+
+        Args:
+            q: Current configuration θ[k], shape (nq,).
+            x_d: Desired task value of this cycle, shape (value_size,).
+            dx_d: Desired task velocity of this cycle, shape (dim,).
+            x_d_next: Desired value of the next cycle (predicted when omitted).
+            dx_d_next: Desired velocity of the next cycle (``dx_d`` when omitted).
+
+        Returns:
+            θ[k+1], shape (nq,).
+
+        Raises:
+            SingularJacobian: With the minimum-norm inverse at a singular configuration.
+            InvalidArgument: For inputs of the wrong shape.
+        """
+        q = as_vector(q, "q", self.model.nq)
+        x_d = as_vector(x_d, "x_d", self.task.value_size)
+        dx_d = as_vector(dx_d, "dx_d", self.task.dim)
+        dx_next = dx_d if dx_d_next is None else as_vector(dx_d_next, "dx_d_next", self.task.dim)
+        x_next = self.task.integrate(x_d, self.dt * dx_d) if x_d_next is None else as_vector(x_d_next, "x_d_next", self.task.value_size)
+        self.law.path = DesiredPath(x_d=np.stack([x_d, x_next]), dx_d=np.stack([dx_d, dx_next]), dt=self.dt)
+        self.last_record = self.integrator.step(q, 0)
+        return self.last_record.q
+
+    def value(self, q: npt.ArrayLike) -> NDArray[np.float64]:
+        """Task value f(q), shape (value_size,)."""
+        return self.task.value(self.data, as_vector(q, "q", self.model.nq))
+
+    def error(self, q: npt.ArrayLike, x_d: npt.ArrayLike) -> NDArray[np.float64]:
+        """Task error x_d ⊖ f(q), shape (dim,)."""
+        return self.task.error(as_vector(x_d, "x_d", self.task.value_size), self.value(q))
