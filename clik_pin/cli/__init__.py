@@ -16,7 +16,7 @@ from clik_pin._version import __version__
 from clik_pin.exceptions import ClikError, InvalidArgument
 
 #: Subcommand modules, in the order ``--help`` lists them.
-SUBCOMMANDS: tuple[str, ...] = ("run",)
+SUBCOMMANDS: tuple[str, ...] = ("run", "robots")
 
 EPILOG = """examples:
   clik-pin run --scenario paper --method it --alpha 5 --out run.npz

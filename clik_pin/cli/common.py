@@ -57,3 +57,37 @@ def add_quiet(parser: argparse.ArgumentParser) -> None:
 def show_progress(args: argparse.Namespace) -> bool:
     """Whether to show a progress bar: not with ``-q`` and only on a terminal."""
     return not getattr(args, "quiet", False) and sys.stderr.isatty()
+
+
+def add_task_options(parser: argparse.ArgumentParser) -> None:
+    """``--task``, ``--mask``, the path (``--offset``/``--rotate-deg`` or ``--target-pose``),
+    ``--steps``, ``--dt``, ``--scaling``, ``--q0``, ``--inverse``, ``--damping``, ``--limits``.
+    """
+    from clik_pin.inverse import INVERSES
+    from clik_pin.paths import SCALINGS
+    from clik_pin.tasks import TASKS
+
+    group = parser.add_argument_group("task and path (instead of --scenario)")
+    group.add_argument("--task", default=None, choices=sorted(TASKS), help="task kind (default with a path: pose)")
+    group.add_argument("--mask", nargs="+", type=int, default=None, metavar="0|1",
+                       help="track only these task axes, one 0/1 per axis (pose: vx vy vz wx wy wz)")
+    group.add_argument("--offset", nargs=3, type=float, default=None, metavar=("DX", "DY", "DZ"),
+                       help="path to the start pose moved by this world offset [m]")
+    group.add_argument("--rotate-deg", nargs=3, type=float, default=None, metavar=("RX", "RY", "RZ"),
+                       help="with --offset: also rotate by these roll-pitch-yaw angles about world axes [deg]")
+    group.add_argument("--target-pose", nargs=6, type=float, default=None, metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
+                       help="path to this world pose [m, deg]")
+    group.add_argument("--steps", type=int, default=300, help="N, number of steps of the path")
+    group.add_argument("--dt", type=float, default=0.01, help="sample period T_s [s]")
+    group.add_argument("--scaling", default="quintic", choices=SCALINGS, help="time scaling of the path")
+    group.add_argument("--q0", nargs="+", type=float, default=None, metavar="Q",
+                       help="start configuration, nq values (default: the arm's home, else neutral)")
+    group.add_argument("--inverse", default="minimum-norm", choices=sorted(set(INVERSES) - {"task-priority"}),
+                       help="generalized inverse")
+    group.add_argument("--damping", type=float, default=None, help="λ of --inverse damped, λ_max of singularity-robust")
+    group.add_argument("--limits", action="store_true", help="keep the model's joint position limits (clamp after each step)")
+
+
+def has_custom_path(args: argparse.Namespace) -> bool:
+    """Whether the path comes from ``--offset``/``--target-pose`` rather than a scenario."""
+    return args.offset is not None or args.target_pose is not None

@@ -4,13 +4,23 @@ from __future__ import annotations
 
 import argparse
 
-from clik_pin.cli.common import add_method_options, add_quiet, add_robot_options, add_subparser
+import numpy as np
+
+from clik_pin.arms import default_frame, home_configuration
+from clik_pin.cli.common import add_method_options, add_quiet, add_robot_options, add_subparser, add_task_options, has_custom_path
+from clik_pin.exceptions import InvalidArgument
+from clik_pin.inverse import make_inverse
+from clik_pin.paths import geodesic, offset_target, pose_target
+from clik_pin.robot import load_robot
 from clik_pin.scenarios import get_scenario
 from clik_pin.simulate import run as run_clik
+from clik_pin.tasks import make_task
 
 EXAMPLES = """  clik-pin run --scenario paper --method it --alpha 5 --out run.npz
   clik-pin run --robot urdf/elbow3r.urdf --frame ee --scenario paper-consistent --method theta --theta 0.65 --alpha 10
   clik-pin run --scenario paper --method ie --alpha 12 --iterations tol:1e-12,cap:200
+  clik-pin run --robot panda --frame panda_hand --task pose --offset 0.1 0 0 --rotate-deg 0 0 30 --steps 300 --dt 0.01 --method it
+  clik-pin run --robot ur5 --task position --target-pose 0.5 0.2 0.4 0 0 0 --inverse singularity-robust
 """
 
 
@@ -19,6 +29,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = add_subparser(subparsers, "run", "run CLIK along a path with one method and save the trajectory", EXAMPLES)
     add_robot_options(parser)
     add_method_options(parser)
+    add_task_options(parser)
     parser.add_argument("--out", default=None, help="write the result here (.npz, with a JSON header)")
     parser.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     add_quiet(parser)
@@ -27,24 +38,30 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run, print the summary, save; exit 1 if the run diverged."""
-    scenario = get_scenario(args.scenario)
-    robot = args.robot
-    frame = args.frame or scenario.frame
-    same_robot = robot in (scenario.robot,) or robot.endswith("elbow3r.urdf")
-    result = run_clik(
-        robot,
-        frame,
-        scenario.path,
-        scenario.q0 if same_robot else None,
-        method=args.method,
-        alpha=args.alpha,
-        theta=args.theta,
-        task=scenario.task,
-        solver=args.solver,
-        iterations=args.iterations,
-        on_singular="stop",
-    )
-    result.params["scenario"] = args.scenario
+    inverse = make_inverse(args.inverse, args.damping) if args.inverse != "minimum-norm" or args.damping is not None else None
+    if has_custom_path(args):
+        result = _run_to_target(args, inverse)
+    else:
+        scenario = get_scenario(args.scenario)
+        robot = args.robot
+        frame = args.frame or scenario.frame
+        same_robot = robot in (scenario.robot,) or robot.endswith("elbow3r.urdf")
+        result = run_clik(
+            robot,
+            frame,
+            scenario.path,
+            scenario.q0 if same_robot else None,
+            method=args.method,
+            alpha=args.alpha,
+            theta=args.theta,
+            task=scenario.task,
+            solver=args.solver,
+            iterations=args.iterations,
+            inverse=inverse,
+            on_singular="stop",
+            limits=args.limits,
+        )
+        result.params["scenario"] = args.scenario
     if not args.quiet:
         print(result.summary())
     if args.out:
@@ -52,3 +69,33 @@ def run(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"wrote {written}")
     return 1 if result.diverged else 0
+
+
+def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 - GeneralizedInverse | None -> Result
+    """A run from q0 to the target of ``--offset``/``--rotate-deg`` or ``--target-pose``."""
+    if args.offset is not None and args.target_pose is not None:
+        raise InvalidArgument("give either --offset (with --rotate-deg) or --target-pose, not both")
+    robot = load_robot(args.robot)
+    frame = args.frame or default_frame(robot.name)
+    if frame is None:
+        raise InvalidArgument(f"give --frame for robot {robot.name!r} (list them with `clik-pin robots {args.robot}`)")
+    kind = args.task or "pose"
+    task = make_task(kind, robot.model, frame, mask=args.mask)
+    q0 = home_configuration(robot.model, robot.name) if args.q0 is None else np.array(args.q0, dtype=float)
+    if q0.shape != (robot.model.nq,):
+        raise InvalidArgument(f"--q0 needs {robot.model.nq} values (nq of {robot.name}), got {q0.size}")
+    x0 = task.value(robot.model.createData(), q0)
+    if args.target_pose is not None:
+        target = pose_target(kind, args.target_pose)
+    else:
+        target = offset_target(kind, x0, args.offset, args.rotate_deg or (0.0, 0.0, 0.0))
+    path = geodesic(x0, target, args.steps, args.dt, ops=task, scaling=args.scaling)
+    result = run_clik(
+        robot, frame, path, q0, method=args.method, alpha=args.alpha, theta=args.theta, task=task,
+        solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop", limits=args.limits,
+    )
+    result.params.update(
+        scenario=None, target=np.asarray(target).tolist(), scaling=args.scaling,
+        offset=args.offset, rotate_deg=args.rotate_deg, target_pose=args.target_pose, mask=args.mask,
+    )
+    return result
