@@ -40,55 +40,97 @@ from clik_pin.integrators import (
     get_method,
     make_solver,
 )
-from clik_pin.inverse import MinimumNorm
+from clik_pin.controller import ClikController
+from clik_pin.inverse import (
+    INVERSES,
+    DampedLeastSquares,
+    JointCentering,
+    MinimumNorm,
+    Posture,
+    SingularityRobust,
+    TaskPriority,
+    make_inverse,
+)
 from clik_pin.law import ClikLaw
-from clik_pin.paths import DesiredPath, straight_line
+from clik_pin.limits import JointLimits
+from clik_pin.paths import DesiredPath, circle, from_samples, geodesic, pose_path, straight_line, time_scaling
 from clik_pin.result import Result, load_result
 from clik_pin.robot import Robot, load_robot
 from clik_pin.scenarios import SCENARIOS, get_scenario
 from clik_pin.simulate import StopRule, run, simulate
-from clik_pin.tasks import TASKS, PositionTask, Task, make_task
+from clik_pin.tasks import (
+    TASKS,
+    MaskedTask,
+    OrientationTask,
+    PlanarPoseTask,
+    PlanarPositionTask,
+    PoseTask,
+    PositionTask,
+    Task,
+    UserTask,
+    make_task,
+)
 
 #: Read a result file: ``clik_pin.load(path)``.
 load = load_result
 
 __all__ = [
+    "INVERSES",
     "METHOD_NAMES",
     "SCENARIOS",
     "SOLVERS",
     "TASKS",
+    "ClikController",
     "ClikError",
     "ClikLaw",
+    "DampedLeastSquares",
     "DesiredPath",
     "FixedPoint",
     "FrameNotFound",
     "Integrator",
     "InvalidArgument",
     "IterationRule",
+    "JointCentering",
+    "JointLimits",
+    "MaskedTask",
     "MinimumNorm",
     "NotConverged",
+    "OrientationTask",
     "OutputError",
     "PinocchioSpace",
+    "PlanarPoseTask",
+    "PlanarPositionTask",
+    "PoseTask",
     "PositionTask",
+    "Posture",
     "Result",
     "ResultFileError",
     "Robot",
     "RobotLoadError",
     "SingularJacobian",
+    "SingularityRobust",
     "StepRecord",
     "StopRule",
     "Task",
+    "TaskPriority",
     "UnknownName",
+    "UserTask",
     "VectorSpace",
-    "__version__",
+    "circle",
+    "from_samples",
+    "geodesic",
     "get_method",
     "get_scenario",
     "load",
     "load_result",
     "load_robot",
+    "make_inverse",
     "make_solver",
     "make_task",
+    "pose_path",
     "run",
     "simulate",
     "straight_line",
+    "time_scaling",
+    "__version__",
 ]
