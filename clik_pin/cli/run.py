@@ -7,10 +7,19 @@ import argparse
 import numpy as np
 
 from clik_pin.arms import default_frame, home_configuration
-from clik_pin.cli.common import add_method_options, add_quiet, add_robot_options, add_subparser, add_task_options, has_custom_path
+from clik_pin.cli.common import (
+    add_method_options,
+    add_quiet,
+    add_robot_options,
+    add_subparser,
+    add_task_options,
+    has_custom_path,
+    progress,
+)
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.inverse import make_inverse
 from clik_pin.paths import geodesic, offset_target, pose_target
+from clik_pin.result import check_writable, result_path
 from clik_pin.robot import load_robot
 from clik_pin.scenarios import get_scenario
 from clik_pin.simulate import run as run_clik
@@ -38,6 +47,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run, print the summary, save; exit 1 if the run diverged."""
+    if args.out:  # fail before computing, not after
+        check_writable(result_path(args.out), overwrite=args.force)
     inverse = make_inverse(args.inverse, args.damping) if args.inverse != "minimum-norm" or args.damping is not None else None
     if has_custom_path(args):
         result = _run_to_target(args, inverse)
@@ -46,21 +57,23 @@ def run(args: argparse.Namespace) -> int:
         robot = args.robot
         frame = args.frame or scenario.frame
         same_robot = robot in (scenario.robot,) or robot.endswith("elbow3r.urdf")
-        result = run_clik(
-            robot,
-            frame,
-            scenario.path,
-            scenario.q0 if same_robot else None,
-            method=args.method,
-            alpha=args.alpha,
-            theta=args.theta,
-            task=scenario.task,
-            solver=args.solver,
-            iterations=args.iterations,
-            inverse=inverse,
-            on_singular="stop",
-            limits=args.limits,
-        )
+        with progress(args, scenario.path.n_steps, "run") as bar:
+            result = run_clik(
+                robot,
+                frame,
+                scenario.path,
+                scenario.q0 if same_robot else None,
+                method=args.method,
+                alpha=args.alpha,
+                theta=args.theta,
+                task=scenario.task,
+                solver=args.solver,
+                iterations=args.iterations,
+                inverse=inverse,
+                on_singular="stop",
+                limits=args.limits,
+                callback=lambda k, record: bar.update(1),
+            )
         result.params["scenario"] = args.scenario
     if not args.quiet:
         print(result.summary())
@@ -90,10 +103,12 @@ def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
     else:
         target = offset_target(kind, x0, args.offset, args.rotate_deg or (0.0, 0.0, 0.0))
     path = geodesic(x0, target, args.steps, args.dt, ops=task, scaling=args.scaling)
-    result = run_clik(
-        robot, frame, path, q0, method=args.method, alpha=args.alpha, theta=args.theta, task=task,
-        solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop", limits=args.limits,
-    )
+    with progress(args, path.n_steps, "run") as bar:
+        result = run_clik(
+            robot, frame, path, q0, method=args.method, alpha=args.alpha, theta=args.theta, task=task,
+            solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop", limits=args.limits,
+            callback=lambda k, record: bar.update(1),
+        )
     result.params.update(
         scenario=None, target=np.asarray(target).tolist(), scaling=args.scaling,
         offset=args.offset, rotate_deg=args.rotate_deg, target_pose=args.target_pose, mask=args.mask,

@@ -13,6 +13,20 @@ from clik_pin.integrators.iteration import CONVERGED_ALTERATION, IterationRule
 ROUND_OFF_ALTERATION = 1e-13  # [rad]
 
 
+def max_abs(vector: np.ndarray) -> float:
+    """‖v‖∞ = max |vᵢ| of a non-empty vector, NaN if any vᵢ is NaN: ``float(np.max(np.abs(v)))``.
+
+    In Python floats, which is about twice as fast as numpy's reduction for the few
+    coordinates of a robot. Python's ``max`` skips a NaN unless it comes first, so a
+    non-finite sum (NaN or ±∞ present) triggers an explicit NaN check.
+    """
+    values = vector.tolist()
+    largest = max(map(abs, values))
+    if not math.isfinite(sum(values)) and any(value != value for value in values):
+        return math.nan
+    return float(largest)
+
+
 class FixedPoint(ImplicitSolver):
     """Algorithm 1 as written: repeat eq. (14) and eq. (15) from the guess of step 1.
 
@@ -34,17 +48,19 @@ class FixedPoint(ImplicitSolver):
     def solve(self, problem: ImplicitProblem) -> StepRecord:
         """Iterate eqs. (14)-(15) from ``problem.q_guess``."""
         max_iterations, tol = self.rule.budget(problem.alpha)
-        law, space, k1 = problem.law, problem.space, problem.k + 1
+        k1 = problem.k + 1
+        evaluate, velocity = problem.law.evaluate, problem.law.velocity
+        update, difference = problem.update, problem.space.difference
         q_tilde = problem.q_guess
         evaluations = problem.evaluations
         alteration = previous = ratio = math.nan
         converged = False
         iterations = 0
         for iterations in range(1, max_iterations + 1):
-            dq_next = law.velocity(law.evaluate(q_tilde), k1)  # eq. (14)
+            dq_next = velocity(evaluate(q_tilde), k1)  # eq. (14)
             evaluations += 1
-            q_new = problem.update(dq_next)  # eq. (15)
-            alteration = float(np.max(np.abs(space.difference(q_tilde, q_new)))) if q_new.size else 0.0
+            q_new = update(dq_next)  # eq. (15)
+            alteration = max_abs(difference(q_tilde, q_new)) if q_new.size else 0.0
             if previous > ROUND_OFF_ALTERATION and alteration > ROUND_OFF_ALTERATION:
                 ratio = alteration / previous
             previous = alteration
