@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -15,9 +15,11 @@ from clik_pin.tasks.base import Task
 from clik_pin.validation import non_negative
 
 
-@dataclass(frozen=True)
-class Kinematics:
+class Kinematics(NamedTuple):
     """The kinematic quantities at one configuration, evaluated once and reused.
+
+    A named tuple rather than a frozen dataclass: it is built once per kinematics pass on the
+    hot path, and a tuple is several times cheaper to build.
 
     Attributes:
         q: Configuration, shape (nq,).
@@ -70,12 +72,27 @@ class ClikLaw:
                 f"got {path.x_d.shape[1]} and {path.dx_d.shape[1]}"
             )
         self.task = task
-        self.path = path
+        self.path = path  # the setter also caches the rows as Python lists
         self.alpha = non_negative(alpha, "alpha", " [1/s]")
         self.inverse = inverse if inverse is not None else MinimumNorm()
         self.data = data if data is not None else task.model.createData()
         self.evaluations = 0
         self.derivative_evaluations = 0
+        # Hot path: for a vector-valued task and the minimum-norm inverse, eq. (8) is formed in
+        # Python floats and handed to the inverse's closed-form small solve as a list, which costs
+        # a fifth of the numpy expression at task dimension 3 (scripts/bench.py, docs/bench.md).
+        self._float_task_vector = type(task).error is Task.error and type(self.inverse) is MinimumNorm
+
+    @property
+    def path(self) -> DesiredPath:
+        """The desired path; assigning a new one (e.g. per control cycle) is allowed."""
+        return self._path
+
+    @path.setter
+    def path(self, path: DesiredPath) -> None:
+        self._path = path
+        self._x_d_rows = path.x_d.tolist()
+        self._dx_d_rows = path.dx_d.tolist()
 
     @property
     def n_steps(self) -> int:
@@ -100,6 +117,10 @@ class ClikLaw:
             SingularJacobian: If J(θ) is singular; the error names step ``k``.
         """
         try:
+            if self._float_task_vector:
+                alpha, x_d, dx_d = self.alpha, self._x_d_rows[k], self._dx_d_rows[k]
+                task_vector = [v + alpha * (d - x) for v, d, x in zip(dx_d, x_d, kinematics.x.tolist())]
+                return self.inverse.apply(kinematics.jacobian, task_vector)
             return self.inverse.apply_at(kinematics.jacobian, self.task_vector(kinematics, k), kinematics.q)
         except SingularJacobian as error:
             raise SingularJacobian(k, error.measure) from None

@@ -295,3 +295,19 @@ def test_position_jacobian_derivatives_layout(robot_name: str, frame: str) -> No
         plus = task.kinematics(data, pin.integrate(robot.model, q, dq))[1].copy()
         minus = task.kinematics(data, pin.integrate(robot.model, q, -dq))[1].copy()
         np.testing.assert_allclose(derivatives[i], (plus - minus) / (2 * step), atol=1e-7)
+
+
+def test_law_float_task_vector_matches_numpy_route_bitwise() -> None:
+    """The Python-float form of eq. (8) in ClikLaw.velocity gives the numpy route's Δθ exactly."""
+    import clik_pin
+    from clik_pin.law import ClikLaw
+
+    scenario = clik_pin.get_scenario("paper-consistent")
+    robot = clik_pin.load_robot("elbow3r")
+    fast = ClikLaw(clik_pin.PositionTask(robot.model, "ee"), scenario.path, 7.5)
+    slow = ClikLaw(clik_pin.PositionTask(robot.model, "ee"), scenario.path, 7.5)
+    slow._float_task_vector = False
+    rng = np.random.default_rng(3)
+    for k in range(scenario.path.n_steps + 1):
+        q = scenario.q0 + rng.normal(scale=0.3, size=3)
+        np.testing.assert_array_equal(fast.velocity(fast.evaluate(q), k), slow.velocity(slow.evaluate(q), k))

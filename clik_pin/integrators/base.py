@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,9 +34,8 @@ class VelocityLaw(Protocol):
         ...
 
 
-@dataclass(frozen=True)
-class StepRecord:
-    """What one step θ[k] → θ[k+1] did.
+class StepRecord(NamedTuple):
+    """What one step θ[k] → θ[k+1] did (a named tuple: built once per step on the hot path).
 
     Attributes:
         q: θ[k+1], shape (nq,).

@@ -25,7 +25,7 @@ class PositionTask(Task):
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Frame position, shape (3,) [m], and world-aligned linear Jacobian, shape (3, nv)."""
         jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
-        return data.oMf[self.frame_id].translation.copy(), jacobian[:3]
+        return data.oMf[self.frame_id].translation.copy(), jacobian[:3]  # a view into data otherwise
 
     def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """∂J/∂θ_i of the linear world-aligned Jacobian from the kinematic Hessian, shape (nv, 3, nv)."""
