@@ -121,6 +121,9 @@ class Result:
             lines.append(text)
         elif self.iterations.size:
             lines.append("  explicit method: no implicit iteration")
+        limits = self.meta.get("limits") or {}
+        if limits.get("message"):
+            lines.append(f"  LIMITS: {limits['message']}")
         if self.diverged:
             lines.append(f"  STOPPED at step {self.stop_step}: {self.stop_reason}")
         return "\n".join(lines)

@@ -18,7 +18,7 @@ from clik_pin._version import __version__
 from clik_pin.exceptions import ClikError
 
 #: Subcommand modules, in the order ``--help`` lists them.
-SUBCOMMANDS: tuple[str, ...] = ("run", "replay", "sweep", "paper", "bound")
+SUBCOMMANDS: tuple[str, ...] = ("run", "replay", "robots", "sweep", "paper", "bound")
 
 EPILOG = """examples:
   clik-pin run --scenario paper --method it --alpha 5 --out run.npz
