@@ -17,8 +17,10 @@ velocity) this writes into ``<out>/<scenario>/``:
 and into ``<out>/``: ``claims.md`` (both scenarios side by side), ``margins.md`` (both
 tables) and ``summary.json`` (timings, grids, settings).
 
-Other reports hook in through :data:`EXTRA_REPORTS`: callables ``report(out, executor)``
-run after the paper's, with the output folder and the executor (``None`` = serial).
+Other reports hook in through :data:`EXTRA_REPORTS`: callables
+``report(out, executor, scenarios, quick)`` run after the paper's, with the output folder,
+the executor (``None`` = serial), the scenarios and the quick flag. By default these are the
+solver comparison and the replays of :mod:`clik_pin.paper_extras`.
 """
 
 from __future__ import annotations
@@ -55,8 +57,9 @@ INVERSE = "minimum-norm"
 #: Table order of the methods.
 ORDER = ("ee", "ie", "et", "it", *(f"theta={theta:g}" for theta in FIG2_THETAS))
 
-#: Extra reports run after the paper's: ``report(out_folder, executor_or_None)``.
-EXTRA_REPORTS: list[Callable[[Path, Executor | None], None]] = []
+#: Extra reports run after the paper's: ``report(out_folder, executor_or_None, scenarios, quick)``.
+ExtraReport = Callable[[Path, "Executor | None", Sequence[str], bool], None]
+EXTRA_REPORTS: list[ExtraReport] = []
 
 
 @dataclass(frozen=True)
@@ -130,7 +133,7 @@ def reproduce(
     progress: bool | None = None,
     budget: bool = True,
     inverse: str = INVERSE,
-    extra_reports: Sequence[Callable[[Path, Executor | None], None]] | None = None,
+    extra_reports: Sequence[ExtraReport] | None = None,
     echo: Callable[[str], None] | None = print,
 ) -> list[ScenarioReport]:
     """Run the whole reproduction and write every file (module docstring).
@@ -222,8 +225,10 @@ def reproduce(
             + "\n",
         )
         hooks = EXTRA_REPORTS if extra_reports is None else extra_reports
+        extras_started = time.perf_counter()
         for hook in hooks:
-            hook(folder, pool if not isinstance(pool, str) else None)
+            hook(folder, pool if not isinstance(pool, str) else None, list(scenarios), quick)
+        timings["extra_reports"] = time.perf_counter() - extras_started
     finally:
         if own_pool is not None:
             own_pool.shutdown()
@@ -246,3 +251,12 @@ def reproduce(
             echo(text_table(report.margins, ORDER))
         echo(f"\nwrote {folder}/ in {total:.1f} s")
     return reports
+
+
+def _register_default_reports() -> None:
+    from clik_pin.paper_extras import replay_reports, solver_reports
+
+    EXTRA_REPORTS.extend([solver_reports, replay_reports])
+
+
+_register_default_reports()

@@ -13,6 +13,7 @@ from clik_pin import reproduce as reproduce_module
 from clik_pin.analysis.claims import CLAIMS
 from clik_pin.analysis.sweep import COLUMNS, read_csv
 from clik_pin.cli import main
+from clik_pin.paper_extras import REPLAYS
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -31,7 +32,7 @@ def tiny_grids(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_reproduce_writes_every_file_for_both_scenarios(tmp_path: Path, tiny_grids: None) -> None:
     calls: list[Path] = []
     reports = reproduce_module.reproduce(
-        tmp_path, executor=None, extra_reports=[lambda out, executor: calls.append(out)], echo=None
+        tmp_path, executor=None, extra_reports=[lambda out, executor, scenarios, quick: calls.append(out)], echo=None
     )
     assert [report.scenario for report in reports] == ["paper", "paper-consistent"]
     assert calls == [tmp_path]
@@ -60,9 +61,23 @@ def test_reproduce_writes_every_file_for_both_scenarios(tmp_path: Path, tiny_gri
 def test_cli_paper_prints_the_margins_table(
     tmp_path: Path, tiny_grids: None, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["paper", "--out", str(tmp_path), "--scenarios", "paper", "--workers", "1", "--no-budget"]) == 0
+    argv = ["paper", "--out", str(tmp_path), "--scenarios", "paper", "--workers", "1", "--no-budget"]
+    assert main([*argv, "--no-solvers", "--no-replays"]) == 0
     out = capsys.readouterr().out
     assert "stability margins" in out and "theta=0.65" in out and "paper" in out
+    assert not (tmp_path / "replays").exists() and not (tmp_path / "paper" / "solvers").exists()
+
+
+def test_cli_paper_writes_solver_report_and_replays(tmp_path: Path, tiny_grids: None) -> None:
+    """The default extra reports: the solver comparison per scenario and offline HTML replays."""
+    argv = ["paper", "--out", str(tmp_path), "--scenarios", "paper-consistent", "--workers", "1", "--no-budget"]
+    assert main([*argv, "--quick", "-q"]) == 0
+    solvers = tmp_path / "paper-consistent" / "solvers"
+    for name in ("solvers_fig1_paper-consistent.csv", "solvers_log_paper-consistent.png", "solvers_paper-consistent.md"):
+        assert (solvers / name).stat().st_size > 0
+    pages = sorted((tmp_path / "replays").glob("*.html"))
+    assert [page.stem for page in pages] == sorted(REPLAYS)
+    assert all("clik_pin replay" in page.read_text(encoding="utf-8")[:5000] for page in pages)
 
 
 def test_cli_sweep_and_resume(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

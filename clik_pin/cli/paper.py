@@ -6,10 +6,11 @@ import argparse
 
 from clik_pin.cli.common import add_quiet, add_subparser, show_progress
 from clik_pin.inverse import INVERSES
-from clik_pin.reproduce import DEFAULT_OUT, INVERSE, SCENARIOS, reproduce
+from clik_pin.paper_extras import replay_reports, solver_reports
+from clik_pin.reproduce import DEFAULT_OUT, EXTRA_REPORTS, INVERSE, SCENARIOS, reproduce
 
 EXAMPLES = """  clik-pin paper                      # everything into results/paper/ (about a minute on 2 cores)
-  clik-pin paper --out /tmp/paper --quick
+  clik-pin paper --out /tmp/paper --quick --no-solvers --no-replays
   clik-pin paper --scenarios paper-consistent --workers 1
   clik-pin paper --resume             # after Ctrl-C: keep the finished runs
 """
@@ -31,6 +32,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--inverse", default=INVERSE, choices=sorted(INVERSES), help="inverse implementation of the runs"
     )
+    parser.add_argument("--no-solvers", action="store_true",
+                        help="skip the solver comparison (Fig. 1 per solver, log-α sweep) in <out>/<scenario>/solvers/")
+    parser.add_argument("--no-replays", action="store_true", help="skip the HTML replays in <out>/replays/")
     add_quiet(parser)
     parser.set_defaults(func=run)
 
@@ -45,6 +49,11 @@ def run(args: argparse.Namespace) -> int:
         resume=args.resume,
         budget=not args.no_budget,
         inverse=args.inverse,
+        extra_reports=[
+            hook
+            for hook in EXTRA_REPORTS
+            if not (args.no_solvers and hook is solver_reports) and not (args.no_replays and hook is replay_reports)
+        ],
         progress=show_progress(args),
         echo=None if args.quiet else print,
     )

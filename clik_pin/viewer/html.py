@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from clik_pin.exceptions import OutputError
+from clik_pin.result import atomic_write
 from clik_pin.viewer.animation import MAX_FRAMES
 from clik_pin.viewer.recorder import RecordingWindow
 
@@ -89,8 +90,6 @@ def write_replay_html(results: Sequence, path: str | Path, robot=None, *,
                        title=f"clik_pin replay: {Path(path).stem}")
     path = Path(path)
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(page, encoding="utf-8")
+        return atomic_write(path, lambda handle: handle.write(page.encode("utf-8")), overwrite=True)
     except OSError as exc:
         raise OutputError(f"cannot write replay {str(path)!r}: {exc.strerror or exc}") from exc
-    return path
