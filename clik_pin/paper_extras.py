@@ -20,8 +20,9 @@ from clik_pin.simulate import run
 
 #: The replays: file stem → (scenario, [(method, α, solver), ...]) shown side by side.
 REPLAYS: dict[str, tuple[str, list[tuple[str, float, str]]]] = {
-    # implicit trapezoid with Algorithm 1 below its margin and past it (onset ≈ 18.3 here)
-    "it_below_and_above_margin": ("paper-consistent", [("it", 15.0, "fixed-point"), ("it", 19.5, "fixed-point")]),
+    # implicit trapezoid with Algorithm 1 below its margin and well past it (onset ≈ 18.3 here;
+    # at 20.5 the error is of the order of the arm itself, so the arms visibly part)
+    "it_below_and_above_margin": ("paper-consistent", [("it", 15.0, "fixed-point"), ("it", 20.5, "fixed-point")]),
     # the same gain, explicit Euler against implicit trapezoid (IT's error is ~100x smaller)
     "ee_vs_it_alpha10": ("paper-consistent", [("ee", 10.0, "fixed-point"), ("it", 10.0, "fixed-point")]),
     # implicit Euler past Algorithm 1's margin, solved by fixed point and by Newton

@@ -1,10 +1,13 @@
 """Make docs/img/replay.png: the HTML replay of explicit Euler vs implicit trapezoid.
 
 Runs the paper scenario with both methods at the same α, writes the comparison
-replay (``--html``, kept next to the image) and screenshots it in headless
-Chromium at ``--time`` seconds. Needs Debian's ``chromium``.
+replay to a temporary file and screenshots it in headless Chromium at ``--time``
+seconds; or, with ``--replay FILE.html``, screenshots an existing replay (e.g. one that
+``clik-pin paper`` wrote into ``results/paper/replays/``). Needs Debian's ``chromium``.
 
 Usage: ``python scripts/screenshot_replay.py [--out docs/img/replay.png] [--alpha 10]``
+or ``python scripts/screenshot_replay.py --replay results/paper/replays/ie_alpha12_fixed_point_vs_newton.html
+--out docs/img/replay_ie_newton.png --time 2``
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--alpha", type=float, default=10.0, help="gain α [1/s]")
     parser.add_argument("--time", type=float, default=1.5, help="replay time shown [s]")
     parser.add_argument("--size", default="800,600", help="window W,H [px]")
+    parser.add_argument("--replay", type=Path, default=None, help="screenshot this replay HTML instead")
     args = parser.parse_args(argv)
 
     from clik_pin.simulate import run
@@ -40,10 +44,13 @@ def main(argv: list[str] | None = None) -> int:
     if browser is None:
         print("screenshot_replay: no chromium found (apt-get install chromium)", file=sys.stderr)
         return 1
-    results = [run(scenario="paper", method=m, alpha=args.alpha) for m in ("ee", "it")]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
-        html = write_replay_html(results, Path(tmp) / "replay.html")
+        if args.replay is not None:
+            html = args.replay
+        else:
+            results = [run(scenario="paper", method=m, alpha=args.alpha) for m in ("ee", "it")]
+            html = write_replay_html(results, Path(tmp) / "replay.html")
         cmd = [browser, *FLAGS, f"--user-data-dir={tmp}/profile", f"--window-size={args.size}",
                "--virtual-time-budget=4000", f"--screenshot={args.out.resolve()}",
                f"{html.resolve().as_uri()}#t={args.time}"]
