@@ -467,7 +467,13 @@ def paper_table(quick: bool) -> dict[str, object]:
         note = "skipped in --quick mode" if quick else "no 'paper' subcommand"
         return {"available": False, "note": note, "proxy": proxy}
     rows = {}
-    for label, extra in (("serial", ["--jobs", "1"]), ("pool", ["--jobs", str(os.cpu_count() or 2)])):
+    workers = str(os.cpu_count() or 2)
+    variants = (
+        ("serial", ["--workers", "1"]),
+        ("pool", ["--workers", workers]),
+        ("pool, Figs. 1-2 and margins only", ["--workers", workers, "--no-solvers", "--no-replays"]),
+    )
+    for label, extra in variants:
         with tempfile.TemporaryDirectory() as folder:
             command = [sys.executable, "-m", "clik_pin", "paper", "--out", folder, *extra]
             start = time.perf_counter()
@@ -593,7 +599,9 @@ def targets(steps: list[dict[str, object]], sweep: dict[str, object], paper: dic
         if s["task"] == "position":
             add(f"{s['robot']} IT iteration / EE step ≤ 1.2", s["ratios"]["it_iteration/ee"], 1.2)
     if paper.get("available"):
-        add("clik-pin paper (pool) ≤ 30 s", paper.get("pool", {}).get("seconds"), 30.0)
+        add("clik-pin paper (pool, every report) ≤ 30 s", paper.get("pool", {}).get("seconds"), 30.0)
+        add("clik-pin paper (pool, Figs. 1-2 and margins only) ≤ 30 s",
+            paper.get("pool, Figs. 1-2 and margins only", {}).get("seconds"), 30.0)
     elif "proxy" in paper:
         add("paper sweep stand-in, serial, no figures ≤ 30 s", paper["proxy"]["seconds"], 30.0)
     add("sweep time ×2 N ≈ 2 (linear: ≤ 2.2)", sweep["growth_n"], 2.2)
@@ -685,7 +693,7 @@ def markdown(report: dict[str, object]) -> str:
     paper = report["paper"]
     lines += ["", "## `clik-pin paper`", ""]
     if paper.get("available"):
-        for label in ("serial", "pool"):
+        for label in ("serial", "pool", "pool, Figs. 1-2 and margins only"):
             row = paper[label]
             lines.append(f"- {label}: {fmt(row['seconds'], 1)} s (`{row['command']}`, exit {row['returncode']})")
     else:
