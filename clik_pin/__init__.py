@@ -17,6 +17,7 @@ References:
 """
 
 from clik_pin._version import __version__
+from clik_pin.controller import ClikController
 from clik_pin.exceptions import (
     ClikError,
     FrameNotFound,
@@ -40,7 +41,6 @@ from clik_pin.integrators import (
     get_method,
     make_solver,
 )
-from clik_pin.controller import ClikController
 from clik_pin.inverse import (
     INVERSES,
     DampedLeastSquares,

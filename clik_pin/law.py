@@ -72,7 +72,7 @@ class ClikLaw:
                 f"got {path.x_d.shape[1]} and {path.dx_d.shape[1]}"
             )
         self.task = task
-        self.path = path  # the setter also caches the rows as Python lists
+        self.path = path
         self.alpha = non_negative(alpha, "alpha", " [1/s]")
         self.inverse = inverse if inverse is not None else MinimumNorm()
         self.data = data if data is not None else task.model.createData()
@@ -82,17 +82,6 @@ class ClikLaw:
         # Python floats and handed to the inverse's closed-form small solve as a list, which costs
         # a fifth of the numpy expression at task dimension 3 (scripts/bench.py, docs/bench.md).
         self._float_task_vector = type(task).error is Task.error and type(self.inverse) is MinimumNorm
-
-    @property
-    def path(self) -> DesiredPath:
-        """The desired path; assigning a new one (e.g. per control cycle) is allowed."""
-        return self._path
-
-    @path.setter
-    def path(self, path: DesiredPath) -> None:
-        self._path = path
-        self._x_d_rows = path.x_d.tolist()
-        self._dx_d_rows = path.dx_d.tolist()
 
     @property
     def n_steps(self) -> int:
@@ -118,8 +107,10 @@ class ClikLaw:
         """
         try:
             if self._float_task_vector:
-                alpha, x_d, dx_d = self.alpha, self._x_d_rows[k], self._dx_d_rows[k]
-                task_vector = [v + alpha * (d - x) for v, d, x in zip(dx_d, x_d, kinematics.x.tolist())]
+                # rows converted per call, not cached: a cache of the whole path as Python floats
+                # would cost ~10x the path's memory on long runs (scripts/bench.py, memory section)
+                alpha, x_d, dx_d = self.alpha, self.path.x_d[k].tolist(), self.path.dx_d[k].tolist()
+                task_vector = [v + alpha * (d - x) for v, d, x in zip(dx_d, x_d, kinematics.x.tolist(), strict=True)]
                 return self.inverse.apply(kinematics.jacobian, task_vector)
             return self.inverse.apply_at(kinematics.jacobian, self.task_vector(kinematics, k), kinematics.q)
         except SingularJacobian as error:

@@ -102,7 +102,7 @@ class GroupOps(Protocol):
         ...
 
     def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-        """x ⊕ v, shape (value_size,)."""
+        """X ⊕ v, shape (value_size,)."""
         ...
 
 

@@ -139,23 +139,29 @@ def simulate(
             if not (np.all(np.isfinite(qs[k + 1])) and np.all(np.isfinite(errors[k + 1]))):
                 kept = k + 1
     return Result(
-        t=path.times[:kept].copy(),
-        q=qs[:kept].copy(),
-        x=xs[:kept].copy(),
+        t=path.times[:kept],
+        q=_first_rows(qs, kept),
+        x=_first_rows(xs, kept),
         x_desired=np.array(path.x_d[:kept]),
-        error=errors[:kept].copy(),
-        iterations=iterations[: kept - 1].copy(),
-        alteration=alteration[: kept - 1].copy(),
-        ratio=ratio[: kept - 1].copy(),
-        converged=converged[: kept - 1].copy(),
-        evaluations=evaluations[: kept - 1].copy(),
-        residual=residual[: kept - 1].copy(),
+        error=_first_rows(errors, kept),
+        iterations=_first_rows(iterations, kept - 1),
+        alteration=_first_rows(alteration, kept - 1),
+        ratio=_first_rows(ratio, kept - 1),
+        converged=_first_rows(converged, kept - 1),
+        evaluations=_first_rows(evaluations, kept - 1),
+        residual=_first_rows(residual, kept - 1),
         diverged=bool(stop_reason),
         stop_step=stop_step,
         stop_reason=stop_reason,
         params=dict(params or {}),
         meta=dict(meta or {}),
     )
+
+
+def _first_rows(array: npt.NDArray[np.generic], rows: int) -> npt.NDArray[np.generic]:
+    """The first ``rows`` rows: the array itself when complete (no copy of a long run's
+    arrays, which would double its peak memory), else a compact copy."""
+    return array if rows == array.shape[0] else array[:rows].copy()
 
 
 def run(

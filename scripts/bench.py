@@ -459,7 +459,6 @@ def paper_table(quick: bool) -> dict[str, object]:
     proxy = paper_proxy(quick)
     try:
         import clik_pin.reproduce  # noqa: F401
-
         from clik_pin.cli import SUBCOMMANDS
     except ImportError:
         return {"available": False, "note": "clik_pin.reproduce is not on this branch yet; skipped", "proxy": proxy}

@@ -11,7 +11,6 @@ from clik_pin import (
     DesiredPath,
     FrameNotFound,
     InvalidArgument,
-    IterationRule,
     RobotLoadError,
     SingularJacobian,
     UnknownName,

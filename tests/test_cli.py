@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import importlib
 import re
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
 
 import clik_pin
 from clik_pin.cli import main

@@ -7,9 +7,8 @@ import pytest
 
 import clik_pin
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.integrators import METHOD_NAMES
+from clik_pin.integrators import METHOD_NAMES, PinocchioSpace
 from clik_pin.limits import JointLimits, LimitedSpace
-from clik_pin.integrators import PinocchioSpace
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
 

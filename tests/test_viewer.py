@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from clik_pin.cli import main
-from clik_pin.exceptions import InvalidArgument, ResultFileError, RobotLoadError
+from clik_pin.exceptions import InvalidArgument, RobotLoadError
 from clik_pin.simulate import run
 from clik_pin.viewer import Replay, external_references, replay_html, write_replay_html
 from clik_pin.viewer.animation import key_indices

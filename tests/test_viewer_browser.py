@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from browser import color_mask, require_chromium, screenshot
+
 from clik_pin.simulate import run
 from clik_pin.viewer import ARM_COLORS, PATH_COLOR, external_references, write_replay_html
 

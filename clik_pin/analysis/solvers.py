@@ -176,7 +176,8 @@ def _at(rows: Sequence[dict[str, Any]], label: str, solver: str, alpha: float) -
 
 def solver_table(fig1_rows: Sequence[dict[str, Any]], log_rows: Sequence[dict[str, Any]]) -> str:
     """Markdown: per method and solver, the first unstable α on both sweeps, the max error
-    and iterations per step at a few gains."""
+    and iterations per step at a few gains.
+    """
     probes = (1.0, 10.0, 100.0, 1000.0, 10000.0)
     header = "| method | solver | first unstable α (Fig. 1 grid) | first unstable α (log grid) | " + " | ".join(
         f"max ‖e‖ @ α={alpha:g} (it/step)" for alpha in probes

@@ -8,8 +8,8 @@ from clik_pin.exceptions import UnknownName
 from clik_pin.integrators.base import ImplicitProblem, ImplicitSolver, Integrator, StepRecord, update_law
 from clik_pin.integrators.fixed_point import FixedPoint
 from clik_pin.integrators.iteration import IterationRule
-from clik_pin.integrators.newton import Newton, QuasiNewton
 from clik_pin.integrators.methods import METHOD_NAMES, METHODS, Method, get_method
+from clik_pin.integrators.newton import Newton, QuasiNewton
 from clik_pin.integrators.space import ConfigurationSpace, PinocchioSpace, VectorSpace
 
 #: Implicit-step solvers by name; each factory takes the iteration rule.

@@ -21,7 +21,7 @@ class ConfigurationSpace(Protocol):
     nv: int
 
     def integrate(self, q: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-        """q ⊕ v: move from ``q`` (nq,) along the tangent vector ``v`` (nv,)."""
+        """Q ⊕ v: move from ``q`` (nq,) along the tangent vector ``v`` (nv,)."""
         ...
 
     def difference(self, q0: NDArray[np.float64], q1: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -36,7 +36,7 @@ class VectorSpace:
         self.nq = self.nv = int(n)
 
     def integrate(self, q: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-        """q + v."""
+        """Q + v."""
         return q + v
 
     def difference(self, q0: NDArray[np.float64], q1: NDArray[np.float64]) -> NDArray[np.float64]:

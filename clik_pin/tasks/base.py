@@ -69,7 +69,7 @@ class Task(ABC):
         return x_d - x
 
     def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-        """x ⊕ v, the inverse of :meth:`error`: ``error(integrate(x, v), x) == v``.
+        """X ⊕ v, the inverse of :meth:`error`: ``error(integrate(x, v), x) == v``.
 
         Args:
             x: Task value, shape (value_size,).

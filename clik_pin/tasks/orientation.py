@@ -56,7 +56,7 @@ class OrientationTask(Task):
         return rotation_to_quaternion(placement.rotation), jacobian[3:]
 
     def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """e = Log(Rᵀ·R_d), shape (3,) [rad], in the current frame's axes."""
+        """E = Log(Rᵀ·R_d), shape (3,) [rad], in the current frame's axes."""
         return np.array(pin.log3(quaternion_to_rotation(x).T @ quaternion_to_rotation(x_d)))
 
     def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -59,7 +59,7 @@ class PlanarPoseTask(Task):
         return e
 
     def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-        """x + v with the yaw wrapped, shape (3,)."""
+        """X + v with the yaw wrapped, shape (3,)."""
         out = np.asarray(x, dtype=float) + v
         out[2] = wrap_angle(out[2])
         return out

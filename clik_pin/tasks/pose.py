@@ -49,7 +49,7 @@ def pose_difference(x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray
 
 
 def pose_integrate(x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """x ⊕ v = M·Exp(v) as (position, quaternion), shape (7,)."""
+    """X ⊕ v = M·Exp(v) as (position, quaternion), shape (7,)."""
     return se3_to_pose(pose_to_se3(x) * pin.exp6(np.asarray(v, dtype=float)))
 
 
@@ -74,7 +74,7 @@ class PoseTask(Task):
         return se3_to_pose(placement), jacobian
 
     def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """e = log6(M⁻¹·M_d), shape (6,): (linear [m], angular [rad]) in the current frame."""
+        """E = log6(M⁻¹·M_d), shape (6,): (linear [m], angular [rad]) in the current frame."""
         return pose_difference(x_d, x)
 
     def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -17,8 +17,8 @@ columns of a result's ``x`` and ``x_desired`` (the task position in the world fr
 from __future__ import annotations
 
 import copy
-from pathlib import Path
 from collections.abc import Iterable, Sequence
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
