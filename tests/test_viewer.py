@@ -120,3 +120,24 @@ def test_external_references_detects_loads():
     assert external_references("<style>@import 'x.css';</style>")
     assert external_references('<link href="//cdn.example/x.css">')
     assert not external_references('<svg xmlns="http://www.w3.org/2000/svg"></svg>')
+
+
+def test_panda_replay_from_the_cli_embeds_its_meshes_and_loads_nothing(tmp_path):
+    """A real robot: example-robot-data meshes come from the installed package, no network."""
+    import clik_pin
+    from clik_pin.arms import home_configuration
+
+    robot = clik_pin.load_robot("panda")
+    q0 = home_configuration(robot.model, "panda")
+    task = clik_pin.PositionTask(robot.model, "panda_hand")
+    path = clik_pin.straight_line(task.value(robot.model.createData(), q0), [0.0, 0.1, 0.0], 10, 0.1)
+    saved = run(robot, "panda_hand", path, q0, method="it", alpha=5.0).save(tmp_path / "panda.npz")
+    page = tmp_path / "panda.html"
+    assert main(["replay", str(saved), "--html", str(page)]) == 0
+    text = page.read_text(encoding="utf-8")
+    window = RecordingWindow()
+    Replay([clik_pin.load(saved)]).draw(meshcat.Visualizer(window=window))
+    mesh_paths = [p for p in window.paths() if "/robot/" in p]
+    assert len(mesh_paths) >= robot.visual_model.ngeoms  # every visual geometry of the arm is drawn
+    assert not external_references(text)
+    assert page.stat().st_size > 1_000_000  # the meshes are embedded in the page itself
