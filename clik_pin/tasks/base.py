@@ -11,6 +11,19 @@ from numpy.typing import NDArray
 from clik_pin.robot import resolve_frame
 
 
+def local_frame_kinematics(
+    model: pin.Model, data: pin.Data, q: NDArray[np.float64], frame_id: int
+) -> tuple[pin.SE3, NDArray[np.float64]]:
+    """World placement of a frame and its 6×nv Jacobian in ``pin.LOCAL``, from one joint pass.
+
+    pin 4.1's ``computeFrameJacobian(..., LOCAL)`` leaves ``data.oMi``/``data.oMf`` stale, so
+    this runs the joint pass (forward kinematics and joint Jacobians) and reads the frame from it.
+    """
+    pin.computeJointJacobians(model, data, q)
+    placement = pin.updateFramePlacement(model, data, frame_id)
+    return placement, pin.getFrameJacobian(model, data, frame_id, pin.LOCAL)
+
+
 class Task(ABC):
     """A task: forward kinematics into the task space and its Jacobian.
 

@@ -19,7 +19,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.hessian import frame_jacobian_derivatives
-from clik_pin.tasks.base import Task
+from clik_pin.tasks.base import Task, local_frame_kinematics
 
 
 def quaternion_to_rotation(x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -48,11 +48,7 @@ class OrientationTask(Task):
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Frame quaternion, shape (4,), and local angular Jacobian, shape (3, nv) [1]."""
-        # pin 4.1's computeFrameJacobian(..., LOCAL) leaves data.oMi/oMf stale, so run the
-        # joint pass (forward kinematics + joint Jacobians) and read the frame from it.
-        pin.computeJointJacobians(self.model, data, q)
-        placement = pin.updateFramePlacement(self.model, data, self.frame_id)
-        jacobian = pin.getFrameJacobian(self.model, data, self.frame_id, pin.LOCAL)
+        placement, jacobian = local_frame_kinematics(self.model, data, q, self.frame_id)
         return rotation_to_quaternion(placement.rotation), jacobian[3:]
 
     def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -25,7 +25,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.hessian import frame_jacobian_derivatives
-from clik_pin.tasks.base import Task
+from clik_pin.tasks.base import Task, local_frame_kinematics
 
 
 def pose_to_se3(x: NDArray[np.float64]) -> pin.SE3:
@@ -66,11 +66,7 @@ class PoseTask(Task):
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Frame pose, shape (7,), and local frame Jacobian, shape (6, nv)."""
-        # pin 4.1's computeFrameJacobian(..., LOCAL) leaves data.oMi/oMf stale, so run the
-        # joint pass (forward kinematics + joint Jacobians) and read the frame from it.
-        pin.computeJointJacobians(self.model, data, q)
-        placement = pin.updateFramePlacement(self.model, data, self.frame_id)
-        jacobian = pin.getFrameJacobian(self.model, data, self.frame_id, pin.LOCAL)
+        placement, jacobian = local_frame_kinematics(self.model, data, q, self.frame_id)
         return se3_to_pose(placement), jacobian
 
     def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
