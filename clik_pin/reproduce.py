@@ -37,6 +37,7 @@ from clik_pin.analysis.claims import ScenarioData, check_claims, claims_markdown
 from clik_pin.analysis.figures import FIG1_LABELS, FIG2_LABELS, gain_sweep_figure
 from clik_pin.analysis.margins import margins, markdown_table, text_table
 from clik_pin.analysis.sweep import PROCESS, alpha_grid, grid, process_pool, row_key, sweep, write_csv
+from clik_pin.exceptions import InvalidArgument
 from clik_pin.result import atomic_write
 
 #: Default output folder.
@@ -112,6 +113,44 @@ def paper_points(scenario: str, *, quick: bool = False) -> tuple[list[Any], list
     fig1 = grid(("ee", "ie", "et", "it"), alpha_grid(FIG1_ALPHA[0], FIG1_ALPHA[1], step1), scenarios=[scenario])
     fig2 = grid(("theta",), alpha_grid(FIG2_ALPHA[0], FIG2_ALPHA[1], step2), thetas=FIG2_THETAS, scenarios=[scenario])
     return fig1, fig2
+
+
+def figure_sweep(
+    figure: str,
+    scenario: str,
+    out: str | Path,
+    *,
+    quick: bool = False,
+    workers: int = 2,
+    progress: bool | None = None,
+) -> dict[str, dict[str, Any]]:
+    """Run one figure's grid for one scenario alone and write ``<figure>.csv`` and ``<figure>.png``.
+
+    Args:
+        figure: ``"fig1"`` (EE, IE, ET, IT) or ``"fig2"`` (the ϑ-methods).
+        scenario: Scenario name.
+        out: Output folder.
+        quick: α step 0.5 instead of 0.1.
+        workers: Processes (1: serial).
+        progress: Progress bar (default: when stderr is a terminal).
+
+    Returns:
+        The margins table of the figure's methods.
+
+    Raises:
+        InvalidArgument: For an unknown ``figure``.
+    """
+    fig1, fig2 = paper_points(scenario, quick=quick)
+    choices = {"fig1": (fig1, FIG1_LABELS, "Fig. 1"), "fig2": (fig2, FIG2_LABELS, "Fig. 2")}
+    if figure not in choices:
+        raise InvalidArgument(f"figure must be 'fig1' or 'fig2', got {figure!r}")
+    points, labels, name = choices[figure]
+    folder = Path(out)
+    rows = sweep(points, csv_path=folder / f"{figure}.csv", workers=workers, progress=progress, description=name)
+    table = margins(rows)
+    onsets = {label: entry["onset"] for label, entry in table.items()}
+    gain_sweep_figure(rows, labels, folder / f"{figure}.png", title=f"{name}, scenario {scenario!r}", onsets=onsets)
+    return table
 
 
 def budget_points(scenario: str) -> list[Any]:

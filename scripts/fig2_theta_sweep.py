@@ -1,6 +1,6 @@
 """Reproduce Fig. 2: log10 of the error maxima against α for the ϑ-method, ϑ ∈ {0.1, 0.35, 0.5, 0.65, 0.9}.
 
-Runs the Fig. 2 grid (α = 0..20 in steps of 0.1; ``--quick``: steps of 1) with the paper's
+Runs the Fig. 2 grid (α = 0..20 in steps of 0.1; ``--quick``: steps of 0.5) with the paper's
 M = ⌊5(1+α)⌋ iterations for one scenario and writes ``fig2.png`` and ``fig2.csv`` to ``--out``.
 
     python scripts/fig2_theta_sweep.py --scenario paper --out results/fig2
@@ -10,16 +10,11 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
-from pathlib import Path
 
-from clik_pin.analysis.figures import FIG2_LABELS, gain_sweep_figure
-from clik_pin.analysis.margins import margins, text_table
-from clik_pin.analysis.sweep import alpha_grid, grid, sweep
+from clik_pin.analysis.figures import FIG2_LABELS
+from clik_pin.analysis.margins import text_table
+from clik_pin.reproduce import figure_sweep
 from clik_pin.scenarios import SCENARIOS
-
-THETAS = (0.1, 0.35, 0.5, 0.65, 0.9)
-FULL_STEP = 0.1  # [1/s], the paper's
-QUICK_STEP = 1.0  # [1/s]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -27,27 +22,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="paper", choices=sorted(SCENARIOS))
     parser.add_argument("--out", default="results/fig2", help="output folder")
-    parser.add_argument("--quick", action="store_true", help="α steps of 1 instead of 0.1")
+    parser.add_argument("--quick", action="store_true", help="α steps of 0.5 instead of 0.1")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)
-    out = Path(args.out)
-    points = grid(
-        ["theta"],
-        alpha_grid(0.0, 20.0, QUICK_STEP if args.quick else FULL_STEP),
-        thetas=THETAS,
-        scenarios=[args.scenario],
-    )
-    rows = sweep(points, csv_path=out / "fig2.csv", workers=args.workers)
-    table = margins(rows)
-    gain_sweep_figure(
-        rows,
-        FIG2_LABELS,
-        out / "fig2.png",
-        title=f"Fig. 2, scenario {args.scenario!r}",
-        onsets={label: entry["onset"] for label, entry in table.items()},
-    )
+    table = figure_sweep("fig2", args.scenario, args.out, quick=args.quick, workers=args.workers)
     print(text_table(table, FIG2_LABELS))
-    print(f"wrote {out / 'fig2.png'} and {out / 'fig2.csv'}")
+    print(f"wrote {args.out}/fig2.png and {args.out}/fig2.csv")
     return 0
 
 

@@ -27,6 +27,7 @@ def tiny_grids(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(reproduce_module, "FIG1_ALPHA", (0.0, 2.0, 1.0))
     monkeypatch.setattr(reproduce_module, "FIG2_ALPHA", (0.0, 2.0, 1.0))
     monkeypatch.setattr(reproduce_module, "BUDGET_GRIDS", {"ie": (1.0, 2.0, 1.0)})
+    monkeypatch.setattr(reproduce_module, "QUICK_STEP", 1.0)
 
 
 def test_reproduce_writes_every_file_for_both_scenarios(tmp_path: Path, tiny_grids: None) -> None:
@@ -124,7 +125,7 @@ def test_cli_bound(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 @pytest.mark.parametrize("script", ["fig1_gain_sweep.py", "fig2_theta_sweep.py"])
-def test_figure_scripts_run_quick(script: str, tmp_path: Path) -> None:
+def test_figure_scripts_run_quick(script: str, tmp_path: Path, tiny_grids: None) -> None:
     spec = importlib.util.spec_from_file_location(script[:-3], REPO_ROOT / "scripts" / script)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
