@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import tomllib
 
 import clik_pin
 from clik_pin.cli import main
@@ -23,6 +22,7 @@ def cli(capsys, *argv: str) -> tuple[int, str, str]:
 
 
 def test_console_script_target_exists() -> None:
+    tomllib = pytest.importorskip("tomllib", reason="tomllib is in the standard library from Python 3.11")
     scripts = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]
     module, _, function = scripts["clik-pin"].partition(":")
     assert callable(getattr(importlib.import_module(module), function))
@@ -161,3 +161,25 @@ def test_closed_pipe_is_not_a_traceback(monkeypatch) -> None:
 
     monkeypatch.setattr("sys.stdout", ClosedPipe())
     assert main(["run", "--method", "ee"]) == 1
+
+
+def _help_examples(command: str, capsys) -> list[list[str]]:
+    """The ``clik-pin <command> ...`` lines of a subcommand's ``--help`` epilog, as argv lists."""
+    import shlex
+
+    assert main([command, "--help"]) == 0
+    epilog = capsys.readouterr().out.split("examples:", 1)[1]
+    lines = [line.split("#")[0].strip() for line in epilog.replace("\\\n", " ").splitlines()]
+    return [shlex.split(line)[1:] for line in lines if line.startswith(f"clik-pin {command}")]
+
+
+@pytest.mark.parametrize("command", ["run", "bound", "robots"])
+def test_help_examples_work(command: str, capsys, tmp_path, monkeypatch) -> None:
+    """Every example a --help shows for these quick commands runs and exits 0 (from the repo root,
+    where the examples' relative paths such as urdf/elbow3r.urdf point)."""
+    examples = _help_examples(command, capsys)
+    assert examples, f"clik-pin {command} --help shows no example"
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])
+    for argv in examples:
+        argv = [str(tmp_path / arg) if arg.endswith(".npz") else arg for arg in argv]
+        assert main(argv) == 0, f"example failed: clik-pin {' '.join(argv)}"
