@@ -17,7 +17,7 @@ def as_vector(value: npt.ArrayLike, name: str, size: int | None = None) -> NDArr
     Raises:
         InvalidArgument: If it is not numeric, not 1-D, of the wrong length, or not finite.
     """
-    array = _float_array(value, f"{name} must be a vector of numbers, got {value!r}")
+    array = _float_array(value, name, "a vector")
     if array.ndim != 1 or (size is not None and array.shape[0] != size):
         want = f"({size},)" if size is not None else "(n,)"
         raise InvalidArgument(f"{name} must have shape {want}, got {array.shape}")
@@ -32,7 +32,7 @@ def as_matrix(value: npt.ArrayLike, name: str, columns: int | None = None) -> ND
     Raises:
         InvalidArgument: If it is not numeric, not 2-D, of the wrong width, or not finite.
     """
-    array = _float_array(value, f"{name} must be an array of numbers")
+    array = _float_array(value, name, "an array")
     if array.ndim != 2 or (columns is not None and array.shape[1] != columns):
         want = f"(N+1, {columns})" if columns is not None else "(N+1, m)"
         raise InvalidArgument(f"{name} must have shape {want}, got {array.shape}")
@@ -42,12 +42,12 @@ def as_matrix(value: npt.ArrayLike, name: str, columns: int | None = None) -> ND
     return array
 
 
-def _float_array(value: npt.ArrayLike, message: str) -> NDArray[np.float64]:
-    """``value`` as a new float array; ``InvalidArgument(message)`` if it is not numeric."""
+def _float_array(value: npt.ArrayLike, name: str, kind: str) -> NDArray[np.float64]:
+    """``value`` as a new float array; :class:`InvalidArgument` naming ``name`` if it is not numeric."""
     try:
         return np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise InvalidArgument(message) from None
+        raise InvalidArgument(f"{name} must be {kind} of numbers, got {value!r}") from None
 
 
 def positive(value: float, name: str, unit: str = "") -> float:
