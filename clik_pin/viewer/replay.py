@@ -18,6 +18,7 @@ from clik_pin.viewer.scene import (
     ArmView,
     draw_marker,
     draw_polyline,
+    draw_tube,
     scene_extent,
     set_background,
     set_camera,
@@ -189,6 +190,7 @@ class Replay:
             set_camera(vis, center, size)
         first = self.results[0]
         draw_polyline(vis[DESIRED_PATH], np.asarray(first.x_desired)[:, :3], PATH_COLOR)
+        draw_tube(vis[f"{DESIRED_PATH}/tube"], np.asarray(first.x_desired)[:, :3], 0.25 * radius, PATH_COLOR)
         draw_marker(vis[TARGET], radius, PATH_COLOR)
         vis[TARGET].set_transform(translation(np.asarray(first.x_desired)[0]))
         for i, result in enumerate(self.results[1:], start=1):

@@ -70,6 +70,52 @@ def draw_polyline(vis, points: npt.ArrayLike, color: RGBA) -> None:
     vis.set_object(mg.Line(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=to_hex(color))))
 
 
+#: At most this many cylinders make up a tube; longer polylines are thinned evenly.
+MAX_TUBE_SEGMENTS = 200
+
+
+def draw_tube(vis, points: npt.ArrayLike, radius: float, color: RGBA) -> None:
+    """Draw a polyline as a chain of cylinders of ``radius`` [m], visible at any screen size.
+
+    WebGL ignores line widths, so a 1-pixel :func:`draw_polyline` is hard to see in a
+    screenshot; the tube is drawn beside it (as children of ``vis``).
+
+    Args:
+        vis: The meshcat ``Visualizer`` node to draw under.
+        points: Vertices, shape (n, 3), [m], in the world frame.
+        radius: Tube radius [m].
+        color: RGBA in [0, 1].
+    """
+    meshcat = require_meshcat()
+    mg = meshcat.geometry
+    vertices = np.asarray(points, dtype=float)[:, :3]
+    if len(vertices) > MAX_TUBE_SEGMENTS + 1:
+        vertices = vertices[np.linspace(0, len(vertices) - 1, MAX_TUBE_SEGMENTS + 1).round().astype(int)]
+    material = mg.MeshLambertMaterial(color=to_hex(color), emissive=to_hex(color))
+    for i, (start, end) in enumerate(zip(vertices[:-1], vertices[1:])):
+        axis = end - start
+        length = float(np.linalg.norm(axis))
+        if length < 1e-12:
+            continue
+        transform = np.eye(4)
+        transform[:3, :3] = _rotation_y_to(axis / length)  # meshcat cylinders lie along y
+        transform[:3, 3] = 0.5 * (start + end)
+        node = vis[f"segment {i}"]
+        node.set_object(mg.Cylinder(length, radius), material)
+        node.set_transform(transform)
+
+
+def _rotation_y_to(direction: np.ndarray) -> np.ndarray:
+    """A rotation matrix taking the y axis to the unit vector ``direction`` (Rodrigues)."""
+    y = np.array([0.0, 1.0, 0.0])
+    v = np.cross(y, direction)
+    c = float(y @ direction)
+    if np.linalg.norm(v) < 1e-12:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    skew = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    return np.eye(3) + skew + skew @ skew / (1.0 + c)
+
+
 def draw_marker(vis, radius: float, color: RGBA) -> None:
     """Draw a sphere marker of ``radius`` [m] at ``vis``, centred on its origin."""
     meshcat = require_meshcat()
