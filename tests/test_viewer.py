@@ -141,3 +141,21 @@ def test_panda_replay_from_the_cli_embeds_its_meshes_and_loads_nothing(tmp_path)
     assert len(mesh_paths) >= robot.visual_model.ngeoms  # every visual geometry of the arm is drawn
     assert not external_references(text)
     assert page.stat().st_size > 1_000_000  # the meshes are embedded in the page itself
+
+
+def test_desired_path_tube_follows_the_path():
+    """Each tube cylinder's axis (meshcat's y) runs along its path segment, centred on it."""
+    from clik_pin.viewer.scene import MAX_TUBE_SEGMENTS, _rotation_y_to, draw_tube
+
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        rotation = _rotation_y_to(direction)
+        np.testing.assert_allclose(rotation @ [0.0, 1.0, 0.0], direction, atol=1e-12)
+        np.testing.assert_allclose(rotation.T @ rotation, np.eye(3), atol=1e-12)
+    window = RecordingWindow()
+    points = np.cumsum(rng.normal(size=(5000, 3)), axis=0)
+    draw_tube(meshcat.Visualizer(window=window)["tube"], points, 0.01, (0.0, 1.0, 0.0, 1.0))
+    segments = [path for path in window.paths() if "/segment " in path]
+    assert 0 < len(set(segments)) <= MAX_TUBE_SEGMENTS  # long paths are thinned
