@@ -54,9 +54,10 @@ def run(args: argparse.Namespace) -> int:
         result = _run_to_target(args, inverse)
     else:
         scenario = get_scenario(args.scenario)
-        robot = args.robot
+        robot = load_robot(args.robot)
         frame = args.frame or scenario.frame
-        same_robot = robot in (scenario.robot,) or robot.endswith("elbow3r.urdf")
+        # the scenario's θ[0] belongs to its own robot: recognised by the URDF's content, not its name
+        same_robot = robot.urdf_sha256 is not None and robot.urdf_sha256 == load_robot(scenario.robot).urdf_sha256
         with progress(args, scenario.path.n_steps, "run") as bar:
             result = run_clik(
                 robot,
