@@ -204,20 +204,16 @@ def reproduce(
         pool = None
     reports: list[ScenarioReport] = []
     timings: dict[str, float] = {}
+    sweep_options: dict[str, Any] = {
+        "executor": pool, "workers": workers, "resume": resume, "progress": progress, "inverse": inverse
+    }
     try:
         for scenario in scenarios:
             scenario_started = time.perf_counter()
             target = folder / scenario
             fig1, fig2 = paper_points(scenario, quick=quick)
             rows = sweep(
-                fig1 + fig2,
-                csv_path=target / "sweep.csv",
-                executor=pool,
-                workers=workers,
-                resume=resume,
-                progress=progress,
-                inverse=inverse,
-                description=f"{scenario} Figs. 1-2",
+                fig1 + fig2, csv_path=target / "sweep.csv", description=f"{scenario} Figs. 1-2", **sweep_options
             )
             keys1 = {point.key for point in fig1}
             rows1 = [row for row in rows if row_key(row) in keys1]
@@ -230,12 +226,8 @@ def reproduce(
                 budget_rows = sweep(
                     budget_points(scenario),
                     csv_path=target / "budget.csv",
-                    executor=pool,
-                    workers=workers,
-                    resume=resume,
-                    progress=progress,
-                    inverse=inverse,
                     description=f"{scenario} converged iteration",
+                    **sweep_options,
                 )
                 budget_table = margins(budget_rows)
                 for label, entry in budget_table.items():

@@ -100,7 +100,8 @@ class Result:
         method = self.params.get("method", "?")
         if method == "theta":
             method = f"theta={self.params.get('theta')}"
-        text = f"{method} α={self.params.get('alpha', '?'):g}" if isinstance(self.params.get("alpha"), (int, float)) else str(method)
+        alpha = self.params.get("alpha")
+        text = f"{method} α={alpha:g}" if isinstance(alpha, (int, float)) else str(method)
         solver = self.params.get("solver")
         if solver and solver != "fixed-point" and self.params.get("implicit"):
             text += f" {solver}"

@@ -72,8 +72,6 @@ class FixedPoint(ImplicitSolver):
                 break
         else:
             converged = tol is None and alteration <= CONVERGED_ALTERATION
-        if max_iterations == 0:
-            converged = False
         return StepRecord(
             q=q_tilde,
             iterations=iterations,
