@@ -272,10 +272,8 @@ def run(
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "robot": loaded.describe(),
     }
-    if limit_log is not None:
-        meta["limits"] = limit_log.summary()  # filled in by the callback during the run
     result = simulate(law, integrator, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=callback)
-    if limit_log is not None:
+    if limit_log is not None:  # the log is filled by the callback during the run
         result.meta["limits"] = limit_log.summary()
     return result
 
