@@ -24,7 +24,10 @@ FLAGS = (
     # No network at all: every host name fails to resolve.
     "--host-resolver-rules=MAP * ~NOTFOUND",
 )
-SCREENSHOT_TIMEOUT = 120  # [s] per screenshot, SwiftShader is slow on 2 cores
+SCREENSHOT_TIMEOUT = 90  # [s] per attempt, SwiftShader is slow on 2 cores
+#: Headless Chromium now and then never returns from a screenshot once the virtual time
+#: budget is spent (seen with heavy scenes on a loaded machine); such an attempt is retried.
+ATTEMPTS = 3
 
 
 def find_chromium() -> str | None:
@@ -50,6 +53,23 @@ def require_chromium() -> str:
     return path
 
 
+def _run_chromium(html: Path, fragment: str, size: tuple[int, int], budget_ms: int, *args: str,
+                  capture: bool = False) -> subprocess.CompletedProcess:
+    """Open ``html`` from disk in headless Chromium with ``args``; retry an attempt that hangs."""
+    browser = require_chromium()
+    url = Path(html).resolve().as_uri() + (f"#{fragment}" if fragment else "")
+    for attempt in range(ATTEMPTS):
+        with tempfile.TemporaryDirectory(prefix="clik-pin-chromium-") as profile:
+            cmd = [browser, *FLAGS, f"--user-data-dir={profile}",
+                   f"--window-size={size[0]},{size[1]}", f"--virtual-time-budget={budget_ms}", *args, url]
+            try:
+                return subprocess.run(cmd, capture_output=True, text=True, timeout=SCREENSHOT_TIMEOUT)
+            except subprocess.TimeoutExpired:
+                if attempt == ATTEMPTS - 1:
+                    raise
+    raise AssertionError("unreachable")
+
+
 def screenshot(html: Path, png: Path, fragment: str = "", size: tuple[int, int] = (800, 600),
                budget_ms: int = 4000) -> np.ndarray:
     """Open ``html`` from disk in headless Chromium and screenshot it.
@@ -66,16 +86,27 @@ def screenshot(html: Path, png: Path, fragment: str = "", size: tuple[int, int] 
     """
     from PIL import Image
 
-    browser = require_chromium()
-    url = Path(html).resolve().as_uri() + (f"#{fragment}" if fragment else "")
-    with tempfile.TemporaryDirectory(prefix="clik-pin-chromium-") as profile:
-        cmd = [browser, *FLAGS, f"--user-data-dir={profile}",
-               f"--window-size={size[0]},{size[1]}", f"--virtual-time-budget={budget_ms}",
-               f"--screenshot={png}", url]
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=SCREENSHOT_TIMEOUT)
+    Path(png).unlink(missing_ok=True)
+    proc = _run_chromium(html, fragment, size, budget_ms, f"--screenshot={png}")
     if proc.returncode != 0 or not Path(png).is_file():
         raise AssertionError(f"chromium failed ({proc.returncode}): {proc.stderr[-2000:]}")
     return np.asarray(Image.open(png).convert("RGB"))
+
+
+def dump_dom(html: Path, fragment: str = "", size: tuple[int, int] = (800, 600), budget_ms: int = 4000) -> str:
+    """Open ``html`` from disk in headless Chromium and return its DOM after ``budget_ms`` of virtual time."""
+    proc = _run_chromium(html, fragment, size, budget_ms, "--dump-dom")
+    if proc.returncode != 0 or "<html" not in proc.stdout:
+        raise AssertionError(f"chromium failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    return proc.stdout
+
+
+def bounding_box(mask: np.ndarray) -> tuple[int, int, int, int] | None:
+    """Return ``(top, left, height, width)`` [px] of the true pixels of ``mask``, or ``None``."""
+    rows, cols = np.nonzero(mask)
+    if not len(rows):
+        return None
+    return int(rows.min()), int(cols.min()), int(rows.max() - rows.min() + 1), int(cols.max() - cols.min() + 1)
 
 
 def color_mask(pixels: np.ndarray, rgb: tuple[float, float, float], tol: float = 0.5) -> np.ndarray:

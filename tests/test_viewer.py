@@ -159,3 +159,115 @@ def test_desired_path_tube_follows_the_path():
     draw_tube(meshcat.Visualizer(window=window)["tube"], points, 0.01, (0.0, 1.0, 0.0, 1.0))
     segments = [path for path in window.paths() if "/segment " in path]
     assert 0 < len(set(segments)) <= MAX_TUBE_SEGMENTS  # long paths are thinned
+
+
+# -- the replay page: framing, data, sizes -----------------------------------------------
+
+
+def test_framing_holds_every_point_and_looks_at_a_planar_motion_face_on():
+    from clik_pin.viewer.framing import FACE_ON_WEIGHT, frame_clouds, view_direction
+
+    rng = np.random.default_rng(7)
+    normal = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])  # a tilted plane seen from above
+    basis = np.linalg.svd(normal[None, :])[2][1:]  # two unit vectors orthogonal to the normal
+    points = rng.normal(size=(500, 2)) @ basis + [0.3, -0.2, 0.5]
+    direction = view_direction(points)
+    np.testing.assert_allclose(np.linalg.norm(direction), 1.0, rtol=0, atol=1e-12)
+    # w·n + (1-w)·d0 with n·d0 >= 0, normalised: its cosine to n is at least w
+    assert direction @ normal >= FACE_ON_WEIGHT - 1e-9
+    framing = frame_clouds([points[:250], points[250:]], direction)
+    assert np.all(np.linalg.norm(points - framing.center, axis=1) <= framing.radius)
+    assert np.all(points >= framing.lower) and np.all(points <= framing.upper)
+    assert framing.ground_z <= points[:, 2].min()
+
+
+def test_side_by_side_offsets_separate_the_runs():
+    from clik_pin.viewer.framing import side_by_side_offsets
+
+    rng = np.random.default_rng(3)
+    cloud = rng.uniform(-0.4, 0.4, size=(300, 3))
+    direction = np.array([1.0, 0.0, 0.3]) / np.linalg.norm([1.0, 0.0, 0.3])
+    offsets = side_by_side_offsets([cloud, cloud, cloud], direction)
+    across = np.cross([0.0, 0.0, 1.0], direction)
+    across /= np.linalg.norm(across)
+    spans = sorted(((cloud + o) @ across).min() for o in offsets)
+    width = np.ptp(cloud @ across)
+    assert all(b - a > width for a, b in zip(spans, spans[1:], strict=False))  # no overlap
+    np.testing.assert_allclose(np.sum(offsets, axis=0), 0.0, atol=1e-12)  # centred
+    assert all(abs(o @ direction) < 1e-12 for o in offsets)  # across the view, not along it
+
+
+def test_page_data_tells_each_run_its_error_and_warnings(paper_run):
+    from clik_pin.viewer.page import page_data, run_status
+
+    @dataclasses.dataclass(frozen=True, eq=False)
+    class WithContract(type(paper_run)):  # type: ignore[misc]
+        status: str = "missed"
+        warnings: tuple = ({"step": 7, "kind": "near-singular", "message": "close to singular"},
+                           {"step": None, "kind": "near-singular-start", "message": "starts close"})
+        task_scale: np.ndarray = dataclasses.field(
+            default_factory=lambda: np.where(np.arange(30) // 3 == 4, 0.5, 1.0))
+
+    fields = {f.name: getattr(paper_run, f.name) for f in dataclasses.fields(paper_run)}
+    rich = WithContract(**fields)
+    replay = Replay([paper_run, rich])
+    data = page_data(replay)
+    plain, marked = data["runs"]
+    assert plain["status"] == run_status(paper_run) == "ok" and plain["warnings"] == []
+    assert marked["status"] == "missed"
+    dt = paper_run.params["dt"]
+    assert [w["t"] for w in marked["warnings"]] == pytest.approx([7 * dt, 0.0])
+    assert marked["limited"] == [pytest.approx([12 * dt, 15 * dt])]  # steps 12..14 scaled
+    np.testing.assert_allclose(plain["plot"]["e"], np.linalg.norm(paper_run.error, axis=1), rtol=1e-3)
+    np.testing.assert_allclose(np.reshape(plain["trace"]["p"], (-1, 3)), paper_run.x[:, :3], atol=1e-6)
+    assert data["duration"] == pytest.approx(paper_run.t[-1] - paper_run.t[0])
+    assert data["errorUnit"] == "m" and data["runs"][1]["ghost"] and not data["runs"][0]["ghost"]
+    stopped = dataclasses.replace(paper_run, diverged=True, stop_step=12, stop_reason="singular Jacobian")
+    assert run_status(stopped) == "diverged"
+    assert page_data(Replay([stopped]))["runs"][0]["warnings"][-1]["kind"] == "stopped"
+
+
+def test_plot_series_keeps_the_peaks():
+    from clik_pin.viewer.page import plot_series
+
+    t = np.linspace(0.0, 10.0, 100001)
+    values = np.exp(-t)
+    spike = 54321
+    values[spike] = 7.0
+    steps, times, kept = plot_series(t, values, points=500)
+    assert len(kept) <= 500 and steps[0] == 0 and steps[-1] == len(t) - 1
+    assert kept.max() == 7.0  # a one-step spike survives thinning
+    np.testing.assert_allclose(times, t[steps], rtol=0, atol=0)
+
+
+@pytest.fixture(scope="module")
+def panda_runs():
+    """Three methods on the Panda along a short circle (as a comparison page would hold)."""
+    import clik_pin
+    from clik_pin.arms import home_configuration
+
+    robot = clik_pin.load_robot("panda")
+    q0 = home_configuration(robot.model, "panda")
+    task = clik_pin.PositionTask(robot.model, "panda_hand")
+    x0 = np.asarray(task.value(robot.model.createData(), q0))
+    path = clik_pin.circle(x0 - [0.15, 0.0, 0.0], 0.15, 200, 0.01)
+    return robot, [run(robot, "panda_hand", path, q0, method=m, alpha=20.0, solver=s)
+                   for m, s in (("ee", "fixed-point"), ("it", "fixed-point"), ("ie", "newton"))]
+
+
+def test_each_mesh_is_embedded_once_however_many_arms(panda_runs):
+    robot, results = panda_runs
+    window = RecordingWindow()
+    vis = meshcat.Visualizer(window=window)
+    Replay(results, robot).draw(vis)
+    mesh_files = {g.meshPath for g in robot.visual_model.geometryObjects}
+    assert len(window.blobs()) == len(mesh_files)  # finger.dae serves both fingers of all three arms
+    raw = sum(len(c) for c in window.commands())
+    assert raw < sum(len(b) for _, b in window.blobs())  # the commands no longer carry the meshes
+
+
+def test_a_three_run_comparison_page_is_not_much_larger_than_one_run(panda_runs, tmp_path):
+    robot, results = panda_runs
+    one = write_replay_html(results[:1], tmp_path / "one.html", robot).stat().st_size
+    three = write_replay_html(results, tmp_path / "three.html", robot).stat().st_size
+    assert three <= 1.3 * one, (one, three)

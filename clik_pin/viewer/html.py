@@ -31,13 +31,16 @@ def external_references(page: str) -> list[str]:
 
 def replay_html(results: Sequence, robot=None, *, labels: Sequence[str] | None = None,
                 play: bool = True, max_frames: int | None = MAX_FRAMES,
-                title: str = "clik_pin replay") -> str:
+                title: str = "clik_pin replay", layout: str = "overlay") -> str:
     """Return a self-contained HTML page that replays ``results`` in a browser.
 
-    The page embeds meshcat's viewer script and the whole scene, needs no server
-    and loads nothing from the network, so it plays from disk. Its animation
-    controls are in the panel (Animations → default: play, pause, time). A URL
-    fragment ``#t=1.5`` opens it paused at 1.5 s.
+    The page embeds meshcat's viewer script, the scene (each mesh once, compressed) and
+    its own script; it needs no server and loads nothing from the network, so it plays
+    from disk. It shows the arms with the camera framed on the run, a legend (robot,
+    method, solver, α, status per run), the time t and step k, the growing end-effector
+    traces, and under the view the task error norm of every run over time with a cursor
+    at the current time (click or drag to seek) and the run's warnings on its time axis.
+    A URL fragment ``#t=1.5`` opens it paused at 1.5 s; ``#t=1.5&hide=arms`` without arms.
 
     Args:
         results: Results of one robot (see :class:`~clik_pin.viewer.replay.Replay`).
@@ -46,28 +49,31 @@ def replay_html(results: Sequence, robot=None, *, labels: Sequence[str] | None =
         play: Start playing when the page opens.
         max_frames: Most key frames per result (``None``: every step).
         title: Page title.
+        layout: ``"overlay"`` (compared arms after the first see-through) or ``"side-by-side"``.
 
     Returns:
         The HTML page.
 
     Raises:
-        InvalidArgument: Bad results (see :class:`Replay`).
+        InvalidArgument: Bad results or layout (see :class:`Replay`).
         RobotLoadError: The robot cannot be loaded.
     """
     from clik_pin.viewer._meshcat import require_meshcat
+    from clik_pin.viewer.page import page_data, page_html
     from clik_pin.viewer.replay import Replay
 
     meshcat = require_meshcat()
-    replay = Replay(results, robot, labels=labels)
+    replay = Replay(results, robot, labels=labels, layout=layout)
     window = RecordingWindow()
     vis = meshcat.Visualizer(window=window)
-    replay.show(vis, play=play, max_frames=max_frames)
-    return window.static_html(title=title)
+    # The page's script frames the camera and draws the growing traces itself.
+    replay.show(vis, play=True, max_frames=max_frames, camera=False, trace=False)
+    return page_html(window, page_data(replay, max_frames, play=play), title=title)
 
 
 def write_replay_html(results: Sequence, path: str | Path, robot=None, *,
                       labels: Sequence[str] | None = None, play: bool = True,
-                      max_frames: int | None = MAX_FRAMES) -> Path:
+                      max_frames: int | None = MAX_FRAMES, layout: str = "overlay") -> Path:
     """Write :func:`replay_html` of ``results`` to ``path``.
 
     Args:
@@ -77,17 +83,18 @@ def write_replay_html(results: Sequence, path: str | Path, robot=None, *,
         labels: Optional legend names, one per result.
         play: Start playing when the page opens.
         max_frames: Most key frames per result (``None``: every step).
+        layout: ``"overlay"`` or ``"side-by-side"`` (see :func:`replay_html`).
 
     Returns:
         The path written.
 
     Raises:
-        InvalidArgument: Bad results.
+        InvalidArgument: Bad results or layout.
         RobotLoadError: The robot cannot be loaded.
         OutputError: The file cannot be written.
     """
     page = replay_html(results, robot, labels=labels, play=play, max_frames=max_frames,
-                       title=f"clik_pin replay: {Path(path).stem}")
+                       title=f"clik_pin replay: {Path(path).stem}", layout=layout)
     path = Path(path)
     try:
         return atomic_write(path, lambda handle: handle.write(page.encode("utf-8")), overwrite=True)

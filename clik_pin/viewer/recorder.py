@@ -6,12 +6,17 @@ export we need no server at all: :class:`RecordingWindow` takes the same command
 ``meshcat.Visualizer`` sends, keeps them in a tree with the server's rules (a new
 object clears the node's properties, ``delete`` drops a subtree, the last transform
 wins) and writes the same kind of page with :meth:`RecordingWindow.static_html`.
+
+Mesh files are kept once per page: the recorder takes the file contents out of every
+``set_object`` command into a table of unique blobs (:meth:`RecordingWindow.blobs`) and
+leaves a reference (``"clik-pin-blob:<index>"``) in their place, which the page resolves
+before it hands the command to meshcat; three arms of the same robot embed each mesh once.
 """
 
 from __future__ import annotations
 
-import base64
-import html
+import hashlib
+import re
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +51,7 @@ def _split(path: str) -> list[str]:
 def viewer_js_path() -> Path:
     """Return the path of meshcat's bundled viewer script ``main.min.js``."""
     meshcat = require_meshcat()
-    return Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+    return Path(str(meshcat.__file__)).parent / "viewer" / "dist" / "main.min.js"
 
 
 class RecordingWindow:
@@ -63,14 +68,18 @@ class RecordingWindow:
         self._tree = _Node()
         self.animation: bytes | None = None
         self.web_url = None
+        self._blobs: list[tuple[str, bytes]] = []
+        self._blob_index: dict[bytes, int] = {}
 
     def send(self, command: Any) -> None:
         """Record one meshcat command (anything with a ``lower()`` method)."""
         import umsgpack  # installed with meshcat
 
         data = command.lower()
-        packed = umsgpack.packb(data)
         kind = data["type"]
+        if kind == "set_object":
+            self._take_meshes(data.get("object", {}))
+        packed = umsgpack.packb(data)
         path = _split(data.get("path", ""))
         if kind == "set_animation":
             self.animation = packed
@@ -89,6 +98,31 @@ class RecordingWindow:
                 self._tree = _Node()
         else:
             raise ValueError(f"RecordingWindow cannot record a {kind!r} command")
+
+    def _take_meshes(self, obj: dict) -> None:
+        """Move mesh file contents out of a lowered object into the blob table."""
+        items = list(obj.get("geometries", []))
+        if isinstance(obj.get("object"), dict):
+            items.append(obj["object"])
+        for item in items:
+            if item.get("type") in ("_meshfile", "_meshfile_geometry", "_meshfile_object") and "data" in item:
+                item["data"] = self._blob_reference(item["data"])
+
+    def _blob_reference(self, content: str | bytes) -> str:
+        kind = "text" if isinstance(content, str) else "binary"
+        raw = content.encode("utf-8") if isinstance(content, str) else bytes(content)
+        key = hashlib.sha256(kind.encode() + b"\0" + raw).digest()
+        if key not in self._blob_index:
+            self._blob_index[key] = len(self._blobs)
+            self._blobs.append((kind, raw))
+        return f"{BLOB_PREFIX}{self._blob_index[key]}"
+
+    def blobs(self) -> list[tuple[str, bytes]]:
+        """Return the unique mesh file contents, ``(kind, bytes)`` with kind ``"text"`` or ``"binary"``.
+
+        The index in this list is the one in the ``"clik-pin-blob:<index>"`` references.
+        """
+        return list(self._blobs)
 
     def commands(self) -> list[bytes]:
         """Return the packed commands that rebuild the scene, in replay order."""
@@ -119,10 +153,11 @@ class RecordingWindow:
     def static_html(self, title: str = "clik_pin replay") -> str:
         """Return one self-contained HTML page that shows the recorded scene.
 
-        The page embeds meshcat's viewer script and every command (base64 msgpack,
-        decoded synchronously, so the animation exists once the page has loaded).
-        It loads nothing from the network. A URL fragment ``#t=1.5`` opens the page
-        paused at 1.5 s of the animation; without it the animation plays.
+        The page embeds meshcat's viewer script, every command (msgpack) and every mesh
+        once, compressed; it loads nothing from the network. A URL fragment ``#t=1.5``
+        opens the page paused at 1.5 s of the animation; without it the animation plays.
+        See :func:`clik_pin.viewer.page.page_html` for the replay page with its legend,
+        time readout and error plot.
 
         Args:
             title: The page title.
@@ -130,53 +165,16 @@ class RecordingWindow:
         Returns:
             The page as a string.
         """
-        js = viewer_js_path().read_text(encoding="utf-8")
-        # A literal "</script" inside the bundle would end the script element early.
-        js = js.replace("</script", "<\\/script")
-        cmds = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in self.commands())
-        return _PAGE.format(title=html.escape(title), mainminjs=js, commands=cmds)
+        from clik_pin.viewer.page import page_html
+
+        return page_html(self, None, title=title)
 
 
-_PAGE = """<!DOCTYPE html>
-<html>
-<head>
-<meta charset="utf-8">
-<title>{title}</title>
-<style>
-body {{ margin: 0; }}
-#meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
-</style>
-</head>
-<body>
-<div id="meshcat-pane"></div>
-<script>
-{mainminjs}
-</script>
-<script>
-var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
-var clikPinCommands = [
-{commands}
-];
-for (var i = 0; i < clikPinCommands.length; i++) {{
-  var raw = atob(clikPinCommands[i]);
-  var bytes = new Uint8Array(raw.length);
-  for (var j = 0; j < raw.length; j++) {{ bytes[j] = raw.charCodeAt(j); }}
-  viewer.handle_command_bytearray(bytes);
-}}
-// clik_pin: "#t=SECONDS" opens the replay paused at that time (used by tests).
-function clikPinSeekFromHash() {{
-  var m = /(?:^#|&)t=([0-9.eE+-]+)/.exec(window.location.hash);
-  if (m && viewer.animator) {{
-    viewer.animator.pause();
-    var t = parseFloat(m[1]);
-    viewer.animator.seek(t);
-    viewer.animator.display_progress(t);
-  }}
-  document.body.setAttribute("data-clik-pin-ready", "1");
-}}
-clikPinSeekFromHash();
-window.addEventListener("hashchange", clikPinSeekFromHash);
-</script>
-</body>
-</html>
-"""
+#: How a ``set_object`` command refers to a mesh in the page's blob table.
+BLOB_PREFIX = "clik-pin-blob:"
+_BLOB_REFERENCE = re.compile(rb"clik-pin-blob:([0-9]+)")
+
+
+def referenced_blobs(commands: list[bytes]) -> set[int]:
+    """Return the blob indices the packed ``commands`` refer to."""
+    return {int(m.group(1)) for c in commands for m in _BLOB_REFERENCE.finditer(c)}

@@ -6,11 +6,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from clik_pin.exceptions import ClikError, InvalidArgument, RobotLoadError
 from clik_pin.viewer.animation import MAX_FRAMES, key_indices, new_animation
 from clik_pin.viewer.colors import PATH_COLOR, RGBA, arm_color
+from clik_pin.viewer.framing import Framing, frame_clouds, reach_points, side_by_side_offsets, view_direction
 from clik_pin.viewer.scene import (
     DESIRED_PATH,
     ROOT,
@@ -19,12 +19,17 @@ from clik_pin.viewer.scene import (
     draw_marker,
     draw_polyline,
     draw_tube,
-    scene_extent,
     set_background,
     set_camera,
     translation,
     unique_names,
 )
+
+#: How compared runs are laid out: drawn over each other (all but the first as
+#: see-through ghosts) or side by side.
+LAYOUTS = ("overlay", "side-by-side")
+#: Opacity of the ghosted arms of an overlay comparison (all but the first run).
+GHOST_OPACITY = 0.35
 
 
 @dataclass(frozen=True)
@@ -33,17 +38,23 @@ class RunView:
 
     Attributes:
         name: Its scene-tree name (the legend), e.g. ``"it α=10"``.
-        color: Its arm and trace colour, RGBA in [0, 1].
+        color: Its arm and trace colour, RGBA in [0, 1] (alpha < 1 for a ghost).
+        group: Scene-tree path of its group (moved by ``offset``).
         arm: Scene-tree path of its arm.
         trace: Scene-tree path of its end-effector trace.
         ee: Scene-tree path of its end-effector marker.
+        offset: World offset of the whole run, shape (3,), [m] (zero when overlaid).
+        ghost: Whether the arm is drawn see-through (compared runs after the first).
     """
 
     name: str
     color: RGBA
+    group: str
     arm: str
     trace: str
     ee: str
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ghost: bool = False
 
 
 def check_result(result, index: int = 0) -> None:
@@ -110,10 +121,13 @@ class Replay:
             ``results[0].params["robot"]``.
         labels: Legend names, one per result; by default each ``result.label``.
         colors: Arm colours, one per result; by default :data:`ARM_COLORS`.
+        layout: ``"overlay"`` (default; compared arms after the first are see-through
+            ghosts) or ``"side-by-side"`` (each run shifted across the view, with its
+            own copy of the desired path).
 
     Raises:
-        InvalidArgument: No results, bad shapes, different robots, or ``q`` does not
-            fit the robot.
+        InvalidArgument: No results, bad shapes, different robots, ``q`` does not
+            fit the robot, or an unknown ``layout``.
         RobotLoadError: The robot cannot be loaded.
     """
 
@@ -124,7 +138,10 @@ class Replay:
         *,
         labels: Sequence[str] | None = None,
         colors: Sequence[RGBA] | None = None,
+        layout: str = "overlay",
     ) -> None:
+        if layout not in LAYOUTS:
+            raise InvalidArgument(f"`layout` must be one of {', '.join(LAYOUTS)}, got {layout!r}")
         results = list(results)
         if not results:
             raise InvalidArgument("a replay needs at least one result")
@@ -154,56 +171,83 @@ class Replay:
             colors = [arm_color(i) for i in range(len(results))]
         self.results = results
         self.robot = robot
-        self.views = [
-            RunView(name, tuple(color), f"{ROOT}/{name}/robot", f"{ROOT}/{name}/ee trace",
-                    f"{ROOT}/{name}/ee")
-            for name, color in zip(unique_names(labels), colors)
-        ]
+        self.layout = layout
+        clouds = [np.vstack([reach_points(robot.model, r.q), np.asarray(r.x)[:, :3],
+                             np.asarray(r.x_desired)[:, :3]]) for r in results]
+        direction = view_direction(np.vstack(clouds))
+        if layout == "side-by-side" and len(results) > 1:
+            offsets = side_by_side_offsets(clouds, direction)
+        else:
+            offsets = [np.zeros(3)] * len(results)
+        #: The camera's aim (see :mod:`clik_pin.viewer.framing`).
+        self.framing: Framing = frame_clouds([c + o for c, o in zip(clouds, offsets, strict=True)], direction)
+        self.views = []
+        for i, (name, color, offset) in enumerate(zip(unique_names(labels), colors, offsets, strict=False)):
+            ghost = layout == "overlay" and i > 0
+            r, g, b, a = (float(c) for c in tuple(color)[:4])
+            rgba: RGBA = (r, g, b, GHOST_OPACITY if ghost else a)
+            x, y, z = (float(v) for v in offset)
+            group = f"{ROOT}/{name}"
+            self.views.append(RunView(name, rgba, group, f"{group}/robot", f"{group}/ee trace",
+                                      f"{group}/ee", (x, y, z), ghost))
         self._arms: list[ArmView] = []
 
     # -- drawing -----------------------------------------------------------------
 
     def extent(self) -> tuple[np.ndarray, float]:
-        """Return the centre [m] and size [m] of everything the replay shows."""
-        model = self.robot.model
-        data = model.createData()
-        clouds = []
-        for r in self.results:
-            clouds += [np.asarray(r.x)[:, :3], np.asarray(r.x_desired)[:, :3]]
-            for k in key_indices(r.t, 50):
-                pin.forwardKinematics(model, data, np.asarray(r.q[k], dtype=float))
-                clouds.append(np.array([M.translation for M in data.oMi]))
-        return scene_extent(clouds)
+        """Return the centre [m] and size (diameter) [m] of everything the replay shows."""
+        return self.framing.center, 2.0 * self.framing.radius
 
-    def draw(self, vis, *, camera: bool = True) -> None:
+    @property
+    def marker_radius(self) -> float:
+        """Radius of the target and end-effector markers [m]."""
+        return 0.024 * self.framing.radius
+
+    def _targets(self) -> list[str]:
+        """Scene-tree path of the target marker(s): one shared, or one per run side by side."""
+        if self.layout == "side-by-side" and len(self.views) > 1:
+            return [f"{view.group}/target" for view in self.views]
+        return [TARGET]
+
+    def draw(self, vis, *, camera: bool = True, trace: bool = True) -> None:
         """Draw the arms, paths and markers, each at the first step.
 
         Args:
             vis: A ``meshcat.Visualizer`` (live server or
                 :class:`~clik_pin.viewer.recorder.RecordingWindow`).
-            camera: Also aim the camera at the scene.
+            camera: Also aim the camera at the scene (by shifting it, see
+                :func:`~clik_pin.viewer.scene.set_camera`); the HTML page aims its camera itself.
+            trace: Draw each run's whole end-effector trace as a polyline (the HTML page
+                draws growing traces itself).
         """
         center, size = self.extent()
-        radius = 0.012 * size
+        radius = self.marker_radius
         set_background(vis)
         if camera:
             set_camera(vis, center, size)
         first = self.results[0]
-        draw_polyline(vis[DESIRED_PATH], np.asarray(first.x_desired)[:, :3], PATH_COLOR)
-        draw_tube(vis[f"{DESIRED_PATH}/tube"], np.asarray(first.x_desired)[:, :3], 0.25 * radius, PATH_COLOR)
-        draw_marker(vis[TARGET], radius, PATH_COLOR)
-        vis[TARGET].set_transform(translation(np.asarray(first.x_desired)[0]))
-        for i, result in enumerate(self.results[1:], start=1):
-            if not np.allclose(result.x_desired, first.x_desired):
-                view = self.views[i]
-                draw_polyline(vis[f"{ROOT}/{view.name}/desired path"],
-                              np.asarray(result.x_desired)[:, :3], PATH_COLOR)
+        side_by_side = self.layout == "side-by-side" and len(self.views) > 1
+        for i, (view, result) in enumerate(zip(self.views, self.results, strict=True)):
+            vis[view.group].set_transform(translation(view.offset))
+            if i == 0 and not side_by_side:
+                path_node = DESIRED_PATH
+            elif side_by_side or not np.allclose(result.x_desired, first.x_desired):
+                path_node = f"{view.group}/desired path"
+            else:
+                continue
+            points = np.asarray(result.x_desired)[:, :3]
+            draw_polyline(vis[path_node], points, PATH_COLOR)
+            draw_tube(vis[f"{path_node}/tube"], points, 0.2 * radius, PATH_COLOR)
+        for target, result in zip(self._targets(), self.results, strict=False):
+            draw_marker(vis[target], radius, PATH_COLOR)
+            vis[target].set_transform(translation(np.asarray(result.x_desired)[0]))
         self._arms = []
-        for view, result in zip(self.views, self.results):
+        for view, result in zip(self.views, self.results, strict=True):
             arm = ArmView(vis, self.robot.model, self.robot.visual_model, view.arm, view.color)
             arm.display(result.q[0])
             self._arms.append(arm)
-            draw_polyline(vis[view.trace], np.asarray(result.x)[:, :3], view.color)
+            if trace:
+                draw_polyline(vis[view.trace], np.asarray(result.x)[:, :3], view.color)
             draw_marker(vis[view.ee], 0.7 * radius, view.color)
             vis[view.ee].set_transform(translation(np.asarray(result.x)[0]))
 
@@ -221,30 +265,34 @@ class Replay:
         if not self._arms:
             raise InvalidArgument("call Replay.draw(vis) before Replay.animation(vis)")
         anim = new_animation()
-        for i, (view, arm, result) in enumerate(zip(self.views, self._arms, self.results)):
+        targets = self._targets()
+        for i, (view, arm, result) in enumerate(zip(self.views, self._arms, self.results, strict=True)):
             t = np.asarray(result.t, dtype=float)
             for k in key_indices(t, max_frames):
                 frame = anim.at_frame(vis, float(t[k] - t[0]))
                 arm.key(frame, result.q[k])
                 frame[view.ee].set_transform(translation(np.asarray(result.x)[k]))
-                if i == 0:
-                    frame[TARGET].set_transform(translation(np.asarray(result.x_desired)[k]))
+                if i < len(targets):
+                    frame[targets[i]].set_transform(translation(np.asarray(result.x_desired)[k]))
         return anim
 
-    def show(self, vis, *, play: bool = True, max_frames: int | None = MAX_FRAMES) -> None:
+    def show(self, vis, *, play: bool = True, max_frames: int | None = MAX_FRAMES,
+             camera: bool = True, trace: bool = True) -> None:
         """Draw the replay into ``vis`` and load its animation there.
 
         Args:
             vis: A ``meshcat.Visualizer``.
             play: Start playing as soon as a browser shows it.
             max_frames: See :meth:`animation`.
+            camera: See :meth:`draw`.
+            trace: See :meth:`draw`.
         """
-        self.draw(vis)
+        self.draw(vis, camera=camera, trace=trace)
         vis.set_animation(self.animation(vis, max_frames), play=play, repetitions=1)
 
     def node_paths(self) -> list[str]:
         """Scene-tree paths (relative to ``/meshcat``) of the replay's own objects."""
-        paths = [DESIRED_PATH, TARGET]
+        paths = [DESIRED_PATH, *self._targets()] if self.layout == "overlay" else self._targets()
         for view in self.views:
             paths += [view.trace, view.ee]
         return paths
