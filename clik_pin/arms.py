@@ -7,13 +7,12 @@ zero configurations are singular: arm stretched / wrist aligned).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
-
-from clik_pin.scenarios import PAPER_Q0
 
 
 @dataclass(frozen=True)
@@ -35,7 +34,7 @@ class Arm:
 ARMS: dict[str, Arm] = {
     arm.name: arm
     for arm in (
-        Arm("elbow3r", "ee", tuple(PAPER_Q0)),
+        Arm("elbow3r", "ee", (0.0, 0.0, math.pi / 2)),  # θ[0] of the paper's Section 4
         Arm("panda", "panda_hand", (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.0, 0.0)),
         Arm("ur5", "tool0", (0.0, -1.2, 1.5, -1.9, -1.57, 0.0)),
         # Continuous joints 1, 4, 6 are (cos, sin) pairs (nq = 9, nv = 6): example-robot-data's pose.

@@ -89,7 +89,7 @@ class ClikController:
         if limits or velocity_limits is not None:
             space = LimitedSpace(space, JointLimits.from_model(model), velocity_limits=velocity_limits, dt=dt)
         solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
-        self.integrator = Integrator(get_method(method, theta), self.law, space, self.dt, solver=solver_obj, alpha=self.law.alpha)
+        self.integrator = Integrator(get_method(method, theta), self.law, space, self.dt, solver=solver_obj)
         self.last_record: StepRecord | None = None
 
     def step(

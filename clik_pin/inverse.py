@@ -424,17 +424,26 @@ INVERSES: dict[str, type[GeneralizedInverse]] = {
 }
 
 
+#: The inverses :func:`make_inverse` builds from a name alone: the CLI's ``--inverse`` choices.
+INVERSE_NAMES: tuple[str, ...] = ("minimum-norm", "damped", "singularity-robust")
+
+
 def make_inverse(name: str, damping: float | None = None) -> GeneralizedInverse:
     """The inverse called ``name``, with an optional damping (λ, or λ_max for singularity-robust).
 
+    The one factory for named inverses (runs, sweeps, the CLI): ``task-priority`` is not among
+    them, since it needs an objective; build :class:`TaskPriority` in Python.
+
     Raises:
-        UnknownName: If ``name`` is unknown or needs more than a damping (``task-priority``).
+        UnknownName: If ``name`` is not in :data:`INVERSE_NAMES`.
+        InvalidArgument: For a damping on an inverse without one.
     """
-    simple = {key: value for key, value in INVERSES.items() if key != "task-priority"}
-    if name not in simple:
-        raise UnknownName("inverse", name, simple, "task-priority needs an objective: build TaskPriority(...) in Python")
+    if name not in INVERSE_NAMES:
+        raise UnknownName(
+            "inverse", name, INVERSE_NAMES, "task-priority needs an objective: build TaskPriority(...) in Python"
+        )
     if damping is None:
-        return simple[name]()
+        return INVERSES[name]()
     if name == "damped":
         return DampedLeastSquares(damping)
     if name == "singularity-robust":

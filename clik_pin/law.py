@@ -78,10 +78,6 @@ class ClikLaw:
         self.data = data if data is not None else task.model.createData()
         self.evaluations = 0
         self.derivative_evaluations = 0
-        # Hot path: for a vector-valued task and the minimum-norm inverse, eq. (8) is formed in
-        # Python floats and handed to the inverse's closed-form small solve as a list, which costs
-        # a fifth of the numpy expression at task dimension 3 (scripts/bench.py, docs/bench.md).
-        self._float_task_vector = type(task).error is Task.error and type(self.inverse) is MinimumNorm
 
     @property
     def n_steps(self) -> int:
@@ -106,12 +102,6 @@ class ClikLaw:
             SingularJacobian: If J(θ) is singular; the error names step ``k``.
         """
         try:
-            if self._float_task_vector:
-                # rows converted per call, not cached: a cache of the whole path as Python floats
-                # would cost ~10x the path's memory on long runs (scripts/bench.py, memory section)
-                alpha, x_d, dx_d = self.alpha, self.path.x_d[k].tolist(), self.path.dx_d[k].tolist()
-                task_vector = [v + alpha * (d - x) for v, d, x in zip(dx_d, x_d, kinematics.x.tolist(), strict=True)]
-                return self.inverse.apply(kinematics.jacobian, task_vector)
             return self.inverse.apply_at(kinematics.jacobian, self.task_vector(kinematics, k), kinematics.q)
         except SingularJacobian as error:
             raise SingularJacobian(k, error.measure) from None
@@ -130,44 +120,43 @@ class ClikLaw:
         self,
         kinematics: Kinematics,
         dtheta: NDArray[np.float64],
-        k: int | None = None,
+        k: int,
         *,
         exact: bool = True,
         jacobian_derivatives: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
-        """∂Δθ/∂θ of the law at ``kinematics.q``, shape (nv, nv): eq. (26), generalised.
+        r"""∂Δθ/∂θ of the law at ``kinematics.q`` and step ``k``, shape (nv, nv): eq. (26), generalised.
 
-        For a square J this is eq. (26), column by column:
-
-        .. math::
-            ∂_{θ_i} Δθ = -J^\\# (∂_{θ_i} J) Δθ - α e_i .
-
-        For a wide (redundant) J and the minimum-norm inverse J# = Jᵀ(JJᵀ)⁻¹ the derivative of
-        eq. (24) gains a null-space term, ∂_i J# = -J#(∂_i J)J# + N(∂_i J)ᵀ(JJᵀ)⁻¹ with
-        N = I - J#J, and eq. (23) becomes -α J#J e_i (the row-space projector P = J#J in place
-        of I), so that
+        With Δθ = J#(θ)·t(θ, k) and t = Δx_d[k] + α·e(θ), e(θ) = x_d[k] ⊖ f(θ) (eq. 8), column i is
 
         .. math::
-            ∂_{θ_i} Δθ = -J^\\# (∂_{θ_i} J) Δθ + N (∂_{θ_i} J)^T w - α P e_i,
-            \\qquad w = (J J^T)^{-1} t,\\; Δθ = J^T w .
+            ∂_{θ_i} Δθ = (∂_{θ_i} J^\#)\, t + α J^\# E_{·,i}, \qquad E = ∂e/∂θ,
 
-        Both reduce to eq. (26) when J is square (N = 0, P = I). Derivatives are along the
-        tangent space, θ ⊕ ε e_i, so they hold for nq ≠ nv models too. The task error is taken
-        as x_d - f(θ) (vector-valued tasks, eq. 22).
+        where E is the task's own error Jacobian (:meth:`clik_pin.tasks.Task.error_jacobian`):
+        −J for vector tasks, which gives eq. (23)'s −α J#J e_i, and −Jlog₃/Jlog₆-weighted J for
+        the orientation and pose tasks. For a square J, ∂_i J# t = −J#(∂_i J)Δθ, so that
+
+        .. math::
+            ∂_{θ_i} Δθ = -J^\# (∂_{θ_i} J) Δθ + α J^\# E_{·,i}
+
+        (eq. 26 for a vector task). For a wide (redundant) J and the minimum-norm inverse
+        J# = Jᵀ(JJᵀ)⁻¹, ∂_i J# = −J#(∂_i J)J# + N(∂_i J)ᵀ(JJᵀ)⁻¹ with N = I − J#J adds the
+        null-space term N(∂_i J)ᵀ w, w = (JJᵀ)⁻¹t (Δθ = Jᵀw). Derivatives are along the tangent
+        space, θ ⊕ ε e_i, so they hold for nq ≠ nv models too.
 
         Args:
             kinematics: The kinematics at θ, from :meth:`evaluate`.
             dtheta: Δθ = J#(θ)·t(θ, k) at that θ, shape (nv,) (from :meth:`velocity`).
-            k: Unused (the derivative does not depend on the step for vector tasks); accepted
-                for symmetry with :meth:`velocity`.
-            exact: ``False`` drops the Hessian terms and returns -α P (the quasi-Newton
-                approximation, -α I for a square J); no Hessian pass is made then.
+            k: The step of x_d[k] in the error.
+            exact: ``False`` drops the Hessian terms and uses E ≈ −J, returning −α J#J (the
+                quasi-Newton approximation, −α I for a square J); no Hessian pass is made then.
             jacobian_derivatives: ∂J/∂θ_i from :meth:`jacobian_derivatives`, if already
                 computed at this θ; computed here otherwise (one Hessian pass).
 
         Raises:
-            InvalidArgument: If the law's inverse is not the minimum-norm inverse (the
-                derivative of other inverses is not implemented; use ``exact=False``).
+            InvalidArgument: If the exact derivative is asked for with an inverse other than the
+                minimum-norm one, or for a task without an exact error Jacobian (a mask on a
+                pose or orientation task); the message names the way out.
             SingularJacobian: If J(θ)J(θ)ᵀ is singular.
         """
         jacobian = kinematics.jacobian
@@ -177,21 +166,24 @@ class ClikLaw:
             projector = np.eye(nv) if square else self.inverse.matrix(jacobian) @ jacobian
         except SingularJacobian as error:
             raise SingularJacobian(k, error.measure) from None
-        derivative = -self.alpha * projector  # eq. (23): J#·∂t/∂θ_i = -α P e_i
         if not exact:
-            return derivative
+            return -self.alpha * projector  # eq. (23) with E = −J: J#·∂t/∂θ_i = −α P e_i
         if not isinstance(self.inverse, MinimumNorm):
             raise InvalidArgument(
                 f"the exact law derivative needs the minimum-norm inverse, not {self.inverse.name!r}; "
                 "use the quasi-newton solver or the minimum-norm inverse"
             )
+        try:
+            error_jacobian = self.task.error_jacobian(self.path.x_d[k], kinematics.x, jacobian)
+        except NotImplementedError as error:
+            raise InvalidArgument(f"{error}; Newton's exact derivative is not available, use --solver quasi-newton or fixed-point") from None
         d_jacobian = self.jacobian_derivatives(kinematics) if jacobian_derivatives is None else jacobian_derivatives
         dtheta = np.asarray(dtheta, dtype=float)
         d_jacobian_dtheta = np.einsum("imn,n->mi", d_jacobian, dtheta)  # column i: (∂_i J) Δθ
         if square:
-            return derivative - np.linalg.solve(jacobian, d_jacobian_dtheta)  # eq. (25)-(26)
+            return np.linalg.solve(jacobian, self.alpha * error_jacobian - d_jacobian_dtheta)  # eq. (25)-(26)
         gram = jacobian @ jacobian.T
         w = np.linalg.solve(gram, jacobian @ dtheta)  # Δθ = Jᵀ w, so w = (JJᵀ)⁻¹JΔθ
-        pinv_term = jacobian.T @ np.linalg.solve(gram, d_jacobian_dtheta)  # J#(∂_i J)Δθ
+        pinv_term = jacobian.T @ np.linalg.solve(gram, d_jacobian_dtheta - self.alpha * error_jacobian)
         null_term = (np.eye(nv) - projector) @ np.einsum("imn,m->ni", d_jacobian, w)  # N(∂_i J)ᵀ w
-        return derivative - pinv_term + null_term
+        return null_term - pinv_term

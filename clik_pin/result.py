@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import OutputError, ResultFileError
+from clik_pin.files import atomic_write, json_default
 
 FORMAT = "clik_pin.result"
 FORMAT_VERSION = 1
@@ -139,7 +140,7 @@ class Result:
         target = result_path(path)
         header = {"format": FORMAT, "format_version": FORMAT_VERSION, **self._header()}
         arrays = {name: getattr(self, name) for name in _ARRAYS}
-        arrays["meta"] = np.frombuffer(json.dumps(header, allow_nan=True, default=_json_default).encode(), dtype=np.uint8)
+        arrays["meta"] = np.frombuffer(json.dumps(header, allow_nan=True, default=json_default).encode(), dtype=np.uint8)
         return atomic_write(target, lambda handle: np.savez_compressed(handle, **arrays), overwrite=overwrite)
 
     def _header(self) -> dict[str, Any]:
@@ -189,56 +190,6 @@ def check_writable(target: str | os.PathLike[str], *, overwrite: bool = False) -
     if not os.access(parent, os.W_OK | os.X_OK):
         raise OutputError(f"cannot write to folder {str(parent)!r}; choose a writable folder")
     return target
-
-
-def atomic_write(target: Path, write: Any, *, overwrite: bool = False) -> Path:
-    """Call ``write(handle)`` on a temporary file next to ``target``, then rename it.
-
-    Nothing is left at ``target`` unless the write completed.
-
-    Raises:
-        OutputError: If ``target`` exists and ``overwrite`` is false, or the folder cannot
-            be written.
-    """
-    target = Path(target)
-    if target.exists() and not overwrite:
-        raise OutputError(f"{str(target)!r} exists; pass overwrite=True (--force) to replace it")
-    folder = target.parent if str(target.parent) else Path(".")
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        descriptor, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
-    except OSError as error:
-        raise OutputError(f"cannot write to folder {str(folder)!r}: {error.strerror}; choose a writable folder") from None
-    try:
-        with os.fdopen(descriptor, "wb") as handle:
-            write(handle)
-        os.chmod(temporary, _default_file_mode())  # mkstemp creates 0600; give a normal file's mode
-        os.replace(temporary, target)
-    except OSError as error:
-        Path(temporary).unlink(missing_ok=True)
-        raise OutputError(f"cannot write {str(target)!r}: {error.strerror or error}; choose another file or folder") from None
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return target
-
-
-def _default_file_mode() -> int:
-    """0o666 minus the process umask: the mode ``open()`` would give a new file."""
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
-
-
-def _json_default(value: Any) -> Any:
-    """JSON for NumPy scalars and arrays that end up in ``params`` or ``meta``."""
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"{type(value).__name__} is not JSON serializable")
 
 
 def load_result(path: str | os.PathLike[str]) -> Result:

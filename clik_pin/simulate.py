@@ -21,7 +21,6 @@ from clik_pin.limits import JointLimits, LimitedSpace, LimitLog
 from clik_pin.paths import DesiredPath
 from clik_pin.result import Result
 from clik_pin.robot import Robot, load_robot
-from clik_pin.scenarios import get_scenario
 from clik_pin.tasks import Task, make_task
 from clik_pin.validation import as_vector
 
@@ -67,6 +66,7 @@ def simulate(
     params: dict[str, object] | None = None,
     meta: dict[str, object] | None = None,
     callback: Callable[[int, StepRecord], None] | None = None,
+    limit_log: LimitLog | None = None,
 ) -> Result:
     """Integrate from θ[0] = ``q0`` over the law's path, k = 0..N−1.
 
@@ -80,6 +80,8 @@ def simulate(
         params: Parameters to store in the result.
         meta: Provenance to store in the result.
         callback: Called as ``callback(k, record)`` after each step θ[k] → θ[k+1].
+        limit_log: The log of a limited space, filled during the run; its summary goes into
+            ``meta["limits"]``.
 
     Returns:
         The result; if the run diverged, it holds θ[0..K] up to the last good step.
@@ -154,7 +156,7 @@ def simulate(
         stop_step=stop_step,
         stop_reason=stop_reason,
         params=dict(params or {}),
-        meta=dict(meta or {}),
+        meta={**(meta or {}), **({"limits": limit_log.summary()} if limit_log is not None else {})},
     )
 
 
@@ -179,16 +181,16 @@ def run(
     inverse: GeneralizedInverse | None = None,
     on_singular: str = "raise",
     stop_rule: StopRule | None = None,
-    scenario: str | None = None,
     callback: Callable[[int, StepRecord], None] | None = None,
     limits: bool | JointLimits = False,
     velocity_limits: npt.ArrayLike | str | None = None,
+    extra_params: dict[str, object] | None = None,
 ) -> Result:
     """Run CLIK with one method over a whole path.
 
-    Either give ``scenario`` (e.g. ``"paper"``, which supplies robot, frame, task, path and
-    q0 wherever they are not given), or ``path`` with ``robot``, ``frame`` and ``q0``
-    (defaults: ``"elbow3r"``, ``"ee"``, the model's neutral configuration).
+    Give ``path`` with ``robot``, ``frame`` and ``q0`` (defaults: ``"elbow3r"``, ``"ee"``, the
+    model's neutral configuration). The paper's named scenarios run through
+    :func:`clik_pin.paper.run_scenario`.
 
     Args:
         robot: Robot spec (see :func:`clik_pin.robot.load_robot`) or a loaded :class:`Robot`.
@@ -206,13 +208,14 @@ def run(
         inverse: Generalized inverse; minimum-norm by default.
         on_singular: ``"raise"`` or ``"stop"`` (see :func:`simulate`).
         stop_rule: Divergence limits.
-        scenario: A named scenario (see :data:`clik_pin.scenarios.SCENARIOS`).
         callback: Called after each step (e.g. by a live viewer).
         limits: Keep the model's joint position limits (``True``) or the given
             :class:`~clik_pin.limits.JointLimits`, by clamping after each ⊕ (see
             :mod:`clik_pin.limits`); what they did is in ``result.meta["limits"]``.
         velocity_limits: ``"model"`` (``model.velocityLimit``) or |θ̇| bounds, shape (nv,),
             scaling each step; implies position limits.
+        extra_params: More entries for ``result.params`` (e.g. the scenario or target a caller
+            built the path from); they win over the run's own.
 
     Returns:
         The result with all parameters recorded.
@@ -220,16 +223,11 @@ def run(
     Raises:
         ClikError: For bad input (its subclasses name the problem) or a singular Jacobian.
     """
-    if scenario is not None:
-        scenario_obj = get_scenario(scenario)
-        # The scenario fills in what the caller left out; what the caller gave wins.
-        robot = scenario_obj.robot if robot is None else robot
-        frame = scenario_obj.frame if frame is None else frame
-        task = scenario_obj.task if task is None else task
-        path = scenario_obj.path if path is None else path
-        q0 = scenario_obj.q0 if q0 is None else q0
     if path is None:
-        raise InvalidArgument("no desired path: pass path=DesiredPath(...) (e.g. straight_line) or scenario='paper'")
+        raise InvalidArgument(
+            "no desired path: pass path=DesiredPath(...) (e.g. straight_line), "
+            "or run a named scenario with clik_pin.paper.run_scenario('paper', ...)"
+        )
     loaded = load_robot("elbow3r" if robot is None else robot)
     if isinstance(task, Task):
         if task.model.nq != loaded.model.nq or task.model.nv != loaded.model.nv:
@@ -247,7 +245,7 @@ def run(
     law = ClikLaw(task_obj, path, alpha, inverse=inverse)
     solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
     space, limit_log, callback = _limited_space(loaded.model, q0, path.dt, limits, velocity_limits, callback)
-    integrator = Integrator(method_obj, law, space, path.dt, solver=solver_obj, alpha=law.alpha)
+    integrator = Integrator(method_obj, law, space, path.dt, solver=solver_obj)
     params: dict[str, object] = {
         "robot": loaded.source,
         "frame": task_obj.frame,
@@ -259,23 +257,31 @@ def run(
         "alpha": law.alpha,
         "dt": path.dt,
         "n_steps": path.n_steps,
-        "scenario": scenario,
+        "scenario": None,
         "q0": q0.tolist(),
         **solver_obj.describe(),
         **law.inverse.describe(),
         "limits": limit_log is not None,
         "velocity_limits": velocity_limits if isinstance(velocity_limits, str) or velocity_limits is None
         else np.asarray(velocity_limits, dtype=float).tolist(),
+        **(extra_params or {}),
     }
-    meta = {
+    meta: dict[str, object] = {
         "clik_pin_version": __version__,
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "robot": loaded.describe(),
     }
-    result = simulate(law, integrator, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=callback)
-    if limit_log is not None:  # the log is filled by the callback during the run
-        result.meta["limits"] = limit_log.summary()
-    return result
+    return simulate(
+        law,
+        integrator,
+        q0,
+        on_singular=on_singular,
+        stop_rule=stop_rule,
+        params=params,
+        meta=meta,
+        callback=callback,
+        limit_log=limit_log,
+    )
 
 
 def _limited_space(

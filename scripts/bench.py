@@ -41,9 +41,10 @@ import pinocchio as pin
 import clik_pin
 from clik_pin.integrators import SOLVERS, Integrator, IterationRule, PinocchioSpace, get_method, make_solver
 from clik_pin.law import ClikLaw
+from clik_pin.paper import run_scenario
 from clik_pin.paths import DesiredPath, straight_line
 from clik_pin.robot import load_robot
-from clik_pin.scenarios import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, PAPER_START
+from clik_pin.paper.constants import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, PAPER_START
 from clik_pin.tasks import TASKS, make_task
 
 #: Keys of the JSON report (documented in docs/bench.md; checked by tests/test_bench.py).
@@ -159,7 +160,7 @@ def make_integrator(problem: Problem, task: str, method: str, alpha: float, solv
     method_obj = get_method(method, THETA if method == "theta" else None)
     law = ClikLaw(task_obj, path_for(task_obj, problem), alpha)
     return Integrator(method_obj, law, PinocchioSpace(problem.model), problem.path.dt,
-                      solver=make_solver(solver, iterations), alpha=alpha)
+                      solver=make_solver(solver, iterations))
 
 
 def path_for(task, problem: Problem) -> DesiredPath:  # noqa: ANN001 - a clik_pin Task
@@ -354,7 +355,7 @@ def implicit_table(effort: Effort, quick: bool) -> list[dict[str, object]]:
     for alpha in IMPLICIT_ALPHAS:
         for method in ("ie", "it"):
             for solver, rule in configurations:
-                def one_run(solver=solver, rule=rule, method=method, alpha=alpha):  # noqa: ANN202
+                def one_run(solver=solver, rule=rule, method=method):  # noqa: ANN202
                     return clik_pin.run("elbow3r", problem.frame, problem.path, problem.q0, method=method,
                                         alpha=alpha, solver=solver, iterations=rule, on_singular="stop")
 
@@ -446,7 +447,7 @@ def paper_proxy(quick: bool) -> dict[str, object]:
     for scenario in ("paper", "paper-consistent"):
         for method in ("ee", "ie", "et", "it", "theta"):
             for alpha in alphas:
-                clik_pin.run(robot, scenario=scenario, method=method, alpha=alpha,
+                run_scenario(scenario, robot=robot, method=method, alpha=alpha,
                              theta=THETA if method == "theta" else None, on_singular="stop")
                 runs += 1
     seconds = time.perf_counter() - start
@@ -458,7 +459,7 @@ def paper_table(quick: bool) -> dict[str, object]:
     """Wall time of ``clik-pin paper`` serial and with the process pool, when that command exists."""
     proxy = paper_proxy(quick)
     try:
-        import clik_pin.reproduce  # noqa: F401
+        import clik_pin.paper.reproduce  # noqa: F401
         from clik_pin.cli import SUBCOMMANDS
     except ImportError:
         return {"available": False, "note": "clik_pin.reproduce is not on this branch yet; skipped", "proxy": proxy}
@@ -491,7 +492,8 @@ MEMORY_CHILD = textwrap.dedent(
     import numpy as np
     import clik_pin
     from clik_pin.paths import straight_line
-    from clik_pin.scenarios import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, PAPER_START
+    from clik_pin.paper import run_scenario
+    from clik_pin.paper.constants import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, PAPER_START
 
     def status(key):
         for line in Path("/proc/self/status").read_text().splitlines():
@@ -507,14 +509,14 @@ MEMORY_CHILD = textwrap.dedent(
             return False
 
     n, traced = int(sys.argv[1]), sys.argv[2] == "traced"
-    clik_pin.run(scenario="paper-consistent", method="ee", alpha=5.0)  # import and cache everything
+    run_scenario("paper-consistent", method="ee")  # import and cache everything
     path = straight_line(PAPER_START, PAPER_DISPLACEMENT, n, PAPER_DT * PAPER_N / n, velocity_per_step=False)
     path_bytes = sum(a.nbytes for a in (path.x_d, path.dx_d, path.times))
     rest = status("VmRSS")
     peak_reset = reset_peak()
     if traced:
         tracemalloc.start()
-    result = clik_pin.run("elbow3r", "ee", path, PAPER_Q0, method="ee", alpha=5.0)
+    result = clik_pin.run("elbow3r", "ee", path, PAPER_Q0, method="ee")
     row = {"n_steps": n, "peak_reset": peak_reset, "rss_rest_bytes": rest, "rss_peak_bytes": status("VmHWM"),
            "maxrss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, "path_bytes": path_bytes,
            "result_bytes": sum(v.nbytes for v in vars(result).values() if isinstance(v, np.ndarray))}

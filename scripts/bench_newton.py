@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 import clik_pin
+from clik_pin.paper import get_scenario, run_scenario
 from clik_pin.paths import straight_line
 from clik_pin.tasks import make_task
 
@@ -101,13 +102,13 @@ def _summary(result: clik_pin.Result, bound: float) -> dict[str, object]:
 
 def sweep_scenario(scenario: str, solver: str, gains: tuple[float, ...]) -> dict[str, list[dict[str, object]]]:
     """Every method of :data:`METHODS` with ``solver`` over ``gains`` on ``scenario``."""
-    path = clik_pin.get_scenario(scenario).path
+    path = get_scenario(scenario).path
     bound = float(np.linalg.norm(path.x_d[-1] - path.x_d[0]))  # the error of not moving at all
     table: dict[str, list[dict[str, object]]] = {}
     for method, theta in METHODS:
         rows = []
         for alpha in gains:
-            result = clik_pin.run(scenario=scenario, method=method, theta=theta, alpha=alpha, solver=solver, on_singular="stop")
+            result = run_scenario(scenario, method=method, theta=theta, alpha=alpha, solver=solver, on_singular="stop")
             rows.append({"alpha": alpha, **_summary(result, bound)})
         table[_label(method, theta)] = rows
     return table
@@ -126,11 +127,11 @@ def non_increasing(rows: list[dict[str, object]]) -> tuple[bool, float, float | 
 
 def compare_at(scenario: str, alpha: float) -> dict[str, object]:
     """Target 4: IT with Newton vs Algorithm 1 with M = ⌊5(1+α)⌋ at gain ``alpha``."""
-    path = clik_pin.get_scenario(scenario).path
+    path = get_scenario(scenario).path
     bound = float(np.linalg.norm(path.x_d[-1] - path.x_d[0]))
-    newton = _summary(clik_pin.run(scenario=scenario, method="it", alpha=alpha, solver="newton"), bound)
-    fixed = _summary(clik_pin.run(scenario=scenario, method="it", alpha=alpha, solver="fixed-point", iterations="paper"), bound)
-    tight = _summary(clik_pin.run(scenario=scenario, method="it", alpha=alpha, solver="fixed-point", iterations=TIGHT_FIXED_POINT), bound)
+    newton = _summary(run_scenario(scenario, method="it", alpha=alpha, solver="newton"), bound)
+    fixed = _summary(run_scenario(scenario, method="it", alpha=alpha, solver="fixed-point", iterations="paper"), bound)
+    tight = _summary(run_scenario(scenario, method="it", alpha=alpha, solver="fixed-point", iterations=TIGHT_FIXED_POINT), bound)
     ratio = newton["mean_evaluations"] / fixed["mean_evaluations"]
     return {
         "alpha": alpha,
@@ -173,7 +174,7 @@ def measure(quick: bool) -> dict[str, object]:
     for scenario in SCENARIOS:
         newton = sweep_scenario(scenario, "newton", gains)
         quasi = sweep_scenario(scenario, "quasi-newton", gains)
-        dt = clik_pin.get_scenario(scenario).path.dt
+        dt = get_scenario(scenario).path.dt
         limits = {_label(m, t): method_limit(t if m == "theta" else {"ie": 1.0, "it": 0.5}[m], dt) for m, t in METHODS}
         stable = {label: all(row["stable"] for row in rows) for label, rows in newton.items()}
         unstable_at = {label: [row["alpha"] for row in rows if not row["stable"]] for label, rows in newton.items()}

@@ -15,7 +15,7 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 if str(REPO_ROOT) not in sys.path:  # run as a script from a source checkout
     sys.path.insert(0, str(REPO_ROOT))
 
-from clik_pin.screw import elbow3r_arm, write_urdf  # noqa: E402
+from clik_pin.tools.screw import elbow3r_arm, write_urdf  # noqa: E402
 
 DEFAULT_OUT = REPO_ROOT / "urdf" / "elbow3r.urdf"
 ROBOT_NAME = "elbow3r"

@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--replay", type=Path, default=None, help="screenshot this replay HTML instead")
     args = parser.parse_args(argv)
 
-    from clik_pin.simulate import run
+    from clik_pin.paper import run_scenario
     from clik_pin.viewer import write_replay_html
 
     browser = next((p for p in map(shutil.which, ("chromium", "chromium-browser")) if p), None)
@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.replay is not None:
             html = args.replay
         else:
-            results = [run(scenario="paper", method=m, alpha=args.alpha) for m in ("ee", "it")]
+            results = [run_scenario("paper", method=m, alpha=args.alpha) for m in ("ee", "it")]
             html = write_replay_html(results, Path(tmp) / "replay.html")
         cmd = [browser, *FLAGS, f"--user-data-dir={tmp}/profile", f"--window-size={args.size}",
                "--virtual-time-budget=4000", f"--screenshot={args.out.resolve()}",

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from clik_pin.analysis.solvers import FIXED_POINT_LOG_MAX, first_unstable, log_points, read_rows, write_solver_report
+from clik_pin.paper.solvers import FIXED_POINT_LOG_MAX, first_unstable, log_points, write_solver_report
+from clik_pin.paper.sweep import read_csv as read_rows
 
 
 def test_log_points_skip_fixed_point_at_large_gain() -> None:

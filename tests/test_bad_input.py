@@ -15,12 +15,12 @@ from clik_pin import (
     SingularJacobian,
     UnknownName,
     get_method,
-    get_scenario,
     load_robot,
     make_solver,
     straight_line,
 )
-from clik_pin.screw import ScrewArm, ScrewJoint, write_urdf
+from clik_pin.tools.screw import ScrewArm, ScrewJoint, write_urdf
+from clik_pin.paper import get_scenario, run_scenario
 
 LINE = dict(start=[0.0, -1.0, 1.0], displacement=[0.0, 0.5, -1.0])
 
@@ -44,7 +44,7 @@ def files(tmp_path_factory):
 
 
 def paper(**kwargs):
-    return clik_pin.run(scenario="paper", **kwargs)
+    return run_scenario("paper", **kwargs)
 
 
 def test_urdf_missing(files) -> None:

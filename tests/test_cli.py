@@ -11,6 +11,7 @@ import pytest
 
 import clik_pin
 from clik_pin.cli import main
+from clik_pin.paper import run_scenario
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -46,7 +47,7 @@ def test_run_prints_summary_and_writes(capsys, tmp_path) -> None:
     assert code == 0, err
     assert "max |error| per axis" in out and "converged in 30/30 steps" in out and "wrote" in out
     result = clik_pin.load(out_file)
-    api = clik_pin.run(scenario="paper", method="it", alpha=5.0)
+    api = run_scenario("paper", method="it", alpha=5.0)
     np.testing.assert_array_equal(result.q, api.q)
     assert result.params["method"] == "it" and result.params["scenario"] == "paper"
 
@@ -122,7 +123,7 @@ def test_unstable_run_reports_non_convergence(capsys) -> None:
 
 def test_singular_start_is_failed_run(capsys, tmp_path, monkeypatch) -> None:
     """A run that cannot proceed (singular J) exits 1, keeps what it has and says why."""
-    from clik_pin import scenarios
+    from clik_pin.paper import scenarios
 
     singular = scenarios.Scenario(
         "singular", "elbow3r", "ee", "position", np.zeros(3),

@@ -1,4 +1,4 @@
-"""Tests of clik_pin.analysis.decomposition: orthonormal path bases and exact reconstruction."""
+"""Tests of clik_pin.paper.decomposition: orthonormal path bases and exact reconstruction."""
 
 from __future__ import annotations
 
@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 import clik_pin
-from clik_pin.analysis.decomposition import decompose, decompose_errors, directions_from_samples, path_basis
+from clik_pin.paper.decomposition import decompose, decompose_errors, directions_from_samples, path_basis
 from clik_pin.exceptions import InvalidArgument
+from clik_pin.paper import run_scenario
 
 ORTHO_TOL = 1e-12  # [-]: Gram-Schmidt + cross product on unit vectors, rounding only
 RECON_TOL = 1e-12  # [m]
@@ -64,7 +65,7 @@ def test_forward_differences_repeat_the_last() -> None:
 
 
 def test_paper_run_has_no_error_out_of_the_plane_and_keeps_the_norm() -> None:
-    result = clik_pin.run(scenario="paper", method="ee", alpha=5.0)
+    result = run_scenario("paper", method="ee", alpha=5.0)
     decomposition = decompose(result)
     # The path lies in x = 0 and joint 1 never moves by symmetry: the x error is exactly 0.
     assert np.all(result.error[:, 0] == 0.0)
@@ -76,7 +77,7 @@ def test_paper_run_has_no_error_out_of_the_plane_and_keeps_the_norm() -> None:
 
 
 def test_the_choice_of_first_singular_only_rotates_the_singular_plane() -> None:
-    result = clik_pin.run(scenario="paper", method="it", alpha=5.0)
+    result = run_scenario("paper", method="it", alpha=5.0)
     default = decompose(result)
     tilted = decompose(result, first_singular=(1.0, 1.0, 1.0))
     np.testing.assert_allclose(tilted.components[:, 0], default.components[:, 0], atol=RECON_TOL)

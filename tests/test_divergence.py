@@ -9,7 +9,8 @@ import pytest
 
 import clik_pin
 from clik_pin import StopRule, load_robot, straight_line
-from clik_pin.screw import ScrewArm, ScrewJoint, write_urdf
+from clik_pin.tools.screw import ScrewArm, ScrewJoint, write_urdf
+from clik_pin.paper import run_scenario
 
 
 @pytest.fixture(scope="module")
@@ -44,11 +45,11 @@ def test_explicit_euler_far_above_2_over_ts_explodes_and_stops(cartesian) -> Non
 
 def test_custom_stop_rule_on_paper_scenario() -> None:
     """EE at α = 25 > 2/T_s leaves the line; a strict StopRule stops it where the error passes 0.5 m."""
-    full = clik_pin.run(scenario="paper", method="ee", alpha=25.0)
+    full = run_scenario("paper", method="ee", alpha=25.0)
     norms = np.linalg.norm(full.error, axis=1)
     assert not full.diverged and norms.max() > 0.5
     first_bad = int(np.argmax(norms > 0.5))
-    stopped = clik_pin.run(scenario="paper", method="ee", alpha=25.0, stop_rule=StopRule(max_error=0.5))
+    stopped = run_scenario("paper", method="ee", alpha=25.0, stop_rule=StopRule(max_error=0.5))
     assert stopped.diverged and stopped.stop_step == first_bad
     np.testing.assert_array_equal(stopped.q, full.q[: first_bad + 1])
     assert "0.5" in stopped.stop_reason

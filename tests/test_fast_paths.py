@@ -10,6 +10,8 @@ import pytest
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import FixedPoint, ImplicitProblem, IterationRule, VectorSpace, update_law
 from clik_pin.inverse import REFINE_BELOW, MinimumNorm, singularity_measure
+from clik_pin.paper import get_scenario
+from conftest import Kinematics, LinearLaw
 
 EPS = np.finfo(float).eps
 #: Safety factor on the condition-number bound of the forward error of a linear solve.
@@ -136,40 +138,21 @@ def test_list_task_vector_is_accepted() -> None:
 # ----------------------------------------------------------------------------- implicit step reuse
 
 
-class LinearLaw:
-    """Δθ = −a·θ on ℝⁿ (an analytic law: the implicit Euler step is θ/(1 + a·T_s))."""
-
-    def __init__(self, a: float) -> None:
-        self.a = a
-        self.evaluations = 0
-
-    def evaluate(self, q: np.ndarray) -> np.ndarray:
-        self.evaluations += 1
-        return q
-
-    def velocity(self, kinematics: np.ndarray, k: int) -> np.ndarray:
-        return -self.a * kinematics
-
-
-def make_problem(law: object, q_k: np.ndarray, weight: float, dt: float) -> ImplicitProblem:
-    dq_k = law.velocity(q_k, 0)
+def make_problem(law: LinearLaw, q_k: np.ndarray, weight: float, dt: float) -> ImplicitProblem:
+    dq_k = law.velocity(law.evaluate(q_k), 0)
     guess = update_law(VectorSpace(q_k.size), q_k, dt, weight, dq_k, dq_k)
     return ImplicitProblem(law=law, space=VectorSpace(q_k.size), dt=dt, weight=weight, k=0, q_k=q_k, dq_k=dq_k,
-                           q_guess=guess, alpha=1.0, evaluations=1)
+                           q_guess=guess, evaluations=1)
 
 
 @pytest.mark.parametrize("weight", [0.0, 0.3, 0.5, 1.0])
 def test_problem_update_is_bitwise_update_law(weight: float) -> None:
     rng = np.random.default_rng(3)
     problem = make_problem(LinearLaw(2.0), rng.normal(size=5), weight, 0.1)
-    for _ in range(3):  # the cached explicit part is reused on later calls
+    for _ in range(3):  # the explicit part, computed once, is reused on later calls
         dq_next = rng.normal(size=5)
         expected = update_law(problem.space, problem.q_k, problem.dt, weight, problem.dq_k, dq_next)
         np.testing.assert_array_equal(problem.update(dq_next), expected)
-    problem.dq_k = rng.normal(size=5)  # replacing Δθ[k] invalidates the cache
-    dq_next = rng.normal(size=5)
-    expected = update_law(problem.space, problem.q_k, problem.dt, weight, problem.dq_k, dq_next)
-    np.testing.assert_array_equal(problem.update(dq_next), expected)
 
 
 @pytest.mark.parametrize("weight", [0.5, 1.0])
@@ -186,13 +169,12 @@ def test_fixed_point_reaches_analytic_implicit_step(weight: float) -> None:
 class NanLaw(LinearLaw):
     """A law whose velocity turns non-finite after the first evaluation."""
 
-    def velocity(self, kinematics: np.ndarray, k: int) -> np.ndarray:
+    def velocity(self, kinematics: Kinematics, k: int) -> np.ndarray:
         return np.array([1.0, math.nan]) if self.evaluations > 1 else np.array([1.0, 1.0])
 
 
 def test_fixed_point_stops_on_non_finite_alteration() -> None:
     law = NanLaw(1.0)
-    law.evaluations = 1
     record = FixedPoint(IterationRule.fixed(10)).solve(make_problem(law, np.zeros(2), 0.5, 0.1))
     assert record.iterations == 1
     assert math.isnan(record.alteration)
@@ -302,7 +284,7 @@ def test_law_float_task_vector_matches_numpy_route_bitwise() -> None:
     import clik_pin
     from clik_pin.law import ClikLaw
 
-    scenario = clik_pin.get_scenario("paper-consistent")
+    scenario = get_scenario("paper-consistent")
     robot = clik_pin.load_robot("elbow3r")
     fast = ClikLaw(clik_pin.PositionTask(robot.model, "ee"), scenario.path, 7.5)
     slow = ClikLaw(clik_pin.PositionTask(robot.model, "ee"), scenario.path, 7.5)

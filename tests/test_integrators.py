@@ -26,6 +26,8 @@ import pytest
 import clik_pin
 from clik_pin import FixedPoint, Integrator, IterationRule, VectorSpace, get_method
 from clik_pin.integrators import METHOD_NAMES
+from clik_pin.paper import run_scenario
+from conftest import LinearLaw, resting_law
 
 DT = 0.1  # [s]
 ROUND_OFF = 1e-13  # relative: a few dozen flops on O(1) numbers
@@ -33,33 +35,12 @@ RATIO_TOL = 1e-7  # ratio of alterations that are ~1e-6 and larger, so ~1e-10 re
 THETA_FOR_THETA_METHOD = 0.3
 
 
-class LinearLaw:
-    """Δθ = Δx_d[k] + α(x_d[k] − θ): the CLIK law of f(θ) = θ, J = 1 (eqs. 8-9)."""
-
-    def __init__(self, alpha: float, x_d: np.ndarray, dx_d: np.ndarray) -> None:
-        self.alpha = alpha
-        self.x_d = np.asarray(x_d, dtype=float)
-        self.dx_d = np.asarray(dx_d, dtype=float)
-        self.evaluations = 0
-
-    def evaluate(self, q: np.ndarray) -> np.ndarray:
-        self.evaluations += 1
-        return np.array(q, dtype=float)
-
-    def velocity(self, kinematics: np.ndarray, k: int) -> np.ndarray:
-        return np.array([self.dx_d[k] + self.alpha * (self.x_d[k] - kinematics[0])])
-
-
-def resting_law(alpha: float, n: int = 10) -> LinearLaw:
-    return LinearLaw(alpha, np.zeros(n + 1), np.zeros(n + 1))
-
-
 def make_method(name: str):
     return get_method(name, THETA_FOR_THETA_METHOD if name == "theta" else None)
 
 
 def integrator(name: str, law: LinearLaw, rule: str | int = "tol:1e-15,cap:500", dt: float = DT) -> Integrator:
-    return Integrator(make_method(name), law, VectorSpace(1), dt, solver=FixedPoint(rule), alpha=law.alpha)
+    return Integrator(make_method(name), law, VectorSpace(1), dt, solver=FixedPoint(rule))
 
 
 def exact_factor(name: str, c: float) -> float:
@@ -200,7 +181,7 @@ def test_theta_method_special_cases_on_linear_problem(weight: float, twin: str) 
     runs = []
     for method in (get_method("theta", weight), get_method(twin)):
         law = LinearLaw(5.0, x_d, dx_d)
-        stepper = Integrator(method, law, VectorSpace(1), DT, solver=FixedPoint("paper"), alpha=5.0)
+        stepper = Integrator(method, law, VectorSpace(1), DT, solver=FixedPoint("paper"))
         runs.append(np.array([r.q[0] for r in iterate_steps(stepper, 0.4, 8)]))
     np.testing.assert_allclose(runs[0], runs[1], rtol=ROUND_OFF, atol=ROUND_OFF)
 
@@ -208,15 +189,15 @@ def test_theta_method_special_cases_on_linear_problem(weight: float, twin: str) 
 @pytest.mark.parametrize(("weight", "twin"), [(0.0, "ee"), (0.5, "it"), (1.0, "ie")])
 @pytest.mark.parametrize("alpha", [5.0, 12.0])
 def test_theta_method_special_cases_on_paper_scenario(weight: float, twin: str, alpha: float) -> None:
-    theta_run = clik_pin.run(scenario="paper", method="theta", theta=weight, alpha=alpha)
-    twin_run = clik_pin.run(scenario="paper", method=twin, alpha=alpha)
+    theta_run = run_scenario("paper", method="theta", theta=weight)
+    twin_run = run_scenario("paper", method=twin)
     np.testing.assert_allclose(theta_run.q, twin_run.q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(theta_run.error, twin_run.error, rtol=0, atol=1e-12)
 
 
 def test_tolerance_rule_on_paper_scenario_stops_before_eq52() -> None:
     alpha = 1.0
-    result = clik_pin.run(scenario="paper", method="it", alpha=alpha, iterations="tol:1e-10,cap:100")
+    result = run_scenario("paper", method="it", alpha=alpha, iterations="tol:1e-10,cap:100")
     assert result.all_converged
     assert np.all(result.iterations >= 1)
     assert np.all(result.iterations < math.floor(5 * (1 + alpha)))
@@ -227,7 +208,7 @@ def test_observed_ratio_estimates_theorem1_factor_on_paper_scenario() -> None:
     """On the arm ν·η·‖Δθ‖ is small, so the ratio of alterations is close to T_s·ϑ·α (eq. 32)."""
     alpha = 5.0
     for name, weight in (("ie", 1.0), ("it", 0.5)):
-        result = clik_pin.run(scenario="paper", method=name, alpha=alpha, iterations="tol:1e-11,cap:200")
+        result = run_scenario("paper", method=name, alpha=alpha, iterations="tol:1e-11,cap:200")
         ratio = result.ratio[np.isfinite(result.ratio)]
         assert ratio.size > 0.8 * result.n_steps
         np.testing.assert_allclose(np.median(ratio), DT * weight * alpha, rtol=0.1)

@@ -19,7 +19,8 @@ import pytest
 
 import clik_pin
 from clik_pin import ClikLaw, PositionTask, SingularJacobian, load_robot, straight_line
-from clik_pin.screw import ScrewArm, ScrewJoint, urdf_string
+from clik_pin.paper import get_scenario
+from clik_pin.tools.screw import ScrewArm, ScrewJoint, urdf_string
 
 L1 = L2 = 1.0  # [m], eqs. (48)-(49)
 FK_TOL = 1e-12  # [m]: Pinocchio and the closed form differ by rounding only
@@ -102,7 +103,7 @@ def test_paper_home_and_initial_configuration(elbow) -> None:
     task = PositionTask(elbow.model, "ee")
     data = elbow.model.createData()
     np.testing.assert_allclose(task.value(data, np.zeros(3)), [0, 0, L1 + L2], rtol=0, atol=FK_TOL)
-    scenario = clik_pin.get_scenario("paper")
+    scenario = get_scenario("paper")
     np.testing.assert_allclose(task.value(data, scenario.q0), scenario.path.x_d[0], rtol=0, atol=FK_TOL)
 
 
@@ -162,7 +163,7 @@ def test_jacobian_derivatives_random_arm_with_prismatic_joint() -> None:
 
 def test_clik_law_velocity_is_closed_form_solve(elbow) -> None:
     """Eqs. (8)-(9) with J from the closed form: Δθ = J⁻¹ (Δx_d[k] + α (x_d[k] − p(θ)))."""
-    scenario = clik_pin.get_scenario("paper-consistent")
+    scenario = get_scenario("paper-consistent")
     alpha = 3.7
     law = ClikLaw(PositionTask(elbow.model, "ee"), scenario.path, alpha)
     rng = np.random.default_rng(9)
@@ -182,7 +183,7 @@ def test_clik_law_velocity_is_closed_form_solve(elbow) -> None:
 
 def test_clik_law_at_stretched_arm_is_singular(elbow) -> None:
     """θ = 0: the arm is stretched along z, J loses rank (column 1 is zero)."""
-    law = ClikLaw(PositionTask(elbow.model, "ee"), clik_pin.get_scenario("paper").path, 1.0)
+    law = ClikLaw(PositionTask(elbow.model, "ee"), get_scenario("paper").path, 1.0)
     with pytest.raises(SingularJacobian, match=r"singular at step k=4"):
         law.velocity(law.evaluate(np.zeros(3)), 4)
 

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from clik_pin.analysis.margins import ONSET_FACTOR, margins, onset
-from clik_pin.analysis.sweep import alpha_grid, grid, sweep
+from clik_pin.paper.margins import margins
+from clik_pin.study.stability import ONSET_FACTOR, onset
+from clik_pin.paper.sweep import grid, sweep
+from clik_pin.study.sweep import alpha_grid
 
 
 def _rows(values: list[float], diverged_at: int | None = None) -> list[dict]:

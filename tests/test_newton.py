@@ -30,8 +30,10 @@ from clik_pin.integrators import (
 )
 from clik_pin.law import ClikLaw
 from clik_pin.paths import straight_line
-from clik_pin.screw import ScrewArm, ScrewJoint, elbow3r_arm, urdf_string
+from clik_pin.tools.screw import ScrewArm, ScrewJoint, elbow3r_arm, urdf_string
 from clik_pin.tasks import make_task
+from clik_pin.paper import get_scenario, run_scenario
+from conftest import Kinematics, LinearLaw
 
 DT = 0.1  # [s], the paper's T_s
 ROUND_OFF = 1e-14  # relative: a handful of ulps of the closed form
@@ -44,36 +46,10 @@ TIGHT = "tol:1e-14,cap:2000"  # Algorithm 1 to round-off (contraction factor ~0.
 # -- an analytic scalar law on ℝ (f(θ) = θ, J = 1) -----------------------------------------
 
 
-@dataclass(frozen=True)
-class _ScalarKinematics:
-    q: np.ndarray
-    x: np.ndarray
-    jacobian: np.ndarray
-
-
-class LinearLaw:
-    """Δθ = Δx_d + α(x_d − θ) for f(θ) = θ (J = 1, ∂J = 0): the scalar linear test problem."""
-
-    def __init__(self, alpha: float, x_d: float = 0.0, dx_d: float = 0.0) -> None:
-        self.alpha, self.x_d, self.dx_d = alpha, x_d, dx_d
-
-    def evaluate(self, q: np.ndarray) -> _ScalarKinematics:
-        return _ScalarKinematics(q=q, x=q.copy(), jacobian=np.ones((1, 1)))
-
-    def velocity(self, kinematics: _ScalarKinematics, k: int) -> np.ndarray:
-        return self.dx_d + self.alpha * (self.x_d - kinematics.x)
-
-    def jacobian_derivatives(self, kinematics: _ScalarKinematics) -> np.ndarray:
-        return np.zeros((1, 1, 1))
-
-    def velocity_jacobian(self, kinematics, dtheta, k=None, *, exact=True, jacobian_derivatives=None):  # noqa: ANN001
-        return -self.alpha * np.eye(1)
-
-
 class RootlessLaw(LinearLaw):
     """Δθ(z) = (z − 1 − z²)/T_s: implicit Euler from θ[k] = 0 gives R(z) = 1 + z², no real root."""
 
-    def velocity(self, kinematics: _ScalarKinematics, k: int) -> np.ndarray:
+    def velocity(self, kinematics: Kinematics, k: int) -> np.ndarray:
         z = kinematics.x
         return (z - 1.0 - z**2) / DT
 
@@ -85,7 +61,7 @@ class RootlessLaw(LinearLaw):
 def test_newton_ie_scalar_linear_factor_is_exact(alpha: float) -> None:
     theta0 = np.array([0.7])
     law = LinearLaw(alpha)
-    integrator = Integrator(get_method("ie"), law, VectorSpace(1), DT, solver=Newton(), alpha=alpha)
+    integrator = Integrator(get_method("ie"), law, VectorSpace(1), DT, solver=Newton())
     step = integrator.step(theta0, 0)
     np.testing.assert_allclose(step.q, theta0 / (1.0 + DT * alpha), rtol=ROUND_OFF, atol=0.0)
     assert step.converged
@@ -95,7 +71,7 @@ def test_newton_ie_scalar_linear_factor_is_exact(alpha: float) -> None:
 def test_quasi_newton_is_exact_on_the_linear_problem() -> None:
     # With ∂J = 0 the quasi-Newton derivative is exact, so it too needs one step.
     alpha, theta0 = 1e4, np.array([-0.3])
-    integrator = Integrator(get_method("ie"), LinearLaw(alpha), VectorSpace(1), DT, solver=QuasiNewton(), alpha=alpha)
+    integrator = Integrator(get_method("ie"), LinearLaw(alpha), VectorSpace(1), DT, solver=QuasiNewton())
     step = integrator.step(theta0, 0)
     np.testing.assert_allclose(step.q, theta0 / (1.0 + DT * alpha), rtol=ROUND_OFF, atol=0.0)
     assert step.converged and step.iterations <= 2
@@ -104,13 +80,13 @@ def test_quasi_newton_is_exact_on_the_linear_problem() -> None:
 def test_fixed_point_diverges_where_newton_does_not() -> None:
     # The contrast the issue is about: T_sα = 1000 ≫ 1 breaks Algorithm 1 (factor −T_sα).
     alpha, theta0 = 1e4, np.array([0.7])
-    integrator = Integrator(get_method("ie"), LinearLaw(alpha), VectorSpace(1), DT, solver=FixedPoint("tol:1e-12,cap:20"), alpha=alpha)
+    integrator = Integrator(get_method("ie"), LinearLaw(alpha), VectorSpace(1), DT, solver=FixedPoint("tol:1e-12,cap:20"))
     assert not integrator.step(theta0, 0).converged
 
 
 def test_rootless_step_is_reported_not_converged() -> None:
     for solver in (Newton("tol:1e-12,cap:40"), QuasiNewton("tol:1e-12,cap:40")):
-        integrator = Integrator(get_method("ie"), RootlessLaw(1.0), VectorSpace(1), DT, solver=solver, alpha=1.0)
+        integrator = Integrator(get_method("ie"), RootlessLaw(1.0), VectorSpace(1), DT, solver=solver)
         step = integrator.step(np.array([0.0]), 0)
         assert not step.converged
         assert step.iterations <= 40
@@ -128,7 +104,7 @@ def _max_error(result: clik_pin.Result) -> float:
 @pytest.mark.parametrize(("method", "theta"), [("ie", None), ("it", None), ("theta", 0.65)])
 def test_all_solvers_agree_where_fixed_point_converges(scenario: str, method: str, theta: float | None) -> None:
     runs = {
-        name: clik_pin.run(scenario=scenario, method=method, theta=theta, alpha=5.0, solver=name, iterations=TIGHT)
+        name: run_scenario(scenario, method=method, theta=theta, alpha=5.0, solver=name, iterations=TIGHT)
         for name in SOLVERS
     }
     reference = runs["fixed-point"]
@@ -139,28 +115,28 @@ def test_all_solvers_agree_where_fixed_point_converges(scenario: str, method: st
 
 
 def test_newton_respects_its_cap_and_reports_failure() -> None:
-    result = clik_pin.run(scenario="paper", method="ie", alpha=50.0, solver=Newton("tol:1e-12,cap:1"))
+    result = run_scenario("paper", method="ie", alpha=50.0, solver=Newton("tol:1e-12,cap:1"))
     assert result.iterations.max() == 1
     assert not result.converged.any()  # one Newton step cannot verify a 1e-12 step size
 
 
 def test_newton_ie_at_high_gain_beats_moderate_gain() -> None:
-    errors = {alpha: _max_error(clik_pin.run(scenario="paper", method="ie", alpha=alpha, solver="newton")) for alpha in (15.0, 1000.0)}
+    errors = {alpha: _max_error(run_scenario("paper", method="ie", alpha=alpha, solver="newton")) for alpha in (15.0, 1000.0)}
     assert errors[1000.0] < errors[15.0]
 
 
 @pytest.mark.parametrize("alpha", [25.0, 1e4])
 def test_newton_it_stable_beyond_fixed_point_margin(alpha: float) -> None:
-    result = clik_pin.run(scenario="paper-consistent", method="it", alpha=alpha, solver="newton")
+    result = run_scenario("paper-consistent", method="it", alpha=alpha, solver="newton")
     assert not result.diverged and result.converged.all()
     assert result.iterations.mean() <= 6
     assert _max_error(result) < 1e-3  # [m]; Algorithm 1 with M = ⌊5(1+α)⌋ blows up here
 
 
 def test_options_give_the_same_solution() -> None:
-    reference = clik_pin.run(scenario="paper", method="it", alpha=15.0, solver="newton")
+    reference = run_scenario("paper", method="it", alpha=15.0, solver="newton")
     for solver in (Newton(residual="task"), Newton(guess="predictor")):
-        result = clik_pin.run(scenario="paper", method="it", alpha=15.0, solver=solver)
+        result = run_scenario("paper", method="it", alpha=15.0, solver=solver)
         np.testing.assert_allclose(result.q, reference.q, rtol=0.0, atol=AGREE_TOL)
 
 
@@ -224,12 +200,12 @@ def test_velocity_jacobian_matches_finite_differences(arm) -> None:  # noqa: ANN
 def test_newton_on_a_continuous_joint_model() -> None:
     model = _arm_model(_continuous_elbow())
     assert model.nq == model.nv + 1
-    scenario = clik_pin.get_scenario("paper-consistent")
+    scenario = get_scenario("paper-consistent")
     q0 = np.r_[1.0, 0.0, scenario.q0[1:]]  # (cos, sin) of joint 1 at angle 0
     for method in ("ie", "it"):
         result = clik_pin.run(model, "ee", scenario.path, q0, method=method, alpha=1000.0, solver="newton")
         assert not result.diverged and result.converged.all()
-        reference = clik_pin.run(scenario=scenario.name, method=method, alpha=1000.0, solver="newton")
+        reference = run_scenario(scenario.name, method=method, alpha=1000.0, solver="newton")
         np.testing.assert_allclose(result.x, reference.x, rtol=0.0, atol=AGREE_TOL)
 
 

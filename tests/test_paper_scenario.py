@@ -17,6 +17,7 @@ import pytest
 import clik_pin
 from clik_pin import PositionTask, load_robot, straight_line
 from clik_pin.integrators import METHOD_NAMES
+from clik_pin.paper import run_scenario
 
 SMALL_ERROR = 0.1  # [m]: the line is 1.1 m long; Fig. 1's errors at α = 5 are ≲ 1e-1
 UNSTABLE_FACTOR = 10.0  # "orders of magnitude": at least one decade above α = 5's error
@@ -24,14 +25,14 @@ UNSTABLE_FACTOR = 10.0  # "orders of magnitude": at least one decade above α = 
 
 def run_paper(method: str, alpha: float, **kwargs) -> clik_pin.Result:
     theta = 0.35 if method == "theta" else None
-    return clik_pin.run(scenario="paper", method=method, theta=theta, alpha=alpha, **kwargs)
+    return run_scenario("paper", method=method, theta=theta, alpha=alpha, **kwargs)
 
 
 @pytest.mark.parametrize("scenario", ["paper", "paper-consistent"])
 @pytest.mark.parametrize("method", METHOD_NAMES)
 def test_every_method_tracks_at_alpha_5(method: str, scenario: str) -> None:
     theta = 0.35 if method == "theta" else None
-    result = clik_pin.run(scenario=scenario, method=method, theta=theta, alpha=5.0)
+    result = run_scenario(scenario, method=method, theta=theta, alpha=5.0)
     assert not result.diverged and result.n_steps == 30
     assert result.all_converged
     assert result.max_error_norm < SMALL_ERROR
@@ -65,7 +66,7 @@ def test_implicit_trapezoid_beats_euler_in_singular_directions_on_consistent_pat
     """Fig. 1's claim, checked on the paper-consistent reading where the feed-forward is exact."""
     errors = {}
     for method in ("ee", "it"):
-        result = clik_pin.run(scenario="paper-consistent", method=method, alpha=5.0)
+        result = run_scenario("paper-consistent", method=method, alpha=5.0)
         errors[method] = result.max_error_norm
     assert errors["it"] < errors["ee"]
 

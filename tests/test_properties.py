@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 import clik_pin
 from clik_pin import ClikError, PositionTask, load_robot, straight_line
 from clik_pin.integrators import METHOD_NAMES
-from clik_pin.screw import ScrewArm, ScrewJoint, write_urdf
+from clik_pin.tools.screw import ScrewArm, ScrewJoint, write_urdf
 
 settings.register_profile(
     "clik_pin",

@@ -9,11 +9,12 @@ from pathlib import Path
 
 import pytest
 
-from clik_pin import reproduce as reproduce_module
-from clik_pin.analysis.claims import CLAIMS
-from clik_pin.analysis.sweep import COLUMNS, read_csv
+import clik_pin.cli.paper
 from clik_pin.cli import main
-from clik_pin.paper_extras import REPLAYS
+from clik_pin.paper.claims import CLAIMS
+from clik_pin.paper.replays import REPLAYS
+from clik_pin.paper.reproduce import PaperGrids, reproduce
+from clik_pin.paper.sweep import COLUMNS, read_csv
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -22,21 +23,21 @@ MARGIN_KEYS = ("onset", "contraction", "theorem1", "paper")
 VERDICTS = {"agrees", "partly", "disagrees", "n/a"}
 
 
+TINY = PaperGrids(fig1_alpha=(0.0, 2.0, 1.0), fig2_alpha=(0.0, 2.0, 1.0), budget=(("ie", (1.0, 2.0, 1.0)),), quick_step=1.0)
+
+
 @pytest.fixture()
 def tiny_grids(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(reproduce_module, "FIG1_ALPHA", (0.0, 2.0, 1.0))
-    monkeypatch.setattr(reproduce_module, "FIG2_ALPHA", (0.0, 2.0, 1.0))
-    monkeypatch.setattr(reproduce_module, "BUDGET_GRIDS", {"ie": (1.0, 2.0, 1.0)})
-    monkeypatch.setattr(reproduce_module, "QUICK_STEP", 1.0)
+    """``clik-pin paper`` on :data:`TINY` (the CLI's options still reach reproduce unchanged)."""
+    monkeypatch.setattr(clik_pin.cli.paper, "reproduce", lambda *args, **kwargs: reproduce(*args, grids=TINY, **kwargs))
 
 
-def test_reproduce_writes_every_file_for_both_scenarios(tmp_path: Path, tiny_grids: None) -> None:
-    calls: list[Path] = []
-    reports = reproduce_module.reproduce(
-        tmp_path, executor=None, extra_reports=[lambda out, executor, scenarios, quick: calls.append(out)], echo=None
+def test_reproduce_writes_every_file_for_both_scenarios(tmp_path: Path) -> None:
+    reports = reproduce(
+        tmp_path, executor=None, solver_report=False, replays=False, grids=TINY, echo=None
     )
     assert [report.scenario for report in reports] == ["paper", "paper-consistent"]
-    assert calls == [tmp_path]
+    assert not (tmp_path / "replays").exists() and not (tmp_path / "paper" / "solvers").exists()
     for scenario in ("paper", "paper-consistent"):
         folder = tmp_path / scenario
         for name in ("fig1.png", "fig2.png"):
@@ -124,12 +125,13 @@ def test_cli_bound(capsys: pytest.CaptureFixture[str]) -> None:
     assert "VIOLATED" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("script", ["fig1_gain_sweep.py", "fig2_theta_sweep.py"])
-def test_figure_scripts_run_quick(script: str, tmp_path: Path, tiny_grids: None) -> None:
-    spec = importlib.util.spec_from_file_location(script[:-3], REPO_ROOT / "scripts" / script)
+@pytest.mark.parametrize("stem", ["fig1", "fig2"])
+def test_figure_script_runs_quick(stem: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    spec = importlib.util.spec_from_file_location("paper_figure", REPO_ROOT / "scripts" / "paper_figure.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    assert module.main(["--quick", "--out", str(tmp_path), "--workers", "1"]) == 0
-    stem = script[:4]
+    sweep = module.figure_sweep
+    monkeypatch.setattr(module, "figure_sweep", lambda *args, **kwargs: sweep(*args, grids=TINY, **kwargs))
+    assert module.main(["--figure", stem, "--quick", "--out", str(tmp_path), "--workers", "1"]) == 0
     assert (tmp_path / f"{stem}.png").read_bytes()[:8] == PNG_MAGIC
     assert len(read_csv(tmp_path / f"{stem}.csv")) > 0

@@ -14,11 +14,12 @@ import pytest
 import clik_pin
 from clik_pin import OutputError, ResultFileError, load_result
 from clik_pin.result import FORMAT, atomic_write, check_writable
+from clik_pin.paper import run_scenario
 
 
 @pytest.fixture(scope="module")
 def result() -> clik_pin.Result:
-    return clik_pin.run(scenario="paper", method="it", alpha=5.0)
+    return run_scenario("paper", method="it", alpha=5.0)
 
 
 @pytest.fixture(scope="module")

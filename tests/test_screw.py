@@ -1,4 +1,4 @@
-"""Tests of clik_pin.screw against truths computed independently here.
+"""Tests of clik_pin.tools.screw against truths computed independently here.
 
 The product of exponentials is recomputed in this file with numpy (Rodrigues'
 formula), the elbow arm against its hand-derived closed form, Jacobians
@@ -18,7 +18,7 @@ import pytest
 import yourdfpy
 
 from clik_pin.exceptions import ClikError, InvalidArgument
-from clik_pin.screw import (
+from clik_pin.tools.screw import (
     ScrewArm,
     ScrewJoint,
     build_urdf,

@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 
 import clik_pin
-from clik_pin.analysis.decomposition import decompose
-from clik_pin.analysis.sweep import COLUMNS, NOT_USED, SweepPoint, alpha_grid, evaluate_point, grid, read_csv, sweep
+from clik_pin.paper.decomposition import decompose
+from clik_pin.paper.sweep import COLUMNS, NOT_USED, SweepPoint, evaluate_point, grid, read_csv, sweep
+from clik_pin.study.sweep import alpha_grid
 from clik_pin.exceptions import InvalidArgument, UnknownName
+from clik_pin.paper import run_scenario
 
 LOG_TOL = 1e-12  # same computation in another process or order: bitwise equal up to printing
 
@@ -38,7 +40,7 @@ def test_grid_expands_theta_and_collapses_explicit_solvers() -> None:
 
 def test_row_matches_a_direct_run() -> None:
     row = evaluate_point(SweepPoint("it", 5.0, scenario="paper-consistent"))
-    result = clik_pin.run(scenario="paper-consistent", method="it", alpha=5.0)
+    result = run_scenario("paper-consistent", method="it", alpha=5.0)
     maxima = decompose(result).maxima
     assert set(COLUMNS) <= set(row)
     assert row["log10_reg"] == pytest.approx(math.log10(maxima[0]), abs=LOG_TOL)

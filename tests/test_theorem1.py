@@ -1,4 +1,4 @@
-"""Tests of clik_pin.analysis.theorem1 against finite differences and the theorem's algebra."""
+"""Tests of clik_pin.study.theorem1 against finite differences and the theorem's algebra."""
 
 from __future__ import annotations
 
@@ -8,13 +8,14 @@ import numpy as np
 import pytest
 
 import clik_pin
-from clik_pin.analysis.margins import margins
-from clik_pin.analysis.sweep import evaluate_point, grid, sweep
-from clik_pin.analysis.theorem1 import inf_norm, run_bound
+from clik_pin.paper.margins import margins
+from clik_pin.paper.sweep import evaluate_point, grid, sweep
+from clik_pin.study.theorem1 import inf_norm, run_bound
 from clik_pin.law import ClikLaw
 from clik_pin.robot import load_robot
-from clik_pin.scenarios import get_scenario
+from clik_pin.paper.scenarios import get_scenario
 from clik_pin.tasks import make_task
+from clik_pin.paper import run_scenario
 
 FD_STEP = 1e-6  # [rad] central differences
 FD_TOL = 1e-6  # central differences of smooth kinematics: O(h²) + O(ε/h) ≈ 1e-10, with margin
@@ -32,7 +33,7 @@ def test_inf_norm_is_the_largest_row_sum() -> None:
 
 def test_nu_matches_finite_differences_of_the_jacobian() -> None:
     law = _law("paper", 5.0)
-    result = clik_pin.run(scenario="paper", method="it", alpha=5.0)
+    result = run_scenario("paper", method="it", alpha=5.0)
     quantities = run_bound(result, law)
     nu = 0.0
     for q in result.q:
@@ -49,7 +50,7 @@ def test_map_derivative_matches_finite_differences() -> None:
     """ρ and ‖·‖∞ of eq. (26)'s D against D from differencing Δθ(θ) = J#(θ) t(θ, k+1)."""
     alpha = 8.0
     law = _law("paper-consistent", alpha)
-    result = clik_pin.run(scenario="paper-consistent", method="ie", alpha=alpha)
+    result = run_scenario("paper-consistent", method="ie", alpha=alpha)
     quantities = run_bound(result, law)
     k = 10
     q = result.q[k + 1]
@@ -69,7 +70,7 @@ def test_map_derivative_matches_finite_differences() -> None:
 
 def test_bound_is_the_formula_of_eq_46() -> None:
     law = _law("paper", 3.0)
-    result = clik_pin.run(scenario="paper", method="theta", theta=0.65, alpha=3.0)
+    result = run_scenario("paper", method="theta", theta=0.65, alpha=3.0)
     q = run_bound(result, law)
     assert q.bound(0.65) == pytest.approx(1 / (0.1 * 0.65) - 3 * q.nu * q.eta * q.dtheta_next)
     assert q.bound(1.0) == pytest.approx(10.0 - 3 * q.nu * q.eta * q.dtheta_next)

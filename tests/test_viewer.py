@@ -14,11 +14,12 @@ from clik_pin.simulate import run
 from clik_pin.viewer import Replay, external_references, replay_html, write_replay_html
 from clik_pin.viewer.animation import key_indices
 from clik_pin.viewer.recorder import RecordingWindow
+from clik_pin.paper import run_scenario
 
 
 @pytest.fixture(scope="module")
 def paper_run():
-    return run(scenario="paper", method="it", alpha=10.0)
+    return run_scenario("paper", method="it", alpha=10.0)
 
 
 def test_missing_result_file_is_one_line_usage_error(tmp_path, capsys):
@@ -106,7 +107,7 @@ def test_keys_at_run_time_stamps(paper_run):
 
 
 def test_legend_names_in_scene_tree(paper_run):
-    other = run(scenario="paper", method="ee", alpha=10.0)
+    other = run_scenario("paper", method="ee", alpha=10.0)
     window = RecordingWindow()
     vis = meshcat.Visualizer(window=window)
     Replay([paper_run, other, other]).draw(vis)

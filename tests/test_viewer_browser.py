@@ -10,6 +10,7 @@ from browser import color_mask, require_chromium, screenshot
 
 from clik_pin.simulate import run
 from clik_pin.viewer import ARM_COLORS, PATH_COLOR, external_references, write_replay_html
+from clik_pin.paper import run_scenario
 
 ARM_PIXELS_MIN = 400  # the elbow arm covers thousands of px at 800x600
 PATH_PIXELS_MIN = 20  # a 1-px polyline over a few hundred px, partly hidden by the arm
@@ -19,7 +20,7 @@ MOVED_PIXELS_MIN = 300  # arm pixels that change between the first and the last 
 @pytest.fixture(scope="module")
 def replay_page(tmp_path_factory) -> tuple[Path, object]:
     require_chromium()
-    result = run(scenario="paper", method="it", alpha=10.0)
+    result = run_scenario("paper", method="it", alpha=10.0)
     out = tmp_path_factory.mktemp("replay") / "replay.html"
     write_replay_html([result], out)
     return out, result
@@ -48,7 +49,7 @@ def test_arm_and_path_are_drawn_and_the_arm_moves(replay_page, tmp_path):
 
 def test_comparison_draws_two_coloured_arms(tmp_path):
     require_chromium()
-    results = [run(scenario="paper", method=m, alpha=10.0) for m in ("ee", "it")]
+    results = [run_scenario("paper", method=m, alpha=10.0) for m in ("ee", "it")]
     html = write_replay_html(results, tmp_path / "compare.html")
     pixels = screenshot(html, tmp_path / "compare.png", "t=1.5")
     for color in ARM_COLORS[:2]:

@@ -11,6 +11,7 @@ import pytest
 from clik_pin.cli import main
 from clik_pin.simulate import run
 from clik_pin.viewer import LiveReplay, PortInUse, ViewerServer, show_replay
+from clik_pin.paper import run_scenario
 
 pytest.importorskip("meshcat")
 umsgpack = pytest.importorskip("umsgpack")
@@ -29,7 +30,7 @@ def object_paths(commands: list[dict]) -> set[str]:
 
 @pytest.fixture(scope="module")
 def paper_run():
-    return run(scenario="paper", method="it", alpha=10.0)
+    return run_scenario("paper", method="it", alpha=10.0)
 
 
 def test_server_holds_robot_path_trace_and_animation(paper_run):
@@ -52,7 +53,7 @@ def test_live_callback_draws_the_run_as_it_is_computed(paper_run):
     with ViewerServer() as server:
         live = LiveReplay(server.visualizer, paper_run.params["robot"], label="live",
                           frame=paper_run.params["frame"], x_desired=paper_run.x_desired)
-        result = run(scenario="paper", method="it", alpha=10.0, callback=live.on_step)
+        result = run_scenario("paper", method="it", alpha=10.0, callback=live.on_step)
         live.finish()
         commands = scene_commands(server)
     assert result.n_steps == paper_run.n_steps

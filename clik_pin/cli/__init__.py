@@ -1,7 +1,9 @@
 """The ``clik-pin`` command line: one parser, one module per subcommand.
 
 Each subcommand module defines ``add_parser(subparsers)`` (which registers the subparser and
-sets ``func``) and a ``run(args) -> int``. Errors of the package's family become a one-line
+sets ``func``) and a ``run(args) -> int``. Only the module of the subcommand being run is
+imported (the others are listed by name and help text, :data:`SUBCOMMANDS`), so
+``clik-pin --version`` and ``clik-pin --help`` import neither NumPy nor Pinocchio. Errors of the package's family become a one-line
 message on stderr and the error's ``exit_code``: 2 for usage errors (bad arguments, missing or
 foreign input files, outputs that cannot or must not be written), 1 for failed runs.
 """
@@ -17,8 +19,16 @@ from collections.abc import Sequence
 from clik_pin._version import __version__
 from clik_pin.exceptions import ClikError
 
-#: Subcommand modules, in the order ``--help`` lists them.
-SUBCOMMANDS: tuple[str, ...] = ("run", "replay", "robots", "sweep", "paper", "bound")
+#: Subcommands and their one-line help, in the order ``--help`` lists them; each is the module
+#: ``clik_pin.cli.<name>``, whose ``add_parser`` uses this help text.
+SUBCOMMANDS: dict[str, str] = {
+    "run": "run CLIK along a path with one method and save the trajectory",
+    "replay": "replay result files in the browser (meshcat)",
+    "robots": "list the robots, or the frames of one robot",
+    "sweep": "run a grid of CLIK runs in parallel and write one CSV row per run",
+    "paper": "reproduce the paper's Section 4: Figs. 1 and 2, stability margins, claims",
+    "bound": "Theorem 1's bound on α along a run (η, ν from Pinocchio's kinematic Hessian)",
+}
 
 EPILOG = """examples:
   clik-pin run --scenario paper --method it --alpha 5 --out run.npz
@@ -27,8 +37,13 @@ EPILOG = """examples:
 """
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The full argument parser."""
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser; the subcommand named in ``argv`` (all of them if ``None``) in full.
+
+    Args:
+        argv: The arguments to be parsed: only the subcommand they name is imported and given
+            its options; the others get a stub with their help text. ``None`` builds every one.
+    """
     parser = argparse.ArgumentParser(
         prog="clik-pin",
         description="Closed-loop inverse kinematics with implicit integration (Drexler), on Pinocchio.",
@@ -37,8 +52,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"clik-pin {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in SUBCOMMANDS:
-        importlib.import_module(f"clik_pin.cli.{name}").add_parser(subparsers)
+    chosen = set(SUBCOMMANDS) if argv is None else {next((word for word in argv if word in SUBCOMMANDS), "")}
+    for name, help_text in SUBCOMMANDS.items():
+        if name in chosen:
+            importlib.import_module(f"clik_pin.cli.{name}").add_parser(subparsers)
+        else:
+            subparsers.add_parser(name, help=help_text)
     return parser
 
 
@@ -48,9 +67,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     It never raises for bad input or ``--help``, so it can be called in-process
     (``main(["run", "--help"])`` returns 0).
     """
-    parser = build_parser()
+    words = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(words)
     try:
-        args = parser.parse_args(argv)
+        args = parser.parse_args(words)
     except SystemExit as stop:  # argparse: --help/--version (0) or a usage error (2)
         if stop.code is None:
             return 0

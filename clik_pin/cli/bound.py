@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import argparse
 
-from clik_pin.analysis.theorem1 import run_bound
 from clik_pin.cli.common import add_method_options, add_quiet, add_robot_options, add_subparser
 from clik_pin.law import ClikLaw
+from clik_pin.paper.scenarios import get_scenario, scenario_start
 from clik_pin.robot import load_robot
-from clik_pin.scenarios import get_scenario
 from clik_pin.simulate import run as run_clik
+from clik_pin.study.theorem1 import run_bound
 from clik_pin.tasks import make_task
 
 EXAMPLES = """  clik-pin bound --scenario paper --method it --alpha 10
@@ -20,9 +20,7 @@ EXAMPLES = """  clik-pin bound --scenario paper --method it --alpha 10
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``bound``."""
-    parser = add_subparser(
-        subparsers, "bound", "Theorem 1's bound on α along a run (η, ν from Pinocchio's kinematic Hessian)", EXAMPLES
-    )
+    parser = add_subparser(subparsers, "bound", EXAMPLES)
     add_robot_options(parser)
     add_method_options(parser)
     add_quiet(parser)
@@ -35,13 +33,11 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     frame = args.frame or scenario.frame
     task = make_task(scenario.task, robot.model, frame)
-    same_robot = args.robot == scenario.robot or str(args.robot).endswith("elbow3r.urdf")
-    q0 = scenario.q0 if same_robot else None
     result = run_clik(
         robot,
         frame,
         scenario.path,
-        q0,
+        scenario_start(scenario, robot),
         method=args.method,
         theta=args.theta,
         alpha=args.alpha,

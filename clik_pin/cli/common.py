@@ -9,15 +9,19 @@ from contextlib import contextmanager
 from typing import Any
 
 from clik_pin.integrators import METHOD_NAMES, SOLVERS
-from clik_pin.scenarios import SCENARIOS
+from clik_pin.paper.scenarios import SCENARIOS
 
 
 class Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
     """Keeps example layout in epilogs and shows defaults."""
 
 
-def add_subparser(subparsers: argparse._SubParsersAction, name: str, help_text: str, examples: str) -> argparse.ArgumentParser:
-    """A subparser with the shared formatter and an ``examples:`` epilog."""
+def add_subparser(subparsers: argparse._SubParsersAction, name: str, examples: str) -> argparse.ArgumentParser:
+    """The subparser ``name`` with its help from :data:`clik_pin.cli.SUBCOMMANDS`, the shared
+    formatter and an ``examples:`` epilog."""
+    from clik_pin.cli import SUBCOMMANDS
+
+    help_text = SUBCOMMANDS[name]
     return subparsers.add_parser(
         name, help=help_text, description=help_text, epilog="examples:\n" + examples, formatter_class=Formatter
     )
@@ -95,7 +99,7 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
     """``--task``, ``--mask``, the path (``--offset``/``--rotate-deg`` or ``--target-pose``),
     ``--steps``, ``--dt``, ``--scaling``, ``--q0``, ``--inverse``, ``--damping``, ``--limits``.
     """
-    from clik_pin.inverse import INVERSES
+    from clik_pin.inverse import INVERSE_NAMES
     from clik_pin.paths import SCALINGS
     from clik_pin.tasks import TASKS
 
@@ -114,8 +118,7 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--scaling", default="quintic", choices=SCALINGS, help="time scaling of the path")
     group.add_argument("--q0", nargs="+", type=float, default=None, metavar="Q",
                        help="start configuration, nq values (default: the arm's home, else neutral)")
-    group.add_argument("--inverse", default="minimum-norm", choices=sorted(set(INVERSES) - {"task-priority"}),
-                       help="generalized inverse")
+    group.add_argument("--inverse", default="minimum-norm", choices=INVERSE_NAMES, help="generalized inverse")
     group.add_argument("--damping", type=float, default=None, help="λ of --inverse damped, λ_max of singularity-robust")
     group.add_argument("--limits", action="store_true", help="keep the model's joint position limits (clamp after each step)")
 

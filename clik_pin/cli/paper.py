@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 
 from clik_pin.cli.common import add_quiet, add_subparser, show_progress
-from clik_pin.inverse import INVERSES
-from clik_pin.paper_extras import replay_reports, solver_reports
-from clik_pin.reproduce import DEFAULT_OUT, EXTRA_REPORTS, INVERSE, SCENARIOS, reproduce
+from clik_pin.inverse import INVERSE_NAMES
+from clik_pin.paper.constants import INVERSE, SCENARIO_NAMES
+from clik_pin.paper.reproduce import DEFAULT_OUT, reproduce
 
 EXAMPLES = """  clik-pin paper                      # everything into results/paper/ (about a minute on 2 cores)
   clik-pin paper --out /tmp/paper --quick --no-solvers --no-replays
@@ -18,19 +18,17 @@ EXAMPLES = """  clik-pin paper                      # everything into results/pa
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``paper``."""
-    parser = add_subparser(
-        subparsers, "paper", "reproduce the paper's Section 4: Figs. 1 and 2, stability margins, claims", EXAMPLES
-    )
+    parser = add_subparser(subparsers, "paper", EXAMPLES)
     parser.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (one subfolder per scenario)")
     parser.add_argument(
-        "--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS, help="readings of eq. (51)"
+        "--scenarios", nargs="+", default=list(SCENARIO_NAMES), choices=SCENARIO_NAMES, help="readings of eq. (51)"
     )
     parser.add_argument("--workers", type=int, default=2, help="worker processes (1: serial)")
     parser.add_argument("--quick", action="store_true", help="α step 0.5 instead of 0.1 (a quick look)")
     parser.add_argument("--resume", action="store_true", help="reuse the runs already in <out>/<scenario>/sweep.csv")
     parser.add_argument("--no-budget", action="store_true", help="skip the converged-iteration check near the onsets")
     parser.add_argument(
-        "--inverse", default=INVERSE, choices=sorted(INVERSES), help="inverse implementation of the runs"
+        "--inverse", default=INVERSE, choices=INVERSE_NAMES, help="inverse implementation of the runs"
     )
     parser.add_argument("--no-solvers", action="store_true",
                         help="skip the solver comparison (Fig. 1 per solver, log-α sweep) in <out>/<scenario>/solvers/")
@@ -49,11 +47,8 @@ def run(args: argparse.Namespace) -> int:
         resume=args.resume,
         budget=not args.no_budget,
         inverse=args.inverse,
-        extra_reports=[
-            hook
-            for hook in EXTRA_REPORTS
-            if not (args.no_solvers and hook is solver_reports) and not (args.no_replays and hook is replay_reports)
-        ],
+        solver_report=not args.no_solvers,
+        replays=not args.no_replays,
         progress=show_progress(args),
         echo=None if args.quiet else print,
     )

@@ -18,7 +18,7 @@ EXAMPLES = """  clik-pin robots
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``robots``."""
-    parser = add_subparser(subparsers, "robots", "list the robots, or the frames of one robot", EXAMPLES)
+    parser = add_subparser(subparsers, "robots", EXAMPLES)
     parser.add_argument("robot", nargs="?", default=None, help="a robot name or .urdf path: list its frames")
     parser.set_defaults(func=run)
 

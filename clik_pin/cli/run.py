@@ -18,10 +18,10 @@ from clik_pin.cli.common import (
 )
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.inverse import make_inverse
+from clik_pin.paper.scenarios import get_scenario, scenario_start
 from clik_pin.paths import geodesic, offset_target, pose_target
 from clik_pin.result import check_writable, result_path
 from clik_pin.robot import load_robot
-from clik_pin.scenarios import get_scenario
 from clik_pin.simulate import run as run_clik
 from clik_pin.tasks import make_task
 
@@ -35,7 +35,7 @@ EXAMPLES = """  clik-pin run --scenario paper --method it --alpha 5 --out run.np
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``run``."""
-    parser = add_subparser(subparsers, "run", "run CLIK along a path with one method and save the trajectory", EXAMPLES)
+    parser = add_subparser(subparsers, "run", EXAMPLES)
     add_robot_options(parser)
     add_method_options(parser)
     add_task_options(parser)
@@ -56,14 +56,12 @@ def run(args: argparse.Namespace) -> int:
         scenario = get_scenario(args.scenario)
         robot = load_robot(args.robot)
         frame = args.frame or scenario.frame
-        # the scenario's θ[0] belongs to its own robot: recognised by the URDF's content, not its name
-        same_robot = robot.urdf_sha256 is not None and robot.urdf_sha256 == load_robot(scenario.robot).urdf_sha256
         with progress(args, scenario.path.n_steps, "run") as bar:
             result = run_clik(
                 robot,
                 frame,
                 scenario.path,
-                scenario.q0 if same_robot else None,
+                scenario_start(scenario, robot),
                 method=args.method,
                 alpha=args.alpha,
                 theta=args.theta,
@@ -74,8 +72,8 @@ def run(args: argparse.Namespace) -> int:
                 on_singular="stop",
                 limits=args.limits,
                 callback=lambda k, record: bar.update(1),
+                extra_params={"scenario": args.scenario},
             )
-        result.params["scenario"] = args.scenario
     if not args.quiet:
         print(result.summary())
     if args.out:
@@ -109,9 +107,9 @@ def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
             robot, frame, path, q0, method=args.method, alpha=args.alpha, theta=args.theta, task=task,
             solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop", limits=args.limits,
             callback=lambda k, record: bar.update(1),
+            extra_params={
+                "target": np.asarray(target).tolist(), "scaling": args.scaling, "offset": args.offset,
+                "rotate_deg": args.rotate_deg, "target_pose": args.target_pose, "mask": args.mask,
+            },
         )
-    result.params.update(
-        scenario=None, target=np.asarray(target).tolist(), scaling=args.scaling,
-        offset=args.offset, rotate_deg=args.rotate_deg, target_pose=args.target_pose, mask=args.mask,
-    )
     return result

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import argparse
 
-from clik_pin.analysis.margins import margins, text_table
-from clik_pin.analysis.sweep import DEFAULT_INVERSE, alpha_grid, grid, sweep
 from clik_pin.cli.common import add_method_options, add_quiet, add_subparser, show_progress
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators import SOLVERS
-from clik_pin.inverse import INVERSES
-from clik_pin.scenarios import SCENARIOS
+from clik_pin.inverse import INVERSE_NAMES
+from clik_pin.paper.constants import INVERSE
+from clik_pin.paper.margins import margins, text_table
+from clik_pin.paper.scenarios import SCENARIOS
+from clik_pin.paper.sweep import grid, sweep
+from clik_pin.study.sweep import alpha_grid
 
 EXAMPLES = """  clik-pin sweep --methods ee ie et it --alpha 0 21 0.1 --out fig1.csv
   clik-pin sweep --methods theta --thetas 0.1 0.35 0.5 0.65 0.9 --alpha 0 20 0.1 --out fig2.csv
@@ -22,9 +24,7 @@ EXAMPLES = """  clik-pin sweep --methods ee ie et it --alpha 0 21 0.1 --out fig1
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``sweep``."""
-    parser = add_subparser(
-        subparsers, "sweep", "run a grid of CLIK runs in parallel and write one CSV row per run", EXAMPLES
-    )
+    parser = add_subparser(subparsers, "sweep", EXAMPLES)
     add_method_options(parser, many=True)
     # add_method_options(many=True) defines single --solver/--iterations; allow lists here
     for action in parser._actions:
@@ -48,7 +48,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", required=True, help="CSV file to write (atomically, at checkpoints)")
     parser.add_argument("--resume", action="store_true", help="skip points already in --out")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (1: serial)")
-    parser.add_argument("--inverse", default=DEFAULT_INVERSE, choices=sorted(INVERSES), help="inverse implementation")
+    parser.add_argument("--inverse", default=INVERSE, choices=INVERSE_NAMES, help="inverse implementation")
     parser.add_argument("--margins", action="store_true", help="print the stability margins of the sweep at the end")
     add_quiet(parser)
     parser.set_defaults(func=run)

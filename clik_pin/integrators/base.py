@@ -23,7 +23,14 @@ from clik_pin.validation import positive
 
 
 class VelocityLaw(Protocol):
-    """What an integrator needs of a CLIK law (see :class:`clik_pin.law.ClikLaw`)."""
+    """What integrators and implicit solvers read of a CLIK law (see :class:`clik_pin.law.ClikLaw`).
+
+    Attributes:
+        alpha: Feedback gain α ≥ 0 [1/s]: the one place it is declared (Algorithm 1's iteration
+            budget, eq. 52, and the quasi-Newton relaxation read it here).
+    """
+
+    alpha: float
 
     def evaluate(self, q: NDArray[np.float64]) -> Any:
         """Kinematics at ``q`` (one pass), handed back to :meth:`velocity`."""
@@ -31,6 +38,22 @@ class VelocityLaw(Protocol):
 
     def velocity(self, kinematics: Any, k: int) -> NDArray[np.float64]:
         """Δθ = J#(θ)·t(θ, k), shape (nv,)."""
+        ...
+
+    def jacobian_derivatives(self, kinematics: Any) -> NDArray[np.float64]:
+        """∂J/∂θ_i at the kinematics' configuration, shape (nv, dim, nv) (Newton only)."""
+        ...
+
+    def velocity_jacobian(
+        self,
+        kinematics: Any,
+        dtheta: NDArray[np.float64],
+        k: int,
+        *,
+        exact: bool = True,
+        jacobian_derivatives: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
+        """∂Δθ/∂θ at the kinematics' configuration and step ``k``, shape (nv, nv) (Newton only)."""
         ...
 
 
@@ -72,7 +95,6 @@ class ImplicitProblem:
         q_k: θ[k], shape (nq,).
         dq_k: Δθ[k] of eq. (12), shape (nv,).
         q_guess: θ̃[k+1] from Algorithm 1 step 1 (eqs. 12-13 into 11), shape (nq,).
-        alpha: Feedback gain α [1/s] (for iteration budgets that depend on it).
         evaluations: Kinematics passes used so far by the step.
     """
 
@@ -84,26 +106,16 @@ class ImplicitProblem:
     q_k: NDArray[np.float64]
     dq_k: NDArray[np.float64]
     q_guess: NDArray[np.float64]
-    alpha: float
     evaluations: int
-    #: (Δθ[k], (1−ϑ)Δθ[k]): the explicit part of eq. (11), computed once per step, not per iteration.
-    _explicit_part: tuple[NDArray[np.float64], NDArray[np.float64]] | None = field(
-        default=None, init=False, repr=False, compare=False
-    )
+    #: (1−ϑ)Δθ[k], the explicit part of eq. (11): computed once per step, not per iteration.
+    explicit_part: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        self.explicit_part = (1.0 - self.weight) * self.dq_k
 
     def update(self, dq_next: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The update law (11)/(43): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1]).
-
-        The same arithmetic as :func:`update_law`, with (1−ϑ)Δθ[k] reused across the
-        iterations of the step (recomputed if ``dq_k`` is replaced).
-        """
-        weight = self.weight
-        if weight == 0.0 or dq_next is None:
-            return update_law(self.space, self.q_k, self.dt, weight, self.dq_k, dq_next)
-        cached = self._explicit_part
-        if cached is None or cached[0] is not self.dq_k:
-            cached = self._explicit_part = (self.dq_k, (1.0 - weight) * self.dq_k)
-        return self.space.integrate(self.q_k, self.dt * (cached[1] + weight * dq_next))
+        """The update law (11)/(43): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1]), as :func:`update_law`."""
+        return self.space.integrate(self.q_k, self.dt * (self.explicit_part + self.weight * dq_next))
 
 
 def update_law(
@@ -157,7 +169,6 @@ class Integrator:
         space: The configuration space.
         dt: Sample period T_s > 0 [s].
         solver: The implicit solver; required for implicit methods.
-        alpha: The law's gain α [1/s], passed to the solver's iteration budget.
     """
 
     def __init__(
@@ -167,7 +178,6 @@ class Integrator:
         space: ConfigurationSpace,
         dt: float,
         solver: ImplicitSolver | None = None,
-        alpha: float = 0.0,
     ) -> None:
         if method.implicit and solver is None:
             raise InvalidArgument(f"implicit method {method.label!r} needs an implicit solver (e.g. FixedPoint())")
@@ -176,7 +186,6 @@ class Integrator:
         self.space = space
         self.dt = positive(dt, "dt", " [s]")
         self.solver = solver
-        self.alpha = float(alpha)
 
     def step(self, q_k: NDArray[np.float64], k: int) -> StepRecord:
         """θ[k+1] from θ[k].
@@ -207,7 +216,6 @@ class Integrator:
             q_k=q_k,
             dq_k=dq_k,
             q_guess=q_guess,
-            alpha=self.alpha,
             evaluations=1,
         )
         return self.solver.solve(problem)

@@ -47,7 +47,7 @@ class FixedPoint(ImplicitSolver):
 
     def solve(self, problem: ImplicitProblem) -> StepRecord:
         """Iterate eqs. (14)-(15) from ``problem.q_guess``."""
-        max_iterations, tol = self.rule.budget(problem.alpha)
+        max_iterations, tol = self.rule.budget(problem.law.alpha)
         k1 = problem.k + 1
         evaluate, velocity = problem.law.evaluate, problem.law.velocity
         update, difference = problem.update, problem.space.difference

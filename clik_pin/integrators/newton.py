@@ -133,7 +133,7 @@ class _NewtonBase(ImplicitSolver):
         law = problem.law
         kinematics = law.evaluate(z)
         dq = law.velocity(kinematics, problem.k + 1)  # eq. (14)
-        base = problem.space.difference(problem.q_k, z) - problem.dt * (1.0 - problem.weight) * problem.dq_k
+        base = problem.space.difference(problem.q_k, z) - problem.dt * problem.explicit_part
         r = base - problem.dt * problem.weight * dq
         if self.residual_space == "task":
             merit_vector = kinematics.jacobian @ r

@@ -6,13 +6,13 @@ scenario's sweep rows and margins (:class:`ScenarioData`). A verdict is ``"agree
 
 Conventions used by the checks (named constants below):
 
-- a method's *stable region* is α below its measured onset (:mod:`clik_pin.analysis.margins`),
+- a method's *stable region* is α below its measured onset (:mod:`clik_pin.study.stability`),
   or the whole grid if it has none;
 - "similar"/"the same" performance means within a factor :data:`SAME_FACTOR` (log10
   difference below log10 of it) at every α of the common stable region;
 - "better" means smaller error; "two orders of magnitude" means a factor of 100;
 - the singular-direction error is max_k |e_sin1| (e_sin2 is identically zero for this path,
-  see :mod:`clik_pin.analysis.decomposition`).
+  see :mod:`clik_pin.paper.decomposition`).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from clik_pin.analysis.margins import by_label
+from clik_pin.study.stability import by_label
 
 #: "The same"/"similar": within this factor.
 SAME_FACTOR = 2.0  # [-]

@@ -19,10 +19,12 @@ evaluated *along a run*: every quantity is taken at the configurations the run v
 The same quantities give the exact derivative of the fixed-point map at θ[k+1] (eqs. 20, 26),
 
 .. math::
-    ∂_θ φ = T_s ϑ\, D, \qquad D_{·,i} = -J^\#(∂_{θ_i}J)Δθ - α J^\# J_{·,i},
+    ∂_θ φ = T_s ϑ\, D, \qquad D = ∂Δθ/∂θ \text{ at } θ[k+1],
 
-(J#J_{·,i} = e_i for a square J, as in eq. 23), whose spectral radius decides whether the
-iteration is locally a contraction, and whose ∞-norm is what eq. (27) bounds.
+the law's own derivative (:meth:`clik_pin.law.ClikLaw.velocity_jacobian`; for a square J and a
+vector task D_{·,i} = −J#(∂_{θ_i}J)Δθ − α e_i, eq. 26), whose spectral radius decides whether the
+iteration is locally a contraction, and whose ∞-norm is what eq. (27) bounds. It is exact for the
+minimum-norm inverse only; with another inverse ρ and the norm are NaN (not measured).
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from clik_pin.exceptions import SingularJacobian
+from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.law import ClikLaw
 from clik_pin.result import Result
 
@@ -87,10 +89,11 @@ class RunBound:
 
 
 def _scaled_max(values: NDArray[np.float64], scale: float) -> float:
-    if values.size == 0:
-        return math.nan
-    if np.any(~np.isfinite(values)):
+    """scale·max(values): inf for a run without steps or with a singular one, NaN if not measured."""
+    if values.size == 0 or np.any(np.isinf(values)):
         return math.inf
+    if np.any(np.isnan(values)):
+        return math.nan
     return float(scale * np.max(values))
 
 
@@ -141,9 +144,13 @@ def run_bound(result: Result, law: ClikLaw) -> RunBound:
             dtheta_next = math.inf
             continue
         dtheta_next = max(dtheta_next, float(np.max(np.abs(dtheta))))
-        # eq. (26): column i is −J#(∂_iJ)Δθ − α J#J(·, i)
-        derivative = -np.einsum("nm,imj,j->ni", pseudo_inverse, derivatives, dtheta)
-        derivative -= law.alpha * (pseudo_inverse @ kinematics.jacobian)
+        try:  # eq. (26)
+            derivative = law.velocity_jacobian(kinematics, dtheta, k, jacobian_derivatives=derivatives)
+        except InvalidArgument:  # no exact derivative for this inverse or task: not measured
+            radius[k - 1] = norm[k - 1] = math.nan
+            continue
+        except SingularJacobian:
+            continue
         radius[k - 1] = float(np.max(np.abs(np.linalg.eigvals(derivative))))
         norm[k - 1] = inf_norm(derivative)
     return RunBound(

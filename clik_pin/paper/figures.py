@@ -1,11 +1,11 @@
 """Figs. 1 and 2 of the paper as PNGs: log10 of the error maxima against α, per direction.
 
 Each figure has one panel per path direction (regular, first and second singular; see
-:mod:`clik_pin.analysis.decomposition`), one line per method, the paper's reported
+:mod:`clik_pin.paper.decomposition`), one line per method, the paper's reported
 instability points as dashed vertical lines in the method's colour, and our measured onsets
 as dots on the regular-direction panel. A panel whose component is identically zero for every
 method (sin2 for the paper's planar path) says so instead of plotting nothing. Matplotlib
-runs on the Agg backend (no display needed).
+runs on the Agg backend (no display needed), imported when a figure is drawn.
 """
 
 from __future__ import annotations
@@ -15,21 +15,23 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+from clik_pin.files import atomic_write
+from clik_pin.paper.constants import DIRECTIONS, PAPER_MARGINS
+from clik_pin.study.stability import by_label
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from clik_pin.analysis.decomposition import DIRECTIONS  # noqa: E402
-from clik_pin.analysis.margins import PAPER_MARGINS, by_label  # noqa: E402
-from clik_pin.result import atomic_write  # noqa: E402
-
-#: Fig. 1's methods and Fig. 2's ϑ values, in legend order.
-FIG1_LABELS = ("ee", "ie", "et", "it")
-FIG2_LABELS = ("theta=0.1", "theta=0.35", "theta=0.5", "theta=0.65", "theta=0.9")
 #: Long names for legends.
 NAMES = {"ee": "EE", "ie": "IE", "et": "ET", "it": "IT"}
 PANEL_TITLES = {"reg": "regular direction", "sin1": "first singular direction", "sin2": "second singular direction"}
+
+
+def pyplot() -> Any:
+    """``matplotlib.pyplot`` on the Agg backend (no display), imported on first use."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 
 def legend_name(label: str) -> str:
@@ -57,13 +59,14 @@ def gain_sweep_figure(
         title: Figure title.
         onsets: Measured onset α per label, drawn as dots; optional.
         paper_marks: The paper's instability α per label, drawn as dashed lines; defaults
-            to :data:`~clik_pin.analysis.margins.PAPER_MARGINS`.
+            to :data:`~clik_pin.paper.constants.PAPER_MARGINS`.
 
     Returns:
         The written path.
     """
     groups = by_label(rows)
     marks = paper_marks if paper_marks is not None else {label: value for label, (value, _) in PAPER_MARGINS.items()}
+    plt = pyplot()
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     figure, axes = plt.subplots(len(DIRECTIONS), 1, figsize=(7.5, 9.0), sharex=True)
     for panel, (axis, direction) in enumerate(zip(axes, DIRECTIONS, strict=True)):

@@ -36,6 +36,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument
+from clik_pin.paper.constants import DIRECTIONS
 from clik_pin.result import Result
 from clik_pin.validation import as_matrix, as_vector
 
@@ -45,8 +46,6 @@ DEFAULT_FIRST_SINGULAR = (0.0, 0.0, 1.0)
 FALLBACK_REFERENCES = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
 #: A reference counts as parallel to u_reg when its perpendicular part is shorter than this.
 PARALLEL_TOLERANCE = 1e-9  # [-], on unit vectors
-#: Names of the three directions, in basis order.
-DIRECTIONS = ("reg", "sin1", "sin2")
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """The paper reproduction's solver figures and table: Algorithm 1 vs Newton vs quasi-Newton.
 
-Two sweeps on :mod:`clik_pin.analysis.sweep`:
+Two sweeps on :mod:`clik_pin.paper.sweep`:
 
 - **Fig. 1 per solver**: EE, IE, ET and IT over α = 0..21 step 0.1 (the paper's Fig. 1 grid),
   once per implicit solver (explicit methods do not use one). With Algorithm 1 (M = ⌊5(1+α)⌋,
@@ -12,6 +12,9 @@ Every implicit run uses the iteration rule ``"paper"``: M = ⌊5(1+α)⌋ iterat
 Algorithm 1, and for the Newton solvers a 1e-12 step tolerance with a cap of 50
 (:func:`clik_pin.integrators.newton.newton_budget`).
 
+A run counts as stable by the one rule of :mod:`clik_pin.study.stability` (below its method's
+onset on the grid, per solver), as in the margins.
+
 Entry point: :func:`write_solver_report` writes the CSVs, two PNGs and a Markdown table into a
 directory.
 """
@@ -19,7 +22,6 @@ directory.
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Sequence
 from concurrent.futures import Executor
 from pathlib import Path
@@ -27,15 +29,17 @@ from typing import Any
 
 import numpy as np
 
-from clik_pin.analysis.sweep import PROCESS, SweepPoint, alpha_grid, evaluate_point, grid, read_csv, sweep
+from clik_pin.files import write_text
 from clik_pin.integrators import SOLVERS
+from clik_pin.paper.constants import DIRECTIONS, FIG1_ALPHA, FIG1_METHODS, FIG2_THETAS
+from clik_pin.paper.figures import pyplot
+from clik_pin.paper.sweep import SweepPoint, evaluate_point, grid, sweep
+from clik_pin.study.stability import is_stable, onset
+from clik_pin.study.sweep import PROCESS, alpha_grid
 
-#: Fig. 1's methods and grid.
-FIG1_METHODS = ("ee", "ie", "et", "it")
-FIG1_ALPHAS = (0.0, 21.0, 0.1)  # start, stop, step [1/s]
 #: The log sweep's methods (ϑ = 0.65 as in Fig. 2) and range.
 LOG_METHODS = ("ie", "it", "theta")
-LOG_THETAS = (0.65,)
+LOG_THETAS = (FIG2_THETAS[3],)
 LOG_DECADES = (-1, 4)  # α = 10⁻¹ .. 10⁴ [1/s]
 LOG_PER_DECADE = 10
 #: Algorithm 1 runs on the log axis only up to this gain [1/s]: it is unstable there already
@@ -45,10 +49,6 @@ FIXED_POINT_LOG_MAX = 100.0  # [1/s]
 #: Quick mode (tests): coarse grids.
 QUICK_FIG1_STEP = 3.0  # [1/s]
 QUICK_PER_DECADE = 1
-#: A run counts as stable when it did not diverge, every step converged and max ‖e‖ stays
-#: below this [m] (the paper path is 1.118 m long: not moving at all gives that error).
-STABLE_ERROR = 1.2  # [m]
-DIRECTIONS = ("reg", "sin1", "sin2")
 SOLVER_NAMES: tuple[str, ...] = tuple(SOLVERS)
 
 
@@ -60,7 +60,7 @@ def log_alphas(per_decade: int = LOG_PER_DECADE) -> list[float]:
 
 def fig1_points(scenario: str = "paper", quick: bool = False) -> list[SweepPoint]:
     """Fig. 1's grid with every solver of :data:`clik_pin.integrators.SOLVERS`."""
-    start, stop, step = FIG1_ALPHAS
+    start, stop, step = FIG1_ALPHA
     return grid(FIG1_METHODS, alpha_grid(start, stop, QUICK_FIG1_STEP if quick else step), scenarios=[scenario], solvers=SOLVER_NAMES)
 
 
@@ -71,38 +71,19 @@ def log_points(scenario: str = "paper", quick: bool = False) -> list[SweepPoint]
     return [point for point in points if point.solver != "fixed-point" or point.alpha <= FIXED_POINT_LOG_MAX * (1 + 1e-9)]
 
 
-def read_rows(path: str | Path) -> list[dict[str, Any]]:
-    """The rows of a solver-sweep CSV (:func:`clik_pin.analysis.sweep.read_csv`)."""
-    return read_csv(Path(path))
-
-
-def is_stable(row: dict[str, Any]) -> bool:
-    """Did the run stay stable (see :data:`STABLE_ERROR`)?"""
-    steps = int(row["steps"])
-    error = float(row["max_error_norm"])
-    return (not row["diverged"]) and int(row["converged_steps"]) == steps and math.isfinite(error) and error < STABLE_ERROR
-
-
 def _series(rows: Sequence[dict[str, Any]], label: str, solver: str) -> list[dict[str, Any]]:
     chosen = [row for row in rows if row["label"] == label and row["solver"] in (solver, "-")]
     return sorted(chosen, key=lambda row: float(row["alpha"]))
 
 
 def first_unstable(rows: Sequence[dict[str, Any]], label: str, solver: str) -> float | None:
-    """Smallest α of the series whose run is not stable, or ``None``."""
-    for row in _series(rows, label, solver):
-        if not is_stable(row):
-            return float(row["alpha"])
-    return None
+    """The onset of one method's series with one solver (the stability rule), or ``None``."""
+    return onset(_series(rows, label, solver))
 
 
 def plot_fig1(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     """Fig. 1 recomputed per solver: log10 max |e| along the three path directions vs α."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     figure, axes = plt.subplots(3, len(SOLVER_NAMES), figsize=(4.2 * len(SOLVER_NAMES), 8.5), sharex=True, sharey="row", squeeze=False)
     for column, solver in enumerate(SOLVER_NAMES):
         for line, direction in enumerate(DIRECTIONS):
@@ -131,11 +112,7 @@ def plot_fig1(rows: Sequence[dict[str, Any]], path: Path) -> Path:
 
 def plot_log_sweep(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     """Error maxima and iterations per step on a log α axis, per method and solver."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     labels = sorted({row["label"] for row in rows}, key=lambda text: (len(text), text))
     styles = {"fixed-point": "-", "newton": "--", "quasi-newton": ":"}
     figure, axes = plt.subplots(1, 3, figsize=(15, 4.6), squeeze=False)
@@ -144,9 +121,12 @@ def plot_log_sweep(rows: Sequence[dict[str, Any]], path: Path) -> Path:
         color = f"C{index}"
         for solver in SOLVER_NAMES:
             series = _series(rows, label, solver)
+            limit = onset(series)
             alphas = [float(row["alpha"]) for row in series]
-            errors = np.array([float(row["max_error_norm"]) if is_stable(row) else np.nan for row in series])
-            singular = np.array([max(float(row["max_sin1"]), float(row["max_sin2"])) if is_stable(row) else np.nan for row in series])
+            errors = np.array([float(row["max_error_norm"]) if is_stable(row, limit) else np.nan for row in series])
+            singular = np.array(
+                [max(float(row["max_sin1"]), float(row["max_sin2"])) if is_stable(row, limit) else np.nan for row in series]
+            )
             iterations = [float(row["mean_iterations"]) for row in series]
             name = f"{label} / {solver}"
             error_ax.loglog(alphas, errors, styles.get(solver, "-"), color=color, label=name)
@@ -190,10 +170,12 @@ def solver_table(fig1_rows: Sequence[dict[str, Any]], log_rows: Sequence[dict[st
             onset_log = first_unstable(log_rows, label, solver)
             cells = []
             for alpha in probes:
-                row = _at(log_rows, label, solver, alpha) or _at(fig1_rows, label, solver, alpha)
+                row, limit = _at(log_rows, label, solver, alpha), onset_log
+                if row is None:
+                    row, limit = _at(fig1_rows, label, solver, alpha), onset_fig1
                 if row is None:
                     cells.append("not run" if solver == "fixed-point" and alpha > FIXED_POINT_LOG_MAX else "—")
-                elif not is_stable(row):
+                elif not is_stable(row, limit):
                     cells.append(f"unstable ({float(row['mean_iterations']):.1f})")
                 else:
                     cells.append(f"{float(row['max_error_norm']):.3e} ({float(row['mean_iterations']):.2f})")
@@ -218,7 +200,7 @@ def write_solver_report(
 
     Args:
         out_dir: Output directory (created).
-        executor: As :func:`clik_pin.analysis.sweep.sweep`: ``"process"``, ``None`` (serial)
+        executor: As :func:`clik_pin.paper.sweep.sweep`: ``"process"``, ``None`` (serial)
             or any :class:`concurrent.futures.Executor`.
         scenario: Scenario name (``"paper"`` or ``"paper-consistent"``).
         quick: Coarse grids (for tests).
@@ -252,8 +234,9 @@ def write_solver_report(
             "",
             "Algorithm 1 uses M = ⌊5(1+α)⌋ iterations (eq. 52); Newton and quasi-Newton stop at a 1e-12",
             f"step (cap 50). Algorithm 1 is run on the log axis only up to α = {FIXED_POINT_LOG_MAX:g}.",
-            "'Unstable' = diverged, a step not converged, or max ‖e‖ ≥ "
-            f"{STABLE_ERROR:g} m. Cells: max ‖e‖ [m] (mean iterations per step).",
+            "'Unstable' = at or above the method's onset on that grid (the stability rule of the margins:",
+            "the run diverged, or its max ‖e‖ is more than twice the best at a smaller α).",
+            "Cells: max ‖e‖ [m] (mean iterations per step).",
             "",
             solver_table(fig1_rows, log_rows),
             "",
@@ -263,5 +246,5 @@ def write_solver_report(
             "",
         ]
     )
-    paths["table"].write_text(text)
+    write_text(paths["table"], text)
     return paths

@@ -5,27 +5,26 @@ velocity) this writes into ``<out>/<scenario>/``:
 
 - ``sweep.csv``: every run (Fig. 1 grid: EE, IE, ET, IT, α = 0..21 step 0.1; Fig. 2 grid:
   ϑ ∈ {0.1, 0.35, 0.5, 0.65, 0.9}, α = 0..20 step 0.1; fixed-point solver with the paper's
-  M = ⌊5(1+α)⌋ iterations, eq. 52), columns :data:`clik_pin.analysis.sweep.COLUMNS`;
+  M = ⌊5(1+α)⌋ iterations, eq. 52), columns :data:`clik_pin.paper.sweep.COLUMNS`;
 - ``fig1.csv`` / ``fig2.csv``: the rows behind each figure (same columns);
 - ``fig1.png`` / ``fig2.png``: the figures;
 - ``budget.csv``: IE and IT near their onsets with the iteration run to convergence
   (``tol:1e-12,cap:1000``), to tell a lost contraction from a too small budget M;
 - ``margins.json`` (label → {onset, contraction, contraction_measured, theorem1, paper,
-  ...}, see :func:`clik_pin.analysis.margins.margins`) and ``margins.md``;
+  ...}, see :func:`clik_pin.paper.margins.margins`) and ``margins.md``;
 - ``claims.json``: the claims' verdicts.
 
 and into ``<out>/``: ``claims.md`` (both scenarios side by side), ``margins.md`` (both
 tables) and ``summary.json`` (timings, grids, settings).
 
-Other reports hook in through :data:`EXTRA_REPORTS`: callables
-``report(out, executor, scenarios, quick)`` run after the paper's, with the output folder,
-the executor (``None`` = serial), the scenarios and the quick flag. By default these are the
-solver comparison and the replays of :mod:`clik_pin.paper_extras`.
+With ``solver_report=True`` (default) each scenario also gets ``<out>/<scenario>/solvers/``
+(Fig. 1 per implicit solver and the log-α sweep, :mod:`clik_pin.paper.solvers`), and with
+``replays=True`` (default) ``<out>/replays/`` holds standalone HTML replays of a few telling
+runs (:mod:`clik_pin.paper.replays`).
 """
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
@@ -33,34 +32,30 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from clik_pin.analysis.claims import ScenarioData, check_claims, claims_markdown
-from clik_pin.analysis.figures import FIG1_LABELS, FIG2_LABELS, gain_sweep_figure
-from clik_pin.analysis.margins import margins, markdown_table, text_table
-from clik_pin.analysis.sweep import PROCESS, alpha_grid, grid, process_pool, row_key, sweep, write_csv
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.result import atomic_write
+from clik_pin.files import write_json, write_text
+from clik_pin.paper.claims import ScenarioData, check_claims, claims_markdown
+from clik_pin.paper.constants import (
+    BUDGET_GRIDS,
+    BUDGET_RULE,
+    FIG1_ALPHA,
+    FIG1_LABELS,
+    FIG1_METHODS,
+    FIG2_ALPHA,
+    FIG2_LABELS,
+    FIG2_THETAS,
+    INVERSE,
+    ORDER,
+    QUICK_STEP,
+    SCENARIO_NAMES,
+)
+from clik_pin.paper.figures import gain_sweep_figure
+from clik_pin.paper.margins import margins, markdown_table, text_table
+from clik_pin.paper.sweep import SweepPoint, grid, row_key, sweep, write_csv
+from clik_pin.study.sweep import PROCESS, alpha_grid, process_pool
 
 #: Default output folder.
 DEFAULT_OUT = Path("results/paper")
-#: Both readings of eq. (51).
-SCENARIOS = ("paper", "paper-consistent")
-#: Figure grids of the paper: Fig. 1 α = 0..21, Fig. 2 α = 0..20, step 0.1 [1/s].
-FIG1_ALPHA = (0.0, 21.0, 0.1)
-FIG2_ALPHA = (0.0, 20.0, 0.1)
-FIG2_THETAS = (0.1, 0.35, 0.5, 0.65, 0.9)
-#: Coarser grids for ``--quick`` (same ranges, step 0.5).
-QUICK_STEP = 0.5
-#: The converged-iteration check near the onsets: rule and local grids (start, stop, step).
-BUDGET_RULE = "tol:1e-12,cap:1000"
-BUDGET_GRIDS = {"ie": (8.6, 10.0, 0.2), "it": (17.6, 20.0, 0.2)}
-#: Generalized inverse of the reproduction's runs (the library's default).
-INVERSE = "minimum-norm"
-#: Table order of the methods.
-ORDER = ("ee", "ie", "et", "it", *(f"theta={theta:g}" for theta in FIG2_THETAS))
-
-#: Extra reports run after the paper's: ``report(out_folder, executor_or_None, scenarios, quick)``.
-ExtraReport = Callable[[Path, "Executor | None", Sequence[str], bool], None]
-EXTRA_REPORTS: list[ExtraReport] = []
 
 
 @dataclass(frozen=True)
@@ -82,36 +77,37 @@ class ScenarioReport:
     runs: int
 
 
-def _write_text(path: Path, text: str) -> None:
-    data = text.encode()
-    atomic_write(path, lambda handle: handle.write(data), overwrite=True)
+Span = tuple[float, float, float]
 
 
-def _write_json(path: Path, value: Any) -> None:
-    _write_text(path, json.dumps(value, indent=2, allow_nan=False, default=_json_default) + "\n")
+@dataclass(frozen=True)
+class PaperGrids:
+    """The α grids of the reproduction (start, stop, step) [1/s]; the paper's by default.
+
+    Attributes:
+        fig1_alpha: Fig. 1's grid (EE, IE, ET, IT).
+        fig2_alpha: Fig. 2's grid (the ϑ-methods).
+        thetas: Fig. 2's ϑ values.
+        budget: The converged-iteration check: method → local grid near its onset.
+        quick_step: The α step of both figures with ``quick``.
+    """
+
+    fig1_alpha: Span = FIG1_ALPHA
+    fig2_alpha: Span = FIG2_ALPHA
+    thetas: tuple[float, ...] = FIG2_THETAS
+    budget: tuple[tuple[str, Span], ...] = tuple(BUDGET_GRIDS.items())
+    quick_step: float = QUICK_STEP
 
 
-def _json_default(value: Any) -> Any:
-    return str(value)
-
-
-def _clean(value: Any) -> Any:
-    """JSON without NaN/inf: non-finite floats become ``None``."""
-    if isinstance(value, float):
-        return value if value == value and abs(value) != float("inf") else None
-    if isinstance(value, dict):
-        return {key: _clean(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(item) for item in value]
-    return value
-
-
-def paper_points(scenario: str, *, quick: bool = False) -> tuple[list[Any], list[Any]]:
-    """The Fig. 1 and Fig. 2 grids of one scenario (paper's grids, or step 0.5 with ``quick``)."""
-    step1 = QUICK_STEP if quick else FIG1_ALPHA[2]
-    step2 = QUICK_STEP if quick else FIG2_ALPHA[2]
-    fig1 = grid(("ee", "ie", "et", "it"), alpha_grid(FIG1_ALPHA[0], FIG1_ALPHA[1], step1), scenarios=[scenario])
-    fig2 = grid(("theta",), alpha_grid(FIG2_ALPHA[0], FIG2_ALPHA[1], step2), thetas=FIG2_THETAS, scenarios=[scenario])
+def paper_points(
+    scenario: str, *, quick: bool = False, grids: PaperGrids = PaperGrids()
+) -> tuple[list[SweepPoint], list[SweepPoint]]:
+    """The Fig. 1 and Fig. 2 grids of one scenario (``grids``, with their quick step if ``quick``)."""
+    (start1, stop1, step1), (start2, stop2, step2) = grids.fig1_alpha, grids.fig2_alpha
+    if quick:
+        step1 = step2 = grids.quick_step
+    fig1 = grid(FIG1_METHODS, alpha_grid(start1, stop1, step1), scenarios=[scenario])
+    fig2 = grid(("theta",), alpha_grid(start2, stop2, step2), thetas=grids.thetas, scenarios=[scenario])
     return fig1, fig2
 
 
@@ -123,6 +119,7 @@ def figure_sweep(
     quick: bool = False,
     workers: int = 2,
     progress: bool | None = None,
+    grids: PaperGrids = PaperGrids(),
 ) -> dict[str, dict[str, Any]]:
     """Run one figure's grid for one scenario alone and write ``<figure>.csv`` and ``<figure>.png``.
 
@@ -133,6 +130,7 @@ def figure_sweep(
         quick: α step 0.5 instead of 0.1.
         workers: Processes (1: serial).
         progress: Progress bar (default: when stderr is a terminal).
+        grids: The α grids.
 
     Returns:
         The margins table of the figure's methods.
@@ -140,7 +138,7 @@ def figure_sweep(
     Raises:
         InvalidArgument: For an unknown ``figure``.
     """
-    fig1, fig2 = paper_points(scenario, quick=quick)
+    fig1, fig2 = paper_points(scenario, quick=quick, grids=grids)
     choices = {"fig1": (fig1, FIG1_LABELS, "Fig. 1"), "fig2": (fig2, FIG2_LABELS, "Fig. 2")}
     if figure not in choices:
         raise InvalidArgument(f"figure must be 'fig1' or 'fig2', got {figure!r}")
@@ -153,10 +151,10 @@ def figure_sweep(
     return table
 
 
-def budget_points(scenario: str) -> list[Any]:
-    """IE and IT near their onsets, iterated to convergence (:data:`BUDGET_RULE`)."""
+def budget_points(scenario: str, grids: PaperGrids = PaperGrids()) -> list[SweepPoint]:
+    """IE and IT near their onsets, iterated to convergence (``BUDGET_RULE`` of the constants)."""
     points = []
-    for method, (start, stop, step) in BUDGET_GRIDS.items():
+    for method, (start, stop, step) in grids.budget:
         points += grid((method,), alpha_grid(start, stop, step), scenarios=[scenario], iterations=[BUDGET_RULE])
     return points
 
@@ -164,7 +162,7 @@ def budget_points(scenario: str) -> list[Any]:
 def reproduce(
     out: str | Path = DEFAULT_OUT,
     *,
-    scenarios: Sequence[str] = SCENARIOS,
+    scenarios: Sequence[str] = SCENARIO_NAMES,
     executor: Executor | str | None = PROCESS,
     workers: int = 2,
     quick: bool = False,
@@ -172,7 +170,9 @@ def reproduce(
     progress: bool | None = None,
     budget: bool = True,
     inverse: str = INVERSE,
-    extra_reports: Sequence[ExtraReport] | None = None,
+    solver_report: bool = True,
+    replays: bool = True,
+    grids: PaperGrids = PaperGrids(),
     echo: Callable[[str], None] | None = print,
 ) -> list[ScenarioReport]:
     """Run the whole reproduction and write every file (module docstring).
@@ -187,8 +187,10 @@ def reproduce(
         resume: Reuse rows already in the scenarios' ``sweep.csv``.
         progress: Progress bars (default: when stderr is a terminal).
         budget: Also run the converged-iteration check near IE's and IT's onsets.
-        inverse: Inverse implementation of the runs (a key of :data:`clik_pin.inverse.INVERSES`).
-        extra_reports: Reports to run after the paper's; :data:`EXTRA_REPORTS` by default.
+        inverse: Inverse implementation of the runs (a name of :data:`clik_pin.inverse.INVERSE_NAMES`).
+        solver_report: Also write the solver comparison into ``<out>/<scenario>/solvers/``.
+        replays: Also write the HTML replays into ``<out>/replays/``.
+        grids: The α grids of the figures and of the budget check (the paper's by default).
         echo: Where to print the margins tables (``None``: silent).
 
     Returns:
@@ -211,7 +213,7 @@ def reproduce(
         for scenario in scenarios:
             scenario_started = time.perf_counter()
             target = folder / scenario
-            fig1, fig2 = paper_points(scenario, quick=quick)
+            fig1, fig2 = paper_points(scenario, quick=quick, grids=grids)
             rows = sweep(
                 fig1 + fig2, csv_path=target / "sweep.csv", description=f"{scenario} Figs. 1-2", **sweep_options
             )
@@ -224,7 +226,7 @@ def reproduce(
             budget_table: dict[str, dict[str, Any]] = {}
             if budget:
                 budget_rows = sweep(
-                    budget_points(scenario),
+                    budget_points(scenario, grids),
                     csv_path=target / "budget.csv",
                     description=f"{scenario} converged iteration",
                     **sweep_options,
@@ -242,29 +244,35 @@ def reproduce(
                 rows2, FIG2_LABELS, target / "fig2.png", title=f"Fig. 2 (ϑ-method), {title}", onsets=onsets
             )
             claims = check_claims(ScenarioData(scenario, rows, table, budget_table))
-            _write_json(target / "margins.json", _clean(table))
-            _write_text(target / "margins.md", markdown_table(table, ORDER) + "\n")
-            _write_json(target / "claims.json", _clean(claims))
+            write_json(target / "margins.json", table)
+            write_text(target / "margins.md", markdown_table(table, ORDER) + "\n")
+            write_json(target / "claims.json", claims)
             timings[scenario] = time.perf_counter() - scenario_started
             reports.append(ScenarioReport(scenario, target, table, claims, len(rows)))
-        _write_text(
+        write_text(
             folder / "claims.md", claims_markdown({report.scenario: report.claims for report in reports}) + "\n"
         )
-        _write_text(
+        write_text(
             folder / "margins.md",
             "\n\n".join(f"### `{report.scenario}`\n\n{markdown_table(report.margins, ORDER)}" for report in reports)
             + "\n",
         )
-        hooks = EXTRA_REPORTS if extra_reports is None else extra_reports
         extras_started = time.perf_counter()
-        for hook in hooks:
-            hook(folder, pool if not isinstance(pool, str) else None, list(scenarios), quick)
+        if solver_report:
+            from clik_pin.paper.solvers import write_solver_report
+
+            for scenario in scenarios:
+                write_solver_report(folder / scenario / "solvers", pool, scenario=scenario, quick=quick, resume=False)
+        if replays:
+            from clik_pin.paper.replays import write_replays
+
+            write_replays(folder, list(scenarios))
         timings["extra_reports"] = time.perf_counter() - extras_started
     finally:
         if own_pool is not None:
             own_pool.shutdown()
     total = time.perf_counter() - started
-    _write_json(
+    write_json(
         folder / "summary.json",
         {
             "scenarios": list(scenarios),
@@ -283,11 +291,3 @@ def reproduce(
         echo(f"\nwrote {folder}/ in {total:.1f} s")
     return reports
 
-
-def _register_default_reports() -> None:
-    from clik_pin.paper_extras import replay_reports, solver_reports
-
-    EXTRA_REPORTS.extend([solver_reports, replay_reports])
-
-
-_register_default_reports()

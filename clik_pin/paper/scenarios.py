@@ -1,0 +1,123 @@
+"""Named scenarios: the paper's benchmark problem (Section 4) in its two readings of eq. (51).
+
+:func:`run_scenario` runs one of them through :func:`clik_pin.run`; :func:`scenario_start` is
+the one place that decides whether a scenario's θ[0] applies to a given robot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from clik_pin.exceptions import UnknownName
+from clik_pin.paper.constants import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, PAPER_START
+from clik_pin.paths import DesiredPath, straight_line
+from clik_pin.result import Result
+from clik_pin.robot import Robot, load_robot
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A robot, a frame, an initial configuration and a desired path.
+
+    Attributes:
+        name: Scenario name.
+        robot: Robot spec for :func:`clik_pin.robot.load_robot`.
+        frame: Task frame.
+        task: Task kind.
+        q0: θ[0], shape (nq,).
+        path: The desired path.
+        description: One line for ``--help`` and the README.
+    """
+
+    name: str
+    robot: str
+    frame: str
+    task: str
+    q0: NDArray[np.float64]
+    path: DesiredPath
+    description: str
+
+
+def paper_scenario(velocity_per_step: bool = True) -> Scenario:
+    """The elbow arm tracking the line of eq. (50) from θ[0] = (0, 0, π/2), N = 30, T_s = 0.1 s.
+
+    Args:
+        velocity_per_step: ``True`` for eq. (51) as printed, Δx_d = d/N (scenario
+            ``paper``); ``False`` for Δx_d = d/(N·T_s), the path's true velocity
+            (scenario ``paper-consistent``).
+    """
+    path = straight_line(PAPER_START, PAPER_DISPLACEMENT, PAPER_N, PAPER_DT, velocity_per_step=velocity_per_step)
+    if velocity_per_step:
+        name, text = "paper", "paper Sec. 4, eq. (51) as printed: Δx_d = d/N (a per-step increment)"
+    else:
+        name, text = "paper-consistent", "paper Sec. 4 with Δx_d = d/(N·T_s), the path's true velocity"
+    return Scenario(name, "elbow3r", "ee", "position", np.array(PAPER_Q0), path, text)
+
+
+#: Scenario factories by name.
+SCENARIOS = {
+    "paper": lambda: paper_scenario(velocity_per_step=True),
+    "paper-consistent": lambda: paper_scenario(velocity_per_step=False),
+}
+
+
+def get_scenario(name: str) -> Scenario:
+    """The scenario called ``name``.
+
+    Raises:
+        UnknownName: If there is none; the message lists them.
+    """
+    if name not in SCENARIOS:
+        raise UnknownName("scenario", name, SCENARIOS)
+    return SCENARIOS[name]()
+
+
+def scenario_start(scenario: Scenario, robot: Robot) -> NDArray[np.float64] | None:
+    """The scenario's θ[0] if ``robot`` is the scenario's own robot, else ``None`` (neutral start).
+
+    The robot is recognised by its URDF's content (SHA-256), not by a name or file name, so a
+    copy of the bundled arm under another path counts and another arm of the same name does not.
+    """
+    own = load_robot(scenario.robot)
+    same = robot.urdf_sha256 is not None and robot.urdf_sha256 == own.urdf_sha256
+    return np.array(scenario.q0) if same else None
+
+
+def run_scenario(name: str, **options: Any) -> Result:
+    """Run CLIK on the scenario ``name``: :func:`clik_pin.run` with its robot, frame, task, path, θ[0].
+
+    Options given in ``options`` win over the scenario's (e.g. ``robot=`` another arm, which then
+    starts at its neutral configuration unless ``q0`` is given); the result's
+    ``params["scenario"]`` names the scenario.
+
+    Example:
+        >>> from clik_pin.paper import run_scenario
+        >>> result = run_scenario("paper", method="it", alpha=5.0)
+        >>> bool(result.max_error_norm < 1e-2)
+        True
+
+    Raises:
+        UnknownName: For an unknown scenario.
+        ClikError: As :func:`clik_pin.run`.
+    """
+    from clik_pin.simulate import run
+
+    scenario = get_scenario(name)
+    robot = load_robot(options.pop("robot", scenario.robot))
+    q0 = options.pop("q0", None)
+    if q0 is None:
+        q0 = scenario_start(scenario, robot)
+    extra = {"scenario": name, **options.pop("extra_params", {})}
+    return run(
+        robot,
+        options.pop("frame", scenario.frame),
+        options.pop("path", scenario.path),
+        q0,
+        task=options.pop("task", scenario.task),
+        extra_params=extra,
+        **options,
+    )

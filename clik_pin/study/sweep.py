@@ -1,0 +1,321 @@
+"""The sweep engine: many independent runs, on any executor, into one atomically written CSV.
+
+A sweep is a list of points and an ``evaluate(point) -> row`` function. :func:`run_sweep` runs
+every point, in chunks, on any :class:`concurrent.futures.Executor`, shows a tqdm progress bar
+and writes the rows to a CSV whose columns a :class:`Schema` describes. It knows nothing of
+robots or of the paper: the reproduction's grid lives in :mod:`clik_pin.paper.sweep`.
+
+A point is any picklable object with the members of :class:`Point`: its identity in the CSV
+(``key``), what it computes (``work_key()``: points with equal work keys share one run), a
+rough cost for scheduling, and the fields that are its own in a shared run's row.
+
+Execution:
+    - ``executor="process"`` (default): a :class:`~concurrent.futures.ProcessPoolExecutor`
+      with ``workers`` processes, created and shut down here (its workers ignore SIGINT, so
+      Ctrl-C reaches only the parent); ``workers=1`` runs serially instead.
+    - ``executor=None``: serially, in this process (for tests and debugging).
+    - Any :class:`~concurrent.futures.Executor` instance (a thread pool, Dask's
+      ``client.get_executor()``, ...): used as given and not shut down. ``evaluate`` and the
+      points must then be picklable.
+
+Files:
+    The CSV has one row per point, in the order of ``points`` (rows of a resumed file that are
+    not in ``points`` are kept after them). It is rewritten atomically (temporary file +
+    rename) at checkpoints every ``checkpoint_seconds``, at the end, and when the sweep is
+    interrupted (Ctrl-C keeps the finished rows, then re-raises ``KeyboardInterrupt``). With
+    ``resume=True`` the rows already in the CSV are read and their points are not run again.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import signal
+import sys
+import time
+from collections.abc import Callable, Hashable, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol, TypeVar
+
+import numpy as np
+
+from clik_pin.exceptions import InvalidArgument, ResultFileError
+from clik_pin.files import atomic_write
+from clik_pin.validation import non_negative, positive
+
+#: Default number of worker processes.
+DEFAULT_WORKERS = 2
+#: Default seconds between atomic rewrites of the CSV.
+CHECKPOINT_SECONDS = 5.0  # [s]
+#: Sentinel for "make a process pool" (the default ``executor``).
+PROCESS = "process"
+
+Row = dict[str, Any]
+
+
+class Point(Protocol):
+    """What the engine needs of a sweep point."""
+
+    @property
+    def key(self) -> tuple[str, ...]:
+        """The point's identity in a CSV (the :attr:`Schema.key_columns` as text)."""
+        ...
+
+    def work_key(self) -> Hashable:
+        """What the run computes: points with equal work keys give the same row."""
+        ...
+
+    def cost(self) -> float:
+        """A rough relative cost, for scheduling the expensive points first."""
+        ...
+
+    def own_fields(self) -> Row:
+        """The row fields that are the point's own when it shares a run with another point."""
+        ...
+
+
+P = TypeVar("P", bound=Point)
+
+
+def number_key(value: float | None) -> str:
+    """A number as it identifies a point: 10 significant digits, ``""`` for ``None``."""
+    return "" if value is None else f"{float(value):.10g}"
+
+
+@dataclass(frozen=True)
+class Schema:
+    """The columns of a sweep CSV.
+
+    Attributes:
+        column_types: Column name → type (``str``, ``float``, ``int``, ``bool``), in file order.
+        key_columns: The columns that identify a point.
+    """
+
+    column_types: dict[str, type]
+    key_columns: tuple[str, ...]
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Column names, in file order."""
+        return tuple(self.column_types)
+
+    def key(self, row: Row) -> tuple[str, ...]:
+        """The identity of a row (or of a point's fields): its key columns as text."""
+        return tuple(
+            number_key(row.get(name)) if self.column_types[name] in (float, int) else str(row[name])
+            for name in self.key_columns
+        )
+
+
+def alpha_grid(start: float, stop: float, step: float) -> list[float]:
+    """start, start+step, …, stop (inclusive), rounded to 10 decimals so 0.1 steps print cleanly.
+
+    Raises:
+        InvalidArgument: If ``step`` ≤ 0, ``start`` < 0 or ``stop`` < ``start``.
+    """
+    step = positive(step, "alpha step", " [1/s]")
+    start = non_negative(start, "alpha start", " [1/s]")
+    if stop < start:
+        raise InvalidArgument(f"alpha stop must be >= start, got start={start:g}, stop={stop:g}")
+    count = int(math.floor((stop - start) / step + 1e-9)) + 1
+    return [round(start + i * step, 10) for i in range(count)]
+
+
+def _evaluate_chunk(evaluate: Callable[[Any], Row], points: Sequence[Any]) -> list[Row]:
+    return [evaluate(point) for point in points]
+
+
+def _ignore_sigint() -> None:  # pragma: no cover - runs in worker processes
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def process_pool(workers: int = DEFAULT_WORKERS) -> ProcessPoolExecutor:
+    """A process pool whose workers ignore SIGINT (Ctrl-C interrupts only the parent)."""
+    return ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+
+
+def run_sweep(
+    points: Sequence[P],
+    evaluate: Callable[[P], Row],
+    schema: Schema,
+    *,
+    csv_path: str | Path | None = None,
+    executor: Executor | str | None = PROCESS,
+    workers: int = DEFAULT_WORKERS,
+    resume: bool = False,
+    progress: bool | None = None,
+    chunk_size: int = 4,
+    checkpoint_seconds: float = CHECKPOINT_SECONDS,
+    description: str = "sweep",
+) -> list[Row]:
+    """Run every point (see the module docstring for execution, files and resume).
+
+    Args:
+        points: The points.
+        evaluate: ``evaluate(point) -> row``; picklable for process or cluster executors.
+        schema: The CSV's columns.
+        csv_path: Write the rows here (atomically, at checkpoints and at the end); ``None``
+            keeps them in memory only.
+        executor: ``"process"`` (a process pool of ``workers``), ``None`` (serial, in process)
+            or any :class:`~concurrent.futures.Executor`.
+        workers: Processes of the default pool; 1 means serial.
+        resume: Read ``csv_path`` if it exists and skip the points it already holds.
+        progress: Show a tqdm bar; by default only when stderr is a terminal.
+        chunk_size: Points per submitted task (fewer, larger tasks cut executor overhead).
+        checkpoint_seconds: Seconds between CSV rewrites.
+        description: Label of the progress bar.
+
+    Returns:
+        The rows, in the order of ``points`` (resumed rows not in ``points`` follow).
+
+    Raises:
+        InvalidArgument: For a bad ``executor``, ``workers`` or ``chunk_size``.
+        ResultFileError: If ``resume`` finds a CSV that is not a sweep file of this schema.
+        KeyboardInterrupt: After writing the finished rows, if interrupted.
+    """
+    from tqdm import tqdm
+
+    if isinstance(executor, str) and executor != PROCESS:
+        raise InvalidArgument(f"executor must be 'process', None or a concurrent.futures.Executor, got {executor!r}")
+    if workers < 1 or chunk_size < 1:
+        raise InvalidArgument(f"workers and chunk_size must be >= 1, got {workers} and {chunk_size}")
+    target = Path(csv_path) if csv_path is not None else None
+
+    done: dict[tuple[str, ...], Row] = {}
+    if resume and target is not None and target.exists():
+        for row in read_csv(target, schema):
+            done[schema.key(row)] = row
+    wanted = [point for point in points if point.key not in done]
+
+    # One run per work key; each point gets a copy of the row with its own fields.
+    by_work: dict[Hashable, list[P]] = {}
+    for point in wanted:
+        by_work.setdefault(point.work_key(), []).append(point)
+    leaders = sorted((group[0] for group in by_work.values()), key=lambda point: -point.cost())
+    chunks = [leaders[i : i + chunk_size] for i in range(0, len(leaders), chunk_size)]
+
+    show = sys.stderr.isatty() if progress is None else progress
+    bar = tqdm(total=len(wanted), desc=description, disable=not show, unit="run", dynamic_ncols=True)
+    last_write = time.monotonic()
+
+    def accept(rows: list[Row], chunk: Sequence[P]) -> None:
+        nonlocal last_write
+        for leader, row in zip(chunk, rows, strict=True):
+            for point in by_work[leader.work_key()]:
+                done[point.key] = {**row, **point.own_fields()}
+                bar.update(1)
+        if target is not None and time.monotonic() - last_write >= checkpoint_seconds:
+            write_csv(_ordered(points, done), target, schema)
+            last_write = time.monotonic()
+
+    own_pool = None
+    pool: Executor | None
+    if isinstance(executor, str):
+        pool = own_pool = process_pool(workers) if workers > 1 and len(chunks) > 1 else None
+    else:
+        pool = executor
+    try:
+        if pool is None:
+            for chunk in chunks:
+                accept(_evaluate_chunk(evaluate, chunk), chunk)
+        else:
+            futures: dict[Future[list[Row]], list[P]] = {
+                pool.submit(_evaluate_chunk, evaluate, chunk): chunk for chunk in chunks
+            }
+            for future in as_completed(futures):
+                accept(future.result(), futures[future])
+    except BaseException:
+        if own_pool is not None:
+            own_pool.shutdown(wait=False, cancel_futures=True)
+            own_pool = None
+        if target is not None:
+            write_csv(_ordered(points, done), target, schema)
+        bar.close()
+        raise
+    finally:
+        if own_pool is not None:
+            own_pool.shutdown()
+    bar.close()
+    rows = _ordered(points, done)
+    if target is not None:
+        write_csv(rows, target, schema)
+    return rows
+
+
+def _ordered(points: Sequence[Point], done: dict[tuple[str, ...], Row]) -> list[Row]:
+    keys = [point.key for point in points if point.key in done]
+    inside = set(keys)
+    return [done[key] for key in keys] + [row for key, row in done.items() if key not in inside]
+
+
+def _format(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    return str(value)
+
+
+def _parse(text: str, kind: type) -> Any:
+    if text == "":
+        return None if kind is not str else ""
+    if kind is bool:
+        return text == "true"
+    if kind is int:
+        return int(text)
+    if kind is float:
+        return float(text)
+    return text
+
+
+def csv_text(rows: Sequence[Row], schema: Schema) -> str:
+    """The rows as CSV text: the schema's columns first, then any extra keys in order of appearance."""
+    names = list(schema.columns)
+    for row in rows:
+        names.extend(name for name in row if name not in names)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(names)
+    for row in rows:
+        writer.writerow([_format(row.get(name)) for name in names])
+    return buffer.getvalue()
+
+
+def write_csv(rows: Sequence[Row], path: str | Path, schema: Schema) -> Path:
+    """Write rows atomically (temporary file + rename), replacing ``path``.
+
+    Raises:
+        OutputError: If the folder cannot be written.
+    """
+    data = csv_text(rows, schema).encode()
+    return atomic_write(Path(path), lambda handle: handle.write(data), overwrite=True)
+
+
+def read_csv(path: str | Path, schema: Schema) -> list[Row]:
+    """Read a sweep CSV back into typed rows (floats, ints, bools; empty cells as ``None``).
+
+    Raises:
+        ResultFileError: If the file is missing or lacks the key columns.
+    """
+    source = Path(path)
+    try:
+        text = source.read_text()
+    except OSError as error:
+        raise ResultFileError(
+            f"cannot read sweep file {str(source)!r} ({error.strerror}); give a CSV written by a sweep"
+        ) from None
+    reader = csv.DictReader(io.StringIO(text))
+    missing = [name for name in schema.key_columns if name not in (reader.fieldnames or [])]
+    if missing:
+        raise ResultFileError(
+            f"{str(source)!r} is not a sweep CSV (missing columns {missing}); delete it or drop --resume"
+        )
+    return [
+        {name: _parse(value or "", schema.column_types.get(name, str)) for name, value in row.items()}
+        for row in reader
+    ]

@@ -1,0 +1,56 @@
+"""Shared test laws with closed forms: the scalar/vector linear CLIK problem and its step factors."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+
+class Kinematics(NamedTuple):
+    """What :class:`LinearLaw.evaluate` returns: f(θ) = θ and J = I."""
+
+    q: np.ndarray
+    x: np.ndarray
+    jacobian: np.ndarray
+
+
+class LinearLaw:
+    """Δθ = Δx_d[k] + α(x_d[k] − θ): the CLIK law (eqs. 8-9) of f(θ) = θ, J = I, ∂J = 0, on ℝⁿ.
+
+    ``x_d`` and ``dx_d`` are scalars (the same at every step) or per-step arrays of shape (N+1,).
+    With x_d = Δx_d = 0 it is Δθ = −αθ, whose implicit Euler step is θ/(1 + αT_s) exactly.
+    """
+
+    def __init__(self, alpha: float, x_d: npt.ArrayLike = 0.0, dx_d: npt.ArrayLike = 0.0) -> None:
+        self.alpha = float(alpha)
+        self.x_d = np.asarray(x_d, dtype=float)
+        self.dx_d = np.asarray(dx_d, dtype=float)
+        self.evaluations = 0
+
+    def evaluate(self, q: np.ndarray) -> Kinematics:
+        self.evaluations += 1
+        q = np.array(q, dtype=float)
+        return Kinematics(q=q, x=q.copy(), jacobian=np.eye(q.size))
+
+    def _step_values(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        x_d = self.x_d[k] if self.x_d.ndim == 1 else self.x_d
+        dx_d = self.dx_d[k] if self.dx_d.ndim == 1 else self.dx_d
+        return x_d, dx_d
+
+    def velocity(self, kinematics: Kinematics, k: int) -> np.ndarray:
+        x_d, dx_d = self._step_values(k)
+        return dx_d + self.alpha * (x_d - kinematics.x)
+
+    def jacobian_derivatives(self, kinematics: Kinematics) -> np.ndarray:
+        n = kinematics.q.size
+        return np.zeros((n, n, n))
+
+    def velocity_jacobian(self, kinematics, dtheta, k, *, exact=True, jacobian_derivatives=None):  # noqa: ANN001
+        return -self.alpha * np.eye(kinematics.q.size)
+
+
+def resting_law(alpha: float, n: int = 10) -> LinearLaw:
+    """The linear law at rest on a path of N = ``n`` steps: x_d = Δx_d = 0."""
+    return LinearLaw(alpha, np.zeros(n + 1), np.zeros(n + 1))
