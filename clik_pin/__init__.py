@@ -32,16 +32,57 @@ from clik_pin._version import __version__
 
 if TYPE_CHECKING:
     from clik_pin.controller import ClikController
-    from clik_pin.exceptions import ClikError, FrameNotFound, InvalidArgument, NotConverged, OutputError, ResultFileError, RobotLoadError, SingularJacobian, UnknownName
-    from clik_pin.integrators import FixedPoint, Integrator, IterationRule, METHOD_NAMES, PinocchioSpace, SOLVERS, StepRecord, VectorSpace, get_method, make_solver
-    from clik_pin.inverse import DampedLeastSquares, INVERSES, JointCentering, MinimumNorm, Posture, SingularityRobust, TaskPriority, make_inverse
+    from clik_pin.exceptions import (
+        ClikError,
+        FrameNotFound,
+        InvalidArgument,
+        NotConverged,
+        OutputError,
+        ResultFileError,
+        RobotLoadError,
+        SingularJacobian,
+        UnknownName,
+    )
+    from clik_pin.integrators import (
+        METHOD_NAMES,
+        SOLVERS,
+        FixedPoint,
+        Integrator,
+        IterationRule,
+        PinocchioSpace,
+        StepRecord,
+        VectorSpace,
+        get_method,
+        make_solver,
+    )
+    from clik_pin.inverse import (
+        INVERSES,
+        DampedLeastSquares,
+        JointCentering,
+        MinimumNorm,
+        Posture,
+        SingularityRobust,
+        TaskPriority,
+        make_inverse,
+    )
     from clik_pin.law import ClikLaw
     from clik_pin.limits import JointLimits
     from clik_pin.paths import DesiredPath, circle, from_samples, geodesic, pose_path, straight_line, time_scaling
     from clik_pin.result import Result, load_result
     from clik_pin.robot import Robot, load_robot
     from clik_pin.simulate import StopRule, run, simulate
-    from clik_pin.tasks import MaskedTask, OrientationTask, PlanarPoseTask, PlanarPositionTask, PoseTask, PositionTask, TASKS, Task, UserTask, make_task
+    from clik_pin.tasks import (
+        TASKS,
+        MaskedTask,
+        OrientationTask,
+        PlanarPoseTask,
+        PlanarPositionTask,
+        PoseTask,
+        PositionTask,
+        Task,
+        UserTask,
+        make_task,
+    )
 
 #: Public name → the module that defines it (imported by :func:`__getattr__` on first use).
 _EXPORTS: dict[str, str] = {

@@ -82,7 +82,9 @@ class ClikController:
         self.task = task if isinstance(task, Task) else make_task(task, model, frame, mask=mask)
         self.dt = float(dt)
         zeros = DesiredPath(
-            x_d=np.tile(self.task.value(self.data, pin.neutral(model)), (2, 1)), dx_d=np.zeros((2, self.task.dim)), dt=dt
+            x_d=np.tile(self.task.value(self.data, pin.neutral(model)), (2, 1)),
+            dx_d=np.zeros((2, self.task.dim)),
+            dt=dt,
         )
         self.law = ClikLaw(self.task, zeros, alpha, inverse=inverse, data=self.data)
         space: PinocchioSpace | LimitedSpace = PinocchioSpace(model)
@@ -120,7 +122,9 @@ class ClikController:
         x_d = as_vector(x_d, "x_d", self.task.value_size)
         dx_d = as_vector(dx_d, "dx_d", self.task.dim)
         dx_next = dx_d if dx_d_next is None else as_vector(dx_d_next, "dx_d_next", self.task.dim)
-        x_next = self.task.integrate(x_d, self.dt * dx_d) if x_d_next is None else as_vector(x_d_next, "x_d_next", self.task.value_size)
+        x_next = self.task.integrate(
+            x_d, self.dt * dx_d) if x_d_next is None else as_vector(x_d_next, "x_d_next", self.task.value_size
+        )
         self.law.path = DesiredPath(x_d=np.stack([x_d, x_next]), dx_d=np.stack([dx_d, dx_next]), dt=self.dt)
         self.last_record = self.integrator.step(q, 0)
         return self.last_record.q

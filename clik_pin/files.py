@@ -31,7 +31,9 @@ def atomic_write(target: Path, write: Any, *, overwrite: bool = False) -> Path:
         folder.mkdir(parents=True, exist_ok=True)
         descriptor, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
     except OSError as error:
-        raise OutputError(f"cannot write to folder {str(folder)!r}: {error.strerror}; choose a writable folder") from None
+        raise OutputError(
+            f"cannot write to folder {str(folder)!r}: {error.strerror}; choose a writable folder"
+        ) from None
     try:
         with os.fdopen(descriptor, "wb") as handle:
             write(handle)
@@ -39,7 +41,9 @@ def atomic_write(target: Path, write: Any, *, overwrite: bool = False) -> Path:
         os.replace(temporary, target)
     except OSError as error:
         Path(temporary).unlink(missing_ok=True)
-        raise OutputError(f"cannot write {str(target)!r}: {error.strerror or error}; choose another file or folder") from None
+        raise OutputError(
+            f"cannot write {str(target)!r}: {error.strerror or error}; choose another file or folder"
+        ) from None
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise

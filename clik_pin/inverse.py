@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -215,7 +216,7 @@ class MinimumNorm(GeneralizedInverse):
             if not measure >= self.threshold:  # also catches NaN entries
                 raise SingularJacobian(None, measure)
             if rows == columns:  # LU on J itself: its error already grows with κ(J) only
-                return np.linalg.solve(jacobian, task_vector)
+                return cast(NDArray[np.float64], np.linalg.solve(jacobian, task_vector))
             if orthonormal is None or triangle is None or measure < _EPS:  # rank-deficient, threshold ≈ 0
                 raise SingularJacobian(None, measure)
             return orthonormal @ np.linalg.solve(triangle.T, task_vector)
@@ -226,7 +227,7 @@ class MinimumNorm(GeneralizedInverse):
                 return np.array(_solve_small(jacobian.tolist(), np.asarray(task_vector, dtype=float).tolist()))
             return np.array(_solve_small(gram, np.asarray(task_vector, dtype=float).tolist())).dot(jacobian)
         if rows == columns:
-            return np.linalg.solve(jacobian, task_vector)
+            return cast(NDArray[np.float64], np.linalg.solve(jacobian, task_vector))
         return jacobian.T @ np.linalg.solve(gram, task_vector)
 
     def describe(self) -> dict[str, object]:
@@ -253,7 +254,7 @@ class DampedLeastSquares(GeneralizedInverse):
     def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
         """Jᵀ(JJᵀ + λ²I)⁻¹t, shape (n,); a least-squares solve when λ = 0."""
         if self.damping == 0.0:
-            return np.linalg.lstsq(jacobian, task_vector, rcond=None)[0]
+            return cast(NDArray[np.float64], np.linalg.lstsq(jacobian, task_vector, rcond=None)[0])
         gram = jacobian @ jacobian.T + self.damping**2 * np.eye(jacobian.shape[0])
         return jacobian.T @ np.linalg.solve(gram, task_vector)
 
@@ -302,7 +303,10 @@ class SingularityRobust(GeneralizedInverse):
         u, sigma, vt = np.linalg.svd(jacobian, full_matrices=False)
         smallest = float(sigma[-1]) if jacobian.shape[0] <= jacobian.shape[1] else 0.0
         self.last_damping = lam = self.damping(smallest)
-        gains = sigma / (sigma**2 + lam**2) if lam > 0.0 else np.divide(1.0, sigma, out=np.zeros_like(sigma), where=sigma > 0)
+        if lam > 0.0:
+            gains = sigma / (sigma**2 + lam**2)
+        else:
+            gains = np.divide(1.0, sigma, out=np.zeros_like(sigma), where=sigma > 0)
         return vt.T @ (gains * (u.T @ task_vector))
 
     def describe(self) -> dict[str, object]:

@@ -14,6 +14,9 @@ from clik_pin.paths import DesiredPath
 from clik_pin.tasks.base import Task
 from clik_pin.validation import non_negative
 
+#: The way out when the exact law derivative (Newton's solver) is not available for a task.
+NO_EXACT_DERIVATIVE = "Newton's exact derivative is not available for it: use the quasi-newton or fixed-point solver"
+
 
 class Kinematics(NamedTuple):
     """The kinematic quantities at one configuration, evaluated once and reused.
@@ -33,12 +36,12 @@ class Kinematics(NamedTuple):
 
 
 class ClikLaw:
-    """The CLIK law of a task along a desired path.
+    r"""The CLIK law of a task along a desired path.
 
     Implements eqs. (8)-(9):
 
     .. math::
-        t(θ, k) = Δx_d[k] + α (x_d[k] ⊖ f(θ)), \\qquad Δθ = J^\\#(θ)\\, t(θ, k).
+        t(θ, k) = Δx_d[k] + α (x_d[k] ⊖ f(θ)), \qquad Δθ = J^\#(θ)\, t(θ, k).
 
     The law is split in two calls so that a step can reuse one kinematics pass for several
     task vectors (Algorithm 1, step 1 evaluates eq. 12 and eq. 13 both at θ[k]):
@@ -112,9 +115,16 @@ class ClikLaw:
         One kinematic-Hessian pass (counted in :attr:`derivative_evaluations`), from
         :meth:`clik_pin.tasks.Task.jacobian_derivatives`; ``[i]`` is ∂J/∂θ_i, the derivative
         along q ⊕ ε e_i.
+
+        Raises:
+            InvalidArgument: If the task does not provide them (the message names the solvers
+                that do without).
         """
         self.derivative_evaluations += 1
-        return self.task.jacobian_derivatives(self.data, kinematics.q)
+        try:
+            return self.task.jacobian_derivatives(self.data, kinematics.q)
+        except NotImplementedError as error:
+            raise InvalidArgument(f"{error}; {NO_EXACT_DERIVATIVE}") from None
 
     def velocity_jacobian(
         self,
@@ -176,7 +186,7 @@ class ClikLaw:
         try:
             error_jacobian = self.task.error_jacobian(self.path.x_d[k], kinematics.x, jacobian)
         except NotImplementedError as error:
-            raise InvalidArgument(f"{error}; Newton's exact derivative is not available, use --solver quasi-newton or fixed-point") from None
+            raise InvalidArgument(f"{error}; {NO_EXACT_DERIVATIVE}") from None
         d_jacobian = self.jacobian_derivatives(kinematics) if jacobian_derivatives is None else jacobian_derivatives
         dtheta = np.asarray(dtheta, dtype=float)
         d_jacobian_dtheta = np.einsum("imn,n->mi", d_jacobian, dtheta)  # column i: (∂_i J) Δθ

@@ -1,11 +1,11 @@
-"""Joint limits: position limits kept by clamping after each ⊕, optional velocity limits.
+r"""Joint limits: position limits kept by clamping after each ⊕, optional velocity limits.
 
 Mechanism (documented choice: *clamp after the step*). :class:`LimitedSpace` wraps a
 configuration space and replaces its ⊕ by
 
 .. math::
-    θ ⊕_{lim} v = \\mathrm{clamp}(θ ⊕ (s·v),\\ θ_{min},\\ θ_{max}),
-    \\qquad s = \\min\\big(1,\\ \\min_i \\frac{\\dot θ_{max,i}\\,T_s}{|v_i|}\\big),
+    θ ⊕_{lim} v = \mathrm{clamp}(θ ⊕ (s·v),\ θ_{min},\ θ_{max}),
+    \qquad s = \min\big(1,\ \min_i \frac{\dot θ_{max,i}\,T_s}{|v_i|}\big),
 
 i.e. the tangent step v = T_s·ψ is first scaled uniformly (keeping its direction, hence the
 task direction) so that no joint moves faster than its velocity limit, then the bounded

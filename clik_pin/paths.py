@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -52,7 +52,7 @@ class DesiredPath:
     @property
     def times(self) -> NDArray[np.float64]:
         """Sample times k·dt, shape (N+1,) [s]."""
-        return np.arange(self.n_steps + 1) * self.dt
+        return cast(NDArray[np.float64], np.arange(self.n_steps + 1) * self.dt)
 
 
 def straight_line(
@@ -364,7 +364,9 @@ def offset_target(
     if kind == "orientation":
         return rotation_to_quaternion(rotation @ quaternion_to_rotation(start))
     if kind == "pose":
-        return np.concatenate([start[:3] + offset, rotation_to_quaternion(rotation @ quaternion_to_rotation(start[3:]))])
+        return np.concatenate(
+            [start[:3] + offset, rotation_to_quaternion(rotation @ quaternion_to_rotation(start[3:]))]
+        )
     raise InvalidArgument(f"a target offset needs a frame task, not a {kind!r} task; build the path with from_samples")
 
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 import zipfile
 import zlib
 from dataclasses import dataclass, field, fields
@@ -29,7 +28,9 @@ FORMAT = "clik_pin.result"
 FORMAT_VERSION = 1
 
 _HEADER_KEYS = ("diverged", "stop_step", "stop_reason", "params", "meta")
-_ARRAYS = ("t", "q", "x", "x_desired", "error", "iterations", "alteration", "ratio", "converged", "evaluations", "residual")
+_ARRAYS = (
+    "t", "q", "x", "x_desired", "error", "iterations", "alteration", "ratio", "converged", "evaluations", "residual"
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,7 +116,8 @@ class Result:
         lines.append(f"  max |error| per axis: [{axes}]   max ‖error‖: {self.max_error_norm:.3e}")
         if self.iterations.size and np.any(self.iterations > 0):
             text = (
-                f"  implicit iterations per step: mean {np.mean(self.iterations):.1f}, max {int(np.max(self.iterations))};"
+                f"  implicit iterations per step: mean {np.mean(self.iterations):.1f}, "
+                f"max {int(np.max(self.iterations))};"
                 f" converged in {int(np.sum(self.converged))}/{self.converged.size} steps"
             )
             if not self.all_converged:
@@ -140,7 +142,9 @@ class Result:
         target = result_path(path)
         header = {"format": FORMAT, "format_version": FORMAT_VERSION, **self._header()}
         arrays = {name: getattr(self, name) for name in _ARRAYS}
-        arrays["meta"] = np.frombuffer(json.dumps(header, allow_nan=True, default=json_default).encode(), dtype=np.uint8)
+        arrays["meta"] = np.frombuffer(
+            json.dumps(header, allow_nan=True, default=json_default).encode(), dtype=np.uint8
+        )
         return atomic_write(target, lambda handle: np.savez_compressed(handle, **arrays), overwrite=overwrite)
 
     def _header(self) -> dict[str, Any]:
@@ -200,9 +204,13 @@ def load_result(path: str | os.PathLike[str]) -> Result:
     """
     source = Path(path)
     if source.is_dir():
-        raise ResultFileError(f"{str(source)!r} is a folder, not a result file; give the .npz written by `clik-pin run --out`")
+        raise ResultFileError(
+            f"{str(source)!r} is a folder, not a result file; give the .npz written by `clik-pin run --out`"
+        )
     if not source.is_file():
-        raise ResultFileError(f"result file {str(source)!r} does not exist; give the .npz written by `clik-pin run --out`")
+        raise ResultFileError(
+            f"result file {str(source)!r} does not exist; give the .npz written by `clik-pin run --out`"
+        )
     try:
         with np.load(source, allow_pickle=False) as archive:
             if "meta" not in archive.files:
@@ -213,7 +221,9 @@ def load_result(path: str | os.PathLike[str]) -> Result:
                 raise ResultFileError(f"{str(source)!r} is not a clik_pin result (format {found!r})")
             version = header.get("format_version")
             if not isinstance(version, int) or isinstance(version, bool) or version < 1:
-                raise ResultFileError(f"{str(source)!r} has no valid format_version; it is damaged or from another program")
+                raise ResultFileError(
+                    f"{str(source)!r} has no valid format_version; it is damaged or from another program"
+                )
             if version > FORMAT_VERSION:
                 raise ResultFileError(
                     f"{str(source)!r} has result format version {version!r}, this clik_pin reads up to "
@@ -221,17 +231,24 @@ def load_result(path: str | os.PathLike[str]) -> Result:
                 )
             absent = [key for key in _HEADER_KEYS if key not in header]
             if absent:
-                raise ResultFileError(f"{str(source)!r} has a header without {absent}; it is damaged or from another program")
+                raise ResultFileError(
+                    f"{str(source)!r} has a header without {absent}; it is damaged or from another program"
+                )
             missing = [name for name in _ARRAYS if name not in archive.files]
             if missing:
-                raise ResultFileError(f"{str(source)!r} is missing arrays {missing}; it is truncated or from another program")
+                raise ResultFileError(
+                    f"{str(source)!r} is missing arrays {missing}; it is truncated or from another program"
+                )
             arrays = {name: archive[name] for name in _ARRAYS}
         _check_shapes(source, arrays)
     except ResultFileError:
         raise
     except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, KeyError, TypeError) as error:
         # Damaged bytes surface from zipfile/zlib/numpy as any of these; all mean "not readable".
-        raise ResultFileError(f"cannot read result file {str(source)!r} ({type(error).__name__}); it is truncated or not a clik_pin result") from None
+        raise ResultFileError(
+            f"cannot read result file {str(source)!r} ({type(error).__name__}); "
+            "it is truncated or not a clik_pin result"
+        ) from None
     return Result(
         **arrays,
         diverged=bool(header["diverged"]),

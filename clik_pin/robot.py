@@ -192,13 +192,17 @@ def _load_urdf(path: Path, name: str, source: str) -> Robot:
         detail = _first_error_line("".join(parser_output))
         if not detail:
             detail = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise RobotLoadError(f"cannot parse URDF {str(path)!r}: {detail}; fix the file (it must be valid URDF XML)") from None
+        raise RobotLoadError(
+            f"cannot parse URDF {str(path)!r}: {detail}; fix the file (it must be valid URDF XML)"
+        ) from None
     visual_model = collision_model = None
     geometry_error = ""
     try:
         with _captured_stderr():
             visual_model = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=package_dirs)
-            collision_model = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=package_dirs)
+            collision_model = pin.buildGeomFromUrdf(
+                model, str(path), pin.GeometryType.COLLISION, package_dirs=package_dirs
+            )
     except Exception as error:  # noqa: BLE001 - geometry is only needed by the viewer
         visual_model = collision_model = None
         text = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__

@@ -6,6 +6,7 @@ import datetime
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -30,6 +31,8 @@ MAX_ERROR = 1e6  # [task unit]
 MAX_CONFIGURATION = 1e6  # [rad or m]
 
 ON_SINGULAR = ("raise", "stop")
+
+Scalar = TypeVar("Scalar", bound=np.generic)
 
 
 @dataclass(frozen=True)
@@ -160,9 +163,11 @@ def simulate(
     )
 
 
-def _first_rows(array: npt.NDArray[np.generic], rows: int) -> npt.NDArray[np.generic]:
-    """The first ``rows`` rows: the array itself when complete (no copy of a long run's
-    arrays, which would double its peak memory), else a compact copy."""
+def _first_rows(array: npt.NDArray[Scalar], rows: int) -> npt.NDArray[Scalar]:
+    """The first ``rows`` rows: the array itself when complete, else a compact copy.
+
+    No copy of a complete run's arrays, which would double its peak memory.
+    """
     return array if rows == array.shape[0] else array[:rows].copy()
 
 
@@ -299,7 +304,9 @@ def _limited_space(
     joint_limits.check(q0)
     if isinstance(velocity_limits, str):
         if velocity_limits != "model":
-            raise InvalidArgument(f"velocity_limits must be 'model' or an array of shape (nv,), got {velocity_limits!r}")
+            raise InvalidArgument(
+                f"velocity_limits must be 'model' or an array of shape (nv,), got {velocity_limits!r}"
+            )
         velocity_limits = np.asarray(model.velocityLimit, dtype=float)
     space = LimitedSpace(PinocchioSpace(model), joint_limits, velocity_limits=velocity_limits, dt=dt)
     log = LimitLog(names=joint_limits.names)

@@ -29,8 +29,8 @@ from clik_pin.integrators import (
     make_solver,
 )
 from clik_pin.law import ClikLaw
-from clik_pin.paths import straight_line
-from clik_pin.tools.screw import ScrewArm, ScrewJoint, elbow3r_arm, urdf_string
+from clik_pin.paths import DesiredPath, straight_line
+from clik_pin.tools.screw import ScrewArm, ScrewJoint, elbow3r_arm, ur5_arm, urdf_string
 from clik_pin.tasks import make_task
 from clik_pin.paper import get_scenario, run_scenario
 from conftest import Kinematics, LinearLaw
@@ -227,3 +227,63 @@ def test_bench_script_quick(tmp_path) -> None:  # noqa: ANN001
     spec.loader.exec_module(module)
     assert module.main(["--quick", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "bench_newton.json").is_file() and (tmp_path / "bench_newton.md").is_file()
+
+
+# -- Newton's derivative for every task kind (issue 11, bug 3) ------------------------------
+
+#: A large task error: the desired value is the current one moved by a twist of this size.
+LARGE_ERROR = 0.3  # [m] and [rad]
+
+
+def _law_at_large_error(kind: str, mask: list[int] | None = None) -> tuple[ClikLaw, np.ndarray, PinocchioSpace]:
+    """A law on a 6-dof arm (the UR5's screws) whose desired value at step 2 is ``LARGE_ERROR`` away."""
+    model = _arm_model(ur5_arm())
+    q = np.array([0.3, -1.2, 1.5, -1.9, -1.57, 0.4])
+    task = make_task(kind, model, "tool0", mask=mask)
+    inner = task.task if hasattr(task, "task") else task
+    x = inner.value(model.createData(), q)
+    offset = LARGE_ERROR * np.linspace(1.0, -0.5, inner.dim)  # every axis in error
+    x_d = np.tile(inner.integrate(x, offset), (5, 1))
+    dx_d = np.tile(np.linspace(0.1, 0.2, task.dim), (5, 1))
+    law = ClikLaw(task, DesiredPath(x_d=x_d, dx_d=dx_d, dt=DT), alpha=7.0)
+    return law, q, PinocchioSpace(model)
+
+
+@pytest.mark.parametrize(("kind", "mask"), [("position", None), ("orientation", None), ("pose", None),
+                                            ("position", [1, 0, 1])])
+def test_velocity_jacobian_of_every_task_matches_finite_differences(kind: str, mask: list[int] | None) -> None:
+    law, q, space = _law_at_large_error(kind, mask)
+    kinematics = law.evaluate(q)
+    assert np.linalg.norm(law.task.error(law.path.x_d[2], kinematics.x)) > 0.1  # a large error indeed
+    analytic = law.velocity_jacobian(kinematics, law.velocity(kinematics, 2), 2)
+    numeric = np.empty_like(analytic)
+    for i in range(q.size):
+        offset = np.zeros(q.size)
+        offset[i] = FD_STEP
+        plus = law.velocity(law.evaluate(space.integrate(q, offset)), 2)
+        minus = law.velocity(law.evaluate(space.integrate(q, -offset)), 2)
+        numeric[:, i] = (plus - minus) / (2.0 * FD_STEP)
+    scale = max(1.0, float(np.max(np.abs(numeric))))
+    np.testing.assert_allclose(analytic, numeric, rtol=0.0, atol=FD_TOL * scale)
+
+
+def test_newton_converges_fast_on_a_pose_task() -> None:
+    # With the exact derivative Newton's iteration converges quadratically: 5 iterations to a 1e-12 step
+    # here, against 9 with the old −J error Jacobian (linear convergence).
+    law, q, space = _law_at_large_error("pose")
+    integrator = Integrator(get_method("ie"), law, space, DT, solver=Newton("tol:1e-12,cap:20"))
+    step = integrator.step(q, 0)
+    assert step.converged and step.iterations <= 6
+
+
+@pytest.mark.parametrize(("kind", "mask"), [("pose", [1, 1, 1, 0, 0, 1]), ("planar-position", None)])
+def test_newton_refuses_tasks_without_an_exact_derivative(kind: str, mask: list[int] | None) -> None:
+    model = _arm_model(ur5_arm())
+    q = np.array([0.3, -1.2, 1.5, -1.9, -1.57, 0.4])
+    task = make_task(kind, model, "tool0", mask=mask)
+    x = task.value(model.createData(), q)
+    path = DesiredPath(x_d=np.tile(x, (3, 1)), dx_d=np.zeros((3, task.dim)), dt=DT)
+    with pytest.raises(InvalidArgument, match="quasi-newton or fixed-point"):
+        clik_pin.run(model, "tool0", path, q, task=task, method="ie", alpha=5.0, solver="newton")
+    result = clik_pin.run(model, "tool0", path, q, task=task, method="ie", alpha=5.0, solver="quasi-newton")
+    assert result.converged.all()

@@ -14,6 +14,7 @@ like a user's file. Random reachable straight paths start at f(q0) with a small 
 from __future__ import annotations
 
 import tempfile
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -100,20 +101,38 @@ def check_result(result: clik_pin.Result, n_steps: int) -> None:
         assert kept == n_steps + 1 and result.stop_step is None and result.stop_reason == ""
 
 
+#: Outcomes of the drawn cases of the property below ("raised", "diverged", "completed").
+OUTCOMES: Counter[str] = Counter()
+#: At least this share of the drawn cases must reach the algorithm (not stop at a refused input).
+MIN_REACHED = 0.5
+
+
 @PROFILE
 @given(runs())
-def test_run_returns_finite_result_or_raises_clik_error(case: dict) -> None:
+def _finite_result_or_clik_error(case: dict) -> None:
     with tempfile.TemporaryDirectory() as folder:
         robot, q0, path = setup(case, Path(folder))
         try:
             result = run_case(case, robot, q0, path)
         except ClikError as error:
             event(f"raised {type(error).__name__}: {str(error)[:40]}")
+            OUTCOMES["raised"] += 1
             return
-        event("diverged" if result.diverged else "completed")
+        outcome = "diverged" if result.diverged else "completed"
+        event(outcome)
+        OUTCOMES[outcome] += 1
         check_result(result, path.n_steps)
         loaded = clik_pin.load(result.save(Path(folder) / "result.npz"))
         assert loaded.equals(result)
+
+
+def test_run_returns_finite_result_or_raises_clik_error() -> None:
+    """The property over random arms, and enough of its cases reach the algorithm to mean something."""
+    OUTCOMES.clear()
+    _finite_result_or_clik_error()
+    drawn = sum(OUTCOMES.values())
+    reached = OUTCOMES["completed"] + OUTCOMES["diverged"]
+    assert drawn > 0 and reached >= MIN_REACHED * drawn, dict(OUTCOMES)
 
 
 @PROFILE

@@ -135,3 +135,27 @@ def test_figure_script_runs_quick(stem: str, tmp_path: Path, monkeypatch: pytest
     assert module.main(["--figure", stem, "--quick", "--out", str(tmp_path), "--workers", "1"]) == 0
     assert (tmp_path / f"{stem}.png").read_bytes()[:8] == PNG_MAGIC
     assert len(read_csv(tmp_path / f"{stem}.csv")) > 0
+
+
+def test_cli_bound_recognises_the_scenario_robot_by_its_urdf_not_its_file_name(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A copy of the bundled URDF under another name is the scenario's robot (issue 11, bug 2)."""
+    from clik_pin.robot import bundled_urdf_path
+
+    copy = tmp_path / "my_arm.urdf"
+    copy.write_bytes(bundled_urdf_path().read_bytes())
+    argv = ["bound", "--scenario", "paper", "--method", "it", "--alpha", "10"]
+    assert main([*argv, "--robot", "elbow3r"]) == 0
+    reference = capsys.readouterr().out.splitlines()[1:]  # η, ν, the bound: all but the robot's name
+    assert main([*argv, "--robot", str(copy)]) == 0
+    assert capsys.readouterr().out.splitlines()[1:] == reference
+
+
+def test_cli_sweep_offers_only_the_inverses_it_can_build(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--inverse task-priority`` (it needs an objective) is a usage error, not a traceback (issue 11, bug 1)."""
+    argv = ["sweep", "--methods", "ee", "--alphas", "1", "--out", str(tmp_path / "s.csv"), "--workers", "1", "-q"]
+    assert main([*argv, "--inverse", "task-priority"]) == 2
+    assert "invalid choice" in capsys.readouterr().err
+    assert main([*argv, "--inverse", "damped"]) == 0
+    assert read_csv(tmp_path / "s.csv")[0]["inverse"] == "damped"

@@ -3,9 +3,11 @@
 Each subcommand module defines ``add_parser(subparsers)`` (which registers the subparser and
 sets ``func``) and a ``run(args) -> int``. Only the module of the subcommand being run is
 imported (the others are listed by name and help text, :data:`SUBCOMMANDS`), so
-``clik-pin --version`` and ``clik-pin --help`` import neither NumPy nor Pinocchio. Errors of the package's family become a one-line
-message on stderr and the error's ``exit_code``: 2 for usage errors (bad arguments, missing or
-foreign input files, outputs that cannot or must not be written), 1 for failed runs.
+``clik-pin --version`` and ``clik-pin --help`` import neither NumPy nor Pinocchio.
+
+Errors of the package's family become a one-line message on stderr and the error's
+``exit_code``: 2 for usage errors (bad arguments, missing or foreign input files, outputs that
+cannot or must not be written), 1 for failed runs.
 """
 
 from __future__ import annotations

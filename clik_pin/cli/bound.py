@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from clik_pin.cli.common import add_method_options, add_quiet, add_robot_options, add_subparser
+from clik_pin.cli.common import add_method_options, add_quiet, add_robot_options, add_subparser, run_named_scenario
 from clik_pin.law import ClikLaw
-from clik_pin.paper.scenarios import get_scenario, scenario_start
+from clik_pin.paper.scenarios import get_scenario
 from clik_pin.robot import load_robot
-from clik_pin.simulate import run as run_clik
 from clik_pin.study.theorem1 import run_bound
 from clik_pin.tasks import make_task
 
@@ -31,21 +30,8 @@ def run(args: argparse.Namespace) -> int:
     """Run once, evaluate Theorem 1 along the run, print the bound; exit 1 if α violates it."""
     scenario = get_scenario(args.scenario)
     robot = load_robot(args.robot)
-    frame = args.frame or scenario.frame
-    task = make_task(scenario.task, robot.model, frame)
-    result = run_clik(
-        robot,
-        frame,
-        scenario.path,
-        scenario_start(scenario, robot),
-        method=args.method,
-        theta=args.theta,
-        alpha=args.alpha,
-        task=task,
-        solver=args.solver,
-        iterations=args.iterations,
-        on_singular="stop",
-    )
+    task = make_task(scenario.task, robot.model, args.frame or scenario.frame)
+    result = run_named_scenario(args, robot, task=task)
     quantities = run_bound(result, ClikLaw(task, scenario.path, args.alpha))
     weight = float(result.params["weight"])
     bound = quantities.bound(weight)

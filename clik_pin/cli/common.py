@@ -6,10 +6,14 @@ import argparse
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from clik_pin.integrators import METHOD_NAMES, SOLVERS
 from clik_pin.paper.scenarios import SCENARIOS
+
+if TYPE_CHECKING:
+    from clik_pin.result import Result
+    from clik_pin.robot import Robot
 
 
 class Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
@@ -17,8 +21,7 @@ class Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsH
 
 
 def add_subparser(subparsers: argparse._SubParsersAction, name: str, examples: str) -> argparse.ArgumentParser:
-    """The subparser ``name`` with its help from :data:`clik_pin.cli.SUBCOMMANDS`, the shared
-    formatter and an ``examples:`` epilog."""
+    """The subparser ``name``: its help from :data:`clik_pin.cli.SUBCOMMANDS`, an ``examples:`` epilog."""
     from clik_pin.cli import SUBCOMMANDS
 
     help_text = SUBCOMMANDS[name]
@@ -30,9 +33,13 @@ def add_subparser(subparsers: argparse._SubParsersAction, name: str, examples: s
 def add_robot_options(parser: argparse.ArgumentParser) -> None:
     """``--robot``, ``--frame``, ``--scenario``."""
     group = parser.add_argument_group("robot and path")
-    group.add_argument("--robot", default="elbow3r", help="elbow3r (bundled), a .urdf path, or an example-robot-data name")
+    group.add_argument(
+        "--robot", default="elbow3r", help="elbow3r (bundled), a .urdf path, or an example-robot-data name"
+    )
     group.add_argument("--frame", default=None, help="task frame name (default: the scenario's, 'ee' for elbow3r)")
-    group.add_argument("--scenario", default="paper", choices=sorted(SCENARIOS), help="named scenario giving q0 and the path")
+    group.add_argument(
+        "--scenario", default="paper", choices=sorted(SCENARIOS), help="named scenario giving q0 and the path"
+    )
 
 
 def add_method_options(parser: argparse.ArgumentParser, *, many: bool = False) -> None:
@@ -42,18 +49,22 @@ def add_method_options(parser: argparse.ArgumentParser, *, many: bool = False) -
     """
     group = parser.add_argument_group("method")
     if many:
-        group.add_argument("--methods", nargs="+", default=["ee", "ie", "et", "it"], choices=METHOD_NAMES, metavar="METHOD",
-                           help=f"methods, from {', '.join(METHOD_NAMES)}")
+        group.add_argument(
+            "--methods", nargs="+", default=["ee", "ie", "et", "it"], choices=METHOD_NAMES, metavar="METHOD",
+            help=f"methods, from {', '.join(METHOD_NAMES)}",
+        )
         group.add_argument("--thetas", nargs="+", type=float, default=[], metavar="THETA",
                            help="ϑ values for method 'theta'")
     else:
         group.add_argument("--method", default="ee", choices=METHOD_NAMES,
-                           help="ee explicit Euler, ie implicit Euler, et explicit trapezoid, it implicit trapezoid, theta ϑ-method")
+                           help="ee explicit Euler, ie implicit Euler, et explicit trapezoid, it implicit trapezoid, "
+                           "theta ϑ-method")
         group.add_argument("--theta", type=float, default=None, help="ϑ in [0, 1] for --method theta (0 = ee, 1 = ie)")
         group.add_argument("--alpha", type=float, default=5.0, help="feedback gain α [1/s]")
     group.add_argument("--solver", default="fixed-point", choices=sorted(SOLVERS), help="implicit-step solver")
     group.add_argument("--iterations", default="paper",
-                       help="fixed-point iterations: paper (M = floor(5(1+α)), eq. 52), a count N, or tol:1e-10[,cap:N]")
+                       help="fixed-point iterations: paper (M = floor(5(1+α)), eq. 52), a count N, "
+                       "or tol:1e-10[,cap:N]")
 
 
 def add_quiet(parser: argparse.ArgumentParser) -> None:
@@ -96,7 +107,9 @@ def progress(args: argparse.Namespace, total: int, desc: str) -> Iterator[Any]:
 
 
 def add_task_options(parser: argparse.ArgumentParser) -> None:
-    """``--task``, ``--mask``, the path (``--offset``/``--rotate-deg`` or ``--target-pose``),
+    """The task and path options of runs on any robot.
+
+    ``--task``, ``--mask``, the path (``--offset``/``--rotate-deg`` or ``--target-pose``),
     ``--steps``, ``--dt``, ``--scaling``, ``--q0``, ``--inverse``, ``--damping``, ``--limits``.
     """
     from clik_pin.inverse import INVERSE_NAMES
@@ -120,7 +133,31 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
                        help="start configuration, nq values (default: the arm's home, else neutral)")
     group.add_argument("--inverse", default="minimum-norm", choices=INVERSE_NAMES, help="generalized inverse")
     group.add_argument("--damping", type=float, default=None, help="λ of --inverse damped, λ_max of singularity-robust")
-    group.add_argument("--limits", action="store_true", help="keep the model's joint position limits (clamp after each step)")
+    group.add_argument(
+        "--limits", action="store_true", help="keep the model's joint position limits (clamp after each step)"
+    )
+
+
+def run_named_scenario(args: argparse.Namespace, robot: Robot, **options: Any) -> Result:
+    """The run of ``--scenario`` on ``robot`` with the method options of ``args`` (``run``, ``bound``).
+
+    The scenario's θ[0] is used when ``robot`` is the scenario's own
+    (:func:`clik_pin.paper.scenarios.scenario_start`); a singular Jacobian stops the run.
+    """
+    from clik_pin.paper.scenarios import run_scenario
+
+    return run_scenario(
+        args.scenario,
+        robot=robot,
+        frame=args.frame,
+        method=args.method,
+        theta=args.theta,
+        alpha=args.alpha,
+        solver=args.solver,
+        iterations=args.iterations,
+        on_singular="stop",
+        **options,
+    )
 
 
 def has_custom_path(args: argparse.Namespace) -> bool:

@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
             from clik_pin.viewer.replay import Replay
 
             replay = Replay(results)  # checks shapes and robot; gives the labels
-            for i, (result, view) in enumerate(zip(results, replay.views)):
+            for i, (result, view) in enumerate(zip(results, replay.views, strict=True)):
                 live = LiveReplay(vis, replay.robot, label=view.name, color=arm_color(i),
                                   x_desired=result.x_desired)
                 live.play(result, speed=float("inf") if args.no_wait else args.speed)

@@ -15,10 +15,11 @@ from clik_pin.cli.common import (
     add_task_options,
     has_custom_path,
     progress,
+    run_named_scenario,
 )
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.inverse import make_inverse
-from clik_pin.paper.scenarios import get_scenario, scenario_start
+from clik_pin.paper.scenarios import get_scenario
 from clik_pin.paths import geodesic, offset_target, pose_target
 from clik_pin.result import check_writable, result_path
 from clik_pin.robot import load_robot
@@ -28,7 +29,8 @@ from clik_pin.tasks import make_task
 EXAMPLES = """  clik-pin run --scenario paper --method it --alpha 5 --out run.npz
   clik-pin run --robot urdf/elbow3r.urdf --frame ee --scenario paper-consistent --method theta --theta 0.65 --alpha 10
   clik-pin run --scenario paper --method ie --alpha 12 --iterations tol:1e-12,cap:200
-  clik-pin run --robot panda --frame panda_hand --task pose --offset 0.1 0 0 --rotate-deg 0 0 30 --steps 300 --dt 0.01 --method it
+  clik-pin run --robot panda --frame panda_hand --task pose --offset 0.1 0 0 --rotate-deg 0 0 30 \\
+      --steps 300 --dt 0.01 --method it
   clik-pin run --robot ur5 --task position --target-pose 0.5 0.2 0.4 0 0 0 --inverse singularity-robust
 """
 
@@ -49,30 +51,19 @@ def run(args: argparse.Namespace) -> int:
     """Run, print the summary, save; exit 1 if the run diverged."""
     if args.out:  # fail before computing, not after
         check_writable(result_path(args.out), overwrite=args.force)
-    inverse = make_inverse(args.inverse, args.damping) if args.inverse != "minimum-norm" or args.damping is not None else None
+    custom = args.inverse != "minimum-norm" or args.damping is not None
+    inverse = make_inverse(args.inverse, args.damping) if custom else None
     if has_custom_path(args):
         result = _run_to_target(args, inverse)
     else:
         scenario = get_scenario(args.scenario)
-        robot = load_robot(args.robot)
-        frame = args.frame or scenario.frame
         with progress(args, scenario.path.n_steps, "run") as bar:
-            result = run_clik(
-                robot,
-                frame,
-                scenario.path,
-                scenario_start(scenario, robot),
-                method=args.method,
-                alpha=args.alpha,
-                theta=args.theta,
-                task=scenario.task,
-                solver=args.solver,
-                iterations=args.iterations,
+            result = run_named_scenario(
+                args,
+                load_robot(args.robot),
                 inverse=inverse,
-                on_singular="stop",
                 limits=args.limits,
                 callback=lambda k, record: bar.update(1),
-                extra_params={"scenario": args.scenario},
             )
     if not args.quiet:
         print(result.summary())

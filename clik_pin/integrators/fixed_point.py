@@ -56,7 +56,8 @@ class FixedPoint(ImplicitSolver):
         alteration = previous = ratio = math.nan
         converged = False
         iterations = 0
-        for iterations in range(1, max_iterations + 1):
+        for _ in range(max_iterations):
+            iterations += 1
             dq_next = velocity(evaluate(q_tilde), k1)  # eq. (14)
             evaluations += 1
             q_new = update(dq_next)  # eq. (15)

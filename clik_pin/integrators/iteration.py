@@ -77,7 +77,9 @@ class IterationRule:
                 tol = float(fields["tol"])
                 cap = int(fields.get("cap", DEFAULT_CAP))
             except ValueError:
-                raise InvalidArgument(f"cannot read iteration rule {text!r}; write e.g. tol:1e-10 or tol:1e-10,cap:200") from None
+                raise InvalidArgument(
+                    f"cannot read iteration rule {text!r}; write e.g. tol:1e-10 or tol:1e-10,cap:200"
+                ) from None
             return cls.tolerance(tol, cap)
         raise InvalidArgument(f"unknown iteration rule {text!r}; use paper, a count such as 30, or tol:1e-10[,cap:200]")
 

@@ -1,9 +1,9 @@
-"""Newton and quasi-Newton solves of the implicit step (beyond the paper's Algorithm 1).
+r"""Newton and quasi-Newton solves of the implicit step (beyond the paper's Algorithm 1).
 
 The implicit step of every ϑ-method (eqs. 10-11, 43) is the root θ[k+1] = z of
 
 .. math::
-    R(z) = (z ⊖ θ[k]) - T_s\\big((1-ϑ)Δθ[k] + ϑ\\, Δθ(z, k+1)\\big) \\in ℝ^{n_v},
+    R(z) = (z ⊖ θ[k]) - T_s\big((1-ϑ)Δθ[k] + ϑ\, Δθ(z, k+1)\big) \in ℝ^{n_v},
 
 with Δθ(z, k+1) = J#(z)·t(z, k+1) (eq. 14). Algorithm 1 iterates z ← θ[k] ⊕ T_sψ, a
 contraction only while T_s·ϑ·‖∂Δθ/∂θ‖ < 1 (eqs. 17, 32), i.e. roughly α < 1/(T_sϑ). The
@@ -155,9 +155,9 @@ class _NewtonBase(ImplicitSolver):
         nv = r.size
         if not self.exact:
             # dR/dδ ≈ I + cα P; its inverse is N + P/(1 + cα) (P, N = I - P projectors).
-            projector = -law.velocity_jacobian(kinematics, dq, problem.k + 1, exact=False) / law.alpha if law.alpha > 0 else None
-            if projector is None:
+            if law.alpha <= 0:
                 return -r, 0
+            projector = -law.velocity_jacobian(kinematics, dq, problem.k + 1, exact=False) / law.alpha
             relax = 1.0 / (1.0 + c * law.alpha)
             return -(r - (1.0 - relax) * (projector @ r)), 0
         d_jacobian = law.jacobian_derivatives(kinematics)
@@ -272,7 +272,11 @@ class QuasiNewton(_NewtonBase):
     name = "quasi-newton"
     exact = False
 
-    def __init__(self, rule: IterationRule | str | int = "paper", *, guess: str = "current", residual: str = "joint") -> None:
+    def __init__(
+        self, rule: IterationRule | str | int = "paper", *, guess: str = "current", residual: str = "joint"
+    ) -> None:
         if residual != "joint":
-            raise InvalidArgument("the quasi-newton solver works on the joint-space residual only; use residual='joint'")
+            raise InvalidArgument(
+                "the quasi-newton solver works on the joint-space residual only; use residual='joint'"
+            )
         super().__init__(rule, guess=guess, residual=residual)

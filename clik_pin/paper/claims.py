@@ -250,7 +250,8 @@ def _distance_order(data: ScenarioData) -> Verdict:
 
 
 def _pairs_same(data: ScenarioData) -> Verdict:
-    notes, all_holds = [], []
+    notes: list[str] = []
+    all_holds: list[bool] = []
     for a, b in (("theta=0.1", "theta=0.9"), ("theta=0.35", "theta=0.65")):
         alphas = [alpha for alpha in _common(data, (a, b)) if alpha > 0]
         for column in ("max_reg", "max_sin1"):

@@ -114,10 +114,10 @@ def run_scenario(name: str, **options: Any) -> Result:
     extra = {"scenario": name, **options.pop("extra_params", {})}
     return run(
         robot,
-        options.pop("frame", scenario.frame),
-        options.pop("path", scenario.path),
+        options.pop("frame", None) or scenario.frame,
+        options.pop("path", None) or scenario.path,
         q0,
-        task=options.pop("task", scenario.task),
+        task=options.pop("task", None) or scenario.task,
         extra_params=extra,
         **options,
     )

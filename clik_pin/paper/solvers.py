@@ -61,14 +61,16 @@ def log_alphas(per_decade: int = LOG_PER_DECADE) -> list[float]:
 def fig1_points(scenario: str = "paper", quick: bool = False) -> list[SweepPoint]:
     """Fig. 1's grid with every solver of :data:`clik_pin.integrators.SOLVERS`."""
     start, stop, step = FIG1_ALPHA
-    return grid(FIG1_METHODS, alpha_grid(start, stop, QUICK_FIG1_STEP if quick else step), scenarios=[scenario], solvers=SOLVER_NAMES)
+    alphas = alpha_grid(start, stop, QUICK_FIG1_STEP if quick else step)
+    return grid(FIG1_METHODS, alphas, scenarios=[scenario], solvers=SOLVER_NAMES)
 
 
 def log_points(scenario: str = "paper", quick: bool = False) -> list[SweepPoint]:
     """IE, IT and ϑ = 0.65 on the log α axis with every solver."""
     alphas = log_alphas(QUICK_PER_DECADE if quick else LOG_PER_DECADE)
     points = grid(LOG_METHODS, alphas, thetas=LOG_THETAS, scenarios=[scenario], solvers=SOLVER_NAMES)
-    return [point for point in points if point.solver != "fixed-point" or point.alpha <= FIXED_POINT_LOG_MAX * (1 + 1e-9)]
+    top = FIXED_POINT_LOG_MAX * (1 + 1e-9)
+    return [point for point in points if point.solver != "fixed-point" or point.alpha <= top]
 
 
 def _series(rows: Sequence[dict[str, Any]], label: str, solver: str) -> list[dict[str, Any]]:
@@ -84,7 +86,9 @@ def first_unstable(rows: Sequence[dict[str, Any]], label: str, solver: str) -> f
 def plot_fig1(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     """Fig. 1 recomputed per solver: log10 max |e| along the three path directions vs α."""
     plt = pyplot()
-    figure, axes = plt.subplots(3, len(SOLVER_NAMES), figsize=(4.2 * len(SOLVER_NAMES), 8.5), sharex=True, sharey="row", squeeze=False)
+    figure, axes = plt.subplots(
+        3, len(SOLVER_NAMES), figsize=(4.2 * len(SOLVER_NAMES), 8.5), sharex=True, sharey="row", squeeze=False
+    )
     for column, solver in enumerate(SOLVER_NAMES):
         for line, direction in enumerate(DIRECTIONS):
             ax = axes[line][column]
@@ -94,7 +98,8 @@ def plot_fig1(rows: Sequence[dict[str, Any]], path: Path) -> Path:
                 values[~np.isfinite(values)] = np.nan
                 ax.plot([float(row["alpha"]) for row in series], values, label=label.upper(), linewidth=1.2)
             if not any(np.isfinite(float(row[f"log10_{direction}"])) for row in rows):
-                ax.text(0.5, 0.5, f"e_{direction} ≡ 0 (planar motion)", ha="center", va="center", transform=ax.transAxes)
+                text = f"e_{direction} ≡ 0 (planar motion)"
+                ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes)
             ax.grid(alpha=0.3)
             if line == 0:
                 ax.set_title(f"solver: {solver}")
@@ -125,7 +130,10 @@ def plot_log_sweep(rows: Sequence[dict[str, Any]], path: Path) -> Path:
             alphas = [float(row["alpha"]) for row in series]
             errors = np.array([float(row["max_error_norm"]) if is_stable(row, limit) else np.nan for row in series])
             singular = np.array(
-                [max(float(row["max_sin1"]), float(row["max_sin2"])) if is_stable(row, limit) else np.nan for row in series]
+                [
+                    max(float(row["max_sin1"]), float(row["max_sin2"])) if is_stable(row, limit) else np.nan
+                    for row in series
+                ]
             )
             iterations = [float(row["mean_iterations"]) for row in series]
             name = f"{label} / {solver}"
@@ -155,9 +163,7 @@ def _at(rows: Sequence[dict[str, Any]], label: str, solver: str, alpha: float) -
 
 
 def solver_table(fig1_rows: Sequence[dict[str, Any]], log_rows: Sequence[dict[str, Any]]) -> str:
-    """Markdown: per method and solver, the first unstable α on both sweeps, the max error
-    and iterations per step at a few gains.
-    """
+    """Markdown: per method and solver, the onsets on both sweeps, max error and iterations at a few gains."""
     probes = (1.0, 10.0, 100.0, 1000.0, 10000.0)
     header = "| method | solver | first unstable α (Fig. 1 grid) | first unstable α (log grid) | " + " | ".join(
         f"max ‖e‖ @ α={alpha:g} (it/step)" for alpha in probes
@@ -166,7 +172,8 @@ def solver_table(fig1_rows: Sequence[dict[str, Any]], log_rows: Sequence[dict[st
     labels = [label for label in ("ie", "it", "theta=0.65") if any(row["label"] == label for row in log_rows)]
     for label in labels:
         for solver in SOLVER_NAMES:
-            onset_fig1 = first_unstable(fig1_rows, label, solver) if any(r["label"] == label for r in fig1_rows) else None
+            in_fig1 = any(r["label"] == label for r in fig1_rows)
+            onset_fig1 = first_unstable(fig1_rows, label, solver) if in_fig1 else None
             onset_log = first_unstable(log_rows, label, solver)
             cells = []
             for alpha in probes:
@@ -179,7 +186,6 @@ def solver_table(fig1_rows: Sequence[dict[str, Any]], log_rows: Sequence[dict[st
                     cells.append(f"unstable ({float(row['mean_iterations']):.1f})")
                 else:
                     cells.append(f"{float(row['max_error_norm']):.3e} ({float(row['mean_iterations']):.2f})")
-            in_fig1 = any(r["label"] == label for r in fig1_rows)
             fig1_text = ("none ≤ 21" if onset_fig1 is None else f"{onset_fig1:g}") if in_fig1 else "—"
             log_text = "none ≤ 1e4" if onset_log is None else f"{onset_log:.3g}"
             lines.append(f"| {label} | {solver} | {fig1_text} | {log_text} | " + " | ".join(cells) + " |")
@@ -223,9 +229,11 @@ def write_solver_report(
         "log_png": out / f"solvers_log{suffix}.png",
         "table": out / f"solvers{suffix}.md",
     }
-    common = {"executor": executor, "workers": workers, "resume": resume, "progress": progress, "evaluate": evaluate}
-    fig1_rows = sweep(fig1_points(scenario, quick), csv_path=paths["fig1_csv"], description="Fig. 1 per solver", **common)
-    log_rows = sweep(log_points(scenario, quick), csv_path=paths["log_csv"], description="log-α solver sweep", **common)
+    run = functools.partial(
+        sweep, executor=executor, workers=workers, resume=resume, progress=progress, evaluate=evaluate
+    )
+    fig1_rows = run(fig1_points(scenario, quick), csv_path=paths["fig1_csv"], description="Fig. 1 per solver")
+    log_rows = run(log_points(scenario, quick), csv_path=paths["log_csv"], description="log-α solver sweep")
     plot_fig1(fig1_rows, paths["fig1_png"])
     plot_log_sweep(log_rows, paths["log_png"])
     text = "\n".join(

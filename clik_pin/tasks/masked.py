@@ -31,7 +31,8 @@ class MaskedTask(Task):
         selection = np.asarray(mask)
         if selection.shape != (task.dim,) or not np.all(np.isin(selection, (0, 1))):
             raise InvalidArgument(
-                f"a mask on the {task.kind} task needs {task.dim} entries of 0/1 (one per axis), got {list(np.ravel(mask))}"
+                f"a mask on the {task.kind} task needs {task.dim} entries of 0/1 (one per axis), "
+                f"got {list(np.ravel(mask))}"
             )
         self.indices = np.flatnonzero(selection)
         if self.indices.size == 0:
@@ -70,7 +71,9 @@ class MaskedTask(Task):
                 Jacobian mixes all rows of the inner Jacobian.
         """
         if type(self.task).error_jacobian is not Task.error_jacobian:
-            raise NotImplementedError(f"the error Jacobian of a masked {self.task.kind} task needs the full inner Jacobian")
+            raise NotImplementedError(
+                f"the error Jacobian of a masked {self.task.kind} task needs the full inner Jacobian"
+            )
         return -jacobian
 
     def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:

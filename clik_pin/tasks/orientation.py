@@ -1,10 +1,10 @@
-"""Orientation task of a frame: x = the frame's rotation R ∈ SO(3), stored as a unit quaternion.
+r"""Orientation task of a frame: x = the frame's rotation R ∈ SO(3), stored as a unit quaternion.
 
 Frame convention (shared with :class:`~clik_pin.tasks.pose.PoseTask`): tangent vectors are
 expressed in the *current frame* (body, ``pin.LOCAL``), i.e. R ⊕ ω = R·Exp(ω) and
 
 .. math::
-    e = R_d ⊖ R = \\mathrm{Log}(R^\\top R_d) \\in ℝ^3,
+    e = R_d ⊖ R = \mathrm{Log}(R^\top R_d) \in ℝ^3,
 
 the rotation vector [rad] that turns the current frame into the desired one, in the current
 frame's axes. The task Jacobian is the angular part of the LOCAL frame Jacobian, so that

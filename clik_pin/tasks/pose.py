@@ -1,4 +1,4 @@
-"""Pose task of a frame: x = the frame placement M ∈ SE(3), stored as position + quaternion.
+r"""Pose task of a frame: x = the frame placement M ∈ SE(3), stored as position + quaternion.
 
 Frame convention (shared with :class:`~clik_pin.tasks.orientation.OrientationTask`):
 tangent vectors ("twists") are expressed in the *current frame* (body, ``pin.LOCAL``),
@@ -6,7 +6,7 @@ ordered (linear v [m], angular ω [rad]) as in Pinocchio's ``Motion``. Thus M �
 and the error is
 
 .. math::
-    e = M_d ⊖ M = \\mathrm{log6}(M^{-1} M_d) \\in ℝ^6,
+    e = M_d ⊖ M = \mathrm{log6}(M^{-1} M_d) \in ℝ^6,
 
 the twist that moves the current frame onto the desired one in unit time, in current-frame
 coordinates. The task Jacobian is the LOCAL frame Jacobian ``J``, so that

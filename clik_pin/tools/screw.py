@@ -1,4 +1,4 @@
-"""Build a URDF from a product-of-exponentials (PoE) description of a serial arm.
+r"""Build a URDF from a product-of-exponentials (PoE) description of a serial arm.
 
 A serial arm in PoE form (Lynch & Park, *Modern Robotics*, Sec. 4.1) is given by
 one screw axis per joint, expressed in the world (space) frame at the home
@@ -6,9 +6,9 @@ configuration θ = 0, and by the home pose M of the end effector:
 
 .. math::
 
-    T(\\theta) = e^{[S_1]\\theta_1} e^{[S_2]\\theta_2} \\cdots e^{[S_n]\\theta_n} M,
-    \\qquad S_i = (\\omega_i, -\\omega_i \\times q_i) \\text{ (revolute)},
-    \\quad S_i = (0, \\omega_i) \\text{ (prismatic)}.
+    T(\theta) = e^{[S_1]\theta_1} e^{[S_2]\theta_2} \cdots e^{[S_n]\theta_n} M,
+    \qquad S_i = (\omega_i, -\omega_i \times q_i) \text{ (revolute)},
+    \quad S_i = (0, \omega_i) \text{ (prismatic)}.
 
 Construction used by :func:`build_urdf`. At home every link frame is aligned
 with the world frame and placed at its joint's axis point ``q_i``:
@@ -615,12 +615,12 @@ def write_urdf(
 
 
 def elbow3r_arm(l1: float = 1.0, l2: float = 1.0) -> ScrewArm:
-    """The elbow manipulator of Drexler's CLIK paper, Section 4, Eqs. (47)-(49).
+    r"""The elbow manipulator of Drexler's CLIK paper, Section 4, Eqs. (47)-(49).
 
     .. math::
 
-        \\omega_1 = (0, 0, 1),\\ \\omega_2 = \\omega_3 = (1, 0, 0),\\quad
-        q_1 = q_2 = (0, 0, 0),\\ q_3 = (0, 0, l_1),\\quad
+        \omega_1 = (0, 0, 1),\ \omega_2 = \omega_3 = (1, 0, 0),\quad
+        q_1 = q_2 = (0, 0, 0),\ q_3 = (0, 0, l_1),\quad
         p(0) = (0, 0, l_1 + l_2).
 
     Joints ``joint1``..``joint3`` are revolute with limits ±π; the end-effector

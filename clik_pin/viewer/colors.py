@@ -7,6 +7,8 @@ arm by its hue.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 RGBA = tuple[float, float, float, float]
 
 #: Arm (and its end-effector trace) colours, one per compared result, in order.
@@ -32,6 +34,12 @@ def to_hex(color: RGBA) -> int:
     """
     r, g, b = (min(255, max(0, round(255 * c))) for c in color[:3])
     return (r << 16) | (g << 8) | b
+
+
+def as_rgba(color: Sequence[float]) -> RGBA:
+    """Four floats (red, green, blue, alpha in [0, 1]) from any sequence of four numbers."""
+    red, green, blue, alpha = (float(channel) for channel in color)
+    return (red, green, blue, alpha)
 
 
 def arm_color(index: int) -> RGBA:

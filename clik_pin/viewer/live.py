@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.viewer.animation import MAX_FRAMES
-from clik_pin.viewer.colors import PATH_COLOR, RGBA, arm_color
+from clik_pin.viewer.colors import PATH_COLOR, RGBA, arm_color, as_rgba
 from clik_pin.viewer.replay import Replay, check_result, load_replay_robot
 from clik_pin.viewer.scene import (
     DESIRED_PATH,
@@ -79,7 +79,7 @@ class LiveReplay:
         self.vis = vis
         self.robot = robot
         self.name = safe_name(label)
-        self.color = tuple(color) if color is not None else arm_color(0)
+        self.color = as_rgba(color) if color is not None else arm_color(0)
         self.trace_every = trace_every
         self.trace_path = f"{ROOT}/{self.name}/ee trace"
         self.ee_path = f"{ROOT}/{self.name}/ee"
@@ -95,7 +95,7 @@ class LiveReplay:
             if xd.ndim != 2 or xd.shape[1] < 3:
                 raise InvalidArgument(f"`x_desired` must have shape (n, m>=3), got {xd.shape}")
             lo, hi = xd[:, :3].min(axis=0), xd[:, :3].max(axis=0)
-            size = float(max(np.linalg.norm(hi - lo), 0.5))
+            size = max(float(np.linalg.norm(hi - lo)), 0.5)
             set_camera(vis, (lo + hi) / 2, 1.5 * size)
             self._radius = 0.012 * size
             draw_polyline(vis[DESIRED_PATH], xd[:, :3], PATH_COLOR)

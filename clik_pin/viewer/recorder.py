@@ -46,7 +46,7 @@ def _split(path: str) -> list[str]:
 def viewer_js_path() -> Path:
     """Return the path of meshcat's bundled viewer script ``main.min.js``."""
     meshcat = require_meshcat()
-    return Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+    return Path(str(meshcat.__file__)).parent / "viewer" / "dist" / "main.min.js"
 
 
 class RecordingWindow:

@@ -10,7 +10,7 @@ import pinocchio as pin
 
 from clik_pin.exceptions import ClikError, InvalidArgument, RobotLoadError
 from clik_pin.viewer.animation import MAX_FRAMES, key_indices, new_animation
-from clik_pin.viewer.colors import PATH_COLOR, RGBA, arm_color
+from clik_pin.viewer.colors import PATH_COLOR, RGBA, arm_color, as_rgba
 from clik_pin.viewer.scene import (
     DESIRED_PATH,
     ROOT,
@@ -155,9 +155,9 @@ class Replay:
         self.results = results
         self.robot = robot
         self.views = [
-            RunView(name, tuple(color), f"{ROOT}/{name}/robot", f"{ROOT}/{name}/ee trace",
+            RunView(name, as_rgba(color), f"{ROOT}/{name}/robot", f"{ROOT}/{name}/ee trace",
                     f"{ROOT}/{name}/ee")
-            for name, color in zip(unique_names(labels), colors)
+            for name, color in zip(unique_names(labels), colors, strict=False)
         ]
         self._arms: list[ArmView] = []
 
@@ -199,7 +199,7 @@ class Replay:
                 draw_polyline(vis[f"{ROOT}/{view.name}/desired path"],
                               np.asarray(result.x_desired)[:, :3], PATH_COLOR)
         self._arms = []
-        for view, result in zip(self.views, self.results):
+        for view, result in zip(self.views, self.results, strict=True):
             arm = ArmView(vis, self.robot.model, self.robot.visual_model, view.arm, view.color)
             arm.display(result.q[0])
             self._arms.append(arm)
@@ -221,7 +221,7 @@ class Replay:
         if not self._arms:
             raise InvalidArgument("call Replay.draw(vis) before Replay.animation(vis)")
         anim = new_animation()
-        for i, (view, arm, result) in enumerate(zip(self.views, self._arms, self.results)):
+        for i, (view, arm, result) in enumerate(zip(self.views, self._arms, self.results, strict=True)):
             t = np.asarray(result.t, dtype=float)
             for k in key_indices(t, max_frames):
                 frame = anim.at_frame(vis, float(t[k] - t[0]))

@@ -92,7 +92,7 @@ def draw_tube(vis, points: npt.ArrayLike, radius: float, color: RGBA) -> None:
     if len(vertices) > MAX_TUBE_SEGMENTS + 1:
         vertices = vertices[np.linspace(0, len(vertices) - 1, MAX_TUBE_SEGMENTS + 1).round().astype(int)]
     material = mg.MeshLambertMaterial(color=to_hex(color), emissive=to_hex(color))
-    for i, (start, end) in enumerate(zip(vertices[:-1], vertices[1:])):
+    for i, (start, end) in enumerate(zip(vertices[:-1], vertices[1:], strict=True)):
         axis = end - start
         length = float(np.linalg.norm(axis))
         if length < 1e-12:
@@ -193,7 +193,7 @@ class ArmView:
                                      self.visual_data)
         out = []
         for name, geom, oMg in zip(self._names, self.visual_model.geometryObjects,
-                                   self.visual_data.oMg):
+                                   self.visual_data.oMg, strict=True):
             T = applyScalingOnHomegeneousTransform(oMg.homogeneous, geom.meshScale)
             out.append((name, T))
         return out
@@ -242,7 +242,7 @@ def scene_extent(points: Sequence[np.ndarray]) -> tuple[np.ndarray, float]:
     """Return the centre (shape (3,), [m]) and size [m] of a set of point clouds."""
     pts = np.vstack([np.asarray(p, dtype=float).reshape(-1, 3) for p in points])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
-    return (lo + hi) / 2.0, float(max(np.linalg.norm(hi - lo), 0.2))
+    return (lo + hi) / 2.0, max(float(np.linalg.norm(hi - lo)), 0.2)
 
 
 def set_camera(vis, center: npt.ArrayLike, size: float) -> None:
