@@ -10,7 +10,6 @@ same folder, then renamed.
 from __future__ import annotations
 
 import json
-import math
 import os
 import zipfile
 import zlib
@@ -270,8 +269,3 @@ def _check_shapes(source: Path, arrays: dict[str, NDArray[Any]]) -> None:
         raise ResultFileError(
             f"{str(source)!r} has inconsistent arrays {bad or ['t']}; it is damaged or from another program"
         )
-
-
-def finite_or_none(value: float) -> float | None:
-    """``value`` for JSON, ``None`` if not finite."""
-    return value if math.isfinite(value) else None

@@ -13,11 +13,11 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 
-from clik_pin.paper.constants import FIG1_LABELS, FIG2_LABELS, SCENARIO_NAMES
+from clik_pin.paper.constants import FIG1_METHODS, FIG2_LABELS, SCENARIO_NAMES
 from clik_pin.paper.margins import text_table
 from clik_pin.paper.reproduce import figure_sweep
 
-LABELS = {"fig1": FIG1_LABELS, "fig2": FIG2_LABELS}
+LABELS = {"fig1": FIG1_METHODS, "fig2": FIG2_LABELS}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

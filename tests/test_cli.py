@@ -129,8 +129,7 @@ def test_singular_start_is_failed_run(capsys, tmp_path, monkeypatch) -> None:
         "singular", "elbow3r", "ee", "position", np.zeros(3),
         clik_pin.straight_line([0, 0, 2], [0, 0.1, 0], 5, 0.1), "stretched arm",
     )
-    monkeypatch.setitem(scenarios.SCENARIOS, "singular", lambda: singular)
-    monkeypatch.setattr("clik_pin.cli.run.get_scenario", lambda name: singular)
+    monkeypatch.setitem(scenarios.SCENARIOS, "paper", lambda: singular)  # --scenario paper is now this one
     out_file = tmp_path / "s.npz"
     code, out, _ = cli(capsys, "run", "--scenario", "paper", "--out", str(out_file))
     assert code == 1

@@ -187,14 +187,20 @@ def test_velocity_jacobian_matches_finite_differences(arm) -> None:  # noqa: ANN
     law = ClikLaw(task, path, alpha=7.0)
     kinematics = law.evaluate(q)
     analytic = law.velocity_jacobian(kinematics, law.velocity(kinematics, 2), 2)
-    numeric = np.empty_like(analytic)
-    for i in range(model.nv):
-        offset = np.zeros(model.nv)
+    np.testing.assert_allclose(analytic, _numeric_velocity_jacobian(law, space, q, 2), rtol=0.0, atol=FD_TOL)
+
+
+def _numeric_velocity_jacobian(law: ClikLaw, space: PinocchioSpace, q: np.ndarray, k: int) -> np.ndarray:
+    """∂Δθ/∂θ at step k by central differences along θ ⊕ ±h e_i."""
+    nv = space.model.nv
+    numeric = np.empty((nv, nv))
+    for i in range(nv):
+        offset = np.zeros(nv)
         offset[i] = FD_STEP
-        plus = law.velocity(law.evaluate(space.integrate(q, offset)), 2)
-        minus = law.velocity(law.evaluate(space.integrate(q, -offset)), 2)
+        plus = law.velocity(law.evaluate(space.integrate(q, offset)), k)
+        minus = law.velocity(law.evaluate(space.integrate(q, -offset)), k)
         numeric[:, i] = (plus - minus) / (2.0 * FD_STEP)
-    np.testing.assert_allclose(analytic, numeric, rtol=0.0, atol=FD_TOL)
+    return numeric
 
 
 def test_newton_on_a_continuous_joint_model() -> None:
@@ -256,13 +262,7 @@ def test_velocity_jacobian_of_every_task_matches_finite_differences(kind: str, m
     kinematics = law.evaluate(q)
     assert np.linalg.norm(law.task.error(law.path.x_d[2], kinematics.x)) > 0.1  # a large error indeed
     analytic = law.velocity_jacobian(kinematics, law.velocity(kinematics, 2), 2)
-    numeric = np.empty_like(analytic)
-    for i in range(q.size):
-        offset = np.zeros(q.size)
-        offset[i] = FD_STEP
-        plus = law.velocity(law.evaluate(space.integrate(q, offset)), 2)
-        minus = law.velocity(law.evaluate(space.integrate(q, -offset)), 2)
-        numeric[:, i] = (plus - minus) / (2.0 * FD_STEP)
+    numeric = _numeric_velocity_jacobian(law, space, q, 2)
     scale = max(1.0, float(np.max(np.abs(numeric))))
     np.testing.assert_allclose(analytic, numeric, rtol=0.0, atol=FD_TOL * scale)
 

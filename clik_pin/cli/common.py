@@ -83,9 +83,6 @@ class _NoProgress:
     def update(self, n: int = 1) -> None:
         """Do nothing."""
 
-    def set_postfix_str(self, text: str) -> None:
-        """Do nothing."""
-
 
 @contextmanager
 def progress(args: argparse.Namespace, total: int, desc: str) -> Iterator[Any]:

@@ -10,36 +10,12 @@ Modules:
     claims: the paper's qualitative claims, each checked by computation.
     solvers: Fig. 1 per implicit solver and the log-α sweep.
     replays: standalone HTML replays of a few runs.
-    reproduce: :func:`reproduce`, everything into one folder.
+    reproduce: ``reproduce(out, solver_report=True, replays=True)``, everything into one folder.
+
+Only the scenarios are imported here (the CLI's ``--scenario`` needs them); the rest loads
+when its module is imported.
 """
 
-from clik_pin.paper.decomposition import (
-    DEFAULT_FIRST_SINGULAR,
-    Decomposition,
-    decompose,
-    decompose_errors,
-    path_basis,
-)
-from clik_pin.paper.reproduce import reproduce
 from clik_pin.paper.scenarios import SCENARIOS, Scenario, get_scenario, run_scenario, scenario_start
-from clik_pin.paper.sweep import COLUMNS, SweepPoint, evaluate_point, grid, read_csv, write_csv
 
-__all__ = [
-    "COLUMNS",
-    "DEFAULT_FIRST_SINGULAR",
-    "SCENARIOS",
-    "Decomposition",
-    "Scenario",
-    "SweepPoint",
-    "decompose",
-    "decompose_errors",
-    "evaluate_point",
-    "get_scenario",
-    "grid",
-    "path_basis",
-    "read_csv",
-    "reproduce",
-    "run_scenario",
-    "scenario_start",
-    "write_csv",
-]
+__all__ = ["SCENARIOS", "Scenario", "get_scenario", "run_scenario", "scenario_start"]

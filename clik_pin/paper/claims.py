@@ -107,7 +107,7 @@ def _fraction_verdict(holds: Sequence[bool], numbers: str) -> Verdict:
 
 
 def _log_gap(
-    a: dict[float, float], b: dict[float, float], alphas: Sequence[float], column_name: str = ""
+    a: dict[float, float], b: dict[float, float], alphas: Sequence[float]
 ) -> list[float]:
     return [
         math.log10(a[alpha]) - math.log10(b[alpha]) for alpha in alphas if a.get(alpha, 0) > 0 and b.get(alpha, 0) > 0

@@ -22,16 +22,15 @@ SCENARIO_NAMES = ("paper", "paper-consistent")
 #: Names of the three path directions of the error decomposition, in basis order.
 DIRECTIONS = ("reg", "sin1", "sin2")
 
-#: Fig. 1: methods (legend order) and α grid (start, stop, step) [1/s].
+#: Fig. 1: methods (their labels are their names; legend order) and α grid (start, stop, step) [1/s].
 FIG1_METHODS = ("ee", "ie", "et", "it")
-FIG1_LABELS = FIG1_METHODS
 FIG1_ALPHA = (0.0, 21.0, 0.1)
 #: Fig. 2: ϑ values, their labels (legend order) and α grid [1/s].
 FIG2_THETAS = (0.1, 0.35, 0.5, 0.65, 0.9)
 FIG2_LABELS = tuple(f"theta={theta:g}" for theta in FIG2_THETAS)
 FIG2_ALPHA = (0.0, 20.0, 0.1)
 #: Table order of the methods: Fig. 1's, then Fig. 2's.
-ORDER = (*FIG1_LABELS, *FIG2_LABELS)
+ORDER = (*FIG1_METHODS, *FIG2_LABELS)
 #: ``--quick``: the same ranges with this α step [1/s].
 QUICK_STEP = 0.5
 

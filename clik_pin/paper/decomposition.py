@@ -28,7 +28,6 @@ The per-run summary of the paper is max_k |e_reg[k]|, max_k |e_sin1[k]|, max_k |
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -208,10 +207,3 @@ def decompose(
             )
         path_directions = path_directions[:rows]
     return decompose_errors(result.error, path_directions, first_singular)
-
-
-def safe_log10(value: float) -> float:
-    """log10 of a non-negative number, −inf for 0 and NaN for NaN."""
-    if math.isnan(value):
-        return math.nan
-    return math.log10(value) if value > 0 else -math.inf

@@ -39,7 +39,6 @@ from clik_pin.paper.constants import (
     BUDGET_GRIDS,
     BUDGET_RULE,
     FIG1_ALPHA,
-    FIG1_LABELS,
     FIG1_METHODS,
     FIG2_ALPHA,
     FIG2_LABELS,
@@ -139,7 +138,7 @@ def figure_sweep(
         InvalidArgument: For an unknown ``figure``.
     """
     fig1, fig2 = paper_points(scenario, quick=quick, grids=grids)
-    choices = {"fig1": (fig1, FIG1_LABELS, "Fig. 1"), "fig2": (fig2, FIG2_LABELS, "Fig. 2")}
+    choices = {"fig1": (fig1, FIG1_METHODS, "Fig. 1"), "fig2": (fig2, FIG2_LABELS, "Fig. 2")}
     if figure not in choices:
         raise InvalidArgument(f"figure must be 'fig1' or 'fig2', got {figure!r}")
     points, labels, name = choices[figure]
@@ -238,7 +237,7 @@ def reproduce(
             onsets = {label: entry["onset"] for label, entry in table.items()}
             title = f"scenario {scenario!r}"
             gain_sweep_figure(
-                rows1, FIG1_LABELS, target / "fig1.png", title=f"Fig. 1 (EE, IE, ET, IT), {title}", onsets=onsets
+                rows1, FIG1_METHODS, target / "fig1.png", title=f"Fig. 1 (EE, IE, ET, IT), {title}", onsets=onsets
             )
             gain_sweep_figure(
                 rows2, FIG2_LABELS, target / "fig2.png", title=f"Fig. 2 (ϑ-method), {title}", onsets=onsets

@@ -1,0 +1,58 @@
+"""The layout of issue 11: the core imports no study, no paper and no matplotlib; imports stay light."""
+
+from __future__ import annotations
+
+import json
+import pkgutil
+import subprocess
+import sys
+from pathlib import Path
+
+import clik_pin
+
+CORE_PACKAGE = Path(clik_pin.__file__).parent
+#: Packages outside the core: the core must not import them.
+NOT_CORE = ("clik_pin.paper", "clik_pin.study", "clik_pin.tools", "matplotlib")
+
+
+def _modules_after(code: str) -> list[str]:
+    """The modules loaded by running ``code`` in a fresh interpreter."""
+    script = f"{code}\nimport json, sys\nprint(json.dumps(sorted(sys.modules)))"
+    output = subprocess.run([sys.executable, "-c", script], check=True, capture_output=True, text=True).stdout
+    return json.loads(output.splitlines()[-1])
+
+
+def _core_modules() -> list[str]:
+    names = []
+    for module in pkgutil.walk_packages([str(CORE_PACKAGE)], prefix="clik_pin."):
+        if not module.name.startswith(NOT_CORE) and not module.name.startswith("clik_pin.cli.") \
+                and module.name != "clik_pin.__main__":
+            names.append(module.name)
+    return names
+
+
+def test_core_modules_import_no_study_paper_or_matplotlib() -> None:
+    core = _core_modules()
+    assert "clik_pin.law" in core and "clik_pin.integrators.fixed_point" in core
+    loaded = _modules_after("\n".join(f"import {name}" for name in core) + "\nimport clik_pin\nclik_pin.run")
+    assert [name for name in loaded if name.startswith(NOT_CORE)] == []
+
+
+def test_import_and_version_load_neither_numpy_nor_pinocchio() -> None:
+    for code in ("import clik_pin", "from clik_pin.cli import build_parser\nbuild_parser(['--version'])"):
+        loaded = _modules_after(code)
+        assert not [name for name in loaded if name.split(".")[0] in ("numpy", "pinocchio", "matplotlib")], code
+
+
+def test_each_subcommand_imports_only_itself() -> None:
+    loaded = _modules_after("from clik_pin.cli import build_parser\nbuild_parser(['robots'])")
+    assert "clik_pin.cli.robots" in loaded
+    assert not {"clik_pin.cli.paper", "clik_pin.cli.sweep", "clik_pin.paper.reproduce"} & set(loaded)
+
+
+def test_lazy_names_are_the_functions_even_after_their_modules_load() -> None:
+    import clik_pin.simulate  # noqa: F401 - binds the submodule on the package, which must not hide the function
+
+    assert callable(clik_pin.simulate) and clik_pin.simulate.__name__ == "simulate"
+    assert clik_pin.load is clik_pin.load_result
+    assert set(clik_pin.__all__) <= set(dir(clik_pin))
