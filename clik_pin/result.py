@@ -10,9 +10,7 @@ same folder, then renamed.
 from __future__ import annotations
 
 import json
-import math
 import os
-import tempfile
 import zipfile
 import zlib
 from dataclasses import dataclass, field, fields
@@ -23,12 +21,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import OutputError, ResultFileError
+from clik_pin.files import atomic_write, json_default
 
 FORMAT = "clik_pin.result"
 FORMAT_VERSION = 1
 
 _HEADER_KEYS = ("diverged", "stop_step", "stop_reason", "params", "meta")
-_ARRAYS = ("t", "q", "x", "x_desired", "error", "iterations", "alteration", "ratio", "converged", "evaluations", "residual")
+_ARRAYS = (
+    "t", "q", "x", "x_desired", "error", "iterations", "alteration", "ratio", "converged", "evaluations", "residual"
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,7 +115,8 @@ class Result:
         lines.append(f"  max |error| per axis: [{axes}]   max ‖error‖: {self.max_error_norm:.3e}")
         if self.iterations.size and np.any(self.iterations > 0):
             text = (
-                f"  implicit iterations per step: mean {np.mean(self.iterations):.1f}, max {int(np.max(self.iterations))};"
+                f"  implicit iterations per step: mean {np.mean(self.iterations):.1f}, "
+                f"max {int(np.max(self.iterations))};"
                 f" converged in {int(np.sum(self.converged))}/{self.converged.size} steps"
             )
             if not self.all_converged:
@@ -139,7 +141,9 @@ class Result:
         target = result_path(path)
         header = {"format": FORMAT, "format_version": FORMAT_VERSION, **self._header()}
         arrays = {name: getattr(self, name) for name in _ARRAYS}
-        arrays["meta"] = np.frombuffer(json.dumps(header, allow_nan=True, default=_json_default).encode(), dtype=np.uint8)
+        arrays["meta"] = np.frombuffer(
+            json.dumps(header, allow_nan=True, default=json_default).encode(), dtype=np.uint8
+        )
         return atomic_write(target, lambda handle: np.savez_compressed(handle, **arrays), overwrite=overwrite)
 
     def _header(self) -> dict[str, Any]:
@@ -191,56 +195,6 @@ def check_writable(target: str | os.PathLike[str], *, overwrite: bool = False) -
     return target
 
 
-def atomic_write(target: Path, write: Any, *, overwrite: bool = False) -> Path:
-    """Call ``write(handle)`` on a temporary file next to ``target``, then rename it.
-
-    Nothing is left at ``target`` unless the write completed.
-
-    Raises:
-        OutputError: If ``target`` exists and ``overwrite`` is false, or the folder cannot
-            be written.
-    """
-    target = Path(target)
-    if target.exists() and not overwrite:
-        raise OutputError(f"{str(target)!r} exists; pass overwrite=True (--force) to replace it")
-    folder = target.parent if str(target.parent) else Path(".")
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        descriptor, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
-    except OSError as error:
-        raise OutputError(f"cannot write to folder {str(folder)!r}: {error.strerror}; choose a writable folder") from None
-    try:
-        with os.fdopen(descriptor, "wb") as handle:
-            write(handle)
-        os.chmod(temporary, _default_file_mode())  # mkstemp creates 0600; give a normal file's mode
-        os.replace(temporary, target)
-    except OSError as error:
-        Path(temporary).unlink(missing_ok=True)
-        raise OutputError(f"cannot write {str(target)!r}: {error.strerror or error}; choose another file or folder") from None
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return target
-
-
-def _default_file_mode() -> int:
-    """0o666 minus the process umask: the mode ``open()`` would give a new file."""
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
-
-
-def _json_default(value: Any) -> Any:
-    """JSON for NumPy scalars and arrays that end up in ``params`` or ``meta``."""
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"{type(value).__name__} is not JSON serializable")
-
-
 def load_result(path: str | os.PathLike[str]) -> Result:
     """Read a result written by :meth:`Result.save`.
 
@@ -249,9 +203,13 @@ def load_result(path: str | os.PathLike[str]) -> Result:
     """
     source = Path(path)
     if source.is_dir():
-        raise ResultFileError(f"{str(source)!r} is a folder, not a result file; give the .npz written by `clik-pin run --out`")
+        raise ResultFileError(
+            f"{str(source)!r} is a folder, not a result file; give the .npz written by `clik-pin run --out`"
+        )
     if not source.is_file():
-        raise ResultFileError(f"result file {str(source)!r} does not exist; give the .npz written by `clik-pin run --out`")
+        raise ResultFileError(
+            f"result file {str(source)!r} does not exist; give the .npz written by `clik-pin run --out`"
+        )
     try:
         with np.load(source, allow_pickle=False) as archive:
             if "meta" not in archive.files:
@@ -262,7 +220,9 @@ def load_result(path: str | os.PathLike[str]) -> Result:
                 raise ResultFileError(f"{str(source)!r} is not a clik_pin result (format {found!r})")
             version = header.get("format_version")
             if not isinstance(version, int) or isinstance(version, bool) or version < 1:
-                raise ResultFileError(f"{str(source)!r} has no valid format_version; it is damaged or from another program")
+                raise ResultFileError(
+                    f"{str(source)!r} has no valid format_version; it is damaged or from another program"
+                )
             if version > FORMAT_VERSION:
                 raise ResultFileError(
                     f"{str(source)!r} has result format version {version!r}, this clik_pin reads up to "
@@ -270,17 +230,24 @@ def load_result(path: str | os.PathLike[str]) -> Result:
                 )
             absent = [key for key in _HEADER_KEYS if key not in header]
             if absent:
-                raise ResultFileError(f"{str(source)!r} has a header without {absent}; it is damaged or from another program")
+                raise ResultFileError(
+                    f"{str(source)!r} has a header without {absent}; it is damaged or from another program"
+                )
             missing = [name for name in _ARRAYS if name not in archive.files]
             if missing:
-                raise ResultFileError(f"{str(source)!r} is missing arrays {missing}; it is truncated or from another program")
+                raise ResultFileError(
+                    f"{str(source)!r} is missing arrays {missing}; it is truncated or from another program"
+                )
             arrays = {name: archive[name] for name in _ARRAYS}
         _check_shapes(source, arrays)
     except ResultFileError:
         raise
     except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, KeyError, TypeError) as error:
         # Damaged bytes surface from zipfile/zlib/numpy as any of these; all mean "not readable".
-        raise ResultFileError(f"cannot read result file {str(source)!r} ({type(error).__name__}); it is truncated or not a clik_pin result") from None
+        raise ResultFileError(
+            f"cannot read result file {str(source)!r} ({type(error).__name__}); "
+            "it is truncated or not a clik_pin result"
+        ) from None
     return Result(
         **arrays,
         diverged=bool(header["diverged"]),
@@ -302,8 +269,3 @@ def _check_shapes(source: Path, arrays: dict[str, NDArray[Any]]) -> None:
         raise ResultFileError(
             f"{str(source)!r} has inconsistent arrays {bad or ['t']}; it is damaged or from another program"
         )
-
-
-def finite_or_none(value: float) -> float | None:
-    """``value`` for JSON, ``None`` if not finite."""
-    return value if math.isfinite(value) else None

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from browser import bounding_box, color_mask, dump_dom, require_chromium, screenshot
 
-from clik_pin.simulate import run
+from clik_pin.paper import run_scenario
 from clik_pin.viewer import ARM_COLORS, PATH_COLOR, external_references, write_replay_html
 from clik_pin.viewer.replay import GHOST_OPACITY
 
@@ -63,7 +63,7 @@ class Elements(HTMLParser):
 
 @pytest.fixture(scope="module")
 def paper_runs():
-    return [run(scenario="paper", method=m, alpha=10.0) for m in ("it", "ee")]
+    return [run_scenario("paper", method=m, alpha=10.0) for m in ("it", "ee")]
 
 
 @pytest.fixture(scope="module")

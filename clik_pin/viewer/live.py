@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.viewer.animation import MAX_FRAMES
-from clik_pin.viewer.colors import PATH_COLOR, RGBA, arm_color
+from clik_pin.viewer.colors import PATH_COLOR, RGBA, arm_color, as_rgba
 from clik_pin.viewer.replay import Replay, check_result, load_replay_robot
 from clik_pin.viewer.scene import (
     DESIRED_PATH,
@@ -79,8 +79,7 @@ class LiveReplay:
         self.vis = vis
         self.robot = robot
         self.name = safe_name(label)
-        self.color: RGBA = arm_color(0) if color is None else (
-            float(color[0]), float(color[1]), float(color[2]), float(color[3]))
+        self.color = as_rgba(color) if color is not None else arm_color(0)
         self.trace_every = trace_every
         self.trace_path = f"{ROOT}/{self.name}/ee trace"
         self.ee_path = f"{ROOT}/{self.name}/ee"

@@ -9,7 +9,7 @@ import numpy as np
 
 from clik_pin.exceptions import ClikError, InvalidArgument, RobotLoadError
 from clik_pin.viewer.animation import MAX_FRAMES, key_indices, new_animation
-from clik_pin.viewer.colors import PATH_COLOR, RGBA, arm_color
+from clik_pin.viewer.colors import PATH_COLOR, RGBA, arm_color, as_rgba
 from clik_pin.viewer.framing import Framing, frame_clouds, reach_points, side_by_side_offsets, view_direction
 from clik_pin.viewer.scene import (
     DESIRED_PATH,
@@ -184,7 +184,7 @@ class Replay:
         self.views = []
         for i, (name, color, offset) in enumerate(zip(unique_names(labels), colors, offsets, strict=False)):
             ghost = layout == "overlay" and i > 0
-            r, g, b, a = (float(c) for c in tuple(color)[:4])
+            r, g, b, a = as_rgba(color)
             rgba: RGBA = (r, g, b, GHOST_OPACITY if ghost else a)
             x, y, z = (float(v) for v in offset)
             group = f"{ROOT}/{name}"
