@@ -1,9 +1,10 @@
 """Make docs/img/replay.png: the HTML replay of explicit Euler vs implicit trapezoid.
 
 Runs the paper scenario with both methods at the same α, writes the comparison
-replay to a temporary file and screenshots it in headless Chromium at ``--time``
-seconds; or, with ``--replay FILE.html``, screenshots an existing replay (e.g. one that
-``clik-pin paper`` wrote into ``results/paper/replays/``). Needs Debian's ``chromium``.
+replay to a temporary file and screenshots it in headless Chromium (from disk, network
+blocked) at ``--time`` seconds; or, with ``--replay FILE.html``, screenshots an existing
+replay (e.g. one that ``clik-pin replay ... --html`` or ``clik-pin paper`` wrote into
+``results/paper/replays/``). Needs Debian's ``chromium``.
 
 Usage: ``python scripts/screenshot_replay.py [--out docs/img/replay.png] [--alpha 10]``
 or ``python scripts/screenshot_replay.py --replay results/paper/replays/ie_alpha12_fixed_point_vs_newton.html
@@ -25,6 +26,8 @@ FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-ne
          "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic",
          "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
          "--host-resolver-rules=MAP * ~NOTFOUND")
+ATTEMPTS = 3  # headless Chromium now and then hangs at the end of its virtual time budget
+TIMEOUT = 90  # [s] per attempt
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -33,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("docs/img/replay.png"))
     parser.add_argument("--alpha", type=float, default=10.0, help="gain α [1/s]")
     parser.add_argument("--time", type=float, default=1.5, help="replay time shown [s]")
-    parser.add_argument("--size", default="800,600", help="window W,H [px]")
+    parser.add_argument("--size", default="1000,700", help="window W,H [px]")
     parser.add_argument("--replay", type=Path, default=None, help="screenshot this replay HTML instead")
     args = parser.parse_args(argv)
 
@@ -51,10 +54,17 @@ def main(argv: list[str] | None = None) -> int:
         else:
             results = [run_scenario("paper", method=m, alpha=args.alpha) for m in ("ee", "it")]
             html = write_replay_html(results, Path(tmp) / "replay.html")
-        cmd = [browser, *FLAGS, f"--user-data-dir={tmp}/profile", f"--window-size={args.size}",
-               "--virtual-time-budget=4000", f"--screenshot={args.out.resolve()}",
-               f"{html.resolve().as_uri()}#t={args.time}"]
-        subprocess.run(cmd, check=True, capture_output=True, timeout=180)
+        for attempt in range(ATTEMPTS):
+            cmd = [browser, *FLAGS, f"--user-data-dir={tmp}/profile{attempt}", f"--window-size={args.size}",
+                   "--virtual-time-budget=4000", f"--screenshot={args.out.resolve()}",
+                   f"{html.resolve().as_uri()}#t={args.time}"]
+            try:
+                subprocess.run(cmd, check=True, capture_output=True, timeout=TIMEOUT)
+                break
+            except subprocess.TimeoutExpired:
+                if attempt == ATTEMPTS - 1:
+                    print(f"screenshot_replay: chromium did not finish in {ATTEMPTS} attempts", file=sys.stderr)
+                    return 1
     print(f"wrote {args.out}")
     return 0
 

@@ -272,3 +272,38 @@ def test_a_three_run_comparison_page_is_not_much_larger_than_one_run(panda_runs,
     one = write_replay_html(results[:1], tmp_path / "one.html", robot).stat().st_size
     three = write_replay_html(results, tmp_path / "three.html", robot).stat().st_size
     assert three <= 1.3 * one, (one, three)
+
+
+def _page_data(page: str) -> dict:
+    import json
+    import re
+
+    match = re.search(r'<script type="application/json" id="clik-pin-data">(.*?)</script>', page, re.S)
+    assert match, "the page carries no data"
+    return json.loads(match.group(1).replace("<\\/", "</"))
+
+
+def test_cli_side_by_side_and_paused_pages(paper_run, tmp_path):
+    other = run_scenario("paper", method="ee", alpha=10.0)
+    files = [paper_run.save(tmp_path / "it.npz"), other.save(tmp_path / "ee.npz")]
+    page = tmp_path / "side.html"
+    assert main(["replay", *map(str, files), "--html", str(page), "--side-by-side", "--paused"]) == 0
+    data = _page_data(page.read_text(encoding="utf-8"))
+    assert data["layout"] == "side-by-side" and data["play"] is False
+    offsets = np.array([run["offset"] for run in data["runs"]])
+    assert np.linalg.norm(offsets[0] - offsets[1]) > 0 and not any(run["ghost"] for run in data["runs"])
+    assert main(["replay", *map(str, files), "--html", str(page)]) == 0
+    data = _page_data(page.read_text(encoding="utf-8"))
+    assert data["layout"] == "overlay" and data["play"] is True
+    assert [run["ghost"] for run in data["runs"]] == [False, True]
+    np.testing.assert_allclose([run["offset"] for run in data["runs"]], 0.0)
+    with pytest.raises(InvalidArgument, match="layout"):
+        Replay([paper_run], layout="stacked")
+
+
+def test_bare_recorder_page_is_self_contained(paper_run):
+    window = RecordingWindow()
+    Replay([paper_run]).show(meshcat.Visualizer(window=window))
+    page = window.static_html()
+    assert _page_data(page) is None  # meshcat alone: no legend, plot or traces
+    assert not external_references(page) and 'id="clik-pin-payload"' in page

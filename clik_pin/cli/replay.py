@@ -14,7 +14,10 @@ examples:
   clik-pin replay run.npz
       serve a live viewer on 127.0.0.1 and print its URL; Ctrl-C stops it
   clik-pin replay euler.npz trapezoid.npz --html compare.html
-      write one self-contained page (plays offline from disk) comparing two runs
+      write one self-contained page (plays offline from disk) comparing two runs:
+      the second arm see-through over the first, the error of both plotted under them
+  clik-pin replay euler.npz trapezoid.npz --html compare.html --side-by-side
+      the same, with the arms side by side instead of over each other
   clik-pin replay run.npz --live --speed 0.5
       play the run step by step in the live viewer, at half speed
 """
@@ -48,8 +51,11 @@ def add_parser(subparsers) -> None:
         description=(
             "Replay clik_pin results (.npz) of one robot in meshcat: the arm, the "
             "desired path (green), the actual end-effector trace (arm colour) and the "
-            "target. Several files are drawn side by side as differently coloured arms; "
-            "the scene tree names them (/clik_pin/<label>/...)."
+            "target. Several files are drawn as differently coloured arms, all but the "
+            "first see-through (or side by side with --side-by-side); the scene tree names "
+            "them (/clik_pin/<label>/...). The --html page also shows a legend (robot, "
+            "method, solver, alpha, status), the time t and step k, and the task error of "
+            "every run over time, with its warnings on the time axis; click the plot to seek."
         ),
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -58,6 +64,10 @@ def add_parser(subparsers) -> None:
                         help="result files written by `clik-pin run`")
     parser.add_argument("--html", type=Path, metavar="OUT.html",
                         help="write one self-contained HTML replay instead of serving")
+    parser.add_argument("--side-by-side", action="store_true",
+                        help="compare runs side by side instead of over each other")
+    parser.add_argument("--paused", action="store_true",
+                        help="the --html page opens paused at t=0 instead of playing")
     parser.add_argument("--live", action="store_true",
                         help="play the runs step by step in the live viewer")
     parser.add_argument("--speed", type=_positive, default=1.0,
@@ -96,7 +106,8 @@ def run(args: argparse.Namespace) -> int:
     results = _load(args.results)
     max_frames = args.max_frames if args.max_frames is not None else MAX_FRAMES
     if args.html is not None:
-        path = write_replay_html(results, args.html, max_frames=max_frames)
+        path = write_replay_html(results, args.html, max_frames=max_frames, play=not args.paused,
+                                 layout="side-by-side" if args.side_by_side else "overlay")
         print(f"wrote {path}")
         return 0
     with ViewerServer(port=args.port, zmq_port=args.zmq_port) as server:
@@ -114,7 +125,8 @@ def run(args: argparse.Namespace) -> int:
                                   x_desired=result.x_desired)
                 live.play(result, speed=float("inf") if args.no_wait else args.speed)
         else:
-            show_replay(vis, results, max_frames=max_frames)
+            show_replay(vis, results, max_frames=max_frames,
+                        layout="side-by-side" if args.side_by_side else "overlay")
         if args.no_wait:
             return 0
         print("serving; press Ctrl-C to stop", flush=True)

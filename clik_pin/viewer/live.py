@@ -27,7 +27,7 @@ from clik_pin.viewer.scene import (
 
 
 def show_replay(vis, results: Sequence, robot=None, *, labels: Sequence[str] | None = None,
-                play: bool = True, max_frames: int | None = MAX_FRAMES) -> Replay:
+                play: bool = True, max_frames: int | None = MAX_FRAMES, layout: str = "overlay") -> Replay:
     """Draw ``results`` into a live visualizer and load their animation.
 
     Args:
@@ -37,11 +37,12 @@ def show_replay(vis, results: Sequence, robot=None, *, labels: Sequence[str] | N
         labels: Optional legend names.
         play: Start playing in the browser at once.
         max_frames: Most key frames per result.
+        layout: ``"overlay"`` (all but the first arm see-through) or ``"side-by-side"``.
 
     Returns:
         The :class:`Replay` drawn.
     """
-    replay = Replay(results, robot, labels=labels)
+    replay = Replay(results, robot, labels=labels, layout=layout)
     replay.show(vis, play=play, max_frames=max_frames)
     return replay
 
