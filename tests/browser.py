@@ -25,8 +25,8 @@ FLAGS = (
     "--host-resolver-rules=MAP * ~NOTFOUND",
 )
 SCREENSHOT_TIMEOUT = 90  # [s] per attempt, SwiftShader is slow on 2 cores
-#: Headless Chromium now and then never returns from a screenshot once the virtual time
-#: budget is spent (seen with heavy scenes on a loaded machine); such an attempt is retried.
+#: Headless Chromium has been seen to never return from a screenshot once the virtual time
+#: budget was spent (heavy scenes, a page clock on requestAnimationFrame); such an attempt is retried.
 ATTEMPTS = 3
 
 

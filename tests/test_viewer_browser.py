@@ -16,6 +16,7 @@ import pytest
 from browser import bounding_box, color_mask, dump_dom, require_chromium, screenshot
 
 from clik_pin.paper import run_scenario
+from clik_pin.simulate import run
 from clik_pin.viewer import ARM_COLORS, PATH_COLOR, external_references, write_replay_html
 from clik_pin.viewer.replay import GHOST_OPACITY
 
@@ -223,3 +224,34 @@ def test_warnings_and_status_are_on_the_time_axis(tmp_path, paper_runs):
     assert "limited" in elements.by_class["clik-status"][0]["text"]
     xs = [float(re.match(r"M([0-9.]+)", m["attrs"]["d"]).group(1)) for m in marks]
     assert xs[0] < xs[1]  # k=5 before k=11
+
+
+def test_the_page_plays_by_itself_at_the_speed_of_its_clock(one_run_page, paper_runs):
+    """Opened without a time, the page plays: 1 s more virtual time is 1 s more of the run."""
+    dt = paper_runs[0].params["dt"]
+    seen = []
+    for budget_ms in (1200, 2200):
+        t, k, _ = _readout(dump_dom(one_run_page, budget_ms=budget_ms))
+        assert 0 < t <= budget_ms / 1000
+        assert k == int(t / dt + 1e-6)
+        seen.append(t)
+    assert seen[1] - seen[0] == pytest.approx(1.0, abs=0.1)
+
+
+def test_three_panda_arms_from_shared_meshes_are_all_drawn(tmp_path):
+    """Three arms of one mesh robot: each parsed mesh serves all three (one upload, three arms)."""
+    import clik_pin
+    from clik_pin.arms import home_configuration
+
+    require_chromium()
+    robot = clik_pin.load_robot("panda")
+    q0 = home_configuration(robot.model, "panda")
+    task = clik_pin.PositionTask(robot.model, "panda_hand")
+    x0 = np.asarray(task.value(robot.model.createData(), q0))
+    path = clik_pin.circle(x0 - [0.15, 0.0, 0.0], 0.15, 100, 0.01)
+    results = [run(robot, "panda_hand", path, q0, method=m, alpha=20.0) for m in ("ee", "it", "ie")]
+    html = write_replay_html(results, tmp_path / "panda.html", robot, layout="side-by-side")
+    pixels = screenshot(html, tmp_path / "panda.png", "t=0.5")[:-PANEL_HEIGHT_MAX].copy()
+    pixels[:LEGEND_SWATCHES[0], :LEGEND_SWATCHES[1]] = 255
+    for color in ARM_COLORS[:3]:
+        assert color_mask(pixels, color[:3], tol=0.3).sum() > ARM_PIXELS_MIN, color

@@ -26,6 +26,10 @@ FACE_ON_WEIGHT = 0.75
 MESH_MARGIN = 0.15
 #: Smallest framed radius [m], so that a run that barely moves is not magnified absurdly.
 MIN_RADIUS = 0.05
+#: Margin around each fitted point for the meshes, as a fraction of one run's own radius.
+FIT_PAD = 0.3
+#: Most points the page fits its view to (an even subsample of the framed points).
+FIT_POINTS = 400
 #: Gap between arms laid out side by side, as a fraction of the framed radius.
 SIDE_BY_SIDE_GAP = 0.3
 
@@ -41,6 +45,8 @@ class Framing:
         ground_z: Height of the ground grid [m] (at or below the lowest point).
         lower: Lower corner of the framed box (points padded for the meshes), shape (3,), [m].
         upper: Upper corner of the framed box, shape (3,), [m].
+        points: The points the view is fitted to (at most :data:`FIT_POINTS`), shape (n, 3), [m].
+        pad: Margin around each point for the meshes [m].
     """
 
     center: np.ndarray
@@ -49,6 +55,8 @@ class Framing:
     ground_z: float
     lower: np.ndarray
     upper: np.ndarray
+    points: np.ndarray
+    pad: float
 
     def to_json(self) -> dict:
         """The framing as JSON-ready lists and floats."""
@@ -59,6 +67,8 @@ class Framing:
             "groundZ": float(self.ground_z),
             "lower": [float(v) for v in self.lower],
             "upper": [float(v) for v in self.upper],
+            "points": [round(float(v), 4) for v in self.points.ravel()],
+            "pad": float(self.pad),
         }
 
 
@@ -140,7 +150,11 @@ def frame_clouds(clouds: Sequence[np.ndarray], direction: npt.ArrayLike) -> Fram
     radius = float(np.max(np.linalg.norm(pts - center, axis=1)))
     radius = max(radius * (1.0 + MESH_MARGIN), MIN_RADIUS)
     ground_z = min(0.0, float(lo[2]) - 0.05 * radius)
-    pad = MESH_MARGIN * radius
+    # The meshes stand out of the joint origins by a share of one run's own size.
+    own = [np.asarray(c, dtype=float).reshape(-1, 3) for c in clouds]
+    own_radius = max(float(np.max(np.linalg.norm(c - c.mean(axis=0), axis=1))) for c in own if len(c))
+    pad = FIT_PAD * max(own_radius, MIN_RADIUS)
+    fit = pts[np.unique(np.linspace(0, len(pts) - 1, min(len(pts), FIT_POINTS)).round().astype(int))]
     d = np.asarray(direction, dtype=float)
     return Framing(center=center, radius=radius, direction=d / np.linalg.norm(d), ground_z=ground_z,
-                   lower=lo - pad, upper=hi + pad)
+                   lower=lo - pad, upper=hi + pad, points=fit, pad=pad)

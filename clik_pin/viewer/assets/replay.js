@@ -14,6 +14,7 @@
   var THREE = MeshCat.THREE;
   var BLOB_PREFIX = "clik-pin-blob:";
   var TUBE_SIDES = 8;
+  var TICK_MS = 20;  // the page clock's period [ms]
   var GHOST_TRACE_OPACITY = 0.55;
   var SVG = "http://www.w3.org/2000/svg";
 
@@ -120,8 +121,8 @@
     return (m < 1.5 ? 1 : m < 3.5 ? 2 : m < 7.5 ? 5 : 10) * p;
   }
 
-  // Aim at the framed box's centre from its view direction, as close as keeps all eight
-  // corners of the box inside the view.
+  // Aim at the centre of the framed points from their view direction, as close as keeps
+  // every point (with a margin for the meshes around it) inside the view.
   function frameCamera() {
     var f = data.framing;
     var camera = viewer.camera;
@@ -136,11 +137,11 @@
     right.normalize();
     var up = new THREE.Vector3().crossVectors(back, right);
     var distance = 0;
-    for (var corner = 0; corner < 8; corner++) {
-      var p = new THREE.Vector3(corner & 1 ? f.upper[0] : f.lower[0], corner & 2 ? f.upper[1] : f.lower[1],
-                                corner & 4 ? f.upper[2] : f.lower[2]).sub(c);
-      var z = p.dot(back);
-      distance = Math.max(distance, z + Math.abs(p.dot(right)) / tanH, z + Math.abs(p.dot(up)) / tanV);
+    for (var i = 0; i + 2 < f.points.length; i += 3) {
+      var p = new THREE.Vector3(f.points[i], f.points[i + 1], f.points[i + 2]).sub(c);
+      var z = p.dot(back) + f.pad;
+      distance = Math.max(distance, z + (Math.abs(p.dot(right)) + f.pad) / tanH,
+                          z + (Math.abs(p.dot(up)) + f.pad) / tanV);
     }
     distance = 1.12 * Math.max(distance, 0.2 * f.radius);
     // Aim a little above the centre, so that the scene sits below the legend.
@@ -316,7 +317,6 @@
       state.t = viewer.animator.time;
       showTime(state.t);
     }
-    requestAnimationFrame(tick);
   }
 
   // ---- legend ------------------------------------------------------------------------------
@@ -561,7 +561,9 @@
     wirePlot();
     applyFragment(true);
     window.addEventListener("hashchange", function () { applyFragment(false); });
-    requestAnimationFrame(tick);
+    // A timer, not requestAnimationFrame, drives the clock: timers follow a headless
+    // browser's virtual time, so a page given 3 s of it has played 3 s minus its loading.
+    setInterval(function () { tick(performance.now()); }, TICK_MS);
   }
 
   function startBarePage() {
