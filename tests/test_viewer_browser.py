@@ -255,3 +255,43 @@ def test_three_panda_arms_from_shared_meshes_are_all_drawn(tmp_path):
     pixels[:LEGEND_SWATCHES[0], :LEGEND_SWATCHES[1]] = 255
     for color in ARM_COLORS[:3]:
         assert color_mask(pixels, color[:3], tol=0.3).sum() > ARM_PIXELS_MIN, color
+
+
+#: A user's click at the middle of the plot's time axis, then a switch to a linear error axis.
+CLICK_MIDDLE_AND_LINEAR = """<script>
+setTimeout(function () {
+  var plot = document.getElementById("clik-plot");
+  var axis = plot.querySelector("svg rect").getBoundingClientRect();
+  var at = {clientX: axis.left + 0.5 * axis.width, clientY: axis.top + 0.5 * axis.height, bubbles: true};
+  plot.dispatchEvent(new MouseEvent("mousedown", at));
+  window.dispatchEvent(new MouseEvent("mouseup", at));
+  var log = document.getElementById("clik-log");
+  log.checked = false;
+  log.dispatchEvent(new Event("change"));
+}, 500);
+</script>"""
+
+
+def test_clicking_the_plot_seeks_and_the_error_axis_switches_to_linear(one_run_page, paper_runs, tmp_path):
+    duration = paper_runs[0].t[-1] - paper_runs[0].t[0]
+    page = one_run_page.read_text(encoding="utf-8")
+    clicked = tmp_path / "clicked.html"
+    clicked.write_text(page.replace("</body>", CLICK_MIDDLE_AND_LINEAR + "</body>"), encoding="utf-8")
+    before = Elements(dump_dom(one_run_page, "t=0.3"))
+    after_page = dump_dom(clicked, "t=0.3", budget_ms=2500)
+    after = Elements(after_page)
+    t, _, _ = _readout(after_page)
+    assert t == pytest.approx(duration / 2, abs=duration / 200)  # a pixel or so of the axis
+    assert "play" in after.by_id["clik-play"]["text"]  # seeking pauses
+    ticks = lambda e: [x["text"] for x in e.by_class.get("clik-tick", [])]  # noqa: E731
+    assert any("e-" in label for label in ticks(before)) and not any("e-" in label for label in ticks(after))
+
+
+def test_arrow_keys_step_one_step(one_run_page, paper_runs, tmp_path):
+    dt = paper_runs[0].params["dt"]
+    press = ('<script>setTimeout(function () { ["ArrowRight", "ArrowRight", "ArrowLeft", "ArrowRight"].forEach('
+             'function (key) { window.dispatchEvent(new KeyboardEvent("keydown", {key: key})); }); }, 500);</script>')
+    pressed = tmp_path / "pressed.html"
+    pressed.write_text(one_run_page.read_text(encoding="utf-8").replace("</body>", press + "</body>"), encoding="utf-8")
+    t, k, _ = _readout(dump_dom(pressed, "t=1.0", budget_ms=2500))
+    assert k == round(1.0 / dt) + 2 and t == pytest.approx(k * dt)

@@ -428,7 +428,7 @@
     }
     ticks.forEach(function (v) {
       svg("line", {x1: L, x2: W - R, y1: y(v), y2: y(v), stroke: "#eee"}, root);
-      var label = svg("text", {x: L - 4, y: y(v) + 4, "text-anchor": "end"}, root);
+      var label = svg("text", {x: L - 4, y: y(v) + 4, "text-anchor": "end", "class": "clik-tick"}, root);
       label.textContent = log ? v.toExponential(0).replace("e+", "e") : fmt(v, 2);
     });
     var yMiddle = (T + H - B) / 2;
@@ -519,6 +519,22 @@
       showArms(event.target.checked);
     });
     document.getElementById("clik-play").addEventListener("click", function () { setPlaying(!state.playing); });
+    // Space plays or pauses; the arrow keys step the first run one step back or forth.
+    window.addEventListener("keydown", function (event) {
+      if (event.target && /INPUT|BUTTON|TEXTAREA|SELECT/.test(event.target.tagName)) { return; }
+      var first = data.runs[0];
+      var dt = first.steps > 0 ? first.duration / first.steps : 0;
+      if (event.key === " ") {
+        setPlaying(!state.playing);
+      } else if (event.key === "ArrowRight" || event.key === "ArrowLeft") {
+        setPlaying(false);
+        var k = stepAt(first, state.t) + (event.key === "ArrowRight" ? 1 : -1);
+        setTime(Math.max(0, Math.min(first.steps, k)) * dt);
+      } else {
+        return;
+      }
+      event.preventDefault();
+    });
     window.addEventListener("resize", renderPlot);
   }
 
