@@ -209,7 +209,8 @@ def test_page_data_tells_each_run_its_error_and_warnings(paper_run):
         task_scale: np.ndarray = dataclasses.field(
             default_factory=lambda: np.where(np.arange(30) // 3 == 4, 0.5, 1.0))
 
-    fields = {f.name: getattr(paper_run, f.name) for f in dataclasses.fields(paper_run)}
+    contract = {"status", "warnings", "saturated", "task_scale"}  # the subclass's defaults, not the base's
+    fields = {f.name: getattr(paper_run, f.name) for f in dataclasses.fields(paper_run) if f.name not in contract}
     rich = WithContract(**fields)
     replay = Replay([paper_run, rich])
     data = page_data(replay)
@@ -223,7 +224,9 @@ def test_page_data_tells_each_run_its_error_and_warnings(paper_run):
     np.testing.assert_allclose(np.reshape(plain["trace"]["p"], (-1, 3)), paper_run.x[:, :3], atol=1e-6)
     assert data["duration"] == pytest.approx(paper_run.t[-1] - paper_run.t[0])
     assert data["errorUnit"] == "m" and data["runs"][1]["ghost"] and not data["runs"][0]["ghost"]
-    stopped = dataclasses.replace(paper_run, diverged=True, stop_step=12, stop_reason="singular Jacobian")
+    # an older file's result: no status of its own, so the stop decides it
+    unset = {"status": ""} if "status" in {f.name for f in dataclasses.fields(paper_run)} else {}
+    stopped = dataclasses.replace(paper_run, diverged=True, stop_step=12, stop_reason="singular Jacobian", **unset)
     assert run_status(stopped) == "diverged"
     assert page_data(Replay([stopped]))["runs"][0]["warnings"][-1]["kind"] == "stopped"
 
@@ -292,6 +295,7 @@ def test_cli_side_by_side_and_paused_pages(paper_run, tmp_path):
     assert data["layout"] == "side-by-side" and data["play"] is False
     offsets = np.array([run["offset"] for run in data["runs"]])
     assert np.linalg.norm(offsets[0] - offsets[1]) > 0 and not any(run["ghost"] for run in data["runs"])
+    page = tmp_path / "overlay.html"
     assert main(["replay", *map(str, files), "--html", str(page)]) == 0
     data = _page_data(page.read_text(encoding="utf-8"))
     assert data["layout"] == "overlay" and data["play"] is True

@@ -214,7 +214,8 @@ def test_warnings_and_status_are_on_the_time_axis(tmp_path, paper_runs):
                            {"step": 11, "kind": "limit", "message": "joint 2 at its limit"})
         saturated: np.ndarray = dataclasses.field(default_factory=lambda: saturated)
 
-    limited = Limited(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base)})
+    contract = {"status", "warnings", "saturated", "task_scale"}  # the subclass's defaults, not the base's
+    limited = Limited(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base) if f.name not in contract})
     html = write_replay_html([limited], tmp_path / "limited.html")
     elements = Elements(dump_dom(html, "t=1"))
     marks = elements.by_class["clik-warning"]
