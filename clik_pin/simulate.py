@@ -12,6 +12,8 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from clik_pin._version import __version__
+from clik_pin.backend import choose as choose_backend
+from clik_pin.backend import simulate_core
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import Integrator, IterationRule, PinocchioSpace, StepRecord, get_method, make_solver
 from clik_pin.integrators.base import ImplicitSolver
@@ -31,6 +33,8 @@ MAX_ERROR = 1e6  # [task unit]
 MAX_CONFIGURATION = 1e6  # [rad or m]
 
 ON_SINGULAR = ("raise", "stop")
+#: The stop reason when θ or e became NaN or infinite.
+NON_FINITE = "values became non-finite"
 
 
 @dataclass(frozen=True)
@@ -48,13 +52,21 @@ class StopRule:
     def check(self, q: npt.NDArray[np.float64], error: npt.NDArray[np.float64]) -> str:
         """Why θ[k] and e[k] mean divergence, or ``""`` if they do not."""
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(error))):
-            return "values became non-finite"
+            return NON_FINITE
         if float(np.max(np.abs(q))) > self.max_configuration:
-            return f"a joint coordinate exceeded {self.max_configuration:g}"
+            return self.configuration_message()
         norm = float(np.linalg.norm(error))
         if norm > self.max_error:
-            return f"the tracking error exploded (‖e‖ = {norm:.3g} > {self.max_error:g})"
+            return self.error_message(norm)
         return ""
+
+    def configuration_message(self) -> str:
+        """The stop reason when a joint coordinate exceeded :attr:`max_configuration`."""
+        return f"a joint coordinate exceeded {self.max_configuration:g}"
+
+    def error_message(self, norm: float) -> str:
+        """The stop reason when ‖e‖ = ``norm`` exceeded :attr:`max_error`."""
+        return f"the tracking error exploded (‖e‖ = {norm:.3g} > {self.max_error:g})"
 
 
 def simulate(
@@ -106,10 +118,15 @@ def simulate(
     residual = np.full(n_steps, math.nan)
     converged = np.ones(n_steps, dtype=bool)
 
+    # One kinematics pass per state: the pass at θ[k] gives the recorded x[k] and e[k] and is the
+    # integrator's pass at θ[k] for step k (so each step costs no extra pass to record its result).
+    kinematics = None
+
     def record_state(k: int, q_k: npt.NDArray[np.float64]) -> str:
-        x = law.task.value(law.data, q_k)
-        errors[k] = law.task.error(path.x_d[k], x)
-        qs[k], xs[k] = q_k, x
+        nonlocal kinematics
+        kinematics = law.evaluate(q_k)
+        errors[k] = law.task.error(path.x_d[k], kinematics.x)
+        qs[k], xs[k] = q_k, kinematics.x
         return rule.check(q_k, errors[k])
 
     stop_reason = record_state(0, q)
@@ -119,7 +136,7 @@ def simulate(
         if stop_reason:
             break
         try:
-            step = integrator.step(qs[k], k)
+            step = integrator.step(qs[k], k, kinematics)
         except SingularJacobian as error:
             if on_singular == "raise":
                 raise
@@ -130,7 +147,7 @@ def simulate(
         if callback is not None:
             callback(k, step)
         if not np.all(np.isfinite(step.q)):
-            stop_reason, stop_step = "values became non-finite", k + 1
+            stop_reason, stop_step = NON_FINITE, k + 1
             break
         stop_reason = record_state(k + 1, step.q)
         kept = k + 2
@@ -183,6 +200,7 @@ def run(
     callback: Callable[[int, StepRecord], None] | None = None,
     limits: bool | JointLimits = False,
     velocity_limits: npt.ArrayLike | str | None = None,
+    backend: str = "auto",
 ) -> Result:
     """Run CLIK with one method over a whole path.
 
@@ -213,6 +231,8 @@ def run(
             :mod:`clik_pin.limits`); what they did is in ``result.meta["limits"]``.
         velocity_limits: ``"model"`` (``model.velocityLimit``) or |θ̇| bounds, shape (nv,),
             scaling each step; implies position limits.
+        backend: ``"auto"`` (the compiled core when it covers the run), ``"core"`` or
+            ``"python"`` (see :mod:`clik_pin.backend`); ``result.meta["backend"]`` says which ran.
 
     Returns:
         The result with all parameters recorded.
@@ -246,7 +266,9 @@ def run(
     method_obj = get_method(method, theta)
     law = ClikLaw(task_obj, path, alpha, inverse=inverse)
     solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
+    user_callback = callback
     space, limit_log, callback = _limited_space(loaded.model, q0, path.dt, limits, velocity_limits, callback)
+    chosen, backend_note = choose_backend(backend, law, solver_obj if method_obj.implicit else None, space, user_callback)
     integrator = Integrator(method_obj, law, space, path.dt, solver=solver_obj, alpha=law.alpha)
     params: dict[str, object] = {
         "robot": loaded.source,
@@ -272,7 +294,20 @@ def run(
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "robot": loaded.describe(),
     }
-    result = simulate(law, integrator, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=callback)
+    meta["backend"] = chosen
+    if backend_note:
+        meta["backend_note"] = backend_note
+    if chosen == "core":
+        if on_singular not in ON_SINGULAR:
+            raise InvalidArgument(f"on_singular must be one of {ON_SINGULAR}, got {on_singular!r}")
+        result = simulate_core(
+            law, method_obj, solver_obj if method_obj.implicit else None, space, q0,
+            on_singular=on_singular, stop_rule=stop_rule or StopRule(), params=params, meta=meta, limit_log=limit_log,
+        )
+    else:
+        result = simulate(
+            law, integrator, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=callback
+        )
     if limit_log is not None:  # the log is filled by the callback during the run
         result.meta["limits"] = limit_log.summary()
     return result

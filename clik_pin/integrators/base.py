@@ -178,18 +178,20 @@ class Integrator:
         self.solver = solver
         self.alpha = float(alpha)
 
-    def step(self, q_k: NDArray[np.float64], k: int) -> StepRecord:
+    def step(self, q_k: NDArray[np.float64], k: int, kinematics: Any = None) -> StepRecord:
         """θ[k+1] from θ[k].
 
         Args:
             q_k: θ[k], shape (nq,).
             k: Step index; the law is evaluated at k and k+1.
+            kinematics: The law's kinematics at ``q_k`` (``law.evaluate(q_k)``) when the caller
+                already has them (a run records x[k] from the same pass); evaluated here otherwise.
 
         Raises:
             SingularJacobian: If the task Jacobian is singular where the law is evaluated.
         """
         weight = self.method.weight
-        kinematics_k = self.law.evaluate(q_k)
+        kinematics_k = self.law.evaluate(q_k) if kinematics is None else kinematics
         dq_k = self.law.velocity(kinematics_k, k)  # eq. (12)
         if weight == 0.0 and not self.method.implicit:
             return StepRecord(q=update_law(self.space, q_k, self.dt, 0.0, dq_k, None))

@@ -1,0 +1,367 @@
+"""Which implementation runs a CLIK run: the compiled core (``clik_pin._core``) or the Python path.
+
+The Python modules (tasks, inverse, law, integrators, limits, simulate) are the readable
+reference; the compiled core mirrors them on Pinocchio's C++ API (``docs/core.md``) and must give
+the same numbers (``tests/test_core_*.py``). This module decides which one runs, converts a run's
+Python objects into the core's configuration, and turns the core's records back into a
+:class:`~clik_pin.result.Result`.
+
+Backends: ``"auto"`` (the core whenever it covers the combination, else Python, saying why in
+``result.meta["backend_note"]``), ``"core"`` (the core or an error naming what it does not cover),
+``"python"``. The environment variable ``CLIK_PIN_BACKEND=python`` forces the Python path
+everywhere (also when the extension is missing or broken).
+
+The core covers: the built-in tasks (position, orientation, pose, planar-position, planar-pose,
+and a mask on any of them), the inverses minimum-norm, damped, singularity-robust and
+task-priority over one of them with a posture or joint-centring objective, every method, the
+fixed-point solver with every iteration rule, Newton (minimum-norm inverse, non-planar tasks) and
+quasi-Newton, joint position and velocity limits (clamp after each ⊕). Not covered (Python
+runs): user tasks and inverses, subclasses of the built-in ones, a per-step ``callback``, any
+other configuration space.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+import warnings
+from collections import OrderedDict
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from clik_pin.exceptions import InvalidArgument, SingularJacobian
+from clik_pin.integrators import FixedPoint, IterationRule, Newton, PinocchioSpace, QuasiNewton
+from clik_pin.integrators.base import ImplicitSolver
+from clik_pin.integrators.methods import Method
+from clik_pin.integrators.newton import newton_budget
+from clik_pin.inverse import (
+    DampedLeastSquares,
+    GeneralizedInverse,
+    JointCentering,
+    MinimumNorm,
+    Posture,
+    SingularityRobust,
+    TaskPriority,
+)
+from clik_pin.law import ClikLaw
+from clik_pin.limits import LimitedSpace, LimitLog
+from clik_pin.result import Result
+from clik_pin.tasks import MaskedTask, OrientationTask, PlanarPoseTask, PlanarPositionTask, PoseTask, PositionTask, Task
+
+BACKENDS = ("auto", "core", "python")
+#: Environment variable that forces a backend (``python``) for every run and controller.
+ENVIRONMENT_VARIABLE = "CLIK_PIN_BACKEND"
+
+_TASKS: dict[type[Task], str] = {
+    PositionTask: "position",
+    OrientationTask: "orientation",
+    PoseTask: "pose",
+    PlanarPositionTask: "planar-position",
+    PlanarPoseTask: "planar-pose",
+}
+_PRIMARY_INVERSES = (MinimumNorm, DampedLeastSquares, SingularityRobust)
+_STOPS = {1: "non-finite", 2: "configuration", 3: "error", 4: "singular"}
+
+
+def _load_core() -> tuple[ModuleType | None, str]:
+    """The compiled module and ``""``, or ``None`` and why it is not used.
+
+    Raises:
+        ImportError: If the core was built against another pin than the one installed (its
+            libpinocchio ABI would not match); the message says how to fix it.
+    """
+    if os.environ.get(ENVIRONMENT_VARIABLE, "").strip().lower() == "python":
+        return None, f"{ENVIRONMENT_VARIABLE}=python"
+    try:
+        from clik_pin import _core_build
+    except ImportError:
+        return None, "the compiled core is not built (install clik-pin with a C++17 compiler: pip install -e .)"
+    installed = importlib.metadata.version("pin")
+    if installed != _core_build.PIN_VERSION:
+        raise ImportError(
+            f"clik_pin's compiled core was built against pin {_core_build.PIN_VERSION} but pin {installed} is "
+            f"installed (libpinocchio's ABI differs between versions): reinstall clik-pin (pip install -e .) "
+            f"or install pin=={_core_build.PIN_VERSION}; {ENVIRONMENT_VARIABLE}=python runs without the core"
+        )
+    try:
+        from clik_pin import _core
+    except ImportError as error:
+        return None, f"the compiled core does not load ({error}); reinstall clik-pin (pip install -e .)"
+    return _core, ""
+
+
+core, missing_reason = _load_core()
+_warned = False
+
+
+def available() -> bool:
+    """Whether the compiled core can run (built, loadable, not switched off)."""
+    return core is not None
+
+
+def requested_backend(backend: str) -> str:
+    """``backend`` after the environment override, checked.
+
+    Raises:
+        InvalidArgument: For a name that is not a backend.
+    """
+    if backend not in BACKENDS:
+        raise InvalidArgument(f"unknown backend {backend!r}; use one of {', '.join(BACKENDS)}")
+    forced = os.environ.get(ENVIRONMENT_VARIABLE, "").strip().lower()
+    if forced:
+        if forced not in BACKENDS:
+            raise InvalidArgument(f"{ENVIRONMENT_VARIABLE}={forced!r} is not a backend; use one of {', '.join(BACKENDS)}")
+        return forced
+    return backend
+
+
+def uncovered(law: ClikLaw, solver: ImplicitSolver | None, space: object, callback: object = None) -> str:
+    """Why the core cannot run this combination, or ``""`` if it can."""
+    if type(law) is not ClikLaw:
+        return f"the law is a {type(law).__name__}, not a ClikLaw"
+    task = law.task
+    inner = task.task if type(task) is MaskedTask else task
+    if type(inner) not in _TASKS:
+        return f"the task is a {type(task).__name__} (the core has the built-in tasks only)"
+    inverse_reason = _uncovered_inverse(law.inverse)
+    if inverse_reason:
+        return inverse_reason
+    if solver is not None and type(solver) not in (FixedPoint, Newton, QuasiNewton):
+        return f"the solver is a {type(solver).__name__}"
+    if type(solver) is Newton:
+        if type(law.inverse) is not MinimumNorm:
+            return "Newton's exact derivative needs the minimum-norm inverse"
+        if type(inner) in (PlanarPositionTask, PlanarPoseTask):
+            return "the planar tasks have no Jacobian derivatives (Newton)"
+    if type(space) is LimitedSpace:
+        space = space.space
+    if type(space) is not PinocchioSpace:
+        return f"the configuration space is a {type(space).__name__}"
+    if callback is not None:
+        return "a per-step callback runs on the Python path"
+    return ""
+
+
+def _uncovered_inverse(inverse: GeneralizedInverse) -> str:
+    if type(inverse) is TaskPriority:
+        if type(inverse.objective) not in (Posture, JointCentering):
+            return f"the null-space objective is a {type(inverse.objective).__name__}"
+        inverse = inverse.primary
+    if type(inverse) not in _PRIMARY_INVERSES:
+        return f"the inverse is a {type(inverse).__name__}"
+    return ""
+
+
+def choose(backend: str, law: ClikLaw, solver: ImplicitSolver | None, space: object, callback: object = None) -> tuple[str, str]:
+    """``("core" | "python", note)``: the backend that runs, and why not the core when it does not.
+
+    Raises:
+        InvalidArgument: For ``backend="core"`` when the core is missing or does not cover the run.
+    """
+    global _warned
+    wanted = requested_backend(backend)
+    if wanted == "python":
+        return "python", ""
+    reason = missing_reason if core is None else uncovered(law, solver, space, callback)
+    if not reason:
+        return "core", ""
+    if wanted == "core":
+        raise InvalidArgument(f"the compiled core cannot run this: {reason}; use backend='auto' or 'python'")
+    if core is None and not _warned:
+        _warned = True
+        warnings.warn(f"clik_pin runs on its Python path: {reason}", RuntimeWarning, stacklevel=3)
+    return "python", reason
+
+
+# ----------------------------------------------------------------------------------- conversion
+
+_models: OrderedDict[str, Any] = OrderedDict()
+_MODEL_CACHE = 8
+
+
+def core_model(model: pin.Model) -> Any:
+    """The core's copy of ``model``, handed over as ``model.saveToString()`` (cached by content)."""
+    assert core is not None
+    text = model.saveToString()
+    cached = _models.get(text)
+    if cached is None:
+        cached = _models[text] = core.Model(text)
+        while len(_models) > _MODEL_CACHE:
+            _models.popitem(last=False)
+    else:
+        _models.move_to_end(text)
+    return cached
+
+
+def core_config(law: ClikLaw, method: Method, solver: ImplicitSolver | None, space: object, dt: float) -> dict[str, Any]:
+    """The core's configuration of a covered run (see :func:`uncovered`)."""
+    task = law.task
+    inner = task.task if type(task) is MaskedTask else task
+    rows = [int(i) for i in task.indices] if type(task) is MaskedTask else []
+    config: dict[str, Any] = {
+        "task": _TASKS[type(inner)],
+        "frame_id": int(task.frame_id),
+        "rows": rows,
+        "alpha": float(law.alpha),
+        "weight": float(method.weight),
+        "implicit": bool(method.implicit),
+        "dt": float(dt),
+        **_inverse_config(law.inverse),
+        **_solver_config(solver),
+    }
+    if type(space) is LimitedSpace:
+        config["lower"] = np.asarray(space.limits.lower, dtype=float)
+        config["upper"] = np.asarray(space.limits.upper, dtype=float)
+        config["max_step"] = np.zeros(0) if space.max_step is None else np.asarray(space.max_step, dtype=float)
+    return config
+
+
+def _inverse_config(inverse: GeneralizedInverse) -> dict[str, Any]:
+    config: dict[str, Any] = {"objective": "none"}
+    if type(inverse) is TaskPriority:
+        objective = inverse.objective
+        assert isinstance(objective, Posture)
+        bounded = objective.bounded if type(objective) is JointCentering else np.ones(objective.q_ref.size, dtype=bool)
+        config.update(
+            objective=objective.name,
+            gain=float(objective.gain),
+            q_ref=np.asarray(objective.q_ref, dtype=float),
+            bounded=[bool(b) for b in bounded],
+        )
+        inverse = inverse.primary
+    if type(inverse) is MinimumNorm:
+        config.update(inverse="minimum-norm", threshold=inverse.threshold)
+    elif type(inverse) is DampedLeastSquares:
+        config.update(inverse="damped", damping=inverse.damping)
+    else:
+        assert type(inverse) is SingularityRobust
+        config.update(inverse="singularity-robust", threshold=inverse.threshold, max_damping=inverse.max_damping)
+    return config
+
+
+def _solver_config(solver: ImplicitSolver | None) -> dict[str, Any]:
+    rule = getattr(solver, "rule", None) or IterationRule.from_paper()
+    config: dict[str, Any] = {
+        "solver": "fixed-point" if solver is None else solver.name,
+        "paper": rule.paper,
+        "count": rule.count or 0,
+        "tol": float("nan") if rule.tol is None else rule.tol,
+        "cap": rule.cap,
+    }
+    if isinstance(solver, (Newton, QuasiNewton)):
+        cap, tol = newton_budget(solver.rule)
+        config.update(guess=solver.guess, residual=solver.residual_space, newton_cap=cap, newton_tol=tol)
+    return config
+
+
+def make_solver(law: ClikLaw, method: Method, solver: ImplicitSolver | None, space: object, dt: float) -> Any:
+    """A ``clik_pin._core.Solver`` for a covered combination (one model hand-over)."""
+    assert core is not None
+    return core.Solver(core_model(law.task.model), core_config(law, method, solver, space, dt))
+
+
+# ----------------------------------------------------------------------------------- a whole run
+
+
+def run_records(
+    law: ClikLaw,
+    method: Method,
+    solver: ImplicitSolver | None,
+    space: object,
+    dt: float,
+    q0: npt.NDArray[np.float64],
+    stop_rule: Any,
+) -> dict[str, Any]:
+    """The core's records of one whole run (see ``clik_pin.simulate.simulate``)."""
+    core_solver = make_solver(law, method, solver, space, dt)
+    path = law.path
+    return dict(core_solver.run(q0, path.x_d, path.dx_d, stop_rule.max_error, stop_rule.max_configuration))
+
+
+def stop_reason(records: dict[str, Any], stop_rule: Any, on_singular: str) -> str:
+    """The stop reason of the core's records, worded as the Python path words it.
+
+    Raises:
+        SingularJacobian: For a singular Jacobian with ``on_singular="raise"``.
+    """
+    from clik_pin.simulate import NON_FINITE  # noqa: PLC0415 - simulate imports this module
+
+    kind = _STOPS.get(int(records["stop"]), "")
+    if kind == "singular":
+        k = int(records["singular_k"])
+        error = SingularJacobian(None if k < 0 else k, float(records["stop_value"]))
+        if on_singular == "raise":
+            raise error
+        return str(error)
+    if kind == "non-finite":
+        return NON_FINITE
+    if kind == "configuration":
+        return str(stop_rule.configuration_message())
+    if kind == "error":
+        return str(stop_rule.error_message(float(records["stop_value"])))
+    return ""
+
+
+def fill_limit_log(log: LimitLog, records: dict[str, Any]) -> None:
+    """Replay what the limits did, step by step, into ``log`` (as :meth:`LimitLog.record` does)."""
+    clamped, scale = records["clamped"], records["scale"]
+    for k in range(int(records["recorded_steps"])):
+        indices = np.flatnonzero(clamped[k])
+        if indices.size:
+            log.clamped_steps.append(k)
+            log.joints.update(log.names[i] for i in indices)
+        if scale[k] < 1.0:
+            log.scaled_steps.append(k)
+            log.min_scale = min(log.min_scale, float(scale[k]))
+
+
+def simulate_core(
+    law: ClikLaw,
+    method: Method,
+    solver: ImplicitSolver | None,
+    space: object,
+    q0: npt.NDArray[np.float64],
+    *,
+    on_singular: str,
+    stop_rule: Any,
+    params: dict[str, object],
+    meta: dict[str, object],
+    limit_log: LimitLog | None = None,
+) -> Result:
+    """``clik_pin.simulate.simulate`` on the compiled core: the same result, the same stops.
+
+    Raises:
+        SingularJacobian: With ``on_singular="raise"``.
+    """
+    from clik_pin.simulate import _first_rows  # noqa: PLC0415 - simulate imports this module
+
+    path = law.path
+    records = run_records(law, method, solver, space, path.dt, q0, stop_rule)
+    reason = stop_reason(records, stop_rule, on_singular)
+    if limit_log is not None:
+        fill_limit_log(limit_log, records)
+    kept = int(records["kept"])
+    stop_step = int(records["stop_step"])
+    done = kept - 1
+    return Result(
+        t=path.times[:kept],
+        q=_first_rows(records["q"], kept),
+        x=_first_rows(records["x"], kept),
+        x_desired=np.array(path.x_d[:kept]),
+        error=_first_rows(records["error"], kept),
+        iterations=_first_rows(records["iterations"].astype(np.int64), done),
+        alteration=_first_rows(records["alteration"], done),
+        ratio=_first_rows(records["ratio"], done),
+        converged=_first_rows(records["converged"].astype(bool), done),
+        evaluations=_first_rows(records["evaluations"].astype(np.int64), done),
+        residual=_first_rows(records["residual"], done),
+        diverged=bool(reason),
+        stop_step=stop_step if stop_step >= 0 else None,
+        stop_reason=reason,
+        params=dict(params),
+        meta=dict(meta),
+    )

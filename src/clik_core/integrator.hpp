@@ -1,0 +1,104 @@
+// The shared integrator: the update law (11) and Algorithm 1's first step for every method
+// (clik_pin/integrators/base.py, methods.py, iteration.py, space.py, and clik_pin/limits.py).
+#pragma once
+
+#include "clik_core/law.hpp"
+
+namespace clik {
+
+// One method of the weight table (methods.METHODS): ϑ and whether Δθ[k+1] is solved for.
+struct Method {
+  double weight;  // ϑ: 0 ee, ½ et/it, 1 ie, ϑ theta
+  bool implicit;
+};
+
+// How many iterations an implicit step does (iteration.IterationRule).
+struct IterationRule {
+  bool paper = true;  // M = ⌊5(1+α)⌋, eq. (52)
+  int count = 0;      // a fixed count when > 0
+  double tol = NaN;   // a tolerance on the alteration (NaN: none), with `cap`
+  int cap = 1000;
+
+  bool has_tol() const { return !std::isnan(tol); }
+  // (max_iterations, tol) for gain alpha [1/s] (IterationRule.budget).
+  std::pair<int, double> budget(double alpha) const {
+    if (paper) return {static_cast<int>(std::floor(5.0 * (1.0 + alpha))), NaN};
+    if (count > 0) return {count, NaN};
+    return {cap, tol};
+  }
+};
+
+// θ ⊕ v and θ1 ⊖ θ0 of the model (space.PinocchioSpace), with the joint limits of
+// limits.LimitedSpace when set: clamp(θ ⊕ s·v) with s = min(1, min_i v̇_max,i T_s / |v_i|).
+struct Space {
+  const Model& model;
+  bool limited = false;
+  Vector lower, upper;  // (nq,), ∓inf where unbounded
+  Vector max_step;      // (nv,) = velocity limits · T_s; empty for none
+  std::vector<Eigen::Index> last_clamped;
+  double last_scale = 1.0;
+
+  explicit Space(const Model& model_) : model(model_) {}
+
+  Vector integrate(const Vector& q, const Vector& v) {
+    if (!limited) return pinocchio::integrate(model, q, v);
+    double scale = 1.0;
+    for (Eigen::Index i = 0; i < max_step.size(); ++i) {
+      const double magnitude = std::abs(v[i]);
+      if (magnitude > max_step[i]) scale = std::min(scale, max_step[i] / magnitude);
+    }
+    const Vector moved = pinocchio::integrate(model, q, scale < 1.0 ? Vector(scale * v) : v);
+    Vector clamped = moved;
+    last_clamped.clear();
+    for (Eigen::Index i = 0; i < moved.size(); ++i) {
+      clamped[i] = std::min(std::max(moved[i], lower[i]), upper[i]);  // np.clip, NaN stays NaN
+      if (!(clamped[i] == moved[i])) last_clamped.push_back(i);
+    }
+    last_scale = scale;
+    return clamped;
+  }
+
+  Vector difference(const Vector& q0, const Vector& q1) const { return pinocchio::difference(model, q0, q1); }
+};
+
+// What one step θ[k] → θ[k+1] did (base.StepRecord).
+struct StepRecord {
+  Vector q;
+  int iterations = 0;
+  double alteration = NaN;
+  double ratio = NaN;
+  bool converged = true;
+  int evaluations = 1;
+  double residual = NaN;
+};
+
+// Eq. (11) with ψ of eq. (44): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1]) (base.update_law).
+inline Vector update_law(Space& space, const Vector& q_k, double dt, double weight, const Vector& dq_k,
+                         const Vector* dq_next) {
+  if (weight == 0.0 || dq_next == nullptr) return space.integrate(q_k, dt * dq_k);
+  return space.integrate(q_k, dt * ((1.0 - weight) * dq_k + weight * *dq_next));
+}
+
+// The implicit equation of one step, eqs. (10)-(11) (base.ImplicitProblem).
+struct ImplicitProblem {
+  ClikLaw& law;
+  Space& space;
+  double dt;
+  double weight;
+  int k;
+  Vector q_k;
+  Vector dq_k;
+  Vector q_guess;
+  double alpha;
+  int evaluations;
+  Vector explicit_part;  // (1−ϑ)Δθ[k], once per step
+
+  // The update law (11)/(43), (1−ϑ)Δθ[k] reused across iterations (ImplicitProblem.update).
+  Vector update(const Vector& dq_next) {
+    if (weight == 0.0) return update_law(space, q_k, dt, weight, dq_k, nullptr);
+    if (explicit_part.size() != dq_k.size()) explicit_part = (1.0 - weight) * dq_k;
+    return space.integrate(q_k, dt * (explicit_part + weight * dq_next));
+  }
+};
+
+}  // namespace clik

@@ -1,0 +1,186 @@
+// Generalized inverses Δθ = J#·t of eq. (9), applied without forming J# (clik_pin/inverse.py).
+#pragma once
+
+#include "clik_core/common.hpp"
+
+#include <Eigen/QR>
+#include <Eigen/SVD>
+
+#include <cstdio>
+
+namespace clik {
+
+// Below this Hadamard ratio J counts as singular; below REFINE_BELOW the ratio is recomputed from
+// a QR factorization (J·Jᵀ squares κ(J)), as in clik_pin.inverse.
+constexpr double SINGULARITY_THRESHOLD = 1e-10;
+constexpr double REFINE_BELOW = 1e-4;
+constexpr double EPS = std::numeric_limits<double>::epsilon();
+
+// Hadamard ratio sqrt(det G)/sqrt(∏ G_ii) of the Gram matrix G = J·Jᵀ, 1 to 3 rows in closed form
+// (inverse._small_gram), any size through LU (inverse._gram_measure).
+inline double gram_measure(const Matrix& gram) {
+  const Eigen::Index rows = gram.rows();
+  double scale, det;
+  if (rows == 1) {
+    scale = gram(0, 0);
+    det = scale;
+  } else if (rows == 2) {
+    const double a = gram(0, 0), b = gram(0, 1), d = gram(1, 1);
+    scale = a * d;
+    det = a * d - b * b;
+  } else if (rows == 3) {
+    const double a = gram(0, 0), b = gram(0, 1), c = gram(0, 2), d = gram(1, 1), e = gram(1, 2), f = gram(2, 2);
+    scale = a * d * f;
+    det = a * (d * f - e * e) - b * (b * f - c * e) + c * (b * e - c * d);
+  } else {
+    scale = gram.diagonal().prod();
+    if (scale == 0.0) return 0.0;
+    det = gram.partialPivLu().determinant();
+    return std::sqrt(std::max(det, 0.0)) / std::sqrt(scale);
+  }
+  if (scale == 0.0) return 0.0;
+  return std::sqrt(std::max(det, 0.0)) / std::sqrt(scale);
+}
+
+// Solve A·x = b for a 1×1 to 3×3 A by the adjugate (inverse._solve_small); nullopt if det = 0.
+inline std::optional<Vector> solve_small(const Matrix& m, const Vector& rhs) {
+  const Eigen::Index size = m.rows();
+  Vector out(size);
+  if (size == 1) {
+    const double det = m(0, 0);
+    if (det == 0.0) return std::nullopt;
+    out[0] = rhs[0] / det;
+    return out;
+  }
+  if (size == 2) {
+    const double a = m(0, 0), b = m(0, 1), c = m(1, 0), d = m(1, 1), u = rhs[0], v = rhs[1];
+    const double det = a * d - b * c;
+    if (det == 0.0) return std::nullopt;
+    out << (d * u - b * v) / det, (a * v - c * u) / det;
+    return out;
+  }
+  const double a = m(0, 0), b = m(0, 1), c = m(0, 2), d = m(1, 0), e = m(1, 1), f = m(1, 2), g = m(2, 0), h = m(2, 1),
+               i = m(2, 2), u = rhs[0], v = rhs[1], w = rhs[2];
+  const double c00 = e * i - f * h, c01 = f * g - d * i, c02 = d * h - e * g;
+  const double det = a * c00 + b * c01 + c * c02;
+  if (det == 0.0) return std::nullopt;
+  out << (c00 * u + (c * h - b * i) * v + (b * f - c * e) * w) / det,
+      (c01 * u + (a * i - c * g) * v + (c * d - a * f) * w) / det,
+      (c02 * u + (b * g - a * h) * v + (a * e - b * d) * w) / det;
+  return out;
+}
+
+// LU solve that reports an exactly singular matrix as numpy does (LinAlgError -> singular).
+inline Vector lu_solve(const Matrix& a, const Vector& b) {
+  Eigen::PartialPivLU<Matrix> lu(a);
+  const auto& diagonal = lu.matrixLU().diagonal();
+  for (Eigen::Index i = 0; i < diagonal.size(); ++i)
+    if (diagonal[i] == 0.0) throw SingularJacobian(-1, 0.0);
+  return lu.solve(b);
+}
+
+enum class InverseKind { minimum_norm, damped, singularity_robust };
+enum class ObjectiveKind { none, posture, joint_centering };
+
+struct Inverse {
+  InverseKind kind = InverseKind::minimum_norm;
+  double threshold = SINGULARITY_THRESHOLD;  // minimum-norm: measure threshold; singularity-robust: ε
+  double damping = 0.0;                      // damped: λ; singularity-robust: λ_max
+  // TaskPriority: Δθ = J#t + (I − J#J) z(θ), z = gain·(θ_ref ⊖ θ) on the `bounded` coordinates
+  ObjectiveKind objective = ObjectiveKind::none;
+  double gain = 0.0;
+  Vector q_ref;
+  std::vector<bool> bounded;  // joint centring: coordinates pulled to q_ref (posture: all)
+
+  // Δθ = J#·t (GeneralizedInverse.apply).
+  Vector apply(const Matrix& jacobian, const Vector& task_vector) const {
+    switch (kind) {
+      case InverseKind::minimum_norm: return minimum_norm(jacobian, task_vector);
+      case InverseKind::damped: return damped(jacobian, task_vector);
+      case InverseKind::singularity_robust: return singularity_robust(jacobian, task_vector);
+    }
+    return Vector();
+  }
+
+  // Δθ at configuration q: adds the null-space objective of TaskPriority (apply_at).
+  Vector apply_at(const Model& model, const Matrix& jacobian, const Vector& task_vector, const Vector& q) const {
+    if (objective == ObjectiveKind::none) return apply(jacobian, task_vector);
+    Vector target = q_ref;
+    if (objective == ObjectiveKind::joint_centering) {
+      target = q;
+      for (Eigen::Index i = 0; i < q.size(); ++i)
+        if (bounded[i]) target[i] = q_ref[i];
+    }
+    const Vector z = gain * pinocchio::difference(model, q, target);
+    return apply(jacobian, task_vector) + z - apply(jacobian, jacobian * z);
+  }
+
+  // Exact solve (square J) or minimum-norm Jᵀ(JJᵀ)⁻¹t (wide J); QR near singularities (MinimumNorm).
+  Vector minimum_norm(const Matrix& jacobian, const Vector& task_vector) const {
+    const Eigen::Index rows = jacobian.rows(), columns = jacobian.cols();
+    if (rows > columns) {
+      throw InvalidArgument("the task has " + std::to_string(rows) + " dimensions but the robot only " +
+                            std::to_string(columns) +
+                            " degrees of freedom; no exact inverse exists: track fewer axes (a task mask) or use a "
+                            "damped inverse");
+    }
+    const Matrix gram = jacobian * jacobian.transpose();
+    double measure = gram_measure(gram);
+    if (measure < REFINE_BELOW) {
+      // J = RᵀQᵀ with Jᵀ = QR: the minimum-norm (or exact) solution is Q·R⁻ᵀt, errors ∝ κ(J)
+      const double scale = jacobian.rowwise().norm().prod();
+      if (scale == 0.0) {  // a zero row: rank-deficient
+        if (!(0.0 >= threshold)) throw SingularJacobian(-1, 0.0);
+        if (rows == columns) return lu_solve(jacobian, task_vector);
+        throw SingularJacobian(-1, 0.0);
+      }
+      Eigen::HouseholderQR<Matrix> qr(jacobian.transpose());
+      const Matrix triangle = qr.matrixQR().topRows(rows).triangularView<Eigen::Upper>();
+      measure = triangle.diagonal().cwiseAbs().prod() / scale;
+      if (!(measure >= threshold)) throw SingularJacobian(-1, measure);
+      if (rows == columns) return lu_solve(jacobian, task_vector);
+      if (measure < EPS) throw SingularJacobian(-1, measure);
+      const Matrix orthonormal = qr.householderQ() * Matrix::Identity(columns, rows);
+      return orthonormal * lu_solve(triangle.transpose(), task_vector);
+    }
+    if (!(measure >= threshold)) throw SingularJacobian(-1, measure);
+    if (rows <= 3) {
+      if (rows == columns) {
+        auto solution = solve_small(jacobian, task_vector);
+        if (!solution) throw SingularJacobian(-1, 0.0);
+        return *solution;
+      }
+      auto w = solve_small(gram, task_vector);
+      if (!w) throw SingularJacobian(-1, 0.0);
+      return jacobian.transpose() * *w;
+    }
+    if (rows == columns) return lu_solve(jacobian, task_vector);
+    return jacobian.transpose() * lu_solve(gram, task_vector);
+  }
+
+  // Jᵀ(JJᵀ + λ²I)⁻¹t; least squares when λ = 0 (DampedLeastSquares).
+  Vector damped(const Matrix& jacobian, const Vector& task_vector) const {
+    if (damping == 0.0) return jacobian.completeOrthogonalDecomposition().solve(task_vector);
+    const Matrix gram = jacobian * jacobian.transpose() +
+                        damping * damping * Matrix::Identity(jacobian.rows(), jacobian.rows());
+    return jacobian.transpose() * lu_solve(gram, task_vector);
+  }
+
+  // Σ σᵢ/(σᵢ² + λ²)·vᵢuᵢᵀt with λ² = λ_max²(1 − (σ_min/ε)²) below ε (SingularityRobust).
+  Vector singularity_robust(const Matrix& jacobian, const Vector& task_vector) const {
+    Eigen::JacobiSVD<Matrix> svd(jacobian, Eigen::ComputeThinU | Eigen::ComputeThinV);
+    const Vector& sigma = svd.singularValues();
+    const double smallest = jacobian.rows() <= jacobian.cols() ? sigma[sigma.size() - 1] : 0.0;
+    const double lam = smallest >= threshold ? 0.0 : damping * std::sqrt(1.0 - std::pow(smallest / threshold, 2));
+    Vector gains(sigma.size());
+    for (Eigen::Index i = 0; i < sigma.size(); ++i) {
+      if (lam > 0.0)
+        gains[i] = sigma[i] / (sigma[i] * sigma[i] + lam * lam);
+      else
+        gains[i] = sigma[i] > 0 ? 1.0 / sigma[i] : 0.0;
+    }
+    return svd.matrixV() * (gains.array() * (svd.matrixU().transpose() * task_vector).array()).matrix();
+  }
+};
+
+}  // namespace clik

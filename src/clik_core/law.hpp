@@ -1,0 +1,103 @@
+// The CLIK law, eqs. (8)-(9): Δθ = J#(θ)·(Δx_d[k] + α·(x_d[k] ⊖ f(θ))) (clik_pin/law.py).
+#pragma once
+
+#include "clik_core/inverse.hpp"
+#include "clik_core/tasks.hpp"
+
+namespace clik {
+
+// The kinematic quantities at one configuration, evaluated once and reused (law.Kinematics).
+struct Kinematics {
+  Vector q;         // (nq,)
+  Vector x;         // f(q), (value_size,)
+  Matrix jacobian;  // J(q), (dim, nv)
+};
+
+struct ClikLaw {
+  const Model& model;
+  Data data;
+  Task task;
+  Inverse inverse;
+  double alpha;
+  RowMatrix x_d;   // desired values, (N+1, value_size)
+  RowMatrix dx_d;  // desired velocities, (N+1, dim)
+  long evaluations = 0;
+  long derivative_evaluations = 0;
+
+  ClikLaw(const Model& model_, Task task_, Inverse inverse_, double alpha_)
+      : model(model_), data(model_), task(std::move(task_)), inverse(std::move(inverse_)), alpha(alpha_) {}
+
+  // One kinematics pass at q: f(q) and J(q).
+  Kinematics evaluate(const Vector& q) {
+    ++evaluations;
+    Kinematics kinematics{q, Vector(), Matrix()};
+    task.kinematics(model, data, q, kinematics.x, kinematics.jacobian);
+    return kinematics;
+  }
+
+  // t(θ, k) of eq. (8), (dim,).
+  Vector task_vector(const Kinematics& kinematics, int k) const {
+    const Vector error = task.error(x_d.row(k).transpose(), kinematics.x);
+    return dx_d.row(k).transpose() + alpha * error;
+  }
+
+  // Δθ = J#(θ)·t(θ, k) of eq. (9), (nv,); a singular J names step k.
+  Vector velocity(const Kinematics& kinematics, int k) const {
+    try {
+      return inverse.apply_at(model, kinematics.jacobian, task_vector(kinematics, k), kinematics.q);
+    } catch (const SingularJacobian& error) {
+      throw SingularJacobian(k, error.measure);
+    }
+  }
+
+  // ∂J/∂θ_i at kinematics.q (one kinematic-Hessian pass).
+  std::vector<Matrix> jacobian_derivatives(const Kinematics& kinematics) {
+    ++derivative_evaluations;
+    return task.jacobian_derivatives(model, data, kinematics.q);
+  }
+
+  // J# as a matrix, (nv, dim), column by column (GeneralizedInverse.matrix).
+  Matrix inverse_matrix(const Matrix& jacobian) const {
+    const Eigen::Index rows = jacobian.rows();
+    Matrix out(jacobian.cols(), rows);
+    for (Eigen::Index i = 0; i < rows; ++i) out.col(i) = inverse.apply(jacobian, Vector::Unit(rows, i));
+    return out;
+  }
+
+  // ∂Δθ/∂θ at kinematics.q, (nv, nv): eq. (26), generalised to a wide J (ClikLaw.velocity_jacobian):
+  // -J#(∂_iJ)Δθ + N(∂_iJ)ᵀw - αP e_i with P = J#J, N = I - P, w = (JJᵀ)⁻¹JΔθ; -αP when not exact.
+  Matrix velocity_jacobian(const Kinematics& kinematics, const Vector& dtheta, int k, bool exact,
+                           const std::vector<Matrix>* d_jacobian = nullptr) {
+    const Matrix& jacobian = kinematics.jacobian;
+    const Eigen::Index rows = jacobian.rows(), nv = jacobian.cols();
+    const bool square = rows == nv;
+    Matrix projector;
+    try {
+      projector = square ? Matrix(Matrix::Identity(nv, nv)) : Matrix(inverse_matrix(jacobian) * jacobian);
+    } catch (const SingularJacobian& error) {
+      throw SingularJacobian(k, error.measure);
+    }
+    Matrix derivative = -alpha * projector;  // eq. (23)
+    if (!exact) return derivative;
+    if (inverse.kind != InverseKind::minimum_norm || inverse.objective != ObjectiveKind::none)
+      throw InvalidArgument("the exact law derivative needs the minimum-norm inverse");
+    std::vector<Matrix> computed;
+    if (d_jacobian == nullptr) {
+      computed = jacobian_derivatives(kinematics);
+      d_jacobian = &computed;
+    }
+    Matrix d_jacobian_dtheta(rows, nv);  // column i: (∂_i J) Δθ
+    for (Eigen::Index i = 0; i < nv; ++i) d_jacobian_dtheta.col(i) = (*d_jacobian)[i] * dtheta;
+    if (square) return derivative - jacobian.partialPivLu().solve(d_jacobian_dtheta);  // eqs. (25)-(26)
+    const Matrix gram = jacobian * jacobian.transpose();
+    const Eigen::PartialPivLU<Matrix> gram_lu(gram);
+    const Vector w = gram_lu.solve(jacobian * dtheta);
+    const Matrix pinv_term = jacobian.transpose() * gram_lu.solve(d_jacobian_dtheta);
+    Matrix transposed_w(nv, nv);  // column i: (∂_i J)ᵀ w
+    for (Eigen::Index i = 0; i < nv; ++i) transposed_w.col(i) = (*d_jacobian)[i].transpose() * w;
+    const Matrix null_term = (Matrix::Identity(nv, nv) - projector) * transposed_w;
+    return derivative - pinv_term + null_term;
+  }
+};
+
+}  // namespace clik

@@ -1,0 +1,120 @@
+// The loop over k = 0..N−1 and its stop rules (clik_pin/simulate.py, simulate()).
+//
+// One kinematics pass per state: the pass at θ[k+1] gives the recorded x[k+1] and e[k+1] and
+// is handed to the next step as its pass at θ[k].
+#pragma once
+
+#include "clik_core/solvers.hpp"
+
+#include <cstdint>
+
+namespace clik {
+
+// Why a run stopped; the Python side writes the message (simulate.StopRule).
+enum class Stop : int { none = 0, non_finite = 1, configuration = 2, error = 3, singular = 4 };
+
+struct RunRecords {
+  RowMatrix q, x, error;  // (N+1, ·); rows [0, kept) are valid
+  Eigen::Matrix<std::int64_t, Eigen::Dynamic, 1> iterations, evaluations;
+  Vector alteration, ratio, residual;
+  Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1> converged;
+  // limits: coordinates clamped by the last ⊕ of each step, and its velocity scale
+  Eigen::Matrix<std::uint8_t, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> clamped;
+  Vector scale;
+  int kept = 1;
+  int recorded_steps = 0;  // steps whose records were written (callback calls on the Python path)
+  Stop stop = Stop::none;
+  int stop_step = -1;
+  double stop_value = NaN;  // ‖e‖ for Stop::error, the measure for Stop::singular
+  int singular_k = -1;
+};
+
+struct StopRule {
+  double max_error = 1e6;
+  double max_configuration = 1e6;
+
+  // Stop::none, or why θ[k] and e[k] mean divergence (StopRule.check); `value` gets ‖e‖.
+  Stop check(const Vector& q, const Vector& error, double& value) const {
+    if (!(all_finite(q) && all_finite(error))) return Stop::non_finite;
+    if (q.size() && q.cwiseAbs().maxCoeff() > max_configuration) return Stop::configuration;
+    const double norm = error.norm();
+    if (norm > max_error) {
+      value = norm;
+      return Stop::error;
+    }
+    return Stop::none;
+  }
+};
+
+// Integrate from θ[0] = q0 over the law's path; a singular J stops the run (the caller raises
+// or marks it, on_singular).
+inline RunRecords simulate(Integrator& integrator, const Vector& q0, const StopRule& rule) {
+  ClikLaw& law = integrator.law;
+  const int n_steps = static_cast<int>(law.x_d.rows()) - 1;
+  const Eigen::Index nq = law.model.nq;
+  RunRecords out;
+  out.q.resize(n_steps + 1, nq);
+  out.x.resize(n_steps + 1, law.task.value_size);
+  out.error.resize(n_steps + 1, law.task.dim());
+  out.iterations = decltype(out.iterations)::Zero(n_steps);
+  out.evaluations = decltype(out.evaluations)::Zero(n_steps);
+  out.alteration = Vector::Constant(n_steps, NaN);
+  out.ratio = Vector::Constant(n_steps, NaN);
+  out.residual = Vector::Constant(n_steps, NaN);
+  out.converged = decltype(out.converged)::Ones(n_steps);
+  if (integrator.space.limited) {
+    out.clamped = decltype(out.clamped)::Zero(n_steps, nq);
+    out.scale = Vector::Ones(n_steps);
+  }
+
+  Kinematics kinematics;
+  auto record_state = [&](int k, const Vector& q_k) {
+    kinematics = law.evaluate(q_k);
+    out.error.row(k) = law.task.error(law.x_d.row(k).transpose(), kinematics.x).transpose();
+    out.q.row(k) = q_k.transpose();
+    out.x.row(k) = kinematics.x.transpose();
+    return rule.check(q_k, out.error.row(k).transpose(), out.stop_value);
+  };
+
+  out.stop = record_state(0, q0);
+  if (out.stop != Stop::none) out.stop_step = 0;
+  out.kept = 1;
+  for (int k = 0; k < n_steps; ++k) {
+    if (out.stop != Stop::none) break;
+    StepRecord step;
+    try {
+      step = integrator.step(out.q.row(k).transpose(), k, &kinematics);
+    } catch (const SingularJacobian& error) {
+      out.stop = Stop::singular;
+      out.stop_step = k;
+      out.singular_k = error.k;
+      out.stop_value = error.measure;
+      break;
+    }
+    out.iterations[k] = step.iterations;
+    out.evaluations[k] = step.evaluations;
+    out.alteration[k] = step.alteration;
+    out.ratio[k] = step.ratio;
+    out.residual[k] = step.residual;
+    out.converged[k] = step.converged;
+    if (integrator.space.limited) {
+      for (Eigen::Index i : integrator.space.last_clamped) out.clamped(k, i) = 1;
+      out.scale[k] = integrator.space.last_scale;
+    }
+    out.recorded_steps = k + 1;
+    if (!all_finite(step.q)) {
+      out.stop = Stop::non_finite;
+      out.stop_step = k + 1;
+      break;
+    }
+    out.stop = record_state(k + 1, step.q);
+    out.kept = k + 2;
+    if (out.stop != Stop::none) {
+      out.stop_step = k + 1;
+      if (!(all_finite(out.q.row(k + 1).transpose()) && all_finite(out.error.row(k + 1).transpose()))) out.kept = k + 1;
+    }
+  }
+  return out;
+}
+
+}  // namespace clik

@@ -1,0 +1,211 @@
+// Tasks: x = f(θ) and the task Jacobian J(θ) from one kinematics pass (clik_pin/tasks/).
+//
+// Conventions as in the Python tasks: position and planar tasks use the LOCAL_WORLD_ALIGNED
+// frame Jacobian; orientation and pose use the LOCAL one, errors Log(Rᵀ R_d) / log6(M⁻¹ M_d);
+// a pose value is (x, y, z, qx, qy, qz, qw) with qw ≥ 0; a mask keeps rows of e and J.
+#pragma once
+
+#include "clik_core/common.hpp"
+
+namespace clik {
+
+enum class TaskKind { position, orientation, pose, planar_position, planar_pose };
+
+inline TaskKind task_kind(const std::string& name) {
+  if (name == "position") return TaskKind::position;
+  if (name == "orientation") return TaskKind::orientation;
+  if (name == "pose") return TaskKind::pose;
+  if (name == "planar-position") return TaskKind::planar_position;
+  if (name == "planar-pose") return TaskKind::planar_pose;
+  throw InvalidArgument("the compiled core has no task " + name);
+}
+
+// Python's a % b for floats (sign of b), used by wrap_angle.
+inline double python_mod(double a, double b) {
+  double mod = std::fmod(a, b);
+  if (mod != 0.0 && ((b < 0) != (mod < 0))) mod += b;
+  return mod;
+}
+
+// Angle wrapped to [−π, π) (clik_pin.tasks.planar.wrap_angle).
+inline double wrap_angle(double angle) { return python_mod(angle + M_PI, 2.0 * M_PI) - M_PI; }
+
+// Unit quaternion (qx, qy, qz, qw) of a rotation, qw ≥ 0 (tasks.orientation.rotation_to_quaternion).
+inline Eigen::Vector4d rotation_to_quaternion(const Eigen::Matrix3d& rotation) {
+  Eigen::Vector4d coeffs = Eigen::Quaterniond(rotation).coeffs();
+  return coeffs[3] < 0 ? Eigen::Vector4d(-coeffs) : coeffs;
+}
+
+// Rotation of a stored quaternion (x, y, z, w), normalised first (tasks.orientation.quaternion_to_rotation).
+inline Eigen::Matrix3d quaternion_to_rotation(const Eigen::Ref<const Vector>& x) {
+  Eigen::Quaterniond quaternion(x[3], x[0], x[1], x[2]);
+  quaternion.normalize();
+  return quaternion.toRotationMatrix();
+}
+
+// SE3 of a stored pose (x, y, z, qx, qy, qz, qw), quaternion normalised (tasks.pose.pose_to_se3).
+inline pinocchio::SE3 pose_to_se3(const Eigen::Ref<const Vector>& x) {
+  Eigen::Vector4d coeffs = x.segment<4>(3);
+  coeffs /= coeffs.norm();
+  Eigen::Quaterniond quaternion(coeffs[3], coeffs[0], coeffs[1], coeffs[2]);
+  return pinocchio::SE3(quaternion.matrix(), x.head<3>());
+}
+
+// (x, y, z, qx, qy, qz, qw) of a placement, qw ≥ 0 (tasks.pose.se3_to_pose).
+inline Vector se3_to_pose(const pinocchio::SE3& placement) {
+  Vector x(7);
+  x.head<3>() = placement.translation();
+  x.tail<4>() = Eigen::Quaterniond(placement.rotation()).coeffs();
+  if (x[6] < 0) x.tail<4>() = -x.tail<4>();
+  return x;
+}
+
+struct Task {
+  TaskKind kind;
+  pinocchio::FrameIndex frame_id;
+  std::vector<Eigen::Index> rows;  // kept rows of e and J (all by default; MaskedTask otherwise)
+  Eigen::Index inner_dim;          // dim of the unmasked task
+  Eigen::Index value_size;
+  Matrix6x frame_jacobian;         // workspace
+
+  Task(TaskKind kind_, pinocchio::FrameIndex frame_id_, const std::vector<Eigen::Index>& mask_rows, int nv)
+      : kind(kind_), frame_id(frame_id_), frame_jacobian(Matrix6x::Zero(6, nv)) {
+    switch (kind) {
+      case TaskKind::position: inner_dim = 3; value_size = 3; break;
+      case TaskKind::orientation: inner_dim = 3; value_size = 4; break;
+      case TaskKind::pose: inner_dim = 6; value_size = 7; break;
+      case TaskKind::planar_position: inner_dim = 2; value_size = 2; break;
+      case TaskKind::planar_pose: inner_dim = 3; value_size = 3; break;
+    }
+    rows = mask_rows;
+    if (rows.empty())
+      for (Eigen::Index i = 0; i < inner_dim; ++i) rows.push_back(i);
+  }
+
+  Eigen::Index dim() const { return static_cast<Eigen::Index>(rows.size()); }
+  bool masked() const { return dim() != inner_dim; }
+
+  // One kinematics pass at q: x = f(q), shape (value_size,), and J(q), shape (dim, nv).
+  void kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, Vector& x, Matrix& jacobian) {
+    Matrix inner;
+    switch (kind) {
+      case TaskKind::position:
+      case TaskKind::planar_position:
+      case TaskKind::planar_pose: {
+        frame_jacobian.setZero();
+        pinocchio::computeFrameJacobian(model, data, q, frame_id, pinocchio::LOCAL_WORLD_ALIGNED, frame_jacobian);
+        const pinocchio::SE3& placement = data.oMf[frame_id];
+        if (kind == TaskKind::position) {
+          x = placement.translation();
+          inner = frame_jacobian.topRows<3>();
+        } else if (kind == TaskKind::planar_position) {
+          x = placement.translation().head<2>();
+          inner = frame_jacobian.topRows<2>();
+        } else {
+          // yaw = atan2(R10, R00); d(yaw)/dt = ω_z − r_z (r_x ω_x + r_y ω_y)/(r_x² + r_y²)
+          const double rx = placement.rotation()(0, 0), ry = placement.rotation()(1, 0), rz = placement.rotation()(2, 0);
+          const double planar_norm2 = rx * rx + ry * ry;
+          inner.resize(3, frame_jacobian.cols());
+          inner.topRows<2>() = frame_jacobian.topRows<2>();
+          inner.row(2) = frame_jacobian.row(5) - rz * (rx * frame_jacobian.row(3) + ry * frame_jacobian.row(4)) / planar_norm2;
+          x.resize(3);
+          x << placement.translation()[0], placement.translation()[1], std::atan2(ry, rx);
+        }
+        break;
+      }
+      case TaskKind::orientation:
+      case TaskKind::pose: {
+        // tasks.base.local_frame_kinematics: joint pass, frame placement, LOCAL frame Jacobian
+        pinocchio::computeJointJacobians(model, data, q);
+        const pinocchio::SE3& placement = pinocchio::updateFramePlacement(model, data, frame_id);
+        frame_jacobian.setZero();
+        pinocchio::getFrameJacobian(model, data, frame_id, pinocchio::LOCAL, frame_jacobian);
+        if (kind == TaskKind::orientation) {
+          x = rotation_to_quaternion(placement.rotation());
+          inner = frame_jacobian.bottomRows<3>();
+        } else {
+          x = se3_to_pose(placement);
+          inner = frame_jacobian;
+        }
+        break;
+      }
+    }
+    if (!masked()) {
+      jacobian = std::move(inner);
+      return;
+    }
+    jacobian.resize(dim(), inner.cols());
+    for (Eigen::Index i = 0; i < dim(); ++i) jacobian.row(i) = inner.row(rows[i]);
+  }
+
+  // e = x_d ⊖ x, shape (dim,).
+  Vector error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x) const {
+    Vector full;
+    switch (kind) {
+      case TaskKind::position:
+      case TaskKind::planar_position: full = x_d - x; break;
+      case TaskKind::planar_pose:
+        full = x_d - x;
+        full[2] = wrap_angle(full[2]);
+        break;
+      case TaskKind::orientation:  // Log(Rᵀ R_d)
+        full = pinocchio::log3(Eigen::Matrix3d(quaternion_to_rotation(x).transpose() * quaternion_to_rotation(x_d)));
+        break;
+      case TaskKind::pose:  // log6(M⁻¹ M_d)
+        full = pinocchio::log6(pose_to_se3(x).actInv(pose_to_se3(x_d))).toVector();
+        break;
+    }
+    return select(full);
+  }
+
+  // x ⊕ v (the inverse of error), shape (value_size,); v has shape (dim,).
+  Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const {
+    Vector full = Vector::Zero(inner_dim);
+    for (Eigen::Index i = 0; i < dim(); ++i) full[rows[i]] = v[i];
+    switch (kind) {
+      case TaskKind::position:
+      case TaskKind::planar_position: return x + full;
+      case TaskKind::planar_pose: {
+        Vector out = x + full;
+        out[2] = wrap_angle(out[2]);
+        return out;
+      }
+      case TaskKind::orientation:
+        return rotation_to_quaternion(quaternion_to_rotation(x) * pinocchio::exp3(Eigen::Vector3d(full)));
+      case TaskKind::pose:
+        return se3_to_pose(pose_to_se3(x) * pinocchio::exp6(pinocchio::Motion(Eigen::Matrix<double, 6, 1>(full))));
+    }
+    return x;
+  }
+
+  // ∂J/∂θ_i for every tangent direction i: out[i] has shape (dim, nv) (clik_pin.hessian).
+  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Eigen::Ref<const Vector>& q) const {
+    if (kind == TaskKind::planar_position || kind == TaskKind::planar_pose)
+      throw InvalidArgument("the planar tasks do not provide Jacobian derivatives");
+    const pinocchio::ReferenceFrame reference =
+        kind == TaskKind::position ? pinocchio::LOCAL_WORLD_ALIGNED : pinocchio::LOCAL;
+    const Eigen::Index offset = kind == TaskKind::orientation ? 3 : 0;
+    pinocchio::computeJointJacobians(model, data, q);
+    pinocchio::updateFramePlacements(model, data);
+    pinocchio::computeJointKinematicHessians(model, data, q);
+    const int nv = model.nv;
+    pinocchio::Tensor<double, 3> hessian(6, nv, nv);
+    hessian.setZero();
+    pinocchio::getFrameKinematicHessian(model, data, frame_id, reference, hessian);
+    std::vector<Matrix> out(nv, Matrix(dim(), nv));
+    for (int i = 0; i < nv; ++i)
+      for (Eigen::Index r = 0; r < dim(); ++r)
+        for (int c = 0; c < nv; ++c) out[i](r, c) = hessian(offset + rows[r], c, i);
+    return out;
+  }
+
+ private:
+  Vector select(const Vector& full) const {
+    if (!masked()) return full;
+    Vector out(dim());
+    for (Eigen::Index i = 0; i < dim(); ++i) out[i] = full[rows[i]];
+    return out;
+  }
+};
+
+}  // namespace clik
