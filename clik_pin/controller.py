@@ -22,6 +22,9 @@ import numpy.typing as npt
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin.backend import choose as choose_backend
+from clik_pin.backend import core as core_module
+from clik_pin.backend import make_solver as make_core_solver
 from clik_pin.integrators import Integrator, PinocchioSpace, StepRecord, get_method, make_solver
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.inverse import GeneralizedInverse
@@ -54,9 +57,13 @@ class ClikController:
         mask: Axes to track (see :class:`~clik_pin.tasks.MaskedTask`).
         limits: Keep the model's joint position limits (clamp after each step).
         velocity_limits: |θ̇| bounds, shape (nv,), scaling each step.
+        backend: ``"auto"`` (the compiled core when it covers the combination), ``"core"`` or
+            ``"python"`` (see :mod:`clik_pin.backend`).
 
     Attributes:
         last_record: The :class:`~clik_pin.integrators.StepRecord` of the last step.
+        backend: The backend that runs the steps, ``"core"`` or ``"python"``.
+        backend_note: Why not the core, when ``backend`` is ``"python"`` under ``"auto"``.
     """
 
     def __init__(
@@ -76,6 +83,7 @@ class ClikController:
         mask: Sequence[bool | int] | None = None,
         limits: bool = False,
         velocity_limits: npt.ArrayLike | None = None,
+        backend: str = "auto",
     ) -> None:
         self.model = model
         self.data = data if data is not None else model.createData()
@@ -89,8 +97,12 @@ class ClikController:
         if limits or velocity_limits is not None:
             space = LimitedSpace(space, JointLimits.from_model(model), velocity_limits=velocity_limits, dt=dt)
         solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
-        self.integrator = Integrator(get_method(method, theta), self.law, space, self.dt, solver=solver_obj, alpha=self.law.alpha)
+        method_obj = get_method(method, theta)
+        self.integrator = Integrator(method_obj, self.law, space, self.dt, solver=solver_obj, alpha=self.law.alpha)
         self.last_record: StepRecord | None = None
+        implicit_solver = solver_obj if method_obj.implicit else None
+        self.backend, self.backend_note = choose_backend(backend, self.law, implicit_solver, space)
+        self._core = make_core_solver(self.law, method_obj, implicit_solver, space, self.dt) if self.backend == "core" else None
 
     def step(
         self,
@@ -116,14 +128,37 @@ class ClikController:
             SingularJacobian: With the minimum-norm inverse at a singular configuration.
             InvalidArgument: For inputs of the wrong shape.
         """
+        if self._core is not None:
+            try:  # the core checks sizes and finiteness itself: no per-call numpy validation
+                record = StepRecord(*self._core.step(q, x_d, dx_d, x_d_next, dx_d_next))
+            except (TypeError, core_module.BadInput):  # not float arrays, or bad: the Python checks name the problem
+                record = StepRecord(*self._core.step(*self._checked(q, x_d, dx_d, x_d_next, dx_d_next)))
+            self.last_record = record
+            return record.q
+        q, x_d, dx_d, x_next, dx_next = self._checked(q, x_d, dx_d, x_d_next, dx_d_next)
+        self.law.path = DesiredPath(x_d=np.stack([x_d, x_next]), dx_d=np.stack([dx_d, dx_next]), dt=self.dt)
+        self.last_record = self.integrator.step(q, 0)
+        return self.last_record.q
+
+    def _checked(
+        self,
+        q: npt.ArrayLike,
+        x_d: npt.ArrayLike,
+        dx_d: npt.ArrayLike,
+        x_d_next: npt.ArrayLike | None,
+        dx_d_next: npt.ArrayLike | None,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The step's inputs as checked float vectors, the next sample predicted when not given.
+
+        Raises:
+            InvalidArgument: For inputs of the wrong shape or not finite.
+        """
         q = as_vector(q, "q", self.model.nq)
         x_d = as_vector(x_d, "x_d", self.task.value_size)
         dx_d = as_vector(dx_d, "dx_d", self.task.dim)
         dx_next = dx_d if dx_d_next is None else as_vector(dx_d_next, "dx_d_next", self.task.dim)
         x_next = self.task.integrate(x_d, self.dt * dx_d) if x_d_next is None else as_vector(x_d_next, "x_d_next", self.task.value_size)
-        self.law.path = DesiredPath(x_d=np.stack([x_d, x_next]), dx_d=np.stack([dx_d, dx_next]), dt=self.dt)
-        self.last_record = self.integrator.step(q, 0)
-        return self.last_record.q
+        return q, x_d, dx_d, x_next, dx_next
 
     def value(self, q: npt.ArrayLike) -> NDArray[np.float64]:
         """Task value f(q), shape (value_size,)."""

@@ -1,0 +1,190 @@
+"""Choosing the backend, bad input on the core path, the controller's core step."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import clik_pin
+from clik_pin import backend
+from clik_pin.paths import geodesic, offset_target, straight_line
+from clik_pin.tasks import UserTask, make_task
+
+needs_core = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
+PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.0, 0.0])
+ELBOW_Q0 = np.array([0.0, 0.3, 1.5])
+
+
+@pytest.fixture(scope="module")
+def elbow():
+    return clik_pin.load_robot("elbow3r")
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return clik_pin.load_robot("panda")
+
+
+def elbow_line(elbow, n: int = 20):
+    task = make_task("position", elbow.model, "ee")
+    x0 = task.value(elbow.model.createData(), ELBOW_Q0)
+    return straight_line(x0, [0.05, 0.0, -0.05], n, 0.05)
+
+
+def test_environment_variable_forces_python(elbow, monkeypatch):
+    monkeypatch.setenv(backend.ENVIRONMENT_VARIABLE, "python")
+    result = clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="auto")
+    assert result.meta["backend"] == "python"
+    controller = clik_pin.ClikController(elbow.model, "ee", task="position", backend="auto")
+    assert controller.backend == "python"
+
+
+def test_unknown_backend_is_rejected(elbow, monkeypatch):
+    with pytest.raises(clik_pin.InvalidArgument, match=r"unknown backend 'fast'; use one of auto, core, python"):
+        clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="fast")
+    monkeypatch.setenv(backend.ENVIRONMENT_VARIABLE, "rust")
+    with pytest.raises(clik_pin.InvalidArgument, match=r"CLIK_PIN_BACKEND='rust' is not a backend"):
+        clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0)
+
+
+@needs_core
+def test_auto_takes_the_core_when_it_covers_the_run(elbow):
+    result = clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, method="it")
+    assert result.meta["backend"] == "core" and "backend_note" not in result.meta
+
+
+def user_position_task(model):
+    data = model.createData()
+    frame = model.getFrameId("ee")
+
+    def position(q):
+        pin.framesForwardKinematics(model, data, q)
+        return data.oMf[frame].translation.copy()
+
+    def jacobian(q):
+        return pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)[:3]
+
+    return UserTask(model, position, jacobian, dim=3)
+
+
+@needs_core
+@pytest.mark.parametrize("what", ["user task", "callback"])
+def test_auto_falls_back_to_python_and_says_why(elbow, what):
+    task = user_position_task(elbow.model) if what == "user task" else None
+    callback = (lambda k, record: None) if what == "callback" else None
+    result = clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, task=task, callback=callback)
+    assert result.meta["backend"] == "python"
+    assert ("UserTask" if what == "user task" else "callback") in result.meta["backend_note"]
+    with pytest.raises(clik_pin.InvalidArgument, match=r"the compiled core cannot run this: .*use backend='auto'"):
+        clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, task=task, callback=callback, backend="core")
+
+
+def test_user_task_on_python_matches_the_built_in_task(elbow):
+    """The fallback is the real Python path: a user task equal to the built-in one gives its run."""
+    built_in = clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, method="it")
+    user = clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, method="it", task=user_position_task(elbow.model))
+    np.testing.assert_allclose(user.q, built_in.q, rtol=0, atol=1e-12)
+
+
+# ------------------------------------------------------------------ bad input: the same errors on both paths
+
+
+@needs_core
+@pytest.mark.parametrize(
+    "change, error",
+    [
+        ({"q0": [np.nan, 0.3, 1.5]}, clik_pin.InvalidArgument),
+        ({"q0": [0.0, 0.3]}, clik_pin.InvalidArgument),
+        ({"frame": 999}, clik_pin.FrameNotFound),
+        ({"frame": "no_such_frame"}, clik_pin.FrameNotFound),
+        ({"alpha": -1.0}, clik_pin.InvalidArgument),
+        ({"iterations": "tol:abc"}, clik_pin.InvalidArgument),
+        ({"on_singular": "ignore"}, clik_pin.InvalidArgument),
+    ],
+)
+def test_bad_input_is_rejected_alike(elbow, change, error):
+    arguments = {"robot": elbow, "frame": "ee", "path": elbow_line(elbow), "q0": ELBOW_Q0, "method": "it", **change}
+    messages = []
+    for name in ("python", "core"):
+        with pytest.raises(error) as raised:
+            clik_pin.run(**arguments, backend=name)
+        messages.append(str(raised.value))
+    assert messages[0] == messages[1]
+
+
+@needs_core
+def test_the_core_rejects_bad_configurations_without_aborting(elbow):
+    """Direct misuse of the extension raises Python errors, never a C++ abort."""
+    core_model = backend.core_model(elbow.model)
+    law = clik_pin.ClikLaw(make_task("position", elbow.model, "ee"), elbow_line(elbow), 1.0)
+    config = backend.core_config(law, clik_pin.get_method("ee"), None, clik_pin.PinocchioSpace(elbow.model), 0.05)
+    with pytest.raises(clik_pin.InvalidArgument, match=r"frame id 999 is not in the model"):
+        backend.core.Solver(core_model, {**config, "frame_id": 999})
+    with pytest.raises(clik_pin.InvalidArgument, match=r"no task cartwheel"):
+        backend.core.Solver(core_model, {**config, "task": "cartwheel"})
+    with pytest.raises(clik_pin.InvalidArgument, match=r"lacks 'alpha'"):
+        backend.core.Solver(core_model, {key: value for key, value in config.items() if key != "alpha"})
+    with pytest.raises(clik_pin.InvalidArgument, match=r"cannot read this model"):
+        backend.core.Model("22 serialization::archive 20 garbage")
+    solver = backend.core.Solver(core_model, config)
+    path = elbow_line(elbow)
+    with pytest.raises(backend.core.BadInput):
+        solver.run(np.zeros(2), path.x_d, path.dx_d, 1e6, 1e6)
+    with pytest.raises(backend.core.BadInput):
+        solver.run(ELBOW_Q0, path.x_d[:, :2], path.dx_d, 1e6, 1e6)
+
+
+# ------------------------------------------------------------------ the controller's core step
+
+
+def pose_controller_inputs(panda):
+    task = make_task("pose", panda.model, "panda_hand")
+    x0 = task.value(panda.model.createData(), PANDA_Q0)
+    return geodesic(x0, offset_target("pose", x0, [0.05, 0.02, -0.03], [0.0, 10.0, 10.0]), 50, 0.01, ops=task)
+
+
+@needs_core
+@pytest.mark.parametrize("method, solver", [("ee", "fixed-point"), ("it", "fixed-point"), ("ie", "newton")])
+def test_controller_core_step_equals_python_step(panda, method, solver):
+    path = pose_controller_inputs(panda)
+    controllers = [clik_pin.ClikController(panda.model, "panda_hand", task="pose", method=method, solver=solver,
+                                           dt=0.01, backend=name) for name in ("python", "core")]
+    assert [c.backend for c in controllers] == ["python", "core"]
+    states = [PANDA_Q0.copy(), PANDA_Q0.copy()]
+    for k in range(path.n_steps):
+        states = [c.step(q, path.x_d[k], path.dx_d[k], path.x_d[k + 1], path.dx_d[k + 1]) for c, q in zip(controllers, states)]
+        np.testing.assert_allclose(states[1], states[0], rtol=0, atol=1e-12)
+    # the predicted next sample (x_d ⊕ T_s·Δx_d) too, and the records
+    states = [c.step(PANDA_Q0, path.x_d[3], path.dx_d[3]) for c in controllers]
+    np.testing.assert_allclose(states[1], states[0], rtol=0, atol=1e-12)
+    python_record, core_record = (c.last_record for c in controllers)
+    assert (python_record.iterations, python_record.evaluations) == (core_record.iterations, core_record.evaluations)
+
+
+@needs_core
+def test_controller_core_step_rejects_bad_input_like_python(panda):
+    path = pose_controller_inputs(panda)
+    controllers = [clik_pin.ClikController(panda.model, "panda_hand", task="pose", backend=name)
+                   for name in ("python", "core")]
+    for bad in ([np.nan] * 9, [0.0] * 8, "q"):
+        messages = []
+        for controller in controllers:
+            with pytest.raises(clik_pin.InvalidArgument) as raised:
+                controller.step(bad, path.x_d[0], path.dx_d[0])
+            messages.append(str(raised.value))
+        assert messages[0] == messages[1]
+    # lists are fine inputs on both
+    states = [c.step(PANDA_Q0.tolist(), path.x_d[0].tolist(), path.dx_d[0].tolist()) for c in controllers]
+    np.testing.assert_allclose(states[1], states[0], rtol=0, atol=1e-12)
+
+
+@needs_core
+def test_controller_singular_configuration_is_the_same_error(elbow):
+    controllers = [clik_pin.ClikController(elbow.model, "ee", task="position", backend=name) for name in ("python", "core")]
+    messages = []
+    for controller in controllers:
+        with pytest.raises(clik_pin.SingularJacobian) as raised:
+            controller.step(np.zeros(3), [0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
+        messages.append(str(raised.value))
+    assert messages[0] == messages[1]

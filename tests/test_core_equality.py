@@ -1,0 +1,246 @@
+"""The compiled core against the Python reference: the same q, x, e and per-step records.
+
+Every comparison runs one problem twice through the public ``clik_pin.run``, once per backend.
+Stable runs must agree to 1e-12 in q and in the records (the two implementations do the same
+floating-point operations up to LAPACK-vs-Eigen round-off); unstable runs agree in their verdict.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import clik_pin
+from clik_pin import backend
+from clik_pin.inverse import DampedLeastSquares, JointCentering, Posture, SingularityRobust, TaskPriority
+from clik_pin.paths import DesiredPath, geodesic, offset_target
+from clik_pin.tasks import make_task
+
+pytestmark = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
+
+TOL = 1e-12
+PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.0, 0.0])
+
+
+def paper_problem() -> dict:
+    """The paper's scenario (Section 4) as run() arguments, wherever the package keeps it."""
+    try:
+        from clik_pin.paper import get_scenario  # type: ignore[attr-defined]  # after the package split
+    except ImportError:
+        from clik_pin import get_scenario  # type: ignore[attr-defined,no-redef]
+    scenario = get_scenario("paper")
+    return {"robot": scenario.robot, "frame": scenario.frame, "task": scenario.task, "path": scenario.path,
+            "q0": scenario.q0}
+
+
+def run_both(**kwargs):
+    python = clik_pin.run(**kwargs, backend="python")
+    core = clik_pin.run(**kwargs, backend="core")
+    assert python.meta["backend"] == "python" and core.meta["backend"] == "core"
+    return python, core
+
+
+def assert_same(python, core, tol: float = TOL) -> None:
+    """Equal runs: the same length, stop, q, x, e, iteration counts and records."""
+    assert (python.diverged, python.stop_step, python.stop_reason) == (core.diverged, core.stop_step, core.stop_reason)
+    assert python.q.shape == core.q.shape
+    np.testing.assert_allclose(core.q, python.q, rtol=0, atol=tol)
+    np.testing.assert_allclose(core.x, python.x, rtol=0, atol=tol)
+    np.testing.assert_allclose(core.error, python.error, rtol=0, atol=tol)
+    np.testing.assert_array_equal(core.iterations, python.iterations)
+    np.testing.assert_array_equal(core.evaluations, python.evaluations)
+    np.testing.assert_array_equal(core.converged, python.converged)
+    for name in ("alteration", "residual"):  # [rad]: absolute, as q
+        np.testing.assert_allclose(getattr(core, name), getattr(python, name), rtol=0, atol=tol, equal_nan=True)
+    # the ratio of two alterations is ill-conditioned near round-off: compare it where they are not
+    clear = python.alteration > 1e-8
+    np.testing.assert_allclose(core.ratio[clear], python.ratio[clear], rtol=1e-6, equal_nan=True)
+    np.testing.assert_array_equal(np.isnan(core.ratio), np.isnan(python.ratio))
+
+
+# ------------------------------------------------------------------ the paper's arm, every method and rule
+
+
+@pytest.mark.parametrize("alpha", [1.0, 5.0, 9.0])
+@pytest.mark.parametrize("method", ["ee", "et", "ie", "it", "theta"])
+@pytest.mark.parametrize("iterations", ["paper", "7", "tol:1e-10,cap:50"])
+def test_fixed_point_matches_on_the_paper_scenario(method, alpha, iterations):
+    python, core = run_both(**paper_problem(), method=method, alpha=alpha, iterations=iterations,
+                            theta=0.65 if method == "theta" else None)
+    assert not python.diverged  # a stable run: the digits must agree
+    assert_same(python, core)
+
+
+@pytest.mark.parametrize("solver", ["newton", "quasi-newton"])
+@pytest.mark.parametrize("method", ["ie", "it", "theta"])
+@pytest.mark.parametrize("alpha", [2.0, 20.0])
+def test_newton_solvers_match_on_the_paper_scenario(solver, method, alpha):
+    python, core = run_both(**paper_problem(), method=method, alpha=alpha, solver=solver,
+                            theta=0.3 if method == "theta" else None)
+    assert_same(python, core)
+
+
+@pytest.mark.parametrize("method", ["ee", "it"])
+def test_unstable_runs_agree_in_verdict(method):
+    """Far above the stability bound (α = 60 at T_s = 0.1 s) the runs are chaotic: compare verdicts."""
+    python, core = run_both(**paper_problem(), method=method, alpha=60.0, iterations="paper", on_singular="stop")
+    assert python.diverged == core.diverged
+    assert bool(np.all(python.converged)) == bool(np.all(core.converged))
+
+
+def test_singular_start_is_the_same_error():
+    """θ = 0 stretches the elbow arm: J loses rank at step 0 on both backends."""
+    problem = {**paper_problem(), "q0": np.zeros(3)}
+    messages = []
+    for name in ("python", "core"):
+        with pytest.raises(clik_pin.SingularJacobian) as raised:
+            clik_pin.run(**problem, method="it", alpha=5.0, backend=name)
+        messages.append(str(raised.value))
+    assert messages[0] == messages[1] and "k=0" in messages[0]
+    python, core = run_both(**problem, method="it", alpha=5.0, on_singular="stop")
+    assert python.diverged and python.stop_reason == messages[0]
+    assert_same(python, core)
+
+
+def test_tall_task_needs_a_damped_inverse_on_both():
+    """A pose task (dim 6) on the 3-joint arm has no exact inverse: the same InvalidArgument."""
+    robot = clik_pin.load_robot("elbow3r")
+    task = make_task("pose", robot.model, "ee")
+    q0 = np.array([0.0, 0.3, 1.5])
+    x0 = task.value(robot.model.createData(), q0)
+    path = geodesic(x0, x0, 5, 0.1, ops=task)
+    messages = []
+    for name in ("python", "core"):
+        with pytest.raises(clik_pin.InvalidArgument) as raised:
+            clik_pin.run(robot, "ee", path, q0, task=task, backend=name)
+        messages.append(str(raised.value))
+    assert messages[0] == messages[1]
+    python, core = run_both(robot=robot, frame="ee", path=path, q0=q0, task=task, inverse=DampedLeastSquares(0.1))
+    assert_same(python, core)
+
+
+# ------------------------------------------------------------------ panda: pose, masks, inverses, limits
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return clik_pin.load_robot("panda")
+
+
+def panda_path(panda, kind: str, mask=None, n: int = 200) -> tuple:
+    task = make_task(kind, panda.model, "panda_hand", mask=mask)
+    x0 = task.value(panda.model.createData(), PANDA_Q0)
+    target = offset_target(kind, x0, [0.08, 0.05, -0.04], [10.0, -5.0, 15.0])
+    return task, geodesic(x0, target, n, 0.01, ops=task)
+
+
+@pytest.mark.parametrize("kind, mask", [("position", None), ("orientation", None), ("pose", None),
+                                        ("pose", [1, 1, 1, 0, 0, 1])])
+@pytest.mark.parametrize("method", ["ee", "it"])
+def test_panda_tasks_match(panda, kind, mask, method):
+    task, path = panda_path(panda, kind, mask)
+    python, core = run_both(robot=panda, frame="panda_hand", path=path, q0=PANDA_Q0, task=task, method=method,
+                            alpha=5.0, iterations="tol:1e-11,cap:40")
+    assert not python.diverged
+    assert_same(python, core)
+
+
+@pytest.mark.parametrize("inverse", ["damped", "singularity-robust", "posture", "centering", "robust-centering"])
+def test_panda_inverses_match(panda, inverse):
+    task, path = panda_path(panda, "pose")
+    q_ref = PANDA_Q0.copy()
+    q_ref[0] = 0.5
+    objects = {
+        "damped": lambda: DampedLeastSquares(0.05),
+        "singularity-robust": lambda: SingularityRobust(threshold=0.2, max_damping=0.05),
+        "posture": lambda: TaskPriority(Posture(panda.model, q_ref, gain=2.0)),
+        "centering": lambda: TaskPriority(JointCentering(panda.model, gain=2.0)),
+        "robust-centering": lambda: TaskPriority(JointCentering(panda.model, gain=1.0), SingularityRobust()),
+    }
+    python, core = run_both(robot=panda, frame="panda_hand", path=path, q0=PANDA_Q0, task=task, method="it",
+                            alpha=5.0, inverse=objects[inverse](), iterations="tol:1e-11,cap:40")
+    assert_same(python, core)
+
+
+@pytest.mark.parametrize("position, velocity", [(True, False), (False, True), (True, True)])
+@pytest.mark.parametrize("method", ["ee", "it"])
+def test_limits_match(panda, position, velocity, method):
+    """Joint 1 held in ±0.01 rad and/or every joint slowed to 0.08 rad/s: clamped and scaled alike."""
+    task, path = panda_path(panda, "position")
+    model_limits = clik_pin.JointLimits.from_model(panda.model)
+    lower, upper = model_limits.lower.copy(), model_limits.upper.copy()
+    lower[0], upper[0] = -0.01, 0.01
+    limits = dataclasses.replace(model_limits, lower=lower, upper=upper) if position else False
+    python, core = run_both(robot=panda, frame="panda_hand", path=path, q0=PANDA_Q0, task=task, method=method,
+                            alpha=5.0, limits=limits, velocity_limits=[0.08] * 9 if velocity else None,
+                            iterations="tol:1e-11,cap:40")
+    summary, core_summary = python.meta["limits"], core.meta["limits"]
+    assert summary["clamped_steps"] > 50 if position else summary["velocity_scaled_steps"] > 50
+    assert core_summary.pop("min_velocity_scale") == pytest.approx(summary.pop("min_velocity_scale"), rel=1e-12)
+    summary.pop("message"), core_summary.pop("message")  # it prints the scale
+    assert summary == core_summary
+    assert_same(python, core)
+
+
+# ------------------------------------------------------------------ nq != nv, planar tasks
+
+
+def continuous_arm() -> pin.Model:
+    """Six joints, the first continuous (RUBZ: nq 2, nv 1)."""
+    model = pin.Model()
+    parent = 0
+    joints = [pin.JointModelRUBZ(), pin.JointModelRY(), pin.JointModelRY(), pin.JointModelRZ(), pin.JointModelRY(),
+              pin.JointModelRZ()]
+    for index, (joint, length) in enumerate(zip(joints, [0.1, 0.3, 0.3, 0.1, 0.1, 0.1], strict=True)):
+        parent = model.addJoint(parent, joint, pin.SE3(np.eye(3), np.array([0.0, 0.0, length])), f"j{index}")
+        model.appendBodyToJoint(parent, pin.Inertia.FromSphere(1.0, 0.05), pin.SE3.Identity())
+    model.addFrame(pin.Frame("tool", parent, pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.1])), pin.FrameType.OP_FRAME))
+    return model
+
+
+@pytest.mark.parametrize("solver", ["fixed-point", "newton", "quasi-newton"])
+@pytest.mark.parametrize("method", ["ee", "ie", "it"])
+def test_continuous_joint_arm_matches(method, solver):
+    model = continuous_arm()
+    assert (model.nq, model.nv) == (7, 6)
+    q0 = pin.integrate(model, pin.neutral(model), np.array([0.3, 0.8, 1.2, 0.2, 0.9, 0.1]))
+    task = make_task("pose", model, "tool")
+    x0 = task.value(model.createData(), q0)
+    path = geodesic(x0, offset_target("pose", x0, [0.05, 0.02, 0.0], [0.0, 0.0, 20.0]), 150, 0.01, ops=task)
+    python, core = run_both(robot=model, frame="tool", path=path, q0=q0, task=task, method=method, alpha=5.0,
+                            solver=solver, iterations="tol:1e-11,cap:40")
+    assert not python.diverged
+    assert_same(python, core)
+
+
+def planar_arm() -> pin.Model:
+    model = pin.Model()
+    parent = 0
+    for index in range(3):
+        placement = pin.SE3(np.eye(3), np.array([0.0 if index == 0 else 0.4, 0.0, 0.0]))
+        parent = model.addJoint(parent, pin.JointModelRZ(), placement, f"j{index}")
+        model.appendBodyToJoint(parent, pin.Inertia.FromSphere(1.0, 0.05), pin.SE3.Identity())
+    model.addFrame(pin.Frame("tip", parent, pin.SE3(np.eye(3), np.array([0.3, 0.0, 0.0])), pin.FrameType.OP_FRAME))
+    return model
+
+
+@pytest.mark.parametrize("kind", ["planar-position", "planar-pose"])
+@pytest.mark.parametrize("method", ["ee", "it", "theta"])
+def test_planar_tasks_match(kind, method):
+    model = planar_arm()
+    q0 = np.array([0.3, 0.9, -0.6])
+    task = make_task(kind, model, "tip")
+    if kind == "planar-pose":  # start at yaw 3.0 and turn by 30°: the yaw crosses ±π
+        q0[0] += 3.0 - task.value(model.createData(), q0)[2]
+    x0 = task.value(model.createData(), q0)
+    path = geodesic(x0, offset_target(kind, x0, [0.05, -0.1, 0.0], [0.0, 0.0, 30.0]), 100, 0.01, ops=task)
+    python, core = run_both(robot=model, frame="tip", path=path, q0=q0, task=task, method=method, alpha=5.0,
+                            theta=0.7 if method == "theta" else None)
+    assert not python.diverged
+    if kind == "planar-pose":
+        assert np.ptp(python.x[:, 2]) > math.pi  # the recorded yaw wrapped: the wrap is exercised
+    assert_same(python, core)
