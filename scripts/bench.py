@@ -47,7 +47,7 @@ from clik_pin.scenarios import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, 
 from clik_pin.tasks import TASKS, make_task
 
 #: Keys of the JSON report (documented in docs/bench.md; checked by tests/test_bench.py).
-REPORT_KEYS = ("machine", "settings", "steps", "implicit", "sweep", "paper", "memory", "targets")
+REPORT_KEYS = ("machine", "settings", "steps", "implicit", "sweep", "paper", "memory", "core", "targets")
 #: Damping λ of the hand-written reference step (JJᵀ + λ²I).
 HAND_DAMPING = 1e-6  # [m]
 #: ϑ of the weighted-average method in the step table.
@@ -717,10 +717,186 @@ def markdown(report: dict[str, object]) -> str:
             f"{fmt(mem['rss_growth_over_result'], 2)}× the result arrays (peak reset before the run: "
             f"{fmt(mem['peak_reset'])}).",
         ]
-    lines += ["", "## Targets (issue 8)", "", "| target | measured | met |", "|---|---|---|"]
+    lines += core_markdown(report["core"])
+    lines += ["", "## Targets (issues 8 and 12)", "", "| target | measured | met |", "|---|---|---|"]
     for t in report["targets"]:
         lines.append(f"| {t['target']} | {fmt(t['value'], 2)} | {fmt(t['met'])} |")
     return "\n".join(lines) + "\n"
+
+
+# ----------------------------------------------------------------------------- the compiled core (issue 12)
+
+#: Steps of the panda line the core section runs (the issue's 4000-step line).
+CORE_STEPS, CORE_STEPS_QUICK = 4000, 40
+#: Fixed-point iteration counts of the core's marginal-iteration figure.
+CORE_ITERATIONS_LOW, CORE_ITERATIONS_HIGH = 2, 12
+
+
+def plain_python_loop(model: pin.Model, fid: int, q0: np.ndarray, path: DesiredPath, alpha: float) -> np.ndarray:
+    """A plain Python EE position loop: ``computeFrameJacobian``, ``np.linalg.solve(JJᵀ, t)``, ``integrate``."""
+    data = model.createData()
+    q = q0.copy()
+    for k in range(path.n_steps):
+        jacobian = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+        t = path.dx_d[k] + alpha * (path.x_d[k] - data.oMf[fid].translation)
+        q = pin.integrate(model, q, path.dt * (jacobian.T @ np.linalg.solve(jacobian @ jacobian.T, t)))
+    return q
+
+
+def plain_pose_step(model: pin.Model, fid: int, q: np.ndarray, x_d: pin.SE3, dx_d: np.ndarray, alpha: float,
+                    dt: float) -> Callable[[], object]:
+    """A plain Python EE pose step: LOCAL frame Jacobian, ``log6(M⁻¹M_d)``, ``np.linalg.solve``, ``integrate``."""
+    data = model.createData()
+
+    def step() -> np.ndarray:
+        pin.computeJointJacobians(model, data, q)
+        placement = pin.updateFramePlacement(model, data, fid)
+        jacobian = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+        t = dx_d + alpha * pin.log6(placement.actInv(x_d)).vector
+        return pin.integrate(model, q, dt * (jacobian.T @ np.linalg.solve(jacobian @ jacobian.T, t)))
+
+    return step
+
+
+def core_table(effort: Effort, quick: bool) -> dict[str, object]:
+    """The compiled core next to the Python path and the bare calls, side by side in one process.
+
+    ``clik_pin.run`` EE position on panda per step (core, Python) vs a plain Python loop and a bare
+    C++ loop of the same Pinocchio calls (``clik_pin._core.bare_position_loop``, the floor);
+    ``ClikController.step`` pose EE (core, Python) vs a plain Python pose step; one more fixed-point
+    iteration vs an EE step on the core. Medians over interleaved repetitions.
+    """
+    from clik_pin import backend
+
+    if not backend.available():
+        return {"available": False, "note": backend.missing_reason}
+    problem = panda_problem()
+    model, frame, alpha = problem.model, problem.frame, 5.0
+    fid = model.getFrameId(frame)
+    n = CORE_STEPS_QUICK if quick else CORE_STEPS
+    start = problem.path.x_d[0]
+    line = straight_line(start, (0.1, 0.05, -0.05), n, 0.01, velocity_per_step=False)
+    robot = load_robot("panda")
+    core_model = backend.core_model(model)
+    whole = Effort(inner=1, repeats=3 if quick else 9, warmup=1, memory_steps=0, sweep_alphas=0, sweep_n=0)
+
+    def run(method: str, name: str, iterations: object = "paper") -> Callable[[], object]:
+        return lambda: clik_pin.run(robot, frame, line, problem.q0, method=method, alpha=alpha, iterations=iterations,
+                                    backend=name)
+
+    runs = time_calls({
+        "run_core": run("ee", "core"),
+        "run_python": run("ee", "python"),
+        "plain_python_loop": lambda: plain_python_loop(model, fid, problem.q0, line, alpha),
+        "bare_cpp_loop": lambda: backend.core.bare_position_loop(core_model, fid, problem.q0, line.x_d, line.dx_d,
+                                                                 alpha, line.dt),
+        "it_low_core": run("it", "core", CORE_ITERATIONS_LOW),
+        "it_high_core": run("it", "core", CORE_ITERATIONS_HIGH),
+    }, whole)
+    per_step = {name: value / n for name, value in runs.items()}
+    iteration_us = (per_step["it_high_core"] - per_step["it_low_core"]) / (CORE_ITERATIONS_HIGH - CORE_ITERATIONS_LOW)
+
+    task = make_task("pose", model, frame)
+    x0 = task.value(model.createData(), problem.q0)
+    dx_d = np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.1])
+    controllers = {name: clik_pin.ClikController(model, frame, task="pose", method="ee", alpha=alpha, dt=0.01,
+                                                 backend=name) for name in ("core", "python")}
+    q0 = np.asarray(problem.q0, dtype=float)
+    steps = time_calls({
+        "controller_core": lambda: controllers["core"].step(q0, x0, dx_d),
+        "controller_python": lambda: controllers["python"].step(q0, x0, dx_d),
+        "plain_python_pose": plain_pose_step(model, fid, q0, pin.XYZQUATToSE3(x0), dx_d, alpha, 0.01),
+    }, effort)
+    return {
+        "available": True,
+        "n_steps": n,
+        "run_us_per_step": per_step,
+        "controller_us": steps,
+        "it_iteration_core_us": iteration_us,
+        "ratios": {
+            "run_core/plain_python": ratio(per_step["run_core"], per_step["plain_python_loop"]),
+            "run_core/bare_cpp": ratio(per_step["run_core"], per_step["bare_cpp_loop"]),
+            "run_python/run_core": ratio(per_step["run_python"], per_step["run_core"]),
+            "controller_core/plain_python_pose": ratio(steps["controller_core"], steps["plain_python_pose"]),
+            "controller_python/controller_core": ratio(steps["controller_python"], steps["controller_core"]),
+            "it_iteration_core/ee_core": ratio(iteration_us, per_step["run_core"]),
+        },
+    }
+
+
+def core_paper_table(quick: bool) -> dict[str, object]:
+    """``clik-pin paper`` (everything it writes) on the core and on ``CLIK_PIN_BACKEND=python``, one after the other."""
+    from clik_pin import backend
+
+    if quick or not backend.available():
+        return {"available": False, "note": "skipped in --quick mode" if quick else backend.missing_reason}
+    rows = {}
+    for label, forced in (("core", None), ("python", "python")):
+        env = _child_env()
+        if forced:
+            env[backend.ENVIRONMENT_VARIABLE] = forced
+        else:
+            env.pop(backend.ENVIRONMENT_VARIABLE, None)
+        with tempfile.TemporaryDirectory() as folder:
+            command = [sys.executable, "-m", "clik_pin", "paper", "--out", folder]
+            started = time.perf_counter()
+            completed = subprocess.run(command, capture_output=True, text=True, env=env)
+            rows[label] = {"seconds": time.perf_counter() - started, "returncode": completed.returncode,
+                           "command": ("CLIK_PIN_BACKEND=python " if forced else "") + " ".join(command[1:]),
+                           "stderr_tail": completed.stderr[-300:]}
+    return {"available": True, **rows, "python/core": ratio(rows["python"]["seconds"], rows["core"]["seconds"])}
+
+
+def core_markdown(core: dict[str, object]) -> list[str]:
+    """The core section of the report."""
+    lines = ["", "## The compiled core (issue 12)", ""]
+    if not core.get("available"):
+        return lines + [f"- {core.get('note')}"]
+    per_step, ctrl, rat = core["run_us_per_step"], core["controller_us"], core["ratios"]
+    lines += [
+        f"Panda, `panda_hand`, 3D position, EE, α = 5, a {core['n_steps']}-step line; µs per step:", "",
+        "| `run` core | `run` python | plain Python loop | bare C++ loop | core/plain | core/bare | python/core |",
+        "|---|---|---|---|---|---|---|",
+        f"| {fmt(per_step['run_core'], 2)} | {fmt(per_step['run_python'], 2)} | {fmt(per_step['plain_python_loop'], 2)} "
+        f"| {fmt(per_step['bare_cpp_loop'], 2)} | {fmt(rat['run_core/plain_python'], 3)} | "
+        f"{fmt(rat['run_core/bare_cpp'], 2)} | {fmt(rat['run_python/run_core'], 1)} |",
+        "",
+        f"One more fixed-point iteration on the core (IT, M = {CORE_ITERATIONS_LOW} vs {CORE_ITERATIONS_HIGH}): "
+        f"{fmt(core['it_iteration_core_us'], 2)} µs = {fmt(rat['it_iteration_core/ee_core'], 2)}× an EE step.",
+        "",
+        f"`ClikController.step`, pose, EE: core {fmt(ctrl['controller_core'], 2)} µs, python "
+        f"{fmt(ctrl['controller_python'], 2)} µs, plain Python pose step {fmt(ctrl['plain_python_pose'], 2)} µs "
+        f"(core/plain {fmt(rat['controller_core/plain_python_pose'], 3)}).",
+    ]
+    paper = core.get("paper", {})
+    if paper.get("available"):
+        lines.append("")
+        for label in ("core", "python"):
+            row = paper[label]
+            lines.append(f"- `{row['command']}`: {fmt(row['seconds'], 1)} s (exit {row['returncode']})")
+        lines.append(f"- python/core: {fmt(paper['python/core'], 2)}")
+    else:
+        lines.append(f"- `clik-pin paper` core vs python: {paper.get('note')}")
+    return lines
+
+
+def core_targets(core: dict[str, object]) -> list[dict[str, object]]:
+    """Issue 12's targets measured here."""
+    if not core.get("available"):
+        return []
+    rat, paper = core["ratios"], core.get("paper", {})
+    rows = [
+        ("core: run EE step / plain Python step ≤ 0.1", rat["run_core/plain_python"], 0.1, True),
+        ("core: run EE step / bare C++ loop ≤ 2", rat["run_core/bare_cpp"], 2.0, True),
+        ("core: controller pose step / plain Python pose step ≤ 0.2", rat["controller_core/plain_python_pose"], 0.2,
+         True),
+        ("core: one more fixed-point iteration / EE step ≤ 1.2", rat["it_iteration_core/ee_core"], 1.2, True),
+    ]
+    if paper.get("available"):
+        rows.append(("core: clik-pin paper python / core ≥ 10", paper["python/core"], 10.0, False))
+    return [{"target": name, "value": value, "limit": limit,
+             "met": None if value is None else (value <= limit if below else value >= limit)}
+            for name, value, limit, below in rows]
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -728,7 +904,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="tiny repetition counts (for tests; figures meaningless)")
     parser.add_argument("--out", default="bench-results", help="folder for bench.json and bench.md")
-    parser.add_argument("--skip", default="", help="comma-separated sections to skip: implicit,sweep,paper,memory")
+    parser.add_argument("--skip", default="", help="comma-separated sections to skip: implicit,sweep,paper,memory,core")
     return parser.parse_args(argv)
 
 
@@ -758,7 +934,10 @@ def main(argv: list[str] | None = None) -> int:
     report["sweep"] = empty_sweep if "sweep" in skip else sweep_table(effort)
     report["paper"] = {"available": False, "note": "skipped"} if "paper" in skip else paper_table(args.quick)
     report["memory"] = {"error": "skipped"} if "memory" in skip else memory_table(effort)
-    report["targets"] = targets(steps, report["sweep"], report["paper"], report["memory"])
+    report["core"] = {"available": False, "note": "skipped"} if "core" in skip else core_table(effort, args.quick)
+    if "core" not in skip:
+        report["core"]["paper"] = core_paper_table(args.quick or "paper" in skip)
+    report["targets"] = targets(steps, report["sweep"], report["paper"], report["memory"]) + core_targets(report["core"])
     report["settings"]["seconds"] = time.perf_counter() - started
     report["machine"]["load_average_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     out = Path(args.out)

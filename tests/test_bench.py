@@ -104,8 +104,22 @@ def test_implicit_sweep_memory_and_targets(report) -> None:
 
 
 def test_markdown_has_the_tables(report) -> None:
-    _, text = report
+    data, text = report
     for heading in ("## µs per CLIK step", "## The implicit methods' price", "## Sweep growth",
-                    "## `clik-pin paper`", "## Memory of a long run", "## Targets (issue 8)"):
+                    "## `clik-pin paper`", "## Memory of a long run", "## Targets (issues 8 and 12)"):
         assert heading in text
+    if data["core"]["available"]:
+        assert "## The compiled core (issue 12)" in text
     assert "| panda (nv=9) | position |" in text
+
+
+def test_core_section_times_the_public_api_next_to_its_floors(report) -> None:
+    core = report[0]["core"]
+    if not core["available"]:
+        pytest.skip(core["note"])
+    for key in ("run_core", "run_python", "plain_python_loop", "bare_cpp_loop"):
+        assert is_time(core["run_us_per_step"][key])
+    for key in ("controller_core", "controller_python", "plain_python_pose"):
+        assert is_time(core["controller_us"][key])
+    assert set(core["ratios"]) >= {"run_core/plain_python", "run_core/bare_cpp", "controller_core/plain_python_pose",
+                                   "it_iteration_core/ee_core"}
