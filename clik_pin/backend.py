@@ -22,11 +22,11 @@ other configuration space.
 
 from __future__ import annotations
 
+import importlib
 import importlib.metadata
 import os
 import warnings
 from collections import OrderedDict
-from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -67,7 +67,7 @@ _PRIMARY_INVERSES = (MinimumNorm, DampedLeastSquares, SingularityRobust)
 _STOPS = {1: "non-finite", 2: "configuration", 3: "error", 4: "singular"}
 
 
-def _load_core() -> tuple[ModuleType | None, str]:
+def _load_core() -> tuple[Any, str]:
     """The compiled module and ``""``, or ``None`` and why it is not used.
 
     Raises:
@@ -77,7 +77,7 @@ def _load_core() -> tuple[ModuleType | None, str]:
     if os.environ.get(ENVIRONMENT_VARIABLE, "").strip().lower() == "python":
         return None, f"{ENVIRONMENT_VARIABLE}=python"
     try:
-        from clik_pin import _core_build
+        _core_build = importlib.import_module("clik_pin._core_build")
     except ImportError:
         return None, "the compiled core is not built (install clik-pin with a C++17 compiler: pip install -e .)"
     installed = importlib.metadata.version("pin")
@@ -88,12 +88,14 @@ def _load_core() -> tuple[ModuleType | None, str]:
             f"or install pin=={_core_build.PIN_VERSION}; {ENVIRONMENT_VARIABLE}=python runs without the core"
         )
     try:
-        from clik_pin import _core
+        _core = importlib.import_module("clik_pin._core")
     except ImportError as error:
         return None, f"the compiled core does not load ({error}); reinstall clik-pin (pip install -e .)"
     return _core, ""
 
 
+#: The compiled module ``clik_pin._core``, or ``None`` (then :data:`missing_reason` says why).
+core: Any
 core, missing_reason = _load_core()
 _warned = False
 
@@ -114,7 +116,9 @@ def requested_backend(backend: str) -> str:
     forced = os.environ.get(ENVIRONMENT_VARIABLE, "").strip().lower()
     if forced:
         if forced not in BACKENDS:
-            raise InvalidArgument(f"{ENVIRONMENT_VARIABLE}={forced!r} is not a backend; use one of {', '.join(BACKENDS)}")
+            raise InvalidArgument(
+                f"{ENVIRONMENT_VARIABLE}={forced!r} is not a backend; use one of {', '.join(BACKENDS)}"
+            )
         return forced
     return backend
 
@@ -156,7 +160,9 @@ def _uncovered_inverse(inverse: GeneralizedInverse) -> str:
     return ""
 
 
-def choose(backend: str, law: ClikLaw, solver: ImplicitSolver | None, space: object, callback: object = None) -> tuple[str, str]:
+def choose(
+    backend: str, law: ClikLaw, solver: ImplicitSolver | None, space: object, callback: object = None
+) -> tuple[str, str]:
     """``("core" | "python", note)``: the backend that runs, and why not the core when it does not.
 
     Raises:
@@ -197,7 +203,9 @@ def core_model(model: pin.Model) -> Any:
     return cached
 
 
-def core_config(law: ClikLaw, method: Method, solver: ImplicitSolver | None, space: object, dt: float) -> dict[str, Any]:
+def core_config(
+    law: ClikLaw, method: Method, solver: ImplicitSolver | None, space: object, dt: float
+) -> dict[str, Any]:
     """The core's configuration of a covered run (see :func:`uncovered`)."""
     task = law.task
     inner = task.task if type(task) is MaskedTask else task
@@ -337,8 +345,6 @@ def simulate_core(
     Raises:
         SingularJacobian: With ``on_singular="raise"``.
     """
-    from clik_pin.simulate import _first_rows  # noqa: PLC0415 - simulate imports this module
-
     path = law.path
     records = run_records(law, method, solver, space, path.dt, q0, stop_rule)
     reason = stop_reason(records, stop_rule, on_singular)
@@ -349,19 +355,24 @@ def simulate_core(
     done = kept - 1
     return Result(
         t=path.times[:kept],
-        q=_first_rows(records["q"], kept),
-        x=_first_rows(records["x"], kept),
+        q=_head(records["q"], kept),
+        x=_head(records["x"], kept),
         x_desired=np.array(path.x_d[:kept]),
-        error=_first_rows(records["error"], kept),
-        iterations=_first_rows(records["iterations"].astype(np.int64), done),
-        alteration=_first_rows(records["alteration"], done),
-        ratio=_first_rows(records["ratio"], done),
-        converged=_first_rows(records["converged"].astype(bool), done),
-        evaluations=_first_rows(records["evaluations"].astype(np.int64), done),
-        residual=_first_rows(records["residual"], done),
+        error=_head(records["error"], kept),
+        iterations=_head(records["iterations"].astype(np.int64), done),
+        alteration=_head(records["alteration"], done),
+        ratio=_head(records["ratio"], done),
+        converged=_head(records["converged"].astype(bool), done),
+        evaluations=_head(records["evaluations"].astype(np.int64), done),
+        residual=_head(records["residual"], done),
         diverged=bool(reason),
         stop_step=stop_step if stop_step >= 0 else None,
         stop_reason=reason,
         params=dict(params),
         meta=dict(meta),
     )
+
+
+def _head(array: Any, rows: int) -> Any:
+    """The first ``rows`` rows of a record: the array itself when complete, else a compact copy."""
+    return array if rows == array.shape[0] else array[:rows].copy()

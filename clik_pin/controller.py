@@ -22,8 +22,8 @@ import numpy.typing as npt
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin import backend as backend_module
 from clik_pin.backend import choose as choose_backend
-from clik_pin.backend import core as core_module
 from clik_pin.backend import make_solver as make_core_solver
 from clik_pin.integrators import Integrator, PinocchioSpace, StepRecord, get_method, make_solver
 from clik_pin.integrators.base import ImplicitSolver
@@ -90,7 +90,9 @@ class ClikController:
         self.task = task if isinstance(task, Task) else make_task(task, model, frame, mask=mask)
         self.dt = float(dt)
         zeros = DesiredPath(
-            x_d=np.tile(self.task.value(self.data, pin.neutral(model)), (2, 1)), dx_d=np.zeros((2, self.task.dim)), dt=dt
+            x_d=np.tile(self.task.value(self.data, pin.neutral(model)), (2, 1)),
+            dx_d=np.zeros((2, self.task.dim)),
+            dt=dt,
         )
         self.law = ClikLaw(self.task, zeros, alpha, inverse=inverse, data=self.data)
         space: PinocchioSpace | LimitedSpace = PinocchioSpace(model)
@@ -102,7 +104,9 @@ class ClikController:
         self.last_record: StepRecord | None = None
         implicit_solver = solver_obj if method_obj.implicit else None
         self.backend, self.backend_note = choose_backend(backend, self.law, implicit_solver, space)
-        self._core = make_core_solver(self.law, method_obj, implicit_solver, space, self.dt) if self.backend == "core" else None
+        self._core = None
+        if self.backend == "core":
+            self._core = make_core_solver(self.law, method_obj, implicit_solver, space, self.dt)
 
     def step(
         self,
@@ -131,7 +135,7 @@ class ClikController:
         if self._core is not None:
             try:  # the core checks sizes and finiteness itself: no per-call numpy validation
                 record = StepRecord(*self._core.step(q, x_d, dx_d, x_d_next, dx_d_next))
-            except (TypeError, core_module.BadInput):  # not float arrays, or bad: the Python checks name the problem
+            except (TypeError, backend_module.core.BadInput):  # not float arrays, or bad: the Python checks say why
                 record = StepRecord(*self._core.step(*self._checked(q, x_d, dx_d, x_d_next, dx_d_next)))
             self.last_record = record
             return record.q
@@ -157,7 +161,10 @@ class ClikController:
         x_d = as_vector(x_d, "x_d", self.task.value_size)
         dx_d = as_vector(dx_d, "dx_d", self.task.dim)
         dx_next = dx_d if dx_d_next is None else as_vector(dx_d_next, "dx_d_next", self.task.dim)
-        x_next = self.task.integrate(x_d, self.dt * dx_d) if x_d_next is None else as_vector(x_d_next, "x_d_next", self.task.value_size)
+        if x_d_next is None:
+            x_next = self.task.integrate(x_d, self.dt * dx_d)
+        else:
+            x_next = as_vector(x_d_next, "x_d_next", self.task.value_size)
         return q, x_d, dx_d, x_next, dx_next
 
     def value(self, q: npt.ArrayLike) -> NDArray[np.float64]:

@@ -268,7 +268,8 @@ def run(
     solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
     user_callback = callback
     space, limit_log, callback = _limited_space(loaded.model, q0, path.dt, limits, velocity_limits, callback)
-    chosen, backend_note = choose_backend(backend, law, solver_obj if method_obj.implicit else None, space, user_callback)
+    implicit_solver = solver_obj if method_obj.implicit else None
+    chosen, backend_note = choose_backend(backend, law, implicit_solver, space, user_callback)
     integrator = Integrator(method_obj, law, space, path.dt, solver=solver_obj, alpha=law.alpha)
     params: dict[str, object] = {
         "robot": loaded.source,
@@ -289,7 +290,7 @@ def run(
         "velocity_limits": velocity_limits if isinstance(velocity_limits, str) or velocity_limits is None
         else np.asarray(velocity_limits, dtype=float).tolist(),
     }
-    meta = {
+    meta: dict[str, object] = {
         "clik_pin_version": __version__,
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "robot": loaded.describe(),
@@ -301,12 +302,13 @@ def run(
         if on_singular not in ON_SINGULAR:
             raise InvalidArgument(f"on_singular must be one of {ON_SINGULAR}, got {on_singular!r}")
         result = simulate_core(
-            law, method_obj, solver_obj if method_obj.implicit else None, space, q0,
+            law, method_obj, implicit_solver, space, q0,
             on_singular=on_singular, stop_rule=stop_rule or StopRule(), params=params, meta=meta, limit_log=limit_log,
         )
     else:
         result = simulate(
-            law, integrator, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=callback
+            law, integrator, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta,
+            callback=callback,
         )
     if limit_log is not None:  # the log is filled by the callback during the run
         result.meta["limits"] = limit_log.summary()

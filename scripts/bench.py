@@ -857,8 +857,9 @@ def core_markdown(core: dict[str, object]) -> list[str]:
         f"Panda, `panda_hand`, 3D position, EE, α = 5, a {core['n_steps']}-step line; µs per step:", "",
         "| `run` core | `run` python | plain Python loop | bare C++ loop | core/plain | core/bare | python/core |",
         "|---|---|---|---|---|---|---|",
-        f"| {fmt(per_step['run_core'], 2)} | {fmt(per_step['run_python'], 2)} | {fmt(per_step['plain_python_loop'], 2)} "
-        f"| {fmt(per_step['bare_cpp_loop'], 2)} | {fmt(rat['run_core/plain_python'], 3)} | "
+        f"| {fmt(per_step['run_core'], 2)} | {fmt(per_step['run_python'], 2)} | "
+        f"{fmt(per_step['plain_python_loop'], 2)} | {fmt(per_step['bare_cpp_loop'], 2)} | "
+        f"{fmt(rat['run_core/plain_python'], 3)} | "
         f"{fmt(rat['run_core/bare_cpp'], 2)} | {fmt(rat['run_python/run_core'], 1)} |",
         "",
         f"One more fixed-point iteration on the core (IT, M = {CORE_ITERATIONS_LOW} vs {CORE_ITERATIONS_HIGH}): "
@@ -937,7 +938,8 @@ def main(argv: list[str] | None = None) -> int:
     report["core"] = {"available": False, "note": "skipped"} if "core" in skip else core_table(effort, args.quick)
     if "core" not in skip:
         report["core"]["paper"] = core_paper_table(args.quick or "paper" in skip)
-    report["targets"] = targets(steps, report["sweep"], report["paper"], report["memory"]) + core_targets(report["core"])
+    report["targets"] = targets(steps, report["sweep"], report["paper"], report["memory"])
+    report["targets"] += core_targets(report["core"])
     report["settings"]["seconds"] = time.perf_counter() - started
     report["machine"]["load_average_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     out = Path(args.out)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -153,7 +155,8 @@ def test_controller_core_step_equals_python_step(panda, method, solver):
     assert [c.backend for c in controllers] == ["python", "core"]
     states = [PANDA_Q0.copy(), PANDA_Q0.copy()]
     for k in range(path.n_steps):
-        states = [c.step(q, path.x_d[k], path.dx_d[k], path.x_d[k + 1], path.dx_d[k + 1]) for c, q in zip(controllers, states)]
+        states = [c.step(q, path.x_d[k], path.dx_d[k], path.x_d[k + 1], path.dx_d[k + 1])
+                  for c, q in zip(controllers, states, strict=True)]
         np.testing.assert_allclose(states[1], states[0], rtol=0, atol=1e-12)
     # the predicted next sample (x_d ⊕ T_s·Δx_d) too, and the records
     states = [c.step(PANDA_Q0, path.x_d[3], path.dx_d[3]) for c in controllers]
@@ -181,10 +184,26 @@ def test_controller_core_step_rejects_bad_input_like_python(panda):
 
 @needs_core
 def test_controller_singular_configuration_is_the_same_error(elbow):
-    controllers = [clik_pin.ClikController(elbow.model, "ee", task="position", backend=name) for name in ("python", "core")]
+    controllers = [clik_pin.ClikController(elbow.model, "ee", task="position", backend=name)
+                   for name in ("python", "core")]
     messages = []
     for controller in controllers:
         with pytest.raises(clik_pin.SingularJacobian) as raised:
             controller.step(np.zeros(3), [0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
         messages.append(str(raised.value))
     assert messages[0] == messages[1]
+
+
+def test_missing_extension_runs_python_with_one_warning(elbow, monkeypatch):
+    monkeypatch.setattr(backend, "core", None)
+    monkeypatch.setattr(backend, "missing_reason", "the compiled core is not built (test)")
+    monkeypatch.setattr(backend, "_warned", False)
+    monkeypatch.delenv(backend.ENVIRONMENT_VARIABLE, raising=False)
+    with pytest.warns(RuntimeWarning, match=r"clik_pin runs on its Python path: the compiled core is not built"):
+        first = clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the warning comes once, not per run
+        second = clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0)
+    assert first.meta["backend"] == second.meta["backend"] == "python"
+    with pytest.raises(clik_pin.InvalidArgument, match=r"the compiled core cannot run this: the compiled core is not"):
+        clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="core")

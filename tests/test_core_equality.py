@@ -17,7 +17,7 @@ import pytest
 import clik_pin
 from clik_pin import backend
 from clik_pin.inverse import DampedLeastSquares, JointCentering, Posture, SingularityRobust, TaskPriority
-from clik_pin.paths import DesiredPath, geodesic, offset_target
+from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
 
 pytestmark = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
