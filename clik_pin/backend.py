@@ -185,22 +185,28 @@ def choose(
 
 # ----------------------------------------------------------------------------------- conversion
 
-_models: OrderedDict[str, Any] = OrderedDict()
+#: The core's models by ``id`` of the ``pin.Model``, each with a copy to detect later changes.
+_models: OrderedDict[int, tuple[pin.Model, Any]] = OrderedDict()
 _MODEL_CACHE = 8
 
 
 def core_model(model: pin.Model) -> Any:
-    """The core's copy of ``model``, handed over as ``model.saveToString()`` (cached by content)."""
+    """The core's copy of ``model``, handed over once as ``model.saveToString()``.
+
+    Cached: a model seen before and equal to it (``pin.Model.__eq__`` compares everything, a few
+    µs; ``saveToString`` costs half a millisecond on panda) reuses its core copy, so a changed
+    model, or a new one at a reused address, is handed over again.
+    """
     assert core is not None
-    text = model.saveToString()
-    cached = _models.get(text)
-    if cached is None:
-        cached = _models[text] = core.Model(text)
-        while len(_models) > _MODEL_CACHE:
-            _models.popitem(last=False)
-    else:
-        _models.move_to_end(text)
-    return cached
+    cached = _models.get(id(model))
+    if cached is not None and cached[0] == model:
+        _models.move_to_end(id(model))
+        return cached[1]
+    handed_over = core.Model(model.saveToString())
+    _models[id(model)] = (pin.Model(model), handed_over)
+    while len(_models) > _MODEL_CACHE:
+        _models.popitem(last=False)
+    return handed_over
 
 
 def core_config(

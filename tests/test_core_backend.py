@@ -207,3 +207,21 @@ def test_missing_extension_runs_python_with_one_warning(elbow, monkeypatch):
     assert first.meta["backend"] == second.meta["backend"] == "python"
     with pytest.raises(clik_pin.InvalidArgument, match=r"the compiled core cannot run this: the compiled core is not"):
         clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="core")
+
+
+@needs_core
+def test_a_changed_model_is_handed_over_again(elbow):
+    """The core's model cache notices a model changed in place (here: a longer last link)."""
+    model = pin.Model(elbow.model)
+    first = backend.core_model(model)
+    assert backend.core_model(model) is first
+    frame = model.getFrameId("ee")
+    model.frames[frame].placement = pin.SE3(np.eye(3), model.frames[frame].placement.translation * 1.5)
+    assert backend.core_model(model) is not first
+    q0 = np.array([0.2, 0.4, 1.2])
+    task = make_task("position", model, "ee")
+    x0 = task.value(model.createData(), q0)
+    path = straight_line(x0, [0.02, 0.0, -0.02], 10, 0.05)
+    python = clik_pin.run(model, "ee", path, q0, backend="python")
+    core = clik_pin.run(model, "ee", path, q0, backend="core")
+    np.testing.assert_allclose(core.q, python.q, rtol=0, atol=1e-12)

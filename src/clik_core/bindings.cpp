@@ -178,7 +178,7 @@ struct Solver {
     if (x_d_next) {
       check_vector(*x_d_next, value_size);
       law.x_d.row(1) = x_d_next->transpose();
-    } else {
+    } else if (integrator.method.weight > 0.0 || integrator.method.implicit) {  // EE never reads step k+1
       law.x_d.row(1) = law.task.integrate(x_d, integrator.dt * dx_d).transpose();
     }
     StepRecord record = integrator.step(q, 0);
@@ -229,7 +229,8 @@ Vector bare_position_loop(const CoreModel& core_model, long frame_id, const Vect
     const auto linear = jacobian.topRows<3>();
     const Eigen::Vector3d t = dx_d.row(k).transpose() + alpha * (x_d.row(k).transpose() - data.oMf[frame_id].translation());
     const Eigen::Vector3d w = (linear * linear.transpose()).ldlt().solve(t);
-    q = pinocchio::integrate(model, q, dt * (linear.transpose() * w));
+    const Vector dq = dt * (linear.transpose() * w);  // evaluated once (integrate reads it per joint)
+    q = pinocchio::integrate(model, q, dq);
   }
   return q;
 }

@@ -16,9 +16,13 @@ constexpr double SINGULARITY_THRESHOLD = 1e-10;
 constexpr double REFINE_BELOW = 1e-4;
 constexpr double EPS = std::numeric_limits<double>::epsilon();
 
+using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;  // on the stack
+using SmallVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1>;
+
 // Hadamard ratio sqrt(det G)/sqrt(∏ G_ii) of the Gram matrix G = J·Jᵀ, 1 to 3 rows in closed form
-// (inverse._small_gram), any size through LU (inverse._gram_measure).
-inline double gram_measure(const Matrix& gram) {
+// (inverse._small_gram), any size from the LU factors of G (inverse._gram_measure).
+template <typename Gram>
+inline double gram_measure(const Gram& gram, const Eigen::PartialPivLU<Matrix>* lu = nullptr) {
   const Eigen::Index rows = gram.rows();
   double scale, det;
   if (rows == 1) {
@@ -35,7 +39,7 @@ inline double gram_measure(const Matrix& gram) {
   } else {
     scale = gram.diagonal().prod();
     if (scale == 0.0) return 0.0;
-    det = gram.partialPivLu().determinant();
+    det = lu->determinant();
     return std::sqrt(std::max(det, 0.0)) / std::sqrt(scale);
   }
   if (scale == 0.0) return 0.0;
@@ -43,9 +47,10 @@ inline double gram_measure(const Matrix& gram) {
 }
 
 // Solve A·x = b for a 1×1 to 3×3 A by the adjugate (inverse._solve_small); nullopt if det = 0.
-inline std::optional<Vector> solve_small(const Matrix& m, const Vector& rhs) {
+template <typename Small>
+inline std::optional<SmallVector> solve_small(const Small& m, const Vector& rhs) {
   const Eigen::Index size = m.rows();
-  Vector out(size);
+  SmallVector out(size);
   if (size == 1) {
     const double det = m(0, 0);
     if (det == 0.0) return std::nullopt;
@@ -124,8 +129,19 @@ struct Inverse {
                             " degrees of freedom; no exact inverse exists: track fewer axes (a task mask) or use a "
                             "damped inverse");
     }
+    if (rows <= 3) {
+      const SmallMatrix gram = jacobian * jacobian.transpose();
+      return minimum_norm_solve(jacobian, task_vector, gram_measure(gram), gram, nullptr);
+    }
     const Matrix gram = jacobian * jacobian.transpose();
-    double measure = gram_measure(gram);
+    const Eigen::PartialPivLU<Matrix> lu(gram);  // one factorization for the measure and the solve
+    return minimum_norm_solve(jacobian, task_vector, gram_measure(gram, &lu), gram, &lu);
+  }
+
+  template <typename Gram>
+  Vector minimum_norm_solve(const Matrix& jacobian, const Vector& task_vector, double measure, const Gram& gram,
+                            const Eigen::PartialPivLU<Matrix>* lu) const {
+    const Eigen::Index rows = jacobian.rows(), columns = jacobian.cols();
     if (measure < REFINE_BELOW) {
       // J = RᵀQᵀ with Jᵀ = QR: the minimum-norm (or exact) solution is Q·R⁻ᵀt, errors ∝ κ(J)
       const double scale = jacobian.rowwise().norm().prod();
@@ -155,7 +171,9 @@ struct Inverse {
       return jacobian.transpose() * *w;
     }
     if (rows == columns) return lu_solve(jacobian, task_vector);
-    return jacobian.transpose() * lu_solve(gram, task_vector);
+    for (Eigen::Index i = 0; i < rows; ++i)
+      if (lu->matrixLU()(i, i) == 0.0) throw SingularJacobian(-1, 0.0);
+    return jacobian.transpose() * lu->solve(task_vector);
   }
 
   // Jᵀ(JJᵀ + λ²I)⁻¹t; least squares when λ = 0 (DampedLeastSquares).

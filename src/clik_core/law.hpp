@@ -23,26 +23,34 @@ struct ClikLaw {
   RowMatrix dx_d;  // desired velocities, (N+1, dim)
   long evaluations = 0;
   long derivative_evaluations = 0;
+  Kinematics scratch;            // the pass of a fixed-point iteration, reused
+  Vector error_buffer, task_buffer;
 
   ClikLaw(const Model& model_, Task task_, Inverse inverse_, double alpha_)
       : model(model_), data(model_), task(std::move(task_)), inverse(std::move(inverse_)), alpha(alpha_) {}
 
-  // One kinematics pass at q: f(q) and J(q).
-  Kinematics evaluate(const Vector& q) {
+  // One kinematics pass at q: f(q) and J(q), into `out` (its buffers reused).
+  void evaluate(const Vector& q, Kinematics& out) {
     ++evaluations;
-    Kinematics kinematics{q, Vector(), Matrix()};
-    task.kinematics(model, data, q, kinematics.x, kinematics.jacobian);
+    out.q = q;
+    task.kinematics(model, data, q, out.x, out.jacobian);
+  }
+
+  Kinematics evaluate(const Vector& q) {
+    Kinematics kinematics;
+    evaluate(q, kinematics);
     return kinematics;
   }
 
-  // t(θ, k) of eq. (8), (dim,).
-  Vector task_vector(const Kinematics& kinematics, int k) const {
-    const Vector error = task.error(x_d.row(k).transpose(), kinematics.x);
-    return dx_d.row(k).transpose() + alpha * error;
+  // t(θ, k) of eq. (8), (dim,), into task_buffer.
+  const Vector& task_vector(const Kinematics& kinematics, int k) {
+    task.error(x_d.row(k).transpose(), kinematics.x, error_buffer);
+    task_buffer = dx_d.row(k).transpose() + alpha * error_buffer;
+    return task_buffer;
   }
 
   // Δθ = J#(θ)·t(θ, k) of eq. (9), (nv,); a singular J names step k.
-  Vector velocity(const Kinematics& kinematics, int k) const {
+  Vector velocity(const Kinematics& kinematics, int k) {
     try {
       return inverse.apply_at(model, kinematics.jacobian, task_vector(kinematics, k), kinematics.q);
     } catch (const SingularJacobian& error) {

@@ -67,13 +67,15 @@ inline RunRecords simulate(Integrator& integrator, const Vector& q0, const StopR
     out.scale = Vector::Ones(n_steps);
   }
 
-  Kinematics kinematics;
+  Kinematics kinematics;  // the pass at θ[k], reused from step to step
+  Vector error;
   auto record_state = [&](int k, const Vector& q_k) {
-    kinematics = law.evaluate(q_k);
-    out.error.row(k) = law.task.error(law.x_d.row(k).transpose(), kinematics.x).transpose();
+    law.evaluate(q_k, kinematics);
+    law.task.error(law.x_d.row(k).transpose(), kinematics.x, error);
+    out.error.row(k) = error.transpose();
     out.q.row(k) = q_k.transpose();
     out.x.row(k) = kinematics.x.transpose();
-    return rule.check(q_k, out.error.row(k).transpose(), out.stop_value);
+    return rule.check(q_k, error, out.stop_value);
   };
 
   out.stop = record_state(0, q0);
@@ -83,7 +85,7 @@ inline RunRecords simulate(Integrator& integrator, const Vector& q0, const StopR
     if (out.stop != Stop::none) break;
     StepRecord step;
     try {
-      step = integrator.step(out.q.row(k).transpose(), k, &kinematics);
+      step = integrator.step(kinematics.q, k, &kinematics);
     } catch (const SingularJacobian& error) {
       out.stop = Stop::singular;
       out.stop_step = k;
@@ -111,7 +113,7 @@ inline RunRecords simulate(Integrator& integrator, const Vector& q0, const StopR
     out.kept = k + 2;
     if (out.stop != Stop::none) {
       out.stop_step = k + 1;
-      if (!(all_finite(out.q.row(k + 1).transpose()) && all_finite(out.error.row(k + 1).transpose()))) out.kept = k + 1;
+      if (!(all_finite(kinematics.q) && all_finite(error))) out.kept = k + 1;
     }
   }
   return out;

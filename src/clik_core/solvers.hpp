@@ -29,7 +29,8 @@ inline StepRecord fixed_point(ImplicitProblem& problem, const IterationRule& rul
   int iterations = 0;
   for (int m = 1; m <= max_iterations; ++m) {
     iterations = m;
-    const Vector dq_next = problem.law.velocity(problem.law.evaluate(q_tilde), k1);  // eq. (14)
+    problem.law.evaluate(q_tilde, problem.law.scratch);
+    const Vector dq_next = problem.law.velocity(problem.law.scratch, k1);  // eq. (14)
     ++evaluations;
     Vector q_new = problem.update(dq_next);  // eq. (15)
     alteration = q_new.size() ? max_abs(problem.space.difference(q_tilde, q_new)) : 0.0;

@@ -66,7 +66,8 @@ struct Task {
   std::vector<Eigen::Index> rows;  // kept rows of e and J (all by default; MaskedTask otherwise)
   Eigen::Index inner_dim;          // dim of the unmasked task
   Eigen::Index value_size;
-  Matrix6x frame_jacobian;         // workspace
+  Matrix6x frame_jacobian;         // workspaces: the frame Jacobian, the unmasked task Jacobian
+  Matrix inner_jacobian;
 
   Task(TaskKind kind_, pinocchio::FrameIndex frame_id_, const std::vector<Eigen::Index>& mask_rows, int nv)
       : kind(kind_), frame_id(frame_id_), frame_jacobian(Matrix6x::Zero(6, nv)) {
@@ -86,13 +87,14 @@ struct Task {
   bool masked() const { return dim() != inner_dim; }
 
   // One kinematics pass at q: x = f(q), shape (value_size,), and J(q), shape (dim, nv).
+  // Writes into x and jacobian (no allocation once they have their sizes).
   void kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, Vector& x, Matrix& jacobian) {
-    Matrix inner;
+    // columns outside the frame's support stay zero from the constructor
+    Matrix& inner = masked() ? inner_jacobian : jacobian;
     switch (kind) {
       case TaskKind::position:
       case TaskKind::planar_position:
       case TaskKind::planar_pose: {
-        frame_jacobian.setZero();
         pinocchio::computeFrameJacobian(model, data, q, frame_id, pinocchio::LOCAL_WORLD_ALIGNED, frame_jacobian);
         const pinocchio::SE3& placement = data.oMf[frame_id];
         if (kind == TaskKind::position) {
@@ -118,7 +120,6 @@ struct Task {
         // tasks.base.local_frame_kinematics: joint pass, frame placement, LOCAL frame Jacobian
         pinocchio::computeJointJacobians(model, data, q);
         const pinocchio::SE3& placement = pinocchio::updateFramePlacement(model, data, frame_id);
-        frame_jacobian.setZero();
         pinocchio::getFrameJacobian(model, data, frame_id, pinocchio::LOCAL, frame_jacobian);
         if (kind == TaskKind::orientation) {
           x = rotation_to_quaternion(placement.rotation());
@@ -130,32 +131,27 @@ struct Task {
         break;
       }
     }
-    if (!masked()) {
-      jacobian = std::move(inner);
-      return;
-    }
+    if (!masked()) return;
     jacobian.resize(dim(), inner.cols());
     for (Eigen::Index i = 0; i < dim(); ++i) jacobian.row(i) = inner.row(rows[i]);
   }
 
-  // e = x_d ⊖ x, shape (dim,).
-  Vector error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x) const {
-    Vector full;
-    switch (kind) {
-      case TaskKind::position:
-      case TaskKind::planar_position: full = x_d - x; break;
-      case TaskKind::planar_pose:
-        full = x_d - x;
-        full[2] = wrap_angle(full[2]);
-        break;
-      case TaskKind::orientation:  // Log(Rᵀ R_d)
-        full = pinocchio::log3(Eigen::Matrix3d(quaternion_to_rotation(x).transpose() * quaternion_to_rotation(x_d)));
-        break;
-      case TaskKind::pose:  // log6(M⁻¹ M_d)
-        full = pinocchio::log6(pose_to_se3(x).actInv(pose_to_se3(x_d))).toVector();
-        break;
+  // e = x_d ⊖ x, shape (dim,), into `out` (no allocation once it has its size).
+  void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x, Vector& out) const {
+    if (!masked()) {
+      full_error(x_d, x, out);
+      return;
     }
-    return select(full);
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1> full;
+    full_error(x_d, x, full);
+    out.resize(dim());
+    for (Eigen::Index i = 0; i < dim(); ++i) out[i] = full[rows[i]];
+  }
+
+  Vector error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x) const {
+    Vector out;
+    error(x_d, x, out);
+    return out;
   }
 
   // x ⊕ v (the inverse of error), shape (value_size,); v has shape (dim,).
@@ -200,11 +196,23 @@ struct Task {
   }
 
  private:
-  Vector select(const Vector& full) const {
-    if (!masked()) return full;
-    Vector out(dim());
-    for (Eigen::Index i = 0; i < dim(); ++i) out[i] = full[rows[i]];
-    return out;
+  // The unmasked error, (inner_dim,).
+  template <typename Out>
+  void full_error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x, Out& full) const {
+    switch (kind) {
+      case TaskKind::position:
+      case TaskKind::planar_position: full = x_d - x; break;
+      case TaskKind::planar_pose:
+        full = x_d - x;
+        full[2] = wrap_angle(full[2]);
+        break;
+      case TaskKind::orientation:  // Log(Rᵀ R_d)
+        full = pinocchio::log3(Eigen::Matrix3d(quaternion_to_rotation(x).transpose() * quaternion_to_rotation(x_d)));
+        break;
+      case TaskKind::pose:  // log6(M⁻¹ M_d)
+        full = pinocchio::log6(pose_to_se3(x).actInv(pose_to_se3(x_d))).toVector();
+        break;
+    }
   }
 };
 
