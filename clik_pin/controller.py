@@ -61,7 +61,6 @@ class ClikController:
             ``"python"`` (see :mod:`clik_pin.backend`).
 
     Attributes:
-        last_record: The :class:`~clik_pin.integrators.StepRecord` of the last step.
         backend: The backend that runs the steps, ``"core"`` or ``"python"``.
         backend_note: Why not the core, when ``backend`` is ``"python"`` under ``"auto"``.
     """
@@ -101,7 +100,10 @@ class ClikController:
         solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
         method_obj = get_method(method, theta)
         self.integrator = Integrator(method_obj, self.law, space, self.dt, solver=solver_obj, alpha=self.law.alpha)
-        self.last_record: StepRecord | None = None
+        self._last_record: StepRecord | None = None
+        #: θ[k+1] and the rest of the last core step's record, made a StepRecord only when read
+        self._core_record: tuple[NDArray[np.float64], tuple[int, float, float, bool, int, float]] | None = None
+        self._nq = int(model.nq)
         implicit_solver = solver_obj if method_obj.implicit else None
         self.backend, self.backend_note = choose_backend(backend, self.law, implicit_solver, space)
         self._core = None
@@ -133,16 +135,24 @@ class ClikController:
             InvalidArgument: For inputs of the wrong shape.
         """
         if self._core is not None:
-            try:  # the core checks sizes and finiteness itself: no per-call numpy validation
-                record = StepRecord(*self._core.step(q, x_d, dx_d, x_d_next, dx_d_next))
-            except (TypeError, backend_module.core.BadInput):  # not float arrays, or bad: the Python checks say why
-                record = StepRecord(*self._core.step(*self._checked(q, x_d, dx_d, x_d_next, dx_d_next)))
-            self.last_record = record
-            return record.q
+            out = np.empty(self._nq)
+            try:  # the core reads float arrays in place and checks sizes and finiteness: no numpy validation
+                self._core_record = (out, self._core.step(q, x_d, dx_d, x_d_next, dx_d_next, out))
+            except backend_module.core.BadInput:  # lists, other dtypes or bad values: the Python checks say why
+                self._core_record = (out, self._core.step(*self._checked(q, x_d, dx_d, x_d_next, dx_d_next), out))
+            return out
         q, x_d, dx_d, x_next, dx_next = self._checked(q, x_d, dx_d, x_d_next, dx_d_next)
         self.law.path = DesiredPath(x_d=np.stack([x_d, x_next]), dx_d=np.stack([dx_d, dx_next]), dt=self.dt)
-        self.last_record = self.integrator.step(q, 0)
-        return self.last_record.q
+        self._last_record = self.integrator.step(q, 0)
+        return self._last_record.q
+
+    @property
+    def last_record(self) -> StepRecord | None:
+        """The :class:`~clik_pin.integrators.StepRecord` of the last step (``None`` before the first)."""
+        if self._core_record is not None:
+            q, (iterations, alteration, ratio, converged, evaluations, residual) = self._core_record
+            return StepRecord(q, iterations, alteration, ratio, bool(converged), evaluations, residual)
+        return self._last_record
 
     def _checked(
         self,

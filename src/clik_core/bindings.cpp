@@ -44,6 +44,32 @@ struct BadInput : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A 1-D float64 array of a given length and finite entries, read in place through the buffer
+// protocol; anything else is BadInput (the Python checks then say what is wrong).
+struct FloatBuffer {
+  Py_buffer view{};
+
+  FloatBuffer(nb::handle object, Eigen::Index size, bool writable = false) {
+    const int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(object.ptr(), &view, flags) != 0) {
+      PyErr_Clear();
+      throw BadInput("not a float64 buffer");
+    }
+    const std::string format = view.format ? view.format : "";
+    const bool is_double = view.itemsize == 8 && (format == "d" || format == "<d" || format == "=d");
+    if (view.ndim != 1 || !is_double || view.shape[0] != size || (!writable && !all_finite(map()))) {
+      PyBuffer_Release(&view);
+      throw BadInput("bad vector");
+    }
+  }
+  ~FloatBuffer() { PyBuffer_Release(&view); }
+  FloatBuffer(const FloatBuffer&) = delete;
+  FloatBuffer& operator=(const FloatBuffer&) = delete;
+
+  Eigen::Map<const Vector> map() const { return {static_cast<const double*>(view.buf), view.shape[0]}; }
+  Eigen::Map<Vector> map_mutable() { return {static_cast<double*>(view.buf), view.shape[0]}; }
+};
+
 template <typename T>
 T item(const nb::dict& config, const char* key) {
   if (!config.contains(key)) throw InvalidArgument(std::string("core configuration lacks '") + key + "'");
@@ -134,6 +160,8 @@ struct Solver {
         throw InvalidArgument("joint limits must have shape (nq,) and velocity limits (nv,)");
     }
   }
+  Vector q_buffer;
+
   Solver(const Solver&) = delete;
   Solver& operator=(const Solver&) = delete;
 
@@ -158,32 +186,34 @@ struct Solver {
     return simulate(integrator, q0, StopRule{max_error, max_configuration});
   }
 
-  // One control cycle θ[k] → θ[k+1] (ClikController.step); the next sample x_d ⊕ T_s·Δx_d when not given.
-  std::tuple<Vector, int, double, double, bool, int, double> step(const Vector& q, const Vector& x_d,
-                                                                   const Vector& dx_d,
-                                                                   const std::optional<Vector>& x_d_next,
-                                                                   const std::optional<Vector>& dx_d_next) {
+  // One control cycle θ[k] → θ[k+1] (ClikController.step) into `out`; the next sample
+  // x_d ⊕ T_s·Δx_d when not given. Arrays come through the buffer protocol (no conversion).
+  std::tuple<int, double, double, bool, int, double> step(nb::handle q, nb::handle x_d, nb::handle dx_d,
+                                                          nb::handle x_d_next, nb::handle dx_d_next, nb::handle out) {
     const Eigen::Index value_size = law.task.value_size, dim = law.task.dim();
-    check_vector(q, model->nq);
-    check_vector(x_d, value_size);
-    check_vector(dx_d, dim);
+    const FloatBuffer q_in(q, model->nq), x_in(x_d, value_size), dx_in(dx_d, dim);
+    FloatBuffer q_out(out, model->nq, true);
     if (law.x_d.rows() != 2 || law.x_d.cols() != value_size || law.dx_d.cols() != dim) {
       law.x_d.resize(2, value_size);
       law.dx_d.resize(2, dim);
     }
-    law.x_d.row(0) = x_d.transpose();
-    law.dx_d.row(0) = dx_d.transpose();
-    if (dx_d_next) check_vector(*dx_d_next, dim);
-    law.dx_d.row(1) = (dx_d_next ? *dx_d_next : dx_d).transpose();
-    if (x_d_next) {
-      check_vector(*x_d_next, value_size);
-      law.x_d.row(1) = x_d_next->transpose();
-    } else if (integrator.method.weight > 0.0 || integrator.method.implicit) {  // EE never reads step k+1
-      law.x_d.row(1) = law.task.integrate(x_d, integrator.dt * dx_d).transpose();
+    law.x_d.row(0) = x_in.map().transpose();
+    law.dx_d.row(0) = dx_in.map().transpose();
+    if (!dx_d_next.is_none()) {
+      law.dx_d.row(1) = FloatBuffer(dx_d_next, dim).map().transpose();
+    } else {
+      law.dx_d.row(1) = law.dx_d.row(0);
     }
-    StepRecord record = integrator.step(q, 0);
-    return {std::move(record.q), record.iterations, record.alteration, record.ratio, record.converged,
-            record.evaluations, record.residual};
+    if (!x_d_next.is_none()) {
+      law.x_d.row(1) = FloatBuffer(x_d_next, value_size).map().transpose();
+    } else if (integrator.method.weight > 0.0 || integrator.method.implicit) {  // EE never reads step k+1
+      law.x_d.row(1) = law.task.integrate(x_in.map(), integrator.dt * dx_in.map()).transpose();
+    }
+    q_buffer = q_in.map();
+    const StepRecord record = integrator.step(q_buffer, 0);
+    q_out.map_mutable() = record.q;
+    return {record.iterations, record.alteration, record.ratio, record.converged, record.evaluations,
+            record.residual};
   }
 
   Vector value(const Vector& q) {
@@ -272,8 +302,8 @@ NB_MODULE(_core, m) {
             return records_to_dict(solver.run(q0, x_d, dx_d, max_error, max_configuration));
           },
           "q0"_a, "x_d"_a, "dx_d"_a, "max_error"_a, "max_configuration"_a, "The whole run; a dict of records.")
-      .def("step", &Solver::step, "q"_a, "x_d"_a, "dx_d"_a, "x_d_next"_a = nb::none(), "dx_d_next"_a = nb::none(),
-           "One control cycle: (q_next, iterations, alteration, ratio, converged, evaluations, residual).")
+      .def("step", &Solver::step, "q"_a, "x_d"_a, "dx_d"_a, "x_d_next"_a.none(), "dx_d_next"_a.none(), "out"_a,
+           "One control cycle into out (nq,): (iterations, alteration, ratio, converged, evaluations, residual).")
       .def("value", &Solver::value, "q"_a, "Task value f(q).")
       .def_prop_ro("evaluations", [](const Solver& solver) { return solver.law.evaluations; });
 
