@@ -27,6 +27,8 @@ import importlib.metadata
 import os
 import warnings
 from collections import OrderedDict
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -382,3 +384,31 @@ def simulate_core(
 def _head(array: Any, rows: int) -> Any:
     """The first ``rows`` rows of a record: the array itself when complete, else a compact copy."""
     return array if rows == array.shape[0] else array[:rows].copy()
+
+
+def run_batch(runs: Sequence[Mapping[str, Any]], workers: int | None = None) -> list[Result]:
+    """Several whole runs in one call, ``clik_pin.run(**run)`` each, on a pool of threads.
+
+    The core releases the GIL for the whole loop of a run, so runs on the core overlap on
+    ``workers`` threads (the Python parts of each run, building its objects and its result, do
+    not). Runs the core does not cover take the Python path and gain nothing from the threads.
+
+    Args:
+        runs: Keyword arguments of :func:`clik_pin.run`, one mapping per run.
+        workers: Threads; ``os.cpu_count()`` by default, 1 runs them in this thread.
+
+    Returns:
+        The results, in the order of ``runs``.
+
+    Raises:
+        ClikError: The first error of a run, as :func:`clik_pin.run` raises it.
+    """
+    from clik_pin.simulate import run  # noqa: PLC0415 - simulate imports this module
+
+    count = workers if workers is not None else (os.cpu_count() or 1)
+    if count < 1:
+        raise InvalidArgument(f"workers must be >= 1, got {count}")
+    if count == 1 or len(runs) <= 1:
+        return [run(**dict(arguments)) for arguments in runs]
+    with ThreadPoolExecutor(max_workers=count) as pool:
+        return list(pool.map(lambda arguments: run(**dict(arguments)), runs))

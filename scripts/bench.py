@@ -829,7 +829,7 @@ def core_paper_table(quick: bool) -> dict[str, object]:
     from clik_pin import backend
 
     if quick or not backend.available():
-        return {"available": False, "note": "skipped in --quick mode" if quick else backend.missing_reason}
+        return {"available": False, "note": "skipped" if quick else backend.missing_reason}
     rows = {}
     for label, forced in (("core", None), ("python", "python")):
         env = _child_env()
@@ -905,7 +905,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="tiny repetition counts (for tests; figures meaningless)")
     parser.add_argument("--out", default="bench-results", help="folder for bench.json and bench.md")
-    parser.add_argument("--skip", default="", help="comma-separated sections to skip: implicit,sweep,paper,memory,core")
+    parser.add_argument("--skip", default="",
+                        help="comma-separated sections to skip: implicit,sweep,paper,memory,core,core-paper")
     return parser.parse_args(argv)
 
 
@@ -937,7 +938,7 @@ def main(argv: list[str] | None = None) -> int:
     report["memory"] = {"error": "skipped"} if "memory" in skip else memory_table(effort)
     report["core"] = {"available": False, "note": "skipped"} if "core" in skip else core_table(effort, args.quick)
     if "core" not in skip:
-        report["core"]["paper"] = core_paper_table(args.quick or "paper" in skip)
+        report["core"]["paper"] = core_paper_table(args.quick or "core-paper" in skip)
     report["targets"] = targets(steps, report["sweep"], report["paper"], report["memory"])
     report["targets"] += core_targets(report["core"])
     report["settings"]["seconds"] = time.perf_counter() - started

@@ -225,3 +225,17 @@ def test_a_changed_model_is_handed_over_again(elbow):
     python = clik_pin.run(model, "ee", path, q0, backend="python")
     core = clik_pin.run(model, "ee", path, q0, backend="core")
     np.testing.assert_allclose(core.q, python.q, rtol=0, atol=1e-12)
+
+
+@needs_core
+def test_run_batch_on_threads_equals_serial_runs(elbow):
+    runs = [{"robot": elbow, "frame": "ee", "path": elbow_line(elbow, n=60), "q0": ELBOW_Q0, "method": method,
+             "alpha": alpha} for method in ("ee", "it") for alpha in (1.0, 4.0, 8.0)]
+    threaded = backend.run_batch(runs, workers=2)
+    serial = [clik_pin.run(**arguments) for arguments in runs]
+    assert len(threaded) == len(runs)
+    for a, b in zip(threaded, serial, strict=True):
+        assert a.meta["backend"] == "core"
+        np.testing.assert_array_equal(a.q, b.q)
+    with pytest.raises(clik_pin.InvalidArgument, match="workers must be >= 1"):
+        backend.run_batch(runs, workers=0)
