@@ -14,10 +14,10 @@ everywhere (also when the extension is missing or broken).
 The core covers: the built-in tasks (position, orientation, pose, planar-position, planar-pose,
 and a mask on any of them), the inverses minimum-norm, damped, singularity-robust and
 task-priority over one of them with a posture or joint-centring objective, every method, the
-fixed-point solver with every iteration rule, Newton (minimum-norm inverse, non-planar tasks) and
-quasi-Newton, joint position and velocity limits (clamp after each ⊕). Not covered (Python
-runs): user tasks and inverses, subclasses of the built-in ones, a per-step ``callback``, any
-other configuration space.
+fixed-point solver with every iteration rule, Newton (minimum-norm inverse; not on planar tasks
+nor on a masked orientation or pose) and quasi-Newton, joint position and velocity limits (clamp
+after each ⊕). Not covered (Python runs): user tasks and inverses, subclasses of the built-in
+ones, a per-step ``callback``, any other configuration space.
 """
 
 from __future__ import annotations
@@ -143,6 +143,8 @@ def uncovered(law: ClikLaw, solver: ImplicitSolver | None, space: object, callba
             return "Newton's exact derivative needs the minimum-norm inverse"
         if type(inner) in (PlanarPositionTask, PlanarPoseTask):
             return "the planar tasks have no Jacobian derivatives (Newton)"
+        if type(task) is MaskedTask and type(inner) in (OrientationTask, PoseTask):
+            return "a masked orientation or pose task has no exact error Jacobian (Newton)"
     if type(space) is LimitedSpace:
         space = space.space
     if type(space) is not PinocchioSpace:
@@ -377,7 +379,7 @@ def simulate_core(
         stop_step=stop_step if stop_step >= 0 else None,
         stop_reason=reason,
         params=dict(params),
-        meta=dict(meta),
+        meta={**meta, **({"limits": limit_log.summary()} if limit_log is not None else {})},
     )
 
 

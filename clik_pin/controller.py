@@ -99,7 +99,7 @@ class ClikController:
             space = LimitedSpace(space, JointLimits.from_model(model), velocity_limits=velocity_limits, dt=dt)
         solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
         method_obj = get_method(method, theta)
-        self.integrator = Integrator(method_obj, self.law, space, self.dt, solver=solver_obj, alpha=self.law.alpha)
+        self.integrator = Integrator(method_obj, self.law, space, self.dt, solver=solver_obj)
         self._last_record: StepRecord | None = None
         #: θ[k+1] and the rest of the last core step's record, made a StepRecord only when read
         self._core_record: tuple[NDArray[np.float64], tuple[int, float, float, bool, int, float]] | None = None

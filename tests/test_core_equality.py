@@ -244,3 +244,23 @@ def test_planar_tasks_match(kind, method):
     if kind == "planar-pose":
         assert np.ptp(python.x[:, 2]) > math.pi  # the recorded yaw wrapped: the wrap is exercised
     assert_same(python, core)
+
+
+@pytest.mark.parametrize("kind, mask", [("orientation", None), ("pose", None), ("position", None)])
+@pytest.mark.parametrize("solver", ["newton", "quasi-newton"])
+def test_panda_newton_solvers_match(panda, kind, mask, solver):
+    """Newton's exact derivative uses each task's own error Jacobian (Jlog3/Jlog6 for rotations)."""
+    task, path = panda_path(panda, kind, mask, n=60)
+    python, core = run_both(robot=panda, frame="panda_hand", path=path, q0=PANDA_Q0, task=task, method="it",
+                            alpha=20.0, solver=solver, iterations="tol:1e-12,cap:30")
+    assert not python.diverged
+    assert_same(python, core)
+
+
+def test_newton_on_a_masked_pose_stays_on_python(panda):
+    """No exact error Jacobian for a masked rotation task: auto runs Python, which says so."""
+    task, path = panda_path(panda, "pose", [1, 1, 1, 0, 0, 1], n=5)
+    with pytest.raises(clik_pin.InvalidArgument, match="masked pose task needs the full inner Jacobian"):
+        clik_pin.run(panda, "panda_hand", path, PANDA_Q0, task=task, method="it", solver="newton")
+    with pytest.raises(clik_pin.InvalidArgument, match="the compiled core cannot run this: a masked orientation"):
+        clik_pin.run(panda, "panda_hand", path, PANDA_Q0, task=task, method="it", solver="newton", backend="core")

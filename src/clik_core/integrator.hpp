@@ -91,14 +91,16 @@ struct ImplicitProblem {
   Vector q_guess;
   double alpha;
   int evaluations;
-  Vector explicit_part;  // (1−ϑ)Δθ[k], once per step
+  Vector explicit_part;  // (1−ϑ)Δθ[k], the explicit part of eq. (11): once per step
 
-  // The update law (11)/(43), (1−ϑ)Δθ[k] reused across iterations (ImplicitProblem.update).
-  Vector update(const Vector& dq_next) {
-    if (weight == 0.0) return update_law(space, q_k, dt, weight, dq_k, nullptr);
-    if (explicit_part.size() != dq_k.size()) explicit_part = (1.0 - weight) * dq_k;
-    return space.integrate(q_k, dt * (explicit_part + weight * dq_next));
-  }
+  ImplicitProblem(ClikLaw& law_, Space& space_, double dt_, double weight_, int k_, Vector q_k_, Vector dq_k_,
+                  Vector q_guess_, double alpha_, int evaluations_)
+      : law(law_), space(space_), dt(dt_), weight(weight_), k(k_), q_k(std::move(q_k_)), dq_k(std::move(dq_k_)),
+        q_guess(std::move(q_guess_)), alpha(alpha_), evaluations(evaluations_),
+        explicit_part((1.0 - weight_) * dq_k) {}
+
+  // The update law (11)/(43): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1]) (ImplicitProblem.update).
+  Vector update(const Vector& dq_next) { return space.integrate(q_k, dt * (explicit_part + weight * dq_next)); }
 };
 
 }  // namespace clik

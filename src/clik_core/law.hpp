@@ -72,8 +72,10 @@ struct ClikLaw {
     return out;
   }
 
-  // ∂Δθ/∂θ at kinematics.q, (nv, nv): eq. (26), generalised to a wide J (ClikLaw.velocity_jacobian):
-  // -J#(∂_iJ)Δθ + N(∂_iJ)ᵀw - αP e_i with P = J#J, N = I - P, w = (JJᵀ)⁻¹JΔθ; -αP when not exact.
+  // ∂Δθ/∂θ at kinematics.q and step k, (nv, nv): eq. (26) generalised (ClikLaw.velocity_jacobian):
+  // column i is (∂_iJ#)t + αJ#E_{·,i}, E = ∂e/∂θ the task's error Jacobian; for a square J
+  // J⁻¹(αE − (∂_iJ)Δθ), for a wide J with J# = Jᵀ(JJᵀ)⁻¹ also the null-space term N(∂_iJ)ᵀw,
+  // w = (JJᵀ)⁻¹JΔθ, N = I − J#J; −αJ#J when not exact (quasi-Newton).
   Matrix velocity_jacobian(const Kinematics& kinematics, const Vector& dtheta, int k, bool exact,
                            const std::vector<Matrix>* d_jacobian = nullptr) {
     const Matrix& jacobian = kinematics.jacobian;
@@ -85,10 +87,10 @@ struct ClikLaw {
     } catch (const SingularJacobian& error) {
       throw SingularJacobian(k, error.measure);
     }
-    Matrix derivative = -alpha * projector;  // eq. (23)
-    if (!exact) return derivative;
+    if (!exact) return -alpha * projector;  // eq. (23) with E = −J
     if (inverse.kind != InverseKind::minimum_norm || inverse.objective != ObjectiveKind::none)
       throw InvalidArgument("the exact law derivative needs the minimum-norm inverse");
+    const Matrix error_jacobian = task.error_jacobian(x_d.row(k).transpose(), kinematics.x, jacobian);
     std::vector<Matrix> computed;
     if (d_jacobian == nullptr) {
       computed = jacobian_derivatives(kinematics);
@@ -96,15 +98,15 @@ struct ClikLaw {
     }
     Matrix d_jacobian_dtheta(rows, nv);  // column i: (∂_i J) Δθ
     for (Eigen::Index i = 0; i < nv; ++i) d_jacobian_dtheta.col(i) = (*d_jacobian)[i] * dtheta;
-    if (square) return derivative - jacobian.partialPivLu().solve(d_jacobian_dtheta);  // eqs. (25)-(26)
+    if (square) return jacobian.partialPivLu().solve(Matrix(alpha * error_jacobian - d_jacobian_dtheta));  // (25)-(26)
     const Matrix gram = jacobian * jacobian.transpose();
     const Eigen::PartialPivLU<Matrix> gram_lu(gram);
     const Vector w = gram_lu.solve(jacobian * dtheta);
-    const Matrix pinv_term = jacobian.transpose() * gram_lu.solve(d_jacobian_dtheta);
+    const Matrix pinv_term = jacobian.transpose() * gram_lu.solve(Matrix(d_jacobian_dtheta - alpha * error_jacobian));
     Matrix transposed_w(nv, nv);  // column i: (∂_i J)ᵀ w
     for (Eigen::Index i = 0; i < nv; ++i) transposed_w.col(i) = (*d_jacobian)[i].transpose() * w;
     const Matrix null_term = (Matrix::Identity(nv, nv) - projector) * transposed_w;
-    return derivative - pinv_term + null_term;
+    return null_term - pinv_term;
   }
 };
 

@@ -71,7 +71,7 @@ struct Newton {
     ClikLaw& law = problem.law;
     Kinematics kinematics = law.evaluate(z);
     Vector dq = law.velocity(kinematics, problem.k + 1);  // eq. (14)
-    const Vector base = problem.space.difference(problem.q_k, z) - problem.dt * (1.0 - problem.weight) * problem.dq_k;
+    const Vector base = problem.space.difference(problem.q_k, z) - problem.dt * problem.explicit_part;
     Vector r = base - problem.dt * problem.weight * dq;
     const double merit = task_residual ? (kinematics.jacobian * r).norm() : r.norm();
     return State{z, std::move(kinematics), std::move(dq), std::move(r), merit};
@@ -194,7 +194,7 @@ struct Integrator {
     if (weight > 0.0) dq_guess = law.velocity(kinematics, k + 1);  // eq. (13), at θ[k]
     Vector q_guess = update_law(space, q_k, dt, weight, dq_k, weight > 0.0 ? &dq_guess : nullptr);  // eq. (11)
     if (!method.implicit) return StepRecord{q_guess};
-    ImplicitProblem problem{law, space, dt, weight, k, q_k, dq_k, std::move(q_guess), law.alpha, 1, Vector()};
+    ImplicitProblem problem(law, space, dt, weight, k, q_k, dq_k, std::move(q_guess), law.alpha, 1);
     if (solver == SolverKind::fixed_point) return fixed_point(problem, rule);
     return newton.solve(problem);
   }

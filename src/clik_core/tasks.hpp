@@ -174,6 +174,29 @@ struct Task {
     return x;
   }
 
+  // ∂e/∂θ of e(θ) = x_d ⊖ f(θ) at fixed x_d, (dim, nv) (Task.error_jacobian): −J for vector
+  // tasks, −Jlog3(E)·Eᵀ·J with E = RᵀR_d (orientation), −Jlog6(E)·Ad(E⁻¹)·J with E = M⁻¹M_d (pose).
+  Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+                        const Matrix& jacobian) const {
+    if (kind == TaskKind::orientation || kind == TaskKind::pose) {
+      if (masked()) throw InvalidArgument("the error Jacobian of a masked task needs the full inner Jacobian");
+      if (kind == TaskKind::orientation) {
+        const Eigen::Matrix3d relative = quaternion_to_rotation(x).transpose() * quaternion_to_rotation(x_d);
+        Eigen::Matrix3d jlog;
+        pinocchio::Jlog3(relative, jlog);
+        const Eigen::Matrix3d weighted = Eigen::Matrix3d(-jlog) * relative.transpose();
+        return weighted * jacobian;
+      }
+      const pinocchio::SE3 relative = pose_to_se3(x).actInv(pose_to_se3(x_d));
+      Eigen::Matrix<double, 6, 6> jlog;
+      pinocchio::Jlog6(relative, jlog);
+      const Eigen::Matrix<double, 6, 6> weighted =
+          Eigen::Matrix<double, 6, 6>(-jlog) * relative.inverse().toActionMatrix();
+      return weighted * jacobian;
+    }
+    return -jacobian;
+  }
+
   // ∂J/∂θ_i for every tangent direction i: out[i] has shape (dim, nv) (clik_pin.hessian).
   std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Eigen::Ref<const Vector>& q) const {
     if (kind == TaskKind::planar_position || kind == TaskKind::planar_pose)

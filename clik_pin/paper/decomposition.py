@@ -28,7 +28,6 @@ The per-run summary of the paper is max_k |e_reg[k]|, max_k |e_sin1[k]|, max_k |
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,6 +35,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument
+from clik_pin.paper.constants import DIRECTIONS
 from clik_pin.result import Result
 from clik_pin.validation import as_matrix, as_vector
 
@@ -45,8 +45,6 @@ DEFAULT_FIRST_SINGULAR = (0.0, 0.0, 1.0)
 FALLBACK_REFERENCES = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
 #: A reference counts as parallel to u_reg when its perpendicular part is shorter than this.
 PARALLEL_TOLERANCE = 1e-9  # [-], on unit vectors
-#: Names of the three directions, in basis order.
-DIRECTIONS = ("reg", "sin1", "sin2")
 
 
 @dataclass(frozen=True)
@@ -209,10 +207,3 @@ def decompose(
             )
         path_directions = path_directions[:rows]
     return decompose_errors(result.error, path_directions, first_singular)
-
-
-def safe_log10(value: float) -> float:
-    """log10 of a non-negative number, −inf for 0 and NaN for NaN."""
-    if math.isnan(value):
-        return math.nan
-    return math.log10(value) if value > 0 else -math.inf
