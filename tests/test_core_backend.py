@@ -239,3 +239,14 @@ def test_run_batch_on_threads_equals_serial_runs(elbow):
         np.testing.assert_array_equal(a.q, b.q)
     with pytest.raises(clik_pin.InvalidArgument, match="workers must be >= 1"):
         backend.run_batch(runs, workers=0)
+
+
+@needs_core
+@pytest.mark.parametrize("name", ["core", "python"])
+def test_cli_run_takes_the_backend(tmp_path, name):
+    from clik_pin.cli import main
+
+    out = tmp_path / "run.npz"
+    assert main(["run", "--scenario", "paper", "--method", "it", "--alpha", "5", "--backend", name,
+                 "--out", str(out), "--quiet"]) == 0
+    assert clik_pin.load_result(out).meta["backend"] == name

@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from clik_pin.arms import default_frame, home_configuration
+from clik_pin.backend import BACKENDS, requested_backend
+from clik_pin.backend import available as core_available
 from clik_pin.cli.common import (
     add_method_options,
     add_quiet,
@@ -43,8 +47,21 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     add_task_options(parser)
     parser.add_argument("--out", default=None, help="write the result here (.npz, with a JSON header)")
     parser.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    parser.add_argument("--backend", default="auto", choices=BACKENDS,
+                        help="auto: the compiled core when it covers the run (docs/core.md), else python")
     add_quiet(parser)
     parser.set_defaults(func=run)
+
+
+def _step_progress(args: argparse.Namespace, bar: Any) -> Callable[[int, Any], None] | None:
+    """The per-step progress callback, on the Python path only.
+
+    A callback keeps a run off the core, whose whole loop takes milliseconds; on the core the bar
+    is filled once the run is done.
+    """
+    if requested_backend(args.backend) == "python" or not core_available():
+        return lambda k, record: bar.update(1)
+    return None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -58,13 +75,17 @@ def run(args: argparse.Namespace) -> int:
     else:
         scenario = get_scenario(args.scenario)
         with progress(args, scenario.path.n_steps, "run") as bar:
+            callback = _step_progress(args, bar)
             result = run_named_scenario(
                 args,
                 load_robot(args.robot),
                 inverse=inverse,
                 limits=args.limits,
-                callback=lambda k, record: bar.update(1),
+                callback=callback,
+                backend=args.backend,
             )
+            if callback is None:
+                bar.update(scenario.path.n_steps)
     if not args.quiet:
         print(result.summary())
     if args.out:
@@ -94,13 +115,16 @@ def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
         target = offset_target(kind, x0, args.offset, args.rotate_deg or (0.0, 0.0, 0.0))
     path = geodesic(x0, target, args.steps, args.dt, ops=task, scaling=args.scaling)
     with progress(args, path.n_steps, "run") as bar:
+        callback = _step_progress(args, bar)
         result = run_clik(
             robot, frame, path, q0, method=args.method, alpha=args.alpha, theta=args.theta, task=task,
             solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop", limits=args.limits,
-            callback=lambda k, record: bar.update(1),
+            callback=callback, backend=args.backend,
             extra_params={
                 "target": np.asarray(target).tolist(), "scaling": args.scaling, "offset": args.offset,
                 "rotate_deg": args.rotate_deg, "target_pose": args.target_pose, "mask": args.mask,
             },
         )
+        if callback is None:
+            bar.update(path.n_steps)
     return result
