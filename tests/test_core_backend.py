@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+import re
 import warnings
 
 import numpy as np
@@ -250,3 +252,17 @@ def test_cli_run_takes_the_backend(tmp_path, name):
     assert main(["run", "--scenario", "paper", "--method", "it", "--alpha", "5", "--backend", name,
                  "--out", str(out), "--quiet"]) == 0
     assert clik_pin.load_result(out).meta["backend"] == name
+
+
+@needs_core
+def test_another_pin_than_the_build_fails_with_the_fix(monkeypatch):
+    """libpinocchio's ABI changes between versions: loading the core against another pin must not happen."""
+    real_version = backend.importlib.metadata.version
+    monkeypatch.setattr(backend.importlib.metadata, "version",
+                        lambda name: "9.9.9" if name == "pin" else real_version(name))
+    built = importlib.import_module("clik_pin._core_build").PIN_VERSION
+    expected = rf"built against pin {re.escape(built)} but pin 9\.9\.9 is installed.*reinstall"
+    with pytest.raises(ImportError, match=expected):
+        backend._load_core()
+    monkeypatch.setenv(backend.ENVIRONMENT_VARIABLE, "python")
+    assert backend._load_core() == (None, "CLIK_PIN_BACKEND=python")
