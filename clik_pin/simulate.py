@@ -13,6 +13,8 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from clik_pin._version import __version__
+from clik_pin.backend import choose as choose_backend
+from clik_pin.backend import simulate_core
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import Integrator, IterationRule, PinocchioSpace, StepRecord, get_method, make_solver
 from clik_pin.integrators.base import ImplicitSolver
@@ -31,6 +33,8 @@ MAX_ERROR = 1e6  # [task unit]
 MAX_CONFIGURATION = 1e6  # [rad or m]
 
 ON_SINGULAR = ("raise", "stop")
+#: The stop reason when θ or e became NaN or infinite.
+NON_FINITE = "values became non-finite"
 
 Scalar = TypeVar("Scalar", bound=np.generic)
 
@@ -50,13 +54,21 @@ class StopRule:
     def check(self, q: npt.NDArray[np.float64], error: npt.NDArray[np.float64]) -> str:
         """Why θ[k] and e[k] mean divergence, or ``""`` if they do not."""
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(error))):
-            return "values became non-finite"
+            return NON_FINITE
         if float(np.max(np.abs(q))) > self.max_configuration:
-            return f"a joint coordinate exceeded {self.max_configuration:g}"
+            return self.configuration_message()
         norm = float(np.linalg.norm(error))
         if norm > self.max_error:
-            return f"the tracking error exploded (‖e‖ = {norm:.3g} > {self.max_error:g})"
+            return self.error_message(norm)
         return ""
+
+    def configuration_message(self) -> str:
+        """The stop reason when a joint coordinate exceeded :attr:`max_configuration`."""
+        return f"a joint coordinate exceeded {self.max_configuration:g}"
+
+    def error_message(self, norm: float) -> str:
+        """The stop reason when ‖e‖ = ``norm`` exceeded :attr:`max_error`."""
+        return f"the tracking error exploded (‖e‖ = {norm:.3g} > {self.max_error:g})"
 
 
 def simulate(
@@ -111,10 +123,15 @@ def simulate(
     residual = np.full(n_steps, math.nan)
     converged = np.ones(n_steps, dtype=bool)
 
+    # One kinematics pass per state: the pass at θ[k] gives the recorded x[k] and e[k] and is the
+    # integrator's pass at θ[k] for step k (so each step costs no extra pass to record its result).
+    kinematics = None
+
     def record_state(k: int, q_k: npt.NDArray[np.float64]) -> str:
-        x = law.task.value(law.data, q_k)
-        errors[k] = law.task.error(path.x_d[k], x)
-        qs[k], xs[k] = q_k, x
+        nonlocal kinematics
+        kinematics = law.evaluate(q_k)
+        errors[k] = law.task.error(path.x_d[k], kinematics.x)
+        qs[k], xs[k] = q_k, kinematics.x
         return rule.check(q_k, errors[k])
 
     stop_reason = record_state(0, q)
@@ -124,7 +141,7 @@ def simulate(
         if stop_reason:
             break
         try:
-            step = integrator.step(qs[k], k)
+            step = integrator.step(qs[k], k, kinematics)
         except SingularJacobian as error:
             if on_singular == "raise":
                 raise
@@ -135,7 +152,7 @@ def simulate(
         if callback is not None:
             callback(k, step)
         if not np.all(np.isfinite(step.q)):
-            stop_reason, stop_step = "values became non-finite", k + 1
+            stop_reason, stop_step = NON_FINITE, k + 1
             break
         stop_reason = record_state(k + 1, step.q)
         kept = k + 2
@@ -190,6 +207,7 @@ def run(
     limits: bool | JointLimits = False,
     velocity_limits: npt.ArrayLike | str | None = None,
     extra_params: dict[str, object] | None = None,
+    backend: str = "auto",
 ) -> Result:
     """Run CLIK with one method over a whole path.
 
@@ -221,6 +239,8 @@ def run(
             scaling each step; implies position limits.
         extra_params: More entries for ``result.params`` (e.g. the scenario or target a caller
             built the path from); they win over the run's own.
+        backend: ``"auto"`` (the compiled core when it covers the run), ``"core"`` or
+            ``"python"`` (see :mod:`clik_pin.backend`); ``result.meta["backend"]`` says which ran.
 
     Returns:
         The result with all parameters recorded.
@@ -249,7 +269,10 @@ def run(
     method_obj = get_method(method, theta)
     law = ClikLaw(task_obj, path, alpha, inverse=inverse)
     solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
+    user_callback = callback
     space, limit_log, callback = _limited_space(loaded.model, q0, path.dt, limits, velocity_limits, callback)
+    implicit_solver = solver_obj if method_obj.implicit else None
+    chosen, backend_note = choose_backend(backend, law, implicit_solver, space, user_callback)
     integrator = Integrator(method_obj, law, space, path.dt, solver=solver_obj)
     params: dict[str, object] = {
         "robot": loaded.source,
@@ -276,6 +299,16 @@ def run(
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "robot": loaded.describe(),
     }
+    meta["backend"] = chosen
+    if backend_note:
+        meta["backend_note"] = backend_note
+    if chosen == "core":
+        if on_singular not in ON_SINGULAR:
+            raise InvalidArgument(f"on_singular must be one of {ON_SINGULAR}, got {on_singular!r}")
+        return simulate_core(
+            law, method_obj, implicit_solver, space, q0,
+            on_singular=on_singular, stop_rule=stop_rule or StopRule(), params=params, meta=meta, limit_log=limit_log,
+        )
     return simulate(
         law,
         integrator,
