@@ -69,6 +69,12 @@ def test_bad_shapes_are_refused(paper_run):
     short = dataclasses.replace(paper_run, x=paper_run.x[:, :2])
     with pytest.raises(InvalidArgument, match="`x` must have shape"):
         Replay([short])
+    from types import SimpleNamespace
+
+    fields = {f.name: getattr(paper_run, f.name) for f in dataclasses.fields(paper_run)}
+    no_error = SimpleNamespace(**{**fields, "error": paper_run.error[:-1]})  # a result-like object
+    with pytest.raises(InvalidArgument, match="`error` must have shape"):
+        replay_html([no_error])
     wrong_nq = dataclasses.replace(paper_run, q=np.zeros((len(paper_run.t), 5)))
     with pytest.raises(InvalidArgument, match="nq=3"):
         Replay([wrong_nq])

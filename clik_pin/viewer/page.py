@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from clik_pin.exceptions import InvalidArgument
 from clik_pin.viewer.animation import MAX_FRAMES, key_indices
 from clik_pin.viewer.colors import to_hex
 from clik_pin.viewer.recorder import RecordingWindow, referenced_blobs, viewer_js_path
@@ -127,10 +128,19 @@ def _robot_name(result) -> str:
 
 
 def run_data(result, view, max_frames: int | None) -> dict[str, Any]:
-    """The page's JSON for one run (see :func:`page_data`)."""
+    """The page's JSON for one run (see :func:`page_data`).
+
+    Raises:
+        InvalidArgument: ``result.error`` is missing or does not have one row per time stamp.
+    """
     p = result.params
     t = np.asarray(result.t, dtype=float)
-    error_norm = np.linalg.norm(np.asarray(result.error, dtype=float), axis=1)
+    error = np.asarray(getattr(result, "error", np.empty((0, 0))), dtype=float)
+    if error.ndim != 2 or error.shape[0] != len(t):
+        raise InvalidArgument(
+            f"run {view.name!r}: `error` must have shape ({len(t)}, dim) for the error plot, got {error.shape}"
+        )
+    error_norm = np.linalg.norm(error, axis=1)
     steps, times, errors = plot_series(t - t[0], error_norm)
     trace_idx = key_indices(t, min(TRACE_POINTS, max_frames or TRACE_POINTS))
     trace = np.asarray(result.x, dtype=float)[trace_idx, :3]
@@ -166,7 +176,10 @@ def page_data(replay, max_frames: int | None = MAX_FRAMES, *, play: bool = True)
         play: Start playing when the page opens.
 
     Returns:
-        ``{"runs": [...], "framing": {...}, "duration", "traceRadius", "errorUnit", "play"}``.
+        ``{"runs": [...], "framing": {...}, "duration", "traceRadius", "errorUnit", "play", "layout"}``.
+
+    Raises:
+        InvalidArgument: A result's ``error`` is missing or of the wrong shape.
     """
     runs = [run_data(r, v, max_frames) for r, v in zip(replay.results, replay.views, strict=True)]
     durations = [float(r.t[-1] - r.t[0]) for r in replay.results]
