@@ -317,3 +317,8 @@ def test_bare_recorder_page_is_self_contained(paper_run):
     page = window.static_html()
     assert _page_data(page) is None  # meshcat alone: no legend, plot or traces
     assert not external_references(page) and 'id="clik-pin-payload"' in page
+
+
+def test_the_same_results_make_the_same_page(paper_run):
+    """meshcat's time-based uuids are numbered and the gzip stream has no time stamp."""
+    assert replay_html([paper_run]) == replay_html([paper_run])

@@ -70,6 +70,7 @@ class RecordingWindow:
         self.web_url = None
         self._blobs: list[tuple[str, bytes]] = []
         self._blob_index: dict[bytes, int] = {}
+        self._uuids: dict[str, str] = {}
 
     def send(self, command: Any) -> None:
         """Record one meshcat command (anything with a ``lower()`` method)."""
@@ -79,6 +80,7 @@ class RecordingWindow:
         kind = data["type"]
         if kind == "set_object":
             self._take_meshes(data.get("object", {}))
+            data = self._numbered_uuids(data)
         packed = umsgpack.packb(data)
         path = _split(data.get("path", ""))
         if kind == "set_animation":
@@ -98,6 +100,35 @@ class RecordingWindow:
                 self._tree = _Node()
         else:
             raise ValueError(f"RecordingWindow cannot record a {kind!r} command")
+
+    def _numbered_uuids(self, data: Any) -> Any:
+        """Replace meshcat's time-based uuids by numbered ones, so that a page is the same every time."""
+        found: list[str] = []
+
+        def collect(item: Any) -> None:
+            if isinstance(item, dict):
+                if isinstance(item.get("uuid"), str):
+                    found.append(item["uuid"])
+                for value in item.values():
+                    collect(value)
+            elif isinstance(item, list):
+                for value in item:
+                    collect(value)
+
+        collect(data)
+        for uuid in found:
+            self._uuids.setdefault(uuid, f"00000000-0000-4000-8000-{len(self._uuids) + 1:012x}")
+
+        def replace(item: Any) -> Any:
+            if isinstance(item, dict):
+                return {key: replace(value) for key, value in item.items()}
+            if isinstance(item, list):
+                return [replace(value) for value in item]
+            if isinstance(item, str):
+                return self._uuids.get(item, item)
+            return item
+
+        return replace(data)
 
     def _take_meshes(self, obj: dict) -> None:
         """Move mesh file contents out of a lowered object into the blob table."""
