@@ -27,7 +27,8 @@ SUBCOMMANDS: dict[str, str] = {
     "run": "run CLIK along a path with one method and save the trajectory",
     "replay": "replay result files in the browser (meshcat)",
     "robots": "list the robots, or the frames of one robot",
-    "sweep": "run a grid of CLIK runs in parallel and write one CSV row per run",
+    "sweep": "run a grid of CLIK runs on any robot and path, in parallel or on Dask, one CSV row per run",
+    "margins": "the gains at which each method stops being stable on a robot and path (bisection on α)",
     "paper": "reproduce the paper's Section 4: Figs. 1 and 2, stability margins, claims",
     "bound": "Theorem 1's bound on α along a run (η, ν from Pinocchio's kinematic Hessian)",
 }

@@ -8,12 +8,14 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
+from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators import METHOD_NAMES, SOLVERS
 from clik_pin.paper.scenarios import SCENARIOS
 
 if TYPE_CHECKING:
     from clik_pin.result import Result
     from clik_pin.robot import Robot
+    from clik_pin.study.points import Problem
 
 
 class Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
@@ -30,13 +32,20 @@ def add_subparser(subparsers: argparse._SubParsersAction, name: str, examples: s
     )
 
 
-def add_robot_options(parser: argparse.ArgumentParser) -> None:
-    """``--robot``, ``--frame``, ``--scenario``."""
+def add_robot_options(parser: argparse.ArgumentParser, *, many: bool = False) -> None:
+    """``--robot``, ``--frame``, ``--scenario`` (with ``many``: ``--scenarios``, a list, for studies)."""
     group = parser.add_argument_group("robot and path")
     group.add_argument(
         "--robot", default="elbow3r", help="elbow3r (bundled), a .urdf path, or an example-robot-data name"
     )
     group.add_argument("--frame", default=None, help="task frame name (default: the scenario's, 'ee' for elbow3r)")
+    if many:
+        group.add_argument(
+            "--scenarios", nargs="+", default=None, choices=sorted(SCENARIOS), metavar="SCENARIO",
+            help=f"the paper's paths (one of {', '.join(sorted(SCENARIOS))}; default without --offset/--target-pose: "
+            "paper)",
+        )
+        return
     group.add_argument(
         "--scenario", default="paper", choices=sorted(SCENARIOS), help="named scenario giving q0 and the path"
     )
@@ -103,8 +112,8 @@ def progress(args: argparse.Namespace, total: int, desc: str) -> Iterator[Any]:
         bar.close()
 
 
-def add_task_options(parser: argparse.ArgumentParser) -> None:
-    """The task and path options of runs on any robot.
+def add_task_options(parser: argparse.ArgumentParser, *, many: bool = False) -> None:
+    """The task and path options of runs on any robot (with ``many``, ``--dt`` takes a list).
 
     ``--task``, ``--mask``, the path (``--offset``/``--rotate-deg`` or ``--target-pose``),
     ``--steps``, ``--dt``, ``--scaling``, ``--q0``, ``--inverse``, ``--damping``, ``--limits``.
@@ -124,7 +133,10 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--target-pose", nargs=6, type=float, default=None, metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
                        help="path to this world pose [m, deg]")
     group.add_argument("--steps", type=int, default=300, help="N, number of steps of the path")
-    group.add_argument("--dt", type=float, default=0.01, help="sample period T_s [s]")
+    if many:
+        group.add_argument("--dt", nargs="+", type=float, default=[0.01], help="sample periods T_s [s]")
+    else:
+        group.add_argument("--dt", type=float, default=0.01, help="sample period T_s [s]")
     group.add_argument("--scaling", default="quintic", choices=SCALINGS, help="time scaling of the path")
     group.add_argument("--q0", nargs="+", type=float, default=None, metavar="Q",
                        help="start configuration, nq values (default: the arm's home, else neutral)")
@@ -155,6 +167,72 @@ def run_named_scenario(args: argparse.Namespace, robot: Robot, **options: Any) -
         on_singular="stop",
         **options,
     )
+
+
+def add_study_method_options(parser: argparse.ArgumentParser) -> None:
+    """The method options of a study: lists of methods, ϑ, solvers and iteration rules."""
+    group = parser.add_argument_group("method")
+    group.add_argument(
+        "--methods", nargs="+", default=["ee", "ie", "et", "it"], choices=METHOD_NAMES, metavar="METHOD",
+        help=f"methods, from {', '.join(METHOD_NAMES)}",
+    )
+    group.add_argument(
+        "--thetas", nargs="+", type=float, default=[], metavar="THETA", help="ϑ values for method 'theta'"
+    )
+    group.add_argument("--solver", nargs="+", default=["fixed-point"], choices=sorted(SOLVERS), metavar="SOLVER",
+                       help=f"implicit-step solvers, from {', '.join(sorted(SOLVERS))}")
+    group.add_argument("--iterations", nargs="+", default=["paper"], metavar="RULE",
+                       help="iteration rules: paper (M = floor(5(1+α)), eq. 52), a count N, or tol:1e-10[,cap:N]")
+
+
+def add_executor_options(parser: argparse.ArgumentParser) -> None:
+    """``--workers``, ``--dask``, ``--chunk-size``."""
+    group = parser.add_argument_group("execution")
+    group.add_argument("--workers", type=int, default=2, help="worker processes of the local pool (1: serial)")
+    group.add_argument("--dask", default=None, metavar="ADDRESS",
+                       help="run on a Dask scheduler (tcp://HOST:8786) or a local Dask cluster (local[:N]) instead")
+    group.add_argument("--chunk-size", type=int, default=4, help="runs per task sent to a worker")
+
+
+@contextmanager
+def executor_of(args: argparse.Namespace) -> Iterator[Any]:
+    """The executor of ``--dask`` (a Dask cluster), else ``"process"`` (the engine's pool of ``--workers``)."""
+    if args.dask is None:
+        yield "process"
+        return
+    from clik_pin.study.cluster import dask_executor
+
+    with dask_executor(args.dask) as executor:
+        yield executor
+
+
+def study_problems(args: argparse.Namespace) -> list[Problem]:
+    """The problems of a study's options: the ``--scenarios`` on ``--robot``, or its own path per ``--dt``."""
+    from clik_pin.study.points import Problem
+
+    if has_custom_path(args):
+        if args.scenarios:
+            raise InvalidArgument("give either --scenarios or a path (--offset/--target-pose), not both")
+        return [
+            Problem(
+                robot=args.robot, frame=args.frame, task=args.task or "pose",
+                mask=tuple(args.mask) if args.mask else None,
+                offset=tuple(args.offset) if args.offset is not None else None,
+                rotate_deg=tuple(args.rotate_deg) if args.rotate_deg is not None else None,
+                target_pose=tuple(args.target_pose) if args.target_pose is not None else None,
+                steps=args.steps, dt=dt, scaling=args.scaling,
+                q0=tuple(args.q0) if args.q0 is not None else None,
+                inverse=args.inverse, damping=args.damping, limits=args.limits,
+            )
+            for dt in (args.dt if isinstance(args.dt, list) else [args.dt])
+        ]
+    from clik_pin.paper.scenarios import scenario_problem
+
+    return [
+        scenario_problem(name, args.robot, frame=args.frame, inverse=args.inverse, damping=args.damping,
+                         limits=args.limits)
+        for name in args.scenarios or ["paper"]
+    ]
 
 
 def has_custom_path(args: argparse.Namespace) -> bool:

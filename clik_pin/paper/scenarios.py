@@ -7,7 +7,7 @@ the one place that decides whether a scenario's θ[0] applies to a given robot.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,6 +17,9 @@ from clik_pin.paper.constants import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPE
 from clik_pin.paths import DesiredPath, straight_line
 from clik_pin.result import Result
 from clik_pin.robot import Robot, load_robot
+
+if TYPE_CHECKING:
+    from clik_pin.study.points import Problem
 
 
 @dataclass(frozen=True)
@@ -31,6 +34,7 @@ class Scenario:
         q0: θ[0], shape (nq,).
         path: The desired path.
         description: One line for ``--help`` and the README.
+        velocity_per_step: The reading of eq. (51) of the path (see :func:`paper_scenario`).
     """
 
     name: str
@@ -40,6 +44,7 @@ class Scenario:
     q0: NDArray[np.float64]
     path: DesiredPath
     description: str
+    velocity_per_step: bool = True
 
 
 def paper_scenario(velocity_per_step: bool = True) -> Scenario:
@@ -55,7 +60,7 @@ def paper_scenario(velocity_per_step: bool = True) -> Scenario:
         name, text = "paper", "paper Sec. 4, eq. (51) as printed: Δx_d = d/N (a per-step increment)"
     else:
         name, text = "paper-consistent", "paper Sec. 4 with Δx_d = d/(N·T_s), the path's true velocity"
-    return Scenario(name, "elbow3r", "ee", "position", np.array(PAPER_Q0), path, text)
+    return Scenario(name, "elbow3r", "ee", "position", np.array(PAPER_Q0), path, text, velocity_per_step)
 
 
 #: Scenario factories by name.
@@ -85,6 +90,31 @@ def scenario_start(scenario: Scenario, robot: Robot) -> NDArray[np.float64] | No
     own = load_robot(scenario.robot)
     same = robot.urdf_sha256 is not None and robot.urdf_sha256 == own.urdf_sha256
     return np.array(scenario.q0) if same else None
+
+
+def scenario_problem(
+    name: str, robot: str = "elbow3r", *, frame: str | None = None, **options: Any
+) -> Problem:
+    """The scenario ``name`` as a study problem (:class:`clik_pin.study.points.Problem`) on ``robot``.
+
+    The path is the scenario's straight line; θ[0] is the scenario's when ``robot`` is its own
+    (:func:`scenario_start`), else the robot's home configuration. ``options`` are further
+    problem fields (``inverse``, ``damping``, ``limits``).
+    """
+    from clik_pin.study.points import Problem
+
+    scenario = get_scenario(name)
+    start = scenario_start(scenario, load_robot(robot))
+    return Problem(
+        robot=robot,
+        frame=frame or scenario.frame,
+        task=scenario.task,
+        line=(tuple(PAPER_START), tuple(PAPER_DISPLACEMENT), scenario.velocity_per_step),
+        steps=PAPER_N,
+        dt=PAPER_DT,
+        q0=tuple(float(v) for v in start) if start is not None else None,
+        **options,
+    )
 
 
 def run_scenario(name: str, **options: Any) -> Result:

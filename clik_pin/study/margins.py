@@ -63,13 +63,13 @@ def margins(rows: Iterable[dict[str, Any]], factor: float = ONSET_FACTOR) -> dic
             entry["theorem1"] = first_failure(group, lambda row: row["theorem1_holds"] is False)
             bound_zero = group[0].get("theorem1_bound")
             entry["bound_at_zero"] = float(bound_zero) if bound_zero is not None else None
-            entry["theorem1_le_contraction"] = _le(entry["theorem1"], entry["contraction"])
+            entry["theorem1_le_contraction"] = margin_le(entry["theorem1"], entry["contraction"])
         table[label] = entry
     return table
 
 
-def _le(a: float | None, b: float | None) -> bool | None:
-    """A ≤ b, with ``None`` meaning "beyond the grid"."""
+def margin_le(a: float | None, b: float | None) -> bool | None:
+    """Margin a ≤ margin b, with ``None`` meaning "beyond the grid" (``None`` if both are)."""
     if a is None and b is None:
         return None
     if a is None:

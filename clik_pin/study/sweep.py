@@ -217,17 +217,18 @@ def run_sweep(
         pool = own_pool = process_pool(workers) if workers > 1 and len(chunks) > 1 else None
     else:
         pool = executor
+    futures: dict[Future[list[Row]], list[P]] = {}
     try:
         if pool is None:
             for chunk in chunks:
                 accept(_evaluate_chunk(evaluate, chunk), chunk)
         else:
-            futures: dict[Future[list[Row]], list[P]] = {
-                pool.submit(_evaluate_chunk, evaluate, chunk): chunk for chunk in chunks
-            }
+            futures = {pool.submit(_evaluate_chunk, evaluate, chunk): chunk for chunk in chunks}
             for future in as_completed(futures):
                 accept(future.result(), futures[future])
     except BaseException:
+        for future in futures:  # an external executor (a cluster) keeps running what it was given otherwise
+            future.cancel()
         if own_pool is not None:
             own_pool.shutdown(wait=False, cancel_futures=True)
             own_pool = None

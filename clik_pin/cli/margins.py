@@ -1,0 +1,105 @@
+"""``clik-pin margins``: per method, the gains at which CLIK stops being stable on a robot and path (bisection)."""
+
+from __future__ import annotations
+
+import argparse
+import functools
+from pathlib import Path
+
+from clik_pin.cli.common import (
+    add_executor_options,
+    add_quiet,
+    add_robot_options,
+    add_subparser,
+    add_task_options,
+    executor_of,
+    study_problems,
+)
+from clik_pin.exceptions import InvalidArgument
+
+EXAMPLES = """  clik-pin margins                                   # the paper's elbow arm and path (scenario paper)
+  clik-pin margins --scenarios paper-consistent --methods ie it --resolution 0.01
+  clik-pin margins --robot panda --task pose --offset 0.1 0 0 --rotate-deg 0 0 30 --steps 100 \\
+      --methods ie it --solver newton --alpha-max 200 --out panda_margins
+  clik-pin margins --robot ur5 --task position --target-pose 0.4 0.2 0.4 0 0 0 --dask local:2
+"""
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``margins``."""
+    from clik_pin.integrators import METHOD_NAMES, SOLVERS
+
+    parser = add_subparser(subparsers, "margins", EXAMPLES)
+    add_robot_options(parser, many=True)
+    add_task_options(parser)
+    group = parser.add_argument_group("methods and search")
+    group.add_argument("--methods", nargs="+", default=["ee", "ie", "et", "it"], choices=METHOD_NAMES,
+                       metavar="METHOD", help=f"methods, from {', '.join(METHOD_NAMES)}")
+    group.add_argument("--thetas", nargs="+", type=float, default=[], metavar="THETA", help="ϑ values for 'theta'")
+    group.add_argument("--solver", default="fixed-point", choices=sorted(SOLVERS), help="implicit-step solver")
+    group.add_argument("--iterations", default="paper", help="iteration rule (paper: M = floor(5(1+α)), eq. 52)")
+    group.add_argument("--alpha-max", type=float, default=21.0, help="end of the search [1/s]")
+    group.add_argument("--coarse-step", type=float, default=0.5, help="step of the bracketing grid [1/s]")
+    group.add_argument("--resolution", type=float, default=0.01, help="width of the final brackets [1/s]")
+    parser.add_argument("--out", default=None, help="folder for margins.json, margins.csv (every run) and margins.png")
+    add_executor_options(parser)
+    add_quiet(parser)
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Search the margins, print the table, write JSON, CSV and the plot."""
+    from clik_pin.integrators import IterationRule, get_method
+    from clik_pin.study.margins import text_table
+    from clik_pin.study.points import NOT_USED, SCHEMA, StudyPoint, evaluate_study_point
+    from clik_pin.study.search import find_margins
+    from clik_pin.study.sweep import write_csv
+
+    problems = study_problems(args)
+    if len(problems) != 1:
+        raise InvalidArgument("margins searches one problem at a time: give one scenario or one --dt")
+    problem = problems[0]
+    if "theta" in args.methods and not args.thetas:
+        raise InvalidArgument("method 'theta' needs ϑ values: pass --thetas 0.35 0.65")
+    rule = IterationRule.parse(args.iterations).label
+    points = []
+    for method in args.methods:
+        for theta in args.thetas if method == "theta" else [None]:
+            implicit = get_method(method, theta).implicit
+            points.append(StudyPoint(problem, method, 0.0, theta, args.solver if implicit else NOT_USED,
+                                     rule if implicit else NOT_USED))
+    with executor_of(args) as executor:
+        pool = None
+        if executor == "process" and args.workers > 1:
+            from clik_pin.study.sweep import process_pool
+
+            pool = process_pool(args.workers)
+        try:
+            table, rows = find_margins(
+                points, alpha_max=args.alpha_max, coarse_step=args.coarse_step, resolution=args.resolution,
+                executor=pool if executor == "process" else executor,
+                evaluate=functools.partial(evaluate_study_point, bound=True),
+            )
+        finally:
+            if pool is not None:
+                pool.shutdown()
+    errors = [row for row in rows if row["verdict"] == "error"]
+    if not args.quiet:
+        print(f"stability margins on {problem.robot}, {problem.path_text()}, N = {problem.steps}, "
+              f"T_s = {problem.dt:g} s (α [1/s], to ±{args.resolution:g} by bisection; '> x': none up to x):")
+        print(text_table(table))
+        if errors:
+            print(f"{len(errors)} runs failed by themselves, e.g.: {errors[0]['stop_reason']}")
+    if args.out:
+        from clik_pin.files import write_json
+        from clik_pin.study.plot import margins_figure
+
+        folder = Path(args.out)
+        write_json(folder / "margins.json", {"problem": problem.path_text(), "robot": problem.robot,
+                                             "resolution": args.resolution, "margins": table})
+        rows.sort(key=lambda row: (row["label"], row["alpha"]))
+        write_csv(rows, folder / "margins.csv", SCHEMA)
+        margins_figure(rows, table, folder / "margins.png", title=f"{problem.robot}: {problem.path_text()}")
+        if not args.quiet:
+            print(f"wrote {folder}/margins.json, margins.csv and margins.png")
+    return 0

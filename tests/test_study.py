@@ -1,0 +1,146 @@
+"""Gain studies on any arm (issue 14): study points and rows, bisection margins, the sweep and margins CLIs."""
+
+from __future__ import annotations
+
+import functools
+import math
+from pathlib import Path
+
+import pytest
+
+from clik_pin.cli import main
+from clik_pin.exceptions import InvalidArgument
+from clik_pin.paper.margins import margins as paper_margins
+from clik_pin.paper.scenarios import scenario_problem
+from clik_pin.paper.sweep import evaluate_point, grid as paper_grid, sweep as paper_sweep
+from clik_pin.study.points import SCHEMA, Problem, StudyPoint, evaluate_study_point, grid
+from clik_pin.study.search import find_margins
+from clik_pin.study.sweep import alpha_grid, read_csv, run_sweep
+
+PANDA_LINE = dict(robot="panda", task="position", offset=(0.1, 0.1, -0.1), steps=10, dt=0.1)
+#: The reproduction's grid step [1/s]: its margins are first failing grid values.
+PAPER_STEP = 0.1
+RESOLUTION = 0.01
+
+
+def test_study_row_has_per_axis_errors_and_a_verdict() -> None:
+    problem = Problem(robot="ur5", task="pose", offset=(0.0, 0.05, -0.05), rotate_deg=(0, 0, 10), steps=20, dt=0.05)
+    row = evaluate_study_point(StudyPoint(problem, "it", 5.0))
+    assert row["verdict"] == "ok" and row["steps_done"] == 20 and row["frame"] == "tool0"
+    axes = [row[f"max_error_{axis}"] for axis in range(6)]
+    assert all(math.isfinite(value) for value in axes)
+    assert max(axes) <= row["max_error_norm"] <= math.sqrt(6) * max(axes)  # ‖e‖∞ ≤ ‖e‖₂ ≤ √n‖e‖∞, per step
+    position = evaluate_study_point(StudyPoint(Problem(robot="elbow3r", task="position", offset=(0, 0.05, 0),
+                                                       steps=5, dt=0.1), "ee", 1.0))
+    assert math.isnan(position["max_error_3"])  # a 3-D task fills three axes
+
+
+def test_a_point_that_fails_by_itself_is_a_row() -> None:
+    bad = Problem(robot="elbow3r", task="position", offset=(0, 0.1, 0), steps=5, dt=0.1, q0=(0.0, 0.0))
+    row = evaluate_study_point(StudyPoint(bad, "ie", 1.0))
+    assert row["verdict"] == "error" and "q0" in row["stop_reason"] and row["diverged"]
+
+
+def test_grid_refuses_empty_grids_and_bad_problems() -> None:
+    problem = Problem(offset=(0, 0.1, 0), task="position")
+    with pytest.raises(InvalidArgument, match="empty"):
+        grid([problem], ["ee"], [])
+    with pytest.raises(InvalidArgument, match="ϑ values"):
+        grid([problem], ["theta"], [1.0])
+    with pytest.raises(InvalidArgument, match="exactly one"):
+        Problem(offset=(0, 0, 0), target_pose=(0, 0, 1, 0, 0, 0))
+    points = grid([problem], ["ee", "it", "theta"], [1.0, 2.0], thetas=[0.5, 1.0])
+    assert len({point.key for point in points}) == len(points) == 2 + 2 + 4
+    assert len({point.work_key() for point in points}) == 2 + 2 + 2  # ϑ = ½ is IT, ϑ = 1 is IE
+
+
+def test_bisection_gives_the_reproductions_margins_on_the_elbow_arm() -> None:
+    """The bisection margins agree with the reproduction's grid margins to its step plus the resolution.
+
+    Implicit Euler on the reproduction's grid up to 11 (its margins lie below 10): the grid's rows
+    are computed here by the reproduction's own sweep, not read from results/.
+    """
+    scenario = "paper-consistent"
+    rows = paper_sweep(paper_grid(["ie"], alpha_grid(0.0, 11.0, PAPER_STEP), scenarios=[scenario]),
+                       executor="process", workers=2)
+    reference = paper_margins(rows)
+    problem = scenario_problem(scenario)
+    table, _ = find_margins([StudyPoint(problem, "ie", 0.0)], alpha_max=11.0, coarse_step=0.5, resolution=RESOLUTION)
+    for label in ("ie",):
+        for criterion in ("onset", "contraction", "contraction_measured", "theorem1"):
+            grid_value, bisected = reference[label][criterion], table[label][criterion]
+            assert grid_value is not None and bisected is not None, (label, criterion)
+            assert abs(bisected - grid_value) <= PAPER_STEP + RESOLUTION, (label, criterion, bisected, grid_value)
+        low, high = table[label]["onset_bracket"]
+        assert 0 < high - low <= RESOLUTION * (1 + 1e-9)
+
+
+def test_study_rows_equal_the_reproductions_on_the_same_run() -> None:
+    study = evaluate_study_point(StudyPoint(scenario_problem("paper"), "it", 7.0))
+    reproduction = evaluate_point(paper_grid(["it"], [7.0])[0])
+    for column in ("max_error_norm", "final_error_norm", "spectral_radius", "theorem1_bound", "mean_iterations"):
+        assert study[column] == pytest.approx(reproduction[column], rel=1e-12), column
+
+
+def test_panda_margins_finite_for_algorithm_1_none_for_newton() -> None:
+    problem = Problem(**PANDA_LINE)
+    search = functools.partial(find_margins, alpha_max=40.0, coarse_step=2.0, resolution=0.25)
+    fixed, _ = search([StudyPoint(problem, method, 0.0) for method in ("ie", "it")])
+    newton, _ = search([StudyPoint(problem, method, 0.0, solver="newton") for method in ("ie", "it")])
+    for label in ("ie", "it"):
+        weight = 1.0 if label == "ie" else 0.5
+        assert fixed[label]["onset"] is not None and fixed[label]["onset"] < 1.0 / (PANDA_LINE["dt"] * weight) + 2.0
+        assert newton[label]["onset"] is None and newton[label]["alpha_max"] == 40.0
+
+
+def test_cli_sweep_any_robot_resume_and_margins(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    target = tmp_path / "s.csv"
+    argv = ["sweep", "--robot", "elbow3r", "--task", "position", "--offset", "0", "0.05", "-0.05", "--steps", "10",
+            "--dt", "0.05", "0.1", "--methods", "ee", "it", "--out", str(target), "--workers", "1", "--no-bound"]
+    assert main([*argv, "--alphas", "1", "5", "-q"]) == 0
+    rows = read_csv(target, SCHEMA)
+    assert len(rows) == 2 * 2 * 2 and {row["dt"] for row in rows} == {0.05, 0.1}
+    assert main([*argv, "--alphas", "1", "5", "9", "--resume", "--margins"]) == 0
+    rows = read_csv(target, SCHEMA)
+    assert len(rows) == 2 * 2 * 3 and len({SCHEMA.key(row) for row in rows}) == len(rows)
+    assert "margins on elbow3r/ee" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--alphas", "1", "--dask", "tcp://127.0.0.1:9"], "tcp://127.0.0.1:9"),  # nothing listens there
+        (["--alphas", "1", "--methods", "nope"], "invalid choice"),
+        (["--alpha", "5", "1", "1"], "alpha stop must be >= start"),  # an empty grid
+        (["--alphas", "1", "--methods", "theta"], "ϑ values"),
+    ],
+)
+def test_cli_sweep_usage_errors_exit_2(
+    extra: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["sweep", "--methods", "ee", "--out", str(tmp_path / "s.csv"), "--workers", "1", "-q"]
+    assert main([*argv, *extra]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_cli_margins_writes_table_json_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["margins", "--robot", "panda", "--task", "position", "--offset", "0.1", "0.1", "-0.1", "--steps", "10",
+            "--dt", "0.1", "--methods", "ee", "ie", "--alpha-max", "24", "--coarse-step", "4", "--resolution", "0.5",
+            "--workers", "1", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "stability margins on panda" in out and "ie" in out
+    assert (tmp_path / "margins.png").read_bytes()[:4] == b"\x89PNG"
+    import json
+
+    table = json.loads((tmp_path / "margins.json").read_text())["margins"]
+    assert table["ie"]["onset"] is not None and table["ee"]["contraction"] is None
+    rows = read_csv(tmp_path / "margins.csv", SCHEMA)
+    assert {row["label"] for row in rows} == {"ee", "ie"}
+
+
+def test_run_sweep_is_generic_over_points_and_schema() -> None:
+    points = grid([Problem(robot="elbow3r", task="position", offset=(0, 0.05, 0), steps=5, dt=0.1)], ["ee"],
+                  [1.0, 2.0])
+    rows = run_sweep(points, functools.partial(evaluate_study_point, bound=False), SCHEMA, executor=None)
+    assert [row["alpha"] for row in rows] == [1.0, 2.0]
