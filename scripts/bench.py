@@ -42,13 +42,13 @@ import clik_pin
 from clik_pin.integrators import SOLVERS, Integrator, IterationRule, PinocchioSpace, get_method, make_solver
 from clik_pin.law import ClikLaw
 from clik_pin.paper import run_scenario
+from clik_pin.paper.constants import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, PAPER_START
 from clik_pin.paths import DesiredPath, straight_line
 from clik_pin.robot import load_robot
-from clik_pin.paper.constants import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, PAPER_START
 from clik_pin.tasks import TASKS, make_task
 
 #: Keys of the JSON report (documented in docs/bench.md; checked by tests/test_bench.py).
-REPORT_KEYS = ("machine", "settings", "steps", "implicit", "sweep", "paper", "memory", "targets")
+REPORT_KEYS = ("machine", "settings", "steps", "implicit", "sweep", "engine", "paper", "memory", "targets")
 #: Damping λ of the hand-written reference step (JJᵀ + λ²I).
 HAND_DAMPING = 1e-6  # [m]
 #: ϑ of the weighted-average method in the step table.
@@ -433,6 +433,75 @@ def sweep_table(effort: Effort) -> dict[str, object]:
     }
 
 
+# ----------------------------------------------------------------------------- the sweep engine
+
+#: Runs of the engine benchmark (≥ 10⁴ in the full run) and the chunk sizes tried on Dask.
+ENGINE_RUNS = (10_000, 240)  # (full, quick)
+ENGINE_CHUNKS = ((4, 16, 64, 256, 1024), (8, 64))
+
+
+def engine_table(quick: bool) -> dict[str, object]:
+    """Throughput of clik_pin.study.sweep.run_sweep: serial, process pool (2), Dask LocalCluster (2) per chunk size.
+
+    Each run is explicit Euler on the bundled arm over N = 5 steps (≈ 0.2 ms), so the numbers show
+    the engine's and the executor's overhead per task, not the kinematics.
+    """
+    import functools
+
+    from clik_pin.study.points import SCHEMA, Problem, evaluate_study_point, grid
+    from clik_pin.study.sweep import run_sweep
+
+    runs = ENGINE_RUNS[1] if quick else ENGINE_RUNS[0]
+    chunks = ENGINE_CHUNKS[1] if quick else ENGINE_CHUNKS[0]
+    problem = Problem(robot="elbow3r", task="position", offset=(0.0, 0.05, -0.05), steps=5, dt=0.1)
+    points = grid([problem], ["ee"], [round(0.001 * i, 6) for i in range(runs)])
+    evaluate = functools.partial(evaluate_study_point, bound=False)
+
+    def rate(executor: object, chunk: int) -> dict[str, object]:
+        seconds = _wall(lambda: run_sweep(points, evaluate, SCHEMA, executor=executor, workers=2,  # type: ignore[arg-type]
+                                          chunk_size=chunk, progress=False))
+        return {"chunk": chunk, "seconds": seconds, "runs_per_second": runs / seconds}
+
+    run_sweep(points[:20], evaluate, SCHEMA, executor=None, progress=False)  # warm-up: imports, robot cache
+    table: dict[str, object] = {"runs": runs, "run": "EE, N = 5, elbow3r, no Theorem 1 analysis",
+                                "serial": rate(None, 64), "process_pool_2": rate("process", 64)}
+    try:
+        from clik_pin.study.cluster import dask_client
+    except ImportError:  # pragma: no cover - the dask extra is optional
+        table["dask_local_2"] = {"error": "dask is not installed (pip install -e '.[dask]')"}
+        return table
+    with dask_client("local:2") as client:
+        client.wait_for_workers(2, timeout=60)
+        executor = client.get_executor()
+        run_sweep(points[:20], evaluate, SCHEMA, executor=executor, chunk_size=4, progress=False)  # warm the workers
+        table["dask_local_2"] = [rate(executor, chunk) for chunk in chunks]
+    serial = table["serial"]["runs_per_second"]  # type: ignore[index]
+    table["ratios_to_serial"] = {
+        "process_pool_2": table["process_pool_2"]["runs_per_second"] / serial,  # type: ignore[index]
+        **{f"dask_chunk_{row['chunk']}": row["runs_per_second"] / serial for row in table["dask_local_2"]},  # type: ignore[union-attr]
+    }
+    return table
+
+
+def engine_markdown(table: dict[str, object]) -> list[str]:
+    """The engine section of bench.md."""
+    lines = [f"## Sweep engine ({table['runs']} runs: {table['run']})", "",
+             "| executor | chunk | s | runs/s | × serial |", "|---|---|---|---|---|"]
+    if "serial" not in table:
+        return [*lines, "| skipped | | | | |", ""]
+    serial = table["serial"]["runs_per_second"]  # type: ignore[index]
+    rows = [("serial", table["serial"]), ("process pool, 2 workers", table["process_pool_2"])]
+    dask = table.get("dask_local_2")
+    if isinstance(dask, list):
+        rows += [("Dask LocalCluster, 2 workers", row) for row in dask]
+    for name, row in rows:
+        lines.append(f"| {name} | {row['chunk']} | {row['seconds']:.2f} | {row['runs_per_second']:.0f} | "  # type: ignore[index]
+                     f"{row['runs_per_second'] / serial:.2f} |")  # type: ignore[index]
+    if isinstance(dask, dict):
+        lines.append(f"| Dask | | | | {dask['error']} |")
+    return [*lines, ""]
+
+
 #: The stand-in for ``clik-pin paper`` while it is not on main: both readings of eq. (51), the five
 #: methods (ϑ = 0.75 for the weighted average) and a gain grid up to 2/T_s, with the paper's M (eq. 52).
 PROXY_ALPHAS = tuple(float(a) for a in np.arange(0.5, 20.01, 0.5))  # [1/s]
@@ -691,6 +760,7 @@ def markdown(report: dict[str, object]) -> str:
         row = sw[key]
         lines.append(f"| {label} | {row['runs']} | {row['n_steps']} | {fmt(row['seconds'], 2)} | "
                      f"{fmt(row['ms_per_run'], 2)} | {fmt(growth, 2)} |")
+    lines += ["", *engine_markdown(report["engine"])]  # type: ignore[arg-type]
     paper = report["paper"]
     lines += ["", "## `clik-pin paper`", ""]
     if paper.get("available"):
@@ -730,7 +800,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="tiny repetition counts (for tests; figures meaningless)")
     parser.add_argument("--out", default="bench-results", help="folder for bench.json and bench.md")
-    parser.add_argument("--skip", default="", help="comma-separated sections to skip: implicit,sweep,paper,memory")
+    parser.add_argument("--skip", default="",
+                        help="comma-separated sections to skip: implicit,sweep,engine,paper,memory")
     return parser.parse_args(argv)
 
 
@@ -758,6 +829,7 @@ def main(argv: list[str] | None = None) -> int:
     empty_sweep = {"note": "skipped", "engine": "-", "growth_n": None, "growth_grid": None,
                    **{key: dict(empty) for key in ("base", "double_n", "double_grid")}}
     report["sweep"] = empty_sweep if "sweep" in skip else sweep_table(effort)
+    report["engine"] = {"runs": 0, "run": "skipped"} if "engine" in skip else engine_table(args.quick)
     report["paper"] = {"available": False, "note": "skipped"} if "paper" in skip else paper_table(args.quick)
     report["memory"] = {"error": "skipped"} if "memory" in skip else memory_table(effort)
     report["targets"] = targets(steps, report["sweep"], report["paper"], report["memory"])

@@ -14,7 +14,10 @@ from clik_pin.cli import main
 from clik_pin.paper.claims import CLAIMS
 from clik_pin.paper.replays import REPLAYS
 from clik_pin.paper.reproduce import PaperGrids, reproduce
-from clik_pin.paper.sweep import COLUMNS, read_csv
+from clik_pin.paper.sweep import COLUMNS
+from clik_pin.paper.sweep import read_csv as read_paper_csv
+from clik_pin.study.points import SCHEMA
+from clik_pin.study.sweep import read_csv
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -46,8 +49,8 @@ def test_reproduce_writes_every_file_for_both_scenarios(tmp_path: Path) -> None:
             with open(folder / name, newline="") as handle:
                 header = next(csv.reader(handle))
             assert set(FIGURE_COLUMNS) <= set(header) and list(COLUMNS) == header[: len(COLUMNS)]
-        assert {row["method"] for row in read_csv(folder / "fig1.csv")} == {"ee", "ie", "et", "it"}
-        assert {row["theta"] for row in read_csv(folder / "fig2.csv")} == {0.1, 0.35, 0.5, 0.65, 0.9}
+        assert {row["method"] for row in read_paper_csv(folder / "fig1.csv")} == {"ee", "ie", "et", "it"}
+        assert {row["theta"] for row in read_paper_csv(folder / "fig2.csv")} == {0.1, 0.35, 0.5, 0.65, 0.9}
         table = json.loads((folder / "margins.json").read_text())
         assert set(table) == {"ee", "ie", "et", "it", "theta=0.1", "theta=0.35", "theta=0.5", "theta=0.65", "theta=0.9"}
         for entry in table.values():
@@ -88,7 +91,7 @@ def test_cli_sweep_and_resume(tmp_path: Path, capsys: pytest.CaptureFixture[str]
         main(["sweep", "--methods", "ee", "it", "--alphas", "1", "2", "--out", str(target), "--workers", "1", "-q"])
         == 0
     )
-    assert len(read_csv(target)) == 4
+    assert len(read_csv(target, SCHEMA)) == 4
     assert (
         main(
             [
@@ -113,7 +116,7 @@ def test_cli_sweep_and_resume(tmp_path: Path, capsys: pytest.CaptureFixture[str]
         )
         == 0
     )
-    assert len(read_csv(target)) == 9
+    assert len(read_csv(target, SCHEMA)) == 9
     assert "margins" in capsys.readouterr().out
     assert main(["sweep", "--methods", "ee", "--out", str(target)]) == 2
 
@@ -134,7 +137,7 @@ def test_figure_script_runs_quick(stem: str, tmp_path: Path, monkeypatch: pytest
     monkeypatch.setattr(module, "figure_sweep", lambda *args, **kwargs: sweep(*args, grids=TINY, **kwargs))
     assert module.main(["--figure", stem, "--quick", "--out", str(tmp_path), "--workers", "1"]) == 0
     assert (tmp_path / f"{stem}.png").read_bytes()[:8] == PNG_MAGIC
-    assert len(read_csv(tmp_path / f"{stem}.csv")) > 0
+    assert len(read_paper_csv(tmp_path / f"{stem}.csv")) > 0
 
 
 def test_cli_bound_recognises_the_scenario_robot_by_its_urdf_not_its_file_name(
@@ -158,4 +161,4 @@ def test_cli_sweep_offers_only_the_inverses_it_can_build(tmp_path: Path, capsys:
     assert main([*argv, "--inverse", "task-priority"]) == 2
     assert "invalid choice" in capsys.readouterr().err
     assert main([*argv, "--inverse", "damped"]) == 0
-    assert read_csv(tmp_path / "s.csv")[0]["inverse"] == "damped"
+    assert read_csv(tmp_path / "s.csv", SCHEMA)[0]["inverse"] == "damped"

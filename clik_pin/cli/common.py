@@ -211,7 +211,7 @@ def study_problems(args: argparse.Namespace) -> list[Problem]:
     from clik_pin.study.points import Problem
 
     if has_custom_path(args):
-        if args.scenarios:
+        if getattr(args, "scenarios", None):
             raise InvalidArgument("give either --scenarios or a path (--offset/--target-pose), not both")
         return [
             Problem(

@@ -4,9 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
-from clik_pin.arms import default_frame, home_configuration
 from clik_pin.cli.common import (
     add_method_options,
     add_quiet,
@@ -16,15 +13,15 @@ from clik_pin.cli.common import (
     has_custom_path,
     progress,
     run_named_scenario,
+    study_problems,
 )
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.inverse import make_inverse
+from clik_pin.inverse import GeneralizedInverse, make_inverse
 from clik_pin.paper.scenarios import get_scenario
-from clik_pin.paths import geodesic, offset_target, pose_target
-from clik_pin.result import check_writable, result_path
+from clik_pin.result import Result, check_writable, result_path
 from clik_pin.robot import load_robot
 from clik_pin.simulate import run as run_clik
-from clik_pin.tasks import make_task
+from clik_pin.study.points import build_problem
 
 EXAMPLES = """  clik-pin run --scenario paper --method it --alpha 5 --out run.npz
   clik-pin run --robot urdf/elbow3r.urdf --frame ee --scenario paper-consistent --method theta --theta 0.65 --alpha 10
@@ -74,33 +71,18 @@ def run(args: argparse.Namespace) -> int:
     return 1 if result.diverged else 0
 
 
-def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 - GeneralizedInverse | None -> Result
+def _run_to_target(args: argparse.Namespace, inverse: GeneralizedInverse | None) -> Result:
     """A run from q0 to the target of ``--offset``/``--rotate-deg`` or ``--target-pose``."""
     if args.offset is not None and args.target_pose is not None:
         raise InvalidArgument("give either --offset (with --rotate-deg) or --target-pose, not both")
-    robot = load_robot(args.robot)
-    frame = args.frame or default_frame(robot.name)
-    if frame is None:
-        raise InvalidArgument(f"give --frame for robot {robot.name!r} (list them with `clik-pin robots {args.robot}`)")
-    kind = args.task or "pose"
-    task = make_task(kind, robot.model, frame, mask=args.mask)
-    q0 = home_configuration(robot.model, robot.name) if args.q0 is None else np.array(args.q0, dtype=float)
-    if q0.shape != (robot.model.nq,):
-        raise InvalidArgument(f"--q0 needs {robot.model.nq} values (nq of {robot.name}), got {q0.size}")
-    x0 = task.value(robot.model.createData(), q0)
-    if args.target_pose is not None:
-        target = pose_target(kind, args.target_pose)
-    else:
-        target = offset_target(kind, x0, args.offset, args.rotate_deg or (0.0, 0.0, 0.0))
-    path = geodesic(x0, target, args.steps, args.dt, ops=task, scaling=args.scaling)
-    with progress(args, path.n_steps, "run") as bar:
-        result = run_clik(
-            robot, frame, path, q0, method=args.method, alpha=args.alpha, theta=args.theta, task=task,
-            solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop", limits=args.limits,
-            callback=lambda k, record: bar.update(1),
+    built = build_problem(study_problems(args)[0])
+    with progress(args, built.path.n_steps, "run") as bar:
+        return run_clik(
+            built.robot, built.task.frame, built.path, built.q0, method=args.method, alpha=args.alpha,
+            theta=args.theta, task=built.task, solver=args.solver, iterations=args.iterations, inverse=inverse,
+            on_singular="stop", limits=args.limits, callback=lambda k, record: bar.update(1),
             extra_params={
-                "target": np.asarray(target).tolist(), "scaling": args.scaling, "offset": args.offset,
+                "target": built.path.x_d[-1].tolist(), "scaling": args.scaling, "offset": args.offset,
                 "rotate_deg": args.rotate_deg, "target_pose": args.target_pose, "mask": args.mask,
             },
         )
-    return result

@@ -143,8 +143,10 @@ def build_problem(problem: Problem) -> Built:
     task = make_task(problem.task, robot.model, frame, mask=problem.mask)
     if problem.q0 is None:
         q0 = home_configuration(robot.model, robot.name)
+    elif len(problem.q0) != robot.model.nq:
+        raise InvalidArgument(f"--q0 needs {robot.model.nq} values (nq of {robot.name}), got {len(problem.q0)}")
     else:
-        q0 = as_vector(problem.q0, f"q0 (nq of {robot.name})", robot.model.nq)
+        q0 = as_vector(problem.q0, "--q0", robot.model.nq)
     if problem.line is not None:
         start, displacement, per_step = problem.line
         path = straight_line(start, displacement, problem.steps, problem.dt, velocity_per_step=per_step)
