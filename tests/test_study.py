@@ -144,3 +144,19 @@ def test_run_sweep_is_generic_over_points_and_schema() -> None:
                   [1.0, 2.0])
     rows = run_sweep(points, functools.partial(evaluate_study_point, bound=False), SCHEMA, executor=None)
     assert [row["alpha"] for row in rows] == [1.0, 2.0]
+
+
+@pytest.mark.parametrize("command", ["sweep", "margins"])
+def test_help_examples_parse(command: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """Every example of ``--help`` is a valid command line (running them takes minutes)."""
+    import shlex
+
+    from clik_pin.cli import build_parser
+
+    assert main([command, "--help"]) == 0
+    epilog = capsys.readouterr().out.split("examples:", 1)[1].replace("\\\n", " ")
+    examples = [shlex.split(line.split("#")[0])[1:] for line in epilog.splitlines() if line.strip().startswith("clik-pin")]
+    assert len(examples) >= 3
+    for argv in examples:
+        args = build_parser(argv).parse_args(argv)
+        assert args.command == command and callable(args.func)
