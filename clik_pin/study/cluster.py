@@ -6,8 +6,8 @@ engine (:func:`clik_pin.study.sweep.run_sweep`) uses like a process pool: result
 as they finish into the same atomic CSV checkpoints. Tasks whose worker dies are rerun by the
 scheduler on another worker; rows are keyed by point, so every point ends in the CSV once.
 
-A local cluster listens on 127.0.0.1 only, with no dashboard; each worker is one process with
-one thread (the runs are pure Python and NumPy on small matrices).
+A local cluster listens on 127.0.0.1 only (its status page on a free port); each worker is one
+process with one thread (the runs are pure Python and NumPy on small matrices).
 """
 
 from __future__ import annotations
@@ -57,7 +57,8 @@ def dask_client(spec: str, *, timeout: float = CONNECT_TIMEOUT) -> Iterator[Any]
         if workers < 1:
             raise InvalidArgument(f"--dask local:N needs N >= 1 workers, got {workers}")
         cluster = distributed.LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
         )
         try:
             with distributed.Client(cluster) as client:
