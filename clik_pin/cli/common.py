@@ -191,7 +191,8 @@ def add_executor_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--workers", type=int, default=2, help="worker processes of the local pool (1: serial)")
     group.add_argument("--dask", default=None, metavar="ADDRESS",
                        help="run on a Dask scheduler (tcp://HOST:8786) or a local Dask cluster (local[:N]) instead")
-    group.add_argument("--chunk-size", type=int, default=4, help="runs per task sent to a worker")
+    group.add_argument("--chunk-size", type=int, default=None,
+                       help="runs per task sent to a worker (default: about 32 tasks, at most 256 runs each)")
 
 
 @contextmanager

@@ -52,6 +52,11 @@ DEFAULT_WORKERS = 2
 CHECKPOINT_SECONDS = 5.0  # [s]
 #: Sentinel for "make a process pool" (the default ``executor``).
 PROCESS = "process"
+#: Without a chunk size, the runs are cut into about this many chunks (enough to balance a few
+#: dozen workers), of at most :data:`MAX_AUTO_CHUNK` runs: a Dask task costs about 10 ms of
+#: scheduling, a few runs' worth (scripts/bench.py, "Sweep engine").
+AUTO_CHUNKS = 32
+MAX_AUTO_CHUNK = 256
 
 Row = dict[str, Any]
 
@@ -147,7 +152,7 @@ def run_sweep(
     workers: int = DEFAULT_WORKERS,
     resume: bool = False,
     progress: bool | None = None,
-    chunk_size: int = 4,
+    chunk_size: int | None = None,
     checkpoint_seconds: float = CHECKPOINT_SECONDS,
     description: str = "sweep",
 ) -> list[Row]:
@@ -164,7 +169,8 @@ def run_sweep(
         workers: Processes of the default pool; 1 means serial.
         resume: Read ``csv_path`` if it exists and skip the points it already holds.
         progress: Show a tqdm bar; by default only when stderr is a terminal.
-        chunk_size: Points per submitted task (fewer, larger tasks cut executor overhead).
+        chunk_size: Points per submitted task (fewer, larger tasks cut executor overhead);
+            ``None``: about :data:`AUTO_CHUNKS` chunks of at most :data:`MAX_AUTO_CHUNK` points.
         checkpoint_seconds: Seconds between CSV rewrites.
         description: Label of the progress bar.
 
@@ -180,7 +186,7 @@ def run_sweep(
 
     if isinstance(executor, str) and executor != PROCESS:
         raise InvalidArgument(f"executor must be 'process', None or a concurrent.futures.Executor, got {executor!r}")
-    if workers < 1 or chunk_size < 1:
+    if workers < 1 or (chunk_size is not None and chunk_size < 1):
         raise InvalidArgument(f"workers and chunk_size must be >= 1, got {workers} and {chunk_size}")
     target = Path(csv_path) if csv_path is not None else None
 
@@ -195,7 +201,8 @@ def run_sweep(
     for point in wanted:
         by_work.setdefault(point.work_key(), []).append(point)
     leaders = sorted((group[0] for group in by_work.values()), key=lambda point: -point.cost())
-    chunks = [leaders[i : i + chunk_size] for i in range(0, len(leaders), chunk_size)]
+    size = chunk_size or min(MAX_AUTO_CHUNK, max(1, math.ceil(len(leaders) / AUTO_CHUNKS)))
+    chunks = [leaders[i : i + size] for i in range(0, len(leaders), size)]
 
     show = sys.stderr.isatty() if progress is None else progress
     bar = tqdm(total=len(wanted), desc=description, disable=not show, unit="run", dynamic_ncols=True)
