@@ -90,3 +90,18 @@ def test_a_killed_worker_costs_nothing_but_time(client, tmp_path: Path) -> None:
     keys = [SCHEMA.key(row) for row in on_disk]
     assert sorted(keys) == sorted(point.key for point in points) and len(set(keys)) == len(keys)  # each once
     assert before[busy[0]] not in client.run(os.getpid).values()  # the killed process is gone (and replaced)
+
+
+def test_cli_sweep_on_a_local_cluster_resumes_like_the_pool(tmp_path: Path) -> None:
+    from clik_pin.cli import main
+
+    target = tmp_path / "s.csv"
+    argv = ["sweep", "--methods", "ee", "it", "--out", str(target), "--no-bound", "-q", "--dask", "local:2"]
+    assert main([*argv, "--alphas", "1", "2"]) == 0
+    first = {SCHEMA.key(row): row for row in read_csv(target, SCHEMA)}
+    assert main([*argv, "--alphas", "1", "2", "3", "--resume"]) == 0
+    rows = read_csv(target, SCHEMA)
+    assert len(rows) == 6 and len({SCHEMA.key(row) for row in rows}) == 6
+    for row in rows:  # the resumed rows are the first sweep's, not new runs
+        if SCHEMA.key(row) in first:
+            assert row["seconds"] == first[SCHEMA.key(row)]["seconds"]
