@@ -50,9 +50,26 @@ def _float_array(value: npt.ArrayLike, name: str, kind: str) -> NDArray[np.float
         raise InvalidArgument(f"{name} must be {kind} of numbers, got {value!r}") from None
 
 
+def finite(value: object, name: str) -> float:
+    """``value`` as a finite float (a bool is not a number here).
+
+    Raises:
+        InvalidArgument: If it is not a real number, or not finite.
+    """
+    if isinstance(value, bool):
+        raise InvalidArgument(f"{name} must be a number, got {value!r}")
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidArgument(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(number):
+        raise InvalidArgument(f"{name} must be finite, got {value!r}")
+    return number
+
+
 def positive(value: float, name: str, unit: str = "") -> float:
     """``value`` as a float that is finite and > 0."""
-    number = _number(value, name)
+    number = finite(value, name)
     if not number > 0:
         raise InvalidArgument(f"{name} must be > 0{unit}, got {value!r}")
     return number
@@ -60,7 +77,7 @@ def positive(value: float, name: str, unit: str = "") -> float:
 
 def non_negative(value: float, name: str, unit: str = "") -> float:
     """``value`` as a float that is finite and ≥ 0."""
-    number = _number(value, name)
+    number = finite(value, name)
     if not number >= 0:
         raise InvalidArgument(f"{name} must be >= 0{unit}, got {value!r}")
     return number
@@ -68,7 +85,7 @@ def non_negative(value: float, name: str, unit: str = "") -> float:
 
 def in_unit_interval(value: float, name: str) -> float:
     """``value`` as a float in [0, 1]."""
-    number = _number(value, name)
+    number = finite(value, name)
     if not 0.0 <= number <= 1.0:
         raise InvalidArgument(f"{name} must lie in [0, 1], got {value!r}")
     return number
@@ -79,15 +96,3 @@ def positive_int(value: int, name: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise InvalidArgument(f"{name} must be an integer >= 1, got {value!r}")
     return int(value)
-
-
-def _number(value: float, name: str) -> float:
-    if isinstance(value, bool):
-        raise InvalidArgument(f"{name} must be a number, got {value!r}")
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise InvalidArgument(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(number):
-        raise InvalidArgument(f"{name} must be finite, got {value!r}")
-    return number

@@ -387,13 +387,13 @@ GOOD = {"name": "j1", "axis": (0, 0, 1)}
             {"axis": (0, 0, 2)},
             r"joint 'j1' axis must be a unit vector, got norm 2; divide",
         ),
-        ({"axis": (0, 1)}, r"joint 'j1' axis must have shape \(3,\), got shape \(2,\)"),
+        ({"axis": (0, 1)}, r"joint 'j1' axis must have shape \(3,\), got \(2,\)"),
         (
             {"axis": np.eye(3)},
-            r"joint 'j1' axis must have shape \(3,\), got shape \(3, 3\)",
+            r"joint 'j1' axis must have shape \(3,\), got \(3, 3\)",
         ),
         ({"axis": (0, np.nan, 1)}, r"joint 'j1' axis must be finite"),
-        ({"axis": ("x", 0, 1)}, r"joint 'j1' axis must be a numeric 3-vector"),
+        ({"axis": ("x", 0, 1)}, r"joint 'j1' axis must be a vector of numbers"),
         ({"point": (0, 0, np.inf)}, r"joint 'j1' point must be finite"),
         ({"point": (0, 0)}, r"joint 'j1' point must have shape \(3,\)"),
         ({"name": ""}, r"joint name must be a non-empty string"),
@@ -407,10 +407,10 @@ GOOD = {"name": "j1", "axis": (0, 0, 1)}
             {"lower": 1.0, "upper": -1.0},
             r"joint 'j1' limits must satisfy lower < upper",
         ),
-        ({"lower": -np.inf}, r"joint 'j1' lower limit must be a finite number"),
+        ({"lower": -np.inf}, r"joint 'j1' lower limit must be finite"),
         (
             {"upper": "high"},
-            r"joint 'j1' upper limit must be a finite number, got 'high'",
+            r"joint 'j1' upper limit must be a number, got 'high'",
         ),
         (
             {"kind": "continuous", "lower": -1.0},
@@ -471,7 +471,7 @@ def _joint(name: str = "j1") -> ScrewJoint:
             r"home_ee rotation block must be a rotation matrix",
         ),
         ({"link_radius": 0.0}, r"link_radius must be > 0 \[m\], got 0.0"),
-        ({"link_radius": np.nan}, r"link_radius must be a finite number"),
+        ({"link_radius": np.nan}, r"link_radius must be finite"),
     ],
 )
 def test_bad_arm_raises(kwargs: dict, match: str) -> None:
@@ -491,7 +491,7 @@ def test_bad_arm_raises(kwargs: dict, match: str) -> None:
             lambda: elbow3r_arm(l1=-1.0),
             r"segment lengths must be > 0 \[m\], got l1=-1.0, l2=1.0",
         ),
-        (lambda: elbow3r_arm(l2=np.inf), r"l2 must be a finite number"),
+        (lambda: elbow3r_arm(l2=np.inf), r"l2 must be finite"),
     ],
 )
 def test_bad_call_raises(call, match: str) -> None:

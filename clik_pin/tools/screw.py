@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,6 +48,8 @@ import yourdfpy
 from lxml import etree
 
 from clik_pin.exceptions import InvalidArgument
+from clik_pin.files import write_text
+from clik_pin.validation import as_vector, finite
 
 JointKind = Literal["revolute", "prismatic", "continuous"]
 
@@ -67,60 +68,9 @@ EE_COLOR = (0.1, 0.4, 0.9, 1.0)  # blue end effector
 
 
 def _vector3(value: npt.ArrayLike, what: str) -> tuple[float, float, float]:
-    """Convert ``value`` to a finite 3-tuple of floats.
-
-    Args:
-        value: Array-like of shape (3,).
-        what: Description of the value used in error messages, e.g. "joint 'j1' axis".
-
-    Returns:
-        The three components as Python floats.
-
-    Raises:
-        InvalidArgument: If ``value`` is not numeric, not of shape (3,) or not finite.
-    """
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidArgument(
-            f"{what} must be a numeric 3-vector, got {value!r}"
-        ) from None
-    if array.shape != (3,):
-        raise InvalidArgument(
-            f"{what} must have shape (3,), got shape {array.shape}"
-        )
-    if not np.all(np.isfinite(array)):
-        raise InvalidArgument(
-            f"{what} must be finite, got {array.tolist()}"
-        )
-    # "+ 0.0" turns -0.0 into 0.0 so the written URDF has no "-0.0".
-    return (float(array[0]) + 0.0, float(array[1]) + 0.0, float(array[2]) + 0.0)
-
-
-def _finite_float(value: object, what: str) -> float:
-    """Convert a scalar to a finite float.
-
-    Args:
-        value: A real number.
-        what: Description of the value used in error messages.
-
-    Returns:
-        ``value`` as a Python float.
-
-    Raises:
-        InvalidArgument: If ``value`` is not a finite real number.
-    """
-    if isinstance(value, bool):
-        raise InvalidArgument(f"{what} must be a finite number, got {value!r}")
-    try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InvalidArgument(
-            f"{what} must be a finite number, got {value!r}"
-        ) from None
-    if not math.isfinite(number):
-        raise InvalidArgument(f"{what} must be a finite number, got {number}")
-    return number
+    """``value`` as a finite 3-tuple of floats (:func:`clik_pin.validation.as_vector`), without -0.0."""
+    array = as_vector(value, what, 3) + 0.0  # "+ 0.0" turns -0.0 into 0.0 so the URDF has no "-0.0"
+    return (float(array[0]), float(array[1]), float(array[2]))
 
 
 def _check_name(value: object, what: str) -> str:
@@ -214,15 +164,15 @@ class ScrewJoint:
             )
             lower = -default if self.lower is None else self.lower
             upper = default if self.upper is None else self.upper
-            lower = _finite_float(lower, f"{what} lower limit")
-            upper = _finite_float(upper, f"{what} upper limit")
+            lower = finite(lower, f"{what} lower limit")
+            upper = finite(upper, f"{what} upper limit")
             if not lower < upper:
                 raise InvalidArgument(
                     f"{what} limits must satisfy lower < upper, "
                     f"got lower={lower}, upper={upper}"
                 )
-        velocity = _finite_float(self.velocity, f"{what} velocity limit")
-        effort = _finite_float(self.effort, f"{what} effort limit")
+        velocity = finite(self.velocity, f"{what} velocity limit")
+        effort = finite(self.effort, f"{what} effort limit")
         if velocity <= 0.0:
             raise InvalidArgument(f"{what} velocity limit must be > 0, got {velocity}")
         if effort <= 0.0:
@@ -364,7 +314,7 @@ class ScrewArm:
                     "give every joint and frame a unique name"
                 )
             seen[name] = role
-        radius = _finite_float(self.link_radius, "link_radius")
+        radius = finite(self.link_radius, "link_radius")
         if radius <= 0.0:
             raise InvalidArgument(f"link_radius must be > 0 [m], got {radius}")
         object.__setattr__(self, "joints", joints)
@@ -582,8 +532,8 @@ def write_urdf(
     """Write the URDF of ``arm`` to ``path`` atomically.
 
     The text goes to a temporary file in the target directory, which then
-    replaces ``path`` with :func:`os.replace`, so readers never see a partial
-    file. Missing parent directories are created.
+    replaces ``path`` (:func:`clik_pin.files.write_text`), so readers never
+    see a partial file. Missing parent directories are created.
 
     Args:
         arm: The arm description.
@@ -595,23 +545,9 @@ def write_urdf(
 
     Raises:
         InvalidArgument: As :func:`build_urdf`.
-        OSError: If the file cannot be written.
+        OutputError: If the file cannot be written.
     """
-    text = urdf_string(arm, name)
-    destination = Path(path)
-    destination.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(
-        dir=destination.parent, prefix=f".{destination.name}.", suffix=".tmp"
-    )
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
-            handle.write(text)
-        os.replace(tmp_name, destination)
-    except BaseException:
-        if os.path.exists(tmp_name):
-            os.unlink(tmp_name)
-        raise
-    return destination
+    return write_text(Path(path), urdf_string(arm, name))
 
 
 def elbow3r_arm(l1: float = 1.0, l2: float = 1.0) -> ScrewArm:
@@ -636,8 +572,8 @@ def elbow3r_arm(l1: float = 1.0, l2: float = 1.0) -> ScrewArm:
     Raises:
         InvalidArgument: If ``l1`` or ``l2`` is not a positive finite number.
     """
-    l1 = _finite_float(l1, "l1")
-    l2 = _finite_float(l2, "l2")
+    l1 = finite(l1, "l1")
+    l2 = finite(l2, "l2")
     if l1 <= 0.0 or l2 <= 0.0:
         raise InvalidArgument(f"segment lengths must be > 0 [m], got l1={l1}, l2={l2}")
     return ScrewArm(
