@@ -160,3 +160,19 @@ def test_help_examples_parse(command: str, capsys: pytest.CaptureFixture[str]) -
     for argv in examples:
         args = build_parser(argv).parse_args(argv)
         assert args.command == command and callable(args.func)
+
+
+def test_backend_seam_reaches_run_or_says_it_is_missing() -> None:
+    import inspect
+
+    from clik_pin.simulate import run
+
+    problem = Problem(robot="elbow3r", task="position", offset=(0, 0.05, 0), steps=5, dt=0.1)
+    row = evaluate_study_point(StudyPoint(problem, "it", 5.0, backend="python"))
+    if "backend" in inspect.signature(run).parameters:
+        assert row["verdict"] == "ok" and row["backend_used"] == "python"
+    else:
+        assert row["verdict"] == "error" and "backend 'python' is not available" in row["stop_reason"]
+    assert evaluate_study_point(StudyPoint(problem, "it", 5.0))["verdict"] == "ok"  # auto: run's default path
+    with pytest.raises(InvalidArgument, match="unknown backend"):
+        grid([problem], ["ee"], [1.0], backend="gpu")

@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
 
     points = grid(
         study_problems(args), args.methods, gains(args), thetas=args.thetas, solvers=args.solver,
-        iterations=args.iterations,
+        iterations=args.iterations, backend=args.backend,
     )
     evaluate = functools.partial(evaluate_study_point, bound=not args.no_bound)
     with executor_of(args) as executor:

@@ -38,6 +38,8 @@ NOT_USED = "-"
 MAX_AXES = 6
 #: The backend a point asks for when it does not care (see ``clik_pin.run``'s ``backend``).
 AUTO = "auto"
+#: The backends a point can ask for.
+BACKENDS = (AUTO, "core", "python")
 
 Row = dict[str, Any]
 
@@ -243,7 +245,8 @@ COLUMN_TYPES: dict[str, type] = {
     "alpha": float,  # α [1/s]
     "solver": str,
     "iterations": str,
-    "backend": str,  # the backend asked for
+    "backend": str,  # the backend asked for (auto | core | python)
+    "backend_used": str,  # the backend that ran (the run's meta["backend"]; python before the compiled core)
     "max_iterations": int,  # iteration budget M of a step, 0 if explicit
     "verdict": str,  # ok | not-converged | diverged | singular | error (or the run's status)
     "max_error_norm": float,  # max_k ‖e[k]‖₂ [task unit]
@@ -285,6 +288,8 @@ def grid(
     """
     if not problems or not methods or not alphas:
         raise InvalidArgument("the grid is empty: give at least one problem, method and α")
+    if backend not in BACKENDS:
+        raise InvalidArgument(f"unknown backend {backend!r}; use one of {', '.join(BACKENDS)}")
     rules = [IterationRule.parse(rule).label for rule in iterations]
     points: list[StudyPoint] = []
     seen: set[tuple[str, ...]] = set()
@@ -384,6 +389,7 @@ def evaluate_study_point(point: StudyPoint, bound: bool = True) -> Row:
     row.update(
         frame=built.task.frame,
         verdict=_verdict(result),
+        backend_used=str(result.meta.get("backend", "python")),
         max_error_norm=result.max_error_norm,
         final_error_norm=float(np.linalg.norm(result.error[-1])),
         steps_done=result.n_steps,
