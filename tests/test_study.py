@@ -176,3 +176,27 @@ def test_backend_seam_reaches_run_or_says_it_is_missing() -> None:
     assert evaluate_study_point(StudyPoint(problem, "it", 5.0))["verdict"] == "ok"  # auto: run's default path
     with pytest.raises(InvalidArgument, match="unknown backend"):
         grid([problem], ["ee"], [1.0], backend="gpu")
+
+
+def _synthetic_evaluate(point: StudyPoint) -> dict:
+    """A closed-form 'run': error 1/(1+α) below α* = 7.3 (IE) / 13.37 (IT), 10 above; ρ = α/8 resp. α/15."""
+    onset, contraction = {"ie": (7.3, 8.0), "it": (13.37, 15.0)}[point.method]
+    alpha = point.alpha
+    return {"label": point.label, "alpha": alpha, "diverged": False,
+            "max_error_norm": 10.0 if alpha >= onset else 1.0 / (1.0 + alpha),
+            "spectral_radius": alpha / contraction, "max_ratio": alpha / contraction,
+            "theorem1_holds": alpha < 0.5 * contraction}
+
+
+def test_bisection_finds_known_crossings_to_the_resolution() -> None:
+    problem = Problem(offset=(0, 0, 0), task="position")
+    points = [StudyPoint(problem, method, 0.0) for method in ("ie", "it")]
+    table, rows = find_margins(points, alpha_max=20.0, coarse_step=1.0, resolution=0.01,
+                               evaluate=_synthetic_evaluate)
+    truths = {"ie": {"onset": 7.3, "contraction": 8.0, "theorem1": 4.0},
+              "it": {"onset": 13.37, "contraction": 15.0, "theorem1": 7.5}}
+    for label, truth in truths.items():
+        for criterion, value in truth.items():
+            low, high = table[label][f"{criterion}_bracket"]
+            assert low < value <= high and high - low <= 0.01 + 1e-12, (label, criterion, low, high)
+    assert len(rows) < 2 * (21 + 3 * 7)  # coarse grid + about log2(1/0.01) = 7 halvings per criterion
