@@ -162,18 +162,19 @@ def test_help_examples_parse(command: str, capsys: pytest.CaptureFixture[str]) -
         assert args.command == command and callable(args.func)
 
 
-def test_backend_seam_reaches_run_or_says_it_is_missing() -> None:
-    import inspect
-
-    from clik_pin.simulate import run
+def test_points_pass_their_backend_to_run() -> None:
+    from clik_pin import backend
 
     problem = Problem(robot="elbow3r", task="position", offset=(0, 0.05, 0), steps=5, dt=0.1)
-    row = evaluate_study_point(StudyPoint(problem, "it", 5.0, backend="python"))
-    if "backend" in inspect.signature(run).parameters:
-        assert row["verdict"] == "ok" and row["backend_used"] == "python"
+    python = evaluate_study_point(StudyPoint(problem, "it", 5.0, backend="python"))
+    assert python["verdict"] == "ok" and python["backend_used"] == "python"
+    core = evaluate_study_point(StudyPoint(problem, "it", 5.0, backend="core"))
+    if backend.available():
+        assert core["verdict"] == "ok" and core["backend_used"] == "core"
+        for column in ("max_error_norm", "final_error_norm", "mean_iterations", "spectral_radius"):
+            assert core[column] == pytest.approx(python[column], rel=1e-9), column
     else:
-        assert row["verdict"] == "error" and "backend 'python' is not available" in row["stop_reason"]
-    assert evaluate_study_point(StudyPoint(problem, "it", 5.0))["verdict"] == "ok"  # auto: run's default path
+        assert core["verdict"] == "error" and "core" in core["stop_reason"]
     with pytest.raises(InvalidArgument, match="unknown backend"):
         grid([problem], ["ee"], [1.0], backend="gpu")
 

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from clik_pin.backend import BACKENDS
 from clik_pin.exceptions import ClikError, InvalidArgument
 from clik_pin.integrators import IterationRule, get_method
 from clik_pin.study.sweep import Schema, number_key
@@ -38,8 +39,6 @@ NOT_USED = "-"
 MAX_AXES = 6
 #: The backend a point asks for when it does not care (see ``clik_pin.run``'s ``backend``).
 AUTO = "auto"
-#: The backends a point can ask for.
-BACKENDS = (AUTO, "core", "python")
 
 Row = dict[str, Any]
 
@@ -174,8 +173,8 @@ class StudyPoint:
         theta: ϑ for ``method="theta"``, else ``None``.
         solver: Implicit solver (``"-"`` for explicit methods).
         iterations: Iteration rule (``"-"`` for explicit methods).
-        backend: ``"auto"``, ``"core"`` or ``"python"``, passed to ``clik_pin.run`` when it
-            offers backends (a seam for the compiled kernel; ``"auto"`` is the default path).
+        backend: ``"auto"``, ``"core"`` or ``"python"``, passed to ``clik_pin.run`` (``"auto"``:
+            the compiled core where it covers the run, see :mod:`clik_pin.backend`).
     """
 
     problem: Problem
@@ -318,19 +317,6 @@ def _verdict(result: Any) -> str:
     return "ok" if bool(np.all(result.converged)) else "not-converged"
 
 
-def _run_options(point: StudyPoint) -> dict[str, Any]:
-    """``backend=`` for ``clik_pin.run`` when a backend other than the default is asked for."""
-    if point.backend == AUTO:
-        return {}
-    import inspect
-
-    from clik_pin.simulate import run
-
-    if "backend" not in inspect.signature(run).parameters:
-        raise InvalidArgument(f"backend {point.backend!r} is not available in this build; use backend 'auto'")
-    return {"backend": point.backend}
-
-
 def evaluate_study_point(point: StudyPoint, bound: bool = True) -> Row:
     """Run one point and summarise it as a row of :data:`SCHEMA` (module docstring).
 
@@ -378,7 +364,7 @@ def evaluate_study_point(point: StudyPoint, bound: bool = True) -> Row:
             inverse=inverse,
             limits=problem.limits,
             on_singular="stop",
-            **_run_options(point),
+            backend=point.backend,
         )
     except ClikError as error:
         row.update(verdict="error", stop_reason=str(error), diverged=True, steps_done=0, converged_steps=0,

@@ -1,0 +1,113 @@
+// The CLIK law, eqs. (8)-(9): Δθ = J#(θ)·(Δx_d[k] + α·(x_d[k] ⊖ f(θ))) (clik_pin/law.py).
+#pragma once
+
+#include "clik_core/inverse.hpp"
+#include "clik_core/tasks.hpp"
+
+namespace clik {
+
+// The kinematic quantities at one configuration, evaluated once and reused (law.Kinematics).
+struct Kinematics {
+  Vector q;         // (nq,)
+  Vector x;         // f(q), (value_size,)
+  Matrix jacobian;  // J(q), (dim, nv)
+};
+
+struct ClikLaw {
+  const Model& model;
+  Data data;
+  Task task;
+  Inverse inverse;
+  double alpha;
+  RowMatrix x_d;   // desired values, (N+1, value_size)
+  RowMatrix dx_d;  // desired velocities, (N+1, dim)
+  long evaluations = 0;
+  long derivative_evaluations = 0;
+  Kinematics scratch;            // the pass of a fixed-point iteration, reused
+  Vector error_buffer, task_buffer;
+
+  ClikLaw(const Model& model_, Task task_, Inverse inverse_, double alpha_)
+      : model(model_), data(model_), task(std::move(task_)), inverse(std::move(inverse_)), alpha(alpha_) {}
+
+  // One kinematics pass at q: f(q) and J(q), into `out` (its buffers reused).
+  void evaluate(const Vector& q, Kinematics& out) {
+    ++evaluations;
+    out.q = q;
+    task.kinematics(model, data, q, out.x, out.jacobian);
+  }
+
+  Kinematics evaluate(const Vector& q) {
+    Kinematics kinematics;
+    evaluate(q, kinematics);
+    return kinematics;
+  }
+
+  // t(θ, k) of eq. (8), (dim,), into task_buffer.
+  const Vector& task_vector(const Kinematics& kinematics, int k) {
+    task.error(x_d.row(k).transpose(), kinematics.x, error_buffer);
+    task_buffer = dx_d.row(k).transpose() + alpha * error_buffer;
+    return task_buffer;
+  }
+
+  // Δθ = J#(θ)·t(θ, k) of eq. (9), (nv,); a singular J names step k.
+  Vector velocity(const Kinematics& kinematics, int k) {
+    try {
+      return inverse.apply_at(model, kinematics.jacobian, task_vector(kinematics, k), kinematics.q);
+    } catch (const SingularJacobian& error) {
+      throw SingularJacobian(k, error.measure);
+    }
+  }
+
+  // ∂J/∂θ_i at kinematics.q (one kinematic-Hessian pass).
+  std::vector<Matrix> jacobian_derivatives(const Kinematics& kinematics) {
+    ++derivative_evaluations;
+    return task.jacobian_derivatives(model, data, kinematics.q);
+  }
+
+  // J# as a matrix, (nv, dim), column by column (GeneralizedInverse.matrix).
+  Matrix inverse_matrix(const Matrix& jacobian) const {
+    const Eigen::Index rows = jacobian.rows();
+    Matrix out(jacobian.cols(), rows);
+    for (Eigen::Index i = 0; i < rows; ++i) out.col(i) = inverse.apply(jacobian, Vector::Unit(rows, i));
+    return out;
+  }
+
+  // ∂Δθ/∂θ at kinematics.q and step k, (nv, nv): eq. (26) generalised (ClikLaw.velocity_jacobian):
+  // column i is (∂_iJ#)t + αJ#E_{·,i}, E = ∂e/∂θ the task's error Jacobian; for a square J
+  // J⁻¹(αE − (∂_iJ)Δθ), for a wide J with J# = Jᵀ(JJᵀ)⁻¹ also the null-space term N(∂_iJ)ᵀw,
+  // w = (JJᵀ)⁻¹JΔθ, N = I − J#J; −αJ#J when not exact (quasi-Newton).
+  Matrix velocity_jacobian(const Kinematics& kinematics, const Vector& dtheta, int k, bool exact,
+                           const std::vector<Matrix>* d_jacobian = nullptr) {
+    const Matrix& jacobian = kinematics.jacobian;
+    const Eigen::Index rows = jacobian.rows(), nv = jacobian.cols();
+    const bool square = rows == nv;
+    Matrix projector;
+    try {
+      projector = square ? Matrix(Matrix::Identity(nv, nv)) : Matrix(inverse_matrix(jacobian) * jacobian);
+    } catch (const SingularJacobian& error) {
+      throw SingularJacobian(k, error.measure);
+    }
+    if (!exact) return -alpha * projector;  // eq. (23) with E = −J
+    if (inverse.kind != InverseKind::minimum_norm || inverse.objective != ObjectiveKind::none)
+      throw InvalidArgument("the exact law derivative needs the minimum-norm inverse");
+    const Matrix error_jacobian = task.error_jacobian(x_d.row(k).transpose(), kinematics.x, jacobian);
+    std::vector<Matrix> computed;
+    if (d_jacobian == nullptr) {
+      computed = jacobian_derivatives(kinematics);
+      d_jacobian = &computed;
+    }
+    Matrix d_jacobian_dtheta(rows, nv);  // column i: (∂_i J) Δθ
+    for (Eigen::Index i = 0; i < nv; ++i) d_jacobian_dtheta.col(i) = (*d_jacobian)[i] * dtheta;
+    if (square) return jacobian.partialPivLu().solve(Matrix(alpha * error_jacobian - d_jacobian_dtheta));  // (25)-(26)
+    const Matrix gram = jacobian * jacobian.transpose();
+    const Eigen::PartialPivLU<Matrix> gram_lu(gram);
+    const Vector w = gram_lu.solve(jacobian * dtheta);
+    const Matrix pinv_term = jacobian.transpose() * gram_lu.solve(Matrix(d_jacobian_dtheta - alpha * error_jacobian));
+    Matrix transposed_w(nv, nv);  // column i: (∂_i J)ᵀ w
+    for (Eigen::Index i = 0; i < nv; ++i) transposed_w.col(i) = (*d_jacobian)[i].transpose() * w;
+    const Matrix null_term = (Matrix::Identity(nv, nv) - projector) * transposed_w;
+    return null_term - pinv_term;
+  }
+};
+
+}  // namespace clik
