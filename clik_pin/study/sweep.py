@@ -53,8 +53,8 @@ CHECKPOINT_SECONDS = 5.0  # [s]
 #: Sentinel for "make a process pool" (the default ``executor``).
 PROCESS = "process"
 #: Without a chunk size, the runs are cut into about this many chunks (enough to balance a few
-#: dozen workers), of at most :data:`MAX_AUTO_CHUNK` runs: a Dask task costs about 10 ms of
-#: scheduling, a few runs' worth (scripts/bench.py, "Sweep engine").
+#: dozen workers), of at most :data:`MAX_AUTO_CHUNK` runs: a Dask task costs 3-11 ms of
+#: scheduling, a few runs' worth (scripts/bench.py, "Sweep engine"; docs/bench.md).
 AUTO_CHUNKS = 32
 MAX_AUTO_CHUNK = 256
 
