@@ -11,8 +11,8 @@ A :class:`StudyPoint` adds the method, ϑ, α, solver, iteration rule and backen
 :func:`evaluate_study_point` runs it and summarises the run in one row of :data:`SCHEMA`: the
 point's parameters, max and final |error| per task axis, iterations, convergence, Theorem 1's
 quantities along the run and a ``verdict``. A point that fails by itself (bad configuration,
-singular start, a task the solver refuses) is a row with verdict ``"error"`` and the message,
-not a lost chunk.
+singular start, a task the solver refuses, or any other exception of its run) is a row with
+verdict ``"error"`` and the message, not a lost chunk.
 """
 
 from __future__ import annotations
@@ -366,8 +366,9 @@ def evaluate_study_point(point: StudyPoint, bound: bool = True) -> Row:
             on_singular="stop",
             backend=point.backend,
         )
-    except ClikError as error:
-        row.update(verdict="error", stop_reason=str(error), diverged=True, steps_done=0, converged_steps=0,
+    except Exception as error:  # noqa: BLE001 - a point that fails is a row, never a lost chunk
+        reason = str(error) if isinstance(error, ClikError) else f"{type(error).__name__}: {error}"
+        row.update(verdict="error", stop_reason=reason, diverged=True, steps_done=0, converged_steps=0,
                    evaluations=0, seconds=time.perf_counter() - started)
         return row
     errors = np.abs(result.error)
