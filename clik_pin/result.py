@@ -22,13 +22,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from clik_pin.exceptions import OutputError, ResultFileError
+from clik_pin.exceptions import InvalidArgument, OutputError, ResultFileError
 
 FORMAT = "clik_pin.result"
 FORMAT_VERSION = 1
 
 _HEADER_KEYS = ("diverged", "stop_step", "stop_reason", "params", "meta")
-_ARRAYS = ("t", "q", "x", "x_desired", "error", "iterations", "alteration", "ratio", "converged", "evaluations", "residual")
+_ARRAYS = (
+    "t", "q", "x", "x_desired", "error", "iterations", "alteration", "ratio", "converged", "evaluations", "residual"
+)
+#: Arrays added with the joint-limit records; files without them load with defaults.
+_OPTIONAL_ARRAYS = ("saturated", "task_scale")
+#: Statuses a result can have (see :mod:`clik_pin.status`).
+STATUSES = ("ok", "missed", "diverged", "singular", "limited")
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,6 +61,14 @@ class Result:
         params: Every parameter of the run (robot, frame, task, method, theta, alpha, dt,
             n_steps, scenario, solver, iterations, q0, …), JSON-ready.
         meta: Provenance (package version, time of the run, robot source and URDF hash).
+        status: Whether the run followed its path: ``"ok"``, ``"missed"``, ``"diverged"``,
+            ``"singular"`` or ``"limited"`` (rules in :mod:`clik_pin.status`); by default
+            ``"diverged"`` if ``diverged`` else ``"ok"`` (results made without an assessment).
+        warnings: What went wrong, in step order: each ``{"step": int | None, "kind": str,
+            "message": str}`` with a kind of :data:`clik_pin.status.WARNING_KINDS`.
+        saturated: Joints held at a limit in each step, shape (K, nv); shape (K, 0) when the
+            run kept no limits (or the file predates them).
+        task_scale: Task scale s ∈ [0, 1] of each step (1: the whole task followed), shape (K,).
     """
 
     t: NDArray[np.float64]
@@ -73,6 +87,37 @@ class Result:
     stop_reason: str = ""
     params: dict[str, Any] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
+    status: str = ""
+    warnings: tuple[dict[str, Any], ...] = ()
+    saturated: NDArray[np.bool_] | None = None
+    task_scale: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        steps = max(int(self.q.shape[0]) - 1, 0)
+        if not self.status:
+            object.__setattr__(self, "status", "diverged" if self.diverged else "ok")
+        if self.status not in STATUSES:
+            raise InvalidArgument(f"status must be one of {STATUSES}, got {self.status!r}")
+        object.__setattr__(self, "warnings", tuple(dict(item) for item in self.warnings))
+        if self.saturated is None:
+            object.__setattr__(self, "saturated", np.zeros((steps, 0), dtype=bool))
+        if self.task_scale is None:
+            object.__setattr__(self, "task_scale", np.ones(steps))
+
+    @property
+    def final_error_norm(self) -> float:
+        """‖e[K]‖₂ at the last step [task unit]."""
+        return float(np.linalg.norm(self.error[-1]))
+
+    def frame_placements(self) -> list[Any]:
+        """The task frame's placement at every step as ``pin.SE3`` (pose tasks), length K+1.
+
+        Raises:
+            InvalidArgument: If the task value is not a pose (position + quaternion).
+        """
+        from clik_pin.poses import placements_of
+
+        return placements_of(self.x, self.params.get("task"))
 
     @property
     def n_steps(self) -> int:
@@ -114,7 +159,8 @@ class Result:
         lines.append(f"  max |error| per axis: [{axes}]   max ‖error‖: {self.max_error_norm:.3e}")
         if self.iterations.size and np.any(self.iterations > 0):
             text = (
-                f"  implicit iterations per step: mean {np.mean(self.iterations):.1f}, max {int(np.max(self.iterations))};"
+                f"  implicit iterations per step: mean {np.mean(self.iterations):.1f}, "
+                f"max {int(np.max(self.iterations))};"
                 f" converged in {int(np.sum(self.converged))}/{self.converged.size} steps"
             )
             if not self.all_converged:
@@ -127,6 +173,11 @@ class Result:
             lines.append(f"  LIMITS: {limits['message']}")
         if self.diverged:
             lines.append(f"  STOPPED at step {self.stop_step}: {self.stop_reason}")
+        for warning in self.warnings:
+            lines.append(f"  WARNING ({warning['kind']}): {warning['message']}")
+        lines.append(
+            f"  status: {self.status} (final ‖error‖ {self.final_error_norm:.3e}, max {self.max_error_norm:.3e})"
+        )
         return "\n".join(lines)
 
     def save(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
@@ -138,8 +189,9 @@ class Result:
         """
         target = result_path(path)
         header = {"format": FORMAT, "format_version": FORMAT_VERSION, **self._header()}
-        arrays = {name: getattr(self, name) for name in _ARRAYS}
-        arrays["meta"] = np.frombuffer(json.dumps(header, allow_nan=True, default=_json_default).encode(), dtype=np.uint8)
+        arrays = {name: getattr(self, name) for name in _ARRAYS + _OPTIONAL_ARRAYS}
+        text = json.dumps(header, allow_nan=True, default=_json_default)
+        arrays["meta"] = np.frombuffer(text.encode(), dtype=np.uint8)
         return atomic_write(target, lambda handle: np.savez_compressed(handle, **arrays), overwrite=overwrite)
 
     def _header(self) -> dict[str, Any]:
@@ -149,6 +201,8 @@ class Result:
             "stop_reason": self.stop_reason,
             "params": self.params,
             "meta": self.meta,
+            "status": self.status,
+            "warnings": list(self.warnings),
         }
 
     def equals(self, other: Result) -> bool:
@@ -208,7 +262,8 @@ def atomic_write(target: Path, write: Any, *, overwrite: bool = False) -> Path:
         folder.mkdir(parents=True, exist_ok=True)
         descriptor, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
     except OSError as error:
-        raise OutputError(f"cannot write to folder {str(folder)!r}: {error.strerror}; choose a writable folder") from None
+        message = f"cannot write to folder {str(folder)!r}: {error.strerror}; choose a writable folder"
+        raise OutputError(message) from None
     try:
         with os.fdopen(descriptor, "wb") as handle:
             write(handle)
@@ -216,7 +271,8 @@ def atomic_write(target: Path, write: Any, *, overwrite: bool = False) -> Path:
         os.replace(temporary, target)
     except OSError as error:
         Path(temporary).unlink(missing_ok=True)
-        raise OutputError(f"cannot write {str(target)!r}: {error.strerror or error}; choose another file or folder") from None
+        message = f"cannot write {str(target)!r}: {error.strerror or error}; choose another file or folder"
+        raise OutputError(message) from None
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
@@ -249,9 +305,13 @@ def load_result(path: str | os.PathLike[str]) -> Result:
     """
     source = Path(path)
     if source.is_dir():
-        raise ResultFileError(f"{str(source)!r} is a folder, not a result file; give the .npz written by `clik-pin run --out`")
+        raise ResultFileError(
+            f"{str(source)!r} is a folder, not a result file; give the .npz written by `clik-pin run --out`"
+        )
     if not source.is_file():
-        raise ResultFileError(f"result file {str(source)!r} does not exist; give the .npz written by `clik-pin run --out`")
+        raise ResultFileError(
+            f"result file {str(source)!r} does not exist; give the .npz written by `clik-pin run --out`"
+        )
     try:
         with np.load(source, allow_pickle=False) as archive:
             if "meta" not in archive.files:
@@ -262,7 +322,9 @@ def load_result(path: str | os.PathLike[str]) -> Result:
                 raise ResultFileError(f"{str(source)!r} is not a clik_pin result (format {found!r})")
             version = header.get("format_version")
             if not isinstance(version, int) or isinstance(version, bool) or version < 1:
-                raise ResultFileError(f"{str(source)!r} has no valid format_version; it is damaged or from another program")
+                raise ResultFileError(
+                    f"{str(source)!r} has no valid format_version; it is damaged or from another program"
+                )
             if version > FORMAT_VERSION:
                 raise ResultFileError(
                     f"{str(source)!r} has result format version {version!r}, this clik_pin reads up to "
@@ -270,17 +332,30 @@ def load_result(path: str | os.PathLike[str]) -> Result:
                 )
             absent = [key for key in _HEADER_KEYS if key not in header]
             if absent:
-                raise ResultFileError(f"{str(source)!r} has a header without {absent}; it is damaged or from another program")
+                raise ResultFileError(
+                    f"{str(source)!r} has a header without {absent}; it is damaged or from another program"
+                )
             missing = [name for name in _ARRAYS if name not in archive.files]
             if missing:
-                raise ResultFileError(f"{str(source)!r} is missing arrays {missing}; it is truncated or from another program")
+                raise ResultFileError(
+                    f"{str(source)!r} is missing arrays {missing}; it is truncated or from another program"
+                )
             arrays = {name: archive[name] for name in _ARRAYS}
-        _check_shapes(source, arrays)
+            optional = {name: archive[name] for name in _OPTIONAL_ARRAYS if name in archive.files}
+        _check_shapes(source, arrays, optional)
+        status = header.get("status") or ("diverged" if header["diverged"] else "ok")
+        if status not in STATUSES:
+            raise ResultFileError(
+                f"{str(source)!r} has an unknown status {status!r}; it is damaged or from a newer clik-pin"
+            )
     except ResultFileError:
         raise
     except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, KeyError, TypeError) as error:
         # Damaged bytes surface from zipfile/zlib/numpy as any of these; all mean "not readable".
-        raise ResultFileError(f"cannot read result file {str(source)!r} ({type(error).__name__}); it is truncated or not a clik_pin result") from None
+        raise ResultFileError(
+            f"cannot read result file {str(source)!r} ({type(error).__name__}); "
+            "it is truncated or not a clik_pin result"
+        ) from None
     return Result(
         **arrays,
         diverged=bool(header["diverged"]),
@@ -288,16 +363,27 @@ def load_result(path: str | os.PathLike[str]) -> Result:
         stop_reason=header["stop_reason"],
         params=header["params"],
         meta=header["meta"],
+        status=status,
+        warnings=tuple(header.get("warnings") or ()),
+        **optional,
     )
 
 
-def _check_shapes(source: Path, arrays: dict[str, NDArray[Any]]) -> None:
+def _check_shapes(
+    source: Path, arrays: dict[str, NDArray[Any]], optional: dict[str, NDArray[Any]] | None = None
+) -> None:
     """Raise :class:`ResultFileError` unless the arrays have the shapes a result has."""
     rows = arrays["t"].shape[0] if arrays["t"].ndim == 1 else -1
     per_state = ("q", "x", "x_desired", "error")
     per_step = ("iterations", "alteration", "ratio", "converged", "evaluations", "residual")
     bad = [name for name in per_state if arrays[name].ndim != 2 or arrays[name].shape[0] != rows]
     bad += [name for name in per_step if arrays[name].shape != (max(rows - 1, 0),)]
+    optional = optional or {}
+    saturated = optional.get("saturated")
+    if saturated is not None and (saturated.ndim != 2 or saturated.shape[0] != max(rows - 1, 0)):
+        bad.append("saturated")
+    if "task_scale" in optional and optional["task_scale"].shape != (max(rows - 1, 0),):
+        bad.append("task_scale")
     if rows < 1 or bad:
         raise ResultFileError(
             f"{str(source)!r} has inconsistent arrays {bad or ['t']}; it is damaged or from another program"

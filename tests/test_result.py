@@ -229,6 +229,35 @@ def test_damaged_header_or_arrays(saved, tmp_path) -> None:
 
 
 def test_numpy_values_in_params_are_saved(result, tmp_path) -> None:
-    custom = clik_pin.Result(**{**result.__dict__, "params": {"alpha": np.float64(2.5), "n": np.int64(3), "v": np.arange(2)}})
+    params = {"alpha": np.float64(2.5), "n": np.int64(3), "v": np.arange(2)}
+    custom = clik_pin.Result(**{**result.__dict__, "params": params})
     loaded = load_result(custom.save(tmp_path / "np.npz"))
     assert loaded.params == {"alpha": 2.5, "n": 3, "v": [0, 1]}
+
+
+def test_status_warnings_and_limit_records_round_trip(result, tmp_path) -> None:
+    steps = result.n_steps
+    saturated = np.zeros((steps, 3), dtype=bool)
+    saturated[5:9, 1] = True
+    scale = np.ones(steps)
+    scale[7] = 0.25
+    warning = {"step": 7, "kind": "limit", "message": "joint limits scaled the task"}
+    marked = clik_pin.Result(**{**result.__dict__, "status": "limited", "warnings": (warning,),
+                                "saturated": saturated, "task_scale": scale})
+    loaded = load_result(marked.save(tmp_path / "limited.npz"))
+    assert loaded.equals(marked) and loaded.status == "limited" and loaded.warnings == (warning,)
+    np.testing.assert_array_equal(loaded.saturated, saturated)
+    np.testing.assert_array_equal(loaded.task_scale, scale)
+    assert "WARNING (limit): joint limits scaled the task" in loaded.summary()
+
+
+def test_a_file_from_before_the_status_loads_with_defaults(result, tmp_path) -> None:
+    target = tmp_path / "old.npz"
+    header = {"format": FORMAT, "format_version": 1, "diverged": True, "stop_step": 3, "stop_reason": "exploded",
+              "params": {}, "meta": {}}
+    arrays = {name: getattr(result, name) for name in ("t", "q", "x", "x_desired", "error", "iterations", "alteration",
+                                                         "ratio", "converged", "evaluations", "residual")}
+    np.savez(target, meta=np.frombuffer(json.dumps(header).encode(), dtype=np.uint8), **arrays)
+    loaded = load_result(target)
+    assert loaded.status == "diverged" and loaded.warnings == ()
+    assert loaded.saturated.shape == (result.n_steps, 0) and np.all(loaded.task_scale == 1.0)

@@ -1,0 +1,228 @@
+"""The CLIK law and step with joint limits as constraints (SNS, see :mod:`clik_pin.saturation`).
+
+:class:`SaturatedLaw` wraps a :class:`~clik_pin.law.ClikLaw`: every velocity it hands to an
+integrator, Δθ[k] of eq. (12) and each Δθ̃[k+1] of eqs. (13)-(14) inside the implicit
+iteration or a Newton solve, is saturated into the velocity box of the current step. The box
+belongs to θ[k] and is set by :class:`SaturatingIntegrator` before each step, so the update
+law (11) keeps the limits for every method (see :mod:`clik_pin.saturation`). Newton solvers get
+the derivative of the saturated law (:meth:`SaturatedLaw.velocity_jacobian`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from clik_pin.exceptions import InvalidArgument, SingularJacobian
+from clik_pin.integrators import Integrator, StepRecord
+from clik_pin.inverse import MinimumNorm
+from clik_pin.law import ClikLaw, Kinematics
+from clik_pin.saturation import Saturation, VelocityBounds, saturate
+
+#: A final θ[k+1] further than this outside the limits (an unconverged Newton step) is a clamp.
+CLIP_TOLERANCE = 1e-9  # [rad or m]
+
+
+class SaturatedLaw:
+    """A CLIK law whose velocities stay inside the velocity box of the current step.
+
+    Args:
+        law: The unconstrained law (task, path, gain, inverse).
+        bounds: The model's position and speed limits.
+        dt: T_s [s].
+
+    Attributes:
+        law: The wrapped law.
+        bounds: The limits.
+    """
+
+    def __init__(self, law: ClikLaw, bounds: VelocityBounds, dt: float) -> None:
+        self.law = law
+        self.bounds = bounds
+        self.dt = float(dt)
+        nv = bounds.nv
+        self.lower = np.full(nv, -np.inf)
+        self.upper = np.full(nv, np.inf)
+        self._first: Saturation | None = None
+        self._last: tuple[Kinematics, int, Saturation] | None = None
+        self._step_k = 0
+
+    # the parts of ClikLaw that runs and controllers read
+    @property
+    def task(self):  # noqa: ANN201 - Task
+        """The law's task."""
+        return self.law.task
+
+    @property
+    def path(self):  # noqa: ANN201 - DesiredPath
+        """The law's desired path (settable, as a controller does each cycle)."""
+        return self.law.path
+
+    @path.setter
+    def path(self, value) -> None:  # noqa: ANN001
+        self.law.path = value
+
+    @property
+    def alpha(self) -> float:
+        """α [1/s]."""
+        return self.law.alpha
+
+    @property
+    def inverse(self):  # noqa: ANN201 - GeneralizedInverse
+        """The law's generalized inverse."""
+        return self.law.inverse
+
+    @property
+    def data(self):  # noqa: ANN201 - pin.Data
+        """The law's ``pin.Data``."""
+        return self.law.data
+
+    @property
+    def n_steps(self) -> int:
+        """N of the path."""
+        return self.law.n_steps
+
+    def begin_step(self, q_k: NDArray[np.float64], k: int) -> None:
+        """Set the velocity box of the step from θ[k] (see :mod:`clik_pin.saturation`)."""
+        self.lower, self.upper = self.bounds.box(q_k, self.dt)
+        self._first = None
+        self._last = None
+        self._step_k = k
+
+    def evaluate(self, q: NDArray[np.float64]) -> Kinematics:
+        """One kinematics pass (the wrapped law's)."""
+        return self.law.evaluate(q)
+
+    def task_vector(self, kinematics: Kinematics, k: int) -> NDArray[np.float64]:
+        """t(θ, k) of eq. (8), unscaled."""
+        return self.law.task_vector(kinematics, k)
+
+    def saturation(self, kinematics: Kinematics, k: int) -> Saturation:
+        """The saturated velocity at ``kinematics`` for step ``k``, with its held joints and task scale.
+
+        Raises:
+            SingularJacobian: If J(θ) is singular for the law's inverse; names step ``k``.
+        """
+        if self._last is not None and self._last[0] is kinematics and self._last[1] == k:
+            return self._last[2]
+        inverse = self.law.inverse
+        jacobian, q = kinematics.jacobian, kinematics.q
+        task_vector = self.law.task_vector(kinematics, k)
+        try:
+            unconstrained = inverse.apply_at(jacobian, task_vector, q)  # with a secondary objective, if any
+            result = saturate(jacobian, task_vector, self.lower, self.upper, inverse.apply, velocity=unconstrained)
+        except SingularJacobian as error:
+            raise SingularJacobian(k, error.measure) from None
+        if k == self._step_k and self._first is None:
+            self._first = result
+        self._last = (kinematics, k, result)
+        return result
+
+    def velocity(self, kinematics: Kinematics, k: int) -> NDArray[np.float64]:
+        """Δθ of eq. (9) held inside the step's velocity box, shape (nv,)."""
+        return self.saturation(kinematics, k).velocity
+
+    def jacobian_derivatives(self, kinematics: Kinematics) -> NDArray[np.float64]:
+        """∂J/∂θ_i (the wrapped law's), shape (nv, dim, nv)."""
+        return self.law.jacobian_derivatives(kinematics)
+
+    def velocity_jacobian(
+        self,
+        kinematics: Kinematics,
+        dtheta: NDArray[np.float64],
+        k: int | None = None,
+        *,
+        exact: bool = True,
+        jacobian_derivatives: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
+        r"""∂Δθ/∂θ of the saturated law, shape (nv, nv), with the held set and scale s fixed.
+
+        With Δθ = Δθ_S + J_F#(s·t − J_S·Δθ_S) (free columns F, held S) the rows of the held
+        joints are 0 and those of the free joints are, as in :meth:`ClikLaw.velocity_jacobian`,
+
+        .. math::
+            ∂_{θ_i} Δθ_F = -J_F^\# (∂_{θ_i} J) Δθ + N_F (∂_{θ_i} J_F)^T w - s α J_F^\# J e_i,
+            \qquad w = (J_F J_F^T)^{-1} J_F Δθ_F ,
+
+        which is the law's own derivative when no joint is held and s = 1.
+
+        Raises:
+            InvalidArgument: With ``exact`` and an inverse other than the minimum-norm one.
+            SingularJacobian: If the reduced Jacobian is singular.
+        """
+        step = self._step_k + 1 if k is None else k
+        result = self.saturation(kinematics, step)
+        if result.scale == 1.0 and not np.any(result.saturated):
+            return self.law.velocity_jacobian(
+                kinematics, dtheta, k, exact=exact, jacobian_derivatives=jacobian_derivatives
+            )
+        jacobian = kinematics.jacobian
+        rows, nv = jacobian.shape
+        free = np.flatnonzero(~result.saturated)
+        derivative = np.zeros((nv, nv))
+        if free.size == 0:
+            return derivative
+        reduced = jacobian[:, free]
+        pinv = self.law.inverse.matrix(reduced)  # (nf, m)
+        derivative[free] = -result.scale * self.law.alpha * (pinv @ jacobian)
+        if not exact:
+            return derivative
+        if not isinstance(self.law.inverse, MinimumNorm):
+            raise InvalidArgument(
+                f"the exact law derivative needs the minimum-norm inverse, not {self.law.inverse.name!r}; "
+                "use the quasi-newton solver or the minimum-norm inverse"
+            )
+        d_jacobian = self.law.jacobian_derivatives(kinematics) if jacobian_derivatives is None else jacobian_derivatives
+        velocity = np.asarray(dtheta, dtype=float)
+        derivative[free] -= pinv @ np.einsum("imn,n->mi", d_jacobian, velocity)  # J_F#(∂_i J)Δθ
+        if free.size > rows:  # wide J_F: the null-space term of ∂J_F#
+            w = np.linalg.solve(reduced @ reduced.T, reduced @ velocity[free])
+            null = np.eye(free.size) - pinv @ reduced
+            derivative[free] += null @ np.einsum("imn,m->ni", d_jacobian[:, :, free], w)
+        return derivative
+
+    def step_limits(self) -> tuple[NDArray[np.bool_], float]:
+        """Joints held and task scale of the step just made: the union and minimum over Δθ[k] and the last Δθ[k+1]."""
+        held = np.zeros(self.bounds.nv, dtype=bool)
+        scale = 1.0
+        for result in (self._first, self._last[2] if self._last is not None else None):
+            if result is not None:
+                held |= result.saturated
+                scale = min(scale, result.scale)
+        return held, scale
+
+
+class SaturatingIntegrator:
+    """An integrator whose steps keep the joint limits: sets the law's box, then steps.
+
+    Args:
+        integrator: The integrator, built on a :class:`SaturatedLaw`.
+        law: That law.
+
+    Attributes:
+        last_saturated: Joints held at a bound in the last step, shape (nv,).
+        last_scale: Task scale of the last step.
+        last_clip: How far the last step's θ[k+1] was outside the limits before the final
+            round-off clip [rad or m] (≈ 0 except after an unconverged Newton step).
+    """
+
+    def __init__(self, integrator: Integrator, law: SaturatedLaw) -> None:
+        if integrator.law is not law:
+            raise InvalidArgument("the integrator must be built on the saturated law it is given with")
+        self.integrator = integrator
+        self.law = law
+        self.method = integrator.method
+        self.dt = integrator.dt
+        self.last_saturated = np.zeros(law.bounds.nv, dtype=bool)
+        self.last_scale = 1.0
+        self.last_clip = 0.0
+
+    def step(self, q_k: NDArray[np.float64], k: int) -> StepRecord:
+        """θ[k+1] from θ[k], inside the limits (see :meth:`Integrator.step`)."""
+        self.law.begin_step(q_k, k)
+        record = self.integrator.step(q_k, k)
+        self.last_saturated, self.last_scale = self.law.step_limits()
+        self.last_clip = self.law.bounds.violation(record.q)
+        if self.last_clip > 0.0:
+            record = record._replace(q=self.law.bounds.clip(record.q))
+        return record

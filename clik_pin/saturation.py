@@ -1,0 +1,265 @@
+r"""Joint limits as constraints of the step: saturation in the null space (SNS).
+
+A step θ[k+1] = θ[k] ⊕ T_s·ψ (update law 11) keeps every bounded joint inside its limits and
+below its speed limit when each velocity the law hands to the update lies in the box
+
+.. math::
+    \dot θ_{min,i} = \max\big(-\dot θ_{max,i},\ (θ_{min,i} - θ_i[k]) / T_s\big), \qquad
+    \dot θ_{max,i} = \min\big(\dot θ_{max,i},\ (θ_{max,i} - θ_i[k]) / T_s\big),
+
+fixed for the whole step: ψ = (1−ϑ)Δθ[k] + ϑΔθ[k+1] is a convex combination of two velocities
+in the box, so it is in the box too, for every method, at every fixed-point iterate (eq. 15)
+and at every Newton iterate whose velocity the law evaluates.
+
+:func:`saturate` finds such a velocity for the law's task vector t (eq. 8) by the SNS scheme of
+Flacco, De Luca and Khatib (*Control of redundant robots under hard joint constraints:
+saturation in the null space*, IEEE T-RO 31(3), 2015, Algorithm 1): solve Δθ = J#·t; while a
+joint leaves its box, hold the most critical joint at its bound, remove its column from J and
+re-solve the task with the remaining joints, J_F#·(t − J_S·Δθ_S); when no joint set can follow
+the task (fewer free joints than task dimensions, or a singular reduced Jacobian), scale the
+task, t → s·t with the largest s ∈ [0, 1] any tried joint set allows, and record s.
+
+Only scalar joints (revolute, prismatic: ``nq = nv = 1``) have position limits; velocity limits
+apply to every tangent coordinate, so nq ≠ nv models (free-flyer bases, continuous joints) work.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from clik_pin.exceptions import InvalidArgument, SingularJacobian
+from clik_pin.limits import UNBOUNDED
+
+#: A velocity counts as outside its box beyond this relative slack (round-off of the solve).
+BOX_SLACK = 1e-12  # [-], relative to max(1, |bound|)
+
+Solve = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
+
+
+class Saturation(NamedTuple):
+    """One saturated velocity.
+
+    Attributes:
+        velocity: Δθ inside the box, shape (nv,) [rad/s or m/s].
+        saturated: Which tangent coordinates are held at a bound, shape (nv,).
+        scale: The task scale s ∈ [0, 1] (1 when the whole task is followed).
+    """
+
+    velocity: NDArray[np.float64]
+    saturated: NDArray[np.bool_]
+    scale: float
+
+
+class VelocityBounds:
+    """The position and speed limits of a model, per tangent coordinate.
+
+    Args:
+        model: The Pinocchio model; its scalar joints with finite ``lowerPositionLimit`` /
+            ``upperPositionLimit`` are bounded.
+        max_speed: |θ̇_i| ≤ this, shape (nv,) [rad/s or m/s]; ``None`` for no speed limit.
+        position: Whether to keep the position limits (``False``: speed limits only).
+
+    Attributes:
+        q_index: Configuration index of each position-bounded coordinate, shape (b,).
+        v_index: Its tangent index, shape (b,).
+        lower: θ_min of each of them, shape (b,).
+        upper: θ_max of each of them, shape (b,).
+        max_speed: Speed limit per tangent coordinate (inf where none), shape (nv,).
+        names: Joint name of each tangent coordinate, length nv.
+    """
+
+    def __init__(
+        self, model: pin.Model, max_speed: NDArray[np.float64] | None = None, *, position: bool = True
+    ) -> None:
+        q_index, v_index, lower, upper = [], [], [], []
+        names = [""] * model.nv
+        for joint_id in range(1, model.njoints):
+            joint = model.joints[joint_id]
+            for offset in range(joint.nv):
+                names[joint.idx_v + offset] = model.names[joint_id]
+            if not position or joint.nq != 1 or joint.nv != 1:
+                continue
+            lo, hi = float(model.lowerPositionLimit[joint.idx_q]), float(model.upperPositionLimit[joint.idx_q])
+            if abs(lo) < UNBOUNDED and abs(hi) < UNBOUNDED and lo < hi:
+                q_index.append(joint.idx_q)
+                v_index.append(joint.idx_v)
+                lower.append(lo)
+                upper.append(hi)
+        self.nv = int(model.nv)
+        self.q_index = np.array(q_index, dtype=np.int64)
+        self.v_index = np.array(v_index, dtype=np.int64)
+        self.lower = np.array(lower, dtype=float)
+        self.upper = np.array(upper, dtype=float)
+        self.names = tuple(names)
+        if max_speed is None:
+            self.max_speed = np.full(self.nv, np.inf)
+        else:
+            self.max_speed = np.asarray(max_speed, dtype=float).reshape(-1)
+            if self.max_speed.shape != (self.nv,) or np.any(~(self.max_speed > 0)):
+                raise InvalidArgument(
+                    f"velocity limits need {self.nv} positive values [rad/s] (inf for none), got {self.max_speed}"
+                )
+
+    @property
+    def any(self) -> bool:
+        """Whether there is anything to keep (a position bound or a finite speed limit)."""
+        return bool(self.q_index.size or np.any(np.isfinite(self.max_speed)))
+
+    def box(self, q_k: NDArray[np.float64], dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The velocity box of a step from θ[k] (module docstring), each shape (nv,) [rad/s].
+
+        A coordinate already at (or, by round-off, past) a bound gets a zero-width side there.
+        """
+        lower, upper = -self.max_speed.copy(), self.max_speed.copy()
+        if self.q_index.size:
+            q = q_k[self.q_index]
+            lower[self.v_index] = np.maximum(lower[self.v_index], np.minimum((self.lower - q) / dt, 0.0))
+            upper[self.v_index] = np.minimum(upper[self.v_index], np.maximum((self.upper - q) / dt, 0.0))
+        return lower, upper
+
+    def clip(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``q`` with its bounded coordinates clipped into the limits (a copy)."""
+        q = np.array(q, dtype=float)
+        if self.q_index.size:
+            q[self.q_index] = np.clip(q[self.q_index], self.lower, self.upper)
+        return q
+
+    def violation(self, q: NDArray[np.float64]) -> float:
+        """How far ``q`` is outside the position limits, max over coordinates (0 inside) [rad or m]."""
+        if not self.q_index.size:
+            return 0.0
+        values = q[self.q_index]
+        return float(np.max(np.maximum(np.maximum(self.lower - values, values - self.upper), 0.0)))
+
+
+Vector = NDArray[np.float64]
+
+
+def _outside(velocity: Vector, lower: Vector, upper: Vector) -> NDArray[np.bool_]:
+    """Coordinates of ``velocity`` outside [lower, upper] beyond round-off."""
+    slack_low = BOX_SLACK * np.maximum(1.0, np.abs(lower))
+    slack_high = BOX_SLACK * np.maximum(1.0, np.abs(upper))
+    with np.errstate(invalid="ignore"):
+        return (velocity < lower - slack_low) | (velocity > upper + slack_high)
+
+
+def task_scale(
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    free: NDArray[np.bool_],
+) -> tuple[float, int]:
+    """The largest s ∈ [0, 1] with lower ≤ s·a + b ≤ upper on the free coordinates, and the most critical one.
+
+    Flacco et al. 2015, Algorithm 2 (getTaskScalingFactor): each free coordinate i bounds s
+    from above by the side of its box that s·aᵢ + bᵢ moves towards; the most critical
+    coordinate is the one whose bound is smallest. The scale is 0 when no s ∈ [0, 1] fits.
+
+    Args:
+        a: The part of Δθ proportional to the task, J_F#·t, shape (nv,).
+        b: The rest, Δθ − a (held joints and their compensation), shape (nv,).
+        lower: Lower side of the box, shape (nv,).
+        upper: Upper side of the box, shape (nv,).
+        free: Coordinates not yet held at a bound, shape (nv,).
+
+    Returns:
+        ``(s, i)``: the scale and the index of the most critical coordinate (−1 if none bounds s).
+    """
+    s_max, s_min, critical = np.inf, -np.inf, -1
+    for i in np.flatnonzero(free):
+        low, high = lower[i] - b[i], upper[i] - b[i]
+        if a[i] > 0.0:
+            up, down = high / a[i], low / a[i]
+        elif a[i] < 0.0:
+            up, down = low / a[i], high / a[i]
+        else:
+            up, down = (np.inf, -np.inf) if low <= 0.0 <= high else (-np.inf, np.inf)
+        if up < s_max:
+            s_max, critical = up, int(i)
+        s_min = max(s_min, down)
+    if s_min > s_max or s_max < 0.0 or s_min > 1.0:
+        return 0.0, critical
+    return float(min(s_max, 1.0)), critical
+
+
+def saturate(
+    jacobian: NDArray[np.float64],
+    task_vector: NDArray[np.float64],
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    solve: Solve,
+    *,
+    velocity: NDArray[np.float64] | None = None,
+) -> Saturation:
+    r"""A velocity Δθ in [lower, upper] that follows J·Δθ = s·t with the largest s it can (SNS).
+
+    Implements Flacco et al. 2015, Algorithm 1, for one task (see the module docstring):
+
+    .. math::
+        Δθ = Δθ_S + J_F^\#\,(s\,t - J\,Δθ_S),
+
+    with Δθ_S the velocities of the joints held at a bound (zero elsewhere) and J_F the
+    columns of J of the free joints (J with the held columns zeroed, J·W in the paper).
+
+    Args:
+        jacobian: J, shape (m, nv).
+        task_vector: t of eq. (8), shape (m,).
+        lower: Lower side of the velocity box, shape (nv,) (must be ≤ 0 ≤ upper).
+        upper: Upper side of the velocity box, shape (nv,).
+        solve: ``solve(J_F, t) -> Δθ_F``, a generalized inverse (e.g.
+            :meth:`clik_pin.inverse.GeneralizedInverse.apply`); it may raise
+            :class:`SingularJacobian`.
+        velocity: The unconstrained Δθ, if already known (e.g. J#·t plus a null-space
+            objective's velocity); ``solve(J, t)`` by default.
+
+    Returns:
+        The velocity (clipped into the box against round-off), the held coordinates and s.
+
+    Raises:
+        SingularJacobian: If J itself (all joints free) is singular for ``solve``.
+    """
+    rows, nv = jacobian.shape
+    free = np.ones(nv, dtype=bool)
+    held = np.zeros(nv)
+    velocity = solve(jacobian, task_vector) if velocity is None else velocity  # Δθ = J#·t, all joints free
+    best_scale, best_free, best_held = 0.0, free.copy(), held.copy()
+    while True:  # each pass holds one more joint, so at most nv passes
+        outside = _outside(velocity, lower, upper)
+        if not np.any(outside[free]):
+            return Saturation(np.clip(velocity, lower, upper), ~free, 1.0)
+        columns = np.flatnonzero(free)
+        a = np.zeros(nv)
+        a[columns] = solve(jacobian[:, columns], task_vector)
+        scale, critical = task_scale(a, velocity - a, lower, upper, free)
+        if scale > best_scale:
+            best_scale, best_free, best_held = scale, free.copy(), held.copy()
+        if critical < 0 or not free[critical] or not outside[critical]:
+            excess = np.where(outside[columns], _excess(velocity, lower, upper)[columns], -1.0)
+            critical = int(columns[np.argmax(excess)])
+        free[critical] = False
+        held[critical] = upper[critical] if velocity[critical] > upper[critical] else lower[critical]
+        columns = np.flatnonzero(free)
+        if columns.size < rows:
+            break
+        try:
+            velocity = held.copy()
+            velocity[columns] += solve(jacobian[:, columns], task_vector - jacobian @ held)
+        except SingularJacobian:
+            break
+    # no joint set follows the whole task: the best scaled one (s = 0, Δθ = 0 if none)
+    columns = np.flatnonzero(best_free)
+    velocity = best_held.copy()
+    if best_scale > 0.0 and columns.size:
+        velocity[columns] += solve(jacobian[:, columns], best_scale * task_vector - jacobian @ best_held)
+    return Saturation(np.clip(velocity, lower, upper), ~best_free, best_scale)
+
+
+def _excess(velocity: Vector, lower: Vector, upper: Vector) -> Vector:
+    """How far each coordinate of ``velocity`` is outside [lower, upper] (0 inside)."""
+    return np.maximum(np.maximum(lower - velocity, velocity - upper), 0.0)

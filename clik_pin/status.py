@@ -1,0 +1,374 @@
+"""Whether a run followed its path: the status and warnings of a result.
+
+A run is judged after it ends, from its trajectory (so every backend is judged the same way):
+
+Status (one of :data:`STATUSES`):
+    ``diverged``
+        the stop rule ended the run (values became non-finite or exploded);
+    ``singular``
+        the run stopped at a singular task Jacobian, or it left its path (see below) while the
+        Jacobian's relative measure was below :data:`NEAR_SINGULAR` at some step;
+    ``limited``
+        it left its path while the joint limits scaled the task down (task scale s < 1);
+    ``missed``
+        it left its path for another reason;
+    ``ok``
+        none of these.
+
+    A run *left its path* when its final error exceeds the tolerance, or when its error,
+    once within the tolerance, rose above it again. With ``check_path=False`` (the paper's
+    scenarios, whose large errors are the point) only ``diverged`` and a singular stop count.
+
+Tolerance (:class:`Tolerance`):
+    per task unit, on the norm of the error's axes of that unit: linear axes [m] at most
+    1e-3 (a millimetre), angular axes [rad] at most 1e-2 (0.57°); axes of user tasks, whose
+    unit is not known, count as linear.
+
+Relative singular measure:
+    σ_min/σ_max of the task Jacobian J(θ) (the inverse of its condition number), in [0, 1]:
+    below :data:`NEAR_SINGULAR` = 0.01 a task velocity along the weakest direction needs a
+    hundred times the joint speed of one along the strongest. Home postures of the tested
+    arms are at 0.07-0.13 for a pose task and 0.25-0.45 for a position task.
+
+Warnings (each ``{"step": int | None, "kind": str, "message": str}``, kinds in
+:data:`WARNING_KINDS`): a near-singular start; the first step of each near-singular stretch;
+the first step at which a joint moved more than its velocity limit × T_s (the model's
+``velocityLimit``, or :data:`DEFAULT_MAX_SPEED` where the model gives none); what the joint
+limits did; the missed path.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from clik_pin.exceptions import InvalidArgument
+from clik_pin.limits import UNBOUNDED
+from clik_pin.result import STATUSES
+from clik_pin.tasks import MaskedTask, Task
+
+WARNING_KINDS = ("near-singular-start", "near-singular", "joint-speed", "limit", "missed")
+
+#: Below this σ_min/σ_max of the task Jacobian, a configuration counts as near singular.
+NEAR_SINGULAR = 1e-2  # [-]
+#: Speed bound for the joint-speed warning where the model gives no velocity limit.
+DEFAULT_MAX_SPEED = 2.0 * math.pi  # [rad/s or m/s]
+#: A joint step counts as too fast beyond this relative slack over its bound (round-off).
+SPEED_SLACK = 1e-9  # [-]
+#: At most this many near-singular stretches are reported one by one.
+MAX_SINGULAR_WARNINGS = 5
+
+#: Units of the error axes of each task kind ("m" linear, "rad" angular).
+__all__ = ["NEAR_SINGULAR", "STATUSES", "WARNING_KINDS", "Assessment", "Tolerance", "assess"]
+
+_AXIS_UNITS: dict[str, tuple[str, ...]] = {
+    "position": ("m",) * 3,
+    "orientation": ("rad",) * 3,
+    "pose": ("m",) * 3 + ("rad",) * 3,
+    "planar-position": ("m", "m"),
+    "planar-pose": ("m", "m", "rad"),
+}
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """How far from its path a run may end, per task unit.
+
+    Attributes:
+        linear: Largest norm of the linear error axes [m] (and of user-task axes).
+        angular: Largest norm of the angular error axes [rad].
+    """
+
+    linear: float = 1e-3
+    angular: float = 1e-2
+
+    def __post_init__(self) -> None:
+        for name in ("linear", "angular"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and value > 0 and math.isfinite(value)):
+                raise InvalidArgument(f"the {name} tolerance must be a positive number, got {value!r}")
+
+    @classmethod
+    def parse(cls, value: Tolerance | float | tuple[float, float] | list[float] | None) -> Tolerance:
+        """A tolerance from one number (both units), a (linear [m], angular [rad]) pair, or ``None`` (defaults).
+
+        Raises:
+            InvalidArgument: For anything else.
+        """
+        if value is None:
+            return cls()
+        if isinstance(value, Tolerance):
+            return value
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return cls(float(value), float(value))
+        if isinstance(value, (tuple, list)) and len(value) in (1, 2):
+            numbers = [float(item) for item in value]
+            return cls(numbers[0], numbers[-1])
+        raise InvalidArgument(f"tolerance must be a number or a (linear [m], angular [rad]) pair, got {value!r}")
+
+    def describe(self) -> dict[str, float]:
+        """JSON-ready form."""
+        return {"linear": self.linear, "angular": self.angular}
+
+
+def axis_units(task: Task) -> tuple[str, ...]:
+    """The unit of each error axis of ``task``: ``"m"``, ``"rad"`` or ``""`` (unknown, user tasks)."""
+    if isinstance(task, MaskedTask):
+        inner = axis_units(task.task)
+        return tuple(inner[i] for i in task.indices)
+    return _AXIS_UNITS.get(task.kind, ("",) * task.dim)
+
+
+def off_path(error: NDArray[np.float64], units: tuple[str, ...], tolerance: Tolerance) -> NDArray[np.bool_]:
+    """Which rows of ``error`` (shape (K+1, dim)) are outside the tolerance, shape (K+1,)."""
+    angular = np.array([unit == "rad" for unit in units], dtype=bool)
+    outside = np.zeros(error.shape[0], dtype=bool)
+    with np.errstate(invalid="ignore"):
+        if np.any(~angular):
+            outside |= ~(np.linalg.norm(error[:, ~angular], axis=1) <= tolerance.linear)
+        if np.any(angular):
+            outside |= ~(np.linalg.norm(error[:, angular], axis=1) <= tolerance.angular)
+    return outside
+
+
+def relative_singular_measures(task: Task, q: NDArray[np.float64], data: pin.Data | None = None) -> NDArray[np.float64]:
+    """σ_min/σ_max of the task Jacobian at each row of ``q`` (shape (K+1, nq)), shape (K+1,).
+
+    One kinematics pass per row; the singular values of all Jacobians in one batched call.
+    Rows with non-finite values give NaN.
+    """
+    data = task.model.createData() if data is None else data
+    rows = q.shape[0]
+    jacobians = np.zeros((rows, task.dim, task.model.nv))
+    finite = np.all(np.isfinite(q), axis=1)
+    for k in np.flatnonzero(finite):
+        jacobians[k] = task.kinematics(data, q[k])[1]
+    measures = np.full(rows, math.nan)
+    if finite.any():
+        values = np.linalg.svd(jacobians[finite], compute_uv=False)
+        largest = values[:, 0]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            measures[finite] = np.where(largest > 0, values[:, -1] / largest, 0.0)
+    return measures
+
+
+def speed_limits(model: pin.Model) -> NDArray[np.float64]:
+    """The model's ``velocityLimit``, with :data:`DEFAULT_MAX_SPEED` where it gives none, shape (nv,)."""
+    limits = np.asarray(model.velocityLimit, dtype=float).copy()
+    missing = ~(limits > 0) | (limits >= UNBOUNDED)
+    limits[missing] = DEFAULT_MAX_SPEED
+    return limits
+
+
+def joint_names(model: pin.Model) -> tuple[str, ...]:
+    """The joint name of each tangent coordinate, length nv."""
+    names = [""] * model.nv
+    for joint_id in range(1, model.njoints):
+        joint = model.joints[joint_id]
+        for offset in range(joint.nv):
+            names[joint.idx_v + offset] = model.names[joint_id]
+    return tuple(names)
+
+
+@dataclass(frozen=True)
+class Assessment:
+    """The verdict on a run.
+
+    Attributes:
+        status: One of :data:`STATUSES`.
+        warnings: The warnings, in step order (``None`` steps last).
+        final_error: ‖e[K]‖₂ [task unit].
+        max_error: max_k ‖e[k]‖₂ [task unit].
+    """
+
+    status: str
+    warnings: tuple[dict[str, object], ...]
+    final_error: float
+    max_error: float
+
+
+def assess(
+    task: Task,
+    q: NDArray[np.float64],
+    error: NDArray[np.float64],
+    dt: float,
+    *,
+    stopped: str = "",
+    stopped_singular: bool = False,
+    tolerance: Tolerance | None = None,
+    check_path: bool = True,
+    max_speed: NDArray[np.float64] | None = None,
+    saturated: NDArray[np.bool_] | None = None,
+    task_scale: NDArray[np.float64] | None = None,
+    measures: NDArray[np.float64] | None = None,
+) -> Assessment:
+    """Status and warnings of a run (see the module docstring for the rules).
+
+    Args:
+        task: The run's task (its model gives joint names and speed limits).
+        q: θ[0..K], shape (K+1, nq).
+        error: e[0..K], shape (K+1, dim).
+        dt: T_s [s].
+        stopped: Why the run stopped early (``""`` if it did not).
+        stopped_singular: Whether it stopped at a singular Jacobian.
+        tolerance: Per-unit tolerance; :class:`Tolerance` defaults.
+        check_path: Whether leaving the path counts (``False`` for the paper's scenarios).
+        max_speed: Speed bound per tangent coordinate, shape (nv,); :func:`speed_limits` by default.
+        saturated: Joints held at a bound per step, shape (K, nv), if limits were kept.
+        task_scale: Task scale per step, shape (K,), if limits were kept.
+        measures: σ_min/σ_max per row of ``q``, if already computed.
+
+    Returns:
+        The assessment.
+    """
+    model = task.model
+    tolerance = tolerance or Tolerance()
+    names = joint_names(model)
+    warnings: list[dict[str, object]] = []
+    norms = np.linalg.norm(error, axis=1) if error.size else np.zeros(error.shape[0])
+    final_error = float(norms[-1]) if norms.size else math.nan
+    max_error = float(np.max(norms)) if norms.size else math.nan
+
+    measures = relative_singular_measures(task, q) if measures is None else measures
+    near = measures < NEAR_SINGULAR
+    if near.size and near[0]:
+        warnings.append(_warning(0, "near-singular-start", (
+            f"the task Jacobian at the start posture is near singular (σ_min/σ_max = {measures[0]:.2g} < "
+            f"{NEAR_SINGULAR:g}): the arm cannot follow the path from there; choose another start posture "
+            "(q0=..., --q0) or a damped inverse (inverse=SingularityRobust(), --inverse singularity-robust)"
+        )))
+    warnings += _singular_stretches(near, measures)
+    warnings += _speed_warnings(model, q, dt, speed_limits(model) if max_speed is None else max_speed, names)
+    if saturated is not None and task_scale is not None:
+        warnings += _limit_warnings(saturated, task_scale, names)
+
+    status = _status(
+        error, task, tolerance, check_path, stopped, stopped_singular, near, task_scale, warnings, final_error,
+        max_error,
+    )
+    ordered = sorted(warnings, key=lambda item: (item["step"] is None, item["step"] or 0))
+    return Assessment(status, tuple(ordered), final_error, max_error)
+
+
+def _status(
+    error: NDArray[np.float64],
+    task: Task,
+    tolerance: Tolerance,
+    check_path: bool,
+    stopped: str,
+    stopped_singular: bool,
+    near: NDArray[np.bool_],
+    task_scale: NDArray[np.float64] | None,
+    warnings: list[dict[str, object]],
+    final_error: float,
+    max_error: float,
+) -> str:
+    """The status (module docstring), appending the ``missed`` warning when the path was left."""
+    if stopped_singular:
+        return "singular"
+    if stopped:
+        return "diverged"
+    if not check_path or not error.size:
+        return "ok"
+    outside = off_path(error, axis_units(task), tolerance)
+    inside = np.flatnonzero(~outside)
+    left_at: int | None = None
+    if outside[-1]:
+        left_at = len(outside) - 1
+    elif inside.size:
+        rose = np.flatnonzero(outside[inside[0]:])
+        left_at = int(inside[0] + rose[0]) if rose.size else None
+    if left_at is None:
+        return "ok"
+    bound = f"{tolerance.linear:g} m / {tolerance.angular:g} rad"
+    if outside[-1]:
+        message = f"the run ended off its path: final ‖e‖ = {final_error:.3g} (max {max_error:.3g}), tolerance {bound}"
+        warnings.append(_warning(len(outside) - 1, "missed", message))
+    else:
+        norms = np.linalg.norm(error, axis=1)
+        message = (
+            f"the run left its path at k={left_at} (‖e‖ up to {float(np.max(norms[left_at:])):.3g}, tolerance "
+            f"{bound}) and ended at ‖e‖ = {final_error:.3g}"
+        )
+        warnings.append(_warning(left_at, "missed", message))
+    if task_scale is not None and task_scale.size and float(np.min(task_scale)) < 1.0:
+        return "limited"
+    if np.any(near):
+        return "singular"
+    return "missed"
+
+
+def _warning(step: int | None, kind: str, message: str) -> dict[str, object]:
+    return {"step": step, "kind": kind, "message": message}
+
+
+def _singular_stretches(near: NDArray[np.bool_], measures: NDArray[np.float64]) -> list[dict[str, object]]:
+    """One warning per stretch of near-singular steps after the start."""
+    flags = near.astype(np.int8)
+    starts = np.flatnonzero(np.diff(np.r_[0, flags]) == 1)
+    ends = np.flatnonzero(np.diff(np.r_[flags, 0]) == -1)
+    warnings = []
+    for count, (start, end) in enumerate(zip(starts, ends, strict=True)):
+        if start == 0:
+            continue  # the start posture has its own warning
+        if count >= MAX_SINGULAR_WARNINGS:
+            rest = f"... and {len(starts) - count} more near-singular stretches"
+            warnings.append(_warning(int(start), "near-singular", rest))
+            break
+        worst = int(start + np.nanargmin(measures[start:end + 1]))
+        warnings.append(_warning(int(start), "near-singular", (
+            f"the task Jacobian is near singular from k={start} to k={end} (σ_min/σ_max down to "
+            f"{measures[worst]:.2g} at k={worst}, threshold {NEAR_SINGULAR:g}): joint speeds grow without bound there"
+        )))
+    return warnings
+
+
+def _speed_warnings(
+    model: pin.Model, q: NDArray[np.float64], dt: float, max_speed: NDArray[np.float64], names: tuple[str, ...]
+) -> list[dict[str, object]]:
+    """One warning at the first step where a joint moved more than its speed limit × T_s."""
+    if q.shape[0] < 2:
+        return []
+    steps = np.array([pin.difference(model, q[k], q[k + 1]) for k in range(q.shape[0] - 1)])
+    with np.errstate(invalid="ignore"):
+        ratios = np.abs(steps) / (max_speed * dt)
+        too_fast = ~(ratios <= 1.0 + SPEED_SLACK)
+    rows = np.flatnonzero(np.any(too_fast, axis=1))
+    if not rows.size:
+        return []
+    k = int(rows[0])
+    joint = int(np.nanargmax(np.where(too_fast[k], ratios[k], -np.inf)))
+    worst = np.unravel_index(int(np.nanargmax(np.where(too_fast, ratios, -np.inf))), ratios.shape)
+    message = (
+        f"joint {names[joint]!r} moved {abs(steps[k, joint]):.3g} in one step at k={k}, more than its velocity limit "
+        f"{max_speed[joint]:.3g}/s × T_s = {max_speed[joint] * dt:.3g}; {rows.size} steps too fast, the fastest "
+        f"{abs(steps[worst]) / dt:.3g}/s ({names[int(worst[1])]!r}, k={int(worst[0])})"
+    )
+    return [_warning(k, "joint-speed", message)]
+
+
+def _limit_warnings(
+    saturated: NDArray[np.bool_], task_scale: NDArray[np.float64], names: tuple[str, ...]
+) -> list[dict[str, object]]:
+    """What the joint limits did: joints held at a bound, and steps with the task scaled down."""
+    warnings = []
+    held_steps = np.flatnonzero(np.any(saturated, axis=1)) if saturated.size else np.zeros(0, dtype=np.int64)
+    if held_steps.size:
+        joints = sorted({names[i] for i in np.flatnonzero(np.any(saturated, axis=0))})
+        warnings.append(_warning(int(held_steps[0]), "limit", (
+            f"joint limits held {', '.join(joints)} at a bound in {held_steps.size} steps "
+            f"(first k={int(held_steps[0])}); "
+            "the other joints kept the task where they could"
+        )))
+    scaled = np.flatnonzero(task_scale < 1.0)
+    if scaled.size:
+        worst = int(scaled[np.argmin(task_scale[scaled])])
+        warnings.append(_warning(int(scaled[0]), "limit", (
+            f"no joint set could follow the task inside the limits in {scaled.size} steps (first k={int(scaled[0])}): "
+            f"the task velocity was scaled, down to {task_scale[worst]:.3g} at k={worst}"
+        )))
+    return warnings
