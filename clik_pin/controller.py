@@ -3,132 +3,216 @@
 Example:
     .. code-block:: python
 
-        import pinocchio as pin
-        from clik_pin.controller import ClikController
+        from clik_pin import ClikController
 
-        solver = ClikController(model, "panda_hand", task="pose", alpha=5.0, dt=0.01, method="it")
-        for k in range(n):
-            q = solver.step(q, x_d[k], dx_d[k])   # next configuration for this cycle
+        solver = ClikController(robot, "panda_hand", path=path)   # pose task, "it", α = 5, limits on
+        q = q0
+        for k in range(path.n_steps):
+            q = solver.step(q)          # θ[k+1]: x_d[k], x_d[k+1] and their velocities from the path
+
+    Without a path, give each cycle's samples, and for the methods that evaluate the law at
+    k+1 (``"it"``, ``"et"``, ``"ie"``, ``"theta"``) the next cycle's too:
+    ``solver.step(q, x_d, dx_d, x_d_next, dx_d_next)``; poses may be ``pin.SE3``, rotations
+    ``pin.Quaternion`` or matrices, twists ``pin.Motion``.
 
 No global state: each solver owns its task, law, integrator and exactly one ``pin.Data``.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from clik_pin.integrators import Integrator, PinocchioSpace, StepRecord, get_method, make_solver
+from clik_pin import defaults
+from clik_pin.exceptions import ClikWarning, InvalidArgument
+from clik_pin.integrators import StepRecord
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.inverse import GeneralizedInverse
-from clik_pin.law import ClikLaw
-from clik_pin.limits import JointLimits, LimitedSpace
 from clik_pin.paths import DesiredPath
+from clik_pin.poses import task_value, task_velocity
+from clik_pin.robot import Robot, load_robot
+from clik_pin.stepping import LimitsSpec, make_stepper
 from clik_pin.tasks import Task, make_task
 from clik_pin.validation import as_vector
 
 
 class ClikController:
-    """One CLIK step θ[k] → θ[k+1] per call, for a ``pin.Model`` and a task frame.
+    """One CLIK step θ[k] → θ[k+1] per call, for a robot and a task frame.
 
-    The implicit methods need x_d and Δx_d of the next cycle too (eq. 13-14 at k+1). Pass them
-    as ``x_d_next``/``dx_d_next`` when known; otherwise the next sample is predicted as
-    x_d ⊕ T_s·Δx_d with the same Δx_d (exact for constant velocities).
+    The defaults are those of :func:`clik_pin.run` and ``clik-pin run`` (:mod:`clik_pin.defaults`),
+    so a loop of :meth:`step` over a path reproduces ``run`` on it.
+
+    The methods with ϑ > 0 evaluate the law at k+1 (eqs. 13-14), so they need x_d[k+1] and
+    Δx_d[k+1]: from the ``path`` given here, or as ``x_d_next``/``dx_d_next`` of :meth:`step`.
+    Without either, the next sample is predicted as x_d ⊕ T_s·Δx_d with the same Δx_d, which
+    loses the trapezoid's second order on a curved path; the first such call warns
+    (:class:`~clik_pin.exceptions.ClikWarning`).
 
     Args:
-        model: The Pinocchio model.
+        robot: A ``pin.Model``, a ``pin.RobotWrapper``, a :class:`~clik_pin.robot.Robot` or
+            anything :func:`~clik_pin.robot.load_robot` takes.
         frame: Task frame name or index (ignored when ``task`` is a :class:`Task`).
-        task: Task kind (e.g. ``"pose"``) or a task instance on ``model``.
+        path: The desired path the loop follows; its ``dt`` is the control period.
+        task: Task kind or a task instance on the robot's model.
         alpha: Feedback gain α [1/s].
-        dt: Control period T_s [s].
+        dt: Control period T_s [s] (without a path).
         method: ``"ee"``, ``"ie"``, ``"et"``, ``"it"`` or ``"theta"``.
         theta: ϑ for ``method="theta"``.
         inverse: Generalized inverse; minimum-norm by default.
         solver: Implicit solver name or instance.
-        iterations: Iteration rule of the fixed-point solver.
+        iterations: Iteration rule of the implicit solver.
         data: The ``pin.Data`` to work in (one per solver); a new one by default.
         mask: Axes to track (see :class:`~clik_pin.tasks.MaskedTask`).
-        limits: Keep the model's joint position limits (clamp after each step).
-        velocity_limits: |θ̇| bounds, shape (nv,), scaling each step.
+        limits: Joint limits, as in :func:`clik_pin.run` (saturated by default where the model
+            has finite limits).
+        velocity_limits: ``"model"`` or |θ̇| bounds, shape (nv,), kept by the step.
 
     Attributes:
         last_record: The :class:`~clik_pin.integrators.StepRecord` of the last step.
+        last_saturated: Joints held at a limit in the last step, shape (nv,) (``None``
+            unless the limits are saturated).
+        last_scale: Task scale of the last step (1: the whole task followed).
     """
 
     def __init__(
         self,
-        model: pin.Model,
-        frame: str | int,
+        robot: Any,
+        frame: str | int | None = None,
         *,
-        task: str | Task = "pose",
-        alpha: float = 5.0,
-        dt: float = 0.01,
-        method: str = "it",
+        path: DesiredPath | None = None,
+        task: str | Task = defaults.TASK,
+        alpha: float = defaults.ALPHA,
+        dt: float = defaults.DT,
+        method: str = defaults.METHOD,
         theta: float | None = None,
         inverse: GeneralizedInverse | None = None,
         solver: str | ImplicitSolver = "fixed-point",
-        iterations: str | int = "paper",
+        iterations: str | int = defaults.ITERATIONS,
         data: pin.Data | None = None,
         mask: Sequence[bool | int] | None = None,
-        limits: bool = False,
-        velocity_limits: npt.ArrayLike | None = None,
+        limits: LimitsSpec = None,
+        velocity_limits: npt.ArrayLike | str | None = None,
     ) -> None:
+        loaded: Robot = load_robot(robot)
+        model = loaded.model
         self.model = model
         self.data = data if data is not None else model.createData()
-        self.task = task if isinstance(task, Task) else make_task(task, model, frame, mask=mask)
-        self.dt = float(dt)
-        zeros = DesiredPath(
-            x_d=np.tile(self.task.value(self.data, pin.neutral(model)), (2, 1)), dx_d=np.zeros((2, self.task.dim)), dt=dt
+        if isinstance(task, Task):
+            self.task = task
+        else:
+            frame = defaults.default_frame_of(loaded) if frame is None else frame
+            if frame is None:
+                raise InvalidArgument("give the task frame: ClikController(robot, frame_name, ...)")
+            self.task = make_task(task, model, frame, mask=mask)
+        self.path = path
+        self.dt = float(path.dt if path is not None else dt)
+        law_path = path if path is not None else DesiredPath(
+            x_d=np.tile(self.task.value(self.data, pin.neutral(model)), (2, 1)),
+            dx_d=np.zeros((2, self.task.dim)),
+            dt=self.dt,
         )
-        self.law = ClikLaw(self.task, zeros, alpha, inverse=inverse, data=self.data)
-        space: PinocchioSpace | LimitedSpace = PinocchioSpace(model)
-        if limits or velocity_limits is not None:
-            space = LimitedSpace(space, JointLimits.from_model(model), velocity_limits=velocity_limits, dt=dt)
-        solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
-        self.integrator = Integrator(get_method(method, theta), self.law, space, self.dt, solver=solver_obj, alpha=self.law.alpha)
+        self.stepper = make_stepper(
+            self.task, law_path, alpha=alpha, method=method, theta=theta, solver=solver, iterations=iterations,
+            inverse=inverse, limits=limits, velocity_limits=velocity_limits, data=self.data,
+        )
+        self.law = self.stepper.law
+        self.integrator = self.stepper.integrator
+        self.k = 0
         self.last_record: StepRecord | None = None
+        self.last_saturated: NDArray[np.bool_] | None = None
+        self.last_scale = 1.0
+        self._warned_prediction = False
 
     def step(
         self,
         q: npt.ArrayLike,
-        x_d: npt.ArrayLike,
-        dx_d: npt.ArrayLike,
-        x_d_next: npt.ArrayLike | None = None,
-        dx_d_next: npt.ArrayLike | None = None,
+        x_d: Any = None,
+        dx_d: Any = None,
+        x_d_next: Any = None,
+        dx_d_next: Any = None,
+        *,
+        k: int | None = None,
     ) -> NDArray[np.float64]:
         """θ[k+1] for this cycle.
 
+        With a ``path`` at construction, call ``step(q)`` once per cycle (or ``step(q, k=k)``
+        for cycle k); otherwise give the samples.
+
         Args:
             q: Current configuration θ[k], shape (nq,).
-            x_d: Desired task value of this cycle, shape (value_size,).
-            dx_d: Desired task velocity of this cycle, shape (dim,).
-            x_d_next: Desired value of the next cycle (predicted when omitted).
+            x_d: Desired task value of this cycle, shape (value_size,), or ``pin.SE3`` /
+                4×4 matrix (pose), ``pin.Quaternion`` / 3×3 matrix (orientation).
+            dx_d: Desired task velocity of this cycle, shape (dim,), or ``pin.Motion``.
+            x_d_next: Desired value of the next cycle (predicted when omitted, with a warning
+                for the methods that need it).
             dx_d_next: Desired velocity of the next cycle (``dx_d`` when omitted).
+            k: With a path: the cycle (default: one more than the last call's).
 
         Returns:
             θ[k+1], shape (nq,).
 
         Raises:
             SingularJacobian: With the minimum-norm inverse at a singular configuration.
-            InvalidArgument: For inputs of the wrong shape.
+            InvalidArgument: For inputs of the wrong shape or kind, or a cycle past the path.
         """
         q = as_vector(q, "q", self.model.nq)
-        x_d = as_vector(x_d, "x_d", self.task.value_size)
-        dx_d = as_vector(dx_d, "dx_d", self.task.dim)
-        dx_next = dx_d if dx_d_next is None else as_vector(dx_d_next, "dx_d_next", self.task.dim)
-        x_next = self.task.integrate(x_d, self.dt * dx_d) if x_d_next is None else as_vector(x_d_next, "x_d_next", self.task.value_size)
-        self.law.path = DesiredPath(x_d=np.stack([x_d, x_next]), dx_d=np.stack([dx_d, dx_next]), dt=self.dt)
-        self.last_record = self.integrator.step(q, 0)
+        if x_d is None and dx_d is None:
+            step_k = self._path_cycle(k)
+        else:
+            if self.path is not None:
+                raise InvalidArgument(
+                    "this controller follows its path: call step(q) (or step(q, k=...)) without samples"
+                )
+            if x_d is None or dx_d is None:
+                raise InvalidArgument("give both x_d and dx_d of this cycle, or a path=... at construction")
+            self.law.path = self._cycle_path(x_d, dx_d, x_d_next, dx_d_next)
+            step_k = 0
+        self.last_record = self.stepper.step(q, step_k)
+        self.last_saturated, self.last_scale = self.stepper.last_limits()
         return self.last_record.q
+
+    def _path_cycle(self, k: int | None) -> int:
+        if self.path is None:
+            raise InvalidArgument("give this cycle's x_d and dx_d, or a path=... at construction")
+        step_k = self.k if k is None else int(k)
+        if not 0 <= step_k < self.path.n_steps:
+            raise InvalidArgument(f"cycle k={step_k} is outside the path's steps 0..{self.path.n_steps - 1}")
+        self.k = step_k + 1
+        return step_k
+
+    def _cycle_path(self, x_d: Any, dx_d: Any, x_d_next: Any, dx_d_next: Any) -> DesiredPath:
+        task = self.task
+        x = as_vector(task_value(x_d, task.value_size, "x_d"), "x_d", task.value_size)
+        dx = as_vector(task_velocity(dx_d, task.dim, "dx_d"), "dx_d", task.dim)
+        needs_next = self.stepper.method.weight > 0.0
+        if needs_next and x_d_next is None and not self._warned_prediction:
+            self._warned_prediction = True
+            warnings.warn(
+                f"method {self.stepper.method.name!r} evaluates the law at the next cycle, but no x_d_next was given: "
+                "it is predicted as x_d ⊕ T_s·dx_d, which loses the method's order on a curved path; pass "
+                "x_d_next and dx_d_next, or the whole path as ClikController(..., path=path)",
+                ClikWarning,
+                stacklevel=3,
+            )
+        dx_next = dx
+        if dx_d_next is not None:
+            dx_next = as_vector(task_velocity(dx_d_next, task.dim, "dx_d_next"), "dx_d_next", task.dim)
+        if x_d_next is None:
+            x_next = task.integrate(x, self.dt * dx)
+        else:
+            x_next = as_vector(task_value(x_d_next, task.value_size, "x_d_next"), "x_d_next", task.value_size)
+        return DesiredPath(x_d=np.stack([x, x_next]), dx_d=np.stack([dx, dx_next]), dt=self.dt)
 
     def value(self, q: npt.ArrayLike) -> NDArray[np.float64]:
         """Task value f(q), shape (value_size,)."""
         return self.task.value(self.data, as_vector(q, "q", self.model.nq))
 
-    def error(self, q: npt.ArrayLike, x_d: npt.ArrayLike) -> NDArray[np.float64]:
-        """Task error x_d ⊖ f(q), shape (dim,)."""
-        return self.task.error(as_vector(x_d, "x_d", self.task.value_size), self.value(q))
+    def error(self, q: npt.ArrayLike, x_d: Any) -> NDArray[np.float64]:
+        """Task error x_d ⊖ f(q), shape (dim,); ``x_d`` in any form :meth:`step` takes."""
+        return self.task.error(task_value(x_d, self.task.value_size, "x_d"), self.value(q))

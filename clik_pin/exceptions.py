@@ -115,3 +115,7 @@ class OutputError(ClikError):
     """An output file or folder cannot be written, or exists and must not be overwritten (exit code 2)."""
 
     exit_code = 2
+
+
+class ClikWarning(UserWarning):
+    """A warning from clik_pin: the run goes on, but something the caller should know happened."""

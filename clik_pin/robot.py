@@ -192,13 +192,16 @@ def _load_urdf(path: Path, name: str, source: str) -> Robot:
         detail = _first_error_line("".join(parser_output))
         if not detail:
             detail = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise RobotLoadError(f"cannot parse URDF {str(path)!r}: {detail}; fix the file (it must be valid URDF XML)") from None
+        message = f"cannot parse URDF {str(path)!r}: {detail}; fix the file (it must be valid URDF XML)"
+        raise RobotLoadError(message) from None
     visual_model = collision_model = None
     geometry_error = ""
     try:
         with _captured_stderr():
             visual_model = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.VISUAL, package_dirs=package_dirs)
-            collision_model = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION, package_dirs=package_dirs)
+            collision_model = pin.buildGeomFromUrdf(
+                model, str(path), pin.GeometryType.COLLISION, package_dirs=package_dirs
+            )
     except Exception as error:  # noqa: BLE001 - geometry is only needed by the viewer
         visual_model = collision_model = None
         text = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
@@ -239,7 +242,9 @@ def _load_example_robot(name: str) -> Robot:
     )
 
 
-def load_robot(spec: str | Path | pin.Model | Robot, *, visual_model: pin.GeometryModel | None = None) -> Robot:
+def load_robot(
+    spec: str | Path | pin.Model | pin.RobotWrapper | Robot, *, visual_model: pin.GeometryModel | None = None
+) -> Robot:
     """Load a robot.
 
     Args:
@@ -249,6 +254,7 @@ def load_robot(spec: str | Path | pin.Model | Robot, *, visual_model: pin.Geomet
             - an example-robot-data name such as ``"panda"`` or ``"ur5"``
               (see :func:`example_robot_names`);
             - a ``pin.Model`` from the caller's own code (optionally with ``visual_model``);
+            - a ``pin.RobotWrapper`` (its model and geometry);
             - a :class:`Robot`, returned as is.
         visual_model: Visual geometry to attach to a ``pin.Model`` spec.
 
@@ -263,6 +269,19 @@ def load_robot(spec: str | Path | pin.Model | Robot, *, visual_model: pin.Geomet
         return spec
     if isinstance(spec, pin.Model):
         return Robot(model=spec, name=spec.name or "model", source="<pin.Model>", visual_model=visual_model)
+    if isinstance(spec, pin.RobotWrapper):
+        return Robot(
+            model=spec.model,
+            name=spec.model.name or "model",
+            source="<pin.RobotWrapper>",
+            visual_model=visual_model if visual_model is not None else spec.visual_model,
+            collision_model=spec.collision_model,
+        )
+    if isinstance(spec, str) and spec.startswith("<pin."):
+        raise RobotLoadError(
+            f"this result was made with a {spec[1:-1]} built in code, which a file cannot name; "
+            "pass that model (robot=model in Python) to use it again"
+        )
     if isinstance(spec, Path) or (isinstance(spec, str) and (spec.endswith(".urdf") or "/" in spec)):
         path = Path(spec).expanduser().resolve()
         return _load_urdf(path, name=path.stem, source=str(path))

@@ -33,7 +33,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
-from clik_pin.limits import UNBOUNDED
+from clik_pin.limits import JointLimits
 
 #: A velocity counts as outside its box beyond this relative slack (round-off of the solve).
 BOX_SLACK = 1e-12  # [-], relative to max(1, |bound|)
@@ -59,10 +59,11 @@ class VelocityBounds:
     """The position and speed limits of a model, per tangent coordinate.
 
     Args:
-        model: The Pinocchio model; its scalar joints with finite ``lowerPositionLimit`` /
-            ``upperPositionLimit`` are bounded.
+        model: The Pinocchio model.
         max_speed: |θ̇_i| ≤ this, shape (nv,) [rad/s or m/s]; ``None`` for no speed limit.
         position: Whether to keep the position limits (``False``: speed limits only).
+        limits: The position limits; by default the model's (its scalar joints with finite
+            ``lowerPositionLimit`` / ``upperPositionLimit``, :meth:`JointLimits.from_model`).
 
     Attributes:
         q_index: Configuration index of each position-bounded coordinate, shape (b,).
@@ -74,18 +75,26 @@ class VelocityBounds:
     """
 
     def __init__(
-        self, model: pin.Model, max_speed: NDArray[np.float64] | None = None, *, position: bool = True
+        self,
+        model: pin.Model,
+        max_speed: NDArray[np.float64] | None = None,
+        *,
+        position: bool = True,
+        limits: JointLimits | None = None,
     ) -> None:
+        limits = JointLimits.from_model(model) if limits is None else limits
+        if limits.lower.shape != (model.nq,):
+            raise InvalidArgument(f"joint limits need {model.nq} entries (nq), got {limits.lower.shape[0]}")
         q_index, v_index, lower, upper = [], [], [], []
         names = [""] * model.nv
         for joint_id in range(1, model.njoints):
             joint = model.joints[joint_id]
             for offset in range(joint.nv):
                 names[joint.idx_v + offset] = model.names[joint_id]
-            if not position or joint.nq != 1 or joint.nv != 1:
+            if not position or joint.nq != 1 or joint.nv != 1 or not limits.bounded[joint.idx_q]:
                 continue
-            lo, hi = float(model.lowerPositionLimit[joint.idx_q]), float(model.upperPositionLimit[joint.idx_q])
-            if abs(lo) < UNBOUNDED and abs(hi) < UNBOUNDED and lo < hi:
+            lo, hi = float(limits.lower[joint.idx_q]), float(limits.upper[joint.idx_q])
+            if lo <= hi:
                 q_index.append(joint.idx_q)
                 v_index.append(joint.idx_v)
                 lower.append(lo)

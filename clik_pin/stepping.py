@@ -1,0 +1,270 @@
+"""One CLIK step machine for runs and controllers: law, limits and integrator built in one place.
+
+:func:`make_stepper` is what :func:`clik_pin.run` and :class:`clik_pin.ClikController` both
+use, so the two take the same options with the same defaults (:mod:`clik_pin.defaults`) and a
+controller loop over a path reproduces a run on it.
+
+Joint limits (``limits``):
+    ``"saturate"`` keeps them as constraints of each step (SNS, :mod:`clik_pin.saturation`);
+    ``"clamp"`` clips θ after each ⊕ (:class:`clik_pin.limits.LimitedSpace`; the frame leaves
+    the path while a joint sits on a bound); ``"off"`` ignores them. ``None`` or ``True`` means
+    ``"saturate"`` when the model has finite position limits, else ``"off"``; ``False`` means
+    ``"off"``; a :class:`~clik_pin.limits.JointLimits` saturates on those limits.
+Velocity limits (``velocity_limits``):
+    ``None`` keeps no speed limit (a step faster than ``model.velocityLimit`` is only warned
+    about, :mod:`clik_pin.status`); ``"model"`` keeps ``model.velocityLimit``; an array of
+    shape (nv,) keeps those bounds [rad/s or m/s].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from clik_pin.exceptions import ClikWarning, InvalidArgument
+from clik_pin.integrators import Integrator, PinocchioSpace, StepRecord, get_method, make_solver
+from clik_pin.integrators.base import ImplicitSolver
+from clik_pin.integrators.iteration import IterationRule
+from clik_pin.integrators.methods import Method
+from clik_pin.inverse import GeneralizedInverse
+from clik_pin.law import ClikLaw
+from clik_pin.limits import JointLimits, LimitedSpace
+from clik_pin.paths import DesiredPath
+from clik_pin.result import Result
+from clik_pin.saturated import SaturatedLaw, SaturatingIntegrator
+from clik_pin.saturation import VelocityBounds
+from clik_pin.status import Tolerance, assess
+from clik_pin.tasks import Task
+from clik_pin.validation import as_vector
+
+LIMIT_MODES = ("saturate", "clamp", "off")
+#: How the message of a run stopped at a singular Jacobian begins (:class:`SingularJacobian`).
+SINGULAR_STOP = "task Jacobian is singular"
+
+LimitsSpec = bool | str | JointLimits | None
+
+
+def limit_mode(limits: LimitsSpec, model: pin.Model) -> str:
+    """The mode of a ``limits`` option for ``model`` (see the module docstring).
+
+    Raises:
+        InvalidArgument: For an unknown mode.
+    """
+    if limits is None or limits is True:
+        return "saturate" if bool(np.any(JointLimits.from_model(model).bounded)) else "off"
+    if limits is False:
+        return "off"
+    if isinstance(limits, JointLimits):
+        return "saturate"
+    if isinstance(limits, str) and limits in LIMIT_MODES:
+        return limits
+    raise InvalidArgument(f"limits must be one of {LIMIT_MODES}, True/False/None or a JointLimits, got {limits!r}")
+
+
+def speed_bounds(model: pin.Model, velocity_limits: npt.ArrayLike | str | None) -> NDArray[np.float64] | None:
+    """The kept speed limits, shape (nv,) [rad/s or m/s], or ``None``.
+
+    Raises:
+        InvalidArgument: For a string other than ``"model"`` or an array of the wrong shape.
+    """
+    if velocity_limits is None:
+        return None
+    if isinstance(velocity_limits, str):
+        if velocity_limits != "model":
+            raise InvalidArgument(
+                f"velocity_limits must be 'model' or an array of shape (nv,), got {velocity_limits!r}"
+            )
+        return np.asarray(model.velocityLimit, dtype=float).copy()
+    speeds = as_vector(velocity_limits, "velocity_limits", model.nv)
+    if np.any(~(speeds > 0)):
+        raise InvalidArgument("velocity limits must be positive [rad/s]; drop a joint's limit with inf")
+    return speeds
+
+
+@dataclass
+class Stepper:
+    """A law and the integrator that steps it, with the limits they keep.
+
+    Attributes:
+        law: The CLIK law (unconstrained; :attr:`integrator` may wrap it).
+        integrator: Steps θ[k] → θ[k+1] (an :class:`Integrator` or :class:`SaturatingIntegrator`).
+        method: The integration method.
+        solver: The implicit solver.
+        mode: ``"saturate"``, ``"clamp"`` or ``"off"``.
+        joint_limits: The position limits kept (``None`` with ``mode="off"``).
+        max_speed: The speed limits kept, shape (nv,), or ``None``.
+    """
+
+    law: ClikLaw
+    integrator: Integrator | SaturatingIntegrator
+    method: Method
+    solver: ImplicitSolver
+    mode: str
+    joint_limits: JointLimits | None
+    max_speed: NDArray[np.float64] | None
+
+    def step(self, q_k: NDArray[np.float64], k: int) -> StepRecord:
+        """θ[k+1] from θ[k] (see :meth:`Integrator.step`)."""
+        return self.integrator.step(q_k, k)
+
+    def last_limits(self) -> tuple[NDArray[np.bool_] | None, float]:
+        """Joints held at a bound and task scale of the last step; ``(None, 1.0)`` without limits.
+
+        With ``mode="clamp"`` the joints are those clipped after ⊕ and the scale is the
+        velocity scaling of the step.
+        """
+        if isinstance(self.integrator, SaturatingIntegrator):
+            return self.integrator.last_saturated, self.integrator.last_scale
+        space = self.integrator.space
+        if isinstance(space, LimitedSpace):
+            held = np.zeros(self.law.task.model.nv, dtype=bool)
+            held[self._v_of_q[space.last_clamped]] = True
+            return held, space.last_scale
+        return None, 1.0
+
+    @property
+    def _v_of_q(self) -> NDArray[np.int64]:
+        """Tangent index of each configuration index of a scalar joint (−1 elsewhere)."""
+        model = self.law.task.model
+        index = np.full(model.nq, -1, dtype=np.int64)
+        for joint in list(model.joints)[1:]:
+            if joint.nq == 1 and joint.nv == 1:
+                index[joint.idx_q] = joint.idx_v
+        return index
+
+    def describe(self) -> dict[str, object]:
+        """JSON-ready description of the limits."""
+        return {
+            "limits": self.mode,
+            "velocity_limits": None if self.max_speed is None else self.max_speed.tolist(),
+        }
+
+
+def make_stepper(
+    task: Task,
+    path: DesiredPath,
+    *,
+    alpha: float,
+    method: str,
+    theta: float | None = None,
+    solver: str | ImplicitSolver = "fixed-point",
+    iterations: str | int | IterationRule = "paper",
+    inverse: GeneralizedInverse | None = None,
+    limits: LimitsSpec = None,
+    velocity_limits: npt.ArrayLike | str | None = None,
+    data: pin.Data | None = None,
+) -> Stepper:
+    """The law of ``task`` along ``path`` and the integrator of ``method``, keeping the limits.
+
+    Args: as :func:`clik_pin.run` (``limits`` and ``velocity_limits`` in the module docstring).
+
+    Raises:
+        InvalidArgument: For bad options.
+    """
+    model = task.model
+    mode = limit_mode(limits, model)
+    max_speed = speed_bounds(model, velocity_limits)
+    if mode == "off" and max_speed is not None:
+        mode = "saturate" if limits is None else mode
+        if mode == "off":
+            raise InvalidArgument("velocity_limits need the limits on; pass limits='saturate' (or 'clamp')")
+    method_obj = get_method(method, theta)
+    law = ClikLaw(task, path, alpha, inverse=inverse, data=data)
+    solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
+    joint_limits = limits if isinstance(limits, JointLimits) else JointLimits.from_model(model)
+    integrator: Integrator | SaturatingIntegrator
+    if mode == "saturate":
+        saturated = SaturatedLaw(law, VelocityBounds(model, max_speed, limits=joint_limits), path.dt)
+        inner = Integrator(method_obj, saturated, PinocchioSpace(model), path.dt, solver=solver_obj, alpha=law.alpha)
+        integrator = SaturatingIntegrator(inner, saturated)
+    elif mode == "clamp":
+        space = LimitedSpace(PinocchioSpace(model), joint_limits, velocity_limits=max_speed, dt=path.dt)
+        integrator = Integrator(method_obj, law, space, path.dt, solver=solver_obj, alpha=law.alpha)
+    else:
+        integrator = Integrator(method_obj, law, PinocchioSpace(model), path.dt, solver=solver_obj, alpha=law.alpha)
+    return Stepper(law, integrator, method_obj, solver_obj, mode, None if mode == "off" else joint_limits, max_speed)
+
+
+class LimitRecorder:
+    """A run callback that keeps, per step, the joints held at a limit and the task scale.
+
+    Args:
+        stepper: The run's stepper.
+        n_steps: N.
+        callback: Called after recording, as ``callback(k, record)`` (e.g. a progress bar).
+
+    Attributes:
+        saturated: Shape (N, nv).
+        task_scale: Shape (N,).
+    """
+
+    def __init__(
+        self, stepper: Stepper, n_steps: int, callback: Callable[[int, StepRecord], None] | None = None
+    ) -> None:
+        self.stepper = stepper
+        self.saturated = np.zeros((n_steps, stepper.law.task.model.nv), dtype=bool)
+        self.task_scale = np.ones(n_steps)
+        self.callback = callback
+
+    def __call__(self, k: int, record: StepRecord) -> None:
+        """Record step k."""
+        held, scale = self.stepper.last_limits()
+        if held is not None:
+            self.saturated[k] = held
+            self.task_scale[k] = scale
+        if self.callback is not None:
+            self.callback(k, record)
+
+
+def judge(
+    result: Result,
+    stepper: Stepper,
+    recorder: LimitRecorder | None,
+    *,
+    tolerance: Tolerance | float | tuple[float, float] | None = None,
+    check_path: bool = True,
+    warn: bool = True,
+) -> Result:
+    """``result`` with its status, warnings and limit records (see :mod:`clik_pin.status`).
+
+    Args:
+        result: The run's result.
+        stepper: The stepper that made it.
+        recorder: The limit records of the run (``None`` if not recorded).
+        tolerance: Per-unit tolerance (see :class:`~clik_pin.status.Tolerance`).
+        check_path: Whether leaving the path counts (``False`` for the paper's scenarios).
+        warn: Whether to issue each warning as a :class:`~clik_pin.exceptions.ClikWarning` too.
+    """
+    task = stepper.law.task
+    steps = result.n_steps
+    tolerance_obj = Tolerance.parse(tolerance)
+    limited = stepper.mode != "off" and recorder is not None
+    saturated = recorder.saturated[:steps].copy() if limited and recorder is not None else None
+    task_scale = recorder.task_scale[:steps].copy() if limited and recorder is not None else None
+    verdict = assess(
+        task, result.q, result.error, stepper.law.path.dt,
+        stopped=result.stop_reason if result.diverged else "",
+        stopped_singular=result.diverged and result.stop_reason.startswith(SINGULAR_STOP),
+        tolerance=tolerance_obj, check_path=check_path,
+        max_speed=stepper.max_speed, saturated=saturated, task_scale=task_scale,
+    )
+    result.params.update(tolerance=tolerance_obj.describe(), check_path=check_path)
+    if warn:
+        for item in verdict.warnings:
+            step = "" if item["step"] is None else f" (k={item['step']})"
+            warnings.warn(f"{item['kind']}{step}: {item['message']}", ClikWarning, stacklevel=3)
+    nv = task.model.nv
+    return dataclasses.replace(
+        result,
+        status=verdict.status,
+        warnings=verdict.warnings,
+        saturated=saturated if saturated is not None else np.zeros((steps, nv), dtype=bool),
+        task_scale=task_scale if task_scale is not None else np.ones(steps),
+    )
