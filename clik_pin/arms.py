@@ -38,8 +38,9 @@ ARMS: dict[str, Arm] = {
         Arm("elbow3r", "ee", tuple(PAPER_Q0)),
         Arm("panda", "panda_hand", (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.0, 0.0)),
         Arm("ur5", "tool0", (0.0, -1.2, 1.5, -1.9, -1.57, 0.0)),
-        # Continuous joints 1, 4, 6 are (cos, sin) pairs (nq = 9, nv = 6): example-robot-data's pose.
-        Arm("kinova", "j2s6s200_end_effector", (9.6327e-05, 1.0, 2.618, -1.5707, -1.0, 9.2654e-05, 2.618, 1.0, 0.0)),
+        # Continuous joints 1, 4, 6 are (cos, sin) pairs (nq = 9, nv = 6): example-robot-data's pose, with
+        # joint 3's -1.5707 taken as the same angle +2π, which is inside its URDF limits [0.33, 5.95].
+        Arm("kinova", "j2s6s200_end_effector", (9.6327e-05, 1.0, 2.618, 4.7124853, -1.0, 9.2654e-05, 2.618, 1.0, 0.0)),
         Arm("xarm7", "link_eef", (0.0, -0.5, 0.0, 0.8, 0.0, 1.3, 0.0)),
     )
 }

@@ -187,7 +187,7 @@ class SaturatedLaw:
         scale = 1.0
         for result in (self._first, self._last[2] if self._last is not None else None):
             if result is not None:
-                held |= result.saturated
+                held |= result.limiting
                 scale = min(scale, result.scale)
         return held, scale
 

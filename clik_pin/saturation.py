@@ -46,13 +46,24 @@ class Saturation(NamedTuple):
 
     Attributes:
         velocity: Δθ inside the box, shape (nv,) [rad/s or m/s].
-        saturated: Which tangent coordinates are held at a bound, shape (nv,).
+        saturated: Which tangent coordinates are held at a bound (removed from J), shape (nv,).
         scale: The task scale s ∈ [0, 1] (1 when the whole task is followed).
+        critical: With s < 1, the coordinate whose bound set s (−1 otherwise).
     """
 
     velocity: NDArray[np.float64]
     saturated: NDArray[np.bool_]
     scale: float
+    critical: int = -1
+
+    @property
+    def limiting(self) -> NDArray[np.bool_]:
+        """The coordinates the limits acted on: the held ones and the critical one, shape (nv,)."""
+        if self.critical < 0:
+            return self.saturated
+        limiting = self.saturated.copy()
+        limiting[self.critical] = True
+        return limiting
 
 
 class VelocityBounds:
@@ -228,7 +239,8 @@ def saturate(
             objective's velocity); ``solve(J, t)`` by default.
 
     Returns:
-        The velocity (clipped into the box against round-off), the held coordinates and s.
+        The velocity (clipped into the box against round-off), the held coordinates, s and,
+        with s < 1, the coordinate whose bound set it.
 
     Raises:
         SingularJacobian: If J itself (all joints free) is singular for ``solve``.
@@ -237,7 +249,7 @@ def saturate(
     free = np.ones(nv, dtype=bool)
     held = np.zeros(nv)
     velocity = solve(jacobian, task_vector) if velocity is None else velocity  # Δθ = J#·t, all joints free
-    best_scale, best_free, best_held = 0.0, free.copy(), held.copy()
+    best_scale, best_free, best_held, best_critical = 0.0, free.copy(), held.copy(), -1
     while True:  # each pass holds one more joint, so at most nv passes
         outside = _outside(velocity, lower, upper)
         if not np.any(outside[free]):
@@ -246,8 +258,8 @@ def saturate(
         a = np.zeros(nv)
         a[columns] = solve(jacobian[:, columns], task_vector)
         scale, critical = task_scale(a, velocity - a, lower, upper, free)
-        if scale > best_scale:
-            best_scale, best_free, best_held = scale, free.copy(), held.copy()
+        if scale > best_scale or best_critical < 0:
+            best_scale, best_free, best_held, best_critical = scale, free.copy(), held.copy(), critical
         if critical < 0 or not free[critical] or not outside[critical]:
             excess = np.where(outside[columns], _excess(velocity, lower, upper)[columns], -1.0)
             critical = int(columns[np.argmax(excess)])
@@ -266,7 +278,7 @@ def saturate(
     velocity = best_held.copy()
     if best_scale > 0.0 and columns.size:
         velocity[columns] += solve(jacobian[:, columns], best_scale * task_vector - jacobian @ best_held)
-    return Saturation(np.clip(velocity, lower, upper), ~best_free, best_scale)
+    return Saturation(np.clip(velocity, lower, upper), ~best_free, best_scale, best_critical)
 
 
 def _excess(velocity: Vector, lower: Vector, upper: Vector) -> Vector:

@@ -11,17 +11,19 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from clik_pin import defaults
 from clik_pin._version import __version__
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
-from clik_pin.integrators import Integrator, IterationRule, PinocchioSpace, StepRecord, get_method, make_solver
+from clik_pin.integrators import IterationRule, StepRecord
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.inverse import GeneralizedInverse
 from clik_pin.law import ClikLaw
-from clik_pin.limits import JointLimits, LimitedSpace, LimitLog
 from clik_pin.paths import DesiredPath
 from clik_pin.result import Result
 from clik_pin.robot import Robot, load_robot
 from clik_pin.scenarios import get_scenario
+from clik_pin.status import Tolerance
+from clik_pin.stepping import LimitRecorder, LimitsSpec, Stepping, judge, make_stepper
 from clik_pin.tasks import Task, make_task
 from clik_pin.validation import as_vector
 
@@ -59,7 +61,7 @@ class StopRule:
 
 def simulate(
     law: ClikLaw,
-    integrator: Integrator,
+    integrator: Stepping,
     q0: npt.ArrayLike,
     *,
     on_singular: str = "raise",
@@ -72,7 +74,8 @@ def simulate(
 
     Args:
         law: The CLIK law (task, path, gain, inverse).
-        integrator: The method and solver, built on the same law.
+        integrator: The method and solver, built on the same law (an
+            :class:`~clik_pin.integrators.Integrator`, or anything with its ``step``).
         q0: θ[0], shape (nq,).
         on_singular: ``"raise"`` (default) re-raises :class:`SingularJacobian` naming the
             step; ``"stop"`` ends the run there and marks it (for sweeps).
@@ -159,63 +162,82 @@ def simulate(
 
 
 def _first_rows(array: npt.NDArray[np.generic], rows: int) -> npt.NDArray[np.generic]:
-    """The first ``rows`` rows: the array itself when complete (no copy of a long run's
-    arrays, which would double its peak memory), else a compact copy."""
+    """The first ``rows`` rows: the array itself when complete, else a compact copy.
+
+    No copy of a complete long run's arrays, which would double its peak memory.
+    """
     return array if rows == array.shape[0] else array[:rows].copy()
 
 
 def run(
-    robot: str | pin.Model | Robot | None = None,
+    robot: str | pin.Model | pin.RobotWrapper | Robot | None = None,
     frame: str | int | None = None,
     path: DesiredPath | None = None,
     q0: npt.ArrayLike | None = None,
     *,
-    method: str = "ee",
-    alpha: float = 1.0,
+    method: str = defaults.METHOD,
+    alpha: float = defaults.ALPHA,
     theta: float | None = None,
     task: str | Task | None = None,
     solver: str | ImplicitSolver = "fixed-point",
-    iterations: str | int | IterationRule = "paper",
+    iterations: str | int | IterationRule | None = None,
     inverse: GeneralizedInverse | None = None,
     on_singular: str = "raise",
     stop_rule: StopRule | None = None,
     scenario: str | None = None,
     callback: Callable[[int, StepRecord], None] | None = None,
-    limits: bool | JointLimits = False,
+    limits: LimitsSpec = None,
     velocity_limits: npt.ArrayLike | str | None = None,
+    tolerance: Tolerance | float | tuple[float, float] | None = None,
+    check_path: bool | None = None,
+    warn: bool = True,
+    extra_params: dict[str, object] | None = None,
 ) -> Result:
-    """Run CLIK with one method over a whole path.
+    """Run CLIK with one method over a whole path, and judge whether it followed it.
 
-    Either give ``scenario`` (e.g. ``"paper"``, which supplies robot, frame, task, path and
-    q0 wherever they are not given), or ``path`` with ``robot``, ``frame`` and ``q0``
-    (defaults: ``"elbow3r"``, ``"ee"``, the model's neutral configuration).
+    Give ``path`` with ``robot``, ``frame`` and ``q0``, or a ``scenario`` (e.g. ``"paper"``,
+    which supplies robot, frame, task, path and q0 wherever they are not given). The defaults
+    are those of :class:`~clik_pin.controller.ClikController` and ``clik-pin run``
+    (:mod:`clik_pin.defaults`): a pose task, the implicit trapezoid, α = 5, the implicit step
+    iterated to 1e-10, the arm's home posture, joint limits saturated.
 
     Args:
-        robot: Robot spec (see :func:`clik_pin.robot.load_robot`) or a loaded :class:`Robot`.
-        frame: Task frame name or index.
-        path: Desired path.
-        q0: θ[0], shape (nq,).
+        robot: Robot spec (see :func:`clik_pin.robot.load_robot`: a name, a URDF path, a
+            ``pin.Model``, a ``pin.RobotWrapper``) or a loaded :class:`Robot`; ``"elbow3r"`` by default.
+        frame: Task frame name or index; the known arm's end effector by default.
+        path: Desired path; poses in it come from ``pin.SE3`` through
+            :func:`clik_pin.paths.geodesic`, :func:`~clik_pin.paths.from_samples`, ...
+        q0: θ[0], shape (nq,); the known arm's home posture (by name or URDF hash), else
+            ``pin.neutral``.
         method: ``"ee"``, ``"ie"``, ``"et"``, ``"it"`` or ``"theta"``.
         alpha: Feedback gain α ≥ 0 [1/s].
         theta: ϑ ∈ [0, 1] for ``method="theta"``.
-        task: Task kind (``"position"`` by default) or a :class:`~clik_pin.tasks.Task` (whose
+        task: Task kind (``"pose"`` by default) or a :class:`~clik_pin.tasks.Task` (whose
             model must match the robot's).
         solver: Implicit solver name (``"fixed-point"`` = Algorithm 1) or instance.
-        iterations: Iteration rule of the fixed-point solver: ``"paper"`` (eq. 52), a count,
-            or ``"tol:1e-10[,cap:N]"``.
+        iterations: Iteration rule of the implicit solver: ``"tol:1e-10,cap:50"`` by default
+            (``"paper"``, eq. 52, for a scenario), a count, or ``"tol:X[,cap:N]"``.
         inverse: Generalized inverse; minimum-norm by default.
         on_singular: ``"raise"`` or ``"stop"`` (see :func:`simulate`).
         stop_rule: Divergence limits.
-        scenario: A named scenario (see :data:`clik_pin.scenarios.SCENARIOS`).
+        scenario: A named scenario (see :data:`clik_pin.scenarios.SCENARIOS`); it keeps the
+            paper's unconstrained arm (no limits) and is not judged by its path error.
         callback: Called after each step (e.g. by a live viewer).
-        limits: Keep the model's joint position limits (``True``) or the given
-            :class:`~clik_pin.limits.JointLimits`, by clamping after each ⊕ (see
-            :mod:`clik_pin.limits`); what they did is in ``result.meta["limits"]``.
-        velocity_limits: ``"model"`` (``model.velocityLimit``) or |θ̇| bounds, shape (nv,),
-            scaling each step; implies position limits.
+        limits: ``"saturate"`` (SNS, the default where the model has finite limits),
+            ``"clamp"``, ``"off"``/``False``, or a :class:`~clik_pin.limits.JointLimits` to
+            saturate on (see :mod:`clik_pin.stepping`).
+        velocity_limits: ``None`` (the model's, when saturating), ``"model"``, ``"off"``, or
+            |θ̇| bounds, shape (nv,) [rad/s].
+        tolerance: How far from its path the run may end (:class:`~clik_pin.status.Tolerance`:
+            1e-3 m and 1e-2 rad by default; one number for both, or a (linear, angular) pair).
+        check_path: Whether leaving the path makes the status ``missed``/``singular``/
+            ``limited``; by default yes, except for a scenario.
+        warn: Whether to issue the result's warnings as :class:`~clik_pin.exceptions.ClikWarning`.
+        extra_params: More entries for ``result.params`` (they win over the run's own).
 
     Returns:
-        The result with all parameters recorded.
+        The result with all parameters, its ``status`` and ``warnings`` (see
+        :mod:`clik_pin.status`), and per step the joints held at a limit and the task scale.
 
     Raises:
         ClikError: For bad input (its subclasses name the problem) or a singular Jacobian.
@@ -228,6 +250,9 @@ def run(
         task = scenario_obj.task if task is None else task
         path = scenario_obj.path if path is None else path
         q0 = scenario_obj.q0 if q0 is None else q0
+        iterations = "paper" if iterations is None else iterations
+        limits = False if limits is None else limits
+        check_path = False if check_path is None else check_path
     if path is None:
         raise InvalidArgument("no desired path: pass path=DesiredPath(...) (e.g. straight_line) or scenario='paper'")
     loaded = load_robot("elbow3r" if robot is None else robot)
@@ -239,15 +264,23 @@ def run(
             )
         task_obj = task
     else:
-        task_obj = make_task("position" if task is None else task, loaded.model, "ee" if frame is None else frame)
-    if q0 is None:
-        q0 = pin.neutral(loaded.model)
-    q0 = as_vector(q0, "q0", loaded.model.nq)
-    method_obj = get_method(method, theta)
-    law = ClikLaw(task_obj, path, alpha, inverse=inverse)
-    solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
-    space, limit_log, callback = _limited_space(loaded.model, q0, path.dt, limits, velocity_limits, callback)
-    integrator = Integrator(method_obj, law, space, path.dt, solver=solver_obj, alpha=law.alpha)
+        frame = defaults.default_frame_of(loaded) if frame is None else frame
+        if frame is None:
+            raise InvalidArgument(
+                f"give the task frame of robot {loaded.name!r}: run(robot, frame_name, path, ...) "
+                "(list the frames with `clik-pin robots`)"
+            )
+        task_obj = make_task(defaults.TASK if task is None else task, loaded.model, frame)
+    q0 = defaults.start_configuration(loaded) if q0 is None else as_vector(q0, "q0", loaded.model.nq)
+    stepper = make_stepper(
+        task_obj, path, alpha=alpha, method=method, theta=theta, solver=solver,
+        iterations=defaults.ITERATIONS if iterations is None else iterations, inverse=inverse,
+        limits=limits, velocity_limits=velocity_limits,
+    )
+    if stepper.joint_limits is not None:
+        stepper.joint_limits.check(q0)
+    recorder = LimitRecorder(stepper, path.n_steps, callback)
+    law, method_obj, solver_obj = stepper.law, stepper.method, stepper.solver
     params: dict[str, object] = {
         "robot": loaded.source,
         "frame": task_obj.frame,
@@ -263,44 +296,17 @@ def run(
         "q0": q0.tolist(),
         **solver_obj.describe(),
         **law.inverse.describe(),
-        "limits": limit_log is not None,
-        "velocity_limits": velocity_limits if isinstance(velocity_limits, str) or velocity_limits is None
-        else np.asarray(velocity_limits, dtype=float).tolist(),
+        **stepper.describe(),
+        **(extra_params or {}),
     }
-    meta = {
+    meta: dict[str, object] = {
         "clik_pin_version": __version__,
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "robot": loaded.describe(),
     }
-    result = simulate(law, integrator, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=callback)
-    if limit_log is not None:  # the log is filled by the callback during the run
-        result.meta["limits"] = limit_log.summary()
-    return result
-
-
-def _limited_space(
-    model: pin.Model,
-    q0: npt.NDArray[np.float64],
-    dt: float,
-    limits: bool | JointLimits,
-    velocity_limits: npt.ArrayLike | str | None,
-    callback: Callable[[int, StepRecord], None] | None,
-) -> tuple[PinocchioSpace | LimitedSpace, LimitLog | None, Callable[[int, StepRecord], None] | None]:
-    """The space of a run (limited or not), its limit log, and the callback that fills the log."""
-    if limits is False and velocity_limits is None:
-        return PinocchioSpace(model), None, callback
-    joint_limits = limits if isinstance(limits, JointLimits) else JointLimits.from_model(model)
-    joint_limits.check(q0)
-    if isinstance(velocity_limits, str):
-        if velocity_limits != "model":
-            raise InvalidArgument(f"velocity_limits must be 'model' or an array of shape (nv,), got {velocity_limits!r}")
-        velocity_limits = np.asarray(model.velocityLimit, dtype=float)
-    space = LimitedSpace(PinocchioSpace(model), joint_limits, velocity_limits=velocity_limits, dt=dt)
-    log = LimitLog(names=joint_limits.names)
-
-    def record(k: int, step: StepRecord) -> None:
-        log.record(k, space)
-        if callback is not None:
-            callback(k, step)
-
-    return space, log, record
+    result = simulate(
+        law, stepper, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=recorder
+    )
+    return judge(
+        result, stepper, recorder, tolerance=tolerance, check_path=True if check_path is None else check_path, warn=warn
+    )

@@ -9,7 +9,8 @@ Status (one of :data:`STATUSES`):
         the run stopped at a singular task Jacobian, or it left its path (see below) while the
         Jacobian's relative measure was below :data:`NEAR_SINGULAR` at some step;
     ``limited``
-        it left its path while the joint limits scaled the task down (task scale s < 1);
+        it left its path while the joint limits scaled the task down (task scale s < 1) or
+        clamped a joint (``limits="clamp"``);
     ``missed``
         it left its path for another reason;
     ``ok``
@@ -34,7 +35,10 @@ Warnings (each ``{"step": int | None, "kind": str, "message": str}``, kinds in
 :data:`WARNING_KINDS`): a near-singular start; the first step of each near-singular stretch;
 the first step at which a joint moved more than its velocity limit × T_s (the model's
 ``velocityLimit``, or :data:`DEFAULT_MAX_SPEED` where the model gives none); what the joint
-limits did; the missed path.
+limits did, or the first step beyond a limit the run did not keep; the missed path.
+
+When a run leaves its path near a singularity and under limits at once, ``singular`` wins:
+near a singularity every speed bound scales the task, so the scale says less than the measure.
 """
 
 from __future__ import annotations
@@ -47,7 +51,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.limits import UNBOUNDED
+from clik_pin.limits import UNBOUNDED, JointLimits
 from clik_pin.result import STATUSES
 from clik_pin.tasks import MaskedTask, Task
 
@@ -205,6 +209,8 @@ def assess(
     saturated: NDArray[np.bool_] | None = None,
     task_scale: NDArray[np.float64] | None = None,
     measures: NDArray[np.float64] | None = None,
+    unkept_limits: JointLimits | None = None,
+    limits_moved_path: bool = False,
 ) -> Assessment:
     """Status and warnings of a run (see the module docstring for the rules).
 
@@ -221,6 +227,9 @@ def assess(
         saturated: Joints held at a bound per step, shape (K, nv), if limits were kept.
         task_scale: Task scale per step, shape (K,), if limits were kept.
         measures: σ_min/σ_max per row of ``q``, if already computed.
+        unkept_limits: Position limits the run did not keep: crossing them is warned about.
+        limits_moved_path: Whether the limits changed the motion without a task scale (a
+            clamp): leaving the path then counts as ``limited``.
 
     Returns:
         The assessment.
@@ -245,10 +254,12 @@ def assess(
     warnings += _speed_warnings(model, q, dt, speed_limits(model) if max_speed is None else max_speed, names)
     if saturated is not None and task_scale is not None:
         warnings += _limit_warnings(saturated, task_scale, names)
+    if unkept_limits is not None:
+        warnings += _crossed_limits(unkept_limits, q)
 
+    scaled = limits_moved_path or (task_scale is not None and task_scale.size > 0 and float(np.min(task_scale)) < 1.0)
     status = _status(
-        error, task, tolerance, check_path, stopped, stopped_singular, near, task_scale, warnings, final_error,
-        max_error,
+        error, task, tolerance, check_path, stopped, stopped_singular, near, scaled, warnings, final_error, max_error
     )
     ordered = sorted(warnings, key=lambda item: (item["step"] is None, item["step"] or 0))
     return Assessment(status, tuple(ordered), final_error, max_error)
@@ -262,7 +273,7 @@ def _status(
     stopped: str,
     stopped_singular: bool,
     near: NDArray[np.bool_],
-    task_scale: NDArray[np.float64] | None,
+    scaled: bool,
     warnings: list[dict[str, object]],
     final_error: float,
     max_error: float,
@@ -295,10 +306,10 @@ def _status(
             f"{bound}) and ended at ‖e‖ = {final_error:.3g}"
         )
         warnings.append(_warning(left_at, "missed", message))
-    if task_scale is not None and task_scale.size and float(np.min(task_scale)) < 1.0:
-        return "limited"
     if np.any(near):
         return "singular"
+    if scaled:
+        return "limited"
     return "missed"
 
 
@@ -372,3 +383,22 @@ def _limit_warnings(
             f"the task velocity was scaled, down to {task_scale[worst]:.3g} at k={worst}"
         )))
     return warnings
+
+
+def _crossed_limits(limits: JointLimits, q: NDArray[np.float64]) -> list[dict[str, object]]:
+    """One warning at the first step where θ left position limits the run did not keep."""
+    with np.errstate(invalid="ignore"):
+        outside = (q < limits.lower) | (q > limits.upper)
+    rows = np.flatnonzero(np.any(outside, axis=1))
+    if not rows.size:
+        return []
+    k = int(rows[0])
+    excess = np.maximum(limits.lower - q, q - limits.upper)
+    worst = np.unravel_index(int(np.nanargmax(excess)), excess.shape)
+    i = int(worst[1])
+    bound = limits.upper[i] if q[worst] > limits.upper[i] else limits.lower[i]
+    return [_warning(k, "limit", (
+        f"the run kept no joint limits and left them at k={k}: {limits.names[i]!r} reached {q[worst]:.4g} "
+        f"against its limit {bound:.4g} (k={int(worst[0])}); run with the limits on (limits='saturate', "
+        "drop --no-limits)"
+    ))]

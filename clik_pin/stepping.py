@@ -11,9 +11,13 @@ Joint limits (``limits``):
     ``"saturate"`` when the model has finite position limits, else ``"off"``; ``False`` means
     ``"off"``; a :class:`~clik_pin.limits.JointLimits` saturates on those limits.
 Velocity limits (``velocity_limits``):
-    ``None`` keeps no speed limit (a step faster than ``model.velocityLimit`` is only warned
-    about, :mod:`clik_pin.status`); ``"model"`` keeps ``model.velocityLimit``; an array of
-    shape (nv,) keeps those bounds [rad/s or m/s].
+    ``None`` (default) keeps the model's ``velocityLimit`` where it gives one when the limits are
+    saturated, and none otherwise; ``"model"`` keeps ``model.velocityLimit``; ``"off"`` keeps
+    no speed limit; an array of shape (nv,) keeps those bounds [rad/s or m/s] (``inf`` for
+    none). A step faster than a speed limit that is not kept is warned about
+    (:mod:`clik_pin.status`). SNS needs the speed limits: without them, a task that the joints
+    left free can only follow through a near-singular reduced Jacobian gets unbounded speeds
+    instead of a scaled task.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import dataclasses
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -35,7 +40,7 @@ from clik_pin.integrators.iteration import IterationRule
 from clik_pin.integrators.methods import Method
 from clik_pin.inverse import GeneralizedInverse
 from clik_pin.law import ClikLaw
-from clik_pin.limits import JointLimits, LimitedSpace
+from clik_pin.limits import UNBOUNDED, JointLimits, LimitedSpace
 from clik_pin.paths import DesiredPath
 from clik_pin.result import Result
 from clik_pin.saturated import SaturatedLaw, SaturatingIntegrator
@@ -49,6 +54,14 @@ LIMIT_MODES = ("saturate", "clamp", "off")
 SINGULAR_STOP = "task Jacobian is singular"
 
 LimitsSpec = bool | str | JointLimits | None
+
+
+class Stepping(Protocol):
+    """Anything that steps θ[k] → θ[k+1] like :meth:`Integrator.step`."""
+
+    def step(self, q_k: NDArray[np.float64], k: int) -> StepRecord:
+        """θ[k+1] from θ[k]."""
+        ...
 
 
 def limit_mode(limits: LimitsSpec, model: pin.Model) -> str:
@@ -68,20 +81,34 @@ def limit_mode(limits: LimitsSpec, model: pin.Model) -> str:
     raise InvalidArgument(f"limits must be one of {LIMIT_MODES}, True/False/None or a JointLimits, got {limits!r}")
 
 
-def speed_bounds(model: pin.Model, velocity_limits: npt.ArrayLike | str | None) -> NDArray[np.float64] | None:
-    """The kept speed limits, shape (nv,) [rad/s or m/s], or ``None``.
+def model_speed_limits(model: pin.Model) -> NDArray[np.float64]:
+    """``model.velocityLimit`` with ``inf`` where it gives none (0, negative or huge), shape (nv,)."""
+    speeds = np.asarray(model.velocityLimit, dtype=float).copy()
+    speeds[~(speeds > 0) | (speeds >= UNBOUNDED)] = np.inf
+    return speeds
+
+
+def speed_bounds(
+    model: pin.Model, velocity_limits: npt.ArrayLike | str | None, mode: str
+) -> NDArray[np.float64] | None:
+    """The kept speed limits, shape (nv,) [rad/s or m/s], or ``None`` (see the module docstring).
 
     Raises:
-        InvalidArgument: For a string other than ``"model"`` or an array of the wrong shape.
+        InvalidArgument: For another string or an array of the wrong shape.
     """
     if velocity_limits is None:
-        return None
+        if mode != "saturate":
+            return None
+        speeds = model_speed_limits(model)
+        return speeds if bool(np.any(np.isfinite(speeds))) else None
     if isinstance(velocity_limits, str):
+        if velocity_limits == "off":
+            return None
         if velocity_limits != "model":
             raise InvalidArgument(
-                f"velocity_limits must be 'model' or an array of shape (nv,), got {velocity_limits!r}"
+                f"velocity_limits must be 'model', 'off' or an array of shape (nv,), got {velocity_limits!r}"
             )
-        return np.asarray(model.velocityLimit, dtype=float).copy()
+        return model_speed_limits(model)
     speeds = as_vector(velocity_limits, "velocity_limits", model.nv)
     if np.any(~(speeds > 0)):
         raise InvalidArgument("velocity limits must be positive [rad/s]; drop a joint's limit with inf")
@@ -170,11 +197,11 @@ def make_stepper(
     """
     model = task.model
     mode = limit_mode(limits, model)
-    max_speed = speed_bounds(model, velocity_limits)
+    if mode == "off" and limits is None and velocity_limits not in (None, "off"):
+        mode = "saturate"  # speed limits only, on a model without position limits
+    max_speed = speed_bounds(model, velocity_limits, mode)
     if mode == "off" and max_speed is not None:
-        mode = "saturate" if limits is None else mode
-        if mode == "off":
-            raise InvalidArgument("velocity_limits need the limits on; pass limits='saturate' (or 'clamp')")
+        raise InvalidArgument("velocity_limits need the limits on; pass limits='saturate' (or 'clamp')")
     method_obj = get_method(method, theta)
     law = ClikLaw(task, path, alpha, inverse=inverse, data=data)
     solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
@@ -254,6 +281,8 @@ def judge(
         stopped_singular=result.diverged and result.stop_reason.startswith(SINGULAR_STOP),
         tolerance=tolerance_obj, check_path=check_path,
         max_speed=stepper.max_speed, saturated=saturated, task_scale=task_scale,
+        unkept_limits=_unkept_limits(stepper),
+        limits_moved_path=stepper.mode == "clamp" and saturated is not None and bool(saturated.any()),
     )
     result.params.update(tolerance=tolerance_obj.describe(), check_path=check_path)
     if warn:
@@ -268,3 +297,11 @@ def judge(
         saturated=saturated if saturated is not None else np.zeros((steps, nv), dtype=bool),
         task_scale=task_scale if task_scale is not None else np.ones(steps),
     )
+
+
+def _unkept_limits(stepper: Stepper) -> JointLimits | None:
+    """The model's position limits when the run did not keep them (for the crossing warning)."""
+    if stepper.mode != "off":
+        return None
+    limits = JointLimits.from_model(stepper.law.task.model)
+    return limits if bool(np.any(limits.bounded)) else None

@@ -1,23 +1,43 @@
-"""Joint limits: never exceeded at any step, by any integrator, on a path that would leave them."""
+"""Joint limits as constraints of the step on real arms: the path kept, no limit crossed at any step.
+
+Limits are checked against the model's own ``lowerPositionLimit``/``upperPositionLimit`` in the
+test, never through the result's records.
+"""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import clik_pin
-from clik_pin.exceptions import InvalidArgument
+from clik_pin.exceptions import ClikWarning, InvalidArgument
 from clik_pin.integrators import METHOD_NAMES, PinocchioSpace
 from clik_pin.limits import JointLimits, LimitedSpace
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
 
-#: Panda's "ready" configuration (example-robot-data's reference pose).
-PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.0, 0.0])
-FRAME = "panda_hand"
-N, DT, ALPHA = 150, 0.01, 5.0
-#: Fast implicit steps: stop at a 1e-10 rad alteration (at most 40 iterations).
-ITERATIONS = "tol:1e-10,cap:40"
+#: The issue's case: Panda with q7 starting at 2.8 rad (limit 2.8973), the hand turned −60° about world z.
+PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 2.8, 0.0, 0.0])
+UR5_HOME = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
+N, DT, ALPHA = 300, 0.01, 5.0
+#: The path is followed when the final error is within these (the issue's bar).
+LINEAR_TOL, ANGULAR_TOL = 1e-4, 1e-3  # [m], [rad]
+
+
+def quiet_run(*args, **kwargs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ClikWarning)
+        return clik_pin.run(*args, **kwargs)
+
+
+def model_violation(model: pin.Model, q: np.ndarray) -> float:
+    """Largest excursion of any θ[k] beyond the model's finite position limits [rad]."""
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    finite = (np.abs(lower) < 1e10) & (np.abs(upper) < 1e10)
+    return float(max(np.max(np.maximum(lower[finite] - q[:, finite], q[:, finite] - upper[finite])), 0.0))
 
 
 @pytest.fixture(scope="module")
@@ -26,57 +46,106 @@ def panda():
 
 
 @pytest.fixture(scope="module")
-def setup(panda):
-    task = make_task("pose", panda.model, FRAME)
+def panda_case(panda):
+    task = make_task("pose", panda.model, "panda_hand")
     x0 = task.value(panda.model.createData(), PANDA_Q0)
-    # Turning the hand 150° about the world z axis needs joint 7 beyond its 2.8973 rad limit.
-    path = geodesic(x0, offset_target("pose", x0, rotate_deg=[0, 0, -150]), N, DT, ops=task)
-    return task, path, JointLimits.from_model(panda.model)
+    return task, geodesic(x0, offset_target("pose", x0, rotate_deg=[0, 0, -60]), N, DT, ops=task)
 
 
-def test_the_path_leaves_the_limits_without_them(panda, setup):
-    task, path, limits = setup
-    free = clik_pin.run(panda, FRAME, path, PANDA_Q0, method="it", alpha=ALPHA, task=task, iterations=ITERATIONS)
-    assert max(limits.violation(q) for q in free.q) > 0.05  # [rad]
-    assert "limits" not in free.meta
+@pytest.mark.parametrize(("method", "solver"), [*((m, "fixed-point") for m in METHOD_NAMES), ("it", "newton"),
+                                                ("ie", "quasi-newton")])
+def test_panda_keeps_the_pose_with_q7_held_at_its_limit(panda, panda_case, method, solver):
+    task, path = panda_case
+    result = quiet_run(panda, "panda_hand", path, PANDA_Q0, task=task, method=method, solver=solver,
+                       theta=0.65 if method == "theta" else None, alpha=ALPHA)
+    assert result.n_steps == N and model_violation(panda.model, result.q) == 0.0  # exactly, at every step
+    assert np.linalg.norm(result.error[-1][:3]) <= LINEAR_TOL and np.linalg.norm(result.error[-1][3:]) <= ANGULAR_TOL
+    assert np.max(result.q[:, 6]) == pytest.approx(panda.model.upperPositionLimit[6], abs=1e-12)  # q7 reaches its bound
+    assert result.saturated[:, 6].any() and not result.saturated[:, :6].any()
+    assert result.status == "ok" and any(w["kind"] == "limit" and "panda_joint7" in w["message"] for w in result.warnings)
 
 
-@pytest.mark.parametrize("method", METHOD_NAMES)
-def test_limits_hold_at_every_step_and_the_result_says_so(panda, setup, method):
-    task, path, limits = setup
-    result = clik_pin.run(
-        panda, FRAME, path, PANDA_Q0, method=method, theta=0.65 if method == "theta" else None,
-        alpha=ALPHA, task=task, iterations=ITERATIONS, limits=True,
-    )
-    lower, upper = panda.model.lowerPositionLimit, panda.model.upperPositionLimit
-    assert result.n_steps == N
-    assert np.all(result.q >= lower) and np.all(result.q <= upper)  # exactly, every step
-    report = result.meta["limits"]
-    assert report["active"] and report["clamped_joints"] == ["panda_joint7"]
-    assert "panda_joint7" in report["message"] and "LIMITS" in result.summary()
-    assert np.linalg.norm(result.error[-1][3:]) > 0.01  # honest: the final orientation is not reached
+def test_the_clamp_leaves_the_path_and_says_limited(panda, panda_case):
+    task, path = panda_case
+    result = quiet_run(panda, "panda_hand", path, PANDA_Q0, task=task, limits="clamp")
+    assert model_violation(panda.model, result.q) == 0.0
+    assert np.linalg.norm(result.error[-1][3:]) > 0.05  # [rad]: q7 clipped, nothing compensates
+    assert result.status == "limited" and result.saturated[:, 6].any()
 
 
-def test_velocity_limits_scale_the_step(panda, setup):
-    task, path, _ = setup
-    speed = np.full(panda.model.nv, 0.8)  # [rad/s]
-    result = clik_pin.run(panda, FRAME, path, PANDA_Q0, method="ee", alpha=ALPHA, task=task, velocity_limits=speed)
+def test_without_limits_the_crossing_is_warned_about(panda, panda_case):
+    task, path = panda_case
+    with pytest.warns(ClikWarning, match="kept no joint limits"):
+        result = clik_pin.run(panda, "panda_hand", path, PANDA_Q0, task=task, limits=False)
+    assert model_violation(panda.model, result.q) > 0.05
+    assert result.status == "ok" and result.saturated.shape == (N, panda.model.nv) and not result.saturated.any()
+    (crossing,) = [w for w in result.warnings if w["kind"] == "limit"]
+    assert "'panda_joint7' reached" in crossing["message"]
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return clik_pin.load_robot("ur5")
+
+
+def test_ur5_follows_a_path_with_the_elbow_held_at_an_installation_limit(ur5):
+    model = pin.Model(ur5.model)
+    model.upperPositionLimit[2] = UR5_HOME[2] + 0.05  # the elbow may open 0.05 rad more
+    task = make_task("position", model, "tool0")
+    x0 = task.value(model.createData(), UR5_HOME)
+    path = geodesic(x0, offset_target("position", x0, [0.0, 0.0, -0.1]), N, DT, ops=task)
+    free = quiet_run(model, "tool0", path, UR5_HOME, task=task, limits=False)
+    assert model_violation(model, free.q) > 0.01  # the unconstrained solution crosses the limit
+    result = quiet_run(model, "tool0", path, UR5_HOME, task=task)
+    assert model_violation(model, result.q) == 0.0 and result.saturated[:, 2].sum() > 50
+    assert np.linalg.norm(result.error[-1]) <= LINEAR_TOL and result.status == "ok"
+
+
+def test_ur5_path_that_no_joint_set_can_follow_ends_limited_with_the_scale(ur5, tmp_path):
+    model = pin.Model(ur5.model)
+    model.upperPositionLimit[0] = UR5_HOME[0]  # shoulder pan at its upper limit; the path needs it to grow
+    task = make_task("pose", model, "tool0")
+    x0 = task.value(model.createData(), UR5_HOME)
+    path = geodesic(x0, offset_target("pose", x0, [0.0, 0.1, 0.0]), N, DT, ops=task)
+    result = quiet_run(model, "tool0", path, UR5_HOME, task=task)
+    assert model_violation(model, result.q) == 0.0
+    assert result.status == "limited" and np.min(result.task_scale) < 0.5 and result.saturated[:, 0].any()
+    assert np.linalg.norm(result.error[-1][:3]) > 0.05
+    saved = clik_pin.load(result.save(tmp_path / "limited.npz"))
+    assert saved.status == "limited"
+    np.testing.assert_array_equal(saved.task_scale, result.task_scale)
+
+
+def test_velocity_limits_are_kept_by_the_step(panda, panda_case):
+    task, path = panda_case
+    speed = np.full(panda.model.nv, 0.5)  # [rad/s]
+    result = quiet_run(panda, "panda_hand", path, PANDA_Q0, task=task, velocity_limits=speed)
     rates = np.abs(np.diff(result.q, axis=0)) / DT
-    assert np.max(rates) <= 0.8 + 1e-9
-    assert result.meta["limits"]["velocity_scaled_steps"] > 0
+    assert np.max(rates) <= 0.5 * (1 + 1e-9)
+    assert np.min(result.task_scale) < 1.0  # the turn needs more than 0.5 rad/s somewhere
 
 
-def test_a_start_outside_the_limits_is_rejected(panda, setup):
-    task, path, _ = setup
+def test_continuous_joints_and_nq_different_from_nv():
+    kinova = clik_pin.load_robot("kinova")
+    model = kinova.model
+    assert model.nq != model.nv
+    task = make_task("pose", model, "j2s6s200_end_effector")
+    q0 = clik_pin.defaults.start_configuration(kinova)
+    x0 = task.value(model.createData(), q0)
+    path = geodesic(x0, offset_target("pose", x0, [0.05, 0.0, -0.05], [0, 0, 30]), N, DT, ops=task)
+    result = quiet_run(kinova, "j2s6s200_end_effector", path, q0, task=task, solver="newton")
+    assert model_violation(model, result.q) == 0.0 and result.status == "ok"
+
+
+def test_a_start_outside_the_limits_is_rejected(panda, panda_case):
+    task, path = panda_case
     q0 = PANDA_Q0.copy()
     q0[3] = 0.5  # joint 4 must stay in [-3.07, -0.07]
     with pytest.raises(InvalidArgument, match="joint 'panda_joint4' = 0.5 not in"):
-        clik_pin.run(panda, FRAME, path, q0, task=task, limits=True)
+        clik_pin.run(panda, "panda_hand", path, q0, task=task)
 
 
 def test_limited_space_clamps_only_scalar_joints():
-    import pinocchio as pin
-
     model = pin.Model()
     free = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "base")
     model.addJoint(free, pin.JointModelRZ(), pin.SE3.Identity(), "j1", np.zeros(1), np.ones(1), -np.ones(1), np.ones(1))
