@@ -11,6 +11,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument, UnknownName
+from clik_pin.poses import task_value, task_values
 from clik_pin.validation import as_matrix, as_vector, positive, positive_int
 
 
@@ -121,6 +122,8 @@ class _VectorOps:
 class _PoseOps:
     """SE(3) poses as (position, quaternion), body-frame twists (see :mod:`clik_pin.tasks.pose`)."""
 
+    value_size = 7
+
     @staticmethod
     def error(x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
         from clik_pin.tasks.pose import pose_difference
@@ -180,8 +183,10 @@ def geodesic(
     (one-parameter subgroup), so Δx_d is consistent with x_d in the pose task's convention.
 
     Args:
-        start: x_d[0], shape (value_size,).
-        target: x_d[N], shape (value_size,).
+        start: x_d[0], shape (value_size,); with a pose or orientation task (or no ``ops``
+            and a ``pin.SE3``), also ``pin.SE3``, ``pin.Quaternion`` or a matrix
+            (:mod:`clik_pin.poses`).
+        target: x_d[N], same forms.
         n_steps: N ≥ 1.
         dt: T_s > 0 [s].
         ops: The task (or any object with ``error`` and ``integrate``); ℝᵐ by default.
@@ -190,9 +195,11 @@ def geodesic(
     Returns:
         The path; ``dx_d`` has the task's ``dim`` columns.
     """
+    if ops is None and (_is_pose(start) or _is_pose(target)):
+        ops = _PoseOps()
     ops = ops if ops is not None else _VectorOps()
-    start = as_vector(start, "start")
-    target = as_vector(target, "target", start.shape[0])
+    start = _as_value(start, ops, "start")
+    target = as_vector(_as_value(target, ops, "target"), "target", start.shape[0])
     s, s_dot = time_scaling(scaling, n_steps, dt)
     xi = np.asarray(ops.error(target, start), dtype=float)
     x_d = np.array([ops.integrate(start, value * xi) for value in s])
@@ -211,7 +218,8 @@ def pose_path(
     """Pose-to-pose geodesic on SE(3) for :class:`~clik_pin.tasks.PoseTask` (via exp/log).
 
     Args:
-        start: Start pose, ``pin.SE3`` or (x, y, z, qx, qy, qz, qw).
+        start: Start pose: ``pin.SE3``, a 4×4 matrix, a (position, rotation) pair or
+            (x, y, z, qx, qy, qz, qw).
         target: Target pose, same forms.
         n_steps: N ≥ 1.
         dt: T_s > 0 [s].
@@ -220,10 +228,6 @@ def pose_path(
     Returns:
         x_d of shape (N+1, 7) and Δx_d (body twists) of shape (N+1, 6).
     """
-    from clik_pin.tasks.pose import se3_to_pose
-
-    start = se3_to_pose(start) if isinstance(start, pin.SE3) else as_vector(start, "start", 7)
-    target = se3_to_pose(target) if isinstance(target, pin.SE3) else as_vector(target, "target", 7)
     return geodesic(start, target, n_steps, dt, ops=_PoseOps(), scaling=scaling)
 
 
@@ -292,7 +296,8 @@ def from_samples(
     inside, one-sided three-point formulas at the ends; so they are consistent with x_d.
 
     Args:
-        x_d: Samples, shape (N+1, value_size).
+        x_d: Samples, shape (N+1, value_size), or a sequence of ``pin.SE3`` (poses) or
+            rotations (with an orientation task as ``ops``).
         dt: T_s > 0 [s].
         dx_d: Velocities, shape (N+1, dim); computed when omitted.
         ops: The task (for x_d on a Lie group, e.g. poses); ℝᵐ by default.
@@ -301,7 +306,10 @@ def from_samples(
         InvalidArgument: If the arrays are not 2-D, have fewer than 2 rows, or have different
             numbers of rows.
     """
-    samples = as_matrix(x_d, "x_d")
+    size = getattr(ops, "value_size", None)
+    if size is None and isinstance(x_d, (list, tuple)) and x_d and _is_pose(x_d[0]):
+        size, ops = 7, ops if ops is not None else _PoseOps()
+    samples = as_matrix(task_values(x_d, size, "x_d") if size in (4, 7) else x_d, "x_d")
     dt = positive(dt, "dt", " [s]")
     if samples.shape[0] < 2:
         raise InvalidArgument(f"x_d needs at least 2 samples (rows), got {samples.shape[0]}")
@@ -341,7 +349,8 @@ def offset_target(
     Args:
         kind: The task kind: ``position``, ``orientation``, ``pose``, ``planar-position``
             or ``planar-pose`` (a masked task uses its inner kind).
-        start: Start value, shape (value_size,).
+        start: Start value, shape (value_size,) (a pose or rotation also as ``pin.SE3``,
+            ``pin.Quaternion`` or a matrix, see :mod:`clik_pin.poses`).
         offset: World translation (dx, dy, dz) [m]; planar tasks use (dx, dy).
         rotate_deg: (rx, ry, rz) [deg]; planar-pose uses rz only.
 
@@ -351,7 +360,8 @@ def offset_target(
     from clik_pin.tasks.orientation import quaternion_to_rotation, rotation_to_quaternion
     from clik_pin.tasks.planar import wrap_angle
 
-    start = as_vector(start, "start")
+    sizes = {"pose": 7, "orientation": 4}
+    start = as_vector(task_value(start, sizes[kind], "start") if kind in sizes else start, "start")
     offset = as_vector(offset, "offset", 3)
     rpy = np.deg2rad(as_vector(rotate_deg, "rotate_deg", 3))
     rotation = pin.rpy.rpyToMatrix(*rpy)
@@ -364,7 +374,8 @@ def offset_target(
     if kind == "orientation":
         return rotation_to_quaternion(rotation @ quaternion_to_rotation(start))
     if kind == "pose":
-        return np.concatenate([start[:3] + offset, rotation_to_quaternion(rotation @ quaternion_to_rotation(start[3:]))])
+        turned = rotation_to_quaternion(rotation @ quaternion_to_rotation(start[3:]))
+        return np.concatenate([start[:3] + offset, turned])
     raise InvalidArgument(f"a target offset needs a frame task, not a {kind!r} task; build the path with from_samples")
 
 
@@ -393,3 +404,16 @@ def pose_target(kind: str, pose: npt.ArrayLike) -> NDArray[np.float64]:
     if kind not in layouts:
         raise InvalidArgument(f"a target pose needs a frame task, not a {kind!r} task")
     return layouts[kind]
+
+
+def _is_pose(value: object) -> bool:
+    """Whether ``value`` is a pose in a Pinocchio form (``pin.SE3`` or a 4×4 matrix)."""
+    return isinstance(value, pin.SE3) or np.shape(value) == (4, 4)
+
+
+def _as_value(value: object, ops: object, name: str) -> NDArray[np.float64]:
+    """A task value as an array: Pinocchio types converted for a pose/orientation ``ops``."""
+    size = getattr(ops, "value_size", None)
+    if size in (4, 7) or isinstance(value, (pin.SE3, pin.Quaternion)):
+        return task_value(value, 7 if size is None else int(size), name)
+    return as_vector(value, name)

@@ -109,15 +109,33 @@ class Result:
         """‖e[K]‖₂ at the last step [task unit]."""
         return float(np.linalg.norm(self.error[-1]))
 
-    def frame_placements(self) -> list[Any]:
-        """The task frame's placement at every step as ``pin.SE3`` (pose tasks), length K+1.
+    def frame_placements(self, robot: Any = None) -> list[Any]:
+        """The task frame's world placement at every step k = 0..K, as ``pin.SE3``.
+
+        A pose task's are its values; for other tasks the frame is placed by forward
+        kinematics of θ[k] on ``robot`` (anything :func:`clik_pin.load_robot` takes; by default
+        the robot the result names in ``params["robot"]``).
 
         Raises:
-            InvalidArgument: If the task value is not a pose (position + quaternion).
+            RobotLoadError: If the robot is needed and cannot be loaded (e.g. a ``pin.Model``
+                built in code: pass it as ``robot``).
         """
         from clik_pin.poses import placements_of
 
-        return placements_of(self.x, self.params.get("task"))
+        if self.params.get("task") == "pose" and self.x.shape[1] == 7 and robot is None:
+            return placements_of(self.x, "pose")
+        import pinocchio as pin
+
+        from clik_pin.robot import load_robot
+
+        model = load_robot(self.params.get("robot", "") if robot is None else robot).model
+        data = model.createData()
+        frame_id = model.getFrameId(str(self.params.get("frame")))
+        placements = []
+        for q in self.q:
+            pin.framesForwardKinematics(model, data, q)
+            placements.append(pin.SE3(data.oMf[frame_id]))
+        return placements
 
     @property
     def n_steps(self) -> int:

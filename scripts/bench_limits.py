@@ -163,8 +163,8 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "bench_limits.json").write_text(json.dumps({"steps": steps, "dt": DT, "rows": rows}, indent=2))
     lines = [
-        f"| case | solver | final ‖e_lin‖ [m] | final ‖e_ang‖ [rad] | max ‖e‖ | max limit violation [rad] | "
-        f"status | min task scale | median step [ms] |",
+        "| case | solver | final ‖e_lin‖ [m] | final ‖e_ang‖ [rad] | max ‖e‖ | max limit violation [rad] | "
+        "status | min task scale | median step [ms] |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:

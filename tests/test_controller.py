@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import clik_pin
 from clik_pin.controller import ClikController
-from clik_pin.exceptions import InvalidArgument
+from clik_pin.exceptions import ClikWarning, InvalidArgument
 from clik_pin.integrators import METHOD_NAMES
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
@@ -44,8 +46,10 @@ def test_predicted_next_sample_tracks_a_constant_velocity(arm):
     solver = ClikController(model, "effector_body", task="position", alpha=5.0, dt=0.01, method="it")
     x, velocity = solver.value(q0), np.array([0.05, 0.0, 0.0])
     q = q0
-    for k in range(100):
-        q = solver.step(q, x + k * 0.01 * velocity, velocity)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ClikWarning)  # the prediction is exact here: constant velocity
+        for k in range(100):
+            q = solver.step(q, x + k * 0.01 * velocity, velocity)
     assert np.linalg.norm(solver.error(q, x + 100 * 0.01 * velocity)) < 1e-5  # [m]
 
 
@@ -62,3 +66,60 @@ def test_wrong_shapes_are_named(arm):
     solver = ClikController(model, "effector_body", task="pose")
     with pytest.raises(InvalidArgument, match="x_d"):
         solver.step(q0, np.zeros(3), np.zeros(6))
+
+
+def readme_loop(robot, path, q0):
+    """The README's controller loop, as written there."""
+    solver = ClikController(robot, "panda_hand", path=path, method="it")
+    q = q0
+    trajectory = [q]
+    for _ in range(path.n_steps):
+        q = solver.step(q)
+        trajectory.append(q)
+    return np.array(trajectory)
+
+
+def test_the_readme_loop_matches_run_with_the_trapezoid():
+    panda = clik_pin.load_robot("panda")
+    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.0, 0.0])
+    x0 = make_task("position", panda.model, "panda_hand").value(panda.model.createData(), q0)
+    path = clik_pin.circle(x0 + [0.0, -0.05, 0.0], 0.05, 200, 0.01, normal=[1, 0, 0], start_angle=np.pi / 2)
+    # a position path on a pose-task default would not fit: the loop uses the position task
+    solver = ClikController(panda, "panda_hand", path=path, task="position")
+    whole = clik_pin.run(panda, "panda_hand", path, q0, task="position")
+    q = q0
+    for k in range(path.n_steps):
+        q = solver.step(q)
+        np.testing.assert_allclose(q, whole.q[k + 1], rtol=0, atol=1e-9)
+    task = make_task("pose", panda.model, "panda_hand")
+    pose_start = task.value(panda.model.createData(), q0)
+    pose_path = geodesic(pose_start, offset_target("pose", pose_start, [0.05, 0, 0], [0, 0, 20]), 100, 0.01, ops=task)
+    np.testing.assert_allclose(readme_loop(panda, pose_path, q0), clik_pin.run(panda, "panda_hand", pose_path, q0).q,
+                               rtol=0, atol=1e-9)
+
+
+def test_the_trapezoid_without_next_samples_warns_once(arm):
+    model, q0 = arm
+    solver = ClikController(model, "effector_body", method="it")
+    x, v = solver.value(q0), np.zeros(6)
+    with pytest.warns(ClikWarning, match="x_d_next"):
+        solver.step(q0, x, v)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ClikWarning)
+        solver.step(q0, x, v)  # once is enough
+        ClikController(model, "effector_body", method="ee").step(q0, x, v)  # explicit Euler needs no next sample
+
+
+def test_a_path_controller_refuses_samples_and_steps_past_its_end(arm):
+    model, q0 = arm
+    task = make_task("pose", model, "effector_body")
+    x0 = task.value(model.createData(), q0)
+    path = geodesic(x0, offset_target("pose", x0, [0.02, 0, 0]), 3, 0.01, ops=task)
+    solver = ClikController(model, "effector_body", path=path)
+    with pytest.raises(InvalidArgument, match="follows its path"):
+        solver.step(q0, x0, np.zeros(6))
+    q = q0
+    for _ in range(3):
+        q = solver.step(q)
+    with pytest.raises(InvalidArgument, match="outside the path's steps 0..2"):
+        solver.step(q)

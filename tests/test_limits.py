@@ -62,7 +62,8 @@ def test_panda_keeps_the_pose_with_q7_held_at_its_limit(panda, panda_case, metho
     assert np.linalg.norm(result.error[-1][:3]) <= LINEAR_TOL and np.linalg.norm(result.error[-1][3:]) <= ANGULAR_TOL
     assert np.max(result.q[:, 6]) == pytest.approx(panda.model.upperPositionLimit[6], abs=1e-12)  # q7 reaches its bound
     assert result.saturated[:, 6].any() and not result.saturated[:, :6].any()
-    assert result.status == "ok" and any(w["kind"] == "limit" and "panda_joint7" in w["message"] for w in result.warnings)
+    assert result.status == "ok"
+    assert any(w["kind"] == "limit" and "panda_joint7" in w["message"] for w in result.warnings)
 
 
 def test_the_clamp_leaves_the_path_and_says_limited(panda, panda_case):

@@ -1,0 +1,105 @@
+"""Pinocchio's own types in, the same trajectory out: pin.SE3, pin.Quaternion, rotation matrices,
+pin.Motion and pin.RobotWrapper give what the array forms give, to round-off (1e-14)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from example_robot_data import load
+
+import clik_pin
+from clik_pin import ClikController
+from clik_pin.exceptions import ClikWarning
+from clik_pin.paths import from_samples, geodesic, pose_path
+from clik_pin.tasks import make_task
+
+#: The same arithmetic on converted inputs: equal to round-off.
+SAME = 1e-14
+Q0 = np.array([0.1, -0.6, 0.1, -2.2, 0.1, 1.7, 0.6, 0.02, 0.02])
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return clik_pin.load_robot("panda")
+
+
+@pytest.fixture(scope="module")
+def start_and_target(panda):
+    data = panda.model.createData()
+    pin.framesForwardKinematics(panda.model, data, Q0)
+    start = pin.SE3(data.oMf[panda.model.getFrameId("panda_hand")])
+    target = start * pin.SE3(pin.rpy.rpyToMatrix(0.1, -0.2, 0.4), np.array([0.05, -0.03, 0.04]))
+    return start, target
+
+
+def quiet_run(*args, **kwargs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ClikWarning)
+        return clik_pin.run(*args, **kwargs)
+
+
+def array_of(placement):
+    value = np.array(pin.SE3ToXYZQUAT(placement))
+    if value[6] < 0:  # same rotation; the array form keeps qw >= 0 too
+        value[3:] *= -1
+    return value
+
+
+def test_se3_paths_give_the_array_trajectory(panda, start_and_target):
+    start, target = start_and_target
+    task = make_task("pose", panda.model, "panda_hand")
+    by_array = geodesic(array_of(start), array_of(target), 100, 0.01, ops=task)
+    for first, last in ((start, target), (start.homogeneous, target.homogeneous),
+                        ((start.translation, pin.Quaternion(start.rotation)), (target.translation, target.rotation))):
+        by_type = geodesic(first, last, 100, 0.01, ops=task)
+        np.testing.assert_allclose(by_type.x_d, by_array.x_d, rtol=0, atol=SAME)
+        np.testing.assert_allclose(by_type.dx_d, by_array.dx_d, rtol=0, atol=SAME)
+    np.testing.assert_allclose(pose_path(start, target, 100, 0.01).x_d, by_array.x_d, rtol=0, atol=SAME)
+    samples = from_samples([pin.XYZQUATToSE3(row) for row in by_array.x_d], 0.01, ops=task)
+    np.testing.assert_allclose(samples.x_d, by_array.x_d, rtol=0, atol=SAME)
+    run_array = quiet_run(panda, "panda_hand", by_array, Q0)
+    run_type = quiet_run(load("panda"), "panda_hand", geodesic(start, target, 100, 0.01, ops=task), Q0)  # RobotWrapper
+    np.testing.assert_allclose(run_type.q, run_array.q, rtol=0, atol=SAME)
+    placements = run_array.frame_placements()
+    np.testing.assert_allclose(placements[-1].homogeneous, pin.XYZQUATToSE3(run_array.x[-1]).homogeneous,
+                               rtol=0, atol=SAME)
+
+
+def test_rotation_forms_give_the_quaternion_trajectory(panda, start_and_target):
+    start, target = start_and_target
+    task = make_task("orientation", panda.model, "panda_hand")
+    quaternion = array_of(start)[3:]
+    by_array = geodesic(quaternion, array_of(target)[3:], 80, 0.01, ops=task)
+    quaternions = (pin.Quaternion(start.rotation), pin.Quaternion(target.rotation))
+    for first, last in ((start.rotation, target.rotation), quaternions):
+        np.testing.assert_allclose(geodesic(first, last, 80, 0.01, ops=task).x_d, by_array.x_d, rtol=0, atol=SAME)
+    result = quiet_run(panda, "panda_hand", by_array, Q0, task="orientation")
+    again = quiet_run(panda, "panda_hand", geodesic(start.rotation, target.rotation, 80, 0.01, ops=task), Q0,
+                      task="orientation")
+    np.testing.assert_allclose(again.q, result.q, rtol=0, atol=SAME)
+
+
+def test_the_controller_takes_se3_and_motion(panda, start_and_target):
+    start, target = start_and_target
+    task = make_task("pose", panda.model, "panda_hand")
+    path = geodesic(start, target, 60, 0.01, ops=task)
+    arrays = ClikController(panda.model, "panda_hand")
+    types = ClikController(load("panda"), "panda_hand")
+    q_array = q_type = Q0
+    for k in range(path.n_steps):
+        q_array = arrays.step(q_array, path.x_d[k], path.dx_d[k], path.x_d[k + 1], path.dx_d[k + 1])
+        q_type = types.step(q_type, pin.XYZQUATToSE3(path.x_d[k]), pin.Motion(path.dx_d[k]),
+                            pin.XYZQUATToSE3(path.x_d[k + 1]).homogeneous, pin.Motion(path.dx_d[k + 1]))
+        np.testing.assert_allclose(q_type, q_array, rtol=0, atol=SAME)
+
+
+def test_frame_placements_of_a_position_task_come_from_forward_kinematics(panda):
+    task = make_task("position", panda.model, "panda_hand")
+    x0 = task.value(panda.model.createData(), Q0)
+    result = quiet_run(panda, "panda_hand", geodesic(x0, x0 + [0.02, 0, 0], 20, 0.01, ops=task), Q0, task=task)
+    placements = result.frame_placements()
+    assert len(placements) == result.n_steps + 1
+    np.testing.assert_allclose([p.translation for p in placements], result.x, rtol=0, atol=SAME)
