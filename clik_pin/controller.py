@@ -59,7 +59,8 @@ class ClikController:
             anything :func:`~clik_pin.robot.load_robot` takes.
         frame: Task frame name or index (ignored when ``task`` is a :class:`Task`).
         path: The desired path the loop follows; its ``dt`` is the control period.
-        task: Task kind or a task instance on the robot's model.
+        task: Task kind or a task instance on the robot's model; by default the kind of the
+            ``path`` (as :func:`clik_pin.run`), a pose without one.
         alpha: Feedback gain α [1/s].
         dt: Control period T_s [s] (without a path).
         method: ``"ee"``, ``"ie"``, ``"et"``, ``"it"`` or ``"theta"``.
@@ -86,7 +87,7 @@ class ClikController:
         frame: str | int | None = None,
         *,
         path: DesiredPath | None = None,
-        task: str | Task = defaults.TASK,
+        task: str | Task | None = None,
         alpha: float = defaults.ALPHA,
         dt: float = defaults.DT,
         method: str = defaults.METHOD,
@@ -109,7 +110,8 @@ class ClikController:
             frame = defaults.default_frame_of(loaded) if frame is None else frame
             if frame is None:
                 raise InvalidArgument("give the task frame: ClikController(robot, frame_name, ...)")
-            self.task = make_task(task, model, frame, mask=mask)
+            kind = defaults.task_kind_for(path.x_d.shape[1] if path is not None else None) if task is None else task
+            self.task = make_task(kind, model, frame, mask=mask)
         self.path = path
         self.dt = float(path.dt if path is not None else dt)
         law_path = path if path is not None else DesiredPath(

@@ -212,8 +212,9 @@ def run(
         method: ``"ee"``, ``"ie"``, ``"et"``, ``"it"`` or ``"theta"``.
         alpha: Feedback gain α ≥ 0 [1/s].
         theta: ϑ ∈ [0, 1] for ``method="theta"``.
-        task: Task kind (``"pose"`` by default) or a :class:`~clik_pin.tasks.Task` (whose
-            model must match the robot's).
+        task: Task kind or a :class:`~clik_pin.tasks.Task` (whose model must match the
+            robot's); by default the kind the path is for (pose for 7-wide values, position
+            for 3-wide, see :func:`clik_pin.defaults.task_kind_for`).
         solver: Implicit solver name (``"fixed-point"`` = Algorithm 1) or instance.
         iterations: Iteration rule of the implicit solver: ``"tol:1e-10,cap:50"`` by default
             (``"paper"``, eq. 52, for a scenario), a count, or ``"tol:X[,cap:N]"``.
@@ -270,7 +271,8 @@ def run(
                 f"give the task frame of robot {loaded.name!r}: run(robot, frame_name, path, ...) "
                 "(list the frames with `clik-pin robots`)"
             )
-        task_obj = make_task(defaults.TASK if task is None else task, loaded.model, frame)
+        kind = defaults.task_kind_for(path.x_d.shape[1]) if task is None else task
+        task_obj = make_task(kind, loaded.model, frame)
     q0 = defaults.start_configuration(loaded) if q0 is None else as_vector(q0, "q0", loaded.model.nq)
     stepper = make_stepper(
         task_obj, path, alpha=alpha, method=method, theta=theta, solver=solver,

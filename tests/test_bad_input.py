@@ -132,7 +132,7 @@ def test_bad_path_arrays() -> None:
     with pytest.raises(InvalidArgument, match=r"displacement must have shape \(3,\)"):
         straight_line([0, 0, 0], [1, 0], 5, 0.1)
     with pytest.raises(InvalidArgument, match="the position task needs x_d of width 3 and dx_d of width 3, got 2"):
-        clik_pin.run("elbow3r", "ee", straight_line([0, 0], [1, 0], 5, 0.1), [0, 0, 1.5])
+        clik_pin.run("elbow3r", "ee", straight_line([0, 0], [1, 0], 5, 0.1), [0, 0, 1.5], task="position")
 
 
 @pytest.mark.parametrize(("alpha", "match"), [(-1.0, "alpha must be >= 0"), (float("nan"), "alpha must be finite"), ("x", "alpha must be a number")])

@@ -29,7 +29,7 @@ def cartesian(tmp_path_factory) -> clik_pin.Robot:
 def test_explicit_euler_far_above_2_over_ts_explodes_and_stops(cartesian) -> None:
     """EE on e[k+1] = (1 − T_s α) e[k]: with α = 100, T_s = 0.1 the error is multiplied by −9 per step."""
     path = straight_line([0.1, 0.0, 0.5], [0.0, 0.0, 0.0], 30, 0.1)  # x_d constant, e[0] = 0.1 along x
-    result = clik_pin.run(cartesian, "ee", path, [0.0, 0.0, 0.0], method="ee", alpha=100.0)
+    result = clik_pin.run(cartesian, "ee", path, [0.0, 0.0, 0.0], method="ee", alpha=100.0, limits=False)
     limit = StopRule().max_error
     first_bad = next(k for k in range(31) if 0.1 * 9.0**k > limit)  # the closed form says when
     assert result.diverged
@@ -56,7 +56,7 @@ def test_custom_stop_rule_on_paper_scenario() -> None:
 
 def test_diverged_result_round_trips(cartesian, tmp_path) -> None:
     path = straight_line([0.1, 0.0, 0.5], [0.0, 0.0, 0.0], 30, 0.1)
-    result = clik_pin.run(cartesian, "ee", path, [0.0, 0.0, 0.0], method="ie", alpha=100.0, iterations=3)
+    result = clik_pin.run(cartesian, "ee", path, [0.0, 0.0, 0.0], method="ie", alpha=100.0, iterations=3, limits=False)
     loaded = clik_pin.load(result.save(tmp_path / "div.npz"))
     assert loaded.equals(result)
     assert loaded.diverged == result.diverged and loaded.stop_step == result.stop_step

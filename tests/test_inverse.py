@@ -111,7 +111,7 @@ def test_singularity_robust_damping_completes_with_bounded_steps(stretched, meth
 
 def test_undamped_steps_blow_up_on_the_same_path(stretched):
     robot, task, path = stretched
-    result = clik_pin.run(robot, "ee", path, ELBOW_Q0, method="ee", alpha=ALPHA, task=task)
+    result = clik_pin.run(robot, "ee", path, ELBOW_Q0, method="ee", alpha=ALPHA, task=task, limits=False)
     assert np.max(np.abs(np.diff(result.q, axis=0))) > BLOWN_UP_STEP
 
 
