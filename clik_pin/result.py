@@ -252,7 +252,7 @@ def check_writable(target: str | os.PathLike[str], *, overwrite: bool = False) -
     if target.is_dir():
         raise OutputError(f"{str(target)!r} is a folder; give a file name inside it")
     if target.exists() and not overwrite:
-        raise OutputError(f"{str(target)!r} exists; pass overwrite=True (--force) to replace it")
+        raise OutputError(f"{str(target)!r} exists; pass overwrite=True to replace it")
     parent = target.absolute().parent
     while not parent.exists() and parent != parent.parent:
         parent = parent.parent
@@ -274,7 +274,7 @@ def atomic_write(target: Path, write: Any, *, overwrite: bool = False) -> Path:
     """
     target = Path(target)
     if target.exists() and not overwrite:
-        raise OutputError(f"{str(target)!r} exists; pass overwrite=True (--force) to replace it")
+        raise OutputError(f"{str(target)!r} exists; pass overwrite=True to replace it")
     folder = target.parent if str(target.parent) else Path(".")
     try:
         folder.mkdir(parents=True, exist_ok=True)

@@ -8,6 +8,8 @@ import meshcat
 import numpy as np
 import pytest
 
+import clik_pin
+
 from clik_pin.cli import main
 from clik_pin.exceptions import InvalidArgument, RobotLoadError
 from clik_pin.simulate import run
@@ -57,7 +59,9 @@ def test_robot_that_cannot_be_loaded(paper_run, tmp_path, capsys):
 
 
 def test_results_of_different_robots_are_refused(paper_run):
-    other = dataclasses.replace(paper_run, params={**paper_run.params, "robot": "panda"})
+    panda = clik_pin.load_robot("panda").describe()
+    other = dataclasses.replace(paper_run, params={**paper_run.params, "robot": "panda"},
+                                meta={**paper_run.meta, "robot": panda})
     with pytest.raises(InvalidArgument, match="same robot"):
         Replay([paper_run, other])
 

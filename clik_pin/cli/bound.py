@@ -31,6 +31,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run once, evaluate Theorem 1 along the run, print the bound; exit 1 if α violates it."""
+    args.scenario = args.scenario or "paper"
     scenario = get_scenario(args.scenario)
     robot = load_robot(args.robot)
     frame = args.frame or scenario.frame
@@ -47,8 +48,11 @@ def run(args: argparse.Namespace) -> int:
         alpha=args.alpha,
         task=task,
         solver=args.solver,
-        iterations=args.iterations,
+        iterations="paper" if args.iterations is None else args.iterations,
         on_singular="stop",
+        limits=False,  # Theorem 1 is about the unconstrained law
+        check_path=False,
+        warn=False,
     )
     quantities = run_bound(result, ClikLaw(task, scenario.path, args.alpha))
     weight = float(result.params["weight"])

@@ -8,6 +8,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from clik_pin import defaults
 from clik_pin.integrators import METHOD_NAMES, SOLVERS
 from clik_pin.scenarios import SCENARIOS
 
@@ -28,7 +29,8 @@ def add_robot_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("robot and path")
     group.add_argument("--robot", default="elbow3r", help="elbow3r (bundled), a .urdf path, or an example-robot-data name")
     group.add_argument("--frame", default=None, help="task frame name (default: the scenario's, 'ee' for elbow3r)")
-    group.add_argument("--scenario", default="paper", choices=sorted(SCENARIOS), help="named scenario giving q0 and the path")
+    group.add_argument("--scenario", default=None, choices=sorted(SCENARIOS),
+                       help="named scenario giving q0 and the path (default on elbow3r without a path: paper)")
 
 
 def add_method_options(parser: argparse.ArgumentParser, *, many: bool = False) -> None:
@@ -43,13 +45,18 @@ def add_method_options(parser: argparse.ArgumentParser, *, many: bool = False) -
         group.add_argument("--thetas", nargs="+", type=float, default=[], metavar="THETA",
                            help="ϑ values for method 'theta'")
     else:
-        group.add_argument("--method", default="ee", choices=METHOD_NAMES,
+        group.add_argument("--method", default=defaults.METHOD, choices=METHOD_NAMES,
                            help="ee explicit Euler, ie implicit Euler, et explicit trapezoid, it implicit trapezoid, theta ϑ-method")
         group.add_argument("--theta", type=float, default=None, help="ϑ in [0, 1] for --method theta (0 = ee, 1 = ie)")
-        group.add_argument("--alpha", type=float, default=5.0, help="feedback gain α [1/s]")
+        group.add_argument("--alpha", type=float, default=defaults.ALPHA, help="feedback gain α [1/s]")
     group.add_argument("--solver", default="fixed-point", choices=sorted(SOLVERS), help="implicit-step solver")
-    group.add_argument("--iterations", default="paper",
-                       help="fixed-point iterations: paper (M = floor(5(1+α)), eq. 52), a count N, or tol:1e-10[,cap:N]")
+    if many:
+        group.add_argument("--iterations", default="paper",
+                           help="fixed-point iterations: paper (M = floor(5(1+α)), eq. 52), a count N, or tol:1e-10[,cap:N]")
+    else:
+        group.add_argument("--iterations", default=None,
+                           help=f"implicit-step iterations: tol:X[,cap:N], a count N, or paper (M = floor(5(1+α)), eq. 52) "
+                                f"(default: {defaults.ITERATIONS}; paper for a scenario)")
 
 
 def add_quiet(parser: argparse.ArgumentParser) -> None:
@@ -107,19 +114,42 @@ def add_task_options(parser: argparse.ArgumentParser) -> None:
                        help="path to the start pose moved by this world offset [m]")
     group.add_argument("--rotate-deg", nargs=3, type=float, default=None, metavar=("RX", "RY", "RZ"),
                        help="with --offset: also rotate by these roll-pitch-yaw angles about world axes [deg]")
-    group.add_argument("--target-pose", nargs=6, type=float, default=None, metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
-                       help="path to this world pose [m, deg]")
-    group.add_argument("--steps", type=int, default=300, help="N, number of steps of the path")
-    group.add_argument("--dt", type=float, default=0.01, help="sample period T_s [s]")
-    group.add_argument("--scaling", default="quintic", choices=SCALINGS, help="time scaling of the path")
+    group.add_argument("--target-pose", nargs="+", type=float, default=None, metavar="X Y Z [RX RY RZ]",
+                       help="path to this world position [m] and roll-pitch-yaw [deg] (angles for tasks with orientation)")
+    group.add_argument("--steps", type=int, default=None, help="N, number of steps of the path (default: 300)")
+    group.add_argument("--dt", type=float, default=None, help="sample period T_s [s] (default: 0.01)")
+    group.add_argument("--scaling", default=None, choices=SCALINGS, help="time scaling of the path (default: quintic)")
     group.add_argument("--q0", nargs="+", type=float, default=None, metavar="Q",
                        help="start configuration, nq values (default: the arm's home, else neutral)")
     group.add_argument("--inverse", default="minimum-norm", choices=sorted(set(INVERSES) - {"task-priority"}),
                        help="generalized inverse")
     group.add_argument("--damping", type=float, default=None, help="λ of --inverse damped, λ_max of singularity-robust")
-    group.add_argument("--limits", action="store_true", help="keep the model's joint position limits (clamp after each step)")
+    group.add_argument("--limits", default=None, choices=("saturate", "clamp", "off"),
+                       help="joint limits: saturate (constraints of the step, SNS; the default where the model has "
+                            "limits, not for a scenario), clamp (clip after each step) or off")
+    group.add_argument("--no-limits", action="store_true", help="ignore the joint limits (same as --limits off)")
+    group.add_argument("--velocity-limits", default=None, choices=("model", "off"),
+                       help="joint speed limits kept by the step (default: the model's when saturating)")
+    group.add_argument("--tolerance", nargs="+", type=float, default=None, metavar="M [RAD]",
+                       help="largest final error for status ok: linear [m] and angular [rad] (default: 1e-3 1e-2); "
+                            "one number for both")
 
 
 def has_custom_path(args: argparse.Namespace) -> bool:
     """Whether the path comes from ``--offset``/``--target-pose`` rather than a scenario."""
     return args.offset is not None or args.target_pose is not None
+
+
+def writable_out(path: str, force: bool) -> None:
+    """Check before computing that ``--out`` can be written, with a message in CLI words.
+
+    Raises:
+        OutputError: If the file exists without ``--force``, or its folder is not writable.
+    """
+    from clik_pin.exceptions import OutputError
+    from clik_pin.result import check_writable, result_path
+
+    target = result_path(path)
+    if target.exists() and not target.is_dir() and not force:
+        raise OutputError(f"{str(target)!r} exists; pass --force to replace it")
+    check_writable(target, overwrite=force)

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from clik_pin.exceptions import ClikError, ResultFileError
+from clik_pin.exceptions import ClikError, OutputError, ResultFileError
 
 EXAMPLES = """\
 examples:
@@ -58,6 +58,7 @@ def add_parser(subparsers) -> None:
                         help="result files written by `clik-pin run`")
     parser.add_argument("--html", type=Path, metavar="OUT.html",
                         help="write one self-contained HTML replay instead of serving")
+    parser.add_argument("--force", action="store_true", help="overwrite the --html file if it exists")
     parser.add_argument("--live", action="store_true",
                         help="play the runs step by step in the live viewer")
     parser.add_argument("--speed", type=_positive, default=1.0,
@@ -93,7 +94,10 @@ def run(args: argparse.Namespace) -> int:
     from clik_pin.viewer.animation import MAX_FRAMES
     from clik_pin.viewer.colors import arm_color
 
+    if args.html is not None and args.html.exists() and not args.force:
+        raise OutputError(f"{str(args.html)!r} exists; pass --force to replace it")
     results = _load(args.results)
+    _note_skeleton(results)
     max_frames = args.max_frames if args.max_frames is not None else MAX_FRAMES
     if args.html is not None:
         path = write_replay_html(results, args.html, max_frames=max_frames)
@@ -126,3 +130,13 @@ def run(args: argparse.Namespace) -> int:
             return 0
         print("clik-pin replay: error: the meshcat server stopped", file=sys.stderr)
         return 1
+
+
+def _note_skeleton(results: list) -> None:
+    """Say on stderr when the robot has no geometry and is drawn as a skeleton."""
+    from clik_pin.viewer.replay import load_replay_robot
+    from clik_pin.viewer.skeleton import NOTE
+
+    robot = load_replay_robot(results[0].params["robot"])
+    if robot.visual_model is None or robot.visual_model.ngeoms == 0:
+        print(f"clik-pin replay: note: {NOTE}", file=sys.stderr)

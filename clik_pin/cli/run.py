@@ -1,12 +1,19 @@
-"""``clik-pin run``: one trajectory, saved to ``.npz``, with a short summary."""
+"""``clik-pin run``: one trajectory, saved to ``.npz``, with a short summary and an honest exit code.
+
+Exit codes: 0 when the run followed its path (status ``ok``), 1 for every other status
+(``missed``, ``diverged``, ``singular``, ``limited``; the paper's scenarios, whose large errors
+are the point, are not judged by their path error), 2 for usage errors. The reason for a 1 is
+printed on stderr even with ``-q``.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
 
 import numpy as np
 
-from clik_pin.arms import default_frame, home_configuration
+from clik_pin import defaults
 from clik_pin.cli.common import (
     add_method_options,
     add_quiet,
@@ -15,12 +22,12 @@ from clik_pin.cli.common import (
     add_task_options,
     has_custom_path,
     progress,
+    writable_out,
 )
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.inverse import make_inverse
 from clik_pin.paths import geodesic, offset_target, pose_target
-from clik_pin.result import check_writable, result_path
-from clik_pin.robot import load_robot
+from clik_pin.robot import Robot, load_robot
 from clik_pin.scenarios import get_scenario
 from clik_pin.simulate import run as run_clik
 from clik_pin.tasks import make_task
@@ -28,9 +35,13 @@ from clik_pin.tasks import make_task
 EXAMPLES = """  clik-pin run --scenario paper --method it --alpha 5 --out run.npz
   clik-pin run --robot urdf/elbow3r.urdf --frame ee --scenario paper-consistent --method theta --theta 0.65 --alpha 10
   clik-pin run --scenario paper --method ie --alpha 12 --iterations tol:1e-12,cap:200
-  clik-pin run --robot panda --frame panda_hand --task pose --offset 0.1 0 0 --rotate-deg 0 0 30 --steps 300 --dt 0.01 --method it
-  clik-pin run --robot ur5 --task position --target-pose 0.5 0.2 0.4 0 0 0 --inverse singularity-robust
+  clik-pin run --robot panda --offset 0.1 0 0 --rotate-deg 0 0 30
+  clik-pin run --robot ur5 --task position --target-pose 0.4 0.3 0.4 --inverse singularity-robust
 """
+
+#: Options that shape a path of --offset/--target-pose, and so mean nothing with a scenario.
+PATH_OPTIONS = {"steps": "--steps", "dt": "--dt", "scaling": "--scaling", "task": "--task", "mask": "--mask",
+                "q0": "--q0"}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -46,72 +57,153 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run, print the summary, save; exit 1 if the run diverged."""
+    """Run, print the summary and warnings, save; exit 1 unless the run followed its path."""
     if args.out:  # fail before computing, not after
-        check_writable(result_path(args.out), overwrite=args.force)
+        writable_out(args.out, args.force)
+    _refuse_ignored(args)
     inverse = make_inverse(args.inverse, args.damping) if args.inverse != "minimum-norm" or args.damping is not None else None
+    robot = load_robot(args.robot)
     if has_custom_path(args):
-        result = _run_to_target(args, inverse)
+        result = _run_to_target(args, robot, inverse)
     else:
-        scenario = get_scenario(args.scenario)
-        robot = load_robot(args.robot)
-        frame = args.frame or scenario.frame
-        # the scenario's θ[0] belongs to its own robot: recognised by the URDF's content, not its name
-        same_robot = robot.urdf_sha256 is not None and robot.urdf_sha256 == load_robot(scenario.robot).urdf_sha256
-        with progress(args, scenario.path.n_steps, "run") as bar:
-            result = run_clik(
-                robot,
-                frame,
-                scenario.path,
-                scenario.q0 if same_robot else None,
-                method=args.method,
-                alpha=args.alpha,
-                theta=args.theta,
-                task=scenario.task,
-                solver=args.solver,
-                iterations=args.iterations,
-                inverse=inverse,
-                on_singular="stop",
-                limits=args.limits,
-                callback=lambda k, record: bar.update(1),
-            )
-        result.params["scenario"] = args.scenario
+        result = _run_scenario(args, robot, inverse)
     if not args.quiet:
         print(result.summary())
+        for warning in result.warnings:
+            step = "" if warning["step"] is None else f" at k={warning['step']}"
+            print(f"clik-pin run: warning ({warning['kind']}{step}): {warning['message']}", file=sys.stderr)
     if args.out:
         written = result.save(args.out, overwrite=args.force)
         if not args.quiet:
             print(f"wrote {written}")
-    return 1 if result.diverged else 0
+    if result.status == "ok":
+        return 0
+    print(f"clik-pin run: {result.status}: {_why(result)}", file=sys.stderr)
+    return 1
 
 
-def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 - GeneralizedInverse | None -> Result
-    """A run from q0 to the target of ``--offset``/``--rotate-deg`` or ``--target-pose``."""
+def _why(result) -> str:  # noqa: ANN001 - Result
+    """One line saying why a run did not follow its path."""
+    if result.diverged:
+        return f"stopped at step {result.stop_step}: {result.stop_reason}"
+    preferred = {"singular": ("near-singular-start", "near-singular"), "limited": ("limit",)}.get(result.status, ())
+    chosen = [w for w in result.warnings if w["kind"] in preferred] or [w for w in result.warnings if w["kind"] == "missed"]
+    missed = [w["message"] for w in result.warnings if w["kind"] == "missed"]
+    parts = [chosen[0]["message"]] if chosen else []
+    if missed and (not chosen or chosen[0]["kind"] != "missed"):
+        parts.append(missed[0])
+    return "; ".join(parts) or f"final ‖error‖ {result.final_error_norm:.3g}"
+
+
+def _refuse_ignored(args: argparse.Namespace) -> None:
+    """Usage errors for options that would be silently dropped."""
+    if args.rotate_deg is not None and args.offset is None:
+        raise InvalidArgument(
+            "--rotate-deg turns the start pose of an --offset path; add --offset 0 0 0 to only rotate"
+        )
     if args.offset is not None and args.target_pose is not None:
         raise InvalidArgument("give either --offset (with --rotate-deg) or --target-pose, not both")
-    robot = load_robot(args.robot)
-    frame = args.frame or default_frame(robot.name)
+    if not has_custom_path(args):
+        given = [flag for name, flag in PATH_OPTIONS.items() if getattr(args, name) is not None]
+        if given:
+            raise InvalidArgument(
+                f"{', '.join(given)} shape a path of --offset or --target-pose; the scenario has its own path "
+                "(give --offset/--target-pose, or drop them)"
+            )
+    elif args.scenario is not None:
+        raise InvalidArgument("give either --scenario or a path (--offset/--target-pose), not both")
+
+
+def _limits(args: argparse.Namespace, scenario: bool) -> str | None:
+    if args.no_limits:
+        if args.limits not in (None, "off"):
+            raise InvalidArgument(f"--no-limits and --limits {args.limits} contradict; give one of them")
+        return "off"
+    if args.limits is None:
+        return "off" if scenario else None  # the paper's arm is unconstrained
+    return str(args.limits)
+
+
+def _run_scenario(args: argparse.Namespace, robot: Robot, inverse):  # noqa: ANN001, ANN202 - -> Result
+    """A run along a named scenario's path (the paper's, by default on elbow3r)."""
+    name = args.scenario
+    if name is None:
+        own = load_robot(get_scenario("paper").robot)
+        if robot.urdf_sha256 is None or robot.urdf_sha256 != own.urdf_sha256:
+            raise InvalidArgument(
+                f"no path for robot {robot.name!r}: give --offset DX DY DZ [--rotate-deg RX RY RZ] or "
+                "--target-pose X Y Z [RX RY RZ] (the paper's scenarios run on elbow3r: --scenario paper)"
+            )
+        name = "paper"
+    scenario = get_scenario(name)
+    frame = args.frame or scenario.frame
+    # the scenario's θ[0] belongs to its own robot: recognised by the URDF's content, not its name
+    same_robot = robot.urdf_sha256 is not None and robot.urdf_sha256 == load_robot(scenario.robot).urdf_sha256
+    with progress(args, scenario.path.n_steps, "run") as bar:
+        result = run_clik(
+            robot,
+            frame,
+            scenario.path,
+            scenario.q0 if same_robot else None,
+            method=args.method,
+            alpha=args.alpha,
+            theta=args.theta,
+            task=scenario.task,
+            solver=args.solver,
+            iterations="paper" if args.iterations is None else args.iterations,
+            inverse=inverse,
+            on_singular="stop",
+            limits=_limits(args, scenario=True),
+            velocity_limits=args.velocity_limits,
+            tolerance=args.tolerance,
+            check_path=False,
+            warn=False,
+            callback=lambda k, record: bar.update(1),
+        )
+    result.params["scenario"] = name
+    return result
+
+
+def _run_to_target(args: argparse.Namespace, robot: Robot, inverse):  # noqa: ANN001, ANN202 - -> Result
+    """A run from q0 to the target of ``--offset``/``--rotate-deg`` or ``--target-pose``."""
+    frame = args.frame or defaults.default_frame_of(robot)
     if frame is None:
         raise InvalidArgument(f"give --frame for robot {robot.name!r} (list them with `clik-pin robots {args.robot}`)")
-    kind = args.task or "pose"
+    kind = args.task or defaults.TASK
     task = make_task(kind, robot.model, frame, mask=args.mask)
-    q0 = home_configuration(robot.model, robot.name) if args.q0 is None else np.array(args.q0, dtype=float)
+    q0 = defaults.start_configuration(robot) if args.q0 is None else np.array(args.q0, dtype=float)
     if q0.shape != (robot.model.nq,):
         raise InvalidArgument(f"--q0 needs {robot.model.nq} values (nq of {robot.name}), got {q0.size}")
     x0 = task.value(robot.model.createData(), q0)
     if args.target_pose is not None:
-        target = pose_target(kind, args.target_pose)
+        target = pose_target(kind, _target_pose(args.target_pose, kind))
     else:
         target = offset_target(kind, x0, args.offset, args.rotate_deg or (0.0, 0.0, 0.0))
-    path = geodesic(x0, target, args.steps, args.dt, ops=task, scaling=args.scaling)
+    steps = 300 if args.steps is None else args.steps
+    path = geodesic(x0, target, steps, 0.01 if args.dt is None else args.dt, ops=task, scaling=args.scaling or "quintic")
     with progress(args, path.n_steps, "run") as bar:
         result = run_clik(
             robot, frame, path, q0, method=args.method, alpha=args.alpha, theta=args.theta, task=task,
-            solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop", limits=args.limits,
-            callback=lambda k, record: bar.update(1),
+            solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop",
+            limits=_limits(args, scenario=False), velocity_limits=args.velocity_limits, tolerance=args.tolerance,
+            warn=False, callback=lambda k, record: bar.update(1),
         )
     result.params.update(
-        scenario=None, target=np.asarray(target).tolist(), scaling=args.scaling,
+        scenario=None, target=np.asarray(target).tolist(), scaling=args.scaling or "quintic",
         offset=args.offset, rotate_deg=args.rotate_deg, target_pose=args.target_pose, mask=args.mask,
     )
     return result
+
+
+def _target_pose(values: list[float], kind: str) -> list[float]:
+    """``--target-pose`` as 6 numbers; angles are refused where the task has no orientation."""
+    if len(values) not in (3, 6):
+        raise InvalidArgument(f"--target-pose takes X Y Z [m] and optionally RX RY RZ [deg], got {len(values)} values")
+    if kind in ("position", "planar-position") and len(values) == 6 and any(values[3:]):
+        raise InvalidArgument(
+            f"--target-pose angles {values[3:]} would be ignored by the {kind} task; give X Y Z only, "
+            "or --task pose to reach the orientation too"
+        )
+    if kind in ("orientation", "pose", "planar-pose") and len(values) == 3:
+        raise InvalidArgument(f"the {kind} task needs the target's angles too: --target-pose X Y Z RX RY RZ")
+    return list(values) + [0.0] * (6 - len(values))

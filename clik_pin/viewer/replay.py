@@ -132,7 +132,8 @@ class Replay:
             check_result(result, i)
         if robot is None:
             specs = [str(r.params["robot"]) for r in results]
-            if len(set(specs)) > 1:
+            # the same URDF loaded by name and by path is the same robot: compare file contents
+            if len({_robot_identity(r) for r in results}) > 1:
                 raise InvalidArgument(
                     "results to compare must be of the same robot, got " + ", ".join(specs)
                 )
@@ -257,3 +258,10 @@ def _label(result) -> str:
         p = result.params
         return f"{p.get('method', 'run')} α={p.get('alpha', '?')}"
 
+
+
+def _robot_identity(result) -> str:
+    """What makes two results' robots the same: their URDF's SHA-256 when known, else the spec."""
+    described = result.meta.get("robot") if isinstance(result.meta, dict) else None
+    digest = described.get("urdf_sha256") if isinstance(described, dict) else None
+    return f"sha256:{digest}" if digest else f"spec:{result.params['robot']}"

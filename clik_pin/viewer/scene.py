@@ -135,7 +135,8 @@ class ArmView:
     Args:
         vis: The meshcat ``Visualizer`` (root ``/meshcat``).
         model: The kinematic model.
-        visual_model: The visual geometry; ``None`` draws nothing for the arm.
+        visual_model: The visual geometry; ``None`` (or none in it) draws a skeleton of joints, links and
+            frames (:func:`clik_pin.viewer.skeleton.skeleton_geometry`).
         root: Scene-tree path of the arm, e.g. ``"clik_pin/it α=10/robot"``.
         color: RGBA the whole arm is painted in; ``None`` keeps the URDF colours.
     """
@@ -154,8 +155,10 @@ class ArmView:
         self.root = root
         self.model = model
         self.data = model.createData()
-        if visual_model is None:
-            visual_model = pin.GeometryModel()
+        if visual_model is None or visual_model.ngeoms == 0:
+            from clik_pin.viewer.skeleton import skeleton_geometry
+
+            visual_model = skeleton_geometry(model)
         else:
             visual_model = copy.deepcopy(visual_model)
         self.visual_model = visual_model
