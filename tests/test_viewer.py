@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 import clik_pin
-
 from clik_pin.cli import main
 from clik_pin.exceptions import InvalidArgument, RobotLoadError
 from clik_pin.simulate import run
