@@ -38,6 +38,7 @@ import numpy as np
 import pinocchio as pin
 
 import clik_pin
+from clik_pin.exceptions import ClikWarning
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
 
@@ -93,7 +94,7 @@ def run_clik(model, frame, kind, q0, path, limits: str) -> dict:
         last[0] = now
 
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", clik_pin.ClikWarning)
+        warnings.simplefilter("ignore", ClikWarning)
         result = clik_pin.run(
             model, frame, path, q0, task=kind, method="it", alpha=ALPHA, iterations=ITERATIONS,
             limits=limits, callback=tick,
