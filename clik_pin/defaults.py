@@ -9,7 +9,7 @@ Chosen for real arms (the paper's scenarios set their own, see ``clik_pin.paper`
 - :data:`ALPHA` 5 [1/s]: at T_s = 0.01 s, α·T_s = 0.05, far inside every method's stability bound,
   and an initial error decays by e in 0.2 s;
 - :data:`ITERATIONS` ``"tol:1e-10,cap:50"``: the implicit step iterates until its alteration is
-  below 1e-10 rad (about 6 iterations at α·T_s = 0.05) instead of the paper's fixed
+  below 1e-10 rad (4.8 iterations a step on a Panda pose path at α·T_s = 0.05) instead of the paper's fixed
   M = ⌊5(1+α)⌋ = 30 (eq. 52), which costs five times as much for the same result;
 - :data:`DT` 0.01 [s] for a controller (a run takes the path's);
 - limits on (``limits=None``: saturated, SNS, wherever the model has finite position limits);
