@@ -217,10 +217,11 @@ class SaturatingIntegrator:
         self.last_scale = 1.0
         self.last_clip = 0.0
 
-    def step(self, q_k: NDArray[np.float64], k: int) -> StepRecord:
-        """θ[k+1] from θ[k], inside the limits (see :meth:`Integrator.step`)."""
+    def step(self, q_k: NDArray[np.float64], k: int, *kinematics: Kinematics) -> StepRecord:
+        """θ[k+1] from θ[k], inside the limits (see :meth:`Integrator.step`; a kinematics pass at
+        θ[k] already made is handed on)."""
         self.law.begin_step(q_k, k)
-        record = self.integrator.step(q_k, k)
+        record = self.integrator.step(q_k, k, *kinematics)
         self.last_saturated, self.last_scale = self.law.step_limits()
         self.last_clip = self.law.bounds.violation(record.q)
         if self.last_clip > 0.0:
