@@ -33,6 +33,7 @@ Relative singular measure:
 
 Warnings (each ``{"step": int | None, "kind": str, "message": str}``, kinds in
 :data:`WARNING_KINDS`): a near-singular start; the first step of each near-singular stretch;
+a start off the path (``missed`` at step 0, which alone does not change the status);
 the first step at which a joint moved more than its velocity limit × T_s (the model's
 ``velocityLimit``, or :data:`DEFAULT_MAX_SPEED` where the model gives none); what the joint
 limits did, or the first step beyond a limit the run did not keep; the missed path.
@@ -286,6 +287,12 @@ def _status(
     if not check_path or not error.size:
         return "ok"
     outside = off_path(error, axis_units(task), tolerance)
+    if outside[0]:
+        warnings.append(_warning(0, "missed", (
+            f"the run starts off its path: ‖e[0]‖ = {float(np.linalg.norm(error[0])):.3g} (tolerance "
+            f"{tolerance.linear:g} m / {tolerance.angular:g} rad); give a q0 on the path (q0=..., --q0) unless "
+            "converging onto it is meant"
+        )))
     inside = np.flatnonzero(~outside)
     left_at: int | None = None
     if outside[-1]:

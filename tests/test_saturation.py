@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from scipy.optimize import linprog
 
 import clik_pin
 from clik_pin.integrators import PinocchioSpace
@@ -47,6 +46,7 @@ def test_an_infeasible_task_is_scaled_to_the_largest_feasible_share():
 
 
 def test_random_boxes_are_kept_and_the_scale_never_beats_the_linear_program():
+    linprog = pytest.importorskip("scipy.optimize").linprog
     rng = np.random.default_rng(7)
     for _ in range(300):
         rows, columns = 3, int(rng.integers(3, 8))

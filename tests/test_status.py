@@ -81,7 +81,10 @@ def test_stops_and_scaled_limits(ur5):
     assert verdict.status == "limited"
     kinds = [(w["kind"], w["step"]) for w in verdict.warnings]
     assert ("limit", 1) in kinds and ("limit", 2) in kinds
-    assert "elbow_joint" in verdict.warnings[0]["message"] and "0.4 at k=2" in verdict.warnings[1]["message"]
+    limits = [w["message"] for w in verdict.warnings if w["kind"] == "limit"]
+    assert "elbow_joint" in limits[0] and "0.4 at k=2" in limits[1]
+    assert verdict.warnings[0] == {"step": 0, "kind": "missed", "message": verdict.warnings[0]["message"]}
+    assert "starts off its path" in verdict.warnings[0]["message"]
 
 
 def test_joint_speed_warning_names_joint_and_step(ur5):
