@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -53,7 +53,7 @@ class DesiredPath:
     @property
     def times(self) -> NDArray[np.float64]:
         """Sample times k·dt, shape (N+1,) [s]."""
-        return np.arange(self.n_steps + 1) * self.dt
+        return cast(NDArray[np.float64], np.arange(self.n_steps + 1) * self.dt)
 
 
 def straight_line(
@@ -374,8 +374,9 @@ def offset_target(
     if kind == "orientation":
         return rotation_to_quaternion(rotation @ quaternion_to_rotation(start))
     if kind == "pose":
-        turned = rotation_to_quaternion(rotation @ quaternion_to_rotation(start[3:]))
-        return np.concatenate([start[:3] + offset, turned])
+        return np.concatenate(
+            [start[:3] + offset, rotation_to_quaternion(rotation @ quaternion_to_rotation(start[3:]))]
+        )
     raise InvalidArgument(f"a target offset needs a frame task, not a {kind!r} task; build the path with from_samples")
 
 
@@ -406,12 +407,12 @@ def pose_target(kind: str, pose: npt.ArrayLike) -> NDArray[np.float64]:
     return layouts[kind]
 
 
-def _is_pose(value: object) -> bool:
+def _is_pose(value: Any) -> bool:
     """Whether ``value`` is a pose in a Pinocchio form (``pin.SE3`` or a 4×4 matrix)."""
     return isinstance(value, pin.SE3) or np.shape(value) == (4, 4)
 
 
-def _as_value(value: object, ops: object, name: str) -> NDArray[np.float64]:
+def _as_value(value: Any, ops: object, name: str) -> NDArray[np.float64]:
     """A task value as an array: Pinocchio types converted for a pose/orientation ``ops``."""
     size = getattr(ops, "value_size", None)
     if size in (4, 7) or isinstance(value, (pin.SE3, pin.Quaternion)):

@@ -192,8 +192,9 @@ def _load_urdf(path: Path, name: str, source: str) -> Robot:
         detail = _first_error_line("".join(parser_output))
         if not detail:
             detail = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        message = f"cannot parse URDF {str(path)!r}: {detail}; fix the file (it must be valid URDF XML)"
-        raise RobotLoadError(message) from None
+        raise RobotLoadError(
+            f"cannot parse URDF {str(path)!r}: {detail}; fix the file (it must be valid URDF XML)"
+        ) from None
     visual_model = collision_model = None
     geometry_error = ""
     try:

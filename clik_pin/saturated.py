@@ -64,8 +64,12 @@ class SaturatedLaw:
 
     @property
     def alpha(self) -> float:
-        """α [1/s]."""
+        """α [1/s] (the wrapped law's: declared once, there)."""
         return self.law.alpha
+
+    @alpha.setter
+    def alpha(self, value: float) -> None:
+        self.law.alpha = value
 
     @property
     def inverse(self):  # noqa: ANN201 - GeneralizedInverse
@@ -154,7 +158,7 @@ class SaturatedLaw:
         result = self.saturation(kinematics, step)
         if result.scale == 1.0 and not np.any(result.saturated):
             return self.law.velocity_jacobian(
-                kinematics, dtheta, k, exact=exact, jacobian_derivatives=jacobian_derivatives
+                kinematics, dtheta, step, exact=exact, jacobian_derivatives=jacobian_derivatives
             )
         jacobian = kinematics.jacobian
         rows, nv = jacobian.shape
@@ -202,8 +206,9 @@ class SaturatingIntegrator:
     Attributes:
         last_saturated: Joints held at a bound in the last step, shape (nv,).
         last_scale: Task scale of the last step.
-        last_clip: How far the last step's θ[k+1] was outside the limits before the final
-            round-off clip [rad or m] (≈ 0 except after an unconverged Newton step).
+        last_clip: How far the last step's θ[k+1] was outside its velocity box or the position
+            limits before the final clip [rad or m] (round-off, except after an unconverged
+            implicit step).
     """
 
     def __init__(self, integrator: Integrator, law: SaturatedLaw) -> None:
@@ -218,12 +223,24 @@ class SaturatingIntegrator:
         self.last_clip = 0.0
 
     def step(self, q_k: NDArray[np.float64], k: int, *kinematics: Kinematics) -> StepRecord:
-        """θ[k+1] from θ[k], inside the limits (see :meth:`Integrator.step`; a kinematics pass at
-        θ[k] already made is handed on)."""
+        """θ[k+1] from θ[k], inside the limits (see :meth:`Integrator.step`).
+
+        A kinematics pass at θ[k] already made (``kinematics``) is handed on.
+        """
         self.law.begin_step(q_k, k)
         record = self.integrator.step(q_k, k, *kinematics)
         self.last_saturated, self.last_scale = self.law.step_limits()
-        self.last_clip = self.law.bounds.violation(record.q)
-        if self.last_clip > 0.0:
+        # The step's velocity is in the box up to round-off when the implicit equation was solved;
+        # an unconverged (e.g. Newton) step may leave it: clip it back, so the limits hold anyway.
+        space, dt = self.integrator.space, self.integrator.dt
+        velocity = space.difference(q_k, record.q) / dt
+        lower, upper = self.law.lower, self.law.upper
+        excess = float(np.max(np.maximum(np.maximum(lower - velocity, velocity - upper), 0.0), initial=0.0)) * dt
+        self.last_clip = max(excess, self.law.bounds.violation(record.q))
+        if excess > 0.0:
+            if excess > CLIP_TOLERANCE:  # a real clip, not round-off: the clipped joints were held
+                self.last_saturated = self.last_saturated | (velocity < lower) | (velocity > upper)
+            record = record._replace(q=space.integrate(q_k, dt * np.clip(velocity, lower, upper)))
+        if self.law.bounds.violation(record.q) > 0.0:
             record = record._replace(q=self.law.bounds.clip(record.q))
         return record

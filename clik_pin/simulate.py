@@ -6,6 +6,7 @@ import datetime
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -18,10 +19,10 @@ from clik_pin.integrators import IterationRule, StepRecord
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.inverse import GeneralizedInverse
 from clik_pin.law import ClikLaw
+from clik_pin.limits import LimitLog
 from clik_pin.paths import DesiredPath
 from clik_pin.result import Result
 from clik_pin.robot import Robot, load_robot
-from clik_pin.scenarios import get_scenario
 from clik_pin.status import Tolerance
 from clik_pin.stepping import LimitRecorder, LimitsSpec, Stepping, judge, make_stepper
 from clik_pin.tasks import Task, make_task
@@ -33,6 +34,8 @@ MAX_ERROR = 1e6  # [task unit]
 MAX_CONFIGURATION = 1e6  # [rad or m]
 
 ON_SINGULAR = ("raise", "stop")
+
+Scalar = TypeVar("Scalar", bound=np.generic)
 
 
 @dataclass(frozen=True)
@@ -69,6 +72,7 @@ def simulate(
     params: dict[str, object] | None = None,
     meta: dict[str, object] | None = None,
     callback: Callable[[int, StepRecord], None] | None = None,
+    limit_log: LimitLog | None = None,
 ) -> Result:
     """Integrate from θ[0] = ``q0`` over the law's path, k = 0..N−1.
 
@@ -83,6 +87,8 @@ def simulate(
         params: Parameters to store in the result.
         meta: Provenance to store in the result.
         callback: Called as ``callback(k, record)`` after each step θ[k] → θ[k+1].
+        limit_log: The log of a limited space, filled during the run; its summary goes into
+            ``meta["limits"]``.
 
     Returns:
         The result; if the run diverged, it holds θ[0..K] up to the last good step.
@@ -157,14 +163,14 @@ def simulate(
         stop_step=stop_step,
         stop_reason=stop_reason,
         params=dict(params or {}),
-        meta=dict(meta or {}),
+        meta={**(meta or {}), **({"limits": limit_log.summary()} if limit_log is not None else {})},
     )
 
 
-def _first_rows(array: npt.NDArray[np.generic], rows: int) -> npt.NDArray[np.generic]:
+def _first_rows(array: npt.NDArray[Scalar], rows: int) -> npt.NDArray[Scalar]:
     """The first ``rows`` rows: the array itself when complete, else a compact copy.
 
-    No copy of a complete long run's arrays, which would double its peak memory.
+    No copy of a complete run's arrays, which would double its peak memory.
     """
     return array if rows == array.shape[0] else array[:rows].copy()
 
@@ -184,19 +190,18 @@ def run(
     inverse: GeneralizedInverse | None = None,
     on_singular: str = "raise",
     stop_rule: StopRule | None = None,
-    scenario: str | None = None,
     callback: Callable[[int, StepRecord], None] | None = None,
     limits: LimitsSpec = None,
     velocity_limits: npt.ArrayLike | str | None = None,
     tolerance: Tolerance | float | tuple[float, float] | None = None,
-    check_path: bool | None = None,
+    check_path: bool = True,
     warn: bool = True,
     extra_params: dict[str, object] | None = None,
 ) -> Result:
     """Run CLIK with one method over a whole path, and judge whether it followed it.
 
-    Give ``path`` with ``robot``, ``frame`` and ``q0``, or a ``scenario`` (e.g. ``"paper"``,
-    which supplies robot, frame, task, path and q0 wherever they are not given). The defaults
+    Give ``path`` with ``robot``, ``frame`` and ``q0`` (the paper's named scenarios run through
+    :func:`clik_pin.paper.run_scenario`, which keeps the paper's own settings). The defaults
     are those of :class:`~clik_pin.controller.ClikController` and ``clik-pin run``
     (:mod:`clik_pin.defaults`): a pose task, the implicit trapezoid, α = 5, the implicit step
     iterated to 1e-10, the arm's home posture, joint limits saturated.
@@ -216,13 +221,11 @@ def run(
             robot's); by default the kind the path is for (pose for 7-wide values, position
             for 3-wide, see :func:`clik_pin.defaults.task_kind_for`).
         solver: Implicit solver name (``"fixed-point"`` = Algorithm 1) or instance.
-        iterations: Iteration rule of the implicit solver: ``"tol:1e-10,cap:50"`` by default
-            (``"paper"``, eq. 52, for a scenario), a count, or ``"tol:X[,cap:N]"``.
+        iterations: Iteration rule of the implicit solver: ``"tol:1e-10,cap:50"`` by default,
+            ``"paper"`` (M = ⌊5(1+α)⌋, eq. 52), a count, or ``"tol:X[,cap:N]"``.
         inverse: Generalized inverse; minimum-norm by default.
         on_singular: ``"raise"`` or ``"stop"`` (see :func:`simulate`).
         stop_rule: Divergence limits.
-        scenario: A named scenario (see :data:`clik_pin.scenarios.SCENARIOS`); it keeps the
-            paper's unconstrained arm (no limits) and is not judged by its path error.
         callback: Called after each step (e.g. by a live viewer).
         limits: ``"saturate"`` (SNS, the default where the model has finite limits),
             ``"clamp"``, ``"off"``/``False``, or a :class:`~clik_pin.limits.JointLimits` to
@@ -232,7 +235,7 @@ def run(
         tolerance: How far from its path the run may end (:class:`~clik_pin.status.Tolerance`:
             1e-3 m and 1e-2 rad by default; one number for both, or a (linear, angular) pair).
         check_path: Whether leaving the path makes the status ``missed``/``singular``/
-            ``limited``; by default yes, except for a scenario.
+            ``limited`` (``False`` for the paper's scenarios).
         warn: Whether to issue the result's warnings as :class:`~clik_pin.exceptions.ClikWarning`.
         extra_params: More entries for ``result.params`` (they win over the run's own).
 
@@ -243,19 +246,11 @@ def run(
     Raises:
         ClikError: For bad input (its subclasses name the problem) or a singular Jacobian.
     """
-    if scenario is not None:
-        scenario_obj = get_scenario(scenario)
-        # The scenario fills in what the caller left out; what the caller gave wins.
-        robot = scenario_obj.robot if robot is None else robot
-        frame = scenario_obj.frame if frame is None else frame
-        task = scenario_obj.task if task is None else task
-        path = scenario_obj.path if path is None else path
-        q0 = scenario_obj.q0 if q0 is None else q0
-        iterations = "paper" if iterations is None else iterations
-        limits = False if limits is None else limits
-        check_path = False if check_path is None else check_path
     if path is None:
-        raise InvalidArgument("no desired path: pass path=DesiredPath(...) (e.g. straight_line) or scenario='paper'")
+        raise InvalidArgument(
+            "no desired path: pass path=DesiredPath(...) (e.g. straight_line), "
+            "or run a named scenario with clik_pin.paper.run_scenario('paper', ...)"
+        )
     loaded = load_robot("elbow3r" if robot is None else robot)
     if isinstance(task, Task):
         if task.model.nq != loaded.model.nq or task.model.nv != loaded.model.nv:
@@ -294,7 +289,7 @@ def run(
         "alpha": law.alpha,
         "dt": path.dt,
         "n_steps": path.n_steps,
-        "scenario": scenario,
+        "scenario": None,
         "q0": q0.tolist(),
         **solver_obj.describe(),
         **law.inverse.describe(),
@@ -309,6 +304,4 @@ def run(
     result = simulate(
         law, stepper, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=recorder
     )
-    return judge(
-        result, stepper, recorder, tolerance=tolerance, check_path=True if check_path is None else check_path, warn=warn
-    )
+    return judge(result, stepper, recorder, tolerance=tolerance, check_path=check_path, warn=warn)

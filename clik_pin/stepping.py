@@ -209,13 +209,13 @@ def make_stepper(
     integrator: Integrator | SaturatingIntegrator
     if mode == "saturate":
         saturated = SaturatedLaw(law, VelocityBounds(model, max_speed, limits=joint_limits), path.dt)
-        inner = Integrator(method_obj, saturated, PinocchioSpace(model), path.dt, solver=solver_obj, alpha=law.alpha)
+        inner = Integrator(method_obj, saturated, PinocchioSpace(model), path.dt, solver=solver_obj)
         integrator = SaturatingIntegrator(inner, saturated)
     elif mode == "clamp":
         space = LimitedSpace(PinocchioSpace(model), joint_limits, velocity_limits=max_speed, dt=path.dt)
-        integrator = Integrator(method_obj, law, space, path.dt, solver=solver_obj, alpha=law.alpha)
+        integrator = Integrator(method_obj, law, space, path.dt, solver=solver_obj)
     else:
-        integrator = Integrator(method_obj, law, PinocchioSpace(model), path.dt, solver=solver_obj, alpha=law.alpha)
+        integrator = Integrator(method_obj, law, PinocchioSpace(model), path.dt, solver=solver_obj)
     return Stepper(law, integrator, method_obj, solver_obj, mode, None if mode == "off" else joint_limits, max_speed)
 
 

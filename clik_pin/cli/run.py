@@ -22,13 +22,14 @@ from clik_pin.cli.common import (
     add_task_options,
     has_custom_path,
     progress,
+    run_named_scenario,
     writable_out,
 )
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.inverse import make_inverse
+from clik_pin.paper.scenarios import get_scenario
 from clik_pin.paths import geodesic, offset_target, pose_target
 from clik_pin.robot import Robot, load_robot
-from clik_pin.scenarios import get_scenario
 from clik_pin.simulate import run as run_clik
 from clik_pin.tasks import make_task
 
@@ -46,7 +47,7 @@ PATH_OPTIONS = {"steps": "--steps", "dt": "--dt", "scaling": "--scaling", "task"
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``run``."""
-    parser = add_subparser(subparsers, "run", "run CLIK along a path with one method and save the trajectory", EXAMPLES)
+    parser = add_subparser(subparsers, "run", EXAMPLES)
     add_robot_options(parser)
     add_method_options(parser)
     add_task_options(parser)
@@ -61,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
     if args.out:  # fail before computing, not after
         writable_out(args.out, args.force)
     _refuse_ignored(args)
-    inverse = make_inverse(args.inverse, args.damping) if args.inverse != "minimum-norm" or args.damping is not None else None
+    custom = args.inverse != "minimum-norm" or args.damping is not None
+    inverse = make_inverse(args.inverse, args.damping) if custom else None
     robot = load_robot(args.robot)
     if has_custom_path(args):
         result = _run_to_target(args, robot, inverse)
@@ -87,11 +89,9 @@ def _why(result) -> str:  # noqa: ANN001 - Result
     if result.diverged:
         return f"stopped at step {result.stop_step}: {result.stop_reason}"
     preferred = {"singular": ("near-singular-start", "near-singular"), "limited": ("limit",)}.get(result.status, ())
-    chosen = [w for w in result.warnings if w["kind"] in preferred] or [w for w in result.warnings if w["kind"] == "missed"]
-    missed = [w["message"] for w in result.warnings if w["kind"] == "missed"]
-    parts = [chosen[0]["message"]] if chosen else []
-    if missed and (not chosen or chosen[0]["kind"] != "missed"):
-        parts.append(missed[0])
+    chosen = [w["message"] for w in result.warnings if w["kind"] in preferred][:1]
+    missed = [w["message"] for w in result.warnings if w["kind"] == "missed"][-1:]  # the verdict, not the start
+    parts = chosen + missed
     return "; ".join(parts) or f"final ‖error‖ {result.final_error_norm:.3g}"
 
 
@@ -136,32 +136,12 @@ def _run_scenario(args: argparse.Namespace, robot: Robot, inverse):  # noqa: ANN
             )
         name = "paper"
     scenario = get_scenario(name)
-    frame = args.frame or scenario.frame
-    # the scenario's θ[0] belongs to its own robot: recognised by the URDF's content, not its name
-    same_robot = robot.urdf_sha256 is not None and robot.urdf_sha256 == load_robot(scenario.robot).urdf_sha256
+    args.scenario = name
     with progress(args, scenario.path.n_steps, "run") as bar:
-        result = run_clik(
-            robot,
-            frame,
-            scenario.path,
-            scenario.q0 if same_robot else None,
-            method=args.method,
-            alpha=args.alpha,
-            theta=args.theta,
-            task=scenario.task,
-            solver=args.solver,
-            iterations="paper" if args.iterations is None else args.iterations,
-            inverse=inverse,
-            on_singular="stop",
-            limits=_limits(args, scenario=True),
-            velocity_limits=args.velocity_limits,
-            tolerance=args.tolerance,
-            check_path=False,
-            warn=False,
-            callback=lambda k, record: bar.update(1),
+        return run_named_scenario(
+            args, robot, inverse=inverse, limits=_limits(args, scenario=True), velocity_limits=args.velocity_limits,
+            tolerance=args.tolerance, callback=lambda k, record: bar.update(1),
         )
-    result.params["scenario"] = name
-    return result
 
 
 def _run_to_target(args: argparse.Namespace, robot: Robot, inverse):  # noqa: ANN001, ANN202 - -> Result
@@ -180,7 +160,8 @@ def _run_to_target(args: argparse.Namespace, robot: Robot, inverse):  # noqa: AN
     else:
         target = offset_target(kind, x0, args.offset, args.rotate_deg or (0.0, 0.0, 0.0))
     steps = 300 if args.steps is None else args.steps
-    path = geodesic(x0, target, steps, 0.01 if args.dt is None else args.dt, ops=task, scaling=args.scaling or "quintic")
+    dt = 0.01 if args.dt is None else args.dt
+    path = geodesic(x0, target, steps, dt, ops=task, scaling=args.scaling or "quintic")
     with progress(args, path.n_steps, "run") as bar:
         result = run_clik(
             robot, frame, path, q0, method=args.method, alpha=args.alpha, theta=args.theta, task=task,

@@ -47,7 +47,7 @@ class FixedPoint(ImplicitSolver):
 
     def solve(self, problem: ImplicitProblem) -> StepRecord:
         """Iterate eqs. (14)-(15) from ``problem.q_guess``."""
-        max_iterations, tol = self.rule.budget(problem.alpha)
+        max_iterations, tol = self.rule.budget(problem.law.alpha)
         k1 = problem.k + 1
         evaluate, velocity = problem.law.evaluate, problem.law.velocity
         update, difference = problem.update, problem.space.difference
@@ -56,7 +56,8 @@ class FixedPoint(ImplicitSolver):
         alteration = previous = ratio = math.nan
         converged = False
         iterations = 0
-        for iterations in range(1, max_iterations + 1):
+        for _ in range(max_iterations):
+            iterations += 1
             dq_next = velocity(evaluate(q_tilde), k1)  # eq. (14)
             evaluations += 1
             q_new = update(dq_next)  # eq. (15)

@@ -20,7 +20,7 @@ NOTE = "the robot has no visual geometry: drawn as a skeleton (spheres at joints
 
 def skeleton_geometry(model: pin.Model) -> pin.GeometryModel:
     """Visual geometry of joints, links and operational frames of ``model``."""
-    import coal
+    import coal  # type: ignore[import-untyped]  # installed with pin; no stubs
 
     geometry = pin.GeometryModel()
     for joint_id in range(1, model.njoints):

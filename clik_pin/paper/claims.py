@@ -6,13 +6,13 @@ scenario's sweep rows and margins (:class:`ScenarioData`). A verdict is ``"agree
 
 Conventions used by the checks (named constants below):
 
-- a method's *stable region* is α below its measured onset (:mod:`clik_pin.analysis.margins`),
+- a method's *stable region* is α below its measured onset (:mod:`clik_pin.study.stability`),
   or the whole grid if it has none;
 - "similar"/"the same" performance means within a factor :data:`SAME_FACTOR` (log10
   difference below log10 of it) at every α of the common stable region;
 - "better" means smaller error; "two orders of magnitude" means a factor of 100;
 - the singular-direction error is max_k |e_sin1| (e_sin2 is identically zero for this path,
-  see :mod:`clik_pin.analysis.decomposition`).
+  see :mod:`clik_pin.paper.decomposition`).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from clik_pin.analysis.margins import by_label
+from clik_pin.study.stability import by_label
 
 #: "The same"/"similar": within this factor.
 SAME_FACTOR = 2.0  # [-]
@@ -107,7 +107,7 @@ def _fraction_verdict(holds: Sequence[bool], numbers: str) -> Verdict:
 
 
 def _log_gap(
-    a: dict[float, float], b: dict[float, float], alphas: Sequence[float], column_name: str = ""
+    a: dict[float, float], b: dict[float, float], alphas: Sequence[float]
 ) -> list[float]:
     return [
         math.log10(a[alpha]) - math.log10(b[alpha]) for alpha in alphas if a.get(alpha, 0) > 0 and b.get(alpha, 0) > 0
@@ -250,7 +250,8 @@ def _distance_order(data: ScenarioData) -> Verdict:
 
 
 def _pairs_same(data: ScenarioData) -> Verdict:
-    notes, all_holds = [], []
+    notes: list[str] = []
+    all_holds: list[bool] = []
     for a, b in (("theta=0.1", "theta=0.9"), ("theta=0.35", "theta=0.65")):
         alphas = [alpha for alpha in _common(data, (a, b)) if alpha > 0]
         for column in ("max_reg", "max_sin1"):
