@@ -67,7 +67,7 @@ def test_npz_suffix_is_added(result, tmp_path) -> None:
 def test_no_overwrite_without_flag(result, tmp_path) -> None:
     target = tmp_path / "run.npz"
     target.write_bytes(b"precious")
-    with pytest.raises(OutputError, match=r"exists; pass overwrite=True \(--force\)"):
+    with pytest.raises(OutputError, match=r"exists; pass overwrite=True to replace it$"):
         result.save(target)
     assert target.read_bytes() == b"precious"
     result.save(target, overwrite=True)

@@ -73,7 +73,8 @@ def test_cli_names_a_bad_q0(capsys):
 def test_cli_inverse_and_damping_are_used(tmp_path):
     out = tmp_path / "elbow.npz"
     code = main(["run", "--robot", "elbow3r", "--task", "position", "--offset", "0", "0.2", "-0.2", "--steps", "50",
-                 "--inverse", "damped", "--damping", "0.01", "--method", "ee", "--out", str(out), "-q"])
+                 "--inverse", "damped", "--damping", "0.01", "--method", "ee", "--tolerance", "0.01", "--out", str(out),
+                 "-q"])
     assert code == 0
     params = clik_pin.load_result(out).params
     assert params["inverse"] == "damped" and params["damping"] == 0.01
