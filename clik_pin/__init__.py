@@ -34,6 +34,7 @@ if TYPE_CHECKING:
     from clik_pin.controller import ClikController
     from clik_pin.exceptions import (
         ClikError,
+        ClikWarning,
         FrameNotFound,
         InvalidArgument,
         NotConverged,
@@ -68,9 +69,10 @@ if TYPE_CHECKING:
     from clik_pin.law import ClikLaw
     from clik_pin.limits import JointLimits
     from clik_pin.paths import DesiredPath, circle, from_samples, geodesic, pose_path, straight_line, time_scaling
-    from clik_pin.result import Result, load_result
+    from clik_pin.result import STATUSES, Result, load_result
     from clik_pin.robot import Robot, load_robot
     from clik_pin.simulate import StopRule, run, simulate
+    from clik_pin.status import Tolerance
     from clik_pin.tasks import (
         TASKS,
         MaskedTask,
@@ -88,6 +90,7 @@ if TYPE_CHECKING:
 _EXPORTS: dict[str, str] = {
     "ClikController": "clik_pin.controller",
     "ClikError": "clik_pin.exceptions",
+    "ClikWarning": "clik_pin.exceptions",
     "ClikLaw": "clik_pin.law",
     "DampedLeastSquares": "clik_pin.inverse",
     "DesiredPath": "clik_pin.paths",
@@ -116,6 +119,7 @@ _EXPORTS: dict[str, str] = {
     "Robot": "clik_pin.robot",
     "RobotLoadError": "clik_pin.exceptions",
     "SOLVERS": "clik_pin.integrators",
+    "STATUSES": "clik_pin.result",
     "SingularJacobian": "clik_pin.exceptions",
     "SingularityRobust": "clik_pin.inverse",
     "StepRecord": "clik_pin.integrators",
@@ -123,6 +127,7 @@ _EXPORTS: dict[str, str] = {
     "TASKS": "clik_pin.tasks",
     "Task": "clik_pin.tasks",
     "TaskPriority": "clik_pin.inverse",
+    "Tolerance": "clik_pin.status",
     "UnknownName": "clik_pin.exceptions",
     "UserTask": "clik_pin.tasks",
     "VectorSpace": "clik_pin.integrators",
@@ -175,10 +180,12 @@ __all__ = [
     "INVERSES",
     "METHOD_NAMES",
     "SOLVERS",
+    "STATUSES",
     "TASKS",
     "ClikController",
     "ClikError",
     "ClikLaw",
+    "ClikWarning",
     "DampedLeastSquares",
     "DesiredPath",
     "FixedPoint",
@@ -209,6 +216,7 @@ __all__ = [
     "StopRule",
     "Task",
     "TaskPriority",
+    "Tolerance",
     "UnknownName",
     "UserTask",
     "VectorSpace",

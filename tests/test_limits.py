@@ -13,6 +13,7 @@ import pinocchio as pin
 import pytest
 
 import clik_pin
+from clik_pin.defaults import start_configuration
 from clik_pin.exceptions import ClikWarning, InvalidArgument
 from clik_pin.integrators import METHOD_NAMES, PinocchioSpace
 from clik_pin.limits import JointLimits, LimitedSpace
@@ -131,7 +132,7 @@ def test_continuous_joints_and_nq_different_from_nv():
     model = kinova.model
     assert model.nq != model.nv
     task = make_task("pose", model, "j2s6s200_end_effector")
-    q0 = clik_pin.defaults.start_configuration(kinova)
+    q0 = start_configuration(kinova)
     x0 = task.value(model.createData(), q0)
     path = geodesic(x0, offset_target("pose", x0, [0.05, 0.0, -0.05], [0, 0, 30]), N, DT, ops=task)
     result = quiet_run(kinova, "j2s6s200_end_effector", path, q0, task=task, solver="newton")

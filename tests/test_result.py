@@ -13,8 +13,8 @@ import pytest
 
 import clik_pin
 from clik_pin import OutputError, ResultFileError, load_result
-from clik_pin.result import FORMAT, atomic_write, check_writable
 from clik_pin.paper import run_scenario
+from clik_pin.result import FORMAT, atomic_write, check_writable
 
 
 @pytest.fixture(scope="module")

@@ -11,11 +11,11 @@ import pytest
 import clik_pin
 from clik_pin.cli import main
 from clik_pin.exceptions import InvalidArgument, RobotLoadError
+from clik_pin.paper import run_scenario
 from clik_pin.simulate import run
 from clik_pin.viewer import Replay, external_references, replay_html, write_replay_html
 from clik_pin.viewer.animation import key_indices
 from clik_pin.viewer.recorder import RecordingWindow
-from clik_pin.paper import run_scenario
 
 
 @pytest.fixture(scope="module")
