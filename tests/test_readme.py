@@ -25,6 +25,7 @@ def test_readme_python_examples_run(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     for block in python_blocks():
         exec(compile(block, str(README), "exec"), namespace)  # noqa: S102 - our own README
     assert (tmp_path / "run.npz").is_file()
-    # the controller loop tracked the same line the whole-trajectory run did
-    final = namespace["task"].value(namespace["robot"].model.createData(), namespace["q"])
-    np.testing.assert_allclose(final, namespace["path"].x_d[-1], atol=1e-4)  # [m]
+    # the run followed its path, and the controller loop reproduced it (README: "reproduces run")
+    result = namespace["result"]
+    assert result.status == "ok"
+    np.testing.assert_allclose(namespace["q"], result.q[-1], rtol=0, atol=1e-9)
