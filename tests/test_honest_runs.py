@@ -111,3 +111,13 @@ def test_a_good_run_is_ok_and_quiet(ur5):
         result = clik_pin.run(ur5, "tool0", path, UR5_HOME, task=task)
     assert result.status == "ok" and result.warnings == ()
     assert "status: ok" in result.summary()
+
+
+def test_ur5_by_path_starts_from_the_same_home_as_by_name(ur5):
+    from clik_pin.defaults import start_configuration
+
+    by_path = clik_pin.load_robot(str(ur5.urdf_path))
+    assert by_path.name != "ur5"  # the file is ur5_robot.urdf: recognised by its SHA-256, not its name
+    np.testing.assert_array_equal(start_configuration(by_path), start_configuration(ur5))
+    task = make_task("pose", ur5.model, "tool0")
+    assert relative_singular_measures(task, start_configuration(by_path)[None, :])[0] > NEAR_SINGULAR

@@ -57,7 +57,7 @@ def test_straight_line_is_unchanged():
 
 @pytest.mark.parametrize("scaling", ["constant", "quintic"])
 def test_pose_geodesic_is_consistent_on_se3(scaling):
-    np.random.seed(3)  # pin.SE3.Random draws from NumPy's global generator
+    pin.seed(3)  # pin.SE3.Random draws from C++ rand(), not NumPy: seed it, or the draw depends on test order
     start, target = pin.SE3.Random(), pin.SE3.Random()
     path = pose_path(start, target, N, DT, scaling=scaling)
     assert path.x_d.shape == (N + 1, 7) and path.dx_d.shape == (N + 1, 6)
