@@ -17,7 +17,7 @@ from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import Integrator, StepRecord
 from clik_pin.inverse import MinimumNorm
 from clik_pin.law import ClikLaw, Kinematics
-from clik_pin.saturation import Saturation, VelocityBounds, saturate
+from clik_pin.saturation import BOX_SLACK, Saturation, VelocityBounds, saturate
 
 #: A final θ[k+1] further than this outside the limits (an unconverged Newton step) is a clamp.
 CLIP_TOLERANCE = 1e-9  # [rad or m]
@@ -43,6 +43,9 @@ class SaturatedLaw:
         nv = bounds.nv
         self.lower = np.full(nv, -np.inf)
         self.upper = np.full(nv, np.inf)
+        self._lower_slack, self._upper_slack = self.lower, self.upper
+        self._none_held = np.zeros(nv, dtype=bool)
+        self._none_held.setflags(write=False)
         self._first: Saturation | None = None
         self._last: tuple[Kinematics, int, Saturation] | None = None
         self._step_k = 0
@@ -89,6 +92,8 @@ class SaturatedLaw:
     def begin_step(self, q_k: NDArray[np.float64], k: int) -> None:
         """Set the velocity box of the step from θ[k] (see :mod:`clik_pin.saturation`)."""
         self.lower, self.upper = self.bounds.box(q_k, self.dt)
+        self._lower_slack = self.lower - BOX_SLACK * np.maximum(1.0, np.abs(self.lower))
+        self._upper_slack = self.upper + BOX_SLACK * np.maximum(1.0, np.abs(self.upper))
         self._first = None
         self._last = None
         self._step_k = k
@@ -109,14 +114,19 @@ class SaturatedLaw:
         """
         if self._last is not None and self._last[0] is kinematics and self._last[1] == k:
             return self._last[2]
-        inverse = self.law.inverse
-        jacobian, q = kinematics.jacobian, kinematics.q
-        task_vector = self.law.task_vector(kinematics, k)
-        try:
-            unconstrained = inverse.apply_at(jacobian, task_vector, q)  # with a secondary objective, if any
-            result = saturate(jacobian, task_vector, self.lower, self.upper, inverse.apply, velocity=unconstrained)
-        except SingularJacobian as error:
-            raise SingularJacobian(k, error.measure) from None
+        unconstrained = self.law.velocity(kinematics, k)  # the law's own (fast) path; names k if singular
+        if (unconstrained >= self._lower_slack).all() and (unconstrained <= self._upper_slack).all():
+            # inside the box (the common case): nothing held; round-off is clipped after the step
+            result = Saturation(unconstrained, self._none_held, 1.0)
+        else:
+            inverse = self.law.inverse
+            task_vector = self.law.task_vector(kinematics, k)
+            try:
+                result = saturate(
+                    kinematics.jacobian, task_vector, self.lower, self.upper, inverse.apply, velocity=unconstrained
+                )
+            except SingularJacobian as error:
+                raise SingularJacobian(k, error.measure) from None
         if k == self._step_k and self._first is None:
             self._first = result
         self._last = (kinematics, k, result)
