@@ -38,6 +38,8 @@ METHOD = "it"
 ALPHA = 5.0  # [1/s]
 ITERATIONS = "tol:1e-10,cap:50"
 DT = 0.01  # [s]
+#: Steps of the path a run builds to a target it is given instead of a path (3 s at DT).
+TARGET_STEPS = 300
 
 
 @functools.cache

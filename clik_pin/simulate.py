@@ -6,7 +6,7 @@ import datetime
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -20,7 +20,8 @@ from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.inverse import GeneralizedInverse
 from clik_pin.law import ClikLaw
 from clik_pin.limits import LimitLog
-from clik_pin.paths import DesiredPath
+from clik_pin.paths import DesiredPath, geodesic
+from clik_pin.poses import task_value
 from clik_pin.result import Result
 from clik_pin.robot import Robot, load_robot
 from clik_pin.status import Tolerance
@@ -178,7 +179,7 @@ def _first_rows(array: npt.NDArray[Scalar], rows: int) -> npt.NDArray[Scalar]:
 def run(
     robot: str | pin.Model | pin.RobotWrapper | Robot | None = None,
     frame: str | int | None = None,
-    path: DesiredPath | None = None,
+    path: DesiredPath | pin.SE3 | pin.Quaternion | npt.ArrayLike | None = None,
     q0: npt.ArrayLike | None = None,
     *,
     method: str = defaults.METHOD,
@@ -210,8 +211,12 @@ def run(
         robot: Robot spec (see :func:`clik_pin.robot.load_robot`: a name, a URDF path, a
             ``pin.Model``, a ``pin.RobotWrapper``) or a loaded :class:`Robot`; ``"elbow3r"`` by default.
         frame: Task frame name or index; the known arm's end effector by default.
-        path: Desired path; poses in it come from ``pin.SE3`` through
-            :func:`clik_pin.paths.geodesic`, :func:`~clik_pin.paths.from_samples`, ...
+        path: Desired path (poses in it come from ``pin.SE3`` through
+            :func:`clik_pin.paths.geodesic`, :func:`~clik_pin.paths.from_samples`, ...), or
+            a target: a ``pin.SE3`` / 4×4 matrix (pose), a ``pin.Quaternion`` / 3×3 matrix
+            (orientation) or a task value, reached along the geodesic from θ[0]'s frame over
+            :data:`clik_pin.defaults.TARGET_STEPS` steps of :data:`~clik_pin.defaults.DT`
+            (quintic, as ``clik-pin run --offset``).
         q0: θ[0], shape (nq,); the known arm's home posture (by name or URDF hash), else
             ``pin.neutral``.
         method: ``"ee"``, ``"ie"``, ``"et"``, ``"it"`` or ``"theta"``.
@@ -266,9 +271,14 @@ def run(
                 f"give the task frame of robot {loaded.name!r}: run(robot, frame_name, path, ...) "
                 "(list the frames with `clik-pin robots`)"
             )
-        kind = defaults.task_kind_for(path.x_d.shape[1]) if task is None else task
+        width = path.x_d.shape[1] if isinstance(path, DesiredPath) else _target_width(path)
+        kind = defaults.task_kind_for(width) if task is None else task
         task_obj = make_task(kind, loaded.model, frame)
     q0 = defaults.start_configuration(loaded) if q0 is None else as_vector(q0, "q0", loaded.model.nq)
+    if not isinstance(path, DesiredPath):  # a target: the geodesic to it from where θ[0] puts the frame
+        start = task_obj.value(loaded.model.createData(), q0)
+        target = task_value(path, task_obj.value_size, "the target")
+        path = geodesic(start, target, defaults.TARGET_STEPS, defaults.DT, ops=task_obj)
     stepper = make_stepper(
         task_obj, path, alpha=alpha, method=method, theta=theta, solver=solver,
         iterations=defaults.ITERATIONS if iterations is None else iterations, inverse=inverse,
@@ -305,3 +315,12 @@ def run(
         law, stepper, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=recorder
     )
     return judge(result, stepper, recorder, tolerance=tolerance, check_path=check_path, warn=warn)
+
+
+def _target_width(target: Any) -> int:
+    """The stored value width of a target given to :func:`run` (7 pose, 4 orientation, else its length)."""
+    if isinstance(target, pin.SE3) or np.shape(target) == (4, 4) or (isinstance(target, tuple) and len(target) == 2):
+        return 7
+    if isinstance(target, pin.Quaternion) or np.shape(target) == (3, 3):
+        return 4
+    return int(np.size(target))

@@ -103,3 +103,15 @@ def test_frame_placements_of_a_position_task_come_from_forward_kinematics(panda)
     placements = result.frame_placements()
     assert len(placements) == result.n_steps + 1
     np.testing.assert_allclose([p.translation for p in placements], result.x, rtol=0, atol=SAME)
+
+
+def test_run_takes_a_pose_target(panda, start_and_target):
+    _, target = start_and_target
+    task = make_task("pose", panda.model, "panda_hand")
+    x0 = task.value(panda.model.createData(), Q0)
+    by_path = quiet_run(panda, "panda_hand", geodesic(x0, array_of(target), 300, 0.01, ops=task), Q0)
+    by_target = quiet_run(panda, "panda_hand", target, Q0)
+    np.testing.assert_allclose(by_target.q, by_path.q, rtol=0, atol=SAME)
+    assert by_target.status == "ok"
+    by_matrix = quiet_run(panda, "panda_hand", target.homogeneous, Q0)
+    np.testing.assert_allclose(by_matrix.q, by_path.q, rtol=0, atol=SAME)
