@@ -23,6 +23,7 @@ Velocity limits (``velocity_limits``):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -156,7 +157,7 @@ class Stepper:
             return held, space.last_scale
         return None, 1.0
 
-    @property
+    @functools.cached_property
     def _v_of_q(self) -> NDArray[np.int64]:
         """Tangent index of each configuration index of a scalar joint (−1 elsewhere)."""
         model = self.law.task.model
