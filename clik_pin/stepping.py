@@ -167,6 +167,16 @@ class Stepper:
                 index[joint.idx_q] = joint.idx_v
         return index
 
+    def python_only(self) -> str:
+        """Why this stepper must run on the Python path (``""`` if it need not).
+
+        The joint-limit saturation (SNS) lives in Python only; a compiled backend that does not
+        implement it must fall back for such runs (``backend="auto"``) or refuse them (``"core"``).
+        """
+        if self.mode == "saturate":
+            return "joint limits are saturated (SNS), which only the Python path implements"
+        return ""
+
     def describe(self) -> dict[str, object]:
         """JSON-ready description of the limits."""
         return {
