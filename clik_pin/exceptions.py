@@ -73,12 +73,15 @@ class SingularJacobian(ClikError):
             :func:`clik_pin.inverse.singularity_measure`).
     """
 
+    #: How the message begins: a run stopped by this error is recognised by its stop reason.
+    MESSAGE_START = "task Jacobian is singular"
+
     def __init__(self, k: int | None, measure: float, hint: str = "") -> None:
         self.k = k
         self.measure = measure
         where = f"at step k={k}" if k is not None else ""
         message = (
-            f"task Jacobian is singular {where} (singularity measure {measure:.3g}); "
+            f"{self.MESSAGE_START} {where} (singularity measure {measure:.3g}); "
             "start away from singular configurations or use a damped inverse"
         )
         if hint:

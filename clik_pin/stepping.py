@@ -34,7 +34,7 @@ import numpy.typing as npt
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from clik_pin.exceptions import ClikWarning, InvalidArgument
+from clik_pin.exceptions import ClikWarning, InvalidArgument, SingularJacobian
 from clik_pin.integrators import Integrator, PinocchioSpace, StepRecord, get_method, make_solver
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.integrators.iteration import IterationRule
@@ -51,8 +51,6 @@ from clik_pin.tasks import Task
 from clik_pin.validation import as_vector
 
 LIMIT_MODES = ("saturate", "clamp", "off")
-#: How the message of a run stopped at a singular Jacobian begins (:class:`SingularJacobian`).
-SINGULAR_STOP = "task Jacobian is singular"
 
 LimitsSpec = bool | str | JointLimits | None
 
@@ -289,7 +287,7 @@ def judge(
     verdict = assess(
         task, result.q, result.error, stepper.law.path.dt,
         stopped=result.stop_reason if result.diverged else "",
-        stopped_singular=result.diverged and result.stop_reason.startswith(SINGULAR_STOP),
+        stopped_singular=result.diverged and result.stop_reason.startswith(SingularJacobian.MESSAGE_START),
         tolerance=tolerance_obj, check_path=check_path,
         max_speed=stepper.max_speed, saturated=saturated, task_scale=task_scale,
         unkept_limits=_unkept_limits(stepper),
