@@ -157,3 +157,20 @@ def test_limited_space_clamps_only_scalar_joints():
     q = space.integrate(pin.neutral(model), np.r_[np.zeros(3), 4.0, 0, 0, 5.0])
     assert q[-1] == 1.0 and list(space.last_clamped) == [7]
     np.testing.assert_allclose(np.linalg.norm(q[3:7]), 1.0, atol=1e-12)
+
+
+def test_a_mobile_manipulator_keeps_the_hand_pose_with_its_torso_at_its_limit():
+    """The issue's common case: TIAGo (nq = 14 ≠ nv = 12, continuous wheels) with the torso lift at 0 m."""
+    tiago = clik_pin.load_robot("tiago_no_hand")
+    model = tiago.model
+    q0 = pin.neutral(model)
+    q0[1:8] = [0.4, -0.5, -1.0, 1.5, 0.0, 0.5, 0.0]  # the arm; torso lift q0[0] = 0 is its lower limit
+    task = make_task("pose", model, "arm_tool_link")
+    x0 = task.value(model.createData(), q0)
+    path = geodesic(x0, offset_target("pose", x0, [0.0, 0.0, -0.1], [0, 0, 20]), N, DT, ops=task)
+    free = quiet_run(tiago, "arm_tool_link", path, q0, task=task, limits=False)
+    assert np.min(free.q[:, 0]) < -0.1  # [m]: the minimum-norm answer lowers the torso through the floor
+    result = quiet_run(tiago, "arm_tool_link", path, q0, task=task)
+    assert model_violation(model, result.q) == 0.0 and result.saturated[:, 0].all()
+    assert np.linalg.norm(result.error[-1][:3]) <= LINEAR_TOL and np.linalg.norm(result.error[-1][3:]) <= ANGULAR_TOL
+    assert result.status == "ok"
