@@ -187,4 +187,9 @@ def _target_pose(values: list[float], kind: str) -> list[float]:
         )
     if kind in ("orientation", "pose", "planar-pose") and len(values) == 3:
         raise InvalidArgument(f"the {kind} task needs the target's angles too: --target-pose X Y Z RX RY RZ")
+    if kind == "orientation" and any(values[:3]):
+        raise InvalidArgument(
+            f"--target-pose position {values[:3]} would be ignored by the orientation task; give 0 0 0 RX RY RZ, "
+            "or --task pose to reach the position too"
+        )
     return list(values) + [0.0] * (6 - len(values))
