@@ -104,6 +104,11 @@ def _refuse_ignored(args: argparse.Namespace) -> None:
     if args.offset is not None and args.target_pose is not None:
         raise InvalidArgument("give either --offset (with --rotate-deg) or --target-pose, not both")
     if not has_custom_path(args):
+        if args.tolerance is not None:
+            raise InvalidArgument(
+                "--tolerance judges a run on a path of --offset or --target-pose; the paper's scenarios are not judged "
+                "by their path error"
+            )
         given = [flag for name, flag in PATH_OPTIONS.items() if getattr(args, name) is not None]
         if given:
             raise InvalidArgument(
