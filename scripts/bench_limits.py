@@ -21,7 +21,10 @@ and the median wall time per step.
 Usage::
 
     PYTHONPATH=. python scripts/bench_limits.py --out out/bench_limits      # ~20 s
-    PYTHONPATH=. python scripts/bench_limits.py --quick --out /tmp/bl       # a few seconds
+    PYTHONPATH=. python scripts/bench_limits.py --quick --out /tmp/bl       # 200 steps, a few seconds
+
+With 100 steps (1 s) the Panda's −60° turn needs more than its speed limits: the saturation then
+scales it (``limited``), while pink, given only ``ConfigurationLimit``, turns faster.
 """
 
 from __future__ import annotations
@@ -147,9 +150,9 @@ def run_pink(model, frame, kind, q0, path) -> dict | None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, required=True, help="folder for bench_limits.json and .md")
-    parser.add_argument("--quick", action="store_true", help="100 steps instead of 300")
+    parser.add_argument("--quick", action="store_true", help="200 steps instead of 300")
     args = parser.parse_args(argv)
-    steps = 100 if args.quick else 300
+    steps = 200 if args.quick else 300
     rows = []
     for name, build in CASES.items():
         model, frame, kind, q0, offset, rotate = build()
