@@ -254,7 +254,7 @@ def assess(
     warnings += _singular_stretches(near, measures)
     warnings += _speed_warnings(model, q, dt, speed_limits(model) if max_speed is None else max_speed, names)
     if saturated is not None and task_scale is not None:
-        warnings += _limit_warnings(saturated, task_scale, names)
+        warnings += _limit_warnings(saturated, task_scale, names, clamped=limits_moved_path)
     if unkept_limits is not None:
         warnings += _crossed_limits(unkept_limits, q)
 
@@ -370,18 +370,26 @@ def _speed_warnings(
 
 
 def _limit_warnings(
-    saturated: NDArray[np.bool_], task_scale: NDArray[np.float64], names: tuple[str, ...]
+    saturated: NDArray[np.bool_], task_scale: NDArray[np.float64], names: tuple[str, ...], *, clamped: bool = False
 ) -> list[dict[str, object]]:
-    """What the joint limits did: joints held at a bound, and steps with the task scaled down."""
+    """What the joint limits did: joints held at a bound (or clipped), and steps with the task scaled down."""
     warnings = []
     held_steps = np.flatnonzero(np.any(saturated, axis=1)) if saturated.size else np.zeros(0, dtype=np.int64)
     if held_steps.size:
-        joints = sorted({names[i] for i in np.flatnonzero(np.any(saturated, axis=0))})
-        warnings.append(_warning(int(held_steps[0]), "limit", (
-            f"joint limits held {', '.join(joints)} at a bound in {held_steps.size} steps "
-            f"(first k={int(held_steps[0])}); "
-            "the other joints kept the task where they could"
-        )))
+        joints = ", ".join(sorted({names[i] for i in np.flatnonzero(np.any(saturated, axis=0))}))
+        first = int(held_steps[0])
+        if clamped:
+            text = (
+                f"the clamp clipped {joints} to a limit after {held_steps.size} steps (first k={first}): the frame "
+                "leaves the path while a joint sits on a bound (limits='saturate', the default, re-solves the task "
+                "with the other joints)"
+            )
+        else:
+            text = (
+                f"joint limits held {joints} at a bound in {held_steps.size} steps (first k={first}); "
+                "the other joints kept the task where they could"
+            )
+        warnings.append(_warning(first, "limit", text))
     scaled = np.flatnonzero(task_scale < 1.0)
     if scaled.size:
         worst = int(scaled[np.argmin(task_scale[scaled])])

@@ -73,6 +73,7 @@ def test_the_clamp_leaves_the_path_and_says_limited(panda, panda_case):
     assert model_violation(panda.model, result.q) == 0.0
     assert np.linalg.norm(result.error[-1][3:]) > 0.05  # [rad]: q7 clipped, nothing compensates
     assert result.status == "limited" and result.saturated[:, 6].any()
+    assert any("the clamp clipped panda_joint7" in w["message"] for w in result.warnings)
 
 
 def test_without_limits_the_crossing_is_warned_about(panda, panda_case):
