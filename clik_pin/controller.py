@@ -29,7 +29,11 @@ import numpy.typing as npt
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin import backend as backend_module
 from clik_pin import defaults
+from clik_pin.backend import choose as choose_backend
+from clik_pin.backend import make_solver as make_core_solver
+from clik_pin.backend import requested_backend
 from clik_pin.exceptions import ClikWarning, InvalidArgument
 from clik_pin.integrators import StepRecord
 from clik_pin.integrators.base import ImplicitSolver
@@ -73,9 +77,13 @@ class ClikController:
         limits: Joint limits, as in :func:`clik_pin.run` (saturated by default where the model
             has finite limits).
         velocity_limits: ``"model"`` or |θ̇| bounds, shape (nv,), kept by the step.
+        backend: ``"auto"`` (the compiled core when it covers the combination), ``"core"`` or
+            ``"python"`` (see :mod:`clik_pin.backend`); with the limits kept (the default on a
+            model with limits) the steps run on the Python path, which alone saturates them.
 
     Attributes:
-        last_record: The :class:`~clik_pin.integrators.StepRecord` of the last step.
+        backend: The backend that runs the steps, ``"core"`` or ``"python"``.
+        backend_note: Why not the core, when ``backend`` is ``"python"`` under ``"auto"``.
         last_saturated: Joints held at a limit in the last step, shape (nv,) (``None``
             unless the limits are saturated).
         last_scale: Task scale of the last step (1: the whole task followed).
@@ -99,6 +107,7 @@ class ClikController:
         mask: Sequence[bool | int] | None = None,
         limits: LimitsSpec = None,
         velocity_limits: npt.ArrayLike | str | None = None,
+        backend: str = "auto",
     ) -> None:
         loaded: Robot = load_robot(robot)
         model = loaded.model
@@ -126,7 +135,22 @@ class ClikController:
         self.law = self.stepper.law
         self.integrator = self.stepper.integrator
         self.k = 0
-        self.last_record: StepRecord | None = None
+        self._last_record: StepRecord | None = None
+        #: θ[k+1] and the rest of the last core step's record, made a StepRecord only when read
+        self._core_record: tuple[NDArray[np.float64], tuple[int, float, float, bool, int, float]] | None = None
+        implicit_solver = self.stepper.solver if self.stepper.method.implicit else None
+        reason = self.stepper.python_only()
+        if reason:
+            if requested_backend(backend) == "core":
+                raise InvalidArgument(f"the compiled core cannot run this: {reason}; use backend='auto' or 'python'")
+            self.backend, self.backend_note = "python", reason if requested_backend(backend) == "auto" else ""
+        else:
+            self.backend, self.backend_note = choose_backend(backend, self.law, implicit_solver, self.integrator.space)
+        self._core = None
+        if self.backend == "core":
+            self._core = make_core_solver(
+                self.law, self.stepper.method, implicit_solver, self.integrator.space, self.dt
+            )
         self.last_saturated: NDArray[np.bool_] | None = None
         self.last_scale = 1.0
         self._warned_prediction = False
@@ -166,6 +190,11 @@ class ClikController:
         q = as_vector(q, "q", self.model.nq)
         if x_d is None and dx_d is None:
             step_k = self._path_cycle(k)
+            if self._core is not None:
+                assert self.path is not None  # _path_cycle checked it
+                path = self.path
+                return self._core_step(q, path.x_d[step_k], path.dx_d[step_k], path.x_d[step_k + 1],
+                                       path.dx_d[step_k + 1])
         else:
             if self.path is not None:
                 raise InvalidArgument(
@@ -173,11 +202,41 @@ class ClikController:
                 )
             if x_d is None or dx_d is None:
                 raise InvalidArgument("give both x_d and dx_d of this cycle, or a path=... at construction")
-            self.law.path = self._cycle_path(x_d, dx_d, x_d_next, dx_d_next)
+            cycle = self._cycle_path(x_d, dx_d, x_d_next, dx_d_next)
+            if self._core is not None:
+                return self._core_step(q, cycle.x_d[0], cycle.dx_d[0], cycle.x_d[1], cycle.dx_d[1])
+            self.law.path = cycle
             step_k = 0
-        self.last_record = self.stepper.step(q, step_k)
+        self._core_record = None
+        self._last_record = self.stepper.step(q, step_k)
         self.last_saturated, self.last_scale = self.stepper.last_limits()
-        return self.last_record.q
+        return self._last_record.q
+
+    def _core_step(
+        self,
+        q: NDArray[np.float64],
+        x_d: NDArray[np.float64],
+        dx_d: NDArray[np.float64],
+        x_next: NDArray[np.float64],
+        dx_next: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """One step on the compiled core (inputs already checked float vectors)."""
+        assert self._core is not None
+        out = np.empty(self.model.nq)
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in (q, x_d, dx_d, x_next, dx_next)]
+        try:
+            self._core_record = (out, self._core.step(*arrays, out))
+        except backend_module.core.BadInput as error:  # the Python checks ran already: say what the core says
+            raise InvalidArgument(str(error)) from None
+        return out
+
+    @property
+    def last_record(self) -> StepRecord | None:
+        """The :class:`~clik_pin.integrators.StepRecord` of the last step (``None`` before the first)."""
+        if self._core_record is not None:
+            q, (iterations, alteration, ratio, converged, evaluations, residual) = self._core_record
+            return StepRecord(q, iterations, alteration, ratio, bool(converged), evaluations, residual)
+        return self._last_record
 
     def _path_cycle(self, k: int | None) -> int:
         if self.path is None:

@@ -228,21 +228,22 @@ class SaturatingIntegrator:
         self.law = law
         self.method = integrator.method
         self.dt = integrator.dt
+        self.space = integrator.space
         self.last_saturated = np.zeros(law.bounds.nv, dtype=bool)
         self.last_scale = 1.0
         self.last_clip = 0.0
 
-    def step(self, q_k: NDArray[np.float64], k: int, *kinematics: Kinematics) -> StepRecord:
+    def step(self, q_k: NDArray[np.float64], k: int, kinematics: Kinematics | None = None) -> StepRecord:
         """θ[k+1] from θ[k], inside the limits (see :meth:`Integrator.step`).
 
         A kinematics pass at θ[k] already made (``kinematics``) is handed on.
         """
         self.law.begin_step(q_k, k)
-        record = self.integrator.step(q_k, k, *kinematics)
+        record = self.integrator.step(q_k, k, kinematics)
         self.last_saturated, self.last_scale = self.law.step_limits()
         # The step's velocity is in the box up to round-off when the implicit equation was solved;
         # an unconverged (e.g. Newton) step may leave it: clip it back, so the limits hold anyway.
-        space, dt = self.integrator.space, self.integrator.dt
+        space, dt = self.space, self.dt
         velocity = space.difference(q_k, record.q) / dt
         lower, upper = self.law.lower, self.law.upper
         excess = float(np.max(np.maximum(np.maximum(lower - velocity, velocity - upper), 0.0), initial=0.0)) * dt

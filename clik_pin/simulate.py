@@ -14,6 +14,8 @@ import pinocchio as pin
 
 from clik_pin import defaults
 from clik_pin._version import __version__
+from clik_pin.backend import choose as choose_backend
+from clik_pin.backend import requested_backend, simulate_core
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import IterationRule, StepRecord
 from clik_pin.integrators.base import ImplicitSolver
@@ -35,6 +37,8 @@ MAX_ERROR = 1e6  # [task unit]
 MAX_CONFIGURATION = 1e6  # [rad or m]
 
 ON_SINGULAR = ("raise", "stop")
+#: The stop reason when θ or e became NaN or infinite.
+NON_FINITE = "values became non-finite"
 
 Scalar = TypeVar("Scalar", bound=np.generic)
 
@@ -54,13 +58,21 @@ class StopRule:
     def check(self, q: npt.NDArray[np.float64], error: npt.NDArray[np.float64]) -> str:
         """Why θ[k] and e[k] mean divergence, or ``""`` if they do not."""
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(error))):
-            return "values became non-finite"
+            return NON_FINITE
         if float(np.max(np.abs(q))) > self.max_configuration:
-            return f"a joint coordinate exceeded {self.max_configuration:g}"
+            return self.configuration_message()
         norm = float(np.linalg.norm(error))
         if norm > self.max_error:
-            return f"the tracking error exploded (‖e‖ = {norm:.3g} > {self.max_error:g})"
+            return self.error_message(norm)
         return ""
+
+    def configuration_message(self) -> str:
+        """The stop reason when a joint coordinate exceeded :attr:`max_configuration`."""
+        return f"a joint coordinate exceeded {self.max_configuration:g}"
+
+    def error_message(self, norm: float) -> str:
+        """The stop reason when ‖e‖ = ``norm`` exceeded :attr:`max_error`."""
+        return f"the tracking error exploded (‖e‖ = {norm:.3g} > {self.max_error:g})"
 
 
 def simulate(
@@ -116,10 +128,15 @@ def simulate(
     residual = np.full(n_steps, math.nan)
     converged = np.ones(n_steps, dtype=bool)
 
+    # One kinematics pass per state: the pass at θ[k] gives the recorded x[k] and e[k] and is the
+    # integrator's pass at θ[k] for step k (so each step costs no extra pass to record its result).
+    kinematics = None
+
     def record_state(k: int, q_k: npt.NDArray[np.float64]) -> str:
-        x = law.task.value(law.data, q_k)
-        errors[k] = law.task.error(path.x_d[k], x)
-        qs[k], xs[k] = q_k, x
+        nonlocal kinematics
+        kinematics = law.evaluate(q_k)
+        errors[k] = law.task.error(path.x_d[k], kinematics.x)
+        qs[k], xs[k] = q_k, kinematics.x
         return rule.check(q_k, errors[k])
 
     stop_reason = record_state(0, q)
@@ -129,7 +146,7 @@ def simulate(
         if stop_reason:
             break
         try:
-            step = integrator.step(qs[k], k)
+            step = integrator.step(qs[k], k, kinematics)
         except SingularJacobian as error:
             if on_singular == "raise":
                 raise
@@ -140,7 +157,7 @@ def simulate(
         if callback is not None:
             callback(k, step)
         if not np.all(np.isfinite(step.q)):
-            stop_reason, stop_step = "values became non-finite", k + 1
+            stop_reason, stop_step = NON_FINITE, k + 1
             break
         stop_reason = record_state(k + 1, step.q)
         kept = k + 2
@@ -198,6 +215,7 @@ def run(
     check_path: bool = True,
     warn: bool = True,
     extra_params: dict[str, object] | None = None,
+    backend: str = "auto",
 ) -> Result:
     """Run CLIK with one method over a whole path, and judge whether it followed it.
 
@@ -243,6 +261,10 @@ def run(
             ``limited`` (``False`` for the paper's scenarios).
         warn: Whether to issue the result's warnings as :class:`~clik_pin.exceptions.ClikWarning`.
         extra_params: More entries for ``result.params`` (they win over the run's own).
+        backend: ``"auto"`` (the compiled core when it covers the run), ``"core"`` or
+            ``"python"`` (see :mod:`clik_pin.backend`); ``result.meta["backend"]`` says which ran.
+            Runs with joint limits kept (saturated or clamped) run on the Python path, which alone
+            implements the saturation and keeps the per-step limit records.
 
     Returns:
         The result with all parameters, its ``status`` and ``warnings`` (see
@@ -286,6 +308,14 @@ def run(
     )
     if stepper.joint_limits is not None:
         stepper.joint_limits.check(q0)
+    implicit_solver = stepper.solver if stepper.method.implicit else None
+    python_only = stepper.python_only()
+    if python_only:
+        if requested_backend(backend) == "core":
+            raise InvalidArgument(f"the compiled core cannot run this: {python_only}; use backend='auto' or 'python'")
+        chosen, backend_note = "python", python_only if requested_backend(backend) == "auto" else ""
+    else:
+        chosen, backend_note = choose_backend(backend, stepper.law, implicit_solver, stepper.integrator.space, callback)
     recorder = LimitRecorder(stepper, path.n_steps, callback)
     law, method_obj, solver_obj = stepper.law, stepper.method, stepper.solver
     params: dict[str, object] = {
@@ -311,6 +341,17 @@ def run(
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "robot": loaded.describe(),
     }
+    meta["backend"] = chosen
+    if backend_note:
+        meta["backend_note"] = backend_note
+    if chosen == "core":  # limits off: nothing to record per step
+        if on_singular not in ON_SINGULAR:
+            raise InvalidArgument(f"on_singular must be one of {ON_SINGULAR}, got {on_singular!r}")
+        result = simulate_core(
+            law, method_obj, implicit_solver, stepper.integrator.space, q0,
+            on_singular=on_singular, stop_rule=stop_rule or StopRule(), params=params, meta=meta,
+        )
+        return judge(result, stepper, None, tolerance=tolerance, check_path=check_path, warn=warn)
     result = simulate(
         law, stepper, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=recorder
     )

@@ -27,7 +27,7 @@ import functools
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -58,8 +58,8 @@ LimitsSpec = bool | str | JointLimits | None
 class Stepping(Protocol):
     """Anything that steps θ[k] → θ[k+1] like :meth:`Integrator.step`."""
 
-    def step(self, q_k: NDArray[np.float64], k: int) -> StepRecord:
-        """θ[k+1] from θ[k]."""
+    def step(self, q_k: NDArray[np.float64], k: int, kinematics: Any = None) -> StepRecord:
+        """θ[k+1] from θ[k] (``kinematics``: a pass at θ[k] already made, or ``None``)."""
         ...
 
 
@@ -136,9 +136,9 @@ class Stepper:
     joint_limits: JointLimits | None
     max_speed: NDArray[np.float64] | None
 
-    def step(self, q_k: NDArray[np.float64], k: int) -> StepRecord:
-        """θ[k+1] from θ[k] (see :meth:`Integrator.step`)."""
-        return self.integrator.step(q_k, k)
+    def step(self, q_k: NDArray[np.float64], k: int, kinematics: Any = None) -> StepRecord:
+        """θ[k+1] from θ[k] (see :meth:`Integrator.step`; ``kinematics`` at θ[k] if already made)."""
+        return self.integrator.step(q_k, k, kinematics)
 
     def last_limits(self) -> tuple[NDArray[np.bool_] | None, float]:
         """Joints held at a bound and task scale of the last step; ``(None, 1.0)`` without limits.
@@ -168,11 +168,14 @@ class Stepper:
     def python_only(self) -> str:
         """Why this stepper must run on the Python path (``""`` if it need not).
 
-        The joint-limit saturation (SNS) lives in Python only; a compiled backend that does not
-        implement it must fall back for such runs (``backend="auto"``) or refuse them (``"core"``).
+        The joint-limit saturation (SNS) lives in Python only, and so do the per-step limit
+        records (``Result.saturated``, ``Result.task_scale``) of a clamped run; a compiled backend
+        falls back for such runs (``backend="auto"``) or refuses them (``"core"``).
         """
         if self.mode == "saturate":
             return "joint limits are saturated (SNS), which only the Python path implements"
+        if self.mode == "clamp":
+            return "the per-step limit records of a clamped run are kept on the Python path only"
         return ""
 
     def describe(self) -> dict[str, object]:

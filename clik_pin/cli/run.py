@@ -10,10 +10,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from clik_pin import defaults
+from clik_pin.backend import BACKENDS, requested_backend
+from clik_pin.backend import available as core_available
 from clik_pin.cli.common import (
     add_method_options,
     add_quiet,
@@ -53,8 +57,24 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     add_task_options(parser)
     parser.add_argument("--out", default=None, help="write the result here (.npz, with a JSON header)")
     parser.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    parser.add_argument("--backend", default="auto", choices=BACKENDS,
+                        help="auto: the compiled core when it covers the run (docs/core.md), else python "
+                        "(saturated joint limits run on python)")
     add_quiet(parser)
     parser.set_defaults(func=run)
+
+
+def _step_progress(args: argparse.Namespace, bar: Any) -> Callable[[int, Any], None] | None:
+    """The per-step progress callback, on the Python path only.
+
+    A callback keeps a run off the core, whose whole loop takes milliseconds; on the core the bar
+    is filled once the run is done. Runs with saturated limits (the default on a real arm) stay on
+    the Python path anyway, so they get the callback.
+    """
+    saturating = args.limits in (None, "saturate") and not args.no_limits and has_custom_path(args)
+    if requested_backend(args.backend) == "python" or not core_available() or saturating:
+        return lambda k, record: bar.update(1)
+    return None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -143,10 +163,14 @@ def _run_scenario(args: argparse.Namespace, robot: Robot, inverse):  # noqa: ANN
     scenario = get_scenario(name)
     args.scenario = name
     with progress(args, scenario.path.n_steps, "run") as bar:
-        return run_named_scenario(
+        callback = _step_progress(args, bar)
+        result = run_named_scenario(
             args, robot, inverse=inverse, limits=_limits(args, scenario=True), velocity_limits=args.velocity_limits,
-            tolerance=args.tolerance, callback=lambda k, record: bar.update(1),
+            tolerance=args.tolerance, callback=callback, backend=args.backend,
         )
+        if callback is None:
+            bar.update(scenario.path.n_steps)
+    return result
 
 
 def _run_to_target(args: argparse.Namespace, robot: Robot, inverse):  # noqa: ANN001, ANN202 - -> Result
@@ -168,12 +192,15 @@ def _run_to_target(args: argparse.Namespace, robot: Robot, inverse):  # noqa: AN
     dt = 0.01 if args.dt is None else args.dt
     path = geodesic(x0, target, steps, dt, ops=task, scaling=args.scaling or "quintic")
     with progress(args, path.n_steps, "run") as bar:
+        callback = _step_progress(args, bar)
         result = run_clik(
             robot, frame, path, q0, method=args.method, alpha=args.alpha, theta=args.theta, task=task,
             solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop",
             limits=_limits(args, scenario=False), velocity_limits=args.velocity_limits, tolerance=args.tolerance,
-            warn=False, callback=lambda k, record: bar.update(1),
+            warn=False, callback=callback, backend=args.backend,
         )
+        if callback is None:
+            bar.update(path.n_steps)
     result.params.update(
         scenario=None, target=np.asarray(target).tolist(), scaling=args.scaling or "quintic",
         offset=args.offset, rotate_deg=args.rotate_deg, target_pose=args.target_pose, mask=args.mask,
