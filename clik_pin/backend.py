@@ -349,8 +349,12 @@ def simulate_core(
     params: dict[str, object],
     meta: dict[str, object],
     limit_log: LimitLog | None = None,
+    limit_records: dict[str, Any] | None = None,
 ) -> Result:
     """``clik_pin.simulate.simulate`` on the compiled core: the same result, the same stops.
+
+    ``limit_records``, if given, receives the per-step ``"clamped"`` (K, nq) and ``"scale"`` (K,)
+    records of a limited space (for :class:`clik_pin.stepping.LimitRecorder`).
 
     Raises:
         SingularJacobian: With ``on_singular="raise"``.
@@ -363,6 +367,9 @@ def simulate_core(
     kept = int(records["kept"])
     stop_step = int(records["stop_step"])
     done = kept - 1
+    if limit_records is not None and "clamped" in records:
+        limit_records["clamped"] = np.asarray(records["clamped"])[:done]
+        limit_records["scale"] = np.asarray(records["scale"])[:done]
     return Result(
         t=path.times[:kept],
         q=_head(records["q"], kept),

@@ -344,16 +344,20 @@ def run(
     meta["backend"] = chosen
     if backend_note:
         meta["backend_note"] = backend_note
-    if chosen == "core":  # limits off: nothing to record per step
+    if chosen == "core":
         if on_singular not in ON_SINGULAR:
             raise InvalidArgument(f"on_singular must be one of {ON_SINGULAR}, got {on_singular!r}")
+        limit_records: dict[str, object] = {}
         result = simulate_core(
             law, method_obj, implicit_solver, stepper.integrator.space, q0,
             on_singular=on_singular, stop_rule=stop_rule or StopRule(), params=params, meta=meta,
+            limit_log=recorder.log, limit_records=limit_records,
         )
-        return judge(result, stepper, None, tolerance=tolerance, check_path=check_path, warn=warn)
+        recorder.fill_from_core(limit_records)
+        return judge(result, stepper, recorder, tolerance=tolerance, check_path=check_path, warn=warn)
     result = simulate(
-        law, stepper, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=recorder
+        law, stepper, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=recorder,
+        limit_log=recorder.log,
     )
     return judge(result, stepper, recorder, tolerance=tolerance, check_path=check_path, warn=warn)
 

@@ -41,7 +41,7 @@ from clik_pin.integrators.iteration import IterationRule
 from clik_pin.integrators.methods import Method
 from clik_pin.inverse import GeneralizedInverse
 from clik_pin.law import ClikLaw
-from clik_pin.limits import UNBOUNDED, JointLimits, LimitedSpace
+from clik_pin.limits import UNBOUNDED, JointLimits, LimitedSpace, LimitLog
 from clik_pin.paths import DesiredPath
 from clik_pin.result import Result
 from clik_pin.saturated import SaturatedLaw, SaturatingIntegrator
@@ -168,14 +168,11 @@ class Stepper:
     def python_only(self) -> str:
         """Why this stepper must run on the Python path (``""`` if it need not).
 
-        The joint-limit saturation (SNS) lives in Python only, and so do the per-step limit
-        records (``Result.saturated``, ``Result.task_scale``) of a clamped run; a compiled backend
-        falls back for such runs (``backend="auto"``) or refuses them (``"core"``).
+        The joint-limit saturation (SNS) lives in Python only; a compiled backend falls back for
+        such runs (``backend="auto"``) or refuses them (``"core"``). The clamp runs on both.
         """
         if self.mode == "saturate":
             return "joint limits are saturated (SNS), which only the Python path implements"
-        if self.mode == "clamp":
-            return "the per-step limit records of a clamped run are kept on the Python path only"
         return ""
 
     def describe(self) -> dict[str, object]:
@@ -251,6 +248,9 @@ class LimitRecorder:
         self.saturated = np.zeros((n_steps, stepper.law.task.model.nv), dtype=bool)
         self.task_scale = np.ones(n_steps)
         self.callback = callback
+        #: The clamp's summary log (``result.meta["limits"]``), with ``mode="clamp"``.
+        clamping = stepper.mode == "clamp" and stepper.joint_limits is not None
+        self.log = LimitLog(names=stepper.joint_limits.names) if clamping and stepper.joint_limits else None
 
     def __call__(self, k: int, record: StepRecord) -> None:
         """Record step k."""
@@ -258,8 +258,20 @@ class LimitRecorder:
         if held is not None:
             self.saturated[k] = held
             self.task_scale[k] = scale
+        if self.log is not None and isinstance(self.stepper.integrator.space, LimitedSpace):
+            self.log.record(k, self.stepper.integrator.space)
         if self.callback is not None:
             self.callback(k, record)
+
+    def fill_from_core(self, records: dict[str, Any]) -> None:
+        """The per-step records of a clamped run on the compiled core (``clamped`` (K, nq), ``scale`` (K,))."""
+        clamped = np.asarray(records.get("clamped", np.zeros((0, 0))), dtype=bool)
+        scale = np.asarray(records.get("scale", np.zeros(0)), dtype=float)
+        v_of_q = self.stepper._v_of_q
+        for k in range(min(clamped.shape[0], self.saturated.shape[0])):
+            columns = v_of_q[np.flatnonzero(clamped[k])]
+            self.saturated[k, columns[columns >= 0]] = True
+            self.task_scale[k] = scale[k]
 
 
 def judge(

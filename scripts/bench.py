@@ -357,7 +357,8 @@ def implicit_table(effort: Effort, quick: bool) -> list[dict[str, object]]:
             for solver, rule in configurations:
                 def one_run(solver=solver, rule=rule, method=method):  # noqa: ANN202
                     return clik_pin.run("elbow3r", problem.frame, problem.path, problem.q0, method=method,
-                                        alpha=alpha, solver=solver, iterations=rule, on_singular="stop")
+                                        alpha=alpha, solver=solver, iterations=rule, on_singular="stop",
+                                        limits=False, warn=False)
 
                 result = one_run()
                 repeats = 1 if quick else 5
@@ -407,7 +408,7 @@ def sweep_table(effort: Effort) -> dict[str, object]:
             for method in methods:
                 for alpha in alphas:
                     clik_pin.run(robot, problem.frame, problem.path, problem.q0, method=method, alpha=float(alpha),
-                                 iterations=30, on_singular="stop")
+                                 iterations=30, on_singular="stop", limits=False, warn=False)
             samples.append(time.perf_counter() - start)
         seconds = statistics.median(samples)
         return {"runs": len(methods) * n_alphas, "n_steps": n_steps, "seconds": seconds,
@@ -415,7 +416,8 @@ def sweep_table(effort: Effort) -> dict[str, object]:
 
     sweep(1, 2)  # warm-up (robot cache, imports)
     one_step = elbow_problem(1)
-    overhead = time_call(lambda: clik_pin.run(robot, one_step.frame, one_step.path, one_step.q0, method="ee"),
+    overhead = time_call(lambda: clik_pin.run(robot, one_step.frame, one_step.path, one_step.q0, method="ee",
+                                              limits=False, warn=False),
                          Effort(inner=5, repeats=5, warmup=2, memory_steps=0, sweep_alphas=0, sweep_n=0))
     base = sweep(effort.sweep_alphas, effort.sweep_n)
     double_n = sweep(effort.sweep_alphas, 2 * effort.sweep_n)
@@ -516,7 +518,7 @@ MEMORY_CHILD = textwrap.dedent(
     peak_reset = reset_peak()
     if traced:
         tracemalloc.start()
-    result = clik_pin.run("elbow3r", "ee", path, PAPER_Q0, method="ee")
+    result = clik_pin.run("elbow3r", "ee", path, PAPER_Q0, method="ee", limits=False, warn=False)
     row = {"n_steps": n, "peak_reset": peak_reset, "rss_rest_bytes": rest, "rss_peak_bytes": status("VmHWM"),
            "maxrss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, "path_bytes": path_bytes,
            "result_bytes": sum(v.nbytes for v in vars(result).values() if isinstance(v, np.ndarray))}
@@ -784,7 +786,7 @@ def core_table(effort: Effort, quick: bool) -> dict[str, object]:
 
     def run(method: str, name: str, iterations: object = "paper") -> Callable[[], object]:
         return lambda: clik_pin.run(robot, frame, line, problem.q0, method=method, alpha=alpha, iterations=iterations,
-                                    backend=name)
+                                    backend=name, limits=False, warn=False)
 
     runs = time_calls({
         "run_core": run("ee", "core"),
@@ -802,7 +804,7 @@ def core_table(effort: Effort, quick: bool) -> dict[str, object]:
     x0 = task.value(model.createData(), problem.q0)
     dx_d = np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.1])
     controllers = {name: clik_pin.ClikController(model, frame, task="pose", method="ee", alpha=alpha, dt=0.01,
-                                                 backend=name) for name in ("core", "python")}
+                                                 limits=False, backend=name) for name in ("core", "python")}
     q0 = np.asarray(problem.q0, dtype=float)
     steps = time_calls({
         "controller_core": lambda: controllers["core"].step(q0, x0, dx_d),

@@ -15,6 +15,13 @@ from clik_pin import backend
 from clik_pin.paths import geodesic, offset_target, straight_line
 from clik_pin.tasks import UserTask, make_task
 
+
+def run_unconstrained(*args, **kwargs):
+    """``clik_pin.run`` with the joint limits off unless given: these tests compare the backends on the
+    unconstrained arm (the compiled core has no joint-limit saturation, which is on by default)."""
+    kwargs.setdefault("limits", False)
+    return clik_pin.run(*args, **kwargs)
+
 needs_core = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
 PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.0, 0.0])
 ELBOW_Q0 = np.array([0.0, 0.3, 1.5])
@@ -38,23 +45,23 @@ def elbow_line(elbow, n: int = 20):
 
 def test_environment_variable_forces_python(elbow, monkeypatch):
     monkeypatch.setenv(backend.ENVIRONMENT_VARIABLE, "python")
-    result = clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="auto")
+    result = run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="auto")
     assert result.meta["backend"] == "python"
-    controller = clik_pin.ClikController(elbow.model, "ee", task="position", backend="auto")
+    controller = clik_pin.ClikController(elbow.model, "ee", task="position", limits=False, backend="auto")
     assert controller.backend == "python"
 
 
 def test_unknown_backend_is_rejected(elbow, monkeypatch):
     with pytest.raises(clik_pin.InvalidArgument, match=r"unknown backend 'fast'; use one of auto, core, python"):
-        clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="fast")
+        run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="fast")
     monkeypatch.setenv(backend.ENVIRONMENT_VARIABLE, "rust")
     with pytest.raises(clik_pin.InvalidArgument, match=r"CLIK_PIN_BACKEND='rust' is not a backend"):
-        clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0)
+        run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0)
 
 
 @needs_core
 def test_auto_takes_the_core_when_it_covers_the_run(elbow):
-    result = clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, method="it")
+    result = run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, method="it")
     assert result.meta["backend"] == "core" and "backend_note" not in result.meta
 
 
@@ -77,17 +84,18 @@ def user_position_task(model):
 def test_auto_falls_back_to_python_and_says_why(elbow, what):
     task = user_position_task(elbow.model) if what == "user task" else None
     callback = (lambda k, record: None) if what == "callback" else None
-    result = clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, task=task, callback=callback)
+    result = run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, task=task, callback=callback)
     assert result.meta["backend"] == "python"
     assert ("UserTask" if what == "user task" else "callback") in result.meta["backend_note"]
     with pytest.raises(clik_pin.InvalidArgument, match=r"the compiled core cannot run this: .*use backend='auto'"):
-        clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, task=task, callback=callback, backend="core")
+        run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, task=task, callback=callback, backend="core")
 
 
 def test_user_task_on_python_matches_the_built_in_task(elbow):
     """The fallback is the real Python path: a user task equal to the built-in one gives its run."""
-    built_in = clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, method="it")
-    user = clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, method="it", task=user_position_task(elbow.model))
+    built_in = run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, method="it")
+    user = run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, method="it",
+                             task=user_position_task(elbow.model))
     np.testing.assert_allclose(user.q, built_in.q, rtol=0, atol=1e-12)
 
 
@@ -112,7 +120,7 @@ def test_bad_input_is_rejected_alike(elbow, change, error):
     messages = []
     for name in ("python", "core"):
         with pytest.raises(error) as raised:
-            clik_pin.run(**arguments, backend=name)
+            run_unconstrained(**arguments, backend=name)
         messages.append(str(raised.value))
     assert messages[0] == messages[1]
 
@@ -153,7 +161,7 @@ def pose_controller_inputs(panda):
 def test_controller_core_step_equals_python_step(panda, method, solver):
     path = pose_controller_inputs(panda)
     controllers = [clik_pin.ClikController(panda.model, "panda_hand", task="pose", method=method, solver=solver,
-                                           dt=0.01, backend=name) for name in ("python", "core")]
+                                           dt=0.01, limits=False, backend=name) for name in ("python", "core")]
     assert [c.backend for c in controllers] == ["python", "core"]
     states = [PANDA_Q0.copy(), PANDA_Q0.copy()]
     for k in range(path.n_steps):
@@ -170,7 +178,7 @@ def test_controller_core_step_equals_python_step(panda, method, solver):
 @needs_core
 def test_controller_core_step_rejects_bad_input_like_python(panda):
     path = pose_controller_inputs(panda)
-    controllers = [clik_pin.ClikController(panda.model, "panda_hand", task="pose", backend=name)
+    controllers = [clik_pin.ClikController(panda.model, "panda_hand", task="pose", limits=False, backend=name)
                    for name in ("python", "core")]
     for bad in ([np.nan] * 9, [0.0] * 8, "q"):
         messages = []
@@ -186,7 +194,7 @@ def test_controller_core_step_rejects_bad_input_like_python(panda):
 
 @needs_core
 def test_controller_singular_configuration_is_the_same_error(elbow):
-    controllers = [clik_pin.ClikController(elbow.model, "ee", task="position", backend=name)
+    controllers = [clik_pin.ClikController(elbow.model, "ee", task="position", limits=False, backend=name)
                    for name in ("python", "core")]
     messages = []
     for controller in controllers:
@@ -202,13 +210,13 @@ def test_missing_extension_runs_python_with_one_warning(elbow, monkeypatch):
     monkeypatch.setattr(backend, "_warned", False)
     monkeypatch.delenv(backend.ENVIRONMENT_VARIABLE, raising=False)
     with pytest.warns(RuntimeWarning, match=r"clik_pin runs on its Python path: the compiled core is not built"):
-        first = clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0)
+        first = run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the warning comes once, not per run
-        second = clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0)
+        second = run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0)
     assert first.meta["backend"] == second.meta["backend"] == "python"
     with pytest.raises(clik_pin.InvalidArgument, match=r"the compiled core cannot run this: the compiled core is not"):
-        clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="core")
+        run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="core")
 
 
 @needs_core
@@ -224,17 +232,17 @@ def test_a_changed_model_is_handed_over_again(elbow):
     task = make_task("position", model, "ee")
     x0 = task.value(model.createData(), q0)
     path = straight_line(x0, [0.02, 0.0, -0.02], 10, 0.05)
-    python = clik_pin.run(model, "ee", path, q0, backend="python")
-    core = clik_pin.run(model, "ee", path, q0, backend="core")
+    python = run_unconstrained(model, "ee", path, q0, backend="python")
+    core = run_unconstrained(model, "ee", path, q0, backend="core")
     np.testing.assert_allclose(core.q, python.q, rtol=0, atol=1e-12)
 
 
 @needs_core
 def test_run_batch_on_threads_equals_serial_runs(elbow):
     runs = [{"robot": elbow, "frame": "ee", "path": elbow_line(elbow, n=60), "q0": ELBOW_Q0, "method": method,
-             "alpha": alpha} for method in ("ee", "it") for alpha in (1.0, 4.0, 8.0)]
+             "alpha": alpha, "limits": False} for method in ("ee", "it") for alpha in (1.0, 4.0, 8.0)]
     threaded = backend.run_batch(runs, workers=2)
-    serial = [clik_pin.run(**arguments) for arguments in runs]
+    serial = [run_unconstrained(**arguments) for arguments in runs]
     assert len(threaded) == len(runs)
     for a, b in zip(threaded, serial, strict=True):
         assert a.meta["backend"] == "core"

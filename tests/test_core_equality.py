@@ -7,7 +7,6 @@ floating-point operations up to LAPACK-vs-Eigen round-off); unstable runs agree 
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -19,6 +18,13 @@ from clik_pin import backend
 from clik_pin.inverse import DampedLeastSquares, JointCentering, Posture, SingularityRobust, TaskPriority
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
+
+
+def run_unconstrained(*args, **kwargs):
+    """``clik_pin.run`` with the joint limits off unless given: these tests compare the backends on the
+    unconstrained arm (the compiled core has no joint-limit saturation, which is on by default)."""
+    kwargs.setdefault("limits", False)
+    return clik_pin.run(*args, **kwargs)
 
 pytestmark = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
 
@@ -38,8 +44,8 @@ def paper_problem() -> dict:
 
 
 def run_both(**kwargs):
-    python = clik_pin.run(**kwargs, backend="python")
-    core = clik_pin.run(**kwargs, backend="core")
+    python = run_unconstrained(**kwargs, backend="python")
+    core = run_unconstrained(**kwargs, backend="core")
     assert python.meta["backend"] == "python" and core.meta["backend"] == "core"
     return python, core
 
@@ -98,7 +104,7 @@ def test_singular_start_is_the_same_error():
     messages = []
     for name in ("python", "core"):
         with pytest.raises(clik_pin.SingularJacobian) as raised:
-            clik_pin.run(**problem, method="it", alpha=5.0, backend=name)
+            run_unconstrained(**problem, method="it", alpha=5.0, backend=name)
         messages.append(str(raised.value))
     assert messages[0] == messages[1] and "k=0" in messages[0]
     python, core = run_both(**problem, method="it", alpha=5.0, on_singular="stop")
@@ -116,7 +122,7 @@ def test_tall_task_needs_a_damped_inverse_on_both():
     messages = []
     for name in ("python", "core"):
         with pytest.raises(clik_pin.InvalidArgument) as raised:
-            clik_pin.run(robot, "ee", path, q0, task=task, backend=name)
+            run_unconstrained(robot, "ee", path, q0, task=task, backend=name)
         messages.append(str(raised.value))
     assert messages[0] == messages[1]
     python, core = run_both(robot=robot, frame="ee", path=path, q0=q0, task=task, inverse=DampedLeastSquares(0.1))
@@ -170,13 +176,13 @@ def test_panda_inverses_match(panda, inverse):
 @pytest.mark.parametrize("method", ["ee", "it"])
 def test_limits_match(panda, position, velocity, method):
     """Joint 1 held in ±0.01 rad and/or every joint slowed to 0.08 rad/s: clamped and scaled alike."""
+    model = pin.Model(panda.model)  # the clamp keeps the model's own limits: narrow joint 1's
+    if position:
+        model.lowerPositionLimit[0], model.upperPositionLimit[0] = -0.01, 0.01
     task, path = panda_path(panda, "position")
-    model_limits = clik_pin.JointLimits.from_model(panda.model)
-    lower, upper = model_limits.lower.copy(), model_limits.upper.copy()
-    lower[0], upper[0] = -0.01, 0.01
-    limits = dataclasses.replace(model_limits, lower=lower, upper=upper) if position else False
-    python, core = run_both(robot=panda, frame="panda_hand", path=path, q0=PANDA_Q0, task=task, method=method,
-                            alpha=5.0, limits=limits, velocity_limits=[0.08] * 9 if velocity else None,
+    task = make_task("position", model, "panda_hand")
+    python, core = run_both(robot=model, frame="panda_hand", path=path, q0=PANDA_Q0, task=task, method=method,
+                            alpha=5.0, limits="clamp", velocity_limits=[0.08] * 9 if velocity else None,
                             iterations="tol:1e-11,cap:40")
     summary, core_summary = python.meta["limits"], core.meta["limits"]
     assert summary["clamped_steps"] > 50 if position else summary["velocity_scaled_steps"] > 50
@@ -261,6 +267,6 @@ def test_newton_on_a_masked_pose_stays_on_python(panda):
     """No exact error Jacobian for a masked rotation task: auto runs Python, which says so."""
     task, path = panda_path(panda, "pose", [1, 1, 1, 0, 0, 1], n=5)
     with pytest.raises(clik_pin.InvalidArgument, match="masked pose task needs the full inner Jacobian"):
-        clik_pin.run(panda, "panda_hand", path, PANDA_Q0, task=task, method="it", solver="newton")
+        run_unconstrained(panda, "panda_hand", path, PANDA_Q0, task=task, method="it", solver="newton")
     with pytest.raises(clik_pin.InvalidArgument, match="the compiled core cannot run this: a masked orientation"):
-        clik_pin.run(panda, "panda_hand", path, PANDA_Q0, task=task, method="it", solver="newton", backend="core")
+        run_unconstrained(panda, "panda_hand", path, PANDA_Q0, task=task, method="it", solver="newton", backend="core")

@@ -13,6 +13,13 @@ from clik_pin import backend
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
 
+
+def run_unconstrained(*args, **kwargs):
+    """``clik_pin.run`` with the joint limits off unless given: these tests compare the backends on the
+    unconstrained arm (the compiled core has no joint-limit saturation, which is on by default)."""
+    kwargs.setdefault("limits", False)
+    return clik_pin.run(*args, **kwargs)
+
 pytestmark = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
 
 JOINTS = {"RX": pin.JointModelRX, "RY": pin.JointModelRY, "RZ": pin.JointModelRZ, "PX": pin.JointModelPX,
@@ -52,8 +59,8 @@ def test_backends_agree_on_random_arms(kinds, data, method, task):
     arguments = {"robot": model, "frame": "tip", "path": path, "q0": q0, "task": task_obj, "method": method,
                  "alpha": 5.0, "iterations": "tol:1e-11,cap:30", "on_singular": "stop",
                  "inverse": clik_pin.DampedLeastSquares(0.05)}
-    python = clik_pin.run(**arguments, backend="python")
-    core = clik_pin.run(**arguments, backend="core")
+    python = run_unconstrained(**arguments, backend="python")
+    core = run_unconstrained(**arguments, backend="core")
     assert (python.diverged, python.stop_step, python.stop_reason) == (core.diverged, core.stop_step, core.stop_reason)
     np.testing.assert_allclose(core.q, python.q, rtol=0, atol=1e-10)
     np.testing.assert_array_equal(core.iterations, python.iterations)
