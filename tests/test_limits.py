@@ -175,3 +175,20 @@ def test_a_mobile_manipulator_keeps_the_hand_pose_with_its_torso_at_its_limit():
     assert model_violation(model, result.q) == 0.0 and result.saturated[:, 0].all()
     assert np.linalg.norm(result.error[-1][:3]) <= LINEAR_TOL and np.linalg.norm(result.error[-1][3:]) <= ANGULAR_TOL
     assert result.status == "ok"
+
+
+def test_the_clamp_on_the_compiled_core_keeps_the_same_records(panda, panda_case):
+    from clik_pin import backend
+
+    if not backend.available():
+        pytest.skip(backend.missing_reason)
+    task, path = panda_case
+    python = quiet_run(panda, "panda_hand", path, PANDA_Q0, task=task, limits="clamp", backend="python")
+    core = quiet_run(panda, "panda_hand", path, PANDA_Q0, task=task, limits="clamp", backend="core")
+    assert core.meta["backend"] == "core" and python.meta["backend"] == "python"
+    np.testing.assert_allclose(core.q, python.q, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(core.saturated, python.saturated)
+    np.testing.assert_array_equal(core.task_scale, python.task_scale)
+    assert core.status == python.status == "limited" and core.meta["limits"] == python.meta["limits"]
+    saturated = quiet_run(panda, "panda_hand", path, PANDA_Q0, task=task)  # auto: the saturation stays on Python
+    assert saturated.meta["backend"] == "python" and "SNS" in saturated.meta["backend_note"]
