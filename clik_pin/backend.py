@@ -16,8 +16,10 @@ and a mask on any of them), the inverses minimum-norm, damped, singularity-robus
 task-priority over one of them with a posture or joint-centring objective, every method, the
 fixed-point solver with every iteration rule, Newton (minimum-norm inverse; not on planar tasks
 nor on a masked orientation or pose) and quasi-Newton, joint position and velocity limits (clamp
-after each ⊕). Not covered (Python runs): user tasks and inverses, subclasses of the built-in
-ones, a per-step ``callback``, any other configuration space.
+after each ⊕, ``limits="clamp"``). Not covered (Python runs): the joint-limit saturation (SNS,
+``limits="saturate"``, the default on a model with limits; :mod:`clik_pin.saturation`), user
+tasks and inverses, subclasses of the built-in ones, a per-step ``callback``, any other
+configuration space.
 """
 
 from __future__ import annotations
