@@ -13,8 +13,6 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
-
 from clik_pin import defaults
 from clik_pin.backend import BACKENDS, requested_backend
 from clik_pin.backend import available as core_available
@@ -32,10 +30,8 @@ from clik_pin.cli.common import (
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.inverse import make_inverse
 from clik_pin.paper.scenarios import get_scenario
-from clik_pin.paths import geodesic, offset_target, pose_target
 from clik_pin.robot import Robot, load_robot
 from clik_pin.simulate import run as run_clik
-from clik_pin.tasks import make_task
 
 EXAMPLES = """  clik-pin run --scenario paper --method it --alpha 5 --out run.npz
   clik-pin run --robot urdf/elbow3r.urdf --frame ee --scenario paper-consistent --method theta --theta 0.65 --alpha 10
@@ -174,37 +170,39 @@ def _run_scenario(args: argparse.Namespace, robot: Robot, inverse):  # noqa: ANN
 
 
 def _run_to_target(args: argparse.Namespace, robot: Robot, inverse):  # noqa: ANN001, ANN202 - -> Result
-    """A run from q0 to the target of ``--offset``/``--rotate-deg`` or ``--target-pose``."""
-    frame = args.frame or defaults.default_frame_of(robot)
-    if frame is None:
-        raise InvalidArgument(f"give --frame for robot {robot.name!r} (list them with `clik-pin robots {args.robot}`)")
+    """A run from q0 to the target of ``--offset``/``--rotate-deg`` or ``--target-pose``.
+
+    The path is built as a study builds it (:func:`clik_pin.study.points.build_problem`), with
+    the defaults of :mod:`clik_pin.defaults` filled in here.
+    """
+    from clik_pin.study.points import Problem, build_problem
+
     kind = args.task or defaults.TASK
-    task = make_task(kind, robot.model, frame, mask=args.mask)
-    q0 = defaults.start_configuration(robot) if args.q0 is None else np.array(args.q0, dtype=float)
-    if q0.shape != (robot.model.nq,):
-        raise InvalidArgument(f"--q0 needs {robot.model.nq} values (nq of {robot.name}), got {q0.size}")
-    x0 = task.value(robot.model.createData(), q0)
-    if args.target_pose is not None:
-        target = pose_target(kind, _target_pose(args.target_pose, kind))
-    else:
-        target = offset_target(kind, x0, args.offset, args.rotate_deg or (0.0, 0.0, 0.0))
-    steps = 300 if args.steps is None else args.steps
-    dt = 0.01 if args.dt is None else args.dt
-    path = geodesic(x0, target, steps, dt, ops=task, scaling=args.scaling or "quintic")
-    with progress(args, path.n_steps, "run") as bar:
+    pose = None if args.target_pose is None else tuple(_target_pose(args.target_pose, kind))
+    problem = Problem(
+        robot=str(args.robot), frame=args.frame, task=kind, mask=tuple(args.mask) if args.mask else None,
+        offset=tuple(args.offset) if args.offset is not None else None,
+        rotate_deg=tuple(args.rotate_deg) if args.rotate_deg is not None else None, target_pose=pose,
+        steps=300 if args.steps is None else args.steps, dt=0.01 if args.dt is None else args.dt,
+        scaling=args.scaling or "quintic", q0=tuple(args.q0) if args.q0 is not None else None,
+        inverse=args.inverse, damping=args.damping,
+    )
+    built = build_problem(problem)
+    with progress(args, built.path.n_steps, "run") as bar:
         callback = _step_progress(args, bar)
         result = run_clik(
-            robot, frame, path, q0, method=args.method, alpha=args.alpha, theta=args.theta, task=task,
-            solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop",
+            built.robot, built.task.frame, built.path, built.q0, method=args.method, alpha=args.alpha, theta=args.theta,
+            task=built.task, solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop",
             limits=_limits(args, scenario=False), velocity_limits=args.velocity_limits, tolerance=args.tolerance,
             warn=False, callback=callback, backend=args.backend,
+            extra_params={
+                "scenario": None, "target": built.path.x_d[-1].tolist(), "scaling": problem.scaling,
+                "offset": args.offset, "rotate_deg": args.rotate_deg, "target_pose": args.target_pose,
+                "mask": args.mask,
+            },
         )
         if callback is None:
-            bar.update(path.n_steps)
-    result.params.update(
-        scenario=None, target=np.asarray(target).tolist(), scaling=args.scaling or "quintic",
-        offset=args.offset, rotate_deg=args.rotate_deg, target_pose=args.target_pose, mask=args.mask,
-    )
+            bar.update(built.path.n_steps)
     return result
 
 
