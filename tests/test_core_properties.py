@@ -63,4 +63,8 @@ def test_backends_agree_on_random_arms(kinds, data, method, task):
     core = run_unconstrained(**arguments, backend="core")
     assert (python.diverged, python.stop_step, python.stop_reason) == (core.diverged, core.stop_step, core.stop_reason)
     np.testing.assert_allclose(core.q, python.q, rtol=0, atol=1e-10)
-    np.testing.assert_array_equal(core.iterations, python.iterations)
+    # A tolerance stop flips by one iteration where an alteration lands within round-off of the
+    # tolerance (C++ and NumPy sum in different orders): seen on random arms, e.g. a
+    # RUBZ-RX-PX-PX-RUBZ-PX-PX pose run at k=16; the trajectories agree to 1e-10 (above).
+    flips = np.flatnonzero(core.iterations != python.iterations)
+    assert np.all(np.abs(core.iterations - python.iterations) <= 1) and flips.size <= 2, flips
