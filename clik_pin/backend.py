@@ -16,8 +16,10 @@ and a mask on any of them), the inverses minimum-norm, damped, singularity-robus
 task-priority over one of them with a posture or joint-centring objective, every method, the
 fixed-point solver with every iteration rule, Newton (minimum-norm inverse; not on planar tasks
 nor on a masked orientation or pose) and quasi-Newton, joint position and velocity limits (clamp
-after each ⊕). Not covered (Python runs): user tasks and inverses, subclasses of the built-in
-ones, a per-step ``callback``, any other configuration space.
+after each ⊕, ``limits="clamp"``). Not covered (Python runs): the joint-limit saturation (SNS,
+``limits="saturate"``, the default on a model with limits; :mod:`clik_pin.saturation`), user
+tasks and inverses, subclasses of the built-in ones, a per-step ``callback``, any other
+configuration space.
 """
 
 from __future__ import annotations
@@ -349,8 +351,12 @@ def simulate_core(
     params: dict[str, object],
     meta: dict[str, object],
     limit_log: LimitLog | None = None,
+    limit_records: dict[str, Any] | None = None,
 ) -> Result:
     """``clik_pin.simulate.simulate`` on the compiled core: the same result, the same stops.
+
+    ``limit_records``, if given, receives the per-step ``"clamped"`` (K, nq) and ``"scale"`` (K,)
+    records of a limited space (for :class:`clik_pin.stepping.LimitRecorder`).
 
     Raises:
         SingularJacobian: With ``on_singular="raise"``.
@@ -363,6 +369,9 @@ def simulate_core(
     kept = int(records["kept"])
     stop_step = int(records["stop_step"])
     done = kept - 1
+    if limit_records is not None and "clamped" in records:
+        limit_records["clamped"] = np.asarray(records["clamped"])[:done]
+        limit_records["scale"] = np.asarray(records["scale"])[:done]
     return Result(
         t=path.times[:kept],
         q=_head(records["q"], kept),

@@ -25,7 +25,7 @@ def atomic_write(target: Path, write: Any, *, overwrite: bool = False) -> Path:
     """
     target = Path(target)
     if target.exists() and not overwrite:
-        raise OutputError(f"{str(target)!r} exists; pass overwrite=True (--force) to replace it")
+        raise OutputError(f"{str(target)!r} exists; pass overwrite=True to replace it")
     folder = target.parent if str(target.parent) else Path(".")
     try:
         folder.mkdir(parents=True, exist_ok=True)

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from clik_pin.exceptions import OutputError, ResultFileError
+from clik_pin.exceptions import InvalidArgument, OutputError, ResultFileError
 from clik_pin.files import atomic_write, json_default
 
 FORMAT = "clik_pin.result"
@@ -30,6 +30,10 @@ _HEADER_KEYS = ("diverged", "stop_step", "stop_reason", "params", "meta")
 _ARRAYS = (
     "t", "q", "x", "x_desired", "error", "iterations", "alteration", "ratio", "converged", "evaluations", "residual"
 )
+#: Arrays added with the joint-limit records; files without them load with defaults.
+_OPTIONAL_ARRAYS = ("saturated", "task_scale")
+#: Statuses a result can have (see :mod:`clik_pin.status`).
+STATUSES = ("ok", "missed", "diverged", "singular", "limited")
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,6 +60,14 @@ class Result:
         params: Every parameter of the run (robot, frame, task, method, theta, alpha, dt,
             n_steps, scenario, solver, iterations, q0, …), JSON-ready.
         meta: Provenance (package version, time of the run, robot source and URDF hash).
+        status: Whether the run followed its path: ``"ok"``, ``"missed"``, ``"diverged"``,
+            ``"singular"`` or ``"limited"`` (rules in :mod:`clik_pin.status`); by default
+            ``"diverged"`` if ``diverged`` else ``"ok"`` (results made without an assessment).
+        warnings: What went wrong, in step order: each ``{"step": int | None, "kind": str,
+            "message": str}`` with a kind of :data:`clik_pin.status.WARNING_KINDS`.
+        saturated: Joints held at a limit in each step, shape (K, nv); shape (K, 0) when the
+            run kept no limits (or the file predates them).
+        task_scale: Task scale s ∈ [0, 1] of each step (1: the whole task followed), shape (K,).
     """
 
     t: NDArray[np.float64]
@@ -74,6 +86,55 @@ class Result:
     stop_reason: str = ""
     params: dict[str, Any] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
+    status: str = ""
+    warnings: tuple[dict[str, Any], ...] = ()
+    saturated: NDArray[np.bool_] | None = None
+    task_scale: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        steps = max(int(self.q.shape[0]) - 1, 0)
+        if not self.status:
+            object.__setattr__(self, "status", "diverged" if self.diverged else "ok")
+        if self.status not in STATUSES:
+            raise InvalidArgument(f"status must be one of {STATUSES}, got {self.status!r}")
+        object.__setattr__(self, "warnings", tuple(dict(item) for item in self.warnings))
+        if self.saturated is None:
+            object.__setattr__(self, "saturated", np.zeros((steps, 0), dtype=bool))
+        if self.task_scale is None:
+            object.__setattr__(self, "task_scale", np.ones(steps))
+
+    @property
+    def final_error_norm(self) -> float:
+        """‖e[K]‖₂ at the last step [task unit]."""
+        return float(np.linalg.norm(self.error[-1]))
+
+    def frame_placements(self, robot: Any = None) -> list[Any]:
+        """The task frame's world placement at every step k = 0..K, as ``pin.SE3``.
+
+        A pose task's are its values; for other tasks the frame is placed by forward
+        kinematics of θ[k] on ``robot`` (anything :func:`clik_pin.load_robot` takes; by default
+        the robot the result names in ``params["robot"]``).
+
+        Raises:
+            RobotLoadError: If the robot is needed and cannot be loaded (e.g. a ``pin.Model``
+                built in code: pass it as ``robot``).
+        """
+        from clik_pin.poses import placements_of
+
+        if self.params.get("task") == "pose" and self.x.shape[1] == 7 and robot is None:
+            return placements_of(self.x, "pose")
+        import pinocchio as pin
+
+        from clik_pin.robot import load_robot
+
+        model = load_robot(self.params.get("robot", "") if robot is None else robot).model
+        data = model.createData()
+        frame_id = model.getFrameId(str(self.params.get("frame")))
+        placements = []
+        for q in self.q:
+            pin.framesForwardKinematics(model, data, q)
+            placements.append(pin.SE3(data.oMf[frame_id]))
+        return placements
 
     @property
     def n_steps(self) -> int:
@@ -129,6 +190,11 @@ class Result:
             lines.append(f"  LIMITS: {limits['message']}")
         if self.diverged:
             lines.append(f"  STOPPED at step {self.stop_step}: {self.stop_reason}")
+        for warning in self.warnings:
+            lines.append(f"  WARNING ({warning['kind']}): {warning['message']}")
+        lines.append(
+            f"  status: {self.status} (final ‖error‖ {self.final_error_norm:.3e}, max {self.max_error_norm:.3e})"
+        )
         return "\n".join(lines)
 
     def save(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
@@ -140,10 +206,9 @@ class Result:
         """
         target = result_path(path)
         header = {"format": FORMAT, "format_version": FORMAT_VERSION, **self._header()}
-        arrays = {name: getattr(self, name) for name in _ARRAYS}
-        arrays["meta"] = np.frombuffer(
-            json.dumps(header, allow_nan=True, default=json_default).encode(), dtype=np.uint8
-        )
+        arrays = {name: getattr(self, name) for name in _ARRAYS + _OPTIONAL_ARRAYS}
+        text = json.dumps(header, allow_nan=True, default=json_default)
+        arrays["meta"] = np.frombuffer(text.encode(), dtype=np.uint8)
         return atomic_write(target, lambda handle: np.savez_compressed(handle, **arrays), overwrite=overwrite)
 
     def _header(self) -> dict[str, Any]:
@@ -153,6 +218,8 @@ class Result:
             "stop_reason": self.stop_reason,
             "params": self.params,
             "meta": self.meta,
+            "status": self.status,
+            "warnings": list(self.warnings),
         }
 
     def equals(self, other: Result) -> bool:
@@ -184,7 +251,7 @@ def check_writable(target: str | os.PathLike[str], *, overwrite: bool = False) -
     if target.is_dir():
         raise OutputError(f"{str(target)!r} is a folder; give a file name inside it")
     if target.exists() and not overwrite:
-        raise OutputError(f"{str(target)!r} exists; pass overwrite=True (--force) to replace it")
+        raise OutputError(f"{str(target)!r} exists; pass overwrite=True to replace it")
     parent = target.absolute().parent
     while not parent.exists() and parent != parent.parent:
         parent = parent.parent
@@ -239,7 +306,13 @@ def load_result(path: str | os.PathLike[str]) -> Result:
                     f"{str(source)!r} is missing arrays {missing}; it is truncated or from another program"
                 )
             arrays = {name: archive[name] for name in _ARRAYS}
-        _check_shapes(source, arrays)
+            optional = {name: archive[name] for name in _OPTIONAL_ARRAYS if name in archive.files}
+        _check_shapes(source, arrays, optional)
+        status = header.get("status") or ("diverged" if header["diverged"] else "ok")
+        if status not in STATUSES:
+            raise ResultFileError(
+                f"{str(source)!r} has an unknown status {status!r}; it is damaged or from a newer clik-pin"
+            )
     except ResultFileError:
         raise
     except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, KeyError, TypeError) as error:
@@ -255,16 +328,27 @@ def load_result(path: str | os.PathLike[str]) -> Result:
         stop_reason=header["stop_reason"],
         params=header["params"],
         meta=header["meta"],
+        status=status,
+        warnings=tuple(header.get("warnings") or ()),
+        **optional,
     )
 
 
-def _check_shapes(source: Path, arrays: dict[str, NDArray[Any]]) -> None:
+def _check_shapes(
+    source: Path, arrays: dict[str, NDArray[Any]], optional: dict[str, NDArray[Any]] | None = None
+) -> None:
     """Raise :class:`ResultFileError` unless the arrays have the shapes a result has."""
     rows = arrays["t"].shape[0] if arrays["t"].ndim == 1 else -1
     per_state = ("q", "x", "x_desired", "error")
     per_step = ("iterations", "alteration", "ratio", "converged", "evaluations", "residual")
     bad = [name for name in per_state if arrays[name].ndim != 2 or arrays[name].shape[0] != rows]
     bad += [name for name in per_step if arrays[name].shape != (max(rows - 1, 0),)]
+    optional = optional or {}
+    saturated = optional.get("saturated")
+    if saturated is not None and (saturated.ndim != 2 or saturated.shape[0] != max(rows - 1, 0)):
+        bad.append("saturated")
+    if "task_scale" in optional and optional["task_scale"].shape != (max(rows - 1, 0),):
+        bad.append("task_scale")
     if rows < 1 or bad:
         raise ResultFileError(
             f"{str(source)!r} has inconsistent arrays {bad or ['t']}; it is damaged or from another program"

@@ -243,7 +243,9 @@ def _load_example_robot(name: str) -> Robot:
     )
 
 
-def load_robot(spec: str | Path | pin.Model | Robot, *, visual_model: pin.GeometryModel | None = None) -> Robot:
+def load_robot(
+    spec: str | Path | pin.Model | pin.RobotWrapper | Robot, *, visual_model: pin.GeometryModel | None = None
+) -> Robot:
     """Load a robot.
 
     Args:
@@ -253,6 +255,7 @@ def load_robot(spec: str | Path | pin.Model | Robot, *, visual_model: pin.Geomet
             - an example-robot-data name such as ``"panda"`` or ``"ur5"``
               (see :func:`example_robot_names`);
             - a ``pin.Model`` from the caller's own code (optionally with ``visual_model``);
+            - a ``pin.RobotWrapper`` (its model and geometry);
             - a :class:`Robot`, returned as is.
         visual_model: Visual geometry to attach to a ``pin.Model`` spec.
 
@@ -267,6 +270,19 @@ def load_robot(spec: str | Path | pin.Model | Robot, *, visual_model: pin.Geomet
         return spec
     if isinstance(spec, pin.Model):
         return Robot(model=spec, name=spec.name or "model", source="<pin.Model>", visual_model=visual_model)
+    if isinstance(spec, pin.RobotWrapper):
+        return Robot(
+            model=spec.model,
+            name=spec.model.name or "model",
+            source="<pin.RobotWrapper>",
+            visual_model=visual_model if visual_model is not None else spec.visual_model,
+            collision_model=spec.collision_model,
+        )
+    if isinstance(spec, str) and spec.startswith("<pin."):
+        raise RobotLoadError(
+            f"this result was made with a {spec[1:-1]} built in code, which a file cannot name; "
+            "pass that model (robot=model in Python) to use it again"
+        )
     if isinstance(spec, Path) or (isinstance(spec, str) and (spec.endswith(".urdf") or "/" in spec)):
         path = Path(spec).expanduser().resolve()
         return _load_urdf(path, name=path.stem, source=str(path))

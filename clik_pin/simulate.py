@@ -6,24 +6,28 @@ import datetime
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from clik_pin import defaults
 from clik_pin._version import __version__
 from clik_pin.backend import choose as choose_backend
-from clik_pin.backend import simulate_core
+from clik_pin.backend import requested_backend, simulate_core
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
-from clik_pin.integrators import Integrator, IterationRule, PinocchioSpace, StepRecord, get_method, make_solver
+from clik_pin.integrators import IterationRule, StepRecord
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.inverse import GeneralizedInverse
 from clik_pin.law import ClikLaw
-from clik_pin.limits import JointLimits, LimitedSpace, LimitLog
-from clik_pin.paths import DesiredPath
+from clik_pin.limits import LimitLog
+from clik_pin.paths import DesiredPath, geodesic
+from clik_pin.poses import task_value
 from clik_pin.result import Result
 from clik_pin.robot import Robot, load_robot
+from clik_pin.status import Tolerance
+from clik_pin.stepping import LimitRecorder, LimitsSpec, Stepping, judge, make_stepper
 from clik_pin.tasks import Task, make_task
 from clik_pin.validation import as_vector
 
@@ -73,7 +77,7 @@ class StopRule:
 
 def simulate(
     law: ClikLaw,
-    integrator: Integrator,
+    integrator: Stepping,
     q0: npt.ArrayLike,
     *,
     on_singular: str = "raise",
@@ -87,7 +91,8 @@ def simulate(
 
     Args:
         law: The CLIK law (task, path, gain, inverse).
-        integrator: The method and solver, built on the same law.
+        integrator: The method and solver, built on the same law (an
+            :class:`~clik_pin.integrators.Integrator`, or anything with its ``step``).
         q0: θ[0], shape (nq,).
         on_singular: ``"raise"`` (default) re-raises :class:`SingularJacobian` naming the
             step; ``"stop"`` ends the run there and marks it (for sweeps).
@@ -189,61 +194,81 @@ def _first_rows(array: npt.NDArray[Scalar], rows: int) -> npt.NDArray[Scalar]:
 
 
 def run(
-    robot: str | pin.Model | Robot | None = None,
+    robot: str | pin.Model | pin.RobotWrapper | Robot | None = None,
     frame: str | int | None = None,
-    path: DesiredPath | None = None,
+    path: DesiredPath | pin.SE3 | pin.Quaternion | npt.ArrayLike | None = None,
     q0: npt.ArrayLike | None = None,
     *,
-    method: str = "ee",
-    alpha: float = 1.0,
+    method: str = defaults.METHOD,
+    alpha: float = defaults.ALPHA,
     theta: float | None = None,
     task: str | Task | None = None,
     solver: str | ImplicitSolver = "fixed-point",
-    iterations: str | int | IterationRule = "paper",
+    iterations: str | int | IterationRule | None = None,
     inverse: GeneralizedInverse | None = None,
     on_singular: str = "raise",
     stop_rule: StopRule | None = None,
     callback: Callable[[int, StepRecord], None] | None = None,
-    limits: bool | JointLimits = False,
+    limits: LimitsSpec = None,
     velocity_limits: npt.ArrayLike | str | None = None,
+    tolerance: Tolerance | float | tuple[float, float] | None = None,
+    check_path: bool = True,
+    warn: bool = True,
     extra_params: dict[str, object] | None = None,
     backend: str = "auto",
 ) -> Result:
-    """Run CLIK with one method over a whole path.
+    """Run CLIK with one method over a whole path, and judge whether it followed it.
 
-    Give ``path`` with ``robot``, ``frame`` and ``q0`` (defaults: ``"elbow3r"``, ``"ee"``, the
-    model's neutral configuration). The paper's named scenarios run through
-    :func:`clik_pin.paper.run_scenario`.
+    Give ``path`` with ``robot``, ``frame`` and ``q0`` (the paper's named scenarios run through
+    :func:`clik_pin.paper.run_scenario`, which keeps the paper's own settings). The defaults
+    are those of :class:`~clik_pin.controller.ClikController` and ``clik-pin run``
+    (:mod:`clik_pin.defaults`): a pose task, the implicit trapezoid, α = 5, the implicit step
+    iterated to 1e-10, the arm's home posture, joint limits saturated.
 
     Args:
-        robot: Robot spec (see :func:`clik_pin.robot.load_robot`) or a loaded :class:`Robot`.
-        frame: Task frame name or index.
-        path: Desired path.
-        q0: θ[0], shape (nq,).
+        robot: Robot spec (see :func:`clik_pin.robot.load_robot`: a name, a URDF path, a
+            ``pin.Model``, a ``pin.RobotWrapper``) or a loaded :class:`Robot`; ``"elbow3r"`` by default.
+        frame: Task frame name or index; the known arm's end effector by default.
+        path: Desired path (poses in it come from ``pin.SE3`` through
+            :func:`clik_pin.paths.geodesic`, :func:`~clik_pin.paths.from_samples`, ...), or
+            a target: a ``pin.SE3`` / 4×4 matrix (pose), a ``pin.Quaternion`` / 3×3 matrix
+            (orientation) or a task value, reached along the geodesic from θ[0]'s frame over
+            :data:`clik_pin.defaults.TARGET_STEPS` steps of :data:`~clik_pin.defaults.DT`
+            (quintic, as ``clik-pin run --offset``).
+        q0: θ[0], shape (nq,); the known arm's home posture (by name or URDF hash), else
+            ``pin.neutral``.
         method: ``"ee"``, ``"ie"``, ``"et"``, ``"it"`` or ``"theta"``.
         alpha: Feedback gain α ≥ 0 [1/s].
         theta: ϑ ∈ [0, 1] for ``method="theta"``.
-        task: Task kind (``"position"`` by default) or a :class:`~clik_pin.tasks.Task` (whose
-            model must match the robot's).
+        task: Task kind or a :class:`~clik_pin.tasks.Task` (whose model must match the
+            robot's); by default the kind the path is for (pose for 7-wide values, position
+            for 3-wide, see :func:`clik_pin.defaults.task_kind_for`).
         solver: Implicit solver name (``"fixed-point"`` = Algorithm 1) or instance.
-        iterations: Iteration rule of the fixed-point solver: ``"paper"`` (eq. 52), a count,
-            or ``"tol:1e-10[,cap:N]"``.
+        iterations: Iteration rule of the implicit solver: ``"tol:1e-10,cap:50"`` by default,
+            ``"paper"`` (M = ⌊5(1+α)⌋, eq. 52), a count, or ``"tol:X[,cap:N]"``.
         inverse: Generalized inverse; minimum-norm by default.
         on_singular: ``"raise"`` or ``"stop"`` (see :func:`simulate`).
         stop_rule: Divergence limits.
         callback: Called after each step (e.g. by a live viewer).
-        limits: Keep the model's joint position limits (``True``) or the given
-            :class:`~clik_pin.limits.JointLimits`, by clamping after each ⊕ (see
-            :mod:`clik_pin.limits`); what they did is in ``result.meta["limits"]``.
-        velocity_limits: ``"model"`` (``model.velocityLimit``) or |θ̇| bounds, shape (nv,),
-            scaling each step; implies position limits.
-        extra_params: More entries for ``result.params`` (e.g. the scenario or target a caller
-            built the path from); they win over the run's own.
+        limits: ``"saturate"`` (SNS, the default where the model has finite limits),
+            ``"clamp"``, ``"off"``/``False``, or a :class:`~clik_pin.limits.JointLimits` to
+            saturate on (see :mod:`clik_pin.stepping`).
+        velocity_limits: ``None`` (the model's, when saturating), ``"model"``, ``"off"``, or
+            |θ̇| bounds, shape (nv,) [rad/s].
+        tolerance: How far from its path the run may end (:class:`~clik_pin.status.Tolerance`:
+            1e-3 m and 1e-2 rad by default; one number for both, or a (linear, angular) pair).
+        check_path: Whether leaving the path makes the status ``missed``/``singular``/
+            ``limited`` (``False`` for the paper's scenarios).
+        warn: Whether to issue the result's warnings as :class:`~clik_pin.exceptions.ClikWarning`.
+        extra_params: More entries for ``result.params`` (they win over the run's own).
         backend: ``"auto"`` (the compiled core when it covers the run), ``"core"`` or
             ``"python"`` (see :mod:`clik_pin.backend`); ``result.meta["backend"]`` says which ran.
+            Runs with joint limits kept (saturated or clamped) run on the Python path, which alone
+            implements the saturation and keeps the per-step limit records.
 
     Returns:
-        The result with all parameters recorded.
+        The result with all parameters, its ``status`` and ``warnings`` (see
+        :mod:`clik_pin.status`), and per step the joints held at a limit and the task scale.
 
     Raises:
         ClikError: For bad input (its subclasses name the problem) or a singular Jacobian.
@@ -262,18 +287,37 @@ def run(
             )
         task_obj = task
     else:
-        task_obj = make_task("position" if task is None else task, loaded.model, "ee" if frame is None else frame)
-    if q0 is None:
-        q0 = pin.neutral(loaded.model)
-    q0 = as_vector(q0, "q0", loaded.model.nq)
-    method_obj = get_method(method, theta)
-    law = ClikLaw(task_obj, path, alpha, inverse=inverse)
-    solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
-    user_callback = callback
-    space, limit_log, callback = _limited_space(loaded.model, q0, path.dt, limits, velocity_limits, callback)
-    implicit_solver = solver_obj if method_obj.implicit else None
-    chosen, backend_note = choose_backend(backend, law, implicit_solver, space, user_callback)
-    integrator = Integrator(method_obj, law, space, path.dt, solver=solver_obj)
+        frame = defaults.default_frame_of(loaded) if frame is None else frame
+        if frame is None:
+            raise InvalidArgument(
+                f"give the task frame of robot {loaded.name!r}: run(robot, frame_name, path, ...) "
+                "(list the frames with `clik-pin robots`)"
+            )
+        width = path.x_d.shape[1] if isinstance(path, DesiredPath) else _target_width(path)
+        kind = defaults.task_kind_for(width) if task is None else task
+        task_obj = make_task(kind, loaded.model, frame)
+    q0 = defaults.start_configuration(loaded) if q0 is None else as_vector(q0, "q0", loaded.model.nq)
+    if not isinstance(path, DesiredPath):  # a target: the geodesic to it from where θ[0] puts the frame
+        start = task_obj.value(loaded.model.createData(), q0)
+        target = task_value(path, task_obj.value_size, "the target")
+        path = geodesic(start, target, defaults.TARGET_STEPS, defaults.DT, ops=task_obj)
+    stepper = make_stepper(
+        task_obj, path, alpha=alpha, method=method, theta=theta, solver=solver,
+        iterations=defaults.ITERATIONS if iterations is None else iterations, inverse=inverse,
+        limits=limits, velocity_limits=velocity_limits,
+    )
+    if stepper.joint_limits is not None:
+        stepper.joint_limits.check(q0)
+    implicit_solver = stepper.solver if stepper.method.implicit else None
+    python_only = stepper.python_only()
+    if python_only:
+        if requested_backend(backend) == "core":
+            raise InvalidArgument(f"the compiled core cannot run this: {python_only}; use backend='auto' or 'python'")
+        chosen, backend_note = "python", python_only if requested_backend(backend) == "auto" else ""
+    else:
+        chosen, backend_note = choose_backend(backend, stepper.law, implicit_solver, stepper.integrator.space, callback)
+    recorder = LimitRecorder(stepper, path.n_steps, callback)
+    law, method_obj, solver_obj = stepper.law, stepper.method, stepper.solver
     params: dict[str, object] = {
         "robot": loaded.source,
         "frame": task_obj.frame,
@@ -289,9 +333,7 @@ def run(
         "q0": q0.tolist(),
         **solver_obj.describe(),
         **law.inverse.describe(),
-        "limits": limit_log is not None,
-        "velocity_limits": velocity_limits if isinstance(velocity_limits, str) or velocity_limits is None
-        else np.asarray(velocity_limits, dtype=float).tolist(),
+        **stepper.describe(),
         **(extra_params or {}),
     }
     meta: dict[str, object] = {
@@ -305,48 +347,25 @@ def run(
     if chosen == "core":
         if on_singular not in ON_SINGULAR:
             raise InvalidArgument(f"on_singular must be one of {ON_SINGULAR}, got {on_singular!r}")
-        return simulate_core(
-            law, method_obj, implicit_solver, space, q0,
-            on_singular=on_singular, stop_rule=stop_rule or StopRule(), params=params, meta=meta, limit_log=limit_log,
+        limit_records: dict[str, object] = {}
+        result = simulate_core(
+            law, method_obj, implicit_solver, stepper.integrator.space, q0,
+            on_singular=on_singular, stop_rule=stop_rule or StopRule(), params=params, meta=meta,
+            limit_log=recorder.log, limit_records=limit_records,
         )
-    return simulate(
-        law,
-        integrator,
-        q0,
-        on_singular=on_singular,
-        stop_rule=stop_rule,
-        params=params,
-        meta=meta,
-        callback=callback,
-        limit_log=limit_log,
+        recorder.fill_from_core(limit_records)
+        return judge(result, stepper, recorder, tolerance=tolerance, check_path=check_path, warn=warn)
+    result = simulate(
+        law, stepper, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=recorder,
+        limit_log=recorder.log,
     )
+    return judge(result, stepper, recorder, tolerance=tolerance, check_path=check_path, warn=warn)
 
 
-def _limited_space(
-    model: pin.Model,
-    q0: npt.NDArray[np.float64],
-    dt: float,
-    limits: bool | JointLimits,
-    velocity_limits: npt.ArrayLike | str | None,
-    callback: Callable[[int, StepRecord], None] | None,
-) -> tuple[PinocchioSpace | LimitedSpace, LimitLog | None, Callable[[int, StepRecord], None] | None]:
-    """The space of a run (limited or not), its limit log, and the callback that fills the log."""
-    if limits is False and velocity_limits is None:
-        return PinocchioSpace(model), None, callback
-    joint_limits = limits if isinstance(limits, JointLimits) else JointLimits.from_model(model)
-    joint_limits.check(q0)
-    if isinstance(velocity_limits, str):
-        if velocity_limits != "model":
-            raise InvalidArgument(
-                f"velocity_limits must be 'model' or an array of shape (nv,), got {velocity_limits!r}"
-            )
-        velocity_limits = np.asarray(model.velocityLimit, dtype=float)
-    space = LimitedSpace(PinocchioSpace(model), joint_limits, velocity_limits=velocity_limits, dt=dt)
-    log = LimitLog(names=joint_limits.names)
-
-    def record(k: int, step: StepRecord) -> None:
-        log.record(k, space)
-        if callback is not None:
-            callback(k, step)
-
-    return space, log, record
+def _target_width(target: Any) -> int:
+    """The stored value width of a target given to :func:`run` (7 pose, 4 orientation, else its length)."""
+    if isinstance(target, pin.SE3) or np.shape(target) == (4, 4) or (isinstance(target, tuple) and len(target) == 2):
+        return 7
+    if isinstance(target, pin.Quaternion) or np.shape(target) == (3, 3):
+        return 4
+    return int(np.size(target))

@@ -162,7 +162,8 @@ def panda_runs(gains: tuple[float, ...]) -> dict[str, object]:
     for method in ("ie", "it"):
         rows[method] = []
         for alpha in gains:
-            result = clik_pin.run(robot, PANDA_FRAME, path, q0, method=method, alpha=alpha, solver="newton", on_singular="stop")
+            result = clik_pin.run(robot, PANDA_FRAME, path, q0, method=method, alpha=alpha, solver="newton",
+                                  on_singular="stop", limits=False, warn=False)  # the unconstrained method's stability
             rows[method].append({"alpha": alpha, **_summary(result, bound)})
     return {"q0": q0.tolist(), "start": start.tolist(), "displacement": list(PANDA_DISPLACEMENT), "bound": bound, "runs": rows}
 

@@ -28,6 +28,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run once, evaluate Theorem 1 along the run, print the bound; exit 1 if α violates it."""
+    args.scenario = args.scenario or "paper"
     scenario = get_scenario(args.scenario)
     robot = load_robot(args.robot)
     task = make_task(scenario.task, robot.model, args.frame or scenario.frame)

@@ -31,7 +31,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
     parser = add_subparser(subparsers, "margins", EXAMPLES)
     add_robot_options(parser, many=True)
-    add_task_options(parser)
+    add_task_options(parser, many=True)  # the study options (steps, dt, limits as a study takes them)
     group = parser.add_argument_group("methods and search")
     group.add_argument("--methods", nargs="+", default=["ee", "ie", "et", "it"], choices=METHOD_NAMES,
                        metavar="METHOD", help=f"methods, from {', '.join(METHOD_NAMES)}")

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from clik_pin.exceptions import ClikError, ResultFileError
+from clik_pin.exceptions import ClikError, OutputError, ResultFileError
 
 EXAMPLES = """\
 examples:
@@ -68,6 +68,7 @@ def add_parser(subparsers) -> None:
                         help="compare runs side by side instead of over each other")
     parser.add_argument("--paused", action="store_true",
                         help="the --html page opens paused at t=0 instead of playing")
+    parser.add_argument("--force", action="store_true", help="overwrite the --html file if it exists")
     parser.add_argument("--live", action="store_true",
                         help="play the runs step by step in the live viewer")
     parser.add_argument("--speed", type=_positive, default=1.0,
@@ -103,7 +104,10 @@ def run(args: argparse.Namespace) -> int:
     from clik_pin.viewer.animation import MAX_FRAMES
     from clik_pin.viewer.colors import arm_color
 
+    if args.html is not None and args.html.exists() and not args.force:
+        raise OutputError(f"{str(args.html)!r} exists; pass --force to replace it")
     results = _load(args.results)
+    _note_skeleton(results)
     max_frames = args.max_frames if args.max_frames is not None else MAX_FRAMES
     if args.html is not None:
         path = write_replay_html(results, args.html, max_frames=max_frames, play=not args.paused,
@@ -138,3 +142,13 @@ def run(args: argparse.Namespace) -> int:
             return 0
         print("clik-pin replay: error: the meshcat server stopped", file=sys.stderr)
         return 1
+
+
+def _note_skeleton(results: list) -> None:
+    """Say on stderr when the robot has no geometry and is drawn as a skeleton."""
+    from clik_pin.viewer.replay import load_replay_robot
+    from clik_pin.viewer.skeleton import NOTE
+
+    robot = load_replay_robot(results[0].params["robot"])
+    if robot.visual_model is None or robot.visual_model.ngeoms == 0:
+        print(f"clik-pin replay: note: {NOTE}", file=sys.stderr)

@@ -1,11 +1,19 @@
-"""``clik-pin run``: one trajectory, saved to ``.npz``, with a short summary."""
+"""``clik-pin run``: one trajectory, saved to ``.npz``, with a short summary and an honest exit code.
+
+Exit codes: 0 when the run followed its path (status ``ok``), 1 for every other status
+(``missed``, ``diverged``, ``singular``, ``limited``; the paper's scenarios, whose large errors
+are the point, are not judged by their path error), 2 for usage errors. The reason for a 1 is
+printed on stderr even with ``-q``.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Callable
 from typing import Any
 
+from clik_pin import defaults
 from clik_pin.backend import BACKENDS, requested_backend
 from clik_pin.backend import available as core_available
 from clik_pin.cli.common import (
@@ -17,23 +25,24 @@ from clik_pin.cli.common import (
     has_custom_path,
     progress,
     run_named_scenario,
-    study_problems,
+    writable_out,
 )
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.inverse import GeneralizedInverse, make_inverse
+from clik_pin.inverse import make_inverse
 from clik_pin.paper.scenarios import get_scenario
-from clik_pin.result import Result, check_writable, result_path
-from clik_pin.robot import load_robot
+from clik_pin.robot import Robot, load_robot
 from clik_pin.simulate import run as run_clik
-from clik_pin.study.points import build_problem
 
 EXAMPLES = """  clik-pin run --scenario paper --method it --alpha 5 --out run.npz
   clik-pin run --robot urdf/elbow3r.urdf --frame ee --scenario paper-consistent --method theta --theta 0.65 --alpha 10
   clik-pin run --scenario paper --method ie --alpha 12 --iterations tol:1e-12,cap:200
-  clik-pin run --robot panda --frame panda_hand --task pose --offset 0.1 0 0 --rotate-deg 0 0 30 \\
-      --steps 300 --dt 0.01 --method it
-  clik-pin run --robot ur5 --task position --target-pose 0.5 0.2 0.4 0 0 0 --inverse singularity-robust
+  clik-pin run --robot panda --offset 0.1 0 0 --rotate-deg 0 0 30
+  clik-pin run --robot ur5 --task position --target-pose 0.4 0.3 0.4 --inverse singularity-robust
 """
+
+#: Options that shape a path of --offset/--target-pose, and so mean nothing with a scenario.
+PATH_OPTIONS = {"steps": "--steps", "dt": "--dt", "scaling": "--scaling", "task": "--task", "mask": "--mask",
+                "q0": "--q0"}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -45,7 +54,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", default=None, help="write the result here (.npz, with a JSON header)")
     parser.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     parser.add_argument("--backend", default="auto", choices=BACKENDS,
-                        help="auto: the compiled core when it covers the run (docs/core.md), else python")
+                        help="auto: the compiled core when it covers the run (docs/core.md), else python "
+                        "(saturated joint limits run on python)")
     add_quiet(parser)
     parser.set_defaults(func=run)
 
@@ -54,60 +64,162 @@ def _step_progress(args: argparse.Namespace, bar: Any) -> Callable[[int, Any], N
     """The per-step progress callback, on the Python path only.
 
     A callback keeps a run off the core, whose whole loop takes milliseconds; on the core the bar
-    is filled once the run is done.
+    is filled once the run is done. Runs with saturated limits (the default on a real arm) stay on
+    the Python path anyway, so they get the callback.
     """
-    if requested_backend(args.backend) == "python" or not core_available():
+    saturating = args.limits in (None, "saturate") and not args.no_limits and has_custom_path(args)
+    if requested_backend(args.backend) == "python" or not core_available() or saturating:
         return lambda k, record: bar.update(1)
     return None
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run, print the summary, save; exit 1 if the run diverged."""
+    """Run, print the summary and warnings, save; exit 1 unless the run followed its path."""
     if args.out:  # fail before computing, not after
-        check_writable(result_path(args.out), overwrite=args.force)
+        writable_out(args.out, args.force)
+    _refuse_ignored(args)
     custom = args.inverse != "minimum-norm" or args.damping is not None
     inverse = make_inverse(args.inverse, args.damping) if custom else None
+    robot = load_robot(args.robot)
     if has_custom_path(args):
-        result = _run_to_target(args, inverse)
+        result = _run_to_target(args, robot, inverse)
     else:
-        scenario = get_scenario(args.scenario)
-        with progress(args, scenario.path.n_steps, "run") as bar:
-            callback = _step_progress(args, bar)
-            result = run_named_scenario(
-                args,
-                load_robot(args.robot),
-                inverse=inverse,
-                limits=args.limits,
-                callback=callback,
-                backend=args.backend,
-            )
-            if callback is None:
-                bar.update(scenario.path.n_steps)
+        result = _run_scenario(args, robot, inverse)
     if not args.quiet:
         print(result.summary())
+        for warning in result.warnings:
+            step = "" if warning["step"] is None else f" at k={warning['step']}"
+            print(f"clik-pin run: warning ({warning['kind']}{step}): {warning['message']}", file=sys.stderr)
     if args.out:
         written = result.save(args.out, overwrite=args.force)
         if not args.quiet:
             print(f"wrote {written}")
-    return 1 if result.diverged else 0
+    if result.status == "ok":
+        return 0
+    print(f"clik-pin run: {result.status}: {_why(result)}", file=sys.stderr)
+    return 1
 
 
-def _run_to_target(args: argparse.Namespace, inverse: GeneralizedInverse | None) -> Result:
-    """A run from q0 to the target of ``--offset``/``--rotate-deg`` or ``--target-pose``."""
+def _why(result) -> str:  # noqa: ANN001 - Result
+    """One line saying why a run did not follow its path."""
+    if result.diverged:
+        return f"stopped at step {result.stop_step}: {result.stop_reason}"
+    preferred = {"singular": ("near-singular-start", "near-singular"), "limited": ("limit",)}.get(result.status, ())
+    chosen = [w["message"] for w in result.warnings if w["kind"] in preferred][:1]
+    missed = [w["message"] for w in result.warnings if w["kind"] == "missed"][-1:]  # the verdict, not the start
+    parts = chosen + missed
+    return "; ".join(parts) or f"final ‖error‖ {result.final_error_norm:.3g}"
+
+
+def _refuse_ignored(args: argparse.Namespace) -> None:
+    """Usage errors for options that would be silently dropped."""
+    if args.rotate_deg is not None and args.offset is None:
+        raise InvalidArgument(
+            "--rotate-deg turns the start pose of an --offset path; add --offset 0 0 0 to only rotate"
+        )
     if args.offset is not None and args.target_pose is not None:
         raise InvalidArgument("give either --offset (with --rotate-deg) or --target-pose, not both")
-    built = build_problem(study_problems(args)[0])
+    if not has_custom_path(args):
+        if args.tolerance is not None:
+            raise InvalidArgument(
+                "--tolerance judges a run on a path of --offset or --target-pose; the paper's scenarios are not judged "
+                "by their path error"
+            )
+        given = [flag for name, flag in PATH_OPTIONS.items() if getattr(args, name) is not None]
+        if given:
+            raise InvalidArgument(
+                f"{', '.join(given)} shape a path of --offset or --target-pose; the scenario has its own path "
+                "(give --offset/--target-pose, or drop them)"
+            )
+    elif args.scenario is not None:
+        raise InvalidArgument("give either --scenario or a path (--offset/--target-pose), not both")
+
+
+def _limits(args: argparse.Namespace, scenario: bool) -> str | None:
+    if args.no_limits:
+        if args.limits not in (None, "off"):
+            raise InvalidArgument(f"--no-limits and --limits {args.limits} contradict; give one of them")
+        return "off"
+    if args.limits is None:
+        return "off" if scenario else None  # the paper's arm is unconstrained
+    return str(args.limits)
+
+
+def _run_scenario(args: argparse.Namespace, robot: Robot, inverse):  # noqa: ANN001, ANN202 - -> Result
+    """A run along a named scenario's path (the paper's, by default on elbow3r)."""
+    name = args.scenario
+    if name is None:
+        own = load_robot(get_scenario("paper").robot)
+        if robot.urdf_sha256 is None or robot.urdf_sha256 != own.urdf_sha256:
+            raise InvalidArgument(
+                f"no path for robot {robot.name!r}: give --offset DX DY DZ [--rotate-deg RX RY RZ] or "
+                "--target-pose X Y Z [RX RY RZ] (the paper's scenarios run on elbow3r: --scenario paper)"
+            )
+        name = "paper"
+    scenario = get_scenario(name)
+    args.scenario = name
+    with progress(args, scenario.path.n_steps, "run") as bar:
+        callback = _step_progress(args, bar)
+        result = run_named_scenario(
+            args, robot, inverse=inverse, limits=_limits(args, scenario=True), velocity_limits=args.velocity_limits,
+            tolerance=args.tolerance, callback=callback, backend=args.backend,
+        )
+        if callback is None:
+            bar.update(scenario.path.n_steps)
+    return result
+
+
+def _run_to_target(args: argparse.Namespace, robot: Robot, inverse):  # noqa: ANN001, ANN202 - -> Result
+    """A run from q0 to the target of ``--offset``/``--rotate-deg`` or ``--target-pose``.
+
+    The path is built as a study builds it (:func:`clik_pin.study.points.build_problem`), with
+    the defaults of :mod:`clik_pin.defaults` filled in here.
+    """
+    from clik_pin.study.points import Problem, build_problem
+
+    kind = args.task or defaults.TASK
+    pose = None if args.target_pose is None else tuple(_target_pose(args.target_pose, kind))
+    problem = Problem(
+        robot=str(args.robot), frame=args.frame, task=kind, mask=tuple(args.mask) if args.mask else None,
+        offset=tuple(args.offset) if args.offset is not None else None,
+        rotate_deg=tuple(args.rotate_deg) if args.rotate_deg is not None else None, target_pose=pose,
+        steps=300 if args.steps is None else args.steps, dt=0.01 if args.dt is None else args.dt,
+        scaling=args.scaling or "quintic", q0=tuple(args.q0) if args.q0 is not None else None,
+        inverse=args.inverse, damping=args.damping,
+    )
+    built = build_problem(problem)
     with progress(args, built.path.n_steps, "run") as bar:
         callback = _step_progress(args, bar)
         result = run_clik(
-            built.robot, built.task.frame, built.path, built.q0, method=args.method, alpha=args.alpha,
-            theta=args.theta, task=built.task, solver=args.solver, iterations=args.iterations, inverse=inverse,
-            on_singular="stop", limits=args.limits, callback=callback, backend=args.backend,
+            built.robot, built.task.frame, built.path, built.q0, method=args.method, alpha=args.alpha, theta=args.theta,
+            task=built.task, solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop",
+            limits=_limits(args, scenario=False), velocity_limits=args.velocity_limits, tolerance=args.tolerance,
+            warn=False, callback=callback, backend=args.backend,
             extra_params={
-                "target": built.path.x_d[-1].tolist(), "scaling": args.scaling, "offset": args.offset,
-                "rotate_deg": args.rotate_deg, "target_pose": args.target_pose, "mask": args.mask,
+                "scenario": None, "target": built.path.x_d[-1].tolist(), "scaling": problem.scaling,
+                "offset": args.offset, "rotate_deg": args.rotate_deg, "target_pose": args.target_pose,
+                "mask": args.mask,
             },
         )
         if callback is None:
             bar.update(built.path.n_steps)
     return result
+
+
+def _target_pose(values: list[float], kind: str) -> list[float]:
+    """``--target-pose`` as 6 numbers; angles are refused where the task has no orientation."""
+    if len(values) not in (3, 6):
+        raise InvalidArgument(f"--target-pose takes X Y Z [m] and optionally RX RY RZ [deg], got {len(values)} values")
+    if kind in ("position", "planar-position") and len(values) == 6 and any(values[3:]):
+        raise InvalidArgument(
+            f"--target-pose angles {values[3:]} would be ignored by the {kind} task; give X Y Z only, "
+            "or --task pose to reach the orientation too"
+        )
+    if kind in ("orientation", "pose", "planar-pose") and len(values) == 3:
+        raise InvalidArgument(f"the {kind} task needs the target's angles too: --target-pose X Y Z RX RY RZ")
+    if kind == "orientation" and any(values[:3]):
+        raise InvalidArgument(
+            f"--target-pose position {values[:3]} would be ignored by the orientation task; give 0 0 0 RX RY RZ, "
+            "or --task pose to reach the position too"
+        )
+    return list(values) + [0.0] * (6 - len(values))

@@ -122,7 +122,10 @@ def run_scenario(name: str, **options: Any) -> Result:
 
     Options given in ``options`` win over the scenario's (e.g. ``robot=`` another arm, which then
     starts at its neutral configuration unless ``q0`` is given); the result's
-    ``params["scenario"]`` names the scenario.
+    ``params["scenario"]`` names the scenario. Unlike :func:`clik_pin.run` on a real arm, a
+    scenario runs the paper's unconstrained arm with its iteration rule by default
+    (``limits=False``, ``iterations="paper"``) and is not judged by its path error
+    (``check_path=False``).
 
     Example:
         >>> from clik_pin.paper import run_scenario
@@ -142,6 +145,11 @@ def run_scenario(name: str, **options: Any) -> Result:
     if q0 is None:
         q0 = scenario_start(scenario, robot)
     extra = {"scenario": name, **options.pop("extra_params", {})}
+    # the paper's arm and algorithm: no joint limits, M = floor(5(1+α)) iterations (eq. 52), and its
+    # large errors are the point, so the path error does not make the status (callers may override)
+    options.setdefault("iterations", "paper")
+    options.setdefault("limits", False)
+    options.setdefault("check_path", False)
     return run(
         robot,
         options.pop("frame", None) or scenario.frame,

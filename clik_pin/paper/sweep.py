@@ -243,6 +243,9 @@ def evaluate_point(
         iterations=rule,
         inverse=inverse_obj,
         on_singular="stop",
+        limits=False,  # the paper's unconstrained arm
+        check_path=False,
+        warn=False,
     )
     seconds = time.perf_counter() - started
     decomposition = decompose(result, scenario.path.dx_d, first_singular)

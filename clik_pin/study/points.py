@@ -129,21 +129,21 @@ def build_problem(problem: Problem) -> Built:
     Raises:
         ClikError: For a robot, frame, task, path or θ[0] that cannot be used (the message says why).
     """
-    from clik_pin.arms import default_frame, home_configuration
+    from clik_pin.defaults import default_frame_of, start_configuration
     from clik_pin.paths import geodesic, offset_target, pose_target, straight_line
     from clik_pin.robot import load_robot
     from clik_pin.tasks import make_task
     from clik_pin.validation import as_vector
 
     robot = load_robot(problem.robot)
-    frame = problem.frame or default_frame(robot.name)
+    frame = problem.frame or default_frame_of(robot)  # known arms by name or by their URDF's hash
     if frame is None:
         raise InvalidArgument(
             f"give --frame for robot {robot.name!r} (list them with `clik-pin robots {problem.robot}`)"
         )
     task = make_task(problem.task, robot.model, frame, mask=problem.mask)
     if problem.q0 is None:
-        q0 = home_configuration(robot.model, robot.name)
+        q0 = start_configuration(robot)
     elif len(problem.q0) != robot.model.nq:
         raise InvalidArgument(f"--q0 needs {robot.model.nq} values (nq of {robot.name}), got {len(problem.q0)}")
     else:
@@ -365,6 +365,7 @@ def evaluate_study_point(point: StudyPoint, bound: bool = True) -> Row:
             limits=problem.limits,
             on_singular="stop",
             backend=point.backend,
+            warn=False,  # a study records verdicts in its rows, not as warnings
         )
     except Exception as error:  # noqa: BLE001 - a point that fails is a row, never a lost chunk
         reason = str(error) if isinstance(error, ClikError) else f"{type(error).__name__}: {error}"
