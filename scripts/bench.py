@@ -809,9 +809,17 @@ def core_table(effort: Effort, quick: bool) -> dict[str, object]:
         "controller_python": lambda: controllers["python"].step(q0, x0, dx_d),
         "plain_python_pose": plain_pose_step(model, fid, q0, pin.XYZQUATToSE3(x0), dx_d, alpha, 0.01),
     }, effort)
+    batch = [{"robot": robot, "frame": frame, "path": line, "q0": problem.q0, "method": "it", "alpha": alpha,
+              "iterations": CORE_ITERATIONS_LOW} for _ in range(4 if quick else 16)]
+    batch_s = time_calls({
+        "one_thread": lambda: backend.run_batch(batch, workers=1),
+        "two_threads": lambda: backend.run_batch(batch, workers=2),
+    }, Effort(inner=1, repeats=1 if quick else 5, warmup=1, memory_steps=0, sweep_alphas=0, sweep_n=0))
     return {
         "available": True,
         "n_steps": n,
+        "batch_runs": len(batch),
+        "batch_seconds": {name: value * 1e-6 for name, value in batch_s.items()},
         "run_us_per_step": per_step,
         "controller_us": steps,
         "it_iteration_core_us": iteration_us,
@@ -822,6 +830,7 @@ def core_table(effort: Effort, quick: bool) -> dict[str, object]:
             "controller_core/plain_python_pose": ratio(steps["controller_core"], steps["plain_python_pose"]),
             "controller_python/controller_core": ratio(steps["controller_python"], steps["controller_core"]),
             "it_iteration_core/ee_core": ratio(iteration_us, per_step["run_core"]),
+            "batch_one_thread/two_threads": ratio(batch_s["one_thread"], batch_s["two_threads"]),
         },
     }
 
@@ -867,6 +876,11 @@ def core_markdown(core: dict[str, object]) -> list[str]:
         f"One more fixed-point iteration on the core (IT, M = {CORE_ITERATIONS_LOW} vs {CORE_ITERATIONS_HIGH}): "
         f"{fmt(core['it_iteration_core_us'], 2)} µs = {fmt(rat['it_iteration_core/ee_core'], 2)}× an EE step.",
         "",
+        f"`backend.run_batch` of {core['batch_runs']} IT runs: 1 thread "
+        f"{fmt(core['batch_seconds']['one_thread'], 2)} s, "
+        f"2 threads {fmt(core['batch_seconds']['two_threads'], 2)} s "
+        f"(speed-up {fmt(rat['batch_one_thread/two_threads'], 2)}).",
+        "",
         f"`ClikController.step`, pose, EE: core {fmt(ctrl['controller_core'], 2)} µs, python "
         f"{fmt(ctrl['controller_python'], 2)} µs, plain Python pose step {fmt(ctrl['plain_python_pose'], 2)} µs "
         f"(core/plain {fmt(rat['controller_core/plain_python_pose'], 3)}).",
@@ -894,6 +908,7 @@ def core_targets(core: dict[str, object]) -> list[dict[str, object]]:
         ("core: controller pose step / plain Python pose step ≤ 0.2", rat["controller_core/plain_python_pose"], 0.2,
          True),
         ("core: one more fixed-point iteration / EE step ≤ 1.2", rat["it_iteration_core/ee_core"], 1.2, True),
+        ("core: a batch on 2 threads ≥ 1.8× faster than on 1", rat["batch_one_thread/two_threads"], 1.8, False),
     ]
     if paper.get("available"):
         rows.append(("core: clik-pin paper python / core ≥ 10", paper["python/core"], 10.0, False))
