@@ -9,7 +9,8 @@ Python objects into the core's configuration, and turns the core's records back 
 Backends: ``"auto"`` (the core whenever it covers the combination, else Python, saying why in
 ``result.meta["backend_note"]``), ``"core"`` (the core or an error naming what it does not cover),
 ``"python"``. The environment variable ``CLIK_PIN_BACKEND=python`` forces the Python path
-everywhere (also when the extension is missing or broken).
+everywhere (the extension is not even loaded; an explicit ``backend="core"`` then fails, naming
+the variable).
 
 The core covers: the built-in tasks (position, orientation, pose, planar-position, planar-pose,
 and a mask on any of them), the inverses minimum-norm, damped, singularity-robust and
@@ -108,7 +109,11 @@ def available() -> bool:
 
 
 def requested_backend(backend: str) -> str:
-    """``backend`` after the environment override, checked.
+    """``backend`` after the environment variable, checked.
+
+    The variable decides for ``"auto"``; an explicit ``"core"`` or ``"python"`` stays (and
+    ``CLIK_PIN_BACKEND=python`` keeps the extension unloaded, so an explicit ``"core"`` then fails
+    with that reason rather than running Python in its place).
 
     Raises:
         InvalidArgument: For a name that is not a backend.
@@ -116,13 +121,9 @@ def requested_backend(backend: str) -> str:
     if backend not in BACKENDS:
         raise InvalidArgument(f"unknown backend {backend!r}; use one of {', '.join(BACKENDS)}")
     forced = os.environ.get(ENVIRONMENT_VARIABLE, "").strip().lower()
-    if forced:
-        if forced not in BACKENDS:
-            raise InvalidArgument(
-                f"{ENVIRONMENT_VARIABLE}={forced!r} is not a backend; use one of {', '.join(BACKENDS)}"
-            )
-        return forced
-    return backend
+    if forced and forced not in BACKENDS:
+        raise InvalidArgument(f"{ENVIRONMENT_VARIABLE}={forced!r} is not a backend; use one of {', '.join(BACKENDS)}")
+    return forced if forced and backend == "auto" else backend
 
 
 def uncovered(law: ClikLaw, solver: ImplicitSolver | None, space: object, callback: object = None) -> str:

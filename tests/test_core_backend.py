@@ -266,3 +266,12 @@ def test_another_pin_than_the_build_fails_with_the_fix(monkeypatch):
         backend._load_core()
     monkeypatch.setenv(backend.ENVIRONMENT_VARIABLE, "python")
     assert backend._load_core() == (None, "CLIK_PIN_BACKEND=python")
+
+
+def test_environment_variable_keeps_an_explicit_core_from_running_python(elbow, monkeypatch):
+    monkeypatch.setenv(backend.ENVIRONMENT_VARIABLE, "python")
+    monkeypatch.setattr(backend, "core", None)
+    monkeypatch.setattr(backend, "missing_reason", "CLIK_PIN_BACKEND=python")
+    with pytest.raises(clik_pin.InvalidArgument, match=r"cannot run this: CLIK_PIN_BACKEND=python"):
+        clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="core")
+    assert clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="python").meta["backend"] == "python"
