@@ -57,14 +57,13 @@ def test_backends_agree_on_random_arms(kinds, data, method, task):
     target = offset_target(kind, x0, [0.01, -0.01, 0.01], [2.0, 0.0, -2.0])
     path = geodesic(x0, target, 30, 0.01, ops=task_obj)
     arguments = {"robot": model, "frame": "tip", "path": path, "q0": q0, "task": task_obj, "method": method,
-                 "alpha": 5.0, "iterations": "tol:1e-11,cap:30", "on_singular": "stop",
+                 "alpha": 5.0, "iterations": "8", "on_singular": "stop",
                  "inverse": clik_pin.DampedLeastSquares(0.05)}
     python = run_unconstrained(**arguments, backend="python")
     core = run_unconstrained(**arguments, backend="core")
     assert (python.diverged, python.stop_step, python.stop_reason) == (core.diverged, core.stop_step, core.stop_reason)
     np.testing.assert_allclose(core.q, python.q, rtol=0, atol=1e-10)
-    # A tolerance stop flips by one iteration where an alteration lands within round-off of the
-    # tolerance (C++ and NumPy sum in different orders): seen on random arms, e.g. a
-    # RUBZ-RX-PX-PX-RUBZ-PX-PX pose run at k=16; the trajectories agree to 1e-10 (above).
-    flips = np.flatnonzero(core.iterations != python.iterations)
-    assert np.all(np.abs(core.iterations - python.iterations) <= 1) and flips.size <= 2, flips
+    # a fixed count: with a tolerance, an alteration within round-off of it may stop one
+    # backend an iteration earlier (the deterministic matrix in test_core_equality checks tol rules)
+    np.testing.assert_allclose(core.alteration, python.alteration, rtol=0, atol=1e-10, equal_nan=True)
+    np.testing.assert_array_equal(core.iterations, python.iterations)
