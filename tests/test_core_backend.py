@@ -281,5 +281,5 @@ def test_environment_variable_keeps_an_explicit_core_from_running_python(elbow, 
     monkeypatch.setattr(backend, "core", None)
     monkeypatch.setattr(backend, "missing_reason", "CLIK_PIN_BACKEND=python")
     with pytest.raises(clik_pin.InvalidArgument, match=r"cannot run this: CLIK_PIN_BACKEND=python"):
-        clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="core")
-    assert clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="python").meta["backend"] == "python"
+        clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, limits=False, backend="core")
+    assert clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, limits=False, backend="python").meta["backend"] == "python"
