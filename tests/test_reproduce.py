@@ -5,11 +5,13 @@ from __future__ import annotations
 import csv
 import importlib.util
 import json
+import warnings
 from pathlib import Path
 
 import pytest
 
 import clik_pin.cli.paper
+from clik_pin import ClikWarning
 from clik_pin.cli import main
 from clik_pin.paper.claims import CLAIMS
 from clik_pin.paper.replays import REPLAYS
@@ -76,7 +78,9 @@ def test_cli_paper_prints_the_margins_table(
 def test_cli_paper_writes_solver_report_and_replays(tmp_path: Path, tiny_grids: None) -> None:
     """The default extra reports: the solver comparison per scenario and offline HTML replays."""
     argv = ["paper", "--out", str(tmp_path), "--scenarios", "paper-consistent", "--workers", "1", "--no-budget"]
-    assert main([*argv, "--quick", "-q"]) == 0
+    with warnings.catch_warnings():  # -q prints nothing: the deliberately unstable runs keep their warnings inside
+        warnings.simplefilter("error", ClikWarning)
+        assert main([*argv, "--quick", "-q"]) == 0
     solvers = tmp_path / "paper-consistent" / "solvers"
     for name in ("solvers_fig1_paper-consistent.csv", "solvers_log_paper-consistent.png", "solvers_paper-consistent.md"):
         assert (solvers / name).stat().st_size > 0

@@ -27,8 +27,9 @@ def write_replays(out: Path, scenarios: Sequence[str]) -> list[Path]:
     for stem, (scenario, runs) in REPLAYS.items():
         if scenario not in scenarios:
             continue
+        # these runs are chosen to go unstable; their warnings are in the results and on the page
         results = [
-            run_scenario(scenario, method=method, alpha=alpha, solver=solver, on_singular="stop")
+            run_scenario(scenario, method=method, alpha=alpha, solver=solver, on_singular="stop", warn=False)
             for method, alpha, solver in runs
         ]
         written.append(write_replay_html(results, Path(out) / "replays" / f"{stem}.html"))
