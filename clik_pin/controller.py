@@ -202,10 +202,11 @@ class ClikController:
                 )
             if x_d is None or dx_d is None:
                 raise InvalidArgument("give both x_d and dx_d of this cycle, or a path=... at construction")
-            cycle = self._cycle_path(x_d, dx_d, x_d_next, dx_d_next)
+            samples = self._cycle_samples(x_d, dx_d, x_d_next, dx_d_next)
             if self._core is not None:
-                return self._core_step(q, cycle.x_d[0], cycle.dx_d[0], cycle.x_d[1], cycle.dx_d[1])
-            self.law.path = cycle
+                return self._core_step(q, *samples)
+            x, dx, x_next, dx_next = samples
+            self.law.path = DesiredPath(x_d=np.stack([x, x_next]), dx_d=np.stack([dx, dx_next]), dt=self.dt)
             step_k = 0
         self._core_record = None
         self._last_record = self.stepper.step(q, step_k)
@@ -247,7 +248,14 @@ class ClikController:
         self.k = step_k + 1
         return step_k
 
-    def _cycle_path(self, x_d: Any, dx_d: Any, x_d_next: Any, dx_d_next: Any) -> DesiredPath:
+    def _cycle_samples(
+        self, x_d: Any, dx_d: Any, x_d_next: Any, dx_d_next: Any
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """This cycle's x_d[k], Δx_d[k], x_d[k+1], Δx_d[k+1] as checked float vectors.
+
+        A method of weight 0 (explicit Euler) never evaluates the law at k+1, so its x_d[k+1] is
+        not predicted (x_d[k] stands in); the others predict it as x_d ⊕ T_s·Δx_d when omitted.
+        """
         task = self.task
         x = as_vector(task_value(x_d, task.value_size, "x_d"), "x_d", task.value_size)
         dx = as_vector(task_velocity(dx_d, task.dim, "dx_d"), "dx_d", task.dim)
@@ -264,11 +272,13 @@ class ClikController:
         dx_next = dx
         if dx_d_next is not None:
             dx_next = as_vector(task_velocity(dx_d_next, task.dim, "dx_d_next"), "dx_d_next", task.dim)
-        if x_d_next is None:
+        if x_d_next is not None:
+            x_next = as_vector(task_value(x_d_next, task.value_size, "x_d_next"), "x_d_next", task.value_size)
+        elif needs_next:
             x_next = task.integrate(x, self.dt * dx)
         else:
-            x_next = as_vector(task_value(x_d_next, task.value_size, "x_d_next"), "x_d_next", task.value_size)
-        return DesiredPath(x_d=np.stack([x, x_next]), dx_d=np.stack([dx, dx_next]), dt=self.dt)
+            x_next = x
+        return x, dx, x_next, dx_next
 
     def value(self, q: npt.ArrayLike) -> NDArray[np.float64]:
         """Task value f(q), shape (value_size,)."""

@@ -882,7 +882,7 @@ def core_table(effort: Effort, quick: bool) -> dict[str, object]:
         "plain_python_pose": plain_pose_step(model, fid, q0, pin.XYZQUATToSE3(x0), dx_d, alpha, 0.01),
     }, effort)
     batch = [{"robot": robot, "frame": frame, "path": line, "q0": problem.q0, "method": "it", "alpha": alpha,
-              "iterations": CORE_ITERATIONS_LOW} for _ in range(4 if quick else 16)]
+              "iterations": CORE_ITERATIONS_LOW, "limits": False, "warn": False} for _ in range(4 if quick else 16)]
     batch_s = time_calls({
         "one_thread": lambda: backend.run_batch(batch, workers=1),
         "two_threads": lambda: backend.run_batch(batch, workers=2),
