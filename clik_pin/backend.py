@@ -353,11 +353,15 @@ def simulate_core(
     meta: dict[str, object],
     limit_log: LimitLog | None = None,
     limit_records: dict[str, Any] | None = None,
+    measures: dict[str, Any] | None = None,
 ) -> Result:
     """``clik_pin.simulate.simulate`` on the compiled core: the same result, the same stops.
 
     ``limit_records``, if given, receives the per-step ``"clamped"`` (K, nq) and ``"scale"`` (K,)
-    records of a limited space (for :class:`clik_pin.stepping.LimitRecorder`).
+    records of a limited space (for :class:`clik_pin.stepping.LimitRecorder`). ``measures``, if
+    given, receives ``"singular_measure"``: σ_min/σ_max of the task Jacobian at each kept θ[k],
+    shape (K+1,), recorded in the core's kinematics pass (what
+    :func:`clik_pin.status.relative_singular_measures` computes again on the Python path).
 
     Raises:
         SingularJacobian: With ``on_singular="raise"``.
@@ -370,6 +374,8 @@ def simulate_core(
     kept = int(records["kept"])
     stop_step = int(records["stop_step"])
     done = kept - 1
+    if measures is not None:
+        measures["singular_measure"] = np.asarray(records["singular_measure"])[:kept]
     if limit_records is not None and "clamped" in records:
         limit_records["clamped"] = np.asarray(records["clamped"])[:done]
         limit_records["scale"] = np.asarray(records["scale"])[:done]

@@ -282,6 +282,7 @@ def judge(
     tolerance: Tolerance | float | tuple[float, float] | None = None,
     check_path: bool = True,
     warn: bool = True,
+    measures: NDArray[np.float64] | None = None,
 ) -> Result:
     """``result`` with its status, warnings and limit records (see :mod:`clik_pin.status`).
 
@@ -292,6 +293,8 @@ def judge(
         tolerance: Per-unit tolerance (see :class:`~clik_pin.status.Tolerance`).
         check_path: Whether leaving the path counts (``False`` for the paper's scenarios).
         warn: Whether to issue each warning as a :class:`~clik_pin.exceptions.ClikWarning` too.
+        measures: σ_min/σ_max of the task Jacobian at each row of ``result.q``, if the run
+            recorded them (the compiled core does); computed from ``result.q`` otherwise.
     """
     task = stepper.law.task
     steps = result.n_steps
@@ -307,6 +310,7 @@ def judge(
         max_speed=stepper.max_speed, saturated=saturated, task_scale=task_scale,
         unkept_limits=_unkept_limits(stepper),
         limits_moved_path=stepper.mode == "clamp" and saturated is not None and bool(saturated.any()),
+        measures=measures,
     )
     result.params.update(tolerance=tolerance_obj.describe(), check_path=check_path)
     if warn:

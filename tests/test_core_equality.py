@@ -66,6 +66,8 @@ def assert_same(python, core, tol: float = TOL) -> None:
     clear = python.alteration > 1e-8
     np.testing.assert_allclose(core.ratio[clear], python.ratio[clear], rtol=1e-6, equal_nan=True)
     np.testing.assert_array_equal(np.isnan(core.ratio), np.isnan(python.ratio))
+    # the verdict: the core records σ_min/σ_max in its pass, the Python path recomputes it from q
+    assert (core.status, core.warnings) == (python.status, python.warnings)
 
 
 # ------------------------------------------------------------------ the paper's arm, every method and rule
@@ -270,3 +272,34 @@ def test_newton_on_a_masked_pose_stays_on_python(panda):
         run_unconstrained(panda, "panda_hand", path, PANDA_Q0, task=task, method="it", solver="newton")
     with pytest.raises(clik_pin.InvalidArgument, match="the compiled core cannot run this: a masked orientation"):
         run_unconstrained(panda, "panda_hand", path, PANDA_Q0, task=task, method="it", solver="newton", backend="core")
+
+
+# ------------------------------------------------------------------ the verdict's singular measure
+
+
+@pytest.mark.parametrize(("kind", "mask"), [("position", None), ("orientation", None), ("pose", None),
+                                            ("pose", [1, 1, 1, 0, 0, 1])])
+def test_core_records_the_singular_measure_the_python_path_computes(panda, kind, mask, monkeypatch):
+    """σ_min/σ_max of the task Jacobian at every θ[k], from the core's own kinematics pass, equals
+    :func:`clik_pin.status.relative_singular_measures` on the trajectory (numpy's SVD), to 1e-12."""
+    import importlib
+
+    from clik_pin.status import relative_singular_measures
+
+    simulate_module = importlib.import_module("clik_pin.simulate")  # clik_pin.simulate is also a function
+    seen = {}
+    real_judge = simulate_module.judge
+
+    def spy(*args, **kwargs):
+        seen["measures"] = kwargs.get("measures")
+        return real_judge(*args, **kwargs)
+
+    monkeypatch.setattr(simulate_module, "judge", spy)
+    task, path = panda_path(panda, kind, mask, n=40)
+    core = run_unconstrained(panda, "panda_hand", path, PANDA_Q0, task=task, method="it", alpha=5.0,
+                             backend="core", warn=False)
+    measures = seen["measures"]
+    assert measures is not None and measures.shape == (core.q.shape[0],)
+    expected = relative_singular_measures(task, core.q)
+    np.testing.assert_allclose(measures, expected, rtol=0, atol=1e-12)
+    assert np.all((measures > 0) & (measures <= 1))

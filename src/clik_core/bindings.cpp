@@ -235,6 +235,7 @@ nb::dict records_to_dict(RunRecords&& records) {
   out["converged"] = std::move(records.converged);
   out["clamped"] = std::move(records.clamped);
   out["scale"] = std::move(records.scale);
+  out["singular_measure"] = std::move(records.singular_measure);
   out["kept"] = records.kept;
   out["recorded_steps"] = records.recorded_steps;
   out["stop"] = static_cast<int>(records.stop);

@@ -21,6 +21,9 @@ struct RunRecords {
   // limits: coordinates clamped by the last ⊕ of each step, and its velocity scale
   Eigen::Matrix<std::uint8_t, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> clamped;
   Vector scale;
+  // σ_min/σ_max of the task Jacobian at each recorded θ[k], (N+1,); NaN where θ[k] is not finite
+  // (clik_pin/status.py, relative_singular_measures: the run's verdict reads it)
+  Vector singular_measure;
   int kept = 1;
   int recorded_steps = 0;  // steps whose records were written (callback calls on the Python path)
   Stop stop = Stop::none;
@@ -46,6 +49,14 @@ struct StopRule {
   }
 };
 
+// σ_min/σ_max of J (status.relative_singular_measures), 0 for J = 0, NaN for a non-finite J.
+inline double relative_singular_measure(const Matrix& jacobian) {
+  if (jacobian.size() == 0 || !jacobian.allFinite()) return NaN;
+  const Vector values = Eigen::JacobiSVD<Matrix>(jacobian).singularValues();
+  const double largest = values[0];
+  return largest > 0.0 ? values[values.size() - 1] / largest : 0.0;
+}
+
 // Integrate from θ[0] = q0 over the law's path; a singular J stops the run (the caller raises
 // or marks it, on_singular).
 inline RunRecords simulate(Integrator& integrator, const Vector& q0, const StopRule& rule) {
@@ -62,6 +73,7 @@ inline RunRecords simulate(Integrator& integrator, const Vector& q0, const StopR
   out.ratio = Vector::Constant(n_steps, NaN);
   out.residual = Vector::Constant(n_steps, NaN);
   out.converged = decltype(out.converged)::Ones(n_steps);
+  out.singular_measure = Vector::Constant(n_steps + 1, NaN);
   if (integrator.space.limited) {
     out.clamped = decltype(out.clamped)::Zero(n_steps, nq);
     out.scale = Vector::Ones(n_steps);
@@ -75,6 +87,7 @@ inline RunRecords simulate(Integrator& integrator, const Vector& q0, const StopR
     out.error.row(k) = error.transpose();
     out.q.row(k) = q_k.transpose();
     out.x.row(k) = kinematics.x.transpose();
+    if (all_finite(q_k)) out.singular_measure[k] = relative_singular_measure(kinematics.jacobian);
     return rule.check(q_k, error, out.stop_value);
   };
 
