@@ -54,3 +54,16 @@ class LinearLaw:
 def resting_law(alpha: float, n: int = 10) -> LinearLaw:
     """The linear law at rest on a path of N = ``n`` steps: x_d = Δx_d = 0."""
     return LinearLaw(alpha, np.zeros(n + 1), np.zeros(n + 1))
+
+
+#: Panda's usual ready pose with the two finger joints, shape (9,) [rad, m].
+PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.0, 0.0])
+
+
+def run_unconstrained(*args, **kwargs):
+    """``clik_pin.run`` with the joint limits off unless given: the backend comparisons run the
+    unconstrained arm (the compiled core has no joint-limit saturation, which is on by default)."""
+    import clik_pin
+
+    kwargs.setdefault("limits", False)
+    return clik_pin.run(*args, **kwargs)

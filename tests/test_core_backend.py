@@ -9,21 +9,14 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import PANDA_Q0, run_unconstrained
 
 import clik_pin
 from clik_pin import backend
 from clik_pin.paths import geodesic, offset_target, straight_line
 from clik_pin.tasks import UserTask, make_task
 
-
-def run_unconstrained(*args, **kwargs):
-    """``clik_pin.run`` with the joint limits off unless given: these tests compare the backends on the
-    unconstrained arm (the compiled core has no joint-limit saturation, which is on by default)."""
-    kwargs.setdefault("limits", False)
-    return clik_pin.run(*args, **kwargs)
-
 needs_core = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
-PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.0, 0.0])
 ELBOW_Q0 = np.array([0.0, 0.3, 1.5])
 
 
@@ -281,5 +274,5 @@ def test_environment_variable_keeps_an_explicit_core_from_running_python(elbow, 
     monkeypatch.setattr(backend, "core", None)
     monkeypatch.setattr(backend, "missing_reason", "CLIK_PIN_BACKEND=python")
     with pytest.raises(clik_pin.InvalidArgument, match=r"cannot run this: CLIK_PIN_BACKEND=python"):
-        clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, limits=False, backend="core")
-    assert clik_pin.run(elbow, "ee", elbow_line(elbow), ELBOW_Q0, limits=False, backend="python").meta["backend"] == "python"
+        run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="core")
+    assert run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="python").meta["backend"] == "python"

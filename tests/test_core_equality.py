@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import PANDA_Q0, run_unconstrained
 
 import clik_pin
 from clik_pin import backend
@@ -19,17 +20,9 @@ from clik_pin.inverse import DampedLeastSquares, JointCentering, Posture, Singul
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
 
-
-def run_unconstrained(*args, **kwargs):
-    """``clik_pin.run`` with the joint limits off unless given: these tests compare the backends on the
-    unconstrained arm (the compiled core has no joint-limit saturation, which is on by default)."""
-    kwargs.setdefault("limits", False)
-    return clik_pin.run(*args, **kwargs)
-
 pytestmark = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
 
 TOL = 1e-12
-PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.0, 0.0])
 
 
 def paper_problem() -> dict:

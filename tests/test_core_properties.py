@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import run_unconstrained
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -12,13 +13,6 @@ import clik_pin
 from clik_pin import backend
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
-
-
-def run_unconstrained(*args, **kwargs):
-    """``clik_pin.run`` with the joint limits off unless given: these tests compare the backends on the
-    unconstrained arm (the compiled core has no joint-limit saturation, which is on by default)."""
-    kwargs.setdefault("limits", False)
-    return clik_pin.run(*args, **kwargs)
 
 pytestmark = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
 
