@@ -352,16 +352,15 @@ def simulate_core(
     params: dict[str, object],
     meta: dict[str, object],
     limit_log: LimitLog | None = None,
-    limit_records: dict[str, Any] | None = None,
-    measures: dict[str, Any] | None = None,
+    step_records: dict[str, Any] | None = None,
 ) -> Result:
     """``clik_pin.simulate.simulate`` on the compiled core: the same result, the same stops.
 
-    ``limit_records``, if given, receives the per-step ``"clamped"`` (K, nq) and ``"scale"`` (K,)
-    records of a limited space (for :class:`clik_pin.stepping.LimitRecorder`). ``measures``, if
-    given, receives ``"singular_measure"``: σ_min/σ_max of the task Jacobian at each kept θ[k],
-    shape (K+1,), recorded in the core's kinematics pass (what
-    :func:`clik_pin.status.relative_singular_measures` computes again on the Python path).
+    ``step_records``, if given, receives the records the :class:`~clik_pin.result.Result` does
+    not hold: ``"singular_measure"``, σ_min/σ_max of the task Jacobian at each kept θ[k], shape
+    (K+1,), from the core's kinematics pass (what :func:`clik_pin.status.relative_singular_measures`
+    computes again on the Python path); and for a limited space the per-step ``"clamped"``
+    (K, nq) and ``"scale"`` (K,) (for :class:`clik_pin.stepping.LimitRecorder`).
 
     Raises:
         SingularJacobian: With ``on_singular="raise"``.
@@ -374,11 +373,11 @@ def simulate_core(
     kept = int(records["kept"])
     stop_step = int(records["stop_step"])
     done = kept - 1
-    if measures is not None:
-        measures["singular_measure"] = np.asarray(records["singular_measure"])[:kept]
-    if limit_records is not None and "clamped" in records:
-        limit_records["clamped"] = np.asarray(records["clamped"])[:done]
-        limit_records["scale"] = np.asarray(records["scale"])[:done]
+    if step_records is not None:
+        step_records["singular_measure"] = np.asarray(records["singular_measure"])[:kept]
+        if "clamped" in records:
+            step_records["clamped"] = np.asarray(records["clamped"])[:done]
+            step_records["scale"] = np.asarray(records["scale"])[:done]
     return Result(
         t=path.times[:kept],
         q=_head(records["q"], kept),

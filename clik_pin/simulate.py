@@ -347,16 +347,15 @@ def run(
     if chosen == "core":
         if on_singular not in ON_SINGULAR:
             raise InvalidArgument(f"on_singular must be one of {ON_SINGULAR}, got {on_singular!r}")
-        limit_records: dict[str, object] = {}
-        core_measures: dict[str, Any] = {}
+        step_records: dict[str, Any] = {}
         result = simulate_core(
             law, method_obj, implicit_solver, stepper.integrator.space, q0,
             on_singular=on_singular, stop_rule=stop_rule or StopRule(), params=params, meta=meta,
-            limit_log=recorder.log, limit_records=limit_records, measures=core_measures,
+            limit_log=recorder.log, step_records=step_records,
         )
-        recorder.fill_from_core(limit_records)
+        recorder.fill_from_core(step_records)
         return judge(result, stepper, recorder, tolerance=tolerance, check_path=check_path, warn=warn,
-                     measures=core_measures["singular_measure"])
+                     measures=step_records["singular_measure"])
     result = simulate(
         law, stepper, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=recorder,
         limit_log=recorder.log,
