@@ -16,11 +16,11 @@ The core covers: the built-in tasks (position, orientation, pose, planar-positio
 and a mask on any of them), the inverses minimum-norm, damped, singularity-robust and
 task-priority over one of them with a posture or joint-centring objective, every method, the
 fixed-point solver with every iteration rule, Newton (minimum-norm inverse; not on planar tasks
-nor on a masked orientation or pose) and quasi-Newton, joint position and velocity limits (clamp
-after each ⊕, ``limits="clamp"``). Not covered (Python runs): the joint-limit saturation (SNS,
-``limits="saturate"``, the default on a model with limits; :mod:`clik_pin.saturation`), user
-tasks and inverses, subclasses of the built-in ones, a per-step ``callback``, any other
-configuration space.
+nor on a masked orientation or pose) and quasi-Newton, joint position and velocity limits, both
+saturated as constraints of the step (SNS, ``limits="saturate"``, the default on a model with
+limits; :mod:`clik_pin.saturation`) and clamped after each ⊕ (``limits="clamp"``). Not covered
+(Python runs): user tasks and inverses, subclasses of the built-in ones, a per-step
+``callback``, any other configuration space.
 """
 
 from __future__ import annotations
@@ -55,6 +55,7 @@ from clik_pin.inverse import (
 from clik_pin.law import ClikLaw
 from clik_pin.limits import LimitedSpace, LimitLog
 from clik_pin.result import Result
+from clik_pin.saturation import VelocityBounds
 from clik_pin.tasks import MaskedTask, OrientationTask, PlanarPoseTask, PlanarPositionTask, PoseTask, PositionTask, Task
 
 BACKENDS = ("auto", "core", "python")
@@ -217,9 +218,18 @@ def core_model(model: pin.Model) -> Any:
 
 
 def core_config(
-    law: ClikLaw, method: Method, solver: ImplicitSolver | None, space: object, dt: float
+    law: ClikLaw,
+    method: Method,
+    solver: ImplicitSolver | None,
+    space: object,
+    dt: float,
+    bounds: VelocityBounds | None = None,
 ) -> dict[str, Any]:
-    """The core's configuration of a covered run (see :func:`uncovered`)."""
+    """The core's configuration of a covered run (see :func:`uncovered`).
+
+    ``bounds`` are the limits the steps keep as constraints (SNS, :mod:`clik_pin.saturated`);
+    ``None`` for none (a :class:`~clik_pin.limits.LimitedSpace` ``space`` clamps instead).
+    """
     task = law.task
     inner = task.task if type(task) is MaskedTask else task
     rows = [int(i) for i in task.indices] if type(task) is MaskedTask else []
@@ -238,6 +248,14 @@ def core_config(
         config["lower"] = np.asarray(space.limits.lower, dtype=float)
         config["upper"] = np.asarray(space.limits.upper, dtype=float)
         config["max_step"] = np.zeros(0) if space.max_step is None else np.asarray(space.max_step, dtype=float)
+    if bounds is not None:
+        config["saturation"] = {
+            "q_index": [int(i) for i in bounds.q_index],
+            "v_index": [int(i) for i in bounds.v_index],
+            "lower": np.asarray(bounds.lower, dtype=float),
+            "upper": np.asarray(bounds.upper, dtype=float),
+            "max_speed": np.asarray(bounds.max_speed, dtype=float),
+        }
     return config
 
 
@@ -279,10 +297,17 @@ def _solver_config(solver: ImplicitSolver | None) -> dict[str, Any]:
     return config
 
 
-def make_solver(law: ClikLaw, method: Method, solver: ImplicitSolver | None, space: object, dt: float) -> Any:
-    """A ``clik_pin._core.Solver`` for a covered combination (one model hand-over)."""
+def make_solver(
+    law: ClikLaw,
+    method: Method,
+    solver: ImplicitSolver | None,
+    space: object,
+    dt: float,
+    bounds: VelocityBounds | None = None,
+) -> Any:
+    """A ``clik_pin._core.Solver`` for a covered combination (one model hand-over; see :func:`core_config`)."""
     assert core is not None
-    return core.Solver(core_model(law.task.model), core_config(law, method, solver, space, dt))
+    return core.Solver(core_model(law.task.model), core_config(law, method, solver, space, dt, bounds))
 
 
 # ----------------------------------------------------------------------------------- a whole run
@@ -296,9 +321,10 @@ def run_records(
     dt: float,
     q0: npt.NDArray[np.float64],
     stop_rule: Any,
+    bounds: VelocityBounds | None = None,
 ) -> dict[str, Any]:
     """The core's records of one whole run (see ``clik_pin.simulate.simulate``)."""
-    core_solver = make_solver(law, method, solver, space, dt)
+    core_solver = make_solver(law, method, solver, space, dt, bounds)
     path = law.path
     return dict(core_solver.run(q0, path.x_d, path.dx_d, stop_rule.max_error, stop_rule.max_configuration))
 
@@ -353,20 +379,24 @@ def simulate_core(
     meta: dict[str, object],
     limit_log: LimitLog | None = None,
     step_records: dict[str, Any] | None = None,
+    bounds: VelocityBounds | None = None,
 ) -> Result:
     """``clik_pin.simulate.simulate`` on the compiled core: the same result, the same stops.
 
-    ``step_records``, if given, receives the records the :class:`~clik_pin.result.Result` does
-    not hold: ``"singular_measure"``, σ_min/σ_max of the task Jacobian at each kept θ[k], shape
-    (K+1,), from the core's kinematics pass (what :func:`clik_pin.status.relative_singular_measures`
-    computes again on the Python path); and for a limited space the per-step ``"clamped"``
-    (K, nq) and ``"scale"`` (K,) (for :class:`clik_pin.stepping.LimitRecorder`).
+    ``bounds`` saturates the joint limits in every step (SNS, as
+    :class:`~clik_pin.saturated.SaturatingIntegrator` does). ``step_records``, if given, receives
+    the records the :class:`~clik_pin.result.Result` does not hold: ``"singular_measure"``,
+    σ_min/σ_max of the task Jacobian at each kept θ[k], shape (K+1,), from the core's kinematics
+    pass (what :func:`clik_pin.status.relative_singular_measures` computes again on the Python
+    path); for a limited space the per-step ``"clamped"`` (K, nq) and ``"scale"`` (K,), and with
+    ``bounds`` the per-step ``"saturated"`` (K, nv) and task ``"scale"`` (K,) (for
+    :class:`clik_pin.stepping.LimitRecorder`).
 
     Raises:
         SingularJacobian: With ``on_singular="raise"``.
     """
     path = law.path
-    records = run_records(law, method, solver, space, path.dt, q0, stop_rule)
+    records = run_records(law, method, solver, space, path.dt, q0, stop_rule, bounds)
     reason = stop_reason(records, stop_rule, on_singular)
     if limit_log is not None:
         fill_limit_log(limit_log, records)
@@ -375,9 +405,10 @@ def simulate_core(
     done = kept - 1
     if step_records is not None:
         step_records["singular_measure"] = np.asarray(records["singular_measure"])[:kept]
-        if "clamped" in records:
-            step_records["clamped"] = np.asarray(records["clamped"])[:done]
-            step_records["scale"] = np.asarray(records["scale"])[:done]
+        for name in ("clamped", "saturated"):
+            if np.asarray(records[name]).size:
+                step_records[name] = np.asarray(records[name])[:done]
+                step_records["scale"] = np.asarray(records["scale"])[:done]
     return Result(
         t=path.times[:kept],
         q=_head(records["q"], kept),

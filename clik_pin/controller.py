@@ -33,7 +33,6 @@ from clik_pin import backend as backend_module
 from clik_pin import defaults
 from clik_pin.backend import choose as choose_backend
 from clik_pin.backend import make_solver as make_core_solver
-from clik_pin.backend import requested_backend
 from clik_pin.exceptions import ClikWarning, InvalidArgument
 from clik_pin.integrators import StepRecord
 from clik_pin.integrators.base import ImplicitSolver
@@ -78,15 +77,11 @@ class ClikController:
             has finite limits).
         velocity_limits: ``"model"`` or |θ̇| bounds, shape (nv,), kept by the step.
         backend: ``"auto"`` (the compiled core when it covers the combination), ``"core"`` or
-            ``"python"`` (see :mod:`clik_pin.backend`); with the limits kept (the default on a
-            model with limits) the steps run on the Python path, which alone saturates them.
+            ``"python"`` (see :mod:`clik_pin.backend`).
 
     Attributes:
         backend: The backend that runs the steps, ``"core"`` or ``"python"``.
         backend_note: Why not the core, when ``backend`` is ``"python"`` under ``"auto"``.
-        last_saturated: Joints held at a limit in the last step, shape (nv,) (``None``
-            unless the limits are saturated).
-        last_scale: Task scale of the last step (1: the whole task followed).
     """
 
     def __init__(
@@ -139,20 +134,13 @@ class ClikController:
         #: θ[k+1] and the rest of the last core step's record, made a StepRecord only when read
         self._core_record: tuple[NDArray[np.float64], tuple[int, float, float, bool, int, float]] | None = None
         implicit_solver = self.stepper.solver if self.stepper.method.implicit else None
-        reason = self.stepper.python_only()
-        if reason:
-            if requested_backend(backend) == "core":
-                raise InvalidArgument(f"the compiled core cannot run this: {reason}; use backend='auto' or 'python'")
-            self.backend, self.backend_note = "python", reason if requested_backend(backend) == "auto" else ""
-        else:
-            self.backend, self.backend_note = choose_backend(backend, self.law, implicit_solver, self.integrator.space)
+        self.backend, self.backend_note = choose_backend(backend, self.law, implicit_solver, self.integrator.space)
         self._core = None
         if self.backend == "core":
             self._core = make_core_solver(
-                self.law, self.stepper.method, implicit_solver, self.integrator.space, self.dt
+                self.law, self.stepper.method, implicit_solver, self.integrator.space, self.dt, self.stepper.bounds
             )
-        self.last_saturated: NDArray[np.bool_] | None = None
-        self.last_scale = 1.0
+        self._last_limits: tuple[NDArray[np.bool_] | None, float] = (None, 1.0)
         self._warned_prediction = False
 
     def step(
@@ -210,7 +198,7 @@ class ClikController:
             step_k = 0
         self._core_record = None
         self._last_record = self.stepper.step(q, step_k)
-        self.last_saturated, self.last_scale = self.stepper.last_limits()
+        self._last_limits = self.stepper.last_limits()
         return self._last_record.q
 
     def _core_step(
@@ -230,6 +218,25 @@ class ClikController:
         except backend_module.core.BadInput as error:  # the Python checks ran already: say what the core says
             raise InvalidArgument(str(error)) from None
         return out
+
+    @property
+    def last_saturated(self) -> NDArray[np.bool_] | None:
+        """Joints held at a limit in the last step, shape (nv,); ``None`` without limits.
+
+        With ``limits="clamp"``, the joints clipped after the step.
+        """
+        return self._limits_of_last_step()[0]
+
+    @property
+    def last_scale(self) -> float:
+        """Task scale of the last step (1: the whole task followed; the velocity scale with the clamp)."""
+        return self._limits_of_last_step()[1]
+
+    def _limits_of_last_step(self) -> tuple[NDArray[np.bool_] | None, float]:
+        if self._core_record is not None and self._core is not None and self.stepper.mode != "off":
+            held, scale = self._core.last_limits()
+            return np.asarray(held, dtype=bool), float(scale)
+        return self._last_limits
 
     @property
     def last_record(self) -> StepRecord | None:

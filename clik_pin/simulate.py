@@ -15,7 +15,7 @@ import pinocchio as pin
 from clik_pin import defaults
 from clik_pin._version import __version__
 from clik_pin.backend import choose as choose_backend
-from clik_pin.backend import requested_backend, simulate_core
+from clik_pin.backend import simulate_core
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import IterationRule, StepRecord
 from clik_pin.integrators.base import ImplicitSolver
@@ -263,8 +263,7 @@ def run(
         extra_params: More entries for ``result.params`` (they win over the run's own).
         backend: ``"auto"`` (the compiled core when it covers the run), ``"core"`` or
             ``"python"`` (see :mod:`clik_pin.backend`); ``result.meta["backend"]`` says which ran.
-            Runs with joint limits kept (saturated or clamped) run on the Python path, which alone
-            implements the saturation and keeps the per-step limit records.
+            Both keep the joint limits the same way and record them per step.
 
     Returns:
         The result with all parameters, its ``status`` and ``warnings`` (see
@@ -309,13 +308,7 @@ def run(
     if stepper.joint_limits is not None:
         stepper.joint_limits.check(q0)
     implicit_solver = stepper.solver if stepper.method.implicit else None
-    python_only = stepper.python_only()
-    if python_only:
-        if requested_backend(backend) == "core":
-            raise InvalidArgument(f"the compiled core cannot run this: {python_only}; use backend='auto' or 'python'")
-        chosen, backend_note = "python", python_only if requested_backend(backend) == "auto" else ""
-    else:
-        chosen, backend_note = choose_backend(backend, stepper.law, implicit_solver, stepper.integrator.space, callback)
+    chosen, backend_note = choose_backend(backend, stepper.law, implicit_solver, stepper.integrator.space, callback)
     recorder = LimitRecorder(stepper, path.n_steps, callback)
     law, method_obj, solver_obj = stepper.law, stepper.method, stepper.solver
     params: dict[str, object] = {
@@ -351,7 +344,7 @@ def run(
         result = simulate_core(
             law, method_obj, implicit_solver, stepper.integrator.space, q0,
             on_singular=on_singular, stop_rule=stop_rule or StopRule(), params=params, meta=meta,
-            limit_log=recorder.log, step_records=step_records,
+            limit_log=recorder.log, step_records=step_records, bounds=stepper.bounds,
         )
         recorder.fill_from_core(step_records)
         return judge(result, stepper, recorder, tolerance=tolerance, check_path=check_path, warn=warn,

@@ -66,6 +66,9 @@ DEFAULT_MAX_SPEED = 2.0 * math.pi  # [rad/s or m/s]
 SPEED_SLACK = 1e-9  # [-]
 #: At most this many near-singular stretches are reported one by one.
 MAX_SINGULAR_WARNINGS = 5
+#: A warning names the first step whose value is within this of the run's worst (minimum): two
+#: steps that tie up to round-off must not swap between the backends.
+WORST_TIE = 1e-12  # [-]
 
 #: Units of the error axes of each task kind ("m" linear, "rad" angular).
 __all__ = ["NEAR_SINGULAR", "STATUSES", "WARNING_KINDS", "Assessment", "Tolerance", "assess"]
@@ -337,12 +340,18 @@ def _singular_stretches(near: NDArray[np.bool_], measures: NDArray[np.float64]) 
             rest = f"... and {len(starts) - count} more near-singular stretches"
             warnings.append(_warning(int(start), "near-singular", rest))
             break
-        worst = int(start + np.nanargmin(measures[start:end + 1]))
+        worst = int(start + _first_near_minimum(measures[start:end + 1]))
         warnings.append(_warning(int(start), "near-singular", (
             f"the task Jacobian is near singular from k={start} to k={end} (σ_min/σ_max down to "
             f"{measures[worst]:.2g} at k={worst}, threshold {NEAR_SINGULAR:g}): joint speeds grow without bound there"
         )))
     return warnings
+
+
+def _first_near_minimum(values: NDArray[np.float64]) -> int:
+    """Index of the first value within :data:`WORST_TIE` of the minimum (NaNs ignored; one value at least)."""
+    smallest = np.nanmin(values)
+    return int(np.flatnonzero(values <= smallest + WORST_TIE * max(1.0, abs(smallest)))[0])
 
 
 def _speed_warnings(
@@ -392,7 +401,7 @@ def _limit_warnings(
         warnings.append(_warning(first, "limit", text))
     scaled = np.flatnonzero(task_scale < 1.0)
     if scaled.size:
-        worst = int(scaled[np.argmin(task_scale[scaled])])
+        worst = int(scaled[_first_near_minimum(task_scale[scaled])])
         warnings.append(_warning(int(scaled[0]), "limit", (
             f"no joint set could follow the task inside the limits in {scaled.size} steps (first k={int(scaled[0])}): "
             f"the task velocity was scaled, down to {task_scale[worst]:.3g} at k={worst}"

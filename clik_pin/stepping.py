@@ -165,15 +165,12 @@ class Stepper:
                 index[joint.idx_q] = joint.idx_v
         return index
 
-    def python_only(self) -> str:
-        """Why this stepper must run on the Python path (``""`` if it need not).
-
-        The joint-limit saturation (SNS) lives in Python only; a compiled backend falls back for
-        such runs (``backend="auto"``) or refuses them (``"core"``). The clamp runs on both.
-        """
-        if self.mode == "saturate":
-            return "joint limits are saturated (SNS), which only the Python path implements"
-        return ""
+    @property
+    def bounds(self) -> VelocityBounds | None:
+        """The limits the steps keep as constraints (SNS), ``None`` unless ``mode="saturate"``."""
+        if isinstance(self.integrator, SaturatingIntegrator):
+            return self.integrator.law.bounds
+        return None
 
     def describe(self) -> dict[str, object]:
         """JSON-ready description of the limits."""
@@ -264,9 +261,19 @@ class LimitRecorder:
             self.callback(k, record)
 
     def fill_from_core(self, records: dict[str, Any]) -> None:
-        """The per-step records of a clamped run on the compiled core (``clamped`` (K, nq), ``scale`` (K,))."""
-        clamped = np.asarray(records.get("clamped", np.zeros((0, 0))), dtype=bool)
+        """The per-step records of a run on the compiled core.
+
+        Those of a saturated run (``saturated`` (K, nv), ``scale`` (K,)) or a clamped one
+        (``clamped`` (K, nq), ``scale`` (K,)); nothing without limits.
+        """
         scale = np.asarray(records.get("scale", np.zeros(0)), dtype=float)
+        if "saturated" in records:
+            held = np.asarray(records["saturated"], dtype=bool)
+            steps = min(held.shape[0], self.saturated.shape[0])
+            self.saturated[:steps] = held[:steps]
+            self.task_scale[:steps] = scale[:steps]
+            return
+        clamped = np.asarray(records.get("clamped", np.zeros((0, 0))), dtype=bool)
         v_of_q = self.stepper._v_of_q
         for k in range(min(clamped.shape[0], self.saturated.shape[0])):
             columns = v_of_q[np.flatnonzero(clamped[k])]

@@ -16,7 +16,9 @@ off, all with the implicit trapezoid, α = 5, the fixed point to 1e-10; and pink
 IK (``FrameTask`` + ``ConfigurationLimit``, QP by daqp, target x_d[k+1] each cycle) when pink
 is installed. Reported per run: final error (linear [m], angular [rad]), max ‖e‖ over the run,
 the largest position-limit violation over every step (against the model's limits), the status,
-and the median wall time per step.
+and the wall time per step: the whole ``clik_pin.run`` call (building, the loop, the verdict)
+divided by N, median of 3 calls, on the compiled core and on the Python path side by side for
+the saturation (one run of the script compares them on one machine at one load).
 
 Usage::
 
@@ -41,6 +43,7 @@ import numpy as np
 import pinocchio as pin
 
 import clik_pin
+from clik_pin import backend as clik_backend
 from clik_pin.exceptions import ClikWarning
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
@@ -87,27 +90,24 @@ def split_error(error: np.ndarray, kind: str) -> tuple[float, float]:
     return float(np.linalg.norm(error)), 0.0
 
 
-def run_clik(model, frame, kind, q0, path, limits: str) -> dict:
+def run_clik(model, frame, kind, q0, path, limits: str, backend: str = "auto", repeats: int = 3) -> dict:
+    """One clik_pin run, timed as users call it: the whole ``clik_pin.run``, median of ``repeats``."""
     times = []
-    last = [time.perf_counter()]
-
-    def tick(k, record):
-        now = time.perf_counter()
-        times.append(now - last[0])
-        last[0] = now
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ClikWarning)
-        result = clik_pin.run(
-            model, frame, path, q0, task=kind, method="it", alpha=ALPHA, iterations=ITERATIONS,
-            limits=limits, callback=tick,
-        )
+    for _ in range(repeats):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ClikWarning)
+            start = time.perf_counter()
+            result = clik_pin.run(
+                model, frame, path, q0, task=kind, method="it", alpha=ALPHA, iterations=ITERATIONS,
+                limits=limits, backend=backend,
+            )
+            times.append((time.perf_counter() - start) / path.n_steps)
     linear, angular = split_error(result.error[-1], kind)
     return {
         "final_linear": linear, "final_angular": angular, "max_error": result.max_error_norm,
         "max_violation": violation(model, result.q), "status": result.status,
         "min_task_scale": float(np.min(result.task_scale)) if result.task_scale.size else 1.0,
-        "step_s": statistics.median(times),
+        "step_s": statistics.median(times), "backend": result.meta["backend"],
     }
 
 
@@ -143,6 +143,7 @@ def run_pink(model, frame, kind, q0, path) -> dict | None:
         "final_linear": linear, "final_angular": angular,
         "max_error": float(np.max(np.linalg.norm(errors, axis=1))),
         "max_violation": violation(model, q), "status": "-", "min_task_scale": None,
+        # pink's median is per cycle of solve_ik + integrate only (its loop is ours, above)
         "step_s": statistics.median(times),
     }
 
@@ -159,8 +160,15 @@ def main(argv: list[str] | None = None) -> int:
         task = make_task(kind, model, frame)
         x0 = task.value(model.createData(), q0)
         path = geodesic(x0, offset_target(kind, x0, offset, rotate), steps, DT, ops=task)
-        for label, limits in (("clik_pin saturate", "saturate"), ("clik_pin clamp", "clamp"), ("clik_pin off", "off")):
-            rows.append({"case": name, "solver": label, **run_clik(model, frame, kind, q0, path, limits)})
+        compiled = "core" if clik_backend.available() else "python"
+        for label, limits, backend in (
+            ("clik_pin saturate", "saturate", compiled), ("clik_pin saturate", "saturate", "python"),
+            ("clik_pin clamp", "clamp", compiled), ("clik_pin off", "off", compiled),
+        ):
+            if label == "clik_pin saturate" and backend == "python" and compiled == "python":
+                continue  # no compiled core: one Python row
+            row = run_clik(model, frame, kind, q0, path, limits, backend)
+            rows.append({"case": name, "solver": f"{label} ({row.pop('backend')})", **row})
         pink_row = run_pink(model, frame, kind, q0, path)
         if pink_row is not None:
             rows.append({"case": name, "solver": "pink ConfigurationLimit", **pink_row})

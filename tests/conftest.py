@@ -61,9 +61,38 @@ PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.0, 0.0])
 
 
 def run_unconstrained(*args, **kwargs):
-    """``clik_pin.run`` with the joint limits off unless given: the backend comparisons run the
-    unconstrained arm (the compiled core has no joint-limit saturation, which is on by default)."""
+    """``clik_pin.run`` with the joint limits off unless given: the unconstrained law, as the
+    backend comparisons of tests/test_core_equality.py run it (the saturation, on by default on
+    arms with limits, has its own in tests/test_core_saturation.py)."""
     import clik_pin
 
     kwargs.setdefault("limits", False)
     return clik_pin.run(*args, **kwargs)
+
+
+#: The compiled core and the Python path agree to this in q and the per-step records [rad].
+SAME_RUN_TOL = 1e-12
+
+
+def assert_same(python, core, tol: float = SAME_RUN_TOL) -> None:
+    """Equal runs on the two backends: the same length, stop, q, x, e, iteration counts, records,
+    limit records and verdict (the two do the same floating-point operations up to
+    LAPACK-vs-Eigen round-off)."""
+    assert (python.diverged, python.stop_step, python.stop_reason) == (core.diverged, core.stop_step, core.stop_reason)
+    assert python.q.shape == core.q.shape
+    np.testing.assert_allclose(core.q, python.q, rtol=0, atol=tol)
+    np.testing.assert_allclose(core.x, python.x, rtol=0, atol=tol)
+    np.testing.assert_allclose(core.error, python.error, rtol=0, atol=tol)
+    np.testing.assert_array_equal(core.iterations, python.iterations)
+    np.testing.assert_array_equal(core.evaluations, python.evaluations)
+    np.testing.assert_array_equal(core.converged, python.converged)
+    for name in ("alteration", "residual"):  # [rad]: absolute, as q
+        np.testing.assert_allclose(getattr(core, name), getattr(python, name), rtol=0, atol=tol, equal_nan=True)
+    # the ratio of two alterations is ill-conditioned near round-off: compare it where they are not
+    clear = python.alteration > 1e-8
+    np.testing.assert_allclose(core.ratio[clear], python.ratio[clear], rtol=1e-6, equal_nan=True)
+    np.testing.assert_array_equal(np.isnan(core.ratio), np.isnan(python.ratio))
+    np.testing.assert_array_equal(core.saturated, python.saturated)
+    np.testing.assert_allclose(core.task_scale, python.task_scale, rtol=0, atol=tol)
+    # the verdict: the core records σ_min/σ_max in its pass, the Python path recomputes it from q
+    assert (core.status, core.warnings) == (python.status, python.warnings)

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import PANDA_Q0, run_unconstrained
+from conftest import PANDA_Q0, assert_same, run_unconstrained
 
 import clik_pin
 from clik_pin import backend
@@ -21,9 +21,6 @@ from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
 
 pytestmark = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
-
-TOL = 1e-12
-
 
 def paper_problem() -> dict:
     """The paper's scenario (Section 4) as run() arguments, wherever the package keeps it."""
@@ -41,26 +38,6 @@ def run_both(**kwargs):
     core = run_unconstrained(**kwargs, backend="core")
     assert python.meta["backend"] == "python" and core.meta["backend"] == "core"
     return python, core
-
-
-def assert_same(python, core, tol: float = TOL) -> None:
-    """Equal runs: the same length, stop, q, x, e, iteration counts and records."""
-    assert (python.diverged, python.stop_step, python.stop_reason) == (core.diverged, core.stop_step, core.stop_reason)
-    assert python.q.shape == core.q.shape
-    np.testing.assert_allclose(core.q, python.q, rtol=0, atol=tol)
-    np.testing.assert_allclose(core.x, python.x, rtol=0, atol=tol)
-    np.testing.assert_allclose(core.error, python.error, rtol=0, atol=tol)
-    np.testing.assert_array_equal(core.iterations, python.iterations)
-    np.testing.assert_array_equal(core.evaluations, python.evaluations)
-    np.testing.assert_array_equal(core.converged, python.converged)
-    for name in ("alteration", "residual"):  # [rad]: absolute, as q
-        np.testing.assert_allclose(getattr(core, name), getattr(python, name), rtol=0, atol=tol, equal_nan=True)
-    # the ratio of two alterations is ill-conditioned near round-off: compare it where they are not
-    clear = python.alteration > 1e-8
-    np.testing.assert_allclose(core.ratio[clear], python.ratio[clear], rtol=1e-6, equal_nan=True)
-    np.testing.assert_array_equal(np.isnan(core.ratio), np.isnan(python.ratio))
-    # the verdict: the core records σ_min/σ_max in its pass, the Python path recomputes it from q
-    assert (core.status, core.warnings) == (python.status, python.warnings)
 
 
 # ------------------------------------------------------------------ the paper's arm, every method and rule

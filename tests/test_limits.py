@@ -190,5 +190,3 @@ def test_the_clamp_on_the_compiled_core_keeps_the_same_records(panda, panda_case
     np.testing.assert_array_equal(core.saturated, python.saturated)
     np.testing.assert_array_equal(core.task_scale, python.task_scale)
     assert core.status == python.status == "limited" and core.meta["limits"] == python.meta["limits"]
-    saturated = quiet_run(panda, "panda_hand", path, PANDA_Q0, task=task)  # auto: the saturation stays on Python
-    assert saturated.meta["backend"] == "python" and "SNS" in saturated.meta["backend_note"]

@@ -113,15 +113,3 @@ def test_the_saturated_law_derivative_matches_finite_differences():
         minus = law.velocity(law.evaluate(space.integrate(q, -step)), 5)
         numeric[:, i] = (plus - minus) / (2 * FD_STEP)
     np.testing.assert_allclose(analytic, numeric, rtol=0, atol=FD_TOL)
-
-
-def test_a_saturating_run_says_it_needs_the_python_path():
-    from clik_pin.stepping import make_stepper
-
-    panda = clik_pin.load_robot("panda")
-    task = make_task("position", panda.model, "panda_hand")
-    x0 = task.value(panda.model.createData(), np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.0, 0.0]))
-    path = geodesic(x0, x0 + [0.01, 0, 0], 5, 0.01, ops=task)
-    assert "Python path" in make_stepper(task, path, alpha=5.0, method="it").python_only()
-    assert make_stepper(task, path, alpha=5.0, method="it", limits="clamp").python_only() == ""  # the core clamps too
-    assert make_stepper(task, path, alpha=5.0, method="it", limits="off").python_only() == ""

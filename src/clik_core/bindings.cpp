@@ -8,6 +8,7 @@
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
 #include <nanobind/stl/optional.h>
+#include <nanobind/stl/pair.h>
 #include <nanobind/stl/shared_ptr.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
@@ -114,13 +115,34 @@ inline Task make_task(const nb::dict& config, const Model& model) {
               model.nv);
 }
 
+// The saturation's limits from the config (backend.core_config, from saturation.VelocityBounds).
+inline VelocityBounds make_bounds(const nb::dict& config, const Model& model) {
+  VelocityBounds bounds;
+  for (long i : item<std::vector<long>>(config, "q_index")) bounds.q_index.push_back(i);
+  for (long i : item<std::vector<long>>(config, "v_index")) bounds.v_index.push_back(i);
+  bounds.lower = item<Vector>(config, "lower");
+  bounds.upper = item<Vector>(config, "upper");
+  bounds.max_speed = item<Vector>(config, "max_speed");
+  const std::size_t count = bounds.q_index.size();
+  bool valid = bounds.v_index.size() == count && static_cast<std::size_t>(bounds.lower.size()) == count &&
+               static_cast<std::size_t>(bounds.upper.size()) == count && bounds.max_speed.size() == model.nv;
+  for (std::size_t b = 0; valid && b < count; ++b)
+    valid = bounds.q_index[b] >= 0 && bounds.q_index[b] < model.nq && bounds.v_index[b] >= 0 &&
+            bounds.v_index[b] < model.nv;
+  if (!valid) throw InvalidArgument("the saturation's limits must index (nq,) and (nv,) coordinates");
+  return bounds;
+}
+
 // One solver: task, inverse, law, space, method and implicit solver, built once from a config
-// dict (backend.core_config) and reused for every run or control cycle.
+// dict (backend.core_config) and reused for every run or control cycle; with a "saturation"
+// entry its steps keep the joint limits as constraints (saturated.hpp).
 struct Solver {
   std::shared_ptr<const Model> model;
   ClikLaw law;
   Space space;
-  Integrator integrator;
+  Integrator<ClikLaw> integrator;
+  std::unique_ptr<SaturatedLaw> saturated_law;
+  std::unique_ptr<SaturatingIntegrator> saturating;
 
   Solver(const CoreModel& core_model, const nb::dict& config)
       : model(core_model.model),
@@ -159,6 +181,15 @@ struct Solver {
           (space.max_step.size() != 0 && space.max_step.size() != model->nv))
         throw InvalidArgument("joint limits must have shape (nq,) and velocity limits (nv,)");
     }
+    if (config.contains("saturation")) {
+      if (space.limited) throw InvalidArgument("the joint limits are either clamped or saturated, not both");
+      saturated_law = std::make_unique<SaturatedLaw>(law, make_bounds(item<nb::dict>(config, "saturation"), *model),
+                                                     integrator.dt);
+      saturating = std::make_unique<SaturatingIntegrator>(
+          Integrator<SaturatedLaw>{integrator.method, *saturated_law, space, integrator.dt, integrator.solver,
+                                   integrator.rule, integrator.newton},
+          *saturated_law);
+    }
   }
   Vector q_buffer;
 
@@ -183,7 +214,8 @@ struct Solver {
     check_vector(q0, model->nq);
     set_path(x_d, dx_d);
     nb::gil_scoped_release release;
-    return simulate(integrator, q0, StopRule{max_error, max_configuration});
+    const StopRule rule{max_error, max_configuration};
+    return saturating ? simulate(*saturating, law, q0, rule) : simulate(integrator, law, q0, rule);
   }
 
   // One control cycle θ[k] → θ[k+1] (ClikController.step) into `out`; the next sample
@@ -210,10 +242,26 @@ struct Solver {
       law.x_d.row(1) = law.task.integrate(x_in.map(), integrator.dt * dx_in.map()).transpose();
     }
     q_buffer = q_in.map();
-    const StepRecord record = integrator.step(q_buffer, 0);
+    const StepRecord record = saturating ? saturating->step(q_buffer, 0) : integrator.step(q_buffer, 0);
     q_out.map_mutable() = record.q;
     return {record.iterations, record.alteration, record.ratio, record.converged, record.evaluations,
             record.residual};
+  }
+
+  // Joints held at a limit in the last step, (nv,) (clamped ones for the clamp), and its scale.
+  std::pair<Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1>, double> last_limits() const {
+    Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1> held = decltype(held)::Zero(model->nv);
+    if (saturating) {
+      for (Eigen::Index i = 0; i < held.size(); ++i) held[i] = saturating->last_saturated[i];
+      return {held, saturating->last_scale};
+    }
+    if (!space.limited) return {held, 1.0};
+    for (Eigen::Index i : space.last_clamped)
+      for (pinocchio::JointIndex j = 1; j < model->joints.size(); ++j) {
+        const auto& joint = model->joints[j];
+        if (joint.nq() == 1 && joint.nv() == 1 && joint.idx_q() == i) held[joint.idx_v()] = 1;
+      }
+    return {held, space.last_scale};
   }
 
   Vector value(const Vector& q) {
@@ -234,6 +282,7 @@ nb::dict records_to_dict(RunRecords&& records) {
   out["residual"] = std::move(records.residual);
   out["converged"] = std::move(records.converged);
   out["clamped"] = std::move(records.clamped);
+  out["saturated"] = std::move(records.saturated);
   out["scale"] = std::move(records.scale);
   out["singular_measure"] = std::move(records.singular_measure);
   out["kept"] = records.kept;
@@ -306,6 +355,8 @@ NB_MODULE(_core, m) {
       .def("step", &Solver::step, "q"_a, "x_d"_a, "dx_d"_a, "x_d_next"_a.none(), "dx_d_next"_a.none(), "out"_a,
            "One control cycle into out (nq,): (iterations, alteration, ratio, converged, evaluations, residual).")
       .def("value", &Solver::value, "q"_a, "Task value f(q).")
+      .def("last_limits", &Solver::last_limits,
+           "Joints held at a limit in the last step, uint8 (nv,), and its task (or velocity) scale.")
       .def_prop_ro("evaluations", [](const Solver& solver) { return solver.law.evaluations; });
 
   m.def(

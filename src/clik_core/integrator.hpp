@@ -79,9 +79,11 @@ inline Vector update_law(Space& space, const Vector& q_k, double dt, double weig
   return space.integrate(q_k, dt * ((1.0 - weight) * dq_k + weight * *dq_next));
 }
 
-// The implicit equation of one step, eqs. (10)-(11) (base.ImplicitProblem).
+// The implicit equation of one step, eqs. (10)-(11) (base.ImplicitProblem), for a law with
+// ClikLaw's interface (the CLIK law, or the saturated one of saturated.hpp).
+template <typename Law>
 struct ImplicitProblem {
-  ClikLaw& law;
+  Law& law;
   Space& space;
   double dt;
   double weight;
@@ -93,7 +95,7 @@ struct ImplicitProblem {
   int evaluations;
   Vector explicit_part;  // (1−ϑ)Δθ[k], the explicit part of eq. (11): once per step
 
-  ImplicitProblem(ClikLaw& law_, Space& space_, double dt_, double weight_, int k_, Vector q_k_, Vector dq_k_,
+  ImplicitProblem(Law& law_, Space& space_, double dt_, double weight_, int k_, Vector q_k_, Vector dq_k_,
                   Vector q_guess_, double alpha_, int evaluations_)
       : law(law_), space(space_), dt(dt_), weight(weight_), k(k_), q_k(std::move(q_k_)), dq_k(std::move(dq_k_)),
         q_guess(std::move(q_guess_)), alpha(alpha_), evaluations(evaluations_),

@@ -4,7 +4,7 @@
 // is handed to the next step as its pass at θ[k].
 #pragma once
 
-#include "clik_core/solvers.hpp"
+#include "clik_core/saturated.hpp"
 
 #include <cstdint>
 
@@ -18,8 +18,9 @@ struct RunRecords {
   Eigen::Matrix<std::int64_t, Eigen::Dynamic, 1> iterations, evaluations;
   Vector alteration, ratio, residual;
   Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1> converged;
-  // limits: coordinates clamped by the last ⊕ of each step, and its velocity scale
-  Eigen::Matrix<std::uint8_t, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> clamped;
+  // limits: the clamp's coordinates clipped by the last ⊕ of each step (N, nq), or the
+  // saturation's joints held at a bound (N, nv); the step's velocity or task scale (N,)
+  Eigen::Matrix<std::uint8_t, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> clamped, saturated;
   Vector scale;
   // σ_min/σ_max of the task Jacobian at each recorded θ[k], (N+1,); NaN where θ[k] is not finite
   // (clik_pin/status.py, relative_singular_measures: the run's verdict reads it)
@@ -57,10 +58,36 @@ inline double relative_singular_measure(const Matrix& jacobian) {
   return largest > 0.0 ? values[values.size() - 1] / largest : 0.0;
 }
 
-// Integrate from θ[0] = q0 over the law's path; a singular J stops the run (the caller raises
-// or marks it, on_singular).
-inline RunRecords simulate(Integrator& integrator, const Vector& q0, const StopRule& rule) {
-  ClikLaw& law = integrator.law;
+// What the limits did in step k, into the records: the clamp of a limited space...
+inline void record_limits(const Integrator<ClikLaw>& integrator, RunRecords& out, int k) {
+  if (!integrator.space.limited) return;
+  for (Eigen::Index i : integrator.space.last_clamped) out.clamped(k, i) = 1;
+  out.scale[k] = integrator.space.last_scale;
+}
+
+// ...or the saturation's held joints and task scale.
+inline void record_limits(const SaturatingIntegrator& integrator, RunRecords& out, int k) {
+  for (Eigen::Index i = 0; i < integrator.last_saturated.size(); ++i)
+    if (integrator.last_saturated[i]) out.saturated(k, i) = 1;
+  out.scale[k] = integrator.last_scale;
+}
+
+inline void allocate_limits(const Integrator<ClikLaw>& integrator, RunRecords& out, int n_steps) {
+  if (!integrator.space.limited) return;
+  out.clamped = decltype(out.clamped)::Zero(n_steps, integrator.law.model.nq);
+  out.scale = Vector::Ones(n_steps);
+}
+
+inline void allocate_limits(const SaturatingIntegrator& integrator, RunRecords& out, int n_steps) {
+  out.saturated = decltype(out.saturated)::Zero(n_steps, integrator.law.law.model.nv);
+  out.scale = Vector::Ones(n_steps);
+}
+
+// Integrate from θ[0] = q0 over the law's path with `integrator` (an Integrator<ClikLaw> or a
+// SaturatingIntegrator, both stepping `law`); a singular J stops the run (the caller raises or
+// marks it, on_singular).
+template <typename Stepping>
+RunRecords simulate(Stepping& integrator, ClikLaw& law, const Vector& q0, const StopRule& rule) {
   const int n_steps = static_cast<int>(law.x_d.rows()) - 1;
   const Eigen::Index nq = law.model.nq;
   RunRecords out;
@@ -74,10 +101,7 @@ inline RunRecords simulate(Integrator& integrator, const Vector& q0, const StopR
   out.residual = Vector::Constant(n_steps, NaN);
   out.converged = decltype(out.converged)::Ones(n_steps);
   out.singular_measure = Vector::Constant(n_steps + 1, NaN);
-  if (integrator.space.limited) {
-    out.clamped = decltype(out.clamped)::Zero(n_steps, nq);
-    out.scale = Vector::Ones(n_steps);
-  }
+  allocate_limits(integrator, out, n_steps);
 
   Kinematics kinematics;  // the pass at θ[k], reused from step to step
   Vector error;
@@ -112,10 +136,7 @@ inline RunRecords simulate(Integrator& integrator, const Vector& q0, const StopR
     out.ratio[k] = step.ratio;
     out.residual[k] = step.residual;
     out.converged[k] = step.converged;
-    if (integrator.space.limited) {
-      for (Eigen::Index i : integrator.space.last_clamped) out.clamped(k, i) = 1;
-      out.scale[k] = integrator.space.last_scale;
-    }
+    record_limits(integrator, out, k);
     out.recorded_steps = k + 1;
     if (!all_finite(step.q)) {
       out.stop = Stop::non_finite;

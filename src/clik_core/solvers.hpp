@@ -19,7 +19,8 @@ enum class SolverKind { fixed_point, newton, quasi_newton };
 
 // Algorithm 1, steps 2-4: iterate eq. (14) Δθ̃[k+1] = J#(θ̃)·t(θ̃, k+1) and eq. (15)
 // θ̃[k+1] = θ[k] ⊕ T_s ψ(Δθ[k], Δθ̃[k+1]) from the guess of step 1 (FixedPoint.solve).
-inline StepRecord fixed_point(ImplicitProblem& problem, const IterationRule& rule) {
+template <typename Law>
+StepRecord fixed_point(ImplicitProblem<Law>& problem, const IterationRule& rule) {
   const auto [max_iterations, tol] = rule.budget(problem.alpha);
   const int k1 = problem.k + 1;
   Vector q_tilde = problem.q_guess;
@@ -67,8 +68,9 @@ struct Newton {
   };
 
   // Law and residual at z (one kinematics pass); throws SingularJacobian.
-  State state(ImplicitProblem& problem, const Vector& z) const {
-    ClikLaw& law = problem.law;
+  template <typename Law>
+  State state(ImplicitProblem<Law>& problem, const Vector& z) const {
+    Law& law = problem.law;
     Kinematics kinematics = law.evaluate(z);
     Vector dq = law.velocity(kinematics, problem.k + 1);  // eq. (14)
     const Vector base = problem.space.difference(problem.q_k, z) - problem.dt * problem.explicit_part;
@@ -78,7 +80,8 @@ struct Newton {
   }
 
   // D_⊖ = ∂(z ⊖ θ[k])/∂z along z ⊕ δ, (nv, nv).
-  Matrix difference_jacobian(const ImplicitProblem& problem, const Vector& z) const {
+  template <typename Law>
+  Matrix difference_jacobian(const ImplicitProblem<Law>& problem, const Vector& z) const {
     const Model& model = problem.space.model;
     if (model.nq == model.nv) return Matrix::Identity(model.nv, model.nv);
     Matrix out = Matrix::Zero(model.nv, model.nv);
@@ -87,8 +90,9 @@ struct Newton {
   }
 
   // Newton step δ at `current` and the Hessian passes it used.
-  std::pair<Vector, int> step(ImplicitProblem& problem, const State& current) const {
-    ClikLaw& law = problem.law;
+  template <typename Law>
+  std::pair<Vector, int> step(ImplicitProblem<Law>& problem, const State& current) const {
+    Law& law = problem.law;
     const double c = problem.dt * problem.weight;
     const Vector& r = current.r;
     if (!exact) {
@@ -113,7 +117,8 @@ struct Newton {
     return {-lu_solve(matrix, jacobian * r), 1};
   }
 
-  StepRecord solve(ImplicitProblem& problem) const {
+  template <typename Law>
+  StepRecord solve(ImplicitProblem<Law>& problem) const {
     Space& space = problem.space;
     int evaluations = problem.evaluations;
     const Vector z0 = guess_current ? problem.q_k : problem.q_guess;
@@ -173,10 +178,12 @@ struct Newton {
 
 // One integration method applied to the law (base.Integrator): Δθ[k] from eq. (12) and, for
 // ϑ > 0, the first guess Δθ[k+1] from eq. (13), both at θ[k] from one kinematics pass, put into
-// the update law (11); implicit methods hand that guess to their solver.
+// the update law (11); implicit methods hand that guess to their solver. `Law` is the CLIK law
+// or the saturated one (saturated.hpp).
+template <typename Law>
 struct Integrator {
   Method method;
-  ClikLaw& law;
+  Law& law;
   Space& space;
   double dt;
   SolverKind solver;
@@ -194,7 +201,7 @@ struct Integrator {
     if (weight > 0.0) dq_guess = law.velocity(kinematics, k + 1);  // eq. (13), at θ[k]
     Vector q_guess = update_law(space, q_k, dt, weight, dq_k, weight > 0.0 ? &dq_guess : nullptr);  // eq. (11)
     if (!method.implicit) return StepRecord{q_guess};
-    ImplicitProblem problem(law, space, dt, weight, k, q_k, dq_k, std::move(q_guess), law.alpha, 1);
+    ImplicitProblem<Law> problem(law, space, dt, weight, k, q_k, dq_k, std::move(q_guess), law.alpha, 1);
     if (solver == SolverKind::fixed_point) return fixed_point(problem, rule);
     return newton.solve(problem);
   }

@@ -1,0 +1,180 @@
+// The CLIK law and step with joint limits as constraints (SNS, saturation.hpp)
+// (clik_pin/saturated.py).
+//
+// SaturatedLaw wraps the ClikLaw: every velocity it hands to an integrator, Δθ[k] of eq. (12)
+// and each Δθ̃[k+1] of eqs. (13)-(14) inside the implicit iteration or a Newton solve, is
+// saturated into the velocity box of the current step, set by SaturatingIntegrator from θ[k].
+// Newton solvers get the derivative of the saturated law (velocity_jacobian).
+#pragma once
+
+#include "clik_core/saturation.hpp"
+#include "clik_core/solvers.hpp"
+
+namespace clik {
+
+// A final θ[k+1] further than this outside its velocity box (an unconverged Newton step) is a clamp.
+constexpr double CLIP_TOLERANCE = 1e-9;  // [rad or m]
+
+struct SaturatedLaw {
+  ClikLaw& law;
+  VelocityBounds bounds;
+  double dt;
+  double alpha;        // the wrapped law's α [1/s]
+  Kinematics scratch;  // the pass of a fixed-point iteration, reused
+  Vector lower, upper, lower_slack, upper_slack;  // the step's velocity box, (nv,)
+  std::optional<Saturation> first, last;          // Δθ[k] and the latest velocity of the step
+  Vector last_q;                                  // where `last` was computed, with last_k
+  int last_k = -1;
+  int step_k = 0;
+
+  SaturatedLaw(ClikLaw& law_, VelocityBounds bounds_, double dt_)
+      : law(law_), bounds(std::move(bounds_)), dt(dt_), alpha(law_.alpha) {}
+
+  // Set the velocity box of the step from θ[k] (SaturatedLaw.begin_step).
+  void begin_step(const Vector& q_k, int k) {
+    bounds.box(q_k, dt, lower, upper);
+    lower_slack.resize(lower.size());
+    upper_slack.resize(upper.size());
+    for (Eigen::Index i = 0; i < lower.size(); ++i) {
+      lower_slack[i] = lower[i] - BOX_SLACK * std::max(1.0, std::abs(lower[i]));
+      upper_slack[i] = upper[i] + BOX_SLACK * std::max(1.0, std::abs(upper[i]));
+    }
+    first.reset();
+    last.reset();
+    step_k = k;
+  }
+
+  void evaluate(const Vector& q, Kinematics& out) { law.evaluate(q, out); }
+  Kinematics evaluate(const Vector& q) { return law.evaluate(q); }
+  std::vector<Matrix> jacobian_derivatives(const Kinematics& kinematics) { return law.jacobian_derivatives(kinematics); }
+
+  // The saturated velocity at `kinematics` for step k, with its held joints and task scale
+  // (SaturatedLaw.saturation); the result at the same θ and k is reused. A singular J names k.
+  const Saturation& saturation(const Kinematics& kinematics, int k) {
+    if (last && last_k == k && last_q.size() == kinematics.q.size() && last_q == kinematics.q) return *last;
+    Vector unconstrained = law.velocity(kinematics, k);  // eq. (9); names k if singular
+    bool inside = true;
+    for (Eigen::Index i = 0; i < unconstrained.size() && inside; ++i)
+      inside = unconstrained[i] >= lower_slack[i] && unconstrained[i] <= upper_slack[i];
+    Saturation result;
+    if (inside) {  // the common case: nothing held; round-off is clipped after the step
+      result = Saturation{std::move(unconstrained), Mask::Constant(lower.size(), false), 1.0, -1};
+    } else {
+      const Vector task_vector = law.task_vector(kinematics, k);
+      try {
+        result = saturate(kinematics.jacobian, task_vector, lower, upper, law.inverse, std::move(unconstrained));
+      } catch (const SingularJacobian& error) {
+        throw SingularJacobian(k, error.measure);
+      }
+    }
+    if (k == step_k && !first) first = result;
+    last = std::move(result);
+    last_q = kinematics.q;
+    last_k = k;
+    return *last;
+  }
+
+  // Δθ of eq. (9) held inside the step's velocity box, (nv,).
+  Vector velocity(const Kinematics& kinematics, int k) { return saturation(kinematics, k).velocity; }
+
+  // ∂Δθ/∂θ of the saturated law, (nv, nv), with the held set S and scale s fixed
+  // (SaturatedLaw.velocity_jacobian): with Δθ = Δθ_S + J_F#(s·t − J_S·Δθ_S) the rows of the held
+  // joints are 0, those of the free ones −J_F#(∂_iJ)Δθ + N_F(∂_iJ_F)ᵀw − sαJ_F#J e_i,
+  // w = (J_F J_Fᵀ)⁻¹J_F Δθ_F: the law's own derivative (eq. 26) when nothing is held and s = 1.
+  Matrix velocity_jacobian(const Kinematics& kinematics, const Vector& dtheta, int k, bool exact,
+                           const std::vector<Matrix>* d_jacobian = nullptr) {
+    const Saturation result = saturation(kinematics, k);
+    if (result.scale == 1.0 && !result.saturated.any())
+      return law.velocity_jacobian(kinematics, dtheta, k, exact, d_jacobian);
+    const Matrix& jacobian = kinematics.jacobian;
+    const Eigen::Index rows = jacobian.rows(), nv = jacobian.cols();
+    const Mask free = !result.saturated;
+    const Eigen::Index count = free.count();
+    Matrix derivative = Matrix::Zero(nv, nv);
+    if (count == 0) return derivative;
+    std::vector<Eigen::Index> index;
+    for (Eigen::Index i = 0; i < nv; ++i)
+      if (free[i]) index.push_back(i);
+    const Matrix reduced = columns_of(jacobian, free);
+    const Matrix pinv = law.inverse_matrix(reduced);  // (count, m)
+    Matrix rows_free = -result.scale * law.alpha * (pinv * jacobian);
+    if (exact) {
+      if (law.inverse.kind != InverseKind::minimum_norm || law.inverse.objective != ObjectiveKind::none)
+        throw InvalidArgument(
+            "the exact law derivative needs the minimum-norm inverse; use the quasi-newton solver or the "
+            "minimum-norm inverse");
+      std::vector<Matrix> computed;
+      if (d_jacobian == nullptr) {
+        computed = law.jacobian_derivatives(kinematics);
+        d_jacobian = &computed;
+      }
+      Matrix d_jacobian_dtheta(rows, nv);  // column i: (∂_i J) Δθ
+      for (Eigen::Index i = 0; i < nv; ++i) d_jacobian_dtheta.col(i) = (*d_jacobian)[i] * dtheta;
+      rows_free -= pinv * d_jacobian_dtheta;
+      if (count > rows) {  // wide J_F: the null-space term of ∂J_F#
+        Vector dtheta_free(count);
+        for (Eigen::Index j = 0; j < count; ++j) dtheta_free[j] = dtheta[index[j]];
+        const Vector w = lu_solve(reduced * reduced.transpose(), reduced * dtheta_free);
+        const Matrix null = Matrix::Identity(count, count) - pinv * reduced;
+        Matrix transposed_w(count, nv);  // column i: (∂_i J_F)ᵀ w
+        for (Eigen::Index i = 0; i < nv; ++i)
+          transposed_w.col(i) = columns_of((*d_jacobian)[i], free).transpose() * w;
+        rows_free += null * transposed_w;
+      }
+    }
+    for (Eigen::Index j = 0; j < count; ++j) derivative.row(index[j]) = rows_free.row(j);
+    return derivative;
+  }
+
+  // Joints held and task scale of the step just made: the union and minimum over Δθ[k] and the
+  // last Δθ[k+1] (SaturatedLaw.step_limits).
+  std::pair<Mask, double> step_limits() const {
+    Mask held = Mask::Constant(bounds.max_speed.size(), false);
+    double scale = 1.0;
+    for (const auto* result : {&first, &last}) {
+      if (!*result) continue;
+      held = held || (*result)->limiting();
+      if ((*result)->scale < scale) scale = (*result)->scale;
+    }
+    return {held, scale};
+  }
+};
+
+// An integrator whose steps keep the joint limits: sets the law's box, then steps
+// (saturated.SaturatingIntegrator).
+struct SaturatingIntegrator {
+  Integrator<SaturatedLaw> integrator;
+  SaturatedLaw& law;
+  Space& space;
+  Mask last_saturated;      // joints held at a bound in the last step, (nv,)
+  double last_scale = 1.0;  // task scale of the last step
+
+  SaturatingIntegrator(Integrator<SaturatedLaw> integrator_, SaturatedLaw& law_)
+      : integrator(std::move(integrator_)), law(law_), space(integrator.space),
+        last_saturated(Mask::Constant(law_.bounds.max_speed.size(), false)) {}
+
+  // θ[k+1] from θ[k], inside the limits; `kinematics_k` is the pass at θ[k] if already made.
+  StepRecord step(const Vector& q_k, int k, const Kinematics* kinematics_k = nullptr) {
+    law.begin_step(q_k, k);
+    StepRecord record = integrator.step(q_k, k, kinematics_k);
+    std::tie(last_saturated, last_scale) = law.step_limits();
+    // In the box up to round-off when the implicit equation was solved; an unconverged (e.g.
+    // Newton) step may leave it: clip it back, so the limits hold anyway.
+    const double dt = integrator.dt;
+    const Vector velocity = space.difference(q_k, record.q) / dt;
+    double excess = 0.0;
+    for (Eigen::Index i = 0; i < velocity.size(); ++i)
+      excess = std::max(excess, std::max(std::max(law.lower[i] - velocity[i], velocity[i] - law.upper[i]), 0.0));
+    excess *= dt;
+    if (excess > 0.0) {
+      if (excess > CLIP_TOLERANCE)  // a real clip, not round-off: the clipped joints were held
+        for (Eigen::Index i = 0; i < velocity.size(); ++i)
+          if (velocity[i] < law.lower[i] || velocity[i] > law.upper[i]) last_saturated[i] = true;
+      record.q = space.integrate(q_k, dt * clip(velocity, law.lower, law.upper));
+    }
+    if (law.bounds.violation(record.q) > 0.0) law.bounds.clip(record.q);
+    return record;
+  }
+};
+
+}  // namespace clik
