@@ -175,6 +175,10 @@ class ClikController:
             SingularJacobian: With the minimum-norm inverse at a singular configuration.
             InvalidArgument: For inputs of the wrong shape or kind, or a cycle past the path.
         """
+        if self._core is not None:
+            stepped = self._unconverted_core_step(q, x_d, dx_d, x_d_next, dx_d_next, k)
+            if stepped is not None:
+                return stepped
         q = as_vector(q, "q", self.model.nq)
         if x_d is None and dx_d is None:
             step_k = self._path_cycle(k)
@@ -200,6 +204,41 @@ class ClikController:
         self._last_record = self.stepper.step(q, step_k)
         self._last_limits = self.stepper.last_limits()
         return self._last_record.q
+
+    def _unconverted_core_step(
+        self, q: Any, x_d: Any, dx_d: Any, x_d_next: Any, dx_d_next: Any, k: int | None
+    ) -> NDArray[np.float64] | None:
+        """One core step on the caller's arrays as they are, or ``None`` when the checked path must run.
+
+        The core reads float64 vectors of the right length in place and checks that they are
+        finite (``Solver.step``); anything else (lists, Pinocchio types, other dtypes, a bad
+        shape or value, a cycle past the path) raises its ``BadInput``, and the checked path then
+        converts the input or names the problem. So a control loop that hands over numpy arrays
+        pays for no conversion. The first call without the next samples for a method that needs
+        them takes the checked path too, which warns.
+        """
+        assert self._core is not None
+        path = self.path
+        if path is not None:
+            step_k = self.k if k is None else k
+            if x_d is not None or dx_d is not None or type(step_k) is not int or not 0 <= step_k < path.n_steps:
+                return None
+            arrays = (q, path.x_d[step_k], path.dx_d[step_k], path.x_d[step_k + 1], path.dx_d[step_k + 1])
+        else:
+            if x_d is None or dx_d is None:
+                return None
+            if x_d_next is None and self.stepper.method.weight > 0.0 and not self._warned_prediction:
+                return None
+            arrays = (q, x_d, dx_d, x_d_next, dx_d_next)
+        out = np.empty(self.model.nq)
+        try:
+            record = self._core.step(*arrays, out)
+        except backend_module.core.BadInput:
+            return None
+        if path is not None:
+            self.k = step_k + 1
+        self._core_record = (out, record)
+        return out
 
     def _core_step(
         self,

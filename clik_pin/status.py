@@ -354,13 +354,24 @@ def _first_near_minimum(values: NDArray[np.float64]) -> int:
     return int(np.flatnonzero(values <= smallest + WORST_TIE * max(1.0, abs(smallest)))[0])
 
 
+def joint_steps(model: pin.Model, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """θ[k+1] ⊖ θ[k] for each step of a trajectory ``q`` (K+1, nq), shape (K, nv).
+
+    One subtraction for a model of scalar joints only (revolute, prismatic: ⊖ is θ₁ − θ₀ there,
+    as ``pin.difference`` computes it); ``pin.difference`` step by step otherwise.
+    """
+    if all(joint.nq == 1 and joint.nv == 1 for joint in list(model.joints)[1:]):
+        return np.diff(q, axis=0)
+    return np.array([pin.difference(model, q[k], q[k + 1]) for k in range(q.shape[0] - 1)]).reshape(-1, model.nv)
+
+
 def _speed_warnings(
     model: pin.Model, q: NDArray[np.float64], dt: float, max_speed: NDArray[np.float64], names: tuple[str, ...]
 ) -> list[dict[str, object]]:
     """One warning at the first step where a joint moved more than its speed limit × T_s."""
     if q.shape[0] < 2:
         return []
-    steps = np.array([pin.difference(model, q[k], q[k + 1]) for k in range(q.shape[0] - 1)])
+    steps = joint_steps(model, q)
     with np.errstate(invalid="ignore"):
         ratios = np.abs(steps) / (max_speed * dt)
         too_fast = ~(ratios <= 1.0 + SPEED_SLACK)

@@ -123,3 +123,32 @@ def test_a_path_controller_refuses_samples_and_steps_past_its_end(arm):
         q = solver.step(q)
     with pytest.raises(InvalidArgument, match="outside the path's steps 0..2"):
         solver.step(q)
+
+
+@pytest.mark.parametrize("method", ["ee", "it"])
+def test_arrays_handed_over_as_they_are_step_like_converted_inputs(arm, method):
+    """float64 arrays go to the core unconverted; lists, SE3 and other dtypes through the checks: the same θ[k+1]."""
+    from clik_pin import backend
+
+    if not backend.available():
+        pytest.skip(backend.missing_reason)
+    model, q0 = arm
+    controller = ClikController(model, "effector_body", method=method, backend="core")
+    x = controller.value(q0)
+    target = pin.XYZQUATToSE3(x)
+    target.translation += np.array([0.01, 0.0, -0.01])
+    x_d, dx_d = pin.SE3ToXYZQUAT(target), np.array([0.1, 0.0, -0.1, 0.0, 0.2, 0.0])
+    x_next = controller.task.integrate(x_d, 0.01 * dx_d)
+    arrays = controller.step(q0, x_d, dx_d, x_next, dx_d)
+    assert controller.last_record is not None and controller.last_record.q is arrays
+    converted = [
+        controller.step(list(q0), list(x_d), list(dx_d), list(x_next), list(dx_d)),  # lists
+        controller.step(tuple(q0), target, pin.Motion(dx_d), x_next, dx_d),  # pin types
+        controller.step(np.asfortranarray(np.c_[q0, q0])[:, 0], x_d, dx_d, x_next, dx_d),  # a strided view
+    ]
+    for q in converted:
+        np.testing.assert_allclose(q, arrays, rtol=0, atol=SAME)
+    with pytest.raises(InvalidArgument, match="q must be finite"):
+        controller.step(np.r_[q0[:-1], np.nan], x_d, dx_d, x_next, dx_d)
+    with pytest.raises(InvalidArgument, match="q must have shape"):
+        controller.step(q0[:-1], x_d, dx_d, x_next, dx_d)

@@ -105,3 +105,17 @@ def test_singular_start_and_stretches(ur5):
     kinds = [(w["kind"], w["step"]) for w in verdict.warnings]
     assert kinds == [("near-singular-start", 0), ("near-singular", 3)]
     assert "--q0" in verdict.warnings[0]["message"] and verdict.status == "ok"  # on its path: only warned
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "kinova", "tiago_no_hand"])
+def test_joint_steps_are_pinocchios_difference_step_by_step(name):
+    """The one-subtraction form of scalar-joint models and the general one agree with pin.difference."""
+    import pinocchio as pin
+
+    from clik_pin.status import joint_steps
+
+    model = clik_pin.load_robot(name).model
+    q = np.array([pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq)) for _ in range(6)])
+    expected = np.array([pin.difference(model, q[k], q[k + 1]) for k in range(5)])
+    np.testing.assert_array_equal(joint_steps(model, q), expected)
+    assert joint_steps(model, q[:1]).shape == (0, model.nv)
