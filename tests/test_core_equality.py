@@ -247,14 +247,9 @@ def test_newton_on_a_masked_pose_stays_on_python(panda):
 # ------------------------------------------------------------------ the verdict's singular measure
 
 
-@pytest.mark.parametrize(("kind", "mask"), [("position", None), ("orientation", None), ("pose", None),
-                                            ("pose", [1, 1, 1, 0, 0, 1])])
-def test_core_records_the_singular_measure_the_python_path_computes(panda, kind, mask, monkeypatch):
-    """σ_min/σ_max of the task Jacobian at every θ[k], from the core's own kinematics pass, equals
-    :func:`clik_pin.status.relative_singular_measures` on the trajectory (numpy's SVD), to 1e-12."""
+def core_measures(monkeypatch, **run_kwargs):
+    """A core run and the σ_min/σ_max it handed to the verdict (spied on ``judge``)."""
     import importlib
-
-    from clik_pin.status import relative_singular_measures
 
     simulate_module = importlib.import_module("clik_pin.simulate")  # clik_pin.simulate is also a function
     seen = {}
@@ -265,11 +260,38 @@ def test_core_records_the_singular_measure_the_python_path_computes(panda, kind,
         return real_judge(*args, **kwargs)
 
     monkeypatch.setattr(simulate_module, "judge", spy)
+    core = run_unconstrained(**run_kwargs, backend="core", warn=False)
+    return core, seen["measures"]
+
+
+@pytest.mark.parametrize(("kind", "mask"), [("position", None), ("orientation", None), ("pose", None),
+                                            ("pose", [1, 1, 1, 0, 0, 1])])
+def test_core_records_the_singular_measure_the_python_path_computes(panda, kind, mask, monkeypatch):
+    """σ_min/σ_max of the task Jacobian at every θ[k], from the core's own kinematics pass, equals
+    :func:`clik_pin.status.relative_singular_measures` on the trajectory (numpy's SVD), to 1e-12."""
+    from clik_pin.status import relative_singular_measures
+
     task, path = panda_path(panda, kind, mask, n=40)
-    core = run_unconstrained(panda, "panda_hand", path, PANDA_Q0, task=task, method="it", alpha=5.0,
-                             backend="core", warn=False)
-    measures = seen["measures"]
+    core, measures = core_measures(monkeypatch, robot=panda, frame="panda_hand", path=path, q0=PANDA_Q0, task=task,
+                                   method="it", alpha=5.0)
     assert measures is not None and measures.shape == (core.q.shape[0],)
     expected = relative_singular_measures(task, core.q)
     np.testing.assert_allclose(measures, expected, rtol=0, atol=1e-12)
     assert np.all((measures > 0) & (measures <= 1))
+
+
+def test_the_singular_measure_stays_exact_into_a_singularity(monkeypatch):
+    """UR5 stretched towards a target 0.5 m out of reach: σ_min/σ_max falls from ~0.36 to ~1e-7,
+    through the core's switch from the Gram matrix's eigenvalues to the SVD (1e-3); numpy's SVD
+    agrees to 1e-12 on both sides."""
+    from clik_pin.status import relative_singular_measures
+
+    ur5 = clik_pin.load_robot("ur5")
+    q0 = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
+    task = make_task("position", ur5.model, "tool0")
+    x0 = task.value(ur5.model.createData(), q0)
+    path = geodesic(x0, offset_target("position", x0, [0.5, 0.0, 0.0]), 300, 0.01, ops=task)
+    core, measures = core_measures(monkeypatch, robot=ur5, frame="tool0", path=path, q0=q0, task=task, method="ee",
+                                   alpha=5.0, inverse=SingularityRobust(), on_singular="stop")
+    assert np.nanmin(measures) < 1e-3 < np.nanmax(measures)  # both ways of computing it ran
+    np.testing.assert_allclose(measures, relative_singular_measures(task, core.q), rtol=0, atol=1e-12)
