@@ -212,7 +212,6 @@ def run(
     limits: LimitsSpec = None,
     velocity_limits: npt.ArrayLike | str | None = None,
     tolerance: Tolerance | float | tuple[float, float] | None = None,
-    check_path: bool = True,
     warn: bool = True,
     extra_params: dict[str, object] | None = None,
     backend: str = "auto",
@@ -257,8 +256,6 @@ def run(
             |θ̇| bounds, shape (nv,) [rad/s].
         tolerance: How far from its path the run may end (:class:`~clik_pin.status.Tolerance`:
             1e-3 m and 1e-2 rad by default; one number for both, or a (linear, angular) pair).
-        check_path: Whether leaving the path makes the status ``missed``/``singular``/
-            ``limited`` (``False`` for the paper's scenarios).
         warn: Whether to issue the result's warnings as :class:`~clik_pin.exceptions.ClikWarning`.
         extra_params: More entries for ``result.params`` (they win over the run's own).
         backend: ``"auto"`` (the compiled core when it covers the run), ``"core"`` or
@@ -354,13 +351,13 @@ def run(
             limit_log=recorder.log, step_records=step_records,
         )
         recorder.fill_from_core(step_records)
-        return judge(result, stepper, recorder, tolerance=tolerance, check_path=check_path, warn=warn,
+        return judge(result, stepper, recorder, tolerance=tolerance, warn=warn,
                      measures=step_records["singular_measure"])
     result = simulate(
         law, stepper, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=recorder,
         limit_log=recorder.log,
     )
-    return judge(result, stepper, recorder, tolerance=tolerance, check_path=check_path, warn=warn)
+    return judge(result, stepper, recorder, tolerance=tolerance, warn=warn)
 
 
 def _target_width(target: Any) -> int:

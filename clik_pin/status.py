@@ -17,8 +17,9 @@ Status (one of :data:`STATUSES`):
         none of these.
 
     A run *left its path* when its final error exceeds the tolerance, or when its error,
-    once within the tolerance, rose above it again. With ``check_path=False`` (the paper's
-    scenarios, whose large errors are the point) only ``diverged`` and a singular stop count.
+    once within the tolerance, rose above it again. Every run is judged so, the paper's
+    scenarios too: their large errors are the point, so most of them are ``missed``, and only
+    ``clik-pin run``'s exit code makes an exception of that (:mod:`clik_pin.cli.run`).
 
 Tolerance (:class:`Tolerance`):
     per task unit, on the norm of the error's axes of that unit: linear axes [m] at most
@@ -205,7 +206,6 @@ def assess(
     stopped: str = "",
     stopped_singular: bool = False,
     tolerance: Tolerance | None = None,
-    check_path: bool = True,
     max_speed: NDArray[np.float64] | None = None,
     saturated: NDArray[np.bool_] | None = None,
     task_scale: NDArray[np.float64] | None = None,
@@ -223,7 +223,6 @@ def assess(
         stopped: Why the run stopped early (``""`` if it did not).
         stopped_singular: Whether it stopped at a singular Jacobian.
         tolerance: Per-unit tolerance; :class:`Tolerance` defaults.
-        check_path: Whether leaving the path counts (``False`` for the paper's scenarios).
         max_speed: Speed bound per tangent coordinate, shape (nv,); :func:`speed_limits` by default.
         saturated: Joints held at a bound per step, shape (K, nv), if limits were kept.
         task_scale: Task scale per step, shape (K,), if limits were kept.
@@ -260,7 +259,7 @@ def assess(
 
     scaled = limits_moved_path or (task_scale is not None and task_scale.size > 0 and float(np.min(task_scale)) < 1.0)
     status = _status(
-        error, task, tolerance, check_path, stopped, stopped_singular, near, scaled, warnings, final_error, max_error
+        error, task, tolerance, stopped, stopped_singular, near, scaled, warnings, final_error, max_error
     )
     ordered = sorted(warnings, key=lambda item: (item["step"] is None, item["step"] or 0))
     return Assessment(status, tuple(ordered), final_error, max_error)
@@ -270,7 +269,6 @@ def _status(
     error: NDArray[np.float64],
     task: Task,
     tolerance: Tolerance,
-    check_path: bool,
     stopped: str,
     stopped_singular: bool,
     near: NDArray[np.bool_],
@@ -284,7 +282,7 @@ def _status(
         return "singular"
     if stopped:
         return "diverged"
-    if not check_path or not error.size:
+    if not error.size:
         return "ok"
     outside = off_path(error, axis_units(task), tolerance)
     if outside[0]:

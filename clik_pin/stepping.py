@@ -280,7 +280,6 @@ def judge(
     recorder: LimitRecorder | None,
     *,
     tolerance: Tolerance | float | tuple[float, float] | None = None,
-    check_path: bool = True,
     warn: bool = True,
     measures: NDArray[np.float64] | None = None,
 ) -> Result:
@@ -291,7 +290,6 @@ def judge(
         stepper: The stepper that made it.
         recorder: The limit records of the run (``None`` if not recorded).
         tolerance: Per-unit tolerance (see :class:`~clik_pin.status.Tolerance`).
-        check_path: Whether leaving the path counts (``False`` for the paper's scenarios).
         warn: Whether to issue each warning as a :class:`~clik_pin.exceptions.ClikWarning` too.
         measures: σ_min/σ_max of the task Jacobian at each row of ``result.q``, if the run
             recorded them (the compiled core does); computed from ``result.q`` otherwise.
@@ -306,13 +304,13 @@ def judge(
         task, result.q, result.error, stepper.law.path.dt,
         stopped=result.stop_reason if result.diverged else "",
         stopped_singular=result.diverged and result.stop_reason.startswith(SingularJacobian.MESSAGE_START),
-        tolerance=tolerance_obj, check_path=check_path,
+        tolerance=tolerance_obj,
         max_speed=stepper.max_speed, saturated=saturated, task_scale=task_scale,
         unkept_limits=_unkept_limits(stepper),
         limits_moved_path=stepper.mode == "clamp" and saturated is not None and bool(saturated.any()),
         measures=measures,
     )
-    result.params.update(tolerance=tolerance_obj.describe(), check_path=check_path)
+    result.params.update(tolerance=tolerance_obj.describe())
     if warn:
         for item in verdict.warnings:
             step = "" if item["step"] is None else f" (k={item['step']})"

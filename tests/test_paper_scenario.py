@@ -18,6 +18,7 @@ import clik_pin
 from clik_pin import PositionTask, load_robot, straight_line
 from clik_pin.integrators import METHOD_NAMES
 from clik_pin.paper import run_scenario
+from clik_pin.status import Tolerance
 
 SMALL_ERROR = 0.1  # [m]: the line is 1.1 m long; Fig. 1's errors at α = 5 are ≲ 1e-1
 UNSTABLE_FACTOR = 10.0  # "orders of magnitude": at least one decade above α = 5's error
@@ -60,6 +61,34 @@ def test_other_methods_stay_stable_at_alpha_12(method: str) -> None:
     result = run_paper(method, 12.0)
     assert result.all_converged
     assert result.max_error_norm < SMALL_ERROR
+
+
+def test_a_scenario_run_off_its_line_is_missed_not_ok() -> None:
+    """Implicit Euler at α = 12 (Section 4's failure) ends far off the line: its status says so.
+
+    The paper's large errors are the point of its scenarios, but a result never calls them ``ok``.
+    """
+    tolerance = Tolerance()
+    result = run_paper("ie", 12.0, warn=False)
+    final = float(np.linalg.norm(result.error[-1]))  # e[N], recomputed from the error rows
+    assert not result.diverged and final > 100 * tolerance.linear  # [m]: not a near miss
+    assert result.status == "missed" and result.final_error_norm == final
+    verdict = [w for w in result.warnings if w["kind"] == "missed"]
+    assert [w["step"] for w in verdict] == [result.n_steps]
+    assert f"final ‖e‖ = {final:.3g}" in verdict[0]["message"]
+    with pytest.warns(clik_pin.ClikWarning, match="missed"):  # warned like any run's
+        run_paper("ie", 12.0)
+
+
+def test_a_scenario_is_judged_against_the_tolerance_it_is_given() -> None:
+    """Newton keeps implicit Euler at α = 12 near the consistent line, a little over 1 mm off."""
+    result = run_scenario("paper-consistent", method="ie", alpha=12.0, solver="newton", warn=False)
+    final = float(np.linalg.norm(result.error[-1]))
+    assert Tolerance().linear < final < 2 * Tolerance().linear  # precondition of the case
+    assert result.status == "missed"
+    looser = run_scenario("paper-consistent", method="ie", alpha=12.0, solver="newton", tolerance=2e-3, warn=False)
+    assert looser.status == "ok" and looser.warnings == () and looser.params["tolerance"]["linear"] == 2e-3
+    assert run_scenario("paper-consistent", method="it", alpha=5.0).status == "ok"  # the paper's good case
 
 
 def test_implicit_trapezoid_beats_euler_in_singular_directions_on_consistent_path() -> None:

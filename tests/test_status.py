@@ -64,7 +64,6 @@ def test_ok_missed_and_a_path_left_midway(ur5):
     midway[2] = 0.01
     verdict = assess(task, q, midway, DT)
     assert verdict.status == "missed" and "left its path at k=2" in verdict.warnings[-1]["message"]
-    assert assess(task, q, ended_off, DT, check_path=False).status == "ok"
     start_off = small.copy()
     start_off[0] = 0.1  # converging from an off-path start is not leaving the path
     assert assess(task, q, start_off, DT).status == "ok"

@@ -224,7 +224,9 @@ def test_page_data_tells_each_run_its_error_and_warnings(paper_run):
     replay = Replay([paper_run, rich])
     data = page_data(replay)
     plain, marked = data["runs"]
-    assert plain["status"] == run_status(paper_run) == "ok" and plain["warnings"] == []
+    # the paper's reading of eq. (51) ends off its line: the page shows that run's own verdict
+    assert plain["status"] == run_status(paper_run) == paper_run.status == "missed"
+    assert [(w["k"], w["kind"]) for w in plain["warnings"]] == [(paper_run.n_steps, "missed")]
     assert marked["status"] == "missed"
     dt = paper_run.params["dt"]
     assert [w["t"] for w in marked["warnings"]] == pytest.approx([7 * dt, 0.0])

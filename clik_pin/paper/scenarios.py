@@ -124,14 +124,18 @@ def run_scenario(name: str, **options: Any) -> Result:
     starts at its neutral configuration unless ``q0`` is given); the result's
     ``params["scenario"]`` names the scenario. Unlike :func:`clik_pin.run` on a real arm, a
     scenario runs the paper's unconstrained arm with its iteration rule by default
-    (``limits=False``, ``iterations="paper"``) and is not judged by its path error
-    (``check_path=False``).
+    (``limits=False``, ``iterations="paper"``). Its status is judged as any run's
+    (:mod:`clik_pin.status`): the paper's large errors are the point of a scenario, and they
+    make it ``missed`` (e.g. every run of ``"paper"``, whose feedforward velocity, eq. (51) as
+    printed, is not the path's), and ``tolerance=`` sets the bound as for :func:`clik_pin.run`.
 
     Example:
         >>> from clik_pin.paper import run_scenario
-        >>> result = run_scenario("paper", method="it", alpha=5.0)
-        >>> bool(result.max_error_norm < 1e-2)
-        True
+        >>> result = run_scenario("paper-consistent", method="it", alpha=5.0)
+        >>> result.status, bool(result.final_error_norm < 1e-4)
+        ('ok', True)
+        >>> run_scenario("paper", method="ie", alpha=12.0, warn=False).status
+        'missed'
 
     Raises:
         UnknownName: For an unknown scenario.
@@ -145,11 +149,9 @@ def run_scenario(name: str, **options: Any) -> Result:
     if q0 is None:
         q0 = scenario_start(scenario, robot)
     extra = {"scenario": name, **options.pop("extra_params", {})}
-    # the paper's arm and algorithm: no joint limits, M = floor(5(1+α)) iterations (eq. 52), and its
-    # large errors are the point, so the path error does not make the status (callers may override)
+    # the paper's arm and algorithm: no joint limits, M = floor(5(1+α)) iterations (eq. 52)
     options.setdefault("iterations", "paper")
     options.setdefault("limits", False)
-    options.setdefault("check_path", False)
     return run(
         robot,
         options.pop("frame", None) or scenario.frame,

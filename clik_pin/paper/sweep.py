@@ -244,7 +244,6 @@ def evaluate_point(
         inverse=inverse_obj,
         on_singular="stop",
         limits=False,  # the paper's unconstrained arm
-        check_path=False,
         warn=False,
     )
     seconds = time.perf_counter() - started
