@@ -117,8 +117,45 @@ def test_bad_urdf_files_exit_2(capsys, tmp_path) -> None:
 
 def test_unstable_run_reports_non_convergence(capsys) -> None:
     code, out, _ = cli(capsys, "run", "--method", "ie", "--alpha", "12")
-    assert code == 0  # the run finished; its record says the iteration failed
+    assert code == 0  # the paper's scenario, off its line (missed, see below); the record says the iteration failed
     assert "converged in 0/30 steps" in out and "first failure at step k=0" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "status", "code"),
+    [
+        # Section 4's failing case: far off the line, which is the paper's point, so exit 0
+        (["--scenario", "paper", "--method", "ie", "--alpha", "12"], "missed", 0),
+        # the same, chaotic on the consistent line and through near-singular postures
+        (["--scenario", "paper-consistent", "--method", "ie", "--alpha", "12"], "singular", 1),
+        # T_s·α = 1e5: the joints blow past the stop rule's 1e6 within a few steps
+        (["--scenario", "paper", "--method", "ee", "--alpha", "1e6"], "diverged", 1),
+    ],
+)
+def test_scenario_runs_exit_0_only_when_missed(capsys, argv: list[str], status: str, code: int) -> None:
+    """A scenario run says its honest status; only ``missed`` is exempt from exit 1."""
+    got, out, err = cli(capsys, "run", *argv)
+    options = dict(zip(argv[::2], argv[1::2], strict=True))
+    api = run_scenario(options["--scenario"], method=options["--method"], alpha=float(options["--alpha"]),
+                       on_singular="stop", warn=False)
+    assert api.status == status and f"status: {status} (final ‖error‖ {api.final_error_norm:.3e}" in out
+    assert got == code and f"clik-pin run: {status}: " in err
+    assert ("exit 0: a paper scenario" in err) == (code == 0)
+    if status == "missed":
+        assert api.final_error_norm > 1e-3 and f"final ‖e‖ = {api.final_error_norm:.3g}" in err
+    quiet, _, quiet_err = cli(capsys, "run", *argv, "-q")
+    assert quiet == code and (f"clik-pin run: {status}: " in quiet_err) == (code == 1)  # -q: only a failure speaks
+
+
+def test_scenario_status_follows_tolerance(capsys) -> None:
+    """``--tolerance`` judges a scenario run too: Newton's IE at α = 12 ends 1.0-2.0 mm off the consistent line."""
+    argv = ["run", "--scenario", "paper-consistent", "--method", "ie", "--alpha", "12", "--solver", "newton"]
+    api = run_scenario("paper-consistent", method="ie", alpha=12.0, solver="newton", warn=False)
+    assert 1e-3 < api.final_error_norm < 2e-3  # [m], the case's precondition
+    code, out, err = cli(capsys, *argv)
+    assert code == 0 and "status: missed" in out and "clik-pin run: missed: " in err
+    code, out, err = cli(capsys, *argv, "--tolerance", "2e-3")
+    assert code == 0 and "status: ok" in out and "missed" not in err
 
 
 def test_singular_start_is_failed_run(capsys, tmp_path, monkeypatch) -> None:

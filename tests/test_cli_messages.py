@@ -70,7 +70,6 @@ def test_limits_saturated_clamped_and_off_on_the_panda_case(capsys):
         (["run", "--robot", "ur5", "--task", "orientation", "--target-pose", "0.4", "0.3", "0.4", "0", "0", "30"],
          "position .* would be ignored by the orientation task"),
         (["run", "--steps", "50"], "--steps shape a path of --offset or --target-pose"),
-        (["run", "--scenario", "paper", "--tolerance", "0.1"], "scenarios are not judged"),
         (["run", "--scenario", "paper", "--robot", "ur5", "--offset", "0", "0", "0.1"], "either --scenario or a path"),
         (["run", "--no-limits", "--limits", "clamp"], "contradict"),
     ],

@@ -1,9 +1,10 @@
 """``clik-pin run``: one trajectory, saved to ``.npz``, with a short summary and an honest exit code.
 
-Exit codes: 0 when the run followed its path (status ``ok``), 1 for every other status
-(``missed``, ``diverged``, ``singular``, ``limited``; the paper's scenarios, whose large errors
-are the point, are not judged by their path error), 2 for usage errors. The reason for a 1 is
-printed on stderr even with ``-q``.
+Exit codes (:func:`exit_code`): 0 when the run followed its path (status ``ok``), 1 for every
+other status (``missed``, ``diverged``, ``singular``, ``limited``), 2 for usage errors. A run of
+the paper's scenarios (``--scenario``), whose large errors are the point, exits 0 when it is
+``missed``; its status still says ``missed`` and why, on stderr unless ``-q``. The reason for a 1
+is printed on stderr even with ``-q``.
 """
 
 from __future__ import annotations
@@ -40,6 +41,17 @@ EXAMPLES = """  clik-pin run --scenario paper --method it --alpha 5 --out run.np
   clik-pin run --robot ur5 --task position --target-pose 0.4 0.3 0.4 --inverse singularity-robust
 """
 
+EXIT_CODES = """exit codes:
+  0  the run followed its path (status ok); on a paper scenario (--scenario, the default without
+     --offset/--target-pose) also missed: its large errors are the point (the status and why are
+     still printed, unless -q)
+  1  any other status: missed, diverged, singular, limited (why on stderr, even with -q)
+  2  usage error
+"""
+
+#: Statuses of a ``--scenario`` run that exit 0 besides ``ok``: its path error is the paper's point.
+SCENARIO_EXEMPT = ("missed",)
+
 #: Options that shape a path of --offset/--target-pose, and so mean nothing with a scenario.
 PATH_OPTIONS = {"steps": "--steps", "dt": "--dt", "scaling": "--scaling", "task": "--task", "mask": "--mask",
                 "q0": "--q0"}
@@ -47,7 +59,7 @@ PATH_OPTIONS = {"steps": "--steps", "dt": "--dt", "scaling": "--scaling", "task"
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``run``."""
-    parser = add_subparser(subparsers, "run", EXAMPLES)
+    parser = add_subparser(subparsers, "run", EXAMPLES + "\n" + EXIT_CODES)
     add_robot_options(parser)
     add_method_options(parser)
     add_task_options(parser)
@@ -81,10 +93,8 @@ def run(args: argparse.Namespace) -> int:
     custom = args.inverse != "minimum-norm" or args.damping is not None
     inverse = make_inverse(args.inverse, args.damping) if custom else None
     robot = load_robot(args.robot)
-    if has_custom_path(args):
-        result = _run_to_target(args, robot, inverse)
-    else:
-        result = _run_scenario(args, robot, inverse)
+    scenario = not has_custom_path(args)
+    result = _run_scenario(args, robot, inverse) if scenario else _run_to_target(args, robot, inverse)
     if not args.quiet:
         print(result.summary())
         for warning in result.warnings:
@@ -94,10 +104,16 @@ def run(args: argparse.Namespace) -> int:
         written = result.save(args.out, overwrite=args.force)
         if not args.quiet:
             print(f"wrote {written}")
-    if result.status == "ok":
-        return 0
-    print(f"clik-pin run: {result.status}: {_why(result)}", file=sys.stderr)
-    return 1
+    code = exit_code(result, scenario=scenario)
+    if result.status != "ok" and (code or not args.quiet):
+        exempt = " (exit 0: a paper scenario, whose path error is the point)" if code == 0 else ""
+        print(f"clik-pin run: {result.status}: {_why(result)}{exempt}", file=sys.stderr)
+    return code
+
+
+def exit_code(result, *, scenario: bool) -> int:  # noqa: ANN001 - Result
+    """0 if ``result`` followed its path (status ``ok``), or is a ``missed`` run of a paper scenario; else 1."""
+    return 0 if result.status == "ok" or (scenario and result.status in SCENARIO_EXEMPT) else 1
 
 
 def _why(result) -> str:  # noqa: ANN001 - Result
@@ -120,11 +136,6 @@ def _refuse_ignored(args: argparse.Namespace) -> None:
     if args.offset is not None and args.target_pose is not None:
         raise InvalidArgument("give either --offset (with --rotate-deg) or --target-pose, not both")
     if not has_custom_path(args):
-        if args.tolerance is not None:
-            raise InvalidArgument(
-                "--tolerance judges a run on a path of --offset or --target-pose; the paper's scenarios are not judged "
-                "by their path error"
-            )
         given = [flag for name, flag in PATH_OPTIONS.items() if getattr(args, name) is not None]
         if given:
             raise InvalidArgument(
