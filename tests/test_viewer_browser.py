@@ -142,7 +142,8 @@ def test_legend_and_time_readout_follow_the_animation(tmp_path, paper_runs):
         lines = _legend(page)
         assert len(lines) == len(paper_runs)
         for line, result in zip(lines, paper_runs, strict=True):
-            assert f"· {result.params['method']} ·" in line and "α=10" in line and "ok" in line
+            assert f"· {result.params['method']} ·" in line and "α=10" in line
+            assert f"· {result.status} ·" in line and result.status == "missed"  # the paper reading ends 3 cm off
             assert _error_readout(line) == pytest.approx(np.linalg.norm(result.error[k]), rel=READOUT_RTOL)
         seen[time] = (t, k, lines)
     assert seen[0.5] != seen[2.0]
