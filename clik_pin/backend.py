@@ -39,7 +39,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
-from clik_pin.integrators import FixedPoint, IterationRule, Newton, PinocchioSpace, QuasiNewton
+from clik_pin.integrators import FixedPoint, IterationRule, Newton, PinocchioSpace, QuasiNewton, get_method
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.integrators.methods import Method
 from clik_pin.integrators.newton import newton_budget
@@ -308,6 +308,37 @@ def make_solver(
     """A ``clik_pin._core.Solver`` for a covered combination (one model hand-over; see :func:`core_config`)."""
     assert core is not None
     return core.Solver(core_model(law.task.model), core_config(law, method, solver, space, dt, bounds))
+
+
+# ----------------------------------------------------------------------------------- Theorem 1
+
+
+def run_bound_records(law: ClikLaw, q: npt.NDArray[np.float64], backend: str = "auto") -> dict[str, Any] | None:
+    """Theorem 1's quantities along ``q`` (K+1, nq) from the core, or ``None`` when Python computes them.
+
+    The entries of :class:`clik_pin.study.theorem1.RunBound` the run gives: ``eta``, ``nu``,
+    ``dtheta_next``, ``derivative_radius`` and ``derivative_norm`` (the core's ``theorem1.hpp``
+    mirrors :func:`clik_pin.study.theorem1.run_bound`). Covered as a run is (:func:`uncovered`),
+    except the planar tasks, which have no Jacobian derivatives.
+
+    Raises:
+        InvalidArgument: For ``backend="core"`` when the core is missing or does not cover the law.
+    """
+    wanted = requested_backend(backend)
+    if wanted == "python":
+        return None
+    space = PinocchioSpace(law.task.model)
+    reason = missing_reason if core is None else uncovered(law, None, space)
+    inner = law.task.task if type(law.task) is MaskedTask else law.task
+    if not reason and type(inner) in (PlanarPositionTask, PlanarPoseTask):
+        reason = "the planar tasks have no Jacobian derivatives"
+    if reason:
+        if wanted == "core":
+            raise InvalidArgument(f"the compiled core cannot run this: {reason}; use backend='auto' or 'python'")
+        return None
+    path = law.path
+    solver = make_solver(law, get_method("ee"), None, space, path.dt)
+    return dict(solver.run_bound(np.ascontiguousarray(q, dtype=float), path.x_d, path.dx_d))
 
 
 # ----------------------------------------------------------------------------------- a whole run

@@ -92,3 +92,55 @@ def test_theorem1_lies_below_the_contraction_loss() -> None:
     assert entry["theorem1"] is not None and entry["contraction"] is not None
     assert entry["theorem1"] <= entry["contraction"]
     assert entry["theorem1_le_contraction"] is True
+
+
+# ------------------------------------------------------------------ the compiled core's run_bound
+
+
+def _bounds_on_both(result, law):
+    from clik_pin import backend
+
+    if not backend.available():
+        pytest.skip(backend.missing_reason)
+    return run_bound(result, law, backend="python"), run_bound(result, law, backend="core")
+
+
+def _assert_same_bound(python, core) -> None:
+    for name in ("eta", "nu", "dtheta_next"):
+        assert getattr(core, name) == pytest.approx(getattr(python, name), rel=1e-12, abs=0), name
+    np.testing.assert_allclose(core.derivative_norm, python.derivative_norm, rtol=1e-12, atol=0, equal_nan=True)
+    # eigenvalues (LAPACK against Eigen) of a 3×3 non-symmetric matrix: agreement to round-off of ρ
+    np.testing.assert_allclose(core.derivative_radius, python.derivative_radius, rtol=1e-9, atol=0, equal_nan=True)
+
+
+@pytest.mark.parametrize(("scenario", "method", "alpha"), [("paper", "it", 5.0), ("paper-consistent", "ie", 8.0),
+                                                            ("paper-consistent", "it", 30.0), ("paper", "ee", 40.0)])
+def test_the_core_gives_the_python_bound_on_the_paper_arm(scenario, method, alpha) -> None:
+    """Stable and unstable runs (the last two diverge or go singular, making η or ‖Δθ‖ infinite)."""
+    law = _law(scenario, alpha)
+    result = run_scenario(scenario, method=method, alpha=alpha, on_singular="stop", warn=False)
+    python, core = _bounds_on_both(result, law)
+    assert np.isfinite(python.derivative_radius).any()
+    _assert_same_bound(python, core)
+
+
+@pytest.mark.parametrize(("kind", "mask", "inverse"), [("position", None, None), ("pose", None, None),
+                                                       ("pose", (1, 1, 1, 1, 1, 0), None), ("position", None, "damped")])
+def test_the_core_gives_the_python_bound_on_panda(kind, mask, inverse) -> None:
+    """A wide J (the null-space term of ∂J#), a masked pose and a damped inverse (no exact D: NaN)."""
+    from clik_pin.inverse import DampedLeastSquares
+    from clik_pin.paths import geodesic, offset_target
+
+    panda = load_robot("panda")
+    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.0, 0.0])
+    task = make_task(kind, panda.model, "panda_hand", mask=mask)
+    x0 = task.value(panda.model.createData(), q0)
+    target = offset_target(kind, x0, [0.05, 0.0, -0.05], [0, 0, 20] if kind == "pose" else [0, 0, 0])
+    path = geodesic(x0, target, 20, 0.01, ops=task)
+    inverse_obj = DampedLeastSquares(0.05) if inverse == "damped" else None
+    result = clik_pin.run(panda, "panda_hand", path, q0, task=task, method="it", limits=False, inverse=inverse_obj,
+                          warn=False)
+    python, core = _bounds_on_both(result, ClikLaw(task, path, 5.0, inverse=inverse_obj))
+    if inverse or mask:
+        assert np.isnan(python.derivative_radius).all()
+    _assert_same_bound(python, core)

@@ -118,8 +118,15 @@ def path_basis(directions: npt.ArrayLike, first_singular: npt.ArrayLike | None =
             if length > PARALLEL_TOLERANCE:
                 break
         u_sin1 = perpendicular / length
-        basis[k] = (u_reg, u_sin1, np.cross(u_reg, u_sin1))
+        basis[k] = (u_reg, u_sin1, _cross(u_reg, u_sin1))
     return basis
+
+
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> tuple[float, float, float]:
+    """The cross product a × b of two 3-vectors, rounded as ``np.cross`` rounds it, without its call overhead."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
 
 
 def directions_from_samples(x_desired: npt.ArrayLike) -> NDArray[np.float64]:

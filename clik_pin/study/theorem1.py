@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from clik_pin.backend import run_bound_records
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.law import ClikLaw
 from clik_pin.result import Result
@@ -106,13 +107,15 @@ def inf_norm(matrix: NDArray[np.float64]) -> float:
     return float(np.max(np.sum(np.abs(matrix), axis=-1)))
 
 
-def run_bound(result: Result, law: ClikLaw) -> RunBound:
+def run_bound(result: Result, law: ClikLaw, backend: str = "auto") -> RunBound:
     """Evaluate Theorem 1's η, ν, ‖Δθ[k+1]‖∞ and the exact map derivative along ``result``.
 
     Args:
         result: A run (θ[0..K] in ``result.q``).
         law: The law of the run (its task, path, gain α and inverse): Δθ[k+1] is
             ``law.velocity(law.evaluate(θ[k+1]), k+1)``.
+        backend: ``"auto"`` (the compiled core, ``theorem1.hpp``, when it covers the law),
+            ``"core"`` or ``"python"`` (the loop below), as for :func:`clik_pin.run`.
 
     Returns:
         The quantities; a singular Jacobian on the run makes η and ‖Δθ‖ infinite.
@@ -122,6 +125,9 @@ def run_bound(result: Result, law: ClikLaw) -> RunBound:
     """
     task, data, inverse = law.task, law.data, law.inverse
     n = int(task.model.nv)
+    compiled = run_bound_records(law, result.q, backend)
+    if compiled is not None:
+        return RunBound(**compiled, n=n, alpha=float(law.alpha), dt=float(law.path.dt))
     eta = nu = dtheta_next = 0.0
     steps = result.q.shape[0] - 1
     radius = np.full(steps, math.inf)

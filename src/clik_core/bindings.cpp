@@ -2,6 +2,7 @@
 // mirror the Python modules (tasks, inverse, law, integrator, solvers, simulate); this file only
 // converts between Python and C++. clik_pin/backend.py is its only caller.
 #include "clik_core/simulate.hpp"
+#include "clik_core/theorem1.hpp"
 
 #include <pinocchio/serialization.hpp>
 
@@ -264,6 +265,15 @@ struct Solver {
     return {held, space.last_scale};
   }
 
+  // Theorem 1's quantities along the configurations q (K+1, nq) of a run on this path
+  // (theorem1.run_bound), with the GIL released.
+  RunBound bound_along(const RowMatrix& q, const RowMatrix& x_d, const RowMatrix& dx_d) {
+    if (q.cols() != model->nq || q.rows() < 1 || q.rows() > x_d.rows()) throw BadInput("bad trajectory");
+    set_path(x_d, dx_d);
+    nb::gil_scoped_release release;
+    return run_bound(law, q);
+  }
+
   Vector value(const Vector& q) {
     check_vector(q, model->nq);
     return law.evaluate(q).x;
@@ -355,6 +365,19 @@ NB_MODULE(_core, m) {
       .def("step", &Solver::step, "q"_a, "x_d"_a, "dx_d"_a, "x_d_next"_a.none(), "dx_d_next"_a.none(), "out"_a,
            "One control cycle into out (nq,): (iterations, alteration, ratio, converged, evaluations, residual).")
       .def("value", &Solver::value, "q"_a, "Task value f(q).")
+      .def(
+          "run_bound",
+          [](Solver& solver, const RowMatrix& q, const RowMatrix& x_d, const RowMatrix& dx_d) {
+            RunBound bound = solver.bound_along(q, x_d, dx_d);
+            nb::dict out;
+            out["eta"] = bound.eta;
+            out["nu"] = bound.nu;
+            out["dtheta_next"] = bound.dtheta_next;
+            out["derivative_radius"] = std::move(bound.radius);
+            out["derivative_norm"] = std::move(bound.norm);
+            return out;
+          },
+          "q"_a, "x_d"_a, "dx_d"_a, "Theorem 1's quantities along the run's configurations q (K+1, nq).")
       .def("last_limits", &Solver::last_limits,
            "Joints held at a limit in the last step, uint8 (nv,), and its task (or velocity) scale.")
       .def_prop_ro("evaluations", [](const Solver& solver) { return solver.law.evaluations; });
