@@ -319,9 +319,7 @@ def judge(
     )
     result.params.update(tolerance=tolerance_obj.describe())
     if warn:
-        for item in verdict.warnings:
-            step = "" if item["step"] is None else f" (k={item['step']})"
-            warnings.warn(f"{item['kind']}{step}: {item['message']}", ClikWarning, stacklevel=3)
+        issue_warnings(verdict.warnings, stacklevel=4)  # judge -> run -> the caller of run
     nv = task.model.nv
     return dataclasses.replace(
         result,
@@ -330,6 +328,18 @@ def judge(
         saturated=saturated if saturated is not None else np.zeros((steps, nv), dtype=bool),
         task_scale=task_scale if task_scale is not None else np.ones(steps),
     )
+
+
+def issue_warnings(items: tuple[dict[str, object], ...], stacklevel: int = 2) -> None:
+    """Issue a result's warnings (``Result.warnings``) as :class:`~clik_pin.exceptions.ClikWarning`.
+
+    Args:
+        items: The warnings, ``{"step", "kind", "message"}`` each.
+        stacklevel: As :func:`warnings.warn`, from this function's frame: 2 names its caller, 3 the caller's caller.
+    """
+    for item in items:
+        step = "" if item["step"] is None else f" (k={item['step']})"
+        warnings.warn(f"{item['kind']}{step}: {item['message']}", ClikWarning, stacklevel=stacklevel)
 
 
 def _unkept_limits(stepper: Stepper) -> JointLimits | None:

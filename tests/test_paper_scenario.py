@@ -135,3 +135,18 @@ def test_redundant_panda_tracks_a_short_line() -> None:
         assert result.max_error_norm < 1e-3 * np.linalg.norm(displacement) * 10  # < 1 % of the line
         np.testing.assert_allclose(result.x[-1], start + displacement, rtol=0, atol=1e-3)
         assert result.params["robot"] == "<pin.Model>"
+
+
+def test_scenario_warnings_point_at_the_caller():
+    """A run's ClikWarnings name the line that called run_scenario (or run), not clik_pin's internals."""
+    import warnings
+
+    from clik_pin.exceptions import ClikWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ClikWarning)
+        run_scenario("paper", method="ie", alpha=12.0)
+    assert caught and {entry.filename for entry in caught} == {__file__}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ClikWarning)
+        run_scenario("paper", method="ie", alpha=12.0, warn=False)  # warn=False is silent

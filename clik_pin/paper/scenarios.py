@@ -142,6 +142,7 @@ def run_scenario(name: str, **options: Any) -> Result:
         ClikError: As :func:`clik_pin.run`.
     """
     from clik_pin.simulate import run
+    from clik_pin.stepping import issue_warnings
 
     scenario = get_scenario(name)
     robot = load_robot(options.pop("robot", scenario.robot))
@@ -152,12 +153,17 @@ def run_scenario(name: str, **options: Any) -> Result:
     # the paper's arm and algorithm: no joint limits, M = floor(5(1+α)) iterations (eq. 52)
     options.setdefault("iterations", "paper")
     options.setdefault("limits", False)
-    return run(
+    warn = options.pop("warn", True)
+    result = run(
         robot,
         options.pop("frame", None) or scenario.frame,
         options.pop("path", None) or scenario.path,
         q0,
         task=options.pop("task", None) or scenario.task,
         extra_params=extra,
+        warn=False,
         **options,
     )
+    if warn:
+        issue_warnings(result.warnings, stacklevel=3)  # issue_warnings -> run_scenario -> its caller
+    return result
