@@ -6,6 +6,7 @@ from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
+import pytest
 
 
 class Kinematics(NamedTuple):
@@ -96,3 +97,55 @@ def assert_same(python, core, tol: float = SAME_RUN_TOL) -> None:
     np.testing.assert_allclose(core.task_scale, python.task_scale, rtol=0, atol=tol)
     # the verdict: the core records σ_min/σ_max in its pass, the Python path recomputes it from q
     assert (core.status, core.warnings) == (python.status, python.warnings)
+
+
+#: Issue 13's limit case: Panda with q7 starting at 2.8 rad (limit 2.8973), shape (9,) [rad, m].
+PANDA_Q7_AT_LIMIT = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 2.8, 0.0, 0.0])
+
+
+@pytest.fixture(scope="session")
+def panda():
+    """The Panda of example-robot-data, loaded once."""
+    import clik_pin
+
+    return clik_pin.load_robot("panda")
+
+
+@pytest.fixture(scope="session")
+def panda_q7_case(panda):
+    """The pose task of ``panda_hand`` and a path turning the hand −60° about world z from
+    :data:`PANDA_Q7_AT_LIMIT` (300 steps of 10 ms): the other joints keep the pose with q7 held."""
+    from clik_pin.paths import geodesic, offset_target
+    from clik_pin.tasks import make_task
+
+    task = make_task("pose", panda.model, "panda_hand")
+    x0 = task.value(panda.model.createData(), PANDA_Q7_AT_LIMIT)
+    return task, geodesic(x0, offset_target("pose", x0, rotate_deg=[0, 0, -60]), 300, 0.01, ops=task)
+
+
+#: UR5's home posture, shape (6,) [rad].
+UR5_HOME = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
+
+
+def ur5_limit_case(robot, case: str):
+    """``(model, task, path)`` of issue 13's UR5 cases from :data:`UR5_HOME`, 300 steps of 10 ms.
+
+    ``"elbow"``: the elbow's upper limit 0.05 rad above its start (an installation limit), the
+    tool moved 0.1 m down (position task; the other joints can follow). ``"pan"``: the shoulder
+    pan at its upper limit and the tool moved 0.1 m along +y (pose task; no joint set can follow).
+    """
+    import pinocchio as pin
+
+    from clik_pin.paths import geodesic, offset_target
+    from clik_pin.tasks import make_task
+
+    model = pin.Model(robot.model)
+    if case == "elbow":
+        model.upperPositionLimit[2] = UR5_HOME[2] + 0.05
+        kind, offset = "position", [0.0, 0.0, -0.1]
+    else:
+        model.upperPositionLimit[0] = UR5_HOME[0]
+        kind, offset = "pose", [0.0, 0.1, 0.0]
+    task = make_task(kind, model, "tool0")
+    x0 = task.value(model.createData(), UR5_HOME)
+    return model, task, geodesic(x0, offset_target(kind, x0, offset), 300, 0.01, ops=task)

@@ -15,7 +15,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import assert_same
+from conftest import PANDA_Q7_AT_LIMIT, UR5_HOME, assert_same, ur5_limit_case
 
 import clik_pin
 from clik_pin import backend
@@ -28,9 +28,6 @@ from clik_pin.tasks import make_task
 
 pytestmark = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
 
-#: Panda with q7 starting at 2.8 rad (limit 2.8973), the hand turned −60° about world z (issue 13).
-PANDA_Q7_AT_LIMIT = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 2.8, 0.0, 0.0])
-UR5_HOME = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
 N, DT = 300, 0.01
 
 
@@ -45,27 +42,15 @@ def run_both(*args, **kwargs):
     return python, core
 
 
-@pytest.fixture(scope="module")
-def panda():
-    return clik_pin.load_robot("panda")
-
-
-@pytest.fixture(scope="module")
-def panda_case(panda):
-    task = make_task("pose", panda.model, "panda_hand")
-    x0 = task.value(panda.model.createData(), PANDA_Q7_AT_LIMIT)
-    return task, geodesic(x0, offset_target("pose", x0, rotate_deg=[0, 0, -60]), N, DT, ops=task)
-
-
 SOLVERS = [*((m, "fixed-point") for m in METHOD_NAMES), ("ie", "newton"), ("it", "newton"), ("theta", "newton"),
            ("ie", "quasi-newton"), ("it", "quasi-newton")]
 
 
 @pytest.mark.parametrize("speed", [None, 0.5], ids=["position-limit", "speed-limit"])
 @pytest.mark.parametrize(("method", "solver"), SOLVERS)
-def test_panda_with_q7_at_its_limit_matches(panda, panda_case, method, solver, speed):
+def test_panda_with_q7_at_its_limit_matches(panda, panda_q7_case, method, solver, speed):
     """q7 held at its bound (the others keep the pose), and with 0.5 rad/s the turn scaled."""
-    task, path = panda_case
+    task, path = panda_q7_case
     python, core = run_both(panda, "panda_hand", path, PANDA_Q7_AT_LIMIT, task=task, method=method, solver=solver,
                             theta=0.65 if method == "theta" else None, alpha=5.0,
                             velocity_limits=None if speed is None else np.full(panda.model.nv, speed))
@@ -76,17 +61,17 @@ def test_panda_with_q7_at_its_limit_matches(panda, panda_case, method, solver, s
 
 
 @pytest.mark.parametrize("iterations", ["paper", "7", "tol:1e-12,cap:60"])
-def test_every_iteration_rule_matches(panda, panda_case, iterations):
-    task, path = panda_case
+def test_every_iteration_rule_matches(panda, panda_q7_case, iterations):
+    task, path = panda_q7_case
     python, core = run_both(panda, "panda_hand", path, PANDA_Q7_AT_LIMIT, task=task, method="it",
                             iterations=iterations, velocity_limits=np.full(panda.model.nv, 0.5))
     assert_same(python, core)
 
 
 @pytest.mark.parametrize("inverse", ["damped", "singularity-robust", "centering"])
-def test_the_other_inverses_match(panda, panda_case, inverse):
+def test_the_other_inverses_match(panda, panda_q7_case, inverse):
     """The re-solves with held joints use the primary inverse; the first velocity has the objective."""
-    task, path = panda_case
+    task, path = panda_q7_case
     objects = {
         "damped": lambda: DampedLeastSquares(0.02),
         "singularity-robust": lambda: SingularityRobust(0.05, 0.05),
@@ -106,11 +91,7 @@ def ur5():
 @pytest.mark.parametrize("solver", ["fixed-point", "newton", "quasi-newton"])
 def test_ur5_position_task_with_the_elbow_held_matches(ur5, solver):
     """3 rows, 6 joints: the held elbow leaves a wide J_F (Newton's null-space term of ∂J_F#)."""
-    model = pin.Model(ur5.model)
-    model.upperPositionLimit[2] = UR5_HOME[2] + 0.05
-    task = make_task("position", model, "tool0")
-    x0 = task.value(model.createData(), UR5_HOME)
-    path = geodesic(x0, offset_target("position", x0, [0.0, 0.0, -0.1]), N, DT, ops=task)
+    model, task, path = ur5_limit_case(ur5, "elbow")
     python, core = run_both(model, "tool0", path, UR5_HOME, task=task, method="it", solver=solver)
     assert python.saturated[:, 2].sum() > 50 and python.status == "ok"
     assert_same(python, core)
@@ -118,11 +99,7 @@ def test_ur5_position_task_with_the_elbow_held_matches(ur5, solver):
 
 @pytest.mark.parametrize("method", ["ee", "it"])
 def test_ur5_path_no_joint_set_can_follow_matches_with_its_scale(ur5, method):
-    model = pin.Model(ur5.model)
-    model.upperPositionLimit[0] = UR5_HOME[0]  # shoulder pan at its upper limit; the path needs it to grow
-    task = make_task("pose", model, "tool0")
-    x0 = task.value(model.createData(), UR5_HOME)
-    path = geodesic(x0, offset_target("pose", x0, [0.0, 0.1, 0.0]), N, DT, ops=task)
+    model, task, path = ur5_limit_case(ur5, "pan")  # no joint set can follow
     python, core = run_both(model, "tool0", path, UR5_HOME, task=task, method=method)
     assert python.status == "limited" and np.min(python.task_scale) < 0.5
     assert_same(python, core)
@@ -155,8 +132,8 @@ def test_kinova_continuous_joints_match():
     assert_same(python, core)
 
 
-def test_auto_runs_a_saturated_run_on_the_core(panda, panda_case):
-    task, path = panda_case
+def test_auto_runs_a_saturated_run_on_the_core(panda, panda_q7_case):
+    task, path = panda_q7_case
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ClikWarning)
         result = clik_pin.run(panda, "panda_hand", path, PANDA_Q7_AT_LIMIT, task=task)
@@ -165,9 +142,9 @@ def test_auto_runs_a_saturated_run_on_the_core(panda, panda_case):
 
 
 @pytest.mark.parametrize("limits", ["saturate", "clamp"])
-def test_a_saturated_controller_matches_on_both_backends(panda, panda_case, limits):
+def test_a_saturated_controller_matches_on_both_backends(panda, panda_q7_case, limits):
     """Cycle by cycle: the same θ[k+1], the same held joints and the same scale."""
-    task, path = panda_case
+    task, path = panda_q7_case
     controllers = {
         name: clik_pin.ClikController(panda, "panda_hand", path=path, method="it", limits=limits,
                                       velocity_limits=np.full(panda.model.nv, 0.5), backend=name)

@@ -11,6 +11,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import PANDA_Q7_AT_LIMIT, UR5_HOME, ur5_limit_case
 
 import clik_pin
 from clik_pin.defaults import start_configuration
@@ -20,9 +21,6 @@ from clik_pin.limits import JointLimits, LimitedSpace
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
 
-#: The issue's case: Panda with q7 starting at 2.8 rad (limit 2.8973), the hand turned −60° about world z.
-PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 2.8, 0.0, 0.0])
-UR5_HOME = np.array([0.0, -1.2, 1.5, -1.9, -1.57, 0.0])
 N, DT, ALPHA = 300, 0.01, 5.0
 #: The path is followed when the final error is within these (the issue's bar).
 LINEAR_TOL, ANGULAR_TOL = 1e-4, 1e-3  # [m], [rad]
@@ -41,23 +39,11 @@ def model_violation(model: pin.Model, q: np.ndarray) -> float:
     return float(max(np.max(np.maximum(lower[finite] - q[:, finite], q[:, finite] - upper[finite])), 0.0))
 
 
-@pytest.fixture(scope="module")
-def panda():
-    return clik_pin.load_robot("panda")
-
-
-@pytest.fixture(scope="module")
-def panda_case(panda):
-    task = make_task("pose", panda.model, "panda_hand")
-    x0 = task.value(panda.model.createData(), PANDA_Q0)
-    return task, geodesic(x0, offset_target("pose", x0, rotate_deg=[0, 0, -60]), N, DT, ops=task)
-
-
 @pytest.mark.parametrize(("method", "solver"), [*((m, "fixed-point") for m in METHOD_NAMES), ("it", "newton"),
                                                 ("ie", "quasi-newton")])
-def test_panda_keeps_the_pose_with_q7_held_at_its_limit(panda, panda_case, method, solver):
-    task, path = panda_case
-    result = quiet_run(panda, "panda_hand", path, PANDA_Q0, task=task, method=method, solver=solver,
+def test_panda_keeps_the_pose_with_q7_held_at_its_limit(panda, panda_q7_case, method, solver):
+    task, path = panda_q7_case
+    result = quiet_run(panda, "panda_hand", path, PANDA_Q7_AT_LIMIT, task=task, method=method, solver=solver,
                        theta=0.65 if method == "theta" else None, alpha=ALPHA)
     assert result.n_steps == N and model_violation(panda.model, result.q) == 0.0  # exactly, at every step
     assert np.linalg.norm(result.error[-1][:3]) <= LINEAR_TOL and np.linalg.norm(result.error[-1][3:]) <= ANGULAR_TOL
@@ -67,19 +53,19 @@ def test_panda_keeps_the_pose_with_q7_held_at_its_limit(panda, panda_case, metho
     assert any(w["kind"] == "limit" and "panda_joint7" in w["message"] for w in result.warnings)
 
 
-def test_the_clamp_leaves_the_path_and_says_limited(panda, panda_case):
-    task, path = panda_case
-    result = quiet_run(panda, "panda_hand", path, PANDA_Q0, task=task, limits="clamp")
+def test_the_clamp_leaves_the_path_and_says_limited(panda, panda_q7_case):
+    task, path = panda_q7_case
+    result = quiet_run(panda, "panda_hand", path, PANDA_Q7_AT_LIMIT, task=task, limits="clamp")
     assert model_violation(panda.model, result.q) == 0.0
     assert np.linalg.norm(result.error[-1][3:]) > 0.05  # [rad]: q7 clipped, nothing compensates
     assert result.status == "limited" and result.saturated[:, 6].any()
     assert any("the clamp clipped panda_joint7" in w["message"] for w in result.warnings)
 
 
-def test_without_limits_the_crossing_is_warned_about(panda, panda_case):
-    task, path = panda_case
+def test_without_limits_the_crossing_is_warned_about(panda, panda_q7_case):
+    task, path = panda_q7_case
     with pytest.warns(ClikWarning, match="kept no joint limits"):
-        result = clik_pin.run(panda, "panda_hand", path, PANDA_Q0, task=task, limits=False)
+        result = clik_pin.run(panda, "panda_hand", path, PANDA_Q7_AT_LIMIT, task=task, limits=False)
     assert model_violation(panda.model, result.q) > 0.05
     assert result.status == "ok" and result.saturated.shape == (N, panda.model.nv) and not result.saturated.any()
     (crossing,) = [w for w in result.warnings if w["kind"] == "limit"]
@@ -92,11 +78,7 @@ def ur5():
 
 
 def test_ur5_follows_a_path_with_the_elbow_held_at_an_installation_limit(ur5):
-    model = pin.Model(ur5.model)
-    model.upperPositionLimit[2] = UR5_HOME[2] + 0.05  # the elbow may open 0.05 rad more
-    task = make_task("position", model, "tool0")
-    x0 = task.value(model.createData(), UR5_HOME)
-    path = geodesic(x0, offset_target("position", x0, [0.0, 0.0, -0.1]), N, DT, ops=task)
+    model, task, path = ur5_limit_case(ur5, "elbow")  # the elbow may open 0.05 rad more
     free = quiet_run(model, "tool0", path, UR5_HOME, task=task, limits=False)
     assert model_violation(model, free.q) > 0.01  # the unconstrained solution crosses the limit
     result = quiet_run(model, "tool0", path, UR5_HOME, task=task)
@@ -105,11 +87,7 @@ def test_ur5_follows_a_path_with_the_elbow_held_at_an_installation_limit(ur5):
 
 
 def test_ur5_path_that_no_joint_set_can_follow_ends_limited_with_the_scale(ur5, tmp_path):
-    model = pin.Model(ur5.model)
-    model.upperPositionLimit[0] = UR5_HOME[0]  # shoulder pan at its upper limit; the path needs it to grow
-    task = make_task("pose", model, "tool0")
-    x0 = task.value(model.createData(), UR5_HOME)
-    path = geodesic(x0, offset_target("pose", x0, [0.0, 0.1, 0.0]), N, DT, ops=task)
+    model, task, path = ur5_limit_case(ur5, "pan")  # shoulder pan at its upper limit; the path needs it to grow
     result = quiet_run(model, "tool0", path, UR5_HOME, task=task)
     assert model_violation(model, result.q) == 0.0
     assert result.status == "limited" and np.min(result.task_scale) < 0.5 and result.saturated[:, 0].any()
@@ -119,10 +97,10 @@ def test_ur5_path_that_no_joint_set_can_follow_ends_limited_with_the_scale(ur5, 
     np.testing.assert_array_equal(saved.task_scale, result.task_scale)
 
 
-def test_velocity_limits_are_kept_by_the_step(panda, panda_case):
-    task, path = panda_case
+def test_velocity_limits_are_kept_by_the_step(panda, panda_q7_case):
+    task, path = panda_q7_case
     speed = np.full(panda.model.nv, 0.5)  # [rad/s]
-    result = quiet_run(panda, "panda_hand", path, PANDA_Q0, task=task, velocity_limits=speed)
+    result = quiet_run(panda, "panda_hand", path, PANDA_Q7_AT_LIMIT, task=task, velocity_limits=speed)
     rates = np.abs(np.diff(result.q, axis=0)) / DT
     assert np.max(rates) <= 0.5 * (1 + 1e-9)
     assert np.min(result.task_scale) < 1.0  # the turn needs more than 0.5 rad/s somewhere
@@ -140,9 +118,9 @@ def test_continuous_joints_and_nq_different_from_nv():
     assert model_violation(model, result.q) == 0.0 and result.status == "ok"
 
 
-def test_a_start_outside_the_limits_is_rejected(panda, panda_case):
-    task, path = panda_case
-    q0 = PANDA_Q0.copy()
+def test_a_start_outside_the_limits_is_rejected(panda, panda_q7_case):
+    task, path = panda_q7_case
+    q0 = PANDA_Q7_AT_LIMIT.copy()
     q0[3] = 0.5  # joint 4 must stay in [-3.07, -0.07]
     with pytest.raises(InvalidArgument, match="joint 'panda_joint4' = 0.5 not in"):
         clik_pin.run(panda, "panda_hand", path, q0, task=task)
@@ -177,14 +155,14 @@ def test_a_mobile_manipulator_keeps_the_hand_pose_with_its_torso_at_its_limit():
     assert result.status == "ok"
 
 
-def test_the_clamp_on_the_compiled_core_keeps_the_same_records(panda, panda_case):
+def test_the_clamp_on_the_compiled_core_keeps_the_same_records(panda, panda_q7_case):
     from clik_pin import backend
 
     if not backend.available():
         pytest.skip(backend.missing_reason)
-    task, path = panda_case
-    python = quiet_run(panda, "panda_hand", path, PANDA_Q0, task=task, limits="clamp", backend="python")
-    core = quiet_run(panda, "panda_hand", path, PANDA_Q0, task=task, limits="clamp", backend="core")
+    task, path = panda_q7_case
+    python = quiet_run(panda, "panda_hand", path, PANDA_Q7_AT_LIMIT, task=task, limits="clamp", backend="python")
+    core = quiet_run(panda, "panda_hand", path, PANDA_Q7_AT_LIMIT, task=task, limits="clamp", backend="core")
     assert core.meta["backend"] == "core" and python.meta["backend"] == "python"
     np.testing.assert_allclose(core.q, python.q, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(core.saturated, python.saturated)

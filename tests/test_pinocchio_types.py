@@ -22,11 +22,6 @@ Q0 = np.array([0.1, -0.6, 0.1, -2.2, 0.1, 1.7, 0.6, 0.02, 0.02])
 
 
 @pytest.fixture(scope="module")
-def panda():
-    return clik_pin.load_robot("panda")
-
-
-@pytest.fixture(scope="module")
 def start_and_target(panda):
     data = panda.model.createData()
     pin.framesForwardKinematics(panda.model, data, Q0)
