@@ -30,7 +30,7 @@ from clik_pin.cli.common import (
 )
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.inverse import make_inverse
-from clik_pin.paper.scenarios import get_scenario
+from clik_pin.paper.scenarios import get_scenario, scenario_start
 from clik_pin.robot import Robot, load_robot
 from clik_pin.simulate import run as run_clik
 
@@ -66,8 +66,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", default=None, help="write the result here (.npz, with a JSON header)")
     parser.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     parser.add_argument("--backend", default="auto", choices=BACKENDS,
-                        help="auto: the compiled core when it covers the run (docs/core.md), else python "
-                        "(saturated joint limits run on python)")
+                        help="auto: the compiled core when it covers the run (docs/core.md), else python")
     add_quiet(parser)
     parser.set_defaults(func=run)
 
@@ -76,11 +75,9 @@ def _step_progress(args: argparse.Namespace, bar: Any) -> Callable[[int, Any], N
     """The per-step progress callback, on the Python path only.
 
     A callback keeps a run off the core, whose whole loop takes milliseconds; on the core the bar
-    is filled once the run is done. Runs with saturated limits (the default on a real arm) stay on
-    the Python path anyway, so they get the callback.
+    is filled once the run is done.
     """
-    saturating = args.limits in (None, "saturate") and not args.no_limits and has_custom_path(args)
-    if requested_backend(args.backend) == "python" or not core_available() or saturating:
+    if requested_backend(args.backend) == "python" or not core_available():
         return lambda k, record: bar.update(1)
     return None
 
@@ -92,9 +89,8 @@ def run(args: argparse.Namespace) -> int:
     _refuse_ignored(args)
     custom = args.inverse != "minimum-norm" or args.damping is not None
     inverse = make_inverse(args.inverse, args.damping) if custom else None
-    robot = load_robot(args.robot)
     scenario = not has_custom_path(args)
-    result = _run_scenario(args, robot, inverse) if scenario else _run_to_target(args, robot, inverse)
+    result = _run_scenario(args, load_robot(args.robot), inverse) if scenario else _run_to_target(args, inverse)
     if not args.quiet:
         print(result.summary())
         for warning in result.warnings:
@@ -160,8 +156,7 @@ def _run_scenario(args: argparse.Namespace, robot: Robot, inverse):  # noqa: ANN
     """A run along a named scenario's path (the paper's, by default on elbow3r)."""
     name = args.scenario
     if name is None:
-        own = load_robot(get_scenario("paper").robot)
-        if robot.urdf_sha256 is None or robot.urdf_sha256 != own.urdf_sha256:
+        if scenario_start(get_scenario("paper"), robot) is None:
             raise InvalidArgument(
                 f"no path for robot {robot.name!r}: give --offset DX DY DZ [--rotate-deg RX RY RZ] or "
                 "--target-pose X Y Z [RX RY RZ] (the paper's scenarios run on elbow3r: --scenario paper)"
@@ -180,7 +175,7 @@ def _run_scenario(args: argparse.Namespace, robot: Robot, inverse):  # noqa: ANN
     return result
 
 
-def _run_to_target(args: argparse.Namespace, robot: Robot, inverse):  # noqa: ANN001, ANN202 - -> Result
+def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 - -> Result
     """A run from q0 to the target of ``--offset``/``--rotate-deg`` or ``--target-pose``.
 
     The path is built as a study builds it (:func:`clik_pin.study.points.build_problem`), with
@@ -194,7 +189,8 @@ def _run_to_target(args: argparse.Namespace, robot: Robot, inverse):  # noqa: AN
         robot=str(args.robot), frame=args.frame, task=kind, mask=tuple(args.mask) if args.mask else None,
         offset=tuple(args.offset) if args.offset is not None else None,
         rotate_deg=tuple(args.rotate_deg) if args.rotate_deg is not None else None, target_pose=pose,
-        steps=300 if args.steps is None else args.steps, dt=0.01 if args.dt is None else args.dt,
+        steps=defaults.TARGET_STEPS if args.steps is None else args.steps,
+        dt=defaults.DT if args.dt is None else args.dt,
         scaling=args.scaling or "quintic", q0=tuple(args.q0) if args.q0 is not None else None,
         inverse=args.inverse, damping=args.damping,
     )
