@@ -203,7 +203,8 @@ def make_stepper(
     """
     model = task.model
     mode = limit_mode(limits, model)
-    if mode == "off" and limits is None and velocity_limits not in (None, "off"):
+    speeds_given = velocity_limits is not None and not (isinstance(velocity_limits, str) and velocity_limits == "off")
+    if mode == "off" and limits is None and speeds_given:
         mode = "saturate"  # speed limits only, on a model without position limits
     max_speed = speed_bounds(model, velocity_limits, mode)
     if mode == "off" and max_speed is not None:

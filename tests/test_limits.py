@@ -168,3 +168,17 @@ def test_the_clamp_on_the_compiled_core_keeps_the_same_records(panda, panda_q7_c
     np.testing.assert_array_equal(core.saturated, python.saturated)
     np.testing.assert_array_equal(core.task_scale, python.task_scale)
     assert core.status == python.status == "limited" and core.meta["limits"] == python.meta["limits"]
+
+
+def test_speed_limits_alone_on_a_model_without_position_limits():
+    """An array of speed limits on an arm with no position limits saturates the speeds only."""
+    model = pin.buildSampleModelManipulator()
+    model.lowerPositionLimit[:] = -np.inf
+    model.upperPositionLimit[:] = np.inf
+    q0 = pin.integrate(model, pin.neutral(model), np.array([0.3, -0.4, 0.6, 0.2, 0.5, -0.3]))
+    task = make_task("position", model, "effector_body")
+    x0 = task.value(model.createData(), q0)
+    path = geodesic(x0, offset_target("position", x0, [0.1, 0.0, 0.0]), 50, DT, ops=task)
+    result = quiet_run(model, "effector_body", path, q0, task=task, velocity_limits=np.full(model.nv, 0.2))
+    assert result.params["limits"] == "saturate"
+    assert np.max(np.abs(np.diff(result.q, axis=0))) / DT <= 0.2 * (1 + 1e-9)
