@@ -126,6 +126,24 @@ class ClikLaw:
         except NotImplementedError as error:
             raise InvalidArgument(f"{error}; {NO_EXACT_DERIVATIVE}") from None
 
+    def exact_error_jacobian(self, kinematics: Kinematics, k: int) -> NDArray[np.float64]:
+        """E = ∂e/∂θ at ``kinematics.q`` and step ``k``, shape (dim, nv), for an exact law derivative.
+
+        Raises:
+            InvalidArgument: With an inverse other than the minimum-norm one, or for a task without
+                an exact error Jacobian (a mask on a pose or orientation task); the message names
+                the way out.
+        """
+        if not isinstance(self.inverse, MinimumNorm):
+            raise InvalidArgument(
+                f"the exact law derivative needs the minimum-norm inverse, not {self.inverse.name!r}; "
+                "use the quasi-newton solver or the minimum-norm inverse"
+            )
+        try:
+            return self.task.error_jacobian(self.path.x_d[k], kinematics.x, kinematics.jacobian)
+        except NotImplementedError as error:
+            raise InvalidArgument(f"{error}; {NO_EXACT_DERIVATIVE}") from None
+
     def velocity_jacobian(
         self,
         kinematics: Kinematics,
@@ -178,15 +196,7 @@ class ClikLaw:
             raise SingularJacobian(k, error.measure) from None
         if not exact:
             return -self.alpha * projector  # eq. (23) with E = −J: J#·∂t/∂θ_i = −α P e_i
-        if not isinstance(self.inverse, MinimumNorm):
-            raise InvalidArgument(
-                f"the exact law derivative needs the minimum-norm inverse, not {self.inverse.name!r}; "
-                "use the quasi-newton solver or the minimum-norm inverse"
-            )
-        try:
-            error_jacobian = self.task.error_jacobian(self.path.x_d[k], kinematics.x, jacobian)
-        except NotImplementedError as error:
-            raise InvalidArgument(f"{error}; {NO_EXACT_DERIVATIVE}") from None
+        error_jacobian = self.exact_error_jacobian(kinematics, k)
         d_jacobian = self.jacobian_derivatives(kinematics) if jacobian_derivatives is None else jacobian_derivatives
         dtheta = np.asarray(dtheta, dtype=float)
         d_jacobian_dtheta = np.einsum("imn,n->mi", d_jacobian, dtheta)  # column i: (∂_i J) Δθ

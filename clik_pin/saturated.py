@@ -15,9 +15,8 @@ from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import Integrator, StepRecord
-from clik_pin.inverse import MinimumNorm
 from clik_pin.law import ClikLaw, Kinematics
-from clik_pin.saturation import BOX_SLACK, Saturation, VelocityBounds, saturate
+from clik_pin.saturation import BOX_SLACK, Saturation, VelocityBounds, box_excess, saturate
 
 #: A final θ[k+1] further than this outside the limits (an unconverged Newton step) is a clamp.
 CLIP_TOLERANCE = 1e-9  # [rad or m]
@@ -50,21 +49,6 @@ class SaturatedLaw:
         self._last: tuple[Kinematics, int, Saturation] | None = None
         self._step_k = 0
 
-    # the parts of ClikLaw that runs and controllers read
-    @property
-    def task(self):  # noqa: ANN201 - Task
-        """The law's task."""
-        return self.law.task
-
-    @property
-    def path(self):  # noqa: ANN201 - DesiredPath
-        """The law's desired path (settable, as a controller does each cycle)."""
-        return self.law.path
-
-    @path.setter
-    def path(self, value) -> None:  # noqa: ANN001
-        self.law.path = value
-
     @property
     def alpha(self) -> float:
         """α [1/s] (the wrapped law's: declared once, there)."""
@@ -73,21 +57,6 @@ class SaturatedLaw:
     @alpha.setter
     def alpha(self, value: float) -> None:
         self.law.alpha = value
-
-    @property
-    def inverse(self):  # noqa: ANN201 - GeneralizedInverse
-        """The law's generalized inverse."""
-        return self.law.inverse
-
-    @property
-    def data(self):  # noqa: ANN201 - pin.Data
-        """The law's ``pin.Data``."""
-        return self.law.data
-
-    @property
-    def n_steps(self) -> int:
-        """N of the path."""
-        return self.law.n_steps
 
     def begin_step(self, q_k: NDArray[np.float64], k: int) -> None:
         """Set the velocity box of the step from θ[k] (see :mod:`clik_pin.saturation`)."""
@@ -101,10 +70,6 @@ class SaturatedLaw:
     def evaluate(self, q: NDArray[np.float64]) -> Kinematics:
         """One kinematics pass (the wrapped law's)."""
         return self.law.evaluate(q)
-
-    def task_vector(self, kinematics: Kinematics, k: int) -> NDArray[np.float64]:
-        """t(θ, k) of eq. (8), unscaled."""
-        return self.law.task_vector(kinematics, k)
 
     def saturation(self, kinematics: Kinematics, k: int) -> Saturation:
         """The saturated velocity at ``kinematics`` for step ``k``, with its held joints and task scale.
@@ -144,7 +109,7 @@ class SaturatedLaw:
         self,
         kinematics: Kinematics,
         dtheta: NDArray[np.float64],
-        k: int | None = None,
+        k: int,
         *,
         exact: bool = True,
         jacobian_derivatives: NDArray[np.float64] | None = None,
@@ -155,20 +120,22 @@ class SaturatedLaw:
         joints are 0 and those of the free joints are, as in :meth:`ClikLaw.velocity_jacobian`,
 
         .. math::
-            ∂_{θ_i} Δθ_F = -J_F^\# (∂_{θ_i} J) Δθ + N_F (∂_{θ_i} J_F)^T w - s α J_F^\# J e_i,
+            ∂_{θ_i} Δθ_F = -J_F^\# (∂_{θ_i} J) Δθ + N_F (∂_{θ_i} J_F)^T w + s α J_F^\# E e_i,
             \qquad w = (J_F J_F^T)^{-1} J_F Δθ_F ,
 
-        which is the law's own derivative when no joint is held and s = 1.
+        with E = ∂e/∂θ the task's error Jacobian (:meth:`ClikLaw.exact_error_jacobian`; −J for
+        vector tasks, and −J when not ``exact``), which is the law's own derivative when no joint
+        is held and s = 1.
 
         Raises:
-            InvalidArgument: With ``exact`` and an inverse other than the minimum-norm one.
+            InvalidArgument: With ``exact`` and an inverse other than the minimum-norm one, or a
+                task without an exact error Jacobian.
             SingularJacobian: If the reduced Jacobian is singular.
         """
-        step = self._step_k + 1 if k is None else k
-        result = self.saturation(kinematics, step)
+        result = self.saturation(kinematics, k)
         if result.scale == 1.0 and not np.any(result.saturated):
             return self.law.velocity_jacobian(
-                kinematics, dtheta, step, exact=exact, jacobian_derivatives=jacobian_derivatives
+                kinematics, dtheta, k, exact=exact, jacobian_derivatives=jacobian_derivatives
             )
         jacobian = kinematics.jacobian
         rows, nv = jacobian.shape
@@ -178,14 +145,10 @@ class SaturatedLaw:
             return derivative
         reduced = jacobian[:, free]
         pinv = self.law.inverse.matrix(reduced)  # (nf, m)
-        derivative[free] = -result.scale * self.law.alpha * (pinv @ jacobian)
         if not exact:
+            derivative[free] = -result.scale * self.law.alpha * (pinv @ jacobian)
             return derivative
-        if not isinstance(self.law.inverse, MinimumNorm):
-            raise InvalidArgument(
-                f"the exact law derivative needs the minimum-norm inverse, not {self.law.inverse.name!r}; "
-                "use the quasi-newton solver or the minimum-norm inverse"
-            )
+        derivative[free] = result.scale * self.law.alpha * (pinv @ self.law.exact_error_jacobian(kinematics, k))
         d_jacobian = self.law.jacobian_derivatives(kinematics) if jacobian_derivatives is None else jacobian_derivatives
         velocity = np.asarray(dtheta, dtype=float)
         derivative[free] -= pinv @ np.einsum("imn,n->mi", d_jacobian, velocity)  # J_F#(∂_i J)Δθ
@@ -216,9 +179,6 @@ class SaturatingIntegrator:
     Attributes:
         last_saturated: Joints held at a bound in the last step, shape (nv,).
         last_scale: Task scale of the last step.
-        last_clip: How far the last step's θ[k+1] was outside its velocity box or the position
-            limits before the final clip [rad or m] (round-off, except after an unconverged
-            implicit step).
     """
 
     def __init__(self, integrator: Integrator, law: SaturatedLaw) -> None:
@@ -226,12 +186,10 @@ class SaturatingIntegrator:
             raise InvalidArgument("the integrator must be built on the saturated law it is given with")
         self.integrator = integrator
         self.law = law
-        self.method = integrator.method
         self.dt = integrator.dt
         self.space = integrator.space
         self.last_saturated = np.zeros(law.bounds.nv, dtype=bool)
         self.last_scale = 1.0
-        self.last_clip = 0.0
 
     def step(self, q_k: NDArray[np.float64], k: int, kinematics: Kinematics | None = None) -> StepRecord:
         """θ[k+1] from θ[k], inside the limits (see :meth:`Integrator.step`).
@@ -246,8 +204,7 @@ class SaturatingIntegrator:
         space, dt = self.space, self.dt
         velocity = space.difference(q_k, record.q) / dt
         lower, upper = self.law.lower, self.law.upper
-        excess = float(np.max(np.maximum(np.maximum(lower - velocity, velocity - upper), 0.0), initial=0.0)) * dt
-        self.last_clip = max(excess, self.law.bounds.violation(record.q))
+        excess = float(np.max(box_excess(velocity, lower, upper), initial=0.0)) * dt
         if excess > 0.0:
             if excess > CLIP_TOLERANCE:  # a real clip, not round-off: the clipped joints were held
                 self.last_saturated = self.last_saturated | (velocity < lower) | (velocity > upper)

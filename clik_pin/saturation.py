@@ -261,7 +261,7 @@ def saturate(
         if scale > best_scale or best_critical < 0:
             best_scale, best_free, best_held, best_critical = scale, free.copy(), held.copy(), critical
         if critical < 0 or not free[critical] or not outside[critical]:
-            excess = np.where(outside[columns], _excess(velocity, lower, upper)[columns], -1.0)
+            excess = np.where(outside[columns], box_excess(velocity, lower, upper)[columns], -1.0)
             critical = int(columns[np.argmax(excess)])
         free[critical] = False
         held[critical] = upper[critical] if velocity[critical] > upper[critical] else lower[critical]
@@ -281,6 +281,6 @@ def saturate(
     return Saturation(np.clip(velocity, lower, upper), ~best_free, best_scale, best_critical)
 
 
-def _excess(velocity: Vector, lower: Vector, upper: Vector) -> Vector:
+def box_excess(velocity: Vector, lower: Vector, upper: Vector) -> Vector:
     """How far each coordinate of ``velocity`` is outside [lower, upper] (0 inside)."""
     return np.maximum(np.maximum(lower - velocity, velocity - upper), 0.0)

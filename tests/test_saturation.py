@@ -87,17 +87,20 @@ def test_the_box_of_a_step_respects_position_and_speed_limits():
     assert bounds.box(q, 0.1)[1][6] == 0.0  # at the bound: no motion beyond it
 
 
-def test_the_saturated_law_derivative_matches_finite_differences():
-    """With the held set fixed (the derivative Newton uses; a scaled step also holds s fixed)."""
+@pytest.mark.parametrize(("kind", "share"), [("position", 0.9), ("pose", 0.98)])
+def test_the_saturated_law_derivative_matches_finite_differences(kind, share):
+    """With the held set fixed (the derivative Newton uses; a scaled step also holds s fixed); the
+    pose task's error Jacobian is not −J, so it checks that the task's own E is used."""
     panda = clik_pin.load_robot("panda")
     model = panda.model
     q = np.array([0.1, -0.5, 0.2, -2.0, 0.1, 1.6, 2.85, 0.02, 0.02])
-    task = make_task("position", model, "panda_hand")
+    task = make_task(kind, model, "panda_hand")
     x0 = task.value(model.createData(), q)
-    path = geodesic(x0, offset_target("position", x0, [0.05, 0.08, -0.05]), 10, 0.01, ops=task)
+    path = geodesic(x0, offset_target(kind, x0, [0.05, 0.08, -0.05], [10, -20, 30] if kind == "pose" else [0, 0, 0]),
+                    10, 0.01, ops=task)
     free = ClikLaw(task, path, 5.0)
     unconstrained = free.velocity(free.evaluate(q), 5)
-    bounds = VelocityBounds(model, np.full(model.nv, 0.9 * np.max(np.abs(unconstrained))))  # one joint too fast
+    bounds = VelocityBounds(model, np.full(model.nv, share * np.max(np.abs(unconstrained))))  # one joint too fast
     law = SaturatedLaw(ClikLaw(task, path, 5.0), bounds, 0.01)
     law.begin_step(q, 0)
     kinematics = law.evaluate(q)

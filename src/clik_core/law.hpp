@@ -72,6 +72,14 @@ struct ClikLaw {
     return out;
   }
 
+  // E = ∂e/∂θ at kinematics.q and step k, (dim, nv), for an exact law derivative, which needs the
+  // minimum-norm inverse (ClikLaw.exact_error_jacobian).
+  Matrix exact_error_jacobian(const Kinematics& kinematics, int k) const {
+    if (inverse.kind != InverseKind::minimum_norm || inverse.objective != ObjectiveKind::none)
+      throw InvalidArgument("the exact law derivative needs the minimum-norm inverse");
+    return task.error_jacobian(x_d.row(k).transpose(), kinematics.x, kinematics.jacobian);
+  }
+
   // ∂Δθ/∂θ at kinematics.q and step k, (nv, nv): eq. (26) generalised (ClikLaw.velocity_jacobian):
   // column i is (∂_iJ#)t + αJ#E_{·,i}, E = ∂e/∂θ the task's error Jacobian; for a square J
   // J⁻¹(αE − (∂_iJ)Δθ), for a wide J with J# = Jᵀ(JJᵀ)⁻¹ also the null-space term N(∂_iJ)ᵀw,
@@ -88,9 +96,7 @@ struct ClikLaw {
       throw SingularJacobian(k, error.measure);
     }
     if (!exact) return -alpha * projector;  // eq. (23) with E = −J
-    if (inverse.kind != InverseKind::minimum_norm || inverse.objective != ObjectiveKind::none)
-      throw InvalidArgument("the exact law derivative needs the minimum-norm inverse");
-    const Matrix error_jacobian = task.error_jacobian(x_d.row(k).transpose(), kinematics.x, jacobian);
+    const Matrix error_jacobian = exact_error_jacobian(kinematics, k);
     std::vector<Matrix> computed;
     if (d_jacobian == nullptr) {
       computed = jacobian_derivatives(kinematics);

@@ -19,7 +19,7 @@ struct SaturatedLaw {
   ClikLaw& law;
   VelocityBounds bounds;
   double dt;
-  double alpha;        // the wrapped law's α [1/s]
+  const double& alpha;  // the wrapped law's α [1/s]
   Kinematics scratch;  // the pass of a fixed-point iteration, reused
   Vector lower, upper, lower_slack, upper_slack;  // the step's velocity box, (nv,)
   std::optional<Saturation> first, last;          // Δθ[k] and the latest velocity of the step
@@ -79,11 +79,12 @@ struct SaturatedLaw {
 
   // ∂Δθ/∂θ of the saturated law, (nv, nv), with the held set S and scale s fixed
   // (SaturatedLaw.velocity_jacobian): with Δθ = Δθ_S + J_F#(s·t − J_S·Δθ_S) the rows of the held
-  // joints are 0, those of the free ones −J_F#(∂_iJ)Δθ + N_F(∂_iJ_F)ᵀw − sαJ_F#J e_i,
-  // w = (J_F J_Fᵀ)⁻¹J_F Δθ_F: the law's own derivative (eq. 26) when nothing is held and s = 1.
+  // joints are 0, those of the free ones −J_F#(∂_iJ)Δθ + N_F(∂_iJ_F)ᵀw + sαJ_F#E e_i,
+  // w = (J_F J_Fᵀ)⁻¹J_F Δθ_F, E = ∂e/∂θ the task's error Jacobian (−J for vector tasks; −J when not
+  // exact): the law's own derivative (eq. 26) when nothing is held and s = 1.
   Matrix velocity_jacobian(const Kinematics& kinematics, const Vector& dtheta, int k, bool exact,
                            const std::vector<Matrix>* d_jacobian = nullptr) {
-    const Saturation result = saturation(kinematics, k);
+    const Saturation& result = saturation(kinematics, k);
     if (result.scale == 1.0 && !result.saturated.any())
       return law.velocity_jacobian(kinematics, dtheta, k, exact, d_jacobian);
     const Matrix& jacobian = kinematics.jacobian;
@@ -97,12 +98,11 @@ struct SaturatedLaw {
       if (free[i]) index.push_back(i);
     const Matrix reduced = columns_of(jacobian, free);
     const Matrix pinv = law.inverse_matrix(reduced);  // (count, m)
-    Matrix rows_free = -result.scale * law.alpha * (pinv * jacobian);
-    if (exact) {
-      if (law.inverse.kind != InverseKind::minimum_norm || law.inverse.objective != ObjectiveKind::none)
-        throw InvalidArgument(
-            "the exact law derivative needs the minimum-norm inverse; use the quasi-newton solver or the "
-            "minimum-norm inverse");
+    Matrix rows_free;
+    if (!exact) {
+      rows_free = -result.scale * law.alpha * (pinv * jacobian);
+    } else {
+      rows_free = result.scale * law.alpha * (pinv * law.exact_error_jacobian(kinematics, k));
       std::vector<Matrix> computed;
       if (d_jacobian == nullptr) {
         computed = law.jacobian_derivatives(kinematics);
