@@ -43,7 +43,7 @@ from typing import Any, Protocol, TypeVar
 import numpy as np
 
 from clik_pin.exceptions import InvalidArgument, ResultFileError
-from clik_pin.files import atomic_write
+from clik_pin.files import write_text
 from clik_pin.validation import non_negative, positive
 
 #: Default number of worker processes.
@@ -300,8 +300,7 @@ def write_csv(rows: Sequence[Row], path: str | Path, schema: Schema) -> Path:
     Raises:
         OutputError: If the folder cannot be written.
     """
-    data = csv_text(rows, schema).encode()
-    return atomic_write(Path(path), lambda handle: handle.write(data), overwrite=True)
+    return write_text(path, csv_text(rows, schema))
 
 
 def read_csv(path: str | Path, schema: Schema) -> list[Row]:

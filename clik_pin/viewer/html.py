@@ -6,8 +6,7 @@ import re
 from collections.abc import Sequence
 from pathlib import Path
 
-from clik_pin.exceptions import OutputError
-from clik_pin.result import atomic_write
+from clik_pin.files import write_text
 from clik_pin.viewer.animation import MAX_FRAMES
 from clik_pin.viewer.recorder import RecordingWindow
 
@@ -95,8 +94,4 @@ def write_replay_html(results: Sequence, path: str | Path, robot=None, *,
     """
     page = replay_html(results, robot, labels=labels, play=play, max_frames=max_frames,
                        title=f"clik_pin replay: {Path(path).stem}", layout=layout)
-    path = Path(path)
-    try:
-        return atomic_write(path, lambda handle: handle.write(page.encode("utf-8")), overwrite=True)
-    except OSError as exc:
-        raise OutputError(f"cannot write replay {str(path)!r}: {exc.strerror or exc}") from exc
+    return write_text(path, page)

@@ -173,10 +173,12 @@ class Replay:
         self.results = results
         self.robot = robot
         self.layout = layout
+        #: Whether the runs stand apart (side by side needs two runs; one run is drawn as overlay).
+        self.side_by_side = layout == "side-by-side" and len(results) > 1
         clouds = [np.vstack([reach_points(robot.model, r.q), np.asarray(r.x)[:, :3],
                              np.asarray(r.x_desired)[:, :3]]) for r in results]
         direction = view_direction(np.vstack(clouds))
-        if layout == "side-by-side" and len(results) > 1:
+        if self.side_by_side:
             offsets = side_by_side_offsets(clouds, direction)
         else:
             offsets = [np.zeros(3)] * len(results)
@@ -206,7 +208,7 @@ class Replay:
 
     def _targets(self) -> list[str]:
         """Scene-tree path of the target marker(s): one shared, or one per run side by side."""
-        if self.layout == "side-by-side" and len(self.views) > 1:
+        if self.side_by_side:
             return [f"{view.group}/target" for view in self.views]
         return [TARGET]
 
@@ -227,7 +229,7 @@ class Replay:
         if camera:
             set_camera(vis, center, size)
         first = self.results[0]
-        side_by_side = self.layout == "side-by-side" and len(self.views) > 1
+        side_by_side = self.side_by_side
         for i, (view, result) in enumerate(zip(self.views, self.results, strict=True)):
             vis[view.group].set_transform(translation(view.offset))
             if i == 0 and not side_by_side:
@@ -290,13 +292,6 @@ class Replay:
         """
         self.draw(vis, camera=camera, trace=trace)
         vis.set_animation(self.animation(vis, max_frames), play=play, repetitions=1)
-
-    def node_paths(self) -> list[str]:
-        """Scene-tree paths (relative to ``/meshcat``) of the replay's own objects."""
-        paths = [DESIRED_PATH, *self._targets()] if self.layout == "overlay" else self._targets()
-        for view in self.views:
-            paths += [view.trace, view.ee]
-        return paths
 
 
 def _label(result) -> str:
