@@ -388,13 +388,7 @@ def fill_limit_log(log: LimitLog, records: dict[str, Any]) -> None:
     """Replay what the limits did, step by step, into ``log`` (as :meth:`LimitLog.record` does)."""
     clamped, scale = records["clamped"], records["scale"]
     for k in range(int(records["recorded_steps"])):
-        indices = np.flatnonzero(clamped[k])
-        if indices.size:
-            log.clamped_steps.append(k)
-            log.joints.update(log.names[i] for i in indices)
-        if scale[k] < 1.0:
-            log.scaled_steps.append(k)
-            log.min_scale = min(log.min_scale, float(scale[k]))
+        log.note(k, np.flatnonzero(clamped[k]), float(scale[k]))
 
 
 def simulate_core(

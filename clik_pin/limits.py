@@ -36,6 +36,13 @@ from clik_pin.validation import as_vector, positive
 UNBOUNDED = 1e10  # [rad or m]
 
 
+def model_speed_limits(model: pin.Model) -> NDArray[np.float64]:
+    """``model.velocityLimit`` with ``inf`` where it gives none (0, negative or huge), shape (nv,)."""
+    speeds = np.asarray(model.velocityLimit, dtype=float).copy()
+    speeds[~(speeds > 0) | (speeds >= UNBOUNDED)] = np.inf
+    return speeds
+
+
 @dataclass(frozen=True)
 class JointLimits:
     """Position limits of the scalar joints of a model, per configuration coordinate.
@@ -159,12 +166,16 @@ class LimitLog:
 
     def record(self, k: int, space: LimitedSpace) -> None:
         """Note the last ⊕ of step k (the one that produced θ[k+1])."""
-        if space.last_clamped.size:
+        self.note(k, space.last_clamped, space.last_scale)
+
+    def note(self, k: int, clamped: NDArray[np.int64], scale: float) -> None:
+        """Note that step k clipped the configuration coordinates ``clamped`` and scaled its velocity by ``scale``."""
+        if clamped.size:
             self.clamped_steps.append(k)
-            self.joints.update(self.names[i] for i in space.last_clamped)
-        if space.last_scale < 1.0:
+            self.joints.update(self.names[i] for i in clamped)
+        if scale < 1.0:
             self.scaled_steps.append(k)
-            self.min_scale = min(self.min_scale, space.last_scale)
+            self.min_scale = min(self.min_scale, scale)
 
     def summary(self) -> dict[str, object]:
         """JSON-ready report, with a one-line ``message`` when the limits changed the motion."""

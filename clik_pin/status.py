@@ -53,7 +53,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.limits import UNBOUNDED, JointLimits
+from clik_pin.limits import JointLimits, model_speed_limits
 from clik_pin.result import STATUSES
 from clik_pin.tasks import MaskedTask, Task
 
@@ -167,9 +167,8 @@ def relative_singular_measures(task: Task, q: NDArray[np.float64], data: pin.Dat
 
 def speed_limits(model: pin.Model) -> NDArray[np.float64]:
     """The model's ``velocityLimit``, with :data:`DEFAULT_MAX_SPEED` where it gives none, shape (nv,)."""
-    limits = np.asarray(model.velocityLimit, dtype=float).copy()
-    missing = ~(limits > 0) | (limits >= UNBOUNDED)
-    limits[missing] = DEFAULT_MAX_SPEED
+    limits = model_speed_limits(model)
+    limits[np.isinf(limits)] = DEFAULT_MAX_SPEED
     return limits
 
 

@@ -41,7 +41,7 @@ from clik_pin.integrators.iteration import IterationRule
 from clik_pin.integrators.methods import Method
 from clik_pin.inverse import GeneralizedInverse
 from clik_pin.law import ClikLaw
-from clik_pin.limits import UNBOUNDED, JointLimits, LimitedSpace, LimitLog
+from clik_pin.limits import JointLimits, LimitedSpace, LimitLog, model_speed_limits
 from clik_pin.paths import DesiredPath
 from clik_pin.result import Result
 from clik_pin.saturated import SaturatedLaw, SaturatingIntegrator
@@ -78,13 +78,6 @@ def limit_mode(limits: LimitsSpec, model: pin.Model) -> str:
     if isinstance(limits, str) and limits in LIMIT_MODES:
         return limits
     raise InvalidArgument(f"limits must be one of {LIMIT_MODES}, True/False/None or a JointLimits, got {limits!r}")
-
-
-def model_speed_limits(model: pin.Model) -> NDArray[np.float64]:
-    """``model.velocityLimit`` with ``inf`` where it gives none (0, negative or huge), shape (nv,)."""
-    speeds = np.asarray(model.velocityLimit, dtype=float).copy()
-    speeds[~(speeds > 0) | (speeds >= UNBOUNDED)] = np.inf
-    return speeds
 
 
 def speed_bounds(
