@@ -44,13 +44,12 @@ import pinocchio as pin
 
 import clik_pin
 from clik_pin import backend as clik_backend
+from clik_pin import defaults
 from clik_pin.exceptions import ClikWarning
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
 
-DT = 0.01  # [s]
-ALPHA = 5.0  # [1/s]
-ITERATIONS = "tol:1e-10,cap:50"
+DT, ALPHA, ITERATIONS = defaults.DT, defaults.ALPHA, defaults.ITERATIONS  # clik_pin's own defaults
 
 
 def panda_q7():
