@@ -23,7 +23,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
-from clik_pin.study.stability import ONSET_FACTOR, by_label, first_failure, no_contraction, onset
+from clik_pin.study.stability import CRITERION_FAILS, ONSET_FACTOR, by_label, first_failure, onset
 
 Entry = dict[str, Any]
 #: An extra table column: header → cell text of a method's label and entry.
@@ -56,11 +56,8 @@ def margins(rows: Iterable[dict[str, Any]], factor: float = ONSET_FACTOR) -> dic
             "bound_at_zero": None,
         }
         if implicit:
-            entry["contraction"] = first_failure(group, lambda row: no_contraction(row["spectral_radius"]))
-            entry["contraction_measured"] = first_failure(
-                group, lambda row: row["max_ratio"] is not None and float(row["max_ratio"]) >= 1.0
-            )
-            entry["theorem1"] = first_failure(group, lambda row: row["theorem1_holds"] is False)
+            for criterion, fails in CRITERION_FAILS.items():
+                entry[criterion] = first_failure(group, fails)
             bound_zero = group[0].get("theorem1_bound")
             entry["bound_at_zero"] = float(bound_zero) if bound_zero is not None else None
             entry["theorem1_le_contraction"] = margin_le(entry["theorem1"], entry["contraction"])

@@ -308,15 +308,6 @@ def grid(
     return points
 
 
-def _verdict(result: Any) -> str:
-    status = getattr(result, "status", None)  # issue 13's statuses, where the run gives them
-    if status:
-        return str(status)
-    if result.diverged:
-        return "singular" if "singular" in result.stop_reason.lower() else "diverged"
-    return "ok" if bool(np.all(result.converged)) else "not-converged"
-
-
 def evaluate_study_point(point: StudyPoint, bound: bool = True) -> Row:
     """Run one point and summarise it as a row of :data:`SCHEMA` (module docstring).
 
@@ -376,7 +367,7 @@ def evaluate_study_point(point: StudyPoint, bound: bool = True) -> Row:
     ratios = result.ratio[np.isfinite(result.ratio)]
     row.update(
         frame=built.task.frame,
-        verdict=_verdict(result),
+        verdict=str(result.status),  # clik_pin.status: ok, missed, diverged, singular, limited
         backend_used=str(result.meta.get("backend", "python")),
         max_error_norm=result.max_error_norm,
         final_error_norm=float(np.linalg.norm(result.error[-1])),

@@ -29,18 +29,12 @@ from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators import get_method
 from clik_pin.study.margins import margin_le
 from clik_pin.study.points import StudyPoint, evaluate_study_point
-from clik_pin.study.stability import ONSET_FACTOR, no_contraction
+from clik_pin.study.stability import CRITERION_FAILS, ONSET_FACTOR
 from clik_pin.study.sweep import alpha_grid
 
 Row = dict[str, Any]
 #: Criteria searched for implicit methods; explicit methods have the onset only.
 CRITERIA = ("onset", "contraction", "contraction_measured", "theorem1")
-
-_FAILS: dict[str, Callable[[Row], bool]] = {
-    "contraction": lambda row: no_contraction(row["spectral_radius"]),
-    "contraction_measured": lambda row: row["max_ratio"] is not None and float(row["max_ratio"]) >= 1.0,
-    "theorem1": lambda row: row["theorem1_holds"] is False,
-}
 
 
 @dataclass
@@ -55,7 +49,7 @@ class _Search:
 
     def fails(self, row: Row, factor: float) -> bool:
         if self.criterion != "onset":
-            return _FAILS[self.criterion](row)
+            return CRITERION_FAILS[self.criterion](row)
         alpha = float(row["alpha"])
         below = [float(other["max_error_norm"]) for a, other in self.runs.items() if a < alpha]
         value = float(row["max_error_norm"])

@@ -79,3 +79,12 @@ def no_contraction(value: Any) -> bool:
     """Whether a contraction factor fails to be < 1; NaN or ``None`` (not measured) fails too."""
     number = float(value) if value is not None else math.nan
     return not (number < 1.0)
+
+
+#: When a row fails each criterion besides the onset: the exact contraction lost (ρ of eq. 26's
+#: map derivative ≥ 1), the measured contraction lost (an alteration ratio ≥ 1), Theorem 1 broken.
+CRITERION_FAILS: dict[str, Callable[[Row], bool]] = {
+    "contraction": lambda row: no_contraction(row["spectral_radius"]),
+    "contraction_measured": lambda row: row["max_ratio"] is not None and float(row["max_ratio"]) >= 1.0,
+    "theorem1": lambda row: row["theorem1_holds"] is False,
+}
