@@ -30,9 +30,22 @@ list(GET _pin_info 1 PIN_VERSION)
 message(STATUS "Pinocchio from the pin ${PIN_VERSION} wheel: ${CMEEL_PREFIX}")
 
 find_library(PINOCCHIO_LIBRARY pinocchio_default PATHS "${CMEEL_PREFIX}/lib" NO_DEFAULT_PATH REQUIRED)
+# pin's boost.python, shared with pin's bindings: its converter registry finds the
+# pinocchio::Model inside a pin.Model object (pinocchio_objects.cpp).
+find_library(BOOST_PYTHON_LIBRARY "boost_python${Python_VERSION_MAJOR}${Python_VERSION_MINOR}"
+  PATHS "${CMEEL_PREFIX}/lib" NO_DEFAULT_PATH REQUIRED)
 find_library(BOOST_SERIALIZATION_LIBRARY boost_serialization PATHS "${CMEEL_PREFIX}/lib" NO_DEFAULT_PATH REQUIRED)
 
-nanobind_add_module(_core NB_STATIC src/clik_core/bindings.cpp)
+# One unit per concept, so that the build compiles them in parallel: the bindings need no
+# Pinocchio algorithm (solver.hpp), the numerics are in solver.cpp and theorem1.cpp, the model's
+# deserialization (Boost serialization, the heaviest include) in model.cpp.
+nanobind_add_module(_core NB_STATIC
+  src/clik_core/bindings.cpp
+  src/clik_core/solver.cpp
+  src/clik_core/theorem1.cpp
+  src/clik_core/model.cpp
+  src/clik_core/floor.cpp
+  src/clik_core/pinocchio_objects.cpp)
 target_include_directories(_core SYSTEM PRIVATE "${CMEEL_PREFIX}/include" "${CMEEL_PREFIX}/include/eigen3")
 target_include_directories(_core PRIVATE src)
 target_compile_definitions(_core PRIVATE
@@ -44,7 +57,7 @@ target_compile_definitions(_core PRIVATE
   CLIK_PIN_PINOCCHIO_VERSION="${PIN_VERSION}")
 # -ffp-contract=off: no fused multiply-adds, so the core rounds exactly like numpy (equality tests)
 target_compile_options(_core PRIVATE -Wall -Wextra -ffp-contract=off)
-target_link_libraries(_core PRIVATE "${PINOCCHIO_LIBRARY}" "${BOOST_SERIALIZATION_LIBRARY}")
+target_link_libraries(_core PRIVATE "${PINOCCHIO_LIBRARY}" "${BOOST_SERIALIZATION_LIBRARY}" "${BOOST_PYTHON_LIBRARY}")
 # The wheel's libraries sit next to the package: site-packages/cmeel.prefix/lib.
 set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib" BUILD_WITH_INSTALL_RPATH ON)
 

@@ -30,15 +30,13 @@ import importlib.metadata
 import os
 import warnings
 from collections import OrderedDict
-from collections.abc import Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from clik_pin.exceptions import InvalidArgument, SingularJacobian
+from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators import FixedPoint, IterationRule, Newton, PinocchioSpace, QuasiNewton, get_method
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.integrators.methods import Method
@@ -54,8 +52,10 @@ from clik_pin.inverse import (
 )
 from clik_pin.law import ClikLaw
 from clik_pin.limits import LimitedSpace, LimitLog
+from clik_pin.poses import ROTATION_TOLERANCE
 from clik_pin.result import Result
 from clik_pin.saturation import VelocityBounds
+from clik_pin.stops import StopRule, core_stop_reason
 from clik_pin.tasks import MaskedTask, OrientationTask, PlanarPoseTask, PlanarPositionTask, PoseTask, PositionTask, Task
 
 BACKENDS = ("auto", "core", "python")
@@ -70,7 +70,6 @@ _TASKS: dict[type[Task], str] = {
     PlanarPoseTask: "planar-pose",
 }
 _PRIMARY_INVERSES = (MinimumNorm, DampedLeastSquares, SingularityRobust)
-_STOPS = {1: "non-finite", 2: "configuration", 3: "error", 4: "singular"}
 
 
 def _load_core() -> tuple[Any, str]:
@@ -104,6 +103,16 @@ def _load_core() -> tuple[Any, str]:
 core: Any
 core, missing_reason = _load_core()
 _warned = False
+
+
+class _NoCore(Exception):
+    """Stands in for the core's exceptions when the core is not loaded (never raised)."""
+
+
+#: The core's refusal of an input it cannot read in place (the Python checks then name the problem).
+BadInput: type[Exception] = core.BadInput if core is not None else _NoCore
+#: The core's notice that a borrowed model's limits or structure changed since a solver was built.
+ModelChanged: type[Exception] = core.ModelChanged if core is not None else _NoCore
 
 
 def available() -> bool:
@@ -199,13 +208,19 @@ _MODEL_CACHE = 8
 
 
 def core_model(model: pin.Model) -> Any:
-    """The core's copy of ``model``, handed over once as ``model.saveToString()``.
+    """The core's model of ``model``: the ``pin.Model`` itself, or a copy where it cannot be read in place.
 
-    Cached: a model seen before and equal to it (``pin.Model.__eq__`` compares everything, a few
-    µs; ``saveToString`` costs half a millisecond on panda) reuses its core copy, so a changed
-    model, or a new one at a reused address, is handed over again.
+    The core reads the C++ model inside the ``pin.Model`` object (``_core.Model.borrow``), so its
+    solvers see the model as it is at each step, as Pinocchio's functions do (``.borrowed`` is
+    true). Where that is not possible (a pin whose bindings the core cannot read), the model is
+    handed over as ``model.saveToString()``, cached: a model seen before and equal to it
+    (``pin.Model.__eq__``) reuses its copy, so a changed model, or a new one at a reused address,
+    is handed over again.
     """
     assert core is not None
+    borrowed = core.Model.borrow(model)
+    if borrowed is not None:
+        return borrowed
     cached = _models.get(id(model))
     if cached is not None and cached[0] == model:
         _models.move_to_end(id(model))
@@ -241,6 +256,7 @@ def core_config(
         "weight": float(method.weight),
         "implicit": bool(method.implicit),
         "dt": float(dt),
+        "rotation_tolerance": ROTATION_TOLERANCE,
         **_inverse_config(law.inverse),
         **_solver_config(solver),
     }
@@ -351,37 +367,13 @@ def run_records(
     space: object,
     dt: float,
     q0: npt.NDArray[np.float64],
-    stop_rule: Any,
+    stop_rule: StopRule,
     bounds: VelocityBounds | None = None,
 ) -> dict[str, Any]:
     """The core's records of one whole run (see ``clik_pin.simulate.simulate``)."""
     core_solver = make_solver(law, method, solver, space, dt, bounds)
     path = law.path
     return dict(core_solver.run(q0, path.x_d, path.dx_d, stop_rule.max_error, stop_rule.max_configuration))
-
-
-def stop_reason(records: dict[str, Any], stop_rule: Any, on_singular: str) -> str:
-    """The stop reason of the core's records, worded as the Python path words it.
-
-    Raises:
-        SingularJacobian: For a singular Jacobian with ``on_singular="raise"``.
-    """
-    from clik_pin.simulate import NON_FINITE  # noqa: PLC0415 - simulate imports this module
-
-    kind = _STOPS.get(int(records["stop"]), "")
-    if kind == "singular":
-        k = int(records["singular_k"])
-        error = SingularJacobian(None if k < 0 else k, float(records["stop_value"]))
-        if on_singular == "raise":
-            raise error
-        return str(error)
-    if kind == "non-finite":
-        return NON_FINITE
-    if kind == "configuration":
-        return str(stop_rule.configuration_message())
-    if kind == "error":
-        return str(stop_rule.error_message(float(records["stop_value"])))
-    return ""
 
 
 def fill_limit_log(log: LimitLog, records: dict[str, Any]) -> None:
@@ -399,7 +391,7 @@ def simulate_core(
     q0: npt.NDArray[np.float64],
     *,
     on_singular: str,
-    stop_rule: Any,
+    stop_rule: StopRule,
     params: dict[str, object],
     meta: dict[str, object],
     limit_log: LimitLog | None = None,
@@ -422,7 +414,7 @@ def simulate_core(
     """
     path = law.path
     records = run_records(law, method, solver, space, path.dt, q0, stop_rule, bounds)
-    reason = stop_reason(records, stop_rule, on_singular)
+    reason = core_stop_reason(records, stop_rule, on_singular)
     if limit_log is not None:
         fill_limit_log(limit_log, records)
     kept = int(records["kept"])
@@ -457,31 +449,3 @@ def simulate_core(
 def _head(array: Any, rows: int) -> Any:
     """The first ``rows`` rows of a record: the array itself when complete, else a compact copy."""
     return array if rows == array.shape[0] else array[:rows].copy()
-
-
-def run_batch(runs: Sequence[Mapping[str, Any]], workers: int | None = None) -> list[Result]:
-    """Several whole runs in one call, ``clik_pin.run(**run)`` each, on a pool of threads.
-
-    The core releases the GIL for the whole loop of a run, so runs on the core overlap on
-    ``workers`` threads (the Python parts of each run, building its objects and its result, do
-    not). Runs the core does not cover take the Python path and gain nothing from the threads.
-
-    Args:
-        runs: Keyword arguments of :func:`clik_pin.run`, one mapping per run.
-        workers: Threads; ``os.cpu_count()`` by default, 1 runs them in this thread.
-
-    Returns:
-        The results, in the order of ``runs``.
-
-    Raises:
-        ClikError: The first error of a run, as :func:`clik_pin.run` raises it.
-    """
-    from clik_pin.simulate import run  # noqa: PLC0415 - simulate imports this module
-
-    count = workers if workers is not None else (os.cpu_count() or 1)
-    if count < 1:
-        raise InvalidArgument(f"workers must be >= 1, got {count}")
-    if count == 1 or len(runs) <= 1:
-        return [run(**dict(arguments)) for arguments in runs]
-    with ThreadPoolExecutor(max_workers=count) as pool:
-        return list(pool.map(lambda arguments: run(**dict(arguments)), runs))

@@ -13,6 +13,7 @@ from conftest import PANDA_Q0, run_unconstrained
 
 import clik_pin
 from clik_pin import backend
+from clik_pin.simulate import run_batch
 from clik_pin.paths import geodesic, offset_target, straight_line
 from clik_pin.tasks import UserTask, make_task
 
@@ -213,14 +214,12 @@ def test_missing_extension_runs_python_with_one_warning(elbow, monkeypatch):
 
 
 @needs_core
-def test_a_changed_model_is_handed_over_again(elbow):
-    """The core's model cache notices a model changed in place (here: a longer last link)."""
+def test_the_core_reads_the_model_as_it_is_now(elbow):
+    """The core runs on the caller's pin.Model itself: a model changed in place (a longer last link) runs as changed."""
     model = pin.Model(elbow.model)
-    first = backend.core_model(model)
-    assert backend.core_model(model) is first
+    assert backend.core_model(model).borrowed
     frame = model.getFrameId("ee")
     model.frames[frame].placement = pin.SE3(np.eye(3), model.frames[frame].placement.translation * 1.5)
-    assert backend.core_model(model) is not first
     q0 = np.array([0.2, 0.4, 1.2])
     task = make_task("position", model, "ee")
     x0 = task.value(model.createData(), q0)
@@ -234,14 +233,14 @@ def test_a_changed_model_is_handed_over_again(elbow):
 def test_run_batch_on_threads_equals_serial_runs(elbow):
     runs = [{"robot": elbow, "frame": "ee", "path": elbow_line(elbow, n=60), "q0": ELBOW_Q0, "method": method,
              "alpha": alpha, "limits": False} for method in ("ee", "it") for alpha in (1.0, 4.0, 8.0)]
-    threaded = backend.run_batch(runs, workers=2)
+    threaded = run_batch(runs, workers=2)
     serial = [run_unconstrained(**arguments) for arguments in runs]
     assert len(threaded) == len(runs)
     for a, b in zip(threaded, serial, strict=True):
         assert a.meta["backend"] == "core"
         np.testing.assert_array_equal(a.q, b.q)
     with pytest.raises(clik_pin.InvalidArgument, match="workers must be >= 1"):
-        backend.run_batch(runs, workers=0)
+        run_batch(runs, workers=0)
 
 
 @needs_core

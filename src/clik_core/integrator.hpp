@@ -61,17 +61,6 @@ struct Space {
   Vector difference(const Vector& q0, const Vector& q1) const { return pinocchio::difference(model, q0, q1); }
 };
 
-// What one step θ[k] → θ[k+1] did (base.StepRecord).
-struct StepRecord {
-  Vector q;
-  int iterations = 0;
-  double alteration = NaN;
-  double ratio = NaN;
-  bool converged = true;
-  int evaluations = 1;
-  double residual = NaN;
-};
-
 // Eq. (11) with ψ of eq. (44): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1]) (base.update_law).
 inline Vector update_law(Space& space, const Vector& q_k, double dt, double weight, const Vector& dq_k,
                          const Vector* dq_next) {

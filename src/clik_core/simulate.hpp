@@ -10,29 +10,6 @@
 
 namespace clik {
 
-// Why a run stopped; the Python side writes the message (simulate.StopRule).
-enum class Stop : int { none = 0, non_finite = 1, configuration = 2, error = 3, singular = 4 };
-
-struct RunRecords {
-  RowMatrix q, x, error;  // (N+1, ·); rows [0, kept) are valid
-  Eigen::Matrix<std::int64_t, Eigen::Dynamic, 1> iterations, evaluations;
-  Vector alteration, ratio, residual;
-  Eigen::Matrix<std::uint8_t, Eigen::Dynamic, 1> converged;
-  // limits: the clamp's coordinates clipped by the last ⊕ of each step (N, nq), or the
-  // saturation's joints held at a bound (N, nv); the step's velocity or task scale (N,)
-  Eigen::Matrix<std::uint8_t, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> clamped, saturated;
-  Vector scale;
-  // σ_min/σ_max of the task Jacobian at each recorded θ[k], (N+1,); NaN where θ[k] is not finite
-  // (clik_pin/status.py, relative_singular_measures: the run's verdict reads it)
-  Vector singular_measure;
-  int kept = 1;
-  int recorded_steps = 0;  // steps whose records were written (callback calls on the Python path)
-  Stop stop = Stop::none;
-  int stop_step = -1;
-  double stop_value = NaN;  // ‖e‖ for Stop::error, the measure for Stop::singular
-  int singular_k = -1;
-};
-
 struct StopRule {
   double max_error = 1e6;
   double max_configuration = 1e6;

@@ -154,6 +154,36 @@ struct Task {
     return out;
   }
 
+  // The stored value of a target given as a matrix (clik_pin.poses.task_value): a 4×4 homogeneous
+  // pose for a pose task, a 3×3 rotation for an orientation task, into `out` (value_size,). False
+  // when the task takes no matrix or this one is not a pose or rotation (RᵀR = I within
+  // `tolerance` in the Frobenius norm, det R > 0, last row 0 0 0 1 as numpy.allclose has it).
+  bool value_from_matrix(const Eigen::Ref<const Matrix>& m, double tolerance, Vector& out) const {
+    const bool pose = kind == TaskKind::pose && m.rows() == 4 && m.cols() == 4;
+    const bool rotation_only = kind == TaskKind::orientation && m.rows() == 3 && m.cols() == 3;
+    if (!(pose || rotation_only)) return false;
+    if (pose) {
+      const double last_row[4] = {0.0, 0.0, 0.0, 1.0};
+      for (int c = 0; c < 4; ++c)
+        if (!(std::abs(m(3, c) - last_row[c]) <= 1e-8 + 1e-5 * std::abs(last_row[c]))) return false;
+    }
+    const Eigen::Matrix3d rotation = m.topLeftCorner<3, 3>();
+    if (!rotation.allFinite() || !((rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).norm() <= tolerance) ||
+        !(rotation.determinant() > 0.0))
+      return false;
+    Eigen::Vector4d coeffs = Eigen::Quaterniond(rotation).coeffs();
+    coeffs /= coeffs.norm();
+    if (coeffs[3] < 0) coeffs = -coeffs;
+    out.resize(value_size);
+    if (pose) {
+      out.head<3>() = m.topRightCorner<3, 1>();
+      out.tail<4>() = coeffs;
+    } else {
+      out = coeffs;
+    }
+    return true;
+  }
+
   // x ⊕ v (the inverse of error), shape (value_size,); v has shape (dim,).
   Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const {
     Vector full = Vector::Zero(inner_dim);

@@ -8,13 +8,6 @@
 
 namespace clik {
 
-struct RunBound {
-  double eta = 0.0;          // η = max_k ‖J#(θ[k])‖∞ [rad/m]; inf if J was singular somewhere
-  double nu = 0.0;           // ν = max_k max_i ‖∂_{θ_i}J(θ[k])‖∞ (eq. 16) [m/rad²]
-  double dtheta_next = 0.0;  // max_k ‖Δθ[k+1]‖∞ [rad/s]; inf if J was singular somewhere
-  Vector radius, norm;       // ρ(D_k) and ‖D_k‖∞ per step, D = ∂Δθ/∂θ at θ[k+1] (eq. 26); NaN: not measured
-};
-
 // The induced ∞-norm, the largest absolute row sum; NaN if any entry is NaN (theorem1.inf_norm).
 inline double inf_norm(const Matrix& matrix) {
   double largest = 0.0;

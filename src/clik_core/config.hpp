@@ -1,0 +1,63 @@
+// What a compiled solver is built from: a typed description of one CLIK solver (task, inverse,
+// law, method, implicit solver, limits), filled by the bindings from clik_pin.backend's
+// configuration and checked once, when the Solver is built (solver.cpp).
+#pragma once
+
+#include "clik_core/records.hpp"
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace clik {
+
+// Joint limits clamped after each ⊕ (clik_pin.limits.LimitedSpace).
+struct ClampConfig {
+  Vector lower, upper;  // (nq,), ∓inf where unbounded
+  Vector max_step;      // (nv,) velocity limits · T_s; empty for none
+};
+
+// Joint limits kept as constraints of the step, SNS (clik_pin.saturation.VelocityBounds).
+struct SaturationConfig {
+  std::vector<long> q_index, v_index;  // configuration and tangent index of each bounded coordinate
+  Vector lower, upper;                 // θ_min, θ_max of each, (b,)
+  Vector max_speed;                    // |θ̇_i| limit, inf where none, (nv,)
+};
+
+struct SolverConfig {
+  // The task (clik_pin.tasks): its kind, frame and the rows a mask keeps (empty: all).
+  std::string task = "pose";
+  long frame_id = -1;
+  std::vector<long> rows;
+  // The generalized inverse J# of eq. (9) and, for task priority, its null-space objective.
+  std::string inverse = "minimum-norm";  // "minimum-norm", "damped", "singularity-robust"
+  double threshold = 0.0;                // minimum-norm: measure threshold; singularity-robust: ε
+  double damping = 0.0;                  // damped: λ
+  double max_damping = 0.0;              // singularity-robust: λ_max
+  std::string objective = "none";        // "none", "posture", "joint-centering"
+  double gain = 0.0;                     // objective gain [1/s]
+  Vector q_ref;                          // objective posture, (nq,)
+  std::vector<bool> bounded;             // coordinates the objective pulls, (nq,)
+  // The law (8)-(9) and the method's row of the weight table (11).
+  double alpha = 0.0;  // feedback gain α [1/s]
+  double weight = 0.0;  // ϑ
+  bool implicit = false;
+  double dt = 0.0;      // T_s [s]
+  // The implicit solver and its iteration rule (Algorithm 1, eq. 52; Newton).
+  std::string solver = "fixed-point";  // "fixed-point", "newton", "quasi-newton"
+  bool paper = true;                   // M = ⌊5(1+α)⌋, eq. (52)
+  int count = 0;                       // a fixed count when > 0
+  double tol = NaN;                    // a tolerance on the alteration, with cap
+  int cap = 1000;
+  std::string guess = "current";    // Newton's first guess: "current" or "explicit"
+  std::string residual = "joint";   // Newton's residual space: "joint" or "task"
+  int newton_cap = 0;
+  double newton_tol = NaN;
+  // A target given as a matrix is a rotation when ‖RᵀR − I‖_F ≤ this (clik_pin.poses.ROTATION_TOLERANCE).
+  double rotation_tolerance = 1e-6;
+  // Joint limits: clamped, saturated (SNS) or none.
+  std::optional<ClampConfig> clamp;
+  std::optional<SaturationConfig> saturation;
+};
+
+}  // namespace clik

@@ -1,0 +1,228 @@
+// Solver (solver.hpp): a SolverConfig checked and turned into the core's task, inverse, law,
+// integrator and limits; whole runs and single control cycles.
+#include "clik_core/solver_state.hpp"
+
+#include <cstring>
+
+namespace clik {
+
+namespace {
+
+Inverse make_inverse(const SolverConfig& config, const Model& model) {
+  Inverse inverse;
+  if (config.inverse == "minimum-norm") {
+    inverse.kind = InverseKind::minimum_norm;
+    inverse.threshold = config.threshold;
+  } else if (config.inverse == "damped") {
+    inverse.kind = InverseKind::damped;
+    inverse.damping = config.damping;
+  } else if (config.inverse == "singularity-robust") {
+    inverse.kind = InverseKind::singularity_robust;
+    inverse.threshold = config.threshold;
+    inverse.damping = config.max_damping;
+  } else {
+    throw InvalidArgument("the compiled core has no inverse " + config.inverse);
+  }
+  if (config.objective == "none") return inverse;
+  if (config.objective != "posture" && config.objective != "joint-centering")
+    throw InvalidArgument("the compiled core has no null-space objective " + config.objective);
+  inverse.objective = config.objective == "posture" ? ObjectiveKind::posture : ObjectiveKind::joint_centering;
+  inverse.gain = config.gain;
+  inverse.q_ref = config.q_ref;
+  inverse.bounded = config.bounded;
+  if (inverse.q_ref.size() != model.nq || static_cast<int>(inverse.bounded.size()) != model.nq)
+    throw InvalidArgument("the null-space objective's q_ref must have shape (" + std::to_string(model.nq) + ",)");
+  return inverse;
+}
+
+Task make_task(const SolverConfig& config, const Model& model) {
+  if (config.frame_id < 0 || config.frame_id >= static_cast<long>(model.nframes))
+    throw InvalidArgument("frame id " + std::to_string(config.frame_id) + " is not in the model (it has " +
+                          std::to_string(model.nframes) + " frames)");
+  const Task unmasked(task_kind(config.task), static_cast<pinocchio::FrameIndex>(config.frame_id), {}, model.nv);
+  std::vector<Eigen::Index> rows;
+  for (long row : config.rows) {
+    if (row < 0 || row >= unmasked.inner_dim)
+      throw InvalidArgument("mask row " + std::to_string(row) + " is not a row of the " + config.task + " task");
+    rows.push_back(row);
+  }
+  return Task(task_kind(config.task), static_cast<pinocchio::FrameIndex>(config.frame_id), rows, model.nv);
+}
+
+// The saturation's limits (backend.core_config, from saturation.VelocityBounds).
+VelocityBounds make_bounds(const SaturationConfig& config, const Model& model) {
+  VelocityBounds bounds;
+  for (long i : config.q_index) bounds.q_index.push_back(i);
+  for (long i : config.v_index) bounds.v_index.push_back(i);
+  bounds.lower = config.lower;
+  bounds.upper = config.upper;
+  bounds.max_speed = config.max_speed;
+  const std::size_t count = bounds.q_index.size();
+  bool valid = bounds.v_index.size() == count && static_cast<std::size_t>(bounds.lower.size()) == count &&
+               static_cast<std::size_t>(bounds.upper.size()) == count && bounds.max_speed.size() == model.nv;
+  for (std::size_t b = 0; valid && b < count; ++b)
+    valid = bounds.q_index[b] >= 0 && bounds.q_index[b] < model.nq && bounds.v_index[b] >= 0 &&
+            bounds.v_index[b] < model.nv;
+  if (!valid) throw InvalidArgument("the saturation's limits must index (nq,) and (nv,) coordinates");
+  return bounds;
+}
+
+IterationRule make_rule(const SolverConfig& config) {
+  IterationRule rule;
+  rule.paper = config.paper;
+  rule.count = config.count;
+  rule.tol = config.tol;
+  rule.cap = config.cap;
+  return rule;
+}
+
+void check_vector(const VectorRef& v, Eigen::Index size) {
+  if (v.size() != size || !all_finite(v)) throw BadInput("bad input");
+}
+
+}  // namespace
+
+Solver::State::State(std::shared_ptr<const Model> model_, const SolverConfig& config)
+    : model(std::move(model_)),
+      law(*model, make_task(config, *model), make_inverse(config, *model), config.alpha),
+      space(*model),
+      integrator{Method{config.weight, config.implicit}, law, space, config.dt, SolverKind::fixed_point,
+                 make_rule(config), Newton{}},
+      nq(model->nq),
+      nv(model->nv),
+      njoints(model->njoints),
+      nframes(model->nframes),
+      lower(model->lowerPositionLimit),
+      upper(model->upperPositionLimit),
+      velocity(model->velocityLimit),
+      rotation_tolerance(config.rotation_tolerance) {
+  if (config.solver == "newton" || config.solver == "quasi-newton") {
+    integrator.solver = config.solver == "newton" ? SolverKind::newton : SolverKind::quasi_newton;
+    Newton& newton = integrator.newton;
+    newton.exact = config.solver == "newton";
+    newton.guess_current = config.guess == "current";
+    newton.task_residual = config.residual == "task";
+    newton.cap = config.newton_cap;
+    newton.tol = config.newton_tol;
+  } else if (config.solver != "fixed-point") {
+    throw InvalidArgument("the compiled core has no solver " + config.solver);
+  }
+  if (config.clamp && config.saturation)
+    throw InvalidArgument("the joint limits are either clamped or saturated, not both");
+  if (config.clamp) {
+    const ClampConfig& clamp = *config.clamp;
+    if (clamp.lower.size() != model->nq || clamp.upper.size() != model->nq ||
+        (clamp.max_step.size() != 0 && clamp.max_step.size() != model->nv))
+      throw InvalidArgument("joint limits must have shape (nq,) and velocity limits (nv,)");
+    space.limited = true;
+    space.lower = clamp.lower;
+    space.upper = clamp.upper;
+    space.max_step = clamp.max_step;
+  }
+  if (config.saturation) {
+    saturated_law = std::make_unique<SaturatedLaw>(law, make_bounds(*config.saturation, *model), integrator.dt);
+    saturating = std::make_unique<SaturatingIntegrator>(
+        Integrator<SaturatedLaw>{integrator.method, *saturated_law, space, integrator.dt, integrator.solver,
+                                 integrator.rule, integrator.newton},
+        *saturated_law);
+  }
+}
+
+void Solver::State::set_path(const RowMatrix& x_d, const RowMatrix& dx_d) {
+  if (x_d.cols() != law.task.value_size || dx_d.cols() != law.task.dim() || x_d.rows() != dx_d.rows() ||
+      x_d.rows() < 1)
+    throw BadInput("bad path");
+  law.x_d = x_d;
+  law.dx_d = dx_d;
+}
+
+namespace {
+// Bit for bit (NaN equals NaN), so that an unchanged limit never reads as changed.
+bool same_bits(const Vector& a, const Vector& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
+}
+}  // namespace
+
+void Solver::State::check_model() const {
+  const Model& m = *model;
+  if (m.nq != nq || m.nv != nv || m.njoints != njoints || m.nframes != nframes) throw ModelChanged("structure");
+  if (!same_bits(m.lowerPositionLimit, lower) || !same_bits(m.upperPositionLimit, upper) ||
+      !same_bits(m.velocityLimit, velocity))
+    throw ModelChanged("limits");
+}
+
+Solver::Solver(const CoreModel& model, const SolverConfig& config)
+    : state_(std::make_unique<State>(model.model, config)) {}
+
+Solver::~Solver() = default;
+
+int Solver::nq() const { return state_->model->nq; }
+int Solver::value_size() const { return static_cast<int>(state_->law.task.value_size); }
+int Solver::dim() const { return static_cast<int>(state_->law.task.dim()); }
+long Solver::evaluations() const { return state_->law.evaluations; }
+
+RunRecords Solver::run(const Vector& q0, const RowMatrix& x_d, const RowMatrix& dx_d, double max_error,
+                       double max_configuration) {
+  State& s = *state_;
+  check_vector(q0, s.model->nq);
+  s.set_path(x_d, dx_d);
+  const StopRule rule{max_error, max_configuration};
+  return s.saturating ? simulate(*s.saturating, s.law, q0, rule) : simulate(s.integrator, s.law, q0, rule);
+}
+
+StepRecord Solver::step(const VectorRef& q, const VectorRef& x_d, const VectorRef& dx_d, const VectorRef* x_d_next,
+                        const VectorRef* dx_d_next, Eigen::Ref<Vector> out) {
+  State& s = *state_;
+  s.check_model();
+  ClikLaw& law = s.law;
+  const Eigen::Index value_size = law.task.value_size, dim = law.task.dim();
+  check_vector(q, s.model->nq);
+  check_vector(x_d, value_size);
+  check_vector(dx_d, dim);
+  if (x_d_next) check_vector(*x_d_next, value_size);
+  if (dx_d_next) check_vector(*dx_d_next, dim);
+  if (out.size() != s.model->nq) throw BadInput("bad output");
+  if (law.x_d.rows() != 2 || law.x_d.cols() != value_size || law.dx_d.cols() != dim) {
+    law.x_d.resize(2, value_size);
+    law.dx_d.resize(2, dim);
+  }
+  law.x_d.row(0) = x_d.transpose();
+  law.dx_d.row(0) = dx_d.transpose();
+  law.dx_d.row(1) = dx_d_next ? dx_d_next->transpose() : dx_d.transpose();
+  if (x_d_next) {
+    law.x_d.row(1) = x_d_next->transpose();
+  } else if (s.integrator.method.weight > 0.0 || s.integrator.method.implicit) {  // EE never reads step k+1
+    law.x_d.row(1) = law.task.integrate(x_d, s.integrator.dt * dx_d).transpose();
+  }
+  s.q_buffer = q;
+  StepRecord record = s.saturating ? s.saturating->step(s.q_buffer, 0) : s.integrator.step(s.q_buffer, 0);
+  out = record.q;
+  return record;
+}
+
+bool Solver::value_from_matrix(const Eigen::Ref<const Matrix>& m, Vector& out) const {
+  return state_->law.task.value_from_matrix(m, state_->rotation_tolerance, out);
+}
+
+std::pair<ByteVector, double> Solver::last_limits() const {
+  const State& s = *state_;
+  ByteVector held = ByteVector::Zero(s.model->nv);
+  if (s.saturating) {
+    for (Eigen::Index i = 0; i < held.size(); ++i) held[i] = s.saturating->last_saturated[i];
+    return {held, s.saturating->last_scale};
+  }
+  if (!s.space.limited) return {held, 1.0};
+  for (Eigen::Index i : s.space.last_clamped)
+    for (pinocchio::JointIndex j = 1; j < s.model->joints.size(); ++j) {
+      const auto& joint = s.model->joints[j];
+      if (joint.nq() == 1 && joint.nv() == 1 && joint.idx_q() == i) held[joint.idx_v()] = 1;
+    }
+  return {held, s.space.last_scale};
+}
+
+Vector Solver::value(const Vector& q) {
+  check_vector(q, state_->model->nq);
+  return state_->law.evaluate(q).x;
+}
+
+}  // namespace clik

@@ -1,0 +1,84 @@
+// The compiled solver as the bindings see it: built once from a model and a SolverConfig, then
+// used for whole runs (clik_pin.simulate), single control cycles (clik_pin.ClikController) and
+// Theorem 1's quantities along a run. Its numerics live in solver.cpp and theorem1.cpp; this
+// header needs no Pinocchio algorithm, so the binding unit compiles apart from them.
+#pragma once
+
+#include "clik_core/config.hpp"
+#include "clik_core/records.hpp"
+
+#include <pinocchio/multibody/fwd.hpp>
+
+#include <memory>
+#include <string>
+#include <utility>
+
+namespace clik {
+
+using Model = pinocchio::Model;
+
+// The model a solver runs on: the caller's pin.Model itself (borrowed, read live), or a copy
+// rebuilt from pin.Model.saveToString() (model.cpp) where the object cannot be read in place.
+struct CoreModel {
+  std::shared_ptr<const Model> model;
+  bool borrowed = false;  // the caller's live model, not a copy
+
+  explicit CoreModel(const std::string& serialized);
+  CoreModel(std::shared_ptr<const Model> model_, bool borrowed_) : model(std::move(model_)), borrowed(borrowed_) {}
+  int nq() const;
+  int nv() const;
+  int nframes() const;
+};
+
+// The pinocchio::Model inside a pin.Model Python object (a PyObject*), or null when the object
+// is not one or pin's bindings are not those the core was built against (pinocchio_objects.cpp).
+const Model* model_in_python_object(void* python_object);
+
+using VectorRef = Eigen::Ref<const Vector>;
+
+class Solver {
+ public:
+  Solver(const CoreModel& model, const SolverConfig& config);
+  ~Solver();
+  Solver(const Solver&) = delete;
+  Solver& operator=(const Solver&) = delete;
+
+  int nq() const;
+  int value_size() const;  // entries of a task value x_d
+  int dim() const;         // entries of a task velocity Δx_d and of the error
+  long evaluations() const;
+
+  // The whole run from θ[0] = q0 along the path x_d (N+1, value_size), Δx_d (N+1, dim);
+  // stops when ‖e‖ or |θ| passes its bound (simulate.StopRule). Touches no Python object.
+  RunRecords run(const Vector& q0, const RowMatrix& x_d, const RowMatrix& dx_d, double max_error,
+                 double max_configuration);
+
+  // One control cycle θ[k] → θ[k+1] into `out`, (nq,). `x_d_next` / `dx_d_next` may be null:
+  // then x_d ⊕ T_s·Δx_d (for the methods that read step k+1) and Δx_d stand in.
+  StepRecord step(const VectorRef& q, const VectorRef& x_d, const VectorRef& dx_d, const VectorRef* x_d_next,
+                  const VectorRef* dx_d_next, Eigen::Ref<Vector> out);
+
+  // The stored task value of a target given as a matrix (Task::value_from_matrix), or false.
+  bool value_from_matrix(const Eigen::Ref<const Matrix>& m, Vector& out) const;
+
+  // Joints held at a limit in the last step, (nv,) (clamped ones for the clamp), and its scale.
+  std::pair<ByteVector, double> last_limits() const;
+
+  // Theorem 1's quantities along the configurations q (K+1, nq) of a run on this path (theorem1.cpp).
+  RunBound bound_along(const RowMatrix& q, const RowMatrix& x_d, const RowMatrix& dx_d);
+
+  // The task value f(q), (value_size,).
+  Vector value(const Vector& q);
+
+  struct State;  // the numerics (solver_state.hpp)
+
+ private:
+  std::unique_ptr<State> state_;
+};
+
+// The bench's floor (floor.cpp): N steps of explicit Euler on a 3D position task with the bare
+// Pinocchio calls (frame Jacobian, solve JJᵀ w = t, Δθ = Jᵀw, integrate), nothing else.
+Vector bare_position_loop(const CoreModel& model, long frame_id, const Vector& q0, const RowMatrix& x_d,
+                          const RowMatrix& dx_d, double alpha, double dt);
+
+}  // namespace clik
