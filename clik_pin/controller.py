@@ -12,14 +12,32 @@ Example:
 
     Without a path, give each cycle's samples, and for the methods that evaluate the law at
     k+1 (``"it"``, ``"et"``, ``"ie"``, ``"theta"``) the next cycle's too:
-    ``solver.step(q, x_d, dx_d, x_d_next, dx_d_next)``; poses may be ``pin.SE3``, rotations
-    ``pin.Quaternion`` or matrices, twists ``pin.Motion``.
+    ``solver.step(q, x_d, dx_d, x_d_next, dx_d_next)``; poses may be ``pin.SE3`` or 4×4
+    matrices, rotations ``pin.Quaternion`` or 3×3 matrices, twists ``pin.Motion`` (in the frame
+    named by ``velocity_frame``).
+
+Frames of the inputs. A task velocity Δx_d is, by default, in the task's own convention: world
+axes for a position task; for orientation and pose tasks the body frame of the *desired* pose
+(``pin.LOCAL`` at x_d: the desired frame's twist M_d⁻¹·Ṁ_d). ``velocity_frame=pin.WORLD`` or
+``pin.LOCAL_WORLD_ALIGNED`` takes it in those frames instead and converts it with x_d. A
+``pin.Motion`` carries no frame, so it is refused unless ``velocity_frame`` names one.
+
+The model. The controller reads the model it was given at every step (placements, frames,
+everything Pinocchio's algorithms read), as Pinocchio's own functions do; when the model's
+position or velocity limits change, it rebuilds the limits it keeps from them before the next
+step. A change of the model's structure (its nq, nv, joints or frames) is refused: build a new
+controller.
+
+Threads. One controller may be called from several threads: its steps run one at a time (a
+lock). Separate controllers step in parallel: the compiled core releases the GIL.
 
 No global state: each solver owns its task, law, integrator and exactly one ``pin.Data``.
 """
 
 from __future__ import annotations
 
+import operator
+import threading
 import warnings
 from collections.abc import Sequence
 from typing import Any
@@ -31,6 +49,7 @@ from numpy.typing import NDArray
 
 from clik_pin import backend as backend_module
 from clik_pin import defaults
+from clik_pin.backend import BadInput, ModelChanged
 from clik_pin.backend import choose as choose_backend
 from clik_pin.backend import make_solver as make_core_solver
 from clik_pin.exceptions import ClikWarning, InvalidArgument
@@ -40,9 +59,21 @@ from clik_pin.inverse import GeneralizedInverse
 from clik_pin.paths import DesiredPath
 from clik_pin.poses import task_value, task_velocity
 from clik_pin.robot import Robot, load_robot
-from clik_pin.stepping import LimitsSpec, make_stepper
-from clik_pin.tasks import Task, make_task
+from clik_pin.stepping import LimitsSpec, Stepper, make_stepper
+from clik_pin.tasks import OrientationTask, PoseTask, PositionTask, Task, make_task
+from clik_pin.tasks.orientation import quaternion_to_rotation
+from clik_pin.tasks.pose import pose_to_se3
 from clik_pin.validation import as_vector
+
+#: ``velocity_frame`` values and the names messages give them.
+VELOCITY_FRAMES = {
+    pin.LOCAL: "pin.LOCAL",
+    pin.WORLD: "pin.WORLD",
+    pin.LOCAL_WORLD_ALIGNED: "pin.LOCAL_WORLD_ALIGNED",
+}
+
+#: The step record of the core: (iterations, alteration, ratio, converged, evaluations, residual).
+_CoreRecord = tuple[int, float, float, bool, int, float]
 
 
 class ClikController:
@@ -76,12 +107,16 @@ class ClikController:
         limits: Joint limits, as in :func:`clik_pin.run` (saturated by default where the model
             has finite limits).
         velocity_limits: ``"model"`` or |θ̇| bounds, shape (nv,), kept by the step.
+        velocity_frame: The frame of the task velocities given to :meth:`step` (module
+            docstring): ``None`` for the task's own convention, or ``pin.LOCAL``, ``pin.WORLD``,
+            ``pin.LOCAL_WORLD_ALIGNED``. Needed to pass a ``pin.Motion``.
         backend: ``"auto"`` (the compiled core when it covers the combination), ``"core"`` or
             ``"python"`` (see :mod:`clik_pin.backend`).
 
     Attributes:
         backend: The backend that runs the steps, ``"core"`` or ``"python"``.
         backend_note: Why not the core, when ``backend`` is ``"python"`` under ``"auto"``.
+        k: The next cycle of the path.
     """
 
     def __init__(
@@ -102,6 +137,7 @@ class ClikController:
         mask: Sequence[bool | int] | None = None,
         limits: LimitsSpec = None,
         velocity_limits: npt.ArrayLike | str | None = None,
+        velocity_frame: Any = None,
         backend: str = "auto",
     ) -> None:
         loaded: Robot = load_robot(robot)
@@ -111,37 +147,77 @@ class ClikController:
         if isinstance(task, Task):
             self.task = task
         else:
-            frame = defaults.default_frame_of(loaded) if frame is None else frame
+            frame = defaults.default_frame_of(loaded) if frame is None else _frame_key(frame)
             if frame is None:
                 raise InvalidArgument("give the task frame: ClikController(robot, frame_name, ...)")
             kind = defaults.task_kind_for(path.x_d.shape[1] if path is not None else None) if task is None else task
             self.task = make_task(kind, model, frame, mask=mask)
         self.path = path
         self.dt = float(path.dt if path is not None else dt)
-        law_path = path if path is not None else DesiredPath(
+        self.velocity_frame = _checked_velocity_frame(velocity_frame, self.task, path)
+        self._options: dict[str, Any] = dict(
+            alpha=alpha, method=method, theta=theta, solver=solver, iterations=iterations, inverse=inverse,
+            limits=limits, velocity_limits=velocity_limits,
+        )
+        self._requested_backend = backend
+        self.k = 0
+        self._lock = threading.Lock()
+        self._warned_prediction = False
+        self._build()
+
+    # ------------------------------------------------------------------------------ building
+
+    def _build(self) -> None:
+        """The stepper and the engine that runs it, from the model as it is now."""
+        model = self.model
+        law_path = self.path if self.path is not None else DesiredPath(
             x_d=np.tile(self.task.value(self.data, pin.neutral(model)), (2, 1)),
             dx_d=np.zeros((2, self.task.dim)),
             dt=self.dt,
         )
-        self.stepper = make_stepper(
-            self.task, law_path, alpha=alpha, method=method, theta=theta, solver=solver, iterations=iterations,
-            inverse=inverse, limits=limits, velocity_limits=velocity_limits, data=self.data,
-        )
+        self.stepper: Stepper = make_stepper(self.task, law_path, data=self.data, **self._options)
         self.law = self.stepper.law
         self.integrator = self.stepper.integrator
-        self.k = 0
-        self._last_record: StepRecord | None = None
-        #: θ[k+1] and the rest of the last core step's record, made a StepRecord only when read
-        self._core_record: tuple[NDArray[np.float64], tuple[int, float, float, bool, int, float]] | None = None
         implicit_solver = self.stepper.solver if self.stepper.method.implicit else None
-        self.backend, self.backend_note = choose_backend(backend, self.law, implicit_solver, self.integrator.space)
-        self._core = None
+        self.backend, self.backend_note = choose_backend(
+            self._requested_backend, self.law, implicit_solver, self.integrator.space
+        )
+        self._needs_next = self.stepper.method.weight > 0.0
+        self._shape = (model.nq, model.nv, model.njoints, model.nframes)
         if self.backend == "core":
-            self._core = make_core_solver(
+            self._engine: _CoreEngine | _PythonEngine = _CoreEngine(make_core_solver(
                 self.law, self.stepper.method, implicit_solver, self.integrator.space, self.dt, self.stepper.bounds
+            ))
+            follows_model = bool(backend_module.core_model(model).borrowed)
+        else:
+            self._engine = _PythonEngine(self.stepper, self.task, self.dt)
+            follows_model = False
+        #: the engine's step on inputs as given (the core's own Solver.step: no Python in between)
+        self._engine_step = self._engine.solver.step if isinstance(self._engine, _CoreEngine) else self._engine.step
+        self._nq = model.nq
+        # how a change of the model is noticed: the core reading the live model notices it itself;
+        # the Python path reads the live model but keeps limits derived from it; a core copy of
+        # the model (where it cannot be borrowed) is compared with the model as a whole
+        self._watch: _ModelWatch | None = None
+        if not follows_model:
+            self._watch = _ModelWatch(model, whole=self.backend == "core")
+        self._record: tuple[NDArray[np.float64], _CoreRecord | StepRecord] | None = None
+
+    def _follow_model(self) -> None:
+        """Rebuild from the model when its limits changed; refuse a changed structure.
+
+        Raises:
+            InvalidArgument: If the model's nq, nv, joints or frames changed.
+        """
+        model = self.model
+        if (model.nq, model.nv, model.njoints, model.nframes) != self._shape:
+            raise InvalidArgument(
+                "the model's structure (nq, nv, joints or frames) changed since this ClikController was built: "
+                "build a new ClikController for the changed model"
             )
-        self._last_limits: tuple[NDArray[np.bool_] | None, float] = (None, 1.0)
-        self._warned_prediction = False
+        self._build()
+
+    # ------------------------------------------------------------------------------ stepping
 
     def step(
         self,
@@ -162,7 +238,8 @@ class ClikController:
             q: Current configuration θ[k], shape (nq,).
             x_d: Desired task value of this cycle, shape (value_size,), or ``pin.SE3`` /
                 4×4 matrix (pose), ``pin.Quaternion`` / 3×3 matrix (orientation).
-            dx_d: Desired task velocity of this cycle, shape (dim,), or ``pin.Motion``.
+            dx_d: Desired task velocity of this cycle, shape (dim,), or ``pin.Motion`` (with
+                ``velocity_frame``), in the frame of the module docstring.
             x_d_next: Desired value of the next cycle (predicted when omitted, with a warning
                 for the methods that need it).
             dx_d_next: Desired velocity of the next cycle (``dx_d`` when omitted).
@@ -173,90 +250,125 @@ class ClikController:
 
         Raises:
             SingularJacobian: With the minimum-norm inverse at a singular configuration.
-            InvalidArgument: For inputs of the wrong shape or kind, or a cycle past the path.
+            InvalidArgument: For inputs of the wrong shape or kind, a cycle past the path, or a
+                model whose structure changed.
         """
-        if self._core is not None:
-            stepped = self._unconverted_core_step(q, x_d, dx_d, x_d_next, dx_d_next, k)
-            if stepped is not None:
-                return stepped
-        q = as_vector(q, "q", self.model.nq)
-        if x_d is None and dx_d is None:
-            step_k = self._path_cycle(k)
-            if self._core is not None:
-                assert self.path is not None  # _path_cycle checked it
-                path = self.path
-                return self._core_step(q, path.x_d[step_k], path.dx_d[step_k], path.x_d[step_k + 1],
-                                       path.dx_d[step_k + 1])
-        else:
-            if self.path is not None:
-                raise InvalidArgument(
-                    "this controller follows its path: call step(q) (or step(q, k=...)) without samples"
-                )
+        lock = self._lock
+        lock.acquire()
+        try:
+            if q is None:
+                raise InvalidArgument(f"q must be the configuration θ[k], shape ({self.model.nq},), got None")
+            if self.path is None and x_d is not None and dx_d is not None and k is None:
+                samples = self._given_samples(x_d, dx_d, x_d_next, dx_d_next)
+                cycle = None
+            else:
+                samples, cycle = self._path_samples(x_d, dx_d, k)
+            if self._watch is not None and self._watch.changed(self.model):
+                self._follow_model()
+            out = np.empty(self._nq)
+            try:
+                record = self._engine_step(q, *samples, out)
+            except BadInput:
+                q, samples = self._checked(q, samples)
+                record = self._engine.checked_step(q, *samples, out)
+            except ModelChanged:
+                self._follow_model()
+                record = self._engine_step(q, *samples, out)
+            if cycle is not None:
+                self.k = cycle + 1
+            self._record = (out, record)
+            return out
+        finally:
+            lock.release()
+
+    def _path_samples(self, x_d: Any, dx_d: Any, k: Any) -> tuple[tuple[Any, Any, Any, Any], int]:
+        """x_d[k], Δx_d[k], x_d[k+1], Δx_d[k+1] of the path, and the cycle k.
+
+        Raises:
+            InvalidArgument: Without a path, with samples given to a path controller, or for a
+                cycle outside the path.
+        """
+        path = self.path
+        if path is None:
             if x_d is None or dx_d is None:
                 raise InvalidArgument("give both x_d and dx_d of this cycle, or a path=... at construction")
-            samples = self._cycle_samples(x_d, dx_d, x_d_next, dx_d_next)
-            if self._core is not None:
-                return self._core_step(q, *samples)
-            x, dx, x_next, dx_next = samples
-            self.law.path = DesiredPath(x_d=np.stack([x, x_next]), dx_d=np.stack([dx, dx_next]), dt=self.dt)
-            step_k = 0
-        self._core_record = None
-        self._last_record = self.stepper.step(q, step_k)
-        self._last_limits = self.stepper.last_limits()
-        return self._last_record.q
+            raise InvalidArgument("k is for a controller that follows a path; give this cycle's samples without it")
+        if x_d is not None or dx_d is not None:
+            raise InvalidArgument("this controller follows its path: call step(q) (or step(q, k=...)) without samples")
+        cycle = self.k if k is None else _cycle_index(k)
+        if not 0 <= cycle < path.n_steps:
+            raise InvalidArgument(f"cycle k={cycle} is outside the path's steps 0..{path.n_steps - 1}")
+        return (path.x_d[cycle], path.dx_d[cycle], path.x_d[cycle + 1], path.dx_d[cycle + 1]), cycle
 
-    def _unconverted_core_step(
-        self, q: Any, x_d: Any, dx_d: Any, x_d_next: Any, dx_d_next: Any, k: int | None
-    ) -> NDArray[np.float64] | None:
-        """One core step on the caller's arrays as they are, or ``None`` when the checked path must run.
+    def _given_samples(self, x_d: Any, dx_d: Any, x_d_next: Any, dx_d_next: Any) -> tuple[Any, Any, Any, Any]:
+        """This cycle's samples as the engine takes them.
 
-        The core reads float64 vectors of the right length in place and checks that they are
-        finite (``Solver.step``); anything else (lists, Pinocchio types, other dtypes, a bad
-        shape or value, a cycle past the path) raises its ``BadInput``, and the checked path then
-        converts the input or names the problem. So a control loop that hands over numpy arrays
-        pays for no conversion. The first call without the next samples for a method that needs
-        them takes the checked path too, which warns.
+        Pinocchio's types become the arrays they hold (``pin.SE3.homogeneous``,
+        ``pin.Quaternion.matrix()``, ``pin.Motion`` in the task's frame), which the core reads in
+        place; the rest passes as it is (the core refuses what it cannot read, and
+        :meth:`_checked` then converts it or names the problem).
         """
-        assert self._core is not None
-        path = self.path
-        if path is not None:
-            step_k = self.k if k is None else k
-            if x_d is not None or dx_d is not None or type(step_k) is not int or not 0 <= step_k < path.n_steps:
-                return None
-            arrays = (q, path.x_d[step_k], path.dx_d[step_k], path.x_d[step_k + 1], path.dx_d[step_k + 1])
-        else:
-            if x_d is None or dx_d is None:
-                return None
-            if x_d_next is None and self.stepper.method.weight > 0.0 and not self._warned_prediction:
-                return None
-            arrays = (q, x_d, dx_d, x_d_next, dx_d_next)
-        out = np.empty(self.model.nq)
-        try:
-            record = self._core.step(*arrays, out)
-        except backend_module.core.BadInput:
-            return None
-        if path is not None:
-            self.k = step_k + 1
-        self._core_record = (out, record)
-        return out
+        if x_d_next is None and self._needs_next and not self._warned_prediction:
+            self._warned_prediction = True
+            warnings.warn(
+                f"method {self.stepper.method.name!r} evaluates the law at the next cycle, but no x_d_next was given: "
+                "it is predicted as x_d ⊕ T_s·dx_d, which loses the method's order on a curved path; pass "
+                "x_d_next and dx_d_next, or the whole path as ClikController(..., path=path)",
+                ClikWarning,
+                stacklevel=4,
+            )
+        if type(x_d) is not np.ndarray:
+            x_d = _held_value(x_d)
+        if x_d_next is not None and type(x_d_next) is not np.ndarray:
+            x_d_next = _held_value(x_d_next)
+        if self.velocity_frame is not None or type(dx_d) is pin.Motion:
+            dx_d = self._velocity(dx_d, x_d, "dx_d")
+        if dx_d_next is not None and (self.velocity_frame is not None or type(dx_d_next) is pin.Motion):
+            dx_d_next = self._velocity(dx_d_next, x_d if x_d_next is None else x_d_next, "dx_d_next")
+        return x_d, dx_d, x_d_next, dx_d_next
 
-    def _core_step(
-        self,
-        q: NDArray[np.float64],
-        x_d: NDArray[np.float64],
-        dx_d: NDArray[np.float64],
-        x_next: NDArray[np.float64],
-        dx_next: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        """One step on the compiled core (inputs already checked float vectors)."""
-        assert self._core is not None
-        out = np.empty(self.model.nq)
-        arrays = [np.ascontiguousarray(a, dtype=float) for a in (q, x_d, dx_d, x_next, dx_next)]
-        try:
-            self._core_record = (out, self._core.step(*arrays, out))
-        except backend_module.core.BadInput as error:  # the Python checks ran already: say what the core says
-            raise InvalidArgument(str(error)) from None
-        return out
+    def _velocity(self, velocity: Any, x: Any, name: str) -> Any:
+        """A task velocity in the task's own frame (module docstring), as the engine takes it."""
+        frame = self.velocity_frame
+        if type(velocity) is pin.Motion:
+            if frame is None:
+                raise InvalidArgument(
+                    f"{name} is a pin.Motion, which carries no frame: name it, "
+                    "ClikController(..., velocity_frame=pin.LOCAL | pin.WORLD | pin.LOCAL_WORLD_ALIGNED)"
+                )
+            if self.task.dim != 6:
+                raise InvalidArgument(
+                    f"{name} is a pin.Motion (6 values), but this task's velocity has {self.task.dim}"
+                )
+            if frame == pin.LOCAL:
+                return velocity.vector
+        if frame is None or frame == pin.LOCAL or isinstance(self.task, PositionTask):
+            return velocity
+        return _to_desired_body_frame(velocity, task_value(x, self.task.value_size, "x_d"), frame, name)
+
+    def _checked(self, q: Any, samples: tuple[Any, Any, Any, Any]) -> tuple[Any, tuple[Any, Any, Any, Any]]:
+        """``q`` and the samples as checked float vectors, or the problem named.
+
+        Raises:
+            InvalidArgument: For an input of the wrong kind, shape or value.
+        """
+        if q is None:
+            raise InvalidArgument(f"q must be the configuration θ[k], shape ({self.model.nq},), got None")
+        task = self.task
+        x, dx, x_next, dx_next = samples
+        checked = (
+            as_vector(task_value(x, task.value_size, "x_d"), "x_d", task.value_size),
+            as_vector(task_velocity(dx, task.dim, "dx_d"), "dx_d", task.dim),
+            None if x_next is None else as_vector(
+                task_value(x_next, task.value_size, "x_d_next"), "x_d_next", task.value_size
+            ),
+            None if dx_next is None else as_vector(
+                task_velocity(dx_next, task.dim, "dx_d_next"), "dx_d_next", task.dim
+            ),
+        )
+        return as_vector(q, "q", self.model.nq), checked
+
+    # ------------------------------------------------------------------------------ records
 
     @property
     def last_saturated(self) -> NDArray[np.bool_] | None:
@@ -264,67 +376,23 @@ class ClikController:
 
         With ``limits="clamp"``, the joints clipped after the step.
         """
-        return self._limits_of_last_step()[0]
+        return self._engine.last_limits(self.stepper)[0] if self._record is not None else None
 
     @property
     def last_scale(self) -> float:
         """Task scale of the last step (1: the whole task followed; the velocity scale with the clamp)."""
-        return self._limits_of_last_step()[1]
-
-    def _limits_of_last_step(self) -> tuple[NDArray[np.bool_] | None, float]:
-        if self._core_record is not None and self._core is not None and self.stepper.mode != "off":
-            held, scale = self._core.last_limits()
-            return np.asarray(held, dtype=bool), float(scale)
-        return self._last_limits
+        return self._engine.last_limits(self.stepper)[1] if self._record is not None else 1.0
 
     @property
     def last_record(self) -> StepRecord | None:
         """The :class:`~clik_pin.integrators.StepRecord` of the last step (``None`` before the first)."""
-        if self._core_record is not None:
-            q, (iterations, alteration, ratio, converged, evaluations, residual) = self._core_record
-            return StepRecord(q, iterations, alteration, ratio, bool(converged), evaluations, residual)
-        return self._last_record
-
-    def _path_cycle(self, k: int | None) -> int:
-        if self.path is None:
-            raise InvalidArgument("give this cycle's x_d and dx_d, or a path=... at construction")
-        step_k = self.k if k is None else int(k)
-        if not 0 <= step_k < self.path.n_steps:
-            raise InvalidArgument(f"cycle k={step_k} is outside the path's steps 0..{self.path.n_steps - 1}")
-        self.k = step_k + 1
-        return step_k
-
-    def _cycle_samples(
-        self, x_d: Any, dx_d: Any, x_d_next: Any, dx_d_next: Any
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """This cycle's x_d[k], Δx_d[k], x_d[k+1], Δx_d[k+1] as checked float vectors.
-
-        A method of weight 0 (explicit Euler) never evaluates the law at k+1, so its x_d[k+1] is
-        not predicted (x_d[k] stands in); the others predict it as x_d ⊕ T_s·Δx_d when omitted.
-        """
-        task = self.task
-        x = as_vector(task_value(x_d, task.value_size, "x_d"), "x_d", task.value_size)
-        dx = as_vector(task_velocity(dx_d, task.dim, "dx_d"), "dx_d", task.dim)
-        needs_next = self.stepper.method.weight > 0.0
-        if needs_next and x_d_next is None and not self._warned_prediction:
-            self._warned_prediction = True
-            warnings.warn(
-                f"method {self.stepper.method.name!r} evaluates the law at the next cycle, but no x_d_next was given: "
-                "it is predicted as x_d ⊕ T_s·dx_d, which loses the method's order on a curved path; pass "
-                "x_d_next and dx_d_next, or the whole path as ClikController(..., path=path)",
-                ClikWarning,
-                stacklevel=3,
-            )
-        dx_next = dx
-        if dx_d_next is not None:
-            dx_next = as_vector(task_velocity(dx_d_next, task.dim, "dx_d_next"), "dx_d_next", task.dim)
-        if x_d_next is not None:
-            x_next = as_vector(task_value(x_d_next, task.value_size, "x_d_next"), "x_d_next", task.value_size)
-        elif needs_next:
-            x_next = task.integrate(x, self.dt * dx)
-        else:
-            x_next = x
-        return x, dx, x_next, dx_next
+        if self._record is None:
+            return None
+        q, record = self._record
+        if isinstance(record, StepRecord):
+            return record
+        iterations, alteration, ratio, converged, evaluations, residual = record
+        return StepRecord(q, iterations, alteration, ratio, bool(converged), evaluations, residual)
 
     def value(self, q: npt.ArrayLike) -> NDArray[np.float64]:
         """Task value f(q), shape (value_size,)."""
@@ -333,3 +401,172 @@ class ClikController:
     def error(self, q: npt.ArrayLike, x_d: Any) -> NDArray[np.float64]:
         """Task error x_d ⊖ f(q), shape (dim,); ``x_d`` in any form :meth:`step` takes."""
         return self.task.error(task_value(x_d, self.task.value_size, "x_d"), self.value(q))
+
+
+# ---------------------------------------------------------------------------------- engines
+
+
+class _CoreEngine:
+    """The compiled core's control cycle (``clik_pin._core.Solver.step``)."""
+
+    def __init__(self, solver: Any) -> None:
+        self.solver = solver
+
+    def checked_step(
+        self, q: Any, x: Any, dx: Any, x_next: Any, dx_next: Any, out: NDArray[np.float64]
+    ) -> _CoreRecord:
+        """θ[k+1] into ``out`` from inputs the Python checks passed.
+
+        Raises:
+            InvalidArgument: With the core's own words, if it still refuses them.
+        """
+        try:
+            return self.solver.step(q, x, dx, x_next, dx_next, out)
+        except BadInput as error:
+            raise InvalidArgument(str(error)) from None
+
+    def last_limits(self, stepper: Stepper) -> tuple[NDArray[np.bool_] | None, float]:
+        if stepper.mode == "off":
+            return None, 1.0
+        held, scale = self.solver.last_limits()
+        return np.asarray(held, dtype=bool), float(scale)
+
+
+class _PythonEngine:
+    """The Python path's control cycle, with the core's signature (``backend="python"``).
+
+    Every input goes through the Python checks (:meth:`ClikController._checked`) first, then the
+    law follows a two-sample path x_d[k], x_d[k+1] at step 0.
+    """
+
+    def __init__(self, stepper: Stepper, task: Task, dt: float) -> None:
+        self.stepper = stepper
+        self.task = task
+        self.dt = dt
+
+    def step(self, *arguments: Any) -> StepRecord:
+        """Refuses unchecked inputs (``BadInput``), so the caller runs its checks first."""
+        raise BadInput("the Python path checks its inputs")
+
+    def checked_step(
+        self, q: Any, x: Any, dx: Any, x_next: Any, dx_next: Any, out: NDArray[np.float64]
+    ) -> StepRecord:
+        """θ[k+1] into ``out`` from checked inputs."""
+        if dx_next is None:
+            dx_next = dx
+        if x_next is None:
+            x_next = self.task.integrate(x, self.dt * dx) if self.stepper.method.weight > 0.0 else x
+        self.stepper.law.path = DesiredPath(x_d=np.stack([x, x_next]), dx_d=np.stack([dx, dx_next]), dt=self.dt)
+        record = self.stepper.step(q, 0)
+        out[:] = record.q
+        return record
+
+    def last_limits(self, stepper: Stepper) -> tuple[NDArray[np.bool_] | None, float]:
+        return stepper.last_limits()
+
+
+# ---------------------------------------------------------------------------------- helpers
+
+
+def _frame_key(frame: Any) -> Any:
+    """A frame name as it is, a frame index of any integer type as ``int``."""
+    if isinstance(frame, (str, bool)):
+        return frame
+    try:
+        return operator.index(frame)
+    except TypeError:
+        return frame
+
+
+def _cycle_index(k: Any) -> int:
+    """``k`` as a cycle index (any integer type).
+
+    Raises:
+        InvalidArgument: If it is not an integer.
+    """
+    if isinstance(k, bool):
+        raise InvalidArgument(f"k must be an integer cycle, got {k!r}")
+    try:
+        return operator.index(k)
+    except TypeError:
+        raise InvalidArgument(f"k must be an integer cycle, got {k!r}") from None
+
+
+def _held_value(value: Any) -> Any:
+    """The array a Pinocchio pose or rotation holds (read in place by the core), else ``value``."""
+    kind = type(value)
+    if kind is pin.SE3:
+        return value.homogeneous
+    if kind is pin.Quaternion:
+        return value.matrix()
+    return value
+
+
+def _checked_velocity_frame(frame: Any, task: Task, path: DesiredPath | None) -> Any:
+    """``velocity_frame`` checked against the task.
+
+    Raises:
+        InvalidArgument: For a value that is not a frame, one the task cannot take, or any frame with a path.
+    """
+    if frame is None:
+        return None
+    if frame not in VELOCITY_FRAMES:
+        raise InvalidArgument(
+            f"velocity_frame must be None, {', '.join(VELOCITY_FRAMES.values())}; got {frame!r}"
+        )
+    if path is not None:
+        raise InvalidArgument("velocity_frame is for the samples given to step(); a path's Δx_d is in the task's frame")
+    if type(task) not in (PositionTask, OrientationTask, PoseTask):
+        raise InvalidArgument(
+            f"velocity_frame needs a position, orientation or pose task (unmasked), this one is a {type(task).__name__}"
+        )
+    if type(task) is PositionTask and frame == pin.LOCAL:
+        raise InvalidArgument(
+            "a position task takes its velocity in world axes: velocity_frame=pin.LOCAL_WORLD_ALIGNED (or None)"
+        )
+    return frame
+
+
+def _to_desired_body_frame(velocity: Any, x_d: NDArray[np.float64], frame: Any, name: str) -> NDArray[np.float64]:
+    """A velocity in ``frame`` (pin.WORLD or pin.LOCAL_WORLD_ALIGNED) as the desired frame's body velocity.
+
+    For a pose (x_d of 7 values): the twist in the frame of M_d; for an orientation (4 values):
+    the angular velocity R_dᵀ·ω.
+    """
+    if x_d.shape == (7,):
+        placement = pose_to_se3(x_d)
+        motion = velocity if type(velocity) is pin.Motion else pin.Motion(as_vector(velocity, name, 6))
+        if frame == pin.WORLD:
+            return np.asarray(placement.actInv(motion).vector)
+        rotation_t = placement.rotation.T
+        return np.concatenate([rotation_t @ motion.linear, rotation_t @ motion.angular])
+    rotation = quaternion_to_rotation(x_d)
+    return np.asarray(rotation.T @ as_vector(velocity, name, 3))
+
+
+class _ModelWatch:
+    """Notices a change of the model a controller was built on, where no core reads it live.
+
+    Args:
+        model: The model as it is now.
+        whole: Compare the whole model (``pin.Model.__eq__``, for a core copy of it), not only
+            its structure and limits (enough for the Python path, which reads the rest live).
+    """
+
+    def __init__(self, model: pin.Model, whole: bool) -> None:
+        self.snapshot = pin.Model(model) if whole else None
+        self.seen = _shape_and_limits(model)
+
+    def changed(self, model: pin.Model) -> bool:
+        if self.snapshot is not None:
+            return bool(model != self.snapshot)
+        return _shape_and_limits(model) != self.seen
+
+
+def _shape_and_limits(model: pin.Model) -> tuple[object, ...]:
+    """nq, nv, joints, frames and the bytes of the position and velocity limits."""
+    return (
+        model.nq, model.nv, model.njoints, model.nframes,
+        np.asarray(model.lowerPositionLimit).tobytes(), np.asarray(model.upperPositionLimit).tobytes(),
+        np.asarray(model.velocityLimit).tobytes(),
+    )

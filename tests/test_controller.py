@@ -143,7 +143,7 @@ def test_arrays_handed_over_as_they_are_step_like_converted_inputs(arm, method):
     assert controller.last_record is not None and controller.last_record.q is arrays
     converted = [
         controller.step(list(q0), list(x_d), list(dx_d), list(x_next), list(dx_d)),  # lists
-        controller.step(tuple(q0), target, pin.Motion(dx_d), x_next, dx_d),  # pin types
+        controller.step(tuple(q0), target, dx_d, x_next, dx_d),  # a pin type with a list
         controller.step(np.asfortranarray(np.c_[q0, q0])[:, 0], x_d, dx_d, x_next, dx_d),  # a strided view
     ]
     for q in converted:

@@ -82,7 +82,7 @@ def test_the_controller_takes_se3_and_motion(panda, start_and_target):
     task = make_task("pose", panda.model, "panda_hand")
     path = geodesic(start, target, 60, 0.01, ops=task)
     arrays = ClikController(panda.model, "panda_hand")
-    types = ClikController(load("panda"), "panda_hand")
+    types = ClikController(load("panda"), "panda_hand", velocity_frame=pin.LOCAL)
     q_array = q_type = Q0
     for k in range(path.n_steps):
         q_array = arrays.step(q_array, path.x_d[k], path.dx_d[k], path.x_d[k + 1], path.dx_d[k + 1])
