@@ -71,7 +71,8 @@ if TYPE_CHECKING:
     from clik_pin.paths import DesiredPath, circle, from_samples, geodesic, pose_path, straight_line, time_scaling
     from clik_pin.result import STATUSES, Result, load_result
     from clik_pin.robot import Robot, load_robot
-    from clik_pin.simulate import StopRule, run, simulate
+    from clik_pin.simulate import run, simulate
+    from clik_pin.stops import StopRule
     from clik_pin.status import Tolerance
     from clik_pin.tasks import (
         TASKS,
@@ -123,7 +124,7 @@ _EXPORTS: dict[str, str] = {
     "SingularJacobian": "clik_pin.exceptions",
     "SingularityRobust": "clik_pin.inverse",
     "StepRecord": "clik_pin.integrators",
-    "StopRule": "clik_pin.simulate",
+    "StopRule": "clik_pin.stops",
     "TASKS": "clik_pin.tasks",
     "Task": "clik_pin.tasks",
     "TaskPriority": "clik_pin.inverse",

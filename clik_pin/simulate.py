@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import datetime
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+import os
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, TypeVar
 
 import numpy as np
@@ -28,51 +29,13 @@ from clik_pin.result import Result
 from clik_pin.robot import Robot, load_robot
 from clik_pin.status import Tolerance
 from clik_pin.stepping import LimitRecorder, LimitsSpec, Stepping, judge, make_stepper
+from clik_pin.stops import NON_FINITE, StopRule
 from clik_pin.tasks import Task, make_task
 from clik_pin.validation import as_vector
 
-#: A run stops when the task error norm exceeds this: the method has blown up.
-MAX_ERROR = 1e6  # [task unit]
-#: A run stops when a joint coordinate exceeds this in magnitude.
-MAX_CONFIGURATION = 1e6  # [rad or m]
-
 ON_SINGULAR = ("raise", "stop")
-#: The stop reason when θ or e became NaN or infinite.
-NON_FINITE = "values became non-finite"
 
 Scalar = TypeVar("Scalar", bound=np.generic)
-
-
-@dataclass(frozen=True)
-class StopRule:
-    """When a run counts as diverged and stops (it then returns what it has, marked).
-
-    Attributes:
-        max_error: Largest allowed ‖e[k]‖₂ [task unit].
-        max_configuration: Largest allowed |θ_i[k]| [rad or m].
-    """
-
-    max_error: float = MAX_ERROR
-    max_configuration: float = MAX_CONFIGURATION
-
-    def check(self, q: npt.NDArray[np.float64], error: npt.NDArray[np.float64]) -> str:
-        """Why θ[k] and e[k] mean divergence, or ``""`` if they do not."""
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(error))):
-            return NON_FINITE
-        if float(np.max(np.abs(q))) > self.max_configuration:
-            return self.configuration_message()
-        norm = float(np.linalg.norm(error))
-        if norm > self.max_error:
-            return self.error_message(norm)
-        return ""
-
-    def configuration_message(self) -> str:
-        """The stop reason when a joint coordinate exceeded :attr:`max_configuration`."""
-        return f"a joint coordinate exceeded {self.max_configuration:g}"
-
-    def error_message(self, norm: float) -> str:
-        """The stop reason when ‖e‖ = ``norm`` exceeded :attr:`max_error`."""
-        return f"the tracking error exploded (‖e‖ = {norm:.3g} > {self.max_error:g})"
 
 
 def simulate(
@@ -360,3 +323,29 @@ def _target_width(target: Any) -> int:
     if isinstance(target, pin.Quaternion) or np.shape(target) == (3, 3):
         return 4
     return int(np.size(target))
+
+
+def run_batch(runs: Sequence[Mapping[str, Any]], workers: int | None = None) -> list[Result]:
+    """Several whole runs in one call, ``clik_pin.run(**run)`` each, on a pool of threads.
+
+    The core releases the GIL for the whole loop of a run, so runs on the core overlap on
+    ``workers`` threads (the Python parts of each run, building its objects and its result, do
+    not). Runs the core does not cover take the Python path and gain nothing from the threads.
+
+    Args:
+        runs: Keyword arguments of :func:`clik_pin.run`, one mapping per run.
+        workers: Threads; ``os.cpu_count()`` by default, 1 runs them in this thread.
+
+    Returns:
+        The results, in the order of ``runs``.
+
+    Raises:
+        ClikError: The first error of a run, as :func:`clik_pin.run` raises it.
+    """
+    count = workers if workers is not None else (os.cpu_count() or 1)
+    if count < 1:
+        raise InvalidArgument(f"workers must be >= 1, got {count}")
+    if count == 1 or len(runs) <= 1:
+        return [run(**dict(arguments)) for arguments in runs]
+    with ThreadPoolExecutor(max_workers=count) as pool:
+        return list(pool.map(lambda arguments: run(**dict(arguments)), runs))

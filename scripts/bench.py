@@ -44,6 +44,7 @@ from clik_pin.law import ClikLaw
 from clik_pin.paper import run_scenario
 from clik_pin.paper.constants import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, PAPER_START
 from clik_pin.paths import DesiredPath, straight_line
+from clik_pin.simulate import run_batch
 from clik_pin.robot import load_robot
 from clik_pin.tasks import TASKS, make_task
 
@@ -884,8 +885,8 @@ def core_table(effort: Effort, quick: bool) -> dict[str, object]:
     batch = [{"robot": robot, "frame": frame, "path": line, "q0": problem.q0, "method": "it", "alpha": alpha,
               "iterations": CORE_ITERATIONS_LOW, "limits": False, "warn": False} for _ in range(4 if quick else 16)]
     batch_s = time_calls({
-        "one_thread": lambda: backend.run_batch(batch, workers=1),
-        "two_threads": lambda: backend.run_batch(batch, workers=2),
+        "one_thread": lambda: run_batch(batch, workers=1),
+        "two_threads": lambda: run_batch(batch, workers=2),
     }, Effort(inner=1, repeats=1 if quick else 5, warmup=1, memory_steps=0, sweep_alphas=0, sweep_n=0))
     return {
         "available": True,
