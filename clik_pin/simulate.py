@@ -17,7 +17,7 @@ from clik_pin import defaults
 from clik_pin._version import __version__
 from clik_pin.backend import choose as choose_backend
 from clik_pin.backend import simulate_core
-from clik_pin.exceptions import InvalidArgument, SingularJacobian
+from clik_pin.exceptions import ClikError, InvalidArgument, SingularJacobian
 from clik_pin.integrators import IterationRule, StepRecord
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.inverse import GeneralizedInverse
@@ -325,7 +325,9 @@ def _target_width(target: Any) -> int:
     return int(np.size(target))
 
 
-def run_batch(runs: Sequence[Mapping[str, Any]], workers: int | None = None) -> list[Result]:
+def run_batch(
+    runs: Sequence[Mapping[str, Any]], workers: int | None = None, *, errors: str = "raise"
+) -> list[Any]:
     """Several whole runs in one call, ``clik_pin.run(**run)`` each, on a pool of threads.
 
     The core releases the GIL for the whole loop of a run, so runs on the core overlap on
@@ -335,17 +337,33 @@ def run_batch(runs: Sequence[Mapping[str, Any]], workers: int | None = None) -> 
     Args:
         runs: Keyword arguments of :func:`clik_pin.run`, one mapping per run.
         workers: Threads; ``os.cpu_count()`` by default, 1 runs them in this thread.
+        errors: ``"raise"``: the first run's error is raised; ``"return"``: a run that fails
+            gives its :class:`~clik_pin.exceptions.ClikError` in its place and the others run
+            on (a study records failed points instead of losing the batch).
 
     Returns:
-        The results, in the order of ``runs``.
+        The results, in the order of ``runs`` (with ``errors="return"``, a
+        :class:`~clik_pin.exceptions.ClikError` for each run that raised one).
 
     Raises:
-        ClikError: The first error of a run, as :func:`clik_pin.run` raises it.
+        ClikError: With ``errors="raise"``, the first error of a run, as :func:`clik_pin.run` raises it.
+        InvalidArgument: For a bad ``workers`` or ``errors``.
     """
+    if errors not in ("raise", "return"):
+        raise InvalidArgument(f"errors must be 'raise' or 'return', got {errors!r}")
     count = workers if workers is not None else (os.cpu_count() or 1)
-    if count < 1:
-        raise InvalidArgument(f"workers must be >= 1, got {count}")
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise InvalidArgument(f"workers must be an integer >= 1, got {count!r}")
+
+    def one(arguments: Mapping[str, Any]) -> Any:
+        if errors == "raise":
+            return run(**dict(arguments))
+        try:
+            return run(**dict(arguments))
+        except ClikError as error:
+            return error
+
     if count == 1 or len(runs) <= 1:
-        return [run(**dict(arguments)) for arguments in runs]
-    with ThreadPoolExecutor(max_workers=count) as pool:
-        return list(pool.map(lambda arguments: run(**dict(arguments)), runs))
+        return [one(arguments) for arguments in runs]
+    with ThreadPoolExecutor(max_workers=min(count, len(runs))) as pool:
+        return list(pool.map(one, runs))

@@ -239,8 +239,22 @@ def test_run_batch_on_threads_equals_serial_runs(elbow):
     for a, b in zip(threaded, serial, strict=True):
         assert a.meta["backend"] == "core"
         np.testing.assert_array_equal(a.q, b.q)
-    with pytest.raises(clik_pin.InvalidArgument, match="workers must be >= 1"):
+    with pytest.raises(clik_pin.InvalidArgument, match="workers must be an integer >= 1"):
         run_batch(runs, workers=0)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_run_batch_returns_each_failed_run_in_its_place(elbow, workers):
+    """errors='return': a bad run gives its error where its result would be; the others run on."""
+    good = {"robot": elbow, "frame": "ee", "path": elbow_line(elbow, n=20), "q0": ELBOW_Q0, "limits": False,
+            "warn": False}
+    runs = [good, {**good, "alpha": float("nan")}, {**good, "frame": "no-such-frame"}, good]
+    results = run_batch(runs, workers=workers, errors="return")
+    assert isinstance(results[1], clik_pin.InvalidArgument) and "alpha" in str(results[1])
+    assert isinstance(results[2], clik_pin.FrameNotFound)
+    np.testing.assert_array_equal(results[0].q, results[3].q)
+    with pytest.raises(clik_pin.InvalidArgument):
+        run_batch(runs, workers=workers)
 
 
 @needs_core
