@@ -72,8 +72,8 @@ if TYPE_CHECKING:
     from clik_pin.result import STATUSES, Result, load_result
     from clik_pin.robot import Robot, load_robot
     from clik_pin.simulate import run, simulate
-    from clik_pin.stops import StopRule
     from clik_pin.status import Tolerance
+    from clik_pin.stops import StopRule
     from clik_pin.tasks import (
         TASKS,
         MaskedTask,

@@ -18,9 +18,12 @@ task-priority over one of them with a posture or joint-centring objective, every
 fixed-point solver with every iteration rule, Newton (minimum-norm inverse; not on planar tasks
 nor on a masked orientation or pose) and quasi-Newton, joint position and velocity limits, both
 saturated as constraints of the step (SNS, ``limits="saturate"``, the default on a model with
-limits; :mod:`clik_pin.saturation`) and clamped after each ⊕ (``limits="clamp"``). Not covered
-(Python runs): user tasks and inverses, subclasses of the built-in ones, a per-step
-``callback``, any other configuration space.
+limits; :mod:`clik_pin.saturation`) and clamped after each ⊕ (``limits="clamp"``). User tasks
+(:class:`~clik_pin.tasks.UserTask` and vector subclasses of :class:`~clik_pin.tasks.Task`) run
+on the core too, which calls their ``kinematics`` back for f and J (not with Newton, nor for
+Theorem 1: they give no Jacobian derivatives). Not covered (Python runs): user inverses,
+subclasses of the built-in tasks, tasks on a Lie group of the user's, a per-step ``callback``,
+any other configuration space.
 """
 
 from __future__ import annotations
@@ -144,14 +147,17 @@ def uncovered(law: ClikLaw, solver: ImplicitSolver | None, space: object, callba
         return f"the law is a {type(law).__name__}, not a ClikLaw"
     task = law.task
     inner = task.task if type(task) is MaskedTask else task
-    if type(inner) not in _TASKS:
-        return f"the task is a {type(task).__name__} (the core has the built-in tasks only)"
+    if type(inner) not in _TASKS and not is_external_task(task):
+        return (f"the task is a {type(task).__name__} that is not a vector task (the core calls back vector "
+                "tasks: error x_d − x, value_size = dim, no mask)")
     inverse_reason = _uncovered_inverse(law.inverse)
     if inverse_reason:
         return inverse_reason
     if solver is not None and type(solver) not in (FixedPoint, Newton, QuasiNewton):
         return f"the solver is a {type(solver).__name__}"
     if type(solver) is Newton:
+        if is_external_task(task):
+            return "a user task gives no Jacobian derivatives (Newton)"
         if type(law.inverse) is not MinimumNorm:
             return "Newton's exact derivative needs the minimum-norm inverse"
         if type(inner) in (PlanarPositionTask, PlanarPoseTask):
@@ -165,6 +171,19 @@ def uncovered(law: ClikLaw, solver: ImplicitSolver | None, space: object, callba
     if callback is not None:
         return "a per-step callback runs on the Python path"
     return ""
+
+
+def is_external_task(task: Task) -> bool:
+    """Whether the core runs ``task`` by calling it back: a vector task of Python (not built in).
+
+    A :class:`~clik_pin.tasks.UserTask`, or a :class:`~clik_pin.tasks.Task` subclass that keeps
+    the base class's vector error x_d − x and x + v, with ``value_size == dim``; the core calls
+    its ``kinematics`` for f and J and does everything else itself.
+    """
+    kind = type(task)
+    if kind in _TASKS or kind is MaskedTask or not isinstance(task, Task):
+        return False
+    return kind.error is Task.error and kind.integrate is Task.integrate and task.value_size == task.dim
 
 
 def _uncovered_inverse(inverse: GeneralizedInverse) -> str:
@@ -248,9 +267,14 @@ def core_config(
     task = law.task
     inner = task.task if type(task) is MaskedTask else task
     rows = [int(i) for i in task.indices] if type(task) is MaskedTask else []
+    task_config: dict[str, Any]
+    if is_external_task(task):
+        data = task.model.createData()
+        task_config = {"task": "external", "external": lambda q: task.kinematics(data, q), "external_size": task.dim}
+    else:
+        task_config = {"task": _TASKS[type(inner)], "frame_id": int(task.frame_id)}
     config: dict[str, Any] = {
-        "task": _TASKS[type(inner)],
-        "frame_id": int(task.frame_id),
+        **task_config,
         "rows": rows,
         "alpha": float(law.alpha),
         "weight": float(method.weight),
@@ -348,6 +372,8 @@ def run_bound_records(law: ClikLaw, q: npt.NDArray[np.float64], backend: str = "
     inner = law.task.task if type(law.task) is MaskedTask else law.task
     if not reason and type(inner) in (PlanarPositionTask, PlanarPoseTask):
         reason = "the planar tasks have no Jacobian derivatives"
+    if not reason and is_external_task(law.task):
+        reason = "a user task gives no Jacobian derivatives"
     if reason:
         if wanted == "core":
             raise InvalidArgument(f"the compiled core cannot run this: {reason}; use backend='auto' or 'python'")

@@ -9,7 +9,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import PANDA_Q0, run_unconstrained
+from conftest import PANDA_Q0, SAME_RUN_TOL, run_unconstrained
 
 import clik_pin
 from clik_pin import backend
@@ -74,23 +74,110 @@ def user_position_task(model):
 
 
 @needs_core
-@pytest.mark.parametrize("what", ["user task", "callback"])
-def test_auto_falls_back_to_python_and_says_why(elbow, what):
-    task = user_position_task(elbow.model) if what == "user task" else None
-    callback = (lambda k, record: None) if what == "callback" else None
-    result = run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, task=task, callback=callback)
+def test_auto_falls_back_to_python_and_says_why(elbow):
+    callback = lambda k, record: None  # noqa: E731 - a per-step callback keeps a run on Python
+    result = run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, callback=callback)
     assert result.meta["backend"] == "python"
-    assert ("UserTask" if what == "user task" else "callback") in result.meta["backend_note"]
+    assert "callback" in result.meta["backend_note"]
     with pytest.raises(clik_pin.InvalidArgument, match=r"the compiled core cannot run this: .*use backend='auto'"):
-        run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, task=task, callback=callback, backend="core")
+        run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, callback=callback, backend="core")
 
 
 def test_user_task_on_python_matches_the_built_in_task(elbow):
-    """The fallback is the real Python path: a user task equal to the built-in one gives its run."""
+    """The Python path: a user task equal to the built-in one gives its run."""
     built_in = run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, method="it")
     user = run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, method="it",
-                             task=user_position_task(elbow.model))
+                             task=user_position_task(elbow.model), backend="python")
     np.testing.assert_allclose(user.q, built_in.q, rtol=0, atol=1e-12)
+
+
+# ------------------------------------------------------------------ user tasks on the core
+
+
+def distance_task(model, frame_name, centre):
+    """A scalar user task: the distance of a frame from a point, x = ‖p(θ) − c‖ [m], J = uᵀ·J_p."""
+    data = model.createData()
+    frame = model.getFrameId(frame_name)
+
+    def distance(q):
+        pin.framesForwardKinematics(model, data, q)
+        return np.array([np.linalg.norm(data.oMf[frame].translation - centre)])
+
+    def jacobian(q):
+        linear = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)[:3]
+        offset = data.oMf[frame].translation - centre
+        return (offset / np.linalg.norm(offset))[None, :] @ linear
+
+    return UserTask(model, distance, jacobian, dim=1, name="distance")
+
+
+class HeightTask(clik_pin.Task):
+    """A Task subclass of the user's own (a vector task): the frame's height z [m]."""
+
+    dim = value_size = 1
+    kind = "height"
+
+    def __init__(self, model, frame):
+        super().__init__(model, frame)
+
+    def kinematics(self, data, q):
+        jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        return data.oMf[self.frame_id].translation[2:3].copy(), jacobian[2:3]
+
+
+@needs_core
+@pytest.mark.parametrize("method", ["ee", "it", "ie", "et"])
+@pytest.mark.parametrize("limits", [False, None])
+def test_a_user_task_runs_on_the_core_as_on_python(panda, method, limits):
+    """The core calls the user's f and J back and does the rest (law, integrator, Algorithm 1, SNS limits) itself."""
+    task = distance_task(panda.model, "panda_hand", np.array([0.3, 0.0, 0.3]))
+    start = task.value(panda.model.createData(), PANDA_Q0)
+    path = straight_line(start, [-0.05], 60, 0.01)
+    runs = {name: clik_pin.run(panda, None, path, PANDA_Q0, task=task, method=method, limits=limits, backend=name,
+                               warn=False) for name in ("core", "python")}
+    assert runs["core"].meta["backend"] == "core"
+    np.testing.assert_allclose(runs["core"].q, runs["python"].q, rtol=0, atol=SAME_RUN_TOL)
+    np.testing.assert_array_equal(runs["core"].iterations, runs["python"].iterations)
+    assert runs["core"].status == runs["python"].status
+    assert abs(runs["core"].error[-1, 0]) < 1e-3  # [m]: the distance shrank by 5 cm, tracked within 1 mm
+
+
+@needs_core
+def test_a_task_subclass_runs_on_the_core(panda):
+    task = HeightTask(panda.model, "panda_hand")
+    start = task.value(panda.model.createData(), PANDA_Q0)
+    path = straight_line(start, [0.04], 40, 0.01)
+    core = clik_pin.run(panda, None, path, PANDA_Q0, task=task, backend="core", warn=False)
+    python = clik_pin.run(panda, None, path, PANDA_Q0, task=task, backend="python", warn=False)
+    np.testing.assert_allclose(core.q, python.q, rtol=0, atol=SAME_RUN_TOL)
+
+
+@needs_core
+def test_a_user_task_raising_in_the_core_raises_its_own_error(panda):
+    def broken(q):
+        raise ValueError("user code failed at this configuration")
+
+    task = UserTask(panda.model, broken, lambda q: np.zeros((1, panda.model.nv)), dim=1)
+    path = straight_line([0.0], [0.01], 5, 0.01)
+    with pytest.raises(ValueError, match="user code failed at this configuration"):
+        clik_pin.run(panda, None, path, PANDA_Q0, task=task, backend="core")
+    wrong = UserTask(panda.model, lambda q: np.zeros(1), lambda q: np.zeros((2, panda.model.nv)), dim=1)
+    for name in ("core", "python"):
+        with pytest.raises(clik_pin.InvalidArgument, match=r"jacobian\(q\) must return shape \(1, 9\)"):
+            clik_pin.run(panda, None, path, PANDA_Q0, task=wrong, backend=name)
+
+
+@needs_core
+def test_a_user_task_without_derivatives_takes_quasi_newton_on_the_core_and_refuses_newton(panda):
+    task = distance_task(panda.model, "panda_hand", np.array([0.3, 0.0, 0.3]))
+    path = straight_line(task.value(panda.model.createData(), PANDA_Q0), [-0.01], 10, 0.01)
+    runs = {name: clik_pin.run(panda, None, path, PANDA_Q0, task=task, method="ie", solver="quasi-newton",
+                               backend=name, warn=False) for name in ("core", "python")}
+    assert runs["core"].meta["backend"] == "core"
+    np.testing.assert_allclose(runs["core"].q, runs["python"].q, rtol=0, atol=SAME_RUN_TOL)
+    for name in ("auto", "python"):
+        with pytest.raises(clik_pin.InvalidArgument, match="does not provide Jacobian derivatives"):
+            clik_pin.run(panda, None, path, PANDA_Q0, task=task, method="ie", solver="newton", backend=name)
 
 
 # ------------------------------------------------------------------ bad input: the same errors on both paths

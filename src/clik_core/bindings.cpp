@@ -76,6 +76,31 @@ struct ValueInput : FloatView {
   VectorRef value() const { return converted.size() ? VectorRef(converted) : VectorRef(vector()); }
 };
 
+// A Python task's kinematics called back from the core (external_task.hpp): `function(q)`
+// returns (x, J); the GIL is taken for the call (a run releases it), and an exception raised
+// in Python propagates as that exception.
+struct PythonTask : ExternalTask {
+  nb::object function;
+
+  explicit PythonTask(nb::object function_) : function(std::move(function_)) {}
+  ~PythonTask() override {
+    nb::gil_scoped_acquire acquire;
+    function.reset();
+  }
+
+  void kinematics(const Eigen::Ref<const Vector>& q, Vector& x, Matrix& jacobian) override {
+    nb::gil_scoped_acquire acquire;
+    nb::object out = function(Vector(q));
+    try {
+      auto pair = nb::cast<std::pair<Vector, Matrix>>(out);
+      x = std::move(pair.first);
+      jacobian = std::move(pair.second);
+    } catch (const nb::cast_error&) {
+      throw InvalidArgument("an external task's kinematics must return (x, J) as float arrays");
+    }
+  }
+};
+
 template <typename T>
 T item(const nb::dict& config, const char* key) {
   if (!config.contains(key)) throw InvalidArgument(std::string("core configuration lacks '") + key + "'");
@@ -90,8 +115,13 @@ T item(const nb::dict& config, const char* key) {
 SolverConfig config_from_dict(const nb::dict& config) {
   SolverConfig out;
   out.task = item<std::string>(config, "task");
-  out.frame_id = item<long>(config, "frame_id");
   out.rows = item<std::vector<long>>(config, "rows");
+  if (out.task == "external") {
+    out.external = std::make_shared<PythonTask>(item<nb::object>(config, "external"));
+    out.external_size = item<long>(config, "external_size");
+  } else {
+    out.frame_id = item<long>(config, "frame_id");
+  }
   out.inverse = item<std::string>(config, "inverse");
   if (out.inverse == "minimum-norm") {
     out.threshold = item<double>(config, "threshold");

@@ -3,7 +3,10 @@
 // configuration and checked once, when the Solver is built (solver.cpp).
 #pragma once
 
+#include "clik_core/external_task.hpp"
 #include "clik_core/records.hpp"
+
+#include <memory>
 
 #include <optional>
 #include <string>
@@ -25,10 +28,13 @@ struct SaturationConfig {
 };
 
 struct SolverConfig {
-  // The task (clik_pin.tasks): its kind, frame and the rows a mask keeps (empty: all).
+  // The task (clik_pin.tasks): its kind, frame and the rows a mask keeps (empty: all); for
+  // "external", the function that gives f and J and the task's size m instead of a frame.
   std::string task = "pose";
   long frame_id = -1;
   std::vector<long> rows;
+  std::shared_ptr<ExternalTask> external;
+  long external_size = 0;
   // The generalized inverse J# of eq. (9) and, for task priority, its null-space objective.
   std::string inverse = "minimum-norm";  // "minimum-norm", "damped", "singularity-robust"
   double threshold = 0.0;                // minimum-norm: measure threshold; singularity-robust: ε

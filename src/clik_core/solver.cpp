@@ -36,6 +36,10 @@ Inverse make_inverse(const SolverConfig& config, const Model& model) {
 }
 
 Task make_task(const SolverConfig& config, const Model& model) {
+  if (config.task == "external") {
+    if (!config.rows.empty()) throw InvalidArgument("an external task takes no mask");
+    return Task(config.external, config.external_size, model.nv);
+  }
   if (config.frame_id < 0 || config.frame_id >= static_cast<long>(model.nframes))
     throw InvalidArgument("frame id " + std::to_string(config.frame_id) + " is not in the model (it has " +
                           std::to_string(model.nframes) + " frames)");

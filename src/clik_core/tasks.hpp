@@ -6,10 +6,13 @@
 #pragma once
 
 #include "clik_core/common.hpp"
+#include "clik_core/external_task.hpp"
+
+#include <memory>
 
 namespace clik {
 
-enum class TaskKind { position, orientation, pose, planar_position, planar_pose };
+enum class TaskKind { position, orientation, pose, planar_position, planar_pose, external };
 
 inline TaskKind task_kind(const std::string& name) {
   if (name == "position") return TaskKind::position;
@@ -68,6 +71,7 @@ struct Task {
   Eigen::Index value_size;
   Matrix6x frame_jacobian;         // workspaces: the frame Jacobian, the unmasked task Jacobian
   Matrix inner_jacobian;
+  std::shared_ptr<ExternalTask> external;  // f and J of an external task (TaskKind::external)
 
   Task(TaskKind kind_, pinocchio::FrameIndex frame_id_, const std::vector<Eigen::Index>& mask_rows, int nv)
       : kind(kind_), frame_id(frame_id_), frame_jacobian(Matrix6x::Zero(6, nv)) {
@@ -77,10 +81,19 @@ struct Task {
       case TaskKind::pose: inner_dim = 6; value_size = 7; break;
       case TaskKind::planar_position: inner_dim = 2; value_size = 2; break;
       case TaskKind::planar_pose: inner_dim = 3; value_size = 3; break;
+      case TaskKind::external: throw InvalidArgument("an external task is built with its function and size");
     }
     rows = mask_rows;
     if (rows.empty())
       for (Eigen::Index i = 0; i < inner_dim; ++i) rows.push_back(i);
+  }
+
+  // An external task of `size` entries (external_task.hpp), unmasked.
+  Task(std::shared_ptr<ExternalTask> function, Eigen::Index size, int nv)
+      : kind(TaskKind::external), frame_id(0), inner_dim(size), value_size(size),
+        frame_jacobian(Matrix6x::Zero(6, nv)), external(std::move(function)) {
+    if (!external || size < 1) throw InvalidArgument("an external task needs its function and a size >= 1");
+    for (Eigen::Index i = 0; i < size; ++i) rows.push_back(i);
   }
 
   Eigen::Index dim() const { return static_cast<Eigen::Index>(rows.size()); }
@@ -115,6 +128,12 @@ struct Task {
         }
         break;
       }
+      case TaskKind::external:
+        external->kinematics(q, x, inner);
+        if (x.size() != value_size || inner.rows() != inner_dim || inner.cols() != model.nv)
+          throw InvalidArgument("an external task's kinematics must give x (" + std::to_string(value_size) +
+                                ",) and J (" + std::to_string(inner_dim) + ", " + std::to_string(model.nv) + ")");
+        break;
       case TaskKind::orientation:
       case TaskKind::pose: {
         // tasks.base.local_frame_kinematics: joint pass, frame placement, LOCAL frame Jacobian
@@ -190,7 +209,8 @@ struct Task {
     for (Eigen::Index i = 0; i < dim(); ++i) full[rows[i]] = v[i];
     switch (kind) {
       case TaskKind::position:
-      case TaskKind::planar_position: return x + full;
+      case TaskKind::planar_position:
+      case TaskKind::external: return x + full;
       case TaskKind::planar_pose: {
         Vector out = x + full;
         out[2] = wrap_angle(out[2]);
@@ -231,6 +251,7 @@ struct Task {
   std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Eigen::Ref<const Vector>& q) const {
     if (kind == TaskKind::planar_position || kind == TaskKind::planar_pose)
       throw InvalidArgument("the planar tasks do not provide Jacobian derivatives");
+    if (kind == TaskKind::external) throw InvalidArgument("an external task does not provide Jacobian derivatives");
     const pinocchio::ReferenceFrame reference =
         kind == TaskKind::position ? pinocchio::LOCAL_WORLD_ALIGNED : pinocchio::LOCAL;
     const Eigen::Index offset = kind == TaskKind::orientation ? 3 : 0;
@@ -254,7 +275,8 @@ struct Task {
   void full_error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x, Out& full) const {
     switch (kind) {
       case TaskKind::position:
-      case TaskKind::planar_position: full = x_d - x; break;
+      case TaskKind::planar_position:
+      case TaskKind::external: full = x_d - x; break;
       case TaskKind::planar_pose:
         full = x_d - x;
         full[2] = wrap_angle(full[2]);
