@@ -21,8 +21,9 @@ saturated as constraints of the step (SNS, ``limits="saturate"``, the default on
 limits; :mod:`clik_pin.saturation`) and clamped after each ⊕ (``limits="clamp"``). User tasks
 (:class:`~clik_pin.tasks.UserTask` and vector subclasses of :class:`~clik_pin.tasks.Task`) run
 on the core too, which calls their ``kinematics`` back for f and J (not with Newton, nor for
-Theorem 1: they give no Jacobian derivatives). Not covered (Python runs): user inverses,
-subclasses of the built-in tasks, tasks on a Lie group of the user's, a per-step ``callback``,
+Theorem 1: they give no Jacobian derivatives), and so do generalized inverses of the user's
+(:class:`~clik_pin.inverse.GeneralizedInverse` subclasses), whose ``apply(J, t)`` the core calls
+back. Not covered (Python runs): subclasses of the built-in tasks and inverses, tasks on a Lie group of the user's, a per-step ``callback``,
 any other configuration space.
 """
 
@@ -186,7 +187,23 @@ def is_external_task(task: Task) -> bool:
     return kind.error is Task.error and kind.integrate is Task.integrate and task.value_size == task.dim
 
 
+def is_external_inverse(inverse: GeneralizedInverse) -> bool:
+    """Whether the core runs ``inverse`` by calling its ``apply(J, t)`` back: a generalized inverse of the user's.
+
+    A :class:`~clik_pin.inverse.GeneralizedInverse` subclass that is not built in and keeps the
+    base class's ``apply_at`` (no null-space term of its own).
+    """
+    kind = type(inverse)
+    return (
+        isinstance(inverse, GeneralizedInverse)
+        and kind not in (TaskPriority, *_PRIMARY_INVERSES)
+        and kind.apply_at is GeneralizedInverse.apply_at
+    )
+
+
 def _uncovered_inverse(inverse: GeneralizedInverse) -> str:
+    if is_external_inverse(inverse):
+        return ""
     if type(inverse) is TaskPriority:
         if type(inverse.objective) not in (Posture, JointCentering):
             return f"the null-space objective is a {type(inverse.objective).__name__}"
@@ -312,7 +329,9 @@ def _inverse_config(inverse: GeneralizedInverse) -> dict[str, Any]:
             bounded=[bool(b) for b in bounded],
         )
         inverse = inverse.primary
-    if type(inverse) is MinimumNorm:
+    if is_external_inverse(inverse):
+        config.update(inverse="external", external_inverse=inverse.apply)
+    elif type(inverse) is MinimumNorm:
         config.update(inverse="minimum-norm", threshold=inverse.threshold)
     elif type(inverse) is DampedLeastSquares:
         config.update(inverse="damped", damping=inverse.damping)

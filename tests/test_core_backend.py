@@ -15,6 +15,7 @@ import clik_pin
 from clik_pin import backend
 from clik_pin.simulate import run_batch
 from clik_pin.paths import geodesic, offset_target, straight_line
+from clik_pin.inverse import GeneralizedInverse
 from clik_pin.tasks import UserTask, make_task
 
 needs_core = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
@@ -376,3 +377,53 @@ def test_environment_variable_keeps_an_explicit_core_from_running_python(elbow, 
     with pytest.raises(clik_pin.InvalidArgument, match=r"cannot run this: CLIK_PIN_BACKEND=python"):
         run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="core")
     assert run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, backend="python").meta["backend"] == "python"
+
+
+# ------------------------------------------------------------------ user inverses on the core
+
+
+class WeightedDamped(GeneralizedInverse):
+    """A user inverse: joint-weighted damped least squares, Δθ = W⁻¹Jᵀ(JW⁻¹Jᵀ + λ²I)⁻¹t; singular below a floor."""
+
+    name = "weighted-damped"
+
+    def __init__(self, weights, damping=1e-3, floor=0.0):
+        self.inverse_weights = 1.0 / np.asarray(weights, dtype=float)
+        self.damping = damping
+        self.floor = floor
+
+    def apply(self, jacobian, task_vector):
+        scaled = jacobian * self.inverse_weights
+        gram = scaled @ jacobian.T
+        if np.linalg.det(gram) < self.floor:
+            raise clik_pin.SingularJacobian(None, float(np.linalg.det(gram)))
+        return scaled.T @ np.linalg.solve(gram + self.damping**2 * np.eye(gram.shape[0]), task_vector)
+
+
+@needs_core
+@pytest.mark.parametrize("method", ["ee", "it"])
+@pytest.mark.parametrize("limits", [False, None])
+def test_a_user_inverse_runs_on_the_core_as_on_python(panda, method, limits):
+    """The core calls the user's apply(J, t) back, for the task's J and the limits' column subsets alike."""
+    inverse = WeightedDamped(weights=np.linspace(1.0, 3.0, panda.model.nv))
+    target = pin.XYZQUATToSE3(make_task("pose", panda.model, "panda_hand").value(panda.model.createData(), PANDA_Q0))
+    target.translation += np.array([0.05, -0.03, 0.02])
+    runs = {name: clik_pin.run(panda, "panda_hand", target, PANDA_Q0, method=method, inverse=inverse, limits=limits,
+                               backend=name, warn=False) for name in ("core", "python")}
+    assert runs["core"].meta["backend"] == "core"
+    np.testing.assert_allclose(runs["core"].q, runs["python"].q, rtol=0, atol=SAME_RUN_TOL)
+    assert runs["core"].status == runs["python"].status
+
+
+@needs_core
+def test_a_user_inverse_reporting_a_singularity_stops_the_run_like_on_python(panda):
+    inverse = WeightedDamped(weights=np.ones(panda.model.nv), floor=np.inf)  # singular everywhere
+    task = make_task("position", panda.model, "panda_hand")
+    path = straight_line(task.value(panda.model.createData(), PANDA_Q0), [0.01, 0.0, 0.0], 10, 0.01)
+    runs = {name: clik_pin.run(panda, "panda_hand", path, PANDA_Q0, inverse=inverse, on_singular="stop",
+                               limits=False, backend=name, warn=False) for name in ("core", "python")}
+    assert runs["core"].status == runs["python"].status == "singular"
+    assert runs["core"].stop_step == runs["python"].stop_step
+    assert runs["core"].stop_reason == runs["python"].stop_reason
+    with pytest.raises(clik_pin.SingularJacobian, match="at step k=0"):
+        clik_pin.run(panda, "panda_hand", path, PANDA_Q0, inverse=inverse, limits=False, backend="core")

@@ -76,7 +76,7 @@ struct ValueInput : FloatView {
   VectorRef value() const { return converted.size() ? VectorRef(converted) : VectorRef(vector()); }
 };
 
-// A Python task's kinematics called back from the core (external_task.hpp): `function(q)`
+// A Python task's kinematics called back from the core (external.hpp): `function(q)`
 // returns (x, J); the GIL is taken for the call (a run releases it), and an exception raised
 // in Python propagates as that exception.
 struct PythonTask : ExternalTask {
@@ -97,6 +97,36 @@ struct PythonTask : ExternalTask {
       jacobian = std::move(pair.second);
     } catch (const nb::cast_error&) {
       throw InvalidArgument("an external task's kinematics must return (x, J) as float arrays");
+    }
+  }
+};
+
+// A Python generalized inverse called back from the core (external.hpp): `apply(J, t)` returns
+// Δθ; a clik_pin.exceptions.SingularJacobian it raises becomes the core's own, so a run stops
+// (or raises) on it as on a built-in inverse's.
+struct PythonInverse : ExternalInverse {
+  nb::object function;
+
+  explicit PythonInverse(nb::object function_) : function(std::move(function_)) {}
+  ~PythonInverse() override {
+    nb::gil_scoped_acquire acquire;
+    function.reset();
+  }
+
+  Vector apply(const Matrix& jacobian, const Vector& task_vector) override {
+    nb::gil_scoped_acquire acquire;
+    nb::object out;
+    try {
+      out = function(jacobian, task_vector);
+    } catch (nb::python_error& error) {
+      nb::handle singular = nb::module_::import_("clik_pin.exceptions").attr("SingularJacobian");
+      if (!error.matches(singular)) throw;
+      throw SingularJacobian(-1, nb::cast<double>(error.value().attr("measure")));
+    }
+    try {
+      return nb::cast<Vector>(out);
+    } catch (const nb::cast_error&) {
+      throw InvalidArgument("a user inverse's apply(J, t) must return a float array");
     }
   }
 };
@@ -130,6 +160,8 @@ SolverConfig config_from_dict(const nb::dict& config) {
   } else if (out.inverse == "singularity-robust") {
     out.threshold = item<double>(config, "threshold");
     out.max_damping = item<double>(config, "max_damping");
+  } else if (out.inverse == "external") {
+    out.external_inverse = std::make_shared<PythonInverse>(item<nb::object>(config, "external_inverse"));
   }
   out.objective = item<std::string>(config, "objective");
   if (out.objective != "none") {

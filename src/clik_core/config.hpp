@@ -3,7 +3,7 @@
 // configuration and checked once, when the Solver is built (solver.cpp).
 #pragma once
 
-#include "clik_core/external_task.hpp"
+#include "clik_core/external.hpp"
 #include "clik_core/records.hpp"
 
 #include <memory>
@@ -36,7 +36,8 @@ struct SolverConfig {
   std::shared_ptr<ExternalTask> external;
   long external_size = 0;
   // The generalized inverse J# of eq. (9) and, for task priority, its null-space objective.
-  std::string inverse = "minimum-norm";  // "minimum-norm", "damped", "singularity-robust"
+  std::string inverse = "minimum-norm";  // "minimum-norm", "damped", "singularity-robust", "external"
+  std::shared_ptr<ExternalInverse> external_inverse;  // for "external"
   double threshold = 0.0;                // minimum-norm: measure threshold; singularity-robust: ε
   double damping = 0.0;                  // damped: λ
   double max_damping = 0.0;              // singularity-robust: λ_max

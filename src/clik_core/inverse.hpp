@@ -2,6 +2,9 @@
 #pragma once
 
 #include "clik_core/common.hpp"
+#include "clik_core/external.hpp"
+
+#include <memory>
 
 #include <Eigen/QR>
 #include <Eigen/SVD>
@@ -84,7 +87,7 @@ inline Vector lu_solve(const Matrix& a, const Vector& b) {
   return lu.solve(b);
 }
 
-enum class InverseKind { minimum_norm, damped, singularity_robust };
+enum class InverseKind { minimum_norm, damped, singularity_robust, external };
 enum class ObjectiveKind { none, posture, joint_centering };
 
 struct Inverse {
@@ -96,6 +99,7 @@ struct Inverse {
   double gain = 0.0;
   Vector q_ref;
   std::vector<bool> bounded;  // joint centring: coordinates pulled to q_ref (posture: all)
+  std::shared_ptr<ExternalInverse> external;  // the user's inverse (InverseKind::external)
 
   // Δθ = J#·t (GeneralizedInverse.apply).
   Vector apply(const Matrix& jacobian, const Vector& task_vector) const {
@@ -103,6 +107,13 @@ struct Inverse {
       case InverseKind::minimum_norm: return minimum_norm(jacobian, task_vector);
       case InverseKind::damped: return damped(jacobian, task_vector);
       case InverseKind::singularity_robust: return singularity_robust(jacobian, task_vector);
+      case InverseKind::external: {
+        Vector velocity = external->apply(jacobian, task_vector);
+        if (velocity.size() != jacobian.cols())
+          throw InvalidArgument("a user inverse's apply(J, t) must return shape (" + std::to_string(jacobian.cols()) +
+                                ",), got (" + std::to_string(velocity.size()) + ",)");
+        return velocity;
+      }
     }
     return Vector();
   }

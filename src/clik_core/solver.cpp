@@ -20,6 +20,9 @@ Inverse make_inverse(const SolverConfig& config, const Model& model) {
     inverse.kind = InverseKind::singularity_robust;
     inverse.threshold = config.threshold;
     inverse.damping = config.max_damping;
+  } else if (config.inverse == "external" && config.external_inverse) {
+    inverse.kind = InverseKind::external;
+    inverse.external = config.external_inverse;
   } else {
     throw InvalidArgument("the compiled core has no inverse " + config.inverse);
   }

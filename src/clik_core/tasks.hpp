@@ -6,7 +6,7 @@
 #pragma once
 
 #include "clik_core/common.hpp"
-#include "clik_core/external_task.hpp"
+#include "clik_core/external.hpp"
 
 #include <memory>
 
@@ -88,7 +88,7 @@ struct Task {
       for (Eigen::Index i = 0; i < inner_dim; ++i) rows.push_back(i);
   }
 
-  // An external task of `size` entries (external_task.hpp), unmasked.
+  // An external task of `size` entries (external.hpp), unmasked.
   Task(std::shared_ptr<ExternalTask> function, Eigen::Index size, int nv)
       : kind(TaskKind::external), frame_id(0), inner_dim(size), value_size(size),
         frame_jacobian(Matrix6x::Zero(6, nv)), external(std::move(function)) {
