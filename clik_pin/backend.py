@@ -23,8 +23,9 @@ limits; :mod:`clik_pin.saturation`) and clamped after each ⊕ (``limits="clamp"
 on the core too, which calls their ``kinematics`` back for f and J (not with Newton, nor for
 Theorem 1: they give no Jacobian derivatives), and so do generalized inverses of the user's
 (:class:`~clik_pin.inverse.GeneralizedInverse` subclasses), whose ``apply(J, t)`` the core calls
-back. Not covered (Python runs): subclasses of the built-in tasks and inverses, tasks on a Lie group of the user's, a per-step ``callback``,
-any other configuration space.
+back. Not covered (Python runs): subclasses of the built-in tasks and inverses, tasks of the
+user's on a Lie group (their own error or ⊕), user inverses with a null-space term of their own
+(``apply_at``), a per-step ``callback``, any other configuration space.
 """
 
 from __future__ import annotations

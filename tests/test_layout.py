@@ -56,3 +56,48 @@ def test_lazy_names_are_the_functions_even_after_their_modules_load() -> None:
     assert callable(clik_pin.simulate) and clik_pin.simulate.__name__ == "simulate"
     assert clik_pin.load is clik_pin.load_result
     assert set(clik_pin.__all__) <= set(dir(clik_pin))
+
+
+def _package_imports() -> dict[str, set[str]]:
+    """Each module of clik_pin → the clik_pin modules it imports anywhere in its body (also inside functions)."""
+    import ast
+
+    modules = {}
+    for path in CORE_PACKAGE.rglob("*.py"):
+        parts = path.relative_to(CORE_PACKAGE.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        modules[name] = path
+    graph: dict[str, set[str]] = {name: set() for name in modules}
+    for name, path in modules.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                base = package
+                for _ in range(max(node.level - 1, 0)):
+                    base = base.rpartition(".")[0]
+                target = (base + ("." + node.module if node.module else "")) if node.level else (node.module or "")
+                candidates = [target] + [f"{target}.{alias.name}" for alias in node.names]
+            elif isinstance(node, ast.Import):
+                candidates = [alias.name for alias in node.names]
+            else:
+                continue
+            graph[name] |= {c for c in candidates if c in modules and c != name and name != "clik_pin"}
+    return graph
+
+
+def test_no_import_circles_in_the_package() -> None:
+    """No module imports, directly or through others, a module that imports it (function-level imports count)."""
+    graph = _package_imports()
+    assert "clik_pin.stops" in graph["clik_pin.backend"]  # the graph sees imports
+    circles = []
+    for start in graph:
+        stack, seen = [(start, [start])], set()
+        while stack:
+            node, trail = stack.pop()
+            for following in graph[node]:
+                if following == start:
+                    circles.append(" -> ".join([*trail, start]))
+                elif following not in seen:
+                    seen.add(following)
+                    stack.append((following, [*trail, following]))
+    assert circles == []
