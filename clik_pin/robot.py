@@ -52,6 +52,110 @@ def example_robot_names() -> list[str]:
     return sorted(ROBOTS)
 
 
+def loader_file(loader: type) -> str:
+    """The description file an example-robot-data loader class reads, relative to its model folder.
+
+    E.g. ``"ur_description/urdf/ur5_robot.urdf"``; read from the class, without loading anything.
+    """
+    if getattr(loader, "urdf_filename", ""):
+        parts = (loader.path, loader.urdf_subpath, loader.urdf_filename)
+    else:
+        parts = (loader.path, getattr(loader, "sdf_subpath", ""), getattr(loader, "sdf_filename", ""))
+    return "/".join(str(part) for part in parts if part)
+
+
+def names_other_robot(name: str, file: str) -> str | None:
+    """Whether robot ``name`` would load the description ``file`` of another robot, and which.
+
+    The robot a name stands for is its first word (``ur3`` in ``ur3_limited``, ``talos`` in
+    ``talos_arm``). The file is that robot's when the word appears in its path, or when the word is
+    a model number (letters and digits, e.g. ``ur3``, ``solo8``) whose letters appear there with no
+    other number (``solo_description/robots/solo.urdf`` is ``solo8``'s, ``ur5_robot.urdf`` is not
+    ``ur3``'s).
+
+    Args:
+        name: The requested name, e.g. ``"ur3"``.
+        file: The file the name's loader reads (:func:`loader_file`).
+
+    Returns:
+        ``None`` when the file is the named robot's, else the robot the file is of (e.g. ``"ur5"``).
+    """
+    import re
+
+    word = re.split(r"[_\-]", name.lower())[0]
+    path = file.lower()
+    model = re.fullmatch(r"([a-z]+)(\d+)", word)
+    if re.search(rf"(?<![a-z0-9]){re.escape(word)}(?![0-9])", path) or model is None and word in path:
+        return None
+    if model is not None:
+        letters, number = model.groups()
+        others = sorted({m.group(1) for m in re.finditer(rf"(?<![a-z]){letters}(\d+)", path)} - {number})
+        if not others and letters in path:
+            return None
+        if others:
+            return letters + others[0]
+    return Path(file).stem
+
+
+@dataclass(frozen=True)
+class NameCheck:
+    """What an example-robot-data name loads (:func:`check_example_name`).
+
+    Attributes:
+        name: The name.
+        file: The file its own loader reads (relative to the model folder).
+        other: The robot that file is of when it is not the named one (e.g. ``"ur5"``), else ``None``.
+        loader: The loader class clik_pin uses for the name: its own, or the one that reads the named
+            robot's file (for a name whose own loader reads another robot's), or ``None`` (refused).
+        note: For a corrected or refused name, what it loads and what to use instead; else ``""``.
+    """
+
+    name: str
+    file: str
+    other: str | None
+    loader: type | None
+    note: str
+
+
+def check_example_name(name: str) -> NameCheck:
+    """Check what example-robot-data's loader for ``name`` loads against the name.
+
+    example-robot-data maps some names to another robot's loader (``ur3`` to its UR5 loader). Such a
+    name is corrected when the package has a loader that reads the named robot's own file
+    (``ur3_robot.urdf`` for ``ur3``), and refused otherwise.
+
+    Args:
+        name: A name in ``example_robot_data.robots_loader.ROBOTS``.
+
+    Returns:
+        The check, with the loader to use.
+    """
+    from example_robot_data import robots_loader
+    from example_robot_data.utils import RobotLoader
+
+    own = robots_loader.ROBOTS[name]
+    file = loader_file(own)
+    other = names_other_robot(name, file)
+    if other is None:
+        return NameCheck(name, file, None, own, "")
+    candidates = sorted(
+        (cls for cls in vars(robots_loader).values()
+         if isinstance(cls, type) and issubclass(cls, RobotLoader)
+         and Path(loader_file(cls)).stem.lower() in (name.lower(), f"{name.lower()}_robot")),
+        key=lambda cls: cls.__name__,
+    )
+    instead = [n for n, cls in sorted(robots_loader.ROBOTS.items()) if loader_file(cls) == file and n != name]
+    if candidates:
+        fixed = loader_file(candidates[0])
+        note = (f"example-robot-data's {name!r} loads {file}, a {other}; clik_pin loads {fixed} for {name!r}"
+                + (f" (use {' or '.join(repr(n) for n in instead)} for the {other})" if instead else ""))
+        return NameCheck(name, file, other, candidates[0], note)
+    note = (f"example-robot-data's {name!r} loads {file}, a {other}, not a {name}; use "
+            + (" or ".join(repr(n) for n in instead) + f" for the {other}, or " if instead else "")
+            + f"give the path of the {name} URDF you mean")
+    return NameCheck(name, file, other, None, note)
+
+
 @dataclass(eq=False)
 class Robot:
     """A Pinocchio model with its geometry and provenance.
@@ -69,6 +173,12 @@ class Robot:
         package_dirs: Folders searched for ``package://`` mesh paths.
         geometry_error: Why the geometry could not be loaded (e.g. a missing mesh file), or
             ``""``; kinematics do not need it, a viewer does (see :meth:`require_geometry`).
+        srdf_path: The SRDF file with the robot's reference postures (``model.referenceConfigurations``),
+            if there is one.
+        srdf_posture: The reference posture the robot's package designates as its own (example-robot-data's
+            ``ref_posture``, e.g. ``"half_sitting"``), or ``None``.
+        note: What to know about the name, e.g. that example-robot-data's own ``ur3`` is a UR5
+            and clik_pin loads the UR3 (:func:`check_example_name`); ``""`` for most robots.
     """
 
     model: pin.Model
@@ -80,6 +190,9 @@ class Robot:
     collision_model: pin.GeometryModel | None = None
     package_dirs: list[str] = field(default_factory=list)
     geometry_error: str = ""
+    srdf_path: Path | None = None
+    srdf_posture: str | None = None
+    note: str = ""
 
     def require_geometry(self) -> pin.GeometryModel:
         """The visual model, for a viewer.
@@ -110,8 +223,8 @@ class Robot:
         return resolve_frame(self.model, frame)
 
     def describe(self) -> dict[str, object]:
-        """JSON-ready provenance: name, source, URDF path and hash, nq and nv."""
-        return {
+        """JSON-ready provenance: name, source, URDF path and hash, nq and nv (and the name's note, if any)."""
+        described: dict[str, object] = {
             "name": self.name,
             "source": self.source,
             "urdf_path": str(self.urdf_path) if self.urdf_path else None,
@@ -119,6 +232,9 @@ class Robot:
             "nq": int(self.model.nq),
             "nv": int(self.model.nv),
         }
+        if self.note:
+            described["note"] = self.note
+        return described
 
 
 def resolve_frame(model: pin.Model, frame: str | int) -> int:
@@ -207,10 +323,12 @@ def _load_urdf(path: Path, name: str, source: str) -> Robot:
         visual_model = collision_model = None
         text = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         geometry_error = f"{text} (searched {package_dirs}); fix the mesh paths in the URDF or put the meshes there"
+    srdf = _sibling_srdf(path, model)
     return Robot(
         model=model,
         name=name,
         source=source,
+        srdf_path=srdf,
         urdf_path=path,
         urdf_sha256=_sha256(path),
         visual_model=visual_model,
@@ -220,17 +338,38 @@ def _load_urdf(path: Path, name: str, source: str) -> Robot:
     )
 
 
-def _load_example_robot(name: str) -> Robot:
-    from example_robot_data.robots_loader import ROBOTS
+def _sibling_srdf(urdf: Path, model: pin.Model) -> Path | None:
+    """The SRDF of a URDF file (same stem, in its folder or a sibling ``srdf`` folder), its postures loaded.
 
+    The reference postures (SRDF ``group_state``) go into ``model.referenceConfigurations`` by joint
+    name (:func:`pinocchio.loadReferenceConfigurations`). An SRDF that does not parse is ignored:
+    postures are a convenience, the kinematics do not need them.
+    """
+    for candidate in (urdf.with_suffix(".srdf"), urdf.parent.parent / "srdf" / f"{urdf.stem}.srdf"):
+        if candidate.is_file():
+            try:
+                with _captured_stderr(), contextlib.redirect_stdout(io.StringIO()):
+                    pin.loadReferenceConfigurations(model, str(candidate), False)
+            except Exception:  # noqa: BLE001 - an unreadable SRDF only costs the named postures
+                return None
+            return candidate
+    return None
+
+
+def _load_example_robot(name: str) -> Robot:
+    check = check_example_name(name)
+    if check.loader is None:
+        raise RobotLoadError(check.note)
     stderr = io.StringIO()
     try:
         with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
-            loader = ROBOTS[name]()
+            loader = check.loader()
     except Exception as error:  # noqa: BLE001
         raise RobotLoadError(f"example-robot-data could not load {name!r}: {error}") from None
     wrapper = loader.robot
     path = Path(loader.df_path)
+    srdf = getattr(loader, "srdf_path", None)
+    designated = getattr(loader, "ref_posture", None)
     return Robot(
         model=wrapper.model,
         name=name,
@@ -240,6 +379,9 @@ def _load_example_robot(name: str) -> Robot:
         visual_model=wrapper.visual_model,
         collision_model=wrapper.collision_model,
         package_dirs=[str(loader.model_path)],
+        srdf_path=Path(srdf) if srdf and Path(srdf).is_file() else None,
+        srdf_posture=designated if srdf and isinstance(designated, str) else None,
+        note=check.note,
     )
 
 

@@ -54,7 +54,7 @@ SCENARIO_EXEMPT = ("missed",)
 
 #: Options that shape a path of --offset/--target-pose, and so mean nothing with a scenario.
 PATH_OPTIONS = {"steps": "--steps", "dt": "--dt", "scaling": "--scaling", "task": "--task", "mask": "--mask",
-                "q0": "--q0"}
+                "q0": "--q0", "posture": "--posture"}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -63,6 +63,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     add_robot_options(parser)
     add_method_options(parser)
     add_task_options(parser)
+    parser.add_argument("--posture", default=None, metavar="NAME",
+                        help="start at this named posture instead of the default one (the names: "
+                             "`clik-pin robots ROBOT`; an SRDF reference posture, home, neutral)")
     parser.add_argument("--out", default=None, help="write the result here (.npz, with a JSON header)")
     parser.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     parser.add_argument("--backend", default="auto", choices=BACKENDS,
@@ -93,6 +96,13 @@ def run(args: argparse.Namespace) -> int:
     result = _run_scenario(args, load_robot(args.robot), inverse) if scenario else _run_to_target(args, inverse)
     if not args.quiet:
         print(result.summary())
+        posture = result.params.get("start_posture")
+        if posture:
+            print(f"start posture: {posture}")
+        hint = result.params.get("start_posture_hint")
+        singular_start = any(w["kind"] == "near-singular-start" for w in result.warnings)
+        if hint and (singular_start or result.params.get("start_posture_origin") == "neutral"):
+            print(f"  {'the start is near-singular: ' if singular_start else ''}{hint}")
         for warning in result.warnings:
             step = "" if warning["step"] is None else f" at k={warning['step']}"
             print(f"clik-pin run: warning ({warning['kind']}{step}): {warning['message']}", file=sys.stderr)
@@ -183,6 +193,9 @@ def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
     """
     from clik_pin.study.points import Problem, build_problem
 
+    if args.posture is not None and args.q0 is not None:
+        raise InvalidArgument("give either --q0 or --posture, not both")
+    posture = None if args.posture is None else defaults.start_posture(load_robot(args.robot), args.posture)
     kind = args.task or defaults.TASK
     pose = None if args.target_pose is None else tuple(_target_pose(args.target_pose, kind))
     problem = Problem(
@@ -191,10 +204,13 @@ def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
         rotate_deg=tuple(args.rotate_deg) if args.rotate_deg is not None else None, target_pose=pose,
         steps=defaults.TARGET_STEPS if args.steps is None else args.steps,
         dt=defaults.DT if args.dt is None else args.dt,
-        scaling=args.scaling or "quintic", q0=tuple(args.q0) if args.q0 is not None else None,
+        scaling=args.scaling or "quintic",
+        q0=tuple(args.q0) if args.q0 is not None else tuple(posture.q) if args.posture is not None else None,
         inverse=args.inverse, damping=args.damping,
     )
     built = build_problem(problem)
+    if args.q0 is None and posture is None:  # the default start, which build_problem took
+        posture = defaults.start_posture(built.robot)
     with progress(args, built.path.n_steps, "run") as bar:
         callback = _step_progress(args, bar)
         result = run_clik(
@@ -206,6 +222,9 @@ def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
                 "scenario": None, "target": built.path.x_d[-1].tolist(), "scaling": problem.scaling,
                 "offset": args.offset, "rotate_deg": args.rotate_deg, "target_pose": args.target_pose,
                 "mask": args.mask,
+                "start_posture": "--q0" if posture is None else posture.describe(),
+                "start_posture_origin": "q0" if posture is None else posture.origin,
+                "start_posture_hint": None if posture is None else posture.hint(built.robot.model.nq),
             },
         )
         if callback is None:

@@ -38,6 +38,9 @@ TRACE_POINTS = 800
 TRACE_RADIUS = 0.014
 
 ASSETS = Path(__file__).parent / "assets"
+#: gzip level of the page's payload: 6 packs a robot's meshes within 1 % of level 9 in less than half
+#: the time (anymal, 17 MB of Collada text: 5.63 MB in 2.7 s against 5.59 MB in 5.9 s).
+GZIP_LEVEL = 6
 
 
 def run_status(result) -> str:
@@ -207,7 +210,7 @@ def payload(window: RecordingWindow) -> tuple[str, dict[str, Any]]:
     used = referenced_blobs(commands)
     blobs = [(kind, raw if i in used else b"") for i, (kind, raw) in enumerate(window.blobs())]
     stream = b"".join([raw for _, raw in blobs] + commands)
-    packed = gzip.compress(stream, compresslevel=9, mtime=0)
+    packed = gzip.compress(stream, compresslevel=GZIP_LEVEL, mtime=0)
     manifest = {"blobs": [[kind, len(raw)] for kind, raw in blobs], "commands": [len(c) for c in commands]}
     return base64.b64encode(packed).decode("ascii"), manifest
 

@@ -131,17 +131,25 @@ class RecordingWindow:
         return replace(data)
 
     def _take_meshes(self, obj: dict) -> None:
-        """Move mesh file contents out of a lowered object into the blob table."""
+        """Move mesh file contents out of a lowered object into the blob table.
+
+        meshcat hands a mesh file over in one of three ways (``meshcat.geometry`` and
+        pinocchio's ``meshcat_visualizer``): OBJ and DAE as text (``str``), STL as a msgpack
+        extension of type :data:`UINT8_EXT` holding the file's bytes, binary or ASCII alike
+        (the viewer's STL loader reads ``data.buffer``, an ``ArrayBuffer``). Text becomes a
+        ``"text"`` blob the page decodes to a string; the bytes of an STL become a
+        ``"binary"`` blob the page hands over as a ``Uint8Array``, as msgpack would have.
+        """
         items = list(obj.get("geometries", []))
         if isinstance(obj.get("object"), dict):
             items.append(obj["object"])
         for item in items:
-            if item.get("type") in ("_meshfile", "_meshfile_geometry", "_meshfile_object") and "data" in item:
-                item["data"] = self._blob_reference(item["data"])
+            if item.get("type") in MESH_FILE_TYPES and "data" in item:
+                blob = _mesh_blob(item["data"], str(item.get("format", "")))
+                if blob is not None:
+                    item["data"] = self._blob_reference(*blob)
 
-    def _blob_reference(self, content: str | bytes) -> str:
-        kind = "text" if isinstance(content, str) else "binary"
-        raw = content.encode("utf-8") if isinstance(content, str) else bytes(content)
+    def _blob_reference(self, kind: str, raw: bytes) -> str:
         key = hashlib.sha256(kind.encode() + b"\0" + raw).digest()
         if key not in self._blob_index:
             self._blob_index[key] = len(self._blobs)
@@ -199,6 +207,36 @@ class RecordingWindow:
         from clik_pin.viewer.page import page_html
 
         return page_html(self, None, title=title)
+
+
+#: The lowered geometry and object types that carry a mesh file's contents in ``data``.
+MESH_FILE_TYPES = ("_meshfile", "_meshfile_geometry", "_meshfile_object")
+#: msgpack extension type of a ``Uint8Array`` in meshcat's protocol (``meshcat.geometry.threejs_type``).
+UINT8_EXT = 0x12
+
+
+def _mesh_blob(content: Any, mesh_format: str) -> tuple[str, bytes] | None:
+    """The blob ``(kind, bytes)`` of a mesh file's ``data``, or ``None`` to leave it in the command.
+
+    Args:
+        content: The ``data`` of a lowered mesh: ``str`` (OBJ, DAE), ``umsgpack.Ext`` (STL), or
+            ``bytes``.
+        mesh_format: Its ``format`` (``"stl"``, ``"obj"``, ``"dae"``).
+
+    Returns:
+        ``("text", utf-8 bytes)`` for text, ``("binary", bytes)`` for the bytes of an STL (also
+        when handed over as text: the viewer's STL loader needs a buffer), ``None`` for an
+        extension type the page cannot rebuild (kept inline, packed as meshcat packs it).
+    """
+    import umsgpack  # installed with meshcat
+
+    if isinstance(content, umsgpack.Ext):
+        return ("binary", bytes(content.data)) if content.type == UINT8_EXT else None
+    if isinstance(content, str):
+        return ("binary" if mesh_format == "stl" else "text"), content.encode("utf-8")
+    if isinstance(content, (bytes, bytearray, memoryview)):
+        return "binary", bytes(content)
+    return None
 
 
 #: How a ``set_object`` command refers to a mesh in the page's blob table.

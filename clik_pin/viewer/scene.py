@@ -149,8 +149,6 @@ class ArmView:
         root: str,
         color: RGBA | None = None,
     ) -> None:
-        from pinocchio.visualize import MeshcatVisualizer
-
         self.vis = vis
         self.root = root
         self.model = model
@@ -163,8 +161,7 @@ class ArmView:
             visual_model = copy.deepcopy(visual_model)
         self.visual_model = visual_model
         self.visual_data = visual_model.createData()
-        viz_class = _recolouring_visualizer_class() if color is not None else MeshcatVisualizer
-        self._viz = viz_class(model, None, visual_model, data=self.data,
+        self._viz = _visualizer_class(recolour=color is not None)(model, None, visual_model, data=self.data,
                               visual_data=self.visual_data)
         self._viz.initViewer(viewer=vis)
         self._viz.loadViewerModel(
@@ -217,28 +214,32 @@ class ArmView:
             frame_vis[name].set_transform(T)
 
 
-def _recolouring_visualizer_class():
+def _visualizer_class(recolour: bool):
+    """pinocchio's ``MeshcatVisualizer``, loading mesh files through :func:`~clik_pin.viewer.meshes.mesh_file_geometry`.
+
+    Args:
+        recolour: Load Collada files as bare geometry too, so that the arm colour paints them.
+    """
     from pinocchio.visualize import MeshcatVisualizer
 
-    meshcat = require_meshcat()
-    mg = meshcat.geometry
-    loaders = {".dae": mg.DaeMeshGeometry, ".obj": mg.ObjMeshGeometry,
-               ".stl": mg.StlMeshGeometry}
+    from clik_pin.viewer.meshes import mesh_file_geometry
 
-    class RecolouringVisualizer(MeshcatVisualizer):
-        """Loads mesh files as plain geometry, so that the arm colour applies.
+    own = (".stl", ".obj", ".dae") if recolour else (".stl", ".obj")
 
-        Pinocchio sends Collada files as meshcat "mesh file objects" that keep the
-        file's own materials; as bare geometry they get the visualizer's material.
+    class ArmVisualizer(MeshcatVisualizer):
+        """Sends mesh files so that meshcat's browser loaders draw every part of them.
+
+        OBJ files get uniform faces (:func:`~clik_pin.viewer.meshes.uniform_obj`). Pinocchio sends
+        Collada files as meshcat "mesh file objects" that keep the file's own materials; when the
+        arm is recoloured they go as bare geometry, which gets the visualizer's material.
         """
 
         def loadMeshFromFile(self, geometry_object):  # noqa: N802 - pinocchio's name
-            suffix = Path(geometry_object.meshPath).suffix.lower()
-            if suffix in loaders:
-                return loaders[suffix].from_file(geometry_object.meshPath)
+            if Path(geometry_object.meshPath).suffix.lower() in own:
+                return mesh_file_geometry(geometry_object.meshPath)
             return super().loadMeshFromFile(geometry_object)
 
-    return RecolouringVisualizer
+    return ArmVisualizer
 
 
 def set_camera(vis, center: npt.ArrayLike, size: float) -> None:
