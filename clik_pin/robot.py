@@ -16,6 +16,7 @@ import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import pinocchio as pin
 
@@ -52,7 +53,7 @@ def example_robot_names() -> list[str]:
     return sorted(ROBOTS)
 
 
-def loader_file(loader: type) -> str:
+def loader_file(loader: Any) -> str:
     """The description file an example-robot-data loader class reads, relative to its model folder.
 
     E.g. ``"ur_description/urdf/ur5_robot.urdf"``; read from the class, without loading anything.

@@ -6,8 +6,9 @@ on its last frame) becomes a replay page, which one headless Chromium session (:
 network blocked) opens; the test asserts that the page reports no error and that every geometry
 of the robot's visual model sits in meshcat's scene tree as a drawable mesh with vertices.
 Robots are skipped, with the reason, only when they cannot be loaded here (no network is used)
-or have no mesh files. One page per robot, a 400x300 window and 6 steps keep the whole file at a
-few minutes on 2 cores; ``-s`` prints each page's size and time.
+or have no mesh files. One page per robot, a 400x300 window, 6 steps, and the next page built in
+a thread while Chromium loads the current one keep the whole file at a few minutes on 2 cores;
+``-s`` prints each page's size and time.
 
 The mesh formats meshcat draws all occur here (binary STL: talos, bravo7; DAE: ur5, panda;
 OBJ: solo8, laikago); ASCII STL, which no loadable robot uses, is covered by
@@ -19,6 +20,8 @@ from __future__ import annotations
 import json
 import struct
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +30,7 @@ import pytest
 from cdp import Session
 
 from clik_pin.exceptions import RobotLoadError
+from clik_pin.inverse import make_inverse
 from clik_pin.paths import straight_line
 from clik_pin.robot import example_robot_names, load_robot
 from clik_pin.simulate import run
@@ -65,6 +69,52 @@ def browser():
         yield session
 
 
+@dataclass
+class Built:
+    """One robot's page, or why there is none."""
+
+    robot: object = None
+    result: object = None
+    page: Path | None = None
+    skip: str = ""
+    seconds: float = 0.0
+
+
+def build(name: str, folder: Path) -> Built:
+    """Load ``name``, run it a few steps and write its replay page into ``folder``."""
+    started = time.monotonic()
+    try:
+        robot = load_robot(name)
+    except RobotLoadError as error:
+        return Built(skip=f"{name} cannot be loaded here: {error}")
+    if not mesh_geometries(robot):
+        return Built(skip=f"{name} has no mesh files (nothing of this test's kind to draw)")
+    result = short_run(robot)
+    page = write_replay_html([result], folder / f"{name}.html", robot=robot)
+    return Built(robot, result, page, seconds=time.monotonic() - started)
+
+
+@pytest.fixture(scope="module")
+def pages(request, tmp_path_factory):
+    """Pages built one robot ahead, in a thread, while Chromium loads the current one (2 cores, half the time)."""
+    folder = tmp_path_factory.mktemp("robots")
+    order = [item.callspec.params["name"] for item in request.session.items
+             if getattr(item, "originalname", "") == "test_replay_page_of_every_robot_with_meshes_draws_them"]
+    futures: dict[str, Future] = {}
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        def get(name: str) -> Built:
+            if name not in futures:
+                futures[name] = pool.submit(build, name, folder)
+            if name in order and order.index(name) + 1 < len(order):
+                upcoming = order[order.index(name) + 1]
+                if upcoming not in futures:
+                    futures[upcoming] = pool.submit(build, upcoming, folder)
+            built = futures.pop(name).result()
+            return built
+
+        yield get
+
+
 def mesh_geometries(robot) -> list[str]:
     """Names of the visual geometries that come from a mesh file meshcat draws."""
     if robot.visual_model is None:
@@ -83,7 +133,9 @@ def short_run(robot):
     pin.framesForwardKinematics(model, data, q0)
     start = data.oMf[frame].translation.copy()
     path = straight_line(start, [0.01, 0.0, 0.01], STEPS, 0.01)
-    return run(robot, name, path, q0, task="position", on_singular="stop", warn=False, limits="off")
+    # a damped inverse: robots with fewer than 3 joints (double_pendulum) cannot track 3 axes exactly
+    return run(robot, name, path, q0, task="position", on_singular="stop", warn=False, limits="off",
+               inverse=make_inverse("damped", 0.01))
 
 
 def geometry_paths(result, robot) -> list[str]:
@@ -102,20 +154,14 @@ def check_page(session: Session, robot, page: Path, expected: list[str]) -> dict
 
 
 @pytest.mark.parametrize("name", example_robot_names())
-def test_replay_page_of_every_robot_with_meshes_draws_them(name, browser, tmp_path):
-    started = time.monotonic()
-    try:
-        robot = load_robot(name)
-    except RobotLoadError as error:
-        pytest.skip(f"{name} cannot be loaded here: {error}")
-    if not mesh_geometries(robot):
-        pytest.skip(f"{name} has no mesh files (nothing of this test's kind to draw)")
-    result = short_run(robot)
-    page = write_replay_html([result], tmp_path / f"{name}.html", robot=robot)
-    built = time.monotonic() - started
-    timing = check_page(browser, robot, page, geometry_paths(result, robot))
-    print(f"\n{name}: page {page.stat().st_size / 1e6:.2f} MB, {len(mesh_geometries(robot))} meshes, "
-          f"built in {built:.1f} s, loaded in {timing['seconds']:.1f} s")
+def test_replay_page_of_every_robot_with_meshes_draws_them(name, browser, pages):
+    built = pages(name)
+    if built.skip:
+        pytest.skip(built.skip)
+    timing = check_page(browser, built.robot, built.page, geometry_paths(built.result, built.robot))
+    print(f"\n{name}: page {built.page.stat().st_size / 1e6:.2f} MB, {len(mesh_geometries(built.robot))} meshes, "
+          f"built in {built.seconds:.1f} s, loaded in {timing['seconds']:.1f} s")
+    built.page.unlink()
 
 
 # -- every format, from a URDF of our own --------------------------------------------------------
@@ -173,7 +219,7 @@ def test_every_mesh_format_of_a_handwritten_urdf_is_drawn(browser, tmp_path):
     """Binary and ASCII STL, OBJ and DAE on one 4-link arm: each link's mesh is drawn (ASCII STL is rare)."""
     meshes = write_meshes(tmp_path)
     links, joints = ['<link name="base"/>'], []
-    for i, (file, path) in enumerate(meshes.items()):
+    for i, path in enumerate(meshes.values()):
         links.append(f'<link name="l{i}"><visual><geometry><mesh filename="{path}" scale="0.05 0.05 0.05"/>'
                      f'</geometry></visual></link>')
         parent = "base" if i == 0 else f"l{i - 1}"

@@ -205,7 +205,7 @@ def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
         steps=defaults.TARGET_STEPS if args.steps is None else args.steps,
         dt=defaults.DT if args.dt is None else args.dt,
         scaling=args.scaling or "quintic",
-        q0=tuple(args.q0) if args.q0 is not None else tuple(posture.q) if args.posture is not None else None,
+        q0=tuple(args.q0) if args.q0 is not None else tuple(posture.q) if posture is not None else None,
         inverse=args.inverse, damping=args.damping,
     )
     built = build_problem(problem)

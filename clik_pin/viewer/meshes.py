@@ -68,7 +68,7 @@ def uniform_obj(text: str) -> str:
 
 #: Vertex attributes a recoloured Collada mesh does without (texture coordinates, vertex colours).
 _DAE_UNUSED = r"(?:TEXCOORD|COLOR)\d*"
-_DAE_IMAGES = re.compile(r"<library_images\b.*?(?:</library_images>|/>)", re.S)
+_DAE_IMAGES = re.compile(r"<library_images\b[^>]*?(?:/>|>.*?</library_images>)", re.S)
 _DAE_TEXTURES = re.compile(r"<texture\b[^>]*?(?:/>|>.*?</texture>)", re.S)
 _DAE_VERTICES = re.compile(r"<vertices\b.*?</vertices>", re.S)
 _DAE_VERTEX_INPUT = re.compile(rf"<input\b[^>]*\bsemantic=\"{_DAE_UNUSED}\"[^>]*?/>")

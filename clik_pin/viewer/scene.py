@@ -215,7 +215,7 @@ class ArmView:
 
 
 def _visualizer_class(recolour: bool):
-    """pinocchio's ``MeshcatVisualizer``, loading mesh files through :func:`~clik_pin.viewer.meshes.mesh_file_geometry`.
+    """Pinocchio's ``MeshcatVisualizer``, loading mesh files through :func:`~clik_pin.viewer.meshes.mesh_file_geometry`.
 
     Args:
         recolour: Load Collada files as bare geometry too, so that the arm colour paints them.
