@@ -134,15 +134,21 @@ class Session:
 
     # -- pages -----------------------------------------------------------------------------
 
-    def open(self, html: Path, timeout: float = TIMEOUT) -> Page:
+    def open(self, html: Path, fragment: str = "", timeout: float = TIMEOUT) -> Page:
         """Navigate the tab to ``html`` (a file) and wait until its body carries ``data-clik-pin-ready``.
+
+        Args:
+            html: The page file.
+            fragment: URL fragment, e.g. ``"t=0"`` (a replay page then opens paused, drawing less).
+            timeout: Longest wait [s].
 
         Returns:
             The page's readiness, its errors so far and the time it took.
         """
         self._events.clear()
         start = time.monotonic()
-        self.call("Page.navigate", session=True, url=Path(html).resolve().as_uri())
+        url = Path(html).resolve().as_uri() + (f"#{fragment}" if fragment else "")
+        self.call("Page.navigate", session=True, url=url)
         ready = None
         while time.monotonic() - start < timeout:
             ready = self.evaluate("document.body ? document.body.getAttribute('data-clik-pin-ready') : null")

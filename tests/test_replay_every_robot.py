@@ -145,7 +145,7 @@ def geometry_paths(result, robot) -> list[str]:
 
 
 def check_page(session: Session, robot, page: Path, expected: list[str]) -> dict:
-    opened = session.open(page)
+    opened = session.open(page, fragment="t=0")  # paused: SwiftShader draws one frame, not an animation
     assert opened.errors == [], f"{robot.name}: the page reported errors: {opened.errors[:5]}"
     assert opened.ready == "1", f"{robot.name}: the page never became ready ({opened.ready!r})"
     missing = session.evaluate(MESH_CHECK % json.dumps(expected))
