@@ -161,8 +161,8 @@ class ArmView:
             visual_model = copy.deepcopy(visual_model)
         self.visual_model = visual_model
         self.visual_data = visual_model.createData()
-        self._viz = _visualizer_class(recolour=color is not None)(model, None, visual_model, data=self.data,
-                              visual_data=self.visual_data)
+        viz_class = _visualizer_class(recolour=color is not None)
+        self._viz = viz_class(model, None, visual_model, data=self.data, visual_data=self.visual_data)
         self._viz.initViewer(viewer=vis)
         self._viz.loadViewerModel(
             rootNodeName=root, visual_color=None if color is None else list(color)
