@@ -189,12 +189,22 @@ def geodesic(
         target: x_d[N], same forms.
         n_steps: N ≥ 1.
         dt: T_s > 0 [s].
-        ops: The task (or any object with ``error`` and ``integrate``); ℝᵐ by default.
+        ops: The task (or any object with ``error`` and ``integrate``); ℝᵐ by default. For a
+            :class:`~clik_pin.tasks.MaskedTask` the path is the inner task's geodesic (so it
+            ends at ``target`` exactly) and Δx_d keeps the selected axes of its velocity.
         scaling: A time scaling of :func:`time_scaling`.
 
     Returns:
         The path; ``dx_d`` has the task's ``dim`` columns.
     """
+    from clik_pin.tasks.masked import MaskedTask
+
+    if isinstance(ops, MaskedTask):
+        # The path of a masked task is the inner task's geodesic, to the requested target; the masked
+        # task tracks the selected axes of its velocity. Integrating the masked twist (zeros on the
+        # free axes) instead would end elsewhere: on SE(3) the axes of log6 couple through Exp.
+        whole = geodesic(start, target, n_steps, dt, ops=ops.task, scaling=scaling)
+        return DesiredPath(x_d=whole.x_d, dx_d=whole.dx_d[:, ops.indices], dt=dt)
     if ops is None and (_is_pose(start) or _is_pose(target)):
         ops = _PoseOps()
     ops = ops if ops is not None else _VectorOps()
