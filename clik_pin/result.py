@@ -33,7 +33,7 @@ _ARRAYS = (
 #: Arrays added with the joint-limit records; files without them load with defaults.
 _OPTIONAL_ARRAYS = ("saturated", "task_scale")
 #: Statuses a result can have (see :mod:`clik_pin.status`).
-STATUSES = ("ok", "missed", "diverged", "singular", "limited")
+STATUSES = ("ok", "missed", "diverged", "singular", "limited", "not-converged")
 
 
 @dataclass(frozen=True, eq=False)
