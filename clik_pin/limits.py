@@ -34,6 +34,10 @@ from clik_pin.validation import as_vector, positive
 
 #: Limits at or beyond this magnitude count as "no limit" (URDF continuous joints, pin defaults).
 UNBOUNDED = 1e10  # [rad or m]
+#: Speed limit of a joint whose model gives none (a URDF velocity of 0, inf or huge): one turn a second.
+DEFAULT_MAX_SPEED = 2.0 * np.pi  # [rad/s or m/s]
+#: Root joint types that make a floating base (held by default, see :func:`floating_base`).
+FLOATING_BASE_TYPES = {"JointModelFreeFlyer": "free-flyer", "JointModelPlanar": "planar"}
 
 
 def model_speed_limits(model: pin.Model) -> NDArray[np.float64]:
@@ -41,6 +45,58 @@ def model_speed_limits(model: pin.Model) -> NDArray[np.float64]:
     speeds = np.asarray(model.velocityLimit, dtype=float).copy()
     speeds[~(speeds > 0) | (speeds >= UNBOUNDED)] = np.inf
     return speeds
+
+
+def default_speed_limits(model: pin.Model) -> NDArray[np.float64]:
+    """``model.velocityLimit`` with :data:`DEFAULT_MAX_SPEED` where it gives none, shape (nv,) [rad/s or m/s].
+
+    The speed limits a run keeps by default: a joint without one (a continuous joint whose
+    URDF says 0 or nothing) would otherwise have no bound on its step.
+    """
+    speeds = model_speed_limits(model)
+    speeds[np.isinf(speeds)] = DEFAULT_MAX_SPEED
+    return speeds
+
+
+@dataclass(frozen=True)
+class FloatingBase:
+    """The floating base of a model: a root joint that is not fixed to the world.
+
+    Attributes:
+        joint: Its name (e.g. ``"root_joint"``).
+        kind: ``"free-flyer"`` or ``"planar"`` (:data:`FLOATING_BASE_TYPES`).
+        q_index: Its configuration coordinates, shape (nq_base,).
+        v_index: Its tangent coordinates, shape (nv_base,).
+    """
+
+    joint: str
+    kind: str
+    q_index: NDArray[np.int64]
+    v_index: NDArray[np.int64]
+
+    def describe(self, held: bool) -> dict[str, object]:
+        """JSON-ready: the joint, its kind and whether the run held it."""
+        return {"joint": self.joint, "kind": self.kind, "held": bool(held)}
+
+
+def floating_base(model: pin.Model) -> FloatingBase | None:
+    """The model's floating base (a free-flyer or planar joint whose parent is the world), or ``None``.
+
+    Humanoids, quadrupeds and mobile bases loaded with a root joint have one; an arm bolted to
+    the world (its first joint revolute) has none.
+    """
+    for joint_id in range(1, model.njoints):
+        if model.parents[joint_id] != 0:
+            continue
+        joint = model.joints[joint_id]
+        kind = FLOATING_BASE_TYPES.get(joint.shortname())
+        if kind is not None:
+            return FloatingBase(
+                joint=str(model.names[joint_id]), kind=kind,
+                q_index=np.arange(joint.idx_q, joint.idx_q + joint.nq, dtype=np.int64),
+                v_index=np.arange(joint.idx_v, joint.idx_v + joint.nv, dtype=np.int64),
+            )
+    return None
 
 
 @dataclass(frozen=True)

@@ -71,7 +71,8 @@ class VelocityBounds:
 
     Args:
         model: The Pinocchio model.
-        max_speed: |θ̇_i| ≤ this, shape (nv,) [rad/s or m/s]; ``None`` for no speed limit.
+        max_speed: |θ̇_i| ≤ this, shape (nv,) [rad/s or m/s]; ``None`` for no speed limit; 0 holds
+            the coordinate (a held floating base, :mod:`clik_pin.stepping`).
         position: Whether to keep the position limits (``False``: speed limits only).
         limits: The position limits; by default the model's (its scalar joints with finite
             ``lowerPositionLimit`` / ``upperPositionLimit``, :meth:`JointLimits.from_model`).
@@ -120,9 +121,10 @@ class VelocityBounds:
             self.max_speed = np.full(self.nv, np.inf)
         else:
             self.max_speed = np.asarray(max_speed, dtype=float).reshape(-1)
-            if self.max_speed.shape != (self.nv,) or np.any(~(self.max_speed > 0)):
+            if self.max_speed.shape != (self.nv,) or np.any(~(self.max_speed >= 0)):
                 raise InvalidArgument(
-                    f"velocity limits need {self.nv} positive values [rad/s] (inf for none), got {self.max_speed}"
+                    f"velocity limits need {self.nv} values >= 0 [rad/s] (inf for none, 0 to hold a coordinate), "
+                    f"got {self.max_speed}"
                 )
 
     @property

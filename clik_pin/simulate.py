@@ -215,6 +215,7 @@ def run(
     warn: bool = True,
     extra_params: dict[str, object] | None = None,
     backend: str = "auto",
+    free_base: bool = False,
 ) -> Result:
     """Run CLIK with one method over a whole path, and judge whether it followed it.
 
@@ -261,6 +262,9 @@ def run(
         backend: ``"auto"`` (the compiled core when it covers the run), ``"core"`` or
             ``"python"`` (see :mod:`clik_pin.backend`); ``result.meta["backend"]`` says which ran.
             Both keep the joint limits the same way and record them per step.
+        free_base: Let a floating base (a free-flyer or planar root joint: humanoids,
+            quadrupeds, mobile bases) move like a joint; by default it is held, bit for bit
+            (see :mod:`clik_pin.stepping`). ``result.params["base"]`` says which.
 
     Returns:
         The result with all parameters, its ``status`` and ``warnings`` (see
@@ -300,7 +304,7 @@ def run(
     stepper = make_stepper(
         task_obj, path, alpha=alpha, method=method, theta=theta, solver=solver,
         iterations=defaults.ITERATIONS if iterations is None else iterations, inverse=inverse,
-        limits=limits, velocity_limits=velocity_limits,
+        limits=limits, velocity_limits=velocity_limits, free_base=free_base,
     )
     if stepper.joint_limits is not None:
         stepper.joint_limits.check(q0)

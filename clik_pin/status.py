@@ -53,18 +53,25 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.limits import JointLimits, model_speed_limits
+from clik_pin.limits import DEFAULT_MAX_SPEED, JointLimits, default_speed_limits  # noqa: F401 - re-exported
 from clik_pin.result import STATUSES
 from clik_pin.tasks import MaskedTask, Task
 
-WARNING_KINDS = ("near-singular-start", "near-singular", "joint-speed", "limit", "missed")
+WARNING_KINDS = (
+    "gain", "near-singular-start", "near-singular", "joint-speed", "limit", "not-converged", "stopped",
+    "out-of-reach", "missed",
+)
 
 #: Below this σ_min/σ_max of the task Jacobian, a configuration counts as near singular.
 NEAR_SINGULAR = 1e-2  # [-]
-#: Speed bound for the joint-speed warning where the model gives no velocity limit.
-DEFAULT_MAX_SPEED = 2.0 * math.pi  # [rad/s or m/s]
 #: A joint step counts as too fast beyond this relative slack over its bound (round-off).
 SPEED_SLACK = 1e-9  # [-]
+#: A step faster than this many times a joint's speed limit, away from singularities, means divergence.
+RUNAWAY_FACTOR = 100.0  # [-]
+#: An end posture below this σ_min/σ_max counts as stretched for the out-of-reach check.
+STRETCHED = 0.05  # [-]
+#: The remaining error counts as straight out from the arm's first joint above this cosine.
+RADIAL = 0.9  # [-]
 #: At most this many near-singular stretches are reported one by one.
 MAX_SINGULAR_WARNINGS = 5
 #: A warning names the first step whose value is within this of the run's worst (minimum): two
@@ -167,9 +174,7 @@ def relative_singular_measures(task: Task, q: NDArray[np.float64], data: pin.Dat
 
 def speed_limits(model: pin.Model) -> NDArray[np.float64]:
     """The model's ``velocityLimit``, with :data:`DEFAULT_MAX_SPEED` where it gives none, shape (nv,)."""
-    limits = model_speed_limits(model)
-    limits[np.isinf(limits)] = DEFAULT_MAX_SPEED
-    return limits
+    return default_speed_limits(model)
 
 
 def joint_names(model: pin.Model) -> tuple[str, ...]:
@@ -199,6 +204,57 @@ class Assessment:
     max_error: float
 
 
+@dataclass(frozen=True)
+class Gain:
+    """What the verdict needs of a run's method to name a gain past its bound.
+
+    Attributes:
+        alpha: α [1/s].
+        method: The method's name (``"ee"``, ``"et"``, ``"ie"``, ``"it"``, ``"theta"``).
+        weight: ϑ.
+        implicit: Whether Δθ[k+1] is solved for.
+        solver: The implicit solver's name (``"fixed-point"``, ``"newton"``, ...).
+    """
+
+    alpha: float
+    method: str
+    weight: float
+    implicit: bool
+    solver: str = "fixed-point"
+
+    def bound(self, dt: float) -> tuple[float, str] | None:
+        """The largest α·T_s the method keeps (stability or contraction) and why, or ``None`` (no bound).
+
+        On the linearised error dynamics ė = −α·e (the law's own at a regular posture):
+        explicit Euler and the explicit trapezoid (Heun) are stable for α·T_s < 2; an implicit
+        method's fixed-point iteration (Algorithm 1) contracts for α·T_s·ϑ < 1 (the leading term
+        of Theorem 1's bound, 1/(T_s·ϑ)), so IE needs α·T_s < 1 and IT α·T_s < 2; Newton solves
+        the step at any gain, and the ϑ-method is then stable for ϑ ≥ ½ at every α·T_s and
+        for α·T_s < 2/(1 − 2ϑ) below.
+        """
+        del dt  # the bound is on the product α·T_s
+        if not self.implicit:
+            return 2.0, "the explicit method's stability bound α·T_s < 2"
+        if self.solver == "fixed-point":
+            return 1.0 / self.weight, f"the fixed-point iteration's contraction bound α·T_s·ϑ < 1 (ϑ = {self.weight:g})"
+        if self.weight >= 0.5:
+            return None
+        why = f"the ϑ-method's stability bound α·T_s < 2/(1 − 2ϑ) (ϑ = {self.weight:g})"
+        return 2.0 / (1.0 - 2.0 * self.weight), why
+
+    def past_bound(self, dt: float) -> str:
+        """A sentence naming α·T_s against the method's bound when it is past it, else ``""``."""
+        bound = self.bound(dt)
+        if bound is None or self.alpha * dt < bound[0]:
+            return ""
+        limit, why = bound
+        fix = "--alpha, --dt" if self.solver != "fixed-point" or not self.implicit else "--alpha, --dt, --solver newton"
+        return (
+            f"α·T_s = {self.alpha:g}·{dt:g} s = {self.alpha * dt:.3g} is past {limit:.3g}, {why} of {self.method}: "
+            f"take α < {limit / dt:.3g} 1/s at T_s = {dt:g} s, or a smaller T_s ({fix})"
+        )
+
+
 def assess(
     task: Task,
     q: NDArray[np.float64],
@@ -207,6 +263,7 @@ def assess(
     *,
     stopped: str = "",
     stopped_singular: bool = False,
+    stop_step: int | None = None,
     tolerance: Tolerance | None = None,
     max_speed: NDArray[np.float64] | None = None,
     saturated: NDArray[np.bool_] | None = None,
@@ -214,6 +271,13 @@ def assess(
     measures: NDArray[np.float64] | None = None,
     unkept_limits: JointLimits | None = None,
     limits_moved_path: bool = False,
+    converged: NDArray[np.bool_] | None = None,
+    residual: NDArray[np.float64] | None = None,
+    gain: Gain | None = None,
+    inverse: str = "minimum-norm",
+    kept_limits: JointLimits | None = None,
+    target: NDArray[np.float64] | None = None,
+    reach_from: int | None = 0,
 ) -> Assessment:
     """Status and warnings of a run (see the module docstring for the rules).
 
@@ -224,14 +288,24 @@ def assess(
         dt: T_s [s].
         stopped: Why the run stopped early (``""`` if it did not).
         stopped_singular: Whether it stopped at a singular Jacobian.
+        stop_step: The step it stopped in (the one from θ[k] that could not be made), if known.
         tolerance: Per-unit tolerance; :class:`Tolerance` defaults.
-        max_speed: Speed bound per tangent coordinate, shape (nv,); :func:`speed_limits` by default.
+        max_speed: Speed bound per tangent coordinate, shape (nv,); :func:`speed_limits` by
+            default, and where it is ``inf`` (a bound not kept is still warned about).
         saturated: Joints held at a bound per step, shape (K, nv), if limits were kept.
         task_scale: Task scale per step, shape (K,), if limits were kept.
         measures: σ_min/σ_max per row of ``q``, if already computed.
         unkept_limits: Position limits the run did not keep: crossing them is warned about.
         limits_moved_path: Whether the limits changed the motion without a task scale (a
             clamp): leaving the path then counts as ``limited``.
+        converged: Whether each implicit step converged, shape (K,) (``None``: all did).
+        residual: The final residual of each step's implicit equation, shape (K,).
+        gain: The method and gain, to name α·T_s past the method's bound.
+        inverse: The generalized inverse's name (its advice is not repeated to a run that took it).
+        kept_limits: The position limits the run kept (a start on them is said so).
+        target: x_d[N], the path's end value, for the out-of-reach check.
+        reach_from: Configuration index from which the frame's chain counts for the reach
+            check (past a held base), or ``None`` to skip it (a free base reaches anywhere).
 
     Returns:
         The assessment.
@@ -243,27 +317,42 @@ def assess(
     norms = np.linalg.norm(error, axis=1) if error.size else np.zeros(error.shape[0])
     final_error = float(norms[-1]) if norms.size else math.nan
     max_error = float(np.max(norms)) if norms.size else math.nan
+    past_bound = gain.past_bound(dt) if gain is not None else ""
+    if past_bound:
+        warnings.append(_warning(0, "gain", past_bound))
 
     measures = relative_singular_measures(task, q) if measures is None else measures
     near = measures < NEAR_SINGULAR
+    damped = inverse != "minimum-norm"
     if near.size and near[0]:
+        advice = "choose another start posture (q0=..., --q0)"
+        if not damped:
+            advice += " or a damped inverse (inverse=SingularityRobust(), --inverse singularity-robust)"
         warnings.append(_warning(0, "near-singular-start", (
             f"the task Jacobian at the start posture is near singular (σ_min/σ_max = {measures[0]:.2g} < "
-            f"{NEAR_SINGULAR:g}): the arm cannot follow the path from there; choose another start posture "
-            "(q0=..., --q0) or a damped inverse (inverse=SingularityRobust(), --inverse singularity-robust)"
+            f"{NEAR_SINGULAR:g}): the arm cannot follow the path from there; {advice}"
         )))
     warnings += _singular_stretches(near, measures)
-    warnings += _speed_warnings(model, q, dt, speed_limits(model) if max_speed is None else max_speed, names)
+    speeds = speed_limits(model) if max_speed is None else np.where(np.isinf(max_speed), speed_limits(model), max_speed)
+    speed_warnings, runaway = _speed_warnings(model, q, dt, speeds, names, near)
+    warnings += speed_warnings
     if saturated is not None and task_scale is not None:
         warnings += _limit_warnings(saturated, task_scale, names, clamped=limits_moved_path)
     if unkept_limits is not None:
         warnings += _crossed_limits(unkept_limits, q)
+    unsolved = _convergence_warning(converged, residual, past_bound, gain)
+    warnings += unsolved
+    if stopped_singular:
+        warnings.append(_singular_stop(stopped, stop_step, q, kept_limits, past_bound, damped))
 
     scaled = limits_moved_path or (task_scale is not None and task_scale.size > 0 and float(np.min(task_scale)) < 1.0)
     status = _status(
-        error, task, tolerance, stopped, stopped_singular, near, scaled, warnings, final_error, max_error
+        error, task, tolerance, stopped, stopped_singular, near, scaled, warnings, final_error, max_error,
+        runaway=runaway, unsolved=bool(unsolved), past_bound=bool(past_bound),
     )
-    ordered = sorted(warnings, key=lambda item: (item["step"] is None, item["step"] or 0))
+    if status != "ok" and reach_from is not None and target is not None:
+        warnings += _out_of_reach(task, q, np.asarray(target, dtype=float), measures, reach_from)
+    ordered = sorted(warnings, key=lambda item: (item["step"] is None, item["step"] or 0, item["kind"] == "missed"))
     return Assessment(status, tuple(ordered), final_error, max_error)
 
 
@@ -278,14 +367,18 @@ def _status(
     warnings: list[dict[str, object]],
     final_error: float,
     max_error: float,
+    *,
+    runaway: bool = False,
+    unsolved: bool = False,
+    past_bound: bool = False,
 ) -> str:
     """The status (module docstring), appending the ``missed`` warning when the path was left."""
+    if runaway or (stopped and not stopped_singular):
+        return "diverged"
     if stopped_singular:
         return "singular"
-    if stopped:
-        return "diverged"
     if not error.size:
-        return "ok"
+        return "not-converged" if unsolved else "ok"
     outside = off_path(error, axis_units(task), tolerance)
     if outside[0]:
         warnings.append(_warning(0, "missed", (
@@ -301,7 +394,7 @@ def _status(
         rose = np.flatnonzero(outside[inside[0]:])
         left_at = int(inside[0] + rose[0]) if rose.size else None
     if left_at is None:
-        return "ok"
+        return "not-converged" if unsolved else "ok"
     bound = f"{tolerance.linear:g} m / {tolerance.angular:g} rad"
     if outside[-1]:
         message = f"the run ended off its path: final ‖e‖ = {final_error:.3g} (max {max_error:.3g}), tolerance {bound}"
@@ -313,6 +406,8 @@ def _status(
             f"{bound}) and ended at ‖e‖ = {final_error:.3g}"
         )
         warnings.append(_warning(left_at, "missed", message))
+    if unsolved and (past_bound or not np.any(near)):
+        return "not-converged"
     if np.any(near):
         return "singular"
     if scaled:
@@ -363,27 +458,183 @@ def joint_steps(model: pin.Model, q: NDArray[np.float64]) -> NDArray[np.float64]
 
 
 def _speed_warnings(
-    model: pin.Model, q: NDArray[np.float64], dt: float, max_speed: NDArray[np.float64], names: tuple[str, ...]
-) -> list[dict[str, object]]:
-    """One warning at the first step where a joint moved more than its speed limit × T_s."""
+    model: pin.Model,
+    q: NDArray[np.float64],
+    dt: float,
+    max_speed: NDArray[np.float64],
+    names: tuple[str, ...],
+    near: NDArray[np.bool_] | None = None,
+) -> tuple[list[dict[str, object]], bool]:
+    """The warning at the first step where a joint moved more than its speed limit × T_s, and whether speeds ran away.
+
+    Speeds run away when a step moves a joint more than :data:`RUNAWAY_FACTOR` × its limit
+    before the run came near a singularity (after one, speeds grow by the singularity, and
+    the status says ``singular``). A limit of 0 (a held base) allows no motion at all.
+    """
     if q.shape[0] < 2:
-        return []
-    steps = joint_steps(model, q)
-    with np.errstate(invalid="ignore"):
-        ratios = np.abs(steps) / (max_speed * dt)
-        too_fast = ~(ratios <= 1.0 + SPEED_SLACK)
+        return [], False
+    steps = np.abs(joint_steps(model, q))
+    allowed = max_speed * dt
+    with np.errstate(invalid="ignore", divide="ignore"):
+        too_fast = ~(steps <= allowed * (1.0 + SPEED_SLACK))
+        ratios = np.where(allowed > 0, steps / allowed, np.where(steps > 0, np.inf, 0.0))
     rows = np.flatnonzero(np.any(too_fast, axis=1))
     if not rows.size:
-        return []
+        return [], False
     k = int(rows[0])
     joint = int(np.nanargmax(np.where(too_fast[k], ratios[k], -np.inf)))
     worst = np.unravel_index(int(np.nanargmax(np.where(too_fast, ratios, -np.inf))), ratios.shape)
+    wild = np.any(~(ratios <= RUNAWAY_FACTOR), axis=1)
+    if wild.any() and near is not None and near.size == q.shape[0]:
+        first_wild = int(np.flatnonzero(wild)[0])
+        if near[:first_wild + 2].any():  # the speeds grew at (or after) a singularity: singular, not diverged
+            wild[:] = False
     message = (
-        f"joint {names[joint]!r} moved {abs(steps[k, joint]):.3g} in one step at k={k}, more than its velocity limit "
-        f"{max_speed[joint]:.3g}/s × T_s = {max_speed[joint] * dt:.3g}; {rows.size} steps too fast, the fastest "
-        f"{abs(steps[worst]) / dt:.3g}/s ({names[int(worst[1])]!r}, k={int(worst[0])})"
+        f"joint {names[joint]!r} moved {steps[k, joint]:.3g} in one step at k={k}, more than its velocity limit "
+        f"{max_speed[joint]:.3g}/s × T_s = {allowed[joint]:.3g}; {rows.size} steps too fast, the fastest "
+        f"{steps[worst] / dt:.3g}/s ({names[int(worst[1])]!r}, k={int(worst[0])})"
     )
-    return [_warning(k, "joint-speed", message)]
+    if wild.any():
+        first = int(np.flatnonzero(wild)[0])
+        message += (
+            f"; from k={first} joints ran away (over {RUNAWAY_FACTOR:g}× their limit, with no singularity before): "
+            "the run diverged"
+        )
+    return [_warning(k, "joint-speed", message)], bool(wild.any())
+
+
+def _convergence_warning(
+    converged: NDArray[np.bool_] | None, residual: NDArray[np.float64] | None, past_bound: str, gain: Gain | None
+) -> list[dict[str, object]]:
+    """The ``not-converged`` warning: how many implicit steps were not solved, the first, and the largest residual."""
+    if converged is None or not converged.size or bool(np.all(converged)):
+        return []
+    failed = np.flatnonzero(~np.asarray(converged, dtype=bool))
+    first = int(failed[0])
+    text = f"the implicit step did not converge in {failed.size} of {converged.size} steps (first k={first}"
+    if residual is not None and residual.size == converged.size:
+        values = np.asarray(residual, dtype=float)[failed]
+        if np.any(np.isfinite(values)):
+            worst = int(failed[int(np.nanargmax(values))])
+            text += f", largest residual {float(np.nanmax(values)):.3g} at k={worst}"
+    text += "): those steps are not the method's, so neither is the trajectory from there"
+    if past_bound:
+        text += f"; {past_bound}"
+    elif gain is not None and gain.solver != "fixed-point":
+        text += f"; the {gain.solver} solver did not reach its tolerance there: lower α, or iterate more (--iterations)"
+    else:
+        text += "; iterate more (--iterations tol:1e-10,cap:200), lower α, or use --solver newton"
+    return [_warning(first, "not-converged", text)]
+
+
+def _singular_stop(
+    reason: str, step: int | None, q: NDArray[np.float64], kept: JointLimits | None, past_bound: str, damped: bool
+) -> dict[str, object]:
+    """The warning of a run stopped at a singular Jacobian, naming the step the run could not make and the cause."""
+    at = "" if step is None else f" in step k={step} (θ[{step}] → θ[{step + 1}])"
+    measure = reason.partition("(")[2].partition(")")[0]
+    text = f"the run stopped{at}: the task Jacobian became singular ({measure or reason})"
+    on_limits = _joints_on_limits(q[-1] if q.size else q, kept)
+    if past_bound:
+        text += f"; the cause is the gain: {past_bound}"
+    elif on_limits and step is not None and step == 0:
+        text += (
+            f"; the start has {len(on_limits)} joints on their limits ({', '.join(on_limits)}), which the saturation "
+            "holds there, leaving too few joints for the task: start inside the limits (--q0)"
+        )
+    elif step == 0:
+        text += "; the start posture is singular: choose another (q0=..., --q0)"
+        text += "" if damped else " or a damped inverse (--inverse singularity-robust)"
+    elif not damped:
+        text += "; avoid the singular posture or use a damped inverse (--inverse singularity-robust)"
+    return _warning(step, "stopped", text)
+
+
+def _joints_on_limits(q: NDArray[np.float64], kept: JointLimits | None) -> list[str]:
+    """Names of the bounded joints of ``q`` that sit on a limit (within round-off)."""
+    if kept is None or q.size != kept.lower.size:
+        return []
+    slack = 1e-9 * np.maximum(1.0, np.abs(kept.upper - kept.lower))
+    with np.errstate(invalid="ignore"):
+        on = kept.bounded & ((q <= kept.lower + slack) | (q >= kept.upper - slack))
+    return [kept.names[i] for i in np.flatnonzero(on)]
+
+
+def arm_reach(
+    model: pin.Model, frame_id: int, q: NDArray[np.float64], after: int = 0
+) -> tuple[NDArray[np.float64], float] | None:
+    """Where the frame's chain starts and how far from there it can reach at most, or ``None``.
+
+    The chain is the joints from the frame's parent joint back to the world, less those with a
+    configuration index below ``after`` (a held base). Its reach is bounded by the sum of the
+    lengths of its links (the triangle inequality: rotations keep lengths), each prismatic joint
+    adding its largest travel; ``None`` with an unbounded prismatic or a multi-DOF joint in the chain.
+
+    Returns:
+        ``(origin, reach)``: the world position of the chain's first joint at ``q`` [m] and the bound [m].
+    """
+    joint_id = int(model.frames[frame_id].parentJoint)
+    chain = []
+    while joint_id > 0:
+        chain.append(joint_id)
+        joint_id = int(model.parents[joint_id])
+    chain = [j for j in reversed(chain) if model.joints[j].idx_q >= after]
+    if not chain:
+        return None
+    reach = float(np.linalg.norm(model.frames[frame_id].placement.translation))
+    for index, joint_id in enumerate(chain):
+        joint = model.joints[joint_id]
+        if joint.nv != 1 or joint.nq not in (1, 2):  # scalar joints only (nq = 2: continuous revolute)
+            return None
+        if joint.shortname().startswith("JointModelP"):  # prismatic: its travel adds to the reach
+            lo, hi = float(model.lowerPositionLimit[joint.idx_q]), float(model.upperPositionLimit[joint.idx_q])
+            if not (abs(lo) < 1e10 and abs(hi) < 1e10):
+                return None
+            reach += max(abs(lo), abs(hi))
+        if index > 0:
+            reach += float(np.linalg.norm(model.jointPlacements[joint_id].translation))
+    data = model.createData()
+    pin.forwardKinematics(model, data, q)
+    return np.array(data.oMi[chain[0]].translation), reach
+
+
+def _out_of_reach(
+    task: Task, q: NDArray[np.float64], target: NDArray[np.float64], measures: NDArray[np.float64], after: int
+) -> list[dict[str, object]]:
+    """An ``out-of-reach`` warning when the path's end lies beyond the arm's reach (position and pose tasks).
+
+    Said when the target is farther from the chain's first joint than the sum of its link
+    lengths (:func:`arm_reach`: out of reach for certain), or when the run ended stretched (near
+    singular) with the target beyond the frame, straight out from that joint (the arm reached
+    as far as it could that way).
+    """
+    if isinstance(task, MaskedTask) or task.kind not in ("position", "pose") or not q.size or target.size < 3:
+        return []
+    bound = arm_reach(task.model, int(task.frame_id), q[0], after)
+    if bound is None:
+        return []
+    origin, reach = bound
+    goal = np.asarray(target[:3], dtype=float)
+    end = np.asarray(task.value(task.model.createData(), q[-1])[:3], dtype=float)
+    distance = float(np.linalg.norm(goal - origin))
+    short = float(np.linalg.norm(goal - end))
+    joint = task.model.names[int(task.model.frames[int(task.frame_id)].parentJoint)]
+    if distance > reach:
+        return [_warning(q.shape[0] - 1, "out-of-reach", (
+            f"the target is out of reach: {distance - reach:.3g} m beyond the arm's longest reach ({distance:.3g} m "
+            f"from its first joint, whose chain to {joint!r} is {reach:.3g} m long at most); the frame ended "
+            f"{short:.3g} m from it: move the target closer (--offset, --target-pose)"
+        ))]
+    outward = end - origin
+    radial = float(np.dot(goal - end, outward) / (np.linalg.norm(outward) * short)) if short > 0 else 0.0
+    stretched = bool(measures.size) and bool(measures[-1] < STRETCHED)
+    if stretched and radial > RADIAL and distance > float(np.linalg.norm(outward)):
+        return [_warning(q.shape[0] - 1, "out-of-reach", (
+            f"the target looks out of reach: the arm ended stretched (σ_min/σ_max = {measures[-1]:.2g}) {short:.3g} m "
+            f"short of it, straight out from its first joint ({distance:.3g} m away): move the target closer "
+            "(--offset, --target-pose)"
+        ))]
+    return []
 
 
 def _limit_warnings(
@@ -412,7 +663,7 @@ def _limit_warnings(
         worst = int(scaled[_first_near_minimum(task_scale[scaled])])
         warnings.append(_warning(int(scaled[0]), "limit", (
             f"no joint set could follow the task inside the limits in {scaled.size} steps (first k={int(scaled[0])}): "
-            f"the task velocity was scaled, down to {task_scale[worst]:.3g} at k={worst}"
+            f"the task velocity was scaled, down to {max(float(task_scale[worst]), 0.0) + 0.0:.3g} at k={worst}"
         )))
     return warnings
 

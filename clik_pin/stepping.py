@@ -11,13 +11,25 @@ Joint limits (``limits``):
     ``"saturate"`` when the model has finite position limits, else ``"off"``; ``False`` means
     ``"off"``; a :class:`~clik_pin.limits.JointLimits` saturates on those limits.
 Velocity limits (``velocity_limits``):
-    ``None`` (default) keeps the model's ``velocityLimit`` where it gives one when the limits are
-    saturated, and none otherwise; ``"model"`` keeps ``model.velocityLimit``; ``"off"`` keeps
-    no speed limit; an array of shape (nv,) keeps those bounds [rad/s or m/s] (``inf`` for
-    none). A step faster than a speed limit that is not kept is warned about
-    (:mod:`clik_pin.status`). SNS needs the speed limits: without them, a task that the joints
-    left free can only follow through a near-singular reduced Jacobian gets unbounded speeds
-    instead of a scaled task.
+    ``None`` (default) keeps the model's speed limits when the limits are saturated, and none
+    otherwise; ``"model"`` keeps them; ``"off"`` keeps no speed limit; an array of
+    shape (nv,) keeps those bounds [rad/s or m/s] (``inf`` for none). The model's speed limits
+    are ``model.velocityLimit``, with :data:`~clik_pin.limits.DEFAULT_MAX_SPEED` (2π rad/s)
+    for a joint it gives none (a continuous joint whose URDF says 0 or inf): every joint of a
+    limited run has a bounded step, so a step the implicit solver did not converge (a Newton
+    step can jump far) is clipped back into a box of at most that speed × T_s. A step faster
+    than a speed limit, kept or not, is warned about (:mod:`clik_pin.status`). SNS needs the
+    speed limits: without them, a task that the joints left free can only follow through a
+    near-singular reduced Jacobian gets unbounded speeds instead of a scaled task.
+Floating bases (``free_base``):
+    A model whose root joint is a free-flyer or planar joint (humanoids, quadrupeds, mobile
+    bases: :func:`~clik_pin.limits.floating_base`) has its base held by default: the base's
+    tangent coordinates get a zero-width velocity box, which the SNS saturation keeps (also
+    with ``limits="off"``: the box then bounds nothing else), so the base's configuration
+    stays bit for bit and the task is followed by the joints. ``free_base=True`` lets the base
+    move like a joint, within :data:`~clik_pin.limits.DEFAULT_MAX_SPEED` when limits are kept.
+    ``limits="clamp"`` cannot hold a base (its velocity scaling would stop every joint) and is
+    refused on a held base.
 """
 
 from __future__ import annotations
@@ -41,12 +53,12 @@ from clik_pin.integrators.iteration import IterationRule
 from clik_pin.integrators.methods import Method
 from clik_pin.inverse import GeneralizedInverse
 from clik_pin.law import ClikLaw
-from clik_pin.limits import JointLimits, LimitedSpace, LimitLog, model_speed_limits
+from clik_pin.limits import FloatingBase, JointLimits, LimitedSpace, LimitLog, default_speed_limits, floating_base
 from clik_pin.paths import DesiredPath
 from clik_pin.result import Result
 from clik_pin.saturated import SaturatedLaw, SaturatingIntegrator
 from clik_pin.saturation import VelocityBounds
-from clik_pin.status import Tolerance, assess
+from clik_pin.status import Gain, Tolerance, assess
 from clik_pin.tasks import Task
 from clik_pin.validation import as_vector
 
@@ -89,10 +101,7 @@ def speed_bounds(
         InvalidArgument: For another string or an array of the wrong shape.
     """
     if velocity_limits is None:
-        if mode != "saturate":
-            return None
-        speeds = model_speed_limits(model)
-        return speeds if bool(np.any(np.isfinite(speeds))) else None
+        return default_speed_limits(model) if mode == "saturate" else None
     if isinstance(velocity_limits, str):
         if velocity_limits == "off":
             return None
@@ -100,7 +109,7 @@ def speed_bounds(
             raise InvalidArgument(
                 f"velocity_limits must be 'model', 'off' or an array of shape (nv,), got {velocity_limits!r}"
             )
-        return model_speed_limits(model)
+        return default_speed_limits(model)
     speeds = as_vector(velocity_limits, "velocity_limits", model.nv)
     if np.any(~(speeds > 0)):
         raise InvalidArgument("velocity limits must be positive [rad/s]; drop a joint's limit with inf")
@@ -118,7 +127,9 @@ class Stepper:
         solver: The implicit solver.
         mode: ``"saturate"``, ``"clamp"`` or ``"off"``.
         joint_limits: The position limits kept (``None`` with ``mode="off"``).
-        max_speed: The speed limits kept, shape (nv,), or ``None``.
+        max_speed: The speed limits kept, shape (nv,), or ``None`` (0 on a held base).
+        base: The model's floating base, or ``None`` (see the module docstring).
+        base_held: Whether the steps hold :attr:`base` (always ``False`` without one).
     """
 
     law: ClikLaw
@@ -128,6 +139,8 @@ class Stepper:
     mode: str
     joint_limits: JointLimits | None
     max_speed: NDArray[np.float64] | None
+    base: FloatingBase | None = None
+    base_held: bool = False
 
     def step(self, q_k: NDArray[np.float64], k: int, kinematics: Any = None) -> StepRecord:
         """θ[k+1] from θ[k] (see :meth:`Integrator.step`; ``kinematics`` at θ[k] if already made)."""
@@ -160,7 +173,7 @@ class Stepper:
 
     @property
     def bounds(self) -> VelocityBounds | None:
-        """The limits the steps keep as constraints (SNS), ``None`` unless ``mode="saturate"``."""
+        """The limits the steps keep as constraints (SNS): ``None`` unless ``mode="saturate"`` or a base is held."""
         if isinstance(self.integrator, SaturatingIntegrator):
             return self.integrator.law.bounds
         return None
@@ -170,7 +183,15 @@ class Stepper:
         return {
             "limits": self.mode,
             "velocity_limits": None if self.max_speed is None else self.max_speed.tolist(),
+            "base": None if self.base is None else self.base.describe(self.base_held),
         }
+
+    def held_coordinates(self) -> NDArray[np.bool_]:
+        """The tangent coordinates the steps hold by choice (a held base), not by a limit, shape (nv,)."""
+        held = np.zeros(self.law.task.model.nv, dtype=bool)
+        if self.base is not None and self.base_held:
+            held[self.base.v_index] = True
+        return held
 
 
 def make_stepper(
@@ -186,13 +207,15 @@ def make_stepper(
     limits: LimitsSpec = None,
     velocity_limits: npt.ArrayLike | str | None = None,
     data: pin.Data | None = None,
+    free_base: bool = False,
 ) -> Stepper:
     """The law of ``task`` along ``path`` and the integrator of ``method``, keeping the limits.
 
-    Args: as :func:`clik_pin.run` (``limits`` and ``velocity_limits`` in the module docstring).
+    Args: as :func:`clik_pin.run` (``limits``, ``velocity_limits`` and ``free_base`` in the
+    module docstring).
 
     Raises:
-        InvalidArgument: For bad options.
+        InvalidArgument: For bad options, or ``limits="clamp"`` on a held floating base.
     """
     model = task.model
     mode = limit_mode(limits, model)
@@ -202,13 +225,28 @@ def make_stepper(
     max_speed = speed_bounds(model, velocity_limits, mode)
     if mode == "off" and max_speed is not None:
         raise InvalidArgument("velocity_limits need the limits on; pass limits='saturate' (or 'clamp')")
+    if not isinstance(free_base, (bool, np.bool_)):
+        raise InvalidArgument(f"free_base must be True or False, got {free_base!r}")
+    base = floating_base(model)
+    hold = base is not None and not free_base
+    if hold and mode == "clamp":
+        raise InvalidArgument(
+            f"limits='clamp' cannot hold the floating base {base.joint!r} ({base.kind}): its velocity scaling "
+            "would stop every joint; use limits='saturate' (the default), or free_base=True (--free-base) to let "
+            "the base move"
+        )
     method_obj = get_method(method, theta)
     law = ClikLaw(task, path, alpha, inverse=inverse, data=data)
     solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
     joint_limits = limits if isinstance(limits, JointLimits) else JointLimits.from_model(model)
     integrator: Integrator | SaturatingIntegrator
-    if mode == "saturate":
-        saturated = SaturatedLaw(law, VelocityBounds(model, max_speed, limits=joint_limits), path.dt)
+    if hold:
+        assert base is not None
+        max_speed = np.full(model.nv, np.inf) if max_speed is None else np.array(max_speed, dtype=float)
+        max_speed[base.v_index] = 0.0
+    if mode == "saturate" or hold:
+        bounds = VelocityBounds(model, max_speed, limits=joint_limits, position=mode == "saturate")
+        saturated = SaturatedLaw(law, bounds, path.dt)
         inner = Integrator(method_obj, saturated, PinocchioSpace(model), path.dt, solver=solver_obj)
         integrator = SaturatingIntegrator(inner, saturated)
     elif mode == "clamp":
@@ -216,7 +254,9 @@ def make_stepper(
         integrator = Integrator(method_obj, law, space, path.dt, solver=solver_obj)
     else:
         integrator = Integrator(method_obj, law, PinocchioSpace(model), path.dt, solver=solver_obj)
-    return Stepper(law, integrator, method_obj, solver_obj, mode, None if mode == "off" else joint_limits, max_speed)
+    kept_speed = None if mode == "off" else max_speed  # with limits off, the box holds only the base
+    return Stepper(law, integrator, method_obj, solver_obj, mode, None if mode == "off" else joint_limits, kept_speed,
+                   base=base, base_held=hold)
 
 
 class LimitRecorder:
@@ -300,16 +340,32 @@ def judge(
     tolerance_obj = Tolerance.parse(tolerance)
     limited = stepper.mode != "off" and recorder is not None
     saturated = recorder.saturated[:steps].copy() if limited and recorder is not None else None
+    if saturated is not None:
+        saturated[:, stepper.held_coordinates()] = False  # a held base is a choice, not a limit
     task_scale = recorder.task_scale[:steps].copy() if limited and recorder is not None else None
+    singular_stop = bool(result.stop_reason) and result.stop_reason.startswith(SingularJacobian.MESSAGE_START)
+    solver_name = str(getattr(stepper.solver, "name", "fixed-point"))
+    gain = Gain(float(stepper.law.alpha), stepper.method.name, float(stepper.method.weight),
+                bool(stepper.method.implicit), solver_name)
+    base = stepper.base
     verdict = assess(
         task, result.q, result.error, stepper.law.path.dt,
-        stopped=result.stop_reason if result.diverged else "",
-        stopped_singular=result.diverged and result.stop_reason.startswith(SingularJacobian.MESSAGE_START),
+        stopped=result.stop_reason,
+        stopped_singular=singular_stop,
+        stop_step=result.stop_step,
         tolerance=tolerance_obj,
         max_speed=stepper.max_speed, saturated=saturated, task_scale=task_scale,
         unkept_limits=_unkept_limits(stepper),
         limits_moved_path=stepper.mode == "clamp" and saturated is not None and bool(saturated.any()),
         measures=measures,
+        converged=result.converged if stepper.method.implicit else None,
+        residual=result.residual,
+        gain=gain,
+        inverse=str(stepper.law.inverse.describe().get("inverse", "")),
+        kept_limits=stepper.joint_limits,
+        target=np.asarray(stepper.law.path.x_d[-1]),
+        reach_from=None if base is not None and not stepper.base_held else (
+            0 if base is None else int(base.q_index[-1]) + 1),
     )
     result.params.update(tolerance=tolerance_obj.describe())
     if warn:
@@ -317,6 +373,7 @@ def judge(
     nv = task.model.nv
     return dataclasses.replace(
         result,
+        diverged=result.diverged and not singular_stop,  # a singular stop is singular, not a divergence
         status=verdict.status,
         warnings=verdict.warnings,
         saturated=saturated if saturated is not None else np.zeros((steps, nv), dtype=bool),

@@ -124,16 +124,21 @@ def test_unstable_run_reports_non_convergence(capsys) -> None:
 @pytest.mark.parametrize(
     ("argv", "status", "code"),
     [
-        # Section 4's failing case: far off the line, which is the paper's point, so exit 0
-        (["--scenario", "paper", "--method", "ie", "--alpha", "12"], "missed", 0),
-        # the same, chaotic on the consistent line and through near-singular postures
-        (["--scenario", "paper-consistent", "--method", "ie", "--alpha", "12"], "singular", 1),
+        # Section 4's failing case: α·T_s = 1.2 past IE's bound, the joints run away from the line (hundreds
+        # of rad/s), which is the paper's point and ran all its steps, so exit 0
+        (["--scenario", "paper", "--method", "ie", "--alpha", "12"], "diverged", 0),
+        # the same on the consistent line
+        (["--scenario", "paper-consistent", "--method", "ie", "--alpha", "12"], "diverged", 0),
+        # IE at α = 9.5 (α·T_s = 0.95): eq. (52)'s 52 iterations of a 0.95 contraction do not converge
+        (["--scenario", "paper", "--method", "ie", "--alpha", "9.5"], "not-converged", 0),
+        # the trapezoid at α = 15 converges and ends off the line, as the paper shows
+        (["--scenario", "paper", "--method", "it", "--alpha", "15"], "missed", 0),
         # T_s·α = 1e5: the joints blow past the stop rule's 1e6 within a few steps
         (["--scenario", "paper", "--method", "ee", "--alpha", "1e6"], "diverged", 1),
     ],
 )
 def test_scenario_runs_exit_0_only_when_missed(capsys, argv: list[str], status: str, code: int) -> None:
-    """A scenario run says its honest status; only ``missed`` is exempt from exit 1."""
+    """A scenario run says its honest status; only a failure run to its end is exempt from exit 1."""
     got, out, err = cli(capsys, "run", *argv)
     options = dict(zip(argv[::2], argv[1::2], strict=True))
     api = run_scenario(options["--scenario"], method=options["--method"], alpha=float(options["--alpha"]),
@@ -170,8 +175,9 @@ def test_singular_start_is_failed_run(capsys, tmp_path, monkeypatch) -> None:
     out_file = tmp_path / "s.npz"
     code, out, _ = cli(capsys, "run", "--scenario", "paper", "--out", str(out_file))
     assert code == 1
-    assert "STOPPED at step 0" in out and "singular" in out
-    assert clik_pin.load(out_file).diverged
+    assert "WARNING (stopped): the run stopped in step k=0 (θ[0] → θ[1])" in out and "status: singular" in out
+    loaded = clik_pin.load(out_file)
+    assert not loaded.diverged and loaded.status == "singular" and loaded.stop_step == 0  # stopped, not diverged
 
 
 def test_progress_policy(monkeypatch) -> None:

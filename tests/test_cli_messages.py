@@ -46,7 +46,7 @@ def test_out_of_reach_exits_1_and_says_why_even_quietly(capsys):
 def test_a_singular_start_exits_1_with_the_fix(capsys):
     code, _, err = cli(capsys, "run", "--robot", "ur5", "--q0", *["0"] * 6, "--offset", "-0.1", "0", "0.1")
     assert code == 1 and "near-singular-start" in err and "--inverse singularity-robust" in err
-    assert "clik-pin run: singular: stopped at step 0" in err
+    assert "clik-pin run: singular: the run stopped in step k=0 (θ[0] → θ[1])" in err
 
 
 def test_limits_saturated_clamped_and_off_on_the_panda_case(capsys):

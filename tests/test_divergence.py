@@ -68,5 +68,6 @@ def test_singular_stop_marks_the_step() -> None:
     with pytest.raises(clik_pin.SingularJacobian, match="k=0"):
         clik_pin.run("elbow3r", "ee", path, [0.0, 0.0, 0.0])
     result = clik_pin.run("elbow3r", "ee", path, [0.0, 0.0, 0.0], on_singular="stop")
-    assert result.diverged and result.stop_step == 0 and "singular" in result.stop_reason
+    assert not result.diverged and result.status == "singular"  # a singular stop is not a divergence
+    assert result.stop_step == 0 and "singular" in result.stop_reason
     assert result.q.shape == (1, 3)

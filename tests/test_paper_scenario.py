@@ -63,20 +63,23 @@ def test_other_methods_stay_stable_at_alpha_12(method: str) -> None:
     assert result.max_error_norm < SMALL_ERROR
 
 
-def test_a_scenario_run_off_its_line_is_missed_not_ok() -> None:
-    """Implicit Euler at α = 12 (Section 4's failure) ends far off the line: its status says so.
+def test_a_scenario_run_off_its_line_is_diverged_not_ok() -> None:
+    """Implicit Euler at α = 12 (Section 4's failure) runs away from the line: its status says so.
 
-    The paper's large errors are the point of its scenarios, but a result never calls them ``ok``.
+    α·T_s = 1.2 is past the fixed-point iteration's bound 1, no step converges and the joints
+    reach hundreds of rad/s (elbow3r's limit is 3 rad/s): the status is ``diverged`` (the run was
+    not stopped; it ran all its steps), with the gain named. The paper's large errors are the
+    point of its scenarios, but a result never calls them ``ok``.
     """
     tolerance = Tolerance()
     result = run_paper("ie", 12.0, warn=False)
     final = float(np.linalg.norm(result.error[-1]))  # e[N], recomputed from the error rows
-    assert not result.diverged and final > 100 * tolerance.linear  # [m]: not a near miss
-    assert result.status == "missed" and result.final_error_norm == final
-    verdict = [w for w in result.warnings if w["kind"] == "missed"]
-    assert [w["step"] for w in verdict] == [result.n_steps]
-    assert f"final ‖e‖ = {final:.3g}" in verdict[0]["message"]
-    with pytest.warns(clik_pin.ClikWarning, match="missed"):  # warned like any run's
+    assert not result.diverged and final > 100 * tolerance.linear  # [m]: not stopped, not a near miss
+    assert result.status == "diverged" and result.final_error_norm == final
+    kinds = [w["kind"] for w in result.warnings]
+    assert "gain" in kinds and "not-converged" in kinds
+    assert "ran away" in next(w["message"] for w in result.warnings if w["kind"] == "joint-speed")
+    with pytest.warns(clik_pin.ClikWarning, match="gain"):  # warned like any run's
         run_paper("ie", 12.0)
 
 

@@ -1,10 +1,11 @@
 """``clik-pin run``: one trajectory, saved to ``.npz``, with a short summary and an honest exit code.
 
 Exit codes (:func:`exit_code`): 0 when the run followed its path (status ``ok``), 1 for every
-other status (``missed``, ``diverged``, ``singular``, ``limited``), 2 for usage errors. A run of
-the paper's scenarios (``--scenario``), whose large errors are the point, exits 0 when it is
-``missed``; its status still says ``missed`` and why, on stderr unless ``-q``. The reason for a 1
-is printed on stderr even with ``-q``.
+other status (``missed``, ``diverged``, ``singular``, ``limited``, ``not-converged``), 2 for usage
+errors. A run of the paper's scenarios (``--scenario``), whose failures are the point, exits 0
+when it is ``missed``, ``not-converged`` or ``diverged`` having run all its steps; its status
+still says which and why, on stderr unless ``-q``. The reason for a 1 is printed on stderr even
+with ``-q``.
 """
 
 from __future__ import annotations
@@ -43,14 +44,15 @@ EXAMPLES = """  clik-pin run --scenario paper --method it --alpha 5 --out run.np
 
 EXIT_CODES = """exit codes:
   0  the run followed its path (status ok); on a paper scenario (--scenario, the default without
-     --offset/--target-pose) also missed: its large errors are the point (the status and why are
-     still printed, unless -q)
-  1  any other status: missed, diverged, singular, limited (why on stderr, even with -q)
+     --offset/--target-pose) also missed, not-converged or diverged when it ran all its steps: the
+     method's failure there is the point (the status and why are still printed, unless -q)
+  1  any other status: missed, diverged, singular, limited, not-converged (why on stderr, even with -q)
   2  usage error
 """
 
-#: Statuses of a ``--scenario`` run that exit 0 besides ``ok``: its path error is the paper's point.
-SCENARIO_EXEMPT = ("missed",)
+#: Statuses of a ``--scenario`` run that exit 0 besides ``ok``: the method's failure on the paper's path is
+#: the point (a ``diverged`` run only when it ran all its steps: joints ran away, the stop rule did not end it).
+SCENARIO_EXEMPT = ("missed", "not-converged", "diverged")
 
 #: Options that shape a path of --offset/--target-pose, and so mean nothing with a scenario.
 PATH_OPTIONS = {"steps": "--steps", "dt": "--dt", "scaling": "--scaling", "task": "--task", "mask": "--mask",
@@ -65,6 +67,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     add_task_options(parser)
     parser.add_argument("--out", default=None, help="write the result here (.npz, with a JSON header)")
     parser.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    parser.add_argument("--free-base", action="store_true",
+                        help="let a floating base (free-flyer or planar root joint: humanoids, quadrupeds, mobile "
+                             "bases) move like a joint; by default it is held where --q0 puts it")
     parser.add_argument("--backend", default="auto", choices=BACKENDS,
                         help="auto: the compiled core when it covers the run (docs/core.md), else python")
     add_quiet(parser)
@@ -108,18 +113,39 @@ def run(args: argparse.Namespace) -> int:
 
 
 def exit_code(result, *, scenario: bool) -> int:  # noqa: ANN001 - Result
-    """0 if ``result`` followed its path (status ``ok``), or is a ``missed`` run of a paper scenario; else 1."""
-    return 0 if result.status == "ok" or (scenario and result.status in SCENARIO_EXEMPT) else 1
+    """0 if ``result`` followed its path (status ``ok``), or is a paper scenario's failure run to its end; else 1.
+
+    A scenario run exits 0 when ``missed``, ``not-converged`` or ``diverged`` without being
+    stopped (:data:`SCENARIO_EXEMPT`): it reproduced the paper's run, whose failure is the point.
+    """
+    if result.status == "ok":
+        return 0
+    whole = not result.stop_reason
+    return 0 if scenario and result.status in SCENARIO_EXEMPT and whole else 1
+
+
+#: The warnings that name the cause of each status, most telling first (:func:`_why` takes the first found).
+CAUSES = {
+    "diverged": ("gain", "joint-speed", "not-converged"),
+    "singular": ("stopped", "gain", "out-of-reach", "near-singular-start", "near-singular"),
+    "not-converged": ("not-converged",),
+    "limited": ("out-of-reach", "limit"),
+    "missed": ("out-of-reach", "gain"),
+}
 
 
 def _why(result) -> str:  # noqa: ANN001 - Result
-    """One line saying why a run did not follow its path."""
-    if result.diverged:
-        return f"stopped at step {result.stop_step}: {result.stop_reason}"
-    preferred = {"singular": ("near-singular-start", "near-singular"), "limited": ("limit",)}.get(result.status, ())
-    chosen = [w["message"] for w in result.warnings if w["kind"] in preferred][:1]
-    missed = [w["message"] for w in result.warnings if w["kind"] == "missed"][-1:]  # the verdict, not the start
-    parts = chosen + missed
+    """One line saying why a run did not follow its path: the most telling cause, then the verdict."""
+    parts = []
+    if result.stop_reason and result.status == "diverged":
+        parts.append(f"stopped in step k={result.stop_step}: {result.stop_reason}")
+    for kind in CAUSES.get(result.status, ()):
+        found = [w["message"] for w in result.warnings if w["kind"] == kind]
+        if found:
+            parts.append(found[0])
+            if len(parts) == 2 or result.status != "diverged":  # a divergence: its cause and how it showed
+                break
+    parts += [w["message"] for w in result.warnings if w["kind"] == "missed"][-1:]  # the verdict, not the start
     return "; ".join(parts) or f"final ‖error‖ {result.final_error_norm:.3g}"
 
 
@@ -201,7 +227,7 @@ def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
             built.robot, built.task.frame, built.path, built.q0, method=args.method, alpha=args.alpha, theta=args.theta,
             task=built.task, solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop",
             limits=_limits(args, scenario=False), velocity_limits=args.velocity_limits, tolerance=args.tolerance,
-            warn=False, callback=callback, backend=args.backend,
+            warn=False, callback=callback, backend=args.backend, free_base=args.free_base,
             extra_params={
                 "scenario": None, "target": built.path.x_d[-1].tolist(), "scaling": problem.scaling,
                 "offset": args.offset, "rotate_deg": args.rotate_deg, "target_pose": args.target_pose,
