@@ -340,15 +340,24 @@ def assess(
         warnings += _limit_warnings(saturated, task_scale, names, clamped=limits_moved_path)
     if unkept_limits is not None:
         warnings += _crossed_limits(unkept_limits, q)
+    on_limits = _joints_on_limits(q[0], kept_limits) if q.size else []
+    limits_acted = saturated is not None and bool(np.any(saturated))
+    if on_limits and not stopped_singular and (limits_acted or _any_scaled(task_scale, limits_moved_path)):
+        joints = f"{len(on_limits)} joints on their limits" if len(on_limits) > 1 else "a joint on its limit"
+        warnings.append(_warning(0, "limit", (
+            f"the start has {joints} ({', '.join(on_limits)}): the saturation holds them there while the task "
+            "pushes past, and the other joints follow the task alone; start inside the limits (--q0)"
+        )))
     unsolved = _convergence_warning(converged, residual, past_bound, gain)
     warnings += unsolved
     if stopped_singular:
         warnings.append(_singular_stop(stopped, stop_step, q, kept_limits, past_bound, damped))
 
-    scaled = limits_moved_path or (task_scale is not None and task_scale.size > 0 and float(np.min(task_scale)) < 1.0)
+    scaled = _any_scaled(task_scale, limits_moved_path)
     status = _status(
         error, task, tolerance, stopped, stopped_singular, near, scaled, warnings, final_error, max_error,
         runaway=runaway, unsolved=bool(unsolved), past_bound=bool(past_bound),
+        start_on_limits=bool(on_limits) and (scaled or limits_acted),
     )
     if status != "ok" and reach_from is not None and target is not None:
         warnings += _out_of_reach(task, q, np.asarray(target, dtype=float), measures, reach_from)
@@ -371,6 +380,7 @@ def _status(
     runaway: bool = False,
     unsolved: bool = False,
     past_bound: bool = False,
+    start_on_limits: bool = False,
 ) -> str:
     """The status (module docstring), appending the ``missed`` warning when the path was left."""
     if runaway or (stopped and not stopped_singular):
@@ -406,6 +416,8 @@ def _status(
             f"{bound}) and ended at ‖e‖ = {final_error:.3g}"
         )
         warnings.append(_warning(left_at, "missed", message))
+    if start_on_limits and not past_bound:  # the limits held the start: they, not a singularity, are the cause
+        return "limited"
     if unsolved and (past_bound or not np.any(near)):
         return "not-converged"
     if np.any(near):
@@ -413,6 +425,11 @@ def _status(
     if scaled:
         return "limited"
     return "missed"
+
+
+def _any_scaled(task_scale: NDArray[np.float64] | None, clamped: bool) -> bool:
+    """Whether the limits changed the motion's task: a task scale below 1 at some step, or a clamp."""
+    return clamped or (task_scale is not None and task_scale.size > 0 and float(np.min(task_scale)) < 1.0)
 
 
 def _warning(step: int | None, kind: str, message: str) -> dict[str, object]:

@@ -80,7 +80,7 @@ def test_singular_start_is_the_same_error():
         messages.append(str(raised.value))
     assert messages[0] == messages[1] and "k=0" in messages[0]
     python, core = run_both(**problem, method="it", alpha=5.0, on_singular="stop")
-    assert python.diverged and python.stop_reason == messages[0]
+    assert not python.diverged and python.status == "singular" and python.stop_reason == messages[0]
     assert_same(python, core)
 
 

@@ -127,8 +127,8 @@ def exit_code(result, *, scenario: bool) -> int:  # noqa: ANN001 - Result
 #: The warnings that name the cause of each status, most telling first (:func:`_why` takes the first found).
 CAUSES = {
     "diverged": ("gain", "joint-speed", "not-converged"),
-    "singular": ("stopped", "gain", "out-of-reach", "near-singular-start", "near-singular"),
-    "not-converged": ("not-converged",),
+    "singular": ("out-of-reach", "stopped", "gain", "near-singular-start", "near-singular"),
+    "not-converged": ("out-of-reach", "not-converged"),
     "limited": ("out-of-reach", "limit"),
     "missed": ("out-of-reach", "gain"),
 }
