@@ -2,12 +2,24 @@
 
 A run is judged after it ends, from its trajectory (so every backend is judged the same way):
 
-Status (one of :data:`STATUSES`):
+Status (one of :data:`STATUSES`), the first of these that holds:
     ``diverged``
-        the stop rule ended the run (values became non-finite or exploded);
+        the stop rule ended the run (values became non-finite or exploded), or joints ran away:
+        a step moved a joint more than :data:`RUNAWAY_FACTOR` × its speed limit before the run
+        came near a singularity;
     ``singular``
-        the run stopped at a singular task Jacobian, or it left its path (see below) while the
-        Jacobian's relative measure was below :data:`NEAR_SINGULAR` at some step;
+        the run stopped at a singular task Jacobian (a stop, not a divergence: the result's
+        ``diverged`` is false);
+    ``limited``
+        it left its path from a start with joints on their limits, while the limits acted (the
+        saturation holds those joints: the limits, not a singularity, are the cause);
+    ``not-converged``
+        some implicit step did not converge (the trajectory from there is not the method's),
+        whether or not the path was kept; unless the run left its path near a singularity with
+        the gain inside the method's bound (:meth:`Gain.bound`), when the singularity is the cause;
+    ``singular``
+        it left its path (see below) while the Jacobian's relative measure was below
+        :data:`NEAR_SINGULAR` at some step;
     ``limited``
         it left its path while the joint limits scaled the task down (task scale s < 1) or
         clamped a joint (``limits="clamp"``);
@@ -33,11 +45,15 @@ Relative singular measure:
     arms are at 0.07-0.13 for a pose task and 0.25-0.45 for a position task.
 
 Warnings (each ``{"step": int | None, "kind": str, "message": str}``, kinds in
-:data:`WARNING_KINDS`): a near-singular start; the first step of each near-singular stretch;
-a start off the path (``missed`` at step 0, which alone does not change the status);
-the first step at which a joint moved more than its velocity limit × T_s (the model's
-``velocityLimit``, or :data:`DEFAULT_MAX_SPEED` where the model gives none); what the joint
-limits did, or the first step beyond a limit the run did not keep; the missed path.
+:data:`WARNING_KINDS`): α·T_s past the method's bound (``gain``); a near-singular start; the
+first step of each near-singular stretch; a start off the path (``missed`` at step 0, which alone
+does not change the status); the first step at which a joint moved more than its velocity limit
+× T_s (the model's ``velocityLimit``, or :data:`DEFAULT_MAX_SPEED` where the model gives none or
+the run kept none), and whether joints ran away; what the joint limits did, a start on them, or
+the first step beyond a limit the run did not keep; the implicit steps that did not converge
+(``not-converged``: how many, the first, the largest residual); the step a singular stop could not
+make and its cause (``stopped``); a target out of reach (``out-of-reach``, with the distances);
+the missed path. Advice the run already followed (a damped inverse) is not repeated.
 
 When a run leaves its path near a singularity and under limits at once, ``singular`` wins:
 near a singularity every speed bound scales the task, so the scale says less than the measure.

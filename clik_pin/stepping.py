@@ -229,7 +229,7 @@ def make_stepper(
         raise InvalidArgument(f"free_base must be True or False, got {free_base!r}")
     base = floating_base(model)
     hold = base is not None and not free_base
-    if hold and mode == "clamp":
+    if base is not None and hold and mode == "clamp":
         raise InvalidArgument(
             f"limits='clamp' cannot hold the floating base {base.joint!r} ({base.kind}): its velocity scaling "
             "would stop every joint; use limits='saturate' (the default), or free_base=True (--free-base) to let "
