@@ -249,7 +249,7 @@ class Gain:
         for α·T_s < 2/(1 − 2ϑ) below.
         """
         del dt  # the bound is on the product α·T_s
-        if not self.implicit:
+        if not self.implicit or self.weight == 0.0:  # ϑ = 0: Δθ[k+1] has no weight, explicit Euler's step
             return 2.0, "the explicit method's stability bound α·T_s < 2"
         if self.solver == "fixed-point":
             return 1.0 / self.weight, f"the fixed-point iteration's contraction bound α·T_s·ϑ < 1 (ϑ = {self.weight:g})"

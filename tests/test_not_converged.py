@@ -47,6 +47,7 @@ def test_fixed_point_bound_is_one_over_weight(method, weight, bound):
     assert Gain(1.0, method, weight, True).bound(0.01)[0] == pytest.approx(bound)
     assert Gain(1.0, method, weight, True, "newton").bound(0.01) is None  # Newton solves it at any gain
     assert Gain(1.0, "ee", 0.0, False).bound(0.01)[0] == 2.0
+    assert Gain(1.0, "theta", 0.0, True).bound(0.01)[0] == 2.0  # ϑ = 0 is explicit Euler's step
 
 
 @pytest.mark.parametrize(("name", "frame", "kind", "q0", "offset"), ARMS)

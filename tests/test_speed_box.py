@@ -26,7 +26,7 @@ DT = 0.01
 #: (robot, frame, q0 or None for its start posture, mask or None, offset [m]): arms with continuous joints.
 ARMS = [
     ("bravo7_no_ee", "contact_point", (1, 0, 1.2, 1.5, 1, 0, 1.0, 1, 0), None, (0.03, 0.0, 0.03)),  # the issue's
-    ("bravo7_no_ee", "contact_point", (0.2, 0.98, 0.5, 0.0, 1.5, 0.5, 0.8, 1.0, 0.0), None, (-0.03, 0.02, 0.0)),
+    ("bravo7_no_ee", "contact_point", (0.6, 0.8, 0.5, 0.3, 1.5, 0.5, 0.8, 1.0, 0.0), None, (-0.03, 0.02, 0.0)),
     ("kinova", None, None, None, (0.03, 0.0, 0.03)),
     ("kinova", None, None, (1, 0, 1), (-0.05, 0.0, 0.04)),
 ]
