@@ -110,6 +110,8 @@ class ClikController:
         velocity_frame: The frame of the task velocities given to :meth:`step` (module
             docstring): ``None`` for the task's own convention, or ``pin.LOCAL``, ``pin.WORLD``,
             ``pin.LOCAL_WORLD_ALIGNED``. Needed to pass a ``pin.Motion``.
+        free_base: Let a floating base (free-flyer or planar root joint) move; held by default,
+            as in :func:`clik_pin.run`.
         backend: ``"auto"`` (the compiled core when it covers the combination), ``"core"`` or
             ``"python"`` (see :mod:`clik_pin.backend`).
 
@@ -138,6 +140,7 @@ class ClikController:
         limits: LimitsSpec = None,
         velocity_limits: npt.ArrayLike | str | None = None,
         velocity_frame: Any = None,
+        free_base: bool = False,
         backend: str = "auto",
     ) -> None:
         loaded: Robot = load_robot(robot)
@@ -157,7 +160,7 @@ class ClikController:
         self.velocity_frame = _checked_velocity_frame(velocity_frame, self.task, path)
         self._options: dict[str, Any] = dict(
             alpha=alpha, method=method, theta=theta, solver=solver, iterations=iterations, inverse=inverse,
-            limits=limits, velocity_limits=velocity_limits,
+            limits=limits, velocity_limits=velocity_limits, free_base=free_base,
         )
         self._requested_backend = backend
         self.k = 0

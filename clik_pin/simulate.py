@@ -259,7 +259,12 @@ def run(
         width = path.x_d.shape[1] if isinstance(path, DesiredPath) else _target_width(path)
         kind = defaults.task_kind_for(width) if task is None else task
         task_obj = make_task(kind, loaded.model, frame)
-    q0 = defaults.start_configuration(loaded) if q0 is None else as_vector(q0, "q0", loaded.model.nq)
+    posture = None
+    if q0 is None:
+        posture = defaults.start_posture(loaded)
+        q0 = posture.q
+    else:
+        q0 = as_vector(q0, "q0", loaded.model.nq)
     if not isinstance(path, DesiredPath):  # a target: the geodesic to it from where θ[0] puts the frame
         start = task_obj.value(loaded.model.createData(), q0)
         target = task_value(path, task_obj.value_size, "the target")
@@ -288,6 +293,7 @@ def run(
         "n_steps": path.n_steps,
         "scenario": None,
         "q0": q0.tolist(),
+        **({"start_posture": posture.describe(), "start_posture_origin": posture.origin} if posture else {}),
         **solver_obj.describe(),
         **law.inverse.describe(),
         **stepper.describe(),

@@ -237,3 +237,18 @@ def test_matrices_that_are_not_poses_are_named(arm):
     not_homogeneous[3, 0] = 1.0
     with pytest.raises(InvalidArgument, match="not homogeneous"):
         controller.step(q0, not_homogeneous, np.zeros(6))
+
+
+def test_a_floating_base_is_held_by_the_controller_unless_freed():
+    """As clik_pin.run: a free-flyer base stays bit for bit by default; free_base=True lets it move."""
+    model = pin.buildSampleModelHumanoidRandom()
+    q0 = pin.neutral(model)
+    frame = model.frames[model.nframes - 1].name
+    held = ClikController(model, frame, task="position", method="ee", limits=False)
+    freed = ClikController(model, frame, task="position", method="ee", limits=False, free_base=True)
+    x = held.value(q0)
+    target, velocity = x + np.array([0.02, 0.0, 0.02]), np.zeros(3)
+    q_held = held.step(q0, target, velocity)
+    q_freed = freed.step(q0, target, velocity)
+    np.testing.assert_array_equal(q_held[:7], q0[:7])
+    assert np.abs(q_freed[:7] - q0[:7]).max() > 1e-6

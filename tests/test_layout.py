@@ -59,7 +59,7 @@ def test_lazy_names_are_the_functions_even_after_their_modules_load() -> None:
 
 
 def _package_imports() -> dict[str, set[str]]:
-    """Each module of clik_pin → the clik_pin modules it imports anywhere in its body (also inside functions)."""
+    """Each module of clik_pin → the clik_pin modules it imports at run time (also inside functions)."""
     import ast
 
     modules = {}
@@ -70,7 +70,12 @@ def _package_imports() -> dict[str, set[str]]:
     graph: dict[str, set[str]] = {name: set() for name in modules}
     for name, path in modules.items():
         package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-        for node in ast.walk(ast.parse(path.read_text())):
+        tree = ast.parse(path.read_text())
+        type_only = {id(n) for block in ast.walk(tree) if isinstance(block, ast.If)
+                     and getattr(block.test, "id", None) == "TYPE_CHECKING" for n in ast.walk(block)}
+        for node in ast.walk(tree):
+            if id(node) in type_only:  # imports for annotations only: no import at run time
+                continue
             if isinstance(node, ast.ImportFrom):
                 base = package
                 for _ in range(max(node.level - 1, 0)):

@@ -21,14 +21,17 @@ import html
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.viewer.animation import MAX_FRAMES, key_indices
+from clik_pin.viewer.blobs import referenced_blobs, viewer_js_path
 from clik_pin.viewer.colors import to_hex
-from clik_pin.viewer.recorder import RecordingWindow, referenced_blobs, viewer_js_path
+
+if TYPE_CHECKING:
+    from clik_pin.viewer.recorder import RecordingWindow
 
 #: Most points per run in the error plot (each the largest error of its span of steps).
 PLOT_POINTS = 1500

@@ -16,11 +16,9 @@ before it hands the command to meshcat; three arms of the same robot embed each 
 from __future__ import annotations
 
 import hashlib
-import re
-from pathlib import Path
 from typing import Any
 
-from clik_pin.viewer._meshcat import require_meshcat
+from clik_pin.viewer.blobs import BLOB_PREFIX
 
 
 class _Node:
@@ -46,12 +44,6 @@ class _Node:
 
 def _split(path: str) -> list[str]:
     return [p for p in path.split("/") if p]
-
-
-def viewer_js_path() -> Path:
-    """Return the path of meshcat's bundled viewer script ``main.min.js``."""
-    meshcat = require_meshcat()
-    return Path(str(meshcat.__file__)).parent / "viewer" / "dist" / "main.min.js"
 
 
 class RecordingWindow:
@@ -237,13 +229,3 @@ def _mesh_blob(content: Any, mesh_format: str) -> tuple[str, bytes] | None:
     if isinstance(content, (bytes, bytearray, memoryview)):
         return "binary", bytes(content)
     return None
-
-
-#: How a ``set_object`` command refers to a mesh in the page's blob table.
-BLOB_PREFIX = "clik-pin-blob:"
-_BLOB_REFERENCE = re.compile(rb"clik-pin-blob:([0-9]+)")
-
-
-def referenced_blobs(commands: list[bytes]) -> set[int]:
-    """Return the blob indices the packed ``commands`` refer to."""
-    return {int(m.group(1)) for c in commands for m in _BLOB_REFERENCE.finditer(c)}
