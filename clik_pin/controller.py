@@ -571,5 +571,5 @@ def _shape_and_limits(model: pin.Model) -> tuple[object, ...]:
     return (
         model.nq, model.nv, model.njoints, model.nframes,
         np.asarray(model.lowerPositionLimit).tobytes(), np.asarray(model.upperPositionLimit).tobytes(),
-        np.asarray(model.velocityLimit).tobytes(),
+        np.asarray(model.lowerVelocityLimit).tobytes(), np.asarray(model.upperVelocityLimit).tobytes(),
     )

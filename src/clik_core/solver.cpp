@@ -101,7 +101,8 @@ Solver::State::State(std::shared_ptr<const Model> model_, const SolverConfig& co
       nframes(model->nframes),
       lower(model->lowerPositionLimit),
       upper(model->upperPositionLimit),
-      velocity(model->velocityLimit),
+      lower_velocity(model->lowerVelocityLimit),
+      upper_velocity(model->upperVelocityLimit),
       rotation_tolerance(config.rotation_tolerance) {
   if (config.solver == "newton" || config.solver == "quasi-newton") {
     integrator.solver = config.solver == "newton" ? SolverKind::newton : SolverKind::quasi_newton;
@@ -154,7 +155,7 @@ void Solver::State::check_model() const {
   const Model& m = *model;
   if (m.nq != nq || m.nv != nv || m.njoints != njoints || m.nframes != nframes) throw ModelChanged("structure");
   if (!same_bits(m.lowerPositionLimit, lower) || !same_bits(m.upperPositionLimit, upper) ||
-      !same_bits(m.velocityLimit, velocity))
+      !same_bits(m.lowerVelocityLimit, lower_velocity) || !same_bits(m.upperVelocityLimit, upper_velocity))
     throw ModelChanged("limits");
 }
 

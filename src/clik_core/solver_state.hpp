@@ -18,7 +18,7 @@ struct Solver::State {
   Vector q_buffer;
   // What the solver was built from, to notice when the caller changes its (borrowed) model.
   int nq, nv, njoints, nframes;
-  Vector lower, upper, velocity;
+  Vector lower, upper, lower_velocity, upper_velocity;
   double rotation_tolerance;
 
   State(std::shared_ptr<const Model> model_, const SolverConfig& config);
