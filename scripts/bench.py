@@ -949,7 +949,7 @@ def core_markdown(core: dict[str, object]) -> list[str]:
         f"One more fixed-point iteration on the core (IT, M = {CORE_ITERATIONS_LOW} vs {CORE_ITERATIONS_HIGH}): "
         f"{fmt(core['it_iteration_core_us'], 2)} µs = {fmt(rat['it_iteration_core/ee_core'], 2)}× an EE step.",
         "",
-        f"`backend.run_batch` of {core['batch_runs']} IT runs: 1 thread "
+        f"`simulate.run_batch` of {core['batch_runs']} IT runs: 1 thread "
         f"{fmt(core['batch_seconds']['one_thread'], 2)} s, "
         f"2 threads {fmt(core['batch_seconds']['two_threads'], 2)} s "
         f"(speed-up {fmt(rat['batch_one_thread/two_threads'], 2)}).",
