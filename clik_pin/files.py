@@ -6,6 +6,7 @@ import json
 import math
 import os
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -65,6 +66,8 @@ def json_default(value: Any) -> Any:
         return value.tolist()
     if isinstance(value, Path):
         return str(value)
+    if isinstance(value, Mapping):  # a result's read-only params and meta
+        return dict(value)
     raise TypeError(f"{type(value).__name__} is not JSON serializable")
 
 
@@ -83,7 +86,7 @@ def finite_json(value: Any) -> Any:
     """``value`` for strict JSON: non-finite floats become ``None`` (in dicts, lists, tuples too)."""
     if isinstance(value, float):
         return value if math.isfinite(value) else None
-    if isinstance(value, dict):
+    if isinstance(value, Mapping):
         return {key: finite_json(item) for key, item in value.items()}
     if isinstance(value, (list, tuple)):
         return [finite_json(item) for item in value]

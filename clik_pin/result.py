@@ -13,8 +13,10 @@ import json
 import os
 import zipfile
 import zlib
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -34,6 +36,22 @@ _ARRAYS = (
 _OPTIONAL_ARRAYS = ("saturated", "task_scale")
 #: Statuses a result can have (see :mod:`clik_pin.status`).
 STATUSES = ("ok", "missed", "diverged", "singular", "limited", "not-converged")
+
+
+def read_only(value: Any) -> Any:
+    """``value`` made read-only: an array as a read-only view, a mapping (nested too) as a read-only mapping.
+
+    Other values (numbers, strings, lists) are returned as they are.
+    """
+    if isinstance(value, np.ndarray):
+        if not value.flags.writeable:
+            return value
+        view = value.view()
+        view.flags.writeable = False
+        return view
+    if isinstance(value, Mapping):
+        return MappingProxyType({key: read_only(item) for key, item in value.items()})
+    return value
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,6 +110,13 @@ class Result:
     task_scale: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
+        # immutable in fact, not only frozen: read-only arrays and mappings
+        for name in _ARRAYS + _OPTIONAL_ARRAYS:
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, read_only(value))
+        object.__setattr__(self, "params", read_only(self.params))
+        object.__setattr__(self, "meta", read_only(self.meta))
         steps = max(int(self.q.shape[0]) - 1, 0)
         if not self.status:
             object.__setattr__(self, "status", "diverged" if self.diverged else "ok")
@@ -99,9 +124,9 @@ class Result:
             raise InvalidArgument(f"status must be one of {STATUSES}, got {self.status!r}")
         object.__setattr__(self, "warnings", tuple(dict(item) for item in self.warnings))
         if self.saturated is None:
-            object.__setattr__(self, "saturated", np.zeros((steps, 0), dtype=bool))
+            object.__setattr__(self, "saturated", read_only(np.zeros((steps, 0), dtype=bool)))
         if self.task_scale is None:
-            object.__setattr__(self, "task_scale", np.ones(steps))
+            object.__setattr__(self, "task_scale", read_only(np.ones(steps)))
 
     @property
     def final_error_norm(self) -> float:

@@ -367,12 +367,12 @@ def judge(
         reach_from=None if base is not None and not stepper.base_held else (
             0 if base is None else int(base.q_index[-1]) + 1),
     )
-    result.params.update(tolerance=tolerance_obj.describe())
     if warn:
         issue_warnings(verdict.warnings, stacklevel=4)  # judge -> run -> the caller of run
     nv = task.model.nv
     return dataclasses.replace(
         result,
+        params={**result.params, "tolerance": tolerance_obj.describe()},
         diverged=result.diverged and not singular_stop,  # a singular stop is singular, not a divergence
         status=verdict.status,
         warnings=verdict.warnings,

@@ -262,3 +262,24 @@ def test_a_file_from_before_the_status_loads_with_defaults(result, tmp_path) -> 
     loaded = load_result(target)
     assert loaded.status == "diverged" and loaded.warnings == ()
     assert loaded.saturated.shape == (result.n_steps, 0) and np.all(loaded.task_scale == 1.0)
+
+
+def test_a_result_is_immutable_in_fact():
+    """Frozen fields, read-only arrays and read-only params/meta (nested too): nothing of a result can change."""
+    import dataclasses
+
+    import clik_pin
+
+    path = clik_pin.straight_line((0.0, -1.0, 1.0), (0.0, 0.1, -0.1), 5, 0.1)
+    result = clik_pin.run("elbow3r", "ee", path, (0.0, 0.0, 1.5707963), method="it", warn=False)
+    for name in ("q", "x", "error", "iterations", "converged", "saturated", "task_scale"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(result, name)[0] = 0
+    with pytest.raises(TypeError):
+        result.params["alpha"] = 1.0  # type: ignore[index]
+    with pytest.raises(TypeError):
+        result.meta["robot"]["source"] = "x"  # type: ignore[index]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        result.status = "ok"  # type: ignore[misc]
+    changed = dataclasses.replace(result, params={**result.params, "alpha": 2.0})
+    assert changed.params["alpha"] == 2.0 and result.params["alpha"] != 2.0

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -305,6 +305,6 @@ def _label(result) -> str:
 
 def _robot_identity(result) -> str:
     """What makes two results' robots the same: their URDF's SHA-256 when known, else the spec."""
-    described = result.meta.get("robot") if isinstance(result.meta, dict) else None
+    described = result.meta.get("robot") if isinstance(result.meta, Mapping) else None
     digest = described.get("urdf_sha256") if isinstance(described, dict) else None
     return f"sha256:{digest}" if digest else f"spec:{result.params['robot']}"
