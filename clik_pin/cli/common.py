@@ -215,13 +215,37 @@ def add_study_method_options(parser: argparse.ArgumentParser) -> None:
 
 
 def add_executor_options(parser: argparse.ArgumentParser) -> None:
-    """``--workers``, ``--dask``, ``--chunk-size``."""
+    """``--workers``, ``--oversubscribe``, ``--dask``, ``--chunk-size``."""
     group = parser.add_argument_group("execution")
-    group.add_argument("--workers", type=int, default=2, help="worker processes of the local pool (1: serial)")
+    group.add_argument("--workers", type=int, default=None,
+                       help="worker processes of the local pool, at most the machine's cores (1: serial; default: 2, "
+                       "or the cores if fewer)")
+    group.add_argument("--oversubscribe", action="store_true",
+                       help="allow more --workers (or --dask local:N workers) than cores, up to 8 per core")
     group.add_argument("--dask", default=None, metavar="ADDRESS",
                        help="run on a Dask scheduler (tcp://HOST:8786) or a local Dask cluster (local[:N]) instead")
     group.add_argument("--chunk-size", type=int, default=None,
                        help="runs per task sent to a worker (default: about 32 tasks, at most 256 runs each)")
+
+
+def check_executor_options(args: argparse.Namespace) -> None:
+    """Check ``--workers``, ``--dask local:N`` and ``--chunk-size`` before any work (fills in ``--workers``).
+
+    Raises:
+        InvalidArgument: For a count below 1, or more workers than cores without ``--oversubscribe``.
+    """
+    from clik_pin.processes import check_workers
+    from clik_pin.study.cluster import LOCAL
+    from clik_pin.study.sweep import default_workers
+
+    if args.workers is None:
+        args.workers = default_workers()
+    check_workers(args.workers, oversubscribe=args.oversubscribe)
+    local = LOCAL.match(args.dask or "")
+    if local and local.group(1):
+        check_workers(int(local.group(1)), option="--dask local:N", oversubscribe=args.oversubscribe)
+    if args.chunk_size is not None and args.chunk_size < 1:
+        raise InvalidArgument(f"--chunk-size must be >= 1, got {args.chunk_size}")
 
 
 @contextmanager
@@ -234,6 +258,23 @@ def executor_of(args: argparse.Namespace) -> Iterator[Any]:
 
     with dask_executor(args.dask) as executor:
         yield executor
+
+
+def check_out(path: str, *, force: bool, resume: bool = False) -> None:
+    """Refuse an existing study output before any work, unless ``--force`` (or ``--resume``) lets it be replaced.
+
+    Raises:
+        OutputError: If ``path`` exists without ``--force``/``--resume``, or is a folder.
+    """
+    from pathlib import Path
+
+    from clik_pin.exceptions import OutputError
+
+    target = Path(path)
+    if target.is_dir():
+        raise OutputError(f"{str(target)!r} is a folder; give a file name for --out")
+    if target.exists() and not (force or resume):
+        raise OutputError(f"{str(target)!r} exists; pass --force to replace it, or --resume to add to it")
 
 
 def study_problems(args: argparse.Namespace) -> list[Problem]:

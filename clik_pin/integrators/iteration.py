@@ -6,10 +6,12 @@ import math
 from dataclasses import dataclass
 
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.validation import positive, positive_int
+from clik_pin.validation import bounded_int, finite, positive
 
 #: Default cap on iterations when stopping on a tolerance.
 DEFAULT_CAP = 1000
+#: Most iterations of one step: what the compiled core's ``int`` holds.
+MAX_ITERATIONS = 2**31 - 1
 #: With a fixed iteration count, a step counts as converged if its last alteration is below this.
 CONVERGED_ALTERATION = 1e-8  # [rad] (∞-norm of the tangent vector)
 
@@ -48,12 +50,12 @@ class IterationRule:
     @classmethod
     def fixed(cls, count: int) -> IterationRule:
         """Exactly ``count`` iterations."""
-        return cls(count=positive_int(count, "iteration count"))
+        return cls(count=bounded_int(count, "iteration count", 1, MAX_ITERATIONS))
 
     @classmethod
     def tolerance(cls, tol: float, cap: int = DEFAULT_CAP) -> IterationRule:
         """Iterate until the alteration is ≤ ``tol``, at most ``cap`` times."""
-        return cls(tol=positive(tol, "iteration tolerance"), cap=positive_int(cap, "iteration cap"))
+        return cls(tol=positive(tol, "iteration tolerance"), cap=bounded_int(cap, "iteration cap", 1, MAX_ITERATIONS))
 
     @classmethod
     def parse(cls, text: str | int | IterationRule) -> IterationRule:
@@ -72,7 +74,14 @@ class IterationRule:
         if spec.lstrip("+-").isdigit():
             return cls.fixed(int(spec))
         if spec.startswith("tol:"):
-            fields = dict(part.split(":", 1) for part in spec.split(",") if ":" in part)
+            parts = [part.split(":", 1) for part in spec.split(",")]
+            names = [part[0].strip() for part in parts]
+            if any(len(part) != 2 for part in parts) or set(names) - {"tol", "cap"} or len(set(names)) != len(names):
+                raise InvalidArgument(
+                    f"cannot read iteration rule {text!r}: give tol:X once and cap:N at most once, "
+                    "e.g. tol:1e-10 or tol:1e-10,cap:200"
+                )
+            fields = {name: part[1] for name, part in zip(names, parts, strict=True)}
             try:
                 tol = float(fields["tol"])
                 cap = int(fields.get("cap", DEFAULT_CAP))
@@ -84,9 +93,20 @@ class IterationRule:
         raise InvalidArgument(f"unknown iteration rule {text!r}; use paper, a count such as 30, or tol:1e-10[,cap:200]")
 
     def budget(self, alpha: float) -> tuple[int, float | None]:
-        """``(max_iterations, tol)`` for gain ``alpha`` [1/s]."""
+        """``(max_iterations, tol)`` for gain ``alpha`` [1/s].
+
+        Raises:
+            InvalidArgument: If the paper's rule at ``alpha`` exceeds :data:`MAX_ITERATIONS` (or α is not finite).
+        """
         if self.paper:
-            return math.floor(5.0 * (1.0 + alpha)), None
+            gain = finite(alpha, "alpha")
+            count = 5.0 * (1.0 + gain)
+            if not count <= MAX_ITERATIONS:
+                raise InvalidArgument(
+                    f"the paper's rule M = floor(5(1+α)) gives {count:.3g} iterations per step at α = {gain:g}, more "
+                    f"than {MAX_ITERATIONS}; give a smaller α or another rule (e.g. tol:1e-10,cap:1000)"
+                )
+            return math.floor(count), None
         if self.count is not None:
             return self.count, None
         return self.cap, self.tol

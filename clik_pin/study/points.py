@@ -133,7 +133,7 @@ def build_problem(problem: Problem) -> Built:
     from clik_pin.paths import geodesic, offset_target, pose_target, straight_line
     from clik_pin.robot import load_robot
     from clik_pin.tasks import make_task
-    from clik_pin.validation import as_vector
+    from clik_pin.validation import as_vector, check_run_size
 
     robot = load_robot(problem.robot)
     frame = problem.frame or default_frame_of(robot)  # known arms by name or by their URDF's hash
@@ -148,6 +148,7 @@ def build_problem(problem: Problem) -> Built:
         raise InvalidArgument(f"--q0 needs {robot.model.nq} values (nq of {robot.name}), got {len(problem.q0)}")
     else:
         q0 = as_vector(problem.q0, "--q0", robot.model.nq)
+    check_run_size(problem.steps, robot.model.nq, task.value_size + task.dim)
     if problem.line is not None:
         start, displacement, per_step = problem.line
         path = straight_line(start, displacement, problem.steps, problem.dt, velocity_per_step=per_step)
@@ -396,3 +397,43 @@ def evaluate_study_point(point: StudyPoint, bound: bool = True) -> Row:
             )
     row["seconds"] = time.perf_counter() - started
     return row
+
+
+def check_points(points: list[StudyPoint] | tuple[StudyPoint, ...]) -> None:
+    """Make, before any run, the checks ``clik-pin run`` makes, for every point of a study.
+
+    Each problem is built (robot, frame, task, θ[0], path: :func:`build_problem`, which also
+    checks that N steps fit in memory), each method setting gets its step built once
+    (method, ϑ, solver, iteration rule, inverse, limits, θ[0] inside the limits) and every α is
+    checked with its iteration budget. So a study refuses bad input with the message and exit
+    code of ``run`` instead of writing a CSV of ``error`` rows.
+
+    Raises:
+        ClikError: The first problem found (an :class:`InvalidArgument` for bad input).
+    """
+    from clik_pin.inverse import make_inverse
+    from clik_pin.stepping import make_stepper
+    from clik_pin.validation import non_negative
+
+    settings: set[tuple[object, ...]] = set()
+    for point in points:
+        non_negative(point.alpha, "alpha", " [1/s]")
+        method = get_method(point.method, point.theta)
+        if method.implicit:
+            IterationRule.parse(point.iterations).budget(point.alpha)
+        if point.backend not in BACKENDS:
+            raise InvalidArgument(f"unknown backend {point.backend!r}; use one of {', '.join(BACKENDS)}")
+        setting = (point.problem, point.method, point.theta, point.solver, point.iterations)
+        if setting in settings:
+            continue
+        settings.add(setting)
+        problem = point.problem
+        built = build_problem(problem)
+        stepper = make_stepper(
+            built.task, built.path, alpha=point.alpha, method=point.method, theta=point.theta,
+            solver=point.solver if method.implicit else "fixed-point",
+            iterations=point.iterations if method.implicit else "paper",
+            inverse=make_inverse(problem.inverse, problem.damping), limits=problem.limits,
+        )
+        if stepper.joint_limits is not None:
+            stepper.joint_limits.check(built.q0)

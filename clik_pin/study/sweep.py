@@ -31,7 +31,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-import signal
+import os
 import sys
 import time
 from collections.abc import Callable, Hashable, Sequence
@@ -42,12 +42,17 @@ from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
-from clik_pin.exceptions import InvalidArgument, ResultFileError
-from clik_pin.files import write_text
-from clik_pin.validation import non_negative, positive
+from clik_pin.exceptions import InvalidArgument, OutputError, ResultFileError
+from clik_pin.files import exclusive, write_text
+from clik_pin.processes import check_workers, usable_cores, worker_init
+from clik_pin.validation import check_memory, finite, non_negative, positive
 
-#: Default number of worker processes.
+#: Default number of worker processes (fewer on a machine with fewer cores).
 DEFAULT_WORKERS = 2
+#: Most points of one α grid (``--alpha START STOP STEP``).
+MAX_GRID_POINTS = 1_000_000
+#: Memory a point and its row take while a sweep runs, roughly [B] (a row is ~45 Python values).
+BYTES_PER_POINT = 16_000
 #: Default seconds between atomic rewrites of the CSV.
 CHECKPOINT_SECONDS = 5.0  # [s]
 #: Sentinel for "make a process pool" (the default ``executor``).
@@ -115,31 +120,57 @@ class Schema:
         )
 
 
-def alpha_grid(start: float, stop: float, step: float) -> list[float]:
+def alpha_grid(start: float, stop: float, step: float, *, max_points: int = MAX_GRID_POINTS) -> list[float]:
     """start, start+step, …, stop (inclusive), rounded to 10 decimals so 0.1 steps print cleanly.
 
+    Args:
+        start: First α ≥ 0 [1/s].
+        stop: Last α ≥ ``start`` [1/s] (finite).
+        step: Step > 0 [1/s].
+        max_points: Most points the grid may have (checked before it is built).
+
     Raises:
-        InvalidArgument: If ``step`` ≤ 0, ``start`` < 0 or ``stop`` < ``start``.
+        InvalidArgument: If a bound is not finite, ``step`` ≤ 0, ``start`` < 0,
+            ``stop`` < ``start``, or the grid would have more than ``max_points`` points.
     """
     step = positive(step, "alpha step", " [1/s]")
     start = non_negative(start, "alpha start", " [1/s]")
+    stop = finite(stop, "alpha stop")
     if stop < start:
         raise InvalidArgument(f"alpha stop must be >= start, got start={start:g}, stop={stop:g}")
-    count = int(math.floor((stop - start) / step + 1e-9)) + 1
-    return [round(start + i * step, 10) for i in range(count)]
+    span = (stop - start) / step  # finite: both bounds are, and step > 0 (may still be huge)
+    if not span < max_points:
+        raise InvalidArgument(
+            f"--alpha {start:g} {stop:g} {step:g} would have about {span + 1:.3g} points, more than {max_points}; "
+            "give a larger step or a shorter range"
+        )
+    count = int(math.floor(span + 1e-9)) + 1
+    grid = [round(start + i * step, 10) for i in range(count)]
+    if len(set(grid)) != len(grid):
+        raise InvalidArgument(
+            f"--alpha step {step:g} is too small to tell the gains apart at {stop:g} (10 decimals); give a larger step"
+        )
+    return grid
 
 
 def _evaluate_chunk(evaluate: Callable[[Any], Row], points: Sequence[Any]) -> list[Row]:
     return [evaluate(point) for point in points]
 
 
-def _ignore_sigint() -> None:  # pragma: no cover - runs in worker processes
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+def default_workers() -> int:
+    """:data:`DEFAULT_WORKERS`, or the machine's cores if it has fewer."""
+    return min(DEFAULT_WORKERS, usable_cores())
 
 
-def process_pool(workers: int = DEFAULT_WORKERS) -> ProcessPoolExecutor:
-    """A process pool whose workers ignore SIGINT (Ctrl-C interrupts only the parent)."""
-    return ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+def process_pool(workers: int = DEFAULT_WORKERS, *, oversubscribe: bool = False) -> ProcessPoolExecutor:
+    """A process pool whose workers die with this process and ignore SIGINT (Ctrl-C interrupts only the parent).
+
+    Raises:
+        InvalidArgument: For more workers than cores without ``oversubscribe`` (see
+            :func:`clik_pin.processes.check_workers`).
+    """
+    workers = check_workers(workers, oversubscribe=oversubscribe)
+    return ProcessPoolExecutor(max_workers=workers, initializer=worker_init, initargs=(os.getpid(),))
 
 
 def run_sweep(
@@ -155,6 +186,8 @@ def run_sweep(
     chunk_size: int | None = None,
     checkpoint_seconds: float = CHECKPOINT_SECONDS,
     description: str = "sweep",
+    overwrite: bool = True,
+    oversubscribe: bool = False,
 ) -> list[Row]:
     """Run every point (see the module docstring for execution, files and resume).
 
@@ -166,34 +199,68 @@ def run_sweep(
             keeps them in memory only.
         executor: ``"process"`` (a process pool of ``workers``), ``None`` (serial, in process)
             or any :class:`~concurrent.futures.Executor`.
-        workers: Processes of the default pool; 1 means serial.
-        resume: Read ``csv_path`` if it exists and skip the points it already holds.
+        workers: Processes of the default pool (at most the machine's cores, and never more
+            than the chunks); 1 means serial.
+        resume: Read ``csv_path`` if it exists and skip the points it already holds (rows are
+            checked; a torn last row is dropped and run again, with a note on stderr).
         progress: Show a tqdm bar; by default only when stderr is a terminal.
         chunk_size: Points per submitted task (fewer, larger tasks cut executor overhead);
             ``None``: about :data:`AUTO_CHUNKS` chunks of at most :data:`MAX_AUTO_CHUNK` points.
         checkpoint_seconds: Seconds between CSV rewrites.
         description: Label of the progress bar.
+        overwrite: Replace an existing ``csv_path`` (without ``resume``); ``False`` refuses it.
+        oversubscribe: Allow more ``workers`` than cores.
 
     Returns:
         The rows, in the order of ``points`` (resumed rows not in ``points`` follow).
 
     Raises:
-        InvalidArgument: For a bad ``executor``, ``workers`` or ``chunk_size``.
+        InvalidArgument: For a bad ``executor``, ``workers`` or ``chunk_size``, or a grid whose
+            rows would not fit in memory.
+        OutputError: If ``csv_path`` exists and neither ``overwrite`` nor ``resume`` is set, or
+            another sweep is writing it (a lock file ``<csv_path>.lock`` holds its pid).
         ResultFileError: If ``resume`` finds a CSV that is not a sweep file of this schema.
         KeyboardInterrupt: After writing the finished rows, if interrupted.
     """
-    from tqdm import tqdm
-
     if isinstance(executor, str) and executor != PROCESS:
         raise InvalidArgument(f"executor must be 'process', None or a concurrent.futures.Executor, got {executor!r}")
-    if workers < 1 or (chunk_size is not None and chunk_size < 1):
-        raise InvalidArgument(f"workers and chunk_size must be >= 1, got {workers} and {chunk_size}")
-    target = Path(csv_path) if csv_path is not None else None
+    if isinstance(executor, str):
+        check_workers(workers, option="workers", oversubscribe=oversubscribe)
+    if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1):
+        raise InvalidArgument(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    check_memory(float(len(points)) * BYTES_PER_POINT, f"a sweep of {len(points)} runs ({BYTES_PER_POINT} B each)",
+                 "give fewer gains, methods or settings, or split the sweep into several CSVs")
+    if csv_path is None:
+        return _run_points(points, evaluate, schema, None, {}, executor, workers, progress, chunk_size,
+                           checkpoint_seconds, description)
+    target = Path(csv_path)
+    if target.exists() and not (overwrite or resume):
+        raise OutputError(f"{str(target)!r} exists; pass --force to replace it, or --resume to add to it")
+    with exclusive(target):
+        done: dict[tuple[str, ...], Row] = {}
+        if resume and target.exists():
+            for row in read_csv(target, schema, torn="drop"):
+                done[schema.key(row)] = row
+        return _run_points(points, evaluate, schema, target, done, executor, workers, progress, chunk_size,
+                           checkpoint_seconds, description)
 
-    done: dict[tuple[str, ...], Row] = {}
-    if resume and target is not None and target.exists():
-        for row in read_csv(target, schema):
-            done[schema.key(row)] = row
+
+def _run_points(
+    points: Sequence[P],
+    evaluate: Callable[[P], Row],
+    schema: Schema,
+    target: Path | None,
+    done: dict[tuple[str, ...], Row],
+    executor: Executor | str | None,
+    workers: int,
+    progress: bool | None,
+    chunk_size: int | None,
+    checkpoint_seconds: float,
+    description: str,
+) -> list[Row]:
+    """The body of :func:`run_sweep`, once its checks are done and its file is locked."""
+    from tqdm import tqdm
+
     wanted = [point for point in points if point.key not in done]
 
     # One run per work key; each point gets a copy of the row with its own fields.
@@ -221,7 +288,8 @@ def run_sweep(
     own_pool = None
     pool: Executor | None
     if isinstance(executor, str):
-        pool = own_pool = process_pool(workers) if workers > 1 and len(chunks) > 1 else None
+        count = min(workers, len(chunks))  # a worker more than the chunks would only idle
+        pool = own_pool = process_pool(count, oversubscribe=True) if count > 1 else None
     else:
         pool = executor
     futures: dict[Future[list[Row]], list[P]] = {}
@@ -270,9 +338,12 @@ def _format(value: Any) -> str:
 
 
 def _parse(text: str, kind: type) -> Any:
+    """A CSV cell as ``kind``; :class:`ValueError` if it is not one."""
     if text == "":
         return None if kind is not str else ""
     if kind is bool:
+        if text not in ("true", "false"):
+            raise ValueError(f"not true/false: {text!r}")
         return text == "true"
     if kind is int:
         return int(text)
@@ -303,26 +374,71 @@ def write_csv(rows: Sequence[Row], path: str | Path, schema: Schema) -> Path:
     return write_text(path, csv_text(rows, schema))
 
 
-def read_csv(path: str | Path, schema: Schema) -> list[Row]:
+def read_csv(path: str | Path, schema: Schema, *, torn: str = "raise") -> list[Row]:
     """Read a sweep CSV back into typed rows (floats, ints, bools; empty cells as ``None``).
 
+    Every row is checked: its cells have the schema's types, its numeric key columns are finite
+    and it has as many cells as the header. A file cut while it was written (a crash outside
+    this package's atomic writes, a copy that stopped) ends in a torn row: with
+    ``torn="drop"`` that last row is dropped with a note on stderr (its point is run again);
+    any other bad row is an error.
+
+    Args:
+        path: The CSV.
+        schema: Its columns.
+        torn: ``"raise"`` or ``"drop"``: what to do with a bad last row.
+
     Raises:
-        ResultFileError: If the file is missing or lacks the key columns.
+        ResultFileError: If the file is missing, not text, lacks the key columns, or has a bad row
+            (the message names the line and the column).
     """
     source = Path(path)
     try:
-        text = source.read_text()
-    except OSError as error:
+        text = source.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        reason = getattr(error, "strerror", None) or "not UTF-8 text"
         raise ResultFileError(
-            f"cannot read sweep file {str(source)!r} ({error.strerror}); give a CSV written by a sweep"
+            f"cannot read sweep file {str(source)!r} ({reason}); give a CSV written by a sweep"
         ) from None
-    reader = csv.DictReader(io.StringIO(text))
-    missing = [name for name in schema.key_columns if name not in (reader.fieldnames or [])]
-    if missing:
-        raise ResultFileError(
-            f"{str(source)!r} is not a sweep CSV (missing columns {missing}); delete it or drop --resume"
-        )
-    return [
-        {name: _parse(value or "", schema.column_types.get(name, str)) for name, value in row.items()}
-        for row in reader
-    ]
+    try:
+        table = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as error:
+        raise ResultFileError(f"{str(source)!r} is not a sweep CSV ({error}); delete it or drop --resume") from None
+    header = table[0] if table else []
+    missing = [name for name in schema.key_columns if name not in header]
+    if missing or len(set(header)) != len(header):
+        detail = f"missing columns {missing}" if missing else "repeated column names"
+        raise ResultFileError(f"{str(source)!r} is not a sweep CSV ({detail}); delete it or drop --resume")
+    body = table[1:]
+    if body and torn == "drop" and not text.endswith("\n"):  # the writer ends every row with a newline
+        print(f"clik-pin: note: {str(source)!r} ends in a torn row (line {len(body) + 1}, cut before its end); "
+              "dropped it, its point is run again", file=sys.stderr)
+        body = body[:-1]
+    rows: list[Row] = []
+    for number, cells in enumerate(body, start=2):
+        try:
+            rows.append(_typed_row(header, cells, schema))
+        except ValueError as error:
+            raise ResultFileError(
+                f"{str(source)!r} line {number} is not a sweep row ({error}); delete the line or the file, "
+                "or drop --resume"
+            ) from None
+    return rows
+
+
+def _typed_row(header: list[str], cells: list[str], schema: Schema) -> Row:
+    """One CSV row as typed values; :class:`ValueError` naming the bad column."""
+    if len(cells) != len(header):
+        raise ValueError(f"{len(cells)} cells, the header has {len(header)}")
+    row: Row = {}
+    for name, cell in zip(header, cells, strict=True):
+        kind = schema.column_types.get(name, str)
+        try:
+            row[name] = _parse(cell, kind)
+        except ValueError:
+            raise ValueError(f"column {name!r} is {cell!r}, not a {kind.__name__}") from None
+    for name in schema.key_columns:
+        value = row[name]
+        if schema.column_types[name] in (float, int) and value is not None and not math.isfinite(value):
+            raise ValueError(f"key column {name!r} is {value!r}, not finite")
+    return row

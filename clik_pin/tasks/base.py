@@ -8,7 +8,28 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin.exceptions import InvalidArgument
 from clik_pin.robot import resolve_frame
+
+
+def require_degrees_of_freedom(model: pin.Model) -> None:
+    """Refuse a model without degrees of freedom before any Pinocchio call on it.
+
+    Pinocchio's frame Jacobians of a model with ``nv == 0`` (no joint, or only fixed joints)
+    write out of bounds and crash the interpreter, so every task checks this first.
+
+    Raises:
+        InvalidArgument: If ``model`` is not a Pinocchio model or has ``nv == 0``.
+    """
+    nv = getattr(model, "nv", None)
+    if not isinstance(nv, int):
+        raise InvalidArgument(f"a task needs a pinocchio.Model, got {type(model).__name__}")
+    if nv < 1:
+        name = getattr(model, "name", "")
+        raise InvalidArgument(
+            f"{f'robot {name!r}' if name else 'the model'} has no degrees of freedom (nv = 0: no joint, or only fixed joints); "
+            "CLIK needs at least one movable joint: give a robot with revolute or prismatic joints"
+        )
 
 
 def local_frame_kinematics(
@@ -18,7 +39,11 @@ def local_frame_kinematics(
 
     pin 4.1's ``computeFrameJacobian(..., LOCAL)`` leaves ``data.oMi``/``data.oMf`` stale, so
     this runs the joint pass (forward kinematics and joint Jacobians) and reads the frame from it.
+
+    Raises:
+        InvalidArgument: If the model has no degrees of freedom (Pinocchio would crash).
     """
+    require_degrees_of_freedom(model)
     pin.computeJointJacobians(model, data, q)
     placement = pin.updateFramePlacement(model, data, frame_id)
     return placement, pin.getFrameJacobian(model, data, frame_id, pin.LOCAL)
@@ -46,6 +71,7 @@ class Task(ABC):
     kind: str
 
     def __init__(self, model: pin.Model, frame: str | int) -> None:
+        require_degrees_of_freedom(model)
         self.model = model
         self.frame_id = resolve_frame(model, frame)
         self.frame = model.frames[self.frame_id].name
