@@ -180,8 +180,10 @@ def bounded_int(value: object, name: str, low: int, high: int) -> int:
     """
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise InvalidArgument(f"{name} must be an integer, got {value!r}")
-    if not low <= int(value) <= high:
-        raise InvalidArgument(f"{name} must lie in [{low}, {high}], got {value!r}")
+    if int(value) < low:
+        raise InvalidArgument(f"{name} must be an integer >= {low}, got {value!r}")
+    if int(value) > high:
+        raise InvalidArgument(f"{name} must be an integer <= {high}, got {value!r}")
     return int(value)
 
 

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import functools
+from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from clik_pin.cli.common import (
     add_executor_options,
@@ -12,10 +14,17 @@ from clik_pin.cli.common import (
     add_robot_options,
     add_subparser,
     add_task_options,
+    check_executor_options,
     executor_of,
     study_problems,
 )
 from clik_pin.exceptions import InvalidArgument
+
+if TYPE_CHECKING:
+    from clik_pin.study.points import Problem, StudyPoint
+
+#: The files ``--out`` receives.
+OUTPUTS = ("margins.json", "margins.csv", "margins.png")
 
 EXAMPLES = """  clik-pin margins                                   # the paper's elbow arm and path (scenario paper)
   clik-pin margins --scenarios paper-consistent --methods ie it --resolution 0.01
@@ -42,6 +51,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     group.add_argument("--coarse-step", type=float, default=0.5, help="step of the bracketing grid [1/s]")
     group.add_argument("--resolution", type=float, default=0.01, help="width of the final brackets [1/s]")
     parser.add_argument("--out", default=None, help="folder for margins.json, margins.csv (every run) and margins.png")
+    parser.add_argument("--force", action="store_true", help="replace those files in --out if they exist")
     add_executor_options(parser)
     add_quiet(parser)
     parser.set_defaults(func=run)
@@ -50,11 +60,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Search the margins, print the table, write JSON, CSV and the plot."""
     from clik_pin.integrators import IterationRule, get_method
-    from clik_pin.study.margins import text_table
-    from clik_pin.study.points import NOT_USED, SCHEMA, StudyPoint, evaluate_study_point
-    from clik_pin.study.search import find_margins
-    from clik_pin.study.sweep import write_csv
+    from clik_pin.study.points import NOT_USED, StudyPoint, check_points
+    from clik_pin.study.sweep import alpha_grid
+    from clik_pin.validation import positive
 
+    folder = Path(args.out) if args.out else None
+    if folder is not None:
+        _check_folder(folder, args.force)
+    check_executor_options(args)
+    positive(args.resolution, "--resolution", " [1/s]")
+    grid = alpha_grid(0.0, positive(args.alpha_max, "--alpha-max", " [1/s]"),
+                      positive(args.coarse_step, "--coarse-step", " [1/s]"))
     problems = study_problems(args)
     if len(problems) != 1:
         raise InvalidArgument("margins searches one problem at a time: give one scenario or one --dt")
@@ -68,12 +84,41 @@ def run(args: argparse.Namespace) -> int:
             implicit = get_method(method, theta).implicit
             points.append(StudyPoint(problem, method, 0.0, theta, args.solver if implicit else NOT_USED,
                                      rule if implicit else NOT_USED))
+    check_points(points + [replace(point, alpha=grid[-1]) for point in points])  # run's checks, at both ends
+    if folder is None:
+        return _search(args, problem, points)
+    from clik_pin.files import exclusive
+
+    with exclusive(folder / "margins"):
+        _check_folder(folder, args.force)  # again, now that no other run can write it
+        return _search(args, problem, points, folder)
+
+
+def _check_folder(folder: Path, force: bool) -> None:
+    """Refuse an --out that is a file, or holds margins files, without ``--force``."""
+    from clik_pin.exceptions import OutputError
+
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(f"{str(folder)!r} is a file; --out takes a folder (for margins.json, .csv, .png)")
+    present = [name for name in OUTPUTS if (folder / name).exists()]
+    if present and not force:
+        raise OutputError(f"{str(folder)!r} already holds {', '.join(present)}; pass --force to replace them, "
+                          "or choose another --out")
+
+
+def _search(args: argparse.Namespace, problem: Problem, points: list[StudyPoint], folder: Path | None = None) -> int:
+    """Run the search, print the table, write the files into ``folder``."""
+    from clik_pin.study.margins import text_table
+    from clik_pin.study.points import SCHEMA, evaluate_study_point
+    from clik_pin.study.search import find_margins
+    from clik_pin.study.sweep import write_csv
+
     with executor_of(args) as executor:
         pool = None
         if executor == "process" and args.workers > 1:
             from clik_pin.study.sweep import process_pool
 
-            pool = process_pool(args.workers)
+            pool = process_pool(args.workers, oversubscribe=args.oversubscribe)
         try:
             table, rows = find_margins(
                 points, alpha_max=args.alpha_max, coarse_step=args.coarse_step, resolution=args.resolution,
@@ -90,11 +135,10 @@ def run(args: argparse.Namespace) -> int:
         print(text_table(table))
         if errors:
             print(f"{len(errors)} runs failed by themselves, e.g.: {errors[0]['stop_reason']}")
-    if args.out:
+    if folder is not None:
         from clik_pin.files import write_json
         from clik_pin.study.plot import margins_figure
 
-        folder = Path(args.out)
         write_json(folder / "margins.json", {"problem": problem.path_text(), "robot": problem.robot,
                                              "resolution": args.resolution, "margins": table})
         rows.sort(key=lambda row: (row["label"], row["alpha"]))

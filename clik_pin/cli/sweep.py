@@ -7,13 +7,13 @@ import functools
 
 from clik_pin.cli.common import (
     add_executor_options,
-    check_executor_options,
-    check_out,
     add_quiet,
     add_robot_options,
     add_study_method_options,
     add_subparser,
     add_task_options,
+    check_executor_options,
+    check_out,
     executor_of,
     show_progress,
     study_problems,
@@ -63,7 +63,6 @@ def gains(args: argparse.Namespace) -> list[float]:
         InvalidArgument: If neither or both are given.
     """
     from clik_pin.study.sweep import alpha_grid
-
     from clik_pin.validation import non_negative
 
     if (args.alpha is None) == (args.alphas is None):

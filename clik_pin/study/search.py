@@ -25,7 +25,7 @@ from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from clik_pin.exceptions import InvalidArgument
+from clik_pin.exceptions import ClikError, InvalidArgument
 from clik_pin.integrators import get_method
 from clik_pin.study.margins import margin_le
 from clik_pin.study.points import StudyPoint, evaluate_study_point
@@ -64,9 +64,15 @@ class _Search:
             self.low = alpha
 
     def midpoint(self, resolution: float) -> float | None:
-        if self.high is None or self.low is None or self.high - self.low <= resolution * (1 + 1e-9):
+        """The next gain to run, or ``None`` once the bracket is ``resolution`` wide or no float lies inside it."""
+        low, high = self.low, self.high
+        if high is None or low is None or high - low <= resolution * (1 + 1e-9):
             return None
-        return round(0.5 * (self.low + self.high), 12)
+        middle = 0.5 * (low + high)
+        rounded = round(middle, 12)  # clean gains in the CSV while the bracket is wider than 1e-12
+        if low < rounded < high:
+            return rounded
+        return middle if low < middle < high else None  # the bracket is down to the float spacing
 
 
 def find_margins(
@@ -98,10 +104,18 @@ def find_margins(
         "theorem1_le_contraction"}`` and every row that was run.
 
     Raises:
-        InvalidArgument: For a resolution not below the coarse step, or no points.
+        InvalidArgument: For a bound that is not finite, a resolution not below the coarse step,
+            a coarse grid of too many points, or no points.
+        ClikError: If no run of a method's coarse grid was valid (every row an ``error``): such
+            a method has no margin.
     """
+    from clik_pin.validation import positive
+
     if not points:
         raise InvalidArgument("no methods to search: give at least one method")
+    positive(alpha_max, "--alpha-max", " [1/s]")
+    positive(coarse_step, "--coarse-step", " [1/s]")
+    positive(resolution, "--resolution", " [1/s]")
     if not 0 < resolution < coarse_step:
         raise InvalidArgument(
             f"the resolution must be > 0 and below the coarse step, got {resolution:g} and {coarse_step:g}"
@@ -113,6 +127,13 @@ def find_margins(
         known[(str(row["label"]), float(row["alpha"]))] = row
     todo = [(label, alpha) for label in by_label for alpha in grid if (label, alpha) not in known]
     known.update(_run_batch(by_label, todo, executor, evaluate))
+    for label in by_label:
+        coarse = [known[(label, alpha)] for alpha in grid]
+        if all(row["verdict"] == "error" for row in coarse):
+            raise ClikError(
+                f"no run of method {label} was valid ({len(coarse)} gains from 0 to {grid[-1]:g}, all errors), "
+                f"so it has no margin; e.g.: {coarse[0]['stop_reason']}"
+            )
 
     searches: list[_Search] = []
     for label, point in by_label.items():

@@ -26,8 +26,9 @@ def require_degrees_of_freedom(model: pin.Model) -> None:
         raise InvalidArgument(f"a task needs a pinocchio.Model, got {type(model).__name__}")
     if nv < 1:
         name = getattr(model, "name", "")
+        who = f"robot {name!r}" if name else "the model"
         raise InvalidArgument(
-            f"{f'robot {name!r}' if name else 'the model'} has no degrees of freedom (nv = 0: no joint, or only fixed joints); "
+            f"{who} has no degrees of freedom (nv = 0: no joint, or only fixed joints); "
             "CLIK needs at least one movable joint: give a robot with revolute or prismatic joints"
         )
 
