@@ -32,7 +32,7 @@ def atomic_write(target: Path, write: Any, *, overwrite: bool = False) -> Path:
     """
     target = Path(target)
     if target.exists() and not overwrite:
-        raise OutputError(f"{str(target)!r} exists; pass --force (overwrite=True) to replace it")
+        raise OutputError(f"{str(target)!r} exists; pass overwrite=True to replace it")
     folder = target.parent if str(target.parent) else Path(".")
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -54,7 +54,7 @@ def atomic_write(target: Path, write: Any, *, overwrite: bool = False) -> Path:
                 Path(temporary).unlink(missing_ok=True)
                 raise OutputError(
                     f"{str(target)!r} was written by another process while this one ran; kept it. Choose another "
-                    "file, or pass --force (overwrite=True) to replace it"
+                    "file, or pass overwrite=True to replace it"
                 ) from None
             except OSError:  # a file system without hard links: the check above is all we can do
                 os.replace(temporary, target)

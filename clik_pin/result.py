@@ -34,6 +34,10 @@ _ARRAYS = (
 _OPTIONAL_ARRAYS = ("saturated", "task_scale")
 #: Statuses a result can have (see :mod:`clik_pin.status`).
 STATUSES = ("ok", "missed", "diverged", "singular", "limited")
+#: Most bytes a result file may unpack to [B] (also at most half the free memory, checked first).
+MAX_RESULT_BYTES = 4 * 2**30
+#: Most entries of a result archive (its arrays and ``meta``).
+MAX_ENTRIES = 64
 
 
 @dataclass(frozen=True, eq=False)
@@ -278,6 +282,7 @@ def load_result(path: str | os.PathLike[str]) -> Result:
             f"result file {str(source)!r} does not exist; give the .npz written by `clik-pin run --out`"
         )
     try:
+        _check_unpacked_size(source)
         with np.load(source, allow_pickle=False) as archive:
             if "meta" not in archive.files:
                 raise ResultFileError(f"{str(source)!r} is an .npz archive but not a clik_pin result (no 'meta' entry)")
@@ -305,9 +310,11 @@ def load_result(path: str | os.PathLike[str]) -> Result:
                 raise ResultFileError(
                     f"{str(source)!r} is missing arrays {missing}; it is truncated or from another program"
                 )
+            _check_header(source, header)
             arrays = {name: archive[name] for name in _ARRAYS}
             optional = {name: archive[name] for name in _OPTIONAL_ARRAYS if name in archive.files}
         _check_shapes(source, arrays, optional)
+        _check_values(source, {**arrays, **optional})
         status = header.get("status") or ("diverged" if header["diverged"] else "ok")
         if status not in STATUSES:
             raise ResultFileError(
@@ -315,7 +322,8 @@ def load_result(path: str | os.PathLike[str]) -> Result:
             )
     except ResultFileError:
         raise
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, KeyError, TypeError) as error:
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error, KeyError, TypeError, MemoryError,
+            OverflowError, RecursionError, AttributeError, NotImplementedError) as error:
         # Damaged bytes surface from zipfile/zlib/numpy as any of these; all mean "not readable".
         raise ResultFileError(
             f"cannot read result file {str(source)!r} ({type(error).__name__}); "
@@ -352,4 +360,100 @@ def _check_shapes(
     if rows < 1 or bad:
         raise ResultFileError(
             f"{str(source)!r} has inconsistent arrays {bad or ['t']}; it is damaged or from another program"
+        )
+
+
+def _check_unpacked_size(source: Path) -> None:
+    """Refuse, before anything is decompressed, an archive that would unpack to too much.
+
+    The sizes come from the zip directory (which :mod:`zipfile` then holds each entry to) and
+    from each ``.npy`` header (shape × item size must fit in its entry), so a small file that
+    claims or inflates to gigabytes (a zip bomb) costs nothing.
+
+    Raises:
+        ResultFileError: If the archive has too many entries, unpacks to more than
+            :data:`MAX_RESULT_BYTES` or half the free memory, or an array header claims more
+            than its entry holds.
+    """
+    from clik_pin.validation import MEMORY_SHARE, available_memory
+
+    with zipfile.ZipFile(source) as archive:
+        entries = archive.infolist()
+        if len(entries) > MAX_ENTRIES:
+            raise ResultFileError(
+                f"{str(source)!r} has {len(entries)} entries, a result has at most {MAX_ENTRIES}; "
+                "it is not a clik_pin result"
+            )
+        total = sum(entry.file_size for entry in entries)
+        limit = min(MAX_RESULT_BYTES, int(MEMORY_SHARE * available_memory()))
+        if total > limit:
+            raise ResultFileError(
+                f"{str(source)!r} would unpack to {total} bytes, more than the {limit} a result may take here; "
+                "it is not a clik_pin result (or one too large to load on this machine)"
+            )
+        for entry in entries:
+            if not entry.filename.endswith(".npy"):
+                continue
+            with archive.open(entry) as handle:
+                version = np.lib.format.read_magic(handle)
+                if version == (1, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_1_0(handle)
+                elif version in ((2, 0), (3, 0)):
+                    shape, _, dtype = np.lib.format.read_array_header_2_0(handle)
+                else:
+                    raise ResultFileError(f"{str(source)!r} has an array of unknown .npy version {version}")
+            claimed = int(np.prod(shape, dtype=object)) * dtype.itemsize
+            if claimed > entry.file_size:
+                raise ResultFileError(
+                    f"{str(source)!r}: array {entry.filename!r} claims {claimed} bytes in an entry of "
+                    f"{entry.file_size}; it is damaged or crafted"
+                )
+
+
+def _check_header(source: Path, header: dict[str, Any]) -> None:
+    """Raise :class:`ResultFileError` unless the header's entries have the types a result writes."""
+
+    def bad(what: str) -> ResultFileError:
+        return ResultFileError(f"{str(source)!r} has a header whose {what}; it is damaged or from another program")
+
+    if not isinstance(header["diverged"], bool):
+        raise bad(f"'diverged' is {header['diverged']!r}, not true/false")
+    step = header["stop_step"]
+    if step is not None and (isinstance(step, bool) or not isinstance(step, int) or step < 0):
+        raise bad(f"'stop_step' is {step!r}, not a step number")
+    if header["stop_reason"] is not None and not isinstance(header["stop_reason"], str):
+        raise bad("'stop_reason' is not text")
+    for name in ("params", "meta"):
+        if not isinstance(header[name], dict):
+            raise bad(f"{name!r} is a {type(header[name]).__name__}, not an object")
+    robot = header["params"].get("robot")
+    if robot is not None and not isinstance(robot, str):
+        raise bad(f"'params.robot' is {robot!r}, not a robot name or path")
+    if header.get("status") is not None and not isinstance(header["status"], str):
+        raise bad("'status' is not text")
+    warnings = header.get("warnings") or []
+    if not isinstance(warnings, list):
+        raise bad("'warnings' is not a list")
+    for warning in warnings:
+        if not isinstance(warning, dict) or not isinstance(warning.get("kind"), str) \
+                or not isinstance(warning.get("message"), str):
+            raise bad(f"warning {warning!r} is not an object with text 'kind' and 'message'")
+        step = warning.get("step")
+        if step is not None and (isinstance(step, bool) or not isinstance(step, int)):
+            raise bad(f"warning step {step!r} is not a step number")
+
+
+def _check_values(source: Path, arrays: dict[str, NDArray[Any]]) -> None:
+    """Raise :class:`ResultFileError` unless every array is numeric and ``t`` and ``q`` are finite."""
+    kinds = {name: array.dtype.kind for name, array in arrays.items()}
+    wrong = [name for name, kind in kinds.items() if kind not in "biuf"]
+    if wrong:
+        raise ResultFileError(
+            f"{str(source)!r} has non-numeric arrays {wrong}; it is damaged or from another program"
+        )
+    infinite = [name for name in ("t", "q") if not np.all(np.isfinite(arrays[name]))]
+    if infinite:
+        raise ResultFileError(
+            f"{str(source)!r} has non-finite values in {infinite} (a run stores only finite θ); "
+            "it is damaged or from another program"
         )

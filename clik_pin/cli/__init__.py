@@ -19,7 +19,7 @@ import sys
 from collections.abc import Sequence
 
 from clik_pin._version import __version__
-from clik_pin.exceptions import ClikError
+from clik_pin.exceptions import ClikError, OutputError
 
 #: Subcommands and their one-line help, in the order ``--help`` lists them; each is the module
 #: ``clik_pin.cli.<name>``, whose ``add_parser`` uses this help text.
@@ -84,7 +84,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except ClikError as error:
-        print(f"clik-pin {args.command}: error: {error}", file=sys.stderr)
+        message = str(error)
+        if isinstance(error, OutputError):  # the library's keyword is the command line's --force
+            message = message.replace("pass overwrite=True", "pass --force")
+        print(f"clik-pin {args.command}: error: {message}", file=sys.stderr)
         return error.exit_code
     except BrokenPipeError:  # output piped into e.g. `head`, which closed early: not an error of ours
         try:  # so the interpreter's final flush does not fail again
