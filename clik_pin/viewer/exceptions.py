@@ -17,6 +17,8 @@ class PortInUse(ViewerError):
         port: The port number that is busy.
     """
 
+    exit_code = 2  # a usage error: the user chose the port
+
     def __init__(self, kind: str, port: int, option: str) -> None:
         self.kind = kind
         self.port = port

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import os
 import socket
@@ -12,6 +13,7 @@ import threading
 import time
 from pathlib import Path
 
+from clik_pin.processes import die_with_parent
 from clik_pin.viewer._meshcat import require_meshcat
 from clik_pin.viewer.exceptions import PortInUse, ViewerError
 
@@ -32,6 +34,10 @@ def port_is_free(port: int, host: str = HOST) -> bool:
 
 class ViewerServer:
     """A meshcat server process bound to 127.0.0.1, and a visualizer connected to it.
+
+    The server process dies with the process that started it (Linux: the parent-death
+    signal, :func:`clik_pin.processes.die_with_parent`), so killing ``clik-pin replay`` in any
+    way frees its ports.
 
     Without ports it takes the first free ones from meshcat's defaults (web 7000,
     ZeroMQ 6000, counting up). A port given explicitly must be free, else
@@ -64,8 +70,10 @@ class ViewerServer:
         env = dict(os.environ)
         package_root = str(Path(__file__).resolve().parents[2])
         env["PYTHONPATH"] = os.pathsep.join(filter(None, [package_root, env.get("PYTHONPATH")]))
+        # The server dies with this process, however it ends (SIGTERM, SIGKILL): no orphan keeps the ports.
         self._proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                      stdin=subprocess.DEVNULL, env=env, text=True)
+                                      stdin=subprocess.DEVNULL, env=env, text=True,
+                                      preexec_fn=functools.partial(die_with_parent, os.getpid()))
         self._stderr: list[str] = []
         threading.Thread(target=self._drain_stderr, daemon=True).start()
         urls = self._read_urls()
