@@ -24,9 +24,7 @@ import pytest
 from clik_pin import InvalidArgument, load_result
 from clik_pin.cli import main
 from clik_pin.exceptions import ClikError, OutputError, ResultFileError
-from clik_pin.files import exclusive
 from clik_pin.integrators import IterationRule
-from clik_pin.processes import check_workers, usable_cores
 from clik_pin.study import points as study_points
 from clik_pin.study.points import SCHEMA, Problem, StudyPoint, evaluate_study_point
 from clik_pin.study.search import find_margins
@@ -62,6 +60,8 @@ def test_workers_above_the_cores_are_refused_before_any_fork(capsys, tmp_path) -
     code, err = cli(capsys, "sweep", "--methods", "ee", "--alphas", "1", "--out", str(out),
                     "--dask", "local:99999999999")
     assert code == 2 and "--dask local:N 99999999999" in err
+    from clik_pin.processes import check_workers, usable_cores
+
     with pytest.raises(InvalidArgument, match="--oversubscribe"):
         check_workers(usable_cores() + 1)
     assert check_workers(usable_cores() + 1, oversubscribe=True) == usable_cores() + 1
@@ -135,6 +135,8 @@ def test_library_sweep_refuses_an_existing_csv_with_overwrite_false(tmp_path) ->
 
 
 def test_a_second_writer_is_refused_while_the_first_holds_the_lock(tmp_path) -> None:
+    from clik_pin.files import exclusive
+
     target = tmp_path / "s.csv"
     with exclusive(target):
         assert (tmp_path / "s.csv.lock").read_text().startswith(f"{os.getpid()}@")
