@@ -426,9 +426,22 @@ def _check_header(source: Path, header: dict[str, Any]) -> None:
     for name in ("params", "meta"):
         if not isinstance(header[name], dict):
             raise bad(f"{name!r} is a {type(header[name]).__name__}, not an object")
-    robot = header["params"].get("robot")
-    if robot is not None and not isinstance(robot, str):
-        raise bad(f"'params.robot' is {robot!r}, not a robot name or path")
+    params = header["params"]
+    if not isinstance(params.get("robot"), str) or not params["robot"]:
+        raise bad(f"'params.robot' is {params.get('robot')!r}, not a robot name or path")
+    for name in ("frame", "task", "method", "solver"):
+        if params.get(name) is not None and not isinstance(params[name], str):
+            raise bad(f"'params.{name}' is {params[name]!r}, not text")
+    for name in ("alpha", "theta", "dt"):
+        value = params.get(name)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise bad(f"'params.{name}' is {value!r}, not a number")
+    for name in ("n_steps",):
+        value = params.get(name)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
+            raise bad(f"'params.{name}' is {value!r}, not an integer")
+    if params.get("implicit") is not None and not isinstance(params["implicit"], bool):
+        raise bad(f"'params.implicit' is {params['implicit']!r}, not true/false")
     if header.get("status") is not None and not isinstance(header["status"], str):
         raise bad("'status' is not text")
     warnings = header.get("warnings") or []
