@@ -256,7 +256,7 @@ def executor_of(args: argparse.Namespace) -> Iterator[Any]:
         return
     from clik_pin.study.cluster import dask_executor
 
-    with dask_executor(args.dask) as executor:
+    with dask_executor(args.dask, oversubscribe=getattr(args, "oversubscribe", False)) as executor:
         yield executor
 
 

@@ -43,19 +43,22 @@ def _require_distributed() -> Any:
 
 
 @contextmanager
-def dask_client(spec: str, *, timeout: float = CONNECT_TIMEOUT) -> Iterator[Any]:
+def dask_client(spec: str, *, timeout: float = CONNECT_TIMEOUT, oversubscribe: bool = False) -> Iterator[Any]:
     """A ``distributed.Client`` for ``spec``: ``local[:N]`` (a LocalCluster of N processes) or an address.
 
     Raises:
         SchedulerUnreachable: If no scheduler answers at the address within ``timeout``.
-        InvalidArgument: If Dask is not installed, or ``local:N`` has N < 1.
+        InvalidArgument: If Dask is not installed, or ``local:N`` has N < 1 or more workers than
+            cores without ``oversubscribe`` (checked before Dask is imported).
     """
-    distributed = _require_distributed()
     local = LOCAL.match(spec)
     if local:
-        workers = int(local.group(1)) if local.group(1) else DEFAULT_LOCAL_WORKERS
-        if workers < 1:
-            raise InvalidArgument(f"--dask local:N needs N >= 1 workers, got {workers}")
+        from clik_pin.processes import check_workers, usable_cores
+
+        workers = int(local.group(1)) if local.group(1) else min(DEFAULT_LOCAL_WORKERS, usable_cores())
+        check_workers(workers, option="--dask local:N", oversubscribe=oversubscribe)
+    distributed = _require_distributed()
+    if local:
         cluster = distributed.LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
             dashboard_address="127.0.0.1:0",
@@ -78,8 +81,8 @@ def dask_client(spec: str, *, timeout: float = CONNECT_TIMEOUT) -> Iterator[Any]
 
 
 @contextmanager
-def dask_executor(spec: str, *, timeout: float = CONNECT_TIMEOUT) -> Iterator[Executor]:
+def dask_executor(spec: str, *, timeout: float = CONNECT_TIMEOUT, oversubscribe: bool = False) -> Iterator[Executor]:
     """A :class:`concurrent.futures.Executor` on the Dask cluster of ``spec`` (see :func:`dask_client`)."""
-    with dask_client(spec, timeout=timeout) as client:
+    with dask_client(spec, timeout=timeout, oversubscribe=oversubscribe) as client:
         executor: Executor = client.get_executor()
         yield executor
