@@ -129,10 +129,10 @@ def find_margins(
     known.update(_run_batch(by_label, todo, executor, evaluate))
     for label in by_label:
         coarse = [known[(label, alpha)] for alpha in grid]
-        if all(row["verdict"] == "error" for row in coarse):
+        if all(row.get("verdict") == "error" for row in coarse):
             raise ClikError(
                 f"no run of method {label} was valid ({len(coarse)} gains from 0 to {grid[-1]:g}, all errors), "
-                f"so it has no margin; e.g.: {coarse[0]['stop_reason']}"
+                f"so it has no margin; e.g.: {coarse[0].get('stop_reason')}"
             )
 
     searches: list[_Search] = []
