@@ -488,3 +488,55 @@ def test_the_cli_says_force_where_the_library_says_overwrite(capsys, tmp_path, m
     code, err = cli(capsys, "run", "--out", str(target))
     assert code == 2 and "pass --force" in err and "overwrite=True" not in err
     assert target.read_bytes() == b"theirs"
+
+
+# Issue 21, item 10: the command line on real arms -------------------------------------------------
+
+
+@pytest.mark.parametrize("options, expected", [
+    ([], (21.0, 0.5, 0.01)),  # the paper's scenario, T_s = 0.1 s: the paper's own search
+    (["--offset", ".1", "0", "0", "--dt", "0.01"], (210.0, 5.0, 0.1)),  # onsets near 1/T_s and 2/T_s are inside
+    (["--offset", ".1", "0", "0", "--dt", "0.01", "--alpha-max", "50"], (50.0, 5.0, 0.1)),
+])
+def test_margins_search_defaults_follow_the_sample_period(capsys, monkeypatch, options, expected) -> None:
+    seen = {}
+
+    def fake(points, *, alpha_max, coarse_step, resolution, **kwargs):
+        seen.update(alpha_max=alpha_max, coarse_step=coarse_step, resolution=resolution)
+        return {}, []
+
+    monkeypatch.setattr("clik_pin.study.search.find_margins", fake)
+    code, err = cli(capsys, "margins", "--methods", "ee", "it", *options)
+    assert code == 0, err
+    assert (seen["alpha_max"], seen["coarse_step"], seen["resolution"]) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("choice, kept", [("off", False), ("saturate", True), ("clamp", "clamp")])
+@pytest.mark.parametrize("command", ["sweep", "margins"])
+def test_studies_take_the_limits_option_of_run(capsys, monkeypatch, tmp_path, command, choice, kept) -> None:
+    from clik_pin.cli import build_parser
+    from clik_pin.cli.common import study_problems
+
+    argv = [command, "--robot", "panda", "--offset", ".1", "0", "0", "--limits", choice]
+    argv += ["--alphas", "1", "--out", str(tmp_path / "l.csv")] if command == "sweep" else []
+    args = build_parser(argv).parse_args(argv)
+    assert [problem.limits for problem in study_problems(args)] == [kept]
+    code, err = cli(capsys, command, "--limits")  # the former on/off flag
+    assert code == 2 and "expected one argument" in err
+
+
+def test_replay_takes_quiet(capsys, tmp_path) -> None:
+    good = _result_file(tmp_path)
+    code = main(["replay", str(good), "--html", str(tmp_path / "o.html"), "-q"])
+    out, err = capsys.readouterr()
+    assert code == 0 and out == "" and (tmp_path / "o.html").exists()
+
+
+@pytest.mark.parametrize("command", ["run", "sweep", "margins", "bound"])
+def test_help_states_each_default_once(capsys, command) -> None:
+    assert main([command, "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())  # argparse wraps lines
+    assert "(default: None)" not in text
+    import re
+
+    assert not re.search(r"\(default: [^()]*\) \(default:", text)

@@ -19,8 +19,31 @@ if TYPE_CHECKING:
     from clik_pin.study.points import Problem
 
 
+#: The values of ``--limits``, on every subcommand that has limits.
+LIMIT_CHOICES = ("saturate", "clamp", "off")
+
+
+def study_limits(choice: str) -> bool | str:
+    """``--limits`` of a study as :class:`~clik_pin.study.points.Problem` keeps it.
+
+    ``off`` is ``False`` and ``saturate`` is ``True`` (the model's limits, saturated), so problem
+    keys, and the CSVs that ``--resume`` reads, stay those of the former on/off flag.
+    """
+    return {"off": False, "saturate": True}.get(choice, choice)
+
+
 class Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
-    """Keeps example layout in epilogs and shows defaults."""
+    """Keeps example layout in epilogs and shows defaults, once.
+
+    A default is added to an option's help only if the help does not state it already and it
+    is a value (not ``None`` or a flag's ``False``, whose meaning the help text gives).
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, argparse.SUPPRESS):
+            return text
+        return super()._get_help_string(action)
 
 
 def add_subparser(subparsers: argparse._SubParsersAction, name: str, examples: str) -> argparse.ArgumentParser:
@@ -156,14 +179,14 @@ def add_task_options(parser: argparse.ArgumentParser, *, many: bool = False) -> 
     group.add_argument("--inverse", default="minimum-norm", choices=INVERSE_NAMES, help="generalized inverse")
     group.add_argument("--damping", type=float, default=None, help="λ of --inverse damped, λ_max of singularity-robust")
     if many:
-        group.add_argument(
-            "--limits", action="store_true", help="keep the model's joint position limits (saturated, SNS)"
-        )
+        group.add_argument("--limits", default="off", choices=LIMIT_CHOICES,
+                           help="joint limits: saturate (constraints of the step, SNS, where the model has limits), "
+                           "clamp (clip after each step) or off (the default of a study)")
         return
-    group.add_argument("--limits", default=None, choices=("saturate", "clamp", "off"),
+    group.add_argument("--limits", default=None, choices=LIMIT_CHOICES,
                        help="joint limits: saturate (constraints of the step, SNS; the default where the model has "
                        "limits, not for a scenario), clamp (clip after each step) or off")
-    group.add_argument("--no-limits", action="store_true", help="ignore the joint limits (same as --limits off)")
+    group.add_argument("--no-limits", action="store_true", help=argparse.SUPPRESS)  # old spelling of --limits off
     group.add_argument("--velocity-limits", default=None, choices=("model", "off"),
                        help="joint speed limits kept by the step (default: the model's when saturating)")
     group.add_argument("--tolerance", nargs="+", type=float, default=None, metavar="M [RAD]",
@@ -293,7 +316,7 @@ def study_problems(args: argparse.Namespace) -> list[Problem]:
                 target_pose=tuple(args.target_pose) if args.target_pose is not None else None,
                 steps=args.steps, dt=dt, scaling=args.scaling,
                 q0=tuple(args.q0) if args.q0 is not None else None,
-                inverse=args.inverse, damping=args.damping, limits=args.limits,
+                inverse=args.inverse, damping=args.damping, limits=study_limits(args.limits),
             )
             for dt in (args.dt if isinstance(args.dt, list) else [args.dt])
         ]
@@ -301,7 +324,7 @@ def study_problems(args: argparse.Namespace) -> list[Problem]:
 
     return [
         scenario_problem(name, args.robot, frame=args.frame, inverse=args.inverse, damping=args.damping,
-                         limits=args.limits)
+                         limits=study_limits(args.limits))
         for name in args.scenarios or ["paper"]
     ]
 

@@ -25,6 +25,13 @@ if TYPE_CHECKING:
 
 #: The files ``--out`` receives.
 OUTPUTS = ("margins.json", "margins.csv", "margins.png")
+#: Default search, in units of 1/T_s: every method of the paper loses stability by α·T_s = 2
+#: (explicit Euler and trapezoid at 2, Algorithm 1's implicit steps near 1 and 2), so the search
+#: ends a little past 2/T_s; the coarse grid has 42 gains and the brackets end 1/1000 of 1/T_s
+#: wide, whatever T_s (the paper's 21, 0.5 and 0.01 at T_s = 0.1 s).
+ALPHA_MAX_TIMES_DT = 2.1
+COARSE_STEP_TIMES_DT = 0.05
+RESOLUTION_TIMES_DT = 0.001
 
 EXAMPLES = """  clik-pin margins                                   # the paper's elbow arm and path (scenario paper)
   clik-pin margins --scenarios paper-consistent --methods ie it --resolution 0.01
@@ -47,9 +54,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     group.add_argument("--thetas", nargs="+", type=float, default=[], metavar="THETA", help="ϑ values for 'theta'")
     group.add_argument("--solver", default="fixed-point", choices=sorted(SOLVERS), help="implicit-step solver")
     group.add_argument("--iterations", default="paper", help="iteration rule (paper: M = floor(5(1+α)), eq. 52)")
-    group.add_argument("--alpha-max", type=float, default=21.0, help="end of the search [1/s]")
-    group.add_argument("--coarse-step", type=float, default=0.5, help="step of the bracketing grid [1/s]")
-    group.add_argument("--resolution", type=float, default=0.01, help="width of the final brackets [1/s]")
+    group.add_argument("--alpha-max", type=float, default=None,
+                       help=f"end of the search [1/s] (default: {ALPHA_MAX_TIMES_DT:g}/T_s, past every method's bound "
+                       "2/T_s: 21 at the paper's T_s = 0.1 s)")
+    group.add_argument("--coarse-step", type=float, default=None,
+                       help=f"step of the bracketing grid [1/s] (default: {COARSE_STEP_TIMES_DT:g}/T_s, "
+                       f"{ALPHA_MAX_TIMES_DT / COARSE_STEP_TIMES_DT:.0f} coarse gains)")
+    group.add_argument("--resolution", type=float, default=None,
+                       help=f"width of the final brackets [1/s] (default: {RESOLUTION_TIMES_DT:g}/T_s)")
     parser.add_argument("--out", default=None, help="folder for margins.json, margins.csv (every run) and margins.png")
     parser.add_argument("--force", action="store_true", help="replace those files in --out if they exist")
     add_executor_options(parser)
@@ -68,13 +80,14 @@ def run(args: argparse.Namespace) -> int:
     if folder is not None:
         _check_folder(folder, args.force)
     check_executor_options(args)
-    positive(args.resolution, "--resolution", " [1/s]")
-    grid = alpha_grid(0.0, positive(args.alpha_max, "--alpha-max", " [1/s]"),
-                      positive(args.coarse_step, "--coarse-step", " [1/s]"))
     problems = study_problems(args)
     if len(problems) != 1:
         raise InvalidArgument("margins searches one problem at a time: give one scenario or one --dt")
     problem = problems[0]
+    _search_defaults(args, positive(problem.dt, "dt", " [s]"))
+    positive(args.resolution, "--resolution", " [1/s]")
+    grid = alpha_grid(0.0, positive(args.alpha_max, "--alpha-max", " [1/s]"),
+                      positive(args.coarse_step, "--coarse-step", " [1/s]"))
     if "theta" in args.methods and not args.thetas:
         raise InvalidArgument("method 'theta' needs ϑ values: pass --thetas 0.35 0.65")
     rule = IterationRule.parse(args.iterations).label
@@ -92,6 +105,16 @@ def run(args: argparse.Namespace) -> int:
     with exclusive(folder / "margins"):
         _check_folder(folder, args.force)  # again, now that no other run can write it
         return _search(args, problem, points, folder)
+
+
+def _search_defaults(args: argparse.Namespace, dt: float) -> None:
+    """Fill in ``--alpha-max``, ``--coarse-step`` and ``--resolution`` from T_s where they are not given."""
+    if args.alpha_max is None:
+        args.alpha_max = round(ALPHA_MAX_TIMES_DT / dt, 10)
+    if args.coarse_step is None:
+        args.coarse_step = round(COARSE_STEP_TIMES_DT / dt, 10)
+    if args.resolution is None:
+        args.resolution = round(RESOLUTION_TIMES_DT / dt, 10)
 
 
 def _check_folder(folder: Path, force: bool) -> None:

@@ -81,6 +81,8 @@ def add_parser(subparsers) -> None:
                         help="most animation key frames per run (default: 2000)")
     parser.add_argument("--no-wait", action="store_true",
                         help="do not keep serving (or wait for a browser); for tests")
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="print nothing but errors and, when serving, the viewer's URL")
     parser.set_defaults(func=run)
 
 
@@ -107,19 +109,22 @@ def run(args: argparse.Namespace) -> int:
     if args.html is not None and args.html.exists() and not args.force:
         raise OutputError(f"{str(args.html)!r} exists; pass --force to replace it")
     results = _load(args.results)
-    _note_skeleton(results)
+    if not args.quiet:
+        _note_skeleton(results)
     max_frames = args.max_frames if args.max_frames is not None else MAX_FRAMES
     if args.html is not None:
         path = write_replay_html(results, args.html, max_frames=max_frames, play=not args.paused,
                                  layout="side-by-side" if args.side_by_side else "overlay")
-        print(f"wrote {path}")
+        if not args.quiet:
+            print(f"wrote {path}")
         return 0
     with ViewerServer(port=args.port, zmq_port=args.zmq_port) as server:
         vis = server.visualizer
         print(f"meshcat viewer: {server.web_url}", flush=True)
         if args.live:
             if not args.no_wait:
-                print("waiting for a browser to connect...", flush=True)
+                if not args.quiet:
+                    print("waiting for a browser to connect...", flush=True)
                 vis.wait()
             from clik_pin.viewer.replay import Replay
 
@@ -133,7 +138,8 @@ def run(args: argparse.Namespace) -> int:
                         layout="side-by-side" if args.side_by_side else "overlay")
         if args.no_wait:
             return 0
-        print("serving; press Ctrl-C to stop", flush=True)
+        if not args.quiet:
+            print("serving; press Ctrl-C to stop", flush=True)
         try:
             while server.running():
                 time.sleep(0.5)

@@ -66,7 +66,8 @@ class Problem:
         q0: θ[0], or ``None`` for the arm's home (else neutral) configuration.
         inverse: Name of the generalized inverse (:data:`clik_pin.inverse.INVERSE_NAMES`).
         damping: Its damping, if any.
-        limits: Keep the model's joint position limits.
+        limits: The joint limits: ``False`` (off), ``True`` (the model's, saturated) or ``"clamp"``
+            (any ``limits`` of :func:`clik_pin.run`).
     """
 
     robot: str = "elbow3r"
@@ -83,7 +84,7 @@ class Problem:
     q0: tuple[float, ...] | None = None
     inverse: str = "minimum-norm"
     damping: float | None = None
-    limits: bool = False
+    limits: bool | str = False
 
     def __post_init__(self) -> None:
         given = [name for name in ("offset", "target_pose", "line") if getattr(self, name) is not None]
