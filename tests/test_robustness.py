@@ -540,3 +540,20 @@ def test_help_states_each_default_once(capsys, command) -> None:
     import re
 
     assert not re.search(r"\(default: [^()]*\) \(default:", text)
+
+
+def test_sigterm_of_a_sweep_keeps_its_finished_rows_and_frees_its_lock(tmp_path) -> None:
+    out = tmp_path / "term.csv"
+    sweep = subprocess.Popen(
+        [PYTHON, "-m", "clik_pin", "sweep", "--methods", "ie", "it", "--alpha", "0", "10", "0.25", "--backend",
+         "python", "--workers", "1", "--out", str(out), "-q"], stderr=subprocess.PIPE, text=True,
+    )
+    deadline = time.time() + 60
+    while not (tmp_path / "term.csv.lock").exists() and time.time() < deadline:
+        time.sleep(0.01)
+    time.sleep(1.0)
+    sweep.send_signal(signal.SIGTERM)
+    _, err = sweep.communicate(timeout=60)
+    assert sweep.returncode == 128 + signal.SIGTERM and "terminated" in err and "Traceback" not in err
+    assert isinstance(read_csv(out, SCHEMA), list)  # whatever was finished, whole
+    assert not (tmp_path / "term.csv.lock").exists()
