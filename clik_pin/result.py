@@ -427,8 +427,8 @@ def _check_header(source: Path, header: dict[str, Any]) -> None:
         if not isinstance(header[name], dict):
             raise bad(f"{name!r} is a {type(header[name]).__name__}, not an object")
     params = header["params"]
-    if not isinstance(params.get("robot"), str) or not params["robot"]:
-        raise bad(f"'params.robot' is {params.get('robot')!r}, not a robot name or path")
+    if "robot" in params and (not isinstance(params["robot"], str) or not params["robot"]):
+        raise bad(f"'params.robot' is {params['robot']!r}, not a robot name or path")
     for name in ("frame", "task", "method", "solver"):
         if params.get(name) is not None and not isinstance(params[name], str):
             raise bad(f"'params.{name}' is {params[name]!r}, not text")

@@ -92,11 +92,17 @@ def _load(paths: list[Path]) -> list:
     results = []
     for path in paths:
         try:
-            results.append(load_result(path))
+            result = load_result(path)
         except ClikError:
             raise
         except Exception as exc:  # noqa: BLE001 - anything unreadable is a bad file
             raise ResultFileError(f"{str(path)!r} is not a clik_pin result: {exc}") from exc
+        if not isinstance(result.params.get("robot"), str):
+            raise ResultFileError(
+                f"{str(path)!r} does not name its robot (params.robot); replay needs the robot: give a result "
+                "written by `clik-pin run` or clik_pin.run"
+            )
+        results.append(result)
     return results
 
 
