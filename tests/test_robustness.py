@@ -320,6 +320,8 @@ def test_a_margin_search_without_a_valid_run_is_an_error() -> None:
     (["sweep", "--alpha", "0", "inf", "1", "--out", "{tmp}/s.csv"], "alpha stop must be finite"),
     (["sweep", "--iterations", "2147483648", "--alphas", "1", "--out", "{tmp}/s.csv"], "iteration count"),
     (["run", "--backend", "python", "--alpha", "1e12"], "more than 2147483647"),
+    (["run", "--alpha", "1e12"], "more than 2147483647"),  # the core would cast M to an int
+    (["bound", "--alpha", "1e12"], "more than 2147483647"),
 ])
 def test_bad_numbers_exit_2_with_a_message(capsys, tmp_path, argv, message) -> None:
     code, err = cli(capsys, *[word.format(tmp=tmp_path) for word in argv])
