@@ -277,6 +277,7 @@ BAD_INPUTS = [
     (["--steps", "0"], "must be an integer >= 1, got 0"),
     (["--q0", "nan", "0", "0"], "--q0 must be finite"),
     (["--q0", "1"], "--q0 needs 3 values"),
+    (["--task", "pose"], "no exact inverse exists"),  # 6 task axes on a 3-joint arm: refused at the first step
 ]
 
 
@@ -497,8 +498,8 @@ def test_the_cli_says_force_where_the_library_says_overwrite(capsys, tmp_path, m
 
 @pytest.mark.parametrize("options, expected", [
     ([], (21.0, 0.5, 0.01)),  # the paper's scenario, T_s = 0.1 s: the paper's own search
-    (["--offset", ".1", "0", "0", "--dt", "0.01"], (210.0, 5.0, 0.1)),  # onsets near 1/T_s and 2/T_s are inside
-    (["--offset", ".1", "0", "0", "--dt", "0.01", "--alpha-max", "50"], (50.0, 5.0, 0.1)),
+    (["--task", "position", "--offset", ".1", "0", "0", "--dt", "0.01"], (210.0, 5.0, 0.1)),  # 1/T_s, 2/T_s inside
+    (["--task", "position", "--offset", ".1", "0", "0", "--dt", "0.01", "--alpha-max", "50"], (50.0, 5.0, 0.1)),
 ])
 def test_margins_search_defaults_follow_the_sample_period(capsys, monkeypatch, options, expected) -> None:
     seen = {}

@@ -438,3 +438,16 @@ def check_points(points: list[StudyPoint] | tuple[StudyPoint, ...]) -> None:
         )
         if stepper.joint_limits is not None:
             stepper.joint_limits.check(built.q0)
+        if problem.limits is False:  # the inverse refuses a task it cannot serve at the first step (a tall J)
+            _check_inverse(built, make_inverse(problem.inverse, problem.damping))
+
+
+def _check_inverse(built: Built, inverse: Any) -> None:
+    """Apply ``inverse`` once at θ[0], as the first step will: its usage errors now, a singular start later."""
+    from clik_pin.exceptions import SingularJacobian
+
+    _, jacobian = built.task.kinematics(built.robot.model.createData(), built.q0)
+    try:
+        inverse.apply(jacobian, np.zeros(jacobian.shape[0]))
+    except SingularJacobian:
+        pass  # a run outcome (status singular), not bad input
