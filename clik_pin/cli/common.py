@@ -19,8 +19,31 @@ if TYPE_CHECKING:
     from clik_pin.study.points import Problem
 
 
+#: The values of ``--limits``, on every subcommand that has limits.
+LIMIT_CHOICES = ("saturate", "clamp", "off")
+
+
+def study_limits(choice: str) -> bool | str:
+    """``--limits`` of a study as :class:`~clik_pin.study.points.Problem` keeps it.
+
+    ``off`` is ``False`` and ``saturate`` is ``True`` (the model's limits, saturated), so problem
+    keys, and the CSVs that ``--resume`` reads, stay those of the former on/off flag.
+    """
+    return {"off": False, "saturate": True}.get(choice, choice)
+
+
 class Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
-    """Keeps example layout in epilogs and shows defaults."""
+    """Keeps example layout in epilogs and shows defaults, once.
+
+    A default is added to an option's help only if the help does not state it already and it
+    is a value (not ``None`` or a flag's ``False``, whose meaning the help text gives).
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, argparse.SUPPRESS):
+            return text
+        return super()._get_help_string(action)
 
 
 def add_subparser(subparsers: argparse._SubParsersAction, name: str, examples: str) -> argparse.ArgumentParser:
@@ -156,14 +179,14 @@ def add_task_options(parser: argparse.ArgumentParser, *, many: bool = False) -> 
     group.add_argument("--inverse", default="minimum-norm", choices=INVERSE_NAMES, help="generalized inverse")
     group.add_argument("--damping", type=float, default=None, help="λ of --inverse damped, λ_max of singularity-robust")
     if many:
-        group.add_argument(
-            "--limits", action="store_true", help="keep the model's joint position limits (saturated, SNS)"
-        )
+        group.add_argument("--limits", default="off", choices=LIMIT_CHOICES,
+                           help="joint limits: saturate (constraints of the step, SNS, where the model has limits), "
+                           "clamp (clip after each step) or off (the default of a study)")
         return
-    group.add_argument("--limits", default=None, choices=("saturate", "clamp", "off"),
+    group.add_argument("--limits", default=None, choices=LIMIT_CHOICES,
                        help="joint limits: saturate (constraints of the step, SNS; the default where the model has "
                        "limits, not for a scenario), clamp (clip after each step) or off")
-    group.add_argument("--no-limits", action="store_true", help="ignore the joint limits (same as --limits off)")
+    group.add_argument("--no-limits", action="store_true", help=argparse.SUPPRESS)  # old spelling of --limits off
     group.add_argument("--velocity-limits", default=None, choices=("model", "off"),
                        help="joint speed limits kept by the step (default: the model's when saturating)")
     group.add_argument("--tolerance", nargs="+", type=float, default=None, metavar="M [RAD]",
@@ -215,13 +238,37 @@ def add_study_method_options(parser: argparse.ArgumentParser) -> None:
 
 
 def add_executor_options(parser: argparse.ArgumentParser) -> None:
-    """``--workers``, ``--dask``, ``--chunk-size``."""
+    """``--workers``, ``--oversubscribe``, ``--dask``, ``--chunk-size``."""
     group = parser.add_argument_group("execution")
-    group.add_argument("--workers", type=int, default=2, help="worker processes of the local pool (1: serial)")
+    group.add_argument("--workers", type=int, default=None,
+                       help="worker processes of the local pool, at most the machine's cores (1: serial; default: 2, "
+                       "or the cores if fewer)")
+    group.add_argument("--oversubscribe", action="store_true",
+                       help="allow more --workers (or --dask local:N workers) than cores, up to 8 per core")
     group.add_argument("--dask", default=None, metavar="ADDRESS",
                        help="run on a Dask scheduler (tcp://HOST:8786) or a local Dask cluster (local[:N]) instead")
     group.add_argument("--chunk-size", type=int, default=None,
                        help="runs per task sent to a worker (default: about 32 tasks, at most 256 runs each)")
+
+
+def check_executor_options(args: argparse.Namespace) -> None:
+    """Check ``--workers``, ``--dask local:N`` and ``--chunk-size`` before any work (fills in ``--workers``).
+
+    Raises:
+        InvalidArgument: For a count below 1, or more workers than cores without ``--oversubscribe``.
+    """
+    from clik_pin.processes import check_workers
+    from clik_pin.study.cluster import LOCAL
+    from clik_pin.study.sweep import default_workers
+
+    if args.workers is None:
+        args.workers = default_workers()
+    check_workers(args.workers, oversubscribe=args.oversubscribe)
+    local = LOCAL.match(args.dask or "")
+    if local and local.group(1):
+        check_workers(int(local.group(1)), option="--dask local:N", oversubscribe=args.oversubscribe)
+    if args.chunk_size is not None and args.chunk_size < 1:
+        raise InvalidArgument(f"--chunk-size must be >= 1, got {args.chunk_size}")
 
 
 @contextmanager
@@ -232,8 +279,25 @@ def executor_of(args: argparse.Namespace) -> Iterator[Any]:
         return
     from clik_pin.study.cluster import dask_executor
 
-    with dask_executor(args.dask) as executor:
+    with dask_executor(args.dask, oversubscribe=getattr(args, "oversubscribe", False)) as executor:
         yield executor
+
+
+def check_out(path: str, *, force: bool, resume: bool = False) -> None:
+    """Refuse an existing study output before any work, unless ``--force`` (or ``--resume``) lets it be replaced.
+
+    Raises:
+        OutputError: If ``path`` exists without ``--force``/``--resume``, or is a folder.
+    """
+    from pathlib import Path
+
+    from clik_pin.exceptions import OutputError
+
+    target = Path(path)
+    if target.is_dir():
+        raise OutputError(f"{str(target)!r} is a folder; give a file name for --out")
+    if target.exists() and not (force or resume):
+        raise OutputError(f"{str(target)!r} exists; pass --force to replace it, or --resume to add to it")
 
 
 def study_problems(args: argparse.Namespace) -> list[Problem]:
@@ -252,7 +316,7 @@ def study_problems(args: argparse.Namespace) -> list[Problem]:
                 target_pose=tuple(args.target_pose) if args.target_pose is not None else None,
                 steps=args.steps, dt=dt, scaling=args.scaling,
                 q0=tuple(args.q0) if args.q0 is not None else None,
-                inverse=args.inverse, damping=args.damping, limits=args.limits,
+                inverse=args.inverse, damping=args.damping, limits=study_limits(args.limits),
             )
             for dt in (args.dt if isinstance(args.dt, list) else [args.dt])
         ]
@@ -260,7 +324,7 @@ def study_problems(args: argparse.Namespace) -> list[Problem]:
 
     return [
         scenario_problem(name, args.robot, frame=args.frame, inverse=args.inverse, damping=args.damping,
-                         limits=args.limits)
+                         limits=study_limits(args.limits))
         for name in args.scenarios or ["paper"]
     ]
 
