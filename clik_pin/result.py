@@ -75,8 +75,9 @@ class Result:
         converged: Whether each step's implicit iteration converged, shape (K,).
         evaluations: Kinematics passes (Jacobians) of each step, shape (K,).
         residual: Final residual of each step's implicit equation, shape (K,); NaN if none.
-        diverged: Whether the run stopped early because values became non-finite, exploded,
-            or the Jacobian became singular.
+        diverged: Whether the stop rule ended the run early (values became non-finite or
+            exploded, :class:`~clik_pin.stops.StopRule`); a stop at a singular Jacobian is not a
+            divergence (its ``status`` is ``singular``).
         stop_step: The step at which the run stopped (first bad θ[k]), or ``None``.
         stop_reason: Why it stopped (empty if it did not).
         params: Every parameter of the run (robot, frame, task, method, theta, alpha, dt,

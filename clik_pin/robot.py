@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pinocchio as pin
 
 from clik_pin.exceptions import FrameNotFound, RobotLoadError, UnknownName
@@ -245,7 +246,7 @@ def resolve_frame(model: pin.Model, frame: str | int) -> int:
         FrameNotFound: If the frame does not exist; the message lists the frames.
     """
     names = [f.name for f in model.frames]
-    if isinstance(frame, (int,)) and not isinstance(frame, bool):
+    if isinstance(frame, (int, np.integer)) and not isinstance(frame, (bool, np.bool_)):
         if 0 <= frame < len(names):
             return int(frame)
         raise FrameNotFound(frame, names)

@@ -276,9 +276,6 @@ def run(
     )
     if stepper.joint_limits is not None:
         stepper.joint_limits.check(q0)
-    rule = getattr(stepper.solver, "rule", None)
-    if stepper.method.implicit and rule is not None:  # before the core casts M = floor(5(1+α)) to an int
-        rule.budget(stepper.law.alpha)
     implicit_solver = stepper.solver if stepper.method.implicit else None
     chosen, backend_note = choose_backend(backend, stepper.law, implicit_solver, stepper.integrator.space, callback)
     recorder = LimitRecorder(stepper, path.n_steps, callback)

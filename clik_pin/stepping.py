@@ -238,6 +238,9 @@ def make_stepper(
     method_obj = get_method(method, theta)
     law = ClikLaw(task, path, alpha, inverse=inverse, data=data)
     solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
+    rule = getattr(solver_obj, "rule", None)
+    if method_obj.implicit and rule is not None:  # checked before the core casts M = floor(5(1+α)) to an int
+        rule.budget(float(alpha))
     joint_limits = limits if isinstance(limits, JointLimits) else JointLimits.from_model(model)
     integrator: Integrator | SaturatingIntegrator
     if hold:

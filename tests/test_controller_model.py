@@ -252,3 +252,10 @@ def test_a_floating_base_is_held_by_the_controller_unless_freed():
     q_freed = freed.step(q0, target, velocity)
     np.testing.assert_array_equal(q_held[:7], q0[:7])
     assert np.abs(q_freed[:7] - q0[:7]).max() > 1e-6
+
+
+def test_the_controller_checks_the_iteration_budget_like_run(arm):
+    """A gain whose paper budget M = ⌊5(1+α)⌋ passes the core's integers is refused at construction, as run() refuses it."""
+    model, q0 = arm
+    with pytest.raises(InvalidArgument, match="iteration"):
+        ClikController(model, "effector_body", method="it", iterations="paper", alpha=1e12)

@@ -8,6 +8,7 @@ from clik_pin.cli.common import add_quiet, add_subparser, show_progress
 from clik_pin.inverse import INVERSE_NAMES
 from clik_pin.paper.constants import INVERSE, SCENARIO_NAMES
 from clik_pin.paper.reproduce import DEFAULT_OUT, reproduce
+from clik_pin.study.sweep import default_workers
 
 EXAMPLES = """  clik-pin paper                      # everything into results/paper/ (about a minute on 2 cores)
   clik-pin paper --out /tmp/paper --quick --no-solvers --no-replays
@@ -23,7 +24,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--scenarios", nargs="+", default=list(SCENARIO_NAMES), choices=SCENARIO_NAMES, help="readings of eq. (51)"
     )
-    parser.add_argument("--workers", type=int, default=2, help="worker processes (1: serial)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="worker processes (1: serial; default: 2, or the machine's cores if fewer)")
     parser.add_argument("--quick", action="store_true", help="α step 0.5 instead of 0.1 (a quick look)")
     parser.add_argument("--resume", action="store_true", help="reuse the runs already in <out>/<scenario>/sweep.csv")
     parser.add_argument("--no-budget", action="store_true", help="skip the converged-iteration check near the onsets")
@@ -42,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     reproduce(
         args.out,
         scenarios=args.scenarios,
-        workers=args.workers,
+        workers=default_workers() if args.workers is None else args.workers,
         quick=args.quick,
         resume=args.resume,
         budget=not args.no_budget,
