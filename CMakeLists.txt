@@ -44,7 +44,6 @@ nanobind_add_module(_core NB_STATIC
   src/clik_core/solver.cpp
   src/clik_core/theorem1.cpp
   src/clik_core/model.cpp
-  src/clik_core/floor.cpp
   src/clik_core/pinocchio_objects.cpp)
 target_include_directories(_core SYSTEM PRIVATE "${CMEEL_PREFIX}/include" "${CMEEL_PREFIX}/include/eigen3")
 target_include_directories(_core PRIVATE src)

@@ -1,6 +1,6 @@
 // clik_pin._core: the Python face of the compiled CLIK core (docs/core.md). This unit only
 // converts between Python and C++; the numerics compile in their own units (solver.cpp,
-// theorem1.cpp, model.cpp, floor.cpp), so the build runs them in parallel.
+// theorem1.cpp, model.cpp, pinocchio_objects.cpp), so the build runs them in parallel.
 // clik_pin/backend.py is its only caller.
 #include "clik_core/errors.hpp"
 #include "clik_core/solver.hpp"

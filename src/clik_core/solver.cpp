@@ -159,6 +159,11 @@ void Solver::State::check_model() const {
     throw ModelChanged("limits");
 }
 
+ClikLaw& Solver::law_on_path(const RowMatrix& x_d, const RowMatrix& dx_d) {
+  state_->set_path(x_d, dx_d);
+  return state_->law;
+}
+
 Solver::Solver(const CoreModel& model, const SolverConfig& config)
     : state_(std::make_unique<State>(model.model, config)) {}
 
@@ -231,6 +236,31 @@ std::pair<ByteVector, double> Solver::last_limits() const {
 Vector Solver::value(const Vector& q) {
   check_vector(q, state_->model->nq);
   return state_->law.evaluate(q).x;
+}
+
+// The bench's floor (solver.hpp): the bare Pinocchio calls of an explicit Euler CLIK step on a
+// position task, eqs. (5) and (7), and nothing else. Here, beside the solver, because it
+// instantiates nothing the solver does not already (a unit of its own cost 45 s of compiling).
+Vector bare_position_loop(const CoreModel& core_model, long frame_id, const Vector& q0, const RowMatrix& x_d,
+                          const RowMatrix& dx_d, double alpha, double dt) {
+  const Model& model = *core_model.model;
+  if (frame_id < 0 || frame_id >= static_cast<long>(model.nframes) || q0.size() != model.nq || x_d.cols() != 3 ||
+      dx_d.cols() != 3 || dx_d.rows() != x_d.rows())
+    throw InvalidArgument("bare_position_loop needs a frame of the model, q0 (nq,) and a 3-D path");
+  pinocchio::Data data(model);
+  Eigen::Matrix<double, 6, Eigen::Dynamic> jacobian = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, model.nv);
+  Vector q = q0;
+  for (Eigen::Index k = 0; k + 1 < x_d.rows(); ++k) {
+    pinocchio::computeFrameJacobian(model, data, q, static_cast<pinocchio::FrameIndex>(frame_id),
+                                    pinocchio::LOCAL_WORLD_ALIGNED, jacobian);
+    const auto linear = jacobian.topRows<3>();
+    const Eigen::Vector3d t =
+        dx_d.row(k).transpose() + alpha * (x_d.row(k).transpose() - data.oMf[frame_id].translation());
+    const Eigen::Vector3d w = (linear * linear.transpose()).ldlt().solve(t);
+    const Vector dq = dt * (linear.transpose() * w);  // evaluated once (integrate reads it per joint)
+    q = pinocchio::integrate(model, q, dq);
+  }
+  return q;
 }
 
 }  // namespace clik

@@ -16,6 +16,7 @@
 namespace clik {
 
 using Model = pinocchio::Model;
+struct ClikLaw;
 
 // The model a solver runs on: the caller's pin.Model itself (borrowed, read live), or a copy
 // rebuilt from pin.Model.saveToString() (model.cpp) where the object cannot be read in place.
@@ -73,10 +74,14 @@ class Solver {
   struct State;  // the numerics (solver_state.hpp)
 
  private:
+  // The law with its path set (solver.cpp): what Theorem 1's analysis (theorem1.cpp) reads, so
+  // that unit needs law.hpp only, not the integrators and the saturation.
+  ClikLaw& law_on_path(const RowMatrix& x_d, const RowMatrix& dx_d);
+
   std::unique_ptr<State> state_;
 };
 
-// The bench's floor (floor.cpp): N steps of explicit Euler on a 3D position task with the bare
+// The bench's floor (solver.cpp): N steps of explicit Euler on a 3D position task with the bare
 // Pinocchio calls (frame Jacobian, solve JJᵀ w = t, Δθ = Jᵀw, integrate), nothing else.
 Vector bare_position_loop(const CoreModel& model, long frame_id, const Vector& q0, const RowMatrix& x_d,
                           const RowMatrix& dx_d, double alpha, double dt);
