@@ -156,7 +156,7 @@ def test_limits_match(panda, position, velocity, method):
     python, core = run_both(robot=model, frame="panda_hand", path=path, q0=PANDA_Q0, task=task, method=method,
                             alpha=5.0, limits="clamp", velocity_limits=[0.08] * 9 if velocity else None,
                             iterations="tol:1e-11,cap:40")
-    summary, core_summary = python.meta["limits"], core.meta["limits"]
+    summary, core_summary = dict(python.meta["limits"]), dict(core.meta["limits"])
     assert summary["clamped_steps"] > 50 if position else summary["velocity_scaled_steps"] > 50
     assert core_summary.pop("min_velocity_scale") == pytest.approx(summary.pop("min_velocity_scale"), rel=1e-12)
     summary.pop("message"), core_summary.pop("message")  # it prints the scale

@@ -306,5 +306,5 @@ def _label(result) -> str:
 def _robot_identity(result) -> str:
     """What makes two results' robots the same: their URDF's SHA-256 when known, else the spec."""
     described = result.meta.get("robot") if isinstance(result.meta, Mapping) else None
-    digest = described.get("urdf_sha256") if isinstance(described, dict) else None
+    digest = described.get("urdf_sha256") if isinstance(described, Mapping) else None
     return f"sha256:{digest}" if digest else f"spec:{result.params['robot']}"
