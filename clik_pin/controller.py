@@ -150,7 +150,7 @@ class ClikController:
         if isinstance(task, Task):
             self.task = task
         else:
-            frame = defaults.default_frame_of(loaded) if frame is None else _frame_key(frame)
+            frame = defaults.default_frame_of(loaded) if frame is None else frame
             if frame is None:
                 raise InvalidArgument("give the task frame: ClikController(robot, frame_name, ...)")
             kind = defaults.task_kind_for(path.x_d.shape[1] if path is not None else None) if task is None else task
@@ -186,7 +186,7 @@ class ClikController:
             self._requested_backend, self.law, implicit_solver, self.integrator.space
         )
         self._needs_next = self.stepper.method.weight > 0.0
-        self._shape = (model.nq, model.nv, model.njoints, model.nframes)
+        self._shape = _shape_of(model)
         if self.backend == "core":
             self._engine: _CoreEngine | _PythonEngine = _CoreEngine(make_core_solver(
                 self.law, self.stepper.method, implicit_solver, self.integrator.space, self.dt, self.stepper.bounds
@@ -213,7 +213,7 @@ class ClikController:
             InvalidArgument: If the model's nq, nv, joints or frames changed.
         """
         model = self.model
-        if (model.nq, model.nv, model.njoints, model.nframes) != self._shape:
+        if _shape_of(model) != self._shape:
             raise InvalidArgument(
                 "the model's structure (nq, nv, joints or frames) changed since this ClikController was built: "
                 "build a new ClikController for the changed model"
@@ -355,8 +355,6 @@ class ClikController:
         Raises:
             InvalidArgument: For an input of the wrong kind, shape or value.
         """
-        if q is None:
-            raise InvalidArgument(f"q must be the configuration θ[k], shape ({self.model.nq},), got None")
         task = self.task
         x, dx, x_next, dx_next = samples
         checked = (
@@ -471,16 +469,6 @@ class _PythonEngine:
 # ---------------------------------------------------------------------------------- helpers
 
 
-def _frame_key(frame: Any) -> Any:
-    """A frame name as it is, a frame index of any integer type as ``int``."""
-    if isinstance(frame, (str, bool)):
-        return frame
-    try:
-        return operator.index(frame)
-    except TypeError:
-        return frame
-
-
 def _cycle_index(k: Any) -> int:
     """``k`` as a cycle index (any integer type).
 
@@ -566,10 +554,15 @@ class _ModelWatch:
         return _shape_and_limits(model) != self.seen
 
 
+def _shape_of(model: pin.Model) -> tuple[int, int, int, int]:
+    """The model's structure as a controller depends on it: nq, nv, joints, frames."""
+    return (model.nq, model.nv, model.njoints, model.nframes)
+
+
 def _shape_and_limits(model: pin.Model) -> tuple[object, ...]:
-    """nq, nv, joints, frames and the bytes of the position and velocity limits."""
+    """The structure (:func:`_shape_of`) and the bytes of the position and velocity limits."""
     return (
-        model.nq, model.nv, model.njoints, model.nframes,
+        *_shape_of(model),
         np.asarray(model.lowerPositionLimit).tobytes(), np.asarray(model.upperPositionLimit).tobytes(),
         np.asarray(model.lowerVelocityLimit).tobytes(), np.asarray(model.upperVelocityLimit).tobytes(),
     )
