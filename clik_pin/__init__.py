@@ -30,6 +30,29 @@ from typing import TYPE_CHECKING, Any
 
 from clik_pin._version import __version__
 
+
+def _require_core() -> None:
+    """Refuse to import without the compiled core, the one engine (found, not loaded: no NumPy yet).
+
+    Raises:
+        ImportError: Naming how to build it.
+    """
+    import importlib.util
+
+    for name in ("clik_pin._core_build", "clik_pin._core"):
+        try:
+            found = importlib.util.find_spec(name) is not None
+        except ImportError:
+            found = False
+        if not found:
+            raise ImportError(
+                "clik_pin's compiled core is not built: install clik-pin with a C++17 compiler "
+                "(pip install -e . in the repository; see README.md)"
+            )
+
+
+_require_core()
+
 if TYPE_CHECKING:
     from clik_pin.controller import ClikController
     from clik_pin.exceptions import (
@@ -71,7 +94,7 @@ if TYPE_CHECKING:
     from clik_pin.paths import DesiredPath, circle, from_samples, geodesic, pose_path, straight_line, time_scaling
     from clik_pin.result import STATUSES, Result, load_result
     from clik_pin.robot import Robot, load_robot
-    from clik_pin.simulate import run, simulate
+    from clik_pin.simulate import run
     from clik_pin.status import Tolerance
     from clik_pin.stops import StopRule
     from clik_pin.tasks import (
@@ -143,7 +166,6 @@ _EXPORTS: dict[str, str] = {
     "make_task": "clik_pin.tasks",
     "pose_path": "clik_pin.paths",
     "run": "clik_pin.simulate",
-    "simulate": "clik_pin.simulate",
     "straight_line": "clik_pin.paths",
     "time_scaling": "clik_pin.paths",
 }
@@ -233,7 +255,6 @@ __all__ = [
     "make_task",
     "pose_path",
     "run",
-    "simulate",
     "straight_line",
     "time_scaling",
     "__version__",

@@ -1,40 +1,39 @@
-"""Which implementation runs a CLIK run: the compiled core (``clik_pin._core``) or the Python path.
+"""The compiled core (``clik_pin._core``), the one engine of every run and control cycle.
 
-The Python modules (tasks, inverse, law, integrators, limits, simulate) are the readable
-reference; the compiled core mirrors them on Pinocchio's C++ API (``docs/core.md``) and must give
-the same numbers (``tests/test_core_*.py``). This module decides which one runs, converts a run's
-Python objects into the core's configuration, and turns the core's records back into a
-:class:`~clik_pin.result.Result`.
+This module converts a run's Python description (task, law, inverse, method, solver, limits)
+into the core's configuration, hands the model over, and turns the core's records back into a
+:class:`~clik_pin.result.Result`. The core is built when clik_pin is installed (``pip install
+-e .``, a C++17 compiler); without it clik_pin does not import.
 
-Backends: ``"auto"`` (the core whenever it covers the combination, else Python, saying why in
-``result.meta["backend_note"]``), ``"core"`` (the core or an error naming what it does not cover),
-``"python"``. The environment variable ``CLIK_PIN_BACKEND=python`` forces the Python path
-everywhere (the extension is not even loaded; an explicit ``backend="core"`` then fails, naming
-the variable).
-
-The core covers: the built-in tasks (position, orientation, pose, planar-position, planar-pose,
+The core runs: the built-in tasks (position, orientation, pose, planar-position, planar-pose,
 and a mask on any of them), the inverses minimum-norm, damped, singularity-robust and
-task-priority over one of them with a posture or joint-centring objective, every method, the
-fixed-point solver with every iteration rule, Newton (minimum-norm inverse; not on planar tasks
-nor on a masked orientation or pose) and quasi-Newton, joint position and velocity limits, both
-saturated as constraints of the step (SNS, ``limits="saturate"``, the default on a model with
-limits; :mod:`clik_pin.saturation`) and clamped after each ⊕ (``limits="clamp"``). User tasks
-(:class:`~clik_pin.tasks.UserTask` and vector subclasses of :class:`~clik_pin.tasks.Task`) run
-on the core too, which calls their ``kinematics`` back for f and J (not with Newton, nor for
-Theorem 1: they give no Jacobian derivatives), and so do generalized inverses of the user's
-(:class:`~clik_pin.inverse.GeneralizedInverse` subclasses), whose ``apply(J, t)`` the core calls
-back. Not covered (Python runs): subclasses of the built-in tasks and inverses, tasks of the
-user's on a Lie group (their own error or ⊕), user inverses with a null-space term of their own
-(``apply_at``), a per-step ``callback``, any other configuration space.
+task-priority over any of them with a posture, joint-centring or user objective, every method,
+the fixed-point solver with every iteration rule, Newton (minimum-norm inverse; not on planar
+tasks nor on a masked orientation or pose) and quasi-Newton, joint position and velocity
+limits, both saturated as constraints of the step (SNS, ``limits="saturate"``, the default on a
+model with limits; :mod:`clik_pin.saturation`) and clamped after each ⊕ (``limits="clamp"``).
+
+What the user writes in Python runs on the core too, called back for what only it knows:
+tasks of the user's (:class:`~clik_pin.tasks.UserTask` and :class:`~clik_pin.tasks.Task`
+subclasses, including subclasses of the built-in tasks) for f and J, and on a Lie group of their
+own for e = x_d ⊖ x and x ⊕ v; generalized inverses of the user's
+(:class:`~clik_pin.inverse.GeneralizedInverse` subclasses) for ``apply(J, t)`` and, when they
+override it, ``apply_at(J, t, q)``; null-space objectives for ``velocity(q)``; and a run's
+per-step ``callback``. Everything else (the law, the integrators, the solvers, the limits and
+the loop) is the core's own. Newton and Theorem 1 call back a user task's ``jacobian_derivatives``
+(and, on its own group, ``error_jacobian``) when it gives them. Not run: solvers, laws or
+configuration spaces of the user's (:func:`check_covered` names them).
+
+The Python modules of the numerics (tasks, inverse, law, integrators, saturation) are the
+readable reference the tests hold the core against (:mod:`clik_pin.reference`).
 """
 
 from __future__ import annotations
 
 import importlib
 import importlib.metadata
-import os
-import warnings
 from collections import OrderedDict
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -43,7 +42,7 @@ import pinocchio as pin
 
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators import FixedPoint, IterationRule, Newton, PinocchioSpace, QuasiNewton, get_method
-from clik_pin.integrators.base import ImplicitSolver
+from clik_pin.integrators.base import ImplicitSolver, StepRecord
 from clik_pin.integrators.methods import Method
 from clik_pin.integrators.newton import newton_budget
 from clik_pin.inverse import (
@@ -51,21 +50,18 @@ from clik_pin.inverse import (
     GeneralizedInverse,
     JointCentering,
     MinimumNorm,
+    NullSpaceObjective,
     Posture,
     SingularityRobust,
     TaskPriority,
 )
-from clik_pin.law import ClikLaw
+from clik_pin.law import NO_EXACT_DERIVATIVE, ClikLaw
 from clik_pin.limits import LimitedSpace, LimitLog
 from clik_pin.poses import ROTATION_TOLERANCE
 from clik_pin.result import Result
 from clik_pin.saturation import VelocityBounds
 from clik_pin.stops import StopRule, core_stop_reason
 from clik_pin.tasks import MaskedTask, OrientationTask, PlanarPoseTask, PlanarPositionTask, PoseTask, PositionTask, Task
-
-BACKENDS = ("auto", "core", "python")
-#: Environment variable that forces a backend (``python``) for every run and controller.
-ENVIRONMENT_VARIABLE = "CLIK_PIN_BACKEND"
 
 _TASKS: dict[type[Task], str] = {
     PositionTask: "position",
@@ -75,166 +71,129 @@ _TASKS: dict[type[Task], str] = {
     PlanarPoseTask: "planar-pose",
 }
 _PRIMARY_INVERSES = (MinimumNorm, DampedLeastSquares, SingularityRobust)
+_BUILD_HINT = "install clik-pin with a C++17 compiler (pip install -e . in the repository; see README.md)"
 
 
-def _load_core() -> tuple[Any, str]:
-    """The compiled module and ``""``, or ``None`` and why it is not used.
+def _load_core() -> Any:
+    """The compiled module ``clik_pin._core``.
 
     Raises:
-        ImportError: If the core was built against another pin than the one installed (its
-            libpinocchio ABI would not match); the message says how to fix it.
+        ImportError: If it is not built, does not load, or was built against another pin than
+            the one installed (its libpinocchio ABI would not match); the message says how to fix it.
     """
-    if os.environ.get(ENVIRONMENT_VARIABLE, "").strip().lower() == "python":
-        return None, f"{ENVIRONMENT_VARIABLE}=python"
     try:
         _core_build = importlib.import_module("clik_pin._core_build")
     except ImportError:
-        return None, "the compiled core is not built (install clik-pin with a C++17 compiler: pip install -e .)"
+        raise ImportError(f"clik_pin's compiled core is not built: {_BUILD_HINT}") from None
     installed = importlib.metadata.version("pin")
     if installed != _core_build.PIN_VERSION:
         raise ImportError(
             f"clik_pin's compiled core was built against pin {_core_build.PIN_VERSION} but pin {installed} is "
             f"installed (libpinocchio's ABI differs between versions): reinstall clik-pin (pip install -e .) "
-            f"or install pin=={_core_build.PIN_VERSION}; {ENVIRONMENT_VARIABLE}=python runs without the core"
+            f"or install pin=={_core_build.PIN_VERSION}"
         )
     try:
-        _core = importlib.import_module("clik_pin._core")
+        return importlib.import_module("clik_pin._core")
     except ImportError as error:
-        return None, f"the compiled core does not load ({error}); reinstall clik-pin (pip install -e .)"
-    return _core, ""
+        raise ImportError(f"clik_pin's compiled core does not load ({error}): {_BUILD_HINT}") from None
 
 
-#: The compiled module ``clik_pin._core``, or ``None`` (then :data:`missing_reason` says why).
-core: Any
-core, missing_reason = _load_core()
-_warned = False
-
-
-class _NoCore(Exception):
-    """Stands in for the core's exceptions when the core is not loaded (never raised)."""
-
+#: The compiled module ``clik_pin._core``.
+core: Any = _load_core()
 
 #: The core's refusal of an input it cannot read in place (the Python checks then name the problem).
-BadInput: type[Exception] = core.BadInput if core is not None else _NoCore
+BadInput: type[Exception] = core.BadInput
 #: The core's notice that a borrowed model's limits or structure changed since a solver was built.
-ModelChanged: type[Exception] = core.ModelChanged if core is not None else _NoCore
+ModelChanged: type[Exception] = core.ModelChanged
 
 
-def available() -> bool:
-    """Whether the compiled core can run (built, loadable, not switched off)."""
-    return core is not None
-
-
-def requested_backend(backend: str) -> str:
-    """``backend`` after the environment variable, checked.
-
-    The variable decides for ``"auto"``; an explicit ``"core"`` or ``"python"`` stays (and
-    ``CLIK_PIN_BACKEND=python`` keeps the extension unloaded, so an explicit ``"core"`` then fails
-    with that reason rather than running Python in its place).
-
-    Raises:
-        InvalidArgument: For a name that is not a backend.
-    """
-    if backend not in BACKENDS:
-        raise InvalidArgument(f"unknown backend {backend!r}; use one of {', '.join(BACKENDS)}")
-    forced = os.environ.get(ENVIRONMENT_VARIABLE, "").strip().lower()
-    if forced and forced not in BACKENDS:
-        raise InvalidArgument(f"{ENVIRONMENT_VARIABLE}={forced!r} is not a backend; use one of {', '.join(BACKENDS)}")
-    return forced if forced and backend == "auto" else backend
-
-
-def uncovered(law: ClikLaw, solver: ImplicitSolver | None, space: object, callback: object = None) -> str:
-    """Why the core cannot run this combination, or ``""`` if it can."""
+def uncovered(law: ClikLaw, solver: ImplicitSolver | None, space: object) -> str:
+    """What of this combination the core does not run, or ``""`` if it runs all of it."""
     if type(law) is not ClikLaw:
-        return f"the law is a {type(law).__name__}, not a ClikLaw"
+        return f"the law is a {type(law).__name__}, not a ClikLaw (the core runs the law of eqs. 8-9)"
     task = law.task
     inner = task.task if type(task) is MaskedTask else task
-    if type(inner) not in _TASKS and not is_external_task(task):
-        return (f"the task is a {type(task).__name__} that is not a vector task (the core calls back vector "
-                "tasks: error x_d − x, value_size = dim, no mask)")
-    inverse_reason = _uncovered_inverse(law.inverse)
-    if inverse_reason:
-        return inverse_reason
     if solver is not None and type(solver) not in (FixedPoint, Newton, QuasiNewton):
-        return f"the solver is a {type(solver).__name__}"
+        return f"the solver is a {type(solver).__name__}; the core runs FixedPoint, Newton and QuasiNewton"
     if type(solver) is Newton:
-        if is_external_task(task):
-            return "a user task gives no Jacobian derivatives (Newton)"
-        if type(law.inverse) is not MinimumNorm:
-            return "Newton's exact derivative needs the minimum-norm inverse"
+        if is_external_task(task) and not gives_derivatives(task):
+            return f"the {task.kind} task does not provide Jacobian derivatives; {NO_EXACT_DERIVATIVE}"
+        if not _is_minimum_norm(law.inverse):
+            return (f"the exact law derivative needs the minimum-norm inverse, not {law.inverse.name!r}; "
+                    "use the quasi-newton solver or the minimum-norm inverse")
         if type(inner) in (PlanarPositionTask, PlanarPoseTask):
-            return "the planar tasks have no Jacobian derivatives (Newton)"
+            return f"the {inner.kind} task does not provide Jacobian derivatives; {NO_EXACT_DERIVATIVE}"
         if type(task) is MaskedTask and type(inner) in (OrientationTask, PoseTask):
-            return "a masked orientation or pose task has no exact error Jacobian (Newton)"
+            return (f"the error Jacobian of a masked {inner.kind} task needs the full inner Jacobian; "
+                    f"{NO_EXACT_DERIVATIVE}")
     if type(space) is LimitedSpace:
         space = space.space
     if type(space) is not PinocchioSpace:
-        return f"the configuration space is a {type(space).__name__}"
-    if callback is not None:
-        return "a per-step callback runs on the Python path"
+        return f"the configuration space is a {type(space).__name__}; the core runs on a Pinocchio model's"
     return ""
 
 
-def is_external_task(task: Task) -> bool:
-    """Whether the core runs ``task`` by calling it back: a vector task of Python (not built in).
+def check_covered(law: ClikLaw, solver: ImplicitSolver | None, space: object) -> None:
+    """Raise what :func:`uncovered` finds.
 
-    A :class:`~clik_pin.tasks.UserTask`, or a :class:`~clik_pin.tasks.Task` subclass that keeps
-    the base class's vector error x_d − x and x + v, with ``value_size == dim``; the core calls
-    its ``kinematics`` for f and J and does everything else itself.
+    Raises:
+        InvalidArgument: Naming what the core does not run and the way out.
     """
+    reason = uncovered(law, solver, space)
+    if reason:
+        raise InvalidArgument(reason)
+
+
+def _is_minimum_norm(inverse: GeneralizedInverse) -> bool:
+    return type(inverse) is MinimumNorm
+
+
+#: What a task computes; a subclass of a built-in task that overrides none of them is that task.
+_TASK_NUMERICS = ("kinematics", "value", "error", "integrate", "error_jacobian", "jacobian_derivatives")
+
+
+def _built_in_kind(task: Task) -> str | None:
+    """The core's name of ``task``'s kind when the core computes it itself, else ``None``."""
     kind = type(task)
-    if kind in _TASKS or kind is MaskedTask or not isinstance(task, Task):
-        return False
+    for base in kind.__mro__:
+        if base in _TASKS:
+            same = all(getattr(kind, name) is getattr(base, name) for name in _TASK_NUMERICS)
+            return _TASKS[base] if same else None
+    return None
+
+
+def is_external_task(task: Task) -> bool:
+    """Whether the core runs ``task`` by calling it back: any task it does not compute itself.
+
+    A :class:`~clik_pin.tasks.UserTask`, a :class:`~clik_pin.tasks.Task` subclass (also of a
+    built-in task, when it overrides what that task computes), or a mask on one: the core calls
+    its ``kinematics`` for f and J and, when it is not a vector task (:func:`is_vector_task`),
+    its ``error`` and ``integrate``.
+    """
+    inner = task.task if type(task) is MaskedTask else task
+    return _built_in_kind(inner) is None
+
+
+def gives_derivatives(task: Task) -> bool:
+    """Whether ``task`` (under its mask) gives :meth:`~clik_pin.tasks.Task.jacobian_derivatives` (Newton, Theorem 1)."""
+    inner = task.task if isinstance(task, MaskedTask) else task
+    return type(inner).jacobian_derivatives is not Task.jacobian_derivatives
+
+
+def is_vector_task(task: Task) -> bool:
+    """Whether ``task`` has the base class's vector error x_d − x and x + v, with ``value_size == dim``."""
+    kind = type(task)
     return kind.error is Task.error and kind.integrate is Task.integrate and task.value_size == task.dim
 
 
 def is_external_inverse(inverse: GeneralizedInverse) -> bool:
-    """Whether the core runs ``inverse`` by calling its ``apply(J, t)`` back: a generalized inverse of the user's.
+    """Whether the core runs ``inverse`` by calling its ``apply(J, t)`` back: one that is not built in.
 
-    A :class:`~clik_pin.inverse.GeneralizedInverse` subclass that is not built in and keeps the
-    base class's ``apply_at`` (no null-space term of its own).
+    Any :class:`~clik_pin.inverse.GeneralizedInverse` but the built-in minimum-norm, damped,
+    singularity-robust and task-priority ones (a subclass of one of them is the user's); the
+    core calls its ``apply_at(J, t, q)`` too when it overrides it.
     """
-    kind = type(inverse)
-    return (
-        isinstance(inverse, GeneralizedInverse)
-        and kind not in (TaskPriority, *_PRIMARY_INVERSES)
-        and kind.apply_at is GeneralizedInverse.apply_at
-    )
-
-
-def _uncovered_inverse(inverse: GeneralizedInverse) -> str:
-    if is_external_inverse(inverse):
-        return ""
-    if type(inverse) is TaskPriority:
-        if type(inverse.objective) not in (Posture, JointCentering):
-            return f"the null-space objective is a {type(inverse.objective).__name__}"
-        inverse = inverse.primary
-    if type(inverse) not in _PRIMARY_INVERSES:
-        return f"the inverse is a {type(inverse).__name__}"
-    return ""
-
-
-def choose(
-    backend: str, law: ClikLaw, solver: ImplicitSolver | None, space: object, callback: object = None
-) -> tuple[str, str]:
-    """``("core" | "python", note)``: the backend that runs, and why not the core when it does not.
-
-    Raises:
-        InvalidArgument: For ``backend="core"`` when the core is missing or does not cover the run.
-    """
-    global _warned
-    wanted = requested_backend(backend)
-    if wanted == "python":
-        return "python", ""
-    reason = missing_reason if core is None else uncovered(law, solver, space, callback)
-    if not reason:
-        return "core", ""
-    if wanted == "core":
-        raise InvalidArgument(f"the compiled core cannot run this: {reason}; use backend='auto' or 'python'")
-    if core is None and not _warned:
-        _warned = True
-        warnings.warn(f"clik_pin runs on its Python path: {reason}", RuntimeWarning, stacklevel=3)
-    return "python", reason
+    return isinstance(inverse, GeneralizedInverse) and type(inverse) not in (TaskPriority, *_PRIMARY_INVERSES)
 
 
 # ----------------------------------------------------------------------------------- conversion
@@ -284,16 +243,23 @@ def core_config(
     """
     task = law.task
     inner = task.task if type(task) is MaskedTask else task
-    rows = [int(i) for i in task.indices] if type(task) is MaskedTask else []
     task_config: dict[str, Any]
     if is_external_task(task):
         data = task.model.createData()
-        task_config = {"task": "external", "external": lambda q: task.kinematics(data, q), "external_size": task.dim}
+        task_config = {
+            "task": "external", "rows": [], "external": lambda q: task.kinematics(data, q),
+            "external_size": task.dim, "external_value_size": task.value_size,
+        }
+        if not is_vector_task(task):
+            task_config.update(external_error=task.error, external_integrate=task.integrate,
+                               external_error_jacobian=task.error_jacobian)
+        if gives_derivatives(task):
+            task_config.update(external_derivatives=lambda q: task.jacobian_derivatives(data, q))
     else:
-        task_config = {"task": _TASKS[type(inner)], "frame_id": int(task.frame_id)}
+        rows = [int(i) for i in task.indices] if type(task) is MaskedTask else []
+        task_config = {"task": _built_in_kind(inner), "frame_id": int(task.frame_id), "rows": rows}
     config: dict[str, Any] = {
         **task_config,
-        "rows": rows,
         "alpha": float(law.alpha),
         "weight": float(method.weight),
         "implicit": bool(method.implicit),
@@ -320,18 +286,12 @@ def core_config(
 def _inverse_config(inverse: GeneralizedInverse) -> dict[str, Any]:
     config: dict[str, Any] = {"objective": "none"}
     if type(inverse) is TaskPriority:
-        objective = inverse.objective
-        assert isinstance(objective, Posture)
-        bounded = objective.bounded if type(objective) is JointCentering else np.ones(objective.q_ref.size, dtype=bool)
-        config.update(
-            objective=objective.name,
-            gain=float(objective.gain),
-            q_ref=np.asarray(objective.q_ref, dtype=float),
-            bounded=[bool(b) for b in bounded],
-        )
+        config.update(_objective_config(inverse.objective))
         inverse = inverse.primary
     if is_external_inverse(inverse):
         config.update(inverse="external", external_inverse=inverse.apply)
+        if type(inverse).apply_at is not GeneralizedInverse.apply_at:
+            config.update(external_inverse_at=inverse.apply_at)
     elif type(inverse) is MinimumNorm:
         config.update(inverse="minimum-norm", threshold=inverse.threshold)
     elif type(inverse) is DampedLeastSquares:
@@ -340,6 +300,20 @@ def _inverse_config(inverse: GeneralizedInverse) -> dict[str, Any]:
         assert type(inverse) is SingularityRobust
         config.update(inverse="singularity-robust", threshold=inverse.threshold, max_damping=inverse.max_damping)
     return config
+
+
+def _objective_config(objective: NullSpaceObjective) -> dict[str, Any]:
+    """The core's description of task priority's null-space objective (one of the user's is called back)."""
+    if type(objective) not in (Posture, JointCentering):
+        return {"objective": "external", "external_objective": objective.velocity}
+    assert isinstance(objective, Posture)
+    bounded = objective.bounded if type(objective) is JointCentering else np.ones(objective.q_ref.size, dtype=bool)
+    return {
+        "objective": objective.name,
+        "gain": float(objective.gain),
+        "q_ref": np.asarray(objective.q_ref, dtype=float),
+        "bounded": [bool(b) for b in bounded],
+    }
 
 
 def _solver_config(solver: ImplicitSolver | None) -> dict[str, Any]:
@@ -373,31 +347,20 @@ def make_solver(
 # ----------------------------------------------------------------------------------- Theorem 1
 
 
-def run_bound_records(law: ClikLaw, q: npt.NDArray[np.float64], backend: str = "auto") -> dict[str, Any] | None:
-    """Theorem 1's quantities along ``q`` (K+1, nq) from the core, or ``None`` when Python computes them.
+def run_bound_records(law: ClikLaw, q: npt.NDArray[np.float64]) -> dict[str, Any]:
+    """Theorem 1's quantities along ``q`` (K+1, nq), from the core (``theorem1.hpp``).
 
     The entries of :class:`clik_pin.study.theorem1.RunBound` the run gives: ``eta``, ``nu``,
-    ``dtheta_next``, ``derivative_radius`` and ``derivative_norm`` (the core's ``theorem1.hpp``
-    mirrors :func:`clik_pin.study.theorem1.run_bound`). Covered as a run is (:func:`uncovered`),
-    except the planar tasks, which have no Jacobian derivatives.
+    ``dtheta_next``, ``derivative_radius`` and ``derivative_norm``.
 
     Raises:
-        InvalidArgument: For ``backend="core"`` when the core is missing or does not cover the law.
+        NotImplementedError: For a task without Jacobian derivatives (the planar tasks, a user's).
+        InvalidArgument: For what the core does not run (:func:`uncovered`).
     """
-    wanted = requested_backend(backend)
-    if wanted == "python":
-        return None
     space = PinocchioSpace(law.task.model)
-    reason = missing_reason if core is None else uncovered(law, None, space)
-    inner = law.task.task if type(law.task) is MaskedTask else law.task
-    if not reason and type(inner) in (PlanarPositionTask, PlanarPoseTask):
-        reason = "the planar tasks have no Jacobian derivatives"
-    if not reason and is_external_task(law.task):
-        reason = "a user task gives no Jacobian derivatives"
-    if reason:
-        if wanted == "core":
-            raise InvalidArgument(f"the compiled core cannot run this: {reason}; use backend='auto' or 'python'")
-        return None
+    check_covered(law, None, space)
+    if not gives_derivatives(law.task):
+        raise NotImplementedError(f"the {law.task.kind} task does not provide Jacobian derivatives (Theorem 1's ν)")
     path = law.path
     solver = make_solver(law, get_method("ee"), None, space, path.dt)
     return dict(solver.run_bound(np.ascontiguousarray(q, dtype=float), path.x_d, path.dx_d))
@@ -415,11 +378,17 @@ def run_records(
     q0: npt.NDArray[np.float64],
     stop_rule: StopRule,
     bounds: VelocityBounds | None = None,
+    callback: Callable[[int, StepRecord], None] | None = None,
 ) -> dict[str, Any]:
-    """The core's records of one whole run (see ``clik_pin.simulate.simulate``)."""
+    """The core's records of one whole run (see :func:`simulate_core`)."""
     core_solver = make_solver(law, method, solver, space, dt, bounds)
     path = law.path
-    return dict(core_solver.run(q0, path.x_d, path.dx_d, stop_rule.max_error, stop_rule.max_configuration))
+    observer = None
+    if callback is not None:
+        def observer(k: int, q: Any, iterations: int, alteration: float, ratio: float, converged: bool,
+                     evaluations: int, residual: float) -> None:
+            callback(k, StepRecord(q, iterations, alteration, ratio, converged, evaluations, residual))
+    return dict(core_solver.run(q0, path.x_d, path.dx_d, stop_rule.max_error, stop_rule.max_configuration, observer))
 
 
 def fill_limit_log(log: LimitLog, records: dict[str, Any]) -> None:
@@ -443,8 +412,9 @@ def simulate_core(
     limit_log: LimitLog | None = None,
     step_records: dict[str, Any] | None = None,
     bounds: VelocityBounds | None = None,
+    callback: Callable[[int, StepRecord], None] | None = None,
 ) -> Result:
-    """``clik_pin.simulate.simulate`` on the compiled core: the same result, the same stops.
+    """A whole run on the compiled core, the loop over k = 0..N-1 with its stop rules.
 
     ``bounds`` saturates the joint limits in every step (SNS, as
     :class:`~clik_pin.saturated.SaturatingIntegrator` does). ``step_records``, if given, receives
@@ -459,7 +429,7 @@ def simulate_core(
         SingularJacobian: With ``on_singular="raise"``.
     """
     path = law.path
-    records = run_records(law, method, solver, space, path.dt, q0, stop_rule, bounds)
+    records = run_records(law, method, solver, space, path.dt, q0, stop_rule, bounds, callback)
     reason = core_stop_reason(records, stop_rule, on_singular)
     if limit_log is not None:
         fill_limit_log(limit_log, records)

@@ -49,8 +49,7 @@ from numpy.typing import NDArray
 
 from clik_pin import backend as backend_module
 from clik_pin import defaults
-from clik_pin.backend import BadInput, ModelChanged
-from clik_pin.backend import choose as choose_backend
+from clik_pin.backend import BadInput, ModelChanged, check_covered
 from clik_pin.backend import make_solver as make_core_solver
 from clik_pin.exceptions import ClikWarning, InvalidArgument
 from clik_pin.integrators import StepRecord
@@ -112,12 +111,8 @@ class ClikController:
             ``pin.LOCAL_WORLD_ALIGNED``. Needed to pass a ``pin.Motion``.
         free_base: Let a floating base (free-flyer or planar root joint) move; held by default,
             as in :func:`clik_pin.run`.
-        backend: ``"auto"`` (the compiled core when it covers the combination), ``"core"`` or
-            ``"python"`` (see :mod:`clik_pin.backend`).
 
     Attributes:
-        backend: The backend that runs the steps, ``"core"`` or ``"python"``.
-        backend_note: Why not the core, when ``backend`` is ``"python"`` under ``"auto"``.
         k: The next cycle of the path.
     """
 
@@ -141,7 +136,6 @@ class ClikController:
         velocity_limits: npt.ArrayLike | str | None = None,
         velocity_frame: Any = None,
         free_base: bool = False,
-        backend: str = "auto",
     ) -> None:
         loaded: Robot = load_robot(robot)
         model = loaded.model
@@ -162,7 +156,6 @@ class ClikController:
             alpha=alpha, method=method, theta=theta, solver=solver, iterations=iterations, inverse=inverse,
             limits=limits, velocity_limits=velocity_limits, free_base=free_base,
         )
-        self._requested_backend = backend
         self.k = 0
         self._lock = threading.Lock()
         self._warned_prediction = False
@@ -181,30 +174,31 @@ class ClikController:
         self.stepper: Stepper = make_stepper(self.task, law_path, data=self.data, **self._options)
         self.law = self.stepper.law
         self.integrator = self.stepper.integrator
-        implicit_solver = self.stepper.solver if self.stepper.method.implicit else None
-        self.backend, self.backend_note = choose_backend(
-            self._requested_backend, self.law, implicit_solver, self.integrator.space
-        )
         self._needs_next = self.stepper.method.weight > 0.0
         self._shape = _shape_of(model)
-        if self.backend == "core":
-            self._engine: _CoreEngine | _PythonEngine = _CoreEngine(make_core_solver(
-                self.law, self.stepper.method, implicit_solver, self.integrator.space, self.dt, self.stepper.bounds
-            ))
-            follows_model = bool(backend_module.core_model(model).borrowed)
-        else:
-            self._engine = _PythonEngine(self.stepper, self.task, self.dt)
-            follows_model = False
+        self._engine = self._make_engine()
         #: the engine's step on inputs as given (the core's own Solver.step: no Python in between)
-        self._engine_step = self._engine.solver.step if isinstance(self._engine, _CoreEngine) else self._engine.step
+        self._engine_step = self._engine.step
         self._nq = model.nq
         # how a change of the model is noticed: the core reading the live model notices it itself;
-        # the Python path reads the live model but keeps limits derived from it; a core copy of
-        # the model (where it cannot be borrowed) is compared with the model as a whole
+        # a core copy of the model (where it cannot be borrowed) is compared with the model as a whole
         self._watch: _ModelWatch | None = None
-        if not follows_model:
-            self._watch = _ModelWatch(model, whole=self.backend == "core")
+        if not self._engine.follows_model:
+            self._watch = _ModelWatch(model, whole=self._engine.whole_model_watch)
         self._record: tuple[NDArray[np.float64], _CoreRecord | StepRecord] | None = None
+
+    def _make_engine(self) -> Any:
+        """The engine of the steps: the compiled core's solver of this stepper.
+
+        Raises:
+            InvalidArgument: For what the core does not run (:func:`clik_pin.backend.uncovered`).
+        """
+        implicit_solver = self.stepper.solver if self.stepper.method.implicit else None
+        check_covered(self.law, implicit_solver, self.integrator.space)
+        solver = make_core_solver(
+            self.law, self.stepper.method, implicit_solver, self.integrator.space, self.dt, self.stepper.bounds
+        )
+        return _CoreEngine(solver, follows_model=bool(backend_module.core_model(self.model).borrowed))
 
     def _follow_model(self) -> None:
         """Rebuild from the model when its limits changed; refuse a changed structure.
@@ -408,10 +402,21 @@ class ClikController:
 
 
 class _CoreEngine:
-    """The compiled core's control cycle (``clik_pin._core.Solver.step``)."""
+    """The compiled core's control cycle (``clik_pin._core.Solver.step``).
 
-    def __init__(self, solver: Any) -> None:
+    Args:
+        solver: The core's solver.
+        follows_model: Whether the core reads the caller's model live (then it notices changes
+            itself); otherwise the controller compares the whole model with a snapshot.
+    """
+
+    #: A core copy of the model is compared with the model as a whole.
+    whole_model_watch = True
+
+    def __init__(self, solver: Any, follows_model: bool) -> None:
         self.solver = solver
+        self.step = solver.step
+        self.follows_model = follows_model
 
     def checked_step(
         self, q: Any, x: Any, dx: Any, x_next: Any, dx_next: Any, out: NDArray[np.float64]
@@ -431,39 +436,6 @@ class _CoreEngine:
             return None, 1.0
         held, scale = self.solver.last_limits()
         return np.asarray(held, dtype=bool), float(scale)
-
-
-class _PythonEngine:
-    """The Python path's control cycle, with the core's signature (``backend="python"``).
-
-    Every input goes through the Python checks (:meth:`ClikController._checked`) first, then the
-    law follows a two-sample path x_d[k], x_d[k+1] at step 0.
-    """
-
-    def __init__(self, stepper: Stepper, task: Task, dt: float) -> None:
-        self.stepper = stepper
-        self.task = task
-        self.dt = dt
-
-    def step(self, *arguments: Any) -> StepRecord:
-        """Refuses unchecked inputs (``BadInput``), so the caller runs its checks first."""
-        raise BadInput("the Python path checks its inputs")
-
-    def checked_step(
-        self, q: Any, x: Any, dx: Any, x_next: Any, dx_next: Any, out: NDArray[np.float64]
-    ) -> StepRecord:
-        """θ[k+1] into ``out`` from checked inputs."""
-        if dx_next is None:
-            dx_next = dx
-        if x_next is None:
-            x_next = self.task.integrate(x, self.dt * dx) if self.stepper.method.weight > 0.0 else x
-        self.stepper.law.path = DesiredPath(x_d=np.stack([x, x_next]), dx_d=np.stack([dx, dx_next]), dt=self.dt)
-        record = self.stepper.step(q, 0)
-        out[:] = record.q
-        return record
-
-    def last_limits(self, stepper: Stepper) -> tuple[NDArray[np.bool_] | None, float]:
-        return stepper.last_limits()
 
 
 # ---------------------------------------------------------------------------------- helpers

@@ -1,13 +1,19 @@
-"""Run CLIK along a whole path: the loop over k = 0..N-1 and the stop rules."""
+"""Run CLIK along a whole path on the compiled core: :func:`run`, and :func:`run_batch` for many.
+
+A run is built once (:func:`prepare_run`: robot, task, path, stepper, the parameters and
+provenance the result records), run by the core (:func:`clik_pin.backend.simulate_core`), and
+judged (:func:`clik_pin.stepping.judge`). :mod:`clik_pin.reference` runs the same prepared run
+on the plain-Python reference numerics, for the tests.
+"""
 
 from __future__ import annotations
 
 import datetime
-import math
 import os
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any, TypeVar
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -15,145 +21,23 @@ import pinocchio as pin
 
 from clik_pin import defaults
 from clik_pin._version import __version__
-from clik_pin.backend import choose as choose_backend
-from clik_pin.backend import simulate_core
-from clik_pin.exceptions import ClikError, InvalidArgument, SingularJacobian
+from clik_pin.backend import check_covered, simulate_core
+from clik_pin.exceptions import ClikError, InvalidArgument
 from clik_pin.integrators import IterationRule, StepRecord
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.inverse import GeneralizedInverse
 from clik_pin.law import ClikLaw
-from clik_pin.limits import LimitLog
 from clik_pin.paths import DesiredPath, geodesic
 from clik_pin.poses import task_value
 from clik_pin.result import Result
 from clik_pin.robot import Robot, load_robot
 from clik_pin.status import Tolerance
-from clik_pin.stepping import LimitRecorder, LimitsSpec, Stepping, judge, make_stepper
-from clik_pin.stops import NON_FINITE, StopRule
+from clik_pin.stepping import LimitRecorder, LimitsSpec, Stepper, judge, make_stepper
+from clik_pin.stops import StopRule
 from clik_pin.tasks import Task, make_task
 from clik_pin.validation import as_vector
 
 ON_SINGULAR = ("raise", "stop")
-
-Scalar = TypeVar("Scalar", bound=np.generic)
-
-
-def simulate(
-    law: ClikLaw,
-    integrator: Stepping,
-    q0: npt.ArrayLike,
-    *,
-    on_singular: str = "raise",
-    stop_rule: StopRule | None = None,
-    params: dict[str, object] | None = None,
-    meta: dict[str, object] | None = None,
-    callback: Callable[[int, StepRecord], None] | None = None,
-    limit_log: LimitLog | None = None,
-) -> Result:
-    """Integrate from θ[0] = ``q0`` over the law's path, k = 0..N−1.
-
-    Args:
-        law: The CLIK law (task, path, gain, inverse).
-        integrator: The method and solver, built on the same law (an
-            :class:`~clik_pin.integrators.Integrator`, or anything with its ``step``).
-        q0: θ[0], shape (nq,).
-        on_singular: ``"raise"`` (default) re-raises :class:`SingularJacobian` naming the
-            step; ``"stop"`` ends the run there and marks it (for sweeps).
-        stop_rule: Divergence limits; :class:`StopRule` defaults.
-        params: Parameters to store in the result.
-        meta: Provenance to store in the result.
-        callback: Called as ``callback(k, record)`` after each step θ[k] → θ[k+1].
-        limit_log: The log of a limited space, filled during the run; its summary goes into
-            ``meta["limits"]``.
-
-    Returns:
-        The result; if the run diverged, it holds θ[0..K] up to the last good step.
-
-    Raises:
-        SingularJacobian: With ``on_singular="raise"``.
-        InvalidArgument: For a bad ``q0`` or ``on_singular``.
-    """
-    if on_singular not in ON_SINGULAR:
-        raise InvalidArgument(f"on_singular must be one of {ON_SINGULAR}, got {on_singular!r}")
-    model = law.task.model
-    q = as_vector(q0, "q0", model.nq)
-    rule = stop_rule or StopRule()
-    n_steps = law.n_steps
-    path = law.path
-
-    qs = np.empty((n_steps + 1, model.nq))
-    xs = np.empty((n_steps + 1, law.task.value_size))
-    errors = np.empty((n_steps + 1, law.task.dim))
-    iterations = np.zeros(n_steps, dtype=np.int64)
-    evaluations = np.zeros(n_steps, dtype=np.int64)
-    alteration = np.full(n_steps, math.nan)
-    ratio = np.full(n_steps, math.nan)
-    residual = np.full(n_steps, math.nan)
-    converged = np.ones(n_steps, dtype=bool)
-
-    # One kinematics pass per state: the pass at θ[k] gives the recorded x[k] and e[k] and is the
-    # integrator's pass at θ[k] for step k (so each step costs no extra pass to record its result).
-    kinematics = None
-
-    def record_state(k: int, q_k: npt.NDArray[np.float64]) -> str:
-        nonlocal kinematics
-        kinematics = law.evaluate(q_k)
-        errors[k] = law.task.error(path.x_d[k], kinematics.x)
-        qs[k], xs[k] = q_k, kinematics.x
-        return rule.check(q_k, errors[k])
-
-    stop_reason = record_state(0, q)
-    stop_step: int | None = 0 if stop_reason else None
-    kept = 1  # rows of θ[k] recorded and kept
-    for k in range(n_steps):
-        if stop_reason:
-            break
-        try:
-            step = integrator.step(qs[k], k, kinematics)
-        except SingularJacobian as error:
-            if on_singular == "raise":
-                raise
-            stop_reason, stop_step = str(error), k
-            break
-        iterations[k], evaluations[k] = step.iterations, step.evaluations
-        alteration[k], ratio[k], residual[k], converged[k] = step.alteration, step.ratio, step.residual, step.converged
-        if callback is not None:
-            callback(k, step)
-        if not np.all(np.isfinite(step.q)):
-            stop_reason, stop_step = NON_FINITE, k + 1
-            break
-        stop_reason = record_state(k + 1, step.q)
-        kept = k + 2
-        if stop_reason:
-            stop_step = k + 1
-            if not (np.all(np.isfinite(qs[k + 1])) and np.all(np.isfinite(errors[k + 1]))):
-                kept = k + 1
-    return Result(
-        t=path.times[:kept],
-        q=_first_rows(qs, kept),
-        x=_first_rows(xs, kept),
-        x_desired=np.array(path.x_d[:kept]),
-        error=_first_rows(errors, kept),
-        iterations=_first_rows(iterations, kept - 1),
-        alteration=_first_rows(alteration, kept - 1),
-        ratio=_first_rows(ratio, kept - 1),
-        converged=_first_rows(converged, kept - 1),
-        evaluations=_first_rows(evaluations, kept - 1),
-        residual=_first_rows(residual, kept - 1),
-        diverged=bool(stop_reason),
-        stop_step=stop_step,
-        stop_reason=stop_reason,
-        params=dict(params or {}),
-        meta={**(meta or {}), **({"limits": limit_log.summary()} if limit_log is not None else {})},
-    )
-
-
-def _first_rows(array: npt.NDArray[Scalar], rows: int) -> npt.NDArray[Scalar]:
-    """The first ``rows`` rows: the array itself when complete, else a compact copy.
-
-    No copy of a complete run's arrays, which would double its peak memory.
-    """
-    return array if rows == array.shape[0] else array[:rows].copy()
 
 
 def run(
@@ -177,7 +61,6 @@ def run(
     tolerance: Tolerance | float | tuple[float, float] | None = None,
     warn: bool = True,
     extra_params: dict[str, object] | None = None,
-    backend: str = "auto",
     free_base: bool = False,
 ) -> Result:
     """Run CLIK with one method over a whole path, and judge whether it followed it.
@@ -222,9 +105,6 @@ def run(
             1e-3 m and 1e-2 rad by default; one number for both, or a (linear, angular) pair).
         warn: Whether to issue the result's warnings as :class:`~clik_pin.exceptions.ClikWarning`.
         extra_params: More entries for ``result.params`` (they win over the run's own).
-        backend: ``"auto"`` (the compiled core when it covers the run), ``"core"`` or
-            ``"python"`` (see :mod:`clik_pin.backend`); ``result.meta["backend"]`` says which ran.
-            Both keep the joint limits the same way and record them per step.
         free_base: Let a floating base (a free-flyer or planar root joint: humanoids,
             quadrupeds, mobile bases) move like a joint; by default it is held, bit for bit
             (see :mod:`clik_pin.stepping`). ``result.params["base"]`` says which.
@@ -236,6 +116,85 @@ def run(
     Raises:
         ClikError: For bad input (its subclasses name the problem) or a singular Jacobian.
     """
+    prepared = prepare_run(
+        robot, frame, path, q0, method=method, alpha=alpha, theta=theta, task=task, solver=solver,
+        iterations=iterations, inverse=inverse, on_singular=on_singular, limits=limits,
+        velocity_limits=velocity_limits, extra_params=extra_params, free_base=free_base, callback=callback,
+    )
+    check_covered(prepared.law, prepared.implicit_solver, prepared.space)
+    step_records: dict[str, Any] = {}
+    result = simulate_core(
+        prepared.law, prepared.stepper.method, prepared.implicit_solver, prepared.space, prepared.q0,
+        on_singular=on_singular, stop_rule=stop_rule or StopRule(), params=prepared.params, meta=prepared.meta,
+        limit_log=prepared.recorder.log, step_records=step_records, bounds=prepared.stepper.bounds,
+        callback=callback,
+    )
+    prepared.recorder.fill_from_core(step_records)
+    return judge(result, prepared.stepper, prepared.recorder, tolerance=tolerance, warn=warn,
+                 measures=step_records["singular_measure"])
+
+
+@dataclass(frozen=True)
+class PreparedRun:
+    """A run built and checked, ready for an engine (:func:`prepare_run`).
+
+    Attributes:
+        stepper: The task, law, method, solver and limits.
+        q0: θ[0], shape (nq,).
+        params: What ``result.params`` records.
+        meta: What ``result.meta`` records (provenance).
+        recorder: The per-step record of the limits.
+    """
+
+    stepper: Stepper
+    q0: npt.NDArray[np.float64]
+    params: dict[str, object]
+    meta: dict[str, object]
+    recorder: LimitRecorder
+
+    @property
+    def law(self) -> ClikLaw:
+        """The run's law."""
+        return self.stepper.law
+
+    @property
+    def implicit_solver(self) -> ImplicitSolver | None:
+        """The implicit solver, or ``None`` for an explicit method."""
+        return self.stepper.solver if self.stepper.method.implicit else None
+
+    @property
+    def space(self) -> object:
+        """The configuration space the steps move on (clamped by limits, or not)."""
+        return self.stepper.integrator.space
+
+
+def prepare_run(
+    robot: str | pin.Model | pin.RobotWrapper | Robot | None,
+    frame: str | int | None,
+    path: DesiredPath | pin.SE3 | pin.Quaternion | npt.ArrayLike | None,
+    q0: npt.ArrayLike | None,
+    *,
+    method: str = defaults.METHOD,
+    alpha: float = defaults.ALPHA,
+    theta: float | None = None,
+    task: str | Task | None = None,
+    solver: str | ImplicitSolver = "fixed-point",
+    iterations: str | int | IterationRule | None = None,
+    inverse: GeneralizedInverse | None = None,
+    on_singular: str = "raise",
+    limits: LimitsSpec = None,
+    velocity_limits: npt.ArrayLike | str | None = None,
+    extra_params: dict[str, object] | None = None,
+    free_base: bool = False,
+    callback: Callable[[int, StepRecord], None] | None = None,
+) -> PreparedRun:
+    """Everything of :func:`run` before an engine runs it: arguments checked, objects built.
+
+    Raises:
+        ClikError: For bad input (as :func:`run`).
+    """
+    if on_singular not in ON_SINGULAR:
+        raise InvalidArgument(f"on_singular must be one of {ON_SINGULAR}, got {on_singular!r}")
     if path is None:
         raise InvalidArgument(
             "no desired path: pass path=DesiredPath(...) (e.g. straight_line), "
@@ -276,8 +235,6 @@ def run(
     )
     if stepper.joint_limits is not None:
         stepper.joint_limits.check(q0)
-    implicit_solver = stepper.solver if stepper.method.implicit else None
-    chosen, backend_note = choose_backend(backend, stepper.law, implicit_solver, stepper.integrator.space, callback)
     recorder = LimitRecorder(stepper, path.n_steps, callback)
     law, method_obj, solver_obj = stepper.law, stepper.method, stepper.solver
     params: dict[str, object] = {
@@ -304,26 +261,7 @@ def run(
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "robot": loaded.describe(),
     }
-    meta["backend"] = chosen
-    if backend_note:
-        meta["backend_note"] = backend_note
-    if chosen == "core":
-        if on_singular not in ON_SINGULAR:
-            raise InvalidArgument(f"on_singular must be one of {ON_SINGULAR}, got {on_singular!r}")
-        step_records: dict[str, Any] = {}
-        result = simulate_core(
-            law, method_obj, implicit_solver, stepper.integrator.space, q0,
-            on_singular=on_singular, stop_rule=stop_rule or StopRule(), params=params, meta=meta,
-            limit_log=recorder.log, step_records=step_records, bounds=stepper.bounds,
-        )
-        recorder.fill_from_core(step_records)
-        return judge(result, stepper, recorder, tolerance=tolerance, warn=warn,
-                     measures=step_records["singular_measure"])
-    result = simulate(
-        law, stepper, q0, on_singular=on_singular, stop_rule=stop_rule, params=params, meta=meta, callback=recorder,
-        limit_log=recorder.log,
-    )
-    return judge(result, stepper, recorder, tolerance=tolerance, warn=warn)
+    return PreparedRun(stepper, q0, params, meta, recorder)
 
 
 def _target_width(target: Any) -> int:
@@ -340,9 +278,8 @@ def run_batch(
 ) -> list[Any]:
     """Several whole runs in one call, ``clik_pin.run(**run)`` each, on a pool of threads.
 
-    The core releases the GIL for the whole loop of a run, so runs on the core overlap on
-    ``workers`` threads (the Python parts of each run, building its objects and its result, do
-    not). Runs the core does not cover take the Python path and gain nothing from the threads.
+    The core releases the GIL for the whole loop of a run, so runs overlap on ``workers``
+    threads (the Python parts of each run, building its objects and its result, do not).
 
     Args:
         runs: Keyword arguments of :func:`clik_pin.run`, one mapping per run.

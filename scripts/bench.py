@@ -44,8 +44,8 @@ from clik_pin.law import ClikLaw
 from clik_pin.paper import run_scenario
 from clik_pin.paper.constants import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, PAPER_START
 from clik_pin.paths import DesiredPath, straight_line
-from clik_pin.simulate import run_batch
 from clik_pin.robot import load_robot
+from clik_pin.simulate import run_batch
 from clik_pin.tasks import TASKS, make_task
 
 #: Keys of the JSON report (documented in docs/bench.md; checked by tests/test_bench.py).
@@ -834,17 +834,15 @@ def plain_pose_step(model: pin.Model, fid: int, q: np.ndarray, x_d: pin.SE3, dx_
 
 
 def core_table(effort: Effort, quick: bool) -> dict[str, object]:
-    """The compiled core next to the Python path and the bare calls, side by side in one process.
+    """The compiled core next to the reference numerics and the bare calls, side by side in one process.
 
-    ``clik_pin.run`` EE position on panda per step (core, Python) vs a plain Python loop and a bare
-    C++ loop of the same Pinocchio calls (``clik_pin._core.bare_position_loop``, the floor);
-    ``ClikController.step`` pose EE (core, Python) vs a plain Python pose step; one more fixed-point
-    iteration vs an EE step on the core. Medians over interleaved repetitions.
+    ``clik_pin.run`` EE position on panda per step (core; ``clik_pin.reference.run``) vs a plain
+    Python loop and a bare C++ loop of the same Pinocchio calls (``clik_pin._core.bare_position_loop``,
+    the floor); ``ClikController.step`` pose EE (core; ``ReferenceController``) vs a plain Python pose
+    step; one more fixed-point iteration vs an EE step on the core. Medians over interleaved repetitions.
     """
-    from clik_pin import backend
+    from clik_pin import backend, reference
 
-    if not backend.available():
-        return {"available": False, "note": backend.missing_reason}
     problem = panda_problem()
     model, frame, alpha = problem.model, problem.frame, 5.0
     fid = model.getFrameId(frame)
@@ -856,8 +854,9 @@ def core_table(effort: Effort, quick: bool) -> dict[str, object]:
     whole = Effort(inner=1, repeats=3 if quick else 9, warmup=1, memory_steps=0, sweep_alphas=0, sweep_n=0)
 
     def run(method: str, name: str, iterations: object = "paper") -> Callable[[], object]:
-        return lambda: clik_pin.run(robot, frame, line, problem.q0, method=method, alpha=alpha, iterations=iterations,
-                                    backend=name, limits=False, warn=False)
+        engine = clik_pin.run if name == "core" else reference.run
+        return lambda: engine(robot, frame, line, problem.q0, method=method, alpha=alpha, iterations=iterations,
+                              limits=False, warn=False)
 
     runs = time_calls({
         "run_core": run("ee", "core"),
@@ -874,8 +873,8 @@ def core_table(effort: Effort, quick: bool) -> dict[str, object]:
     task = make_task("pose", model, frame)
     x0 = task.value(model.createData(), problem.q0)
     dx_d = np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.1])
-    controllers = {name: clik_pin.ClikController(model, frame, task="pose", method="ee", alpha=alpha, dt=0.01,
-                                                 limits=False, backend=name) for name in ("core", "python")}
+    controllers = {name: kind(model, frame, task="pose", method="ee", alpha=alpha, dt=0.01, limits=False)
+                   for name, kind in (("core", clik_pin.ClikController), ("python", reference.ReferenceController))}
     q0 = np.asarray(problem.q0, dtype=float)
     steps = time_calls({
         "controller_core": lambda: controllers["core"].step(q0, x0, dx_d),
@@ -908,29 +907,6 @@ def core_table(effort: Effort, quick: bool) -> dict[str, object]:
     }
 
 
-def core_paper_table(quick: bool) -> dict[str, object]:
-    """``clik-pin paper`` (everything it writes) on the core and on ``CLIK_PIN_BACKEND=python``, one after the other."""
-    from clik_pin import backend
-
-    if quick or not backend.available():
-        return {"available": False, "note": "skipped" if quick else backend.missing_reason}
-    rows = {}
-    for label, forced in (("core", None), ("python", "python")):
-        env = _child_env()
-        if forced:
-            env[backend.ENVIRONMENT_VARIABLE] = forced
-        else:
-            env.pop(backend.ENVIRONMENT_VARIABLE, None)
-        with tempfile.TemporaryDirectory() as folder:
-            command = [sys.executable, "-m", "clik_pin", "paper", "--out", folder]
-            started = time.perf_counter()
-            completed = subprocess.run(command, capture_output=True, text=True, env=env)
-            rows[label] = {"seconds": time.perf_counter() - started, "returncode": completed.returncode,
-                           "command": ("CLIK_PIN_BACKEND=python " if forced else "") + " ".join(command[1:]),
-                           "stderr_tail": completed.stderr[-300:]}
-    return {"available": True, **rows, "python/core": ratio(rows["python"]["seconds"], rows["core"]["seconds"])}
-
-
 def core_markdown(core: dict[str, object]) -> list[str]:
     """The core section of the report."""
     lines = ["", "## The compiled core (issue 12)", ""]
@@ -939,7 +915,7 @@ def core_markdown(core: dict[str, object]) -> list[str]:
     per_step, ctrl, rat = core["run_us_per_step"], core["controller_us"], core["ratios"]
     lines += [
         f"Panda, `panda_hand`, 3D position, EE, α = 5, a {core['n_steps']}-step line; µs per step:", "",
-        "| `run` core | `run` python | plain Python loop | bare C++ loop | core/plain | core/bare | python/core |",
+        "| `run` core | `run` reference | plain Python loop | bare C++ loop | core/plain | core/bare | ref/core |",
         "|---|---|---|---|---|---|---|",
         f"| {fmt(per_step['run_core'], 2)} | {fmt(per_step['run_python'], 2)} | "
         f"{fmt(per_step['plain_python_loop'], 2)} | {fmt(per_step['bare_cpp_loop'], 2)} | "
@@ -958,15 +934,6 @@ def core_markdown(core: dict[str, object]) -> list[str]:
         f"{fmt(ctrl['controller_python'], 2)} µs, plain Python pose step {fmt(ctrl['plain_python_pose'], 2)} µs "
         f"(core/plain {fmt(rat['controller_core/plain_python_pose'], 3)}).",
     ]
-    paper = core.get("paper", {})
-    if paper.get("available"):
-        lines.append("")
-        for label in ("core", "python"):
-            row = paper[label]
-            lines.append(f"- `{row['command']}`: {fmt(row['seconds'], 1)} s (exit {row['returncode']})")
-        lines.append(f"- python/core: {fmt(paper['python/core'], 2)}")
-    else:
-        lines.append(f"- `clik-pin paper` core vs python: {paper.get('note')}")
     return lines
 
 
@@ -974,7 +941,7 @@ def core_targets(core: dict[str, object]) -> list[dict[str, object]]:
     """Issue 12's targets measured here."""
     if not core.get("available"):
         return []
-    rat, paper = core["ratios"], core.get("paper", {})
+    rat = core["ratios"]
     rows = [
         ("core: run EE step / plain Python step ≤ 0.1", rat["run_core/plain_python"], 0.1, True),
         ("core: run EE step / bare C++ loop ≤ 2", rat["run_core/bare_cpp"], 2.0, True),
@@ -983,8 +950,6 @@ def core_targets(core: dict[str, object]) -> list[dict[str, object]]:
         ("core: one more fixed-point iteration / EE step ≤ 1.2", rat["it_iteration_core/ee_core"], 1.2, True),
         ("core: a batch on 2 threads ≥ 1.8× faster than on 1", rat["batch_one_thread/two_threads"], 1.8, False),
     ]
-    if paper.get("available"):
-        rows.append(("core: clik-pin paper python / core ≥ 10", paper["python/core"], 10.0, False))
     return [{"target": name, "value": value, "limit": limit,
              "met": None if value is None else (value <= limit if below else value >= limit)}
             for name, value, limit, below in rows]
@@ -996,7 +961,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--quick", action="store_true", help="tiny repetition counts (for tests; figures meaningless)")
     parser.add_argument("--out", default="bench-results", help="folder for bench.json and bench.md")
     parser.add_argument("--skip", default="",
-                        help="comma-separated sections to skip: implicit,sweep,engine,paper,memory,core,core-paper")
+                        help="comma-separated sections to skip: implicit,sweep,engine,paper,memory,core")
     return parser.parse_args(argv)
 
 
@@ -1028,8 +993,6 @@ def main(argv: list[str] | None = None) -> int:
     report["paper"] = {"available": False, "note": "skipped"} if "paper" in skip else paper_table(args.quick)
     report["memory"] = {"error": "skipped"} if "memory" in skip else memory_table(effort)
     report["core"] = {"available": False, "note": "skipped"} if "core" in skip else core_table(effort, args.quick)
-    if "core" not in skip:
-        report["core"]["paper"] = core_paper_table(args.quick or "core-paper" in skip)
     report["targets"] = targets(steps, report["sweep"], report["paper"], report["memory"])
     report["targets"] += core_targets(report["core"])
     report["settings"]["seconds"] = time.perf_counter() - started

@@ -43,7 +43,6 @@ import numpy as np
 import pinocchio as pin
 
 import clik_pin
-from clik_pin import backend as clik_backend
 from clik_pin import defaults
 from clik_pin.exceptions import ClikWarning
 from clik_pin.paths import geodesic, offset_target
@@ -89,7 +88,7 @@ def split_error(error: np.ndarray, kind: str) -> tuple[float, float]:
     return float(np.linalg.norm(error)), 0.0
 
 
-def run_clik(model, frame, kind, q0, path, limits: str, backend: str = "auto", repeats: int = 3) -> dict:
+def run_clik(model, frame, kind, q0, path, limits: str, repeats: int = 3) -> dict:
     """One clik_pin run, timed as users call it: the whole ``clik_pin.run``, median of ``repeats``."""
     times = []
     for _ in range(repeats):
@@ -98,7 +97,7 @@ def run_clik(model, frame, kind, q0, path, limits: str, backend: str = "auto", r
             start = time.perf_counter()
             result = clik_pin.run(
                 model, frame, path, q0, task=kind, method="it", alpha=ALPHA, iterations=ITERATIONS,
-                limits=limits, backend=backend,
+                limits=limits,
             )
             times.append((time.perf_counter() - start) / path.n_steps)
     linear, angular = split_error(result.error[-1], kind)
@@ -106,7 +105,7 @@ def run_clik(model, frame, kind, q0, path, limits: str, backend: str = "auto", r
         "final_linear": linear, "final_angular": angular, "max_error": result.max_error_norm,
         "max_violation": violation(model, result.q), "status": result.status,
         "min_task_scale": float(np.min(result.task_scale)) if result.task_scale.size else 1.0,
-        "step_s": statistics.median(times), "backend": result.meta["backend"],
+        "step_s": statistics.median(times),
     }
 
 
@@ -159,15 +158,8 @@ def main(argv: list[str] | None = None) -> int:
         task = make_task(kind, model, frame)
         x0 = task.value(model.createData(), q0)
         path = geodesic(x0, offset_target(kind, x0, offset, rotate), steps, DT, ops=task)
-        compiled = "core" if clik_backend.available() else "python"
-        for label, limits, backend in (
-            ("clik_pin saturate", "saturate", compiled), ("clik_pin saturate", "saturate", "python"),
-            ("clik_pin clamp", "clamp", compiled), ("clik_pin off", "off", compiled),
-        ):
-            if label == "clik_pin saturate" and backend == "python" and compiled == "python":
-                continue  # no compiled core: one Python row
-            row = run_clik(model, frame, kind, q0, path, limits, backend)
-            rows.append({"case": name, "solver": f"{label} ({row.pop('backend')})", **row})
+        for label, limits in (("clik_pin saturate", "saturate"), ("clik_pin clamp", "clamp"), ("clik_pin off", "off")):
+            rows.append({"case": name, "solver": label, **run_clik(model, frame, kind, q0, path, limits)})
         pink_row = run_pink(model, frame, kind, q0, path)
         if pink_row is not None:
             rows.append({"case": name, "solver": "pink ConfigurationLimit", **pink_row})

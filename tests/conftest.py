@@ -61,22 +61,35 @@ def resting_law(alpha: float, n: int = 10) -> LinearLaw:
 PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785, 0.0, 0.0])
 
 
-def run_unconstrained(*args, **kwargs):
-    """``clik_pin.run`` with the joint limits off unless given: the unconstrained law, as the
-    backend comparisons of tests/test_core_equality.py run it (the saturation, on by default on
-    arms with limits, has its own in tests/test_core_saturation.py)."""
+#: The engines a run is compared on: the compiled core (``clik_pin.run``) and the plain-Python
+#: reference numerics (``clik_pin.reference.run``), the tests' oracle.
+ENGINES = ("reference", "core")
+
+
+def run_on(engine: str, *args, **kwargs):
+    """``clik_pin.run`` on ``engine``: ``"core"`` (clik_pin's only engine) or ``"reference"``."""
     import clik_pin
+    from clik_pin import reference
 
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}")
+    return (reference.run if engine == "reference" else clik_pin.run)(*args, **kwargs)
+
+
+def run_unconstrained(*args, engine: str = "core", **kwargs):
+    """:func:`run_on` with the joint limits off unless given: the unconstrained law, as the
+    engine comparisons of tests/test_core_equality.py run it (the saturation, on by default on
+    arms with limits, has its own in tests/test_core_saturation.py)."""
     kwargs.setdefault("limits", False)
-    return clik_pin.run(*args, **kwargs)
+    return run_on(engine, *args, **kwargs)
 
 
-#: The compiled core and the Python path agree to this in q and the per-step records [rad].
+#: The compiled core and the reference agree to this in q and the per-step records [rad].
 SAME_RUN_TOL = 1e-12
 
 
 def assert_same(python, core, tol: float = SAME_RUN_TOL) -> None:
-    """Equal runs on the two backends: the same length, stop, q, x, e, iteration counts, records,
+    """Equal runs on the core and the reference: the same length, stop, q, x, e, iteration counts, records,
     limit records and verdict (the two do the same floating-point operations up to
     LAPACK-vs-Eigen round-off)."""
     assert (python.diverged, python.stop_step, python.stop_reason) == (core.diverged, core.stop_step, core.stop_reason)
@@ -95,7 +108,7 @@ def assert_same(python, core, tol: float = SAME_RUN_TOL) -> None:
     np.testing.assert_array_equal(np.isnan(core.ratio), np.isnan(python.ratio))
     np.testing.assert_array_equal(core.saturated, python.saturated)
     np.testing.assert_allclose(core.task_scale, python.task_scale, rtol=0, atol=tol)
-    # the verdict: the core records σ_min/σ_max in its pass, the Python path recomputes it from q
+    # the verdict: the core records σ_min/σ_max in its pass, the reference recomputes it from q
     assert (core.status, core.warnings) == (python.status, python.warnings)
 
 

@@ -18,14 +18,10 @@ def test_bench_limits_quick(tmp_path):
     spec.loader.exec_module(module)
     assert module.main(["--quick", "--out", str(tmp_path)]) == 0
     rows = json.loads((tmp_path / "bench_limits.json").read_text())["rows"]
-    from clik_pin import backend as clik_backend
-
-    backends = ("core", "python") if clik_backend.available() else ("python",)
-    for backend in backends:  # the saturation timed on both, with the same outcome
-        saturated = {row["case"]: row for row in rows if row["solver"] == f"clik_pin saturate ({backend})"}
-        assert set(saturated) == {"panda-q7", "ur5-elbow", "ur5-infeasible"}
-        assert all(row["max_violation"] == 0.0 for row in saturated.values())
-        assert saturated["panda-q7"]["status"] == "ok" and saturated["ur5-infeasible"]["status"] == "limited"
-    assert f"| panda-q7 | clik_pin saturate ({backends[0]}) |" in (tmp_path / "bench_limits.md").read_text()
+    saturated = {row["case"]: row for row in rows if row["solver"] == "clik_pin saturate"}
+    assert set(saturated) == {"panda-q7", "ur5-elbow", "ur5-infeasible"}
+    assert all(row["max_violation"] == 0.0 for row in saturated.values())
+    assert saturated["panda-q7"]["status"] == "ok" and saturated["ur5-infeasible"]["status"] == "limited"
+    assert "| panda-q7 | clik_pin saturate |" in (tmp_path / "bench_limits.md").read_text()
     pytest.importorskip("pink", reason="pink is in the bench extra")
     assert any(row["solver"].startswith("pink") for row in rows)

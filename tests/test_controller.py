@@ -128,12 +128,9 @@ def test_a_path_controller_refuses_samples_and_steps_past_its_end(arm):
 @pytest.mark.parametrize("method", ["ee", "it"])
 def test_arrays_handed_over_as_they_are_step_like_converted_inputs(arm, method):
     """float64 arrays go to the core unconverted; lists, SE3 and other dtypes through the checks: the same θ[k+1]."""
-    from clik_pin import backend
 
-    if not backend.available():
-        pytest.skip(backend.missing_reason)
     model, q0 = arm
-    controller = ClikController(model, "effector_body", method=method, backend="core")
+    controller = ClikController(model, "effector_body", method=method)
     x = controller.value(q0)
     target = pin.XYZQUATToSE3(x)
     target.translation += np.array([0.01, 0.0, -0.01])

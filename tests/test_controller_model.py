@@ -9,15 +9,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from clik_pin import backend
 from clik_pin.controller import ClikController
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.paths import geodesic, straight_line
+from clik_pin.reference import ReferenceController
 from clik_pin.tasks import make_task
 
 #: Same arithmetic on the same inputs: agreement to round-off.
 SAME = 1e-12
-BACKENDS = ["core", "python"] if backend.available() else ["python"]
+#: The controller on the compiled core, and on the reference numerics (the oracle).
+CONTROLLERS = {"core": ClikController, "reference": ReferenceController}
 
 
 @pytest.fixture()
@@ -41,15 +42,15 @@ def _steps(controller, q0, n):
     return q
 
 
-@pytest.mark.parametrize("backend_name", BACKENDS)
-def test_changed_limits_are_followed_like_a_new_controller(arm, backend_name):
+@pytest.mark.parametrize("engine", CONTROLLERS)
+def test_changed_limits_are_followed_like_a_new_controller(arm, engine):
     model, q0 = arm
     path = _line(model, q0)
-    controller = ClikController(model, "effector_body", path=path, method="it", backend=backend_name)
+    controller = CONTROLLERS[engine](model, "effector_body", path=path, method="it")
     q = _steps(controller, q0, 10)
     model.upperPositionLimit[1] = q[1] + 1e-3  # joint 2 may move 1 mrad more
     model.velocityLimit[0] = 0.05  # [rad/s]
-    fresh = ClikController(model, "effector_body", path=path, method="it", backend=backend_name)
+    fresh = CONTROLLERS[engine](model, "effector_body", path=path, method="it")
     fresh.k = controller.k
     q_followed, q_fresh = q, q
     for _ in range(20):
@@ -59,26 +60,24 @@ def test_changed_limits_are_followed_like_a_new_controller(arm, backend_name):
     assert controller.last_saturated is not None and controller.last_saturated.any()
 
 
-@pytest.mark.parametrize("backend_name", BACKENDS)
-def test_a_moved_frame_is_followed_like_a_new_controller(arm, backend_name):
+@pytest.mark.parametrize("engine", CONTROLLERS)
+def test_a_moved_frame_is_followed_like_a_new_controller(arm, engine):
     model, q0 = arm
     path = _line(model, q0)
-    controller = ClikController(model, "effector_body", path=path, method="ee", backend=backend_name)
+    controller = CONTROLLERS[engine](model, "effector_body", path=path, method="ee")
     q = _steps(controller, q0, 5)
     frame = model.getFrameId("effector_body")
     model.frames[frame].placement = pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.1])) * model.frames[frame].placement
-    fresh = ClikController(model, "effector_body", path=path, method="ee", backend=backend_name)
+    fresh = CONTROLLERS[engine](model, "effector_body", path=path, method="ee")
     fresh.k = controller.k
     np.testing.assert_allclose(controller.step(q), fresh.step(q), rtol=0, atol=SAME)
 
 
 def test_the_core_and_python_follow_a_changed_model_alike(arm):
-    if not backend.available():
-        pytest.skip(backend.missing_reason)
     model, q0 = arm
     path = _line(model, q0)
-    core = ClikController(model, "effector_body", path=path, method="it", backend="core")
-    python = ClikController(model, "effector_body", path=path, method="it", backend="python")
+    core = ClikController(model, "effector_body", path=path, method="it")
+    python = ReferenceController(model, "effector_body", path=path, method="it")
     q_core = q_python = q0
     for k in range(path.n_steps):
         if k == 15:
@@ -91,21 +90,21 @@ def test_the_core_and_python_follow_a_changed_model_alike(arm):
     assert abs(q_core[2] - np.clip(q_core[2], model.lowerPositionLimit[2], model.upperPositionLimit[2])) <= 1e-12
 
 
-@pytest.mark.parametrize("backend_name", BACKENDS)
-def test_a_changed_structure_is_refused(arm, backend_name):
+@pytest.mark.parametrize("engine", CONTROLLERS)
+def test_a_changed_structure_is_refused(arm, engine):
     model, q0 = arm
-    controller = ClikController(model, "effector_body", path=_line(model, q0), backend=backend_name)
+    controller = CONTROLLERS[engine](model, "effector_body", path=_line(model, q0))
     controller.step(q0)
     model.addFrame(pin.Frame("extra", 1, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
     with pytest.raises(InvalidArgument, match="structure .* changed .* build a new ClikController"):
         controller.step(q0)
 
 
-@pytest.mark.parametrize("backend_name", BACKENDS)
-def test_one_controller_shared_by_threads_steps_every_cycle_once(arm, backend_name):
+@pytest.mark.parametrize("engine", CONTROLLERS)
+def test_one_controller_shared_by_threads_steps_every_cycle_once(arm, engine):
     model, q0 = arm
     path = _line(model, q0, n=400)
-    controller = ClikController(model, "effector_body", path=path, method="ee", limits=False, backend=backend_name)
+    controller = CONTROLLERS[engine](model, "effector_body", path=path, method="ee", limits=False)
     errors: list[BaseException] = []
 
     def work() -> None:
@@ -199,12 +198,11 @@ def test_an_orientation_velocity_in_world_axes_is_rotated_into_the_desired_frame
 # ----------------------------------------------------------------------------- the fast route
 
 
-@pytest.mark.skipif(not backend.available(), reason="the fast route is the compiled core's")
 def test_pinocchio_types_reach_the_core_without_the_python_conversions(arm, monkeypatch):
     """pin.SE3, 4×4 and 3×3 matrices, pin.Quaternion and pin.Motion step without clik_pin.poses' conversions."""
     model, q0 = arm
-    pose = ClikController(model, "effector_body", method="it", velocity_frame=pin.LOCAL, backend="core")
-    orientation = ClikController(model, "effector_body", task="orientation", method="it", backend="core")
+    pose = ClikController(model, "effector_body", method="it", velocity_frame=pin.LOCAL)
+    orientation = ClikController(model, "effector_body", task="orientation", method="it")
     x_pose, x_rotation = pose.value(q0), orientation.value(q0)
     dx = np.array([0.1, 0.0, -0.1, 0.0, 0.2, 0.0])
     expected_pose = pose.step(q0, x_pose, dx, x_pose, dx)

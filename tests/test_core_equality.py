@@ -1,6 +1,6 @@
 """The compiled core against the Python reference: the same q, x, e and per-step records.
 
-Every comparison runs one problem twice through the public ``clik_pin.run``, once per backend.
+Every comparison runs one problem twice through the public ``clik_pin.run``, once on the compiled core and once on the reference numerics (``clik_pin.reference.run``).
 Stable runs must agree to 1e-12 in q and in the records (the two implementations do the same
 floating-point operations up to LAPACK-vs-Eigen round-off); unstable runs agree in their verdict.
 """
@@ -12,15 +12,13 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import PANDA_Q0, assert_same, run_unconstrained
+from conftest import ENGINES, PANDA_Q0, assert_same, run_unconstrained
 
 import clik_pin
-from clik_pin import backend
 from clik_pin.inverse import DampedLeastSquares, JointCentering, Posture, SingularityRobust, TaskPriority
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
 
-pytestmark = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
 
 def paper_problem() -> dict:
     """The paper's scenario (Section 4) as run() arguments, wherever the package keeps it."""
@@ -34,9 +32,9 @@ def paper_problem() -> dict:
 
 
 def run_both(**kwargs):
-    python = run_unconstrained(**kwargs, backend="python")
-    core = run_unconstrained(**kwargs, backend="core")
-    assert python.meta["backend"] == "python" and core.meta["backend"] == "core"
+    python = run_unconstrained(**kwargs, engine="reference")
+    core = run_unconstrained(**kwargs, engine="core")
+    assert python.meta["engine"] == "reference" and "engine" not in core.meta
     return python, core
 
 
@@ -71,12 +69,12 @@ def test_unstable_runs_agree_in_verdict(method):
 
 
 def test_singular_start_is_the_same_error():
-    """θ = 0 stretches the elbow arm: J loses rank at step 0 on both backends."""
+    """θ = 0 stretches the elbow arm: J loses rank at step 0 on the core and the reference."""
     problem = {**paper_problem(), "q0": np.zeros(3)}
     messages = []
-    for name in ("python", "core"):
+    for name in ENGINES:
         with pytest.raises(clik_pin.SingularJacobian) as raised:
-            run_unconstrained(**problem, method="it", alpha=5.0, backend=name)
+            run_unconstrained(**problem, method="it", alpha=5.0, engine=name)
         messages.append(str(raised.value))
     assert messages[0] == messages[1] and "k=0" in messages[0]
     python, core = run_both(**problem, method="it", alpha=5.0, on_singular="stop")
@@ -92,9 +90,9 @@ def test_tall_task_needs_a_damped_inverse_on_both():
     x0 = task.value(robot.model.createData(), q0)
     path = geodesic(x0, x0, 5, 0.1, ops=task)
     messages = []
-    for name in ("python", "core"):
+    for name in ENGINES:
         with pytest.raises(clik_pin.InvalidArgument) as raised:
-            run_unconstrained(robot, "ee", path, q0, task=task, backend=name)
+            run_unconstrained(robot, "ee", path, q0, task=task, engine=name)
         messages.append(str(raised.value))
     assert messages[0] == messages[1]
     python, core = run_both(robot=robot, frame="ee", path=path, q0=q0, task=task, inverse=DampedLeastSquares(0.1))
@@ -235,13 +233,12 @@ def test_panda_newton_solvers_match(panda, kind, mask, solver):
     assert_same(python, core)
 
 
-def test_newton_on_a_masked_pose_stays_on_python(panda):
-    """No exact error Jacobian for a masked rotation task: auto runs Python, which says so."""
+@pytest.mark.parametrize("engine", ENGINES)
+def test_newton_on_a_masked_pose_is_refused_with_the_way_out(panda, engine):
+    """No exact error Jacobian for a masked rotation task: both say so, and name the solvers that do without."""
     task, path = panda_path(panda, "pose", [1, 1, 1, 0, 0, 1], n=5)
-    with pytest.raises(clik_pin.InvalidArgument, match="masked pose task needs the full inner Jacobian"):
-        run_unconstrained(panda, "panda_hand", path, PANDA_Q0, task=task, method="it", solver="newton")
-    with pytest.raises(clik_pin.InvalidArgument, match="the compiled core cannot run this: a masked orientation"):
-        run_unconstrained(panda, "panda_hand", path, PANDA_Q0, task=task, method="it", solver="newton", backend="core")
+    with pytest.raises(clik_pin.InvalidArgument, match="masked pose task needs the full inner Jacobian.*quasi-newton"):
+        run_unconstrained(panda, "panda_hand", path, PANDA_Q0, task=task, method="it", solver="newton", engine=engine)
 
 
 # ------------------------------------------------------------------ the verdict's singular measure
@@ -260,7 +257,7 @@ def core_measures(monkeypatch, **run_kwargs):
         return real_judge(*args, **kwargs)
 
     monkeypatch.setattr(simulate_module, "judge", spy)
-    core = run_unconstrained(**run_kwargs, backend="core", warn=False)
+    core = run_unconstrained(**run_kwargs, engine="core", warn=False)
     return core, seen["measures"]
 
 

@@ -4,17 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-import pytest
 from conftest import run_unconstrained
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import clik_pin
-from clik_pin import backend
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
-
-pytestmark = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
 
 JOINTS = {"RX": pin.JointModelRX, "RY": pin.JointModelRY, "RZ": pin.JointModelRZ, "PX": pin.JointModelPX,
           "RUBZ": pin.JointModelRUBZ}
@@ -38,7 +34,7 @@ def serial_arm(kinds: list[str], lengths: list[float]) -> pin.Model:
     method=st.sampled_from(["ee", "et", "ie", "it"]),
     task=st.sampled_from(["position", "pose"]),
 )
-def test_backends_agree_on_random_arms(kinds, data, method, task):
+def test_core_and_reference_agree_on_random_arms(kinds, data, method, task):
     lengths = data.draw(st.lists(st.floats(0.05, 0.4), min_size=len(kinds), max_size=len(kinds)))
     model = serial_arm(kinds, lengths)
     task_obj = make_task(task, model, "tip")
@@ -53,11 +49,11 @@ def test_backends_agree_on_random_arms(kinds, data, method, task):
     arguments = {"robot": model, "frame": "tip", "path": path, "q0": q0, "task": task_obj, "method": method,
                  "alpha": 5.0, "iterations": "8", "on_singular": "stop",
                  "inverse": clik_pin.DampedLeastSquares(0.05)}
-    python = run_unconstrained(**arguments, backend="python")
-    core = run_unconstrained(**arguments, backend="core")
+    python = run_unconstrained(**arguments, engine="reference")
+    core = run_unconstrained(**arguments, engine="core")
     assert (python.diverged, python.stop_step, python.stop_reason) == (core.diverged, core.stop_step, core.stop_reason)
     np.testing.assert_allclose(core.q, python.q, rtol=0, atol=1e-10)
     # a fixed count: with a tolerance, an alteration within round-off of it may stop one
-    # backend an iteration earlier (the deterministic matrix in test_core_equality checks tol rules)
+    # engine an iteration earlier (the deterministic matrix in test_core_equality checks tol rules)
     np.testing.assert_allclose(core.alteration, python.alteration, rtol=0, atol=1e-10, equal_nan=True)
     np.testing.assert_array_equal(core.iterations, python.iterations)

@@ -15,29 +15,27 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import PANDA_Q7_AT_LIMIT, UR5_HOME, assert_same, ur5_limit_case
+from conftest import PANDA_Q7_AT_LIMIT, UR5_HOME, assert_same, run_on, ur5_limit_case
 
 import clik_pin
-from clik_pin import backend
 from clik_pin.defaults import start_configuration
 from clik_pin.exceptions import ClikWarning
 from clik_pin.integrators import METHOD_NAMES
 from clik_pin.inverse import DampedLeastSquares, JointCentering, SingularityRobust, TaskPriority
 from clik_pin.paths import geodesic, offset_target
+from clik_pin.reference import ReferenceController
 from clik_pin.tasks import make_task
-
-pytestmark = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
 
 N, DT = 300, 0.01
 
 
 def run_both(*args, **kwargs):
-    """The same saturated run on each backend (warnings, compared in the verdict, kept quiet)."""
+    """The same saturated run on the core and the reference (warnings, compared in the verdict, kept quiet)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ClikWarning)
-        python = clik_pin.run(*args, **kwargs, backend="python")
-        core = clik_pin.run(*args, **kwargs, backend="core")
-    assert python.meta["backend"] == "python" and core.meta["backend"] == "core"
+        python = run_on("reference", *args, **kwargs)
+        core = run_on("core", *args, **kwargs)
+    assert python.meta["engine"] == "reference" and "engine" not in core.meta
     assert python.params["limits"] == core.params["limits"] == "saturate"
     return python, core
 
@@ -137,27 +135,26 @@ def test_auto_runs_a_saturated_run_on_the_core(panda, panda_q7_case):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ClikWarning)
         result = clik_pin.run(panda, "panda_hand", path, PANDA_Q7_AT_LIMIT, task=task)
-    assert result.params["limits"] == "saturate" and result.meta["backend"] == "core"
-    assert "backend_note" not in result.meta and result.saturated[:, 6].any()
+    assert result.params["limits"] == "saturate"
+    assert result.saturated[:, 6].any()
 
 
 @pytest.mark.parametrize("limits", ["saturate", "clamp"])
-def test_a_saturated_controller_matches_on_both_backends(panda, panda_q7_case, limits):
+def test_a_saturated_controller_matches_on_the_core_and_the_reference(panda, panda_q7_case, limits):
     """Cycle by cycle: the same θ[k+1], the same held joints and the same scale."""
     task, path = panda_q7_case
     controllers = {
-        name: clik_pin.ClikController(panda, "panda_hand", path=path, method="it", limits=limits,
-                                      velocity_limits=np.full(panda.model.nv, 0.5), backend=name)
-        for name in ("python", "core")
+        name: controller(panda, "panda_hand", path=path, method="it", limits=limits,
+                         velocity_limits=np.full(panda.model.nv, 0.5))
+        for name, controller in (("reference", ReferenceController), ("core", clik_pin.ClikController))
     }
-    assert controllers["core"].backend == "core" and controllers["python"].backend == "python"
     q = {name: PANDA_Q7_AT_LIMIT.copy() for name in controllers}
     held_any, scaled = False, False
     for _ in range(path.n_steps):
         for name, controller in controllers.items():
             q[name] = controller.step(q[name])
-        python, core = controllers["python"], controllers["core"]
-        np.testing.assert_allclose(q["core"], q["python"], rtol=0, atol=1e-12)
+        python, core = controllers["reference"], controllers["core"]
+        np.testing.assert_allclose(q["core"], q["reference"], rtol=0, atol=1e-12)
         np.testing.assert_array_equal(core.last_saturated, python.last_saturated)
         assert core.last_scale == pytest.approx(python.last_scale, abs=1e-12)
         held_any |= bool(python.last_saturated.any())

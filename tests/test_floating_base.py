@@ -2,7 +2,7 @@
 
 Every free-flyer robot of the installed example-robot-data is tried (its model built from its
 URDF with the free-flyer root its loader adds, without meshes, so the whole class runs in
-seconds): by default a short run keeps the base's configuration bit for bit on both backends,
+seconds): by default a short run keeps the base's configuration bit for bit on the core and the reference,
 with ``free_base=True`` the base moves, and ``params["base"]`` says which.
 """
 
@@ -16,6 +16,7 @@ from os.path import join
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import ENGINES, run_on
 
 import clik_pin
 from clik_pin.cli import main
@@ -72,8 +73,8 @@ def test_free_flyer_base_is_held_bit_for_bit_unless_freed(name):
     task, q0, path = _problem(model)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for backend in ("python", "core"):
-            held = clik_pin.run(model, task.frame, path, q0, task=task, on_singular="stop", backend=backend)
+        for engine in ENGINES:
+            held = run_on(engine, model, task.frame, path, q0, task=task, on_singular="stop")
             assert held.n_steps == 5, held.stop_reason
             np.testing.assert_array_equal(held.q[:, :7], np.tile(q0[:7], (6, 1)))  # bit for bit
             assert held.params["base"] == {"joint": base.joint, "kind": "free-flyer", "held": True}

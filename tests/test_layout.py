@@ -53,7 +53,7 @@ def test_each_subcommand_imports_only_itself() -> None:
 def test_lazy_names_are_the_functions_even_after_their_modules_load() -> None:
     import clik_pin.simulate  # noqa: F401 - binds the submodule on the package, which must not hide the function
 
-    assert callable(clik_pin.simulate) and clik_pin.simulate.__name__ == "simulate"
+    assert callable(clik_pin.run) and clik_pin.run.__name__ == "run"
     assert clik_pin.load is clik_pin.load_result
     assert set(clik_pin.__all__) <= set(dir(clik_pin))
 

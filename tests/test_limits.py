@@ -11,7 +11,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import PANDA_Q7_AT_LIMIT, UR5_HOME, ur5_limit_case
+from conftest import PANDA_Q7_AT_LIMIT, UR5_HOME, run_on, ur5_limit_case
 
 import clik_pin
 from clik_pin.defaults import start_configuration
@@ -26,10 +26,10 @@ N, DT, ALPHA = 300, 0.01, 5.0
 LINEAR_TOL, ANGULAR_TOL = 1e-4, 1e-3  # [m], [rad]
 
 
-def quiet_run(*args, **kwargs):
+def quiet_run(*args, engine: str = "core", **kwargs):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ClikWarning)
-        return clik_pin.run(*args, **kwargs)
+        return run_on(engine, *args, **kwargs)
 
 
 def model_violation(model: pin.Model, q: np.ndarray) -> float:
@@ -156,14 +156,11 @@ def test_a_mobile_manipulator_keeps_the_hand_pose_with_its_torso_at_its_limit():
 
 
 def test_the_clamp_on_the_compiled_core_keeps_the_same_records(panda, panda_q7_case):
-    from clik_pin import backend
 
-    if not backend.available():
-        pytest.skip(backend.missing_reason)
     task, path = panda_q7_case
-    python = quiet_run(panda, "panda_hand", path, PANDA_Q7_AT_LIMIT, task=task, limits="clamp", backend="python")
-    core = quiet_run(panda, "panda_hand", path, PANDA_Q7_AT_LIMIT, task=task, limits="clamp", backend="core")
-    assert core.meta["backend"] == "core" and python.meta["backend"] == "python"
+    python = quiet_run(panda, "panda_hand", path, PANDA_Q7_AT_LIMIT, task=task, limits="clamp", engine="reference")
+    core = quiet_run(panda, "panda_hand", path, PANDA_Q7_AT_LIMIT, task=task, limits="clamp", engine="core")
+    assert python.meta["engine"] == "reference" and "engine" not in core.meta
     np.testing.assert_allclose(core.q, python.q, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(core.saturated, python.saturated)
     np.testing.assert_array_equal(core.task_scale, python.task_scale)

@@ -14,6 +14,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import ENGINES, run_on
 
 import clik_pin
 from clik_pin.cli import main
@@ -108,12 +109,12 @@ def test_no_negative_zero_scale():
 
 def test_a_singular_stop_at_step_0_is_not_a_divergence(tmp_path):
     path = clik_pin.straight_line([0.0, 0.0, 2.0], [0.0, 0.1, 0.0], 10, 0.1)
-    for backend in ("python", "core"):
+    for engine in ENGINES:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            result = clik_pin.run("elbow3r", "ee", path, [0.0, 0.0, 0.0], on_singular="stop", backend=backend)
+            result = run_on(engine, "elbow3r", "ee", path, [0.0, 0.0, 0.0], on_singular="stop")
         assert result.stop_step == 0 and result.status == "singular" and not result.diverged
-        assert not clik_pin.load(result.save(tmp_path / f"{backend}.npz")).diverged
+        assert not clik_pin.load(result.save(tmp_path / f"{engine}.npz")).diverged
 
 
 @pytest.mark.parametrize(("name", "frame", "q0"), [

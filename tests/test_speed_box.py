@@ -2,7 +2,7 @@
 
 Joints whose URDF gives no speed limit (continuous joints: 0 or inf) get the documented
 default, 2π rad/s (:data:`clik_pin.limits.DEFAULT_MAX_SPEED`), in the velocity box the SNS
-saturation keeps, on both backends; so a Newton step that does not converge (IE, α = 200) can
+saturation keeps, on the core and the reference; so a Newton step that does not converge (IE, α = 200) can
 no longer move a joint farther than its box allows (the issue's bravo7 run moved continuous
 joint 1 by 1.26 rad in one 10 ms step). The truth is the model's own ``velocityLimit`` and the
 documented default, not the run's parameters.
@@ -15,6 +15,7 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import ENGINES, run_on
 
 import clik_pin
 from clik_pin.limits import DEFAULT_MAX_SPEED
@@ -39,8 +40,8 @@ def _box(model) -> np.ndarray:
 
 
 @pytest.mark.parametrize(("name", "frame", "q0", "mask", "offset"), ARMS)
-@pytest.mark.parametrize("backend", ["python", "core"])
-def test_newton_at_alpha_200_never_leaves_the_speed_box(name, frame, q0, mask, offset, backend):
+@pytest.mark.parametrize("engine", ENGINES)
+def test_newton_at_alpha_200_never_leaves_the_speed_box(name, frame, q0, mask, offset, engine):
     robot = clik_pin.load_robot(name)
     model = robot.model
     frame = frame or model.frames[max(range(model.nframes), key=lambda f: (model.frames[f].parentJoint, f))].name
@@ -50,8 +51,7 @@ def test_newton_at_alpha_200_never_leaves_the_speed_box(name, frame, q0, mask, o
     path = geodesic(x0, x0 + np.array(offset), 300, DT, ops=task)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        result = clik_pin.run(robot, frame, path, q0, task=task, method="ie", solver="newton", alpha=200.0,
-                              backend=backend)
+        result = run_on(engine, robot, frame, path, q0, task=task, method="ie", solver="newton", alpha=200.0)
     assert result.n_steps == 300
     rates = np.abs(joint_steps(model, result.q)) / DT
     box = _box(model)

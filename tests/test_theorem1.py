@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 import clik_pin
-from clik_pin.paper.margins import margins
-from clik_pin.paper.sweep import evaluate_point, grid, sweep
-from clik_pin.study.theorem1 import inf_norm, run_bound
 from clik_pin.law import ClikLaw
-from clik_pin.robot import load_robot
-from clik_pin.paper.scenarios import get_scenario
-from clik_pin.tasks import make_task
 from clik_pin.paper import run_scenario
+from clik_pin.paper.margins import margins
+from clik_pin.paper.scenarios import get_scenario
+from clik_pin.paper.sweep import evaluate_point, grid, sweep
+from clik_pin.robot import load_robot
+from clik_pin.study.theorem1 import inf_norm, run_bound
+from clik_pin.tasks import make_task
 
 FD_STEP = 1e-6  # [rad] central differences
 FD_TOL = 1e-6  # central differences of smooth kinematics: O(h²) + O(ε/h) ≈ 1e-10, with margin
@@ -98,11 +98,9 @@ def test_theorem1_lies_below_the_contraction_loss() -> None:
 
 
 def _bounds_on_both(result, law):
-    from clik_pin import backend
+    from clik_pin import reference
 
-    if not backend.available():
-        pytest.skip(backend.missing_reason)
-    return run_bound(result, law, backend="python"), run_bound(result, law, backend="core")
+    return reference.run_bound(result, law), run_bound(result, law)
 
 
 def _assert_same_bound(python, core) -> None:

@@ -16,8 +16,6 @@ from collections.abc import Callable
 from typing import Any
 
 from clik_pin import defaults
-from clik_pin.backend import BACKENDS, requested_backend
-from clik_pin.backend import available as core_available
 from clik_pin.cli.common import (
     add_method_options,
     add_quiet,
@@ -73,21 +71,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--free-base", action="store_true",
                         help="let a floating base (free-flyer or planar root joint: humanoids, quadrupeds, mobile "
                              "bases) move like a joint; by default it is held where --q0 puts it")
-    parser.add_argument("--backend", default="auto", choices=BACKENDS,
-                        help="auto: the compiled core when it covers the run (docs/core.md), else python")
     add_quiet(parser)
     parser.set_defaults(func=run)
 
 
-def _step_progress(args: argparse.Namespace, bar: Any) -> Callable[[int, Any], None] | None:
-    """The per-step progress callback, on the Python path only.
-
-    A callback keeps a run off the core, whose whole loop takes milliseconds; on the core the bar
-    is filled once the run is done.
-    """
-    if requested_backend(args.backend) == "python" or not core_available():
-        return lambda k, record: bar.update(1)
-    return None
+def _step_progress(bar: Any) -> Callable[[int, Any], None]:
+    """The per-step progress callback (the core calls it after each step)."""
+    return lambda k, record: bar.update(1)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -201,13 +191,10 @@ def _run_scenario(args: argparse.Namespace, robot: Robot, inverse):  # noqa: ANN
     scenario = get_scenario(name)
     args.scenario = name
     with progress(args, scenario.path.n_steps, "run") as bar:
-        callback = _step_progress(args, bar)
         result = run_named_scenario(
             args, robot, inverse=inverse, limits=_limits(args, scenario=True), velocity_limits=args.velocity_limits,
-            tolerance=args.tolerance, callback=callback, backend=args.backend,
+            tolerance=args.tolerance, callback=_step_progress(bar),
         )
-        if callback is None:
-            bar.update(scenario.path.n_steps)
     return result
 
 
@@ -238,12 +225,11 @@ def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
     if args.q0 is None and posture is None:  # the default start, which build_problem took
         posture = defaults.start_posture(built.robot)
     with progress(args, built.path.n_steps, "run") as bar:
-        callback = _step_progress(args, bar)
         result = run_clik(
             built.robot, built.task.frame, built.path, built.q0, method=args.method, alpha=args.alpha, theta=args.theta,
             task=built.task, solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop",
             limits=_limits(args, scenario=False), velocity_limits=args.velocity_limits, tolerance=args.tolerance,
-            warn=False, callback=callback, backend=args.backend, free_base=args.free_base,
+            warn=False, callback=_step_progress(bar), free_base=args.free_base,
             extra_params={
                 "scenario": None, "target": built.path.x_d[-1].tolist(), "scaling": problem.scaling,
                 "offset": args.offset, "rotate_deg": args.rotate_deg, "target_pose": args.target_pose,
@@ -253,8 +239,6 @@ def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
                 "start_posture_hint": None if posture is None else posture.hint(built.robot.model.nq),
             },
         )
-        if callback is None:
-            bar.update(built.path.n_steps)
     return result
 
 

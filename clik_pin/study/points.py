@@ -28,10 +28,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from clik_pin.backend import BACKENDS
 from clik_pin.exceptions import ClikError, InvalidArgument
 from clik_pin.integrators import IterationRule, get_method
 from clik_pin.study.sweep import Schema, number_key
+
+BACKENDS = ("auto", "core", "python")  # interim: the study layer drops backend
 
 #: Solver and iteration fields of explicit methods, which use neither.
 NOT_USED = "-"
@@ -357,7 +358,6 @@ def evaluate_study_point(point: StudyPoint, bound: bool = True) -> Row:
             inverse=inverse,
             limits=problem.limits,
             on_singular="stop",
-            backend=point.backend,
             warn=False,  # a study records verdicts in its rows, not as warnings
         )
     except Exception as error:  # noqa: BLE001 - a point that fails is a row, never a lost chunk
@@ -370,7 +370,7 @@ def evaluate_study_point(point: StudyPoint, bound: bool = True) -> Row:
     row.update(
         frame=built.task.frame,
         verdict=str(result.status),  # clik_pin.status: ok, missed, diverged, singular, limited
-        backend_used=str(result.meta.get("backend", "python")),
+        backend_used="core",
         max_error_norm=result.max_error_norm,
         final_error_norm=float(np.linalg.norm(result.error[-1])),
         steps_done=result.n_steps,

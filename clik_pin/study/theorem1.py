@@ -36,7 +36,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from clik_pin.backend import run_bound_records
-from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.law import ClikLaw
 from clik_pin.result import Result
 
@@ -107,15 +106,16 @@ def inf_norm(matrix: NDArray[np.float64]) -> float:
     return float(np.max(np.sum(np.abs(matrix), axis=-1)))
 
 
-def run_bound(result: Result, law: ClikLaw, backend: str = "auto") -> RunBound:
+def run_bound(result: Result, law: ClikLaw) -> RunBound:
     """Evaluate Theorem 1's η, ν, ‖Δθ[k+1]‖∞ and the exact map derivative along ``result``.
+
+    Computed by the compiled core (``theorem1.hpp``; :func:`clik_pin.reference.run_bound` is the
+    readable version the tests hold it against).
 
     Args:
         result: A run (θ[0..K] in ``result.q``).
         law: The law of the run (its task, path, gain α and inverse): Δθ[k+1] is
             ``law.velocity(law.evaluate(θ[k+1]), k+1)``.
-        backend: ``"auto"`` (the compiled core, ``theorem1.hpp``, when it covers the law),
-            ``"core"`` or ``"python"`` (the loop below), as for :func:`clik_pin.run`.
 
     Returns:
         The quantities; a singular Jacobian on the run makes η and ‖Δθ‖ infinite.
@@ -123,49 +123,5 @@ def run_bound(result: Result, law: ClikLaw, backend: str = "auto") -> RunBound:
     Raises:
         NotImplementedError: If the task has no Jacobian derivatives.
     """
-    task, data, inverse = law.task, law.data, law.inverse
-    n = int(task.model.nv)
-    compiled = run_bound_records(law, result.q, backend)
-    if compiled is not None:
-        return RunBound(**compiled, n=n, alpha=float(law.alpha), dt=float(law.path.dt))
-    eta = nu = dtheta_next = 0.0
-    steps = result.q.shape[0] - 1
-    radius = np.full(steps, math.inf)
-    norm = np.full(steps, math.inf)
-    for k, q in enumerate(result.q):
-        derivatives = task.jacobian_derivatives(data, q)  # (nv, dim, nv), [i] = ∂J/∂θ_i
-        nu = max(nu, max(inf_norm(derivative) for derivative in derivatives))  # eq. (16)
-        kinematics = law.evaluate(q)
-        try:
-            pseudo_inverse = inverse.matrix(kinematics.jacobian)
-        except SingularJacobian:
-            eta = math.inf
-            continue
-        eta = max(eta, inf_norm(pseudo_inverse))
-        if k == 0:
-            continue
-        try:
-            dtheta = law.velocity(kinematics, k)  # Δθ[k] as the implicit difference of step k−1
-        except SingularJacobian:
-            dtheta_next = math.inf
-            continue
-        dtheta_next = max(dtheta_next, float(np.max(np.abs(dtheta))))
-        try:  # eq. (26)
-            derivative = law.velocity_jacobian(kinematics, dtheta, k, jacobian_derivatives=derivatives)
-        except InvalidArgument:  # no exact derivative for this inverse or task: not measured
-            radius[k - 1] = norm[k - 1] = math.nan
-            continue
-        except SingularJacobian:
-            continue
-        radius[k - 1] = float(np.max(np.abs(np.linalg.eigvals(derivative))))
-        norm[k - 1] = inf_norm(derivative)
-    return RunBound(
-        eta=eta,
-        nu=nu,
-        dtheta_next=dtheta_next,
-        n=n,
-        alpha=float(law.alpha),
-        dt=float(law.path.dt),
-        derivative_radius=radius,
-        derivative_norm=norm,
-    )
+    compiled = run_bound_records(law, result.q)
+    return RunBound(**compiled, n=int(law.task.model.nv), alpha=float(law.alpha), dt=float(law.path.dt))

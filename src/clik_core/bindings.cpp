@@ -76,16 +76,88 @@ struct ValueInput : FloatView {
   VectorRef value() const { return converted.size() ? VectorRef(converted) : VectorRef(vector()); }
 };
 
-// A Python task's kinematics called back from the core (external.hpp): `function(q)`
-// returns (x, J); the GIL is taken for the call (a run releases it), and an exception raised
-// in Python propagates as that exception.
-struct PythonTask : ExternalTask {
-  nb::object function;
+// A Python float array as a Vector, or InvalidArgument naming who returned what.
+Vector returned_vector(const nb::object& out, const char* who) {
+  try {
+    return nb::cast<Vector>(out);
+  } catch (const nb::cast_error&) {
+    throw InvalidArgument(std::string(who) + " must return a float array");
+  }
+}
 
-  explicit PythonTask(nb::object function_) : function(std::move(function_)) {}
+// `function(args...)` as a Vector, called with the GIL (the returned object is released under it
+// too); a clik_pin.exceptions.SingularJacobian it raises becomes the core's own, so a run stops
+// (or raises) on it as on a built-in inverse's.
+template <typename... Args>
+Vector call_back(const char* who, const nb::object& function, Args&&... args) {
+  nb::gil_scoped_acquire acquire;
+  nb::object out;
+  try {
+    out = function(std::forward<Args>(args)...);
+  } catch (nb::python_error& error) {
+    nb::handle singular = nb::module_::import_("clik_pin.exceptions").attr("SingularJacobian");
+    if (!error.matches(singular)) throw;
+    throw SingularJacobian(-1, nb::cast<double>(error.value().attr("measure")));
+  }
+  return returned_vector(out, who);
+}
+
+// A Python task called back from the core (external.hpp): `function(q)` returns (x, J), and on a
+// group of its own `error(x_d, x)` and `integrate(x, v)` give ⊖ and ⊕ (None for a vector task);
+// the GIL is taken for each call (a run releases it), and an exception raised in Python
+// propagates as that exception.
+struct PythonTask : ExternalTask {
+  nb::object function, error_function, integrate_function, derivatives_function, error_jacobian_function;
+
+  PythonTask(nb::object function_, nb::object error_, nb::object integrate_, nb::object derivatives_,
+             nb::object error_jacobian_)
+      : function(std::move(function_)),
+        error_function(std::move(error_)),
+        integrate_function(std::move(integrate_)),
+        derivatives_function(std::move(derivatives_)),
+        error_jacobian_function(std::move(error_jacobian_)) {}
   ~PythonTask() override {
     nb::gil_scoped_acquire acquire;
     function.reset();
+    error_function.reset();
+    integrate_function.reset();
+    derivatives_function.reset();
+    error_jacobian_function.reset();
+  }
+
+  bool has_derivatives() const override { return !derivatives_function.is_none(); }
+
+  std::vector<Matrix> jacobian_derivatives(const Eigen::Ref<const Vector>& q) override {
+    nb::gil_scoped_acquire acquire;
+    nb::object out = derivatives_function(Vector(q));
+    try {
+      return nb::cast<std::vector<Matrix>>(out);
+    } catch (const nb::cast_error&) {
+      throw InvalidArgument("a user task's jacobian_derivatives(data, q) must return a float array (nv, dim, nv)");
+    }
+  }
+
+  Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+                        const Matrix& jacobian) override {
+    nb::gil_scoped_acquire acquire;
+    nb::object out = error_jacobian_function(Vector(x_d), Vector(x), jacobian);
+    try {
+      return nb::cast<Matrix>(out);
+    } catch (const nb::cast_error&) {
+      throw InvalidArgument("a user task's error_jacobian(x_d, x, J) must return a float array");
+    }
+  }
+
+  bool own_group() const override { return !error_function.is_none(); }
+
+  void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x, Vector& out) override {
+    nb::gil_scoped_acquire acquire;
+    out = returned_vector(error_function(Vector(x_d), Vector(x)), "a user task's error(x_d, x)");
+  }
+
+  Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) override {
+    nb::gil_scoped_acquire acquire;
+    return returned_vector(integrate_function(Vector(x), Vector(v)), "a user task's integrate(x, v)");
   }
 
   void kinematics(const Eigen::Ref<const Vector>& q, Vector& x, Matrix& jacobian) override {
@@ -102,32 +174,54 @@ struct PythonTask : ExternalTask {
 };
 
 // A Python generalized inverse called back from the core (external.hpp): `apply(J, t)` returns
-// Δθ; a clik_pin.exceptions.SingularJacobian it raises becomes the core's own, so a run stops
-// (or raises) on it as on a built-in inverse's.
+// Δθ, and `apply_at(J, t, q)` (None when the inverse has no term of its own at θ) Δθ at θ.
 struct PythonInverse : ExternalInverse {
+  nb::object function, at_function;
+
+  PythonInverse(nb::object function_, nb::object at_) : function(std::move(function_)), at_function(std::move(at_)) {}
+  ~PythonInverse() override {
+    nb::gil_scoped_acquire acquire;
+    function.reset();
+    at_function.reset();
+  }
+
+  Vector apply(const Matrix& jacobian, const Vector& task_vector) override {
+    return call_back("a user inverse's apply(J, t)", function, jacobian, task_vector);
+  }
+
+  bool uses_configuration() const override { return !at_function.is_none(); }
+
+  Vector apply_at(const Matrix& jacobian, const Vector& task_vector, const Vector& q) override {
+    return call_back("a user inverse's apply_at(J, t, q)", at_function, jacobian, task_vector, q);
+  }
+};
+
+// A Python null-space objective called back from the core: `velocity(q)` returns z, (nv,).
+struct PythonObjective : ExternalObjective {
   nb::object function;
 
-  explicit PythonInverse(nb::object function_) : function(std::move(function_)) {}
-  ~PythonInverse() override {
+  explicit PythonObjective(nb::object function_) : function(std::move(function_)) {}
+  ~PythonObjective() override {
     nb::gil_scoped_acquire acquire;
     function.reset();
   }
 
-  Vector apply(const Matrix& jacobian, const Vector& task_vector) override {
+  Vector velocity(const Vector& q) override {
+    return call_back("a null-space objective's velocity(q)", function, q);
+  }
+};
+
+// A Python callable told of each step of a run: `function(k, q, iterations, alteration, ratio,
+// converged, evaluations, residual)`, with the GIL; what it raises ends the run.
+struct PythonObserver : StepObserver {
+  nb::object function;
+
+  explicit PythonObserver(nb::object function_) : function(std::move(function_)) {}
+
+  void after_step(int k, const StepRecord& step) override {
     nb::gil_scoped_acquire acquire;
-    nb::object out;
-    try {
-      out = function(jacobian, task_vector);
-    } catch (nb::python_error& error) {
-      nb::handle singular = nb::module_::import_("clik_pin.exceptions").attr("SingularJacobian");
-      if (!error.matches(singular)) throw;
-      throw SingularJacobian(-1, nb::cast<double>(error.value().attr("measure")));
-    }
-    try {
-      return nb::cast<Vector>(out);
-    } catch (const nb::cast_error&) {
-      throw InvalidArgument("a user inverse's apply(J, t) must return a float array");
-    }
+    function(k, step.q, step.iterations, step.alteration, step.ratio, step.converged, step.evaluations,
+             step.residual);
   }
 };
 
@@ -147,8 +241,13 @@ SolverConfig config_from_dict(const nb::dict& config) {
   out.task = item<std::string>(config, "task");
   out.rows = item<std::vector<long>>(config, "rows");
   if (out.task == "external") {
-    out.external = std::make_shared<PythonTask>(item<nb::object>(config, "external"));
+    auto optional = [&config](const char* key) { return config.contains(key) ? item<nb::object>(config, key) : nb::none(); };
+    out.external = std::make_shared<PythonTask>(item<nb::object>(config, "external"), optional("external_error"),
+                                                optional("external_integrate"), optional("external_derivatives"),
+                                                optional("external_error_jacobian"));
     out.external_size = item<long>(config, "external_size");
+    out.external_value_size = config.contains("external_value_size") ? item<long>(config, "external_value_size")
+                                                                      : out.external_size;
   } else {
     out.frame_id = item<long>(config, "frame_id");
   }
@@ -161,10 +260,14 @@ SolverConfig config_from_dict(const nb::dict& config) {
     out.threshold = item<double>(config, "threshold");
     out.max_damping = item<double>(config, "max_damping");
   } else if (out.inverse == "external") {
-    out.external_inverse = std::make_shared<PythonInverse>(item<nb::object>(config, "external_inverse"));
+    out.external_inverse = std::make_shared<PythonInverse>(
+        item<nb::object>(config, "external_inverse"),
+        config.contains("external_inverse_at") ? item<nb::object>(config, "external_inverse_at") : nb::none());
   }
   out.objective = item<std::string>(config, "objective");
-  if (out.objective != "none") {
+  if (out.objective == "external") {
+    out.external_objective = std::make_shared<PythonObjective>(item<nb::object>(config, "external_objective"));
+  } else if (out.objective != "none") {
     out.gain = item<double>(config, "gain");
     out.q_ref = item<Vector>(config, "q_ref");
     out.bounded = item<std::vector<bool>>(config, "bounded");
@@ -305,15 +408,19 @@ NB_MODULE(_core, m) {
       .def(
           "run",
           [](Solver& solver, const Vector& q0, const RowMatrix& x_d, const RowMatrix& dx_d, double max_error,
-             double max_configuration) {
+             double max_configuration, nb::object observer) {
+            std::optional<PythonObserver> watching;
+            if (!observer.is_none()) watching.emplace(std::move(observer));
             RunRecords records;
             {
               nb::gil_scoped_release release;
-              records = solver.run(q0, x_d, dx_d, max_error, max_configuration);
+              records = solver.run(q0, x_d, dx_d, max_error, max_configuration, watching ? &*watching : nullptr);
             }
             return records_to_dict(std::move(records));
           },
-          "q0"_a, "x_d"_a, "dx_d"_a, "max_error"_a, "max_configuration"_a, "The whole run; a dict of records.")
+          "q0"_a, "x_d"_a, "dx_d"_a, "max_error"_a, "max_configuration"_a, "observer"_a = nb::none(),
+          "The whole run; a dict of records. observer(k, q, iterations, alteration, ratio, converged, "
+          "evaluations, residual) is called after each step.")
       .def("step", &step, "q"_a, "x_d"_a, "dx_d"_a, "x_d_next"_a.none(), "dx_d_next"_a.none(), "out"_a,
            "One control cycle into out (nq,): (iterations, alteration, ratio, converged, evaluations, residual).")
       .def("value", &Solver::value, "q"_a, "Task value f(q).")

@@ -29,19 +29,22 @@ struct SaturationConfig {
 
 struct SolverConfig {
   // The task (clik_pin.tasks): its kind, frame and the rows a mask keeps (empty: all); for
-  // "external", the function that gives f and J and the task's size m instead of a frame.
+  // "external", the object that gives f and J (and, on a group of its own, ⊖ and ⊕), with the
+  // task's value width and dimension, instead of a frame.
   std::string task = "pose";
   long frame_id = -1;
   std::vector<long> rows;
   std::shared_ptr<ExternalTask> external;
-  long external_size = 0;
+  long external_size = 0;        // dim: entries of e, rows of J
+  long external_value_size = 0;  // entries of x (= dim for a vector task)
   // The generalized inverse J# of eq. (9) and, for task priority, its null-space objective.
   std::string inverse = "minimum-norm";  // "minimum-norm", "damped", "singularity-robust", "external"
   std::shared_ptr<ExternalInverse> external_inverse;  // for "external"
   double threshold = 0.0;                // minimum-norm: measure threshold; singularity-robust: ε
   double damping = 0.0;                  // damped: λ
   double max_damping = 0.0;              // singularity-robust: λ_max
-  std::string objective = "none";        // "none", "posture", "joint-centering"
+  std::string objective = "none";        // "none", "posture", "joint-centering", "external"
+  std::shared_ptr<ExternalObjective> external_objective;  // for "external"
   double gain = 0.0;                     // objective gain [1/s]
   Vector q_ref;                          // objective posture, (nq,)
   std::vector<bool> bounded;             // coordinates the objective pulls, (nq,)

@@ -88,7 +88,7 @@ inline Vector lu_solve(const Matrix& a, const Vector& b) {
 }
 
 enum class InverseKind { minimum_norm, damped, singularity_robust, external };
-enum class ObjectiveKind { none, posture, joint_centering };
+enum class ObjectiveKind { none, posture, joint_centering, external };
 
 struct Inverse {
   InverseKind kind = InverseKind::minimum_norm;
@@ -100,6 +100,7 @@ struct Inverse {
   Vector q_ref;
   std::vector<bool> bounded;  // joint centring: coordinates pulled to q_ref (posture: all)
   std::shared_ptr<ExternalInverse> external;  // the user's inverse (InverseKind::external)
+  std::shared_ptr<ExternalObjective> external_objective;  // the user's objective (ObjectiveKind::external)
 
   // Δθ = J#·t (GeneralizedInverse.apply).
   Vector apply(const Matrix& jacobian, const Vector& task_vector) const {
@@ -120,7 +121,21 @@ struct Inverse {
 
   // Δθ at configuration q: adds the null-space objective of TaskPriority (apply_at).
   Vector apply_at(const Model& model, const Matrix& jacobian, const Vector& task_vector, const Vector& q) const {
+    if (kind == InverseKind::external && external->uses_configuration()) {
+      Vector velocity = external->apply_at(jacobian, task_vector, q);
+      if (velocity.size() != jacobian.cols())
+        throw InvalidArgument("a user inverse's apply_at(J, t, q) must return shape (" +
+                              std::to_string(jacobian.cols()) + ",), got (" + std::to_string(velocity.size()) + ",)");
+      return velocity;
+    }
     if (objective == ObjectiveKind::none) return apply(jacobian, task_vector);
+    if (objective == ObjectiveKind::external) {
+      const Vector z = external_objective->velocity(q);
+      if (z.size() != jacobian.cols())
+        throw InvalidArgument("a null-space objective's velocity(q) must return shape (" +
+                              std::to_string(jacobian.cols()) + ",), got (" + std::to_string(z.size()) + ",)");
+      return apply(jacobian, task_vector) + z - apply(jacobian, jacobian * z);
+    }
     Vector target = q_ref;
     if (objective == ObjectiveKind::joint_centering) {
       target = q;

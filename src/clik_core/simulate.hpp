@@ -76,9 +76,10 @@ inline void allocate_limits(const SaturatingIntegrator& integrator, RunRecords& 
 
 // Integrate from θ[0] = q0 over the law's path with `integrator` (an Integrator<ClikLaw> or a
 // SaturatingIntegrator, both stepping `law`); a singular J stops the run (the caller raises or
-// marks it, on_singular).
+// marks it, on_singular). `observer`, if not null, is told of each step as it ends.
 template <typename Stepping>
-RunRecords simulate(Stepping& integrator, ClikLaw& law, const Vector& q0, const StopRule& rule) {
+RunRecords simulate(Stepping& integrator, ClikLaw& law, const Vector& q0, const StopRule& rule,
+                    StepObserver* observer = nullptr) {
   const int n_steps = static_cast<int>(law.x_d.rows()) - 1;
   const Eigen::Index nq = law.model.nq;
   RunRecords out;
@@ -129,6 +130,7 @@ RunRecords simulate(Stepping& integrator, ClikLaw& law, const Vector& q0, const 
     out.converged[k] = step.converged;
     record_limits(integrator, out, k);
     out.recorded_steps = k + 1;
+    if (observer != nullptr) observer->after_step(k, step);
     if (!all_finite(step.q)) {
       out.stop = Stop::non_finite;
       out.stop_step = k + 1;

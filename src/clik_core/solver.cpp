@@ -27,6 +27,11 @@ Inverse make_inverse(const SolverConfig& config, const Model& model) {
     throw InvalidArgument("the compiled core has no inverse " + config.inverse);
   }
   if (config.objective == "none") return inverse;
+  if (config.objective == "external" && config.external_objective) {
+    inverse.objective = ObjectiveKind::external;
+    inverse.external_objective = config.external_objective;
+    return inverse;
+  }
   if (config.objective != "posture" && config.objective != "joint-centering")
     throw InvalidArgument("the compiled core has no null-space objective " + config.objective);
   inverse.objective = config.objective == "posture" ? ObjectiveKind::posture : ObjectiveKind::joint_centering;
@@ -41,7 +46,8 @@ Inverse make_inverse(const SolverConfig& config, const Model& model) {
 Task make_task(const SolverConfig& config, const Model& model) {
   if (config.task == "external") {
     if (!config.rows.empty()) throw InvalidArgument("an external task takes no mask");
-    return Task(config.external, config.external_size, model.nv);
+    return Task(config.external, config.external_value_size ? config.external_value_size : config.external_size,
+                config.external_size, model.nv);
   }
   if (config.frame_id < 0 || config.frame_id >= static_cast<long>(model.nframes))
     throw InvalidArgument("frame id " + std::to_string(config.frame_id) + " is not in the model (it has " +
@@ -175,12 +181,13 @@ int Solver::dim() const { return static_cast<int>(state_->law.task.dim()); }
 long Solver::evaluations() const { return state_->law.evaluations; }
 
 RunRecords Solver::run(const Vector& q0, const RowMatrix& x_d, const RowMatrix& dx_d, double max_error,
-                       double max_configuration) {
+                       double max_configuration, StepObserver* observer) {
   State& s = *state_;
   check_vector(q0, s.model->nq);
   s.set_path(x_d, dx_d);
   const StopRule rule{max_error, max_configuration};
-  return s.saturating ? simulate(*s.saturating, s.law, q0, rule) : simulate(s.integrator, s.law, q0, rule);
+  return s.saturating ? simulate(*s.saturating, s.law, q0, rule, observer)
+                      : simulate(s.integrator, s.law, q0, rule, observer);
 }
 
 StepRecord Solver::step(const VectorRef& q, const VectorRef& x_d, const VectorRef& dx_d, const VectorRef* x_d_next,

@@ -50,9 +50,10 @@ class Solver {
   long evaluations() const;
 
   // The whole run from θ[0] = q0 along the path x_d (N+1, value_size), Δx_d (N+1, dim);
-  // stops when ‖e‖ or |θ| passes its bound (simulate.StopRule). Touches no Python object.
+  // stops when ‖e‖ or |θ| passes its bound (simulate.StopRule). Touches no Python object but
+  // those of a user's task or inverse and the `observer`, told of each step (may be null).
   RunRecords run(const Vector& q0, const RowMatrix& x_d, const RowMatrix& dx_d, double max_error,
-                 double max_configuration);
+                 double max_configuration, StepObserver* observer = nullptr);
 
   // One control cycle θ[k] → θ[k+1] into `out`, (nq,). `x_d_next` / `dx_d_next` may be null:
   // then x_d ⊕ T_s·Δx_d (for the methods that read step k+1) and Δx_d stand in.

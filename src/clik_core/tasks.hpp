@@ -88,11 +88,14 @@ struct Task {
       for (Eigen::Index i = 0; i < inner_dim; ++i) rows.push_back(i);
   }
 
-  // An external task of `size` entries (external.hpp), unmasked.
-  Task(std::shared_ptr<ExternalTask> function, Eigen::Index size, int nv)
-      : kind(TaskKind::external), frame_id(0), inner_dim(size), value_size(size),
+  // An external task (external.hpp) with values of `values` entries and `size` error rows, unmasked.
+  Task(std::shared_ptr<ExternalTask> function, Eigen::Index values, Eigen::Index size, int nv)
+      : kind(TaskKind::external), frame_id(0), inner_dim(size), value_size(values),
         frame_jacobian(Matrix6x::Zero(6, nv)), external(std::move(function)) {
-    if (!external || size < 1) throw InvalidArgument("an external task needs its function and a size >= 1");
+    if (!external || size < 1 || values < 1)
+      throw InvalidArgument("an external task needs its function, a value width >= 1 and a dim >= 1");
+    if (values != size && !external->own_group())
+      throw InvalidArgument("a vector task's value width must equal its dim");
     for (Eigen::Index i = 0; i < size; ++i) rows.push_back(i);
   }
 
@@ -209,8 +212,15 @@ struct Task {
     for (Eigen::Index i = 0; i < dim(); ++i) full[rows[i]] = v[i];
     switch (kind) {
       case TaskKind::position:
-      case TaskKind::planar_position:
-      case TaskKind::external: return x + full;
+      case TaskKind::planar_position: return x + full;
+      case TaskKind::external: {
+        if (!external->own_group()) return x + full;
+        Vector out = external->integrate(x, full);
+        if (out.size() != value_size)
+          throw InvalidArgument("a user task's integrate(x, v) must return shape (" + std::to_string(value_size) +
+                                ",), got (" + std::to_string(out.size()) + ",)");
+        return out;
+      }
       case TaskKind::planar_pose: {
         Vector out = x + full;
         out[2] = wrap_angle(out[2]);
@@ -228,6 +238,13 @@ struct Task {
   // tasks, −Jlog3(E)·Eᵀ·J with E = RᵀR_d (orientation), −Jlog6(E)·Ad(E⁻¹)·J with E = M⁻¹M_d (pose).
   Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
                         const Matrix& jacobian) const {
+    if (kind == TaskKind::external && external->own_group()) {
+      Matrix out = external->error_jacobian(x_d, x, jacobian);
+      if (out.rows() != dim() || out.cols() != jacobian.cols())
+        throw InvalidArgument("a user task's error_jacobian(x_d, x, J) must return shape (" + std::to_string(dim()) +
+                              ", " + std::to_string(jacobian.cols()) + ")");
+      return out;
+    }
     if (kind == TaskKind::orientation || kind == TaskKind::pose) {
       if (masked()) throw InvalidArgument("the error Jacobian of a masked task needs the full inner Jacobian");
       if (kind == TaskKind::orientation) {
@@ -251,7 +268,17 @@ struct Task {
   std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Eigen::Ref<const Vector>& q) const {
     if (kind == TaskKind::planar_position || kind == TaskKind::planar_pose)
       throw InvalidArgument("the planar tasks do not provide Jacobian derivatives");
-    if (kind == TaskKind::external) throw InvalidArgument("an external task does not provide Jacobian derivatives");
+    if (kind == TaskKind::external) {
+      if (!external->has_derivatives()) throw InvalidArgument("the user's task does not provide Jacobian derivatives");
+      std::vector<Matrix> out = external->jacobian_derivatives(q);
+      bool valid = static_cast<int>(out.size()) == model.nv;
+      for (const Matrix& derivative : out) valid = valid && derivative.rows() == dim() && derivative.cols() == model.nv;
+      if (!valid)
+        throw InvalidArgument("a user task's jacobian_derivatives(data, q) must return shape (" +
+                              std::to_string(model.nv) + ", " + std::to_string(dim()) + ", " +
+                              std::to_string(model.nv) + ")");
+      return out;
+    }
     const pinocchio::ReferenceFrame reference =
         kind == TaskKind::position ? pinocchio::LOCAL_WORLD_ALIGNED : pinocchio::LOCAL;
     const Eigen::Index offset = kind == TaskKind::orientation ? 3 : 0;
@@ -275,8 +302,20 @@ struct Task {
   void full_error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x, Out& full) const {
     switch (kind) {
       case TaskKind::position:
-      case TaskKind::planar_position:
-      case TaskKind::external: full = x_d - x; break;
+      case TaskKind::planar_position: full = x_d - x; break;
+      case TaskKind::external: {
+        if (!external->own_group()) {
+          full = x_d - x;
+          break;
+        }
+        Vector out;
+        external->error(x_d, x, out);
+        if (out.size() != inner_dim)
+          throw InvalidArgument("a user task's error(x_d, x) must return shape (" + std::to_string(inner_dim) +
+                                ",), got (" + std::to_string(out.size()) + ",)");
+        full = out;
+        break;
+      }
       case TaskKind::planar_pose:
         full = x_d - x;
         full[2] = wrap_angle(full[2]);
