@@ -58,7 +58,7 @@ from clik_pin.inverse import (
 from clik_pin.law import NO_EXACT_DERIVATIVE, ClikLaw
 from clik_pin.limits import LimitedSpace, LimitLog
 from clik_pin.poses import ROTATION_TOLERANCE
-from clik_pin.result import Result
+from clik_pin.result import RunRecord
 from clik_pin.saturation import VelocityBounds
 from clik_pin.stops import StopRule, core_stop_reason
 from clik_pin.tasks import MaskedTask, OrientationTask, PlanarPoseTask, PlanarPositionTask, PoseTask, PositionTask, Task
@@ -413,8 +413,11 @@ def simulate_core(
     step_records: dict[str, Any] | None = None,
     bounds: VelocityBounds | None = None,
     callback: Callable[[int, StepRecord], None] | None = None,
-) -> Result:
+) -> RunRecord:
     """A whole run on the compiled core, the loop over k = 0..N-1 with its stop rules.
+
+    Returns the run's records; :func:`clik_pin.stepping.judge` makes them its :class:`Result`.
+    ``callback(k, record)``, if given, is called by the core after each step.
 
     ``bounds`` saturates the joint limits in every step (SNS, as
     :class:`~clik_pin.saturated.SaturatingIntegrator` does). ``step_records``, if given, receives
@@ -442,7 +445,7 @@ def simulate_core(
             if np.asarray(records[name]).size:
                 step_records[name] = np.asarray(records[name])[:done]
                 step_records["scale"] = np.asarray(records["scale"])[:done]
-    return Result(
+    return RunRecord(
         t=path.times[:kept],
         q=_head(records["q"], kept),
         x=_head(records["x"], kept),

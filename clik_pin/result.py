@@ -17,7 +17,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -56,6 +56,35 @@ def read_only(value: Any) -> Any:
     if isinstance(value, Mapping):
         return MappingProxyType({key: read_only(item) for key, item in value.items()})
     return value
+
+
+class RunRecord(NamedTuple):
+    """What an engine records of a run, before its verdict: :class:`Result`'s trajectory fields.
+
+    :func:`clik_pin.stepping.judge` turns it into the run's one :class:`Result`. Shapes as there.
+    """
+
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    x: NDArray[np.float64]
+    x_desired: NDArray[np.float64]
+    error: NDArray[np.float64]
+    iterations: NDArray[np.int64]
+    alteration: NDArray[np.float64]
+    ratio: NDArray[np.float64]
+    converged: NDArray[np.bool_]
+    evaluations: NDArray[np.int64]
+    residual: NDArray[np.float64]
+    diverged: bool
+    stop_step: int | None
+    stop_reason: str
+    params: dict[str, Any]
+    meta: dict[str, Any]
+
+    @property
+    def n_steps(self) -> int:
+        """K, the steps taken."""
+        return int(self.q.shape[0]) - 1
 
 
 @dataclass(frozen=True, eq=False)

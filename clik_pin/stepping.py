@@ -34,7 +34,6 @@ Floating bases (``free_base``):
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import warnings
 from collections.abc import Callable
@@ -55,7 +54,7 @@ from clik_pin.inverse import GeneralizedInverse
 from clik_pin.law import ClikLaw
 from clik_pin.limits import FloatingBase, JointLimits, LimitedSpace, LimitLog, default_speed_limits, floating_base
 from clik_pin.paths import DesiredPath
-from clik_pin.result import Result
+from clik_pin.result import Result, RunRecord
 from clik_pin.saturated import SaturatedLaw, SaturatingIntegrator
 from clik_pin.saturation import VelocityBounds
 from clik_pin.status import Gain, Tolerance, assess
@@ -319,7 +318,7 @@ class LimitRecorder:
 
 
 def judge(
-    result: Result,
+    result: Result | RunRecord,
     stepper: Stepper,
     recorder: LimitRecorder | None,
     *,
@@ -327,10 +326,12 @@ def judge(
     warn: bool = True,
     measures: NDArray[np.float64] | None = None,
 ) -> Result:
-    """``result`` with its status, warnings and limit records (see :mod:`clik_pin.status`).
+    """The run's one :class:`~clik_pin.result.Result`: its records with status, warnings and limit records.
+
+    The verdict is :mod:`clik_pin.status`'s, from the trajectory.
 
     Args:
-        result: The run's result.
+        result: The run's records (an engine's :class:`~clik_pin.result.RunRecord`, or a result).
         stepper: The stepper that made it.
         recorder: The limit records of the run (``None`` if not recorded).
         tolerance: Per-unit tolerance (see :class:`~clik_pin.status.Tolerance`).
@@ -373,8 +374,8 @@ def judge(
     if warn:
         issue_warnings(verdict.warnings, stacklevel=4)  # judge -> run -> the caller of run
     nv = task.model.nv
-    return dataclasses.replace(
-        result,
+    return Result(
+        **{name: getattr(result, name) for name in RunRecord._fields if name not in ("params", "diverged")},
         params={**result.params, "tolerance": tolerance_obj.describe()},
         diverged=result.diverged and not singular_stop,  # a singular stop is singular, not a divergence
         status=verdict.status,
