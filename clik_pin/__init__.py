@@ -95,6 +95,7 @@ if TYPE_CHECKING:
     from clik_pin.result import STATUSES, Result, load_result
     from clik_pin.robot import Robot, load_robot
     from clik_pin.simulate import run
+    from clik_pin.spec import ClikSpec
     from clik_pin.status import Tolerance
     from clik_pin.stops import StopRule
     from clik_pin.tasks import (
@@ -166,6 +167,7 @@ _EXPORTS: dict[str, str] = {
     "make_task": "clik_pin.tasks",
     "pose_path": "clik_pin.paths",
     "run": "clik_pin.simulate",
+    "ClikSpec": "clik_pin.spec",
     "straight_line": "clik_pin.paths",
     "time_scaling": "clik_pin.paths",
 }
@@ -208,6 +210,7 @@ __all__ = [
     "ClikController",
     "ClikError",
     "ClikLaw",
+    "ClikSpec",
     "ClikWarning",
     "DampedLeastSquares",
     "DesiredPath",

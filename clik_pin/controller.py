@@ -53,12 +53,11 @@ from clik_pin.backend import BadInput, ModelChanged, check_covered
 from clik_pin.backend import make_solver as make_core_solver
 from clik_pin.exceptions import ClikWarning, InvalidArgument
 from clik_pin.integrators import StepRecord
-from clik_pin.integrators.base import ImplicitSolver
-from clik_pin.inverse import GeneralizedInverse
 from clik_pin.paths import DesiredPath
 from clik_pin.poses import task_value, task_velocity
 from clik_pin.robot import Robot, load_robot
-from clik_pin.stepping import LimitsSpec, Stepper, make_stepper
+from clik_pin.spec import ClikSpec
+from clik_pin.stepping import Stepper, make_stepper
 from clik_pin.tasks import OrientationTask, PoseTask, PositionTask, Task, make_task
 from clik_pin.tasks.orientation import quaternion_to_rotation
 from clik_pin.tasks.pose import pose_to_se3
@@ -92,27 +91,21 @@ class ClikController:
             anything :func:`~clik_pin.robot.load_robot` takes.
         frame: Task frame name or index (ignored when ``task`` is a :class:`Task`).
         path: The desired path the loop follows; its ``dt`` is the control period.
-        task: Task kind or a task instance on the robot's model; by default the kind of the
-            ``path`` (as :func:`clik_pin.run`), a pose without one.
-        alpha: Feedback gain α [1/s].
+        spec: The solver's specification (:class:`~clik_pin.spec.ClikSpec`: task kind, method,
+            ϑ, α, solver, iterations, inverse, limits, velocity limits, free base), its defaults
+            when ``None``; the task kind is by default that of the ``path`` (as
+            :func:`clik_pin.run`), a pose without one. Its ``tolerance`` is a run's verdict's and
+            is not used here.
         dt: Control period T_s [s] (without a path).
-        method: ``"ee"``, ``"ie"``, ``"et"``, ``"it"`` or ``"theta"``.
-        theta: ϑ for ``method="theta"``.
-        inverse: Generalized inverse; minimum-norm by default.
-        solver: Implicit solver name or instance.
-        iterations: Iteration rule of the implicit solver.
         data: The ``pin.Data`` to work in (one per solver); a new one by default.
         mask: Axes to track (see :class:`~clik_pin.tasks.MaskedTask`).
-        limits: Joint limits, as in :func:`clik_pin.run` (saturated by default where the model
-            has finite limits).
-        velocity_limits: ``"model"`` or |θ̇| bounds, shape (nv,), kept by the step.
         velocity_frame: The frame of the task velocities given to :meth:`step` (module
             docstring): ``None`` for the task's own convention, or ``pin.LOCAL``, ``pin.WORLD``,
             ``pin.LOCAL_WORLD_ALIGNED``. Needed to pass a ``pin.Motion``.
-        free_base: Let a floating base (free-flyer or planar root joint) move; held by default,
-            as in :func:`clik_pin.run`.
+        **overrides: Fields of the spec (``method="ee"``, ``alpha=20.0``, ``task="position"``, ...).
 
     Attributes:
+        spec: The solver's specification.
         k: The next cycle of the path.
     """
 
@@ -122,21 +115,15 @@ class ClikController:
         frame: str | int | None = None,
         *,
         path: DesiredPath | None = None,
-        task: str | Task | None = None,
-        alpha: float = defaults.ALPHA,
+        spec: ClikSpec | None = None,
         dt: float = defaults.DT,
-        method: str = defaults.METHOD,
-        theta: float | None = None,
-        inverse: GeneralizedInverse | None = None,
-        solver: str | ImplicitSolver = "fixed-point",
-        iterations: str | int = defaults.ITERATIONS,
         data: pin.Data | None = None,
         mask: Sequence[bool | int] | None = None,
-        limits: LimitsSpec = None,
-        velocity_limits: npt.ArrayLike | str | None = None,
         velocity_frame: Any = None,
-        free_base: bool = False,
+        **overrides: Any,
     ) -> None:
+        self.spec = ClikSpec.of(spec, overrides)
+        task = self.spec.task
         loaded: Robot = load_robot(robot)
         model = loaded.model
         self.model = model
@@ -152,9 +139,11 @@ class ClikController:
         self.path = path
         self.dt = float(path.dt if path is not None else dt)
         self.velocity_frame = _checked_velocity_frame(velocity_frame, self.task, path)
+        spec_ = self.spec
         self._options: dict[str, Any] = dict(
-            alpha=alpha, method=method, theta=theta, solver=solver, iterations=iterations, inverse=inverse,
-            limits=limits, velocity_limits=velocity_limits, free_base=free_base,
+            alpha=spec_.alpha, method=spec_.method, theta=spec_.theta, solver=spec_.solver,
+            iterations=spec_.iterations, inverse=spec_.inverse, limits=spec_.limits,
+            velocity_limits=spec_.velocity_limits, free_base=spec_.free_base,
         )
         self.k = 0
         self._lock = threading.Lock()

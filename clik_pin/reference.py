@@ -35,10 +35,9 @@ from clik_pin.limits import LimitLog
 from clik_pin.paths import DesiredPath
 from clik_pin.result import Result
 from clik_pin.simulate import ON_SINGULAR, prepare_run
-from clik_pin.status import Tolerance
+from clik_pin.spec import ClikSpec
 from clik_pin.stepping import Stepper, Stepping, judge
 from clik_pin.stops import NON_FINITE, StopRule
-from clik_pin.study.theorem1 import RunBound, inf_norm
 from clik_pin.tasks import Task
 from clik_pin.validation import as_vector
 
@@ -51,24 +50,28 @@ def run(
     frame: Any = None,
     path: Any = None,
     q0: Any = None,
+    spec: ClikSpec | None = None,
     *,
+    on_singular: str = "raise",
     stop_rule: StopRule | None = None,
-    tolerance: Tolerance | float | tuple[float, float] | None = None,
+    callback: Callable[[int, StepRecord], None] | None = None,
     warn: bool = True,
-    **options: Any,
+    extra_params: dict[str, object] | None = None,
+    **overrides: Any,
 ) -> Result:
     """:func:`clik_pin.run` on the reference numerics: the same arguments, the same kind of result.
 
     ``result.meta["engine"]`` is ``"reference"``.
     """
-    prepared = prepare_run(robot, frame, path, q0, **options)
+    chosen = ClikSpec.of(spec, overrides)
+    prepared = prepare_run(robot, frame, path, q0, chosen, on_singular=on_singular, extra_params=extra_params,
+                           callback=callback)
     meta = {**prepared.meta, "engine": "reference"}
     result = simulate(
-        prepared.law, prepared.stepper, prepared.q0, on_singular=options.get("on_singular", "raise"),
-        stop_rule=stop_rule, params=prepared.params, meta=meta, callback=prepared.recorder,
-        limit_log=prepared.recorder.log,
+        prepared.law, prepared.stepper, prepared.q0, on_singular=on_singular, stop_rule=stop_rule,
+        params=prepared.params, meta=meta, callback=prepared.recorder, limit_log=prepared.recorder.log,
     )
-    return judge(result, prepared.stepper, prepared.recorder, tolerance=tolerance, warn=warn)
+    return judge(result, prepared.stepper, prepared.recorder, tolerance=chosen.tolerance, warn=warn)
 
 
 def simulate(
@@ -241,7 +244,7 @@ class _ReferenceEngine:
 
 
 
-def run_bound(result: Result, law: ClikLaw) -> RunBound:
+def run_bound(result: Result, law: ClikLaw) -> Any:
     """Theorem 1's η, ν, ‖Δθ[k+1]‖∞ and the exact map derivative along ``result``, in Python.
 
     The reference of :func:`clik_pin.study.theorem1.run_bound` (which the core computes).
@@ -249,6 +252,8 @@ def run_bound(result: Result, law: ClikLaw) -> RunBound:
     Raises:
         NotImplementedError: If the task has no Jacobian derivatives.
     """
+    from clik_pin.study.theorem1 import RunBound, inf_norm  # the study's types; the core modules import no study
+
     task, data, inverse = law.task, law.data, law.inverse
     n = int(task.model.nv)
     eta = nu = dtheta_next = 0.0

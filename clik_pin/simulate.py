@@ -23,16 +23,15 @@ from clik_pin import defaults
 from clik_pin._version import __version__
 from clik_pin.backend import check_covered, simulate_core
 from clik_pin.exceptions import ClikError, InvalidArgument
-from clik_pin.integrators import IterationRule, StepRecord
+from clik_pin.integrators import StepRecord
 from clik_pin.integrators.base import ImplicitSolver
-from clik_pin.inverse import GeneralizedInverse
 from clik_pin.law import ClikLaw
 from clik_pin.paths import DesiredPath, geodesic
 from clik_pin.poses import task_value
 from clik_pin.result import Result
 from clik_pin.robot import Robot, load_robot
-from clik_pin.status import Tolerance
-from clik_pin.stepping import LimitRecorder, LimitsSpec, Stepper, judge, make_stepper
+from clik_pin.spec import ClikSpec
+from clik_pin.stepping import LimitRecorder, Stepper, judge, make_stepper
 from clik_pin.stops import StopRule
 from clik_pin.tasks import Task, make_task
 from clik_pin.validation import as_vector
@@ -45,28 +44,22 @@ def run(
     frame: str | int | None = None,
     path: DesiredPath | pin.SE3 | pin.Quaternion | npt.ArrayLike | None = None,
     q0: npt.ArrayLike | None = None,
+    spec: ClikSpec | None = None,
     *,
-    method: str = defaults.METHOD,
-    alpha: float = defaults.ALPHA,
-    theta: float | None = None,
-    task: str | Task | None = None,
-    solver: str | ImplicitSolver = "fixed-point",
-    iterations: str | int | IterationRule | None = None,
-    inverse: GeneralizedInverse | None = None,
     on_singular: str = "raise",
     stop_rule: StopRule | None = None,
     callback: Callable[[int, StepRecord], None] | None = None,
-    limits: LimitsSpec = None,
-    velocity_limits: npt.ArrayLike | str | None = None,
-    tolerance: Tolerance | float | tuple[float, float] | None = None,
     warn: bool = True,
     extra_params: dict[str, object] | None = None,
-    free_base: bool = False,
+    **overrides: Any,
 ) -> Result:
     """Run CLIK with one method over a whole path, and judge whether it followed it.
 
     Give ``path`` with ``robot``, ``frame`` and ``q0`` (the paper's named scenarios run through
-    :func:`clik_pin.paper.run_scenario`, which keeps the paper's own settings). The defaults
+    :func:`clik_pin.paper.run_scenario`, which keeps the paper's own settings). How to track it is
+    a :class:`~clik_pin.spec.ClikSpec` (``spec``) and/or its fields as keywords (``method``,
+    ``alpha``, ``theta``, ``task``, ``solver``, ``iterations``, ``inverse``, ``limits``,
+    ``velocity_limits``, ``tolerance``, ``free_base``), which override the spec's. The defaults
     are those of :class:`~clik_pin.controller.ClikController` and ``clik-pin run``
     (:mod:`clik_pin.defaults`): a pose task, the implicit trapezoid, α = 5, the implicit step
     iterated to 1e-10, the arm's home posture, joint limits saturated.
@@ -83,54 +76,39 @@ def run(
             (quintic, as ``clik-pin run --offset``).
         q0: θ[0], shape (nq,); the known arm's home posture (by name or URDF hash), else
             ``pin.neutral``.
-        method: ``"ee"``, ``"ie"``, ``"et"``, ``"it"`` or ``"theta"``.
-        alpha: Feedback gain α ≥ 0 [1/s].
-        theta: ϑ ∈ [0, 1] for ``method="theta"``.
-        task: Task kind or a :class:`~clik_pin.tasks.Task` (whose model must match the
-            robot's); by default the kind the path is for (pose for 7-wide values, position
-            for 3-wide, see :func:`clik_pin.defaults.task_kind_for`).
-        solver: Implicit solver name (``"fixed-point"`` = Algorithm 1) or instance.
-        iterations: Iteration rule of the implicit solver: ``"tol:1e-10,cap:50"`` by default,
-            ``"paper"`` (M = ⌊5(1+α)⌋, eq. 52), a count, or ``"tol:X[,cap:N]"``.
-        inverse: Generalized inverse; minimum-norm by default.
-        on_singular: ``"raise"`` or ``"stop"`` (see :func:`simulate`).
+        spec: The solver's specification; :class:`~clik_pin.spec.ClikSpec`'s defaults when ``None``.
+        on_singular: ``"raise"`` re-raises :class:`~clik_pin.exceptions.SingularJacobian` naming
+            the step; ``"stop"`` ends the run there and marks it (for sweeps).
         stop_rule: Divergence limits.
-        callback: Called after each step (e.g. by a live viewer).
-        limits: ``"saturate"`` (SNS, the default where the model has finite limits),
-            ``"clamp"``, ``"off"``/``False``, or a :class:`~clik_pin.limits.JointLimits` to
-            saturate on (see :mod:`clik_pin.stepping`).
-        velocity_limits: ``None`` (the model's, when saturating), ``"model"``, ``"off"``, or
-            |θ̇| bounds, shape (nv,) [rad/s].
-        tolerance: How far from its path the run may end (:class:`~clik_pin.status.Tolerance`:
-            1e-3 m and 1e-2 rad by default; one number for both, or a (linear, angular) pair).
+        callback: Called as ``callback(k, record)`` after each step (e.g. by a live viewer or a
+            progress bar); the core calls it. What it raises ends the run.
         warn: Whether to issue the result's warnings as :class:`~clik_pin.exceptions.ClikWarning`.
         extra_params: More entries for ``result.params`` (they win over the run's own).
-        free_base: Let a floating base (a free-flyer or planar root joint: humanoids,
-            quadrupeds, mobile bases) move like a joint; by default it is held, bit for bit
-            (see :mod:`clik_pin.stepping`). ``result.params["base"]`` says which.
+        **overrides: Fields of :class:`~clik_pin.spec.ClikSpec` (see there); a floating base (a
+            free-flyer or planar root joint) is held bit for bit unless ``free_base=True``, and
+            ``result.params["base"]`` says which.
 
     Returns:
         The result with all parameters, its ``status`` and ``warnings`` (see
         :mod:`clik_pin.status`), and per step the joints held at a limit and the task scale.
 
     Raises:
-        ClikError: For bad input (its subclasses name the problem) or a singular Jacobian.
+        ClikError: For bad input (its subclasses name the problem; an unknown keyword is named
+            with the fields a spec has) or a singular Jacobian.
     """
-    prepared = prepare_run(
-        robot, frame, path, q0, method=method, alpha=alpha, theta=theta, task=task, solver=solver,
-        iterations=iterations, inverse=inverse, on_singular=on_singular, limits=limits,
-        velocity_limits=velocity_limits, extra_params=extra_params, free_base=free_base, callback=callback,
-    )
+    chosen = ClikSpec.of(spec, overrides)
+    prepared = prepare_run(robot, frame, path, q0, chosen, on_singular=on_singular, extra_params=extra_params,
+                           callback=callback)
     check_covered(prepared.law, prepared.implicit_solver, prepared.space)
     step_records: dict[str, Any] = {}
-    result = simulate_core(
+    records = simulate_core(
         prepared.law, prepared.stepper.method, prepared.implicit_solver, prepared.space, prepared.q0,
         on_singular=on_singular, stop_rule=stop_rule or StopRule(), params=prepared.params, meta=prepared.meta,
         limit_log=prepared.recorder.log, step_records=step_records, bounds=prepared.stepper.bounds,
         callback=callback,
     )
     prepared.recorder.fill_from_core(step_records)
-    return judge(result, prepared.stepper, prepared.recorder, tolerance=tolerance, warn=warn,
+    return judge(records, prepared.stepper, prepared.recorder, tolerance=chosen.tolerance, warn=warn,
                  measures=step_records["singular_measure"])
 
 
@@ -173,19 +151,10 @@ def prepare_run(
     frame: str | int | None,
     path: DesiredPath | pin.SE3 | pin.Quaternion | npt.ArrayLike | None,
     q0: npt.ArrayLike | None,
+    spec: ClikSpec,
     *,
-    method: str = defaults.METHOD,
-    alpha: float = defaults.ALPHA,
-    theta: float | None = None,
-    task: str | Task | None = None,
-    solver: str | ImplicitSolver = "fixed-point",
-    iterations: str | int | IterationRule | None = None,
-    inverse: GeneralizedInverse | None = None,
     on_singular: str = "raise",
-    limits: LimitsSpec = None,
-    velocity_limits: npt.ArrayLike | str | None = None,
     extra_params: dict[str, object] | None = None,
-    free_base: bool = False,
     callback: Callable[[int, StepRecord], None] | None = None,
 ) -> PreparedRun:
     """Everything of :func:`run` before an engine runs it: arguments checked, objects built.
@@ -201,6 +170,7 @@ def prepare_run(
             "or run a named scenario with clik_pin.paper.run_scenario('paper', ...)"
         )
     loaded = load_robot("elbow3r" if robot is None else robot)
+    task = spec.task
     if isinstance(task, Task):
         if task.model.nq != loaded.model.nq or task.model.nv != loaded.model.nv:
             raise InvalidArgument(
@@ -229,9 +199,9 @@ def prepare_run(
         target = task_value(path, task_obj.value_size, "the target")
         path = geodesic(start, target, defaults.TARGET_STEPS, defaults.DT, ops=task_obj)
     stepper = make_stepper(
-        task_obj, path, alpha=alpha, method=method, theta=theta, solver=solver,
-        iterations=defaults.ITERATIONS if iterations is None else iterations, inverse=inverse,
-        limits=limits, velocity_limits=velocity_limits, free_base=free_base,
+        task_obj, path, alpha=spec.alpha, method=spec.method, theta=spec.theta, solver=spec.solver,
+        iterations=spec.iterations, inverse=spec.inverse, limits=spec.limits,
+        velocity_limits=spec.velocity_limits, free_base=spec.free_base,
     )
     if stepper.joint_limits is not None:
         stepper.joint_limits.check(q0)
