@@ -198,9 +198,10 @@ def prepare_run(
         start = task_obj.value(loaded.model.createData(), q0)
         target = task_value(path, task_obj.value_size, "the target")
         path = geodesic(start, target, defaults.TARGET_STEPS, defaults.DT, ops=task_obj)
+    iterations = defaults.ITERATIONS if spec.iterations is None else spec.iterations
     stepper = make_stepper(
         task_obj, path, alpha=spec.alpha, method=spec.method, theta=spec.theta, solver=spec.solver,
-        iterations=spec.iterations, inverse=spec.inverse, limits=spec.limits,
+        iterations=iterations, inverse=spec.inverse, limits=spec.limits,
         velocity_limits=spec.velocity_limits, free_base=spec.free_base,
     )
     if stepper.joint_limits is not None:

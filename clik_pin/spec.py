@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from clik_pin import defaults
-from clik_pin.exceptions import InvalidArgument
+from clik_pin.exceptions import InvalidArgument, UnknownName
 from clik_pin.integrators import IterationRule, get_method, make_solver
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.inverse import GeneralizedInverse
@@ -71,7 +71,7 @@ class ClikSpec:
     theta: float | None = None
     alpha: float = defaults.ALPHA
     solver: str | ImplicitSolver = "fixed-point"
-    iterations: str | int | IterationRule = defaults.ITERATIONS
+    iterations: str | int | IterationRule | None = defaults.ITERATIONS
     inverse: GeneralizedInverse | None = None
     limits: bool | str | JointLimits | None = None
     velocity_limits: npt.ArrayLike | str | None = None
@@ -80,14 +80,15 @@ class ClikSpec:
 
     def __post_init__(self) -> None:
         if self.task is not None and not isinstance(self.task, Task) and self.task not in TASKS:
-            raise InvalidArgument(f"unknown task {self.task!r}; use one of {', '.join(TASKS)} or a Task")
+            raise UnknownName("task", self.task, TASKS, "or give a clik_pin.tasks.Task")
         get_method(self.method, self.theta)
         object.__setattr__(self, "alpha", non_negative(self.alpha, "alpha", " [1/s]"))
-        if not isinstance(self.solver, ImplicitSolver):
-            make_solver(self.solver, self.iterations)
-        if self.iterations is None:
+        if self.iterations is None:  # as a run's iterations=None: the default rule
             object.__setattr__(self, "iterations", defaults.ITERATIONS)
-        rule = self.iterations if isinstance(self.iterations, IterationRule) else IterationRule.parse(self.iterations)
+        iterations = self.iterations if self.iterations is not None else defaults.ITERATIONS
+        if not isinstance(self.solver, ImplicitSolver):
+            make_solver(self.solver, iterations)
+        rule = iterations if isinstance(iterations, IterationRule) else IterationRule.parse(iterations)
         rule.budget(self.alpha)
         if self.inverse is not None and not isinstance(self.inverse, GeneralizedInverse):
             raise InvalidArgument(

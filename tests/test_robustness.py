@@ -320,7 +320,7 @@ def test_a_margin_search_without_a_valid_run_is_an_error() -> None:
     (["margins", "--alpha-max", "nan"], "--alpha-max must be finite"),
     (["sweep", "--alpha", "0", "inf", "1", "--out", "{tmp}/s.csv"], "alpha stop must be finite"),
     (["sweep", "--iterations", "2147483648", "--alphas", "1", "--out", "{tmp}/s.csv"], "iteration count"),
-    (["run", "--backend", "python", "--alpha", "1e12"], "more than 2147483647"),
+    (["run", "--alpha", "1e12"], "more than 2147483647"),
     (["run", "--alpha", "1e12"], "more than 2147483647"),  # the core would cast M to an int
     (["bound", "--alpha", "1e12"], "more than 2147483647"),
 ])

@@ -64,7 +64,7 @@ def test_a_spec_is_frozen_and_replace_makes_a_checked_copy():
         ({"limits": "maybe"}, r"limits must be one of \('saturate', 'clamp', 'off'\)"),
         ({"velocity_limits": "fast"}, r"velocity_limits must be 'model', 'off', None"),
         ({"tolerance": "tight"}, r"tolerance"),
-        ({"task": "wrench"}, r"unknown task 'wrench'; use one of position"),
+        ({"task": "wrench"}, r"unknown task 'wrench'; valid tasks: orientation, planar-pose"),
         ({"inverse": "damped"}, r"inverse must be a GeneralizedInverse"),
         ({"free_base": "yes"}, r"free_base must be True or False"),
     ],

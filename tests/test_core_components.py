@@ -1,0 +1,223 @@
+"""The compiled core one component at a time, against the reference and against independent truths.
+
+Each bound component (``_core.Solver``'s task, inverse and law probes) is held against the
+plain-Python reference (``clik_pin.tasks``, ``clik_pin.inverse``, ``clik_pin.law``: the same
+numerics, written to be read) to 1e-12, and against something that does not share its code:
+central finite differences along the configuration space (θ ⊕ h·e_i) for J, E = ∂e/∂θ, ∂J/∂θ_i
+and eq. (26)'s ∂Δθ/∂θ; ``np.linalg.pinv`` and the damped normal equations for the inverses;
+⊖ undoing ⊕. The tolerances are tight enough that a wrong sign, a missing term or a swapped frame
+fails them (a LOCAL/WORLD swap moves J by O(1); a dropped Hessian term moves eq. 26 by O(α·e)).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from test_core_equality import continuous_arm
+from test_core_properties import JOINTS, serial_arm
+
+import clik_pin
+from clik_pin import backend
+from clik_pin.integrators import PinocchioSpace, get_method
+from clik_pin.inverse import DampedLeastSquares, JointCentering, MinimumNorm, Posture, SingularityRobust, TaskPriority
+from clik_pin.law import ClikLaw
+from clik_pin.paths import DesiredPath
+from clik_pin.tasks import make_task
+
+REFERENCE_TOL = 1e-12  # the same operations in C++ and numpy: round-off only
+STEP = 1e-6  # [rad] central differences: truncation O(h²) ~ 1e-12, round-off O(ε/h) ~ 1e-10
+FD_TOL = 2e-6
+
+
+def panda_model():
+    return clik_pin.load_robot("panda").model
+
+
+ROBOTS = {
+    # name: (model builder, frame, tasks it can run with a minimum-norm inverse)
+    "elbow3r": (lambda: clik_pin.load_robot("elbow3r").model, "ee", ["position", "planar-position", "planar-pose"]),
+    "panda": (panda_model, "panda_hand", ["position", "orientation", "pose", "planar-pose"]),
+    "continuous": (continuous_arm, "tool", ["position", "orientation", "pose"]),
+}
+CASES = [(robot, kind) for robot, (_, _, kinds) in ROBOTS.items() for kind in kinds] + [("panda", "masked-pose")]
+
+
+def configurations(model: pin.Model, count: int = 3) -> list[np.ndarray]:
+    """Reproducible configurations away from the limits (and from the elbow's singular stretch)."""
+    rng = np.random.default_rng(7)
+    out = []
+    for _ in range(count):
+        q = pin.randomConfiguration(model, *_finite_limits(model))
+        out.append(0.5 * (q + pin.neutral(model)) if model.nq == model.nv else q)
+    for index in range(len(out)):  # keep bent joints: a stretched arm is singular
+        out[index] = pin.integrate(model, out[index], 0.3 + 0.2 * rng.random(model.nv))
+    return out
+
+
+def _finite_limits(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
+    lower = np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -np.pi)
+    upper = np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, np.pi)
+    return np.clip(lower, -np.pi, np.pi), np.clip(upper, -np.pi, np.pi)
+
+
+def build(robot: str, kind: str, inverse=None, alpha: float = 3.0):
+    """The reference law of ``kind`` on ``robot`` and the core's solver of the same law."""
+    make, frame, _ = ROBOTS[robot]
+    model = make()
+    task = make_task("pose", model, frame, mask=[1, 1, 1, 0, 0, 1]) if kind == "masked-pose" else make_task(
+        kind, model, frame)
+    x = task.value(model.createData(), pin.neutral(model))
+    path = DesiredPath(x_d=np.stack([x, x]), dx_d=np.zeros((2, task.dim)), dt=0.01)
+    law = ClikLaw(task, path, alpha, inverse=inverse)
+    solver = backend.make_solver(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
+    return model, task, law, solver
+
+
+def tangent_fd(model, function, q, step: float = STEP):
+    """Central differences of ``function`` along θ ⊕ h·e_i, stacked along the last axis."""
+    columns = [(function(pin.integrate(model, q, step * e)) - function(pin.integrate(model, q, -step * e)))
+               / (2 * step) for e in np.eye(model.nv)]
+    return np.stack(columns, axis=-1)
+
+
+@pytest.mark.parametrize(("robot", "kind"), CASES)
+def test_task_value_jacobian_error_and_integrate(robot, kind):
+    model, task, _, solver = build(robot, kind)
+    data = model.createData()
+    for q in configurations(model):
+        x_core, jacobian_core = solver.task_kinematics(q)
+        x_ref, jacobian_ref = task.kinematics(data, q)
+        np.testing.assert_allclose(x_core, x_ref, rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(jacobian_core, jacobian_ref, rtol=0, atol=REFERENCE_TOL)
+        # J against finite differences of the task value, read through ⊖ in the task's own tangent
+        x0 = x_core
+        fd = tangent_fd(model, lambda qq, x0=x0: solver.task_error(solver.task_kinematics(qq)[0], x0), q)
+        np.testing.assert_allclose(jacobian_core, fd, rtol=0, atol=FD_TOL)
+        # ⊖ undoes ⊕, and both agree with the reference
+        v = np.linspace(-0.2, 0.3, task.dim)
+        moved = solver.task_integrate(x_core, v)
+        np.testing.assert_allclose(moved, task.integrate(x_ref, v), rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(solver.task_error(moved, x_core), v, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(solver.task_error(moved, x_core), task.error(moved, x_ref), rtol=0,
+                                   atol=REFERENCE_TOL)
+
+
+@pytest.mark.parametrize(("robot", "kind"), [case for case in CASES if case[1] in ("position", "orientation", "pose")])
+def test_task_error_jacobian_and_jacobian_derivatives(robot, kind):
+    """E = ∂e/∂θ at fixed x_d (Newton's eq. 26) and ∂J/∂θ_i (Theorem 1's ν, eq. 16)."""
+    model, task, _, solver = build(robot, kind)
+    data = model.createData()
+    for q in configurations(model):
+        x, jacobian = solver.task_kinematics(q)
+        x_d = solver.task_integrate(x, np.linspace(0.1, -0.15, task.dim))  # a target off the current value
+        error_jacobian = solver.task_error_jacobian(x_d, x, jacobian)
+        np.testing.assert_allclose(error_jacobian, task.error_jacobian(x_d, x, jacobian), rtol=0, atol=REFERENCE_TOL)
+        fd = tangent_fd(model, lambda qq: solver.task_error(x_d, solver.task_kinematics(qq)[0]), q)
+        np.testing.assert_allclose(error_jacobian, fd, rtol=0, atol=FD_TOL)
+        derivatives = np.array(solver.task_jacobian_derivatives(q))  # [i] = ∂J/∂θ_i, (nv, dim, nv)
+        np.testing.assert_allclose(derivatives, task.jacobian_derivatives(data, q), rtol=0, atol=REFERENCE_TOL)
+        fd = tangent_fd(model, lambda qq: solver.task_kinematics(qq)[1], q)  # (dim, nv, nv), [..., i]
+        np.testing.assert_allclose(derivatives, np.moveaxis(fd, -1, 0), rtol=0, atol=FD_TOL)
+
+
+def inverses(model):
+    q_ref = pin.neutral(model)
+    return {
+        "minimum-norm": MinimumNorm(),
+        "damped": DampedLeastSquares(0.05),
+        "singularity-robust": SingularityRobust(),
+        "task-priority posture": TaskPriority(Posture(model, q_ref, 2.0)),
+        "task-priority centring": TaskPriority(JointCentering(model, 1.5), DampedLeastSquares(0.02)),
+    }
+
+
+@pytest.mark.parametrize("name", ["minimum-norm", "damped", "singularity-robust", "task-priority posture",
+                                  "task-priority centring"])
+def test_each_inverse_against_the_reference_and_its_closed_form(name):
+    model = panda_model()
+    for kind in ("position", "pose"):
+        inverse = inverses(model)[name]
+        _, task, _, solver = build("panda", kind, inverse=inverse)
+        for q in configurations(model):
+            _, jacobian = solver.task_kinematics(q)
+            t = np.linspace(-0.3, 0.4, task.dim)
+            core = solver.inverse_apply(jacobian, t, q)
+            np.testing.assert_allclose(core, inverse.apply_at(jacobian, t, q), rtol=0, atol=REFERENCE_TOL)
+            pinv = np.linalg.pinv(jacobian)
+            z = np.zeros(model.nv)
+            if name.startswith("task-priority"):
+                z = inverse.objective.velocity(q)
+            if name in ("minimum-norm", "task-priority posture"):
+                expected = pinv @ t + (np.eye(model.nv) - pinv @ jacobian) @ z
+                np.testing.assert_allclose(core, expected, rtol=0, atol=1e-9)
+            elif name == "damped":
+                expected = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + 0.05**2 * np.eye(task.dim), t)
+                np.testing.assert_allclose(core, expected, rtol=0, atol=1e-9)
+            # every inverse follows the task it can: J·Δθ = t up to its damping
+            np.testing.assert_allclose(jacobian @ core, t, rtol=0, atol=5e-2 if name != "minimum-norm" else 1e-9)
+
+
+@pytest.mark.parametrize(("robot", "kind"), [case for case in CASES if case[1] in ("position", "orientation", "pose")])
+def test_the_law_and_its_derivative_eq_26(robot, kind):
+    """Δθ = J#(Δx_d + α(x_d ⊖ f)) (eqs. 8-9) and its exact derivative ∂Δθ/∂θ (eq. 26) by finite differences."""
+    alpha = 4.0
+    model, task, law, solver = build(robot, kind, alpha=alpha)
+    for q in configurations(model):
+        x, jacobian = solver.task_kinematics(q)
+        x_d = solver.task_integrate(x, np.linspace(0.05, -0.08, task.dim))
+        dx_d = np.linspace(0.2, -0.1, task.dim)
+        velocity = solver.law_velocity(q, x_d, dx_d)
+        expected = np.linalg.pinv(jacobian) @ (dx_d + alpha * solver.task_error(x_d, x))
+        np.testing.assert_allclose(velocity, expected, rtol=0, atol=1e-9)
+        law.path = DesiredPath(x_d=np.stack([x_d, x_d]), dx_d=np.stack([dx_d, dx_d]), dt=0.01)
+        kinematics = law.evaluate(q)
+        np.testing.assert_allclose(velocity, law.velocity(kinematics, 0), rtol=0, atol=REFERENCE_TOL)
+        exact = solver.law_velocity_jacobian(q, x_d, dx_d, True)
+        reference = law.velocity_jacobian(kinematics, law.velocity(kinematics, 0), 0)
+        np.testing.assert_allclose(exact, reference, rtol=0, atol=1e-10)
+        fd = tangent_fd(model, lambda qq: solver.law_velocity(qq, x_d, dx_d), q)
+        np.testing.assert_allclose(exact, fd, rtol=0, atol=1e-5)
+        projector = np.linalg.pinv(jacobian) @ jacobian
+        np.testing.assert_allclose(solver.law_velocity_jacobian(q, x_d, dx_d, False), -alpha * projector,
+                                   rtol=0, atol=1e-9)
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(kinds=st.lists(st.sampled_from(sorted(JOINTS)), min_size=6, max_size=8), data=st.data(),
+       kind=st.sampled_from(["position", "pose"]))
+def test_random_arms_task_and_law_derivatives(kinds, data, kind):
+    lengths = data.draw(st.lists(st.floats(0.05, 0.4), min_size=len(kinds), max_size=len(kinds)))
+    model = serial_arm(kinds, lengths)
+    task = make_task(kind, model, "tip")
+    x = task.value(model.createData(), pin.neutral(model))
+    law = ClikLaw(task, DesiredPath(x_d=np.stack([x, x]), dx_d=np.zeros((2, task.dim)), dt=0.01), 2.0)
+    solver = backend.make_solver(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
+    q = pin.integrate(model, pin.neutral(model), np.array(data.draw(
+        st.lists(st.floats(-1.0, 1.0), min_size=model.nv, max_size=model.nv))))
+    x, jacobian = solver.task_kinematics(q)
+    if np.linalg.svd(jacobian, compute_uv=False)[-1] < 1e-2:
+        return  # near a singularity finite differences of J# say little
+    np.testing.assert_allclose(jacobian, task.kinematics(model.createData(), q)[1], rtol=0, atol=REFERENCE_TOL)
+    fd = tangent_fd(model, lambda qq: solver.task_error(solver.task_kinematics(qq)[0], x), q)
+    np.testing.assert_allclose(jacobian, fd, rtol=0, atol=FD_TOL)
+    x_d = solver.task_integrate(x, np.full(task.dim, 0.02))
+    dx_d = np.zeros(task.dim)
+    exact = solver.law_velocity_jacobian(q, x_d, dx_d, True)
+    fd = tangent_fd(model, lambda qq: solver.law_velocity(qq, x_d, dx_d), q)
+    np.testing.assert_allclose(exact, fd, rtol=0, atol=1e-4 * max(1.0, np.abs(exact).max()))
+
+
+def test_the_reference_is_what_the_tests_compare_and_nothing_at_run_time_imports_it():
+    import subprocess
+    import sys
+
+    code = ("import sys, clik_pin, numpy as np\n"
+            "clik_pin.run('elbow3r', 'ee', clik_pin.straight_line([0, -1, 1], [0, 0.1, 0], 5, 0.1), "
+            "[0, 0, 1.57], warn=False)\n"
+            "c = clik_pin.ClikController('elbow3r', 'ee', task='position')\n"
+            "print('clik_pin.reference' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.stdout.strip() == "False", done.stderr
