@@ -129,7 +129,8 @@ def test_a_user_task_runs_on_the_core_as_on_python(panda, method, limits):
     task = distance_task(panda.model, "panda_hand", np.array([0.3, 0.0, 0.3]))
     start = task.value(panda.model.createData(), PANDA_Q0)
     path = straight_line(start, [-0.05], 60, 0.01)
-    runs = {name: run_on(name, panda, None, path, PANDA_Q0, task=task, method=method, limits=limits, warn=False) for name in ENGINES}
+    runs = {name: run_on(name, panda, None, path, PANDA_Q0, task=task, method=method, limits=limits, warn=False)
+            for name in ENGINES}
     np.testing.assert_allclose(runs["core"].q, runs["reference"].q, rtol=0, atol=SAME_RUN_TOL)
     np.testing.assert_array_equal(runs["core"].iterations, runs["reference"].iterations)
     assert runs["core"].status == runs["reference"].status
