@@ -3,8 +3,8 @@
 Chosen for real arms (the paper's scenarios set their own, see ``clik_pin.paper``):
 
 - :data:`TASK` ``"pose"``: a hand is placed in position *and* orientation; a run given a path of
-  another kind (3-wide positions, 4-wide quaternions) takes the task that path is for
-  (:data:`TASK_BY_WIDTH`, :func:`task_kind_for`);
+  another kind (3-wide positions, 4-wide quaternions) takes the task that path is for: the first
+  registered task kind of that value width (:func:`task_kind_for`, :func:`clik_pin.tasks.kind_of`);
 - :data:`METHOD` ``"it"``: the implicit trapezoid, second order (the paper's best method);
 - :data:`ALPHA` 5 [1/s]: at T_s = 0.01 s, α·T_s = 0.05, far inside every method's stability bound,
   and an initial error decays by e in 0.2 s;
@@ -34,10 +34,9 @@ from numpy.typing import NDArray
 from clik_pin.arms import ARMS, home_configuration
 from clik_pin.exceptions import UnknownName
 from clik_pin.robot import Robot, bundled_urdf_path
+from clik_pin.tasks import kind_of
 
 TASK = "pose"
-#: The task kind a path's value width calls for, when no task is given (a pose otherwise).
-TASK_BY_WIDTH = {7: "pose", 4: "orientation", 3: "position", 2: "planar-position"}
 METHOD = "it"
 ALPHA = 5.0  # [1/s]
 ITERATIONS = "tol:1e-10,cap:50"
@@ -228,5 +227,10 @@ def default_frame_of(robot: Robot) -> str | None:
 
 
 def task_kind_for(value_width: int | None) -> str:
-    """The default task kind for a path whose values have ``value_width`` columns (``None``: no path)."""
-    return TASK_BY_WIDTH.get(value_width, TASK) if value_width is not None else TASK
+    """The default task kind for a path whose values have ``value_width`` columns (``None``: no path).
+
+    The first registered kind of that value width (:func:`clik_pin.tasks.kind_of`: 7 pose,
+    4 orientation, 3 position, 2 planar-position), else :data:`TASK`.
+    """
+    kind = kind_of(value_width) if value_width is not None else None
+    return kind if kind is not None else TASK

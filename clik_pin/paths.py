@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol, cast
+from typing import TYPE_CHECKING, Any, Protocol, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -13,6 +13,9 @@ from numpy.typing import NDArray
 from clik_pin.exceptions import InvalidArgument, UnknownName
 from clik_pin.poses import task_value, task_values
 from clik_pin.validation import as_matrix, as_vector, positive, positive_int
+
+if TYPE_CHECKING:
+    from clik_pin.tasks import Task
 
 
 @dataclass(frozen=True)
@@ -354,44 +357,33 @@ def offset_target(
     """The task value reached by moving ``start`` by a world offset and a world rotation.
 
     The rotation is R_off = R_z(rz)·R_y(ry)·R_x(rx) (roll-pitch-yaw about fixed world axes,
-    ``pin.rpy.rpyToMatrix``) applied about the frame origin: R_target = R_off·R_start.
+    ``pin.rpy.rpyToMatrix``) applied about the frame origin: R_target = R_off·R_start. The task
+    class does the arithmetic (:meth:`clik_pin.tasks.Task.offset_value`).
 
     Args:
-        kind: The task kind: ``position``, ``orientation``, ``pose``, ``planar-position``
-            or ``planar-pose`` (a masked task uses its inner kind).
+        kind: A registered task kind (:data:`clik_pin.tasks.TASKS`): ``position``,
+            ``orientation``, ``pose``, ``planar-position``, ``planar-pose``, ... (a masked task
+            uses its inner kind).
         start: Start value, shape (value_size,) (a pose or rotation also as ``pin.SE3``,
             ``pin.Quaternion`` or a matrix, see :mod:`clik_pin.poses`).
         offset: World translation (dx, dy, dz) [m]; planar tasks use (dx, dy).
         rotate_deg: (rx, ry, rz) [deg]; planar-pose uses rz only.
 
     Raises:
-        InvalidArgument: For a task kind without a frame (e.g. a user task).
+        InvalidArgument: For a task kind without a frame (e.g. a user task), or a start of
+            the wrong shape.
     """
-    from clik_pin.tasks.orientation import quaternion_to_rotation, rotation_to_quaternion
-    from clik_pin.tasks.planar import wrap_angle
-
-    sizes = {"pose": 7, "orientation": 4}
-    start = as_vector(task_value(start, sizes[kind], "start") if kind in sizes else start, "start")
+    cls = _frame_task_class(kind, "a target offset", "; build the path with from_samples")
+    start = as_vector(task_value(start, cls.value_size, "start"), "start", cls.value_size)
     offset = as_vector(offset, "offset", 3)
     rpy = np.deg2rad(as_vector(rotate_deg, "rotate_deg", 3))
-    rotation = pin.rpy.rpyToMatrix(*rpy)
-    if kind == "position":
-        return start + offset
-    if kind == "planar-position":
-        return start + offset[:2]
-    if kind == "planar-pose":
-        return np.array([start[0] + offset[0], start[1] + offset[1], wrap_angle(start[2] + rpy[2])])
-    if kind == "orientation":
-        return rotation_to_quaternion(rotation @ quaternion_to_rotation(start))
-    if kind == "pose":
-        return np.concatenate(
-            [start[:3] + offset, rotation_to_quaternion(rotation @ quaternion_to_rotation(start[3:]))]
-        )
-    raise InvalidArgument(f"a target offset needs a frame task, not a {kind!r} task; build the path with from_samples")
+    return np.asarray(cls.offset_value(start, offset, rpy), dtype=float)
 
 
 def pose_target(kind: str, pose: npt.ArrayLike) -> NDArray[np.float64]:
     """The task value of a world pose (x, y, z [m], rx, ry, rz [deg], roll-pitch-yaw).
+
+    The task class reads the parts it holds (:meth:`clik_pin.tasks.Task.pose_value`).
 
     Args:
         kind: The task kind (as in :func:`offset_target`).
@@ -400,21 +392,18 @@ def pose_target(kind: str, pose: npt.ArrayLike) -> NDArray[np.float64]:
     Raises:
         InvalidArgument: For a task kind without a frame.
     """
-    from clik_pin.tasks.orientation import rotation_to_quaternion
-
+    cls = _frame_task_class(kind, "a target pose", "")
     pose = as_vector(pose, "target pose", 6)
-    rotation = pin.rpy.rpyToMatrix(*np.deg2rad(pose[3:]))
-    quaternion = rotation_to_quaternion(rotation)
-    layouts = {
-        "position": pose[:3],
-        "planar-position": pose[:2],
-        "planar-pose": np.array([pose[0], pose[1], np.deg2rad(pose[5])]),
-        "orientation": quaternion,
-        "pose": np.concatenate([pose[:3], quaternion]),
-    }
-    if kind not in layouts:
-        raise InvalidArgument(f"a target pose needs a frame task, not a {kind!r} task")
-    return layouts[kind]
+    return np.asarray(cls.pose_value(pose[:3], np.deg2rad(pose[3:])), dtype=float)
+
+
+def _frame_task_class(kind: str, what: str, hint: str) -> type[Task]:
+    """The registered class of ``kind``, or an error that ``what`` needs a frame task."""
+    from clik_pin.tasks import TASKS
+
+    if kind not in TASKS:
+        raise InvalidArgument(f"{what} needs a frame task, not a {kind!r} task{hint}")
+    return TASKS[kind]
 
 
 def _is_pose(value: Any) -> bool:

@@ -71,7 +71,7 @@ from numpy.typing import NDArray
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.limits import DEFAULT_MAX_SPEED, JointLimits, default_speed_limits  # noqa: F401 - re-exported
 from clik_pin.result import STATUSES
-from clik_pin.tasks import MaskedTask, Task
+from clik_pin.tasks import Task
 
 WARNING_KINDS = (
     "gain", "near-singular-start", "near-singular", "joint-speed", "limit", "not-converged", "stopped",
@@ -94,16 +94,7 @@ MAX_SINGULAR_WARNINGS = 5
 #: steps that tie up to round-off must not swap between the backends.
 WORST_TIE = 1e-12  # [-]
 
-#: Units of the error axes of each task kind ("m" linear, "rad" angular).
 __all__ = ["NEAR_SINGULAR", "STATUSES", "WARNING_KINDS", "Assessment", "Tolerance", "assess"]
-
-_AXIS_UNITS: dict[str, tuple[str, ...]] = {
-    "position": ("m",) * 3,
-    "orientation": ("rad",) * 3,
-    "pose": ("m",) * 3 + ("rad",) * 3,
-    "planar-position": ("m", "m"),
-    "planar-pose": ("m", "m", "rad"),
-}
 
 
 @dataclass(frozen=True)
@@ -148,11 +139,13 @@ class Tolerance:
 
 
 def axis_units(task: Task) -> tuple[str, ...]:
-    """The unit of each error axis of ``task``: ``"m"``, ``"rad"`` or ``""`` (unknown, user tasks)."""
-    if isinstance(task, MaskedTask):
-        inner = axis_units(task.task)
-        return tuple(inner[i] for i in task.indices)
-    return _AXIS_UNITS.get(task.kind, ("",) * task.dim)
+    """The unit of each error axis of ``task``: ``"m"``, ``"rad"`` or ``""`` (unknown, user tasks).
+
+    The task says (:attr:`clik_pin.tasks.Task.axis_units`, the kept rows for a mask); a task
+    that does not know them (``None``) gets ``""`` on every axis.
+    """
+    units = task.axis_units
+    return tuple(units) if units is not None else ("",) * task.dim
 
 
 def off_path(error: NDArray[np.float64], units: tuple[str, ...], tolerance: Tolerance) -> NDArray[np.bool_]:
@@ -634,14 +627,17 @@ def arm_reach(
 def _out_of_reach(
     task: Task, q: NDArray[np.float64], target: NDArray[np.float64], measures: NDArray[np.float64], after: int
 ) -> list[dict[str, object]]:
-    """An ``out-of-reach`` warning when the path's end lies beyond the arm's reach (position and pose tasks).
+    """An ``out-of-reach`` warning when the path's end lies beyond the arm's reach.
+
+    For the tasks whose value starts with the frame's world position (:attr:`Task.world_position`:
+    position and pose, unmasked).
 
     Said when the target is farther from the chain's first joint than the sum of its link
     lengths (:func:`arm_reach`: out of reach for certain), or when the run ended stretched (near
     singular) with the target beyond the frame, straight out from that joint (the arm reached
     as far as it could that way).
     """
-    if isinstance(task, MaskedTask) or task.kind not in ("position", "pose") or not q.size or target.size < 3:
+    if not task.world_position or not q.size or target.size < 3:
         return []
     bound = arm_reach(task.model, int(task.frame_id), q[0], after)
     if bound is None:

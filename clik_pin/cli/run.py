@@ -259,19 +259,22 @@ def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
 
 
 def _target_pose(values: list[float], kind: str) -> list[float]:
-    """``--target-pose`` as 6 numbers; angles are refused where the task has no orientation."""
+    """``--target-pose`` as 6 numbers; the parts the task does not hold are refused (its ``pose_parts``)."""
+    from clik_pin.tasks import task_class
+
     if len(values) not in (3, 6):
         raise InvalidArgument(f"--target-pose takes X Y Z [m] and optionally RX RY RZ [deg], got {len(values)} values")
-    if kind in ("position", "planar-position") and len(values) == 6 and any(values[3:]):
+    parts = task_class(kind).pose_parts
+    if "rotation" not in parts and len(values) == 6 and any(values[3:]):
         raise InvalidArgument(
             f"--target-pose angles {values[3:]} would be ignored by the {kind} task; give X Y Z only, "
             "or --task pose to reach the orientation too"
         )
-    if kind in ("orientation", "pose", "planar-pose") and len(values) == 3:
+    if "rotation" in parts and len(values) == 3:
         raise InvalidArgument(f"the {kind} task needs the target's angles too: --target-pose X Y Z RX RY RZ")
-    if kind == "orientation" and any(values[:3]):
+    if "position" not in parts and any(values[:3]):
         raise InvalidArgument(
-            f"--target-pose position {values[:3]} would be ignored by the orientation task; give 0 0 0 RX RY RZ, "
+            f"--target-pose position {values[:3]} would be ignored by the {kind} task; give 0 0 0 RX RY RZ, "
             "or --task pose to reach the position too"
         )
     return list(values) + [0.0] * (6 - len(values))

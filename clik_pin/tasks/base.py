@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -50,6 +51,14 @@ def local_frame_kinematics(
     return placement, pin.getFrameJacobian(model, data, frame_id, pin.LOCAL)
 
 
+def shape_of(value: Any) -> tuple[int, ...] | None:
+    """``np.shape(value)``, or ``None`` for a ragged value (e.g. a (position, rotation) pair) numpy cannot shape."""
+    try:
+        return tuple(np.shape(value))
+    except ValueError:
+        return None
+
+
 class Task(ABC):
     """A task: forward kinematics into the task space and its Jacobian.
 
@@ -61,21 +70,107 @@ class Task(ABC):
     The CLIK convention is used throughout: :meth:`jacobian` is ∂x/∂θ (not the Jacobian of the
     error, as in pink or mink), and :meth:`error` is e = x_d ⊖ x.
 
+    A task kind is one room: besides its numerics, its class holds every fact the rest of the
+    package asks about the kind (the class attributes and classmethods below, :data:`FACTS`):
+    the units of its error axes (status, tolerances), its value width (the default task of a
+    path), how a world offset or a world pose becomes one of its values (paths, the CLI), which
+    Pinocchio types it reads as a target, whether it has Jacobian derivatives (Newton, Theorem 1)
+    and the name of its type in the compiled core. A kind registered with
+    :func:`clik_pin.tasks.register` is then known to ``make_task``, ``--task``, the status and
+    the path builders without editing them (docs/core.md, "Adding a task").
+
     Attributes:
         model: The Pinocchio model.
         frame: Name of the task frame.
         frame_id: Index of the task frame in ``model.frames``.
     """
 
-    dim: int
-    value_size: int
+    #: The kind's name (a key of :data:`clik_pin.tasks.TASKS` for a registered kind).
     kind: str
+    #: Dimension of the task space: of errors, velocities and Jacobian rows.
+    dim: int
+    #: Length of the stored task value x (``dim`` for a vector task, more on a Lie group).
+    value_size: int
+    #: The unit of each error axis, ``dim`` entries: ``"m"`` (linear, held to the linear
+    #: tolerance), ``"rad"`` (angular, the angular tolerance) or ``""`` (unknown, as linear).
+    #: ``None``: not known at all (a user task), every axis ``""``.
+    axis_units: tuple[str, ...] | None = None
+    #: The name of this kind's ``TaskKind`` in the compiled core (``task_kind`` in
+    #: ``src/clik_core/tasks.hpp``), or ``None`` when the core has no type for it (it then calls
+    #: a vector task back, see docs/core.md). Not inherited: a subclass of a built-in task is
+    #: not that task (its kinematics may differ), so it is ``None`` unless the subclass sets it.
+    core_kind: ClassVar[str | None] = None
+    #: Whether :meth:`jacobian_derivatives` is implemented (Newton's eq. 26, Theorem 1's ν).
+    has_derivatives: bool = False
+    #: Whether the error is a plain difference x_d − x row by row (angles possibly wrapped), so
+    #: that ∂e/∂θ = −J and a mask keeps the error Jacobian exact (False on a Lie group, where
+    #: every row of ∂e/∂θ mixes all rows of J).
+    vector_error: bool = True
+    #: Whether the value's first three entries are the frame origin's world position [m] (the
+    #: status checks such a task's target against the arm's reach).
+    world_position: bool = False
+    #: Which parts of a world pose the value holds: ``"position"``, ``"rotation"`` (``clik-pin run
+    #: --target-pose`` refuses the parts a task would ignore, and asks for those it needs).
+    pose_parts: tuple[str, ...] = ()
 
     def __init__(self, model: pin.Model, frame: str | int) -> None:
         require_degrees_of_freedom(model)
         self.model = model
         self.frame_id = resolve_frame(model, frame)
         self.frame = model.frames[self.frame_id].name
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "core_kind" not in vars(cls):
+            cls.core_kind = None  # see core_kind: a built-in kind's subclass is not the built-in kind
+
+    @classmethod
+    def offset_value(
+        cls, start: NDArray[np.float64], offset: NDArray[np.float64], rpy: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """The value reached from ``start`` by a world offset and a world rotation.
+
+        The rotation R_off = R_z(rz)·R_y(ry)·R_x(rx) (``pin.rpy.rpyToMatrix``) turns the frame
+        about its origin: R_target = R_off·R_start (:func:`clik_pin.paths.offset_target`).
+
+        Args:
+            start: Start value, shape (value_size,).
+            offset: World translation (dx, dy, dz) [m], shape (3,).
+            rpy: (rx, ry, rz) [rad], shape (3,).
+
+        Raises:
+            InvalidArgument: For a kind without a frame (the base class: e.g. a user task).
+        """
+        raise InvalidArgument(
+            f"a target offset needs a frame task, not a {cls._kind_name()!r} task; build the path with from_samples"
+        )
+
+    @classmethod
+    def pose_value(cls, position: NDArray[np.float64], rpy: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The value of a world pose (:func:`clik_pin.paths.pose_target`).
+
+        Args:
+            position: (x, y, z) [m], shape (3,).
+            rpy: Roll-pitch-yaw (rx, ry, rz) [rad] about fixed world axes, shape (3,).
+
+        Raises:
+            InvalidArgument: For a kind without a frame (the base class).
+        """
+        raise InvalidArgument(f"a target pose needs a frame task, not a {cls._kind_name()!r} task")
+
+    @classmethod
+    def reads_target(cls, target: object) -> bool:
+        """Whether ``target`` is one of this kind's values in a Pinocchio form (not an array of value_size).
+
+        E.g. a ``pin.SE3`` or a 4×4 matrix for a pose, a ``pin.Quaternion`` or a 3×3 matrix for
+        an orientation (:func:`clik_pin.tasks.value_width`); False in the base class.
+        """
+        return False
+
+    @classmethod
+    def _kind_name(cls) -> str:
+        """The kind's name for messages (the class name when the kind is set per instance)."""
+        return str(getattr(cls, "kind", cls.__name__))
 
     @abstractmethod
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -45,6 +45,13 @@ class MaskedTask(Task):
         self.dim = int(self.indices.size)
         self.value_size = task.value_size
         self.kind = task.kind
+        inner_units = task.axis_units
+        self.axis_units = None if inner_units is None else tuple(inner_units[i] for i in self.indices)
+        # the inner task's facts, on the kept rows; world_position stays False (the status's reach
+        # check is for unmasked tasks), and a masked Lie-group task has no error Jacobian
+        self.has_derivatives = task.has_derivatives
+        self.vector_error = task.vector_error
+        self.pose_parts = task.pose_parts
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The inner value, shape (value_size,), and the selected Jacobian rows, shape (dim, nv)."""
@@ -70,7 +77,7 @@ class MaskedTask(Task):
             NotImplementedError: For a masked Lie-group task (pose, orientation), whose error
                 Jacobian mixes all rows of the inner Jacobian.
         """
-        if type(self.task).error_jacobian is not Task.error_jacobian:
+        if not self.task.vector_error:
             raise NotImplementedError(
                 f"the error Jacobian of a masked {self.task.kind} task needs the full inner Jacobian"
             )

@@ -19,7 +19,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.hessian import frame_jacobian_derivatives
-from clik_pin.tasks.base import Task, local_frame_kinematics
+from clik_pin.tasks.base import Task, local_frame_kinematics, shape_of
 
 
 def quaternion_to_rotation(x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -42,9 +42,32 @@ class OrientationTask(Task):
     frame Jacobian (see the module docstring for the convention).
     """
 
+    kind = "orientation"
     dim = 3
     value_size = 4
-    kind = "orientation"
+    axis_units = ("rad", "rad", "rad")
+    core_kind = "orientation"
+    has_derivatives = True
+    vector_error = False
+    world_position = False
+    pose_parts = ("rotation",)
+
+    @classmethod
+    def offset_value(
+        cls, start: NDArray[np.float64], offset: NDArray[np.float64], rpy: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """R_off·R_start as a quaternion, shape (4,); the offset does not turn the frame."""
+        return rotation_to_quaternion(pin.rpy.rpyToMatrix(*rpy) @ quaternion_to_rotation(start))
+
+    @classmethod
+    def pose_value(cls, position: NDArray[np.float64], rpy: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The pose's rotation as a quaternion, shape (4,)."""
+        return rotation_to_quaternion(pin.rpy.rpyToMatrix(*rpy))
+
+    @classmethod
+    def reads_target(cls, target: object) -> bool:
+        """A ``pin.Quaternion`` or a 3×3 rotation matrix (:func:`clik_pin.poses.task_value`)."""
+        return isinstance(target, pin.Quaternion) or shape_of(target) == (3, 3)
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Frame quaternion, shape (4,), and local angular Jacobian, shape (3, nv) [1]."""

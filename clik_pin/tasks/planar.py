@@ -19,9 +19,32 @@ def wrap_angle(angle: NDArray[np.float64] | float) -> NDArray[np.float64] | floa
 class PlanarPositionTask(Task):
     """World (x, y) of a frame origin [m], with the x and y rows of the world-aligned linear Jacobian."""
 
+    kind = "planar-position"
     dim = 2
     value_size = 2
-    kind = "planar-position"
+    axis_units = ("m", "m")
+    core_kind = "planar-position"
+    has_derivatives = False
+    vector_error = True
+    world_position = False
+    pose_parts = ("position",)
+
+    @classmethod
+    def offset_value(
+        cls, start: NDArray[np.float64], offset: NDArray[np.float64], rpy: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """(x + dx, y + dy), shape (2,) [m]."""
+        return start + offset[:2]
+
+    @classmethod
+    def pose_value(cls, position: NDArray[np.float64], rpy: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The pose's (x, y), shape (2,) [m]."""
+        return np.array(position[:2], dtype=float)
+
+    @classmethod
+    def reads_target(cls, target: object) -> bool:
+        """False: a plain (2,) array."""
+        return False
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(x, y), shape (2,) [m], and J, shape (2, nv) [m/rad]."""
@@ -38,9 +61,32 @@ class PlanarPoseTask(Task):
     error is wrapped to [−π, π), and yaw is undefined when the x axis is vertical.
     """
 
+    kind = "planar-pose"
     dim = 3
     value_size = 3
-    kind = "planar-pose"
+    axis_units = ("m", "m", "rad")
+    core_kind = "planar-pose"
+    has_derivatives = False
+    vector_error = True
+    world_position = False
+    pose_parts = ("position", "rotation")
+
+    @classmethod
+    def offset_value(
+        cls, start: NDArray[np.float64], offset: NDArray[np.float64], rpy: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """(x + dx, y + dy, wrap(yaw + rz)), shape (3,): only the rotation about world z turns the heading."""
+        return np.array([start[0] + offset[0], start[1] + offset[1], wrap_angle(start[2] + rpy[2])])
+
+    @classmethod
+    def pose_value(cls, position: NDArray[np.float64], rpy: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(x, y, rz), shape (3,): the pose's yaw is its rotation about world z [rad]."""
+        return np.array([position[0], position[1], rpy[2]], dtype=float)
+
+    @classmethod
+    def reads_target(cls, target: object) -> bool:
+        """False: a plain (3,) array."""
+        return False
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(x, y, yaw), shape (3,), and J, shape (3, nv)."""

@@ -25,7 +25,8 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.hessian import frame_jacobian_derivatives
-from clik_pin.tasks.base import Task, local_frame_kinematics
+from clik_pin.tasks.base import Task, local_frame_kinematics, shape_of
+from clik_pin.tasks.orientation import quaternion_to_rotation, rotation_to_quaternion
 
 
 def pose_to_se3(x: NDArray[np.float64]) -> pin.SE3:
@@ -60,9 +61,34 @@ class PoseTask(Task):
     Jacobian (see the module docstring for the convention).
     """
 
+    kind = "pose"
     dim = 6
     value_size = 7
-    kind = "pose"
+    axis_units = ("m", "m", "m", "rad", "rad", "rad")
+    core_kind = "pose"
+    has_derivatives = True
+    vector_error = False
+    world_position = True
+    pose_parts = ("position", "rotation")
+
+    @classmethod
+    def offset_value(
+        cls, start: NDArray[np.float64], offset: NDArray[np.float64], rpy: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """(p_start + offset, R_off·R_start as a quaternion), shape (7,)."""
+        rotation = pin.rpy.rpyToMatrix(*rpy) @ quaternion_to_rotation(start[3:])
+        return np.concatenate([start[:3] + offset, rotation_to_quaternion(rotation)])
+
+    @classmethod
+    def pose_value(cls, position: NDArray[np.float64], rpy: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(position, quaternion of the rotation), shape (7,)."""
+        return np.concatenate([np.asarray(position, dtype=float), rotation_to_quaternion(pin.rpy.rpyToMatrix(*rpy))])
+
+    @classmethod
+    def reads_target(cls, target: object) -> bool:
+        """A ``pin.SE3``, a 4×4 homogeneous matrix or a (position, rotation) pair (as ``poses.pose_array`` reads)."""
+        pair = isinstance(target, tuple) and len(target) == 2
+        return pair or isinstance(target, pin.SE3) or shape_of(target) == (4, 4)
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Frame pose, shape (7,), and local frame Jacobian, shape (6, nv)."""

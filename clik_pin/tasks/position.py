@@ -18,9 +18,32 @@ class PositionTask(Task):
     One call of ``pin.computeFrameJacobian`` gives both the placement and the Jacobian.
     """
 
+    kind = "position"
     dim = 3
     value_size = 3
-    kind = "position"
+    axis_units = ("m", "m", "m")
+    core_kind = "position"
+    has_derivatives = True
+    vector_error = True
+    world_position = True
+    pose_parts = ("position",)
+
+    @classmethod
+    def offset_value(
+        cls, start: NDArray[np.float64], offset: NDArray[np.float64], rpy: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Start + offset, shape (3,) [m]; the rotation does not move the origin."""
+        return start + offset
+
+    @classmethod
+    def pose_value(cls, position: NDArray[np.float64], rpy: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The pose's position, shape (3,) [m]."""
+        return np.array(position, dtype=float)
+
+    @classmethod
+    def reads_target(cls, target: object) -> bool:
+        """False: a position target is a plain (3,) array (a ``pin.SE3`` is refused, naming its translation)."""
+        return False
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Frame position, shape (3,) [m], and world-aligned linear Jacobian, shape (3, nv)."""

@@ -32,6 +32,12 @@ class UserTask(Task):
     """
 
     value_size: int
+    axis_units = None  # the caller's units are not known: every axis held to the linear tolerance
+    core_kind = None  # the core calls function and jacobian back (docs/core.md)
+    has_derivatives = False
+    vector_error = True
+    world_position = False
+    pose_parts = ()
 
     def __init__(
         self,
