@@ -5,8 +5,12 @@ implicit trapezoid and the weighted-average (ϑ) method, the fixed-point iterati
 Algorithm 1 and the gain bound of Theorem 1, on any Pinocchio model. Gain studies on any arm
 are in :mod:`clik_pin.study`, the paper's reproduction in :mod:`clik_pin.paper`.
 
-The names below are imported on first use, so ``import clik_pin`` (and ``clik-pin --version``)
-loads neither NumPy nor Pinocchio.
+The public names are one list, :data:`_PUBLIC` (the defining module of each): ``__all__``,
+``dir(clik_pin)`` and the lazy imports come from it, and the ``TYPE_CHECKING`` imports that
+type checkers and IDEs read repeat it (``tests/test_layout.py`` checks that they agree). They
+are imported on first use, so ``import clik_pin`` (and ``clik-pin --version``) loads neither
+NumPy nor Pinocchio. The engine's parts (the law, integrators, solvers, configuration spaces,
+the Python loop) are not among them: import them from their modules.
 
 Example:
     >>> import clik_pin
@@ -28,145 +32,111 @@ import sys
 import types
 from typing import TYPE_CHECKING, Any
 
-from clik_pin._version import __version__
+from clik_pin._version import __version__ as __version__
 
-if TYPE_CHECKING:
-    from clik_pin.controller import ClikController
-    from clik_pin.exceptions import (
-        ClikError,
-        ClikWarning,
-        FrameNotFound,
-        InvalidArgument,
-        NotConverged,
-        OutputError,
-        ResultFileError,
-        RobotLoadError,
-        SingularJacobian,
-        UnknownName,
-    )
-    from clik_pin.integrators import (
-        METHOD_NAMES,
-        SOLVERS,
-        FixedPoint,
-        Integrator,
-        IterationRule,
-        PinocchioSpace,
-        StepRecord,
-        VectorSpace,
-        get_method,
-        make_solver,
-    )
-    from clik_pin.inverse import (
-        INVERSES,
-        DampedLeastSquares,
-        JointCentering,
-        MinimumNorm,
-        Posture,
-        SingularityRobust,
-        TaskPriority,
-        make_inverse,
-    )
-    from clik_pin.law import ClikLaw
-    from clik_pin.limits import JointLimits
-    from clik_pin.paths import DesiredPath, circle, from_samples, geodesic, pose_path, straight_line, time_scaling
-    from clik_pin.result import STATUSES, Result, load_result
-    from clik_pin.robot import Robot, load_robot
-    from clik_pin.simulate import run, simulate
-    from clik_pin.status import Tolerance
-    from clik_pin.stops import StopRule
-    from clik_pin.tasks import (
-        TASKS,
-        MaskedTask,
-        OrientationTask,
-        PlanarPoseTask,
-        PlanarPositionTask,
-        PoseTask,
-        PositionTask,
-        Task,
-        UserTask,
-        make_task,
-    )
+#: The public names of ``clik_pin``: defining module → the names it gives (the one list).
+_PUBLIC: dict[str, tuple[str, ...]] = {
+    "clik_pin.simulate": ("run",),
+    "clik_pin.controller": ("ClikController",),
+    "clik_pin.robot": ("Robot", "load_robot"),
+    "clik_pin.paths": (
+        "DesiredPath", "circle", "from_samples", "geodesic", "pose_path", "straight_line", "time_scaling",
+    ),
+    "clik_pin.tasks": (
+        "TASKS", "MaskedTask", "OrientationTask", "PlanarPoseTask", "PlanarPositionTask", "PoseTask", "PositionTask",
+        "Task", "UserTask", "make_task",
+    ),
+    "clik_pin.inverse": (
+        "INVERSES", "DampedLeastSquares", "JointCentering", "MinimumNorm", "Posture", "SingularityRobust",
+        "TaskPriority", "make_inverse",
+    ),
+    "clik_pin.integrators": ("METHOD_NAMES", "SOLVERS"),
+    "clik_pin.limits": ("JointLimits",),
+    "clik_pin.stops": ("StopRule",),
+    "clik_pin.status": ("Tolerance",),
+    "clik_pin.result": ("STATUSES", "Result", "load_result"),
+    "clik_pin.exceptions": (
+        "ClikError", "ClikWarning", "FrameNotFound", "InvalidArgument", "NotConverged", "OutputError",
+        "ResultFileError", "RobotLoadError", "SingularJacobian", "UnknownName",
+    ),
+}
+#: Other names for public names: ``clik_pin.load(path)`` reads a result file.
+_ALIASES: dict[str, str] = {"load": "load_result"}
 
 #: Public name → the module that defines it (imported by :func:`__getattr__` on first use).
-_EXPORTS: dict[str, str] = {
-    "ClikController": "clik_pin.controller",
-    "ClikError": "clik_pin.exceptions",
-    "ClikWarning": "clik_pin.exceptions",
-    "ClikLaw": "clik_pin.law",
-    "DampedLeastSquares": "clik_pin.inverse",
-    "DesiredPath": "clik_pin.paths",
-    "FixedPoint": "clik_pin.integrators",
-    "FrameNotFound": "clik_pin.exceptions",
-    "INVERSES": "clik_pin.inverse",
-    "Integrator": "clik_pin.integrators",
-    "InvalidArgument": "clik_pin.exceptions",
-    "IterationRule": "clik_pin.integrators",
-    "JointCentering": "clik_pin.inverse",
-    "JointLimits": "clik_pin.limits",
-    "METHOD_NAMES": "clik_pin.integrators",
-    "MaskedTask": "clik_pin.tasks",
-    "MinimumNorm": "clik_pin.inverse",
-    "NotConverged": "clik_pin.exceptions",
-    "OrientationTask": "clik_pin.tasks",
-    "OutputError": "clik_pin.exceptions",
-    "PinocchioSpace": "clik_pin.integrators",
-    "PlanarPoseTask": "clik_pin.tasks",
-    "PlanarPositionTask": "clik_pin.tasks",
-    "PoseTask": "clik_pin.tasks",
-    "PositionTask": "clik_pin.tasks",
-    "Posture": "clik_pin.inverse",
-    "Result": "clik_pin.result",
-    "ResultFileError": "clik_pin.exceptions",
-    "Robot": "clik_pin.robot",
-    "RobotLoadError": "clik_pin.exceptions",
-    "SOLVERS": "clik_pin.integrators",
-    "STATUSES": "clik_pin.result",
-    "SingularJacobian": "clik_pin.exceptions",
-    "SingularityRobust": "clik_pin.inverse",
-    "StepRecord": "clik_pin.integrators",
-    "StopRule": "clik_pin.stops",
-    "TASKS": "clik_pin.tasks",
-    "Task": "clik_pin.tasks",
-    "TaskPriority": "clik_pin.inverse",
-    "Tolerance": "clik_pin.status",
-    "UnknownName": "clik_pin.exceptions",
-    "UserTask": "clik_pin.tasks",
-    "VectorSpace": "clik_pin.integrators",
-    "circle": "clik_pin.paths",
-    "from_samples": "clik_pin.paths",
-    "geodesic": "clik_pin.paths",
-    "get_method": "clik_pin.integrators",
-    "load_result": "clik_pin.result",
-    "load_robot": "clik_pin.robot",
-    "make_inverse": "clik_pin.inverse",
-    "make_solver": "clik_pin.integrators",
-    "make_task": "clik_pin.tasks",
-    "pose_path": "clik_pin.paths",
-    "run": "clik_pin.simulate",
-    "simulate": "clik_pin.simulate",
-    "straight_line": "clik_pin.paths",
-    "time_scaling": "clik_pin.paths",
-}
+_EXPORTS: dict[str, str] = {name: module for module, names in _PUBLIC.items() for name in names}
+
+__all__ = sorted([*_EXPORTS, *_ALIASES, "__version__"])
+
+if TYPE_CHECKING:  # the same names for type checkers and IDEs (tests/test_layout.py: they agree with _PUBLIC)
+    from clik_pin.controller import ClikController as ClikController
+    from clik_pin.exceptions import ClikError as ClikError
+    from clik_pin.exceptions import ClikWarning as ClikWarning
+    from clik_pin.exceptions import FrameNotFound as FrameNotFound
+    from clik_pin.exceptions import InvalidArgument as InvalidArgument
+    from clik_pin.exceptions import NotConverged as NotConverged
+    from clik_pin.exceptions import OutputError as OutputError
+    from clik_pin.exceptions import ResultFileError as ResultFileError
+    from clik_pin.exceptions import RobotLoadError as RobotLoadError
+    from clik_pin.exceptions import SingularJacobian as SingularJacobian
+    from clik_pin.exceptions import UnknownName as UnknownName
+    from clik_pin.integrators import METHOD_NAMES as METHOD_NAMES
+    from clik_pin.integrators import SOLVERS as SOLVERS
+    from clik_pin.inverse import INVERSES as INVERSES
+    from clik_pin.inverse import DampedLeastSquares as DampedLeastSquares
+    from clik_pin.inverse import JointCentering as JointCentering
+    from clik_pin.inverse import MinimumNorm as MinimumNorm
+    from clik_pin.inverse import Posture as Posture
+    from clik_pin.inverse import SingularityRobust as SingularityRobust
+    from clik_pin.inverse import TaskPriority as TaskPriority
+    from clik_pin.inverse import make_inverse as make_inverse
+    from clik_pin.limits import JointLimits as JointLimits
+    from clik_pin.paths import DesiredPath as DesiredPath
+    from clik_pin.paths import circle as circle
+    from clik_pin.paths import from_samples as from_samples
+    from clik_pin.paths import geodesic as geodesic
+    from clik_pin.paths import pose_path as pose_path
+    from clik_pin.paths import straight_line as straight_line
+    from clik_pin.paths import time_scaling as time_scaling
+    from clik_pin.result import STATUSES as STATUSES
+    from clik_pin.result import Result as Result
+    from clik_pin.result import load_result as load_result
+    from clik_pin.robot import Robot as Robot
+    from clik_pin.robot import load_robot as load_robot
+    from clik_pin.simulate import run as run
+    from clik_pin.status import Tolerance as Tolerance
+    from clik_pin.stops import StopRule as StopRule
+    from clik_pin.tasks import TASKS as TASKS
+    from clik_pin.tasks import MaskedTask as MaskedTask
+    from clik_pin.tasks import OrientationTask as OrientationTask
+    from clik_pin.tasks import PlanarPoseTask as PlanarPoseTask
+    from clik_pin.tasks import PlanarPositionTask as PlanarPositionTask
+    from clik_pin.tasks import PoseTask as PoseTask
+    from clik_pin.tasks import PositionTask as PositionTask
+    from clik_pin.tasks import Task as Task
+    from clik_pin.tasks import UserTask as UserTask
+    from clik_pin.tasks import make_task as make_task
+
+    load = load_result
 
 
 def __getattr__(name: str) -> Any:
     """``clik_pin.<name>``: import the defining module on first use (PEP 562)."""
-    if name == "load":  # read a result file: ``clik_pin.load(path)``
-        name = "load_result"
-    module = _EXPORTS.get(name)
+    target = _ALIASES.get(name, name)
+    module = _EXPORTS.get(target)
     if module is None:
         raise AttributeError(f"module 'clik_pin' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
+    value = getattr(importlib.import_module(module), target)
     globals()[name] = value
     return value
 
 
 def __dir__() -> list[str]:
-    return sorted([*globals(), *_EXPORTS, "load"])
+    return sorted({*globals(), *__all__})
 
 
 class _Package(types.ModuleType):
-    """The package module: importing the submodule ``clik_pin.simulate`` must not hide the function."""
+    """The package module: a submodule bound on import must not hide a public name of the same name."""
 
     def __setattr__(self, name: str, value: Any) -> None:
         if name in _EXPORTS and isinstance(value, types.ModuleType):
@@ -175,66 +145,3 @@ class _Package(types.ModuleType):
 
 
 sys.modules[__name__].__class__ = _Package
-
-
-__all__ = [
-    "INVERSES",
-    "METHOD_NAMES",
-    "SOLVERS",
-    "STATUSES",
-    "TASKS",
-    "ClikController",
-    "ClikError",
-    "ClikLaw",
-    "ClikWarning",
-    "DampedLeastSquares",
-    "DesiredPath",
-    "FixedPoint",
-    "FrameNotFound",
-    "Integrator",
-    "InvalidArgument",
-    "IterationRule",
-    "JointCentering",
-    "JointLimits",
-    "MaskedTask",
-    "MinimumNorm",
-    "NotConverged",
-    "OrientationTask",
-    "OutputError",
-    "PinocchioSpace",
-    "PlanarPoseTask",
-    "PlanarPositionTask",
-    "PoseTask",
-    "PositionTask",
-    "Posture",
-    "Result",
-    "ResultFileError",
-    "Robot",
-    "RobotLoadError",
-    "SingularJacobian",
-    "SingularityRobust",
-    "StepRecord",
-    "StopRule",
-    "Task",
-    "TaskPriority",
-    "Tolerance",
-    "UnknownName",
-    "UserTask",
-    "VectorSpace",
-    "circle",
-    "from_samples",
-    "geodesic",
-    "get_method",
-    "load",
-    "load_result",
-    "load_robot",
-    "make_inverse",
-    "make_solver",
-    "make_task",
-    "pose_path",
-    "run",
-    "simulate",
-    "straight_line",
-    "time_scaling",
-    "__version__",
-]

@@ -15,7 +15,9 @@ import clik_pin
 from clik_pin import backend
 from clik_pin.simulate import run_batch
 from clik_pin.paths import geodesic, offset_target, straight_line
+from clik_pin.integrators import PinocchioSpace, get_method
 from clik_pin.inverse import GeneralizedInverse
+from clik_pin.law import ClikLaw
 from clik_pin.tasks import UserTask, make_task
 
 needs_core = pytest.mark.skipif(not backend.available(), reason=f"no compiled core: {backend.missing_reason}")
@@ -211,8 +213,8 @@ def test_bad_input_is_rejected_alike(elbow, change, error):
 def test_the_core_rejects_bad_configurations_without_aborting(elbow):
     """Direct misuse of the extension raises Python errors, never a C++ abort."""
     core_model = backend.core_model(elbow.model)
-    law = clik_pin.ClikLaw(make_task("position", elbow.model, "ee"), elbow_line(elbow), 1.0)
-    config = backend.core_config(law, clik_pin.get_method("ee"), None, clik_pin.PinocchioSpace(elbow.model), 0.05)
+    law = ClikLaw(make_task("position", elbow.model, "ee"), elbow_line(elbow), 1.0)
+    config = backend.core_config(law, get_method("ee"), None, PinocchioSpace(elbow.model), 0.05)
     with pytest.raises(clik_pin.InvalidArgument, match=r"frame id 999 is not in the model"):
         backend.core.Solver(core_model, {**config, "frame_id": 999})
     with pytest.raises(clik_pin.InvalidArgument, match=r"no task cartwheel"):

@@ -251,7 +251,7 @@ def core_measures(monkeypatch, **run_kwargs):
     """A core run and the σ_min/σ_max it handed to the verdict (spied on ``judge``)."""
     import importlib
 
-    simulate_module = importlib.import_module("clik_pin.simulate")  # clik_pin.simulate is also a function
+    simulate_module = importlib.import_module("clik_pin.simulate")
     seen = {}
     real_judge = simulate_module.judge
 

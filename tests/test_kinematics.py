@@ -18,7 +18,8 @@ import pinocchio as pin
 import pytest
 
 import clik_pin
-from clik_pin import ClikLaw, PositionTask, SingularJacobian, load_robot, straight_line
+from clik_pin import PositionTask, SingularJacobian, load_robot, straight_line
+from clik_pin.law import ClikLaw
 from clik_pin.paper import get_scenario
 from clik_pin.tools.screw import ScrewArm, ScrewJoint, urdf_string
 

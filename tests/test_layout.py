@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import pkgutil
+import re
 import subprocess
+import types
 import sys
 from pathlib import Path
 
@@ -50,12 +53,62 @@ def test_each_subcommand_imports_only_itself() -> None:
     assert not {"clik_pin.cli.paper", "clik_pin.cli.sweep", "clik_pin.paper.reproduce"} & set(loaded)
 
 
-def test_lazy_names_are_the_functions_even_after_their_modules_load() -> None:
-    import clik_pin.simulate  # noqa: F401 - binds the submodule on the package, which must not hide the function
+def _type_checking_names() -> dict[str, tuple[str, str]]:
+    """The names clik_pin/__init__.py's TYPE_CHECKING block binds: name → (module, the module's name for it)."""
+    import ast
 
-    assert callable(clik_pin.simulate) and clik_pin.simulate.__name__ == "simulate"
-    assert clik_pin.load is clik_pin.load_result
+    tree = ast.parse((CORE_PACKAGE / "__init__.py").read_text())
+    (block,) = [node for node in tree.body if isinstance(node, ast.If) and getattr(node.test, "id", None) == "TYPE_CHECKING"]
+    names: dict[str, tuple[str, str]] = {}
+    for node in block.body:
+        if isinstance(node, ast.ImportFrom):
+            for alias in node.names:
+                assert alias.asname is not None, f"{alias.name}: import it 'as {alias.name}' (an explicit re-export)"
+                assert alias.asname not in names, f"{alias.asname} is imported twice"
+                names[alias.asname] = (str(node.module), alias.name)
+        elif isinstance(node, ast.Assign):  # an alias of a name imported above: load = load_result
+            (target,) = node.targets
+            names[target.id] = names[node.value.id]  # type: ignore[attr-defined]
+        else:
+            raise AssertionError(f"unexpected statement in the TYPE_CHECKING block: {ast.dump(node)}")
+    return names
+
+
+def test_the_public_names_are_one_list() -> None:
+    """__all__, dir(), the lazy imports and the type checkers' imports all come from (or agree with) _PUBLIC."""
+    public = {name: module for module, names in clik_pin._PUBLIC.items() for name in names}
+    assert len(public) == sum(len(names) for names in clik_pin._PUBLIC.values()), "a name listed twice"
+    aliases = clik_pin._ALIASES
+    assert sorted(clik_pin.__all__) == sorted([*public, *aliases, "__version__"])
     assert set(clik_pin.__all__) <= set(dir(clik_pin))
+    expected = {name: (module, name) for name, module in public.items()}
+    expected.update({alias: (public[target], target) for alias, target in aliases.items()})
+    assert _type_checking_names() == expected
+    for name, (module, defined) in expected.items():  # each lazy name is the object its module defines
+        assert getattr(clik_pin, name) is getattr(importlib.import_module(module), defined), name
+    assert clik_pin.load is clik_pin.load_result
+
+
+def test_the_public_names_are_user_facing() -> None:
+    """The engine's parts and the backend stay in their modules; what README and docs use is public."""
+    engine = {"ClikLaw", "simulate", "StepRecord", "Integrator", "FixedPoint", "IterationRule", "PinocchioSpace",
+              "VectorSpace", "get_method", "make_solver", "BACKENDS", "backend", "choose_backend"}
+    assert not engine & set(clik_pin.__all__)
+    assert not [name for name in clik_pin.__all__ if name.startswith("_") and name != "__version__"]
+    assert not [name for name in clik_pin.__all__ if "backend" in name.lower()]
+    readme_and_docs = "\n".join(path.read_text() for path in [CORE_PACKAGE.parent / "README.md",
+                                                             *(CORE_PACKAGE.parent / "docs").glob("*.md")])
+    used = set(re.findall(r"\bclik_pin\.([A-Za-z]\w*)\b(?!\.)", readme_and_docs))
+    submodules = {module.name for module in pkgutil.iter_modules([str(CORE_PACKAGE)])}
+    assert used - submodules <= set(clik_pin.__all__)
+
+
+def test_lazy_names_are_the_objects_even_after_their_modules_load() -> None:
+    for module in _core_modules():  # binds every submodule on the package, which must not hide a public name
+        importlib.import_module(module)
+    assert callable(clik_pin.run) and clik_pin.run.__module__ == "clik_pin.simulate"
+    assert clik_pin.load is clik_pin.load_result
+    assert isinstance(clik_pin.simulate, types.ModuleType)  # not public: the submodule, as in any package
 
 
 def _package_imports() -> dict[str, set[str]]:
