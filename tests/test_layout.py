@@ -7,8 +7,8 @@ import json
 import pkgutil
 import re
 import subprocess
-import types
 import sys
+import types
 from pathlib import Path
 
 import clik_pin
@@ -58,7 +58,8 @@ def _type_checking_names() -> dict[str, tuple[str, str]]:
     import ast
 
     tree = ast.parse((CORE_PACKAGE / "__init__.py").read_text())
-    (block,) = [node for node in tree.body if isinstance(node, ast.If) and getattr(node.test, "id", None) == "TYPE_CHECKING"]
+    (block,) = [node for node in tree.body
+                if isinstance(node, ast.If) and getattr(node.test, "id", None) == "TYPE_CHECKING"]
     names: dict[str, tuple[str, str]] = {}
     for node in block.body:
         if isinstance(node, ast.ImportFrom):
