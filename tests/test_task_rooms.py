@@ -89,9 +89,15 @@ def test_the_user_task_declares_its_facts_too():
     assert UserTask.core_kind is None and not UserTask.has_derivatives
 
 
-def test_the_core_kinds_are_the_names_tasks_hpp_knows():
-    names = set(re.findall(r'if \(name == "([a-z-]+)"\) return TaskKind::', TASKS_HPP.read_text()))
-    assert names == {cls.core_kind for cls in TASKS.values()}
+def test_the_core_kinds_are_the_names_tasks_hpp_knows_with_the_same_sizes():
+    source = TASKS_HPP.read_text()
+    enumerators = dict(re.findall(r'if \(name == "([a-z-]+)"\) return TaskKind::(\w+);', source))
+    assert set(enumerators) == {cls.core_kind for cls in TASKS.values()}
+    sizes = {kind: (int(dim), int(size))
+             for kind, dim, size in re.findall(r"case TaskKind::(\w+): inner_dim = (\d+); value_size = (\d+);", source)}
+    assert {cls.core_kind: sizes[enumerators[cls.core_kind]] for cls in TASKS.values()} == {
+        cls.core_kind: (cls.dim, cls.value_size) for cls in TASKS.values()
+    }
 
 
 # ------------------------------------------------------------------ the facts agree with the numerics
