@@ -14,11 +14,10 @@ from clik_pin import (
     RobotLoadError,
     SingularJacobian,
     UnknownName,
-    get_method,
     load_robot,
-    make_solver,
     straight_line,
 )
+from clik_pin.integrators import get_method, make_solver
 from clik_pin.tools.screw import ScrewArm, ScrewJoint, write_urdf
 from clik_pin.paper import get_scenario, run_scenario
 

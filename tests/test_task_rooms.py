@@ -230,6 +230,18 @@ def test_register_refuses_a_kind_that_does_not_say_its_facts(registry):
     with pytest.raises(InvalidArgument, match="does not implement jacobian_derivatives"):
         register(Boasts)
 
+    class LieGroup(HeightTask):
+        kind = "lie-group"
+        dim = 1
+        value_size = 1
+        axis_units = ("rad",)
+
+        def error_jacobian(self, x_d, x, jacobian):
+            return -2.0 * jacobian
+
+    with pytest.raises(InvalidArgument, match="set vector_error = False"):
+        register(LieGroup)
+
     class Impostor(HeightTask):
         kind = "pose"
         dim = 1

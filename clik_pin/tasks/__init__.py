@@ -82,6 +82,10 @@ def register(cls: type[Task]) -> type[Task]:
         raise InvalidArgument(f"{name}.pose_parts must hold parts of {POSE_PARTS}, got {cls.pose_parts!r}")
     if cls.has_derivatives and cls.jacobian_derivatives is Task.jacobian_derivatives:
         raise InvalidArgument(f"{name}.has_derivatives is True but {name} does not implement jacobian_derivatives")
+    if cls.vector_error and cls.error_jacobian is not Task.error_jacobian:
+        raise InvalidArgument(
+            f"{name} has an error Jacobian of its own, so its error is not the plain x_d − x: set vector_error = False"
+        )
     held = TASKS.get(kind)
     if held is not None and held is not cls:
         raise InvalidArgument(f"the task name {kind!r} is {held.__name__}'s; give {name} another kind")

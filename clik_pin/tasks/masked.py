@@ -77,7 +77,7 @@ class MaskedTask(Task):
             NotImplementedError: For a masked Lie-group task (pose, orientation), whose error
                 Jacobian mixes all rows of the inner Jacobian.
         """
-        if not self.task.vector_error:
+        if not self.task.vector_error or type(self.task).error_jacobian is not Task.error_jacobian:
             raise NotImplementedError(
                 f"the error Jacobian of a masked {self.task.kind} task needs the full inner Jacobian"
             )
