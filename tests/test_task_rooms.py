@@ -30,6 +30,7 @@ from clik_pin.tasks import (
     PositionTask,
     Task,
     UserTask,
+    core_kind_of,
     kind_of,
     make_task,
     register,
@@ -150,15 +151,23 @@ def test_a_mask_keeps_the_units_and_facts_of_its_rows(panda):
     assert axis_units(make_task("planar-position", panda.model, "panda_hand", mask=[0, 1])) == ("m",)
 
 
-def test_a_subclass_of_a_built_in_kind_is_not_the_cores_kind():
+def test_a_subclass_of_a_built_in_kind_is_the_cores_kind_while_it_computes_nothing_of_its_own():
+    class NamedPose(PoseTask):
+        def label(self):
+            return "hand"
+
     class ShiftedPose(PoseTask):
-        pass
+        def kinematics(self, data, q):
+            x, jacobian = super().kinematics(data, q)
+            return x + 0.0, jacobian
 
-    class OwnCoreName(PoseTask):
-        core_kind = "pose"
+    class OwnHeight(HeightTask):
+        core_kind = None
 
-    assert PoseTask.core_kind == "pose" and ShiftedPose.core_kind is None and OwnCoreName.core_kind == "pose"
-    assert ShiftedPose.axis_units == PoseTask.axis_units  # the other facts are inherited
+    assert [core_kind_of(cls) for cls in (PoseTask, NamedPose, ShiftedPose)] == ["pose", "pose", None]
+    assert core_kind_of(HeightTask) is None and core_kind_of(OwnHeight) is None and core_kind_of(MaskedTask) is None
+    assert ShiftedPose.axis_units == PoseTask.axis_units and ShiftedPose.has_derivatives  # the facts are inherited
+    assert HeightTask.has_derivatives is False  # says nothing: follows its (missing) jacobian_derivatives
 
 
 def test_the_default_kind_of_a_width_is_the_first_registered():

@@ -29,6 +29,8 @@ FACTS = (
 )
 #: The facts :func:`register` requires a kind to declare itself (the others have defaults in :class:`Task`).
 REQUIRED_FACTS = ("kind", "dim", "value_size", "axis_units")
+#: What a task computes: a subclass of a kind that overrides none of them is that kind (:func:`core_kind_of`).
+NUMERICS = ("kinematics", "value", "error", "integrate", "error_jacobian", "jacobian_derivatives")
 #: The units an error axis may have (see :attr:`Task.axis_units`).
 UNITS = ("m", "rad", "")
 #: The parts of a world pose a value may hold (see :attr:`Task.pose_parts`).
@@ -108,6 +110,21 @@ def task_class(kind: str) -> type[Task]:
     return TASKS[kind]
 
 
+def core_kind_of(cls: type[Task]) -> str | None:
+    """The compiled core's name for the tasks of class ``cls`` when the core computes them itself, else ``None``.
+
+    That of the nearest class in ``cls``'s MRO declaring a :attr:`Task.core_kind` in its body,
+    when ``cls`` overrides none of its :data:`NUMERICS` (a subclass of :class:`PoseTask` that
+    only adds a method is the core's pose; one with kinematics of its own is called back).
+    """
+    for base in cls.__mro__:
+        declared = vars(base).get("core_kind")
+        if declared is not None:
+            same = all(getattr(cls, name) is getattr(base, name) for name in NUMERICS)
+            return str(declared) if same else None
+    return None
+
+
 def kind_of(width: int) -> str | None:
     """The first registered kind whose value has ``width`` entries, or ``None`` (the default task of a path)."""
     return next((kind for kind, cls in TASKS.items() if cls.value_size == width), None)
@@ -143,6 +160,7 @@ def make_task(kind: str, model, frame: str | int, mask: Sequence[bool | int] | N
 
 __all__ = [
     "FACTS",
+    "NUMERICS",
     "TASKS",
     "MaskedTask",
     "OrientationTask",
@@ -152,6 +170,7 @@ __all__ = [
     "PositionTask",
     "Task",
     "UserTask",
+    "core_kind_of",
     "kind_of",
     "make_task",
     "register",

@@ -97,10 +97,11 @@ class Task(ABC):
     axis_units: tuple[str, ...] | None = None
     #: The name of this kind's ``TaskKind`` in the compiled core (``task_kind`` in
     #: ``src/clik_core/tasks.hpp``), or ``None`` when the core has no type for it (it then calls
-    #: a vector task back, see docs/core.md). Not inherited: a subclass of a built-in task is
-    #: not that task (its kinematics may differ), so it is ``None`` unless the subclass sets it.
+    #: the task back, see docs/core.md). A subclass inherits it, but is the core's kind only when
+    #: it overrides none of the kind's numerics (:func:`clik_pin.tasks.core_kind_of`).
     core_kind: ClassVar[str | None] = None
-    #: Whether :meth:`jacobian_derivatives` is implemented (Newton's eq. 26, Theorem 1's ν).
+    #: Whether :meth:`jacobian_derivatives` is implemented (Newton's eq. 26, Theorem 1's ν); a
+    #: subclass that does not say is given whether it has the method.
     has_derivatives: bool = False
     #: Whether the error is a plain difference x_d − x row by row (angles possibly wrapped), so
     #: that ∂e/∂θ = −J and a mask keeps the error Jacobian exact (False on a Lie group, where
@@ -121,8 +122,8 @@ class Task(ABC):
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        if "core_kind" not in vars(cls):
-            cls.core_kind = None  # see core_kind: a built-in kind's subclass is not the built-in kind
+        if "has_derivatives" not in vars(cls):  # see has_derivatives: the fact follows the method
+            cls.has_derivatives = cls.jacobian_derivatives is not Task.jacobian_derivatives
 
     @classmethod
     def offset_value(
