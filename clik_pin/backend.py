@@ -61,15 +61,8 @@ from clik_pin.poses import ROTATION_TOLERANCE
 from clik_pin.result import RunRecord
 from clik_pin.saturation import VelocityBounds
 from clik_pin.stops import StopRule, core_stop_reason
-from clik_pin.tasks import MaskedTask, OrientationTask, PlanarPoseTask, PlanarPositionTask, PoseTask, PositionTask, Task
+from clik_pin.tasks import MaskedTask, Task, core_kind_of
 
-_TASKS: dict[type[Task], str] = {
-    PositionTask: "position",
-    OrientationTask: "orientation",
-    PoseTask: "pose",
-    PlanarPositionTask: "planar-position",
-    PlanarPoseTask: "planar-pose",
-}
 _PRIMARY_INVERSES = (MinimumNorm, DampedLeastSquares, SingularityRobust)
 _BUILD_HINT = "install clik-pin with a C++17 compiler (pip install -e . in the repository; see README.md)"
 
@@ -115,17 +108,15 @@ def uncovered(law: ClikLaw, solver: ImplicitSolver | None, space: object) -> str
     inner = task.task if type(task) is MaskedTask else task
     if solver is not None and type(solver) not in (FixedPoint, Newton, QuasiNewton):
         return f"the solver is a {type(solver).__name__}; the core runs FixedPoint, Newton and QuasiNewton"
-    if type(solver) is Newton:
-        if is_external_task(task) and not gives_derivatives(task):
-            return f"the {task.kind} task does not provide Jacobian derivatives; {NO_EXACT_DERIVATIVE}"
+    if type(solver) is Newton:  # in the order the reference's eq. (26) meets them
         if not _is_minimum_norm(law.inverse):
             return (f"the exact law derivative needs the minimum-norm inverse, not {law.inverse.name!r}; "
                     "use the quasi-newton solver or the minimum-norm inverse")
-        if type(inner) in (PlanarPositionTask, PlanarPoseTask):
-            return f"the {inner.kind} task does not provide Jacobian derivatives; {NO_EXACT_DERIVATIVE}"
-        if type(task) is MaskedTask and type(inner) in (OrientationTask, PoseTask):
+        if type(task) is MaskedTask and not inner.vector_error:
             return (f"the error Jacobian of a masked {inner.kind} task needs the full inner Jacobian; "
                     f"{NO_EXACT_DERIVATIVE}")
+        if not gives_derivatives(task):
+            return f"the {inner.kind} task does not provide Jacobian derivatives; {NO_EXACT_DERIVATIVE}"
     if type(space) is LimitedSpace:
         space = space.space
     if type(space) is not PinocchioSpace:
@@ -148,18 +139,9 @@ def _is_minimum_norm(inverse: GeneralizedInverse) -> bool:
     return type(inverse) is MinimumNorm
 
 
-#: What a task computes; a subclass of a built-in task that overrides none of them is that task.
-_TASK_NUMERICS = ("kinematics", "value", "error", "integrate", "error_jacobian", "jacobian_derivatives")
-
-
 def _built_in_kind(task: Task) -> str | None:
-    """The core's name of ``task``'s kind when the core computes it itself, else ``None``."""
-    kind = type(task)
-    for base in kind.__mro__:
-        if base in _TASKS:
-            same = all(getattr(kind, name) is getattr(base, name) for name in _TASK_NUMERICS)
-            return _TASKS[base] if same else None
-    return None
+    """The core's name of ``task``'s kind when the core computes it itself, else ``None`` (``tasks.core_kind_of``)."""
+    return core_kind_of(type(task))
 
 
 def is_external_task(task: Task) -> bool:
@@ -177,7 +159,7 @@ def is_external_task(task: Task) -> bool:
 def gives_derivatives(task: Task) -> bool:
     """Whether ``task`` (under its mask) gives :meth:`~clik_pin.tasks.Task.jacobian_derivatives` (Newton, Theorem 1)."""
     inner = task.task if isinstance(task, MaskedTask) else task
-    return type(inner).jacobian_derivatives is not Task.jacobian_derivatives
+    return bool(inner.has_derivatives)
 
 
 def is_vector_task(task: Task) -> bool:

@@ -33,7 +33,7 @@ from clik_pin.robot import Robot, load_robot
 from clik_pin.spec import ClikSpec
 from clik_pin.stepping import LimitRecorder, Stepper, judge, make_stepper
 from clik_pin.stops import StopRule
-from clik_pin.tasks import Task, make_task
+from clik_pin.tasks import Task, make_task, value_width
 from clik_pin.validation import as_vector
 
 ON_SINGULAR = ("raise", "stop")
@@ -185,7 +185,7 @@ def prepare_run(
                 f"give the task frame of robot {loaded.name!r}: run(robot, frame_name, path, ...) "
                 "(list the frames with `clik-pin robots`)"
             )
-        width = path.x_d.shape[1] if isinstance(path, DesiredPath) else _target_width(path)
+        width = path.x_d.shape[1] if isinstance(path, DesiredPath) else value_width(path)
         kind = defaults.task_kind_for(width) if task is None else task
         task_obj = make_task(kind, loaded.model, frame)
     posture = None
@@ -233,15 +233,6 @@ def prepare_run(
         "robot": loaded.describe(),
     }
     return PreparedRun(stepper, q0, params, meta, recorder)
-
-
-def _target_width(target: Any) -> int:
-    """The stored value width of a target given to :func:`run` (7 pose, 4 orientation, else its length)."""
-    if isinstance(target, pin.SE3) or np.shape(target) == (4, 4) or (isinstance(target, tuple) and len(target) == 2):
-        return 7
-    if isinstance(target, pin.Quaternion) or np.shape(target) == (3, 3):
-        return 4
-    return int(np.size(target))
 
 
 def run_batch(
