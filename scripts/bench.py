@@ -451,14 +451,14 @@ def engine_table(quick: bool) -> dict[str, object]:
     """
     import functools
 
-    from clik_pin.study.points import SCHEMA, Problem, evaluate_study_point, grid
+    from clik_pin.study.points import SCHEMA, Problem, evaluate_point, grid
     from clik_pin.study.sweep import run_sweep
 
     runs = ENGINE_RUNS[1] if quick else ENGINE_RUNS[0]
     chunks = ENGINE_CHUNKS[1] if quick else ENGINE_CHUNKS[0]
     problem = Problem(robot="elbow3r", task="position", offset=(0.0, 0.05, -0.05), steps=5, dt=0.1)
     points = grid([problem], ["ee"], [round(0.001 * i, 6) for i in range(runs)])
-    evaluate = functools.partial(evaluate_study_point, bound=False)
+    evaluate = functools.partial(evaluate_point, bound=False)
 
     def rate(executor: object, chunk: int) -> dict[str, object]:
         seconds = _wall(lambda: run_sweep(points, evaluate, SCHEMA, executor=executor, workers=2,  # type: ignore[arg-type]

@@ -16,7 +16,7 @@ pytest.importorskip("distributed", reason="the dask extra is not installed: pip 
 
 from clik_pin.paper.scenarios import scenario_problem  # noqa: E402
 from clik_pin.study.cluster import dask_client  # noqa: E402
-from clik_pin.study.points import SCHEMA, Problem, build_problem, evaluate_study_point, grid  # noqa: E402
+from clik_pin.study.points import SCHEMA, Problem, build_problem, evaluate_point, grid  # noqa: E402
 from clik_pin.study.sweep import read_csv, run_sweep  # noqa: E402
 
 ROUND_OFF = 1e-12  # the same arithmetic in another process: equal up to printing
@@ -37,7 +37,7 @@ def _same(a: object, b: object) -> bool:
 
 def test_cluster_sweep_equals_the_serial_one_row_for_row(client, tmp_path: Path) -> None:
     points = grid([scenario_problem("paper")], ["ee", "ie", "it", "theta"], [1.0, 5.0, 10.0, 15.0], thetas=[0.65])
-    evaluate = functools.partial(evaluate_study_point, bound=True)
+    evaluate = functools.partial(evaluate_point, bound=True)
     serial = run_sweep(points, evaluate, SCHEMA, executor=None, csv_path=tmp_path / "serial.csv")
     remote = run_sweep(points, evaluate, SCHEMA, executor=client.get_executor(), csv_path=tmp_path / "dask.csv",
                        chunk_size=2)
@@ -53,7 +53,7 @@ def test_each_worker_builds_the_robot_once(client) -> None:
     problem = Problem(robot="elbow3r", task="position", offset=(0, 0.05, -0.05), steps=10, dt=0.1)
     points = grid([problem], ["ee", "ie", "it"], [float(alpha) for alpha in range(12)])
     client.run(build_problem.cache_clear)
-    run_sweep(points, functools.partial(evaluate_study_point, bound=False), SCHEMA, executor=client.get_executor(),
+    run_sweep(points, functools.partial(evaluate_point, bound=False), SCHEMA, executor=client.get_executor(),
               chunk_size=1)
     builds = client.run(lambda: build_problem.cache_info().misses)
     assert sum(builds.values()) <= len(builds) and max(builds.values()) == 1, builds  # 36 runs, ≤ 1 build each
@@ -67,7 +67,7 @@ def test_a_killed_worker_costs_nothing_but_time(client, tmp_path: Path) -> None:
 
     def sweep() -> None:
         try:
-            outcome["rows"] = run_sweep(points, functools.partial(evaluate_study_point, bound=False), SCHEMA,
+            outcome["rows"] = run_sweep(points, functools.partial(evaluate_point, bound=False), SCHEMA,
                                         executor=client.get_executor(), csv_path=target, chunk_size=1,
                                         checkpoint_seconds=0.0)
         except BaseException as error:  # noqa: BLE001 - reported by the assertion below

@@ -18,7 +18,7 @@ import clik_pin
 from clik_pin.cli import main
 from clik_pin.paths import geodesic
 from clik_pin.status import Gain
-from clik_pin.study.points import Problem, StudyPoint, evaluate_study_point
+from clik_pin.study.points import Problem, StudyPoint, evaluate_point
 from clik_pin.tasks import make_task
 
 UR5_Q0 = (0.0, -1.2, 1.5, -1.9, -0.3, 0.0)
@@ -106,5 +106,5 @@ def test_cli_names_non_convergence(capsys):
 def test_study_verdict_is_not_converged():
     problem = Problem(robot="ur5", frame="tool0", task="position", offset=(0.1, 0.0, 0.0), steps=60, q0=UR5_Q0,
                       limits=True)
-    row = evaluate_study_point(StudyPoint(problem, "ie", 110.0, iterations="tol:1e-10,cap:50"), bound=False)
+    row = evaluate_point(StudyPoint(problem, "ie", 110.0, iterations="tol:1e-10,cap:50"), bound=False)
     assert row["verdict"] == "not-converged" and row["converged_steps"] < 60

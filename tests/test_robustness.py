@@ -26,7 +26,7 @@ from clik_pin.cli import main
 from clik_pin.exceptions import ClikError, OutputError, ResultFileError
 from clik_pin.integrators import IterationRule
 from clik_pin.study import points as study_points
-from clik_pin.study.points import SCHEMA, Problem, StudyPoint, evaluate_study_point
+from clik_pin.study.points import SCHEMA, Problem, StudyPoint, evaluate_point
 from clik_pin.study.search import find_margins
 from clik_pin.study.sweep import alpha_grid, read_csv, run_sweep
 
@@ -127,7 +127,7 @@ def test_library_sweep_refuses_an_existing_csv_with_overwrite_false(tmp_path) ->
     target = tmp_path / "s.csv"
     target.write_text("precious")
     with pytest.raises(OutputError, match="exists"):
-        run_sweep([], evaluate_study_point, SCHEMA, csv_path=target, executor=None, overwrite=False)
+        run_sweep([], evaluate_point, SCHEMA, csv_path=target, executor=None, overwrite=False)
     assert target.read_text() == "precious"
 
 
@@ -141,7 +141,7 @@ def test_a_second_writer_is_refused_while_the_first_holds_the_lock(tmp_path) -> 
     with exclusive(target):
         assert (tmp_path / "s.csv.lock").read_text().startswith(f"{os.getpid()}@")
         with pytest.raises(OutputError, match="being written by another run"):
-            run_sweep([], evaluate_study_point, SCHEMA, csv_path=target, executor=None)
+            run_sweep([], evaluate_point, SCHEMA, csv_path=target, executor=None)
     assert not (tmp_path / "s.csv.lock").exists()
 
 
@@ -153,14 +153,14 @@ def test_the_lock_of_a_dead_writer_is_taken_over(tmp_path) -> None:
 
     lock.write_text(f"{dead.pid}@{socket.gethostname()}\n")
     os.utime(lock, (time.time() - 60, time.time() - 60))
-    rows = run_sweep([], evaluate_study_point, SCHEMA, csv_path=tmp_path / "s.csv", executor=None)
+    rows = run_sweep([], evaluate_point, SCHEMA, csv_path=tmp_path / "s.csv", executor=None)
     assert rows == [] and not lock.exists()
 
 
 def test_two_concurrent_cli_sweeps_one_wins_one_is_refused(tmp_path) -> None:
     out = tmp_path / "race.csv"
-    command = [PYTHON, "-m", "clik_pin", "sweep", "--methods", "ie", "it", "--alpha", "0", "10", "0.5",
-               "--backend", "python", "--out", str(out), "--workers", "1", "--force", "-q"]
+    command = [PYTHON, "-m", "clik_pin", "sweep", "--methods", "ie", "it", "--alpha", "0", "10", "0.01",
+               "--out", str(out), "--workers", "1", "--force", "-q"]  # 2002 runs: seconds of work
     first = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 60
     while not (tmp_path / "race.csv.lock").exists() and first.poll() is None and time.time() < deadline:
@@ -548,8 +548,8 @@ def test_help_states_each_default_once(capsys, command) -> None:
 def test_sigterm_of_a_sweep_keeps_its_finished_rows_and_frees_its_lock(tmp_path) -> None:
     out = tmp_path / "term.csv"
     sweep = subprocess.Popen(
-        [PYTHON, "-m", "clik_pin", "sweep", "--methods", "ie", "it", "--alpha", "0", "10", "0.25", "--backend",
-         "python", "--workers", "1", "--out", str(out), "-q"], stderr=subprocess.PIPE, text=True,
+        [PYTHON, "-m", "clik_pin", "sweep", "--methods", "ie", "it", "--alpha", "0", "10", "0.005",
+         "--workers", "1", "--out", str(out), "-q"], stderr=subprocess.PIPE, text=True,  # 4002 runs
     )
     deadline = time.time() + 60
     while not (tmp_path / "term.csv.lock").exists() and time.time() < deadline:

@@ -13,7 +13,8 @@ from clik_pin.exceptions import InvalidArgument
 from clik_pin.paper.margins import margins as paper_margins
 from clik_pin.paper.scenarios import scenario_problem
 from clik_pin.paper.sweep import evaluate_point, grid as paper_grid, sweep as paper_sweep
-from clik_pin.study.points import SCHEMA, Problem, StudyPoint, evaluate_study_point, grid
+from clik_pin.study import points as study_points
+from clik_pin.study.points import SCHEMA, Problem, StudyPoint, grid
 from clik_pin.study.search import find_margins
 from clik_pin.study.sweep import alpha_grid, read_csv, run_sweep
 
@@ -25,19 +26,19 @@ RESOLUTION = 0.01
 
 def test_study_row_has_per_axis_errors_and_a_verdict() -> None:
     problem = Problem(robot="ur5", task="pose", offset=(0.0, 0.05, -0.05), rotate_deg=(0, 0, 10), steps=20, dt=0.05)
-    row = evaluate_study_point(StudyPoint(problem, "it", 5.0))
+    row = evaluate_point(StudyPoint(problem, "it", 5.0))
     assert row["verdict"] == "ok" and row["steps_done"] == 20 and row["frame"] == "tool0"
     axes = [row[f"max_error_{axis}"] for axis in range(6)]
     assert all(math.isfinite(value) for value in axes)
     assert max(axes) <= row["max_error_norm"] <= math.sqrt(6) * max(axes)  # ‖e‖∞ ≤ ‖e‖₂ ≤ √n‖e‖∞, per step
-    position = evaluate_study_point(StudyPoint(Problem(robot="elbow3r", task="position", offset=(0, 0.05, 0),
+    position = evaluate_point(StudyPoint(Problem(robot="elbow3r", task="position", offset=(0, 0.05, 0),
                                                        steps=5, dt=0.1), "ee", 1.0))
     assert math.isnan(position["max_error_3"])  # a 3-D task fills three axes
 
 
 def test_a_point_that_fails_by_itself_is_a_row() -> None:
     bad = Problem(robot="elbow3r", task="position", offset=(0, 0.1, 0), steps=5, dt=0.1, q0=(0.0, 0.0))
-    row = evaluate_study_point(StudyPoint(bad, "ie", 1.0))
+    row = evaluate_point(StudyPoint(bad, "ie", 1.0))
     assert row["verdict"] == "error" and "q0" in row["stop_reason"] and row["diverged"]
 
 
@@ -76,7 +77,7 @@ def test_bisection_gives_the_reproductions_margins_on_the_elbow_arm() -> None:
 
 
 def test_study_rows_equal_the_reproductions_on_the_same_run() -> None:
-    study = evaluate_study_point(StudyPoint(scenario_problem("paper"), "it", 7.0))
+    study = evaluate_point(StudyPoint(scenario_problem("paper"), "it", 7.0))
     reproduction = evaluate_point(paper_grid(["it"], [7.0])[0])
     for column in ("max_error_norm", "final_error_norm", "spectral_radius", "theorem1_bound", "mean_iterations"):
         assert study[column] == pytest.approx(reproduction[column], rel=1e-12), column
@@ -142,7 +143,7 @@ def test_cli_margins_writes_table_json_and_plot(tmp_path: Path, capsys: pytest.C
 def test_run_sweep_is_generic_over_points_and_schema() -> None:
     points = grid([Problem(robot="elbow3r", task="position", offset=(0, 0.05, 0), steps=5, dt=0.1)], ["ee"],
                   [1.0, 2.0])
-    rows = run_sweep(points, functools.partial(evaluate_study_point, bound=False), SCHEMA, executor=None)
+    rows = run_sweep(points, functools.partial(evaluate_point, bound=False), SCHEMA, executor=None)
     assert [row["alpha"] for row in rows] == [1.0, 2.0]
 
 
@@ -162,21 +163,51 @@ def test_help_examples_parse(command: str, capsys: pytest.CaptureFixture[str]) -
         assert args.command == command and callable(args.func)
 
 
-def test_points_pass_their_backend_to_run() -> None:
-    from clik_pin import backend
+#: A study CSV written by clik-pin sweep before the engine stopped being a point's choice (main at
+#: 0047a78: `clik-pin sweep --robot elbow3r --task position --offset 0 0.05 0 --steps 5 --dt 0.1
+#: --methods ee it --alphas 1 2 --workers 1 --no-bound`): it has the columns backend and backend_used.
+OLD_STUDY_CSV = Path(__file__).parent / "data" / "study_with_backend_columns.csv"
+OLD_PROBLEM = Problem(robot="elbow3r", task="position", offset=(0.0, 0.05, 0.0), steps=5, dt=0.1)
 
-    problem = Problem(robot="elbow3r", task="position", offset=(0, 0.05, 0), steps=5, dt=0.1)
-    python = evaluate_study_point(StudyPoint(problem, "it", 5.0, backend="python"))
-    assert python["verdict"] == "ok" and python["backend_used"] == "python"
-    core = evaluate_study_point(StudyPoint(problem, "it", 5.0, backend="core"))
-    if backend.available():
-        assert core["verdict"] == "ok" and core["backend_used"] == "core"
-        for column in ("max_error_norm", "final_error_norm", "mean_iterations", "spectral_radius"):
-            assert core[column] == pytest.approx(python[column], rel=1e-9), column
-    else:
-        assert core["verdict"] == "error" and "core" in core["stop_reason"]
-    with pytest.raises(InvalidArgument, match="unknown backend"):
-        grid([problem], ["ee"], [1.0], backend="gpu")
+
+def test_points_have_no_backend() -> None:
+    assert "backend" not in StudyPoint.__dataclass_fields__
+    assert not {"backend", "backend_used"} & set(SCHEMA.columns)
+    with pytest.raises(TypeError):
+        grid([OLD_PROBLEM], ["ee"], [1.0], backend="core")  # type: ignore[call-arg]
+
+
+def test_cli_sweep_has_no_backend_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["sweep", "--methods", "ee", "--alphas", "1", "--out", str(tmp_path / "s.csv"), "--workers", "1", "-q"]
+    assert main([*argv, "--backend", "core"]) == 2
+    assert "--backend" in capsys.readouterr().err
+
+
+def test_study_file_with_backend_columns_loads_and_resumes(tmp_path: Path) -> None:
+    """A file of the old layout is read without its retired columns, resumed, and rewritten without them."""
+    old = read_csv(OLD_STUDY_CSV, SCHEMA)
+    assert len(old) == 4 and all("backend" not in row and "backend_used" not in row for row in old)
+    target = tmp_path / "s.csv"
+    target.write_bytes(OLD_STUDY_CSV.read_bytes())
+    ran: list[StudyPoint] = []
+
+    def counting(point: StudyPoint) -> dict:
+        ran.append(point)
+        return study_points.evaluate_point(point, bound=False)
+
+    points = grid([OLD_PROBLEM], ["ee", "it"], [1.0, 2.0, 3.0])
+    rows = run_sweep(points, counting, SCHEMA, csv_path=target, executor=None, resume=True)
+    assert sorted((point.method, point.alpha) for point in ran) == [("ee", 3.0), ("it", 3.0)]  # the old rows count
+    assert len(rows) == 6
+    header = target.read_text().splitlines()[0].split(",")
+    assert header == list(SCHEMA.columns)
+    again = {SCHEMA.key(row): row for row in read_csv(target, SCHEMA)}
+    for row in old:
+        assert again[SCHEMA.key(row)]["max_error_norm"] == row["max_error_norm"]
+    fresh = study_points.evaluate_point(StudyPoint(OLD_PROBLEM, "it", 2.0, solver="fixed-point", iterations="paper"),
+                                        bound=False)
+    assert SCHEMA.key(fresh) in again and again[SCHEMA.key(fresh)]["max_error_norm"] == pytest.approx(
+        fresh["max_error_norm"], rel=1e-12)
 
 
 def _synthetic_evaluate(point: StudyPoint) -> dict:

@@ -131,14 +131,14 @@ def test_bad_arguments() -> None:
     with pytest.raises(InvalidArgument, match="workers"):
         sweep([], workers=0)
     with pytest.raises(UnknownName, match="inverse"):
-        sweep([], inverse="nope")
+        grid(["ee"], [1.0], inverse="nope")
 
 
 def test_sweep_builds_inverses_through_the_one_factory() -> None:
     """An inverse that needs more than a name is refused with the package's error, not a TypeError."""
-    point = SweepPoint("ee", 1.0)
     with pytest.raises(UnknownName, match="task-priority needs an objective"):
-        sweep([point], executor=None, inverse="task-priority")
+        grid(["ee"], [1.0], inverse="task-priority")
     with pytest.raises(UnknownName, match="task-priority needs an objective"):
-        evaluate_point(point, inverse="task-priority")
-    assert evaluate_point(point, bound=False, inverse="singularity-robust")["inverse"] == "singularity-robust"
+        evaluate_point(SweepPoint("ee", 1.0, inverse="task-priority"))
+    row = evaluate_point(SweepPoint("ee", 1.0, inverse="singularity-robust"), bound=False)
+    assert row["inverse"] == "singularity-robust"

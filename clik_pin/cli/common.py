@@ -231,10 +231,6 @@ def add_study_method_options(parser: argparse.ArgumentParser) -> None:
                        help=f"implicit-step solvers, from {', '.join(sorted(SOLVERS))}")
     group.add_argument("--iterations", nargs="+", default=["paper"], metavar="RULE",
                        help="iteration rules: paper (M = floor(5(1+α)), eq. 52), a count N, or tol:1e-10[,cap:N]")
-    from clik_pin.backend import BACKENDS
-
-    group.add_argument("--backend", default="auto", choices=BACKENDS,
-                       help="auto: the compiled core where it covers the run (when built), else Python")
 
 
 def add_executor_options(parser: argparse.ArgumentParser) -> None:

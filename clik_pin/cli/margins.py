@@ -132,7 +132,7 @@ def _check_folder(folder: Path, force: bool) -> None:
 def _search(args: argparse.Namespace, problem: Problem, points: list[StudyPoint], folder: Path | None = None) -> int:
     """Run the search, print the table, write the files into ``folder``."""
     from clik_pin.study.margins import text_table
-    from clik_pin.study.points import SCHEMA, evaluate_study_point
+    from clik_pin.study.points import SCHEMA, evaluate_point
     from clik_pin.study.search import find_margins
     from clik_pin.study.sweep import write_csv
 
@@ -146,7 +146,7 @@ def _search(args: argparse.Namespace, problem: Problem, points: list[StudyPoint]
             table, rows = find_margins(
                 points, alpha_max=args.alpha_max, coarse_step=args.coarse_step, resolution=args.resolution,
                 executor=pool if executor == "process" else executor,
-                evaluate=functools.partial(evaluate_study_point, bound=True),
+                evaluate=functools.partial(evaluate_point, bound=True),
             )
         finally:
             if pool is not None:

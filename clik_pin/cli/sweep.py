@@ -93,17 +93,17 @@ def run(args: argparse.Namespace) -> int:
     message); a sweep of which no run was valid exits 1.
     """
     from clik_pin.study.margins import margins, text_table
-    from clik_pin.study.points import SCHEMA, check_points, evaluate_study_point, grid
+    from clik_pin.study.points import SCHEMA, check_points, evaluate_point, grid
     from clik_pin.study.sweep import run_sweep
 
     check_out(args.out, force=args.force, resume=args.resume)
     check_executor_options(args)
     points = grid(
         study_problems(args), args.methods, gains(args), thetas=args.thetas, solvers=args.solver,
-        iterations=args.iterations, backend=args.backend,
+        iterations=args.iterations,
     )
     check_points(points)
-    evaluate = functools.partial(evaluate_study_point, bound=not args.no_bound)
+    evaluate = functools.partial(evaluate_point, bound=not args.no_bound)
     with executor_of(args) as executor:
         rows = run_sweep(
             points, evaluate, SCHEMA, csv_path=args.out, executor=executor, workers=args.workers,

@@ -99,14 +99,15 @@ class PaperGrids:
 
 
 def paper_points(
-    scenario: str, *, quick: bool = False, grids: PaperGrids = PaperGrids()
+    scenario: str, *, quick: bool = False, grids: PaperGrids = PaperGrids(), inverse: str = INVERSE
 ) -> tuple[list[SweepPoint], list[SweepPoint]]:
     """The Fig. 1 and Fig. 2 grids of one scenario (``grids``, with their quick step if ``quick``)."""
     (start1, stop1, step1), (start2, stop2, step2) = grids.fig1_alpha, grids.fig2_alpha
     if quick:
         step1 = step2 = grids.quick_step
-    fig1 = grid(FIG1_METHODS, alpha_grid(start1, stop1, step1), scenarios=[scenario])
-    fig2 = grid(("theta",), alpha_grid(start2, stop2, step2), thetas=grids.thetas, scenarios=[scenario])
+    fig1 = grid(FIG1_METHODS, alpha_grid(start1, stop1, step1), scenarios=[scenario], inverse=inverse)
+    fig2 = grid(("theta",), alpha_grid(start2, stop2, step2), thetas=grids.thetas, scenarios=[scenario],
+                inverse=inverse)
     return fig1, fig2
 
 
@@ -150,11 +151,12 @@ def figure_sweep(
     return table
 
 
-def budget_points(scenario: str, grids: PaperGrids = PaperGrids()) -> list[SweepPoint]:
+def budget_points(scenario: str, grids: PaperGrids = PaperGrids(), inverse: str = INVERSE) -> list[SweepPoint]:
     """IE and IT near their onsets, iterated to convergence (``BUDGET_RULE`` of the constants)."""
     points = []
     for method, (start, stop, step) in grids.budget:
-        points += grid((method,), alpha_grid(start, stop, step), scenarios=[scenario], iterations=[BUDGET_RULE])
+        points += grid((method,), alpha_grid(start, stop, step), scenarios=[scenario], iterations=[BUDGET_RULE],
+                       inverse=inverse)
     return points
 
 
@@ -206,13 +208,13 @@ def reproduce(
     reports: list[ScenarioReport] = []
     timings: dict[str, float] = {}
     sweep_options: dict[str, Any] = {
-        "executor": pool, "workers": workers, "resume": resume, "progress": progress, "inverse": inverse
+        "executor": pool, "workers": workers, "resume": resume, "progress": progress
     }
     try:
         for scenario in scenarios:
             scenario_started = time.perf_counter()
             target = folder / scenario
-            fig1, fig2 = paper_points(scenario, quick=quick, grids=grids)
+            fig1, fig2 = paper_points(scenario, quick=quick, grids=grids, inverse=inverse)
             rows = sweep(
                 fig1 + fig2, csv_path=target / "sweep.csv", description=f"{scenario} Figs. 1-2", **sweep_options
             )
@@ -225,7 +227,7 @@ def reproduce(
             budget_table: dict[str, dict[str, Any]] = {}
             if budget:
                 budget_rows = sweep(
-                    budget_points(scenario, grids),
+                    budget_points(scenario, grids, inverse),
                     csv_path=target / "budget.csv",
                     description=f"{scenario} converged iteration",
                     **sweep_options,

@@ -1,10 +1,13 @@
 """The reproduction's sweeps: points on the paper's scenarios, each summarised as one CSV row.
 
-A :class:`SweepPoint` is (method, ϑ, α, scenario, solver, iteration rule), usually built with
-:func:`grid`. :func:`sweep` runs the points through :func:`evaluate_point` (one run of the
-named scenario, its error split into the path directions of :mod:`clik_pin.paper.decomposition`,
-and Theorem 1's quantities along it) on the engine of :mod:`clik_pin.study.sweep` (any
-``concurrent.futures.Executor``, atomic CSV checkpoints, resume).
+A :class:`SweepPoint` is (method, ϑ, α, scenario, solver, iteration rule, inverse), usually
+built with :func:`grid`. :func:`sweep` runs the points through the studies' one evaluator,
+:func:`clik_pin.study.points.evaluate_point` (one run of the named scenario as a study problem,
+:func:`clik_pin.paper.scenarios.scenario_problem`), on the engine of :mod:`clik_pin.study.sweep`
+(any ``concurrent.futures.Executor``, atomic CSV checkpoints, resume). What is the
+reproduction's own is data, :data:`LAYOUT`: its columns (:data:`COLUMN_TYPES`), the error split
+into the path directions of :mod:`clik_pin.paper.decomposition` as an extra summary, Theorem 1's
+η, ν and ‖Δθ‖∞ for explicit methods too, and errors that propagate (its scenarios must run).
 
 Example:
     .. code-block:: python
@@ -26,13 +29,11 @@ Work sharing:
 from __future__ import annotations
 
 import functools
-import math
-import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -40,17 +41,19 @@ import numpy.typing as npt
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators import IterationRule, get_method
 from clik_pin.inverse import make_inverse
-from clik_pin.law import ClikLaw
 from clik_pin.paper.constants import INVERSE
-from clik_pin.paper.decomposition import decompose
-from clik_pin.paper.scenarios import Scenario, get_scenario
-from clik_pin.robot import Robot, load_robot
-from clik_pin.simulate import run
+from clik_pin.paper.decomposition import Decomposition, decompose, path_basis
+from clik_pin.paper.scenarios import get_scenario, scenario_problem
+from clik_pin.study.points import Built, Problem, RowLayout, build_problem, evaluate_point
 from clik_pin.study.sweep import CHECKPOINT_SECONDS, DEFAULT_WORKERS, PROCESS, Schema, number_key, run_sweep
 from clik_pin.study.sweep import read_csv as read_schema_csv
 from clik_pin.study.sweep import write_csv as write_schema_csv
-from clik_pin.study.theorem1 import run_bound
-from clik_pin.tasks import Task, make_task
+from clik_pin.validation import as_vector
+
+__all__ = [
+    "COLUMNS", "COLUMN_TYPES", "KEY_COLUMNS", "LAYOUT", "NOT_USED", "SCHEMA", "SweepPoint", "evaluate_point", "grid",
+    "read_csv", "row_key", "sweep", "write_csv",
+]
 
 #: Solver and iteration fields of explicit methods, which use neither.
 NOT_USED = "-"
@@ -90,13 +93,49 @@ COLUMN_TYPES: dict[str, type] = {
     "spectral_radius": float,  # max_k ρ(∂φ/∂θ[k+1]) (≥ 1: no contraction)
     "lipschitz": float,  # max_k ‖∂φ/∂θ[k+1]‖∞ (what eq. 27 bounds)
     "inverse": str,  # generalized-inverse implementation (a name of clik_pin.inverse.INVERSE_NAMES)
-    "seconds": float,  # wall time of the run [s]
+    "seconds": float,  # wall time of the point: its run and its summaries [s]
 }
 #: The schema of the reproduction's sweep CSVs: :data:`COLUMN_TYPES`, keyed by :data:`KEY_COLUMNS`.
 KEY_COLUMNS = ("scenario", "method", "theta", "alpha", "solver", "iterations")
 SCHEMA = Schema(COLUMN_TYPES, KEY_COLUMNS)
 #: Column names, in file order.
 COLUMNS: tuple[str, ...] = SCHEMA.columns
+
+
+@functools.lru_cache(maxsize=16)
+def _scenario_problem(name: str, inverse: str) -> Problem:
+    """The scenario ``name`` on its own robot as a study problem, with the inverse ``inverse``."""
+    return scenario_problem(name, get_scenario(name).robot, inverse=inverse)
+
+
+@functools.lru_cache(maxsize=16)
+def _path_basis(problem: Problem, first_singular: tuple[float, ...] | None) -> tuple[npt.NDArray[np.float64], int]:
+    """The path basis of the whole of ``problem``'s path, and its first moving row (once per process)."""
+    directions = build_problem(problem).path.dx_d
+    moving = np.flatnonzero(np.linalg.norm(directions, axis=1) > 0)
+    return path_basis(directions, first_singular), int(moving[0]) if moving.size else len(directions)
+
+
+def decomposition_columns(point: SweepPoint, result: Any, built: Built) -> dict[str, float]:
+    """The error of a run split into the path directions: ``max_*`` and ``log10_*`` of reg, sin1, sin2.
+
+    :func:`clik_pin.paper.decomposition.decompose` on the path's Δx_d, with the path's basis
+    built once per process: the basis of the first K+1 rows is the first K+1 rows of the whole
+    path's (each row depends on the rows before it only).
+    """
+    basis, first_moving = _path_basis(point.problem, point.first_singular)
+    rows = result.error.shape[0]
+    if result.error.ndim != 2 or result.error.shape[1] != 3 or rows > basis.shape[0] or rows <= first_moving:
+        return decompose(result, built.path.dx_d, point.first_singular).as_dict()  # its checks and messages
+    head = basis[:rows]
+    errors = np.asarray(result.error, dtype=float)
+    return Decomposition(basis=head, components=np.einsum("kij,kj->ki", head, errors)).as_dict()
+
+
+#: The reproduction's rows: :data:`SCHEMA`, ``steps`` = K (the steps done), the decomposition,
+#: and a run that raises stops the sweep (see :class:`clik_pin.study.points.RowLayout`).
+LAYOUT = RowLayout(SCHEMA, sources=(("steps", "steps_done"),), failures="raise",
+                   summaries=(decomposition_columns,))
 
 
 @dataclass(frozen=True)
@@ -111,6 +150,9 @@ class SweepPoint:
         solver: Implicit solver name (``"-"`` for explicit methods).
         iterations: Iteration rule as :meth:`IterationRule.parse` reads it (``"-"`` for
             explicit methods).
+        inverse: Name of the generalized inverse (:func:`clik_pin.inverse.make_inverse`).
+        first_singular: Reference vector of the first singular direction, shape (3,) (see
+            :mod:`clik_pin.paper.decomposition`); world z by default.
     """
 
     method: str
@@ -119,6 +161,11 @@ class SweepPoint:
     scenario: str = "paper"
     solver: str = "fixed-point"
     iterations: str = "paper"
+    inverse: str = INVERSE
+    first_singular: tuple[float, ...] | None = None
+
+    #: The reproduction's rows (:data:`LAYOUT`).
+    layout: ClassVar[RowLayout] = LAYOUT
 
     @property
     def label(self) -> str:
@@ -130,10 +177,29 @@ class SweepPoint:
         """The point's identity in a CSV: scenario, method, ϑ, α, solver, iterations as text."""
         return SCHEMA.key(self.__dict__)
 
+    @property
+    def problem(self) -> Problem:
+        """The scenario as a study problem (robot, frame, task, path, θ[0], inverse; no joint limits)."""
+        return _scenario_problem(self.scenario, self.inverse)
+
+    def fields(self) -> dict[str, Any]:
+        """The point's own columns."""
+        return {
+            "scenario": self.scenario,
+            "method": self.method,
+            "label": self.label,
+            "theta": self.theta,
+            "alpha": self.alpha,
+            "solver": self.solver,
+            "iterations": self.iterations,
+            "inverse": self.inverse,
+        }
+
     def work_key(self) -> tuple[object, ...]:
         """What the run computes: points with equal work keys give the same trajectory."""
         method = get_method(self.method, self.theta)
-        return (self.scenario, method.weight, method.implicit, number_key(self.alpha), self.solver, self.iterations)
+        return (self.scenario, method.weight, method.implicit, number_key(self.alpha), self.solver, self.iterations,
+                self.inverse, self.first_singular)
 
     def cost(self) -> float:
         """A rough relative cost (kinematics passes per step) for scheduling."""
@@ -160,16 +226,26 @@ def grid(
     scenarios: Iterable[str] = ("paper",),
     solvers: Iterable[str] = ("fixed-point",),
     iterations: Iterable[str | int] = ("paper",),
+    inverse: str = INVERSE,
+    first_singular: npt.ArrayLike | None = None,
 ) -> list[SweepPoint]:
     """The full grid of points (methods × ϑ × α × scenarios × solvers × iteration rules).
 
     ``"theta"`` expands over ``thetas``; explicit methods (ee, et) get one point per
-    (α, scenario), with solver and iterations ``"-"``.
+    (α, scenario), with solver and iterations ``"-"``. Every point runs with the inverse
+    ``inverse`` and decomposes its error with ``first_singular`` (see :class:`SweepPoint`).
 
     Raises:
-        InvalidArgument: If ``"theta"`` is asked for without ``thetas``, or a name or ϑ is
-            invalid.
+        InvalidArgument: If ``"theta"`` is asked for without ``thetas``, or a name, ϑ or
+            ``first_singular`` is invalid.
+        UnknownName: For an unknown scenario or inverse (or one that needs more than a name).
     """
+    make_inverse(inverse)  # fail here, not in every worker
+    reference = None
+    if first_singular is not None:
+        reference = tuple(float(v) for v in as_vector(first_singular, "first_singular", 3))
+        if not any(reference):
+            raise InvalidArgument("first_singular must be a non-zero vector, e.g. (0, 0, 1)")
     alpha_list = [float(alpha) for alpha in alphas]
     theta_list = [float(theta) for theta in thetas]
     scenario_list, solver_list = list(scenarios), list(solvers)
@@ -186,108 +262,11 @@ def grid(
                 for solver in solver_list if implicit else [NOT_USED]:
                     for rule in rule_list if implicit else [NOT_USED]:
                         for alpha in alpha_list:
-                            point = SweepPoint(method, alpha, theta, scenario, solver, rule)
+                            point = SweepPoint(method, alpha, theta, scenario, solver, rule, inverse, reference)
                             if point.key not in seen:
                                 seen.add(point.key)
                                 points.append(point)
     return points
-
-
-@functools.lru_cache(maxsize=8)
-def _scenario_context(name: str) -> tuple[Scenario, Robot, Task]:
-    """The scenario, its loaded robot and its task, once per process."""
-    scenario = get_scenario(name)
-    robot = load_robot(scenario.robot)
-    task = make_task(scenario.task, robot.model, scenario.frame)
-    return scenario, robot, task
-
-
-def evaluate_point(
-    point: SweepPoint,
-    first_singular: npt.ArrayLike | None = None,
-    bound: bool = True,
-    inverse: str = INVERSE,
-) -> dict[str, Any]:
-    """Run one point and summarise it as a row of :data:`COLUMNS`.
-
-    The run uses ``on_singular="stop"``: a run that blows up or meets a singular Jacobian is
-    kept and marked ``diverged``.
-
-    Args:
-        point: What to run.
-        first_singular: Reference vector of the first singular direction (see
-            :mod:`clik_pin.paper.decomposition`); world z by default.
-        bound: Also evaluate Theorem 1's quantities and the exact contraction along the run
-            (about 30 kinematic Hessians; NaN columns when false).
-        inverse: Name of the generalized inverse (built by :func:`clik_pin.inverse.make_inverse`).
-
-    Returns:
-        The row.
-    """
-    scenario, robot, task = _scenario_context(point.scenario)
-    method = get_method(point.method, point.theta)
-    solver = point.solver if method.implicit else "fixed-point"
-    rule = point.iterations if method.implicit else "paper"
-    inverse_obj = make_inverse(inverse)
-    started = time.perf_counter()
-    result = run(
-        robot,
-        scenario.frame,
-        scenario.path,
-        scenario.q0,
-        method=point.method,
-        theta=point.theta,
-        alpha=point.alpha,
-        task=task,
-        solver=solver,
-        iterations=rule,
-        inverse=inverse_obj,
-        on_singular="stop",
-        limits=False,  # the paper's unconstrained arm
-        warn=False,
-    )
-    seconds = time.perf_counter() - started
-    decomposition = decompose(result, scenario.path.dx_d, first_singular)
-    ratios = result.ratio[np.isfinite(result.ratio)]
-    row: dict[str, Any] = {
-        "scenario": point.scenario,
-        "method": point.method,
-        "label": method.label,
-        "theta": point.theta,
-        "weight": method.weight,
-        "implicit": method.implicit,
-        "alpha": point.alpha,
-        "solver": point.solver,
-        "iterations": point.iterations,
-        "max_iterations": IterationRule.parse(rule).budget(point.alpha)[0] if method.implicit else 0,
-        **decomposition.as_dict(),
-        "max_error_norm": result.max_error_norm,
-        "final_error_norm": float(np.linalg.norm(result.error[-1])),
-        "steps": result.n_steps,
-        "diverged": result.diverged,
-        "stop_reason": result.stop_reason,
-        "converged_steps": int(np.sum(result.converged)),
-        "mean_iterations": float(np.mean(result.iterations)) if result.iterations.size else 0.0,
-        "max_ratio": float(np.max(ratios)) if ratios.size else math.nan,
-        "evaluations": int(np.sum(result.evaluations)),
-        "inverse": inverse,
-        "seconds": seconds,
-    }
-    nan_columns = ("eta", "nu", "dtheta_next", "theorem1_bound", "spectral_radius", "lipschitz")
-    row.update({name: math.nan for name in nan_columns}, theorem1_holds=None)
-    if bound:
-        law = ClikLaw(task, scenario.path, point.alpha, inverse=inverse_obj)
-        quantities = run_bound(result, law)
-        row.update(
-            eta=quantities.eta,
-            nu=quantities.nu,
-            dtheta_next=quantities.dtheta_next,
-            theorem1_bound=quantities.bound(method.weight) if method.implicit else math.nan,
-            theorem1_holds=quantities.holds(method.weight) if method.implicit else None,
-            spectral_radius=quantities.spectral_radius(method.weight) if method.implicit else math.nan,
-            lipschitz=quantities.lipschitz(method.weight) if method.implicit else math.nan,
-        )
-    return row
 
 
 def sweep(
@@ -299,8 +278,6 @@ def sweep(
     resume: bool = False,
     progress: bool | None = None,
     evaluate: Callable[[SweepPoint], dict[str, Any]] | None = None,
-    first_singular: npt.ArrayLike | None = None,
-    inverse: str = INVERSE,
     chunk_size: int = 4,
     checkpoint_seconds: float = CHECKPOINT_SECONDS,
     description: str = "sweep",
@@ -314,10 +291,8 @@ def sweep(
         workers: Processes of the default pool; 1 means serial.
         resume: Skip the points already in ``csv_path``.
         progress: Show a tqdm bar; by default only when stderr is a terminal.
-        evaluate: ``evaluate(point) -> row``; default :func:`evaluate_point` with
-            ``first_singular`` and ``inverse``.
-        first_singular: Passed to :func:`evaluate_point` when ``evaluate`` is not given.
-        inverse: Passed to :func:`evaluate_point` when ``evaluate`` is not given (checked here).
+        evaluate: ``evaluate(point) -> row``; default :func:`evaluate_point` (the points carry
+            their inverse and decomposition reference, see :func:`grid`).
         chunk_size: Points per submitted task.
         checkpoint_seconds: Seconds between CSV rewrites.
         description: Label of the progress bar.
@@ -327,14 +302,11 @@ def sweep(
 
     Raises:
         InvalidArgument: For a bad executor, worker count or chunk size.
-        UnknownName: For an unknown inverse.
         ResultFileError: If ``resume`` finds a CSV that is not a sweep file.
     """
-    make_inverse(inverse)  # fail here, not in every worker
-    function = evaluate or functools.partial(evaluate_point, first_singular=first_singular, inverse=inverse)
     return run_sweep(
         points,
-        function,
+        evaluate or evaluate_point,
         SCHEMA,
         csv_path=csv_path,
         executor=executor,

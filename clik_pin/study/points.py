@@ -7,8 +7,8 @@ and the limits. It is a small frozen value, cheap to send to a worker; :func:`bu
 turns it into the loaded robot, task and path, once per process and problem (a cache), so a
 worker loads each robot once however many points it runs.
 
-A :class:`StudyPoint` adds the method, ϑ, α, solver, iteration rule and backend.
-:func:`evaluate_study_point` runs it and summarises the run in one row of :data:`SCHEMA`: the
+A :class:`StudyPoint` adds the method, ϑ, α, solver and iteration rule.
+:func:`evaluate_point` runs it and summarises the run in one row of :data:`SCHEMA`: the
 point's parameters, max and final |error| per task axis, iterations, convergence, Theorem 1's
 quantities along the run and a ``verdict``. A point that fails by itself (bad configuration,
 singular start, a task the solver refuses, or any other exception of its run) is a row with
@@ -22,13 +22,13 @@ import hashlib
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from clik_pin.backend import BACKENDS
 from clik_pin.exceptions import ClikError, InvalidArgument
 from clik_pin.integrators import IterationRule, get_method
 from clik_pin.study.sweep import Schema, number_key
@@ -37,8 +37,6 @@ from clik_pin.study.sweep import Schema, number_key
 NOT_USED = "-"
 #: Task axes with their own error columns (the largest built-in task, a pose, has 6).
 MAX_AXES = 6
-#: The backend a point asks for when it does not care (see ``clik_pin.run``'s ``backend``).
-AUTO = "auto"
 
 Row = dict[str, Any]
 
@@ -165,70 +163,37 @@ def build_problem(problem: Problem) -> Built:
 
 
 @dataclass(frozen=True)
-class StudyPoint:
-    """One run of a study: a problem and a method at one gain.
+class RowLayout:
+    """What the rows of one kind of sweep hold: data that :func:`evaluate_point` reads.
+
+    The evaluator computes one summary of each run (the point's own fields, the run's error,
+    iterations, verdict, Theorem 1's quantities, and the layout's extra summaries) and writes
+    into the row the columns of ``schema``, each from the summary entry of its name (or of its
+    name in ``sources``). Theorem 1's quantities of an explicit method (η, ν, ‖Δθ‖∞) are computed
+    only when the schema has columns for them.
 
     Attributes:
-        problem: The robot, task, path and start.
-        method: ``"ee"``, ``"ie"``, ``"et"``, ``"it"`` or ``"theta"``.
-        alpha: α ≥ 0 [1/s].
-        theta: ϑ for ``method="theta"``, else ``None``.
-        solver: Implicit solver (``"-"`` for explicit methods).
-        iterations: Iteration rule (``"-"`` for explicit methods).
-        backend: ``"auto"``, ``"core"`` or ``"python"``, passed to ``clik_pin.run`` (``"auto"``:
-            the compiled core where it covers the run, see :mod:`clik_pin.backend`).
+        schema: The row's columns.
+        sources: Column → summary entry, where the column has another name (the reproduction's
+            ``steps`` is the summary's ``steps_done``).
+        failures: ``"row"``: a run that raises is a row with verdict ``error`` and the message;
+            ``"raise"``: the error propagates (the reproduction's fixed scenarios must run).
+        summaries: Extra ``summary(point, result, built) -> Row`` entries (the reproduction's
+            error decomposition); module-level functions, so that a layout pickles.
     """
 
-    problem: Problem
-    method: str
-    alpha: float
-    theta: float | None = None
-    solver: str = "fixed-point"
-    iterations: str = "paper"
-    backend: str = AUTO
+    schema: Schema
+    sources: tuple[tuple[str, str], ...] = ()
+    failures: str = "row"
+    summaries: tuple[Callable[[Any, Any, Built], Row], ...] = ()
 
-    @property
-    def label(self) -> str:
-        """``"it"``, ``"theta=0.65"`` ...: the method as tables name it."""
-        return get_method(self.method, self.theta).label
-
-    @property
-    def key(self) -> tuple[str, ...]:
-        """The point's identity in a CSV (:data:`KEY_COLUMNS`)."""
-        return SCHEMA.key(self.fields())
-
-    def fields(self) -> Row:
-        """The point's own columns."""
-        return {
-            "problem": self.problem.key,
-            "method": self.method,
-            "label": self.label,
-            "theta": self.theta,
-            "alpha": self.alpha,
-            "solver": self.solver,
-            "iterations": self.iterations,
-            "dt": self.problem.dt,
-            "backend": self.backend,
-        }
-
-    def work_key(self) -> tuple[object, ...]:
-        """Points with equal work keys run the same trajectory (ϑ = 1 is IE, ϑ = ½ is IT)."""
-        method = get_method(self.method, self.theta)
-        return (self.problem, method.weight, method.implicit, number_key(self.alpha), self.solver, self.iterations,
-                self.backend)
-
-    def cost(self) -> float:
-        """Kinematics passes per step, roughly (for scheduling)."""
-        if not get_method(self.method, self.theta).implicit:
-            return float(self.problem.steps)
-        return float(self.problem.steps) * (1.0 + IterationRule.parse(self.iterations).budget(self.alpha)[0])
-
-    def own_fields(self) -> Row:
-        """Method, ϑ and label: what differs between points that share one run."""
-        return {"method": self.method, "theta": self.theta, "label": self.label}
+    def row(self, summary: Row) -> Row:
+        """The row of ``summary``: the schema's columns, in order."""
+        sources = dict(self.sources)
+        return {name: summary.get(sources.get(name, name)) for name in self.schema.columns}
 
 
-#: Columns of a study row and their types (see :func:`evaluate_study_point`).
+#: Columns of a study row and their types (see :func:`evaluate_point`).
 COLUMN_TYPES: dict[str, type] = {
     "problem": str,  # Problem.key: robot, task, path and start
     "robot": str,
@@ -246,8 +211,6 @@ COLUMN_TYPES: dict[str, type] = {
     "alpha": float,  # α [1/s]
     "solver": str,
     "iterations": str,
-    "backend": str,  # the backend asked for (auto | core | python)
-    "backend_used": str,  # the backend that ran (the run's meta["backend"]; python before the compiled core)
     "max_iterations": int,  # iteration budget M of a step, 0 if explicit
     "verdict": str,  # ok | not-converged | diverged | singular | error (or the run's status)
     "max_error_norm": float,  # max_k ‖e[k]‖₂ [task unit]
@@ -268,8 +231,82 @@ COLUMN_TYPES: dict[str, type] = {
     "seconds": float,
 }
 #: The columns that identify a point.
-KEY_COLUMNS = ("problem", "method", "theta", "alpha", "solver", "iterations", "dt", "backend")
-SCHEMA = Schema(COLUMN_TYPES, KEY_COLUMNS)
+KEY_COLUMNS = ("problem", "method", "theta", "alpha", "solver", "iterations", "dt")
+#: Columns of study files written while a point chose its engine (``--backend``, before the compiled
+#: core became the only one): read and dropped, so those files still load and resume.
+RETIRED_COLUMNS = ("backend", "backend_used")
+SCHEMA = Schema(COLUMN_TYPES, KEY_COLUMNS, retired=RETIRED_COLUMNS)
+#: The layout of a study row.
+LAYOUT = RowLayout(SCHEMA)
+
+
+@dataclass(frozen=True)
+class StudyPoint:
+    """One run of a study: a problem and a method at one gain.
+
+    Attributes:
+        problem: The robot, task, path and start.
+        method: ``"ee"``, ``"ie"``, ``"et"``, ``"it"`` or ``"theta"``.
+        alpha: α ≥ 0 [1/s].
+        theta: ϑ for ``method="theta"``, else ``None``.
+        solver: Implicit solver (``"-"`` for explicit methods).
+        iterations: Iteration rule (``"-"`` for explicit methods).
+    """
+
+    problem: Problem
+    method: str
+    alpha: float
+    theta: float | None = None
+    solver: str = "fixed-point"
+    iterations: str = "paper"
+
+    #: The rows of study points (:data:`LAYOUT`).
+    layout: ClassVar[RowLayout] = LAYOUT
+
+    @property
+    def label(self) -> str:
+        """``"it"``, ``"theta=0.65"`` ...: the method as tables name it."""
+        return get_method(self.method, self.theta).label
+
+    @property
+    def key(self) -> tuple[str, ...]:
+        """The point's identity in a CSV (:data:`KEY_COLUMNS`)."""
+        return SCHEMA.key(self.fields())
+
+    def fields(self) -> Row:
+        """The point's own columns: its method and gain, and its problem as text."""
+        problem = self.problem
+        return {
+            "problem": problem.key,
+            "robot": problem.robot,
+            "frame": problem.frame or "",
+            "task": problem.task if problem.mask is None else f"{problem.task} mask {''.join(map(str, problem.mask))}",
+            "path": problem.path_text(),
+            "steps": problem.steps,
+            "dt": problem.dt,
+            "inverse": problem.inverse,
+            "method": self.method,
+            "label": self.label,
+            "theta": self.theta,
+            "alpha": self.alpha,
+            "solver": self.solver,
+            "iterations": self.iterations,
+        }
+
+    def work_key(self) -> tuple[object, ...]:
+        """Points with equal work keys run the same trajectory (ϑ = 1 is IE, ϑ = ½ is IT)."""
+        method = get_method(self.method, self.theta)
+        return (self.problem, method.weight, method.implicit, number_key(self.alpha), self.solver, self.iterations)
+
+    def cost(self) -> float:
+        """Kinematics passes per step, roughly (for scheduling)."""
+        if not get_method(self.method, self.theta).implicit:
+            return float(self.problem.steps)
+        return float(self.problem.steps) * (1.0 + IterationRule.parse(self.iterations).budget(self.alpha)[0])
+
+    def own_fields(self) -> Row:
+        """Method, ϑ and label: what differs between points that share one run."""
+        return {"method": self.method, "theta": self.theta, "label": self.label}
 
 
 def grid(
@@ -280,7 +317,6 @@ def grid(
     thetas: tuple[float, ...] | list[float] = (),
     solvers: tuple[str, ...] | list[str] = ("fixed-point",),
     iterations: tuple[str, ...] | list[str] = ("paper",),
-    backend: str = AUTO,
 ) -> list[StudyPoint]:
     """Every point of problems × methods (ϑ expanded) × solvers × rules × α, without duplicates.
 
@@ -289,8 +325,6 @@ def grid(
     """
     if not problems or not methods or not alphas:
         raise InvalidArgument("the grid is empty: give at least one problem, method and α")
-    if backend not in BACKENDS:
-        raise InvalidArgument(f"unknown backend {backend!r}; use one of {', '.join(BACKENDS)}")
     rules = [IterationRule.parse(rule).label for rule in iterations]
     points: list[StudyPoint] = []
     seen: set[tuple[str, ...]] = set()
@@ -303,46 +337,104 @@ def grid(
                 for solver in solvers if implicit else [NOT_USED]:
                     for rule in rules if implicit else [NOT_USED]:
                         for alpha in alphas:
-                            point = StudyPoint(problem, method, float(alpha), theta, solver, rule, backend)
+                            point = StudyPoint(problem, method, float(alpha), theta, solver, rule)
                             if point.key not in seen:
                                 seen.add(point.key)
                                 points.append(point)
     return points
 
 
-def evaluate_study_point(point: StudyPoint, bound: bool = True) -> Row:
-    """Run one point and summarise it as a row of :data:`SCHEMA` (module docstring).
+class RunPoint(Protocol):
+    """What :func:`evaluate_point` needs of a point (a :class:`StudyPoint`, the reproduction's ``SweepPoint``)."""
+
+    layout: ClassVar[RowLayout]
+
+    @property
+    def problem(self) -> Problem:
+        """The robot, task, path, start, inverse and limits of the run."""
+        ...
+
+    @property
+    def method(self) -> str:
+        """The method's name."""
+        ...
+
+    @property
+    def theta(self) -> float | None:
+        """ϑ of ``method="theta"``."""
+        ...
+
+    @property
+    def alpha(self) -> float:
+        """α [1/s]."""
+        ...
+
+    @property
+    def solver(self) -> str:
+        """The implicit solver (``"-"`` for explicit methods)."""
+        ...
+
+    @property
+    def iterations(self) -> str:
+        """The iteration rule (``"-"`` for explicit methods)."""
+        ...
+
+    def fields(self) -> Row:
+        """The point's own columns."""
+        ...
+
+
+#: Theorem 1's columns that an explicit method has too (the others need the implicit weight ϑ).
+EXPLICIT_BOUND_COLUMNS = ("eta", "nu", "dtheta_next")
+
+
+@functools.lru_cache(maxsize=16)
+def _inverse(name: str, damping: float | None) -> Any:
+    """The named inverse (stateless, so one per process and name serves every run)."""
+    from clik_pin.inverse import make_inverse
+
+    return make_inverse(name, damping)
+
+
+def evaluate_point(point: RunPoint, bound: bool = True) -> Row:
+    """Run one point and summarise it as a row of its layout (``point.layout``, see :class:`RowLayout`).
+
+    The one evaluator of studies and of the reproduction: the run is :func:`clik_pin.run` on the
+    point's problem (built once per process, :func:`build_problem`) with ``on_singular="stop"``
+    and no warnings (a sweep records verdicts in its rows); a run that blows up or meets a
+    singular Jacobian is kept and marked ``diverged``.
 
     Args:
         point: What to run.
         bound: Also evaluate Theorem 1's quantities and the exact contraction along the run
             (about N kinematic Hessians; NaN where the task or inverse has no exact derivative).
+
+    Returns:
+        The row (the layout's columns, in order).
+
+    Raises:
+        ClikError: Only with a layout whose ``failures`` is ``"raise"``: the run's error.
     """
-    from clik_pin.inverse import make_inverse
     from clik_pin.law import ClikLaw
     from clik_pin.simulate import run
     from clik_pin.study.theorem1 import run_bound
 
+    layout = point.layout
     method = get_method(point.method, point.theta)
     problem = point.problem
-    row: Row = {
+    summary: Row = {
         **point.fields(),
-        "robot": problem.robot,
-        "frame": problem.frame or "",
-        "task": problem.task if problem.mask is None else f"{problem.task} mask {''.join(map(str, problem.mask))}",
-        "path": problem.path_text(),
-        "steps": problem.steps,
-        "inverse": problem.inverse,
         "weight": method.weight,
         "implicit": method.implicit,
         "max_iterations": IterationRule.parse(point.iterations).budget(point.alpha)[0] if method.implicit else 0,
         "theorem1_holds": None,
     }
-    row.update({name: math.nan for name, kind in COLUMN_TYPES.items() if kind is float and name not in row})
+    summary.update({name: math.nan for name, kind in layout.schema.column_types.items()
+                    if kind is float and name not in summary})
     started = time.perf_counter()
     try:
         built = build_problem(problem)
-        inverse = make_inverse(problem.inverse, problem.damping)
+        inverse = _inverse(problem.inverse, problem.damping)
         result = run(
             built.robot,
             built.task.frame,
@@ -357,20 +449,20 @@ def evaluate_study_point(point: StudyPoint, bound: bool = True) -> Row:
             inverse=inverse,
             limits=problem.limits,
             on_singular="stop",
-            backend=point.backend,
-            warn=False,  # a study records verdicts in its rows, not as warnings
+            warn=False,  # a sweep records verdicts in its rows, not as warnings
         )
     except Exception as error:  # noqa: BLE001 - a point that fails is a row, never a lost chunk
+        if layout.failures == "raise":
+            raise
         reason = str(error) if isinstance(error, ClikError) else f"{type(error).__name__}: {error}"
-        row.update(verdict="error", stop_reason=reason, diverged=True, steps_done=0, converged_steps=0,
-                   evaluations=0, seconds=time.perf_counter() - started)
-        return row
+        summary.update(verdict="error", stop_reason=reason, diverged=True, steps_done=0, converged_steps=0,
+                       evaluations=0, seconds=time.perf_counter() - started)
+        return layout.row(summary)
     errors = np.abs(result.error)
     ratios = result.ratio[np.isfinite(result.ratio)]
-    row.update(
+    summary.update(
         frame=built.task.frame,
         verdict=str(result.status),  # clik_pin.status: ok, missed, diverged, singular, limited
-        backend_used=str(result.meta.get("backend", "python")),
         max_error_norm=result.max_error_norm,
         final_error_norm=float(np.linalg.norm(result.error[-1])),
         steps_done=result.n_steps,
@@ -382,22 +474,27 @@ def evaluate_study_point(point: StudyPoint, bound: bool = True) -> Row:
         evaluations=int(np.sum(result.evaluations)),
     )
     for axis in range(min(errors.shape[1], MAX_AXES)):
-        row[f"max_error_{axis}"] = float(np.max(errors[:, axis]))
-        row[f"final_error_{axis}"] = float(errors[-1, axis])
-    if bound and method.implicit:
+        summary[f"max_error_{axis}"] = float(np.max(errors[:, axis]))
+        summary[f"final_error_{axis}"] = float(errors[-1, axis])
+    for extra in layout.summaries:
+        summary.update(extra(point, result, built))
+    explicit_columns = any(name in layout.schema.column_types for name in EXPLICIT_BOUND_COLUMNS)
+    if bound and (method.implicit or explicit_columns):
         try:
             quantities = run_bound(result, ClikLaw(built.task, built.path, point.alpha, inverse=inverse))
         except (NotImplementedError, ClikError):
             quantities = None  # the task has no Jacobian derivatives: not measured
         if quantities is not None:
-            row.update(
-                theorem1_bound=quantities.bound(method.weight),
-                theorem1_holds=quantities.holds(method.weight),
-                spectral_radius=quantities.spectral_radius(method.weight),
-                lipschitz=quantities.lipschitz(method.weight),
-            )
-    row["seconds"] = time.perf_counter() - started
-    return row
+            summary.update(eta=quantities.eta, nu=quantities.nu, dtheta_next=quantities.dtheta_next)
+            if method.implicit:
+                summary.update(
+                    theorem1_bound=quantities.bound(method.weight),
+                    theorem1_holds=quantities.holds(method.weight),
+                    spectral_radius=quantities.spectral_radius(method.weight),
+                    lipschitz=quantities.lipschitz(method.weight),
+                )
+    summary["seconds"] = time.perf_counter() - started
+    return layout.row(summary)
 
 
 def check_points(points: list[StudyPoint] | tuple[StudyPoint, ...]) -> None:
@@ -422,8 +519,6 @@ def check_points(points: list[StudyPoint] | tuple[StudyPoint, ...]) -> None:
         method = get_method(point.method, point.theta)
         if method.implicit:
             IterationRule.parse(point.iterations).budget(point.alpha)
-        if point.backend not in BACKENDS:
-            raise InvalidArgument(f"unknown backend {point.backend!r}; use one of {', '.join(BACKENDS)}")
         setting = (point.problem, point.method, point.theta, point.solver, point.iterations)
         if setting in settings:
             continue

@@ -28,7 +28,7 @@ from typing import Any
 from clik_pin.exceptions import ClikError, InvalidArgument
 from clik_pin.integrators import get_method
 from clik_pin.study.margins import margin_le
-from clik_pin.study.points import StudyPoint, evaluate_study_point
+from clik_pin.study.points import StudyPoint, evaluate_point
 from clik_pin.study.stability import CRITERION_FAILS, ONSET_FACTOR
 from clik_pin.study.sweep import alpha_grid
 
@@ -83,7 +83,7 @@ def find_margins(
     resolution: float,
     executor: Executor | None = None,
     factor: float = ONSET_FACTOR,
-    evaluate: Callable[[StudyPoint], Row] = evaluate_study_point,
+    evaluate: Callable[[StudyPoint], Row] = evaluate_point,
     coarse_rows: Iterable[Row] | None = None,
 ) -> tuple[dict[str, dict[str, Any]], list[Row]]:
     """The margins of each method of ``points`` by coarse grid and bisection (module docstring).
@@ -95,7 +95,7 @@ def find_margins(
         resolution: Width of the final brackets [1/s].
         executor: Where to run the batches (``None``: serially).
         factor: The onset factor F.
-        evaluate: ``evaluate(point) -> row`` (default :func:`evaluate_study_point`).
+        evaluate: ``evaluate(point) -> row`` (default :func:`evaluate_point`).
         coarse_rows: Rows of the coarse grid already computed (e.g. by a sweep with resume).
 
     Returns:

@@ -102,10 +102,14 @@ class Schema:
     Attributes:
         column_types: Column name → type (``str``, ``float``, ``int``, ``bool``), in file order.
         key_columns: The columns that identify a point.
+        retired: Columns that files written by older versions have and rows no longer do:
+            :func:`read_csv` drops them, so that those files still load and resume (and are
+            rewritten without them).
     """
 
     column_types: dict[str, type]
     key_columns: tuple[str, ...]
+    retired: tuple[str, ...] = ()
 
     @property
     def columns(self) -> tuple[str, ...]:
@@ -432,6 +436,8 @@ def _typed_row(header: list[str], cells: list[str], schema: Schema) -> Row:
         raise ValueError(f"{len(cells)} cells, the header has {len(header)}")
     row: Row = {}
     for name, cell in zip(header, cells, strict=True):
+        if name in schema.retired:
+            continue
         kind = schema.column_types.get(name, str)
         try:
             row[name] = _parse(cell, kind)
