@@ -11,7 +11,8 @@ runs on the Agg backend (no display needed), imported when a figure is drawn.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, Future
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,19 @@ def pyplot() -> Any:
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def draw_on(pool: Executor | None, function: Callable[..., Any], *args: Any, **kwargs: Any) -> Future[Any]:
+    """``function(*args, **kwargs)`` (work that writes a file: a figure, a replay) in a process of ``pool``, or here.
+
+    Matplotlib's pyplot is not thread-safe, so ``pool`` must be a process pool (or ``None``:
+    draw now, in this thread); the figure's bytes are the same either way.
+    """
+    if pool is not None:
+        return pool.submit(function, *args, **kwargs)
+    done: Future[Any] = Future()
+    done.set_result(function(*args, **kwargs))
+    return done
 
 
 def legend_name(label: str) -> str:

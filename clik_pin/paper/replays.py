@@ -19,18 +19,24 @@ REPLAYS: dict[str, tuple[str, list[tuple[str, float, str]]]] = {
 }
 
 
-def write_replays(out: Path, scenarios: Sequence[str]) -> list[Path]:
-    """Write :data:`REPLAYS` (those of the requested scenarios) into ``<out>/replays/``; returns the files."""
+def replay_stems(scenarios: Sequence[str]) -> list[str]:
+    """The stems of :data:`REPLAYS` of the requested scenarios, in order."""
+    return [stem for stem, (scenario, _) in REPLAYS.items() if scenario in scenarios]
+
+
+def write_replay(out: Path, stem: str) -> Path:
+    """Write the replay ``stem`` of :data:`REPLAYS` into ``<out>/replays/<stem>.html``; returns the file."""
     from clik_pin.viewer import write_replay_html
 
-    written = []
-    for stem, (scenario, runs) in REPLAYS.items():
-        if scenario not in scenarios:
-            continue
-        # these runs are chosen to go unstable; their warnings are in the results and on the page
-        results = [
-            run_scenario(scenario, method=method, alpha=alpha, solver=solver, on_singular="stop", warn=False)
-            for method, alpha, solver in runs
-        ]
-        written.append(write_replay_html(results, Path(out) / "replays" / f"{stem}.html"))
-    return written
+    scenario, runs = REPLAYS[stem]
+    # these runs are chosen to go unstable; their warnings are in the results and on the page
+    results = [
+        run_scenario(scenario, method=method, alpha=alpha, solver=solver, on_singular="stop", warn=False)
+        for method, alpha, solver in runs
+    ]
+    return write_replay_html(results, Path(out) / "replays" / f"{stem}.html")
+
+
+def write_replays(out: Path, scenarios: Sequence[str]) -> list[Path]:
+    """Write :data:`REPLAYS` (those of the requested scenarios) into ``<out>/replays/``; returns the files."""
+    return [write_replay(out, stem) for stem in replay_stems(scenarios)]

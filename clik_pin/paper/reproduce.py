@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor
-from dataclasses import dataclass
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +48,7 @@ from clik_pin.paper.constants import (
     QUICK_STEP,
     SCENARIO_NAMES,
 )
-from clik_pin.paper.figures import gain_sweep_figure
+from clik_pin.paper.figures import draw_on, gain_sweep_figure
 from clik_pin.paper.margins import margins, markdown_table, text_table
 from clik_pin.paper.sweep import SweepPoint, grid, row_key, sweep, write_csv
 from clik_pin.study.sweep import PROCESS, alpha_grid, process_pool
@@ -67,6 +67,7 @@ class ScenarioReport:
         margins: Margins table (label → entry).
         claims: Claim verdicts.
         runs: Number of sweep rows.
+        rows: The sweep's rows (Figs. 1 and 2).
     """
 
     scenario: str
@@ -74,6 +75,7 @@ class ScenarioReport:
     margins: dict[str, dict[str, Any]]
     claims: list[dict[str, str]]
     runs: int
+    rows: list[dict[str, Any]] = field(default_factory=list, repr=False)
 
 
 Span = tuple[float, float, float]
@@ -160,6 +162,66 @@ def budget_points(scenario: str, grids: PaperGrids = PaperGrids(), inverse: str 
     return points
 
 
+def _start_workers(pool: Executor) -> None:
+    """Start the pool's processes now, before this process has threads (a fork copies only the forking thread)."""
+    pool.submit(int).result()
+
+
+def _scenario(
+    scenario: str,
+    folder: Path,
+    draw: ProcessPoolExecutor | None,
+    options: dict[str, Any],
+    *,
+    quick: bool,
+    budget: bool,
+    inverse: str,
+    grids: PaperGrids,
+) -> tuple[ScenarioReport, float]:
+    """One scenario's sweeps (on ``options["executor"]``), CSVs, figures (drawn on ``draw``), margins and claims.
+
+    Returns:
+        Its report and its wall time [s].
+    """
+    started = time.perf_counter()
+    target = folder / scenario
+    fig1, fig2 = paper_points(scenario, quick=quick, grids=grids, inverse=inverse)
+    rows = sweep(fig1 + fig2, csv_path=target / "sweep.csv", description=f"{scenario} Figs. 1-2", **options)
+    keys1 = {point.key for point in fig1}
+    rows1 = [row for row in rows if row_key(row) in keys1]
+    rows2 = [row for row in rows if row_key(row) not in keys1]
+    write_csv(rows1, target / "fig1.csv")
+    write_csv(rows2, target / "fig2.csv")
+    table = margins(rows)
+    budget_table: dict[str, dict[str, Any]] = {}
+    if budget:
+        budget_rows = sweep(
+            budget_points(scenario, grids, inverse),
+            csv_path=target / "budget.csv",
+            description=f"{scenario} converged iteration",
+            **options,
+        )
+        budget_table = margins(budget_rows)
+        for label, entry in budget_table.items():
+            if label in table:
+                table[label]["onset_converged_iteration"] = entry["onset"]
+    onsets = {label: entry["onset"] for label, entry in table.items()}
+    title = f"scenario {scenario!r}"
+    figures = [
+        draw_on(draw, gain_sweep_figure, rows1, FIG1_METHODS, target / "fig1.png",
+              title=f"Fig. 1 (EE, IE, ET, IT), {title}", onsets=onsets),
+        draw_on(draw, gain_sweep_figure, rows2, FIG2_LABELS, target / "fig2.png",
+              title=f"Fig. 2 (ϑ-method), {title}", onsets=onsets),
+    ]
+    claims = check_claims(ScenarioData(scenario, rows, table, budget_table))
+    write_json(target / "margins.json", table)
+    write_text(target / "margins.md", markdown_table(table, ORDER) + "\n")
+    write_json(target / "claims.json", claims)
+    for figure in figures:
+        figure.result()
+    return ScenarioReport(scenario, target, table, claims, len(rows), rows), time.perf_counter() - started
+
+
 def reproduce(
     out: str | Path = DEFAULT_OUT,
     *,
@@ -177,6 +239,12 @@ def reproduce(
     echo: Callable[[str], None] | None = print,
 ) -> list[ScenarioReport]:
     """Run the whole reproduction and write every file (module docstring).
+
+    On a pool (``executor="process"`` with ``workers`` > 1, or any executor) the scenarios run
+    side by side: one thread of this process per scenario hands its sweeps' runs, its figures
+    and its solver report to the pool, and the replays go there first; so the pool never waits
+    for this process to draw. Serially (``executor=None`` or one worker) everything runs here,
+    in order. The files are the same either way.
 
     Args:
         out: Output folder (one subfolder per scenario).
@@ -197,59 +265,60 @@ def reproduce(
     Returns:
         One report per scenario.
     """
+    from clik_pin.paper.replays import replay_stems, write_replay
+    from clik_pin.paper.solvers import write_solver_report
+
     folder = Path(out)
     started = time.perf_counter()
     own_pool = None
-    pool: Executor | str | None = executor
+    pool: Executor | None
     if executor == PROCESS and workers > 1:
         pool = own_pool = process_pool(workers)
-    elif executor == PROCESS:
+    elif executor == PROCESS or executor is None:
         pool = None
-    reports: list[ScenarioReport] = []
+    else:
+        assert not isinstance(executor, str)
+        pool = executor
+    # side by side only on processes: the figures are drawn there (pyplot is not thread-safe)
+    processes = pool if isinstance(pool, ProcessPoolExecutor) else None
     timings: dict[str, float] = {}
-    sweep_options: dict[str, Any] = {
-        "executor": pool, "workers": workers, "resume": resume, "progress": progress
-    }
+    options: dict[str, Any] = {"executor": pool, "workers": workers, "resume": resume, "progress": progress}
+    settings: dict[str, Any] = {"quick": quick, "budget": budget, "inverse": inverse, "grids": grids}
+
+    def solvers(report: ScenarioReport) -> float:
+        begun = time.perf_counter()
+        # Fig. 1 per solver reuses the sweep's runs of Algorithm 1 and of the explicit methods
+        write_solver_report(folder / report.scenario / "solvers", pool, scenario=report.scenario, quick=quick,
+                            resume=False, progress=progress, known=report.rows, draw=processes)
+        return time.perf_counter() - begun
+
+    def scenario_and_solvers(scenario: str) -> tuple[ScenarioReport, float, float]:
+        report, seconds = _scenario(scenario, folder, processes, options, **settings)
+        return report, seconds, solvers(report) if solver_report else 0.0
+
     try:
-        for scenario in scenarios:
-            scenario_started = time.perf_counter()
-            target = folder / scenario
-            fig1, fig2 = paper_points(scenario, quick=quick, grids=grids, inverse=inverse)
-            rows = sweep(
-                fig1 + fig2, csv_path=target / "sweep.csv", description=f"{scenario} Figs. 1-2", **sweep_options
-            )
-            keys1 = {point.key for point in fig1}
-            rows1 = [row for row in rows if row_key(row) in keys1]
-            rows2 = [row for row in rows if row_key(row) not in keys1]
-            write_csv(rows1, target / "fig1.csv")
-            write_csv(rows2, target / "fig2.csv")
-            table = margins(rows)
-            budget_table: dict[str, dict[str, Any]] = {}
-            if budget:
-                budget_rows = sweep(
-                    budget_points(scenario, grids, inverse),
-                    csv_path=target / "budget.csv",
-                    description=f"{scenario} converged iteration",
-                    **sweep_options,
-                )
-                budget_table = margins(budget_rows)
-                for label, entry in budget_table.items():
-                    if label in table:
-                        table[label]["onset_converged_iteration"] = entry["onset"]
-            onsets = {label: entry["onset"] for label, entry in table.items()}
-            title = f"scenario {scenario!r}"
-            gain_sweep_figure(
-                rows1, FIG1_METHODS, target / "fig1.png", title=f"Fig. 1 (EE, IE, ET, IT), {title}", onsets=onsets
-            )
-            gain_sweep_figure(
-                rows2, FIG2_LABELS, target / "fig2.png", title=f"Fig. 2 (ϑ-method), {title}", onsets=onsets
-            )
-            claims = check_claims(ScenarioData(scenario, rows, table, budget_table))
-            write_json(target / "margins.json", table)
-            write_text(target / "margins.md", markdown_table(table, ORDER) + "\n")
-            write_json(target / "claims.json", claims)
-            timings[scenario] = time.perf_counter() - scenario_started
-            reports.append(ScenarioReport(scenario, target, table, claims, len(rows)))
+        stems = replay_stems(list(scenarios)) if replays else []
+        if processes is None:
+            done = [_scenario(scenario, folder, None, options, **settings) for scenario in scenarios]
+            reports = [report for report, _ in done]
+            timings.update({report.scenario: seconds for report, seconds in done})
+            extras_started = time.perf_counter()
+            if solver_report:
+                for report in reports:
+                    solvers(report)
+            for stem in stems:
+                write_replay(folder, stem)
+            timings["extra_reports"] = time.perf_counter() - extras_started
+        else:
+            _start_workers(processes)
+            pending = [processes.submit(write_replay, folder, stem) for stem in stems]  # long jobs first
+            with ThreadPoolExecutor(max_workers=max(1, len(scenarios)), thread_name_prefix="scenario") as threads:
+                outcomes = list(threads.map(scenario_and_solvers, scenarios))
+            for job in pending:
+                job.result()
+            reports = [report for report, _, _ in outcomes]
+            timings.update({report.scenario: seconds for report, seconds, _ in outcomes})
+            timings["extra_reports"] = sum(extra for _, _, extra in outcomes)  # the solver reports, side by side
         write_text(
             folder / "claims.md", claims_markdown({report.scenario: report.claims for report in reports}) + "\n"
         )
@@ -258,20 +327,9 @@ def reproduce(
             "\n\n".join(f"### `{report.scenario}`\n\n{markdown_table(report.margins, ORDER)}" for report in reports)
             + "\n",
         )
-        extras_started = time.perf_counter()
-        if solver_report:
-            from clik_pin.paper.solvers import write_solver_report
-
-            for scenario in scenarios:
-                write_solver_report(folder / scenario / "solvers", pool, scenario=scenario, quick=quick, resume=False)
-        if replays:
-            from clik_pin.paper.replays import write_replays
-
-            write_replays(folder, list(scenarios))
-        timings["extra_reports"] = time.perf_counter() - extras_started
     finally:
         if own_pool is not None:
-            own_pool.shutdown()
+            own_pool.shutdown(cancel_futures=True)
     total = time.perf_counter() - started
     write_json(
         folder / "summary.json",
@@ -291,4 +349,3 @@ def reproduce(
             echo(text_table(report.margins, ORDER))
         echo(f"\nwrote {folder}/ in {total:.1f} s")
     return reports
-

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
-from concurrent.futures import Executor
+from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -32,8 +32,8 @@ import numpy as np
 from clik_pin.files import write_text
 from clik_pin.integrators import SOLVERS
 from clik_pin.paper.constants import DIRECTIONS, FIG1_ALPHA, FIG1_METHODS, FIG2_THETAS
-from clik_pin.paper.figures import pyplot
-from clik_pin.paper.sweep import SweepPoint, evaluate_point, grid, sweep
+from clik_pin.paper.figures import draw_on, pyplot
+from clik_pin.paper.sweep import SweepPoint, evaluate_point, grid, sweep, without_bound
 from clik_pin.study.stability import is_stable, onset
 from clik_pin.study.sweep import PROCESS, alpha_grid
 
@@ -201,6 +201,8 @@ def write_solver_report(
     workers: int = 2,
     resume: bool = True,
     progress: bool | None = None,
+    known: Sequence[dict[str, Any]] = (),
+    draw: ProcessPoolExecutor | None = None,
 ) -> dict[str, Path]:
     """Run both solver sweeps and write their CSVs, figures and table into ``out_dir``.
 
@@ -213,6 +215,12 @@ def write_solver_report(
         workers: Processes of the default pool.
         resume: Reuse rows already in the CSVs.
         progress: Show progress bars (default: when stderr is a terminal).
+        known: Rows of the reproduction's sweep (:func:`clik_pin.paper.reproduce.reproduce`):
+            its runs of the points of Fig. 1 per solver (EE, ET, and IE, IT with Algorithm 1 and
+            the same inverse) are taken from there, without their Theorem 1 columns, instead of
+            being run again.
+        draw: A process pool to draw the two figures on while this thread goes on (``None``:
+            here, in turn).
 
     Returns:
         The written files by role: ``fig1_csv``, ``log_csv``, ``fig1_png``, ``log_png``,
@@ -232,10 +240,14 @@ def write_solver_report(
     run = functools.partial(
         sweep, executor=executor, workers=workers, resume=resume, progress=progress, evaluate=evaluate
     )
-    fig1_rows = run(fig1_points(scenario, quick), csv_path=paths["fig1_csv"], description="Fig. 1 per solver")
+    points = fig1_points(scenario, quick)
+    inverses = {point.inverse for point in points}
+    reusable = [without_bound(row) for row in known if row.get("inverse") in inverses]
+    fig1_rows = run(points, csv_path=paths["fig1_csv"], description="Fig. 1 per solver",
+                    known=reusable)
     log_rows = run(log_points(scenario, quick), csv_path=paths["log_csv"], description="log-α solver sweep")
-    plot_fig1(fig1_rows, paths["fig1_png"])
-    plot_log_sweep(log_rows, paths["log_png"])
+    figures = [draw_on(draw, plot_fig1, fig1_rows, paths["fig1_png"]),
+               draw_on(draw, plot_log_sweep, log_rows, paths["log_png"])]
     text = "\n".join(
         [
             f"# Implicit-step solvers on scenario `{scenario}`",
@@ -255,4 +267,6 @@ def write_solver_report(
         ]
     )
     write_text(paths["table"], text)
+    for figure in figures:
+        figure.result()
     return paths

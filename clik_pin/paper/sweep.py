@@ -29,6 +29,7 @@ Work sharing:
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
@@ -281,6 +282,7 @@ def sweep(
     chunk_size: int = 4,
     checkpoint_seconds: float = CHECKPOINT_SECONDS,
     description: str = "sweep",
+    known: Sequence[dict[str, Any]] = (),
 ) -> list[dict[str, Any]]:
     """Run every point on :func:`clik_pin.study.sweep.run_sweep` with the schema :data:`SCHEMA`.
 
@@ -296,6 +298,8 @@ def sweep(
         chunk_size: Points per submitted task.
         checkpoint_seconds: Seconds between CSV rewrites.
         description: Label of the progress bar.
+        known: Rows already computed (another sweep's), used for the points they key instead of
+            running those again (see :func:`clik_pin.study.sweep.run_sweep`).
 
     Returns:
         The rows, in the order of ``points``.
@@ -316,7 +320,17 @@ def sweep(
         chunk_size=chunk_size,
         checkpoint_seconds=checkpoint_seconds,
         description=description,
+        known=known,
     )
+
+
+#: The columns of Theorem 1's quantities, NaN (``theorem1_holds``: empty) in a row made with ``bound=False``.
+BOUND_COLUMNS = ("eta", "nu", "dtheta_next", "theorem1_bound", "theorem1_holds", "spectral_radius", "lipschitz")
+
+
+def without_bound(row: dict[str, Any]) -> dict[str, Any]:
+    """``row`` as :func:`evaluate_point` makes it with ``bound=False``: the same run, no Theorem 1 columns."""
+    return {**row, **{name: None if name == "theorem1_holds" else math.nan for name in BOUND_COLUMNS}}
 
 
 def write_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:

@@ -192,6 +192,7 @@ def run_sweep(
     description: str = "sweep",
     overwrite: bool = True,
     oversubscribe: bool = False,
+    known: Sequence[Row] = (),
 ) -> list[Row]:
     """Run every point (see the module docstring for execution, files and resume).
 
@@ -214,6 +215,8 @@ def run_sweep(
         description: Label of the progress bar.
         overwrite: Replace an existing ``csv_path`` (without ``resume``); ``False`` refuses it.
         oversubscribe: Allow more ``workers`` than cores.
+        known: Rows computed elsewhere, taken as they are for the points they key (as resumed
+            rows are); rows of other points are ignored.
 
     Returns:
         The rows, in the order of ``points`` (resumed rows not in ``points`` follow).
@@ -234,8 +237,10 @@ def run_sweep(
         raise InvalidArgument(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
     check_memory(float(len(points)) * BYTES_PER_POINT, f"a sweep of {len(points)} runs ({BYTES_PER_POINT} B each)",
                  "give fewer gains, methods or settings, or split the sweep into several CSVs")
+    wanted = {point.key for point in points} if known else set()
+    given = {key: row for key, row in ((schema.key(row), row) for row in known) if key in wanted}
     if csv_path is None:
-        return _run_points(points, evaluate, schema, None, {}, executor, workers, progress, chunk_size,
+        return _run_points(points, evaluate, schema, None, given, executor, workers, progress, chunk_size,
                            checkpoint_seconds, description)
     target = Path(csv_path)
     if target.exists() and not (overwrite or resume):
@@ -245,6 +250,7 @@ def run_sweep(
         if resume and target.exists():
             for row in read_csv(target, schema, torn="drop"):
                 done[schema.key(row)] = row
+        done.update(given)
         return _run_points(points, evaluate, schema, target, done, executor, workers, progress, chunk_size,
                            checkpoint_seconds, description)
 

@@ -1,0 +1,177 @@
+"""Time ``clik-pin paper`` as a whole command against another checkout's, side by side (issue 19).
+
+Each repeat runs both commands once, in alternating order (ours first in even repeats, the
+baseline's first in odd ones), each as ``PYTHON -m clik_pin paper --out <fresh folder> -q`` plus
+``--paper-args``; the report is the median wall time of each and their ratio (ours / baseline).
+Interleaving makes both see the same load of a shared machine; the CPU time of each command
+(its processes' user + system time) is reported too, as what the work costs whatever the load. The outputs of the first repeat
+are compared file by file: equal bytes, or for the CSVs and ``summary.json`` equal apart from
+the wall-time fields (``seconds``), which differ between any two runs.
+
+With ``--sweep`` it also times ``clik-pin sweep`` (the reproduction's Fig. 1 grid on the
+bundled arm, ``--no-bound``) on 1 and on 2 worker processes, interleaved the same way, and
+reports the speed-up (time on 1 / time on 2).
+
+Usage::
+
+    python scripts/bench_paper.py --baseline-python /work/main/.venv/bin/python --out results/bench/paper.json
+    python scripts/bench_paper.py --baseline-python OTHER/bin/python --repeats 3 --paper-args "--quick"
+    python scripts/bench_paper.py --sweep --repeats 3 --out /tmp/bench_paper.json   # no baseline: ours alone
+
+The baseline's Python must import its own checkout's ``clik_pin`` (a venv whose ``.pth`` or
+editable install points at that checkout); the script prints which ``clik_pin`` each one imports.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import filecmp
+import json
+import os
+import resource
+import shlex
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+#: The sweep of ``--sweep``: the reproduction's Fig. 1 grid (844 runs) on the bundled arm.
+SWEEP_ARGS = ("--methods", "ee", "ie", "et", "it", "--alpha", "0", "21", "0.1", "--no-bound", "--force", "-q")
+#: Fields that hold wall times, the only ones that may differ between two equal reproductions.
+WALL_TIME_FIELDS = ("seconds",)
+
+
+def clik_pin_location(python: str) -> str:
+    """Where ``python`` imports ``clik_pin`` from (to show which checkout is being timed)."""
+    probe = subprocess.run([python, "-c", "import clik_pin; print(clik_pin.__file__)"], capture_output=True,
+                           text=True, check=False)
+    if probe.returncode != 0:
+        raise SystemExit(f"{python} cannot import clik_pin: {probe.stderr.strip().splitlines()[-1:]}")
+    return probe.stdout.strip()
+
+
+def timed(command: list[str]) -> tuple[float, float]:
+    """Run ``command`` (output discarded unless it fails); its wall time and the CPU time of its processes [s].
+
+    The CPU time (user + system of the command and its worker processes) says what the work
+    costs whatever else the machine runs; the wall time is what a user waits.
+    """
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    started = time.perf_counter()
+    done = subprocess.run(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, check=False)
+    seconds = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode != 0:
+        raise SystemExit(f"{shlex.join(command)} failed ({done.returncode}):\n{done.stderr[-2000:]}")
+    return seconds, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def different_files(first: Path, second: Path) -> list[str]:
+    """The files that differ between two output folders, ignoring the wall-time fields; [] if none."""
+    names = sorted({str(p.relative_to(first)) for p in first.rglob("*") if p.is_file()}
+                   | {str(p.relative_to(second)) for p in second.rglob("*") if p.is_file()})
+    differ = []
+    for name in names:
+        a, b = first / name, second / name
+        if not (a.is_file() and b.is_file()):
+            differ.append(f"{name} (only in one)")
+        elif filecmp.cmp(a, b, shallow=False):
+            continue
+        elif name.endswith(".csv"):
+            rows_a, rows_b = list(csv.reader(a.open())), list(csv.reader(b.open()))
+            if not rows_a or rows_a[0] != rows_b[0] or len(rows_a) != len(rows_b):
+                differ.append(f"{name} (header or row count)")
+                continue
+            keep = [i for i, column in enumerate(rows_a[0]) if column not in WALL_TIME_FIELDS]
+            if any([x[i] for i in keep] != [y[i] for i in keep] for x, y in zip(rows_a, rows_b, strict=True)):
+                differ.append(name)
+        elif name.endswith("summary.json"):
+            ja, jb = json.loads(a.read_text()), json.loads(b.read_text())
+            if {k: v for k, v in ja.items() if k not in WALL_TIME_FIELDS} != {
+                k: v for k, v in jb.items() if k not in WALL_TIME_FIELDS
+            }:
+                differ.append(name)
+        else:
+            differ.append(name)
+    return differ
+
+
+def side_by_side(
+    commands: dict[str, list[str]], repeats: int, folders: Path, out_flag: str
+) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
+    """Wall and CPU times of each command per repeat, alternating their order; each run writes a fresh folder."""
+    names = list(commands)
+    walls: dict[str, list[float]] = {name: [] for name in names}
+    cpus: dict[str, list[float]] = {name: [] for name in names}
+    for repeat in range(repeats):
+        for name in names if repeat % 2 == 0 else names[::-1]:
+            target = folders / f"{name}-{repeat}"
+            wall, cpu = timed([*commands[name], out_flag, str(target)])
+            walls[name].append(wall)
+            cpus[name].append(cpu)
+            print(f"  repeat {repeat + 1}/{repeats} {name}: {wall:.2f} s wall, {cpu:.2f} s CPU, load "
+                  f"{os.getloadavg()[0]:.1f}", flush=True)
+    return walls, cpus
+
+
+def summary(walls: list[float], cpus: list[float]) -> dict[str, Any]:
+    """Median and min of the wall times, median CPU time, and every time [s]."""
+    return {"median": statistics.median(walls), "min": min(walls), "times": [round(t, 3) for t in walls],
+            "cpu_median": statistics.median(cpus), "cpu_times": [round(t, 3) for t in cpus]}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and write its JSON."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--python", default=sys.executable, help="our Python (default: this one)")
+    parser.add_argument("--baseline-python", default=None, help="the other checkout's Python (omit: ours alone)")
+    parser.add_argument("--repeats", type=int, default=5, help="runs of each command (default 5)")
+    parser.add_argument("--paper-args", default="", help="more options of clik-pin paper, e.g. '--quick'")
+    parser.add_argument("--sweep", action="store_true", help="also time clik-pin sweep on 1 and 2 workers")
+    parser.add_argument("--out", default="results/bench/paper.json", help="the JSON report")
+    args = parser.parse_args(argv)
+    if args.repeats < 1:
+        parser.error("--repeats must be >= 1")
+    report: dict[str, Any] = {"repeats": args.repeats, "cpu_count": os.cpu_count(), "paper_args": args.paper_args,
+                              "load_average_before": list(os.getloadavg())}
+    pythons = {"ours": args.python, **({"baseline": args.baseline_python} if args.baseline_python else {})}
+    report["clik_pin"] = {name: clik_pin_location(python) for name, python in pythons.items()}
+    for name, location in report["clik_pin"].items():
+        print(f"{name}: {pythons[name]} imports {location}")
+    extra = shlex.split(args.paper_args)
+    with tempfile.TemporaryDirectory(prefix="bench_paper.") as scratch:
+        folders = Path(scratch)
+        commands = {name: [python, "-m", "clik_pin", "paper", "-q", *extra] for name, python in pythons.items()}
+        print(f"clik-pin paper {args.paper_args}".rstrip() + f", {args.repeats} repeats:")
+        times, cpus = side_by_side(commands, args.repeats, folders, "--out")
+        report["paper"] = {name: summary(values, cpus[name]) for name, values in times.items()}
+        if "baseline" in times:
+            ratio = statistics.median(times["ours"]) / statistics.median(times["baseline"])
+            cpu_ratio = statistics.median(cpus["ours"]) / statistics.median(cpus["baseline"])
+            report["paper"].update(ratio=ratio, cpu_ratio=cpu_ratio)
+            report["paper"]["differing_files"] = different_files(folders / "ours-0", folders / "baseline-0")
+            print(f"ours / baseline = {ratio:.3f} wall, {cpu_ratio:.3f} CPU (medians); outputs differ in: "
+                  f"{report['paper']['differing_files'] or 'nothing but wall times'}")
+        if args.sweep:
+            sweep = [args.python, "-m", "clik_pin", "sweep", *SWEEP_ARGS]
+            commands = {f"workers{n}": [*sweep, "--workers", str(n)] for n in (1, 2)}
+            print(f"clik-pin sweep {' '.join(SWEEP_ARGS)}, 1 vs 2 workers:")
+            times, cpus = side_by_side(commands, args.repeats, folders, "--out")
+            report["sweep"] = {name: summary(values, cpus[name]) for name, values in times.items()}
+            speedup = statistics.median(times["workers1"]) / statistics.median(times["workers2"])
+            report["sweep"]["speedup"] = speedup
+            print(f"speed-up on 2 workers = {speedup:.2f} (medians)")
+    report["load_average_after"] = list(os.getloadavg())
+    target = Path(args.out)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(json.dumps(report, indent=2) + "\n")
+    print(f"wrote {target}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
