@@ -4,9 +4,10 @@ Each repeat runs both commands once, in alternating order (ours first in even re
 baseline's first in odd ones), each as ``PYTHON -m clik_pin paper --out <fresh folder> -q`` plus
 ``--paper-args``; the report is the median wall time of each and their ratio (ours / baseline).
 Interleaving makes both see the same load of a shared machine; the CPU time of each command
-(its processes' user + system time) is reported too, as what the work costs whatever the load. The outputs of the first repeat
-are compared file by file: equal bytes, or for the CSVs and ``summary.json`` equal apart from
-the wall-time fields (``seconds``), which differ between any two runs.
+(its processes' user + system time) is reported too, as what the work costs whatever the load.
+The outputs of the first repeat are compared file by file: equal bytes, or for the CSVs and
+``summary.json`` equal apart from the wall-time fields (``seconds``), which differ between any
+two runs.
 
 With ``--sweep`` it also times ``clik-pin sweep`` (the reproduction's Fig. 1 grid on the
 bundled arm, ``--no-bound``) on 1 and on 2 worker processes, interleaved the same way, and
