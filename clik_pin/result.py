@@ -42,11 +42,17 @@ MAX_RESULT_BYTES = 4 * 2**30
 MAX_ENTRIES = 64
 
 
+#: Types :func:`read_only` returns as they are without looking further.
+_PLAIN = frozenset({str, int, float, bool, type(None), list, tuple})
+
+
 def read_only(value: Any) -> Any:
     """``value`` made read-only: an array as a read-only view, a mapping (nested too) as a read-only mapping.
 
     Other values (numbers, strings, lists) are returned as they are.
     """
+    if type(value) in _PLAIN:  # most entries of params and meta: no ABC check for them
+        return value
     if isinstance(value, np.ndarray):
         if not value.flags.writeable:
             return value

@@ -454,6 +454,8 @@ def _warning(step: int | None, kind: str, message: str) -> dict[str, object]:
 
 def _singular_stretches(near: NDArray[np.bool_], measures: NDArray[np.float64]) -> list[dict[str, object]]:
     """One warning per stretch of near-singular steps after the start."""
+    if not near.any():
+        return []
     flags = near.astype(np.int8)
     starts = np.flatnonzero(np.diff(np.r_[0, flags]) == 1)
     ends = np.flatnonzero(np.diff(np.r_[flags, 0]) == -1)
@@ -594,7 +596,7 @@ def _joints_on_limits(q: NDArray[np.float64], kept: JointLimits | None) -> list[
 
 
 def arm_reach(
-    model: pin.Model, frame_id: int, q: NDArray[np.float64], after: int = 0
+    model: pin.Model, frame_id: int, q: NDArray[np.float64], after: int = 0, data: pin.Data | None = None
 ) -> tuple[NDArray[np.float64], float] | None:
     """Where the frame's chain starts and how far from there it can reach at most, or ``None``.
 
@@ -603,20 +605,29 @@ def arm_reach(
     lengths of its links (the triangle inequality: rotations keep lengths), each prismatic joint
     adding its largest travel; ``None`` with an unbounded prismatic or a multi-DOF joint in the chain.
 
+    Args:
+        model: The robot model.
+        frame_id: The task frame.
+        q: The configuration the chain's first joint is placed at, shape (nq,).
+        after: Configuration index from which joints count (past a held base).
+        data: Scratch data of ``model`` for the forward kinematics (a new one by default).
+
     Returns:
         ``(origin, reach)``: the world position of the chain's first joint at ``q`` [m] and the bound [m].
     """
-    joint_id = int(model.frames[frame_id].parentJoint)
+    frame = model.frames[frame_id]
+    parents = model.parents
+    joint_id = int(frame.parentJoint)
     chain = []
     while joint_id > 0:
         chain.append(joint_id)
-        joint_id = int(model.parents[joint_id])
-    chain = [j for j in reversed(chain) if model.joints[j].idx_q >= after]
-    if not chain:
+        joint_id = int(parents[joint_id])
+    joints = [(j, model.joints[j]) for j in reversed(chain)]
+    joints = [(j, joint) for j, joint in joints if joint.idx_q >= after]
+    if not joints:
         return None
-    reach = float(np.linalg.norm(model.frames[frame_id].placement.translation))
-    for index, joint_id in enumerate(chain):
-        joint = model.joints[joint_id]
+    reach = float(np.linalg.norm(frame.placement.translation))
+    for index, (joint_id, joint) in enumerate(joints):
         if joint.nv != 1 or joint.nq not in (1, 2):  # scalar joints only (nq = 2: continuous revolute)
             return None
         if joint.shortname().startswith("JointModelP"):  # prismatic: its travel adds to the reach
@@ -626,9 +637,9 @@ def arm_reach(
             reach += max(abs(lo), abs(hi))
         if index > 0:
             reach += float(np.linalg.norm(model.jointPlacements[joint_id].translation))
-    data = model.createData()
+    data = model.createData() if data is None else data
     pin.forwardKinematics(model, data, q)
-    return np.array(data.oMi[chain[0]].translation), reach
+    return np.array(data.oMi[joints[0][0]].translation), reach
 
 
 def _out_of_reach(
@@ -643,12 +654,13 @@ def _out_of_reach(
     """
     if isinstance(task, MaskedTask) or task.kind not in ("position", "pose") or not q.size or target.size < 3:
         return []
-    bound = arm_reach(task.model, int(task.frame_id), q[0], after)
+    data = task.model.createData()
+    bound = arm_reach(task.model, int(task.frame_id), q[0], after, data)
     if bound is None:
         return []
     origin, reach = bound
     goal = np.asarray(target[:3], dtype=float)
-    end = np.asarray(task.value(task.model.createData(), q[-1])[:3], dtype=float)
+    end = np.asarray(task.value(data, q[-1])[:3], dtype=float)
     distance = float(np.linalg.norm(goal - origin))
     short = float(np.linalg.norm(goal - end))
     joint = task.model.names[int(task.model.frames[int(task.frame_id)].parentJoint)]
