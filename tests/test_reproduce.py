@@ -166,3 +166,37 @@ def test_cli_sweep_offers_only_the_inverses_it_can_build(tmp_path: Path, capsys:
     assert "invalid choice" in capsys.readouterr().err
     assert main([*argv, "--inverse", "damped"]) == 0
     assert read_csv(tmp_path / "s.csv", SCHEMA)[0]["inverse"] == "damped"
+
+
+def _same_but_wall_times(first: Path, second: Path) -> list[str]:
+    """Files that differ between two output folders beyond the wall times (CSV ``seconds``, summary ``seconds``)."""
+    names = sorted({str(p.relative_to(first)) for p in first.rglob("*") if p.is_file()}
+                   | {str(p.relative_to(second)) for p in second.rglob("*") if p.is_file()})
+    differ = []
+    for name in names:
+        a, b = first / name, second / name
+        if not (a.is_file() and b.is_file()):
+            differ.append(name)
+        elif name.endswith(".csv"):
+            rows_a, rows_b = list(csv.reader(a.open())), list(csv.reader(b.open()))
+            keep = [i for i, column in enumerate(rows_a[0]) if column != "seconds"]
+            if rows_a[0] != rows_b[0] or [[r[i] for i in keep] for r in rows_a] != [[r[i] for i in keep] for r in rows_b]:
+                differ.append(name)
+        elif name == "summary.json":
+            strip = {"seconds", "workers"}
+            ja, jb = json.loads(a.read_text()), json.loads(b.read_text())
+            if {k: v for k, v in ja.items() if k not in strip} != {k: v for k, v in jb.items() if k not in strip}:
+                differ.append(name)
+        elif a.read_bytes() != b.read_bytes():
+            differ.append(name)
+    return differ
+
+
+def test_reproduce_on_a_pool_writes_what_it_writes_serially(tmp_path: Path) -> None:
+    """Side by side on two processes (figures drawn there, the solver report reusing the sweep's runs) or
+    serially in this process: the same bytes in every file but the wall times."""
+    options = dict(grids=TINY, quick=True, replays=False, echo=None)
+    reproduce(tmp_path / "serial", executor=None, **options)
+    reproduce(tmp_path / "pool", workers=2, **options)
+    assert (tmp_path / "pool" / "paper" / "solvers" / "solvers_log.png").read_bytes()[:8] == PNG_MAGIC
+    assert _same_but_wall_times(tmp_path / "serial", tmp_path / "pool") == []

@@ -142,3 +142,28 @@ def test_sweep_builds_inverses_through_the_one_factory() -> None:
         evaluate_point(SweepPoint("ee", 1.0, inverse="task-priority"))
     row = evaluate_point(SweepPoint("ee", 1.0, inverse="singularity-robust"), bound=False)
     assert row["inverse"] == "singularity-robust"
+
+
+@pytest.mark.parametrize("rows", [1, 2, 17, 31])
+def test_decomposition_columns_with_the_path_basis_built_once_equal_decompose(rows: int) -> None:
+    """The basis of the whole path, cut to a run's K+1 rows, is the basis of those rows (stopped runs too)."""
+    import types
+
+    from clik_pin.paper.decomposition import decompose_errors
+    from clik_pin.paper.sweep import decomposition_columns
+    from clik_pin.study.points import build_problem
+
+    for point in (SweepPoint("ie", 30.0, scenario="paper"), SweepPoint("it", 5.0, first_singular=(0.0, 1.0, 1.0))):
+        path = build_problem(point.problem).path
+        error = run_scenario(point.scenario, method=point.method, alpha=point.alpha, warn=False).error[:rows]
+        cached = decomposition_columns(point, types.SimpleNamespace(error=error), build_problem(point.problem))
+        fresh = decompose_errors(error, path.dx_d[:rows], point.first_singular).as_dict()
+        assert cached == fresh  # bit for bit (−inf for a component that is identically zero)
+
+
+def test_grid_checks_the_first_singular_reference() -> None:
+    with pytest.raises(InvalidArgument, match="non-zero"):
+        grid(["ee"], [1.0], first_singular=(0.0, 0.0, 0.0))
+    point = grid(["ee"], [1.0], first_singular=[0, 1, 0])[0]
+    assert point.first_singular == (0.0, 1.0, 0.0) and point.key == SweepPoint("ee", 1.0, solver="-",
+                                                                                iterations="-").key
