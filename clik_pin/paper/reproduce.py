@@ -265,7 +265,7 @@ def reproduce(
     Returns:
         One report per scenario.
     """
-    from clik_pin.paper.replays import replay_stems, write_replay
+    from clik_pin.paper.replays import replay_stems, write_replay, write_replays
     from clik_pin.paper.solvers import write_solver_report
 
     folder = Path(out)
@@ -311,7 +311,8 @@ def reproduce(
             timings["extra_reports"] = time.perf_counter() - extras_started
         else:
             _start_workers(processes)
-            pending = [processes.submit(write_replay, folder, stem) for stem in stems]  # long jobs first
+            # the replays first (the longest job), as one: one worker pays meshcat's import (≈ 2 s)
+            pending = [processes.submit(write_replays, folder, list(scenarios))] if stems else []
             with ThreadPoolExecutor(max_workers=max(1, len(scenarios)), thread_name_prefix="scenario") as threads:
                 outcomes = list(threads.map(scenario_and_solvers, scenarios))
             for job in pending:
