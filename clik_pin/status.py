@@ -510,12 +510,13 @@ def _speed_warnings(
         return [], False
     steps = np.abs(joint_steps(model, q))
     allowed = max_speed * dt
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore"):
         too_fast = ~(steps <= allowed * (1.0 + SPEED_SLACK))
-        ratios = np.where(allowed > 0, steps / allowed, np.where(steps > 0, np.inf, 0.0))
     rows = np.flatnonzero(np.any(too_fast, axis=1))
-    if not rows.size:
+    if not rows.size:  # no step too fast, so none ran away (that is RUNAWAY_FACTOR times too fast)
         return [], False
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratios = np.where(allowed > 0, steps / allowed, np.where(steps > 0, np.inf, 0.0))
     k = int(rows[0])
     joint = int(np.nanargmax(np.where(too_fast[k], ratios[k], -np.inf)))
     worst = np.unravel_index(int(np.nanargmax(np.where(too_fast, ratios, -np.inf))), ratios.shape)

@@ -180,7 +180,8 @@ def _same_but_wall_times(first: Path, second: Path) -> list[str]:
         elif name.endswith(".csv"):
             rows_a, rows_b = list(csv.reader(a.open())), list(csv.reader(b.open()))
             keep = [i for i, column in enumerate(rows_a[0]) if column != "seconds"]
-            if rows_a[0] != rows_b[0] or [[r[i] for i in keep] for r in rows_a] != [[r[i] for i in keep] for r in rows_b]:
+            cells_a, cells_b = ([[r[i] for i in keep] for r in rows] for rows in (rows_a, rows_b))
+            if rows_a[0] != rows_b[0] or cells_a != cells_b:
                 differ.append(name)
         elif name == "summary.json":
             strip = {"seconds", "workers"}

@@ -57,10 +57,14 @@ class ScenarioData:
 
     def __post_init__(self) -> None:
         self.groups = by_label(self.rows)
+        self._series: dict[tuple[str, str], dict[float, float]] = {}
 
     def series(self, label: str, column: str) -> dict[float, float]:
-        """α → value of ``column`` for one method."""
-        return {float(row["alpha"]): float(row[column]) for row in self.groups.get(label, [])}
+        """α → value of ``column`` for one method (built once per method and column: read it, do not change it)."""
+        key = (label, column)
+        if key not in self._series:
+            self._series[key] = {float(row["alpha"]): float(row[column]) for row in self.groups.get(label, [])}
+        return self._series[key]
 
     def stable_until(self, label: str) -> float:
         """The upper end of the method's stable region (its onset, or past the grid)."""
