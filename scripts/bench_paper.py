@@ -133,6 +133,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="runs of each command (default 5)")
     parser.add_argument("--paper-args", default="", help="more options of clik-pin paper, e.g. '--quick'")
     parser.add_argument("--sweep", action="store_true", help="also time clik-pin sweep on 1 and 2 workers")
+    parser.add_argument("--sweep-args", default=shlex.join(SWEEP_ARGS),
+                        help="the sweep's options (default: the Fig. 1 grid, --no-bound)")
     parser.add_argument("--out", default="results/bench/paper.json", help="the JSON report")
     args = parser.parse_args(argv)
     if args.repeats < 1:
@@ -158,9 +160,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"ours / baseline = {ratio:.3f} wall, {cpu_ratio:.3f} CPU (medians); outputs differ in: "
                   f"{report['paper']['differing_files'] or 'nothing but wall times'}")
         if args.sweep:
-            sweep = [args.python, "-m", "clik_pin", "sweep", *SWEEP_ARGS]
+            sweep_args = shlex.split(args.sweep_args)
+            sweep = [args.python, "-m", "clik_pin", "sweep", *sweep_args]
             commands = {f"workers{n}": [*sweep, "--workers", str(n)] for n in (1, 2)}
-            print(f"clik-pin sweep {' '.join(SWEEP_ARGS)}, 1 vs 2 workers:")
+            print(f"clik-pin sweep {args.sweep_args}, 1 vs 2 workers:")
+            report["sweep_args"] = args.sweep_args
             times, cpus = side_by_side(commands, args.repeats, folders, "--out")
             report["sweep"] = {name: summary(values, cpus[name]) for name, values in times.items()}
             speedup = statistics.median(times["workers1"]) / statistics.median(times["workers2"])
