@@ -171,7 +171,7 @@ def test_two_concurrent_cli_sweeps_one_wins_one_is_refused(tmp_path) -> None:
         pytest.skip("the first sweep ended before the second started")  # pragma: no cover - a very fast machine
     assert first.returncode == 0
     assert second.returncode == 2 and "being written by another run" in second.stderr
-    assert len(read_csv(out, SCHEMA)) == 42
+    assert len(read_csv(out, SCHEMA)) == 2 * 1001
 
 
 # 5. Memory without bound -------------------------------------------------------------------

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -163,7 +163,7 @@ def budget_points(scenario: str, grids: PaperGrids = PaperGrids(), inverse: str 
 
 
 def _start_workers(pool: Executor) -> None:
-    """Start the pool's processes now, before this process has threads (a fork copies only the forking thread)."""
+    """Start the pool's processes now, before the sweeps start their threads (a fork copies only the forking one)."""
     pool.submit(int).result()
 
 
@@ -177,11 +177,11 @@ def _scenario(
     budget: bool,
     inverse: str,
     grids: PaperGrids,
-) -> tuple[ScenarioReport, float]:
+) -> tuple[ScenarioReport, float, list[Future[Any]]]:
     """One scenario's sweeps (on ``options["executor"]``), CSVs, figures (drawn on ``draw``), margins and claims.
 
     Returns:
-        Its report and its wall time [s].
+        Its report, its wall time [s] and its figures (still being drawn on ``draw``).
     """
     started = time.perf_counter()
     target = folder / scenario
@@ -217,9 +217,8 @@ def _scenario(
     write_json(target / "margins.json", table)
     write_text(target / "margins.md", markdown_table(table, ORDER) + "\n")
     write_json(target / "claims.json", claims)
-    for figure in figures:
-        figure.result()
-    return ScenarioReport(scenario, target, table, claims, len(rows), rows), time.perf_counter() - started
+    report = ScenarioReport(scenario, target, table, claims, len(rows), rows)
+    return report, time.perf_counter() - started, figures
 
 
 def reproduce(
@@ -240,11 +239,11 @@ def reproduce(
 ) -> list[ScenarioReport]:
     """Run the whole reproduction and write every file (module docstring).
 
-    On a pool (``executor="process"`` with ``workers`` > 1, or any executor) the scenarios run
-    side by side: one thread of this process per scenario hands its sweeps' runs, its figures
-    and its solver report to the pool, and the replays go there first; so the pool never waits
-    for this process to draw. Serially (``executor=None`` or one worker) everything runs here,
-    in order. The files are the same either way.
+    On its own process pool (``executor="process"`` with ``workers`` > 1) the figures and the
+    replays are drawn in the pool's processes (the replays first) while this process goes on with
+    the next sweep, so the pool does not wait for this process to draw. Otherwise (``executor=None``,
+    one worker, or an executor given) the figures are drawn here, in turn. The files are the same
+    either way. Ctrl-C keeps each sweep's finished rows, as before.
 
     Args:
         out: Output folder (one subfolder per scenario).
@@ -265,7 +264,7 @@ def reproduce(
     Returns:
         One report per scenario.
     """
-    from clik_pin.paper.replays import replay_stems, write_replay, write_replays
+    from clik_pin.paper.replays import replay_stems, write_replays
     from clik_pin.paper.solvers import write_solver_report
 
     folder = Path(out)
@@ -279,47 +278,36 @@ def reproduce(
     else:
         assert not isinstance(executor, str)
         pool = executor
-    # side by side only on processes: the figures are drawn there (pyplot is not thread-safe)
-    processes = pool if isinstance(pool, ProcessPoolExecutor) else None
+    # the figures and replays are drawn in the processes of its own pool (pyplot is not thread-safe; a given
+    # executor gets the runs only)
+    processes = own_pool
     timings: dict[str, float] = {}
     options: dict[str, Any] = {"executor": pool, "workers": workers, "resume": resume, "progress": progress}
     settings: dict[str, Any] = {"quick": quick, "budget": budget, "inverse": inverse, "grids": grids}
 
-    def solvers(report: ScenarioReport) -> float:
-        begun = time.perf_counter()
-        # Fig. 1 per solver reuses the sweep's runs of Algorithm 1 and of the explicit methods
-        write_solver_report(folder / report.scenario / "solvers", pool, scenario=report.scenario, quick=quick,
-                            resume=False, progress=progress, known=report.rows, draw=processes)
-        return time.perf_counter() - begun
-
-    def scenario_and_solvers(scenario: str) -> tuple[ScenarioReport, float, float]:
-        report, seconds = _scenario(scenario, folder, processes, options, **settings)
-        return report, seconds, solvers(report) if solver_report else 0.0
-
+    figures: list[Future[Any]] = []  # drawn in the pool's processes while this process goes on
     try:
-        stems = replay_stems(list(scenarios)) if replays else []
-        if processes is None:
-            done = [_scenario(scenario, folder, None, options, **settings) for scenario in scenarios]
-            reports = [report for report, _ in done]
-            timings.update({report.scenario: seconds for report, seconds in done})
-            extras_started = time.perf_counter()
-            if solver_report:
-                for report in reports:
-                    solvers(report)
-            for stem in stems:
-                write_replay(folder, stem)
-            timings["extra_reports"] = time.perf_counter() - extras_started
-        else:
+        if processes is not None:
             _start_workers(processes)
-            # the replays first (the longest job), as one: one worker pays meshcat's import (≈ 2 s)
-            pending = [processes.submit(write_replays, folder, list(scenarios))] if stems else []
-            with ThreadPoolExecutor(max_workers=max(1, len(scenarios)), thread_name_prefix="scenario") as threads:
-                outcomes = list(threads.map(scenario_and_solvers, scenarios))
-            for job in pending:
-                job.result()
-            reports = [report for report, _, _ in outcomes]
-            timings.update({report.scenario: seconds for report, seconds, _ in outcomes})
-            timings["extra_reports"] = sum(extra for _, _, extra in outcomes)  # the solver reports, side by side
+            if replays and replay_stems(list(scenarios)):  # the longest job first, as one: one worker pays
+                figures.append(processes.submit(write_replays, folder, list(scenarios)))  # meshcat's import
+        reports = []
+        for scenario in scenarios:
+            report, seconds, drawn = _scenario(scenario, folder, processes, options, **settings)
+            reports.append(report)
+            figures += drawn
+            timings[scenario] = seconds
+        extras_started = time.perf_counter()
+        if solver_report:
+            for report in reports:  # Fig. 1 per solver reuses the sweep's runs of Algorithm 1 and the explicit methods
+                write_solver_report(folder / report.scenario / "solvers", pool, scenario=report.scenario,
+                                    quick=quick, resume=False, progress=progress, known=report.rows,
+                                    draw=processes, drawing=figures)
+        if replays and processes is None:
+            write_replays(folder, list(scenarios))
+        for figure in figures:
+            figure.result()
+        timings["extra_reports"] = time.perf_counter() - extras_started
         write_text(
             folder / "claims.md", claims_markdown({report.scenario: report.claims for report in reports}) + "\n"
         )

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -203,6 +203,7 @@ def write_solver_report(
     progress: bool | None = None,
     known: Sequence[dict[str, Any]] = (),
     draw: ProcessPoolExecutor | None = None,
+    drawing: list[Future[Any]] | None = None,
 ) -> dict[str, Path]:
     """Run both solver sweeps and write their CSVs, figures and table into ``out_dir``.
 
@@ -219,8 +220,9 @@ def write_solver_report(
             its runs of the points of Fig. 1 per solver (EE, ET, and IE, IT with Algorithm 1 and
             the same inverse) are taken from there, without their Theorem 1 columns, instead of
             being run again.
-        draw: A process pool to draw the two figures on while this thread goes on (``None``:
-            here, in turn).
+        draw: A process pool to draw the two figures on (``None``: here, in turn).
+        drawing: With ``draw``: the figures' futures are appended here and not waited for (the
+            caller waits); by default they are waited for before this returns.
 
     Returns:
         The written files by role: ``fig1_csv``, ``log_csv``, ``fig1_png``, ``log_png``,
@@ -267,6 +269,9 @@ def write_solver_report(
         ]
     )
     write_text(paths["table"], text)
-    for figure in figures:
-        figure.result()
+    if drawing is not None:
+        drawing += figures
+    else:
+        for figure in figures:
+            figure.result()
     return paths
