@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor
-from dataclasses import dataclass
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +48,7 @@ from clik_pin.paper.constants import (
     QUICK_STEP,
     SCENARIO_NAMES,
 )
-from clik_pin.paper.figures import gain_sweep_figure
+from clik_pin.paper.figures import draw_on, gain_sweep_figure
 from clik_pin.paper.margins import margins, markdown_table, text_table
 from clik_pin.paper.sweep import SweepPoint, grid, row_key, sweep, write_csv
 from clik_pin.study.sweep import PROCESS, alpha_grid, process_pool
@@ -67,6 +67,7 @@ class ScenarioReport:
         margins: Margins table (label → entry).
         claims: Claim verdicts.
         runs: Number of sweep rows.
+        rows: The sweep's rows (Figs. 1 and 2).
     """
 
     scenario: str
@@ -74,6 +75,7 @@ class ScenarioReport:
     margins: dict[str, dict[str, Any]]
     claims: list[dict[str, str]]
     runs: int
+    rows: list[dict[str, Any]] = field(default_factory=list, repr=False)
 
 
 Span = tuple[float, float, float]
@@ -99,14 +101,15 @@ class PaperGrids:
 
 
 def paper_points(
-    scenario: str, *, quick: bool = False, grids: PaperGrids = PaperGrids()
+    scenario: str, *, quick: bool = False, grids: PaperGrids = PaperGrids(), inverse: str = INVERSE
 ) -> tuple[list[SweepPoint], list[SweepPoint]]:
     """The Fig. 1 and Fig. 2 grids of one scenario (``grids``, with their quick step if ``quick``)."""
     (start1, stop1, step1), (start2, stop2, step2) = grids.fig1_alpha, grids.fig2_alpha
     if quick:
         step1 = step2 = grids.quick_step
-    fig1 = grid(FIG1_METHODS, alpha_grid(start1, stop1, step1), scenarios=[scenario])
-    fig2 = grid(("theta",), alpha_grid(start2, stop2, step2), thetas=grids.thetas, scenarios=[scenario])
+    fig1 = grid(FIG1_METHODS, alpha_grid(start1, stop1, step1), scenarios=[scenario], inverse=inverse)
+    fig2 = grid(("theta",), alpha_grid(start2, stop2, step2), thetas=grids.thetas, scenarios=[scenario],
+                inverse=inverse)
     return fig1, fig2
 
 
@@ -150,12 +153,72 @@ def figure_sweep(
     return table
 
 
-def budget_points(scenario: str, grids: PaperGrids = PaperGrids()) -> list[SweepPoint]:
+def budget_points(scenario: str, grids: PaperGrids = PaperGrids(), inverse: str = INVERSE) -> list[SweepPoint]:
     """IE and IT near their onsets, iterated to convergence (``BUDGET_RULE`` of the constants)."""
     points = []
     for method, (start, stop, step) in grids.budget:
-        points += grid((method,), alpha_grid(start, stop, step), scenarios=[scenario], iterations=[BUDGET_RULE])
+        points += grid((method,), alpha_grid(start, stop, step), scenarios=[scenario], iterations=[BUDGET_RULE],
+                       inverse=inverse)
     return points
+
+
+def _start_workers(pool: Executor) -> None:
+    """Start the pool's processes now, before the sweeps start their threads (a fork copies only the forking one)."""
+    pool.submit(int).result()
+
+
+def _scenario(
+    scenario: str,
+    folder: Path,
+    draw: ProcessPoolExecutor | None,
+    options: dict[str, Any],
+    *,
+    quick: bool,
+    budget: bool,
+    inverse: str,
+    grids: PaperGrids,
+) -> tuple[ScenarioReport, float, list[Future[Any]]]:
+    """One scenario's sweeps (on ``options["executor"]``), CSVs, figures (drawn on ``draw``), margins and claims.
+
+    Returns:
+        Its report, its wall time [s] and its figures (still being drawn on ``draw``).
+    """
+    started = time.perf_counter()
+    target = folder / scenario
+    fig1, fig2 = paper_points(scenario, quick=quick, grids=grids, inverse=inverse)
+    rows = sweep(fig1 + fig2, csv_path=target / "sweep.csv", description=f"{scenario} Figs. 1-2", **options)
+    keys1 = {point.key for point in fig1}
+    rows1 = [row for row in rows if row_key(row) in keys1]
+    rows2 = [row for row in rows if row_key(row) not in keys1]
+    write_csv(rows1, target / "fig1.csv")
+    write_csv(rows2, target / "fig2.csv")
+    table = margins(rows)
+    budget_table: dict[str, dict[str, Any]] = {}
+    if budget:
+        budget_rows = sweep(
+            budget_points(scenario, grids, inverse),
+            csv_path=target / "budget.csv",
+            description=f"{scenario} converged iteration",
+            **options,
+        )
+        budget_table = margins(budget_rows)
+        for label, entry in budget_table.items():
+            if label in table:
+                table[label]["onset_converged_iteration"] = entry["onset"]
+    onsets = {label: entry["onset"] for label, entry in table.items()}
+    title = f"scenario {scenario!r}"
+    figures = [
+        draw_on(draw, gain_sweep_figure, rows1, FIG1_METHODS, target / "fig1.png",
+              title=f"Fig. 1 (EE, IE, ET, IT), {title}", onsets=onsets),
+        draw_on(draw, gain_sweep_figure, rows2, FIG2_LABELS, target / "fig2.png",
+              title=f"Fig. 2 (ϑ-method), {title}", onsets=onsets),
+    ]
+    claims = check_claims(ScenarioData(scenario, rows, table, budget_table))
+    write_json(target / "margins.json", table)
+    write_text(target / "margins.md", markdown_table(table, ORDER) + "\n")
+    write_json(target / "claims.json", claims)
+    report = ScenarioReport(scenario, target, table, claims, len(rows), rows)
+    return report, time.perf_counter() - started, figures
 
 
 def reproduce(
@@ -176,6 +239,12 @@ def reproduce(
 ) -> list[ScenarioReport]:
     """Run the whole reproduction and write every file (module docstring).
 
+    On its own process pool (``executor="process"`` with ``workers`` > 1) the figures and the
+    replays are drawn in the pool's processes (the replays first) while this process goes on with
+    the next sweep, so the pool does not wait for this process to draw. Otherwise (``executor=None``,
+    one worker, or an executor given) the figures are drawn here, in turn. The files are the same
+    either way. Ctrl-C keeps each sweep's finished rows, as before.
+
     Args:
         out: Output folder (one subfolder per scenario).
         scenarios: Scenario names.
@@ -195,59 +264,50 @@ def reproduce(
     Returns:
         One report per scenario.
     """
+    from clik_pin.paper.replays import replay_stems, write_replays
+    from clik_pin.paper.solvers import write_solver_report
+
     folder = Path(out)
     started = time.perf_counter()
     own_pool = None
-    pool: Executor | str | None = executor
+    pool: Executor | None
     if executor == PROCESS and workers > 1:
         pool = own_pool = process_pool(workers)
-    elif executor == PROCESS:
+    elif executor == PROCESS or executor is None:
         pool = None
-    reports: list[ScenarioReport] = []
+    else:
+        assert not isinstance(executor, str)
+        pool = executor
+    # the figures and replays are drawn in the processes of its own pool (pyplot is not thread-safe; a given
+    # executor gets the runs only)
+    processes = own_pool
     timings: dict[str, float] = {}
-    sweep_options: dict[str, Any] = {
-        "executor": pool, "workers": workers, "resume": resume, "progress": progress, "inverse": inverse
-    }
+    options: dict[str, Any] = {"executor": pool, "workers": workers, "resume": resume, "progress": progress}
+    settings: dict[str, Any] = {"quick": quick, "budget": budget, "inverse": inverse, "grids": grids}
+
+    figures: list[Future[Any]] = []  # drawn in the pool's processes while this process goes on
     try:
+        if processes is not None:
+            _start_workers(processes)
+            if replays and replay_stems(list(scenarios)):  # the longest job first, as one: one worker pays
+                figures.append(processes.submit(write_replays, folder, list(scenarios)))  # meshcat's import
+        reports = []
         for scenario in scenarios:
-            scenario_started = time.perf_counter()
-            target = folder / scenario
-            fig1, fig2 = paper_points(scenario, quick=quick, grids=grids)
-            rows = sweep(
-                fig1 + fig2, csv_path=target / "sweep.csv", description=f"{scenario} Figs. 1-2", **sweep_options
-            )
-            keys1 = {point.key for point in fig1}
-            rows1 = [row for row in rows if row_key(row) in keys1]
-            rows2 = [row for row in rows if row_key(row) not in keys1]
-            write_csv(rows1, target / "fig1.csv")
-            write_csv(rows2, target / "fig2.csv")
-            table = margins(rows)
-            budget_table: dict[str, dict[str, Any]] = {}
-            if budget:
-                budget_rows = sweep(
-                    budget_points(scenario, grids),
-                    csv_path=target / "budget.csv",
-                    description=f"{scenario} converged iteration",
-                    **sweep_options,
-                )
-                budget_table = margins(budget_rows)
-                for label, entry in budget_table.items():
-                    if label in table:
-                        table[label]["onset_converged_iteration"] = entry["onset"]
-            onsets = {label: entry["onset"] for label, entry in table.items()}
-            title = f"scenario {scenario!r}"
-            gain_sweep_figure(
-                rows1, FIG1_METHODS, target / "fig1.png", title=f"Fig. 1 (EE, IE, ET, IT), {title}", onsets=onsets
-            )
-            gain_sweep_figure(
-                rows2, FIG2_LABELS, target / "fig2.png", title=f"Fig. 2 (ϑ-method), {title}", onsets=onsets
-            )
-            claims = check_claims(ScenarioData(scenario, rows, table, budget_table))
-            write_json(target / "margins.json", table)
-            write_text(target / "margins.md", markdown_table(table, ORDER) + "\n")
-            write_json(target / "claims.json", claims)
-            timings[scenario] = time.perf_counter() - scenario_started
-            reports.append(ScenarioReport(scenario, target, table, claims, len(rows)))
+            report, seconds, drawn = _scenario(scenario, folder, processes, options, **settings)
+            reports.append(report)
+            figures += drawn
+            timings[scenario] = seconds
+        extras_started = time.perf_counter()
+        if solver_report:
+            for report in reports:  # Fig. 1 per solver reuses the sweep's runs of Algorithm 1 and the explicit methods
+                write_solver_report(folder / report.scenario / "solvers", pool, scenario=report.scenario,
+                                    quick=quick, resume=False, progress=progress, known=report.rows,
+                                    draw=processes, drawing=figures)
+        if replays and processes is None:
+            write_replays(folder, list(scenarios))
+        for figure in figures:
+            figure.result()
+        timings["extra_reports"] = time.perf_counter() - extras_started
         write_text(
             folder / "claims.md", claims_markdown({report.scenario: report.claims for report in reports}) + "\n"
         )
@@ -256,20 +316,9 @@ def reproduce(
             "\n\n".join(f"### `{report.scenario}`\n\n{markdown_table(report.margins, ORDER)}" for report in reports)
             + "\n",
         )
-        extras_started = time.perf_counter()
-        if solver_report:
-            from clik_pin.paper.solvers import write_solver_report
-
-            for scenario in scenarios:
-                write_solver_report(folder / scenario / "solvers", pool, scenario=scenario, quick=quick, resume=False)
-        if replays:
-            from clik_pin.paper.replays import write_replays
-
-            write_replays(folder, list(scenarios))
-        timings["extra_reports"] = time.perf_counter() - extras_started
     finally:
         if own_pool is not None:
-            own_pool.shutdown()
+            own_pool.shutdown(cancel_futures=True)
     total = time.perf_counter() - started
     write_json(
         folder / "summary.json",
@@ -289,4 +338,3 @@ def reproduce(
             echo(text_table(report.margins, ORDER))
         echo(f"\nwrote {folder}/ in {total:.1f} s")
     return reports
-
