@@ -32,6 +32,7 @@ from clik_pin.inverse import make_inverse
 from clik_pin.paper.scenarios import get_scenario, scenario_start
 from clik_pin.robot import Robot, load_robot
 from clik_pin.simulate import run as run_clik
+from clik_pin.spec import ClikSpec
 
 EXAMPLES = """  clik-pin run --scenario paper --method it --alpha 5 --out run.npz
   clik-pin run --robot urdf/elbow3r.urdf --frame ee --scenario paper-consistent --method theta --theta 0.65 --alpha 10
@@ -225,11 +226,14 @@ def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
     if args.q0 is None and posture is None:  # the default start, which build_problem took
         posture = defaults.start_posture(built.robot)
     with progress(args, built.path.n_steps, "run") as bar:
+        spec = ClikSpec(
+            task=built.task, method=args.method, alpha=args.alpha, theta=args.theta, solver=args.solver,
+            iterations=args.iterations, inverse=inverse, limits=_limits(args, scenario=False),
+            velocity_limits=args.velocity_limits, tolerance=args.tolerance, free_base=args.free_base,
+        )
         result = run_clik(
-            built.robot, built.task.frame, built.path, built.q0, method=args.method, alpha=args.alpha, theta=args.theta,
-            task=built.task, solver=args.solver, iterations=args.iterations, inverse=inverse, on_singular="stop",
-            limits=_limits(args, scenario=False), velocity_limits=args.velocity_limits, tolerance=args.tolerance,
-            warn=False, callback=_step_progress(bar), free_base=args.free_base,
+            built.robot, built.task.frame, built.path, built.q0, spec, on_singular="stop", warn=False,
+            callback=_step_progress(bar),
             extra_params={
                 "scenario": None, "target": built.path.x_d[-1].tolist(), "scaling": problem.scaling,
                 "offset": args.offset, "rotate_deg": args.rotate_deg, "target_pose": args.target_pose,

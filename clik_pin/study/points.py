@@ -417,6 +417,7 @@ def evaluate_point(point: RunPoint, bound: bool = True) -> Row:
     """
     from clik_pin.law import ClikLaw
     from clik_pin.simulate import run
+    from clik_pin.spec import ClikSpec
     from clik_pin.study.theorem1 import run_bound
 
     layout = point.layout
@@ -435,11 +436,7 @@ def evaluate_point(point: RunPoint, bound: bool = True) -> Row:
     try:
         built = build_problem(problem)
         inverse = _inverse(problem.inverse, problem.damping)
-        result = run(
-            built.robot,
-            built.task.frame,
-            built.path,
-            built.q0,
+        spec = ClikSpec(
             task=built.task,
             method=point.method,
             theta=point.theta,
@@ -448,9 +445,9 @@ def evaluate_point(point: RunPoint, bound: bool = True) -> Row:
             iterations=point.iterations if method.implicit else "paper",
             inverse=inverse,
             limits=problem.limits,
-            on_singular="stop",
-            warn=False,  # a sweep records verdicts in its rows, not as warnings
         )
+        # a sweep records verdicts in its rows, not as warnings
+        result = run(built.robot, built.task.frame, built.path, built.q0, spec, on_singular="stop", warn=False)
     except Exception as error:  # noqa: BLE001 - a point that fails is a row, never a lost chunk
         if layout.failures == "raise":
             raise
