@@ -139,11 +139,6 @@ def _is_minimum_norm(inverse: GeneralizedInverse) -> bool:
     return type(inverse) is MinimumNorm
 
 
-def _built_in_kind(task: Task) -> str | None:
-    """The core's name of ``task``'s kind when the core computes it itself, else ``None`` (``tasks.core_kind_of``)."""
-    return core_kind_of(type(task))
-
-
 def is_external_task(task: Task) -> bool:
     """Whether the core runs ``task`` by calling it back: any task it does not compute itself.
 
@@ -153,7 +148,7 @@ def is_external_task(task: Task) -> bool:
     its ``error`` and ``integrate``.
     """
     inner = task.task if type(task) is MaskedTask else task
-    return _built_in_kind(inner) is None
+    return core_kind_of(type(inner)) is None
 
 
 def gives_derivatives(task: Task) -> bool:
@@ -239,7 +234,7 @@ def core_config(
             task_config.update(external_derivatives=lambda q: task.jacobian_derivatives(data, q))
     else:
         rows = [int(i) for i in task.indices] if type(task) is MaskedTask else []
-        task_config = {"task": _built_in_kind(inner), "frame_id": int(task.frame_id), "rows": rows}
+        task_config = {"task": core_kind_of(type(inner)), "frame_id": int(task.frame_id), "rows": rows}
     config: dict[str, Any] = {
         **task_config,
         "alpha": float(law.alpha),

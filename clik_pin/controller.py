@@ -139,12 +139,7 @@ class ClikController:
         self.path = path
         self.dt = float(path.dt if path is not None else dt)
         self.velocity_frame = _checked_velocity_frame(velocity_frame, self.task, path)
-        spec_ = self.spec
-        self._options: dict[str, Any] = dict(
-            alpha=spec_.alpha, method=spec_.method, theta=spec_.theta, solver=spec_.solver,
-            iterations=spec_.iterations, inverse=spec_.inverse, limits=spec_.limits,
-            velocity_limits=spec_.velocity_limits, free_base=spec_.free_base,
-        )
+        self._options: dict[str, Any] = self.spec.stepper_options()
         self.k = 0
         self._lock = threading.Lock()
         self._warned_prediction = False

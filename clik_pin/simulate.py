@@ -198,12 +198,7 @@ def prepare_run(
         start = task_obj.value(loaded.model.createData(), q0)
         target = task_value(path, task_obj.value_size, "the target")
         path = geodesic(start, target, defaults.TARGET_STEPS, defaults.DT, ops=task_obj)
-    iterations = defaults.ITERATIONS if spec.iterations is None else spec.iterations
-    stepper = make_stepper(
-        task_obj, path, alpha=spec.alpha, method=spec.method, theta=spec.theta, solver=spec.solver,
-        iterations=iterations, inverse=spec.inverse, limits=spec.limits,
-        velocity_limits=spec.velocity_limits, free_base=spec.free_base,
-    )
+    stepper = make_stepper(task_obj, path, **spec.stepper_options())
     if stepper.joint_limits is not None:
         stepper.joint_limits.check(q0)
     recorder = LimitRecorder(stepper, path.n_steps, callback)

@@ -37,6 +37,10 @@ from clik_pin.status import Tolerance
 from clik_pin.tasks import TASKS, Task
 from clik_pin.validation import non_negative
 
+#: The fields a stepper is built from (:meth:`ClikSpec.stepper_options`).
+_STEPPER_FIELDS = (
+    "alpha", "method", "theta", "solver", "iterations", "inverse", "limits", "velocity_limits", "free_base",
+)
 #: The joint-limit modes a spec names (or ``None``: saturate where the model has limits, True, False).
 LIMIT_MODES = ("saturate", "clamp", "off")
 
@@ -135,6 +139,10 @@ class ClikSpec:
         if spec is not None and not isinstance(spec, ClikSpec):
             raise InvalidArgument(f"spec must be a ClikSpec, got {type(spec).__name__}")
         return (spec or cls()).replace(**overrides)
+
+    def stepper_options(self) -> dict[str, Any]:
+        """The keywords of :func:`clik_pin.stepping.make_stepper` this spec gives (all but task and tolerance)."""
+        return {name: getattr(self, name) for name in _STEPPER_FIELDS}
 
     def describe(self) -> dict[str, object]:
         """JSON-ready description (what a result header records of it)."""
