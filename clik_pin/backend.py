@@ -53,6 +53,7 @@ from clik_pin.inverse import (
     NullSpaceObjective,
     Posture,
     SingularityRobust,
+    StackInverse,
     TaskPriority,
 )
 from clik_pin.law import NO_EXACT_DERIVATIVE, ClikLaw
@@ -61,7 +62,7 @@ from clik_pin.poses import ROTATION_TOLERANCE
 from clik_pin.result import RunRecord
 from clik_pin.saturation import VelocityBounds
 from clik_pin.stops import StopRule, core_stop_reason
-from clik_pin.tasks import MaskedTask, Task, core_kind_of
+from clik_pin.tasks import MaskedTask, RelativePoseTask, RelativePositionTask, Task, TaskStack, core_kind_of
 
 _PRIMARY_INVERSES = (MinimumNorm, DampedLeastSquares, SingularityRobust)
 _BUILD_HINT = "install clik-pin with a C++17 compiler (pip install -e . in the repository; see README.md)"
@@ -108,14 +109,34 @@ def uncovered(law: ClikLaw, solver: ImplicitSolver | None, space: object) -> str
     inner = task.task if type(task) is MaskedTask else task
     if solver is not None and type(solver) not in (FixedPoint, Newton, QuasiNewton):
         return f"the solver is a {type(solver).__name__}; the core runs FixedPoint, Newton and QuasiNewton"
+    if type(task) is TaskStack:
+        external = [m.name for m in task.members if is_external_task(m.task)]
+        if external:
+            return (f"the stack's task {external[0]!r} is not a built-in task (the core runs a stack of position, "
+                    "orientation, pose, planar, com and relative tasks, masked or not)")
+        if is_external_inverse(_stack_primary(law.inverse)):
+            return "a stack's first level takes a built-in inverse (minimum-norm, damped, singularity-robust)"
     if type(solver) is Newton:  # in the order the reference's eq. (26) meets them
-        if not _is_minimum_norm(law.inverse):
+        stacked = law.inverse.primary if type(law.inverse) is StackInverse else law.inverse
+        if type(law.inverse) is StackInverse and law.inverse.prioritized:
+            return ("the exact law derivative needs a stack of one level (weights), not priorities; "
+                    "use the quasi-newton solver or put the tasks in one level")
+        if not _is_minimum_norm(stacked):
             return (f"the exact law derivative needs the minimum-norm inverse, not {law.inverse.name!r}; "
                     "use the quasi-newton solver or the minimum-norm inverse")
+        masked_groups = [m for m in task.members if type(m.task) is MaskedTask and not m.task.vector_error] \
+            if type(task) is TaskStack else []
+        if masked_groups:
+            return (f"the error Jacobian of a masked {masked_groups[0].task.kind} task needs the full inner Jacobian; "
+                    f"{NO_EXACT_DERIVATIVE}")
         if type(task) is MaskedTask and not inner.vector_error:
             return (f"the error Jacobian of a masked {inner.kind} task needs the full inner Jacobian; "
                     f"{NO_EXACT_DERIVATIVE}")
         if not gives_derivatives(task):
+            if type(task) is TaskStack:
+                missing = next(m for m in task.members if not gives_derivatives(m.task))
+                return (f"the stack's task {missing.name!r} ({missing.task.kind}) does not provide Jacobian "
+                        f"derivatives; {NO_EXACT_DERIVATIVE}")
             return f"the {inner.kind} task does not provide Jacobian derivatives; {NO_EXACT_DERIVATIVE}"
     if type(space) is LimitedSpace:
         space = space.space
@@ -137,6 +158,13 @@ def check_covered(law: ClikLaw, solver: ImplicitSolver | None, space: object) ->
 
 def _is_minimum_norm(inverse: GeneralizedInverse) -> bool:
     return type(inverse) is MinimumNorm
+
+
+def _stack_primary(inverse: GeneralizedInverse) -> GeneralizedInverse:
+    """The first level's inverse of a stack's combination (under a TaskPriority's objective)."""
+    if type(inverse) is TaskPriority:
+        inverse = inverse.primary
+    return inverse.primary if type(inverse) is StackInverse else inverse
 
 
 def is_external_task(task: Task) -> bool:
@@ -170,7 +198,7 @@ def is_external_inverse(inverse: GeneralizedInverse) -> bool:
     singularity-robust and task-priority ones (a subclass of one of them is the user's); the
     core calls its ``apply_at(J, t, q)`` too when it overrides it.
     """
-    return isinstance(inverse, GeneralizedInverse) and type(inverse) not in (TaskPriority, *_PRIMARY_INVERSES)
+    return isinstance(inverse, GeneralizedInverse) and type(inverse) not in (TaskPriority, StackInverse, *_PRIMARY_INVERSES)
 
 
 # ----------------------------------------------------------------------------------- conversion
@@ -232,9 +260,10 @@ def core_config(
                                external_error_jacobian=task.error_jacobian)
         if gives_derivatives(task):
             task_config.update(external_derivatives=lambda q: task.jacobian_derivatives(data, q))
+    elif type(task) is TaskStack:
+        task_config = {"task": "stack", "rows": [], "members": [_frame_task_config(m.task) for m in task.members]}
     else:
-        rows = [int(i) for i in task.indices] if type(task) is MaskedTask else []
-        task_config = {"task": core_kind_of(type(inner)), "frame_id": int(task.frame_id), "rows": rows}
+        task_config = _frame_task_config(task)
     config: dict[str, Any] = {
         **task_config,
         "alpha": float(law.alpha),
@@ -260,10 +289,26 @@ def core_config(
     return config
 
 
+def _frame_task_config(task: Task) -> dict[str, Any]:
+    """The core's description of a built-in task: its kind, frame (and frame B), the rows a mask keeps."""
+    inner = task.task if type(task) is MaskedTask else task
+    rows = [int(i) for i in task.indices] if type(task) is MaskedTask else []
+    config: dict[str, Any] = {"task": core_kind_of(type(inner)), "frame_id": int(task.frame_id), "rows": rows}
+    if isinstance(inner, (RelativePoseTask, RelativePositionTask)):
+        config["reference_id"] = int(inner.reference_id)
+    return config
+
+
 def _inverse_config(inverse: GeneralizedInverse) -> dict[str, Any]:
     config: dict[str, Any] = {"objective": "none"}
     if type(inverse) is TaskPriority:
         config.update(_objective_config(inverse.objective))
+        inverse = inverse.primary
+    if type(inverse) is StackInverse:  # a stack's weights and levels around its first level's inverse
+        if inverse.row_scale is not None:
+            config["row_scale"] = np.asarray(inverse.row_scale, dtype=float)
+        config.update(level_sizes=list(inverse.level_sizes), level_threshold=float(inverse.lower.threshold),
+                      level_max_damping=float(inverse.lower.max_damping))
         inverse = inverse.primary
     if is_external_inverse(inverse):
         config.update(inverse="external", external_inverse=inverse.apply)

@@ -419,6 +419,83 @@ class TaskPriority(GeneralizedInverse):
         return {"inverse": self.name, "primary": self.primary.describe(), **self.objective.describe()}
 
 
+#: A level's singular values below this fraction of its largest leave the null space to the
+#: levels below (``PROJECTOR_RANK_TOLERANCE`` in ``src/clik_core/inverse.hpp``).
+PROJECTOR_RANK_TOLERANCE = 1e-10
+
+
+class StackInverse(GeneralizedInverse):
+    r"""How a task stack's rows combine (:mod:`clik_pin.tasks.stack`): weights within a level, strict priorities across.
+
+    With S = diag(√w) row by row and one level, Δθ = J₁#(S J, S t): the weighted least-squares
+    step (the ``primary`` inverse of the scaled rows). With levels 1..L (rows in level order),
+    Siciliano–Slotine:
+
+    .. math::
+        Δθ_1 = J_1^{\#} t_1, \quad
+        Δθ_l = Δθ_{l-1} + (J_l P_{l-1})^{\#}(t_l - J_l Δθ_{l-1}), \quad
+        P_l = P_{l-1} - (J_l P_{l-1})^{+} (J_l P_{l-1}),
+
+    with P₀ = I, J₁# the ``primary`` inverse and each lower level's (J_l P_{l−1})# singularity-robust
+    (``lower``), so a lower task that conflicts with a higher one is damped, not forced. With an
+    exact J₁# the higher levels' task velocities are untouched by the lower ones: J_k P_l = 0 for k ≤ l.
+
+    Args:
+        primary: The inverse of the first level (minimum-norm, damped, singularity-robust, a user's).
+        level_sizes: Rows per level, highest first.
+        row_scale: √w per row, shape (dim,), or ``None`` for weights 1.
+        lower: The inverse of the lower levels; ``SingularityRobust()`` by default.
+    """
+
+    name = "stack"
+
+    def __init__(
+        self,
+        primary: GeneralizedInverse,
+        level_sizes: tuple[int, ...],
+        row_scale: NDArray[np.float64] | None = None,
+        lower: SingularityRobust | None = None,
+    ) -> None:
+        self.primary = primary
+        self.level_sizes = tuple(int(size) for size in level_sizes)
+        self.row_scale = None if row_scale is None else np.asarray(row_scale, dtype=float)
+        self.lower = lower if lower is not None else SingularityRobust()
+
+    @property
+    def prioritized(self) -> bool:
+        """Whether there is more than one level."""
+        return len(self.level_sizes) > 1
+
+    def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Δθ = J#·t of the stack, shape (nv,) (see the class docstring)."""
+        if self.row_scale is not None:
+            jacobian = self.row_scale[:, None] * jacobian
+            task_vector = self.row_scale * task_vector
+        if not self.prioritized:
+            return self.primary.apply(jacobian, task_vector)
+        nv = jacobian.shape[1]
+        velocity = np.zeros(nv)
+        projector = np.eye(nv)
+        start = 0
+        for level, size in enumerate(self.level_sizes):
+            block, wanted = jacobian[start:start + size], task_vector[start:start + size]
+            start += size
+            if level == 0:
+                velocity = self.primary.apply(block, wanted)
+            else:
+                block = block @ projector
+                velocity = velocity + self.lower.apply(block, wanted - block @ velocity)
+            if level + 1 < len(self.level_sizes):
+                _, sigma, vt = np.linalg.svd(block, full_matrices=False)
+                rank = int(np.count_nonzero(sigma > PROJECTOR_RANK_TOLERANCE * sigma[0])) if sigma.size else 0
+                projector = projector - vt[:rank].T @ vt[:rank]
+        return velocity
+
+    def describe(self) -> dict[str, object]:
+        """JSON-ready description."""
+        return {**self.primary.describe(), "levels": list(self.level_sizes), "weighted": self.row_scale is not None}
+
+
 #: Inverse classes by CLI name (``task-priority`` needs an objective; see :func:`make_inverse`).
 INVERSES: dict[str, type[GeneralizedInverse]] = {
     "minimum-norm": MinimumNorm,

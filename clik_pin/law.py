@@ -9,7 +9,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
-from clik_pin.inverse import GeneralizedInverse, MinimumNorm
+from clik_pin.inverse import GeneralizedInverse, MinimumNorm, StackInverse
 from clik_pin.paths import DesiredPath
 from clik_pin.tasks.base import Task
 from clik_pin.validation import non_negative
@@ -134,9 +134,17 @@ class ClikLaw:
                 an exact error Jacobian (a mask on a pose or orientation task); the message names
                 the way out.
         """
-        if not isinstance(self.inverse, MinimumNorm):
+        inverse = self.inverse
+        if isinstance(inverse, StackInverse):
+            if inverse.prioritized:
+                raise InvalidArgument(
+                    "the exact law derivative needs a stack of one level (weights), not priorities; "
+                    "use the quasi-newton solver or put the tasks in one level"
+                )
+            inverse = inverse.primary
+        if not isinstance(inverse, MinimumNorm):
             raise InvalidArgument(
-                f"the exact law derivative needs the minimum-norm inverse, not {self.inverse.name!r}; "
+                f"the exact law derivative needs the minimum-norm inverse, not {inverse.name!r}; "
                 "use the quasi-newton solver or the minimum-norm inverse"
             )
         try:
@@ -202,8 +210,15 @@ class ClikLaw:
         d_jacobian_dtheta = np.einsum("imn,n->mi", d_jacobian, dtheta)  # column i: (∂_i J) Δθ
         if square:
             return np.linalg.solve(jacobian, self.alpha * error_jacobian - d_jacobian_dtheta)  # eq. (25)-(26)
+        # a weighted stack (StackInverse): J, E and ∂_iJ enter with their rows scaled by S = diag(√w)
+        scale = self.inverse.row_scale if isinstance(self.inverse, StackInverse) else None
+        rhs = d_jacobian_dtheta - self.alpha * error_jacobian
+        if scale is not None:
+            jacobian, rhs = scale[:, None] * jacobian, scale[:, None] * rhs
         gram = jacobian @ jacobian.T
         w = np.linalg.solve(gram, jacobian @ dtheta)  # Δθ = Jᵀ w, so w = (JJᵀ)⁻¹JΔθ
-        pinv_term = jacobian.T @ np.linalg.solve(gram, d_jacobian_dtheta - self.alpha * error_jacobian)
+        pinv_term = jacobian.T @ np.linalg.solve(gram, rhs)
+        if scale is not None:
+            w = scale * w  # (S ∂_iJ)ᵀ w = (∂_iJ)ᵀ (S w)
         null_term = (np.eye(nv) - projector) @ np.einsum("imn,m->ni", d_jacobian, w)  # N(∂_i J)ᵀ w
         return null_term - pinv_term

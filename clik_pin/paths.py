@@ -201,7 +201,16 @@ def geodesic(
         The path; ``dx_d`` has the task's ``dim`` columns.
     """
     from clik_pin.tasks.masked import MaskedTask
+    from clik_pin.tasks.stack import TaskStack
 
+    if isinstance(ops, TaskStack):
+        # each task of a stack along its own geodesic (a masked one as above), side by side
+        start = as_vector(start, "start", ops.value_size)
+        target = as_vector(target, "target", ops.value_size)
+        parts = [geodesic(start[m.values], target[m.values], n_steps, dt, ops=m.task, scaling=scaling)
+                 for m in ops.members]
+        return DesiredPath(x_d=np.hstack([part.x_d for part in parts]), dx_d=np.hstack([part.dx_d for part in parts]),
+                           dt=dt)
     if isinstance(ops, MaskedTask):
         # The path of a masked task is the inner task's geodesic, to the requested target; the masked
         # task tracks the selected axes of its velocity. Integrating the masked twist (zeros on the

@@ -14,11 +14,14 @@ import numpy as np
 
 from clik_pin.exceptions import InvalidArgument, UnknownName
 from clik_pin.tasks.base import Task
+from clik_pin.tasks.com import CenterOfMassTask
 from clik_pin.tasks.masked import MaskedTask
 from clik_pin.tasks.orientation import OrientationTask
 from clik_pin.tasks.planar import PlanarPoseTask, PlanarPositionTask
 from clik_pin.tasks.pose import PoseTask
 from clik_pin.tasks.position import PositionTask
+from clik_pin.tasks.relative import RelativePoseTask, RelativePositionTask
+from clik_pin.tasks.stack import StackedTask, TaskStack
 from clik_pin.tasks.user import UserTask
 
 #: The facts a task kind declares in its own class body (class attributes, then classmethods);
@@ -160,6 +163,7 @@ def make_task(kind: str, model, frame: str | int, mask: Sequence[bool | int] | N
 
 __all__ = [
     "FACTS",
+    "CenterOfMassTask",
     "NUMERICS",
     "TASKS",
     "MaskedTask",
@@ -168,7 +172,11 @@ __all__ = [
     "PlanarPositionTask",
     "PoseTask",
     "PositionTask",
+    "RelativePoseTask",
+    "RelativePositionTask",
+    "StackedTask",
     "Task",
+    "TaskStack",
     "UserTask",
     "core_kind_of",
     "kind_of",

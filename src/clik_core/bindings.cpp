@@ -248,9 +248,21 @@ SolverConfig config_from_dict(const nb::dict& config) {
     out.external_size = item<long>(config, "external_size");
     out.external_value_size = config.contains("external_value_size") ? item<long>(config, "external_value_size")
                                                                       : out.external_size;
+  } else if (out.task == "stack") {
+    for (nb::handle member : item<nb::list>(config, "members")) {
+      const nb::dict entry = nb::cast<nb::dict>(member);
+      out.members.push_back(MemberConfig{item<std::string>(entry, "task"), item<long>(entry, "frame_id"),
+                                         entry.contains("reference_id") ? item<long>(entry, "reference_id") : -1,
+                                         item<std::vector<long>>(entry, "rows")});
+    }
   } else {
     out.frame_id = item<long>(config, "frame_id");
+    if (config.contains("reference_id")) out.reference_id = item<long>(config, "reference_id");
   }
+  if (config.contains("row_scale")) out.row_scale = item<Vector>(config, "row_scale");
+  if (config.contains("level_sizes")) out.level_sizes = item<std::vector<long>>(config, "level_sizes");
+  if (config.contains("level_threshold")) out.level_threshold = item<double>(config, "level_threshold");
+  if (config.contains("level_max_damping")) out.level_max_damping = item<double>(config, "level_max_damping");
   out.inverse = item<std::string>(config, "inverse");
   if (out.inverse == "minimum-norm") {
     out.threshold = item<double>(config, "threshold");

@@ -1,6 +1,7 @@
 // Shared pieces of the numeric headers: Pinocchio's algorithms and two vector helpers.
 #pragma once
 
+#include <pinocchio/algorithm/center-of-mass.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>

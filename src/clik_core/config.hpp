@@ -27,6 +27,14 @@ struct SaturationConfig {
   Vector max_speed;                    // |θ̇_i| limit, inf where none, (nv,)
 };
 
+// One task of a stack: its kind, frame, frame B (relative tasks) and the rows a mask keeps.
+struct MemberConfig {
+  std::string task;
+  long frame_id = -1;
+  long reference_id = -1;
+  std::vector<long> rows;
+};
+
 struct SolverConfig {
   // The task (clik_pin.tasks): its kind, frame and the rows a mask keeps (empty: all); for
   // "external", the object that gives f and J (and, on a group of its own, ⊖ and ⊕), with the
@@ -34,6 +42,8 @@ struct SolverConfig {
   std::string task = "pose";
   long frame_id = -1;
   std::vector<long> rows;
+  long reference_id = -1;              // frame B of a relative task
+  std::vector<MemberConfig> members;   // a "stack"'s tasks, in row order
   std::shared_ptr<ExternalTask> external;
   long external_size = 0;        // dim: entries of e, rows of J
   long external_value_size = 0;  // entries of x (= dim for a vector task)
@@ -48,6 +58,10 @@ struct SolverConfig {
   double gain = 0.0;                     // objective gain [1/s]
   Vector q_ref;                          // objective posture, (nq,)
   std::vector<bool> bounded;             // coordinates the objective pulls, (nq,)
+  // A stack's weights (√w per row, empty: all 1) and priority levels (rows per level).
+  Vector row_scale;
+  std::vector<long> level_sizes;
+  double level_threshold = 0.05, level_max_damping = 0.05;
   // The law (8)-(9) and the method's row of the weight table (11).
   double alpha = 0.0;  // feedback gain α [1/s]
   double weight = 0.0;  // ϑ

@@ -18,6 +18,9 @@ namespace clik {
 constexpr double SINGULARITY_THRESHOLD = 1e-10;
 constexpr double REFINE_BELOW = 1e-4;
 constexpr double EPS = std::numeric_limits<double>::epsilon();
+// A level's singular values below this fraction of its largest leave the null space to the levels
+// below (clik_pin.inverse.PROJECTOR_RANK_TOLERANCE).
+constexpr double PROJECTOR_RANK_TOLERANCE = 1e-10;
 
 using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;  // on the stack
 using SmallVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1>;
@@ -101,9 +104,59 @@ struct Inverse {
   std::vector<bool> bounded;  // joint centring: coordinates pulled to q_ref (posture: all)
   std::shared_ptr<ExternalInverse> external;  // the user's inverse (InverseKind::external)
   std::shared_ptr<ExternalObjective> external_objective;  // the user's objective (ObjectiveKind::external)
+  // A task stack's combination (clik_pin.inverse.StackInverse): row r of J and t scaled by
+  // row_scale[r] = √w_r (in one level, the weighted least-squares step), and strict priorities over
+  // levels of level_sizes rows each, highest first (Siciliano–Slotine): level 1 by this inverse,
+  // each lower one in the null space of those above, singularity-robust with (level_threshold,
+  // level_damping).
+  Vector row_scale;                       // (dim,); empty: all weights 1
+  std::vector<Eigen::Index> level_sizes;  // empty or one entry: one level
+  double level_threshold = 0.05, level_damping = 0.05;
 
-  // Δθ = J#·t (GeneralizedInverse.apply).
+  bool prioritized() const { return level_sizes.size() > 1; }
+
+  // Δθ = J#·t (GeneralizedInverse.apply; StackInverse.apply for a weighted or prioritised stack).
   Vector apply(const Matrix& jacobian, const Vector& task_vector) const {
+    if (prioritized()) return apply_levels(jacobian, task_vector);
+    if (row_scale.size() != 0)
+      return apply_primary(row_scale.asDiagonal() * jacobian, row_scale.cwiseProduct(task_vector));
+    return apply_primary(jacobian, task_vector);
+  }
+
+  // Δθ₁ = J₁#t₁, Δθ_l = Δθ_{l−1} + (J_l P_{l−1})#(t_l − J_l Δθ_{l−1}), P_l = P_{l−1} − (J_l P_{l−1})⁺(J_l P_{l−1}),
+  // rows scaled by √w (StackInverse._apply_levels).
+  Vector apply_levels(const Matrix& jacobian, const Vector& task_vector) const {
+    const Eigen::Index nv = jacobian.cols();
+    Vector velocity = Vector::Zero(nv);
+    Matrix projector = Matrix::Identity(nv, nv);
+    Eigen::Index row = 0;
+    for (std::size_t level = 0; level < level_sizes.size(); ++level) {
+      const Eigen::Index size = level_sizes[level];
+      Matrix block = jacobian.middleRows(row, size);
+      Vector wanted = task_vector.segment(row, size);
+      if (row_scale.size() != 0) {
+        block = row_scale.segment(row, size).asDiagonal() * block;
+        wanted = wanted.cwiseProduct(row_scale.segment(row, size));
+      }
+      row += size;
+      if (level == 0) {
+        velocity = apply_primary(block, wanted);
+      } else {
+        block = block * projector;
+        velocity += singularity_robust_solve(block, Vector(wanted - block * velocity), level_threshold, level_damping);
+      }
+      if (level + 1 < level_sizes.size()) {  // remove the level's row space from the null space
+        Eigen::JacobiSVD<Matrix> svd(block, Eigen::ComputeThinV);
+        svd.setThreshold(PROJECTOR_RANK_TOLERANCE);
+        const Matrix basis = svd.matrixV().leftCols(svd.rank());
+        projector -= basis * basis.transpose();
+      }
+    }
+    return velocity;
+  }
+
+  // The inverse of one level (GeneralizedInverse.apply of the primary inverse).
+  Vector apply_primary(const Matrix& jacobian, const Vector& task_vector) const {
     switch (kind) {
       case InverseKind::minimum_norm: return minimum_norm(jacobian, task_vector);
       case InverseKind::damped: return damped(jacobian, task_vector);
@@ -212,6 +265,11 @@ struct Inverse {
 
   // Σ σᵢ/(σᵢ² + λ²)·vᵢuᵢᵀt with λ² = λ_max²(1 − (σ_min/ε)²) below ε (SingularityRobust).
   Vector singularity_robust(const Matrix& jacobian, const Vector& task_vector) const {
+    return singularity_robust_solve(jacobian, task_vector, threshold, damping);
+  }
+
+  static Vector singularity_robust_solve(const Matrix& jacobian, const Vector& task_vector, double threshold,
+                                         double damping) {
     Eigen::JacobiSVD<Matrix> svd(jacobian, Eigen::ComputeThinU | Eigen::ComputeThinV);
     const Vector& sigma = svd.singularValues();
     const double smallest = jacobian.rows() <= jacobian.cols() ? sigma[sigma.size() - 1] : 0.0;

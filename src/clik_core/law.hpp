@@ -77,13 +77,16 @@ struct ClikLaw {
   Matrix exact_error_jacobian(const Kinematics& kinematics, int k) const {
     if (inverse.kind != InverseKind::minimum_norm || inverse.objective != ObjectiveKind::none)
       throw InvalidArgument("the exact law derivative needs the minimum-norm inverse");
+    if (inverse.prioritized())
+      throw InvalidArgument("the exact law derivative needs a stack of one level (weights), not priorities");
     return task.error_jacobian(x_d.row(k).transpose(), kinematics.x, kinematics.jacobian);
   }
 
   // ∂Δθ/∂θ at kinematics.q and step k, (nv, nv): eq. (26) generalised (ClikLaw.velocity_jacobian):
   // column i is (∂_iJ#)t + αJ#E_{·,i}, E = ∂e/∂θ the task's error Jacobian; for a square J
   // J⁻¹(αE − (∂_iJ)Δθ), for a wide J with J# = Jᵀ(JJᵀ)⁻¹ also the null-space term N(∂_iJ)ᵀw,
-  // w = (JJᵀ)⁻¹JΔθ, N = I − J#J; −αJ#J when not exact (quasi-Newton).
+  // w = (JJᵀ)⁻¹JΔθ, N = I − J#J; −αJ#J when not exact (quasi-Newton). A weighted stack's rows
+  // enter scaled by √w (S·J, S·E, S·∂_iJ for J, E, ∂_iJ), as its inverse has them.
   Matrix velocity_jacobian(const Kinematics& kinematics, const Vector& dtheta, int k, bool exact,
                            const std::vector<Matrix>* d_jacobian = nullptr) {
     const Matrix& jacobian = kinematics.jacobian;
@@ -105,10 +108,18 @@ struct ClikLaw {
     Matrix d_jacobian_dtheta(rows, nv);  // column i: (∂_i J) Δθ
     for (Eigen::Index i = 0; i < nv; ++i) d_jacobian_dtheta.col(i) = (*d_jacobian)[i] * dtheta;
     if (square) return jacobian.partialPivLu().solve(Matrix(alpha * error_jacobian - d_jacobian_dtheta));  // (25)-(26)
-    const Matrix gram = jacobian * jacobian.transpose();
+    const bool weighted = inverse.row_scale.size() != 0;
+    Matrix scaled_jacobian, scaled_rhs = d_jacobian_dtheta - alpha * error_jacobian;
+    if (weighted) {
+      scaled_jacobian = inverse.row_scale.asDiagonal() * jacobian;
+      scaled_rhs = inverse.row_scale.asDiagonal() * scaled_rhs;
+    }
+    const Matrix& weighted_jacobian = weighted ? scaled_jacobian : jacobian;
+    const Matrix gram = weighted_jacobian * weighted_jacobian.transpose();
     const Eigen::PartialPivLU<Matrix> gram_lu(gram);
-    const Vector w = gram_lu.solve(jacobian * dtheta);
-    const Matrix pinv_term = jacobian.transpose() * gram_lu.solve(Matrix(d_jacobian_dtheta - alpha * error_jacobian));
+    Vector w = gram_lu.solve(weighted_jacobian * dtheta);
+    if (weighted) w = inverse.row_scale.cwiseProduct(w);  // (S ∂_iJ)ᵀ w = (∂_iJ)ᵀ (S w)
+    const Matrix pinv_term = weighted_jacobian.transpose() * gram_lu.solve(scaled_rhs);
     Matrix transposed_w(nv, nv);  // column i: (∂_i J)ᵀ w
     for (Eigen::Index i = 0; i < nv; ++i) transposed_w.col(i) = (*d_jacobian)[i].transpose() * w;
     const Matrix null_term = (Matrix::Identity(nv, nv) - projector) * transposed_w;

@@ -8,7 +8,7 @@ namespace clik {
 
 namespace {
 
-Inverse make_inverse(const SolverConfig& config, const Model& model) {
+Inverse make_inverse(const SolverConfig& config, const Model& model, Eigen::Index task_dim) {
   Inverse inverse;
   if (config.inverse == "minimum-norm") {
     inverse.kind = InverseKind::minimum_norm;
@@ -26,6 +26,20 @@ Inverse make_inverse(const SolverConfig& config, const Model& model) {
   } else {
     throw InvalidArgument("the compiled core has no inverse " + config.inverse);
   }
+  const long rows = static_cast<long>(config.row_scale.size());
+  long level_rows = 0;
+  for (long size : config.level_sizes) {
+    if (size < 1) throw InvalidArgument("a priority level needs at least one row");
+    level_rows += size;
+    inverse.level_sizes.push_back(size);
+  }
+  if ((rows != 0 && rows != task_dim) || (level_rows != 0 && level_rows != task_dim) ||
+      !(config.row_scale.array() > 0.0).all() || !all_finite(config.row_scale))
+    throw InvalidArgument("a stack's row weights and levels must cover its " + std::to_string(task_dim) +
+                          " rows, with weights > 0");
+  inverse.row_scale = config.row_scale;
+  inverse.level_threshold = config.level_threshold;
+  inverse.level_damping = config.level_max_damping;
   if (config.objective == "none") return inverse;
   if (config.objective == "external" && config.external_objective) {
     inverse.objective = ObjectiveKind::external;
@@ -43,23 +57,42 @@ Inverse make_inverse(const SolverConfig& config, const Model& model) {
   return inverse;
 }
 
+// A frame task of `kind` (a built-in kind's name) on frame_id (and reference_id for a relative
+// task), masked to `mask_rows` (empty: all rows).
+Task make_frame_task(const std::string& kind, long frame_id, long reference_id, const std::vector<long>& mask_rows,
+                     const Model& model) {
+  const TaskKind task_kind_ = task_kind(kind);
+  const bool relative = task_kind_ == TaskKind::relative_position || task_kind_ == TaskKind::relative_pose;
+  for (long frame : {frame_id, relative ? reference_id : 0L})
+    if (frame < 0 || frame >= static_cast<long>(model.nframes))
+      throw InvalidArgument("frame id " + std::to_string(frame) + " is not in the model (it has " +
+                            std::to_string(model.nframes) + " frames)");
+  const auto frame = static_cast<pinocchio::FrameIndex>(frame_id);
+  const auto reference = static_cast<pinocchio::FrameIndex>(relative ? reference_id : 0);
+  const Task unmasked(task_kind_, frame, {}, model.nv, reference);
+  std::vector<Eigen::Index> rows;
+  for (long row : mask_rows) {
+    if (row < 0 || row >= unmasked.inner_dim)
+      throw InvalidArgument("mask row " + std::to_string(row) + " is not a row of the " + kind + " task");
+    rows.push_back(row);
+  }
+  return Task(task_kind_, frame, rows, model.nv, reference);
+}
+
 Task make_task(const SolverConfig& config, const Model& model) {
   if (config.task == "external") {
     if (!config.rows.empty()) throw InvalidArgument("an external task takes no mask");
     return Task(config.external, config.external_value_size ? config.external_value_size : config.external_size,
                 config.external_size, model.nv);
   }
-  if (config.frame_id < 0 || config.frame_id >= static_cast<long>(model.nframes))
-    throw InvalidArgument("frame id " + std::to_string(config.frame_id) + " is not in the model (it has " +
-                          std::to_string(model.nframes) + " frames)");
-  const Task unmasked(task_kind(config.task), static_cast<pinocchio::FrameIndex>(config.frame_id), {}, model.nv);
-  std::vector<Eigen::Index> rows;
-  for (long row : config.rows) {
-    if (row < 0 || row >= unmasked.inner_dim)
-      throw InvalidArgument("mask row " + std::to_string(row) + " is not a row of the " + config.task + " task");
-    rows.push_back(row);
+  if (config.task == "stack") {
+    if (!config.rows.empty()) throw InvalidArgument("a stack takes no mask (its tasks do)");
+    std::vector<Task> members;
+    for (const MemberConfig& member : config.members)
+      members.push_back(make_frame_task(member.task, member.frame_id, member.reference_id, member.rows, model));
+    return Task(std::move(members), model.nv);
   }
-  return Task(task_kind(config.task), static_cast<pinocchio::FrameIndex>(config.frame_id), rows, model.nv);
+  return make_frame_task(config.task, config.frame_id, config.reference_id, config.rows, model);
 }
 
 // The saturation's limits (backend.core_config, from saturation.VelocityBounds).
@@ -97,7 +130,7 @@ void check_vector(const VectorRef& v, Eigen::Index size) {
 
 Solver::State::State(std::shared_ptr<const Model> model_, const SolverConfig& config)
     : model(std::move(model_)),
-      law(*model, make_task(config, *model), make_inverse(config, *model), config.alpha),
+      law(*model, make_task(config, *model), Inverse(), config.alpha),
       space(*model),
       integrator{Method{config.weight, config.implicit}, law, space, config.dt, SolverKind::fixed_point,
                  make_rule(config), Newton{}},
@@ -110,6 +143,7 @@ Solver::State::State(std::shared_ptr<const Model> model_, const SolverConfig& co
       lower_velocity(model->lowerVelocityLimit),
       upper_velocity(model->upperVelocityLimit),
       rotation_tolerance(config.rotation_tolerance) {
+  law.inverse = make_inverse(config, *model, law.task.dim());  // a stack's weights and levels cover its rows
   if (config.solver == "newton" || config.solver == "quasi-newton") {
     integrator.solver = config.solver == "newton" ? SolverKind::newton : SolverKind::quasi_newton;
     Newton& newton = integrator.newton;

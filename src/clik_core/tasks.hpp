@@ -2,7 +2,11 @@
 //
 // Conventions as in the Python tasks: position and planar tasks use the LOCAL_WORLD_ALIGNED
 // frame Jacobian; orientation and pose use the LOCAL one, errors Log(Rᵀ R_d) / log6(M⁻¹ M_d);
-// a pose value is (x, y, z, qx, qy, qz, qw) with qw ≥ 0; a mask keeps rows of e and J.
+// a pose value is (x, y, z, qx, qy, qz, qw) with qw ≥ 0; a mask keeps rows of e and J. The
+// centre of mass is Pinocchio's (world, [m]); a relative task is frame A's placement in frame B,
+// M = ᴼM_B⁻¹·ᴼM_A, with the LOCAL Jacobian J_A − Ad(M⁻¹)·J_B of that relative motion. A stack is
+// the tasks f = (f₁, …, f_m), J = (J₁; …; J_m) (clik_pin/tasks/stack.py); how its rows are
+// weighted and prioritised is the inverse's (inverse.hpp).
 #pragma once
 
 #include "clik_core/common.hpp"
@@ -12,7 +16,10 @@
 
 namespace clik {
 
-enum class TaskKind { position, orientation, pose, planar_position, planar_pose, external };
+enum class TaskKind {
+  position, orientation, pose, planar_position, planar_pose, center_of_mass, relative_position, relative_pose, stack,
+  external
+};
 
 inline TaskKind task_kind(const std::string& name) {
   if (name == "position") return TaskKind::position;
@@ -20,6 +27,9 @@ inline TaskKind task_kind(const std::string& name) {
   if (name == "pose") return TaskKind::pose;
   if (name == "planar-position") return TaskKind::planar_position;
   if (name == "planar-pose") return TaskKind::planar_pose;
+  if (name == "com") return TaskKind::center_of_mass;
+  if (name == "relative-position") return TaskKind::relative_position;
+  if (name == "relative-pose") return TaskKind::relative_pose;
   throw InvalidArgument("the compiled core has no task " + name);
 }
 
@@ -66,23 +76,37 @@ inline Vector se3_to_pose(const pinocchio::SE3& placement) {
 struct Task {
   TaskKind kind;
   pinocchio::FrameIndex frame_id;
+  pinocchio::FrameIndex reference_id = 0;  // frame B of a relative task
   std::vector<Eigen::Index> rows;  // kept rows of e and J (all by default; MaskedTask otherwise)
   Eigen::Index inner_dim;          // dim of the unmasked task
   Eigen::Index value_size;
   Matrix6x frame_jacobian;         // workspaces: the frame Jacobian, the unmasked task Jacobian
   Matrix inner_jacobian;
+  Matrix6x reference_jacobian;             // a relative task's frame Jacobian of B
   std::shared_ptr<ExternalTask> external;  // f and J of an external task (TaskKind::external)
+  // A stack's tasks, in row order, and where each one's value and rows start in the stack's.
+  std::vector<Task> members;
+  std::vector<Eigen::Index> value_offsets, row_offsets;
+  std::vector<Vector> member_x;  // workspaces of the members' kinematics passes
+  std::vector<Matrix> member_jacobian;
 
-  Task(TaskKind kind_, pinocchio::FrameIndex frame_id_, const std::vector<Eigen::Index>& mask_rows, int nv)
-      : kind(kind_), frame_id(frame_id_), frame_jacobian(Matrix6x::Zero(6, nv)) {
+  Task(TaskKind kind_, pinocchio::FrameIndex frame_id_, const std::vector<Eigen::Index>& mask_rows, int nv,
+       pinocchio::FrameIndex reference_id_ = 0)
+      : kind(kind_), frame_id(frame_id_), reference_id(reference_id_), frame_jacobian(Matrix6x::Zero(6, nv)) {
     switch (kind) {
       case TaskKind::position: inner_dim = 3; value_size = 3; break;
       case TaskKind::orientation: inner_dim = 3; value_size = 4; break;
       case TaskKind::pose: inner_dim = 6; value_size = 7; break;
       case TaskKind::planar_position: inner_dim = 2; value_size = 2; break;
       case TaskKind::planar_pose: inner_dim = 3; value_size = 3; break;
+      case TaskKind::center_of_mass: inner_dim = 3; value_size = 3; break;
+      case TaskKind::relative_position: inner_dim = 3; value_size = 3; break;
+      case TaskKind::relative_pose: inner_dim = 6; value_size = 7; break;
+      case TaskKind::stack: throw InvalidArgument("a stack is built from its tasks");
       case TaskKind::external: throw InvalidArgument("an external task is built with its function and size");
     }
+    if (kind == TaskKind::relative_position || kind == TaskKind::relative_pose)
+      reference_jacobian = Matrix6x::Zero(6, nv);
     rows = mask_rows;
     if (rows.empty())
       for (Eigen::Index i = 0; i < inner_dim; ++i) rows.push_back(i);
@@ -97,6 +121,24 @@ struct Task {
     if (values != size && !external->own_group())
       throw InvalidArgument("a vector task's value width must equal its dim");
     for (Eigen::Index i = 0; i < size; ++i) rows.push_back(i);
+  }
+
+  // A stack of `tasks` (at least one; none of them a stack), unmasked: its value and rows are theirs in turn.
+  Task(std::vector<Task> tasks, int nv)
+      : kind(TaskKind::stack), frame_id(0), inner_dim(0), value_size(0), frame_jacobian(Matrix6x::Zero(6, 0)),
+        members(std::move(tasks)) {
+    if (members.empty()) throw InvalidArgument("a stack needs at least one task");
+    frame_id = members.front().frame_id;
+    for (const Task& member : members) {
+      if (member.kind == TaskKind::stack) throw InvalidArgument("a stack's task cannot be a stack");
+      value_offsets.push_back(value_size);
+      row_offsets.push_back(inner_dim);
+      value_size += member.value_size;
+      inner_dim += member.dim();
+      member_x.emplace_back(member.value_size);
+      member_jacobian.emplace_back(Matrix::Zero(member.dim(), nv));
+    }
+    for (Eigen::Index i = 0; i < inner_dim; ++i) rows.push_back(i);
   }
 
   Eigen::Index dim() const { return static_cast<Eigen::Index>(rows.size()); }
@@ -131,6 +173,39 @@ struct Task {
         }
         break;
       }
+      case TaskKind::center_of_mass:  // world position of the centre of mass and its Jacobian
+        pinocchio::jacobianCenterOfMass(model, data, q, false);
+        x = data.com[0];
+        inner = data.Jcom;
+        break;
+      case TaskKind::relative_position:
+      case TaskKind::relative_pose: {
+        // M = ᴼM_B⁻¹·ᴼM_A; its LOCAL velocity is V_A − Ad(M⁻¹)·V_B, and d(p_M)/dt = R_M·v_local
+        pinocchio::computeJointJacobians(model, data, q);
+        const pinocchio::SE3& placement = pinocchio::updateFramePlacement(model, data, frame_id);
+        const pinocchio::SE3& reference = pinocchio::updateFramePlacement(model, data, reference_id);
+        pinocchio::getFrameJacobian(model, data, frame_id, pinocchio::LOCAL, frame_jacobian);
+        pinocchio::getFrameJacobian(model, data, reference_id, pinocchio::LOCAL, reference_jacobian);
+        const pinocchio::SE3 relative = reference.actInv(placement);
+        const Matrix6x local = frame_jacobian - relative.inverse().toActionMatrix() * reference_jacobian;
+        if (kind == TaskKind::relative_pose) {
+          x = se3_to_pose(relative);
+          inner = local;
+        } else {
+          x = relative.translation();
+          inner = relative.rotation() * local.topRows<3>();
+        }
+        break;
+      }
+      case TaskKind::stack:
+        x.resize(value_size);
+        jacobian.resize(dim(), model.nv);
+        for (std::size_t i = 0; i < members.size(); ++i) {
+          members[i].kinematics(model, data, q, member_x[i], member_jacobian[i]);
+          x.segment(value_offsets[i], members[i].value_size) = member_x[i];
+          jacobian.middleRows(row_offsets[i], members[i].dim()) = member_jacobian[i];
+        }
+        return;
       case TaskKind::external:
         external->kinematics(q, x, inner);
         if (x.size() != value_size || inner.rows() != inner_dim || inner.cols() != model.nv)
@@ -160,6 +235,17 @@ struct Task {
 
   // e = x_d ⊖ x, shape (dim,), into `out` (no allocation once it has its size).
   void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x, Vector& out) const {
+    if (kind == TaskKind::stack) {
+      out.resize(dim());
+      Vector part;
+      for (std::size_t i = 0; i < members.size(); ++i) {
+        const Task& member = members[i];
+        member.error(x_d.segment(value_offsets[i], member.value_size), x.segment(value_offsets[i], member.value_size),
+                     part);
+        out.segment(row_offsets[i], member.dim()) = part;
+      }
+      return;
+    }
     if (!masked()) {
       full_error(x_d, x, out);
       return;
@@ -208,11 +294,22 @@ struct Task {
 
   // x ⊕ v (the inverse of error), shape (value_size,); v has shape (dim,).
   Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const {
+    if (kind == TaskKind::stack) {
+      Vector out(value_size);
+      for (std::size_t i = 0; i < members.size(); ++i)
+        out.segment(value_offsets[i], members[i].value_size) =
+            members[i].integrate(x.segment(value_offsets[i], members[i].value_size),
+                                 v.segment(row_offsets[i], members[i].dim()));
+      return out;
+    }
     Vector full = Vector::Zero(inner_dim);
     for (Eigen::Index i = 0; i < dim(); ++i) full[rows[i]] = v[i];
     switch (kind) {
       case TaskKind::position:
-      case TaskKind::planar_position: return x + full;
+      case TaskKind::planar_position:
+      case TaskKind::center_of_mass:
+      case TaskKind::relative_position: return x + full;
+      case TaskKind::stack: return x;  // above
       case TaskKind::external: {
         if (!external->own_group()) return x + full;
         Vector out = external->integrate(x, full);
@@ -229,6 +326,7 @@ struct Task {
       case TaskKind::orientation:
         return rotation_to_quaternion(quaternion_to_rotation(x) * pinocchio::exp3(Eigen::Vector3d(full)));
       case TaskKind::pose:
+      case TaskKind::relative_pose:
         return se3_to_pose(pose_to_se3(x) * pinocchio::exp6(pinocchio::Motion(Eigen::Matrix<double, 6, 1>(full))));
     }
     return x;
@@ -238,6 +336,17 @@ struct Task {
   // tasks, −Jlog3(E)·Eᵀ·J with E = RᵀR_d (orientation), −Jlog6(E)·Ad(E⁻¹)·J with E = M⁻¹M_d (pose).
   Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
                         const Matrix& jacobian) const {
+    if (kind == TaskKind::stack) {
+      Matrix out(dim(), jacobian.cols());
+      for (std::size_t i = 0; i < members.size(); ++i) {
+        const Task& member = members[i];
+        out.middleRows(row_offsets[i], member.dim()) =
+            member.error_jacobian(x_d.segment(value_offsets[i], member.value_size),
+                                  x.segment(value_offsets[i], member.value_size),
+                                  Matrix(jacobian.middleRows(row_offsets[i], member.dim())));
+      }
+      return out;
+    }
     if (kind == TaskKind::external && external->own_group()) {
       Matrix out = external->error_jacobian(x_d, x, jacobian);
       if (out.rows() != dim() || out.cols() != jacobian.cols())
@@ -245,7 +354,7 @@ struct Task {
                               ", " + std::to_string(jacobian.cols()) + ")");
       return out;
     }
-    if (kind == TaskKind::orientation || kind == TaskKind::pose) {
+    if (kind == TaskKind::orientation || kind == TaskKind::pose || kind == TaskKind::relative_pose) {
       if (masked()) throw InvalidArgument("the error Jacobian of a masked task needs the full inner Jacobian");
       if (kind == TaskKind::orientation) {
         const Eigen::Matrix3d relative = quaternion_to_rotation(x).transpose() * quaternion_to_rotation(x_d);
@@ -266,8 +375,19 @@ struct Task {
 
   // ∂J/∂θ_i for every tangent direction i: out[i] has shape (dim, nv) (clik_pin.hessian).
   std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Eigen::Ref<const Vector>& q) const {
+    if (kind == TaskKind::stack) {
+      const int nv = model.nv;
+      std::vector<Matrix> out(nv, Matrix(dim(), nv));
+      for (std::size_t m = 0; m < members.size(); ++m) {
+        const std::vector<Matrix> part = members[m].jacobian_derivatives(model, data, q);
+        for (int i = 0; i < nv; ++i) out[i].middleRows(row_offsets[m], members[m].dim()) = part[i];
+      }
+      return out;
+    }
     if (kind == TaskKind::planar_position || kind == TaskKind::planar_pose)
       throw InvalidArgument("the planar tasks do not provide Jacobian derivatives");
+    if (kind == TaskKind::center_of_mass || kind == TaskKind::relative_position || kind == TaskKind::relative_pose)
+      throw InvalidArgument("the centre-of-mass and relative tasks do not provide Jacobian derivatives");
     if (kind == TaskKind::external) {
       if (!external->has_derivatives()) throw InvalidArgument("the user's task does not provide Jacobian derivatives");
       std::vector<Matrix> out = external->jacobian_derivatives(q);
@@ -302,7 +422,10 @@ struct Task {
   void full_error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x, Out& full) const {
     switch (kind) {
       case TaskKind::position:
-      case TaskKind::planar_position: full = x_d - x; break;
+      case TaskKind::planar_position:
+      case TaskKind::center_of_mass:
+      case TaskKind::relative_position: full = x_d - x; break;
+      case TaskKind::stack: break;  // error() composes a stack's
       case TaskKind::external: {
         if (!external->own_group()) {
           full = x_d - x;
@@ -324,6 +447,7 @@ struct Task {
         full = pinocchio::log3(Eigen::Matrix3d(quaternion_to_rotation(x).transpose() * quaternion_to_rotation(x_d)));
         break;
       case TaskKind::pose:  // log6(M⁻¹ M_d)
+      case TaskKind::relative_pose:
         full = pinocchio::log6(pose_to_se3(x).actInv(pose_to_se3(x_d))).toVector();
         break;
     }
