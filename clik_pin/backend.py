@@ -198,7 +198,8 @@ def is_external_inverse(inverse: GeneralizedInverse) -> bool:
     singularity-robust and task-priority ones (a subclass of one of them is the user's); the
     core calls its ``apply_at(J, t, q)`` too when it overrides it.
     """
-    return isinstance(inverse, GeneralizedInverse) and type(inverse) not in (TaskPriority, StackInverse, *_PRIMARY_INVERSES)
+    built_in = (TaskPriority, StackInverse, *_PRIMARY_INVERSES)
+    return isinstance(inverse, GeneralizedInverse) and type(inverse) not in built_in
 
 
 # ----------------------------------------------------------------------------------- conversion
@@ -247,7 +248,6 @@ def core_config(
     ``None`` for none (a :class:`~clik_pin.limits.LimitedSpace` ``space`` clamps instead).
     """
     task = law.task
-    inner = task.task if type(task) is MaskedTask else task
     task_config: dict[str, Any]
     if is_external_task(task):
         data = task.model.createData()

@@ -38,3 +38,15 @@ def frame_jacobian_derivatives(
     pin.computeJointKinematicHessians(model, data, q)
     raw = pin.getFrameKinematicHessian(model, data, frame_id, reference_frame)
     return np.reshape(np.asarray(raw).ravel(order="C"), raw.shape, order="F")
+
+
+def joint_jacobian_derivatives(
+    model: pin.Model, data: pin.Data, joint_id: int, reference_frame: pin.ReferenceFrame
+) -> NDArray[np.float64]:
+    """∂J/∂q_i of joint ``joint_id``'s 6×nv Jacobian, shape (6, nv, nv), ``[:, :, i]`` = ∂J/∂q_i.
+
+    Reads what :func:`pin.computeJointKinematicHessians` left in ``data`` (call it first), reordered
+    as :func:`frame_jacobian_derivatives` does.
+    """
+    raw = pin.getJointKinematicHessian(model, data, joint_id, reference_frame)
+    return np.reshape(np.asarray(raw).ravel(order="C"), raw.shape, order="F")

@@ -483,11 +483,14 @@ class StackInverse(GeneralizedInverse):
             if level == 0:
                 velocity = self.primary.apply(block, wanted)
             else:
+                rest = wanted - block @ velocity  # t_l − J_l Δθ_{l−1}, with J_l itself
                 block = block @ projector
-                velocity = velocity + self.lower.apply(block, wanted - block @ velocity)
+                velocity = velocity + self.lower.apply(block, rest)
             if level + 1 < len(self.level_sizes):
                 _, sigma, vt = np.linalg.svd(block, full_matrices=False)
                 rank = int(np.count_nonzero(sigma > PROJECTOR_RANK_TOLERANCE * sigma[0])) if sigma.size else 0
+                if rank == nv:
+                    break  # no null space left: the lower levels get nothing
                 projector = projector - vt[:rank].T @ vt[:rank]
         return velocity
 

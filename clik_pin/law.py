@@ -12,6 +12,7 @@ from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.inverse import GeneralizedInverse, MinimumNorm, StackInverse
 from clik_pin.paths import DesiredPath
 from clik_pin.tasks.base import Task
+from clik_pin.tasks.stack import TaskStack
 from clik_pin.validation import non_negative
 
 #: The way out when the exact law derivative (Newton's solver) is not available for a task.
@@ -78,6 +79,8 @@ class ClikLaw:
         self.path = path
         self.alpha = non_negative(alpha, "alpha", " [1/s]")
         self.inverse = inverse if inverse is not None else MinimumNorm()
+        if isinstance(task, TaskStack):  # a stack's weights and levels are its inverse's (tasks/stack.py)
+            self.inverse = task.combine(self.inverse)
         self.data = data if data is not None else task.model.createData()
         self.evaluations = 0
         self.derivative_evaluations = 0

@@ -250,6 +250,7 @@ class Result:
             lines.append(text)
         elif self.iterations.size:
             lines.append("  explicit method: no implicit iteration")
+        lines.extend(self._task_lines())
         limits = self.meta.get("limits") or {}
         if limits.get("message"):
             lines.append(f"  LIMITS: {limits['message']}")
@@ -261,6 +262,35 @@ class Result:
             f"  status: {self.status} (final ‖error‖ {self.final_error_norm:.3e}, max {self.max_error_norm:.3e})"
         )
         return "\n".join(lines)
+
+    def task_errors(self) -> list[dict[str, object]]:
+        """Per task of a stack (``params["stack"]``): its name and its final and largest |error| per unit.
+
+        Each entry has ``name``, ``level`` and, for each unit its axes have (``"m"``, ``"rad"``,
+        ``""``), ``final`` and ``max``: the largest |e| over those axes at the last kept step
+        and over the run. Empty for a run of one task.
+        """
+        out: list[dict[str, object]] = []
+        for entry in self.params.get("stack") or []:
+            start, stop = entry["rows"]
+            units = entry.get("axis_units") or [""] * (stop - start)
+            block = np.abs(self.error[:, start:stop])
+            per_unit = {}
+            for unit in dict.fromkeys(units):
+                columns = [i for i, axis in enumerate(units) if axis == unit]
+                per_unit[unit] = {"final": float(block[-1, columns].max()), "max": float(block[:, columns].max())}
+            out.append({"name": entry["name"], "level": entry.get("level", 1), "errors": per_unit})
+        return out
+
+    def _task_lines(self) -> list[str]:
+        """The summary's line per task of a stack."""
+        lines = []
+        for entry in self.task_errors():
+            errors: dict[str, dict[str, float]] = entry["errors"]  # type: ignore[assignment]
+            parts = [f"{values['final']:.3e} {unit or '(no unit)'} (max {values['max']:.3e})"
+                     for unit, values in errors.items()]
+            lines.append(f"  task {entry['name']} (level {entry['level']}): final |error| " + ", ".join(parts))
+        return lines
 
     def save(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
         """Write the result to ``path`` (``.npz`` is appended if missing), atomically.

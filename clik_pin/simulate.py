@@ -33,7 +33,7 @@ from clik_pin.robot import Robot, load_robot
 from clik_pin.spec import ClikSpec
 from clik_pin.stepping import LimitRecorder, Stepper, judge, make_stepper
 from clik_pin.stops import StopRule
-from clik_pin.tasks import Task, make_task, value_width
+from clik_pin.tasks import Task, TaskStack, make_task, value_width
 from clik_pin.validation import as_vector
 
 ON_SINGULAR = ("raise", "stop")
@@ -207,6 +207,7 @@ def prepare_run(
         "robot": loaded.source,
         "frame": task_obj.frame,
         "task": task_obj.kind,
+        **({"stack": task_obj.describe()["tasks"]} if isinstance(task_obj, TaskStack) else {}),
         "method": method_obj.name,
         "theta": method_obj.weight if method_obj.name == "theta" else None,
         "weight": method_obj.weight,

@@ -85,7 +85,8 @@ def stack_target(stack: TaskStack, entries: Sequence[Any], start: NDArray[np.flo
                 here, np.asarray(goal.translation, dtype=float), np.asarray(goal.rotation, dtype=float))
         elif kind == "WorldPose":
             if isinstance(inner, (RelativePoseTask, RelativePositionTask)):
-                raise InvalidArgument(f"the task {member.name!r} is relative: give it an offset or hold it, not a world pose")
+                raise InvalidArgument(
+                    f"the task {member.name!r} is relative: give it an offset or hold it, not a world pose")
             current = _world_pose(inner, here)
             position = current[0] if goal.position is None else np.asarray(goal.position, dtype=float)
             rpy = current[1] if goal.rpy is None else np.asarray(goal.rpy, dtype=float)

@@ -50,7 +50,7 @@ from clik_pin.integrators import Integrator, PinocchioSpace, StepRecord, get_met
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.integrators.iteration import IterationRule
 from clik_pin.integrators.methods import Method
-from clik_pin.inverse import GeneralizedInverse, MinimumNorm
+from clik_pin.inverse import GeneralizedInverse
 from clik_pin.law import ClikLaw
 from clik_pin.limits import FloatingBase, JointLimits, LimitedSpace, LimitLog, default_speed_limits, floating_base
 from clik_pin.paths import DesiredPath
@@ -59,7 +59,6 @@ from clik_pin.saturated import SaturatedLaw, SaturatingIntegrator
 from clik_pin.saturation import VelocityBounds
 from clik_pin.status import Gain, Tolerance, assess
 from clik_pin.tasks import Task
-from clik_pin.tasks.stack import TaskStack
 from clik_pin.validation import as_vector
 
 LIMIT_MODES = ("saturate", "clamp", "off")
@@ -236,8 +235,6 @@ def make_stepper(
             "the base move"
         )
     method_obj = get_method(method, theta)
-    if isinstance(task, TaskStack):  # the stack's weights and levels are its inverse's (tasks/stack.py)
-        inverse = task.combine(inverse if inverse is not None else MinimumNorm())
     law = ClikLaw(task, path, alpha, inverse=inverse, data=data)
     solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
     rule = getattr(solver_obj, "rule", None)

@@ -6,6 +6,7 @@ import argparse
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from clik_pin import defaults
@@ -163,6 +164,9 @@ def add_task_options(parser: argparse.ArgumentParser, *, many: bool = False) -> 
     if many:
         group.add_argument("--target-pose", nargs=6, type=float, default=None,
                            metavar=("X", "Y", "Z", "RX", "RY", "RZ"), help="path to this world pose [m, deg]")
+        group.add_argument("--tasks", default=None, metavar="FILE.toml",
+                           help="study a stack of tasks read from this TOML file (docs/task-files.md) instead of "
+                                "one task; its robot (unless --robot names another) and free_base come with it")
         group.add_argument("--steps", type=int, default=300, help="N, number of steps of the path")
         group.add_argument("--dt", nargs="+", type=float, default=[0.01], help="sample periods T_s [s]")
         group.add_argument("--scaling", default="quintic", choices=SCALINGS, help="time scaling of the path")
@@ -285,8 +289,6 @@ def check_out(path: str, *, force: bool, resume: bool = False) -> None:
     Raises:
         OutputError: If ``path`` exists without ``--force``/``--resume``, or is a folder.
     """
-    from pathlib import Path
-
     from clik_pin.exceptions import OutputError
 
     target = Path(path)
@@ -300,6 +302,8 @@ def study_problems(args: argparse.Namespace) -> list[Problem]:
     """The problems of a study's options: the ``--scenarios`` on ``--robot``, or its own path per ``--dt``."""
     from clik_pin.study.points import Problem
 
+    if getattr(args, "tasks", None) is not None:
+        return _task_file_problems(args)
     if has_custom_path(args):
         if getattr(args, "scenarios", None):
             raise InvalidArgument("give either --scenarios or a path (--offset/--target-pose), not both")
@@ -322,6 +326,32 @@ def study_problems(args: argparse.Namespace) -> list[Problem]:
         scenario_problem(name, args.robot, frame=args.frame, inverse=args.inverse, damping=args.damping,
                          limits=study_limits(args.limits))
         for name in args.scenarios or ["paper"]
+    ]
+
+
+def _task_file_problems(args: argparse.Namespace) -> list[Problem]:
+    """The problems of ``--tasks FILE`` (one per ``--dt``): its text, robot and free base travel with them."""
+    from clik_pin.study.points import Problem
+    from clik_pin.taskfile import load_task_file
+
+    given = [flag for name, flag in (("scenarios", "--scenarios"), ("offset", "--offset"),
+                                     ("target_pose", "--target-pose"), ("task", "--task"), ("mask", "--mask"),
+                                     ("frame", "--frame")) if getattr(args, name, None) is not None]
+    if given:
+        raise InvalidArgument(f"{', '.join(given)} describe one task or path; with --tasks each task is a table of "
+                              "the file (drop them, or study without --tasks)")
+    task_file = load_task_file(args.tasks)
+    robot = task_file.robot if task_file.robot and args.robot == "elbow3r" else args.robot
+    text = Path(args.tasks).read_text()
+    return [
+        Problem(
+            robot=robot, task="stack", tasks=text, tasks_source=str(args.tasks),
+            free_base=bool(getattr(args, "free_base", False) or task_file.free_base),
+            steps=args.steps, dt=dt, scaling=args.scaling,
+            q0=tuple(args.q0) if args.q0 is not None else None,
+            inverse=args.inverse, damping=args.damping, limits=study_limits(args.limits),
+        )
+        for dt in (args.dt if isinstance(args.dt, list) else [args.dt])
     ]
 
 

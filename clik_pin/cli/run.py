@@ -39,6 +39,7 @@ EXAMPLES = """  clik-pin run --scenario paper --method it --alpha 5 --out run.np
   clik-pin run --scenario paper --method ie --alpha 12 --iterations tol:1e-12,cap:200
   clik-pin run --robot panda --offset 0.1 0 0 --rotate-deg 0 0 30
   clik-pin run --robot ur5 --task position --target-pose 0.4 0.3 0.4 --inverse singularity-robust
+  clik-pin run --tasks examples/tasks/talos.toml --out talos.npz
 """
 
 EXIT_CODES = """exit codes:
@@ -72,8 +73,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--free-base", action="store_true",
                         help="let a floating base (free-flyer or planar root joint: humanoids, quadrupeds, mobile "
                              "bases) move like a joint; by default it is held where --q0 puts it")
+    parser.add_argument("--tasks", default=None, metavar="FILE.toml",
+                        help="track a stack of tasks read from this TOML file (docs/task-files.md): several frames, "
+                             "the centre of mass, relative poses, with weights and priority levels; its robot and "
+                             "free_base are the defaults of --robot and --free-base")
     add_quiet(parser)
-    parser.set_defaults(func=run)
+    parser.set_defaults(func=run, robot=None)  # None: elbow3r, or the task file's robot
 
 
 def _step_progress(bar: Any) -> Callable[[int, Any], None]:
@@ -88,8 +93,12 @@ def run(args: argparse.Namespace) -> int:
     _refuse_ignored(args)
     custom = args.inverse != "minimum-norm" or args.damping is not None
     inverse = make_inverse(args.inverse, args.damping) if custom else None
-    scenario = not has_custom_path(args)
-    result = _run_scenario(args, load_robot(args.robot), inverse) if scenario else _run_to_target(args, inverse)
+    scenario = not has_custom_path(args) and args.tasks is None
+    if args.tasks is not None:
+        result = _run_task_file(args, inverse)
+    else:
+        args.robot = args.robot or "elbow3r"
+        result = _run_scenario(args, load_robot(args.robot), inverse) if scenario else _run_to_target(args, inverse)
     if not args.quiet:
         print(result.summary())
         posture = result.params.get("start_posture")
@@ -158,7 +167,7 @@ def _refuse_ignored(args: argparse.Namespace) -> None:
         )
     if args.offset is not None and args.target_pose is not None:
         raise InvalidArgument("give either --offset (with --rotate-deg) or --target-pose, not both")
-    if not has_custom_path(args):
+    if not has_custom_path(args) and getattr(args, "tasks", None) is None:
         given = [flag for name, flag in PATH_OPTIONS.items() if getattr(args, name) is not None]
         if given:
             raise InvalidArgument(
@@ -244,6 +253,57 @@ def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
             },
         )
     return result
+
+
+#: Single-task options a task file replaces (its tables say what each of them would).
+TASK_FILE_REPLACES = {"frame": "--frame", "task": "--task", "mask": "--mask", "offset": "--offset",
+                      "rotate_deg": "--rotate-deg", "target_pose": "--target-pose", "scenario": "--scenario"}
+
+
+def _run_task_file(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 - -> Result
+    """A run of the stack of ``--tasks`` from q0 along the geodesic to each task's target."""
+    from clik_pin.paths import geodesic
+    from clik_pin.stacking import build_stack, stack_target
+    from clik_pin.taskfile import load_task_file
+
+    given = [flag for name, flag in TASK_FILE_REPLACES.items() if getattr(args, name, None) is not None]
+    if given:
+        raise InvalidArgument(f"{', '.join(given)} describe one task; with --tasks each task is a table of the file "
+                              "(drop them, or run without --tasks)")
+    task_file = load_task_file(args.tasks)
+    robot = load_robot(args.robot or task_file.robot or "elbow3r")
+    task_file.check(robot.model)
+    stack = build_stack(task_file.tasks, robot.model)
+    if args.posture is not None and args.q0 is not None:
+        raise InvalidArgument("give either --q0 or --posture, not both")
+    if args.q0 is not None:
+        from clik_pin.validation import as_vector
+
+        q0, posture = as_vector(args.q0, "--q0", robot.model.nq), None
+    else:
+        posture = defaults.start_posture(robot, args.posture) if args.posture else defaults.start_posture(robot)
+        q0 = posture.q
+    start = stack.value(robot.model.createData(), q0)
+    target = stack_target(stack, task_file.tasks, start)
+    steps = defaults.TARGET_STEPS if args.steps is None else args.steps
+    path = geodesic(start, target, steps, defaults.DT if args.dt is None else args.dt, ops=stack,
+                    scaling=args.scaling or "quintic")
+    free_base = bool(args.free_base or task_file.free_base)
+    with progress(args, path.n_steps, "run") as bar:
+        spec = ClikSpec(
+            task=stack, method=args.method, alpha=args.alpha, theta=args.theta, solver=args.solver,
+            iterations=args.iterations, inverse=inverse, limits=_limits(args, scenario=False),
+            velocity_limits=args.velocity_limits, tolerance=args.tolerance, free_base=free_base,
+        )
+        return run_clik(
+            robot, None, path, q0, spec, on_singular="stop", warn=False, callback=_step_progress(bar),
+            extra_params={
+                "scenario": None, "tasks_file": str(args.tasks), "target": target.tolist(),
+                "scaling": args.scaling or "quintic",
+                "start_posture": "--q0" if posture is None else posture.describe(),
+                "start_posture_origin": "q0" if posture is None else posture.origin,
+            },
+        )
 
 
 def _target_pose(values: list[float], kind: str) -> list[float]:

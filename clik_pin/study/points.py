@@ -66,6 +66,10 @@ class Problem:
         damping: Its damping, if any.
         limits: The joint limits: ``False`` (off), ``True`` (the model's, saturated) or ``"clamp"``
             (any ``limits`` of :func:`clik_pin.run`).
+        tasks: A task stack's TOML text (``--tasks FILE``, docs/task-files.md), the path then
+            being each task's to its target; the text itself, so that a remote worker needs no file.
+        tasks_source: The task file's name, for messages and tables.
+        free_base: Let a floating base move (``--free-base``, or the task file's ``free_base``).
     """
 
     robot: str = "elbow3r"
@@ -83,12 +87,15 @@ class Problem:
     inverse: str = "minimum-norm"
     damping: float | None = None
     limits: bool | str = False
+    tasks: str | None = None
+    tasks_source: str | None = None
+    free_base: bool = False
 
     def __post_init__(self) -> None:
-        given = [name for name in ("offset", "target_pose", "line") if getattr(self, name) is not None]
+        given = [name for name in ("offset", "target_pose", "line", "tasks") if getattr(self, name) is not None]
         if len(given) != 1:
             raise InvalidArgument(
-                "give the path as exactly one of --offset (with --rotate-deg), --target-pose or a scenario, "
+                "give the path as exactly one of --offset (with --rotate-deg), --target-pose, --tasks or a scenario, "
                 f"got {', '.join(given) or 'none'}"
             )
 
@@ -100,6 +107,8 @@ class Problem:
 
     def path_text(self) -> str:
         """The path in one line, for tables and CSVs."""
+        if self.tasks is not None:
+            return f"tasks {self.tasks_source or '<text>'}"
         if self.target_pose is not None:
             return "to pose " + " ".join(f"{value:g}" for value in self.target_pose)
         if self.offset is not None:
@@ -134,6 +143,8 @@ def build_problem(problem: Problem) -> Built:
     from clik_pin.tasks import make_task
     from clik_pin.validation import as_vector, check_run_size
 
+    if problem.tasks is not None:
+        return _build_stack_problem(problem)
     robot = load_robot(problem.robot)
     frame = problem.frame or default_frame_of(robot)  # known arms by name or by their URDF's hash
     if frame is None:
@@ -160,6 +171,29 @@ def build_problem(problem: Problem) -> Built:
             target = offset_target(kind, x0, problem.offset or (0.0, 0.0, 0.0), problem.rotate_deg or (0.0, 0.0, 0.0))
         path = geodesic(x0, target, problem.steps, problem.dt, ops=task, scaling=problem.scaling)
     return Built(robot=robot, task=task, path=path, q0=q0)
+
+
+def _build_stack_problem(problem: Problem) -> Built:
+    """:func:`build_problem` of a task file: its stack on the robot, each task to its target from θ[0]."""
+    from clik_pin.defaults import start_configuration
+    from clik_pin.paths import geodesic
+    from clik_pin.robot import load_robot
+    from clik_pin.stacking import build_stack, stack_target
+    from clik_pin.taskfile import parse_task_text
+    from clik_pin.validation import as_vector, check_run_size
+
+    assert problem.tasks is not None
+    task_file = parse_task_text(problem.tasks, problem.tasks_source or "<tasks>")
+    robot = load_robot(problem.robot)
+    task_file.check(robot.model)
+    stack = build_stack(task_file.tasks, robot.model)
+    q0_values = problem.q0 if problem.q0 is not None else task_file.q0
+    q0 = start_configuration(robot) if q0_values is None else as_vector(q0_values, "q0", robot.model.nq)
+    check_run_size(problem.steps, robot.model.nq, stack.value_size + stack.dim)
+    start = stack.value(robot.model.createData(), q0)
+    path = geodesic(start, stack_target(stack, task_file.tasks, start), problem.steps, problem.dt, ops=stack,
+                    scaling=problem.scaling)
+    return Built(robot=robot, task=stack, path=path, q0=q0)
 
 
 @dataclass(frozen=True)
@@ -445,6 +479,7 @@ def evaluate_point(point: RunPoint, bound: bool = True) -> Row:
             iterations=point.iterations if method.implicit else "paper",
             inverse=inverse,
             limits=problem.limits,
+            free_base=problem.free_base,
         )
         # a sweep records verdicts in its rows, not as warnings
         result = run(built.robot, built.task.frame, built.path, built.q0, spec, on_singular="stop", warn=False)
@@ -527,6 +562,7 @@ def check_points(points: list[StudyPoint] | tuple[StudyPoint, ...]) -> None:
             solver=point.solver if method.implicit else "fixed-point",
             iterations=point.iterations if method.implicit else "paper",
             inverse=make_inverse(problem.inverse, problem.damping), limits=problem.limits,
+            free_base=problem.free_base,
         )
         if stepper.joint_limits is not None:
             stepper.joint_limits.check(built.q0)

@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin.hessian import joint_jacobian_derivatives
 from clik_pin.tasks.base import Task, require_degrees_of_freedom
 
 
@@ -14,7 +15,10 @@ class CenterOfMassTask(Task):
 
     Pinocchio's ``centerOfMass`` and ``jacobianCenterOfMass`` (one pass gives both). The task has
     no frame of its own: :attr:`frame` is ``"com"`` and :attr:`frame_id` the universe frame, 0.
-    It gives no Jacobian derivatives, so Newton refuses it (use quasi-Newton or Algorithm 1).
+    Its Jacobian derivatives (Newton, Theorem 1) are the mass-weighted ones of each body's centre
+    c_j, a point of joint j's frame at lever r_j (world axes): J_{c_j} = Jv_j − [r_j]×Jω_j, so
+    ∂_k J_{c_j} = ∂_k Jv_j − [ω_{j,k} × r_j]×Jω_j − [r_j]×∂_k Jω_j, with ω_{j,k} = Jω_j[:, k] and the
+    joint Jacobians and their derivatives in ``pin.LOCAL_WORLD_ALIGNED``.
     """
 
     kind = "com"
@@ -22,7 +26,7 @@ class CenterOfMassTask(Task):
     value_size = 3
     axis_units = ("m", "m", "m")
     core_kind = "com"
-    has_derivatives = False
+    has_derivatives = True
     vector_error = True
     pose_parts = ("position",)
 
@@ -48,6 +52,26 @@ class CenterOfMassTask(Task):
         """Centre of mass, shape (3,) [m], and its Jacobian, shape (3, nv) [m/rad]."""
         jacobian = pin.jacobianCenterOfMass(self.model, data, q, False)
         return data.com[0].copy(), np.array(jacobian)
+
+    def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """∂J_c/∂θ_k, shape (nv, 3, nv) (see the class docstring)."""
+        model, world = self.model, pin.LOCAL_WORLD_ALIGNED
+        pin.computeJointJacobians(model, data, q)
+        pin.computeJointKinematicHessians(model, data, q)
+        masses = [model.inertias[j].mass for j in range(1, model.njoints)]
+        total = float(sum(masses))
+        out = np.zeros((model.nv, 3, model.nv))
+        for j, mass in enumerate(masses, start=1):
+            if mass == 0.0:
+                continue
+            hessian = joint_jacobian_derivatives(model, data, j, world)
+            jacobian = pin.getJointJacobian(model, data, j, world)
+            lever = data.oMi[j].rotation @ model.inertias[j].lever
+            for k in range(model.nv):
+                moved = np.cross(jacobian[3:, k], lever)
+                out[k] += (mass / total) * (hessian[:3, :, k] - pin.skew(moved) @ jacobian[3:]
+                                            - pin.skew(lever) @ hessian[3:, :, k])
+        return out
 
     def describe(self) -> dict[str, object]:
         """JSON-ready description."""

@@ -5,6 +5,11 @@ relative pose is J = J_A − Ad(M⁻¹)·J_B with J_A, J_B the ``pin.LOCAL`` fra
 ⊕ and the error Jacobian are the pose task's (:mod:`clik_pin.tasks.pose`), in M's frame. The
 relative position p = R_Bᵀ(p_A − p_B), [m] in B's axes, has ṗ = R_M·v, so J = R_M·J[:3].
 Moving both frames together by one rigid motion leaves M, and so the error, unchanged.
+
+Jacobian derivatives (Newton, Theorem 1): with N = M⁻¹, dN = N·(V_B − Ad(M)·V_A)^, so
+∂_k Ad(N) = Ad(N)·ad(u_k), u_k = J_B[:, k] − Ad(M)·J_A[:, k], and
+∂_k J = ∂_k J_A − Ad(N)·(ad(u_k)·J_B + ∂_k J_B); for the position, ∂_k(R_M·J[:3]) =
+R_M·([ω_k]×·J[:3] + ∂_k J[:3]) with ω_k = J[3:, k].
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument
+from clik_pin.hessian import frame_jacobian_derivatives
 from clik_pin.robot import resolve_frame
 from clik_pin.tasks.base import Task
 from clik_pin.tasks.pose import PoseTask, se3_to_pose
@@ -30,6 +36,23 @@ def relative_kinematics(
     jacobian_a = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL)
     jacobian_b = pin.getFrameJacobian(model, data, reference_id, pin.LOCAL)
     return relative, jacobian_a - relative.inverse().action @ jacobian_b
+
+
+def relative_jacobian_derivatives(
+    model: pin.Model, data: pin.Data, q: NDArray[np.float64], frame_id: int, reference_id: int
+) -> tuple[pin.SE3, NDArray[np.float64], NDArray[np.float64]]:
+    """M, its LOCAL Jacobian J (6, nv) and ∂J/∂θ_k, shape (nv, 6, nv) (see the module docstring)."""
+    relative, jacobian = relative_kinematics(model, data, q, frame_id, reference_id)
+    hessian_a = frame_jacobian_derivatives(model, data, q, frame_id, pin.LOCAL)
+    hessian_b = frame_jacobian_derivatives(model, data, q, reference_id, pin.LOCAL)
+    jacobian_a = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL)
+    jacobian_b = pin.getFrameJacobian(model, data, reference_id, pin.LOCAL)
+    inverse_action, action = relative.inverse().action, relative.action
+    out = np.empty((model.nv, 6, model.nv))
+    for k in range(model.nv):
+        u = pin.Motion(jacobian_b[:, k] - action @ jacobian_a[:, k]).action
+        out[k] = hessian_a[:, :, k] - inverse_action @ (u @ jacobian_b + hessian_b[:, :, k])
+    return relative, jacobian, out
 
 
 class _Relative:
@@ -57,7 +80,7 @@ class RelativePoseTask(_Relative, PoseTask):
 
     kind = "relative-pose"
     core_kind = "relative-pose"
-    has_derivatives = False
+    has_derivatives = True
     world_position = False
 
     def __init__(self, model: pin.Model, frame: str | int, relative_to: str | int) -> None:
@@ -70,8 +93,8 @@ class RelativePoseTask(_Relative, PoseTask):
         return se3_to_pose(relative), jacobian
 
     def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Not provided (Newton refuses the task)."""
-        raise NotImplementedError("the relative-pose task does not provide Jacobian derivatives")
+        """∂J/∂θ_k of J_A − Ad(M⁻¹)·J_B, shape (nv, 6, nv)."""
+        return relative_jacobian_derivatives(self.model, data, q, self.frame_id, self.reference_id)[2]
 
     def describe(self) -> dict[str, object]:
         """JSON-ready description."""
@@ -92,7 +115,7 @@ class RelativePositionTask(_Relative, Task):
     value_size = 3
     axis_units = ("m", "m", "m")
     core_kind = "relative-position"
-    has_derivatives = False
+    has_derivatives = True
     vector_error = True
     pose_parts = ("position",)
 
@@ -111,6 +134,14 @@ class RelativePositionTask(_Relative, Task):
         """R_Bᵀ(p_A − p_B), shape (3,) [m], and R_M·(J_A − Ad(M⁻¹)·J_B)[:3], shape (3, nv)."""
         relative, jacobian = relative_kinematics(self.model, data, q, self.frame_id, self.reference_id)
         return np.array(relative.translation), relative.rotation @ jacobian[:3]
+
+    def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """∂_k(R_M·J[:3]) = R_M·([ω_k]×·J[:3] + ∂_k J[:3]), shape (nv, 3, nv)."""
+        relative, jacobian, derivatives = relative_jacobian_derivatives(
+            self.model, data, q, self.frame_id, self.reference_id)
+        rotation = relative.rotation
+        return np.stack([rotation @ (pin.skew(jacobian[3:, k]) @ jacobian[:3] + derivatives[k, :3])
+                         for k in range(self.model.nv)])
 
     def describe(self) -> dict[str, object]:
         """JSON-ready description."""

@@ -147,8 +147,9 @@ class TaskStack(Task):
         null-space objective stays below every level.
         """
         sizes, scale = self.level_sizes(), self.row_scale()
-        if len(sizes) == 1 and scale is None:
-            return inverse
+        inner = inverse.primary if isinstance(inverse, TaskPriority) else inverse
+        if (len(sizes) == 1 and scale is None) or isinstance(inner, StackInverse):
+            return inverse  # nothing to combine, or combined already
         if isinstance(inverse, TaskPriority):
             return TaskPriority(inverse.objective, StackInverse(inverse.primary, sizes, scale))
         return StackInverse(inverse, sizes, scale)
@@ -212,6 +213,7 @@ class TaskStack(Task):
                     "weight": member.weight,
                     "level": member.level,
                     "rows": [member.rows.start, member.rows.stop],
+                    "axis_units": list(member.task.axis_units or ("",) * member.task.dim),
                     "values": [member.values.start, member.values.stop],
                 }
                 for member in self.members

@@ -142,13 +142,17 @@ struct Inverse {
       if (level == 0) {
         velocity = apply_primary(block, wanted);
       } else {
+        const Vector rest = wanted - block * velocity;  // t_l − J_l Δθ_{l−1}, with J_l itself
         block = block * projector;
-        velocity += singularity_robust_solve(block, Vector(wanted - block * velocity), level_threshold, level_damping);
+        velocity += singularity_robust_solve(block, rest, level_threshold, level_damping);
       }
-      if (level + 1 < level_sizes.size()) {  // remove the level's row space from the null space
-        Eigen::JacobiSVD<Matrix> svd(block, Eigen::ComputeThinV);
-        svd.setThreshold(PROJECTOR_RANK_TOLERANCE);
-        const Matrix basis = svd.matrixV().leftCols(svd.rank());
+      if (level + 1 < level_sizes.size()) {
+        // remove the level's row space from the null space: the first r columns of Q in the
+        // rank-revealing QR blockᵀ = QRΠ span it (an SVD's V_r in the reference; same projector)
+        Eigen::ColPivHouseholderQR<Matrix> qr(block.transpose());
+        qr.setThreshold(PROJECTOR_RANK_TOLERANCE);
+        if (qr.rank() == nv) break;  // no null space left: the lower levels get nothing
+        const Matrix basis = Matrix(qr.householderQ()).leftCols(qr.rank());
         projector -= basis * basis.transpose();
       }
     }

@@ -386,8 +386,9 @@ struct Task {
     }
     if (kind == TaskKind::planar_position || kind == TaskKind::planar_pose)
       throw InvalidArgument("the planar tasks do not provide Jacobian derivatives");
-    if (kind == TaskKind::center_of_mass || kind == TaskKind::relative_position || kind == TaskKind::relative_pose)
-      throw InvalidArgument("the centre-of-mass and relative tasks do not provide Jacobian derivatives");
+    if (kind == TaskKind::center_of_mass) return select_rows(center_of_mass_derivatives(model, data, q));
+    if (kind == TaskKind::relative_position || kind == TaskKind::relative_pose)
+      return select_rows(relative_derivatives(model, data, q));
     if (kind == TaskKind::external) {
       if (!external->has_derivatives()) throw InvalidArgument("the user's task does not provide Jacobian derivatives");
       std::vector<Matrix> out = external->jacobian_derivatives(q);
@@ -417,6 +418,94 @@ struct Task {
   }
 
  private:
+  // The kept rows of unmasked derivatives out[k], (inner_dim, nv) each.
+  std::vector<Matrix> select_rows(std::vector<Matrix> out) const {
+    if (!masked()) return out;
+    for (Matrix& derivative : out) {
+      Matrix kept(dim(), derivative.cols());
+      for (Eigen::Index r = 0; r < dim(); ++r) kept.row(r) = derivative.row(rows[r]);
+      derivative = kept;
+    }
+    return out;
+  }
+
+  // ∂J_c/∂θ_k of the centre of mass (tasks.com.CenterOfMassTask.jacobian_derivatives): the mass-weighted
+  // ∂_k(Jv_j − [r_j]×Jω_j) = ∂_k Jv_j − [ω_{j,k} × r_j]×Jω_j − [r_j]×∂_k Jω_j over the bodies j.
+  static std::vector<Matrix> center_of_mass_derivatives(const Model& model, Data& data, const Eigen::Ref<const Vector>& q) {
+    const int nv = model.nv;
+    pinocchio::computeJointJacobians(model, data, q);
+    pinocchio::computeJointKinematicHessians(model, data, q);
+    double total = 0.0;
+    for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(model.njoints); ++j)
+      total += model.inertias[j].mass();
+    std::vector<Matrix> out(nv, Matrix::Zero(3, nv));
+    pinocchio::Tensor<double, 3> hessian(6, nv, nv);
+    Matrix6x joint(6, nv);
+    Matrix d_linear(3, nv), d_angular(3, nv);
+    for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(model.njoints); ++j) {
+      const double mass = model.inertias[j].mass();
+      if (mass == 0.0) continue;
+      hessian.setZero();
+      joint.setZero();
+      pinocchio::getJointKinematicHessian(model, data, j, pinocchio::LOCAL_WORLD_ALIGNED, hessian);
+      pinocchio::getJointJacobian(model, data, j, pinocchio::LOCAL_WORLD_ALIGNED, joint);
+      const Eigen::Vector3d lever = data.oMi[j].rotation() * model.inertias[j].lever();
+      const Eigen::Matrix3d lever_cross = pinocchio::skew(lever);
+      for (int k = 0; k < nv; ++k) {
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < nv; ++c) {
+            d_linear(r, c) = hessian(r, c, k);
+            d_angular(r, c) = hessian(3 + r, c, k);
+          }
+        const Eigen::Vector3d moved = Eigen::Vector3d(joint.col(k).tail<3>()).cross(lever);
+        out[k] += (mass / total) *
+                  (d_linear - pinocchio::skew(moved) * joint.bottomRows<3>() - lever_cross * d_angular);
+      }
+    }
+    return out;
+  }
+
+  // ∂J/∂θ_k of a relative task (tasks.relative.relative_jacobian_derivatives): with N = M⁻¹ and
+  // u_k = J_B[:, k] − Ad(M)·J_A[:, k], ∂_k J = ∂_k J_A − Ad(N)·(ad(u_k)·J_B + ∂_k J_B); for the
+  // position, R_M·([ω_k]×·J[:3] + ∂_k J[:3]) with ω_k = J[3:, k].
+  std::vector<Matrix> relative_derivatives(const Model& model, Data& data, const Eigen::Ref<const Vector>& q) const {
+    const int nv = model.nv;
+    pinocchio::computeJointJacobians(model, data, q);
+    pinocchio::updateFramePlacements(model, data);
+    pinocchio::computeJointKinematicHessians(model, data, q);
+    const pinocchio::SE3 relative = data.oMf[reference_id].actInv(data.oMf[frame_id]);
+    Matrix6x jacobian_a = Matrix6x::Zero(6, nv), jacobian_b = Matrix6x::Zero(6, nv);
+    pinocchio::getFrameJacobian(model, data, frame_id, pinocchio::LOCAL, jacobian_a);
+    pinocchio::getFrameJacobian(model, data, reference_id, pinocchio::LOCAL, jacobian_b);
+    pinocchio::Tensor<double, 3> hessian_a(6, nv, nv), hessian_b(6, nv, nv);
+    hessian_a.setZero();
+    hessian_b.setZero();
+    pinocchio::getFrameKinematicHessian(model, data, frame_id, pinocchio::LOCAL, hessian_a);
+    pinocchio::getFrameKinematicHessian(model, data, reference_id, pinocchio::LOCAL, hessian_b);
+    const Eigen::Matrix<double, 6, 6> inverse_action = relative.inverse().toActionMatrix();
+    const Eigen::Matrix<double, 6, 6> action = relative.toActionMatrix();
+    const Matrix6x local = jacobian_a - inverse_action * jacobian_b;
+    std::vector<Matrix> out(nv);
+    Matrix6x d_a(6, nv), d_b(6, nv);
+    for (int k = 0; k < nv; ++k) {
+      for (int r = 0; r < 6; ++r)
+        for (int c = 0; c < nv; ++c) {
+          d_a(r, c) = hessian_a(r, c, k);
+          d_b(r, c) = hessian_b(r, c, k);
+        }
+      const Eigen::Matrix<double, 6, 1> u = jacobian_b.col(k) - action * jacobian_a.col(k);
+      const Eigen::Matrix<double, 6, 6> u_cross = pinocchio::Motion(u).toActionMatrix();
+      const Matrix6x d_local = d_a - inverse_action * (u_cross * jacobian_b + d_b);
+      if (kind == TaskKind::relative_pose) {
+        out[k] = d_local;
+      } else {
+        const Eigen::Vector3d omega = local.col(k).tail<3>();
+        out[k] = relative.rotation() * (pinocchio::skew(omega) * local.topRows<3>() + d_local.topRows<3>());
+      }
+    }
+    return out;
+  }
+
   // The unmasked error, (inner_dim,).
   template <typename Out>
   void full_error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x, Out& full) const {

@@ -1,0 +1,282 @@
+"""Task stacks (issue 22): several tasks as one task function, weighted and prioritised.
+
+Held against independent truths: a stack of one task runs bit for bit as that task; the
+weighted level's step is the closed-form weighted least-squares solution (normal equations);
+with priorities the higher level's task velocity is exactly its own whatever the lower level
+asks; Newton's stack derivative (eq. 26) against central finite differences; the centre of mass
+against Pinocchio's own functions and finite differences; a relative task unchanged when both
+its frames move together; on talos, the feet held to 1e-9 m (Pinocchio's forward kinematics)
+while the free base moves. The core and the plain reference agree to 1e-12 on each piece.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from test_core_components import REFERENCE_TOL, configurations, tangent_fd
+
+import clik_pin
+from clik_pin import backend, defaults
+from clik_pin.exceptions import InvalidArgument
+from clik_pin.integrators import PinocchioSpace, get_method
+from clik_pin.inverse import DampedLeastSquares, MinimumNorm, StackInverse
+from clik_pin.law import ClikLaw
+from clik_pin.paths import DesiredPath
+from clik_pin.tasks import (
+    CenterOfMassTask,
+    MaskedTask,
+    OrientationTask,
+    PlanarPoseTask,
+    PoseTask,
+    PositionTask,
+    RelativePoseTask,
+    RelativePositionTask,
+    StackedTask,
+    TaskStack,
+)
+
+
+def core_and_law(task, inverse=None, alpha: float = 3.0):
+    """The reference law of ``task`` (its stack's inverse combined) and the core's solver of it."""
+    model = task.model
+    x = task.value(model.createData(), pin.neutral(model))
+    path = DesiredPath(x_d=np.stack([x, x]), dx_d=np.zeros((2, task.dim)), dt=0.01)
+    law = ClikLaw(task, path, alpha, inverse=inverse if inverse is not None else MinimumNorm())  # combined there
+    return law, backend.make_solver(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return clik_pin.load_robot("panda").model
+
+
+@pytest.fixture(scope="module")
+def elbow():
+    return clik_pin.load_robot("elbow3r").model
+
+
+@pytest.mark.parametrize("method", ["ee", "ie", "et", "it", "theta"])
+@pytest.mark.parametrize("solver", ["fixed-point", "newton", "quasi-newton"])
+def test_a_stack_of_one_task_runs_bit_for_bit_as_the_task(panda, method, solver):
+    target = pin.SE3(pin.rpy.rpyToMatrix(0.1, 0.0, 0.2), np.array([0.4, 0.1, 0.5]))
+    theta = 0.6 if method == "theta" else None
+    alone = clik_pin.run("panda", "panda_hand", target, method=method, theta=theta, solver=solver, warn=False)
+    stack = TaskStack([PoseTask(panda, "panda_hand")])
+    stacked = clik_pin.run("panda", None, alone.x_desired[-1], task=stack, method=method, theta=theta, solver=solver,
+                           warn=False)
+    assert stacked.status == alone.status == "ok"
+    assert np.array_equal(stacked.q, alone.q)
+    assert np.array_equal(stacked.error, alone.error)
+    assert stacked.params["task"] == "stack" and stacked.params["stack"][0]["name"] == "pose:panda_hand"
+
+
+def test_one_weighted_level_is_the_weighted_least_squares_step(elbow):
+    """Two position tasks on a 3-joint arm (6 rows > 3): Δθ = (JᵀWJ)⁻¹JᵀWt, and the weights matter."""
+    steps = {}
+    for weight in (1.0, 9.0):
+        stack = TaskStack([StackedTask(PositionTask(elbow, "ee"), "tip", weight),
+                           StackedTask(PositionTask(elbow, "link3"), "elbow", 1.0)])
+        law, solver = core_and_law(stack, DampedLeastSquares(0.0))
+        for q in configurations(elbow, count=3):
+            _, jacobian = solver.task_kinematics(q)
+            t = np.linspace(-0.3, 0.4, stack.dim)
+            w = np.diag(np.repeat([weight, 1.0], 3))
+            expected = np.linalg.solve(jacobian.T @ w @ jacobian, jacobian.T @ w @ t)
+            core = solver.inverse_apply(jacobian, t, q)
+            np.testing.assert_allclose(core, expected, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(core, law.inverse.apply(jacobian, t), rtol=0, atol=REFERENCE_TOL)
+            steps.setdefault(weight, []).append(core)
+    assert np.abs(np.array(steps[9.0]) - np.array(steps[1.0])).max() > 1e-3  # the weight moves the step
+
+
+def priority_stack(model, lower_kind="orientation"):
+    lower = OrientationTask(model, "panda_hand") if lower_kind == "orientation" else PositionTask(model, "panda_link4")
+    high = PositionTask(model, "panda_hand")
+    return TaskStack([StackedTask(lower, "low", 1.0, 2), StackedTask(high, "high", 1.0, 1)])
+
+
+def test_priorities_keep_the_higher_level_whatever_the_lower_asks(panda):
+    stack = priority_stack(panda)
+    assert [m.name for m in stack.members] == ["high", "low"] and stack.level_sizes() == (3, 3)
+    law, solver = core_and_law(stack)
+    assert isinstance(law.inverse, StackInverse) and law.inverse.prioritized
+    high, low = stack.member("high").rows, stack.member("low").rows
+    tracked = 0
+    for q in configurations(panda, stack, count=6):
+        _, jacobian = solver.task_kinematics(q)
+        t_high = np.array([0.1, -0.2, 0.05])
+        for t_low in (np.array([0.3, 0.1, -0.2]), np.array([-2.0, 1.5, 0.7])):
+            t = np.concatenate([t_high, t_low])
+            core = solver.inverse_apply(jacobian, t, q)
+            np.testing.assert_allclose(core, law.inverse.apply(jacobian, t), rtol=1e-10, atol=REFERENCE_TOL)
+            np.testing.assert_allclose(jacobian[high] @ core, t_high, rtol=0, atol=1e-12)
+        # 7 joints, 6 rows: where the null space of the hand's position reaches the orientation well
+        # (σ_min(J_low·P_high) ≥ ε, the singularity-robust threshold: no damping), it is tracked exactly
+        projector = np.eye(panda.nv) - np.linalg.pinv(jacobian[high]) @ jacobian[high]
+        if np.linalg.svd(jacobian[low] @ projector, compute_uv=False)[-1] >= 0.05:
+            tracked += 1
+            np.testing.assert_allclose(jacobian[low] @ solver.inverse_apply(jacobian, t, q), t_low, rtol=0, atol=1e-9)
+    assert tracked >= 1
+
+
+def test_a_conflicting_lower_level_is_damped_not_forced(elbow):
+    """On 3 joints a second position task has no null space left: the tip is kept, the elbow waits."""
+    stack = TaskStack([StackedTask(PositionTask(elbow, "ee"), "tip", 1.0, 1),
+                       StackedTask(PositionTask(elbow, "link3"), "elbow", 1.0, 2)])
+    law, solver = core_and_law(stack)
+    for q in configurations(elbow, PositionTask(elbow, "ee"), count=3):
+        _, jacobian = solver.task_kinematics(q)
+        t = np.array([0.1, -0.1, 0.05, 5.0, 5.0, 5.0])
+        core = solver.inverse_apply(jacobian, t, q)
+        np.testing.assert_allclose(jacobian[:3] @ core, t[:3], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(core, law.inverse.apply(jacobian, t), rtol=0, atol=1e-10)
+
+
+def test_newton_stack_derivative_eq_26_against_finite_differences(panda):
+    """A weighted level (position and orientation, 6 rows, 7 joints): the rows enter eq. (26) scaled by √w."""
+    alpha = 4.0
+    stack = TaskStack([StackedTask(PositionTask(panda, "panda_hand"), "hand", 4.0),
+                       StackedTask(OrientationTask(panda, "panda_hand"), "grip", 0.25)])
+    law, solver = core_and_law(stack, alpha=alpha)
+    for q in configurations(panda, stack, count=3):
+        x, _ = solver.task_kinematics(q)
+        x_d = solver.task_integrate(x, np.linspace(0.05, -0.08, stack.dim))
+        dx_d = np.linspace(0.2, -0.1, stack.dim)
+        exact = solver.law_velocity_jacobian(q, x_d, dx_d, True)
+        fd = tangent_fd(panda, lambda qq, x_d=x_d, dx_d=dx_d: solver.law_velocity(qq, x_d, dx_d), q)
+        np.testing.assert_allclose(exact, fd, rtol=0, atol=1e-5)
+        law.path = DesiredPath(x_d=np.stack([x_d, x_d]), dx_d=np.stack([dx_d, dx_d]), dt=0.01)
+        kinematics = law.evaluate(q)
+        reference = law.velocity_jacobian(kinematics, law.velocity(kinematics, 0), 0)
+        np.testing.assert_allclose(exact, reference, rtol=0, atol=1e-10)
+
+
+def test_newton_refuses_priorities_and_tasks_without_derivatives(panda):
+    q0 = defaults.start_posture(clik_pin.load_robot("panda")).q
+    target = priority_stack(panda).value(panda.createData(), q0)
+    with pytest.raises(InvalidArgument, match="one level"):
+        clik_pin.run("panda", None, target, q0, task=priority_stack(panda), solver="newton")
+    stack = TaskStack([StackedTask(CenterOfMassTask(panda), "balance"),
+                       StackedTask(PlanarPoseTask(panda, "panda_hand"), "flat", 1.0)])
+    with pytest.raises(InvalidArgument, match="'flat'"):
+        clik_pin.run("panda", None, stack.value(panda.createData(), q0), q0, task=stack, solver="newton")
+
+
+def test_centre_of_mass_against_pinocchio_and_finite_differences(panda):
+    task = CenterOfMassTask(panda)
+    _, solver = core_and_law(task)
+    data = panda.createData()
+    for q in configurations(panda, count=3):
+        x, jacobian = solver.task_kinematics(q)
+        np.testing.assert_allclose(x, pin.centerOfMass(panda, panda.createData(), q), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(jacobian, pin.jacobianCenterOfMass(panda, panda.createData(), q), rtol=0, atol=1e-15)
+        x_ref, jacobian_ref = task.kinematics(data, q)
+        np.testing.assert_allclose(x, x_ref, rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(jacobian, jacobian_ref, rtol=0, atol=REFERENCE_TOL)
+        fd = tangent_fd(panda, lambda qq: pin.centerOfMass(panda, panda.createData(), qq), q)
+        np.testing.assert_allclose(jacobian, fd, rtol=0, atol=2e-9)
+        derivatives = np.array(solver.task_jacobian_derivatives(q))  # (nv, 3, nv), [k] = ∂J/∂θ_k
+        np.testing.assert_allclose(derivatives, task.jacobian_derivatives(data, q), rtol=0, atol=REFERENCE_TOL)
+        fd = tangent_fd(panda, lambda qq: solver.task_kinematics(qq)[1], q)
+        np.testing.assert_allclose(derivatives, np.moveaxis(fd, -1, 0), rtol=0, atol=2e-6)
+
+
+@pytest.fixture(scope="module")
+def talos():
+    return clik_pin.load_robot("talos")
+
+
+@pytest.mark.parametrize("kind", [RelativePoseTask, RelativePositionTask])
+def test_relative_task_follows_both_frames(talos, kind):
+    """Value, J and ∂J against the reference and finite differences; moving both frames (the base) changes nothing."""
+    model = talos.model
+    task = kind(model, "gripper_left_base_link", "gripper_right_base_link")
+    _, solver = core_and_law(task)
+    data = model.createData()
+    for q in configurations(model, count=2):
+        x, jacobian = solver.task_kinematics(q)
+        x_ref, jacobian_ref = task.kinematics(data, q)
+        np.testing.assert_allclose(x, x_ref, rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(jacobian, jacobian_ref, rtol=0, atol=REFERENCE_TOL)
+        fd = tangent_fd(model, lambda qq, x=x: solver.task_error(solver.task_kinematics(qq)[0], x), q)
+        np.testing.assert_allclose(jacobian, fd, rtol=0, atol=2e-6)
+        base_move = np.zeros(model.nv)
+        base_move[:6] = [0.3, -0.2, 0.1, 0.4, -0.3, 0.5]
+        moved = pin.integrate(model, q, base_move)
+        np.testing.assert_allclose(solver.task_error(solver.task_kinematics(moved)[0], x), 0.0, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(jacobian[:, :6], 0.0, rtol=0, atol=1e-12)
+        derivatives = np.array(solver.task_jacobian_derivatives(q))
+        np.testing.assert_allclose(derivatives, task.jacobian_derivatives(data, q), rtol=0, atol=REFERENCE_TOL)
+        fd = tangent_fd(model, lambda qq: solver.task_kinematics(qq)[1], q)
+        np.testing.assert_allclose(derivatives, np.moveaxis(fd, -1, 0), rtol=0, atol=2e-6)
+        x_d = solver.task_integrate(x, np.linspace(0.05, -0.04, task.dim))
+        error_jacobian = solver.task_error_jacobian(x_d, x, jacobian)
+        np.testing.assert_allclose(error_jacobian, task.error_jacobian(x_d, x, jacobian), rtol=0, atol=REFERENCE_TOL)
+        fd = tangent_fd(model, lambda qq, x_d=x_d: solver.task_error(x_d, solver.task_kinematics(qq)[0]), q)
+        np.testing.assert_allclose(error_jacobian, fd, rtol=0, atol=2e-6)
+
+
+def talos_stack(model, hand_level: int = 2) -> TaskStack:
+    return TaskStack([
+        StackedTask(PoseTask(model, "left_sole_link"), "left_foot", 1.0, 1),
+        StackedTask(PoseTask(model, "right_sole_link"), "right_foot", 1.0, 1),
+        StackedTask(MaskedTask(CenterOfMassTask(model), [1, 1, 0]), "com", 1.0, 1),
+        StackedTask(PositionTask(model, "gripper_left_base_link"), "hand", 1.0, hand_level),
+    ])
+
+
+def test_talos_feet_stay_put_while_the_free_base_moves(talos):
+    model = talos.model
+    stack = talos_stack(model)
+    q0 = defaults.start_posture(talos).q
+    start = stack.value(model.createData(), q0)
+    target = start.copy()
+    target[stack.member("hand").values] += [0.10, 0.0, 0.0]
+    result = clik_pin.run(talos, None, target, q0, task=stack, free_base=True, warn=False)
+    assert result.status == "ok"
+    first, last = model.createData(), model.createData()
+    pin.framesForwardKinematics(model, first, result.q[0])
+    pin.framesForwardKinematics(model, last, result.q[-1])
+    for foot in ("left_sole_link", "right_sole_link"):
+        frame = model.getFrameId(foot)
+        assert np.linalg.norm(last.oMf[frame].translation - first.oMf[frame].translation) < 1e-9
+        assert np.linalg.norm(pin.log3(last.oMf[frame].rotation.T @ first.oMf[frame].rotation)) < 1e-9
+    hand = model.getFrameId("gripper_left_base_link")
+    assert np.linalg.norm(last.oMf[hand].translation - target[stack.member("hand").values]) < 1e-6
+    assert np.linalg.norm(result.q[-1][:3] - result.q[0][:3]) > 1e-3  # the base moved
+    com = pin.centerOfMass(model, model.createData(), result.q[-1])
+    np.testing.assert_allclose(com[:2], pin.centerOfMass(model, model.createData(), q0)[:2], rtol=0, atol=1e-6)
+
+
+def test_a_stack_refuses_what_it_cannot_stack(panda):
+    hand = PositionTask(panda, "panda_hand")
+    with pytest.raises(InvalidArgument, match="at least one task"):
+        TaskStack([])
+    with pytest.raises(InvalidArgument, match="unique; repeated: a"):
+        TaskStack([StackedTask(hand, "a"), StackedTask(hand, "a")])
+    with pytest.raises(InvalidArgument, match="weight of 'a' must be a finite number > 0"):
+        TaskStack([StackedTask(hand, "a", 0.0)])
+    with pytest.raises(InvalidArgument, match="level of 'a' must be an integer >= 1"):
+        TaskStack([StackedTask(hand, "a", 1.0, 0)])
+    with pytest.raises(InvalidArgument, match="stack itself"):
+        TaskStack([TaskStack([hand])])
+    with pytest.raises(InvalidArgument, match="two frames"):
+        RelativePoseTask(panda, "panda_hand", "panda_hand")
+
+
+@pytest.mark.parametrize("method", ["ie", "it"])
+def test_newton_keeps_the_talos_stack_at_a_gain_where_algorithm_1_cannot(talos, method):
+    """α = 1000 (α·T_s = 10): Theorem 1's bound is far below, so Algorithm 1's iteration diverges; Newton converges."""
+    model = talos.model
+    stack = talos_stack(model, hand_level=1)
+    q0 = defaults.start_posture(talos).q
+    target = stack.value(model.createData(), q0)
+    target[stack.member("hand").values] += [0.10, 0.0, 0.0]
+    path = clik_pin.paths.geodesic(stack.value(model.createData(), q0), target, 60, 0.01, ops=stack)
+    newton = clik_pin.run(talos, None, path, q0, task=stack, free_base=True, method=method, alpha=1000.0,
+                          solver="newton", warn=False)
+    assert newton.status == "ok" and newton.all_converged
+    fixed = clik_pin.run(talos, None, path, q0, task=stack, free_base=True, method=method, alpha=1000.0,
+                         iterations="tol:1e-10,cap:50", warn=False, on_singular="stop")
+    assert fixed.status != "ok" and not fixed.all_converged
