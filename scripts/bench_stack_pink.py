@@ -116,8 +116,8 @@ def _imports() -> tuple[Any, ...]:
     """numpy, pinocchio, pink and example-robot-data, or :class:`Refused` naming the missing one."""
     try:
         import numpy as np
-        import pinocchio as pin
         import pink
+        import pinocchio as pin
         from example_robot_data import load
         from pink.limits import ConfigurationLimit
         from pink.tasks import ComTask, FrameTask
@@ -275,6 +275,9 @@ def write_json(path: Path, report: dict[str, Any]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o666 & ~umask)  # as open() would make it, not mkstemp's 0600
         with os.fdopen(handle, "w") as stream:
             json.dump(report, stream, indent=1)
             stream.write("\n")
