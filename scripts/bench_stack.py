@@ -237,6 +237,8 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         clik_pin_stack_step_times(q0, min(args.steps, 20), method=args.method)  # warm-up (imports, first calls)
         for i in range(args.rounds):
             pink_last = pink_round(python, q0_file, args.steps, Path(folder) / f"pink{i}.json", args)
+            if pink_last["q0"] != q0.tolist() or pink_last["robot"]["nv"] != 38:
+                raise Refused(f"the pink round started from another posture or robot (nv = {pink_last['robot']['nv']})")
             pink_us = [t / 1e3 for t in pink_last["step_ns"]]
             ours_us = clik_pin_stack_step_times(q0, args.steps, method=args.method, record=record)
             rounds.append({"pink_median_us": statistics.median(pink_us), "ours_median_us": statistics.median(ours_us),
