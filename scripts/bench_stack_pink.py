@@ -163,7 +163,8 @@ def run(q0_path: Path, steps: int, damping: float, warmup: int, primal_tol: floa
 
     Raises:
         Refused: For a bad argument, start posture or environment.
-        RuntimeError: When pink finds no solution at some step (the step is named).
+        RuntimeError: When pink stops at some cycle (no solution, or a joint past its limits; the cycle
+            and the joint are named).
     """
     if steps < 1:
         raise Refused(f"--steps must be at least 1, got {steps}")
@@ -183,7 +184,7 @@ def run(q0_path: Path, steps: int, damping: float, warmup: int, primal_tol: floa
     missing = [name for name in (LEFT_SOLE, RIGHT_SOLE, HAND) if name not in names]
     if missing:
         raise Refused(f"talos has no frame {missing}; its sole/gripper frames: "
-                      f"{sorted(n for n in names if 'sole' in n or 'gripper' in n and 'base' in n)}")
+                      f"{sorted(n for n in names if 'sole' in n or ('gripper' in n and 'base' in n))}")
     q0 = _start(np, model, q0_path)
     limits = [ConfigurationLimit(model)]
     if _limit_violation(np, model, q0) > 1e-6:
@@ -206,9 +207,20 @@ def run(q0_path: Path, steps: int, damping: float, warmup: int, primal_tol: floa
                            **solver_options)
         configuration.integrate_inplace(v, DT)
 
+    def stopped(error: Exception, k: int, of: int, what: str) -> RuntimeError:
+        """pink's error at cycle ``k`` in words: the joint's name, and the way out for a limit."""
+        index = getattr(error, "joint", None)
+        named = next((f" (q index {index} is {model.names[j.id]})" for j in model.joints[1:]
+                      if isinstance(index, int) and j.idx_q <= index < j.idx_q + j.nq), "")
+        hint = "; a tighter --primal-tol keeps daqp inside ConfigurationLimit" if named else ""
+        return RuntimeError(f"pink stopped at {what} {k} of {of}: {type(error).__name__}: {error}{named}{hint}")
+
     configuration, tasks, hand, start = problem(q0)
-    for _ in range(warmup):
-        cycle(configuration, tasks, hand, start)
+    for k in range(warmup):
+        try:
+            cycle(configuration, tasks, hand, start)
+        except PinkError as error:
+            raise stopped(error, k, warmup, "warm-up cycle") from None
 
     configuration, tasks, hand, start = problem(q0)
     soles0 = {name: configuration.get_transform_frame_to_world(name).copy() for name in (LEFT_SOLE, RIGHT_SOLE)}
@@ -221,11 +233,7 @@ def run(q0_path: Path, steps: int, damping: float, warmup: int, primal_tol: floa
         try:
             cycle(configuration, tasks, hand, targets[k])
         except PinkError as error:  # NoSolutionFound, NotWithinConfigurationLimits
-            index = getattr(error, "joint", None)
-            named = next((f" (q index {index} is {model.names[j.id]})" for j in model.joints[1:]
-                          if isinstance(index, int) and j.idx_q <= index < j.idx_q + j.nq), "")
-            raise RuntimeError(f"pink stopped at step {k} of {steps}: {type(error).__name__}: {error}{named}; "
-                               "a tighter --primal-tol keeps daqp inside ConfigurationLimit") from None
+            raise stopped(error, k, steps, "step") from None
         step_ns.append(clock() - begin)
 
     q = configuration.q
