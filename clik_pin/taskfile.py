@@ -103,6 +103,10 @@ class TaskFileError(InvalidArgument):
         self.key = key
         super().__init__(message)
 
+    def __reduce__(self) -> tuple[type[TaskFileError], tuple[str, str, int | None, str | None]]:
+        """Pickle with every attribute (a process pool sends errors back to the parent)."""
+        return (type(self), (str(self), self.source, self.table, self.key))
+
 
 @dataclass(frozen=True)
 class Hold:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pickle
 import re
 from functools import lru_cache
 from pathlib import Path
@@ -75,6 +76,12 @@ def test_error_is_an_invalid_argument_with_exit_code_2() -> None:
     error = refused("", "no \\[\\[task\\]\\]")
     assert isinstance(error, InvalidArgument) and isinstance(error, ValueError)
     assert error.exit_code == 2
+
+
+def test_error_pickles_with_its_attributes() -> None:
+    error = refused(one_task(f"{POSE}\nlevel = 0"), "level must be")
+    copy = pickle.loads(pickle.dumps(error))
+    assert (str(copy), copy.source, copy.table, copy.key) == (str(error), "tasks.toml", 1, "level")
 
 
 def test_missing_file_and_folder(tmp_path: Path) -> None:
