@@ -546,3 +546,49 @@ def test_tiago_pro_example_moves_the_torso_toward_its_limit() -> None:
                                torso.target.translation, rtol=0, atol=1e-12)
     assert {tasks[name].frame for name in ("left_tool", "right_tool")} == {"arm_left_tool_link", "arm_right_tool_link"}
 
+
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "task-files.md"
+#: Files whose refusal docs/task-files.md prints under "Messages", as a user would write them.
+DOC_CASES = [
+    'robot = "talos"\n\n[[task]]\nkind = pose\n',
+    'robot="talos"',
+    '[task]\nkind="com"',
+    'robbot="talos"\n[[task]]\nkind="com"',
+    '[[task]]\nkind="com"\n[[task]]\nname="left_foot"\nkind="pose"\nframe="left_sole_link"\nweigth=2',
+    '[[task]]\nkind="com"\n[[task]]\nkind="pose"\nframe="f"\n[[task]]\nname="hand"\nkind="position"\nframe="h"\n'
+    'weight=-1',
+    '[[task]]\nname="hand"\nkind="pose"\nframe="h"\nlevel=0',
+    '[[task]]\nkind="com"\n[[task]]\nkind="com"',
+    '[[task]]\nkind="poze"\nframe="h"',
+    '[[task]]\nkind="com"\nframe="h"',
+    '[[task]]\nname="com"\nkind="com"\nmask=[1,1]',
+    '[[task]]\nname="hand"\nkind="position"\nframe="h"\nrotation=[0,0,1]',
+    '[[task]]\nname="hand"\nkind="pose"\nframe="h"\nhold=true\noffset=[0,0,0.1]',
+    '[[task]]\nname="hand"\nkind="pose"\nframe="h"\nhold=false',
+    '[[task]]\nname="hand"\nkind="pose"\nframe="h"\nposition=[0.5,0,1]',
+    '[[task]]\nname="grasp"\nkind="relative-pose"\nframe="a"\nrelative_to="b"\nposition=[0.5,0,1]\nrpy=[0,0,0]',
+]
+
+
+@pytest.mark.parametrize("text", DOC_CASES)
+def test_docs_print_the_messages_as_they_are(text: str) -> None:
+    with pytest.raises(TaskFileError) as caught:
+        parse_task_text(text, "tasks.toml")
+    assert f"\n{caught.value}\n" in DOC.read_text(encoding="utf-8")
+
+
+def test_docs_print_the_model_messages_as_they_are(tmp_path: Path) -> None:
+    doc = DOC.read_text(encoding="utf-8")
+    missing = tmp_path / "tasks.toml"
+    with pytest.raises(TaskFileError) as caught:
+        load_task_file(missing)
+    assert str(caught.value).replace(str(missing), "tasks.toml") in doc
+    file = parse_task_text('q0 = [0, 0]\n[[task]]\nname = "left_foot"\nkind = "pose"\nframe = "left_sole"', "tasks.toml")
+    with pytest.raises(TaskFileError) as caught:
+        file.check(model_of("talos"))
+    assert f"\n{caught.value}\n" in doc  # q0 is checked first
+    file = parse_task_text('[[task]]\nname = "left_foot"\nkind = "pose"\nframe = "left_sole"', "tasks.toml")
+    with pytest.raises(TaskFileError) as caught:
+        file.check(model_of("talos"))
+    assert str(caught.value).split("valid frames: ")[0] + "valid frames: arm_left_1_joint, ..." in doc
