@@ -584,7 +584,8 @@ def test_docs_print_the_model_messages_as_they_are(tmp_path: Path) -> None:
     with pytest.raises(TaskFileError) as caught:
         load_task_file(missing)
     assert str(caught.value).replace(str(missing), "tasks.toml") in doc
-    file = parse_task_text('q0 = [0, 0]\n[[task]]\nname = "left_foot"\nkind = "pose"\nframe = "left_sole"', "tasks.toml")
+    text = 'q0 = [0, 0]\n[[task]]\nname = "left_foot"\nkind = "pose"\nframe = "left_sole"'
+    file = parse_task_text(text, "tasks.toml")
     with pytest.raises(TaskFileError) as caught:
         file.check(model_of("talos"))
     assert f"\n{caught.value}\n" in doc  # q0 is checked first
@@ -592,3 +593,24 @@ def test_docs_print_the_model_messages_as_they_are(tmp_path: Path) -> None:
     with pytest.raises(TaskFileError) as caught:
         file.check(model_of("talos"))
     assert str(caught.value).split("valid frames: ")[0] + "valid frames: arm_left_1_joint, ..." in doc
+
+
+TOML_VALUES = st.recursive(
+    st.one_of(st.booleans(), st.integers(), st.floats(), st.text(max_size=8)),
+    lambda inner: st.one_of(st.lists(inner, max_size=7), st.dictionaries(st.text(max_size=6), inner, max_size=3)),
+    max_leaves=12,
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.dictionaries(st.sampled_from([*TASK_KEYS, "other"]), TOML_VALUES, max_size=6), max_size=3),
+       st.dictionaries(st.sampled_from(["robot", "free_base", "q0"]), TOML_VALUES, max_size=3))
+def test_any_document_is_read_or_refused_with_a_task_file_error(tables: list, top: dict) -> None:
+    """No value in any key ends in another exception (a TypeError from deep inside, a KeyError)."""
+    try:
+        file = parse_task_document({**top, "task": tables}, "tasks.toml")
+    except TaskFileError as error:
+        assert str(error).startswith("tasks.toml: ")
+    else:
+        assert len(file.tasks) == len(tables)
+        assert parse_task_document(file.to_document(), "tasks.toml") == file
