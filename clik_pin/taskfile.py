@@ -357,7 +357,7 @@ def parse_task_document(document: Mapping[str, Any], source: str) -> TaskFile:
             raise TaskFileError(
                 f"{source}: q0 must be a list of numbers (model.nq values [rad, m]), got {_show(q0)}", source, key="q0"
             )
-        if not all(math.isfinite(entry) for entry in q0):
+        if not all(_is_finite(entry) for entry in q0):
             raise TaskFileError(f"{source}: q0 must be finite numbers, got {_show(q0)}", source, key="q0")
         q0 = tuple(float(entry) for entry in q0)
     tables = document.get("task")
@@ -429,7 +429,7 @@ def _parse_task(table: Mapping[str, Any], source: str, index: int) -> TaskEntry:
     elif not (isinstance(name, str) and name.strip()):
         raise fail("name", f"name must be a non-empty string, got {_show(name)}")
     weight = table.get("weight", DEFAULT_WEIGHT)
-    if not (_is_number(weight) and math.isfinite(weight) and weight > 0):
+    if not (_is_finite(weight) and weight > 0):
         raise fail("weight", f"weight must be a finite number > 0, got {_show(weight)}")
     level = table.get("level", DEFAULT_LEVEL)
     if not (isinstance(level, int) and not isinstance(level, bool) and level >= 1):
@@ -525,7 +525,7 @@ def _vector(value: Any, key: str, kind: str, fail: _Fail) -> _Vector3:
     shape = "[x, y] or [x, y, 0]" if planar_xy else "[x, y, z]" if unit == "m" else "[rx, ry, rz]"
     if not (isinstance(value, list) and len(value) in lengths and all(_is_number(entry) for entry in value)):
         raise fail(key, f"{key} must be {shape} (numbers, [{unit}]), got {_show(value)}")
-    if not all(math.isfinite(entry) for entry in value):
+    if not all(_is_finite(entry) for entry in value):
         raise fail(key, f"{key} must be finite numbers [{unit}], got {_show(value)}")
     numbers = [float(entry) for entry in value] + [0.0] * (3 - len(value))
     if planar_xy and numbers[2] != 0.0:
@@ -573,6 +573,14 @@ def _refuse_unknown(
 def _is_number(value: Any) -> bool:  # noqa: ANN401
     """A TOML integer or float, not a boolean."""
     return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _is_finite(value: Any) -> bool:  # noqa: ANN401
+    """A TOML number that is a finite float (an integer too large for a float is not)."""
+    try:
+        return _is_number(value) and math.isfinite(float(value))
+    except OverflowError:
+        return False
 
 
 def _show(value: Any) -> str:  # noqa: ANN401

@@ -250,6 +250,16 @@ def test_weight_non_positive_or_non_finite_is_refused(weight: float) -> None:
         parse_task_document({"task": [{"kind": "com", "weight": weight}]}, "t")
 
 
+def test_integers_too_large_for_a_float_are_refused() -> None:
+    """TOML integers fit in 64 bits, but a document built in Python may hold any integer."""
+    with pytest.raises(TaskFileError, match="weight must be a finite number > 0"):
+        parse_task_document({"task": [{"kind": "com", "weight": 10**400}]}, "t")
+    with pytest.raises(TaskFileError, match=r"q0 must be finite numbers"):
+        parse_task_document({"q0": [10**400], "task": [{"kind": "com"}]}, "t")
+    with pytest.raises(TaskFileError, match=r"offset must be finite numbers \[m\]"):
+        parse_task_document({"task": [{"kind": "com", "offset": [10**400, 0, 0]}]}, "t")
+
+
 @settings(max_examples=40, deadline=None)
 @given(st.integers(min_value=1, max_value=10**6))
 def test_level_any_integer_from_1_is_kept(level: int) -> None:
@@ -596,7 +606,7 @@ def test_docs_print_the_model_messages_as_they_are(tmp_path: Path) -> None:
 
 
 TOML_VALUES = st.recursive(
-    st.one_of(st.booleans(), st.integers(), st.floats(), st.text(max_size=8)),
+    st.one_of(st.booleans(), st.integers(), st.integers(min_value=2**1024), st.floats(), st.text(max_size=8)),
     lambda inner: st.one_of(st.lists(inner, max_size=7), st.dictionaries(st.text(max_size=6), inner, max_size=3)),
     max_leaves=12,
 )
