@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from clik_pin.exceptions import InvalidArgument
@@ -296,8 +296,7 @@ def test_mask_of_the_kind_length_with_one_axis_is_kept(kind: str, data: st.DataO
 @settings(max_examples=60, deadline=None)
 @given(st.sampled_from(sorted(DIMS)), st.integers(min_value=0, max_value=8))
 def test_mask_of_another_length_is_refused(kind: str, length: int) -> None:
-    if length == DIMS[kind]:
-        return
+    assume(length != DIMS[kind])
     table: dict[str, object] = {"kind": kind, "mask": [1] * length}
     if kind != "com":
         table["frame"] = "a"
