@@ -25,6 +25,11 @@ SINGULARITY_THRESHOLD = 1e-10  # [-], a ratio in [0, 1]
 #: forming J·Jᵀ squares the condition number, so near zero its det carries round-off of
 #: about √ε ≈ 1.5e-8 in the ratio, far above :data:`SINGULARITY_THRESHOLD`.
 REFINE_BELOW = 1e-4  # [-]
+#: A single task has at most this many rows; a stack's Hadamard ratio falls with its row count
+#: even where J is well conditioned, so beyond it J·Jᵀ is refined only when its reciprocal
+#: condition number (1-norm) is below :data:`REFINE_RCOND`, where the LU would lose 8 digits.
+MAX_TASK_ROWS = 6
+REFINE_RCOND = 1e-8  # [-]
 _EPS = float(np.finfo(float).eps)
 
 
@@ -209,7 +214,7 @@ class MinimumNorm(GeneralizedInverse):
         else:
             gram = jacobian @ jacobian.T
             measure = _gram_measure(gram)
-        if measure < REFINE_BELOW:
+        if measure < REFINE_BELOW and not (rows > MAX_TASK_ROWS and 1.0 / np.linalg.cond(gram, 1) >= REFINE_RCOND):
             # near a singularity: J·Jᵀ has lost the accuracy (κ² round-off), so measure and solve use
             # Jᵀ = QR instead: J = RᵀQᵀ, and the minimum-norm (or exact) solution is Q·R⁻ᵀt
             measure, orthonormal, triangle = _qr_factors(jacobian)

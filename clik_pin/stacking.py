@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.tasks import (
+    STACK_ONLY_KINDS,
     CenterOfMassTask,
     MaskedTask,
     RelativePoseTask,
@@ -27,13 +28,6 @@ from clik_pin.tasks import (
     TaskStack,
     make_task,
 )
-
-#: The kinds a stack's task may have beyond the registered frame tasks (built with more than a frame).
-STACK_ONLY_KINDS: dict[str, type[Task]] = {
-    "com": CenterOfMassTask,
-    "relative-position": RelativePositionTask,
-    "relative-pose": RelativePoseTask,
-}
 
 
 def make_stack_task(entry: Any, model: pin.Model) -> Task:

@@ -39,7 +39,7 @@ from typing import Any
 
 from clik_pin.exceptions import FrameNotFound, InvalidArgument
 from clik_pin.robot import resolve_frame
-from clik_pin.tasks import TASKS
+from clik_pin.tasks import STACK_ONLY_KINDS, TASKS, Task
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -51,15 +51,6 @@ KINDS = (
     "position", "orientation", "pose", "planar-position", "planar-pose", "com", "relative-position",
     "relative-pose",
 )
-#: Axis counts (task dimension) of the kinds not yet in :data:`clik_pin.tasks.TASKS`; the
-#: registered kinds give theirs as ``TASKS[kind].dim``.
-NEW_KIND_DIMS: dict[str, int] = {"com": 3, "relative-position": 3, "relative-pose": 6}
-#: The parts of a pose the new kinds hold (as :attr:`clik_pin.tasks.Task.pose_parts`).
-NEW_KIND_POSE_PARTS: dict[str, tuple[str, ...]] = {
-    "com": ("position",),
-    "relative-position": ("position",),
-    "relative-pose": ("position", "rotation"),
-}
 #: Kinds whose target is frame ``frame`` relative to frame ``relative_to``.
 RELATIVE_KINDS = ("relative-position", "relative-pose")
 #: Kinds on a planar xy-motion: their translations have no z and their rotations turn about world z only.
@@ -255,9 +246,7 @@ def kind_dim(kind: str) -> int:
     Raises:
         KeyError: If ``kind`` is not one of :data:`KINDS`.
     """
-    if kind in NEW_KIND_DIMS:
-        return NEW_KIND_DIMS[kind]
-    return int(TASKS[kind].dim)
+    return int(_kind_class(kind).dim)
 
 
 def kind_pose_parts(kind: str) -> tuple[str, ...]:
@@ -266,9 +255,12 @@ def kind_pose_parts(kind: str) -> tuple[str, ...]:
     Raises:
         KeyError: If ``kind`` is not one of :data:`KINDS`.
     """
-    if kind in NEW_KIND_POSE_PARTS:
-        return NEW_KIND_POSE_PARTS[kind]
-    return tuple(TASKS[kind].pose_parts)
+    return tuple(_kind_class(kind).pose_parts)
+
+
+def _kind_class(kind: str) -> type[Task]:
+    """The task class of ``kind``: a stack-only kind's or a registered one's (KeyError for neither)."""
+    return STACK_ONLY_KINDS[kind] if kind in STACK_ONLY_KINDS else TASKS[kind]
 
 
 def load_task_file(path: str | Path) -> TaskFile:
@@ -646,7 +638,6 @@ def _entry_document(task: TaskEntry) -> dict[str, Any]:
 
 __all__ = [
     "KINDS",
-    "NEW_KIND_DIMS",
     "Hold",
     "Offset",
     "TaskEntry",

@@ -15,12 +15,12 @@ alike:
 - **ours**: :func:`clik_pin_stack_step_times`, the same number of steps on the same line from the
   same start, each ``ClikController.step`` call timed with ``time.perf_counter_ns``.
 
-**Until the stack lands, ours is a stand-in**: ``ClikController`` on talos with a *single* position
-task on ``gripper_left_base_link``, ``free_base=True`` (no sole, no CoM task: the feet drift), explicit
-Euler by default (``--method``; one Jacobian and one solve per step, as pink's one QP), α = 5,
-limits saturated (SNS, clik_pin's default: position limits and the model's speed limits). The
-column is labelled so in the table and the JSON. The lead replaces the function's body with the
-stack when ``clik_pin.tasks.TaskStack`` lands (both soles held, the hand, the CoM; same signature).
+**Ours**: ``ClikController`` on talos with a :class:`~clik_pin.tasks.TaskStack` of the same four
+tasks (both soles' pose held, the position of ``gripper_left_base_link``, the centre of mass held),
+one level with weights 1 (pink solves one weighted QP), ``free_base=True``, explicit Euler by
+default (``--method``; one Jacobian and one solve per step, as pink's one QP), α = 5, limits
+saturated (SNS, clik_pin's default: position limits and the model's speed limits; pink's
+``ConfigurationLimit``).
 
 Figures: per round the median step time of each side [µs]; over all rounds, the median and
 quartiles of every step pooled and the ratio ours/pink of the pooled medians; per side the final
@@ -66,10 +66,10 @@ SOLES = ("left_sole_link", "right_sole_link")
 HAND = "gripper_left_base_link"
 OFFSET = np.array([0.10, 0.0, 0.0])  # the hand's move, world +x [m]
 #: What :func:`clik_pin_stack_step_times` measures now (the lead changes it with the function's body).
-OURS_LABEL = (f"clik_pin stand-in: ClikController, one position task on {HAND}, free base "
-              "(single task, not the stack yet)")
+OURS_LABEL = (f"clik_pin: ClikController on a TaskStack (both soles' pose held, {HAND} position, CoM held; "
+              "one level, weights 1, as pink's one weighted QP), free base, joint limits saturated (SNS)")
 #: Whether :func:`clik_pin_stack_step_times` runs the issue's four-task stack (the target applies then).
-OURS_IS_STACK = False
+OURS_IS_STACK = True
 TARGET_RATIO = 0.5
 
 
@@ -90,8 +90,10 @@ def clik_pin_stack_step_times(
 ) -> list[float]:
     """clik_pin's side: wall time of each of ``steps`` control cycles on talos from ``q0`` [µs].
 
-    **Stand-in until the stack lands** (:data:`OURS_LABEL`): one position task on the left gripper,
-    ``free_base=True``, target the quintic 10 cm line along +x; each cycle is one
+    The issue's four tasks in one :class:`~clik_pin.tasks.TaskStack` (:data:`OURS_LABEL`): both
+    soles' pose and the centre of mass held where ``q0`` puts them, the left gripper's position
+    along the quintic 10 cm line along +x; ``free_base=True``, the model's joint limits saturated
+    (clik_pin's default, as pink's ``ConfigurationLimit``); each cycle is one
     ``controller.step(q, x_d[k], dx_d[k], x_d[k+1], dx_d[k+1])`` call.
 
     Args:
@@ -106,11 +108,22 @@ def clik_pin_stack_step_times(
     import clik_pin
     from clik_pin import defaults
     from clik_pin.robot import load_robot
+    from clik_pin.tasks import CenterOfMassTask, PoseTask, PositionTask, StackedTask, TaskStack
 
     robot = load_robot(ROBOT)
-    controller = clik_pin.ClikController(robot, HAND, task="position", free_base=True, method=method,
-                                         dt=defaults.DT)
-    x, dx = line_targets(controller.value(q0), steps, defaults.DT)
+    model = robot.model
+    stack = TaskStack([StackedTask(PoseTask(model, SOLES[0]), "left_foot"),
+                       StackedTask(PoseTask(model, SOLES[1]), "right_foot"),
+                       StackedTask(PositionTask(model, HAND), "hand"),
+                       StackedTask(CenterOfMassTask(model), "com")])
+    controller = clik_pin.ClikController(robot, task=stack, free_base=True, method=method, dt=defaults.DT)
+    start = stack.value(model.createData(), np.asarray(q0, dtype=float))
+    hand = stack.member("hand")
+    line, rate = line_targets(start[hand.values], steps, defaults.DT)
+    x = np.tile(start, (steps + 1, 1))
+    x[:, hand.values] = line
+    dx = np.zeros((steps + 1, stack.dim))
+    dx[:, hand.rows] = rate
     q = np.array(q0, dtype=float)
     times: list[float] = []
     clock = time.perf_counter_ns
@@ -208,7 +221,7 @@ def format_table(result: dict[str, Any]) -> str:
         verdict = "met" if result["ratio"] <= TARGET_RATIO else "not met"
         lines += ["", f"target ours/pink ≤ {TARGET_RATIO}: {verdict} ({result['ratio']:.3f})"]
     else:
-        lines += ["", f"target ours/pink ≤ {TARGET_RATIO}: pending the stack (ours is a single-task stand-in)"]
+        lines += ["", f"target ours/pink ≤ {TARGET_RATIO}: not judged (ours is not the four-task stack)"]
     return "\n".join(lines)
 
 

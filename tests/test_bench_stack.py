@@ -53,15 +53,15 @@ def test_arguments_defaults_and_refusals(capsys: pytest.CaptureFixture[str]) -> 
     assert "must be at least 1" in capsys.readouterr().err
 
 
-def test_table_ratios_and_the_stand_in_label() -> None:
+def test_table_ratios_and_the_label() -> None:
     bench = _module()
     table = bench.format_table(_result(is_stack=False, ours=100.0, pink=400.0))
     assert "| 1 | 400.0 | 100.0 | 0.250 |" in table
     assert "| 2 | 800.0 | 100.0 | 0.125 |" in table
     assert "| all steps (quartiles) | 400.0 (399.0–401.0) | 100.0 (99.0–101.0) | 0.250 |" in table
     assert "ours: OURS-LABEL" in table
-    assert "pending the stack" in table and "met" not in table
-    assert "single task, not the stack yet" in bench.OURS_LABEL
+    assert "not judged" in table and " met" not in table
+    assert "TaskStack" in bench.OURS_LABEL and bench.OURS_IS_STACK
     assert "target ours/pink ≤ 0.5: met (0.250)" in bench.format_table(_result(is_stack=True, ours=100.0, pink=400.0))
     assert "not met (0.600)" in bench.format_table(_result(is_stack=True, ours=240.0, pink=400.0))
 
@@ -100,7 +100,8 @@ def test_one_tiny_round_against_pink(tmp_path: Path) -> None:
     assert len(result["rounds"][0]["pink_step_us"]) == 5 and len(result["rounds"][0]["ours_step_us"]) == 5
     # 10 cm in 5 steps: the weighted QP gives a little of the feet (3e-6 m) for the hand; 1e-12 over 300 steps
     assert result["pink"]["feet_drift_max_m"] < 1e-4 and result["pink"]["limit_violation"] <= 1e-9
-    assert result["ours"]["is_stack"] is False
+    assert result["ours"]["is_stack"] is True
+    assert result["ours"]["feet_drift_max_m"] < 1e-3  # the soles held (5 steps of 2 cm: the drift is EE's O(Δθ²))
     # the pink script refuses a start of the wrong size with its own message, not a traceback
     bad = tmp_path / "bad.npy"
     np.save(bad, np.zeros(5))

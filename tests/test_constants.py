@@ -30,6 +30,9 @@ TWINS = [
     ("saturated.hpp", "CLIP_TOLERANCE", "clik_pin.saturated", "CLIP_TOLERANCE"),
     ("inverse.hpp", "SINGULARITY_THRESHOLD", "clik_pin.inverse", "SINGULARITY_THRESHOLD"),
     ("inverse.hpp", "REFINE_BELOW", "clik_pin.inverse", "REFINE_BELOW"),
+    ("inverse.hpp", "MAX_TASK_ROWS", "clik_pin.inverse", "MAX_TASK_ROWS"),
+    ("inverse.hpp", "REFINE_RCOND", "clik_pin.inverse", "REFINE_RCOND"),
+    ("inverse.hpp", "PROJECTOR_RANK_TOLERANCE", "clik_pin.inverse", "PROJECTOR_RANK_TOLERANCE"),
 ]
 #: (header, struct member with its default, Python module, Python name): defaults of the core's
 #: configuration structs that mirror a Python constant.

@@ -18,7 +18,6 @@ from clik_pin.exceptions import InvalidArgument
 from clik_pin.robot import load_robot
 from clik_pin.taskfile import (
     KINDS,
-    NEW_KIND_DIMS,
     TASK_KEYS,
     Hold,
     Offset,
@@ -30,7 +29,7 @@ from clik_pin.taskfile import (
     parse_task_document,
     parse_task_text,
 )
-from clik_pin.tasks import TASKS
+from clik_pin.tasks import STACK_ONLY_KINDS, TASKS
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "tasks"
 #: Axis counts of every kind, as the brief and docs/task-files.md state them (independent of the code's table).
@@ -173,7 +172,7 @@ def test_kind() -> None:
 
 
 def test_kinds_are_every_registered_kind_and_the_new_ones() -> None:
-    assert set(KINDS) == set(TASKS) | set(NEW_KIND_DIMS)
+    assert set(KINDS) == set(TASKS) | set(STACK_ONLY_KINDS)
     assert {kind: kind_dim(kind) for kind in KINDS} == DIMS
 
 
@@ -499,13 +498,13 @@ def test_example_loads_checks_and_round_trips(name: str) -> None:
 def test_talos_example() -> None:
     file = load_task_file(EXAMPLES / "talos.toml")
     tasks = {task.name: task for task in file.tasks}
-    assert file.free_base is True and file.levels() == (1, 2)
+    assert file.free_base is True and file.levels() == (1,)
     for foot, frame in (("left_foot", "left_sole_link"), ("right_foot", "right_sole_link")):
         entry = tasks[foot]
         assert (entry.kind, entry.frame, entry.target, entry.level) == ("pose", frame, Hold(), 1)
     assert (tasks["com"].kind, tasks["com"].mask, tasks["com"].target) == ("com", (True, True, False), Hold())
     hand = tasks["left_hand"]
-    assert (hand.kind, hand.level, hand.target) == ("position", 2, Offset((0.10, 0.0, 0.0)))
+    assert (hand.kind, hand.level, hand.target) == ("position", 1, Offset((0.10, 0.0, 0.0)))
     assert hand.frame is not None and hand.frame.startswith("gripper_left")
     # the soles are the frames at the bottom of the feet in the default start (half_sitting)
     robot = load_robot("talos")

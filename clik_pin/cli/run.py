@@ -276,10 +276,12 @@ def _run_task_file(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
     stack = build_stack(task_file.tasks, robot.model)
     if args.posture is not None and args.q0 is not None:
         raise InvalidArgument("give either --q0 or --posture, not both")
-    if args.q0 is not None:
+    if args.q0 is not None or task_file.q0 is not None:
         from clik_pin.validation import as_vector
 
-        q0, posture = as_vector(args.q0, "--q0", robot.model.nq), None
+        start_values: Any = args.q0 if args.q0 is not None else task_file.q0
+        where = "--q0" if args.q0 is not None else f"{args.tasks}: q0"
+        q0, posture = as_vector(start_values, where, robot.model.nq), None
     else:
         posture = defaults.start_posture(robot, args.posture) if args.posture else defaults.start_posture(robot)
         q0 = posture.q
@@ -300,7 +302,8 @@ def _run_task_file(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
             extra_params={
                 "scenario": None, "tasks_file": str(args.tasks), "target": target.tolist(),
                 "scaling": args.scaling or "quintic",
-                "start_posture": "--q0" if posture is None else posture.describe(),
+                "start_posture": ("--q0" if args.q0 is not None else "the task file's q0") if posture is None
+                else posture.describe(),
                 "start_posture_origin": "q0" if posture is None else posture.origin,
             },
         )

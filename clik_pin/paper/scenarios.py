@@ -17,6 +17,7 @@ from clik_pin.paper.constants import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPE
 from clik_pin.paths import DesiredPath, straight_line
 from clik_pin.result import Result
 from clik_pin.robot import Robot, load_robot
+from clik_pin.spec import ClikSpec
 
 if TYPE_CHECKING:
     from clik_pin.study.points import Problem
@@ -117,10 +118,13 @@ def scenario_problem(
     )
 
 
-def run_scenario(name: str, **options: Any) -> Result:
+def run_scenario(name: str, spec: ClikSpec | None = None, **options: Any) -> Result:
     """Run CLIK on the scenario ``name``: :func:`clik_pin.run` with its robot, frame, task, path, θ[0].
 
-    Options given in ``options`` win over the scenario's (e.g. ``robot=`` another arm, which then
+    How to track it is a :class:`~clik_pin.spec.ClikSpec` as for :func:`clik_pin.run`: ``spec``
+    (used as it is), and/or its fields as keywords, which win over the spec's. Without ``spec``
+    the scenario's own settings fill the fields not given (its task, ``iterations="paper"``,
+    ``limits=False``). Options given in ``options`` win over the scenario's (e.g. ``robot=`` another arm, which then
     starts at its neutral configuration unless ``q0`` is given); the result's
     ``params["scenario"]`` names the scenario. Unlike :func:`clik_pin.run` on a real arm, a
     scenario runs the paper's unconstrained arm with its iteration rule by default
@@ -150,16 +154,18 @@ def run_scenario(name: str, **options: Any) -> Result:
     if q0 is None:
         q0 = scenario_start(scenario, robot)
     extra = {"scenario": name, **options.pop("extra_params", {})}
-    # the paper's arm and algorithm: no joint limits, M = floor(5(1+α)) iterations (eq. 52)
-    options.setdefault("iterations", "paper")
-    options.setdefault("limits", False)
+    fields = {key: options.pop(key) for key in list(options) if key in ClikSpec.field_names()}
+    if spec is None:  # the paper's arm and algorithm: no joint limits, M = floor(5(1+α)) iterations (eq. 52)
+        fields.setdefault("iterations", "paper")
+        fields.setdefault("limits", False)
+        fields["task"] = fields.get("task") or scenario.task
     warn = options.pop("warn", True)
     result = run(
         robot,
         options.pop("frame", None) or scenario.frame,
         options.pop("path", None) or scenario.path,
         q0,
-        task=options.pop("task", None) or scenario.task,
+        ClikSpec.of(spec, fields),
         extra_params=extra,
         warn=False,
         **options,

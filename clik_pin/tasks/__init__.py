@@ -102,6 +102,15 @@ for _cls in (PositionTask, OrientationTask, PoseTask, PlanarPositionTask, Planar
     register(_cls)
 
 
+#: The kinds a stack takes beyond :data:`TASKS` (they need more than a frame: none, or two), by
+#: name (:mod:`clik_pin.stacking`, :mod:`clik_pin.taskfile`).
+STACK_ONLY_KINDS: dict[str, type[Task]] = {
+    "com": CenterOfMassTask,
+    "relative-position": RelativePositionTask,
+    "relative-pose": RelativePoseTask,
+}
+
+
 def task_class(kind: str) -> type[Task]:
     """The registered class of the task named ``kind``.
 
@@ -165,6 +174,7 @@ __all__ = [
     "FACTS",
     "CenterOfMassTask",
     "NUMERICS",
+    "STACK_ONLY_KINDS",
     "TASKS",
     "MaskedTask",
     "OrientationTask",

@@ -5,6 +5,7 @@
 #include "clik_core/external.hpp"
 
 #include <memory>
+#include <utility>
 
 #include <Eigen/QR>
 #include <Eigen/SVD>
@@ -17,6 +18,11 @@ namespace clik {
 // a QR factorization (J·Jᵀ squares κ(J)), as in clik_pin.inverse.
 constexpr double SINGULARITY_THRESHOLD = 1e-10;
 constexpr double REFINE_BELOW = 1e-4;
+// A stack's J has more rows than one task's 6, and its Hadamard ratio falls with the row count
+// even where J is well conditioned; there the LU of J·Jᵀ is refined only when its reciprocal
+// condition number falls below REFINE_RCOND (clik_pin.inverse.REFINE_RCOND, MAX_TASK_ROWS).
+constexpr int MAX_TASK_ROWS = 6;
+constexpr double REFINE_RCOND = 1e-8;
 constexpr double EPS = std::numeric_limits<double>::epsilon();
 // A level's singular values below this fraction of its largest leave the null space to the levels
 // below (clik_pin.inverse.PROJECTOR_RANK_TOLERANCE).
@@ -123,6 +129,34 @@ struct Inverse {
     return apply_primary(jacobian, task_vector);
   }
 
+  // (J#·t₁, J#·t₂) with one factorization where that is the same arithmetic: the minimum-norm
+  // inverse of a wide J of more than 3 rows away from singularities (one LU of J·Jᵀ, two right-hand
+  // sides), weighted or not; apply() twice otherwise. The saturation needs both for one J_F.
+  std::pair<Vector, Vector> apply_pair(const Matrix& jacobian, const Vector& first, const Vector& second) const {
+    const Eigen::Index rows = jacobian.rows();
+    if (kind != InverseKind::minimum_norm || prioritized() || rows <= 3 || rows >= jacobian.cols())
+      return {apply(jacobian, first), apply(jacobian, second)};
+    Matrix scaled;
+    Matrix rhs(rows, 2);
+    rhs.col(0) = first;
+    rhs.col(1) = second;
+    if (row_scale.size() != 0) {
+      scaled = row_scale.asDiagonal() * jacobian;
+      rhs = row_scale.asDiagonal() * rhs;
+    }
+    const Matrix& used = row_scale.size() != 0 ? scaled : jacobian;
+    const Matrix gram = used * used.transpose();
+    const Eigen::PartialPivLU<Matrix> lu(gram);
+    const double measure = gram_measure(gram, &lu);
+    const bool refine = measure < REFINE_BELOW && !(rows > MAX_TASK_ROWS && lu.rcond() >= REFINE_RCOND);
+    bool zero_pivot = false;
+    for (Eigen::Index i = 0; i < rows; ++i) zero_pivot = zero_pivot || lu.matrixLU()(i, i) == 0.0;
+    if (refine || !(measure >= threshold) || zero_pivot)  // the single solves raise or refine
+      return {apply(jacobian, first), apply(jacobian, second)};
+    const Matrix out = used.transpose() * lu.solve(rhs);
+    return {out.col(0), out.col(1)};
+  }
+
   // Δθ₁ = J₁#t₁, Δθ_l = Δθ_{l−1} + (J_l P_{l−1})#(t_l − J_l Δθ_{l−1}), P_l = P_{l−1} − (J_l P_{l−1})⁺(J_l P_{l−1}),
   // rows scaled by √w (StackInverse._apply_levels).
   Vector apply_levels(const Matrix& jacobian, const Vector& task_vector) const {
@@ -225,7 +259,8 @@ struct Inverse {
   Vector minimum_norm_solve(const Matrix& jacobian, const Vector& task_vector, double measure, const Gram& gram,
                             const Eigen::PartialPivLU<Matrix>* lu) const {
     const Eigen::Index rows = jacobian.rows(), columns = jacobian.cols();
-    if (measure < REFINE_BELOW) {
+    const bool refine = measure < REFINE_BELOW && !(rows > MAX_TASK_ROWS && lu != nullptr && lu->rcond() >= REFINE_RCOND);
+    if (refine) {
       // J = RᵀQᵀ with Jᵀ = QR: the minimum-norm (or exact) solution is Q·R⁻ᵀt, errors ∝ κ(J)
       const double scale = jacobian.rowwise().norm().prod();
       if (scale == 0.0) {  // a zero row: rank-deficient

@@ -152,11 +152,16 @@ inline Saturation saturate(const Matrix& jacobian, const Vector& task_vector, co
   Mask best_free = free;
   Vector best_held = held;
   int best_critical = -1;
+  Vector a = Vector::Zero(nv);  // J_F#·t: the part of Δθ proportional to the task
+  bool a_ready = false;         // computed with the last pass's velocity, for the same J_F
   while (true) {  // each pass holds one more joint, so at most nv passes
     const Mask outside = outside_box(velocity, lower, upper);
     if (!(outside && free).any()) return Saturation{clip(velocity, lower, upper), !free, 1.0, -1};
-    Vector a = Vector::Zero(nv);  // J_F#·t: the part of Δθ proportional to the task
-    add_on(a, free, inverse.apply(columns_of(jacobian, free), task_vector));
+    if (!a_ready) {
+      a.setZero();
+      add_on(a, free, inverse.apply(columns_of(jacobian, free), task_vector));
+    }
+    a_ready = false;
     auto [scale, critical] = task_scale(a, velocity - a, lower, upper, free);
     if (scale > best_scale || best_critical < 0) {
       best_scale = scale;
@@ -182,7 +187,11 @@ inline Saturation saturate(const Matrix& jacobian, const Vector& task_vector, co
     try {
       const Vector rest = task_vector - jacobian * held;
       velocity = held;
-      add_on(velocity, free, inverse.apply(columns_of(jacobian, free), rest));
+      const auto [moved, proportional] = inverse.apply_pair(columns_of(jacobian, free), rest, task_vector);
+      add_on(velocity, free, moved);
+      a.setZero();
+      add_on(a, free, proportional);
+      a_ready = true;
     } catch (const SingularJacobian&) {
       break;
     }

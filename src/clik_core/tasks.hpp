@@ -145,15 +145,22 @@ struct Task {
   bool masked() const { return dim() != inner_dim; }
 
   // One kinematics pass at q: x = f(q), shape (value_size,), and J(q), shape (dim, nv).
-  // Writes into x and jacobian (no allocation once they have their sizes).
-  void kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, Vector& x, Matrix& jacobian) {
+  // Writes into x and jacobian (no allocation once they have their sizes). `joints_done`: the
+  // joint pass at q (computeJointJacobians) is in `data` already (a stack runs it once for all).
+  void kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, Vector& x, Matrix& jacobian,
+                  bool joints_done = false) {
     // columns outside the frame's support stay zero from the constructor
     Matrix& inner = masked() ? inner_jacobian : jacobian;
     switch (kind) {
       case TaskKind::position:
       case TaskKind::planar_position:
       case TaskKind::planar_pose: {
-        pinocchio::computeFrameJacobian(model, data, q, frame_id, pinocchio::LOCAL_WORLD_ALIGNED, frame_jacobian);
+        if (joints_done) {
+          pinocchio::updateFramePlacement(model, data, frame_id);
+          pinocchio::getFrameJacobian(model, data, frame_id, pinocchio::LOCAL_WORLD_ALIGNED, frame_jacobian);
+        } else {
+          pinocchio::computeFrameJacobian(model, data, q, frame_id, pinocchio::LOCAL_WORLD_ALIGNED, frame_jacobian);
+        }
         const pinocchio::SE3& placement = data.oMf[frame_id];
         if (kind == TaskKind::position) {
           x = placement.translation();
@@ -174,14 +181,17 @@ struct Task {
         break;
       }
       case TaskKind::center_of_mass:  // world position of the centre of mass and its Jacobian
-        pinocchio::jacobianCenterOfMass(model, data, q, false);
+        if (joints_done)
+          pinocchio::jacobianCenterOfMass(model, data, false);
+        else
+          pinocchio::jacobianCenterOfMass(model, data, q, false);
         x = data.com[0];
         inner = data.Jcom;
         break;
       case TaskKind::relative_position:
       case TaskKind::relative_pose: {
         // M = ᴼM_B⁻¹·ᴼM_A; its LOCAL velocity is V_A − Ad(M⁻¹)·V_B, and d(p_M)/dt = R_M·v_local
-        pinocchio::computeJointJacobians(model, data, q);
+        if (!joints_done) pinocchio::computeJointJacobians(model, data, q);
         const pinocchio::SE3& placement = pinocchio::updateFramePlacement(model, data, frame_id);
         const pinocchio::SE3& reference = pinocchio::updateFramePlacement(model, data, reference_id);
         pinocchio::getFrameJacobian(model, data, frame_id, pinocchio::LOCAL, frame_jacobian);
@@ -197,15 +207,18 @@ struct Task {
         }
         break;
       }
-      case TaskKind::stack:
+      case TaskKind::stack: {
         x.resize(value_size);
         jacobian.resize(dim(), model.nv);
+        const bool shared = members.size() > 1;  // one joint pass for all (one task: its own, bit for bit)
+        if (shared) pinocchio::computeJointJacobians(model, data, q);
         for (std::size_t i = 0; i < members.size(); ++i) {
-          members[i].kinematics(model, data, q, member_x[i], member_jacobian[i]);
+          members[i].kinematics(model, data, q, member_x[i], member_jacobian[i], shared);
           x.segment(value_offsets[i], members[i].value_size) = member_x[i];
           jacobian.middleRows(row_offsets[i], members[i].dim()) = member_jacobian[i];
         }
         return;
+      }
       case TaskKind::external:
         external->kinematics(q, x, inner);
         if (x.size() != value_size || inner.rows() != inner_dim || inner.cols() != model.nv)
@@ -215,7 +228,7 @@ struct Task {
       case TaskKind::orientation:
       case TaskKind::pose: {
         // tasks.base.local_frame_kinematics: joint pass, frame placement, LOCAL frame Jacobian
-        pinocchio::computeJointJacobians(model, data, q);
+        if (!joints_done) pinocchio::computeJointJacobians(model, data, q);
         const pinocchio::SE3& placement = pinocchio::updateFramePlacement(model, data, frame_id);
         pinocchio::getFrameJacobian(model, data, frame_id, pinocchio::LOCAL, frame_jacobian);
         if (kind == TaskKind::orientation) {
