@@ -82,3 +82,21 @@ def test_a_missing_frame_lists_the_frames(capsys, tmp_path):
     bad.write_text('robot = "panda"\n[[task]]\nkind = "position"\nframe = "panda_hnd"\n')
     code, _, err = cli(capsys, "run", "--tasks", str(bad))
     assert code == 2 and "panda_hnd" in err and "panda_hand" in err
+
+
+def test_margins_of_a_stack_from_its_task_file(capsys, tmp_path):
+    """Algorithm 1's implicit Euler on a stack stops contracting at α·T_s = 1, as on one task (the paper's bound)."""
+    import json
+
+    stack = tmp_path / "panda.toml"
+    stack.write_text('robot = "panda"\n'
+                     '[[task]]\nname = "hand"\nkind = "position"\nframe = "panda_hand"\noffset = [0.05, 0, 0]\n'
+                     '[[task]]\nname = "wrist"\nkind = "orientation"\nframe = "panda_link7"\nweight = 0.5\n')
+    out = tmp_path / "margins"
+    code, _, err = cli(capsys, "margins", "--tasks", str(stack), "--methods", "ie", "--steps", "20", "--dt", "0.1",
+                       "--alpha-max", "15", "--out", str(out), "-q")
+    assert code == 0, err
+    margins = json.loads((out / "margins.json").read_text())
+    assert margins["problem"] == f"tasks {stack}"
+    low, high = margins["margins"]["ie"]["contraction_bracket"]
+    assert low <= 10.0 <= high and high - low <= 0.2
