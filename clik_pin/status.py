@@ -71,7 +71,7 @@ from numpy.typing import NDArray
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.limits import DEFAULT_MAX_SPEED, JointLimits, default_speed_limits  # noqa: F401 - re-exported
 from clik_pin.result import STATUSES
-from clik_pin.tasks import Task
+from clik_pin.tasks import Task, TaskStack
 
 WARNING_KINDS = (
     "gain", "near-singular-start", "near-singular", "joint-speed", "limit", "not-converged", "stopped",
@@ -416,13 +416,14 @@ def _status(
         return "not-converged" if unsolved else "ok"
     bound = f"{tolerance.linear:g} m / {tolerance.angular:g} rad"
     if outside[-1]:
-        message = f"the run ended off its path: final ‖e‖ = {final_error:.3g} (max {max_error:.3g}), tolerance {bound}"
+        message = (f"the run ended off its path: final ‖e‖ = {final_error:.3g} (max {max_error:.3g}), tolerance "
+                   f"{bound}{tasks_off_path(error[-1], task, tolerance)}")
         warnings.append(_warning(len(outside) - 1, "missed", message))
     else:
         norms = np.linalg.norm(error, axis=1)
         message = (
             f"the run left its path at k={left_at} (‖e‖ up to {float(np.max(norms[left_at:])):.3g}, tolerance "
-            f"{bound}) and ended at ‖e‖ = {final_error:.3g}"
+            f"{bound}) and ended at ‖e‖ = {final_error:.3g}{tasks_off_path(error[left_at], task, tolerance)}"
         )
         warnings.append(_warning(left_at, "missed", message))
     if start_on_limits and not past_bound:  # the limits held the start: they, not a singularity, are the cause
@@ -434,6 +435,27 @@ def _status(
     if scaled:
         return "limited"
     return "missed"
+
+
+def tasks_off_path(error: NDArray[np.float64], task: Task, tolerance: Tolerance) -> str:
+    """Which tasks of a stack are outside the tolerance in one error row (shape (dim,)), in their units.
+
+    E.g. ``"; off their path: left_hand 0.0021 m, grasp 0.013 rad"``; ``""`` for a single task or
+    when every task of the stack is inside (then only their combination is outside).
+    """
+    if not isinstance(task, TaskStack):
+        return ""
+    parts = []
+    for member in task.members:
+        units = axis_units(member.task)
+        rows = error[member.rows]
+        angular = np.array([unit == "rad" for unit in units], dtype=bool)
+        for mask, bound, unit in ((~angular, tolerance.linear, "m"), (angular, tolerance.angular, "rad")):
+            if np.any(mask):
+                norm = float(np.linalg.norm(rows[mask]))
+                if not norm <= bound:
+                    parts.append(f"{member.name} {norm:.3g} {unit}")
+    return "; off their path: " + ", ".join(parts) if parts else ""
 
 
 def _any_scaled(task_scale: NDArray[np.float64] | None, clamped: bool) -> bool:

@@ -280,3 +280,41 @@ def test_newton_keeps_the_talos_stack_at_a_gain_where_algorithm_1_cannot(talos, 
     fixed = clik_pin.run(talos, None, path, q0, task=stack, free_base=True, method=method, alpha=1000.0,
                          iterations="tol:1e-10,cap:50", warn=False, on_singular="stop")
     assert fixed.status != "ok" and not fixed.all_converged
+
+
+def test_a_missed_stack_names_the_tasks_off_their_path_in_their_units(elbow):
+    """Two position tasks a 3-joint arm cannot both meet: the warning names each one outside, in m."""
+    stack = TaskStack([StackedTask(PositionTask(elbow, "ee"), "tip"),
+                       StackedTask(PositionTask(elbow, "link3"), "elbow")])
+    q0 = pin.neutral(elbow) + 0.3
+    target = stack.value(elbow.createData(), q0)
+    target[stack.member("tip").values] += [0.0, 0.05, -0.05]  # the tip moves, the elbow is asked to stay
+    result = clik_pin.run("elbow3r", None, target, q0, task=stack, inverse=DampedLeastSquares(0.0), warn=False)
+    assert result.status == "missed"
+    message = next(w["message"] for w in result.warnings if w["kind"] == "missed")
+    assert "off their path: " in message
+    named = message.split("off their path: ")[1]
+    assert "tip" in named and "elbow" in named and " m" in named
+
+
+@pytest.mark.parametrize(("solver", "levels"), [("newton", (1, 1)), ("quasi-newton", (1, 2)), ("fixed-point", (1, 2))])
+def test_a_stack_with_held_joints_runs_as_the_reference(panda, solver, levels):
+    """The core's whole run equals the plain reference's on a stack whose joints reach their limits (SNS holds them)."""
+    from clik_pin import reference
+
+    q0 = defaults.start_posture(clik_pin.load_robot("panda")).q
+    stack = TaskStack([StackedTask(PositionTask(panda, "panda_hand"), "hand", 4.0, levels[0]),
+                       StackedTask(OrientationTask(panda, "panda_hand"), "grip", 1.0, levels[1])])
+    target = stack.value(panda.createData(), q0)
+    target[stack.member("hand").values] += [0.3, 0.0, 0.3]  # up and out: joints reach their limits
+    options = dict(task=stack, method="it", solver=solver, alpha=20.0, warn=False, on_singular="stop")
+    core = clik_pin.run("panda", None, target, q0, **options)
+    plain = reference.run("panda", None, target, q0, **options)
+    assert np.asarray(core.saturated).any(axis=1).sum() > 10, "no joint was held: the test would not test the SNS"
+    assert core.status == plain.status
+    # with priorities the core's projector comes from a QR of the level's rows, the reference's from
+    # an SVD; the lower level's singularity-robust damping, active late in the run, amplifies that
+    # round-off to a few 1e-9 rad (seen: 4e-9 at k = 278)
+    tol = 1e-9 if levels == (1, 1) else 1e-7
+    np.testing.assert_allclose(core.q, plain.q, rtol=0, atol=tol)
+    np.testing.assert_allclose(core.task_scale, plain.task_scale, rtol=0, atol=tol)
