@@ -24,6 +24,7 @@ from clik_pin.exceptions import InvalidArgument, UnknownName
 from clik_pin.paths import offset_target, pose_target
 from clik_pin.status import Tolerance, axis_units, off_path
 from clik_pin.tasks import (
+    STACK_ONLY_KINDS,
     FACTS,
     TASKS,
     MaskedTask,
@@ -94,11 +95,12 @@ def test_the_user_task_declares_its_facts_too():
 def test_the_core_kinds_are_the_names_tasks_hpp_knows_with_the_same_sizes():
     source = TASKS_HPP.read_text()
     enumerators = dict(re.findall(r'if \(name == "([a-z-]+)"\) return TaskKind::(\w+);', source))
-    assert set(enumerators) == {cls.core_kind for cls in TASKS.values()}
+    kinds = [*TASKS.values(), *STACK_ONLY_KINDS.values()]  # the frame tasks, and those only a stack takes
+    assert set(enumerators) == {cls.core_kind for cls in kinds}
     sizes = {kind: (int(dim), int(size))
              for kind, dim, size in re.findall(r"case TaskKind::(\w+): inner_dim = (\d+); value_size = (\d+);", source)}
-    assert {cls.core_kind: sizes[enumerators[cls.core_kind]] for cls in TASKS.values()} == {
-        cls.core_kind: (cls.dim, cls.value_size) for cls in TASKS.values()
+    assert {cls.core_kind: sizes[enumerators[cls.core_kind]] for cls in kinds} == {
+        cls.core_kind: (cls.dim, cls.value_size) for cls in kinds
     }
 
 

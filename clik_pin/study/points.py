@@ -101,8 +101,16 @@ class Problem:
 
     @property
     def key(self) -> str:
-        """A short identity of the problem (12 hex digits of the SHA-1 of its fields)."""
-        text = json.dumps(asdict(self), sort_keys=True, default=list)
+        """A short identity of the problem (12 hex digits of the SHA-1 of its fields).
+
+        The fields a task file added (``tasks``, ``tasks_source``, ``free_base``) enter only when
+        set, so a single-task problem keeps the key it had before them (its CSVs resume).
+        """
+        fields = asdict(self)
+        for name, unset in (("tasks", None), ("tasks_source", None), ("free_base", False)):
+            if fields[name] == unset:
+                del fields[name]
+        text = json.dumps(fields, sort_keys=True, default=list)
         return hashlib.sha1(text.encode()).hexdigest()[:12]
 
     def path_text(self) -> str:
