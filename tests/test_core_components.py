@@ -230,3 +230,98 @@ def test_the_reference_is_what_the_tests_compare_and_nothing_at_run_time_imports
             "print('clik_pin.reference' in sys.modules)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.stdout.strip() == "False", done.stderr
+
+
+# ------------------------------------------------------------------ one step of each method and solver
+
+
+def _law_at(solver, q, x_d, dx_d):
+    return solver.law_velocity(q, x_d, dx_d)
+
+
+@pytest.mark.parametrize("method", ["ee", "ie", "et", "it", "theta"])
+@pytest.mark.parametrize("solver", ["fixed-point", "newton", "quasi-newton"])
+def test_one_step_of_each_method_and_solver(method, solver):
+    """θ[k+1] of one control cycle against the reference, and against the update law (11) it must satisfy.
+
+    Independent truth: with Δθ(θ, j) the law at sample j (the core's own law probe, itself held to
+    the reference above), θ[k+1] = θ[k] ⊕ T_s·((1 − ϑ)·Δθ(θ[k], k) + ϑ·Δθ(θ[k+1], k+1)) for the
+    implicit methods (ϑ = 1, ½, 0.6), solved to 1e-12; the explicit ones stop at Algorithm 1's step 1,
+    eq. (13): Δθ[k+1] = J#(θ[k])·t(θ[k], k+1), the next sample's law at θ[k] itself (ET: ϑ = ½, eq. 39;
+    EE: ϑ = 0).
+    """
+    from clik_pin.reference import ReferenceController
+
+    model = panda_model()
+    dt, alpha = 0.01, 5.0
+    theta = 0.6 if method == "theta" else None
+    weight = {"ee": 0.0, "ie": 1.0, "et": 0.5, "it": 0.5, "theta": 0.6}[method]
+    options = dict(task="pose", method=method, theta=theta, alpha=alpha, solver=solver, dt=dt, limits="off",
+                   iterations="tol:1e-13,cap:200")
+    core = clik_pin.ClikController(model, "panda_hand", **options)
+    plain = ReferenceController(model, "panda_hand", **options)
+    _, task, _, probe = build("panda", "pose", alpha=alpha)
+    for q in configurations(model, task, count=2):
+        x = probe.task_kinematics(q)[0]
+        x_d = probe.task_integrate(x, np.linspace(0.02, -0.03, 6))
+        dx_d = np.linspace(0.1, -0.05, 6)
+        x_next = probe.task_integrate(x_d, dt * dx_d)
+        q_core = core.step(q, x_d, dx_d, x_next, dx_d)
+        q_plain = plain.step(q, x_d, dx_d, x_next, dx_d)
+        np.testing.assert_allclose(q_core, q_plain, rtol=0, atol=1e-12)
+        first = _law_at(probe, q, x_d, dx_d)
+        later = q if method in ("ee", "et") else q_core  # eq. (13) at θ[k]; the implicit solution
+        second = _law_at(probe, later, x_next, dx_d)
+        expected = pin.integrate(model, q, dt * ((1.0 - weight) * first + weight * second))
+        np.testing.assert_allclose(q_core, expected, rtol=0, atol=1e-11)
+
+
+# ------------------------------------------------------------------ the SNS saturation
+
+
+@pytest.mark.parametrize("kind", ["position", "pose", "stack of two levels"])
+def test_the_saturation_against_the_reference_and_what_it_guarantees(kind):
+    """SNS (Flacco et al. 2015, Alg. 1): Δθ inside the box, held joints on a bound, J·Δθ = s·t; same as the reference.
+
+    Boxes of three widths: wide (nothing held, s = 1, Δθ = J#t), tight on a few joints (joints held,
+    the task still followed, s = 1), tight on all (the task scaled, s < 1).
+    """
+    from clik_pin.saturation import saturate
+    from clik_pin.tasks import OrientationTask, PositionTask, StackedTask, TaskStack
+
+    model = panda_model()
+    if kind == "stack of two levels":
+        task = TaskStack([StackedTask(PositionTask(model, "panda_hand"), "hand", 1.0, 1),
+                          StackedTask(OrientationTask(model, "panda_hand"), "grip", 1.0, 2)])
+        law = ClikLaw(task, DesiredPath(x_d=np.zeros((2, 7)), dx_d=np.zeros((2, 6)), dt=0.01), 3.0)
+        solver = backend.make_solver(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
+    else:
+        _, task, law, solver = build("panda", kind)
+    inverse = law.inverse
+    seen = {"free": 0, "held": 0, "scaled": 0}
+    for q in configurations(model, task, count=3):
+        _, jacobian = solver.task_kinematics(q)
+        t = np.linspace(-0.6, 0.8, task.dim)
+        free = inverse.apply(jacobian, t)
+        for width in (10.0 * np.abs(free).max(), 0.5 * np.abs(free).max(), 0.05 * np.abs(free).max()):
+            upper = np.full(model.nv, 10.0 * np.abs(free).max())
+            upper[:3] = width
+            if width < 0.1 * np.abs(free).max():
+                upper[:] = width
+            lower = -upper
+            velocity, held, scale, critical = solver.saturation_apply(jacobian, t, lower, upper)
+            reference = saturate(jacobian, t, lower, upper, inverse.apply)
+            np.testing.assert_allclose(velocity, reference.velocity, rtol=1e-10, atol=1e-11)
+            assert np.array_equal(held.astype(bool), reference.saturated)
+            assert scale == pytest.approx(reference.scale, abs=1e-12) and critical == reference.critical
+            assert np.all(velocity >= lower - 1e-12) and np.all(velocity <= upper + 1e-12)
+            held = held.astype(bool)
+            on_bound = np.isclose(velocity[held], lower[held], atol=1e-12) | np.isclose(velocity[held], upper[held],
+                                                                                         atol=1e-12)
+            assert np.all(on_bound)
+            # the exact rows: all of one task; the first level of the stack (the lower one is
+            # singularity-robust, damped where its projected Jacobian is ill-conditioned)
+            rows = task.member("hand").rows if isinstance(task, TaskStack) else slice(None)
+            np.testing.assert_allclose((jacobian @ velocity)[rows], scale * t[rows], rtol=0, atol=1e-9)
+            seen["scaled" if scale < 1 else "held" if held.any() else "free"] += 1
+    assert all(count > 0 for count in seen.values()), seen

@@ -446,6 +446,8 @@ NB_MODULE(_core, m) {
            "∂J/∂θ_i for each tangent direction i: a list of nv (dim, nv) matrices.")
       .def("inverse_apply", &Solver::inverse_apply, "jacobian"_a, "task_vector"_a, "q"_a,
            "Δθ = J#·t at q (with task priority's null-space term), eq. (9).")
+      .def("saturation_apply", &Solver::saturation_apply, "jacobian"_a, "task_vector"_a, "lower"_a, "upper"_a,
+           "The SNS saturation (Δθ, held, s, critical) of J·Δθ = s·t in [lower, upper].")
       .def("law_velocity", &Solver::law_velocity, "q"_a, "x_d"_a, "dx_d"_a, "Δθ(q) of eq. (9) at one sample.")
       .def("law_velocity_jacobian", &Solver::law_velocity_jacobian, "q"_a, "x_d"_a, "dx_d"_a, "exact"_a,
            "∂Δθ/∂θ at one sample, (nv, nv): eq. (26) (exact) or −αJ#J.")

@@ -348,6 +348,18 @@ Vector Solver::inverse_apply(const Matrix& jacobian, const Vector& task_vector, 
   return s.law.inverse.apply_at(*s.model, jacobian, task_vector, q);
 }
 
+std::tuple<Vector, ByteVector, double, int> Solver::saturation_apply(const Matrix& jacobian, const Vector& task_vector,
+                                                                     const Vector& lower, const Vector& upper) const {
+  const State& s = *state_;
+  const Eigen::Index nv = s.model->nv;
+  if (jacobian.cols() != nv || task_vector.size() != jacobian.rows() || lower.size() != nv || upper.size() != nv ||
+      !(lower.array() <= 0.0).all() || !(upper.array() >= 0.0).all())
+    throw BadInput("bad J, t or velocity box");
+  const Inverse& inverse = s.law.inverse;
+  const Saturation result = saturate(jacobian, task_vector, lower, upper, inverse, inverse.apply(jacobian, task_vector));
+  return {result.velocity, result.saturated.cast<std::uint8_t>().matrix(), result.scale, result.critical};
+}
+
 namespace {
 // The law at one sample (a one-row path) and its kinematics at q.
 Kinematics law_at_sample(Solver::State& s, const Vector& q, const Vector& x_d, const Vector& dx_d) {

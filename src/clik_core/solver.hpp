@@ -11,6 +11,7 @@
 
 #include <memory>
 #include <string>
+#include <tuple>
 #include <utility>
 
 namespace clik {
@@ -83,6 +84,10 @@ class Solver {
   Matrix task_error_jacobian(const Vector& x_d, const Vector& x, const Matrix& jacobian) const;
   std::vector<Matrix> task_jacobian_derivatives(const Vector& q);
   Vector inverse_apply(const Matrix& jacobian, const Vector& task_vector, const Vector& q) const;
+  // The SNS saturation of J·Δθ = s·t in the velocity box [lower, upper] (saturation.hpp, Flacco
+  // et al. 2015 Alg. 1) with this solver's inverse: (Δθ (nv,), held coordinates (nv,), s, critical).
+  std::tuple<Vector, ByteVector, double, int> saturation_apply(const Matrix& jacobian, const Vector& task_vector,
+                                                               const Vector& lower, const Vector& upper) const;
   Vector law_velocity(const Vector& q, const Vector& x_d, const Vector& dx_d);
   Matrix law_velocity_jacobian(const Vector& q, const Vector& x_d, const Vector& dx_d, bool exact);
 
