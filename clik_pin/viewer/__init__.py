@@ -10,7 +10,7 @@ meshcat is imported lazily; without it these functions raise an ``ImportError``
 that says how to install it.
 """
 
-from clik_pin.viewer.colors import ARM_COLORS, PATH_COLOR
+from clik_pin.viewer.colors import ARM_COLORS, PATH_COLOR, TASK_COLORS
 from clik_pin.viewer.exceptions import PortInUse, ViewerError
 from clik_pin.viewer.html import external_references, replay_html, write_replay_html
 from clik_pin.viewer.live import LiveReplay, show_replay
@@ -20,6 +20,7 @@ from clik_pin.viewer.server import ViewerServer
 __all__ = [
     "ARM_COLORS",
     "PATH_COLOR",
+    "TASK_COLORS",
     "LiveReplay",
     "PortInUse",
     "Replay",

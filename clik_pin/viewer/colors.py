@@ -21,6 +21,19 @@ ARM_COLORS: tuple[RGBA, ...] = (
 )
 #: Desired path polyline and target marker colour.
 PATH_COLOR: RGBA = (0.0, 0.85, 0.0, 1.0)  # green
+#: The colours of a task stack's tasks (each task's trace, desired path and error curve), in
+#: the stack's order: apart from each other, from the green of a single task's path and from
+#: the first arm colours, so that a task's trace reads as that task.
+TASK_COLORS: tuple[RGBA, ...] = (
+    (0.1, 0.3, 1.0, 1.0),  # blue
+    (1.0, 0.1, 0.55, 1.0),  # pink
+    (0.55, 0.3, 0.05, 1.0),  # brown
+    (0.0, 0.5, 0.5, 1.0),  # teal
+    (0.45, 0.45, 0.0, 1.0),  # olive
+    (0.35, 0.0, 0.55, 1.0),  # indigo
+    (0.85, 0.0, 0.0, 1.0),  # red
+    (0.0, 0.25, 0.45, 1.0),  # navy
+)
 
 
 def to_hex(color: RGBA) -> int:
@@ -45,3 +58,14 @@ def as_rgba(color: Sequence[float]) -> RGBA:
 def arm_color(index: int) -> RGBA:
     """Return the arm colour of the ``index``-th compared result (cycling)."""
     return ARM_COLORS[index % len(ARM_COLORS)]
+
+
+def task_color(index: int) -> RGBA:
+    """Return the colour of a stack's ``index``-th task (cycling)."""
+    return TASK_COLORS[index % len(TASK_COLORS)]
+
+
+def lighter(color: RGBA, share: float = 0.5) -> RGBA:
+    """``color`` mixed with white: ``share`` of white (0 keeps it, 1 is white)."""
+    r, g, b, a = color
+    return (r + share * (1 - r), g + share * (1 - g), b + share * (1 - b), a)

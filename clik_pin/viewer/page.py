@@ -149,8 +149,14 @@ def run_data(result, view, max_frames: int | None) -> dict[str, Any]:
     error_norm = np.linalg.norm(error, axis=1)
     steps, times, errors = plot_series(t - t[0], error_norm)
     trace_idx = key_indices(t, min(TRACE_POINTS, max_frames or TRACE_POINTS))
-    trace = np.asarray(result.x, dtype=float)[trace_idx, :3]
+    trace_times = [_num(v) for v in t[trace_idx] - t[0]]
     alpha = p.get("alpha")
+    extra: dict[str, Any] = {}
+    if view.tasks:
+        extra = {"tasks": [task_data(track, view, t, trace_idx, trace_times) for track in view.tasks]}
+        trace = np.empty((0, 3))  # each task has its own
+    else:
+        trace = np.asarray(result.x, dtype=float)[trace_idx, :3]
     return {
         "name": view.name,
         "color": f"#{to_hex(view.color):06x}",
@@ -166,10 +172,49 @@ def run_data(result, view, max_frames: int | None) -> dict[str, Any]:
         "steps": int(len(t) - 1),
         "plannedSteps": int(p.get("n_steps", len(t) - 1)),
         "plot": {"k": [int(k) for k in steps], "t": [_num(v) for v in times], "e": [_num(v, 4) for v in errors]},
-        "trace": {"t": [_num(v) for v in t[trace_idx] - t[0]],
+        "trace": {"t": trace_times if not view.tasks else [],
                   "p": [_num(v, 7) for v in trace.ravel()]},
         "warnings": run_warnings(result),
         "limited": limited_spans(result),
+        **extra,
+    }
+
+
+def task_data(track, view, t: np.ndarray, trace_idx: np.ndarray, trace_times: list) -> dict[str, Any]:
+    """The page's JSON for one task of a stack run: its legend line, trace and error curves.
+
+    Args:
+        track: The task's :class:`~clik_pin.viewer.tasks.TaskTrack`.
+        view: Its run's :class:`~clik_pin.viewer.replay.RunView`.
+        t: The run's time stamps, shape (N+1,), [s].
+        trace_idx: The steps the growing trace keeps.
+        trace_times: Their times from the run's start [s].
+
+    Returns:
+        ``{"name", "kind", "where", "level", "weight", "color", "node", "final", "trace", "curves"}``:
+        ``final`` maps each unit to the last step's ‖e‖ over the task's rows of that unit, ``trace``
+        is ``None`` when the task's frame is not in the model, each curve is
+        ``{"unit", "plot": {"k", "t", "e"}}``.
+    """
+    curves = []
+    for curve in track.curves:
+        steps, times, errors = plot_series(t - t[0], curve.values)
+        curves.append({"unit": curve.unit, "plot": {"k": [int(k) for k in steps], "t": [_num(v) for v in times],
+                                                    "e": [_num(v, 4) for v in errors]}})
+    trace = None
+    if track.trace is not None:
+        trace = {"t": trace_times, "p": [_num(v, 7) for v in track.trace[trace_idx].ravel()]}
+    return {
+        "name": track.name,
+        "kind": track.kind,
+        "where": track.where(),
+        "level": track.level,
+        "weight": _num(track.weight),
+        "color": f"#{to_hex(track.color):06x}",
+        "node": view.task_node(track),
+        "final": {unit: _num(value, 4) for unit, value in track.final_errors().items()},
+        "trace": trace,
+        "curves": curves,
     }
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from clik_pin.exceptions import ClikError, InvalidArgument, RobotLoadError
 from clik_pin.viewer.animation import MAX_FRAMES, key_indices, new_animation
-from clik_pin.viewer.colors import PATH_COLOR, RGBA, arm_color, as_rgba
+from clik_pin.viewer.colors import PATH_COLOR, RGBA, arm_color, as_rgba, lighter
 from clik_pin.viewer.framing import Framing, frame_clouds, reach_points, side_by_side_offsets, view_direction
 from clik_pin.viewer.scene import (
     DESIRED_PATH,
@@ -19,11 +19,13 @@ from clik_pin.viewer.scene import (
     draw_marker,
     draw_polyline,
     draw_tube,
+    safe_name,
     set_background,
     set_camera,
     translation,
     unique_names,
 )
+from clik_pin.viewer.tasks import TaskTrack, is_stack, task_tracks
 
 #: How compared runs are laid out: drawn over each other (all but the first as
 #: see-through ghosts) or side by side.
@@ -45,6 +47,8 @@ class RunView:
         ee: Scene-tree path of its end-effector marker.
         offset: World offset of the whole run, shape (3,), [m] (zero when overlaid).
         ghost: Whether the arm is drawn see-through (compared runs after the first).
+        tasks: A task stack's tasks, each drawn on its own (empty for a run of one task,
+            whose end effector is ``trace`` and ``ee``).
     """
 
     name: str
@@ -55,6 +59,11 @@ class RunView:
     ee: str
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     ghost: bool = False
+    tasks: tuple[TaskTrack, ...] = ()
+
+    def task_node(self, track: TaskTrack) -> str:
+        """Scene-tree path of a task's group: ``<group>/tasks/<task name>``."""
+        return f"{self.group}/tasks/{safe_name(track.name)}"
 
 
 def check_result(result, index: int = 0) -> None:
@@ -80,9 +89,10 @@ def check_result(result, index: int = 0) -> None:
     q = np.asarray(result.q)
     if q.ndim != 2 or q.shape[0] != n:
         raise InvalidArgument(f"{where}: `q` must have shape ({n}, nq), got {q.shape}")
+    stack = is_stack(result)  # a stack's tasks say where their values lie
     for name in ("x", "x_desired"):
         x = np.asarray(getattr(result, name))
-        if x.ndim != 2 or x.shape[0] != n or x.shape[1] < 3:
+        if x.ndim != 2 or x.shape[0] != n or (x.shape[1] < 3 and not stack):
             raise InvalidArgument(
                 f"{where}: `{name}` must have shape ({n}, m) with m >= 3 "
                 f"(position first), got {x.shape}"
@@ -175,8 +185,9 @@ class Replay:
         self.layout = layout
         #: Whether the runs stand apart (side by side needs two runs; one run is drawn as overlay).
         self.side_by_side = layout == "side-by-side" and len(results) > 1
-        clouds = [np.vstack([reach_points(robot.model, r.q), np.asarray(r.x)[:, :3],
-                             np.asarray(r.x_desired)[:, :3]]) for r in results]
+        tracks = [tuple(task_tracks(robot.model, r, i)) for i, r in enumerate(results)]
+        clouds = [np.vstack([reach_points(robot.model, r.q), *_world_points(r, t)])
+                  for r, t in zip(results, tracks, strict=True)]
         direction = view_direction(np.vstack(clouds))
         if self.side_by_side:
             offsets = side_by_side_offsets(clouds, direction)
@@ -185,14 +196,15 @@ class Replay:
         #: The camera's aim (see :mod:`clik_pin.viewer.framing`).
         self.framing: Framing = frame_clouds([c + o for c, o in zip(clouds, offsets, strict=True)], direction)
         self.views = []
-        for i, (name, color, offset) in enumerate(zip(unique_names(labels), colors, offsets, strict=False)):
+        for i, (name, color, offset, run_tracks) in enumerate(
+                zip(unique_names(labels), colors, offsets, tracks, strict=False)):
             ghost = layout == "overlay" and i > 0
             r, g, b, a = as_rgba(color)
             rgba: RGBA = (r, g, b, GHOST_OPACITY if ghost else a)
             x, y, z = (float(v) for v in offset)
             group = f"{ROOT}/{name}"
             self.views.append(RunView(name, rgba, group, f"{group}/robot", f"{group}/ee trace",
-                                      f"{group}/ee", (x, y, z), ghost))
+                                      f"{group}/ee", (x, y, z), ghost, run_tracks))
         self._arms: list[ArmView] = []
 
     # -- drawing -----------------------------------------------------------------
@@ -206,11 +218,16 @@ class Replay:
         """Radius of the target and end-effector markers [m]."""
         return 0.024 * self.framing.radius
 
-    def _targets(self) -> list[str]:
-        """Scene-tree path of the target marker(s): one shared, or one per run side by side."""
+    def _targets(self) -> dict[int, str]:
+        """Scene-tree path of the target marker(s) of runs of one task, by run index.
+
+        One shared marker (the first such run's) overlaid, or one per run side by side; a
+        stack's runs have a target per task instead (under their task nodes).
+        """
+        single = [i for i, view in enumerate(self.views) if not view.tasks]
         if self.side_by_side:
-            return [f"{view.group}/target" for view in self.views]
-        return [TARGET]
+            return {i: f"{self.views[i].group}/target" for i in single}
+        return {single[0]: TARGET} if single else {}
 
     def draw(self, vis, *, camera: bool = True, trace: bool = True) -> None:
         """Draw the arms, paths and markers, each at the first step.
@@ -228,31 +245,59 @@ class Replay:
         set_background(vis)
         if camera:
             set_camera(vis, center, size)
-        first = self.results[0]
         side_by_side = self.side_by_side
-        for i, (view, result) in enumerate(zip(self.views, self.results, strict=True)):
+        first = None  # the first run of one task: its desired path is the shared one
+        for view, result in zip(self.views, self.results, strict=True):
             vis[view.group].set_transform(translation(view.offset))
-            if i == 0 and not side_by_side:
+            if view.tasks:
+                self._draw_tasks(vis, view, radius, trace)
+                continue
+            if first is None and not side_by_side:
                 path_node = DESIRED_PATH
-            elif side_by_side or not np.allclose(result.x_desired, first.x_desired):
+                first = np.asarray(result.x_desired)
+            elif (side_by_side or first is None or np.shape(result.x_desired) != first.shape
+                  or not np.allclose(result.x_desired, first)):
                 path_node = f"{view.group}/desired path"
             else:
                 continue
             points = np.asarray(result.x_desired)[:, :3]
             draw_polyline(vis[path_node], points, PATH_COLOR)
             draw_tube(vis[f"{path_node}/tube"], points, 0.2 * radius, PATH_COLOR)
-        for target, result in zip(self._targets(), self.results, strict=False):
+        for i, target in self._targets().items():
             draw_marker(vis[target], radius, PATH_COLOR)
-            vis[target].set_transform(translation(np.asarray(result.x_desired)[0]))
+            vis[target].set_transform(translation(np.asarray(self.results[i].x_desired)[0]))
         self._arms = []
         for view, result in zip(self.views, self.results, strict=True):
             arm = ArmView(vis, self.robot.model, self.robot.visual_model, view.arm, view.color)
             arm.display(result.q[0])
             self._arms.append(arm)
+            if view.tasks:
+                continue
             if trace:
                 draw_polyline(vis[view.trace], np.asarray(result.x)[:, :3], view.color)
             draw_marker(vis[view.ee], 0.7 * radius, view.color)
             vis[view.ee].set_transform(translation(np.asarray(result.x)[0]))
+
+    def _draw_tasks(self, vis, view: RunView, radius: float, trace: bool) -> None:
+        """Draw a stack run's tasks, each in its colour under ``<group>/tasks/<name>``.
+
+        Per task: its desired path (lighter, a polyline and a thin tube) and a target marker
+        on it, its trace (unless ``trace`` is false) and a marker at its current point.
+        """
+        for track in view.tasks:
+            node = view.task_node(track)
+            color = track.color
+            if track.desired is not None:
+                light = lighter(color)
+                draw_polyline(vis[f"{node}/desired path"], track.desired, light)
+                draw_tube(vis[f"{node}/desired path/tube"], track.desired, 0.2 * radius, light)
+                draw_marker(vis[f"{node}/target"], 0.8 * radius, light)
+                vis[f"{node}/target"].set_transform(translation(track.desired[0]))
+            if track.trace is not None:
+                if trace:
+                    draw_polyline(vis[f"{node}/trace"], track.trace, color)
+                draw_marker(vis[f"{node}/now"], 0.6 * radius, color)
+                vis[f"{node}/now"].set_transform(translation(track.trace[0]))
 
     def animation(self, vis, max_frames: int | None = MAX_FRAMES):
         """Return the replay as a ``meshcat.animation.Animation``.
@@ -274,8 +319,15 @@ class Replay:
             for k in key_indices(t, max_frames):
                 frame = anim.at_frame(vis, float(t[k] - t[0]))
                 arm.key(frame, result.q[k])
-                frame[view.ee].set_transform(translation(np.asarray(result.x)[k]))
-                if i < len(targets):
+                for track in view.tasks:
+                    node = view.task_node(track)
+                    if track.trace is not None:
+                        frame[f"{node}/now"].set_transform(translation(track.trace[k]))
+                    if track.desired is not None:
+                        frame[f"{node}/target"].set_transform(translation(track.desired[k]))
+                if not view.tasks:
+                    frame[view.ee].set_transform(translation(np.asarray(result.x)[k]))
+                if i in targets:
                     frame[targets[i]].set_transform(translation(np.asarray(result.x_desired)[k]))
         return anim
 
@@ -301,6 +353,16 @@ def _label(result) -> str:
         p = result.params
         return f"{p.get('method', 'run')} α={p.get('alpha', '?')}"
 
+
+
+def _world_points(result, tracks: Sequence[TaskTrack]) -> list[np.ndarray]:
+    """The world points a run's camera must see [m].
+
+    Its end-effector path and desired path, or for a stack each task's trace and desired path.
+    """
+    if not tracks:
+        return [np.asarray(result.x)[:, :3], np.asarray(result.x_desired)[:, :3]]
+    return [p for track in tracks for p in (track.trace, track.desired) if p is not None] or [np.zeros((1, 3))]
 
 
 def _robot_identity(result) -> str:

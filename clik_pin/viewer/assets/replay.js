@@ -7,6 +7,9 @@
  *
  * URL fragment: "#t=1.5" opens paused at 1.5 s; "&hide=arms" hides the arms (traces,
  * markers and paths stay).
+ *
+ * A task stack's run (run.tasks) has a trace, a legend line and error curves per task, each
+ * in the task's colour; a run of one task has one of each in the run's colour.
  */
 (function () {
   "use strict";
@@ -234,19 +237,57 @@
     return geometry;
   }
 
-  function drawTrace(run, i) {
-    var color = new THREE.Color(run.color);
+  function traceTube(run, i, colorText, points, path) {
+    var color = new THREE.Color(colorText);
     var radius = data.traceRadius * (run.ghost ? 1 + 0.45 * i : 1);
     var material = new THREE.MeshLambertMaterial({color: color, emissive: color.clone().multiplyScalar(0.35)});
     if (run.ghost) {
       material.opacity = GHOST_TRACE_OPACITY;
       ghostMaterial(material);
     }
-    var mesh = new THREE.Mesh(tubeGeometry(run.trace.p, radius), material);
+    var mesh = new THREE.Mesh(tubeGeometry(points, radius), material);
     mesh.frustumCulled = false;
     if (run.ghost) { mesh.renderOrder = 10; }
-    viewer.set_object(["meshcat", "clik_pin", run.name, "ee trace"], mesh);
-    run.tube = mesh;
+    viewer.set_object(["meshcat"].concat(path), mesh);
+    return mesh;
+  }
+
+  function drawTrace(run, i) {
+    if (!run.tasks) {
+      run.tube = traceTube(run, i, run.color, run.trace.p, ["clik_pin", run.name, "ee trace"]);
+      return;
+    }
+    run.tasks.forEach(function (task) {
+      if (task.trace) {
+        task.tube = traceTube(run, i, task.color, task.trace.p,
+                              task.node.split("/").filter(function (s) { return s; }).concat(["trace"]));
+      }
+    });
+  }
+
+  // The error curves of a run: one per task and unit for a stack, else the run's one.
+  function curvesOf(run) {
+    if (!run.curves) {
+      run.curves = [];
+      if (run.tasks) {
+        run.tasks.forEach(function (task) {
+          task.curves.forEach(function (curve) {
+            curve.color = task.color;
+            curve.label = task.name;
+            run.curves.push(curve);
+          });
+        });
+      } else {
+        run.curves.push({plot: run.plot, color: run.color, unit: data.errorUnit, label: run.name});
+      }
+    }
+    return run.curves;
+  }
+
+  function allCurves() {
+    var out = [];
+    data.runs.forEach(function (run) { out = out.concat(curvesOf(run)); });
+    return out;
   }
 
   // ---- time ------------------------------------------------------------------------------
@@ -269,9 +310,15 @@
 
   var state = {t: 0, playing: false, last: null, log: true};
 
-  function errorAt(run, t) {
+  function errorAt(run, t) {  // run: anything with a plot (a run or a curve)
     var i = lastAtOrBefore(run.plot.t, t);
     return i < 0 ? null : run.plot.e[i];
+  }
+
+  function taskErrors(task, t) {
+    return task.curves.map(function (curve) {
+      return fmt(errorAt(curve, t), 3) + (curve.unit ? " " + curve.unit : "");
+    }).join(", ");
   }
 
   function stepAt(run, t) {
@@ -283,12 +330,19 @@
     var first = data.runs[0];
     document.getElementById("clik-time").textContent =
       "t = " + t.toFixed(3) + " s  ·  k = " + stepAt(first, t) + " / " + first.steps;
+    var grow = function (tube, trace) {
+      var count = lastAtOrBefore(trace.t, t) + 1;
+      tube.geometry.setDrawRange(0, Math.max(0, count - 1) * TUBE_SIDES * 6);
+    };
     data.runs.forEach(function (run) {
-      if (run.tube) {
-        var count = lastAtOrBefore(run.trace.t, t) + 1;
-        run.tube.geometry.setDrawRange(0, Math.max(0, count - 1) * TUBE_SIDES * 6);
+      if (run.tube) { grow(run.tube, run.trace); }
+      (run.tasks || []).forEach(function (task) {
+        if (task.tube) { grow(task.tube, task.trace); }
+        task.errorCell.textContent = "‖e‖ = " + taskErrors(task, t);
+      });
+      if (run.errorCell) {
+        run.errorCell.textContent = "‖e‖ = " + fmt(errorAt(run, t), 3) + (data.errorUnit ? " " + data.errorUnit : "");
       }
-      run.errorCell.textContent = "‖e‖ = " + fmt(errorAt(run, t), 3) + (data.errorUnit ? " " + data.errorUnit : "");
     });
     moveCursor(t);
     viewer.set_dirty();
@@ -348,9 +402,13 @@
         }).join("\n");
         li.appendChild(w);
       }
-      run.errorCell = element("span", "clik-error", "");
-      li.appendChild(element("span", null, " · "));
-      li.appendChild(run.errorCell);
+      if (!run.tasks) {
+        run.errorCell = element("span", "clik-error", "");
+        li.appendChild(element("span", null, " · "));
+        li.appendChild(run.errorCell);
+      } else {
+        li.appendChild(element("span", null, " · " + run.tasks.length + " tasks"));
+      }
       li.title = run.name + (run.ghost ? " (see-through)" : "") + "; click to hide or show";
       li.addEventListener("click", function () {
         run.hidden = !run.hidden;
@@ -358,7 +416,32 @@
         viewer.set_property(["meshcat", "clik_pin", run.name], "visible", !run.hidden);
       });
       legend.appendChild(li);
+      (run.tasks || []).forEach(function (task) { legend.appendChild(taskLine(run, task)); });
     });
+  }
+
+  // A stack's task: name · kind · frame · level · weight · ‖e‖ now (final ‖e‖), per unit.
+  function taskLine(run, task) {
+    var li = element("li", "clik-task");
+    var swatch = element("span", "clik-swatch" + (run.ghost ? " clik-ghost" : ""));
+    swatch.style.background = task.color;
+    li.appendChild(swatch);
+    var parts = [task.name, task.kind, task.where, "level " + task.level, "w=" + task.weight];
+    li.appendChild(element("span", "clik-label", parts.join(" · ") + " · "));
+    task.errorCell = element("span", "clik-error", "");
+    li.appendChild(task.errorCell);
+    var finals = Object.keys(task.final).map(function (unit) {
+      return fmt(task.final[unit], 3) + (unit ? " " + unit : "");
+    });
+    li.appendChild(element("span", "clik-final", " (final " + finals.join(", ") + ")"));
+    li.title = run.name + ": task " + task.name + "; click to hide or show its paths";
+    li.addEventListener("click", function (event) {
+      event.stopPropagation();
+      task.hidden = !task.hidden;
+      li.classList.toggle("clik-hidden", task.hidden);
+      viewer.set_property(["meshcat"].concat(task.node.split("/")), "visible", !task.hidden);
+    });
+    return li;
   }
 
   function showArms(visible) {
@@ -381,8 +464,8 @@
 
   function yRange(log) {
     var values = [];
-    data.runs.forEach(function (run) {
-      run.plot.e.forEach(function (e) { if (e !== null && isFinite(e) && (!log || e > 0)) { values.push(e); } });
+    allCurves().forEach(function (curve) {
+      curve.plot.e.forEach(function (e) { if (e !== null && isFinite(e) && (!log || e > 0)) { values.push(e); } });
     });
     if (!values.length) { return log ? [1e-6, 1] : [0, 1]; }
     var lo = Math.min.apply(null, values), hi = Math.max.apply(null, values);
@@ -434,7 +517,10 @@
     var yMiddle = (T + H - B) / 2;
     var yLabel = svg("text", {x: 12, y: yMiddle, "text-anchor": "middle",
                               transform: "rotate(-90 12 " + yMiddle + ")"}, root);
-    yLabel.textContent = "‖e‖" + (data.errorUnit ? " [" + data.errorUnit + "]" : "");
+    var units = [];
+    allCurves().forEach(function (c) { if (c.unit && units.indexOf(c.unit) < 0) { units.push(c.unit); } });
+    var mixed = units.length > 1;
+    yLabel.textContent = "‖e‖" + (units.length ? " [" + units.join(mixed ? "; " : ", ") + (mixed ? " dashed" : "") + "]" : "");
     // x ticks
     var xStep = niceStep(Math.max(data.duration, 1e-9) / 8);
     for (var t = 0; t <= data.duration + 1e-9; t += xStep) {
@@ -446,16 +532,20 @@
     xLabel.textContent = "t [s]";
     // curves, limited spans and warnings
     data.runs.forEach(function (run, i) {
-      var d = "", pen = "M";
-      run.plot.t.forEach(function (t, j) {
-        var e = run.plot.e[j];
-        if (e === null || !isFinite(e) || (log && e <= 0)) { pen = "M"; return; }
-        d += pen + x(t).toFixed(1) + "," + y(e).toFixed(1);
-        pen = "L";
+      curvesOf(run).forEach(function (curve) {
+        var d = "", pen = "M";
+        curve.plot.t.forEach(function (t, j) {
+          var e = curve.plot.e[j];
+          if (e === null || !isFinite(e) || (log && e <= 0)) { pen = "M"; return; }
+          d += pen + x(t).toFixed(1) + "," + y(e).toFixed(1);
+          pen = "L";
+        });
+        var dash = run.ghost && i > 0 ? (2 + 2 * i) + "," + 2 : mixed && curve.unit === "rad" ? "7,3" : "none";
+        var path = svg("path", {d: d, fill: "none", stroke: curve.color, "stroke-width": 1.8,
+                                "stroke-dasharray": dash, "class": "clik-curve",
+                                "data-label": curve.label + (curve.unit ? " [" + curve.unit + "]" : "")}, root);
+        svg("title", {}, path).textContent = run.name + ": " + curve.label + " ‖e‖" + (curve.unit ? " [" + curve.unit + "]" : "");
       });
-      svg("path", {d: d, fill: "none", stroke: run.color, "stroke-width": 1.8,
-                   "stroke-dasharray": run.ghost && i > 0 ? (2 + 2 * i) + "," + 2 : "none",
-                   "class": "clik-curve"}, root);
       var row = H - B + 5 + 6 * i;
       run.limited.forEach(function (span) {
         var bar = svg("rect", {x: x(span[0]), y: row - 1.5, width: Math.max(1, x(span[1]) - x(span[0])),
@@ -474,8 +564,13 @@
     plot = {x: x, y: y, L: L, R: R, W: W, root: root};
     plot.cursor = svg("line", {id: "clik-cursor", x1: L, x2: L, y1: T, y2: H - B, stroke: "#222",
                                "stroke-width": 1.2}, root);
-    plot.dots = data.runs.map(function (run) {
-      return svg("circle", {r: 3.5, cx: L, cy: H - B, fill: run.color, stroke: "#222", "stroke-width": 0.6}, root);
+    plot.dots = [];
+    data.runs.forEach(function (run) {
+      curvesOf(run).forEach(function (curve) {
+        plot.dots.push({run: run, curve: curve,
+                        dot: svg("circle", {r: 3.5, cx: L, cy: H - B, fill: curve.color, stroke: "#222",
+                                            "stroke-width": 0.6}, root)});
+      });
     });
     moveCursor(state.t);
   }
@@ -486,10 +581,10 @@
     plot.cursor.setAttribute("x1", cx);
     plot.cursor.setAttribute("x2", cx);
     plot.cursor.setAttribute("data-t", t.toFixed(4));
-    data.runs.forEach(function (run, i) {
-      var e = errorAt(run, t);
-      var dot = plot.dots[i];
-      var visible = e !== null && isFinite(e) && (!state.log || e > 0) && t <= run.duration + 1e-9;
+    plot.dots.forEach(function (item) {
+      var e = errorAt(item.curve, t);
+      var dot = item.dot;
+      var visible = e !== null && isFinite(e) && (!state.log || e > 0) && t <= item.run.duration + 1e-9;
       dot.setAttribute("visibility", visible ? "visible" : "hidden");
       if (visible) { dot.setAttribute("cx", cx); dot.setAttribute("cy", plot.y(e).toFixed(1)); }
     });
