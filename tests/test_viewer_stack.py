@@ -45,15 +45,15 @@ def elbow():
 
 def elbow_stack(model) -> TaskStack:
     """Three tasks of three kinds on the 3-joint arm: the tip's position, the upper arm's
-    orientation, the elbow's position in the moving tip frame (one level, weighted)."""
+    orientation, the elbow's position in the turning first link's frame (one level, weighted)."""
     return TaskStack([
         StackedTask(PositionTask(model, "ee"), "tip", 1.0),
         StackedTask(OrientationTask(model, "link2"), "upper", 0.1),
-        StackedTask(RelativePositionTask(model, "link3", "ee"), "elbow", 0.5),
+        StackedTask(RelativePositionTask(model, "link3", "link1"), "elbow", 0.5),
     ])
 
 
-def run_stack(robot, stack: TaskStack, offset=(0.05, 0.05, -0.05), member: str = "tip", q0=Q0):
+def run_stack(robot, stack: TaskStack, offset=(0.2, -0.2, -0.2), member: str = "tip", q0=Q0):
     start = stack.value(robot.model.createData(), q0)
     target = start.copy()
     values = stack.member(member).values
@@ -70,11 +70,11 @@ def test_a_relative_task_desired_path_lands_where_frame_b_puts_it(elbow, stack_r
     model = elbow.model
     tracks = {t.name: t for t in task_tracks(model, stack_run)}
     elbow_task = tracks["elbow"]
-    assert elbow_task.kind == "relative-position" and elbow_task.relative_to == "ee"
+    assert elbow_task.kind == "relative-position" and elbow_task.relative_to == "link1"
     entry = next(e for e in stack_run.params["stack"] if e["name"] == "elbow")
     v0 = entry["values"][0]
     data = model.createData()
-    a, b = model.getFrameId("link3"), model.getFrameId("ee")
+    a, b = model.getFrameId("link3"), model.getFrameId("link1")
     moved = 0.0
     for k in range(0, len(stack_run.t), 7):
         pin.framesForwardKinematics(model, data, stack_run.q[k])
@@ -164,7 +164,7 @@ def test_page_data_has_a_legend_line_and_curves_per_task(elbow, stack_run):
     for run in (first, second):
         assert [(t["name"], t["kind"], t["where"], t["level"], t["weight"]) for t in run["tasks"]] == [
             ("tip", "position", "ee", 1, 1.0), ("upper", "orientation", "link2", 1, 0.1),
-            ("elbow", "relative-position", "link3 in ee", 1, 0.5)]
+            ("elbow", "relative-position", "link3 in link1", 1, 0.5)]
         assert [list(t["final"]) for t in run["tasks"]] == [["m"], ["rad"], ["m"]]
         assert all(t["node"].startswith(run["group"] + "/tasks/") for t in run["tasks"])
         assert run["trace"]["p"] == []  # no run-level end-effector trace: x of a stack is not one point
@@ -199,3 +199,57 @@ def test_a_saved_stack_replays_from_the_cli(elbow, stack_run, tmp_path):
     data = _page_data(out.read_text(encoding="utf-8"))
     assert [len(run["tasks"]) for run in data["runs"]] == [3, 3]
     assert replay_html([stack_run]).count("clik_pin/") > 0
+
+
+# ---- in a real browser (headless Chromium, from disk) ------------------------------------------
+
+def _task_lines(page: str) -> list[str]:
+    """The text of each task line of the legend (``<li class="clik-task">``)."""
+    items = re.findall(r'<li class="clik-task[^"]*"[^>]*>(.*?)</li>', page, re.S)
+    return [html_lib.unescape(re.sub(r"<[^>]+>", "", item)) for item in items]
+
+
+def test_a_three_task_stack_shows_a_legend_line_and_an_error_curve_per_task(stack_run, tmp_path):
+    from browser import color_mask, dump_dom, require_chromium, screenshot
+
+    require_chromium()
+    page = tmp_path / "stack.html"
+    page.write_text(replay_html([stack_run]), encoding="utf-8")
+    k = 150
+    dom = dump_dom(page, f"t={stack_run.t[k] - stack_run.t[0]:.3f}")
+    lines = _task_lines(dom)
+    assert len(lines) == 3, lines
+    expected = [("tip · position · ee · level 1 · w=1", "m", slice(0, 3)),
+                ("upper · orientation · link2 · level 1 · w=0.1", "rad", slice(3, 6)),
+                ("elbow · relative-position · link3 in link1 · level 1 · w=0.5", "m", slice(6, 9))]
+    for line, (head, unit, rows) in zip(lines, expected, strict=True):
+        assert line.startswith(head), line
+        match = re.search(r"‖e‖ = ([0-9.e+-]+) (m|rad) \(final ([0-9.e+-]+) (m|rad)\)", line)
+        assert match and match.group(2) == match.group(4) == unit, line
+        assert float(match.group(1)) == pytest.approx(np.linalg.norm(stack_run.error[k, rows]), rel=5e-3)
+        assert float(match.group(3)) == pytest.approx(np.linalg.norm(stack_run.error[-1, rows]), rel=5e-3)
+    curves = re.findall(r'<path [^>]*class="clik-curve"[^>]*>', dom)
+    assert len(curves) == 3, curves
+    strokes = [re.search(r'stroke="(#[0-9a-f]{6})"', c).group(1) for c in curves]
+    assert strokes == [f"#{round(255 * c[0]):02x}{round(255 * c[1]):02x}{round(255 * c[2]):02x}"
+                       for c in TASK_COLORS[:3]]
+    # the moving tasks' traces are on screen in their colours (arms hidden; the upper arm's frame
+    # sits on the first joint's axis, at the world origin, a point under the axes)
+    pixels = screenshot(page, tmp_path / "stack.png", "t=2.5&hide=arms", size=(800, 900))[:-200].copy()
+    pixels[:120, :40] = 255  # the legend's swatches
+    for color in (TASK_COLORS[0], TASK_COLORS[2]):
+        assert color_mask(pixels, color[:3], tol=0.25).sum() > 100, color
+
+
+def test_two_stacks_overlaid_keep_one_legend_group_per_run(stack_run, tmp_path):
+    from browser import dump_dom, require_chromium
+
+    require_chromium()
+    page = tmp_path / "two.html"
+    page.write_text(replay_html([stack_run, stack_run], labels=["first", "second"]), encoding="utf-8")
+    dom = dump_dom(page, "t=1")
+    legend = re.search(r'<ul id="clik-legend">(.*?)</ul>', dom, re.S).group(1)
+    items = re.findall(r'<li( class="clik-task[^"]*")?[^>]*>', legend)
+    # a run's line, its three tasks, the next run's line, its three tasks
+    assert [bool(cls) for cls in items] == [False, True, True, True, False, True, True, True]
+    assert len(re.findall(r'class="clik-curve"', dom)) == 6
