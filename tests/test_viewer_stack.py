@@ -253,3 +253,24 @@ def test_two_stacks_overlaid_keep_one_legend_group_per_run(stack_run, tmp_path):
     # a run's line, its three tasks, the next run's line, its three tasks
     assert [bool(cls) for cls in items] == [False, True, True, True, False, True, True, True]
     assert len(re.findall(r'class="clik-curve"', dom)) == 6
+
+
+def test_a_masked_out_axis_is_drawn_where_the_task_is():
+    """talos's centre of mass held in x and y only: its desired height is the trace's, x and y the target's."""
+    from clik_pin import defaults
+    from clik_pin.tasks import MaskedTask
+
+    talos = clik_pin.load_robot("talos")
+    model = talos.model
+    stack = TaskStack([StackedTask(PoseTask(model, "left_sole_link"), "left_foot"),
+                       StackedTask(MaskedTask(CenterOfMassTask(model), [1, 1, 0]), "com"),
+                       StackedTask(PositionTask(model, "gripper_left_base_link"), "hand", 1.0, 2)])
+    q0 = defaults.start_posture(talos).q
+    target = stack.value(model.createData(), q0).copy()
+    target[stack.member("hand").values] += [0.10, 0.0, 0.0]
+    result = clik_pin.run(talos, None, target, q0, task=stack, free_base=True, warn=False)
+    com = task_tracks(model, result)[1]
+    v0 = result.params["stack"][1]["values"][0]
+    np.testing.assert_array_equal(com.desired[:, :2], result.x_desired[:, v0:v0 + 2])
+    np.testing.assert_array_equal(com.desired[:, 2], com.trace[:, 2])
+    assert np.ptp(com.trace[:, 2]) > 1e-4  # the height moved: drawing x_desired's z would be off

@@ -6,7 +6,8 @@ replay draws each task on its own, in its own colour (:data:`~clik_pin.viewer.co
 
 - ``position``, ``pose``, ``com``: the value's first three entries are a world position [m]:
   the desired path is ``x_desired``'s, the trace is the frame's origin (the centre of mass)
-  from forward kinematics of ``q``;
+  from forward kinematics of ``q``; an axis a mask leaves free (e.g. the height of a centre
+  of mass held over the feet in x and y) is drawn at the trace's value, as it is not tracked;
 - ``planar-position``, ``planar-pose``: the value's (x, y) are world [m]; the desired path is
   drawn at the frame's height (z from forward kinematics at the same step);
 - ``orientation``: the frame's trace only, no desired path (an orientation has no place);
@@ -177,6 +178,9 @@ def task_tracks(model: pin.Model, result, index: int = 0) -> list[TaskTrack]:
         value = x_desired[:, v0:v1]
         if kind in WORLD_POSITION_KINDS and v1 - v0 >= 3:
             desired = value[:, :3].copy()
+            free = ~np.asarray(entry.get("mask", [1, 1, 1])[:3], dtype=bool)
+            if free.any() and trace is not None:  # a masked-out axis is not tracked: drawn where it is
+                desired[:, free] = trace[:, free]
         elif kind in PLANAR_KINDS and v1 - v0 >= 2 and trace is not None:
             desired = np.column_stack([value[:, :2], trace[:, 2]])
         elif kind in RELATIVE_KINDS and v1 - v0 >= 3 and frame_b is not None:
