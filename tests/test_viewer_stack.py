@@ -274,3 +274,22 @@ def test_a_masked_out_axis_is_drawn_where_the_task_is():
     np.testing.assert_array_equal(com.desired[:, :2], result.x_desired[:, v0:v0 + 2])
     np.testing.assert_array_equal(com.desired[:, 2], com.trace[:, 2])
     assert np.ptp(com.trace[:, 2]) > 1e-4  # the height moved: drawing x_desired's z would be off
+
+
+def test_live_play_of_a_stack_draws_each_task(elbow, stack_run, tmp_path):
+    from test_viewer_live import object_paths, scene_commands
+
+    from clik_pin.viewer import LiveReplay, ViewerServer
+
+    with ViewerServer() as server:
+        live = LiveReplay(server.visualizer, elbow, label="stack", trace_every=50)
+        live.play(stack_run, speed=float("inf"))
+        paths = object_paths(scene_commands(server))
+    root = "/meshcat/clik_pin/stack"
+    for name in ("tip", "upper", "elbow"):
+        assert f"{root}/tasks/{name}/trace" in paths and f"{root}/tasks/{name}/now" in paths
+    assert f"{root}/tasks/elbow/desired path" in paths and f"{root}/tasks/upper/desired path" not in paths
+    assert f"{root}/ee trace" not in paths and f"{root}/ee" not in paths
+    # and from the CLI (the live viewer of a saved stack)
+    path = stack_run.save(tmp_path / "stack.npz")
+    assert main(["replay", str(path), "--live", "--no-wait", "-q"]) == 0

@@ -55,7 +55,9 @@ def add_parser(subparsers) -> None:
             "first see-through (or side by side with --side-by-side); the scene tree names "
             "them (/clik_pin/<label>/...). The --html page also shows a legend (robot, "
             "method, solver, alpha, status), the time t and step k, and the task error of "
-            "every run over time, with its warnings on the time axis; click the plot to seek."
+            "every run over time, with its warnings on the time axis; click the plot to seek. A task "
+            "stack's result shows each task in its own colour: its trace, its desired path, a legend "
+            "line and its error curve(s) in its units."
         ),
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -137,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
             replay = Replay(results)  # checks shapes and robot; gives the labels
             for i, (result, view) in enumerate(zip(results, replay.views, strict=True)):
                 live = LiveReplay(vis, replay.robot, label=view.name, color=arm_color(i),
-                                  x_desired=result.x_desired)
+                                  x_desired=None if view.tasks else result.x_desired)
                 live.play(result, speed=float("inf") if args.no_wait else args.speed)
         else:
             show_replay(vis, results, max_frames=max_frames,

@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.viewer.animation import MAX_FRAMES
-from clik_pin.viewer.colors import PATH_COLOR, RGBA, arm_color, as_rgba
+from clik_pin.viewer.colors import PATH_COLOR, RGBA, arm_color, as_rgba, lighter
 from clik_pin.viewer.replay import Replay, check_result, load_replay_robot
 from clik_pin.viewer.scene import (
     DESIRED_PATH,
@@ -24,6 +24,7 @@ from clik_pin.viewer.scene import (
     set_camera,
     translation,
 )
+from clik_pin.viewer.tasks import is_stack, task_tracks
 
 
 def show_replay(vis, results: Sequence, robot=None, *, labels: Sequence[str] | None = None,
@@ -160,6 +161,10 @@ class LiveReplay:
              sleep: Callable[[float], None] = time.sleep) -> None:
         """Feed a stored result through :meth:`step`, paced at its time stamps.
 
+        A task stack's result is drawn task by task (see :mod:`clik_pin.viewer.tasks`): each
+        task's desired path at once, and per step its trace and markers under
+        ``/clik_pin/<label>/tasks/<task name>``; pass it without ``x_desired`` to the constructor.
+
         Args:
             result: A :class:`clik_pin.result.Result` of this robot.
             speed: Playback speed factor (2 is twice as fast); ``inf`` does not wait.
@@ -172,10 +177,46 @@ class LiveReplay:
         if not speed > 0:
             raise InvalidArgument(f"`speed` must be > 0, got {speed}")
         t = np.asarray(result.t, dtype=float)
+        show = self._stack_steps(result) if is_stack(result) else None
         start = time.monotonic()
         for k in range(len(t)):
-            self.step(result.q[k], result.x[k], result.x_desired[k])
+            if show is None:
+                self.step(result.q[k], result.x[k], result.x_desired[k])
+            else:
+                show(k)
             due = (t[k] - t[0]) / speed - (time.monotonic() - start)
             if due > 0 and np.isfinite(due):
                 sleep(due)
         self.finish()
+
+    def _stack_steps(self, result) -> Callable[[int], None]:
+        """Draw a stack result's tasks' desired paths and markers; return the per-step drawing."""
+        tracks = task_tracks(self.robot.model, result)
+        points = [p for track in tracks for p in (track.trace, track.desired) if p is not None]
+        if points and self._x_desired is None:
+            cloud = np.vstack(points)
+            lo, hi = cloud.min(axis=0), cloud.max(axis=0)
+            size = max(float(np.linalg.norm(hi - lo)), 0.5)
+            set_camera(self.vis, (lo + hi) / 2, 1.5 * size)
+            self._radius = 0.012 * size
+        self.vis[TARGET].delete()  # each task has its own target
+        self.vis[self.ee_path].delete()
+        nodes = [f"{ROOT}/{self.name}/tasks/{safe_name(track.name)}" for track in tracks]
+        for track, node in zip(tracks, nodes, strict=True):
+            if track.desired is not None:
+                draw_polyline(self.vis[f"{node}/desired path"], track.desired, lighter(track.color))
+                draw_marker(self.vis[f"{node}/target"], 0.8 * self._radius, lighter(track.color))
+            if track.trace is not None:
+                draw_marker(self.vis[f"{node}/now"], 0.6 * self._radius, track.color)
+
+        def show(k: int) -> None:
+            self.arm.display(result.q[k])
+            for track, node in zip(tracks, nodes, strict=True):
+                if track.desired is not None:
+                    self.vis[f"{node}/target"].set_transform(translation(track.desired[k]))
+                if track.trace is not None:
+                    self.vis[f"{node}/now"].set_transform(translation(track.trace[k]))
+                    if k >= 1 and (k % self.trace_every == 0 or k == len(track.trace) - 1):
+                        draw_polyline(self.vis[f"{node}/trace"], track.trace[: k + 1], track.color)
+
+        return show

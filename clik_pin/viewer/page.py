@@ -3,7 +3,8 @@
 :func:`page_data` turns a :class:`~clik_pin.viewer.replay.Replay` into the JSON the page's
 script (``assets/replay.js``) reads: per run its legend line (robot, method, solver, α,
 status), the task error norm over time, the end-effector trace, the warnings and limited
-steps; for the scene the camera's aim. :func:`page_html` writes the page around a
+steps (a task stack's run: per task its legend line, trace and error curves, :func:`task_data`);
+for the scene the camera's aim. :func:`page_html` writes the page around a
 :class:`~clik_pin.viewer.recorder.RecordingWindow`'s commands and meshes, compressed
 (gzip, unpacked in the browser with ``DecompressionStream``), with meshcat's script, the
 page's own script and style embedded: one file, no network.

@@ -11,7 +11,10 @@ browser's scene panel shows:
 
 ``<label>`` is the result's label (e.g. ``it α=10``). Positions are the first three
 columns of a result's ``x`` and ``x_desired`` (the task position in the world frame,
-[m]); the viewer relies on that layout for every task type.
+[m]); the viewer relies on that layout for every task type but a stack. A task stack's
+run has instead, per task, ``clik_pin/<label>/tasks/<task name>/`` with its ``desired path``,
+``target``, ``trace`` and ``now`` marker, positions from forward kinematics (see
+:mod:`clik_pin.viewer.tasks`).
 """
 
 from __future__ import annotations

@@ -89,7 +89,9 @@ class TaskTrack:
         return {curve.unit: float(curve.values[-1]) for curve in self.curves}
 
     def where(self) -> str:
-        """Its frame as the legend says it: ``"A"``, or ``"A in B"`` for a relative task."""
+        """Its frame as the legend says it: ``"A"``, ``"A in B"`` for a relative task, ``""`` for the centre of mass."""
+        if self.kind == "com":
+            return ""
         return f"{self.frame} in {self.relative_to}" if self.relative_to else self.frame
 
 

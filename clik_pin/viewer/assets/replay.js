@@ -426,7 +426,7 @@
     var swatch = element("span", "clik-swatch" + (run.ghost ? " clik-ghost" : ""));
     swatch.style.background = task.color;
     li.appendChild(swatch);
-    var parts = [task.name, task.kind, task.where, "level " + task.level, "w=" + task.weight];
+    var parts = [task.name, task.kind, task.where, "level " + task.level, "w=" + task.weight].filter(Boolean);
     li.appendChild(element("span", "clik-label", parts.join(" · ") + " · "));
     task.errorCell = element("span", "clik-error", "");
     li.appendChild(task.errorCell);
