@@ -318,3 +318,10 @@ def test_a_stack_with_held_joints_runs_as_the_reference(panda, solver, levels):
     tol = 1e-9 if levels == (1, 1) else 1e-7
     np.testing.assert_allclose(core.q, plain.q, rtol=0, atol=tol)
     np.testing.assert_allclose(core.task_scale, plain.task_scale, rtol=0, atol=tol)
+
+
+def test_a_centre_of_mass_task_refuses_a_model_without_mass(elbow):
+    """elbow3r's bodies have no mass: c(θ) would be 0/0 (NaN); the task says why instead."""
+    assert sum(elbow.inertias[j].mass for j in range(1, elbow.njoints)) == 0.0
+    with pytest.raises(InvalidArgument, match="has no mass"):
+        CenterOfMassTask(elbow)

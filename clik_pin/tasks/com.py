@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin.exceptions import InvalidArgument
 from clik_pin.hessian import joint_jacobian_derivatives
 from clik_pin.tasks.base import Task, require_degrees_of_freedom
 
@@ -32,6 +33,13 @@ class CenterOfMassTask(Task):
 
     def __init__(self, model: pin.Model, frame: str | int | None = None) -> None:
         require_degrees_of_freedom(model)
+        total = sum(model.inertias[j].mass for j in range(1, model.njoints))
+        if not total > 0.0:
+            name = getattr(model, "name", "") or "the model"
+            raise InvalidArgument(
+                f"{name} has no mass (every body's mass is {total:g}): a centre-of-mass task needs the bodies' "
+                "inertials; give a URDF with <inertial> masses, or track a frame instead"
+            )
         self.model = model
         self.frame_id = 0
         self.frame = "com"
