@@ -14,6 +14,8 @@ R_M·([ω_k]×·J[:3] + ∂_k J[:3]) with ω_k = J[3:, k].
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
@@ -56,10 +58,10 @@ def relative_jacobian_derivatives(
 
 
 class _Relative:
-    """The reference frame B of a relative task (``relative_to``), checked to differ from A."""
+    """Frame B of a relative task (``relative_to``, not frame A): built, checked and described once."""
 
-    def _set_reference(self, relative_to: str | int) -> None:
-        model: pin.Model = self.model  # type: ignore[attr-defined]
+    def __init__(self, model: pin.Model, frame: str | int, relative_to: str | int) -> None:
+        Task.__init__(cast(Task, self), model, frame)
         self.reference_id = resolve_frame(model, relative_to)
         self.relative_to = model.frames[self.reference_id].name
         if self.reference_id == self.frame_id:  # type: ignore[attr-defined]
@@ -67,6 +69,10 @@ class _Relative:
                 f"a relative task needs two frames, got {self.relative_to!r} twice: relative_to names frame B, "
                 "the one frame A is placed in"
             )
+
+    def describe(self) -> dict[str, object]:
+        """JSON-ready description."""
+        return {**Task.describe(cast(Task, self)), "relative_to": self.relative_to}
 
 
 class RelativePoseTask(_Relative, PoseTask):
@@ -83,10 +89,6 @@ class RelativePoseTask(_Relative, PoseTask):
     has_derivatives = True
     world_position = False
 
-    def __init__(self, model: pin.Model, frame: str | int, relative_to: str | int) -> None:
-        super().__init__(model, frame)
-        self._set_reference(relative_to)
-
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """M as (position, quaternion), shape (7,), and J_A − Ad(M⁻¹)·J_B, shape (6, nv)."""
         relative, jacobian = relative_kinematics(self.model, data, q, self.frame_id, self.reference_id)
@@ -95,10 +97,6 @@ class RelativePoseTask(_Relative, PoseTask):
     def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """∂J/∂θ_k of J_A − Ad(M⁻¹)·J_B, shape (nv, 6, nv)."""
         return relative_jacobian_derivatives(self.model, data, q, self.frame_id, self.reference_id)[2]
-
-    def describe(self) -> dict[str, object]:
-        """JSON-ready description."""
-        return {**super().describe(), "relative_to": self.relative_to}
 
 
 class RelativePositionTask(_Relative, Task):
@@ -119,10 +117,6 @@ class RelativePositionTask(_Relative, Task):
     vector_error = True
     pose_parts = ("position",)
 
-    def __init__(self, model: pin.Model, frame: str | int, relative_to: str | int) -> None:
-        super().__init__(model, frame)
-        self._set_reference(relative_to)
-
     @classmethod
     def offset_value(
         cls, start: NDArray[np.float64], offset: NDArray[np.float64], rpy: NDArray[np.float64]
@@ -142,7 +136,3 @@ class RelativePositionTask(_Relative, Task):
         rotation = relative.rotation
         return np.stack([rotation @ (pin.skew(jacobian[3:, k]) @ jacobian[:3] + derivatives[k, :3])
                          for k in range(self.model.nv)])
-
-    def describe(self) -> dict[str, object]:
-        """JSON-ready description."""
-        return {**super().describe(), "relative_to": self.relative_to}
