@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import Integrator, StepRecord
+from clik_pin.inverse import GeneralizedInverse, StackInverse, TaskPriority
 from clik_pin.law import ClikLaw, Kinematics
 from clik_pin.saturation import BOX_SLACK, Saturation, VelocityBounds, box_excess, saturate
 
@@ -88,7 +89,8 @@ class SaturatedLaw:
             task_vector = self.law.task_vector(kinematics, k)
             try:
                 result = saturate(
-                    kinematics.jacobian, task_vector, self.lower, self.upper, inverse.apply, velocity=unconstrained
+                    kinematics.jacobian, task_vector, self.lower, self.upper, inverse.apply, velocity=unconstrained,
+                    level_sizes=_level_sizes(inverse),
                 )
             except SingularJacobian as error:
                 raise SingularJacobian(k, error.measure) from None
@@ -212,3 +214,9 @@ class SaturatingIntegrator:
         if self.law.bounds.violation(record.q) > 0.0:
             record = record._replace(q=self.law.bounds.clip(record.q))
         return record
+
+
+def _level_sizes(inverse: GeneralizedInverse) -> tuple[int, ...]:
+    """A task stack's rows per priority level (its :class:`~clik_pin.inverse.StackInverse`), or ()."""
+    stacked = inverse.primary if isinstance(inverse, TaskPriority) else inverse
+    return stacked.level_sizes if isinstance(stacked, StackInverse) and stacked.prioritized else ()

@@ -218,6 +218,7 @@ def saturate(
     solve: Solve,
     *,
     velocity: NDArray[np.float64] | None = None,
+    level_sizes: tuple[int, ...] = (),
 ) -> Saturation:
     r"""A velocity Δθ in [lower, upper] that follows J·Δθ = s·t with the largest s it can (SNS).
 
@@ -239,6 +240,9 @@ def saturate(
             :class:`SingularJacobian`.
         velocity: The unconstrained Δθ, if already known (e.g. J#·t plus a null-space
             objective's velocity); ``solve(J, t)`` by default.
+        level_sizes: A task stack's rows per priority level (:class:`~clik_pin.inverse.StackInverse`);
+            with two or more, when no joint set follows the whole task, the lowest level is
+            scaled first (:func:`_lowest_level_first`) instead of the whole task.
 
     Returns:
         The velocity (clipped into the box against round-off), the held coordinates, s and,
@@ -275,12 +279,46 @@ def saturate(
             velocity[columns] += solve(jacobian[:, columns], task_vector - jacobian @ held)
         except SingularJacobian:
             break
-    # no joint set follows the whole task: the best scaled one (s = 0, Δθ = 0 if none)
+    # no joint set follows the whole task: the best scaled one (s = 0, Δθ = 0 if none); with a
+    # stack's priorities, its lowest level scaled first
+    if len(level_sizes) > 1:
+        return _lowest_level_first(jacobian, task_vector, lower, upper, solve, best_free, best_held, level_sizes,
+                                   best_critical)
     columns = np.flatnonzero(best_free)
     velocity = best_held.copy()
     if best_scale > 0.0 and columns.size:
         velocity[columns] += solve(jacobian[:, columns], best_scale * task_vector - jacobian @ best_held)
     return Saturation(np.clip(velocity, lower, upper), ~best_free, best_scale, best_critical)
+
+
+def _lowest_level_first(
+    jacobian: Vector, task_vector: Vector, lower: Vector, upper: Vector, solve: Solve, free: NDArray[np.bool_],
+    held: Vector, level_sizes: tuple[int, ...], fallback_critical: int,
+) -> Saturation:
+    """The fallback of :func:`saturate` with priorities: the lowest level scaled first.
+
+    For p = L, L−1, …, 1: the levels above p kept whole, those below p dropped, level p scaled by
+    the largest s ∈ [0, 1] for which Δθ = Δθ_S + J_F#(t_{<p} + s·t_p − J·Δθ_S) stays in the box;
+    the first p whose s = 0 point is inside the box wins (its s is the reported scale). With none,
+    Δθ_S alone (scale 0).
+    """
+    nv = jacobian.shape[1]
+    starts = np.concatenate([[0], np.cumsum(level_sizes)]).astype(int)
+    columns = np.flatnonzero(free)
+    rest = -(jacobian @ held)
+    for p in reversed(range(len(level_sizes))):
+        kept, level = task_vector.copy(), np.zeros_like(task_vector)
+        kept[starts[p]:] = 0.0
+        level[starts[p]:starts[p + 1]] = task_vector[starts[p]:starts[p + 1]]
+        base, a = held.copy(), np.zeros(nv)
+        if columns.size:
+            base[columns] += solve(jacobian[:, columns], kept + rest)
+            a[columns] = solve(jacobian[:, columns], level)
+        if np.any(_outside(base, lower, upper)):
+            continue  # the levels above p alone leave the box
+        scale, critical = task_scale(a, base, lower, upper, free)
+        return Saturation(np.clip(base + scale * a, lower, upper), ~free, scale, critical)
+    return Saturation(np.clip(held, lower, upper), ~free, 0.0, fallback_critical)
 
 
 def box_excess(velocity: Vector, lower: Vector, upper: Vector) -> Vector:

@@ -310,7 +310,8 @@ def test_the_saturation_against_the_reference_and_what_it_guarantees(kind):
                 upper[:] = width
             lower = -upper
             velocity, held, scale, critical = solver.saturation_apply(jacobian, t, lower, upper)
-            reference = saturate(jacobian, t, lower, upper, inverse.apply)
+            levels = task.level_sizes() if isinstance(task, TaskStack) else ()
+            reference = saturate(jacobian, t, lower, upper, inverse.apply, level_sizes=levels)
             np.testing.assert_allclose(velocity, reference.velocity, rtol=1e-10, atol=1e-11)
             assert np.array_equal(held.astype(bool), reference.saturated)
             assert scale == pytest.approx(reference.scale, abs=1e-12) and critical == reference.critical
@@ -319,9 +320,17 @@ def test_the_saturation_against_the_reference_and_what_it_guarantees(kind):
             on_bound = np.isclose(velocity[held], lower[held], atol=1e-12) | np.isclose(velocity[held], upper[held],
                                                                                          atol=1e-12)
             assert np.all(on_bound)
-            # the exact rows: all of one task; the first level of the stack (the lower one is
-            # singularity-robust, damped where its projected Jacobian is ill-conditioned)
-            rows = task.member("hand").rows if isinstance(task, TaskStack) else slice(None)
-            np.testing.assert_allclose((jacobian @ velocity)[rows], scale * t[rows], rtol=0, atol=1e-9)
+            if isinstance(task, TaskStack):
+                # the first level's rows (the lower one is singularity-robust, damped where its
+                # projected Jacobian is ill-conditioned): kept whole while the lower level is
+                # scaled, or scaled themselves with the lower level dropped (lowest level first)
+                # scaled themselves with the lower level dropped (lowest level first); with s = 0 and
+                # neither fitting, only the held joints move (Δθ = Δθ_S)
+                rows = task.member("hand").rows
+                followed = jacobian[rows] @ velocity
+                assert (np.allclose(followed, t[rows], atol=1e-9) or np.allclose(followed, scale * t[rows], atol=1e-9)
+                        or (scale == 0.0 and np.all(velocity[~held] == 0.0)))
+            else:
+                np.testing.assert_allclose(jacobian @ velocity, scale * t, rtol=0, atol=1e-9)
             seen["scaled" if scale < 1 else "held" if held.any() else "free"] += 1
     assert all(count > 0 for count in seen.values()), seen

@@ -325,3 +325,37 @@ def test_a_centre_of_mass_task_refuses_a_model_without_mass(elbow):
     assert sum(elbow.inertias[j].mass for j in range(1, elbow.njoints)) == 0.0
     with pytest.raises(InvalidArgument, match="has no mass"):
         CenterOfMassTask(elbow)
+
+
+def test_a_prioritized_stack_under_tight_limits_scales_its_lowest_level_first(panda):
+    """With no set of free joints following the whole stack, the higher level kept whole if it fits, the lower scaled.
+
+    The reference and the core's probe agree; against independent truths: Δθ inside the box, and
+    boxes where the hand is followed exactly (J_high·Δθ = t_high) while the whole-task scaling
+    (the fallback without priorities) misses it. Where the hand alone does not fit the held set,
+    its level is scaled (and the orientation's dropped).
+    """
+    from clik_pin.saturation import saturate
+
+    stack = priority_stack(panda)
+    law, solver = core_and_law(stack)
+    high = stack.member("high").rows
+    kept_whole = 0
+    for q in configurations(panda, stack, count=3):
+        _, jacobian = solver.task_kinematics(q)
+        t = np.array([0.05, -0.04, 0.03, 1.5, -1.2, 0.9])  # a small hand motion, a large turn
+        free = law.inverse.apply(jacobian, t)
+        for fraction in (0.3, 0.15, 0.08):
+            upper = np.full(panda.nv, fraction * np.abs(free).max())
+            lower = -upper
+            reference = saturate(jacobian, t, lower, upper, law.inverse.apply, level_sizes=stack.level_sizes())
+            velocity, held, scale, critical = solver.saturation_apply(jacobian, t, lower, upper)
+            np.testing.assert_allclose(velocity, reference.velocity, rtol=1e-10, atol=1e-11)
+            assert scale == pytest.approx(reference.scale, abs=1e-12)
+            assert np.all(velocity >= lower - 1e-12) and np.all(velocity <= upper + 1e-12)
+            whole = saturate(jacobian, t, lower, upper, law.inverse.apply)  # the whole task scaled
+            miss = np.linalg.norm(jacobian[high] @ velocity - t[high])
+            whole_miss = np.linalg.norm(jacobian[high] @ whole.velocity - t[high])
+            if 0.0 < scale < 1.0 and miss < 1e-9 and whole_miss > 1e-3:
+                kept_whole += 1
+    assert kept_whole >= 1, "no box scaled the lower level alone: the test would not test it"

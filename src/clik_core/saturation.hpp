@@ -138,6 +138,35 @@ inline void add_on(Vector& out, const Mask& keep, const Vector& part) {
     if (keep[i]) out[i] += part[column++];
 }
 
+// With a task stack's priorities, the fallback of `saturate` for the held joints `free`/`held`:
+// the lowest level scaled first (saturation._lowest_level_first). For p = L, L−1, …, 1 the levels
+// above p are kept whole, those below p dropped, and level p scaled by the largest s for which
+// Δθ = Δθ_S + J_F#(t_{<p} + s·t_p − J·Δθ_S) stays in the box; the first p whose s = 0 point is
+// in the box wins. Δθ_S alone (s = 0 for every level) if none is.
+inline Saturation lowest_level_first(const Matrix& jacobian, const Vector& task_vector, const Vector& lower,
+                                     const Vector& upper, const Inverse& inverse, const Mask& free,
+                                     const Vector& held, int fallback_critical) {
+  const Eigen::Index nv = jacobian.cols();
+  std::vector<Eigen::Index> starts{0};
+  for (Eigen::Index size : inverse.level_sizes) starts.push_back(starts.back() + size);
+  const Matrix free_columns = columns_of(jacobian, free);
+  const Vector rest = -(jacobian * held);
+  for (int p = static_cast<int>(inverse.level_sizes.size()) - 1; p >= 0; --p) {
+    Vector kept = task_vector, level = Vector::Zero(task_vector.size());
+    kept.tail(task_vector.size() - starts[p]).setZero();
+    level.segment(starts[p], starts[p + 1] - starts[p]) = task_vector.segment(starts[p], starts[p + 1] - starts[p]);
+    Vector base = held, a = Vector::Zero(nv);
+    if (free.any()) {
+      add_on(base, free, inverse.apply(free_columns, Vector(kept + rest)));
+      add_on(a, free, inverse.apply(free_columns, level));
+    }
+    if (outside_box(base, lower, upper).any()) continue;  // the levels above p alone leave the box
+    const auto [scale, critical] = task_scale(a, base, lower, upper, free);
+    return Saturation{clip(Vector(base + scale * a), lower, upper), !free, scale, critical};
+  }
+  return Saturation{clip(held, lower, upper), !free, 0.0, fallback_critical};
+}
+
 // A velocity Δθ in [lower, upper] that follows J·Δθ = s·t with the largest s it can
 // (saturation.saturate; Flacco et al. 2015, Algorithm 1): Δθ = Δθ_S + J_F#(s·t − J·Δθ_S), with
 // Δθ_S the velocities of the joints held at a bound and J_F the columns of the free ones.
@@ -196,7 +225,10 @@ inline Saturation saturate(const Matrix& jacobian, const Vector& task_vector, co
       break;
     }
   }
-  // no joint set follows the whole task: the best scaled one (s = 0, Δθ = 0 if none)
+  // no joint set follows the whole task: the best scaled one (s = 0, Δθ = 0 if none); with a
+  // stack's priorities, its lowest level scaled first
+  if (inverse.prioritized())
+    return lowest_level_first(jacobian, task_vector, lower, upper, inverse, best_free, best_held, best_critical);
   velocity = best_held;
   if (best_scale > 0.0 && best_free.any()) {
     const Vector rest = best_scale * task_vector - jacobian * best_held;
