@@ -19,7 +19,6 @@ from numpy.typing import NDArray
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.tasks import (
     STACK_ONLY_KINDS,
-    CenterOfMassTask,
     MaskedTask,
     RelativePoseTask,
     RelativePositionTask,
@@ -37,12 +36,10 @@ def make_stack_task(entry: Any, model: pin.Model) -> Task:
         InvalidArgument: For an unknown kind or frame, or a bad mask (as the tasks raise them).
     """
     mask = None if entry.mask is None else [bool(axis) for axis in entry.mask]
-    if entry.kind == "com":
-        task: Task = CenterOfMassTask(model)
-    elif entry.kind in ("relative-position", "relative-pose"):
-        task = STACK_ONLY_KINDS[entry.kind](model, entry.frame, entry.relative_to)  # type: ignore[call-arg]
-    else:
+    if entry.kind not in STACK_ONLY_KINDS:
         return make_task(entry.kind, model, entry.frame, mask=mask)
+    cls = STACK_ONLY_KINDS[entry.kind]  # the centre of mass takes no frame, a relative task two
+    task = cls(model) if entry.relative_to is None else cls(model, entry.frame, entry.relative_to)  # type: ignore[call-arg]
     return task if mask is None else MaskedTask(task, mask)
 
 

@@ -18,6 +18,7 @@ if TYPE_CHECKING:
     from clik_pin.result import Result
     from clik_pin.robot import Robot
     from clik_pin.study.points import Problem
+    from clik_pin.taskfile import TaskFile
 
 
 #: The values of ``--limits``, on every subcommand that has limits.
@@ -329,28 +330,44 @@ def study_problems(args: argparse.Namespace) -> list[Problem]:
     ]
 
 
-def _task_file_problems(args: argparse.Namespace) -> list[Problem]:
-    """The problems of ``--tasks FILE`` (one per ``--dt``): its text, robot and free base travel with them."""
-    from clik_pin.study.points import Problem
-    from clik_pin.taskfile import load_task_file
+#: Options that describe one task or one path, which a task file's tables replace.
+SINGLE_TASK_OPTIONS = (("scenario", "--scenario"), ("scenarios", "--scenarios"), ("frame", "--frame"),
+                       ("task", "--task"), ("mask", "--mask"), ("offset", "--offset"), ("rotate_deg", "--rotate-deg"),
+                       ("target_pose", "--target-pose"))
 
-    given = [flag for name, flag in (("scenarios", "--scenarios"), ("offset", "--offset"),
-                                     ("target_pose", "--target-pose"), ("task", "--task"), ("mask", "--mask"),
-                                     ("frame", "--frame")) if getattr(args, name, None) is not None]
+
+def task_file_problem(args: argparse.Namespace, task_file: TaskFile, robot: str, **fields: Any) -> Problem:
+    """The problem of ``--tasks FILE``: its text (a remote worker needs no file), robot and free base travel with it.
+
+    Args:
+        args: The command's options (``tasks``, ``free_base``).
+        task_file: The file, read (:func:`clik_pin.taskfile.load_task_file`).
+        robot: The robot spec (the file's unless the command names another).
+        **fields: The other :class:`~clik_pin.study.points.Problem` fields (steps, dt, q0, ...).
+
+    Raises:
+        InvalidArgument: For an option that describes one task or path (named) beside ``--tasks``.
+    """
+    from clik_pin.study.points import Problem
+
+    given = [flag for name, flag in SINGLE_TASK_OPTIONS if getattr(args, name, None) is not None]
     if given:
         raise InvalidArgument(f"{', '.join(given)} describe one task or path; with --tasks each task is a table of "
-                              "the file (drop them, or study without --tasks)")
+                              "the file (drop them, or leave out --tasks)")
+    return Problem(robot=robot, task="stack", tasks=Path(args.tasks).read_text(), tasks_source=str(args.tasks),
+                   free_base=bool(getattr(args, "free_base", False) or task_file.free_base), **fields)
+
+
+def _task_file_problems(args: argparse.Namespace) -> list[Problem]:
+    """The problems of ``--tasks FILE``, one per ``--dt``."""
+    from clik_pin.taskfile import load_task_file
+
     task_file = load_task_file(args.tasks)
     robot = task_file.robot if task_file.robot and args.robot == "elbow3r" else args.robot
-    text = Path(args.tasks).read_text()
     return [
-        Problem(
-            robot=robot, task="stack", tasks=text, tasks_source=str(args.tasks),
-            free_base=bool(getattr(args, "free_base", False) or task_file.free_base),
-            steps=args.steps, dt=dt, scaling=args.scaling,
-            q0=tuple(args.q0) if args.q0 is not None else None,
-            inverse=args.inverse, damping=args.damping, limits=study_limits(args.limits),
-        )
+        task_file_problem(args, task_file, robot, steps=args.steps, dt=dt, scaling=args.scaling,
+                          q0=tuple(args.q0) if args.q0 is not None else None, inverse=args.inverse,
+                          damping=args.damping, limits=study_limits(args.limits))
         for dt in (args.dt if isinstance(args.dt, list) else [args.dt])
     ]
 

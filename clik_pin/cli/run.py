@@ -25,6 +25,7 @@ from clik_pin.cli.common import (
     has_custom_path,
     progress,
     run_named_scenario,
+    task_file_problem,
     writable_out,
 )
 from clik_pin.exceptions import InvalidArgument
@@ -255,53 +256,42 @@ def _run_to_target(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 -
     return result
 
 
-#: Single-task options a task file replaces (its tables say what each of them would).
-TASK_FILE_REPLACES = {"frame": "--frame", "task": "--task", "mask": "--mask", "offset": "--offset",
-                      "rotate_deg": "--rotate-deg", "target_pose": "--target-pose", "scenario": "--scenario"}
-
-
 def _run_task_file(args: argparse.Namespace, inverse):  # noqa: ANN001, ANN202 - -> Result
-    """A run of the stack of ``--tasks`` from q0 along the geodesic to each task's target."""
-    from clik_pin.paths import geodesic
-    from clik_pin.stacking import build_stack, stack_target
+    """A run of the stack of ``--tasks`` from q0 along the geodesic to each task's target.
+
+    The stack and its path are built as a study builds them (:func:`clik_pin.study.points.build_problem`
+    of :func:`clik_pin.cli.common.task_file_problem`); the start is ``--q0``, ``--posture``, the
+    file's ``q0`` or the robot's default posture, in that order.
+    """
+    from clik_pin.study.points import build_problem
     from clik_pin.taskfile import load_task_file
 
-    given = [flag for name, flag in TASK_FILE_REPLACES.items() if getattr(args, name, None) is not None]
-    if given:
-        raise InvalidArgument(f"{', '.join(given)} describe one task; with --tasks each task is a table of the file "
-                              "(drop them, or run without --tasks)")
     task_file = load_task_file(args.tasks)
-    robot = load_robot(args.robot or task_file.robot or "elbow3r")
-    task_file.check(robot.model)
-    stack = build_stack(task_file.tasks, robot.model)
+    robot_spec = args.robot or task_file.robot or "elbow3r"
     if args.posture is not None and args.q0 is not None:
         raise InvalidArgument("give either --q0 or --posture, not both")
-    if args.q0 is not None or task_file.q0 is not None:
-        from clik_pin.validation import as_vector
-
-        start_values: Any = args.q0 if args.q0 is not None else task_file.q0
-        where = "--q0" if args.q0 is not None else f"{args.tasks}: q0"
-        q0, posture = as_vector(start_values, where, robot.model.nq), None
-    else:
-        posture = defaults.start_posture(robot, args.posture) if args.posture else defaults.start_posture(robot)
-        q0 = posture.q
-    start = stack.value(robot.model.createData(), q0)
-    target = stack_target(stack, task_file.tasks, start)
-    steps = defaults.TARGET_STEPS if args.steps is None else args.steps
-    path = geodesic(start, target, steps, defaults.DT if args.dt is None else args.dt, ops=stack,
-                    scaling=args.scaling or "quintic")
-    free_base = bool(args.free_base or task_file.free_base)
-    with progress(args, path.n_steps, "run") as bar:
+    posture = None if args.posture is None else defaults.start_posture(load_robot(robot_spec), args.posture)
+    start = args.q0 if args.q0 is not None else None if posture is None else posture.q
+    problem = task_file_problem(
+        args, task_file, robot_spec, steps=defaults.TARGET_STEPS if args.steps is None else args.steps,
+        dt=defaults.DT if args.dt is None else args.dt, scaling=args.scaling or "quintic",
+        q0=None if start is None else tuple(start),
+    )
+    built = build_problem(problem)
+    if start is None and task_file.q0 is None:  # the default start, which build_problem took
+        posture = defaults.start_posture(built.robot)
+    with progress(args, built.path.n_steps, "run") as bar:
         spec = ClikSpec(
-            task=stack, method=args.method, alpha=args.alpha, theta=args.theta, solver=args.solver,
+            task=built.task, method=args.method, alpha=args.alpha, theta=args.theta, solver=args.solver,
             iterations=args.iterations, inverse=inverse, limits=_limits(args, scenario=False),
-            velocity_limits=args.velocity_limits, tolerance=args.tolerance, free_base=free_base,
+            velocity_limits=args.velocity_limits, tolerance=args.tolerance, free_base=problem.free_base,
         )
         return run_clik(
-            robot, None, path, q0, spec, on_singular="stop", warn=False, callback=_step_progress(bar),
+            built.robot, None, built.path, built.q0, spec, on_singular="stop", warn=False,
+            callback=_step_progress(bar),
             extra_params={
-                "scenario": None, "tasks_file": str(args.tasks), "target": target.tolist(),
-                "scaling": args.scaling or "quintic",
+                "scenario": None, "tasks_file": str(args.tasks), "target": built.path.x_d[-1].tolist(),
+                "scaling": problem.scaling,
                 "start_posture": ("--q0" if args.q0 is not None else "the task file's q0") if posture is None
                 else posture.describe(),
                 "start_posture_origin": "q0" if posture is None else posture.origin,

@@ -195,8 +195,12 @@ def _build_stack_problem(problem: Problem) -> Built:
     robot = load_robot(problem.robot)
     task_file.check(robot.model)
     stack = build_stack(task_file.tasks, robot.model)
-    q0_values = problem.q0 if problem.q0 is not None else task_file.q0
-    q0 = start_configuration(robot) if q0_values is None else as_vector(q0_values, "q0", robot.model.nq)
+    if problem.q0 is not None:
+        q0 = as_vector(problem.q0, "--q0", robot.model.nq)
+    elif task_file.q0 is not None:  # its length checked against the model by task_file.check
+        q0 = np.array(task_file.q0, dtype=float)
+    else:
+        q0 = start_configuration(robot)
     check_run_size(problem.steps, robot.model.nq, stack.value_size + stack.dim)
     start = stack.value(robot.model.createData(), q0)
     path = geodesic(start, stack_target(stack, task_file.tasks, start), problem.steps, problem.dt, ops=stack,
