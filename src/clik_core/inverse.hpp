@@ -148,7 +148,7 @@ struct Inverse {
     const Matrix gram = used * used.transpose();
     const Eigen::PartialPivLU<Matrix> lu(gram);
     const double measure = gram_measure(gram, &lu);
-    const bool refine = measure < REFINE_BELOW && !(rows > MAX_TASK_ROWS && lu.rcond() >= REFINE_RCOND);
+    const bool refine = refines(rows, measure, &lu);
     bool zero_pivot = false;
     for (Eigen::Index i = 0; i < rows; ++i) zero_pivot = zero_pivot || lu.matrixLU()(i, i) == 0.0;
     if (refine || !(measure >= threshold) || zero_pivot)  // the single solves raise or refine
@@ -237,6 +237,12 @@ struct Inverse {
     return apply(jacobian, task_vector) + z - apply(jacobian, jacobian * z);
   }
 
+  // Whether the minimum-norm solve goes through the QR of Jᵀ instead of the LU of J·Jᵀ (`lu`, null
+  // for up to 3 rows): below REFINE_BELOW, unless a stack's J·Jᵀ is well conditioned (REFINE_RCOND).
+  static bool refines(Eigen::Index rows, double measure, const Eigen::PartialPivLU<Matrix>* lu) {
+    return measure < REFINE_BELOW && !(rows > MAX_TASK_ROWS && lu != nullptr && lu->rcond() >= REFINE_RCOND);
+  }
+
   // Exact solve (square J) or minimum-norm Jᵀ(JJᵀ)⁻¹t (wide J); QR near singularities (MinimumNorm).
   Vector minimum_norm(const Matrix& jacobian, const Vector& task_vector) const {
     const Eigen::Index rows = jacobian.rows(), columns = jacobian.cols();
@@ -259,7 +265,7 @@ struct Inverse {
   Vector minimum_norm_solve(const Matrix& jacobian, const Vector& task_vector, double measure, const Gram& gram,
                             const Eigen::PartialPivLU<Matrix>* lu) const {
     const Eigen::Index rows = jacobian.rows(), columns = jacobian.cols();
-    const bool refine = measure < REFINE_BELOW && !(rows > MAX_TASK_ROWS && lu != nullptr && lu->rcond() >= REFINE_RCOND);
+    const bool refine = refines(rows, measure, lu);
     if (refine) {
       // J = RᵀQᵀ with Jᵀ = QR: the minimum-norm (or exact) solution is Q·R⁻ᵀt, errors ∝ κ(J)
       const double scale = jacobian.rowwise().norm().prod();
