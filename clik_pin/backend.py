@@ -118,9 +118,6 @@ def uncovered(law: ClikLaw, solver: ImplicitSolver | None, space: object) -> str
             return "a stack's first level takes a built-in inverse (minimum-norm, damped, singularity-robust)"
     if type(solver) is Newton:  # in the order the reference's eq. (26) meets them
         stacked = law.inverse.primary if type(law.inverse) is StackInverse else law.inverse
-        if type(law.inverse) is StackInverse and law.inverse.prioritized:
-            return ("the exact law derivative needs a stack of one level (weights), not priorities; "
-                    "use the quasi-newton solver or put the tasks in one level")
         if not _is_minimum_norm(stacked):
             return (f"the exact law derivative needs the minimum-norm inverse, not {law.inverse.name!r}; "
                     "use the quasi-newton solver or the minimum-norm inverse")

@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.inverse import GeneralizedInverse, MinimumNorm, StackInverse
 from clik_pin.paths import DesiredPath
+from clik_pin.stack_derivative import prioritized_velocity_jacobian
 from clik_pin.tasks.base import Task
 from clik_pin.tasks.stack import TaskStack
 from clik_pin.validation import non_negative
@@ -139,12 +140,7 @@ class ClikLaw:
         """
         inverse = self.inverse
         if isinstance(inverse, StackInverse):
-            if inverse.prioritized:
-                raise InvalidArgument(
-                    "the exact law derivative needs a stack of one level (weights), not priorities; "
-                    "use the quasi-newton solver or put the tasks in one level"
-                )
-            inverse = inverse.primary
+            inverse = inverse.primary  # every level of a stack differentiates (clik_pin.stack_derivative)
         if not isinstance(inverse, MinimumNorm):
             raise InvalidArgument(
                 f"the exact law derivative needs the minimum-norm inverse, not {inverse.name!r}; "
@@ -180,8 +176,10 @@ class ClikLaw:
 
         (eq. 26 for a vector task). For a wide (redundant) J and the minimum-norm inverse
         J# = Jᵀ(JJᵀ)⁻¹, ∂_i J# = −J#(∂_i J)J# + N(∂_i J)ᵀ(JJᵀ)⁻¹ with N = I − J#J adds the
-        null-space term N(∂_i J)ᵀ w, w = (JJᵀ)⁻¹t (Δθ = Jᵀw). Derivatives are along the tangent
-        space, θ ⊕ ε e_i, so they hold for nq ≠ nv models too.
+        null-space term N(∂_i J)ᵀ w, w = (JJᵀ)⁻¹t (Δθ = Jᵀw). A stack with priority levels
+        differentiates through its levels' recursion, projectors included
+        (:func:`clik_pin.stack_derivative.prioritized_velocity_jacobian`). Derivatives are along the
+        tangent space, θ ⊕ ε e_i, so they hold for nq ≠ nv models too.
 
         Args:
             kinematics: The kinematics at θ, from :meth:`evaluate`.
@@ -209,6 +207,11 @@ class ClikLaw:
             return -self.alpha * projector  # eq. (23) with E = −J: J#·∂t/∂θ_i = −α P e_i
         error_jacobian = self.exact_error_jacobian(kinematics, k)
         d_jacobian = self.jacobian_derivatives(kinematics) if jacobian_derivatives is None else jacobian_derivatives
+        if isinstance(self.inverse, StackInverse) and self.inverse.prioritized:  # through the levels' recursion
+            task_vector = self.task_vector(kinematics, k)
+            return prioritized_velocity_jacobian(
+                self.inverse, jacobian, task_vector, d_jacobian, self.alpha * error_jacobian
+            )
         dtheta = np.asarray(dtheta, dtype=float)
         d_jacobian_dtheta = np.einsum("imn,n->mi", d_jacobian, dtheta)  # column i: (∂_i J) Δθ
         if square:

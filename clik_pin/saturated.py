@@ -18,6 +18,7 @@ from clik_pin.integrators import Integrator, StepRecord
 from clik_pin.inverse import GeneralizedInverse, StackInverse, TaskPriority
 from clik_pin.law import ClikLaw, Kinematics
 from clik_pin.saturation import BOX_SLACK, Saturation, VelocityBounds, box_excess, saturate
+from clik_pin.stack_derivative import prioritized_velocity_jacobian
 
 #: A final θ[k+1] further than this outside the limits (an unconverged Newton step) is a clamp.
 CLIP_TOLERANCE = 1e-9  # [rad or m]
@@ -61,7 +62,12 @@ class SaturatedLaw:
 
     def begin_step(self, q_k: NDArray[np.float64], k: int) -> None:
         """Set the velocity box of the step from θ[k] (see :mod:`clik_pin.saturation`)."""
-        self.lower, self.upper = self.bounds.box(q_k, self.dt)
+        lower, upper = self.bounds.box(q_k, self.dt)
+        self.set_box(lower, upper, k)
+
+    def set_box(self, lower: NDArray[np.float64], upper: NDArray[np.float64], k: int) -> None:
+        """Use the velocity box [lower, upper], shape (nv,) each, for step ``k`` (:meth:`begin_step`'s, or a test's)."""
+        self.lower, self.upper = lower, upper
         self._lower_slack = self.lower - BOX_SLACK * np.maximum(1.0, np.abs(self.lower))
         self._upper_slack = self.upper + BOX_SLACK * np.maximum(1.0, np.abs(self.upper))
         self._first = None
@@ -145,6 +151,11 @@ class SaturatedLaw:
         derivative = np.zeros((nv, nv))
         if free.size == 0:
             return derivative
+        if type(self.law.inverse) is StackInverse and self.law.inverse.prioritized:
+            derivative[free] = self._prioritized_velocity_jacobian(
+                kinematics, dtheta, k, result, free, exact, jacobian_derivatives
+            )
+            return derivative
         reduced = jacobian[:, free]
         pinv = self.law.inverse.matrix(reduced)  # (nf, m)
         if not exact:
@@ -159,6 +170,42 @@ class SaturatedLaw:
             null = np.eye(free.size) - pinv @ reduced
             derivative[free] += null @ np.einsum("imn,m->ni", d_jacobian[:, :, free], w)
         return derivative
+
+    def _prioritized_velocity_jacobian(
+        self,
+        kinematics: Kinematics,
+        dtheta: NDArray[np.float64],
+        k: int,
+        result: Saturation,
+        free: NDArray[np.intp],
+        exact: bool,
+        jacobian_derivatives: NDArray[np.float64] | None,
+    ) -> NDArray[np.float64]:
+        r"""The free joints' rows of ∂Δθ/∂θ under a prioritized stack's limits, shape (nf, nv).
+
+        With the held set S, the scale s and the scaled level fixed, Δθ_F = J_F#(D·t − J·Δθ_S)
+        (:func:`~clik_pin.saturation.saturate`), D = diag of the rows' scales (:func:`_row_scales`),
+        and J_F# the stack's prioritized inverse on the free columns: its derivative is that of
+        the levels' recursion (:func:`~clik_pin.stack_derivative.prioritized_velocity_jacobian`)
+        with ∂_i r = D·α·E e_i − (∂_i J)Δθ_S; −α J_F#·D·J when not ``exact``.
+        """
+        inverse = self.law.inverse
+        assert isinstance(inverse, StackInverse)
+        jacobian = kinematics.jacobian
+        if result.level < 0 and result.scale == 0.0:  # no joint set follows any level: Δθ = Δθ_S
+            return np.zeros((free.size, jacobian.shape[1]))
+        row_scales = _row_scales(result, inverse.level_sizes, jacobian.shape[0])
+        reduced = jacobian[:, free]
+        if not exact:
+            return -self.law.alpha * (inverse.matrix(reduced) @ (row_scales[:, None] * jacobian))
+        error_jacobian = self.law.exact_error_jacobian(kinematics, k)
+        d_jacobian = self.law.jacobian_derivatives(kinematics) if jacobian_derivatives is None else jacobian_derivatives
+        held_velocity = np.where(result.saturated, np.asarray(dtheta, dtype=float), 0.0)
+        task = row_scales * self.law.task_vector(kinematics, k) - jacobian @ held_velocity
+        d_task = row_scales[:, None] * (self.law.alpha * error_jacobian) - np.einsum(
+            "imn,n->mi", d_jacobian, held_velocity
+        )
+        return prioritized_velocity_jacobian(inverse, reduced, task, d_jacobian[:, :, free], d_task)
 
     def step_limits(self) -> tuple[NDArray[np.bool_], float]:
         """Joints held and task scale of the step just made: the union and minimum over Δθ[k] and the last Δθ[k+1]."""
@@ -214,6 +261,21 @@ class SaturatingIntegrator:
         if self.law.bounds.violation(record.q) > 0.0:
             record = record._replace(q=self.law.bounds.clip(record.q))
         return record
+
+
+def _row_scales(result: Saturation, level_sizes: tuple[int, ...], rows: int) -> NDArray[np.float64]:
+    """The scale of each row of t in a saturated step, shape (m,).
+
+    s for all rows, or with priorities 1 above the scaled level, s on it and 0 below
+    (:func:`~clik_pin.saturation.saturate`).
+    """
+    if result.level < 0:
+        return np.full(rows, result.scale)
+    starts = np.concatenate([[0], np.cumsum(level_sizes)]).astype(int)
+    scales = np.zeros(rows)
+    scales[: starts[result.level]] = 1.0
+    scales[starts[result.level]:starts[result.level + 1]] = result.scale
+    return scales
 
 
 def _level_sizes(inverse: GeneralizedInverse) -> tuple[int, ...]:

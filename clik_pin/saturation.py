@@ -49,12 +49,15 @@ class Saturation(NamedTuple):
         saturated: Which tangent coordinates are held at a bound (removed from J), shape (nv,).
         scale: The task scale s ∈ [0, 1] (1 when the whole task is followed).
         critical: With s < 1, the coordinate whose bound set s (−1 otherwise).
+        level: With a stack's priorities, the level (0-based) scaled by s, those above it followed
+            whole and those below dropped (:func:`_lowest_level_first`); −1 otherwise.
     """
 
     velocity: NDArray[np.float64]
     saturated: NDArray[np.bool_]
     scale: float
     critical: int = -1
+    level: int = -1
 
     @property
     def limiting(self) -> NDArray[np.bool_]:
@@ -317,7 +320,7 @@ def _lowest_level_first(
         if np.any(_outside(base, lower, upper)):
             continue  # the levels above p alone leave the box
         scale, critical = task_scale(a, base, lower, upper, free)
-        return Saturation(np.clip(base + scale * a, lower, upper), ~free, scale, critical)
+        return Saturation(np.clip(base + scale * a, lower, upper), ~free, scale, critical, p)
     return Saturation(np.clip(held, lower, upper), ~free, 0.0, fallback_critical)
 
 

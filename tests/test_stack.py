@@ -20,9 +20,11 @@ import clik_pin
 from clik_pin import backend, defaults
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators import PinocchioSpace, get_method
-from clik_pin.inverse import DampedLeastSquares, MinimumNorm, StackInverse
+from clik_pin.inverse import DampedLeastSquares, MinimumNorm, SingularityRobust, StackInverse
 from clik_pin.law import ClikLaw
 from clik_pin.paths import DesiredPath
+from clik_pin.saturated import SaturatedLaw
+from clik_pin.saturation import VelocityBounds
 from clik_pin.tasks import (
     CenterOfMassTask,
     MaskedTask,
@@ -152,11 +154,123 @@ def test_newton_stack_derivative_eq_26_against_finite_differences(panda):
         np.testing.assert_allclose(exact, reference, rtol=0, atol=1e-10)
 
 
-def test_newton_refuses_priorities_and_tasks_without_derivatives(panda):
+def prioritized_case(model, case):
+    """A prioritized stack on panda and its reference law and core solver, for Newton's derivative.
+
+    ``two levels``: the hand's position over its orientation (3 + 3 rows, 7 joints). ``damped``:
+    three weighted levels; the second's damping is active and varies with σ_min (ε = 3), so
+    ∂(λ²) enters, and the third (the elbow, left one joint) is rank-deficient. ``rank-deficient``:
+    the hand's pose over the elbow's position, which keeps one joint for 3 rows (σ_min ≡ 0,
+    λ = λ_max).
+    """
+    hand, grip, elbow = PositionTask(model, "panda_hand"), OrientationTask(model, "panda_hand"), \
+        PositionTask(model, "panda_link4")
+    lower = None
+    if case == "two levels":
+        members = [StackedTask(hand, "hand", 1.0, 1), StackedTask(grip, "grip", 1.0, 2)]
+    elif case == "damped":
+        members = [StackedTask(hand, "hand", 4.0, 1), StackedTask(grip, "grip", 0.5, 2),
+                   StackedTask(elbow, "elbow", 1.0, 3)]
+        lower = SingularityRobust(threshold=3.0, max_damping=0.3)
+    else:
+        members = [StackedTask(PoseTask(model, "panda_hand"), "hand", 1.0, 1), StackedTask(elbow, "elbow", 1.0, 2)]
+    stack = TaskStack(members)
+    x = stack.value(model.createData(), pin.neutral(model))
+    path = DesiredPath(x_d=np.stack([x, x]), dx_d=np.zeros((2, stack.dim)), dt=0.01)
+    law = ClikLaw(stack, path, 3.0, inverse=MinimumNorm())
+    if lower is not None:
+        law.inverse.lower = lower
+    solver = backend.make_solver(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
+    return stack, law, solver
+
+
+def sample(solver, stack, q):
+    """A desired value and velocity near f(q), of the stack's sizes."""
+    x, _ = solver.task_kinematics(q)
+    return solver.task_integrate(x, np.linspace(0.05, -0.08, stack.dim)), np.linspace(0.2, -0.1, stack.dim)
+
+
+@pytest.mark.parametrize("case", ["two levels", "damped", "rank-deficient"])
+def test_newton_prioritized_stack_derivative_against_finite_differences(panda, case):
+    """∂Δθ/∂θ through the levels' recursion, projectors and damping included, against central differences.
+
+    The core against finite differences of its own Δθ(θ) and against the reference's derivative;
+    the derivative of one weighted level (what a missing projector term would leave) is far off.
+    """
+    stack, law, solver = prioritized_case(panda, case)
+    for q in configurations(panda, stack.members[0].task, count=3):  # the first level well conditioned
+        x_d, dx_d = sample(solver, stack, q)
+        exact = solver.law_velocity_jacobian(q, x_d, dx_d, True)
+        fd = tangent_fd(panda, lambda qq, x_d=x_d, dx_d=dx_d: solver.law_velocity(qq, x_d, dx_d), q)
+        np.testing.assert_allclose(exact, fd, rtol=0, atol=1e-6)
+        law.path = DesiredPath(x_d=np.stack([x_d, x_d]), dx_d=np.stack([dx_d, dx_d]), dt=0.01)
+        kinematics = law.evaluate(q)
+        reference = law.velocity_jacobian(kinematics, law.velocity(kinematics, 0), 0)
+        np.testing.assert_allclose(exact, reference, rtol=0, atol=1e-10)
+        if case == "damped":  # level 2 full rank with 0 < σ_min < ε: λ varies with θ
+            block = (law.inverse.row_scale[:, None] * kinematics.jacobian)[3:6]
+            high = law.inverse.row_scale[:3, None] * kinematics.jacobian[:3]
+            block = block @ (np.eye(panda.nv) - np.linalg.pinv(high) @ high)
+            assert 1e-3 < np.linalg.svd(block, compute_uv=False)[-1] < 3.0, "∂(λ²) would go untested"
+        assert np.abs(solver.law_velocity_jacobian(q, x_d, dx_d, False) - exact).max() > 1e-2
+
+
+def held_box(velocity):
+    """A velocity box that holds the joint moving fastest at half its speed and leaves the others free."""
+    lower, upper = np.full(velocity.size, -1e3), np.full(velocity.size, 1e3)
+    fastest = int(np.argmax(np.abs(velocity)))
+    if velocity[fastest] > 0:
+        upper[fastest] = 0.5 * velocity[fastest]
+    else:
+        lower[fastest] = 0.5 * velocity[fastest]
+    return lower, upper
+
+
+def test_newton_prioritized_derivative_with_held_joints_against_finite_differences(panda):
+    """Under a velocity box that holds a joint (SNS, the whole stack still followed): the saturated law's derivative.
+
+    Core against central differences of its saturated Δθ(θ) and against the reference's; then, in
+    boxes tight enough that a level is scaled (s < 1, held set and s fixed in the derivative, as for
+    one task), core against reference.
+    """
+    stack, law, solver = prioritized_case(panda, "two levels")
+    saturated = SaturatedLaw(law, VelocityBounds(panda), 1.0)
+    turn = np.array([0.05, -0.04, 0.03, 1.5, -1.2, 0.9])  # a small hand motion, a large turn: levels get scaled
+    checked, levels_scaled = 0, set()
+    for q in configurations(panda, stack.members[0].task, count=4):
+        near = sample(solver, stack, q)
+        for fraction in (None, 0.4, 0.2, 0.1):
+            x_d, dx_d = near if fraction is None else (solver.task_kinematics(q)[0], turn)
+            law.path = DesiredPath(x_d=np.stack([x_d, x_d]), dx_d=np.stack([dx_d, dx_d]), dt=0.01)
+            free_velocity = solver.law_velocity(q, x_d, dx_d)
+            if fraction is None:
+                lower, upper = held_box(free_velocity)
+            else:
+                upper = np.full(panda.nv, fraction * np.abs(free_velocity).max())
+                lower = -upper
+            saturated.set_box(lower, upper, 0)
+            kinematics = law.evaluate(q)
+            result = saturated.saturation(kinematics, 0)
+            core = solver.law_velocity_jacobian(q, x_d, dx_d, True, lower, upper)
+            reference = saturated.velocity_jacobian(kinematics, result.velocity, 0)
+            np.testing.assert_allclose(solver.law_velocity(q, x_d, dx_d, lower, upper), result.velocity,
+                                       rtol=0, atol=1e-11)
+            np.testing.assert_allclose(core, reference, rtol=0, atol=1e-9)
+            if fraction is None:
+                assert result.saturated.any() and result.scale == 1.0
+                fd = tangent_fd(panda, lambda qq, x_d=x_d, dx_d=dx_d, lower=lower, upper=upper:
+                                solver.law_velocity(qq, x_d, dx_d, lower, upper), q)
+                np.testing.assert_allclose(core, fd, rtol=0, atol=1e-6)
+                assert np.all(core[result.saturated] == 0.0)  # a held joint's velocity is its bound's
+                checked += 1
+            elif 0.0 < result.scale < 1.0:
+                levels_scaled.add(result.level)
+    assert checked == 4
+    assert levels_scaled == {0, 1}, "a scaled level's derivative went untested"
+
+
+def test_newton_refuses_tasks_without_derivatives(panda):
     q0 = defaults.start_posture(clik_pin.load_robot("panda")).q
-    target = priority_stack(panda).value(panda.createData(), q0)
-    with pytest.raises(InvalidArgument, match="one level"):
-        clik_pin.run("panda", None, target, q0, task=priority_stack(panda), solver="newton")
     stack = TaskStack([StackedTask(CenterOfMassTask(panda), "balance"),
                        StackedTask(PlanarPoseTask(panda, "panda_hand"), "flat", 1.0)])
     with pytest.raises(InvalidArgument, match="'flat'"):
@@ -265,11 +379,15 @@ def test_a_stack_refuses_what_it_cannot_stack(panda):
         RelativePoseTask(panda, "panda_hand", "panda_hand")
 
 
+@pytest.mark.parametrize("hand_level", [1, 2])
 @pytest.mark.parametrize("method", ["ie", "it"])
-def test_newton_keeps_the_talos_stack_at_a_gain_where_algorithm_1_cannot(talos, method):
-    """α = 1000 (α·T_s = 10): Theorem 1's bound is far below, so Algorithm 1's iteration diverges; Newton converges."""
+def test_newton_keeps_the_talos_stack_at_a_gain_where_algorithm_1_cannot(talos, method, hand_level):
+    """α = 1000 (α·T_s = 10): Theorem 1's bound is far below, so Algorithm 1's iteration diverges; Newton converges.
+
+    In one level (weights) and with the hand below the feet and the centre of mass (priorities).
+    """
     model = talos.model
-    stack = talos_stack(model, hand_level=1)
+    stack = talos_stack(model, hand_level=hand_level)
     q0 = defaults.start_posture(talos).q
     target = stack.value(model.createData(), q0)
     target[stack.member("hand").values] += [0.10, 0.0, 0.0]
@@ -297,7 +415,8 @@ def test_a_missed_stack_names_the_tasks_off_their_path_in_their_units(elbow):
     assert "tip" in named and "elbow" in named and " m" in named
 
 
-@pytest.mark.parametrize(("solver", "levels"), [("newton", (1, 1)), ("quasi-newton", (1, 2)), ("fixed-point", (1, 2))])
+@pytest.mark.parametrize(("solver", "levels"),
+                         [("newton", (1, 1)), ("newton", (1, 2)), ("quasi-newton", (1, 2)), ("fixed-point", (1, 2))])
 def test_a_stack_with_held_joints_runs_as_the_reference(panda, solver, levels):
     """The core's whole run equals the plain reference's on a stack whose joints reach their limits (SNS holds them)."""
     from clik_pin import reference

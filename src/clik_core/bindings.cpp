@@ -448,9 +448,11 @@ NB_MODULE(_core, m) {
            "Δθ = J#·t at q (with task priority's null-space term), eq. (9).")
       .def("saturation_apply", &Solver::saturation_apply, "jacobian"_a, "task_vector"_a, "lower"_a, "upper"_a,
            "The SNS saturation (Δθ, held, s, critical) of J·Δθ = s·t in [lower, upper].")
-      .def("law_velocity", &Solver::law_velocity, "q"_a, "x_d"_a, "dx_d"_a, "Δθ(q) of eq. (9) at one sample.")
+      .def("law_velocity", &Solver::law_velocity, "q"_a, "x_d"_a, "dx_d"_a, "lower"_a = Vector(),
+           "upper"_a = Vector(), "Δθ(q) of eq. (9) at one sample; saturated into [lower, upper] when given.")
       .def("law_velocity_jacobian", &Solver::law_velocity_jacobian, "q"_a, "x_d"_a, "dx_d"_a, "exact"_a,
-           "∂Δθ/∂θ at one sample, (nv, nv): eq. (26) (exact) or −αJ#J.")
+           "lower"_a = Vector(), "upper"_a = Vector(),
+           "∂Δθ/∂θ at one sample, (nv, nv): eq. (26) (exact) or −αJ#J; the saturated law's when a box is given.")
       .def(
           "run_bound",
           [](Solver& solver, const RowMatrix& q, const RowMatrix& x_d, const RowMatrix& dx_d) {

@@ -193,6 +193,93 @@ struct Inverse {
     return velocity;
   }
 
+  // ∂Δθ/∂θ_i of apply_levels along each direction i, (n, d), its first level minimum-norm: the
+  // recursion B_l = A_l P_{l−1}, ρ_l = b_l − A_l v_{l−1}, G_l = B_lB_lᵀ + λ_l²I, v_l = v_{l−1} + B_lᵀG_l⁻¹ρ_l,
+  // P_l = P_{l−1} − B_l⁺B_l (A = S·J, b = S·r) differentiated line by line (eq. 26 through the levels;
+  // clik_pin.stack_derivative, docs/stacks.md): ∂v_l = ∂v_{l−1} + ∂B_lᵀw + B_lᵀG_l⁻¹(∂ρ_l − ∂B_lB_lᵀw
+  // − B_l∂B_lᵀw − ∂(λ_l²)w), ∂P_l = ∂P_{l−1} − (N_l∂B_lᵀB_l⁺ᵀ + B_l⁺∂B_lN_l). d_jacobian[i] = ∂_iJ,
+  // (m, n); d_task.col(i) = ∂_i r, (m,).
+  Matrix levels_derivative(const Matrix& jacobian, const Vector& task_vector, const std::vector<Matrix>& d_jacobian,
+                           const Matrix& d_task) const {
+    const Eigen::Index rows = jacobian.rows(), n = jacobian.cols();
+    const Eigen::Index directions = static_cast<Eigen::Index>(d_jacobian.size());
+    const Vector scale = row_scale.size() != 0 ? row_scale : Vector(Vector::Ones(rows));
+    const Matrix scaled_jacobian = scale.asDiagonal() * jacobian;
+    const Vector scaled_task = scale.cwiseProduct(task_vector);
+    const Matrix scaled_d_task = scale.asDiagonal() * d_task;
+    Vector velocity = Vector::Zero(n);
+    Matrix d_velocity = Matrix::Zero(n, directions);
+    Matrix projector = Matrix::Identity(n, n);
+    std::vector<Matrix> d_projector(static_cast<std::size_t>(directions), Matrix::Zero(n, n));
+    std::vector<Matrix> d_a(d_projector.size()), d_block(d_projector.size());
+    Eigen::Index start = 0;
+    for (std::size_t level = 0; level < level_sizes.size(); ++level) {
+      const Eigen::Index size = level_sizes[level];
+      const Matrix a = scaled_jacobian.middleRows(start, size);
+      const Matrix block = a * projector;
+      const Vector rest = scaled_task.segment(start, size) - a * velocity;
+      for (Eigen::Index i = 0; i < directions; ++i) {
+        const auto d = static_cast<std::size_t>(i);
+        d_a[d] = scale.segment(start, size).asDiagonal() * d_jacobian[d].middleRows(start, size);
+        d_block[d] = d_a[d] * projector + a * d_projector[d];
+      }
+      double lam2 = 0.0;
+      Vector d_lam2 = Vector::Zero(directions);
+      if (level > 0) level_damping_derivative(block, d_block, lam2, d_lam2);
+      const Matrix gram = block * block.transpose() + lam2 * Matrix::Identity(size, size);
+      const Eigen::PartialPivLU<Matrix> lu(gram);
+      const Vector w = lu.solve(rest);
+      const Vector step = block.transpose() * w;
+      Matrix inner(size, directions);
+      for (Eigen::Index i = 0; i < directions; ++i) {
+        const auto d = static_cast<std::size_t>(i);
+        const Vector d_rest = scaled_d_task.col(i).segment(start, size) - d_a[d] * velocity - a * d_velocity.col(i);
+        inner.col(i) = d_rest - d_block[d] * step - block * (d_block[d].transpose() * w) - d_lam2[i] * w;
+        d_velocity.col(i) += d_block[d].transpose() * w;
+      }
+      d_velocity += block.transpose() * lu.solve(inner);
+      velocity += step;
+      start += size;
+      if (level + 1 == level_sizes.size()) break;
+      Eigen::JacobiSVD<Matrix> svd(block, Eigen::ComputeThinU | Eigen::ComputeThinV);
+      const Vector& sigma = svd.singularValues();
+      Eigen::Index rank = 0;
+      while (rank < sigma.size() && sigma[rank] > PROJECTOR_RANK_TOLERANCE * sigma[0]) ++rank;
+      if (rank == n) break;  // no null space left: the lower levels add nothing, nor their derivatives
+      const Matrix basis = svd.matrixV().leftCols(rank);
+      const Matrix pseudo = basis * sigma.head(rank).cwiseInverse().asDiagonal() *
+                            svd.matrixU().leftCols(rank).transpose();  // B⁺, (n, size)
+      const Matrix null = Matrix::Identity(n, n) - pseudo * block;
+      for (std::size_t d = 0; d < d_projector.size(); ++d)
+        d_projector[d] -= null * d_block[d].transpose() * pseudo.transpose() + pseudo * d_block[d] * null;
+      projector -= basis * basis.transpose();
+    }
+    return d_velocity;
+  }
+
+  // λ² of a lower level (singularity_robust_solve's) and ∂(λ²) = −2λ_max²σ_min·∂σ_min/ε² per
+  // direction, ∂σ_min = u_minᵀ∂B v_min, where the damping is active and σ_min > 0.
+  void level_damping_derivative(const Matrix& block, const std::vector<Matrix>& d_block, double& lam2,
+                                Vector& d_lam2) const {
+    Eigen::JacobiSVD<Matrix> svd(block, Eigen::ComputeThinU | Eigen::ComputeThinV);
+    const Vector& sigma = svd.singularValues();
+    const bool wide = block.rows() <= block.cols();
+    const double smallest = wide ? sigma[sigma.size() - 1] : 0.0;
+    const double lam =
+        smallest >= level_threshold ? 0.0 : level_damping * std::sqrt(1.0 - std::pow(smallest / level_threshold, 2));
+    if (lam == 0.0 && (!wide || smallest == 0.0))
+      throw InvalidArgument(
+          "Newton's derivative of a rank-deficient priority level needs its damping (level_max_damping > 0)");
+    lam2 = lam * lam;
+    if (lam == 0.0 || !wide || smallest == 0.0) return;
+    const Eigen::Index last = sigma.size() - 1;
+    for (std::size_t d = 0; d < d_block.size(); ++d) {
+      const double d_smallest = svd.matrixU().col(last).dot(d_block[d] * svd.matrixV().col(last));
+      d_lam2[static_cast<Eigen::Index>(d)] =
+          -2.0 * level_damping * level_damping * smallest * d_smallest / (level_threshold * level_threshold);
+    }
+  }
+
   // The inverse of one level (GeneralizedInverse.apply of the primary inverse).
   Vector apply_primary(const Matrix& jacobian, const Vector& task_vector) const {
     switch (kind) {

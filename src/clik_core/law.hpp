@@ -77,8 +77,6 @@ struct ClikLaw {
   Matrix exact_error_jacobian(const Kinematics& kinematics, int k) const {
     if (inverse.kind != InverseKind::minimum_norm || inverse.objective != ObjectiveKind::none)
       throw InvalidArgument("the exact law derivative needs the minimum-norm inverse");
-    if (inverse.prioritized())
-      throw InvalidArgument("the exact law derivative needs a stack of one level (weights), not priorities");
     return task.error_jacobian(x_d.row(k).transpose(), kinematics.x, kinematics.jacobian);
   }
 
@@ -86,7 +84,8 @@ struct ClikLaw {
   // column i is (∂_iJ#)t + αJ#E_{·,i}, E = ∂e/∂θ the task's error Jacobian; for a square J
   // J⁻¹(αE − (∂_iJ)Δθ), for a wide J with J# = Jᵀ(JJᵀ)⁻¹ also the null-space term N(∂_iJ)ᵀw,
   // w = (JJᵀ)⁻¹JΔθ, N = I − J#J; −αJ#J when not exact (quasi-Newton). A weighted stack's rows
-  // enter scaled by √w (S·J, S·E, S·∂_iJ for J, E, ∂_iJ), as its inverse has them.
+  // enter scaled by √w (S·J, S·E, S·∂_iJ for J, E, ∂_iJ), as its inverse has them; a prioritized
+  // stack's derivative runs through its levels (Inverse::levels_derivative).
   Matrix velocity_jacobian(const Kinematics& kinematics, const Vector& dtheta, int k, bool exact,
                            const std::vector<Matrix>* d_jacobian = nullptr) {
     const Matrix& jacobian = kinematics.jacobian;
@@ -105,6 +104,9 @@ struct ClikLaw {
       computed = jacobian_derivatives(kinematics);
       d_jacobian = &computed;
     }
+    if (inverse.prioritized())  // through the levels' recursion, projectors included
+      return inverse.levels_derivative(jacobian, Vector(task_vector(kinematics, k)), *d_jacobian,
+                                       Matrix(alpha * error_jacobian));
     Matrix d_jacobian_dtheta(rows, nv);  // column i: (∂_i J) Δθ
     for (Eigen::Index i = 0; i < nv; ++i) d_jacobian_dtheta.col(i) = (*d_jacobian)[i] * dtheta;
     if (square) return jacobian.partialPivLu().solve(Matrix(alpha * error_jacobian - d_jacobian_dtheta));  // (25)-(26)

@@ -33,6 +33,11 @@ struct SaturatedLaw {
   // Set the velocity box of the step from θ[k] (SaturatedLaw.begin_step).
   void begin_step(const Vector& q_k, int k) {
     bounds.box(q_k, dt, lower, upper);
+    set_box(k);
+  }
+
+  // Use the box [lower, upper] already set for step k (begin_step; the tests' probe sets its own).
+  void set_box(int k) {
     lower_slack.resize(lower.size());
     upper_slack.resize(upper.size());
     for (Eigen::Index i = 0; i < lower.size(); ++i) {
@@ -97,6 +102,11 @@ struct SaturatedLaw {
     for (Eigen::Index i = 0; i < nv; ++i)
       if (free[i]) index.push_back(i);
     const Matrix reduced = columns_of(jacobian, free);
+    if (law.inverse.prioritized() && law.inverse.objective == ObjectiveKind::none) {
+      const Matrix rows_free = prioritized_rows(kinematics, dtheta, k, exact, d_jacobian, result, reduced);
+      for (Eigen::Index j = 0; j < count; ++j) derivative.row(index[j]) = rows_free.row(j);
+      return derivative;
+    }
     const Matrix pinv = law.inverse_matrix(reduced);  // (count, m)
     Matrix rows_free;
     if (!exact) {
@@ -124,6 +134,52 @@ struct SaturatedLaw {
     }
     for (Eigen::Index j = 0; j < count; ++j) derivative.row(index[j]) = rows_free.row(j);
     return derivative;
+  }
+
+  // The free joints' rows of ∂Δθ/∂θ under a prioritized stack's limits, (count, nv)
+  // (SaturatedLaw._prioritized_velocity_jacobian): with S, s and the scaled level fixed,
+  // Δθ_F = J_F#(D·t − J·Δθ_S), D the rows' scales; the levels' recursion differentiated
+  // (Inverse::levels_derivative) with ∂_i r = D·α·E e_i − (∂_iJ)Δθ_S; −αJ_F#·D·J when not exact.
+  Matrix prioritized_rows(const Kinematics& kinematics, const Vector& dtheta, int k, bool exact,
+                          const std::vector<Matrix>* d_jacobian, const Saturation& result, const Matrix& reduced) {
+    const Matrix& jacobian = kinematics.jacobian;
+    const Eigen::Index rows = jacobian.rows(), nv = jacobian.cols();
+    if (result.level < 0 && result.scale == 0.0) return Matrix::Zero(reduced.cols(), nv);  // Δθ = Δθ_S
+    const Vector scales = row_scales(result, rows);
+    if (!exact) return -law.alpha * (law.inverse_matrix(reduced) * (scales.asDiagonal() * jacobian));
+    const Matrix error_jacobian = law.exact_error_jacobian(kinematics, k);
+    std::vector<Matrix> computed;
+    if (d_jacobian == nullptr) {
+      computed = law.jacobian_derivatives(kinematics);
+      d_jacobian = &computed;
+    }
+    const Mask free = !result.saturated;
+    Vector held_velocity = dtheta;
+    for (Eigen::Index i = 0; i < nv; ++i)
+      if (free[i]) held_velocity[i] = 0.0;
+    const Vector task = scales.cwiseProduct(law.task_vector(kinematics, k)) - jacobian * held_velocity;
+    Matrix d_task = scales.asDiagonal() * (law.alpha * error_jacobian);
+    std::vector<Matrix> d_free(static_cast<std::size_t>(nv));
+    for (Eigen::Index i = 0; i < nv; ++i) {
+      const auto d = static_cast<std::size_t>(i);
+      d_task.col(i) -= (*d_jacobian)[d] * held_velocity;
+      d_free[d] = columns_of((*d_jacobian)[d], free);
+    }
+    return law.inverse.levels_derivative(reduced, task, d_free, d_task);
+  }
+
+  // The scale of each row of t in a saturated step, (m,): s for all, or with priorities 1 above the
+  // scaled level, s on it and 0 below (saturated._row_scales).
+  Vector row_scales(const Saturation& result, Eigen::Index rows) const {
+    if (result.level < 0) return Vector::Constant(rows, result.scale);
+    Vector scales = Vector::Zero(rows);
+    Eigen::Index start = 0;
+    for (int level = 0; level <= result.level; ++level) {
+      const Eigen::Index size = law.inverse.level_sizes[static_cast<std::size_t>(level)];
+      scales.segment(start, size).setConstant(level < result.level ? 1.0 : result.scale);
+      start += size;
+    }
+    return scales;
   }
 
   // Joints held and task scale of the step just made: the union and minimum over Δθ[k] and the

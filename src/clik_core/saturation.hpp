@@ -25,6 +25,7 @@ struct Saturation {
   Mask saturated;   // tangent coordinates held at a bound (removed from J), (nv,)
   double scale = 1.0;  // task scale s ∈ [0, 1]
   int critical = -1;   // with s < 1, the coordinate whose bound set s
+  int level = -1;      // with a stack's priorities, the level scaled by s (lowest_level_first); −1: none
 
   // The coordinates the limits acted on: the held ones and the critical one (Saturation.limiting).
   Mask limiting() const {
@@ -162,7 +163,7 @@ inline Saturation lowest_level_first(const Matrix& jacobian, const Vector& task_
     }
     if (outside_box(base, lower, upper).any()) continue;  // the levels above p alone leave the box
     const auto [scale, critical] = task_scale(a, base, lower, upper, free);
-    return Saturation{clip(Vector(base + scale * a), lower, upper), !free, scale, critical};
+    return Saturation{clip(Vector(base + scale * a), lower, upper), !free, scale, critical, p};
   }
   return Saturation{clip(held, lower, upper), !free, 0.0, fallback_critical};
 }

@@ -369,15 +369,36 @@ Kinematics law_at_sample(Solver::State& s, const Vector& q, const Vector& x_d, c
 }
 }  // namespace
 
-Vector Solver::law_velocity(const Vector& q, const Vector& x_d, const Vector& dx_d) {
-  State& s = *state_;
-  return s.law.velocity(law_at_sample(s, q, x_d, dx_d), 0);
+namespace {
+// The law at one sample inside the velocity box [lower, upper] (SNS), for the saturated probes.
+SaturatedLaw saturated_at(Solver::State& s, const Vector& lower, const Vector& upper) {
+  const Eigen::Index nv = s.model->nv;
+  if (lower.size() != nv || upper.size() != nv || !(lower.array() <= 0.0).all() || !(upper.array() >= 0.0).all())
+    throw BadInput("bad velocity box");
+  SaturatedLaw saturated(s.law, VelocityBounds{}, 1.0);
+  saturated.lower = lower;
+  saturated.upper = upper;
+  saturated.set_box(0);
+  return saturated;
 }
+}  // namespace
 
-Matrix Solver::law_velocity_jacobian(const Vector& q, const Vector& x_d, const Vector& dx_d, bool exact) {
+Vector Solver::law_velocity(const Vector& q, const Vector& x_d, const Vector& dx_d, const Vector& lower,
+                            const Vector& upper) {
   State& s = *state_;
   const Kinematics kinematics = law_at_sample(s, q, x_d, dx_d);
-  return s.law.velocity_jacobian(kinematics, s.law.velocity(kinematics, 0), 0, exact);
+  if (lower.size() == 0 && upper.size() == 0) return s.law.velocity(kinematics, 0);
+  return saturated_at(s, lower, upper).velocity(kinematics, 0);
+}
+
+Matrix Solver::law_velocity_jacobian(const Vector& q, const Vector& x_d, const Vector& dx_d, bool exact,
+                                     const Vector& lower, const Vector& upper) {
+  State& s = *state_;
+  const Kinematics kinematics = law_at_sample(s, q, x_d, dx_d);
+  if (lower.size() == 0 && upper.size() == 0)
+    return s.law.velocity_jacobian(kinematics, s.law.velocity(kinematics, 0), 0, exact);
+  SaturatedLaw saturated = saturated_at(s, lower, upper);
+  return saturated.velocity_jacobian(kinematics, saturated.velocity(kinematics, 0), 0, exact);
 }
 
 }  // namespace clik

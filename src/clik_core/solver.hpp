@@ -88,8 +88,12 @@ class Solver {
   // et al. 2015 Alg. 1) with this solver's inverse: (Δθ (nv,), held coordinates (nv,), s, critical).
   std::tuple<Vector, ByteVector, double, int> saturation_apply(const Matrix& jacobian, const Vector& task_vector,
                                                                const Vector& lower, const Vector& upper) const;
-  Vector law_velocity(const Vector& q, const Vector& x_d, const Vector& dx_d);
-  Matrix law_velocity_jacobian(const Vector& q, const Vector& x_d, const Vector& dx_d, bool exact);
+  // The last two with a velocity box [lower, upper] ((nv,) each; both empty for none): the law
+  // saturated into it by SNS (saturated.hpp), and its derivative with the held set fixed.
+  Vector law_velocity(const Vector& q, const Vector& x_d, const Vector& dx_d, const Vector& lower,
+                      const Vector& upper);
+  Matrix law_velocity_jacobian(const Vector& q, const Vector& x_d, const Vector& dx_d, bool exact,
+                               const Vector& lower, const Vector& upper);
 
   struct State;  // the numerics (solver_state.hpp)
 
