@@ -4,6 +4,11 @@ The CLIK step (eq. 9) needs Δθ = J#(θ)·t. An inverse here is an object with 
 ``apply(J, t) -> Δθ``. The default, :class:`MinimumNorm`, solves J·Δθ = t exactly for a
 square J and returns the minimum-norm solution Δθ = Jᵀ(JJᵀ)⁻¹t for a redundant arm
 (more joints than task dimensions). Damped inverses plug in through the same interface.
+
+This module is part of clik_pin's plain reference (:mod:`clik_pin.reference`): plain NumPy, one
+expression per formula, held against by the tests. The compiled core (``src/clik_core/inverse.hpp``)
+implements the same definitions — the measure, its threshold, the QR refinement and its constants,
+the errors — with fast paths of its own (closed forms for up to three rows).
 """
 
 from __future__ import annotations
@@ -38,43 +43,30 @@ def singularity_measure(jacobian: NDArray[np.float64]) -> float:
 
     The Hadamard ratio sqrt(det(J·Jᵀ)) / ∏ᵢ‖Jᵢ‖ of the rows Jᵢ: 1 when the rows are
     orthogonal, 0 when they are linearly dependent (J loses rank). It does not change when a
-    row is scaled, so mixed units (metres and radians) do not distort it.
+    row is scaled, so mixed units (metres and radians) do not distort it. J# of eq. (9) exists
+    where it is positive; :class:`MinimumNorm` refuses J below :data:`SINGULARITY_THRESHOLD`.
 
-    Computed from the Gram matrix G = J·Jᵀ (its diagonal holds the squared row norms); for
-    m ≤ 3 rows in closed form on Python floats (numpy's generic dispatch costs more than the
-    arithmetic at this size). Round-off in det(G) is about ε·∏ᵢ‖Jᵢ‖², which puts an absolute
-    error of about √ε ≈ 1e-8 on the ratio; so below :data:`REFINE_BELOW` it is recomputed as
-    ∏|Rᵢᵢ| / ∏ᵢ‖Jᵢ‖ from a QR factorization Jᵀ = QR, accurate to about ε.
+    Computed from the Gram matrix G = J·Jᵀ (:func:`_gram_measure`). Round-off in det(G) is about
+    ε·∏ᵢ‖Jᵢ‖², which puts an absolute error of about √ε ≈ 1e-8 on the ratio; so below
+    :data:`REFINE_BELOW` it is recomputed as ∏|Rᵢᵢ| / ∏ᵢ‖Jᵢ‖ from a QR factorization Jᵀ = QR
+    (:func:`_qr_measure`), accurate to about ε.
 
     Args:
-        jacobian: Task Jacobian, shape (m, n) with m ≤ n.
+        jacobian: Task Jacobian J, shape (m, n) with m ≤ n, in task units per joint unit.
 
     Returns:
-        The ratio; 0.0 when a row is zero.
+        The ratio [-]; 0.0 when a row is zero.
     """
-    rows = jacobian.shape[0]
-    measure = _small_gram(jacobian)[0] if rows <= 3 else _gram_measure(jacobian @ jacobian.T)
+    measure = _gram_measure(jacobian @ jacobian.T)
     return _qr_measure(jacobian) if measure < REFINE_BELOW else measure
 
 
-def _qr_measure(jacobian: NDArray[np.float64]) -> float:
-    """The Hadamard ratio ∏|Rᵢᵢ| / ∏ᵢ‖Jᵢ‖ with Jᵀ = QR (Householder): accurate to about ε near zero."""
-    return _qr_factors(jacobian)[0]
-
-
-def _qr_factors(
-    jacobian: NDArray[np.float64],
-) -> tuple[float, NDArray[np.float64] | None, NDArray[np.float64] | None]:
-    """Hadamard ratio from Jᵀ = QR, and Q (n, m), R (m, m); ``(0.0, None, None)`` when a row is zero."""
-    scale = float(np.prod(np.linalg.norm(jacobian, axis=1)))
-    if scale == 0.0:
-        return 0.0, None, None
-    orthonormal, triangle = np.linalg.qr(jacobian.T)
-    return float(np.prod(np.abs(np.diagonal(triangle)))) / scale, orthonormal, triangle
-
-
 def _gram_measure(gram: NDArray[np.float64]) -> float:
-    """The Hadamard ratio from the Gram matrix G = J·Jᵀ, shape (m, m) (numpy route, any m)."""
+    """The Hadamard ratio sqrt(det G / ∏ᵢ Gᵢᵢ) of a Gram matrix G = J·Jᵀ, shape (m, m), in [0, 1].
+
+    Gᵢᵢ = ‖Jᵢ‖², so this is sqrt(det(J·Jᵀ)) / ∏ᵢ‖Jᵢ‖ (:func:`singularity_measure`); a det that
+    round-off makes negative counts as 0. Returns 0.0 when a row of J is zero.
+    """
     scale = float(np.prod(np.diagonal(gram)))
     if scale == 0.0:
         return 0.0
@@ -82,55 +74,46 @@ def _gram_measure(gram: NDArray[np.float64]) -> float:
     return math.sqrt(max(det, 0.0)) / math.sqrt(scale)
 
 
-def _small_gram(jacobian: NDArray[np.float64]) -> tuple[float, list[list[float]]]:
-    """Hadamard ratio and Gram matrix G = J·Jᵀ (nested lists) of a J with 1 to 3 rows, in Python floats.
+def _qr_measure(jacobian: NDArray[np.float64]) -> float:
+    """The Hadamard ratio ∏|Rᵢᵢ| / ∏ᵢ‖Jᵢ‖ with Jᵀ = QR (Householder), shape (m, n): accurate to about ε near zero.
 
-    G comes from one BLAS product; its determinant and the ratio are closed-form.
+    |det R| = sqrt(det(J·Jᵀ)), so this is the ratio of :func:`singularity_measure` without
+    squaring κ(J). Returns 0.0 when a row of J is zero.
     """
-    gram = jacobian.dot(jacobian.T).tolist()
-    rows = len(gram)
-    if rows == 1:
-        scale = gram[0][0]
-        det = scale
-    elif rows == 2:
-        (a, b), (_, d) = gram
-        scale = a * d
-        det = a * d - b * b
-    else:
-        (a, b, c), (_, d, e), (_, _, f) = gram
-        scale = a * d * f
-        det = a * (d * f - e * e) - b * (b * f - c * e) + c * (b * e - c * d)
+    return _qr_factors(jacobian)[0]
+
+
+def _qr_factors(
+    jacobian: NDArray[np.float64],
+) -> tuple[float, NDArray[np.float64] | None, NDArray[np.float64] | None]:
+    """The Hadamard ratio from Jᵀ = QR, and Q, shape (n, m), and R, shape (m, m), of J, shape (m, n).
+
+    Returns:
+        ``(ratio, Q, R)``; ``(0.0, None, None)`` when a row of J is zero.
+    """
+    scale = float(np.prod(np.linalg.norm(jacobian, axis=1)))
     if scale == 0.0:
-        return 0.0, gram
-    return math.sqrt(max(det, 0.0)) / math.sqrt(scale), gram
+        return 0.0, None, None
+    orthonormal, triangle = np.linalg.qr(jacobian.T)
+    return float(np.prod(np.abs(np.diagonal(triangle)))) / scale, orthonormal, triangle
 
 
-def _solve_small(matrix: list[list[float]], rhs: list[float]) -> list[float]:
-    """Solve A·x = b for a non-singular 1×1, 2×2 or 3×3 A (nested lists), by the adjugate (Cramer's rule)."""
-    size = len(matrix)
-    if size == 1:
-        det = matrix[0][0]
-        if det == 0.0:
-            raise np.linalg.LinAlgError("Singular matrix")
-        return [rhs[0] / det]
-    if size == 2:
-        (a, b), (c, d) = matrix
-        u, v = rhs
-        det = a * d - b * c
-        if det == 0.0:
-            raise np.linalg.LinAlgError("Singular matrix")
-        return [(d * u - b * v) / det, (a * v - c * u) / det]
-    (a, b, c), (d, e, f), (g, h, i) = matrix
-    u, v, w = rhs
-    c00, c01, c02 = e * i - f * h, f * g - d * i, d * h - e * g
-    det = a * c00 + b * c01 + c * c02
-    if det == 0.0:
-        raise np.linalg.LinAlgError("Singular matrix")
-    return [
-        (c00 * u + (c * h - b * i) * v + (b * f - c * e) * w) / det,
-        (c01 * u + (a * i - c * g) * v + (c * d - a * f) * w) / det,
-        (c02 * u + (b * g - a * h) * v + (a * e - b * d) * w) / det,
-    ]
+def _refines(rows: int, measure: float, gram: NDArray[np.float64]) -> bool:
+    """Whether the minimum-norm solve goes through the QR of Jᵀ instead of J·Jᵀ (``refines`` in ``inverse.hpp``).
+
+    Below :data:`REFINE_BELOW` J·Jᵀ has lost the accuracy of J (its round-off grows with κ(J)²),
+    unless J has more rows than a single task (:data:`MAX_TASK_ROWS`: a stack, whose Hadamard
+    ratio falls with its row count) and G = J·Jᵀ is still well conditioned (reciprocal 1-norm
+    condition number ≥ :data:`REFINE_RCOND`).
+
+    Args:
+        rows: m, the rows of J.
+        measure: :func:`_gram_measure` of G [-].
+        gram: G = J·Jᵀ, shape (m, m).
+    """
+    if not measure < REFINE_BELOW:
+        return False
+    return not (rows > MAX_TASK_ROWS and 1.0 / np.linalg.cond(gram, 1) >= REFINE_RCOND)
 
 
 class GeneralizedInverse(ABC):
@@ -173,15 +156,17 @@ class GeneralizedInverse(ABC):
 
 
 class MinimumNorm(GeneralizedInverse):
-    """Exact solve for a square J, minimum-norm solution Jᵀ(JJᵀ)⁻¹t for a wide (redundant) J.
+    r"""J# of eq. (9) for a full-row-rank J: the exact J⁻¹ (square J) or the minimum-norm Jᵀ(JJᵀ)⁻¹ (wide J).
 
-    Away from singularities (measure ≥ :data:`REFINE_BELOW`) the solve is closed-form for up to
-    3 rows (Cramer's rule on J, or on J·Jᵀ for a wide J) and LAPACK otherwise; closer to one a
-    square J is solved by LU and a wide J through Jᵀ = QR (Δθ = Q·R⁻ᵀt): errors that grow with
-    κ(J), not κ(J)² as through J·Jᵀ.
+    Δθ = J#t is the solution of J·Δθ = t of least ‖Δθ‖₂. Away from singularities (measure ≥
+    :data:`REFINE_BELOW`) a square J is solved by LU (``np.linalg.solve``) and a wide one through
+    the Gram matrix, Δθ = Jᵀ·solve(J·Jᵀ, t). Closer to one (:func:`_refines`) J·Jᵀ has lost the
+    digits (its round-off grows with κ(J)²), so the measure is taken from Jᵀ = QR and a wide J is
+    solved as Δθ = Q·R⁻ᵀt (J = RᵀQᵀ); a square J keeps its LU solve, whose error already grows
+    with κ(J) only.
 
     Args:
-        threshold: J counts as singular when :func:`singularity_measure` falls below this.
+        threshold: J counts as singular when :func:`singularity_measure` falls below this [-].
     """
 
     name = "minimum-norm"
@@ -190,7 +175,14 @@ class MinimumNorm(GeneralizedInverse):
         self.threshold = float(threshold)
 
     def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Δθ = J⁻¹t (square J) or Jᵀ(JJᵀ)⁻¹t (wide J), shape (n,).
+        """Δθ = J⁻¹t (square J) or Jᵀ(JJᵀ)⁻¹t (wide J) of eq. (9).
+
+        Args:
+            jacobian: J, shape (m, n) with m ≤ n, in task units per joint unit (e.g. [m/rad]).
+            task_vector: t of eq. (8), shape (m,), in task units (e.g. [m]).
+
+        Returns:
+            Δθ, shape (n,), in joint units (e.g. [rad]).
 
         Raises:
             SingularJacobian: Below the threshold, or when LAPACK finds J exactly singular
@@ -209,28 +201,19 @@ class MinimumNorm(GeneralizedInverse):
                 f"the task has {rows} dimensions but the robot only {columns} degrees of freedom; "
                 "no exact inverse exists: track fewer axes (a task mask) or use a damped inverse"
             )
-        if rows <= 3:  # closed form on Python floats: cheaper than numpy's dispatch at this size
-            measure, gram = _small_gram(jacobian)
-        else:
-            gram = jacobian @ jacobian.T
-            measure = _gram_measure(gram)
-        if measure < REFINE_BELOW and not (rows > MAX_TASK_ROWS and 1.0 / np.linalg.cond(gram, 1) >= REFINE_RCOND):
-            # near a singularity: J·Jᵀ has lost the accuracy (κ² round-off), so measure and solve use
-            # Jᵀ = QR instead: J = RᵀQᵀ, and the minimum-norm (or exact) solution is Q·R⁻ᵀt
+        gram = jacobian @ jacobian.T
+        measure = _gram_measure(gram)
+        if _refines(rows, measure, gram):
             measure, orthonormal, triangle = _qr_factors(jacobian)
             if not measure >= self.threshold:  # also catches NaN entries
                 raise SingularJacobian(None, measure)
-            if rows == columns:  # LU on J itself: its error already grows with κ(J) only
+            if rows == columns:
                 return cast(NDArray[np.float64], np.linalg.solve(jacobian, task_vector))
             if orthonormal is None or triangle is None or measure < _EPS:  # rank-deficient, threshold ≈ 0
                 raise SingularJacobian(None, measure)
-            return orthonormal @ np.linalg.solve(triangle.T, task_vector)
+            return orthonormal @ np.linalg.solve(triangle.T, task_vector)  # J = RᵀQᵀ: Δθ = Q·R⁻ᵀt
         if not measure >= self.threshold:  # also catches NaN entries
             raise SingularJacobian(None, measure)
-        if rows <= 3:
-            if rows == columns:
-                return np.array(_solve_small(jacobian.tolist(), np.asarray(task_vector, dtype=float).tolist()))
-            return np.array(_solve_small(gram, np.asarray(task_vector, dtype=float).tolist())).dot(jacobian)
         if rows == columns:
             return cast(NDArray[np.float64], np.linalg.solve(jacobian, task_vector))
         return jacobian.T @ np.linalg.solve(gram, task_vector)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
@@ -58,7 +58,7 @@ class VelocityLaw(Protocol):
 
 
 class StepRecord(NamedTuple):
-    """What one step θ[k] → θ[k+1] did (a named tuple: built once per step on the hot path).
+    """What one step θ[k] → θ[k+1] did.
 
     Attributes:
         q: θ[k+1], shape (nq,).
@@ -107,14 +107,21 @@ class ImplicitProblem:
     dq_k: NDArray[np.float64]
     q_guess: NDArray[np.float64]
     evaluations: int
-    #: (1−ϑ)Δθ[k], the explicit part of eq. (11): computed once per step, not per iteration.
-    explicit_part: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self) -> None:
-        self.explicit_part = (1.0 - self.weight) * self.dq_k
+    @property
+    def explicit_part(self) -> NDArray[np.float64]:
+        """(1−ϑ)Δθ[k], the explicit part of ψ in eq. (44), shape (nv,) [rad/s]."""
+        return (1.0 - self.weight) * self.dq_k
 
     def update(self, dq_next: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The update law (11)/(43): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1]), as :func:`update_law`."""
+        """The update law (11)/(43) with ψ of eq. (44): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1]), shape (nq,).
+
+        Eq. (15) when ``dq_next`` is Δθ̃[k+1] of eq. (14). Unlike :func:`update_law`, ϑΔθ[k+1]
+        enters even when ϑ = 0 (a non-finite Δθ̃[k+1] then shows in θ̃[k+1]), as in the core.
+
+        Args:
+            dq_next: Δθ[k+1], shape (nv,) [rad/s].
+        """
         return self.space.integrate(self.q_k, self.dt * (self.explicit_part + self.weight * dq_next))
 
 

@@ -13,20 +13,6 @@ from clik_pin.integrators.iteration import CONVERGED_ALTERATION, IterationRule
 ROUND_OFF_ALTERATION = 1e-13  # [rad]
 
 
-def max_abs(vector: np.ndarray) -> float:
-    """‖v‖∞ = max |vᵢ| of a non-empty vector, NaN if any vᵢ is NaN: ``float(np.max(np.abs(v)))``.
-
-    In Python floats, which is about twice as fast as numpy's reduction for the few
-    coordinates of a robot. Python's ``max`` skips a NaN unless it comes first, so a
-    non-finite sum (NaN or ±∞ present) triggers an explicit NaN check.
-    """
-    values = vector.tolist()
-    largest = max(map(abs, values))
-    if not math.isfinite(sum(values)) and any(value != value for value in values):
-        return math.nan
-    return float(largest)
-
-
 class FixedPoint(ImplicitSolver):
     """Algorithm 1 as written: repeat eq. (14) and eq. (15) from the guess of step 1.
 
@@ -46,24 +32,37 @@ class FixedPoint(ImplicitSolver):
         self.rule = IterationRule.parse(rule)
 
     def solve(self, problem: ImplicitProblem) -> StepRecord:
-        """Iterate eqs. (14)-(15) from ``problem.q_guess``."""
+        """Iterate eqs. (14)-(15) from ``problem.q_guess`` (Algorithm 1, steps 2-4).
+
+        Args:
+            problem: The implicit equation of the step; θ̃[k+1] starts at ``problem.q_guess``,
+                shape (nq,).
+
+        Returns:
+            θ[k+1] = the last θ̃[k+1], shape (nq,), with the iteration count, the last alteration
+            ‖θ̃⁽ᵐ⁾ ⊖ θ̃⁽ᵐ⁻¹⁾‖∞ [rad], the ratio of the last two (an estimate of q in eq. 18), whether
+            it converged and the kinematics passes used.
+
+        Raises:
+            SingularJacobian: If J(θ̃[k+1]) is singular at an iterate (from eq. 14).
+            InvalidArgument: If the paper's rule (eq. 52) at the law's α is too large.
+        """
         max_iterations, tol = self.rule.budget(problem.law.alpha)
-        k1 = problem.k + 1
-        evaluate, velocity = problem.law.evaluate, problem.law.velocity
-        update, difference = problem.update, problem.space.difference
-        q_tilde = problem.q_guess
+        law, space = problem.law, problem.space
+        q_tilde = problem.q_guess  # θ̃[k+1] of step 1 (eqs. 12-13 into 11)
         evaluations = problem.evaluations
         alteration = previous = ratio = math.nan
         converged = False
         iterations = 0
         for _ in range(max_iterations):
             iterations += 1
-            dq_next = velocity(evaluate(q_tilde), k1)  # eq. (14)
+            dq_next = law.velocity(law.evaluate(q_tilde), problem.k + 1)  # eq. (14)
             evaluations += 1
-            q_new = update(dq_next)  # eq. (15)
-            alteration = max_abs(difference(q_tilde, q_new)) if q_new.size else 0.0
+            q_new = problem.update(dq_next)  # eq. (15)
+            change = space.difference(q_tilde, q_new)
+            alteration = float(np.max(np.abs(change))) if change.size else 0.0  # ‖·‖∞, NaN kept (step 4)
             if previous > ROUND_OFF_ALTERATION and alteration > ROUND_OFF_ALTERATION:
-                ratio = alteration / previous
+                ratio = alteration / previous  # estimates the contraction factor q of eq. (18)
             previous = alteration
             q_tilde = q_new
             if not math.isfinite(alteration):

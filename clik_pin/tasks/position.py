@@ -53,6 +53,4 @@ class PositionTask(Task):
     def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """∂J/∂θ_i of the linear world-aligned Jacobian from the kinematic Hessian, shape (nv, 3, nv)."""
         hessian = frame_jacobian_derivatives(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
-        # [i] = hessian[:3, :, i]: np.moveaxis(·, 2, 0) as a plain transpose (moveaxis costs ~3 µs of
-        # Python argument handling per call, 15 % of a Newton iteration on the paper arm)
-        return np.ascontiguousarray(hessian[:3].transpose(2, 0, 1))
+        return np.ascontiguousarray(np.moveaxis(hessian[:3], 2, 0))  # [i] = hessian[:3, :, i]
