@@ -117,20 +117,20 @@ def _refines(rows: int, measure: float, gram: NDArray[np.float64]) -> bool:
 
 
 class GeneralizedInverse(ABC):
-    """Interface of a generalized inverse: Δθ = J#·t without forming J#."""
+    """Interface of a generalized inverse J# of eq. (9): Δθ = J#·t without forming J#."""
 
     name: str
 
     @abstractmethod
     def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Δθ = J#·t.
+        """Δθ = J#·t of eq. (9).
 
         Args:
-            jacobian: J, shape (m, n).
-            task_vector: t, shape (m,).
+            jacobian: J, shape (m, n), in task units per joint unit (e.g. [m/rad]).
+            task_vector: t of eq. (8), shape (m,), in task units (e.g. [m]).
 
         Returns:
-            Δθ, shape (n,).
+            Δθ, shape (n,), in joint units (e.g. [rad]).
 
         Raises:
             SingularJacobian: If J# does not exist (``k`` is ``None``; the caller adds it).
@@ -147,7 +147,7 @@ class GeneralizedInverse(ABC):
         return self.apply(jacobian, task_vector)
 
     def matrix(self, jacobian: NDArray[np.float64]) -> NDArray[np.float64]:
-        """J# as a matrix, shape (n, m): only for analysis (e.g. ‖J#‖∞ in Theorem 1)."""
+        """J# as a matrix, shape (n, m), column j = J#·e_j: for analysis (η ≥ ‖J#‖∞ of Theorem 1)."""
         return np.column_stack([self.apply(jacobian, column) for column in np.eye(jacobian.shape[0])])
 
     def describe(self) -> dict[str, object]:
@@ -240,7 +240,12 @@ class DampedLeastSquares(GeneralizedInverse):
         self.damping = non_negative(damping, "damping (λ)")
 
     def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Jᵀ(JJᵀ + λ²I)⁻¹t, shape (n,); a least-squares solve when λ = 0."""
+        """Δθ = Jᵀ(JJᵀ + λ²I)⁻¹t, shape (n,) [joint units], for J# of eq. (9); ``np.linalg.lstsq`` when λ = 0.
+
+        Args:
+            jacobian: J, shape (m, n) (any m: also tall or singular).
+            task_vector: t of eq. (8), shape (m,).
+        """
         if self.damping == 0.0:
             return cast(NDArray[np.float64], np.linalg.lstsq(jacobian, task_vector, rcond=None)[0])
         gram = jacobian @ jacobian.T + self.damping**2 * np.eye(jacobian.shape[0])
@@ -281,13 +286,18 @@ class SingularityRobust(GeneralizedInverse):
         self.last_damping = 0.0
 
     def damping(self, smallest_singular_value: float) -> float:
-        """λ for a given σ_min."""
+        """λ = λ_max·sqrt(1 − (σ_min/ε)²) below ε, else 0 (the class docstring), for σ_min [task unit/joint unit]."""
         if smallest_singular_value >= self.threshold:
             return 0.0
         return self.max_damping * math.sqrt(1.0 - (smallest_singular_value / self.threshold) ** 2)
 
     def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Σ σᵢ/(σᵢ² + λ²)·vᵢuᵢᵀt, shape (n,)."""
+        """Δθ = Σ σᵢ/(σᵢ² + λ²)·vᵢuᵢᵀt, shape (n,) [joint units], for J# of eq. (9), from ``np.linalg.svd``.
+
+        Args:
+            jacobian: J, shape (m, n) (any m; a tall J has σ_min = 0, so full damping).
+            task_vector: t of eq. (8), shape (m,).
+        """
         u, sigma, vt = np.linalg.svd(jacobian, full_matrices=False)
         smallest = float(sigma[-1]) if jacobian.shape[0] <= jacobian.shape[1] else 0.0
         self.last_damping = lam = self.damping(smallest)
@@ -392,13 +402,19 @@ class TaskPriority(GeneralizedInverse):
         self.primary = primary if primary is not None else MinimumNorm()
 
     def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
-        """J#·t of the primary inverse (no configuration, so no secondary term)."""
+        """J#·t of the primary inverse, shape (n,) (no configuration, so no secondary term)."""
         return self.primary.apply(jacobian, task_vector)
 
     def apply_at(
         self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64], q: NDArray[np.float64]
     ) -> NDArray[np.float64]:
-        """J#·t + (z − J#·(J·z)) with z = objective.velocity(q), shape (n,)."""
+        """Δθ = J#·t + (I − J#J)·z, written J#·t + z − J#·(J·z), with z = objective.velocity(q), shape (n,).
+
+        Args:
+            jacobian: J, shape (m, n).
+            task_vector: t of eq. (8), shape (m,).
+            q: θ, shape (nq,).
+        """
         z = self.objective.velocity(q)
         return self.primary.apply(jacobian, task_vector) + z - self.primary.apply(jacobian, jacobian @ z)
 

@@ -1,11 +1,28 @@
-"""The plain-Python reference of clik_pin's numerics: the tests' oracle, not an engine.
+"""The plain-NumPy reference of clik_pin's numerics: the readable version, and the tests' oracle, not an engine.
 
-clik_pin runs on its compiled core (:mod:`clik_pin.backend`). The Python modules of the
-numerics — the tasks (:mod:`clik_pin.tasks`), the inverses (:mod:`clik_pin.inverse`), the law
-(:mod:`clik_pin.law`, eqs. 8-9), the integrators and solvers (:mod:`clik_pin.integrators`,
-eqs. 10-14, Algorithm 1, Newton), the saturation (:mod:`clik_pin.saturation`) — are the same
-numerics written to be read next to the paper. This module runs them whole, so that tests can
-hold the core against them:
+clik_pin runs on its compiled core (``clik_pin._core``, ``src/clik_core/``). The Python modules of
+the numerics are the same mathematics written to be read next to the paper (Drexler, *Closed-Loop
+Inverse Kinematics Algorithm with Implicit Numerical Integration*): plain NumPy and Pinocchio, one
+expression per formula, no speed tricks, each function citing the equation it implements. Where
+each equation lives:
+
+- the task f(θ), J(θ) and the error x_d ⊖ f(θ) of eq. (8) — :mod:`clik_pin.tasks` (one module per
+  kind: ``position``, ``orientation``, ``pose``, ``planar``, ``masked``; stacks in ``stack``);
+  ∂J/∂θ_i of eq. (16) and eq. (26) — ``Task.jacobian_derivatives`` via :mod:`clik_pin.hessian`;
+- J# of eq. (9) — :mod:`clik_pin.inverse` (:class:`~clik_pin.inverse.MinimumNorm` with its
+  singularity measure, damped, singularity-robust, task priority, a stack's levels);
+- the law t(θ, k) of eq. (8), Δθ = J#t of eq. (9) and its derivative, eqs. (23)-(26) —
+  :mod:`clik_pin.law`;
+- the methods' weights ϑ (eqs. 5, 35, 39, 43) — :mod:`clik_pin.integrators.methods`; the update
+  law (11) with ψ of eq. (44) and Algorithm 1's step 1 (eqs. 12-13) —
+  :mod:`clik_pin.integrators.base`; steps 2-4 (eqs. 14-15) — :mod:`clik_pin.integrators.fixed_point`,
+  the iteration count M of eq. (52) — :mod:`clik_pin.integrators.iteration`; Newton and
+  quasi-Newton on the implicit equation — :mod:`clik_pin.integrators.newton`;
+- joint limits as constraints (SNS, Flacco et al. 2015) — :mod:`clik_pin.saturation`,
+  :mod:`clik_pin.saturated`;
+- the run loop k = 0..N−1 and Theorem 1's η, ν, ‖Δθ[k+1]‖∞ (eqs. 16-17) — this module.
+
+This module runs them whole, so that tests can hold the core against them:
 
 - :func:`run`: :func:`clik_pin.run` with the reference's loop (:func:`simulate`) in place of the
   core's, from the same prepared run (:func:`clik_pin.simulate.prepare_run`) to the same verdict;
@@ -13,7 +30,10 @@ hold the core against them:
   reference integrator;
 - :func:`run_bound`: Theorem 1's quantities along a run (:mod:`clik_pin.study.theorem1`).
 
-Nothing in clik_pin's runtime calls this module.
+The tests hold each bound component against these functions and against independent truths
+(``tests/test_core_components.py``, ``tests/test_minimum_norm_oracle.py``), and whole runs against
+:func:`run` (``tests/test_core_equality.py``). Nothing in clik_pin's runtime calls this module; it
+is many times slower than the core (figures in docs/core.md).
 """
 
 from __future__ import annotations
@@ -86,7 +106,11 @@ def simulate(
     callback: Callable[[int, StepRecord], None] | None = None,
     limit_log: LimitLog | None = None,
 ) -> Result:
-    """Integrate from θ[0] = ``q0`` over the law's path, k = 0..N−1.
+    """Integrate from θ[0] = ``q0`` over the law's path, k = 0..N−1: θ[k+1] from θ[k] by ``integrator.step``.
+
+    Each step is eq. (9) into the update law (11) (Algorithm 1 for the implicit methods); x[k] =
+    f(θ[k]) and e[k] = x_d[k] ⊖ x[k] (eq. 8) are recorded from the same kinematics pass that the
+    step at θ[k] uses.
 
     Args:
         law: The CLIK law (task, path, gain, inverse).

@@ -133,7 +133,10 @@ def update_law(
     dq_k: NDArray[np.float64],
     dq_next: NDArray[np.float64] | None,
 ) -> NDArray[np.float64]:
-    """Implements eq. (11) with ψ of eq. (44): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1]).
+    """Implements eq. (11) with ψ of eq. (44): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1]), shape (nq,).
+
+    With ϑ = 0 (explicit Euler, eq. 5) Δθ[k+1] is not used. ⊕ is the configuration space's
+    (``pin.integrate``), which is eq. (11)'s + on ℝⁿ.
 
     Args:
         space: Configuration space (⊕).

@@ -201,7 +201,12 @@ class Task(ABC):
         raise NotImplementedError(f"the {self.kind} task does not provide Jacobian derivatives")
 
     def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Task error e = x_d ⊖ x, shape (dim,); plain difference for vector tasks."""
+        """Task error e = x_d ⊖ x, shape (dim,): eq. (8)'s x_d[k] − f(θ), the plain difference for vector tasks.
+
+        Args:
+            x_d: Desired value x_d[k], shape (value_size,).
+            x: Task value f(θ), shape (value_size,).
+        """
         return x_d - x
 
     def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -54,12 +54,15 @@ class MaskedTask(Task):
         self.pose_parts = task.pose_parts
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The inner value, shape (value_size,), and the selected Jacobian rows, shape (dim, nv)."""
+        """f(θ) and J(θ) of eqs. (8)-(9).
+
+        The inner value, shape (value_size,), and the selected Jacobian rows S·J, shape (dim, nv).
+        """
         x, jacobian = self.task.kinematics(data, q)
         return x, jacobian[self.indices]
 
     def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The selected axes of the inner error, shape (dim,)."""
+        """The selected axes S·e of the inner error of eq. (8), shape (dim,)."""
         return self.task.error(x_d, x)[self.indices]
 
     def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:

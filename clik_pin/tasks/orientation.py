@@ -70,12 +70,15 @@ class OrientationTask(Task):
         return isinstance(target, pin.Quaternion) or shape_of(target) == (3, 3)
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Frame quaternion, shape (4,), and local angular Jacobian, shape (3, nv) [1]."""
+        """f(θ) and J(θ) of eqs. (8)-(9).
+
+        Frame quaternion, shape (4,), and local angular Jacobian, shape (3, nv) [rad/rad].
+        """
         placement, jacobian = local_frame_kinematics(self.model, data, q, self.frame_id)
         return rotation_to_quaternion(placement.rotation), jacobian[3:]
 
     def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """E = Log(Rᵀ·R_d), shape (3,) [rad], in the current frame's axes."""
+        """The error x_d − f(θ) of eq. (8) on SO(3): e = Log(Rᵀ·R_d), shape (3,) [rad], in the current frame's axes."""
         return np.array(pin.log3(quaternion_to_rotation(x).T @ quaternion_to_rotation(x_d)))
 
     def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -90,6 +93,6 @@ class OrientationTask(Task):
         return -pin.Jlog3(relative) @ relative.T @ jacobian
 
     def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """∂J/∂θ_i of the local angular Jacobian, shape (nv, 3, nv)."""
+        """∂J/∂θ_i (eq. 16's ν, eq. 26) of the local angular Jacobian, shape (nv, 3, nv)."""
         hessian = frame_jacobian_derivatives(self.model, data, q, self.frame_id, pin.LOCAL)
         return np.ascontiguousarray(np.moveaxis(hessian[3:], 2, 0))

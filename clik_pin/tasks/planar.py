@@ -47,7 +47,7 @@ class PlanarPositionTask(Task):
         return False
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(x, y), shape (2,) [m], and J, shape (2, nv) [m/rad]."""
+        """f(θ) and J(θ) of eqs. (8)-(9): (x, y), shape (2,) [m], and J, shape (2, nv) [m/rad]."""
         jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
         return data.oMf[self.frame_id].translation[:2].copy(), jacobian[:2]
 
@@ -89,7 +89,7 @@ class PlanarPoseTask(Task):
         return False
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(x, y, yaw), shape (3,), and J, shape (3, nv)."""
+        """f(θ) and J(θ) of eqs. (8)-(9): (x, y, yaw), shape (3,) ([m], [rad]), and J, shape (3, nv)."""
         jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
         placement = data.oMf[self.frame_id]
         rx, ry, rz = placement.rotation[:, 0]
@@ -99,7 +99,7 @@ class PlanarPoseTask(Task):
         return x, np.vstack([jacobian[:2], yaw_row])
 
     def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """(x_d − x, y_d − y, wrap(yaw_d − yaw)), shape (3,)."""
+        """The error x_d − f(θ) of eq. (8): (x_d − x, y_d − y, wrap(yaw_d − yaw)), shape (3,) ([m], [rad])."""
         e = np.asarray(x_d, dtype=float) - x
         e[2] = wrap_angle(e[2])
         return e

@@ -91,12 +91,18 @@ class PoseTask(Task):
         return pair or isinstance(target, pin.SE3) or shape_of(target) == (4, 4)
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Frame pose, shape (7,), and local frame Jacobian, shape (6, nv)."""
+        """f(θ) and J(θ) of eqs. (8)-(9).
+
+        Frame pose, shape (7,), and local frame Jacobian, shape (6, nv) ([m/rad]; [rad/rad]).
+        """
         placement, jacobian = local_frame_kinematics(self.model, data, q, self.frame_id)
         return se3_to_pose(placement), jacobian
 
     def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """E = log6(M⁻¹·M_d), shape (6,): (linear [m], angular [rad]) in the current frame."""
+        """The error x_d − f(θ) of eq. (8) on SE(3).
+
+        The twist e = log6(M⁻¹·M_d), shape (6,): (linear [m], angular [rad]) in the current frame.
+        """
         return pose_difference(x_d, x)
 
     def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -111,6 +117,6 @@ class PoseTask(Task):
         return -pin.Jlog6(relative) @ relative.inverse().action @ jacobian
 
     def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """∂J/∂θ_i of the local frame Jacobian, shape (nv, 6, nv)."""
+        """∂J/∂θ_i (eq. 16's ν, eq. 26) of the local frame Jacobian, shape (nv, 6, nv)."""
         hessian = frame_jacobian_derivatives(self.model, data, q, self.frame_id, pin.LOCAL)
         return np.ascontiguousarray(np.moveaxis(hessian, 2, 0))

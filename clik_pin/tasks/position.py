@@ -46,11 +46,17 @@ class PositionTask(Task):
         return False
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Frame position, shape (3,) [m], and world-aligned linear Jacobian, shape (3, nv)."""
+        """f(θ) and J(θ) of eqs. (8)-(9).
+
+        Frame position, shape (3,) [m], and world-aligned linear Jacobian, shape (3, nv) [m/rad].
+        """
         jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
         return data.oMf[self.frame_id].translation.copy(), jacobian[:3]  # a view into data otherwise
 
     def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """∂J/∂θ_i of the linear world-aligned Jacobian from the kinematic Hessian, shape (nv, 3, nv)."""
+        """∂J/∂θ_i (eq. 16's ν, eq. 26) of the linear world-aligned Jacobian, shape (nv, 3, nv) [m/rad²].
+
+        From the kinematic Hessian (:func:`clik_pin.hessian.frame_jacobian_derivatives`).
+        """
         hessian = frame_jacobian_derivatives(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
         return np.ascontiguousarray(np.moveaxis(hessian[:3], 2, 0))  # [i] = hessian[:3, :, i]
