@@ -23,9 +23,6 @@ NO_EXACT_DERIVATIVE = "Newton's exact derivative is not available for it: use th
 class Kinematics(NamedTuple):
     """The kinematic quantities at one configuration, evaluated once and reused.
 
-    A named tuple rather than a frozen dataclass: it is built once per kinematics pass on the
-    hot path, and a tuple is several times cheaper to build.
-
     Attributes:
         q: Configuration, shape (nq,).
         x: Task value f(q), shape (value_size,).
