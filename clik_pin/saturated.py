@@ -207,15 +207,23 @@ class SaturatedLaw:
         )
         return prioritized_velocity_jacobian(inverse, reduced, task, d_jacobian[:, :, free], d_task)
 
-    def step_limits(self) -> tuple[NDArray[np.bool_], float]:
-        """Joints held and task scale of the step just made: the union and minimum over Δθ[k] and the last Δθ[k+1]."""
+    def step_limits(self) -> tuple[NDArray[np.bool_], float, NDArray[np.float64]]:
+        """Joints held, task scale and scale per priority level of the step just made.
+
+        The union and minima over Δθ[k] and the last Δθ[k+1]; the per-level scales, shape (L,),
+        only for a stack with priorities (:meth:`Saturation.level_scales`), shape (0,) otherwise.
+        """
         held = np.zeros(self.bounds.nv, dtype=bool)
         scale = 1.0
+        levels = len(_level_sizes(self.law.inverse))
+        level_scale = np.ones(levels)
         for result in (self._first, self._last[2] if self._last is not None else None):
             if result is not None:
                 held |= result.limiting
                 scale = min(scale, result.scale)
-        return held, scale
+                if levels:
+                    level_scale = np.minimum(level_scale, result.level_scales(levels))
+        return held, scale, level_scale
 
 
 class SaturatingIntegrator:
@@ -228,6 +236,8 @@ class SaturatingIntegrator:
     Attributes:
         last_saturated: Joints held at a bound in the last step, shape (nv,).
         last_scale: Task scale of the last step.
+        last_level_scale: A prioritized stack's scale per level in the last step, shape (L,);
+            shape (0,) otherwise.
     """
 
     def __init__(self, integrator: Integrator, law: SaturatedLaw) -> None:
@@ -239,6 +249,7 @@ class SaturatingIntegrator:
         self.space = integrator.space
         self.last_saturated = np.zeros(law.bounds.nv, dtype=bool)
         self.last_scale = 1.0
+        self.last_level_scale = np.ones(len(_level_sizes(law.law.inverse)))
 
     def step(self, q_k: NDArray[np.float64], k: int, kinematics: Kinematics | None = None) -> StepRecord:
         """θ[k+1] from θ[k], inside the limits (see :meth:`Integrator.step`).
@@ -247,7 +258,7 @@ class SaturatingIntegrator:
         """
         self.law.begin_step(q_k, k)
         record = self.integrator.step(q_k, k, kinematics)
-        self.last_saturated, self.last_scale = self.law.step_limits()
+        self.last_saturated, self.last_scale, self.last_level_scale = self.law.step_limits()
         # The step's velocity is in the box up to round-off when the implicit equation was solved;
         # an unconverged (e.g. Newton) step may leave it: clip it back, so the limits hold anyway.
         space, dt = self.space, self.dt

@@ -59,6 +59,19 @@ class Saturation(NamedTuple):
     critical: int = -1
     level: int = -1
 
+    def level_scales(self, levels: int) -> NDArray[np.float64]:
+        """The scale of each of ``levels`` priority levels, shape (levels,).
+
+        1 above the scaled level, s on it and 0 below (those dropped); s on every level when no
+        level was singled out (``level`` = −1).
+        """
+        if self.level < 0:
+            return np.full(levels, self.scale)
+        scales = np.zeros(levels)
+        scales[: self.level] = 1.0
+        scales[self.level] = self.scale
+        return scales
+
     @property
     def limiting(self) -> NDArray[np.bool_]:
         """The coordinates the limits acted on: the held ones and the critical one, shape (nv,)."""

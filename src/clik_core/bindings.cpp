@@ -327,6 +327,7 @@ nb::dict records_to_dict(RunRecords&& records) {
   out["clamped"] = std::move(records.clamped);
   out["saturated"] = std::move(records.saturated);
   out["scale"] = std::move(records.scale);
+  out["level_scale"] = std::move(records.level_scale);
   out["singular_measure"] = std::move(records.singular_measure);
   out["kept"] = records.kept;
   out["recorded_steps"] = records.recorded_steps;

@@ -31,8 +31,8 @@ constexpr double PROJECTOR_RANK_TOLERANCE = 1e-10;
 using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;  // on the stack
 using SmallVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1>;
 
-// Hadamard ratio sqrt(det G)/sqrt(∏ G_ii) of the Gram matrix G = J·Jᵀ, 1 to 3 rows in closed form
-// (inverse._small_gram), any size from the LU factors of G (inverse._gram_measure).
+// Hadamard ratio sqrt(det G)/sqrt(∏ G_ii) of the Gram matrix G = J·Jᵀ (inverse._gram_measure): the
+// core's own closed form for 1 to 3 rows, any size from the LU factors of G.
 template <typename Gram>
 inline double gram_measure(const Gram& gram, const Eigen::PartialPivLU<Matrix>* lu = nullptr) {
   const Eigen::Index rows = gram.rows();
@@ -58,7 +58,8 @@ inline double gram_measure(const Gram& gram, const Eigen::PartialPivLU<Matrix>* 
   return std::sqrt(std::max(det, 0.0)) / std::sqrt(scale);
 }
 
-// Solve A·x = b for a 1×1 to 3×3 A by the adjugate (inverse._solve_small); nullopt if det = 0.
+// Solve A·x = b for a 1×1 to 3×3 A by the adjugate (the core's closed form of the reference's
+// np.linalg.solve); nullopt if det = 0.
 template <typename Small>
 inline std::optional<SmallVector> solve_small(const Small& m, const Vector& rhs) {
   const Eigen::Index size = m.rows();

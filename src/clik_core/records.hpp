@@ -40,6 +40,9 @@ struct RunRecords {
   // saturation's joints held at a bound (N, nv); the step's velocity or task scale (N,)
   Eigen::Matrix<std::uint8_t, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> clamped, saturated;
   Vector scale;
+  // a prioritized stack's scale of each level per step (N, L): 1 above the level the SNS scaled,
+  // its s there, 0 below (the minimum over Δθ[k] and the last Δθ[k+1]); empty otherwise
+  RowMatrix level_scale;
   // σ_min/σ_max of the task Jacobian at each recorded θ[k], (N+1,); NaN where θ[k] is not finite
   // (clik_pin/status.py, relative_singular_measures: the run's verdict reads it)
   Vector singular_measure;

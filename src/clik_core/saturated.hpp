@@ -10,6 +10,8 @@
 #include "clik_core/saturation.hpp"
 #include "clik_core/solvers.hpp"
 
+#include <tuple>
+
 namespace clik {
 
 // A final θ[k+1] further than this outside its velocity box (an unconverged Newton step) is a clamp.
@@ -182,17 +184,20 @@ struct SaturatedLaw {
     return scales;
   }
 
-  // Joints held and task scale of the step just made: the union and minimum over Δθ[k] and the
-  // last Δθ[k+1] (SaturatedLaw.step_limits).
-  std::pair<Mask, double> step_limits() const {
+  // Joints held, task scale and a prioritized stack's scale per level (empty otherwise) of the step
+  // just made: the union and minima over Δθ[k] and the last Δθ[k+1] (SaturatedLaw.step_limits).
+  std::tuple<Mask, double, Vector> step_limits() const {
     Mask held = Mask::Constant(bounds.max_speed.size(), false);
     double scale = 1.0;
+    const auto levels = law.inverse.prioritized() ? static_cast<Eigen::Index>(law.inverse.level_sizes.size()) : 0;
+    Vector level_scale = Vector::Ones(levels);
     for (const auto* result : {&first, &last}) {
       if (!*result) continue;
       held = held || (*result)->limiting();
       if ((*result)->scale < scale) scale = (*result)->scale;
+      if (levels) level_scale = level_scale.cwiseMin((*result)->level_scales(levels));
     }
-    return {held, scale};
+    return {held, scale, level_scale};
   }
 };
 
@@ -204,6 +209,7 @@ struct SaturatingIntegrator {
   Space& space;
   Mask last_saturated;      // joints held at a bound in the last step, (nv,)
   double last_scale = 1.0;  // task scale of the last step
+  Vector last_level_scale;  // a prioritized stack's scale per level in the last step, (L,); empty otherwise
 
   SaturatingIntegrator(Integrator<SaturatedLaw> integrator_, SaturatedLaw& law_)
       : integrator(std::move(integrator_)), law(law_), space(integrator.space),
@@ -213,7 +219,7 @@ struct SaturatingIntegrator {
   StepRecord step(const Vector& q_k, int k, const Kinematics* kinematics_k = nullptr) {
     law.begin_step(q_k, k);
     StepRecord record = integrator.step(q_k, k, kinematics_k);
-    std::tie(last_saturated, last_scale) = law.step_limits();
+    std::tie(last_saturated, last_scale, last_level_scale) = law.step_limits();
     // In the box up to round-off when the implicit equation was solved; an unconverged (e.g.
     // Newton) step may leave it: clip it back, so the limits hold anyway.
     const double dt = integrator.dt;

@@ -27,6 +27,16 @@ struct Saturation {
   int critical = -1;   // with s < 1, the coordinate whose bound set s
   int level = -1;      // with a stack's priorities, the level scaled by s (lowest_level_first); −1: none
 
+  // The scale of each of `levels` priority levels (Saturation.level_scales): 1 above the scaled
+  // level, s on it, 0 below; s on every level when no level was singled out.
+  Vector level_scales(Eigen::Index levels) const {
+    if (level < 0) return Vector::Constant(levels, scale);
+    Vector out = Vector::Zero(levels);
+    out.head(level).setOnes();
+    out[level] = scale;
+    return out;
+  }
+
   // The coordinates the limits acted on: the held ones and the critical one (Saturation.limiting).
   Mask limiting() const {
     Mask out = saturated;

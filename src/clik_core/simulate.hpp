@@ -33,16 +33,26 @@ constexpr double GRAM_MEASURE_FLOOR = 1e-3;
 // σ_min/σ_max of J (status.relative_singular_measures), 0 for J = 0, NaN for a non-finite J:
 // σ² are the eigenvalues of J·Jᵀ (m×m, a fraction of an SVD of J), except near singular, where
 // squaring κ(J) would cost digits and the SVD of J itself is used, as numpy's.
+// The Gram route of relative_singular_measure, with G of type Gram (on the stack for ≤ 3 rows): the
+// measure, or NaN where it is below GRAM_MEASURE_FLOOR or the eigensolver fails.
+template <typename Gram>
+inline double gram_eigenvalue_measure(const Matrix& jacobian) {
+  const Eigen::SelfAdjointEigenSolver<Gram> eigen(Gram(jacobian * jacobian.transpose()), Eigen::EigenvaluesOnly);
+  const auto& squares = eigen.eigenvalues();  // ascending
+  const double largest = squares[squares.size() - 1];
+  if (eigen.info() == Eigen::Success && largest > 0.0 && squares[0] > 0.0) {
+    const double measure = std::sqrt(squares[0] / largest);
+    if (measure >= GRAM_MEASURE_FLOOR) return measure;
+  }
+  return NaN;
+}
+
 inline double relative_singular_measure(const Matrix& jacobian) {
   if (jacobian.size() == 0 || !jacobian.allFinite()) return NaN;
   if (jacobian.rows() <= jacobian.cols()) {
-    const Eigen::SelfAdjointEigenSolver<Matrix> eigen(jacobian * jacobian.transpose(), Eigen::EigenvaluesOnly);
-    const Vector& squares = eigen.eigenvalues();  // ascending
-    const double largest = squares[squares.size() - 1];
-    if (eigen.info() == Eigen::Success && largest > 0.0 && squares[0] > 0.0) {
-      const double measure = std::sqrt(squares[0] / largest);
-      if (measure >= GRAM_MEASURE_FLOOR) return measure;
-    }
+    const double measure = jacobian.rows() <= 3 ? gram_eigenvalue_measure<SmallMatrix>(jacobian)
+                                                : gram_eigenvalue_measure<Matrix>(jacobian);
+    if (!std::isnan(measure)) return measure;
   }
   const Vector values = Eigen::JacobiSVD<Matrix>(jacobian).singularValues();
   const double largest = values[0];
@@ -56,11 +66,12 @@ inline void record_limits(const Integrator<ClikLaw>& integrator, RunRecords& out
   out.scale[k] = integrator.space.last_scale;
 }
 
-// ...or the saturation's held joints and task scale.
+// ...or the saturation's held joints and task scale, and a prioritized stack's scale per level.
 inline void record_limits(const SaturatingIntegrator& integrator, RunRecords& out, int k) {
   for (Eigen::Index i = 0; i < integrator.last_saturated.size(); ++i)
     if (integrator.last_saturated[i]) out.saturated(k, i) = 1;
   out.scale[k] = integrator.last_scale;
+  if (out.level_scale.size() != 0) out.level_scale.row(k) = integrator.last_level_scale.transpose();
 }
 
 inline void allocate_limits(const Integrator<ClikLaw>& integrator, RunRecords& out, int n_steps) {
@@ -72,6 +83,9 @@ inline void allocate_limits(const Integrator<ClikLaw>& integrator, RunRecords& o
 inline void allocate_limits(const SaturatingIntegrator& integrator, RunRecords& out, int n_steps) {
   out.saturated = decltype(out.saturated)::Zero(n_steps, integrator.law.law.model.nv);
   out.scale = Vector::Ones(n_steps);
+  const Inverse& inverse = integrator.law.law.inverse;
+  if (inverse.prioritized())
+    out.level_scale = RowMatrix::Ones(n_steps, static_cast<Eigen::Index>(inverse.level_sizes.size()));
 }
 
 // Integrate from θ[0] = q0 over the law's path with `integrator` (an Integrator<ClikLaw> or a
