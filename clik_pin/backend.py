@@ -444,8 +444,8 @@ def simulate_core(
     σ_min/σ_max of the task Jacobian at each kept θ[k], shape (K+1,), from the core's kinematics
     pass (what :func:`clik_pin.status.relative_singular_measures` computes again on the Python
     path); for a limited space the per-step ``"clamped"`` (K, nq) and ``"scale"`` (K,), and with
-    ``bounds`` the per-step ``"saturated"`` (K, nv) and task ``"scale"`` (K,) (for
-    :class:`clik_pin.stepping.LimitRecorder`).
+    ``bounds`` the per-step ``"saturated"`` (K, nv) and task ``"scale"`` (K,), and a prioritized
+    stack's ``"level_scale"`` (K, L) (for :class:`clik_pin.stepping.LimitRecorder`).
 
     Raises:
         SingularJacobian: With ``on_singular="raise"``.
@@ -464,6 +464,8 @@ def simulate_core(
             if np.asarray(records[name]).size:
                 step_records[name] = np.asarray(records[name])[:done]
                 step_records["scale"] = np.asarray(records["scale"])[:done]
+        if np.asarray(records["level_scale"]).size:
+            step_records["level_scale"] = np.asarray(records["level_scale"])[:done]
     return RunRecord(
         t=path.times[:kept],
         q=_head(records["q"], kept),

@@ -33,7 +33,7 @@ _ARRAYS = (
     "t", "q", "x", "x_desired", "error", "iterations", "alteration", "ratio", "converged", "evaluations", "residual"
 )
 #: Arrays added with the joint-limit records; files without them load with defaults.
-_OPTIONAL_ARRAYS = ("saturated", "task_scale")
+_OPTIONAL_ARRAYS = ("saturated", "task_scale", "level_scale")
 #: Statuses a result can have (see :mod:`clik_pin.status`).
 STATUSES = ("ok", "missed", "diverged", "singular", "limited", "not-converged")
 #: Most bytes a result file may unpack to [B] (also at most half the free memory, checked first).
@@ -126,6 +126,10 @@ class Result:
         saturated: Joints held at a limit in each step, shape (K, nv); shape (K, 0) when the
             run kept no limits (or the file predates them).
         task_scale: Task scale s ∈ [0, 1] of each step (1: the whole task followed), shape (K,).
+            With a stack's priorities, the scale of the level the SNS scaled.
+        level_scale: A stack with priority levels under the SNS limits: the scale of each level
+            in each step, shape (K, L): 1 above the level scaled, its s there and 0 below (those
+            dropped), the minimum over the step's Δθ[k] and Δθ[k+1]; shape (K, 0) otherwise.
     """
 
     t: NDArray[np.float64]
@@ -148,6 +152,7 @@ class Result:
     warnings: tuple[dict[str, Any], ...] = ()
     saturated: NDArray[np.bool_] | None = None
     task_scale: NDArray[np.float64] | None = None
+    level_scale: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         # immutable in fact, not only frozen: read-only arrays and mappings
@@ -167,6 +172,8 @@ class Result:
             object.__setattr__(self, "saturated", read_only(np.zeros((steps, 0), dtype=bool)))
         if self.task_scale is None:
             object.__setattr__(self, "task_scale", read_only(np.ones(steps)))
+        if self.level_scale is None:
+            object.__setattr__(self, "level_scale", read_only(np.ones((steps, 0))))
 
     @property
     def final_error_norm(self) -> float:
@@ -448,6 +455,9 @@ def _check_shapes(
         bad.append("saturated")
     if "task_scale" in optional and optional["task_scale"].shape != (max(rows - 1, 0),):
         bad.append("task_scale")
+    level_scale = optional.get("level_scale")
+    if level_scale is not None and (level_scale.ndim != 2 or level_scale.shape[0] != max(rows - 1, 0)):
+        bad.append("level_scale")
     if rows < 1 or bad:
         raise ResultFileError(
             f"{str(source)!r} has inconsistent arrays {bad or ['t']}; it is damaged or from another program"

@@ -277,6 +277,7 @@ def assess(
     max_speed: NDArray[np.float64] | None = None,
     saturated: NDArray[np.bool_] | None = None,
     task_scale: NDArray[np.float64] | None = None,
+    level_scale: NDArray[np.float64] | None = None,
     measures: NDArray[np.float64] | None = None,
     unkept_limits: JointLimits | None = None,
     limits_moved_path: bool = False,
@@ -303,6 +304,8 @@ def assess(
             default, and where it is ``inf`` (a bound not kept is still warned about).
         saturated: Joints held at a bound per step, shape (K, nv), if limits were kept.
         task_scale: Task scale per step, shape (K,), if limits were kept.
+        level_scale: A prioritized stack's scale per level and step, shape (K, L), if kept (the
+            warning of a scaled task then names the lowest scale of each level).
         measures: σ_min/σ_max per row of ``q``, if already computed.
         unkept_limits: Position limits the run did not keep: crossing them is warned about.
         limits_moved_path: Whether the limits changed the motion without a task scale (a
@@ -346,7 +349,7 @@ def assess(
     speed_warnings, runaway = _speed_warnings(model, q, dt, speeds, names, near)
     warnings += speed_warnings
     if saturated is not None and task_scale is not None:
-        warnings += _limit_warnings(saturated, task_scale, names, clamped=limits_moved_path)
+        warnings += _limit_warnings(saturated, task_scale, names, clamped=limits_moved_path, level_scale=level_scale)
     if unkept_limits is not None:
         warnings += _crossed_limits(unkept_limits, q)
     on_limits = _joints_on_limits(q[0], kept_limits) if q.size else []
@@ -702,7 +705,8 @@ def _out_of_reach(
 
 
 def _limit_warnings(
-    saturated: NDArray[np.bool_], task_scale: NDArray[np.float64], names: tuple[str, ...], *, clamped: bool = False
+    saturated: NDArray[np.bool_], task_scale: NDArray[np.float64], names: tuple[str, ...], *, clamped: bool = False,
+    level_scale: NDArray[np.float64] | None = None,
 ) -> list[dict[str, object]]:
     """What the joint limits did: joints held at a bound (or clipped), and steps with the task scaled down."""
     warnings = []
@@ -728,8 +732,19 @@ def _limit_warnings(
         warnings.append(_warning(int(scaled[0]), "limit", (
             f"no joint set could follow the task inside the limits in {scaled.size} steps (first k={int(scaled[0])}): "
             f"the task velocity was scaled, down to {max(float(task_scale[worst]), 0.0) + 0.0:.3g} at k={worst}"
+            + _level_scales_text(level_scale)
         )))
     return warnings
+
+
+def _level_scales_text(level_scale: NDArray[np.float64] | None) -> str:
+    """``"; lowest scale per priority level: 1: 1, 2: 0.41"`` for a prioritized stack, else ``""``."""
+    if level_scale is None or level_scale.ndim != 2 or level_scale.shape[1] < 2 or not level_scale.shape[0]:
+        return ""
+    lowest = np.min(level_scale, axis=0)
+    return "; lowest scale per priority level: " + ", ".join(
+        f"{level + 1}: {max(float(value), 0.0) + 0.0:.3g}" for level, value in enumerate(lowest)
+    )
 
 
 def _crossed_limits(limits: JointLimits, q: NDArray[np.float64]) -> list[dict[str, object]]:

@@ -272,6 +272,8 @@ class LimitRecorder:
     Attributes:
         saturated: Shape (N, nv).
         task_scale: Shape (N,).
+        level_scale: A prioritized stack's scale per level under the SNS limits, shape (N, L);
+            shape (N, 0) otherwise.
     """
 
     def __init__(
@@ -280,6 +282,9 @@ class LimitRecorder:
         self.stepper = stepper
         self.saturated = np.zeros((n_steps, stepper.law.task.model.nv), dtype=bool)
         self.task_scale = np.ones(n_steps)
+        integrator = stepper.integrator
+        levels = integrator.last_level_scale.size if isinstance(integrator, SaturatingIntegrator) else 0
+        self.level_scale = np.ones((n_steps, levels))
         self.callback = callback
         #: The clamp's summary log (``result.meta["limits"]``), with ``mode="clamp"``.
         clamping = stepper.mode == "clamp" and stepper.joint_limits is not None
@@ -291,6 +296,9 @@ class LimitRecorder:
         if held is not None:
             self.saturated[k] = held
             self.task_scale[k] = scale
+        integrator = self.stepper.integrator
+        if self.level_scale.shape[1] and isinstance(integrator, SaturatingIntegrator):
+            self.level_scale[k] = integrator.last_level_scale
         if self.log is not None and isinstance(self.stepper.integrator.space, LimitedSpace):
             self.log.record(k, self.stepper.integrator.space)
         if self.callback is not None:
@@ -308,6 +316,9 @@ class LimitRecorder:
             steps = min(held.shape[0], self.saturated.shape[0])
             self.saturated[:steps] = held[:steps]
             self.task_scale[:steps] = scale[:steps]
+            level_scale = np.asarray(records.get("level_scale", np.zeros((0, 0))), dtype=float)
+            if self.level_scale.shape[1] and level_scale.size:
+                self.level_scale[:steps] = level_scale[:steps]
             return
         clamped = np.asarray(records.get("clamped", np.zeros((0, 0))), dtype=bool)
         v_of_q = self.stepper._v_of_q
@@ -347,6 +358,7 @@ def judge(
     if saturated is not None:
         saturated[:, stepper.held_coordinates()] = False  # a held base is a choice, not a limit
     task_scale = recorder.task_scale[:steps].copy() if limited and recorder is not None else None
+    level_scale = recorder.level_scale[:steps].copy() if limited and recorder is not None else None
     singular_stop = bool(result.stop_reason) and result.stop_reason.startswith(SingularJacobian.MESSAGE_START)
     solver_name = str(getattr(stepper.solver, "name", "fixed-point"))
     gain = Gain(float(stepper.law.alpha), stepper.method.name, float(stepper.method.weight),
@@ -358,7 +370,7 @@ def judge(
         stopped_singular=singular_stop,
         stop_step=result.stop_step,
         tolerance=tolerance_obj,
-        max_speed=stepper.max_speed, saturated=saturated, task_scale=task_scale,
+        max_speed=stepper.max_speed, saturated=saturated, task_scale=task_scale, level_scale=level_scale,
         unkept_limits=_unkept_limits(stepper),
         limits_moved_path=stepper.mode == "clamp" and saturated is not None and bool(saturated.any()),
         measures=measures,
@@ -382,6 +394,7 @@ def judge(
         warnings=verdict.warnings,
         saturated=saturated if saturated is not None else np.zeros((steps, nv), dtype=bool),
         task_scale=task_scale if task_scale is not None else np.ones(steps),
+        level_scale=level_scale,
     )
 
 

@@ -478,3 +478,36 @@ def test_a_prioritized_stack_under_tight_limits_scales_its_lowest_level_first(pa
             if 0.0 < scale < 1.0 and miss < 1e-9 and whole_miss > 1e-3:
                 kept_whole += 1
     assert kept_whole >= 1, "no box scaled the lower level alone: the test would not test it"
+
+
+def test_the_sns_scale_of_each_priority_level_is_recorded(panda, tmp_path):
+    """Speed limits too tight for a big turn: the hand (level 1) is followed whole and the turn (level 2) scaled.
+
+    Result.level_scale holds that per step (core and reference alike), the warning names each level's
+    lowest scale, the result file keeps it, and a single task records none.
+    """
+    from clik_pin import reference
+
+    q0 = defaults.start_posture(clik_pin.load_robot("panda")).q
+    stack = TaskStack([StackedTask(PositionTask(panda, "panda_hand"), "hand", 1.0, 1),
+                       StackedTask(OrientationTask(panda, "panda_hand"), "grip", 1.0, 2)])
+    target = stack.value(panda.createData(), q0)
+    target[stack.member("hand").values] += [0.1, 0.0, 0.1]
+    target[stack.member("grip").values] = [0.0, 0.0, 0.0, 1.0]  # a 180° turn
+    options = dict(task=stack, method="it", alpha=5.0, warn=False, velocity_limits=np.full(panda.nv, 0.3))
+    core = clik_pin.run("panda", None, target, q0, **options)
+    plain = reference.run("panda", None, target, q0, **options)
+    assert core.level_scale.shape == (core.n_steps, 2)
+    np.testing.assert_allclose(core.level_scale, plain.level_scale, rtol=0, atol=1e-9)
+    hand, turn = core.level_scale[:, 0], core.level_scale[:, 1]
+    scaled = turn < 1.0
+    assert np.all(hand == 1.0) and scaled.sum() > 20
+    np.testing.assert_array_equal(core.task_scale[scaled], turn[scaled])  # the scaled level's s
+    hand_rows = stack.member("hand").rows
+    assert np.abs(core.error[:, hand_rows]).max() < 1e-3 < np.abs(core.error[:, stack.member("grip").rows]).max()
+    message = next(w["message"] for w in core.warnings if "scaled" in w["message"])
+    assert f"lowest scale per priority level: 1: 1, 2: {turn.min():.3g}" in message
+    core.save(tmp_path / "stack.npz")
+    np.testing.assert_array_equal(clik_pin.load_result(tmp_path / "stack.npz").level_scale, core.level_scale)
+    alone = clik_pin.run("panda", "panda_hand", target[stack.member("hand").values], q0, task="position", warn=False)
+    assert alone.level_scale.shape == (alone.n_steps, 0)
