@@ -142,16 +142,22 @@ def test_newton_stack_derivative_eq_26_against_finite_differences(panda):
                        StackedTask(OrientationTask(panda, "panda_hand"), "grip", 0.25)])
     law, solver = core_and_law(stack, alpha=alpha)
     for q in configurations(panda, stack, count=3):
-        x, _ = solver.task_kinematics(q)
-        x_d = solver.task_integrate(x, np.linspace(0.05, -0.08, stack.dim))
-        dx_d = np.linspace(0.2, -0.1, stack.dim)
-        exact = solver.law_velocity_jacobian(q, x_d, dx_d, True)
-        fd = tangent_fd(panda, lambda qq, x_d=x_d, dx_d=dx_d: solver.law_velocity(qq, x_d, dx_d), q)
-        np.testing.assert_allclose(exact, fd, rtol=0, atol=1e-5)
-        law.path = DesiredPath(x_d=np.stack([x_d, x_d]), dx_d=np.stack([dx_d, dx_d]), dt=0.01)
-        kinematics = law.evaluate(q)
-        reference = law.velocity_jacobian(kinematics, law.velocity(kinematics, 0), 0)
-        np.testing.assert_allclose(exact, reference, rtol=0, atol=1e-10)
+        check_law_derivative(panda, law, solver, q, *sample(solver, stack, q), fd_tol=1e-5)
+
+
+def check_law_derivative(model, law, solver, q, x_d, dx_d, fd_tol):
+    """The core's ∂Δθ/∂θ at one sample against central differences of its Δθ(θ) and against the reference's.
+
+    Returns the core's derivative and the reference law's kinematics at q.
+    """
+    exact = solver.law_velocity_jacobian(q, x_d, dx_d, True)
+    fd = tangent_fd(model, lambda qq: solver.law_velocity(qq, x_d, dx_d), q)
+    np.testing.assert_allclose(exact, fd, rtol=0, atol=fd_tol)
+    law.path = DesiredPath(x_d=np.stack([x_d, x_d]), dx_d=np.stack([dx_d, dx_d]), dt=0.01)
+    kinematics = law.evaluate(q)
+    reference = law.velocity_jacobian(kinematics, law.velocity(kinematics, 0), 0)
+    np.testing.assert_allclose(exact, reference, rtol=0, atol=1e-10)
+    return exact, kinematics
 
 
 def prioritized_case(model, case):
@@ -195,18 +201,12 @@ def test_newton_prioritized_stack_derivative_against_finite_differences(panda, c
     """∂Δθ/∂θ through the levels' recursion, projectors and damping included, against central differences.
 
     The core against finite differences of its own Δθ(θ) and against the reference's derivative;
-    the derivative of one weighted level (what a missing projector term would leave) is far off.
+    quasi-Newton's −αJ#J is far from it (the test would notice a derivative that fell back to it).
     """
     stack, law, solver = prioritized_case(panda, case)
     for q in configurations(panda, stack.members[0].task, count=3):  # the first level well conditioned
         x_d, dx_d = sample(solver, stack, q)
-        exact = solver.law_velocity_jacobian(q, x_d, dx_d, True)
-        fd = tangent_fd(panda, lambda qq, x_d=x_d, dx_d=dx_d: solver.law_velocity(qq, x_d, dx_d), q)
-        np.testing.assert_allclose(exact, fd, rtol=0, atol=1e-6)
-        law.path = DesiredPath(x_d=np.stack([x_d, x_d]), dx_d=np.stack([dx_d, dx_d]), dt=0.01)
-        kinematics = law.evaluate(q)
-        reference = law.velocity_jacobian(kinematics, law.velocity(kinematics, 0), 0)
-        np.testing.assert_allclose(exact, reference, rtol=0, atol=1e-10)
+        exact, kinematics = check_law_derivative(panda, law, solver, q, x_d, dx_d, fd_tol=1e-6)
         if case == "damped":  # level 2 full rank with 0 < σ_min < ε: λ varies with θ
             block = (law.inverse.row_scale[:, None] * kinematics.jacobian)[3:6]
             high = law.inverse.row_scale[:3, None] * kinematics.jacobian[:3]
