@@ -3,7 +3,9 @@
 A run is built once (:func:`prepare_run`: robot, task, path, stepper, the parameters and
 provenance the result records), run by the core (:func:`clik_pin.backend.simulate_core`), and
 judged (:func:`clik_pin.stepping.judge`). :mod:`clik_pin.reference` runs the same prepared run
-on the plain-Python reference numerics, for the tests.
+on the plain-Python reference numerics, for the tests. :class:`GainRuns` runs one prepared
+problem at many gains α and returns the core's records without a verdict (for sweeps whose rows
+hold none, as the paper reproduction's).
 """
 
 from __future__ import annotations
@@ -22,19 +24,19 @@ import pinocchio as pin
 from clik_pin import defaults
 from clik_pin._version import __version__
 from clik_pin.backend import check_covered, simulate_core
-from clik_pin.exceptions import ClikError, InvalidArgument
+from clik_pin.exceptions import ClikError, InvalidArgument, SingularJacobian
 from clik_pin.integrators import StepRecord
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.law import ClikLaw
 from clik_pin.paths import DesiredPath, geodesic
 from clik_pin.poses import task_value
-from clik_pin.result import Result
+from clik_pin.result import Result, RunRecord
 from clik_pin.robot import Robot, load_robot
 from clik_pin.spec import ClikSpec
 from clik_pin.stepping import LimitRecorder, Stepper, judge, make_stepper
 from clik_pin.stops import StopRule
 from clik_pin.tasks import Task, TaskStack, make_task, value_width
-from clik_pin.validation import as_vector
+from clik_pin.validation import as_vector, non_negative
 
 ON_SINGULAR = ("raise", "stop")
 
@@ -229,6 +231,80 @@ def prepare_run(
         "robot": loaded.describe(),
     }
     return PreparedRun(stepper, q0, params, meta, recorder)
+
+
+class GainRuns:
+    """Runs that differ only in the gain α: built and checked once, each run the core's records, no verdict.
+
+    :func:`run` builds a run's objects, its :class:`~clik_pin.result.Result` and its verdict
+    (:mod:`clik_pin.status`) each time; a sweep whose rows hold no verdict (the paper
+    reproduction's) needs only the core's records of each α. This prepares the run once
+    (:func:`prepare_run` with every check of :func:`run`), and :meth:`records` runs it at any α on
+    the core with the same configuration :func:`run` gives it (the law of eq. 8-9 at that α, the
+    same method, solver, inverse and limits), after the same checks of α (≥ 0, and an iteration
+    budget M = ⌊5(1+α)⌋ that fits, eq. 52).
+
+    Args:
+        robot, frame, path, q0, spec: As :func:`run` (``spec.alpha`` is the α of the checks made here).
+        on_singular: As :func:`run`.
+        stop_rule: Divergence limits.
+
+    Raises:
+        ClikError: For bad input, as :func:`run` raises it.
+    """
+
+    def __init__(
+        self,
+        robot: str | pin.Model | pin.RobotWrapper | Robot | None,
+        frame: str | int | None,
+        path: DesiredPath,
+        q0: npt.ArrayLike | None,
+        spec: ClikSpec,
+        *,
+        on_singular: str = "raise",
+        stop_rule: StopRule | None = None,
+    ) -> None:
+        prepared = prepare_run(robot, frame, path, q0, spec, on_singular=on_singular)
+        check_covered(prepared.law, prepared.implicit_solver, prepared.space)
+        self.prepared = prepared
+        self.spec = spec
+        self.on_singular = on_singular
+        self.stop_rule = stop_rule or StopRule()
+        rule = getattr(prepared.stepper.solver, "rule", None)
+        #: The iteration rule whose budget each α must fit (implicit methods), else ``None``.
+        self._rule = rule if prepared.stepper.method.implicit else None
+
+    def law(self, alpha: float) -> ClikLaw:
+        """The run's law at gain ``alpha`` (its task, path and inverse; the template's ``pin.Data``).
+
+        Raises:
+            InvalidArgument: For a negative or non-finite α, or one whose iteration budget does not fit.
+        """
+        gain = non_negative(alpha, "alpha", " [1/s]")
+        if self._rule is not None:
+            self._rule.budget(gain)
+        law = self.prepared.law
+        return ClikLaw(law.task, law.path, gain, inverse=self.spec.inverse, data=law.data)
+
+    def records(self, alpha: float, law: ClikLaw | None = None) -> RunRecord:
+        """The core's records of the run at gain ``alpha`` (``law``: :meth:`law` of it, if already made).
+
+        ``diverged`` is as a :class:`~clik_pin.result.Result` has it (a stop at a singular
+        Jacobian is not a divergence); ``params`` and ``meta`` are empty (a row does not hold them).
+
+        Raises:
+            InvalidArgument: As :meth:`law`.
+            SingularJacobian: With ``on_singular="raise"``.
+        """
+        law = law if law is not None else self.law(alpha)
+        prepared = self.prepared
+        records = simulate_core(
+            law, prepared.stepper.method, prepared.implicit_solver, prepared.space, prepared.q0,
+            on_singular=self.on_singular, stop_rule=self.stop_rule, params={}, meta={},
+            bounds=prepared.stepper.bounds,
+        )
+        singular = bool(records.stop_reason) and records.stop_reason.startswith(SingularJacobian.MESSAGE_START)
+        return records._replace(diverged=records.diverged and not singular) if singular else records
 
 
 def run_batch(

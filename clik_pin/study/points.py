@@ -22,6 +22,7 @@ import hashlib
 import json
 import math
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any, ClassVar, Protocol
@@ -233,6 +234,11 @@ class RowLayout:
     failures: str = "row"
     summaries: tuple[Callable[[Any, Any, Built], Row], ...] = ()
 
+    @property
+    def verdict(self) -> bool:
+        """Whether the rows hold the run's verdict (a ``verdict`` column): only then is a run judged."""
+        return "verdict" in self.schema.column_types
+
     def row(self, summary: Row) -> Row:
         """The row of ``summary``: the schema's columns, in order."""
         sources = dict(self.sources)
@@ -442,13 +448,63 @@ def _inverse(name: str, damping: float | None) -> Any:
     return make_inverse(name, damping)
 
 
+def _spec(
+    built: Built, inverse: Any, method: str, theta: float | None, alpha: float, solver: str, iterations: str,
+    limits: bool | str, free_base: bool,
+) -> Any:
+    """The :class:`~clik_pin.spec.ClikSpec` of a point on its built problem (explicit methods take no solver)."""
+    from clik_pin.spec import ClikSpec
+
+    implicit = get_method(method, theta).implicit
+    return ClikSpec(
+        task=built.task,
+        method=method,
+        theta=theta,
+        alpha=alpha,
+        solver=solver if implicit else "fixed-point",
+        iterations=iterations if implicit else "paper",
+        inverse=inverse,
+        limits=limits,
+        free_base=free_base,
+    )
+
+
+#: :func:`_gain_runs`' cache: (problem, method, ϑ, solver, iterations) → GainRuns, oldest first.
+_GAIN_RUNS: OrderedDict[tuple[object, ...], Any] = OrderedDict()
+_GAIN_RUNS_SIZE = 64
+
+
+def _gain_runs(problem: Problem, method: str, theta: float | None, solver: str, iterations: str, alpha: float) -> Any:
+    """The runs of one problem and method setting at any α (:class:`clik_pin.simulate.GainRuns`), once per process.
+
+    Set up (and checked) with the first point's ``alpha``, which is not part of the key: each run
+    checks its own α (:meth:`~clik_pin.simulate.GainRuns.law`).
+    """
+    from clik_pin.simulate import GainRuns
+
+    key = (problem, method, theta, solver, iterations)
+    runs = _GAIN_RUNS.get(key)
+    if runs is None:
+        built = build_problem(problem)
+        spec = _spec(built, _inverse(problem.inverse, problem.damping), method, theta, alpha, solver, iterations,
+                     problem.limits, problem.free_base)
+        runs = _GAIN_RUNS[key] = GainRuns(built.robot, built.task.frame, built.path, built.q0, spec,
+                                          on_singular="stop")
+        while len(_GAIN_RUNS) > _GAIN_RUNS_SIZE:
+            _GAIN_RUNS.popitem(last=False)
+    return runs
+
+
 def evaluate_point(point: RunPoint, bound: bool = True) -> Row:
     """Run one point and summarise it as a row of its layout (``point.layout``, see :class:`RowLayout`).
 
     The one evaluator of studies and of the reproduction: the run is :func:`clik_pin.run` on the
     point's problem (built once per process, :func:`build_problem`) with ``on_singular="stop"``
     and no warnings (a sweep records verdicts in its rows); a run that blows up or meets a
-    singular Jacobian is kept and marked ``diverged``.
+    singular Jacobian is kept and marked ``diverged``. A layout without a ``verdict`` column (the
+    reproduction's, :attr:`RowLayout.verdict`) has nothing to judge: its run is the core's records
+    of the same run, on a :class:`clik_pin.simulate.GainRuns` set up once per problem and method
+    setting (the same rows, without building and judging a ``Result`` per point).
 
     Args:
         point: What to run.
@@ -463,7 +519,6 @@ def evaluate_point(point: RunPoint, bound: bool = True) -> Row:
     """
     from clik_pin.law import ClikLaw
     from clik_pin.simulate import run
-    from clik_pin.spec import ClikSpec
     from clik_pin.study.theorem1 import run_bound
 
     layout = point.layout
@@ -479,22 +534,20 @@ def evaluate_point(point: RunPoint, bound: bool = True) -> Row:
     summary.update({name: math.nan for name, kind in layout.schema.column_types.items()
                     if kind is float and name not in summary})
     started = time.perf_counter()
+    law = None
     try:
         built = build_problem(problem)
         inverse = _inverse(problem.inverse, problem.damping)
-        spec = ClikSpec(
-            task=built.task,
-            method=point.method,
-            theta=point.theta,
-            alpha=point.alpha,
-            solver=point.solver if method.implicit else "fixed-point",
-            iterations=point.iterations if method.implicit else "paper",
-            inverse=inverse,
-            limits=problem.limits,
-            free_base=problem.free_base,
-        )
-        # a sweep records verdicts in its rows, not as warnings
-        result = run(built.robot, built.task.frame, built.path, built.q0, spec, on_singular="stop", warn=False)
+        if layout.verdict:
+            spec = _spec(built, inverse, point.method, point.theta, point.alpha, point.solver, point.iterations,
+                         problem.limits, problem.free_base)
+            # a sweep records verdicts in its rows, not as warnings
+            result: Any = run(built.robot, built.task.frame, built.path, built.q0, spec, on_singular="stop",
+                              warn=False)
+        else:  # no verdict to judge: the core's records of a run set up once per setting
+            runs = _gain_runs(problem, point.method, point.theta, point.solver, point.iterations, point.alpha)
+            law = runs.law(point.alpha)
+            result = runs.records(point.alpha, law)
     except Exception as error:  # noqa: BLE001 - a point that fails is a row, never a lost chunk
         if layout.failures == "raise":
             raise
@@ -506,8 +559,9 @@ def evaluate_point(point: RunPoint, bound: bool = True) -> Row:
     ratios = result.ratio[np.isfinite(result.ratio)]
     summary.update(
         frame=built.task.frame,
-        verdict=str(result.status),  # clik_pin.status: ok, missed, diverged, singular, limited
-        max_error_norm=result.max_error_norm,
+        # clik_pin.status: ok, missed, diverged, singular, limited
+        verdict=str(result.status) if layout.verdict else None,
+        max_error_norm=float(np.max(np.linalg.norm(result.error, axis=1))),  # Result.max_error_norm
         final_error_norm=float(np.linalg.norm(result.error[-1])),
         steps_done=result.n_steps,
         diverged=result.diverged,
@@ -525,7 +579,9 @@ def evaluate_point(point: RunPoint, bound: bool = True) -> Row:
     explicit_columns = any(name in layout.schema.column_types for name in EXPLICIT_BOUND_COLUMNS)
     if bound and (method.implicit or explicit_columns):
         try:
-            quantities = run_bound(result, ClikLaw(built.task, built.path, point.alpha, inverse=inverse))
+            if law is None:
+                law = ClikLaw(built.task, built.path, point.alpha, inverse=inverse)
+            quantities = run_bound(result, law)
         except (NotImplementedError, ClikError):
             quantities = None  # the task has no Jacobian derivatives: not measured
         if quantities is not None:

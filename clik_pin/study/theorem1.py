@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 
 from clik_pin.backend import run_bound_records
 from clik_pin.law import ClikLaw
-from clik_pin.result import Result
+from clik_pin.result import Result, RunRecord
 
 
 @dataclass(frozen=True)
@@ -106,14 +106,14 @@ def inf_norm(matrix: NDArray[np.float64]) -> float:
     return float(np.max(np.sum(np.abs(matrix), axis=-1)))
 
 
-def run_bound(result: Result, law: ClikLaw) -> RunBound:
+def run_bound(result: Result | RunRecord, law: ClikLaw) -> RunBound:
     """Evaluate Theorem 1's η, ν, ‖Δθ[k+1]‖∞ and the exact map derivative along ``result``.
 
     Computed by the compiled core (``theorem1.hpp``; :func:`clik_pin.reference.run_bound` is the
     readable version the tests hold it against).
 
     Args:
-        result: A run (θ[0..K] in ``result.q``).
+        result: A run, or its records (θ[0..K] in ``result.q``).
         law: The law of the run (its task, path, gain α and inverse): Δθ[k+1] is
             ``law.velocity(law.evaluate(θ[k+1]), k+1)``.
 
