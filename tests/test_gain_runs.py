@@ -9,6 +9,7 @@ that ``evaluate_point`` takes the plain route through ``clik_pin.run``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -49,6 +50,11 @@ class UnjudgedStudyPoint(StudyPoint):
     layout: ClassVar[RowLayout] = UNJUDGED_STUDY
 
 
+def _judged(point: SweepPoint) -> JudgedPoint:
+    """The same point, judged."""
+    return JudgedPoint(**{field.name: getattr(point, field.name) for field in dataclasses.fields(point)})
+
+
 def _differences(fast: dict[str, Any], plain: dict[str, Any]) -> list[tuple[str, Any, Any]]:
     """The columns (but the wall time and the verdict) whose values or types differ; NaN equals NaN."""
     found = []
@@ -79,11 +85,11 @@ def test_reproduction_rows_of_the_records_route_equal_the_judged_route() -> None
     assert {point.method for point in points} == {"ee", "ie", "et", "it", "theta"}
     for point in points:
         fast = evaluate_point(point)
-        plain = evaluate_point(JudgedPoint(**point.__dict__))
+        plain = evaluate_point(_judged(point))
         assert "verdict" not in fast and plain["verdict"]
         assert _differences(fast, plain) == [], point
         fast_no_bound = evaluate_point(point, bound=False)
-        assert _differences(fast_no_bound, evaluate_point(JudgedPoint(**point.__dict__), bound=False)) == [], point
+        assert _differences(fast_no_bound, evaluate_point(_judged(point), bound=False)) == [], point
 
 
 def test_reproduction_rows_are_not_judged(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -167,3 +167,20 @@ def test_grid_checks_the_first_singular_reference() -> None:
     point = grid(["ee"], [1.0], first_singular=[0, 1, 0])[0]
     assert point.first_singular == (0.0, 1.0, 0.0) and point.key == SweepPoint("ee", 1.0, solver="-",
                                                                                 iterations="-").key
+
+
+def test_point_keys_are_computed_once_and_do_not_change_equality_or_pickles() -> None:
+    import pickle
+
+    from clik_pin.study.points import Problem, StudyPoint
+
+    problem = Problem(offset=(0.1, 0.0, 0.0))
+    study = StudyPoint(problem, "it", 2.0)
+    paper = SweepPoint("it", 2.0, scenario="paper-consistent")
+    for point in (problem, study, paper):
+        assert point.key is point.key  # cached: the sweep engine asks for it many times per point
+    assert StudyPoint(Problem(offset=(0.1, 0.0, 0.0)), "it", 2.0) == study  # a fresh one, key not yet computed
+    assert hash(SweepPoint("it", 2.0, scenario="paper-consistent")) == hash(paper)
+    for point in (study, paper):
+        copy = pickle.loads(pickle.dumps(point))
+        assert copy == point and copy.key == point.key

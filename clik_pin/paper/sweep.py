@@ -173,10 +173,10 @@ class SweepPoint:
         """``"it"``, ``"theta=0.65"`` ...: the method as tables and legends name it."""
         return get_method(self.method, self.theta).label
 
-    @property
+    @functools.cached_property
     def key(self) -> tuple[str, ...]:
-        """The point's identity in a CSV: scenario, method, ϑ, α, solver, iterations as text."""
-        return SCHEMA.key(self.__dict__)
+        """The point's identity in a CSV: scenario, method, ϑ, α, solver, iterations as text (computed once)."""
+        return SCHEMA.key({name: getattr(self, name) for name in KEY_COLUMNS})
 
     @property
     def problem(self) -> Problem:

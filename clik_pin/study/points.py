@@ -100,9 +100,9 @@ class Problem:
                 f"got {', '.join(given) or 'none'}"
             )
 
-    @property
+    @functools.cached_property
     def key(self) -> str:
-        """A short identity of the problem (12 hex digits of the SHA-1 of its fields).
+        """A short identity of the problem (12 hex digits of the SHA-1 of its fields), computed once.
 
         The fields a task file added (``tasks``, ``tasks_source``, ``free_base``) enter only when
         set, so a single-task problem keeps the key it had before them (its CSVs resume).
@@ -320,9 +320,9 @@ class StudyPoint:
         """``"it"``, ``"theta=0.65"`` ...: the method as tables name it."""
         return get_method(self.method, self.theta).label
 
-    @property
+    @functools.cached_property
     def key(self) -> tuple[str, ...]:
-        """The point's identity in a CSV (:data:`KEY_COLUMNS`)."""
+        """The point's identity in a CSV (:data:`KEY_COLUMNS`), computed once (the sweep engine asks often)."""
         return SCHEMA.key(self.fields())
 
     def fields(self) -> Row:
