@@ -184,3 +184,22 @@ def test_point_keys_are_computed_once_and_do_not_change_equality_or_pickles() ->
     for point in (study, paper):
         copy = pickle.loads(pickle.dumps(point))
         assert copy == point and copy.key == point.key
+
+
+def test_csv_cells_of_every_value_type() -> None:
+    from clik_pin.study.sweep import Schema, csv_text
+
+    schema = Schema({"name": str, "x": float, "n": int, "flag": bool}, ("name",))
+    rows = [
+        {"name": "a", "x": 0.1, "n": 3, "flag": True},
+        {"name": "b", "x": np.float64(1e-17), "n": np.int64(-2), "flag": np.bool_(False), "extra": None},
+        {"name": "c", "x": math.nan, "n": None, "flag": None, "later": math.inf, "extra": np.float32(0.5)},
+        {"name": np.str_("d"), "x": -math.inf, "n": 0, "flag": False},
+    ]
+    assert csv_text(rows, schema).splitlines() == [
+        "name,x,n,flag,extra,later",
+        "a,0.1,3,true,,",
+        "b,1e-17,-2,false,,",
+        "c,nan,,,0.5,inf",
+        "d,-inf,0,false,,",
+    ]

@@ -74,7 +74,10 @@ class Decomposition:
     def as_dict(self) -> dict[str, float]:
         """``{"max_reg", "max_sin1", "max_sin2", "log10_reg", "log10_sin1", "log10_sin2"}``."""
         out: dict[str, float] = {}
-        for name, value, log in zip(DIRECTIONS, self.maxima, self.log10_maxima, strict=True):
+        maxima = self.maxima
+        with np.errstate(divide="ignore"):
+            logs = np.log10(maxima)  # log10_maxima, without computing the maxima again
+        for name, value, log in zip(DIRECTIONS, maxima, logs, strict=True):
             out[f"max_{name}"] = float(value)
             out[f"log10_{name}"] = float(log)
         return out

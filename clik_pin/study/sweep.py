@@ -338,6 +338,12 @@ def _ordered(points: Sequence[Point], done: dict[tuple[str, ...], Row]) -> list[
 
 
 def _format(value: Any) -> str:
+    """A CSV cell: ``""`` for ``None``, ``true``/``false``, a float's shortest repr, else ``str``."""
+    kind = type(value)
+    if kind is float:  # most cells: no isinstance chain for them
+        return repr(value)
+    if kind is str:
+        return value
     if value is None:
         return ""
     if isinstance(value, (bool, np.bool_)):
@@ -365,13 +371,17 @@ def _parse(text: str, kind: type) -> Any:
 def csv_text(rows: Sequence[Row], schema: Schema) -> str:
     """The rows as CSV text: the schema's columns first, then any extra keys in order of appearance."""
     names = list(schema.columns)
+    known = set(names)
     for row in rows:
-        names.extend(name for name in row if name not in names)
+        if not row.keys() <= known:
+            for name in row:
+                if name not in known:
+                    known.add(name)
+                    names.append(name)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(names)
-    for row in rows:
-        writer.writerow([_format(row.get(name)) for name in names])
+    writer.writerows([_format(row.get(name)) for name in names] for row in rows)
     return buffer.getvalue()
 
 
