@@ -1,26 +1,30 @@
-"""Time ``clik-pin paper`` as a whole command against another checkout's, side by side (issue 19).
+"""Time ``clik-pin paper`` as a whole command against other checkouts', side by side (issue 19).
 
-Each repeat runs both commands once, in alternating order (ours first in even repeats, the
-baseline's first in odd ones), each as ``PYTHON -m clik_pin paper --out <fresh folder> -q`` plus
-``--paper-args``; the report is the median wall time of each and their ratio (ours / baseline).
-Interleaving makes both see the same load of a shared machine; the CPU time of each command
-(its processes' user + system time) is reported too, as what the work costs whatever the load.
+Each repeat runs every command once, each as ``PYTHON -m clik_pin paper --out <fresh folder> -q``
+plus ``--paper-args``, in an order that changes from repeat to repeat (rotated, and reversed in
+odd repeats), so that each command runs first, last and between the others as often as can be;
+the report is the median wall time of each and the ratio of ours to each other's medians.
+Interleaving makes all see the same load of a shared machine; the CPU time of each command (its
+processes' user + system time) is reported too, as what the work costs whatever the load.
 The outputs of the first repeat are compared file by file: equal bytes, or for the CSVs and
 ``summary.json`` equal apart from the wall-time fields (``seconds``), which differ between any
 two runs.
 
 With ``--sweep`` it also times ``clik-pin sweep`` (the reproduction's Fig. 1 grid on the
 bundled arm, ``--no-bound``) on 1 and on 2 worker processes, interleaved the same way, and
-reports the speed-up (time on 1 / time on 2).
+reports the speed-up (time on 1 / time on 2); and the same command with one α (``--alphas 1``:
+the interpreter, the imports, the checks and the CSV, what 2 workers cannot share), and the
+speed-up of the rest ((t1 − t0) / (t2 − t0)).
 
 Usage::
 
     python scripts/bench_paper.py --baseline-python /work/main/.venv/bin/python --out results/bench/paper.json
+    python scripts/bench_paper.py --against main=/work/main/.venv/bin/python --against 1a70444=BASE/bin/python
     python scripts/bench_paper.py --baseline-python OTHER/bin/python --repeats 3 --paper-args "--quick"
     python scripts/bench_paper.py --sweep --repeats 3 --out /tmp/bench_paper.json   # no baseline: ours alone
 
-The baseline's Python must import its own checkout's ``clik_pin`` (a venv whose ``.pth`` or
-editable install points at that checkout); the script prints which ``clik_pin`` each one imports.
+Each other Python must import its own checkout's ``clik_pin`` (a venv whose ``.pth`` or editable
+install points at that checkout); the script prints which ``clik_pin`` each one imports.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ import argparse
 import csv
 import filecmp
 import json
+import math
 import os
 import resource
 import shlex
@@ -101,15 +106,26 @@ def different_files(first: Path, second: Path) -> list[str]:
     return differ
 
 
+def run_order(names: list[str], repeat: int) -> list[str]:
+    """The order of the commands in repeat ``repeat``: rotated by the repeat, reversed in odd repeats.
+
+    Two commands alternate (a b, b a, a b, ...); three run a b c, a c b... so that over the repeats
+    each runs first, last and in the middle.
+    """
+    turn = (repeat // 2) % len(names)
+    rotated = names[turn:] + names[:turn]
+    return rotated if repeat % 2 == 0 else rotated[::-1]
+
+
 def side_by_side(
     commands: dict[str, list[str]], repeats: int, folders: Path, out_flag: str
 ) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
-    """Wall and CPU times of each command per repeat, alternating their order; each run writes a fresh folder."""
+    """Wall and CPU times of each command per repeat, in changing order; each run writes a fresh folder."""
     names = list(commands)
     walls: dict[str, list[float]] = {name: [] for name in names}
     cpus: dict[str, list[float]] = {name: [] for name in names}
     for repeat in range(repeats):
-        for name in names if repeat % 2 == 0 else names[::-1]:
+        for name in run_order(names, repeat):
             target = folders / f"{name}-{repeat}"
             wall, cpu = timed([*commands[name], out_flag, str(target)])
             walls[name].append(wall)
@@ -117,6 +133,34 @@ def side_by_side(
             print(f"  repeat {repeat + 1}/{repeats} {name}: {wall:.2f} s wall, {cpu:.2f} s CPU, load "
                   f"{os.getloadavg()[0]:.1f}", flush=True)
     return walls, cpus
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def one_alpha(command: list[str]) -> list[str]:
+    """``command`` with its gains (``--alpha START STOP STEP`` or ``--alphas ...``) replaced by ``--alphas 1``."""
+    kept: list[str] = []
+    skip = 0
+    for index, word in enumerate(command):
+        if skip:
+            skip -= 1
+            continue
+        if word == "--alpha":
+            skip = 3
+            continue
+        if word == "--alphas":  # its values run up to the next option
+            rest = command[index + 1:]
+            skip = next((i for i, value in enumerate(rest) if value.startswith("-") and not _is_number(value)),
+                        len(rest))
+            continue
+        kept.append(word)
+    return [*kept, "--alphas", "1"]
 
 
 def summary(walls: list[float], cpus: list[float]) -> dict[str, Any]:
@@ -129,7 +173,9 @@ def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and write its JSON."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--python", default=sys.executable, help="our Python (default: this one)")
-    parser.add_argument("--baseline-python", default=None, help="the other checkout's Python (omit: ours alone)")
+    parser.add_argument("--baseline-python", default=None, help="the other checkout's Python, named 'baseline'")
+    parser.add_argument("--against", action="append", default=[], metavar="NAME=PYTHON",
+                        help="another checkout's Python under a name (repeat for several); omit both: ours alone")
     parser.add_argument("--repeats", type=int, default=5, help="runs of each command (default 5)")
     parser.add_argument("--paper-args", default="", help="more options of clik-pin paper, e.g. '--quick'")
     parser.add_argument("--sweep", action="store_true", help="also time clik-pin sweep on 1 and 2 workers")
@@ -141,7 +187,13 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--repeats must be >= 1")
     report: dict[str, Any] = {"repeats": args.repeats, "cpu_count": os.cpu_count(), "paper_args": args.paper_args,
                               "load_average_before": list(os.getloadavg())}
-    pythons = {"ours": args.python, **({"baseline": args.baseline_python} if args.baseline_python else {})}
+    others = {"baseline": args.baseline_python} if args.baseline_python else {}
+    for item in args.against:
+        name, separator, python = item.partition("=")
+        if not separator or not name or not python or name in ("ours", *others):
+            parser.error(f"--against takes NAME=PYTHON with a new name other than 'ours', got {item!r}")
+        others[name] = python
+    pythons = {"ours": args.python, **others}
     report["clik_pin"] = {name: clik_pin_location(python) for name, python in pythons.items()}
     for name, location in report["clik_pin"].items():
         print(f"{name}: {pythons[name]} imports {location}")
@@ -152,24 +204,30 @@ def main(argv: list[str] | None = None) -> int:
         print(f"clik-pin paper {args.paper_args}".rstrip() + f", {args.repeats} repeats:")
         times, cpus = side_by_side(commands, args.repeats, folders, "--out")
         report["paper"] = {name: summary(values, cpus[name]) for name, values in times.items()}
-        if "baseline" in times:
-            ratio = statistics.median(times["ours"]) / statistics.median(times["baseline"])
-            cpu_ratio = statistics.median(cpus["ours"]) / statistics.median(cpus["baseline"])
-            report["paper"].update(ratio=ratio, cpu_ratio=cpu_ratio)
-            report["paper"]["differing_files"] = different_files(folders / "ours-0", folders / "baseline-0")
-            print(f"ours / baseline = {ratio:.3f} wall, {cpu_ratio:.3f} CPU (medians); outputs differ in: "
-                  f"{report['paper']['differing_files'] or 'nothing but wall times'}")
+        for other in others:
+            ratio = statistics.median(times["ours"]) / statistics.median(times[other])
+            cpu_ratio = statistics.median(cpus["ours"]) / statistics.median(cpus[other])
+            differing = different_files(folders / "ours-0", folders / f"{other}-0")
+            suffix = "" if other == "baseline" else f"_{other}"
+            report["paper"].update({f"ratio{suffix}": ratio, f"cpu_ratio{suffix}": cpu_ratio,
+                                    f"differing_files{suffix}": differing})
+            print(f"ours / {other} = {ratio:.3f} wall, {cpu_ratio:.3f} CPU (medians); outputs differ in: "
+                  f"{differing or 'nothing but wall times'}")
         if args.sweep:
             sweep_args = shlex.split(args.sweep_args)
             sweep = [args.python, "-m", "clik_pin", "sweep", *sweep_args]
             commands = {f"workers{n}": [*sweep, "--workers", str(n)] for n in (1, 2)}
-            print(f"clik-pin sweep {args.sweep_args}, 1 vs 2 workers:")
+            commands["one_alpha"] = [*one_alpha(sweep), "--workers", "1"]
+            print(f"clik-pin sweep {args.sweep_args}, 1 vs 2 workers (and one α, the start-up):")
             report["sweep_args"] = args.sweep_args
             times, cpus = side_by_side(commands, args.repeats, folders, "--out")
             report["sweep"] = {name: summary(values, cpus[name]) for name, values in times.items()}
-            speedup = statistics.median(times["workers1"]) / statistics.median(times["workers2"])
-            report["sweep"]["speedup"] = speedup
-            print(f"speed-up on 2 workers = {speedup:.2f} (medians)")
+            one, two, start = (statistics.median(times[name]) for name in ("workers1", "workers2", "one_alpha"))
+            speedup = one / two
+            beyond = (one - start) / (two - start) if two > start else math.inf
+            report["sweep"].update(speedup=speedup, speedup_beyond_start=beyond)
+            print(f"speed-up on 2 workers = {speedup:.2f} (medians); start-up (one α) {start:.2f} s, "
+                  f"the rest {beyond:.2f}x")
     report["load_average_after"] = list(os.getloadavg())
     target = Path(args.out)
     target.parent.mkdir(parents=True, exist_ok=True)

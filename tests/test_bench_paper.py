@@ -33,3 +33,15 @@ def test_outputs_differ_only_beyond_wall_times(tmp_path: Path) -> None:
     assert differ(first, _folder(tmp_path / "d", "0.001", "0.5", 10.0, b"PNG")) == ["paper/fig1.png"]
     (tmp_path / "d" / "extra.md").write_text("x")
     assert "extra.md (only in one)" in differ(first, tmp_path / "d")
+
+
+def test_commands_take_turns_and_the_start_up_sweep_has_one_alpha() -> None:
+    module = _module()
+    orders = [module.run_order(["ours", "main", "base"], repeat) for repeat in range(6)]
+    for position in range(3):  # over six repeats each command runs first, in the middle and last twice
+        assert sorted(order[position] for order in orders) == ["base", "base", "main", "main", "ours", "ours"]
+    assert [module.run_order(["a", "b"], repeat) for repeat in range(2)] == [["a", "b"], ["b", "a"]]
+    sweep = ["py", "-m", "clik_pin", "sweep", "--methods", "ee", "it", "--alpha", "0", "21", "0.1", "--no-bound"]
+    assert module.one_alpha(sweep) == ["py", "-m", "clik_pin", "sweep", "--methods", "ee", "it", "--no-bound",
+                                       "--alphas", "1"]
+    assert module.one_alpha(["py", "sweep", "--alphas", "1", "2", "-q"]) == ["py", "sweep", "-q", "--alphas", "1"]

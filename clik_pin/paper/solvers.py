@@ -242,14 +242,16 @@ def write_solver_report(
     run = functools.partial(
         sweep, executor=executor, workers=workers, resume=resume, progress=progress, evaluate=evaluate
     )
+    # each figure is handed to ``draw`` as soon as its rows are there; the log sweep's (the longer to draw) first,
+    # so that on a pool the last figure to wait for is the shorter one
+    log_rows = run(log_points(scenario, quick), csv_path=paths["log_csv"], description="log-α solver sweep")
+    figures = [draw_on(draw, plot_log_sweep, log_rows, paths["log_png"])]
     points = fig1_points(scenario, quick)
     inverses = {point.inverse for point in points}
     reusable = [without_bound(row) for row in known if row.get("inverse") in inverses]
     fig1_rows = run(points, csv_path=paths["fig1_csv"], description="Fig. 1 per solver",
                     known=reusable)
-    log_rows = run(log_points(scenario, quick), csv_path=paths["log_csv"], description="log-α solver sweep")
-    figures = [draw_on(draw, plot_fig1, fig1_rows, paths["fig1_png"]),
-               draw_on(draw, plot_log_sweep, log_rows, paths["log_png"])]
+    figures.insert(0, draw_on(draw, plot_fig1, fig1_rows, paths["fig1_png"]))
     text = "\n".join(
         [
             f"# Implicit-step solvers on scenario `{scenario}`",
