@@ -203,3 +203,19 @@ def test_csv_cells_of_every_value_type() -> None:
         "c,nan,,,0.5,inf",
         "d,-inf,0,false,,",
     ]
+
+
+def test_reproduction_sweeps_send_the_engines_default_chunks() -> None:
+    from clik_pin.study.sweep import AUTO_CHUNKS
+
+    class Counting(ThreadPoolExecutor):
+        submitted = 0
+
+        def submit(self, *args, **kwargs):  # type: ignore[no-untyped-def, override]
+            Counting.submitted += 1
+            return super().submit(*args, **kwargs)
+
+    points = grid(["ee", "it"], alpha_grid(0, 20, 0.1))  # 402 runs: 101 tasks of 4 before
+    with Counting(max_workers=2) as pool:
+        rows = sweep(points, executor=pool, evaluate=lambda point: {"alpha": point.alpha})
+    assert len(rows) == len(points) and Counting.submitted <= AUTO_CHUNKS

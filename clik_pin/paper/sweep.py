@@ -279,7 +279,7 @@ def sweep(
     resume: bool = False,
     progress: bool | None = None,
     evaluate: Callable[[SweepPoint], dict[str, Any]] | None = None,
-    chunk_size: int = 4,
+    chunk_size: int | None = None,
     checkpoint_seconds: float = CHECKPOINT_SECONDS,
     description: str = "sweep",
     known: Sequence[dict[str, Any]] = (),
@@ -295,7 +295,9 @@ def sweep(
         progress: Show a tqdm bar; by default only when stderr is a terminal.
         evaluate: ``evaluate(point) -> row``; default :func:`evaluate_point` (the points carry
             their inverse and decomposition reference, see :func:`grid`).
-        chunk_size: Points per submitted task.
+        chunk_size: Points per submitted task; ``None``: the engine's default, about
+            :data:`~clik_pin.study.sweep.AUTO_CHUNKS` tasks per sweep (fewer round trips to the
+            workers than a few points per task, the runs still sorted most expensive first).
         checkpoint_seconds: Seconds between CSV rewrites.
         description: Label of the progress bar.
         known: Rows already computed (another sweep's), used for the points they key instead of
