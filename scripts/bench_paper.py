@@ -118,9 +118,12 @@ def run_order(names: list[str], repeat: int) -> list[str]:
 
 
 def side_by_side(
-    commands: dict[str, list[str]], repeats: int, folders: Path, out_flag: str
+    commands: dict[str, list[str]], repeats: int, folders: Path, out_flag: str, loads: list[Any] | None = None
 ) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
-    """Wall and CPU times of each command per repeat, in changing order; each run writes a fresh folder."""
+    """Wall and CPU times of each command per repeat, in changing order; each run writes a fresh folder.
+
+    ``loads``, if given, receives ``[command, repeat, 1-minute load average after it]`` per run.
+    """
     names = list(commands)
     walls: dict[str, list[float]] = {name: [] for name in names}
     cpus: dict[str, list[float]] = {name: [] for name in names}
@@ -130,8 +133,11 @@ def side_by_side(
             wall, cpu = timed([*commands[name], out_flag, str(target)])
             walls[name].append(wall)
             cpus[name].append(cpu)
-            print(f"  repeat {repeat + 1}/{repeats} {name}: {wall:.2f} s wall, {cpu:.2f} s CPU, load "
-                  f"{os.getloadavg()[0]:.1f}", flush=True)
+            load = os.getloadavg()[0]
+            if loads is not None:
+                loads.append([name, repeat, round(load, 2)])
+            print(f"  repeat {repeat + 1}/{repeats} {name}: {wall:.2f} s wall, {cpu:.2f} s CPU, load {load:.1f}",
+                  flush=True)
     return walls, cpus
 
 
@@ -179,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="runs of each command (default 5)")
     parser.add_argument("--paper-args", default="", help="more options of clik-pin paper, e.g. '--quick'")
     parser.add_argument("--sweep", action="store_true", help="also time clik-pin sweep on 1 and 2 workers")
+    parser.add_argument("--sweep-only", action="store_true", help="time clik-pin sweep only (implies --sweep)")
     parser.add_argument("--sweep-args", default=shlex.join(SWEEP_ARGS),
                         help="the sweep's options (default: the Fig. 1 grid, --no-bound)")
     parser.add_argument("--out", default="results/bench/paper.json", help="the JSON report")
@@ -200,27 +207,30 @@ def main(argv: list[str] | None = None) -> int:
     extra = shlex.split(args.paper_args)
     with tempfile.TemporaryDirectory(prefix="bench_paper.") as scratch:
         folders = Path(scratch)
-        commands = {name: [python, "-m", "clik_pin", "paper", "-q", *extra] for name, python in pythons.items()}
-        print(f"clik-pin paper {args.paper_args}".rstrip() + f", {args.repeats} repeats:")
-        times, cpus = side_by_side(commands, args.repeats, folders, "--out")
-        report["paper"] = {name: summary(values, cpus[name]) for name, values in times.items()}
-        for other in others:
-            ratio = statistics.median(times["ours"]) / statistics.median(times[other])
-            cpu_ratio = statistics.median(cpus["ours"]) / statistics.median(cpus[other])
-            differing = different_files(folders / "ours-0", folders / f"{other}-0")
-            suffix = "" if other == "baseline" else f"_{other}"
-            report["paper"].update({f"ratio{suffix}": ratio, f"cpu_ratio{suffix}": cpu_ratio,
-                                    f"differing_files{suffix}": differing})
-            print(f"ours / {other} = {ratio:.3f} wall, {cpu_ratio:.3f} CPU (medians); outputs differ in: "
-                  f"{differing or 'nothing but wall times'}")
-        if args.sweep:
+        if not args.sweep_only:
+            commands = {name: [python, "-m", "clik_pin", "paper", "-q", *extra] for name, python in pythons.items()}
+            print(f"clik-pin paper {args.paper_args}".rstrip() + f", {args.repeats} repeats:")
+            report["paper_loads"] = []
+            times, cpus = side_by_side(commands, args.repeats, folders, "--out", report["paper_loads"])
+            report["paper"] = {name: summary(values, cpus[name]) for name, values in times.items()}
+            for other in others:
+                ratio = statistics.median(times["ours"]) / statistics.median(times[other])
+                cpu_ratio = statistics.median(cpus["ours"]) / statistics.median(cpus[other])
+                differing = different_files(folders / "ours-0", folders / f"{other}-0")
+                suffix = "" if other == "baseline" else f"_{other}"
+                report["paper"].update({f"ratio{suffix}": ratio, f"cpu_ratio{suffix}": cpu_ratio,
+                                        f"differing_files{suffix}": differing})
+                print(f"ours / {other} = {ratio:.3f} wall, {cpu_ratio:.3f} CPU (medians); outputs differ in: "
+                      f"{differing or 'nothing but wall times'}")
+        if args.sweep or args.sweep_only:
             sweep_args = shlex.split(args.sweep_args)
             sweep = [args.python, "-m", "clik_pin", "sweep", *sweep_args]
             commands = {f"workers{n}": [*sweep, "--workers", str(n)] for n in (1, 2)}
             commands["one_alpha"] = [*one_alpha(sweep), "--workers", "1"]
             print(f"clik-pin sweep {args.sweep_args}, 1 vs 2 workers (and one α, the start-up):")
             report["sweep_args"] = args.sweep_args
-            times, cpus = side_by_side(commands, args.repeats, folders, "--out")
+            report["sweep_loads"] = []
+            times, cpus = side_by_side(commands, args.repeats, folders, "--out", report["sweep_loads"])
             report["sweep"] = {name: summary(values, cpus[name]) for name, values in times.items()}
             one, two, start = (statistics.median(times[name]) for name in ("workers1", "workers2", "one_alpha"))
             speedup = one / two
