@@ -193,6 +193,14 @@ def _scenario(
     write_csv(rows1, target / "fig1.csv")
     write_csv(rows2, target / "fig2.csv")
     table = margins(rows)
+    onsets = {label: entry["onset"] for label, entry in table.items()}  # the budget check adds no onset
+    title = f"scenario {scenario!r}"
+    figures = [  # to the pool now, so that it draws them while this process waits for the budget check
+        draw_on(draw, gain_sweep_figure, rows1, FIG1_METHODS, target / "fig1.png",
+              title=f"Fig. 1 (EE, IE, ET, IT), {title}", onsets=onsets),
+        draw_on(draw, gain_sweep_figure, rows2, FIG2_LABELS, target / "fig2.png",
+              title=f"Fig. 2 (ϑ-method), {title}", onsets=onsets),
+    ]
     budget_table: dict[str, dict[str, Any]] = {}
     if budget:
         budget_rows = sweep(
@@ -205,14 +213,6 @@ def _scenario(
         for label, entry in budget_table.items():
             if label in table:
                 table[label]["onset_converged_iteration"] = entry["onset"]
-    onsets = {label: entry["onset"] for label, entry in table.items()}
-    title = f"scenario {scenario!r}"
-    figures = [
-        draw_on(draw, gain_sweep_figure, rows1, FIG1_METHODS, target / "fig1.png",
-              title=f"Fig. 1 (EE, IE, ET, IT), {title}", onsets=onsets),
-        draw_on(draw, gain_sweep_figure, rows2, FIG2_LABELS, target / "fig2.png",
-              title=f"Fig. 2 (ϑ-method), {title}", onsets=onsets),
-    ]
     claims = check_claims(ScenarioData(scenario, rows, table, budget_table))
     write_json(target / "margins.json", table)
     write_text(target / "margins.md", markdown_table(table, ORDER) + "\n")
