@@ -167,3 +167,55 @@ def test_grid_checks_the_first_singular_reference() -> None:
     point = grid(["ee"], [1.0], first_singular=[0, 1, 0])[0]
     assert point.first_singular == (0.0, 1.0, 0.0) and point.key == SweepPoint("ee", 1.0, solver="-",
                                                                                 iterations="-").key
+
+
+def test_point_keys_are_computed_once_and_do_not_change_equality_or_pickles() -> None:
+    import pickle
+
+    from clik_pin.study.points import Problem, StudyPoint
+
+    problem = Problem(offset=(0.1, 0.0, 0.0))
+    study = StudyPoint(problem, "it", 2.0)
+    paper = SweepPoint("it", 2.0, scenario="paper-consistent")
+    for point in (problem, study, paper):
+        assert point.key is point.key  # cached: the sweep engine asks for it many times per point
+    assert StudyPoint(Problem(offset=(0.1, 0.0, 0.0)), "it", 2.0) == study  # a fresh one, key not yet computed
+    assert hash(SweepPoint("it", 2.0, scenario="paper-consistent")) == hash(paper)
+    for point in (study, paper):
+        copy = pickle.loads(pickle.dumps(point))
+        assert copy == point and copy.key == point.key
+
+
+def test_csv_cells_of_every_value_type() -> None:
+    from clik_pin.study.sweep import Schema, csv_text
+
+    schema = Schema({"name": str, "x": float, "n": int, "flag": bool}, ("name",))
+    rows = [
+        {"name": "a", "x": 0.1, "n": 3, "flag": True},
+        {"name": "b", "x": np.float64(1e-17), "n": np.int64(-2), "flag": np.bool_(False), "extra": None},
+        {"name": "c", "x": math.nan, "n": None, "flag": None, "later": math.inf, "extra": np.float32(0.5)},
+        {"name": np.str_("d"), "x": -math.inf, "n": 0, "flag": False},
+    ]
+    assert csv_text(rows, schema).splitlines() == [
+        "name,x,n,flag,extra,later",
+        "a,0.1,3,true,,",
+        "b,1e-17,-2,false,,",
+        "c,nan,,,0.5,inf",
+        "d,-inf,0,false,,",
+    ]
+
+
+def test_reproduction_sweeps_send_the_engines_default_chunks() -> None:
+    from clik_pin.study.sweep import AUTO_CHUNKS
+
+    class Counting(ThreadPoolExecutor):
+        submitted = 0
+
+        def submit(self, *args, **kwargs):  # type: ignore[no-untyped-def, override]
+            Counting.submitted += 1
+            return super().submit(*args, **kwargs)
+
+    points = grid(["ee", "it"], alpha_grid(0, 20, 0.1))  # 402 runs: 101 tasks of 4 before
+    with Counting(max_workers=2) as pool:
+        rows = sweep(points, executor=pool, evaluate=lambda point: {"alpha": point.alpha})
+    assert len(rows) == len(points) and Counting.submitted <= AUTO_CHUNKS
