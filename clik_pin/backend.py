@@ -357,10 +357,15 @@ def make_solver(
     space: object,
     dt: float,
     bounds: VelocityBounds | None = None,
+    model: Any = None,
 ) -> Any:
-    """A ``clik_pin._core.Solver`` for a covered combination (one model hand-over; see :func:`core_config`)."""
+    """A ``clik_pin._core.Solver`` for a covered combination (see :func:`core_config`).
+
+    ``model`` is the task model's :func:`core_model` if the caller already has it (one hand-over).
+    """
     assert core is not None
-    return core.Solver(core_model(law.task.model), core_config(law, method, solver, space, dt, bounds))
+    handed_over = core_model(law.task.model) if model is None else model
+    return core.Solver(handed_over, core_config(law, method, solver, space, dt, bounds))
 
 
 # ----------------------------------------------------------------------------------- Theorem 1

@@ -179,10 +179,12 @@ class ClikController:
         """
         implicit_solver = self.stepper.solver if self.stepper.method.implicit else None
         check_covered(self.law, implicit_solver, self.integrator.space)
+        handed_over = backend_module.core_model(self.law.task.model)
         solver = make_core_solver(
-            self.law, self.stepper.method, implicit_solver, self.integrator.space, self.dt, self.stepper.bounds
+            self.law, self.stepper.method, implicit_solver, self.integrator.space, self.dt, self.stepper.bounds,
+            model=handed_over,
         )
-        return _CoreEngine(solver, follows_model=bool(backend_module.core_model(self.model).borrowed))
+        return _CoreEngine(solver, follows_model=bool(handed_over.borrowed))
 
     def _follow_model(self) -> None:
         """Rebuild from the model when its limits changed; refuse a changed structure.
