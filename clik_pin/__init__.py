@@ -34,6 +34,9 @@ from typing import TYPE_CHECKING, Any
 
 from clik_pin._version import __version__ as __version__
 
+#: How to build the compiled core, in every message that finds it missing (here and clik_pin.backend).
+_BUILD_HINT = "install clik-pin with a C++17 compiler (pip install -e . in the repository; see README.md)"
+
 
 def _require_core() -> None:
     """Refuse to import without the compiled core, the one engine (found, not loaded: no NumPy yet).
@@ -49,10 +52,7 @@ def _require_core() -> None:
         except ImportError:
             found = False
         if not found:
-            raise ImportError(
-                "clik_pin's compiled core is not built: install clik-pin with a C++17 compiler "
-                "(pip install -e . in the repository; see README.md)"
-            )
+            raise ImportError(f"clik_pin's compiled core is not built: {_BUILD_HINT}")
 
 
 _require_core()

@@ -40,6 +40,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from clik_pin import _BUILD_HINT
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators import FixedPoint, IterationRule, Newton, PinocchioSpace, QuasiNewton, get_method
 from clik_pin.integrators.base import ImplicitSolver, StepRecord
@@ -65,7 +66,6 @@ from clik_pin.stops import StopRule, core_stop_reason
 from clik_pin.tasks import MaskedTask, RelativePoseTask, RelativePositionTask, Task, TaskStack, core_kind_of
 
 _PRIMARY_INVERSES = (MinimumNorm, DampedLeastSquares, SingularityRobust)
-_BUILD_HINT = "install clik-pin with a C++17 compiler (pip install -e . in the repository; see README.md)"
 
 
 def _load_core() -> Any:
