@@ -196,6 +196,12 @@ class ClikLaw:
         jacobian = kinematics.jacobian
         rows, nv = jacobian.shape
         square = rows == nv
+        if exact and isinstance(self.inverse, StackInverse) and self.inverse.prioritized:  # through the levels
+            d_jacobian = self.jacobian_derivatives(kinematics) if jacobian_derivatives is None else jacobian_derivatives
+            return prioritized_velocity_jacobian(
+                self.inverse, jacobian, self.task_vector(kinematics, k), d_jacobian,
+                self.alpha * self.exact_error_jacobian(kinematics, k),
+            )
         try:
             projector = np.eye(nv) if square else self.inverse.matrix(jacobian) @ jacobian
         except SingularJacobian as error:
@@ -204,11 +210,6 @@ class ClikLaw:
             return -self.alpha * projector  # eq. (23) with E = −J: J#·∂t/∂θ_i = −α P e_i
         error_jacobian = self.exact_error_jacobian(kinematics, k)
         d_jacobian = self.jacobian_derivatives(kinematics) if jacobian_derivatives is None else jacobian_derivatives
-        if isinstance(self.inverse, StackInverse) and self.inverse.prioritized:  # through the levels' recursion
-            task_vector = self.task_vector(kinematics, k)
-            return prioritized_velocity_jacobian(
-                self.inverse, jacobian, task_vector, d_jacobian, self.alpha * error_jacobian
-            )
         dtheta = np.asarray(dtheta, dtype=float)
         d_jacobian_dtheta = np.einsum("imn,n->mi", d_jacobian, dtheta)  # column i: (∂_i J) Δθ
         if square:

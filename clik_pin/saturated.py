@@ -194,7 +194,7 @@ class SaturatedLaw:
         jacobian = kinematics.jacobian
         if result.level < 0 and result.scale == 0.0:  # no joint set follows any level: Δθ = Δθ_S
             return np.zeros((free.size, jacobian.shape[1]))
-        row_scales = _row_scales(result, inverse.level_sizes, jacobian.shape[0])
+        row_scales = _row_scales(result, inverse.level_sizes)
         reduced = jacobian[:, free]
         if not exact:
             return -self.law.alpha * (inverse.matrix(reduced) @ (row_scales[:, None] * jacobian))
@@ -274,19 +274,13 @@ class SaturatingIntegrator:
         return record
 
 
-def _row_scales(result: Saturation, level_sizes: tuple[int, ...], rows: int) -> NDArray[np.float64]:
-    """The scale of each row of t in a saturated step, shape (m,).
+def _row_scales(result: Saturation, level_sizes: tuple[int, ...]) -> NDArray[np.float64]:
+    """The scale of each row of t in a saturated step, shape (m,): each level's on its rows.
 
-    s for all rows, or with priorities 1 above the scaled level, s on it and 0 below
-    (:func:`~clik_pin.saturation.saturate`).
+    The levels' scales are :meth:`~clik_pin.saturation.Saturation.level_scales` (1 above the scaled
+    level, s on it and 0 below; s for all without one).
     """
-    if result.level < 0:
-        return np.full(rows, result.scale)
-    starts = np.concatenate([[0], np.cumsum(level_sizes)]).astype(int)
-    scales = np.zeros(rows)
-    scales[: starts[result.level]] = 1.0
-    scales[starts[result.level]:starts[result.level + 1]] = result.scale
-    return scales
+    return np.repeat(result.level_scales(len(level_sizes)), level_sizes)
 
 
 def _level_sizes(inverse: GeneralizedInverse) -> tuple[int, ...]:

@@ -81,7 +81,8 @@ def prioritized_velocity_jacobian(
         d_block = da @ projector + np.einsum("mn,dnk->dmk", a, d_projector)
         rest = b_all[rows_l] - a @ velocity  # ρ_l
         d_rest = db_all[:, rows_l] - da @ velocity - d_velocity @ a.T
-        lam2, d_lam2 = _damping(inverse, level, block, d_block)
+        u, sigma, vt = np.linalg.svd(block, full_matrices=False)  # once, for the damping and the projector
+        lam2, d_lam2 = _damping(inverse, level, d_block, u, sigma, vt)
         gram = block @ block.T + lam2 * np.eye(size)
         w = np.linalg.solve(gram, rest)
         step = block.T @ w
@@ -90,7 +91,6 @@ def prioritized_velocity_jacobian(
         velocity = velocity + step
         if level + 1 == len(inverse.level_sizes):
             break
-        _, sigma, vt = np.linalg.svd(block, full_matrices=False)
         rank = int(np.count_nonzero(sigma > PROJECTOR_RANK_TOLERANCE * sigma[0])) if sigma.size else 0
         if rank == n:
             break  # no null space left: the lower levels add nothing, nor do their derivatives
@@ -103,15 +103,18 @@ def prioritized_velocity_jacobian(
 
 
 def _damping(
-    inverse: StackInverse, level: int, block: NDArray[np.float64], d_block: NDArray[np.float64]
+    inverse: StackInverse, level: int, d_block: NDArray[np.float64],
+    u: NDArray[np.float64], sigma: NDArray[np.float64], vt: NDArray[np.float64],
 ) -> tuple[float, NDArray[np.float64]]:
-    """λ_l² of a level and its derivative per direction, shape (d,): 0 for the minimum-norm first level."""
+    """λ_l² of a level and its derivative per direction, shape (d,): 0 for the minimum-norm first level.
+
+    ``u``, ``sigma``, ``vt`` are the level block's thin SVD B = U·diag(σ)·Vᵀ.
+    """
     directions = d_block.shape[0]
     if level == 0:
         return 0.0, np.zeros(directions)
     lower = inverse.lower
-    u, sigma, vt = np.linalg.svd(block, full_matrices=False)
-    size, n = block.shape
+    size, n = d_block.shape[1:]
     smallest = float(sigma[-1]) if size <= n else 0.0
     lam = lower.damping(smallest)
     if lam == 0.0 and (size > n or smallest == 0.0):

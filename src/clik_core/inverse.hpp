@@ -224,9 +224,11 @@ struct Inverse {
         d_a[d] = scale.segment(start, size).asDiagonal() * d_jacobian[d].middleRows(start, size);
         d_block[d] = d_a[d] * projector + a * d_projector[d];
       }
+      // one SVD per level (with two levels or more each needs it): its damping, its projector
+      const Eigen::JacobiSVD<Matrix> svd(block, Eigen::ComputeThinU | Eigen::ComputeThinV);
       double lam2 = 0.0;
       Vector d_lam2 = Vector::Zero(directions);
-      if (level > 0) level_damping_derivative(block, d_block, lam2, d_lam2);
+      if (level > 0) level_damping_derivative(svd, block, d_block, lam2, d_lam2);
       const Matrix gram = block * block.transpose() + lam2 * Matrix::Identity(size, size);
       const Eigen::PartialPivLU<Matrix> lu(gram);
       const Vector w = lu.solve(rest);
@@ -242,7 +244,6 @@ struct Inverse {
       velocity += step;
       start += size;
       if (level + 1 == level_sizes.size()) break;
-      Eigen::JacobiSVD<Matrix> svd(block, Eigen::ComputeThinU | Eigen::ComputeThinV);
       const Vector& sigma = svd.singularValues();
       Eigen::Index rank = 0;
       while (rank < sigma.size() && sigma[rank] > PROJECTOR_RANK_TOLERANCE * sigma[0]) ++rank;
@@ -259,10 +260,10 @@ struct Inverse {
   }
 
   // λ² of a lower level (singularity_robust_solve's) and ∂(λ²) = −2λ_max²σ_min·∂σ_min/ε² per
-  // direction, ∂σ_min = u_minᵀ∂B v_min, where the damping is active and σ_min > 0.
-  void level_damping_derivative(const Matrix& block, const std::vector<Matrix>& d_block, double& lam2,
-                                Vector& d_lam2) const {
-    Eigen::JacobiSVD<Matrix> svd(block, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  // direction, ∂σ_min = u_minᵀ∂B v_min, where the damping is active and σ_min > 0; `svd` is the
+  // level block's.
+  void level_damping_derivative(const Eigen::JacobiSVD<Matrix>& svd, const Matrix& block,
+                                const std::vector<Matrix>& d_block, double& lam2, Vector& d_lam2) const {
     const Vector& sigma = svd.singularValues();
     const bool wide = block.rows() <= block.cols();
     const double smallest = wide ? sigma[sigma.size() - 1] : 0.0;

@@ -64,6 +64,14 @@ struct ClikLaw {
     return task.jacobian_derivatives(model, data, kinematics.q);
   }
 
+  // ∂J/∂θ_i at kinematics.q: `given` when the caller has them, else one Hessian pass into `computed`.
+  const std::vector<Matrix>& jacobian_derivatives(const Kinematics& kinematics, const std::vector<Matrix>* given,
+                                                  std::vector<Matrix>& computed) {
+    if (given != nullptr) return *given;
+    computed = jacobian_derivatives(kinematics);
+    return computed;
+  }
+
   // J# as a matrix, (nv, dim), column by column (GeneralizedInverse.matrix).
   Matrix inverse_matrix(const Matrix& jacobian) const {
     const Eigen::Index rows = jacobian.rows();
@@ -91,6 +99,11 @@ struct ClikLaw {
     const Matrix& jacobian = kinematics.jacobian;
     const Eigen::Index rows = jacobian.rows(), nv = jacobian.cols();
     const bool square = rows == nv;
+    std::vector<Matrix> computed;
+    if (exact && inverse.prioritized())  // through the levels' recursion, projectors included
+      return inverse.levels_derivative(jacobian, Vector(task_vector(kinematics, k)),
+                                       jacobian_derivatives(kinematics, d_jacobian, computed),
+                                       Matrix(alpha * exact_error_jacobian(kinematics, k)));
     Matrix projector;
     try {
       projector = square ? Matrix(Matrix::Identity(nv, nv)) : Matrix(inverse_matrix(jacobian) * jacobian);
@@ -99,16 +112,9 @@ struct ClikLaw {
     }
     if (!exact) return -alpha * projector;  // eq. (23) with E = −J
     const Matrix error_jacobian = exact_error_jacobian(kinematics, k);
-    std::vector<Matrix> computed;
-    if (d_jacobian == nullptr) {
-      computed = jacobian_derivatives(kinematics);
-      d_jacobian = &computed;
-    }
-    if (inverse.prioritized())  // through the levels' recursion, projectors included
-      return inverse.levels_derivative(jacobian, Vector(task_vector(kinematics, k)), *d_jacobian,
-                                       Matrix(alpha * error_jacobian));
+    const std::vector<Matrix>& derivatives = jacobian_derivatives(kinematics, d_jacobian, computed);
     Matrix d_jacobian_dtheta(rows, nv);  // column i: (∂_i J) Δθ
-    for (Eigen::Index i = 0; i < nv; ++i) d_jacobian_dtheta.col(i) = (*d_jacobian)[i] * dtheta;
+    for (Eigen::Index i = 0; i < nv; ++i) d_jacobian_dtheta.col(i) = derivatives[i] * dtheta;
     if (square) return jacobian.partialPivLu().solve(Matrix(alpha * error_jacobian - d_jacobian_dtheta));  // (25)-(26)
     const bool weighted = inverse.row_scale.size() != 0;
     Matrix scaled_jacobian, scaled_rhs = d_jacobian_dtheta - alpha * error_jacobian;
@@ -123,7 +129,7 @@ struct ClikLaw {
     if (weighted) w = inverse.row_scale.cwiseProduct(w);  // (S ∂_iJ)ᵀ w = (∂_iJ)ᵀ (S w)
     const Matrix pinv_term = weighted_jacobian.transpose() * gram_lu.solve(scaled_rhs);
     Matrix transposed_w(nv, nv);  // column i: (∂_i J)ᵀ w
-    for (Eigen::Index i = 0; i < nv; ++i) transposed_w.col(i) = (*d_jacobian)[i].transpose() * w;
+    for (Eigen::Index i = 0; i < nv; ++i) transposed_w.col(i) = derivatives[i].transpose() * w;
     const Matrix null_term = (Matrix::Identity(nv, nv) - projector) * transposed_w;
     return null_term - pinv_term;
   }

@@ -116,12 +116,9 @@ struct SaturatedLaw {
     } else {
       rows_free = result.scale * law.alpha * (pinv * law.exact_error_jacobian(kinematics, k));
       std::vector<Matrix> computed;
-      if (d_jacobian == nullptr) {
-        computed = law.jacobian_derivatives(kinematics);
-        d_jacobian = &computed;
-      }
+      const std::vector<Matrix>& derivatives = law.jacobian_derivatives(kinematics, d_jacobian, computed);
       Matrix d_jacobian_dtheta(rows, nv);  // column i: (∂_i J) Δθ
-      for (Eigen::Index i = 0; i < nv; ++i) d_jacobian_dtheta.col(i) = (*d_jacobian)[i] * dtheta;
+      for (Eigen::Index i = 0; i < nv; ++i) d_jacobian_dtheta.col(i) = derivatives[i] * dtheta;
       rows_free -= pinv * d_jacobian_dtheta;
       if (count > rows) {  // wide J_F: the null-space term of ∂J_F#
         Vector dtheta_free(count);
@@ -130,7 +127,7 @@ struct SaturatedLaw {
         const Matrix null = Matrix::Identity(count, count) - pinv * reduced;
         Matrix transposed_w(count, nv);  // column i: (∂_i J_F)ᵀ w
         for (Eigen::Index i = 0; i < nv; ++i)
-          transposed_w.col(i) = columns_of((*d_jacobian)[i], free).transpose() * w;
+          transposed_w.col(i) = columns_of(derivatives[i], free).transpose() * w;
         rows_free += null * transposed_w;
       }
     }
@@ -151,10 +148,7 @@ struct SaturatedLaw {
     if (!exact) return -law.alpha * (law.inverse_matrix(reduced) * (scales.asDiagonal() * jacobian));
     const Matrix error_jacobian = law.exact_error_jacobian(kinematics, k);
     std::vector<Matrix> computed;
-    if (d_jacobian == nullptr) {
-      computed = law.jacobian_derivatives(kinematics);
-      d_jacobian = &computed;
-    }
+    const std::vector<Matrix>& derivatives = law.jacobian_derivatives(kinematics, d_jacobian, computed);
     const Mask free = !result.saturated;
     Vector held_velocity = dtheta;
     for (Eigen::Index i = 0; i < nv; ++i)
@@ -164,22 +158,22 @@ struct SaturatedLaw {
     std::vector<Matrix> d_free(static_cast<std::size_t>(nv));
     for (Eigen::Index i = 0; i < nv; ++i) {
       const auto d = static_cast<std::size_t>(i);
-      d_task.col(i) -= (*d_jacobian)[d] * held_velocity;
-      d_free[d] = columns_of((*d_jacobian)[d], free);
+      d_task.col(i) -= derivatives[d] * held_velocity;
+      d_free[d] = columns_of(derivatives[d], free);
     }
     return law.inverse.levels_derivative(reduced, task, d_free, d_task);
   }
 
-  // The scale of each row of t in a saturated step, (m,): s for all, or with priorities 1 above the
-  // scaled level, s on it and 0 below (saturated._row_scales).
+  // The scale of each row of t in a saturated step, (m,): each level's (Saturation::level_scales) on
+  // its rows (saturated._row_scales).
   Vector row_scales(const Saturation& result, Eigen::Index rows) const {
-    if (result.level < 0) return Vector::Constant(rows, result.scale);
-    Vector scales = Vector::Zero(rows);
+    const auto& sizes = law.inverse.level_sizes;
+    const Vector per_level = result.level_scales(static_cast<Eigen::Index>(sizes.size()));
+    Vector scales(rows);
     Eigen::Index start = 0;
-    for (int level = 0; level <= result.level; ++level) {
-      const Eigen::Index size = law.inverse.level_sizes[static_cast<std::size_t>(level)];
-      scales.segment(start, size).setConstant(level < result.level ? 1.0 : result.scale);
-      start += size;
+    for (std::size_t level = 0; level < sizes.size(); ++level) {
+      scales.segment(start, sizes[level]).setConstant(per_level[static_cast<Eigen::Index>(level)]);
+      start += sizes[level];
     }
     return scales;
   }
