@@ -33,26 +33,16 @@ constexpr double GRAM_MEASURE_FLOOR = 1e-3;
 // σ_min/σ_max of J (status.relative_singular_measures), 0 for J = 0, NaN for a non-finite J:
 // σ² are the eigenvalues of J·Jᵀ (m×m, a fraction of an SVD of J), except near singular, where
 // squaring κ(J) would cost digits and the SVD of J itself is used, as numpy's.
-// The Gram route of relative_singular_measure, with G of type Gram (on the stack for ≤ 3 rows): the
-// measure, or NaN where it is below GRAM_MEASURE_FLOOR or the eigensolver fails.
-template <typename Gram>
-inline double gram_eigenvalue_measure(const Matrix& jacobian) {
-  const Eigen::SelfAdjointEigenSolver<Gram> eigen(Gram(jacobian * jacobian.transpose()), Eigen::EigenvaluesOnly);
-  const auto& squares = eigen.eigenvalues();  // ascending
-  const double largest = squares[squares.size() - 1];
-  if (eigen.info() == Eigen::Success && largest > 0.0 && squares[0] > 0.0) {
-    const double measure = std::sqrt(squares[0] / largest);
-    if (measure >= GRAM_MEASURE_FLOOR) return measure;
-  }
-  return NaN;
-}
-
 inline double relative_singular_measure(const Matrix& jacobian) {
   if (jacobian.size() == 0 || !jacobian.allFinite()) return NaN;
   if (jacobian.rows() <= jacobian.cols()) {
-    const double measure = jacobian.rows() <= 3 ? gram_eigenvalue_measure<SmallMatrix>(jacobian)
-                                                : gram_eigenvalue_measure<Matrix>(jacobian);
-    if (!std::isnan(measure)) return measure;
+    const Eigen::SelfAdjointEigenSolver<Matrix> eigen(jacobian * jacobian.transpose(), Eigen::EigenvaluesOnly);
+    const Vector& squares = eigen.eigenvalues();  // ascending
+    const double largest = squares[squares.size() - 1];
+    if (eigen.info() == Eigen::Success && largest > 0.0 && squares[0] > 0.0) {
+      const double measure = std::sqrt(squares[0] / largest);
+      if (measure >= GRAM_MEASURE_FLOOR) return measure;
+    }
   }
   const Vector values = Eigen::JacobiSVD<Matrix>(jacobian).singularValues();
   const double largest = values[0];
