@@ -10,8 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
+from test_stack import assert_feet_held
 
 import clik_pin
 from clik_pin.cli import main
@@ -55,12 +55,7 @@ def test_the_example_stacks_reach_every_target_within_the_limits(capsys, tmp_pat
         assert np.all(q[bounded] >= limits.lower[bounded] - 1e-12)
         assert np.all(q[bounded] <= limits.upper[bounded] + 1e-12)
     if name == "talos":
-        first, last = model.createData(), model.createData()
-        pin.framesForwardKinematics(model, first, result.q[0])
-        pin.framesForwardKinematics(model, last, result.q[-1])
-        for foot in ("left_sole_link", "right_sole_link"):
-            frame = model.getFrameId(foot)
-            assert np.linalg.norm(last.oMf[frame].translation - first.oMf[frame].translation) < 1e-9
+        assert_feet_held(model, result.q[0], result.q[-1])
         assert np.linalg.norm(result.q[-1][:3] - result.q[0][:3]) > 1e-3  # the free base moved
 
 

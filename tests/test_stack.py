@@ -340,6 +340,21 @@ def talos_stack(model, hand_level: int = 2) -> TaskStack:
     ])
 
 
+def assert_feet_held(model, q_first, q_last, tol: float = 1e-9):
+    """talos's soles at q_last where they are at q_first, to ``tol`` m and rad (Pinocchio's forward kinematics).
+
+    Returns the data at q_last.
+    """
+    first, last = model.createData(), model.createData()
+    pin.framesForwardKinematics(model, first, q_first)
+    pin.framesForwardKinematics(model, last, q_last)
+    for foot in ("left_sole_link", "right_sole_link"):
+        frame = model.getFrameId(foot)
+        assert np.linalg.norm(last.oMf[frame].translation - first.oMf[frame].translation) < tol, foot
+        assert np.linalg.norm(pin.log3(last.oMf[frame].rotation.T @ first.oMf[frame].rotation)) < tol, foot
+    return last
+
+
 def test_talos_feet_stay_put_while_the_free_base_moves(talos):
     model = talos.model
     stack = talos_stack(model)
@@ -349,13 +364,7 @@ def test_talos_feet_stay_put_while_the_free_base_moves(talos):
     target[stack.member("hand").values] += [0.10, 0.0, 0.0]
     result = clik_pin.run(talos, None, target, q0, task=stack, free_base=True, warn=False)
     assert result.status == "ok"
-    first, last = model.createData(), model.createData()
-    pin.framesForwardKinematics(model, first, result.q[0])
-    pin.framesForwardKinematics(model, last, result.q[-1])
-    for foot in ("left_sole_link", "right_sole_link"):
-        frame = model.getFrameId(foot)
-        assert np.linalg.norm(last.oMf[frame].translation - first.oMf[frame].translation) < 1e-9
-        assert np.linalg.norm(pin.log3(last.oMf[frame].rotation.T @ first.oMf[frame].rotation)) < 1e-9
+    last = assert_feet_held(model, result.q[0], result.q[-1])
     hand = model.getFrameId("gripper_left_base_link")
     assert np.linalg.norm(last.oMf[hand].translation - target[stack.member("hand").values]) < 1e-6
     assert np.linalg.norm(result.q[-1][:3] - result.q[0][:3]) > 1e-3  # the base moved
