@@ -33,7 +33,7 @@ import math
 import re
 import sys
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -177,6 +177,8 @@ class TaskFile:
         free_base: Whether a floating base may move, or ``None`` when the file does not say.
         q0: The start configuration θ[0], ``model.nq`` values [rad, m] as Pinocchio stores them
             (quaternions, (cos, sin) pairs), or ``None`` for the robot's default start.
+        text: The TOML text it was read from (a study's problem carries it to its workers); empty
+            when it was built from a parsed document.
     """
 
     path: str
@@ -184,6 +186,7 @@ class TaskFile:
     robot: str | None = None
     free_base: bool | None = None
     q0: tuple[float, ...] | None = None
+    text: str = field(default="", compare=False)  # provenance, not content: equal files compare equal
 
     def levels(self) -> tuple[int, ...]:
         """The distinct priority levels of the tasks, sorted (highest priority first)."""
@@ -313,7 +316,7 @@ def parse_task_text(text: str, source: str = "<string>") -> TaskFile:
         raise TaskFileError(
             f"{source}: not TOML ({_toml_position(error, text)}); fix the syntax there", source
         ) from None
-    return parse_task_document(document, source)
+    return replace(parse_task_document(document, source), text=text)
 
 
 def parse_task_document(document: Mapping[str, Any], source: str) -> TaskFile:

@@ -354,7 +354,7 @@ def task_file_problem(args: argparse.Namespace, task_file: TaskFile, robot: str,
     if given:
         raise InvalidArgument(f"{', '.join(given)} describe one task or path; with --tasks each task is a table of "
                               "the file (drop them, or leave out --tasks)")
-    return Problem(robot=robot, task="stack", tasks=Path(args.tasks).read_text(), tasks_source=str(args.tasks),
+    return Problem(robot=robot, task="stack", tasks=task_file.text, tasks_source=str(args.tasks),
                    free_base=bool(getattr(args, "free_base", False) or task_file.free_base), **fields)
 
 
