@@ -110,10 +110,6 @@ def uncovered(law: ClikLaw, solver: ImplicitSolver | None, space: object) -> str
     if solver is not None and type(solver) not in (FixedPoint, Newton, QuasiNewton):
         return f"the solver is a {type(solver).__name__}; the core runs FixedPoint, Newton and QuasiNewton"
     if type(task) is TaskStack:
-        external = [m.name for m in task.members if is_external_task(m.task)]
-        if external:
-            return (f"the stack's task {external[0]!r} is not a built-in task (the core runs a stack of position, "
-                    "orientation, pose, planar, com and relative tasks, masked or not)")
         if is_external_inverse(_stack_primary(law.inverse)):
             return "a stack's first level takes a built-in inverse (minimum-norm, damped, singularity-robust)"
     if type(solver) is Newton:  # in the order the reference's eq. (26) meets them
@@ -245,22 +241,10 @@ def core_config(
     ``None`` for none (a :class:`~clik_pin.limits.LimitedSpace` ``space`` clamps instead).
     """
     task = law.task
-    task_config: dict[str, Any]
-    if is_external_task(task):
-        data = task.model.createData()
-        task_config = {
-            "task": "external", "rows": [], "external": lambda q: task.kinematics(data, q),
-            "external_size": task.dim, "external_value_size": task.value_size,
-        }
-        if not is_vector_task(task):
-            task_config.update(external_error=task.error, external_integrate=task.integrate,
-                               external_error_jacobian=task.error_jacobian)
-        if gives_derivatives(task):
-            task_config.update(external_derivatives=lambda q: task.jacobian_derivatives(data, q))
-    elif type(task) is TaskStack:
-        task_config = {"task": "stack", "rows": [], "members": [_frame_task_config(m.task) for m in task.members]}
-    else:
-        task_config = _frame_task_config(task)
+    task_config = (
+        {"task": "stack", "rows": [], "members": [_task_config(m.task) for m in task.members]}
+        if type(task) is TaskStack else _task_config(task)
+    )
     config: dict[str, Any] = {
         **task_config,
         "alpha": float(law.alpha),
@@ -286,8 +270,19 @@ def core_config(
     return config
 
 
-def _frame_task_config(task: Task) -> dict[str, Any]:
-    """The core's description of a built-in task: its kind, frame (and frame B), the rows a mask keeps."""
+def _task_config(task: Task) -> dict[str, Any]:
+    """The core's description of one task (the solver's, or a stack's member).
+
+    A built-in kind: its name, frame (and frame B), the rows a mask keeps. Any other task: the
+    :class:`~clik_pin.tasks.Task` object itself, which the core calls back (:mod:`clik_pin.bound`),
+    with its widths and what it gives.
+    """
+    if is_external_task(task):
+        return {
+            "task": "external", "rows": [], "external": task, "external_size": task.dim,
+            "external_value_size": task.value_size, "external_own_group": not is_vector_task(task),
+            "external_derivatives": gives_derivatives(task),
+        }
     inner = task.task if type(task) is MaskedTask else task
     rows = [int(i) for i in task.indices] if type(task) is MaskedTask else []
     config: dict[str, Any] = {"task": core_kind_of(type(inner)), "frame_id": int(task.frame_id), "rows": rows}
@@ -308,9 +303,8 @@ def _inverse_config(inverse: GeneralizedInverse) -> dict[str, Any]:
                       level_max_damping=float(inverse.lower.max_damping))
         inverse = inverse.primary
     if is_external_inverse(inverse):
-        config.update(inverse="external", external_inverse=inverse.apply)
-        if type(inverse).apply_at is not GeneralizedInverse.apply_at:
-            config.update(external_inverse_at=inverse.apply_at)
+        config.update(inverse="external", external_inverse=inverse,
+                      external_inverse_at=type(inverse).apply_at is not GeneralizedInverse.apply_at)
     elif type(inverse) is MinimumNorm:
         config.update(inverse="minimum-norm", threshold=inverse.threshold)
     elif type(inverse) is DampedLeastSquares:
@@ -324,7 +318,7 @@ def _inverse_config(inverse: GeneralizedInverse) -> dict[str, Any]:
 def _objective_config(objective: NullSpaceObjective) -> dict[str, Any]:
     """The core's description of task priority's null-space objective (one of the user's is called back)."""
     if type(objective) not in (Posture, JointCentering):
-        return {"objective": "external", "external_objective": objective.velocity}
+        return {"objective": "external", "external_objective": objective}
     assert isinstance(objective, Posture)
     bounded = objective.bounded if type(objective) is JointCentering else np.ones(objective.q_ref.size, dtype=bool)
     return {

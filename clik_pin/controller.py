@@ -70,10 +70,6 @@ VELOCITY_FRAMES = {
     pin.LOCAL_WORLD_ALIGNED: "pin.LOCAL_WORLD_ALIGNED",
 }
 
-#: The step record of the core: (iterations, alteration, ratio, converged, evaluations, residual).
-_CoreRecord = tuple[int, float, float, bool, int, float]
-
-
 class ClikController:
     """One CLIK step θ[k] → θ[k+1] per call, for a robot and a task frame.
 
@@ -169,7 +165,9 @@ class ClikController:
         self._watch: _ModelWatch | None = None
         if not self._engine.follows_model:
             self._watch = _ModelWatch(model, whole=self._engine.whole_model_watch)
-        self._record: tuple[NDArray[np.float64], _CoreRecord | StepRecord] | None = None
+        #: what the last cycle did, written by each step (the engine's StepData, beside self.data)
+        self._cycle = self._engine.cycle
+        self._last_q: NDArray[np.float64] | None = None
 
     def _make_engine(self) -> Any:
         """The engine of the steps: the compiled core's solver of this stepper.
@@ -250,16 +248,16 @@ class ClikController:
                 self._follow_model()
             out = np.empty(self._nq)
             try:
-                record = self._engine_step(q, *samples, out)
+                self._engine_step(q, *samples, out, self._cycle)
             except BadInput:
                 q, samples = self._checked(q, samples)
-                record = self._engine.checked_step(q, *samples, out)
+                self._engine.checked_step(q, *samples, out, self._cycle)
             except ModelChanged:
                 self._follow_model()
-                record = self._engine_step(q, *samples, out)
+                self._engine_step(q, *samples, out, self._cycle)
             if cycle is not None:
                 self.k = cycle + 1
-            self._record = (out, record)
+            self._last_q = out
             return out
         finally:
             lock.release()
@@ -357,23 +355,23 @@ class ClikController:
 
         With ``limits="clamp"``, the joints clipped after the step.
         """
-        return self._engine.last_limits(self.stepper)[0] if self._record is not None else None
+        if not self._cycle.stepped or self.stepper.mode == "off":
+            return None
+        return np.asarray(self._cycle.held, dtype=bool)
 
     @property
     def last_scale(self) -> float:
         """Task scale of the last step (1: the whole task followed; the velocity scale with the clamp)."""
-        return self._engine.last_limits(self.stepper)[1] if self._record is not None else 1.0
+        return float(self._cycle.scale) if self._cycle.stepped else 1.0
 
     @property
     def last_record(self) -> StepRecord | None:
         """The :class:`~clik_pin.integrators.StepRecord` of the last step (``None`` before the first)."""
-        if self._record is None:
+        cycle = self._cycle
+        if self._last_q is None or not cycle.stepped:
             return None
-        q, record = self._record
-        if isinstance(record, StepRecord):
-            return record
-        iterations, alteration, ratio, converged, evaluations, residual = record
-        return StepRecord(q, iterations, alteration, ratio, bool(converged), evaluations, residual)
+        return StepRecord(self._last_q, int(cycle.iterations), float(cycle.alteration), float(cycle.ratio),
+                          bool(cycle.converged), int(cycle.evaluations), float(cycle.residual))
 
     def value(self, q: npt.ArrayLike) -> NDArray[np.float64]:
         """Task value f(q), shape (value_size,)."""
@@ -403,25 +401,21 @@ class _CoreEngine:
         self.solver = solver
         self.step = solver.step
         self.follows_model = follows_model
+        #: what a cycle did (``_core.StepData``: the step's record, the joints held, the scale)
+        self.cycle = backend_module.core.StepData()
 
     def checked_step(
-        self, q: Any, x: Any, dx: Any, x_next: Any, dx_next: Any, out: NDArray[np.float64]
-    ) -> _CoreRecord:
-        """θ[k+1] into ``out`` from inputs the Python checks passed.
+        self, q: Any, x: Any, dx: Any, x_next: Any, dx_next: Any, out: NDArray[np.float64], cycle: Any
+    ) -> None:
+        """θ[k+1] into ``out`` and what the step did into ``cycle``, from inputs the Python checks passed.
 
         Raises:
             InvalidArgument: With the core's own words, if it still refuses them.
         """
         try:
-            return self.solver.step(q, x, dx, x_next, dx_next, out)
+            self.solver.step(q, x, dx, x_next, dx_next, out, cycle)
         except BadInput as error:
             raise InvalidArgument(str(error)) from None
-
-    def last_limits(self, stepper: Stepper) -> tuple[NDArray[np.bool_] | None, float]:
-        if stepper.mode == "off":
-            return None, 1.0
-        held, scale = self.solver.last_limits()
-        return np.asarray(held, dtype=bool), float(scale)
 
 
 # ---------------------------------------------------------------------------------- helpers

@@ -14,13 +14,15 @@ the errors — with fast paths of its own (closed forms for up to three rows).
 from __future__ import annotations
 
 import math
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from typing import cast
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin import _core
+from clik_pin.bound import CoreBound
 from clik_pin.exceptions import InvalidArgument, SingularJacobian, UnknownName
 from clik_pin.validation import non_negative, positive
 
@@ -116,10 +118,19 @@ def _refines(rows: int, measure: float, gram: NDArray[np.float64]) -> bool:
     return not (rows > MAX_TASK_ROWS and 1.0 / np.linalg.cond(gram, 1) >= REFINE_RCOND)
 
 
-class GeneralizedInverse(ABC):
-    """Interface of a generalized inverse J# of eq. (9): Δθ = J#·t without forming J#."""
+class GeneralizedInverse(CoreBound, _core.InverseBase):  # type: ignore[misc]
+    """Interface of a generalized inverse J# of eq. (9): Δθ = J#·t without forming J#.
+
+    An object of the compiled core (``clik_pin._core.InverseBase``, :mod:`clik_pin.bound`): the
+    core runs the built-in inverses itself and calls any other's :meth:`apply` (and
+    :meth:`apply_at`, when a subclass overrides it) back.
+    """
 
     name: str
+    _core_base = _core.InverseBase
+
+    def __init__(self) -> None:
+        """Nothing to set (the C++ part is built in ``__new__``)."""
 
     @abstractmethod
     def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -312,10 +323,18 @@ class SingularityRobust(GeneralizedInverse):
         return {"inverse": self.name, "threshold": self.threshold, "max_damping": self.max_damping}
 
 
-class NullSpaceObjective(ABC):
-    """A secondary joint velocity z(θ) for redundant arms, projected into the null space of J."""
+class NullSpaceObjective(CoreBound, _core.ObjectiveBase):  # type: ignore[misc]
+    """A secondary joint velocity z(θ) for redundant arms, projected into the null space of J.
+
+    An object of the compiled core (``clik_pin._core.ObjectiveBase``): the core computes
+    :class:`Posture` and :class:`JointCentering` itself and calls any other's :meth:`velocity` back.
+    """
 
     name: str
+    _core_base = _core.ObjectiveBase
+
+    def __init__(self) -> None:
+        """Nothing to set (the C++ part is built in ``__new__``)."""
 
     @abstractmethod
     def velocity(self, q: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any, TypeVar
 
 import numpy as np
@@ -244,28 +245,47 @@ class _ReferenceEngine:
         self.stepper = stepper
         self.task = task
         self.dt = dt
+        self.cycle = ReferenceStepData()
 
-    def step(self, *arguments: Any) -> StepRecord:
+    def step(self, *arguments: Any) -> None:
         """Refuses unchecked inputs (``BadInput``), so the caller runs its checks first."""
         raise BadInput("the reference checks its inputs")
 
     def checked_step(
-        self, q: Any, x: Any, dx: Any, x_next: Any, dx_next: Any, out: NDArray[np.float64]
-    ) -> StepRecord:
-        """θ[k+1] into ``out`` from checked inputs."""
+        self, q: Any, x: Any, dx: Any, x_next: Any, dx_next: Any, out: NDArray[np.float64], cycle: ReferenceStepData
+    ) -> None:
+        """θ[k+1] into ``out`` and what the step did into ``cycle``, from checked inputs."""
         if dx_next is None:
             dx_next = dx
         if x_next is None:
             x_next = self.task.integrate(x, self.dt * dx) if self.stepper.method.weight > 0.0 else x
         self.stepper.law.path = DesiredPath(x_d=np.stack([x, x_next]), dx_d=np.stack([dx, dx_next]), dt=self.dt)
+        cycle.stepped = False
         record = self.stepper.step(q, 0)
         out[:] = record.q
-        return record
-
-    def last_limits(self, stepper: Stepper) -> tuple[NDArray[np.bool_] | None, float]:
-        return stepper.last_limits()
+        held, scale = self.stepper.last_limits()
+        cycle.fill(record, held, scale)
 
 
+@dataclass
+class ReferenceStepData:
+    """What a reference cycle did: the fields of ``clik_pin._core.StepData``."""
+
+    stepped: bool = False
+    iterations: int = 0
+    alteration: float = math.nan
+    ratio: float = math.nan
+    converged: bool = True
+    evaluations: int = 1
+    residual: float = math.nan
+    held: NDArray[np.bool_] | None = None
+    scale: float = 1.0
+
+    def fill(self, record: StepRecord, held: NDArray[np.bool_] | None, scale: float) -> None:
+        """Take a step's record, its held joints (``None`` without limits) and its scale."""
+        self.iterations, self.alteration, self.ratio = record.iterations, record.alteration, record.ratio
+        self.converged, self.evaluations, self.residual = record.converged, record.evaluations, record.residual
+        self.held, self.scale, self.stepped = held, scale, True
 
 
 def run_bound(result: Result, law: ClikLaw) -> Any:

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from typing import Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin import _core
+from clik_pin.bound import CoreBound
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.robot import resolve_frame
 
@@ -59,7 +61,7 @@ def shape_of(value: Any) -> tuple[int, ...] | None:
         return None
 
 
-class Task(ABC):
+class Task(CoreBound, _core.TaskBase):  # type: ignore[misc]
     """A task: forward kinematics into the task space and its Jacobian.
 
     Subclasses set :attr:`dim` (the dimension of the task space, i.e. of task errors and
@@ -79,11 +81,19 @@ class Task(ABC):
     :func:`clik_pin.tasks.register` is then known to ``make_task``, ``--task``, the status and
     the path builders without editing them (docs/core.md, "Adding a task").
 
+    Every task is an object of the compiled core (``clik_pin._core.TaskBase``, :mod:`clik_pin.bound`):
+    the core computes a built-in kind itself (:attr:`core_kind`) and calls any other task's
+    :meth:`kinematics` (and, when it has them, its :meth:`jacobian_derivatives`, :meth:`error`,
+    :meth:`integrate` and :meth:`error_jacobian`) back, on a ``pin.Data`` of the object's own
+    (made from :attr:`model` at the first call, and not pickled).
+
     Attributes:
         model: The Pinocchio model.
         frame: Name of the task frame.
         frame_id: Index of the task frame in ``model.frames``.
     """
+
+    _core_base = _core.TaskBase
 
     #: The kind's name (a key of :data:`clik_pin.tasks.TASKS` for a registered kind).
     kind: str

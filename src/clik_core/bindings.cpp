@@ -12,6 +12,7 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
+#include <nanobind/trampoline.h>
 
 #include <string>
 #include <vector>
@@ -76,140 +77,131 @@ struct ValueInput : FloatView {
   VectorRef value() const { return converted.size() ? VectorRef(converted) : VectorRef(vector()); }
 };
 
-// A Python float array as a Vector, or InvalidArgument naming who returned what.
-Vector returned_vector(const nb::object& out, const char* who) {
-  try {
-    return nb::cast<Vector>(out);
-  } catch (const nb::cast_error&) {
-    throw InvalidArgument(std::string(who) + " must return a float array");
-  }
+// A clik_pin.exceptions.SingularJacobian raised in Python as the core's own, so that a run stops
+// (or raises) on it as on a built-in inverse's; any other Python exception propagates as itself.
+[[noreturn]] void rethrow_python(nb::python_error& error) {
+  nb::handle singular = nb::module_::import_("clik_pin.exceptions").attr("SingularJacobian");
+  if (!error.matches(singular)) throw;
+  throw SingularJacobian(-1, nb::cast<double>(error.value().attr("measure")));
 }
 
-// `function(args...)` as a Vector, called with the GIL (the returned object is released under it
-// too); a clik_pin.exceptions.SingularJacobian it raises becomes the core's own, so a run stops
-// (or raises) on it as on a built-in inverse's.
-template <typename... Args>
-Vector call_back(const char* who, const nb::object& function, Args&&... args) {
-  nb::gil_scoped_acquire acquire;
-  nb::object out;
-  try {
-    out = function(std::forward<Args>(args)...);
-  } catch (nb::python_error& error) {
-    nb::handle singular = nb::module_::import_("clik_pin.exceptions").attr("SingularJacobian");
-    if (!error.matches(singular)) throw;
-    throw SingularJacobian(-1, nb::cast<double>(error.value().attr("measure")));
-  }
-  return returned_vector(out, who);
-}
+// A Python override the core calls: the ticket finds it (nanobind caches the lookup per class)
+// and holds the GIL while it lives (a run releases it), so the arguments and the result are
+// made and read under it.
+struct Override {
+  nb::detail::ticket ticket;
 
-// A Python task called back from the core (external.hpp): `function(q)` returns (x, J), and on a
-// group of its own `error(x_d, x)` and `integrate(x, v)` give ⊖ and ⊕ (None for a vector task);
-// the GIL is taken for each call (a run releases it), and an exception raised in Python
-// propagates as that exception.
-struct PythonTask : ExternalTask {
-  nb::object function, error_function, integrate_function, derivatives_function, error_jacobian_function;
+  Override(const nb::detail::trampoline& self, const char* method)
+      : ticket(self, method, nb::detail::str_hash(method), true) {}
 
-  PythonTask(nb::object function_, nb::object error_, nb::object integrate_, nb::object derivatives_,
-             nb::object error_jacobian_)
-      : function(std::move(function_)),
-        error_function(std::move(error_)),
-        integrate_function(std::move(integrate_)),
-        derivatives_function(std::move(derivatives_)),
-        error_jacobian_function(std::move(error_jacobian_)) {}
-  ~PythonTask() override {
-    nb::gil_scoped_acquire acquire;
-    function.reset();
-    error_function.reset();
-    integrate_function.reset();
-    derivatives_function.reset();
-    error_jacobian_function.reset();
-  }
-
-  bool has_derivatives() const override { return !derivatives_function.is_none(); }
-
-  std::vector<Matrix> jacobian_derivatives(const Eigen::Ref<const Vector>& q) override {
-    nb::gil_scoped_acquire acquire;
-    nb::object out = derivatives_function(Vector(q));
+  // The call with `args`, its result read as a `Result`, or InvalidArgument "`who` must return `what`".
+  template <typename Result, typename... Args>
+  Result call(const char* who, const char* what, Args&&... args) {
+    nb::object out;
     try {
-      return nb::cast<std::vector<Matrix>>(out);
+      out = ticket.self.attr(ticket.key)(std::forward<Args>(args)...);
+    } catch (nb::python_error& error) {
+      rethrow_python(error);
+    }
+    try {
+      return nb::cast<Result>(out);
     } catch (const nb::cast_error&) {
-      throw InvalidArgument("a user task's jacobian_derivatives(data, q) must return a float array (nv, dim, nv)");
+      throw InvalidArgument(std::string(who) + " must return " + what);
     }
   }
+};
 
-  Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
-                        const Matrix& jacobian) override {
-    nb::gil_scoped_acquire acquire;
-    nb::object out = error_jacobian_function(Vector(x_d), Vector(x), jacobian);
-    try {
-      return nb::cast<Matrix>(out);
-    } catch (const nb::cast_error&) {
-      throw InvalidArgument("a user task's error_jacobian(x_d, x, J) must return a float array");
+// clik_pin._core.TaskBase, which clik_pin.tasks.Task derives from: the core calls a Python task's
+// kinematics(data, q) -> (x, J) and jacobian_derivatives(data, q) on a pin.Data of the object's
+// own (made from its .model at the first call, beside its Python state: not pickled), and on a
+// group of its own (ExternalTask::on_own_group) its error(x_d, x), integrate(x, v) and
+// error_jacobian(x_d, x, J).
+struct TaskTrampoline : ExternalTask {
+  NB_TRAMPOLINE(ExternalTask);
+  nb::object workspace;
+
+  // The object's pin.Data, with the GIL held (inside an Override).
+  nb::handle data() {
+    if (!workspace.is_valid()) {
+      nb::handle self = nb_trampoline.base();
+      if (!nb::hasattr(self, "model"))
+        throw InvalidArgument("a task needs its pinocchio model as .model (clik_pin.tasks.Task.__init__ sets it)");
+      try {
+        workspace = self.attr("model").attr("createData")();
+      } catch (nb::python_error& error) {
+        rethrow_python(error);
+      }
     }
-  }
-
-  bool own_group() const override { return !error_function.is_none(); }
-
-  void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x, Vector& out) override {
-    nb::gil_scoped_acquire acquire;
-    out = returned_vector(error_function(Vector(x_d), Vector(x)), "a user task's error(x_d, x)");
-  }
-
-  Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) override {
-    nb::gil_scoped_acquire acquire;
-    return returned_vector(integrate_function(Vector(x), Vector(v)), "a user task's integrate(x, v)");
+    return workspace;
   }
 
   void kinematics(const Eigen::Ref<const Vector>& q, Vector& x, Matrix& jacobian) override {
-    nb::gil_scoped_acquire acquire;
-    nb::object out = function(Vector(q));
-    try {
-      auto pair = nb::cast<std::pair<Vector, Matrix>>(out);
-      x = std::move(pair.first);
-      jacobian = std::move(pair.second);
-    } catch (const nb::cast_error&) {
-      throw InvalidArgument("an external task's kinematics must return (x, J) as float arrays");
-    }
+    Override method(nb_trampoline, "kinematics");
+    auto pair = method.call<std::pair<Vector, Matrix>>("a task's kinematics(data, q)", "(x, J) as float arrays",
+                                                       data(), Vector(q));
+    x = std::move(pair.first);
+    jacobian = std::move(pair.second);
+  }
+  std::vector<Matrix> jacobian_derivatives(const Eigen::Ref<const Vector>& q) override {
+    Override method(nb_trampoline, "jacobian_derivatives");
+    return method.call<std::vector<Matrix>>("a user task's jacobian_derivatives(data, q)",
+                                            "a float array (nv, dim, nv)", data(), Vector(q));
+  }
+  void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x, Vector& out) override {
+    out = Override(nb_trampoline, "error").call<Vector>("a user task's error(x_d, x)", "a float array", Vector(x_d),
+                                                        Vector(x));
+  }
+  Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) override {
+    return Override(nb_trampoline, "integrate")
+        .call<Vector>("a user task's integrate(x, v)", "a float array", Vector(x), Vector(v));
+  }
+  Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+                        const Matrix& jacobian) override {
+    return Override(nb_trampoline, "error_jacobian")
+        .call<Matrix>("a user task's error_jacobian(x_d, x, J)", "a float array", Vector(x_d), Vector(x), jacobian);
   }
 };
 
-// A Python generalized inverse called back from the core (external.hpp): `apply(J, t)` returns
-// Δθ, and `apply_at(J, t, q)` (None when the inverse has no term of its own at θ) Δθ at θ.
-struct PythonInverse : ExternalInverse {
-  nb::object function, at_function;
-
-  PythonInverse(nb::object function_, nb::object at_) : function(std::move(function_)), at_function(std::move(at_)) {}
-  ~PythonInverse() override {
-    nb::gil_scoped_acquire acquire;
-    function.reset();
-    at_function.reset();
-  }
+// clik_pin._core.InverseBase, which clik_pin.inverse.GeneralizedInverse derives from: the core
+// calls a Python inverse's apply(J, t) and, when it has a term of its own at θ
+// (ExternalInverse::at_configuration), apply_at(J, t, q).
+struct InverseTrampoline : ExternalInverse {
+  NB_TRAMPOLINE(ExternalInverse);
 
   Vector apply(const Matrix& jacobian, const Vector& task_vector) override {
-    return call_back("a user inverse's apply(J, t)", function, jacobian, task_vector);
+    return Override(nb_trampoline, "apply")
+        .call<Vector>("a user inverse's apply(J, t)", "a float array", jacobian, task_vector);
   }
-
-  bool uses_configuration() const override { return !at_function.is_none(); }
-
   Vector apply_at(const Matrix& jacobian, const Vector& task_vector, const Vector& q) override {
-    return call_back("a user inverse's apply_at(J, t, q)", at_function, jacobian, task_vector, q);
+    return Override(nb_trampoline, "apply_at")
+        .call<Vector>("a user inverse's apply_at(J, t, q)", "a float array", jacobian, task_vector, q);
   }
 };
 
-// A Python null-space objective called back from the core: `velocity(q)` returns z, (nv,).
-struct PythonObjective : ExternalObjective {
-  nb::object function;
-
-  explicit PythonObjective(nb::object function_) : function(std::move(function_)) {}
-  ~PythonObjective() override {
-    nb::gil_scoped_acquire acquire;
-    function.reset();
-  }
+// clik_pin._core.ObjectiveBase, which clik_pin.inverse.NullSpaceObjective derives from: the
+// core calls a Python objective's velocity(q) -> z, (nv,).
+struct ObjectiveTrampoline : ExternalObjective {
+  NB_TRAMPOLINE(ExternalObjective);
 
   Vector velocity(const Vector& q) override {
-    return call_back("a null-space objective's velocity(q)", function, q);
+    return Override(nb_trampoline, "velocity").call<Vector>("a null-space objective's velocity(q)", "a float array", q);
   }
 };
+
+// The C++ object inside a Python instance of a bound base class, shared with the solver built
+// on it; the Python object stays alive as long as the solver holds it.
+template <typename Base>
+std::shared_ptr<Base> held(const nb::object& object, const char* what) {
+  Base* pointer = nullptr;
+  if (!nb::try_cast<Base*>(object, pointer) || pointer == nullptr)
+    throw InvalidArgument(std::string("core configuration: not a ") + what);
+  PyObject* owner = object.ptr();
+  Py_INCREF(owner);
+  return std::shared_ptr<Base>(pointer, [owner](Base*) {
+    nb::gil_scoped_acquire acquire;
+    Py_DECREF(owner);
+  });
+}
 
 // A Python callable told of each step of a run: `function(k, q, iterations, alteration, ratio,
 // converged, evaluations, residual)`, with the GIL; what it raises ends the run.
@@ -235,30 +227,29 @@ T item(const nb::dict& config, const char* key) {
   }
 }
 
-// clik_pin.backend.core_config's dict as the typed SolverConfig (config.hpp).
-SolverConfig config_from_dict(const nb::dict& config) {
-  SolverConfig out;
+// One task's keys of clik_pin.backend's configuration (backend.task_config) into `out`.
+void read_task(const nb::dict& config, TaskConfig& out) {
   out.task = item<std::string>(config, "task");
   out.rows = item<std::vector<long>>(config, "rows");
   if (out.task == "external") {
-    auto optional = [&config](const char* key) { return config.contains(key) ? item<nb::object>(config, key) : nb::none(); };
-    out.external = std::make_shared<PythonTask>(item<nb::object>(config, "external"), optional("external_error"),
-                                                optional("external_integrate"), optional("external_derivatives"),
-                                                optional("external_error_jacobian"));
+    out.external = held<ExternalTask>(item<nb::object>(config, "external"), "clik_pin.tasks.Task");
+    out.external->on_own_group = item<bool>(config, "external_own_group");
+    out.external->gives_derivatives = item<bool>(config, "external_derivatives");
     out.external_size = item<long>(config, "external_size");
-    out.external_value_size = config.contains("external_value_size") ? item<long>(config, "external_value_size")
-                                                                      : out.external_size;
-  } else if (out.task == "stack") {
-    for (nb::handle member : item<nb::list>(config, "members")) {
-      const nb::dict entry = nb::cast<nb::dict>(member);
-      out.members.push_back(MemberConfig{item<std::string>(entry, "task"), item<long>(entry, "frame_id"),
-                                         entry.contains("reference_id") ? item<long>(entry, "reference_id") : -1,
-                                         item<std::vector<long>>(entry, "rows")});
-    }
-  } else {
+    out.external_value_size = item<long>(config, "external_value_size");
+  } else if (out.task != "stack") {
     out.frame_id = item<long>(config, "frame_id");
     if (config.contains("reference_id")) out.reference_id = item<long>(config, "reference_id");
   }
+}
+
+// clik_pin.backend.core_config's dict as the typed SolverConfig (config.hpp).
+SolverConfig config_from_dict(const nb::dict& config) {
+  SolverConfig out;
+  read_task(config, out);
+  if (out.task == "stack")
+    for (nb::handle member : item<nb::list>(config, "members"))
+      read_task(nb::cast<nb::dict>(member), out.members.emplace_back());
   if (config.contains("row_scale")) out.row_scale = item<Vector>(config, "row_scale");
   if (config.contains("level_sizes")) out.level_sizes = item<std::vector<long>>(config, "level_sizes");
   if (config.contains("level_threshold")) out.level_threshold = item<double>(config, "level_threshold");
@@ -272,13 +263,14 @@ SolverConfig config_from_dict(const nb::dict& config) {
     out.threshold = item<double>(config, "threshold");
     out.max_damping = item<double>(config, "max_damping");
   } else if (out.inverse == "external") {
-    out.external_inverse = std::make_shared<PythonInverse>(
-        item<nb::object>(config, "external_inverse"),
-        config.contains("external_inverse_at") ? item<nb::object>(config, "external_inverse_at") : nb::none());
+    out.external_inverse = held<ExternalInverse>(item<nb::object>(config, "external_inverse"),
+                                                 "clik_pin.inverse.GeneralizedInverse");
+    out.external_inverse->at_configuration = item<bool>(config, "external_inverse_at");
   }
   out.objective = item<std::string>(config, "objective");
   if (out.objective == "external") {
-    out.external_objective = std::make_shared<PythonObjective>(item<nb::object>(config, "external_objective"));
+    out.external_objective = held<ExternalObjective>(item<nb::object>(config, "external_objective"),
+                                                     "clik_pin.inverse.NullSpaceObjective");
   } else if (out.objective != "none") {
     out.gain = item<double>(config, "gain");
     out.q_ref = item<Vector>(config, "q_ref");
@@ -338,12 +330,10 @@ nb::dict records_to_dict(RunRecords&& records) {
   return out;
 }
 
-using StepTuple = std::tuple<int, double, double, bool, int, double>;
-
 // One control cycle on the caller's arrays, read in place (ClikController.step), with the GIL
-// released while the solver steps.
-StepTuple step(Solver& solver, nb::handle q, nb::handle x_d, nb::handle dx_d, nb::handle x_d_next,
-               nb::handle dx_d_next, nb::handle out) {
+// released while the solver steps; what it did goes into `cycle`.
+void step(Solver& solver, nb::handle q, nb::handle x_d, nb::handle dx_d, nb::handle x_d_next, nb::handle dx_d_next,
+          nb::handle out, CycleData& cycle) {
   const Eigen::Index dim = solver.dim();
   const VectorInput q_in(q, solver.nq()), dx_in(dx_d, dim);
   const ValueInput x_in(x_d, solver);
@@ -354,14 +344,9 @@ StepTuple step(Solver& solver, nb::handle q, nb::handle x_d, nb::handle dx_d, nb
   if (!x_d_next.is_none()) x_next.emplace(x_next_in.emplace(x_d_next, solver).value());
   if (!dx_d_next.is_none()) dx_next.emplace(dx_next_in.emplace(dx_d_next, dim).vector());
   const VectorRef x_value = x_in.value();
-  StepRecord record;
-  {
-    nb::gil_scoped_release release;
-    record = solver.step(q_in.vector(), x_value, dx_in.vector(), x_next ? &*x_next : nullptr,
-                         dx_next ? &*dx_next : nullptr, q_out.vector_mutable());
-  }
-  return {record.iterations, record.alteration, record.ratio, record.converged, record.evaluations,
-          record.residual};
+  nb::gil_scoped_release release;
+  solver.step(q_in.vector(), x_value, dx_in.vector(), x_next ? &*x_next : nullptr, dx_next ? &*dx_next : nullptr,
+              q_out.vector_mutable(), cycle);
 }
 
 }  // namespace
@@ -388,6 +373,23 @@ NB_MODULE(_core, m) {
     }
   });
 
+  // The base classes a Python task, inverse or null-space objective derives from (through
+  // clik_pin.tasks.Task, clik_pin.inverse.GeneralizedInverse and NullSpaceObjective): a solver
+  // built on one calls its Python methods (the trampolines above), under the same integrator,
+  // solvers and limits as the built-in ones.
+  nb::class_<ExternalTask, TaskTrampoline>(m, "TaskBase",
+                                           "Base of clik_pin.tasks.Task: the core calls kinematics(data, q) -> (x, J), "
+                                           "jacobian_derivatives(data, q), error, integrate and error_jacobian.")
+      .def(nb::init<>());
+  nb::class_<ExternalInverse, InverseTrampoline>(m, "InverseBase",
+                                                 "Base of clik_pin.inverse.GeneralizedInverse: the core calls "
+                                                 "apply(J, t) and apply_at(J, t, q).")
+      .def(nb::init<>());
+  nb::class_<ExternalObjective, ObjectiveTrampoline>(m, "ObjectiveBase",
+                                                     "Base of clik_pin.inverse.NullSpaceObjective: the core calls "
+                                                     "velocity(q).")
+      .def(nb::init<>());
+
   nb::class_<CoreModel>(m, "Model")
       .def(nb::init<const std::string&>(), "serialized"_a, "A copy of a model from pin.Model.saveToString().")
       .def_static(
@@ -410,6 +412,21 @@ NB_MODULE(_core, m) {
       .def_prop_ro("nq", &CoreModel::nq)
       .def_prop_ro("nv", &CoreModel::nv)
       .def_prop_ro("nframes", &CoreModel::nframes);
+
+  // What a control cycle did, kept beside the caller's pin.Data (the Model/Data split): each
+  // Solver.step writes into the one it is given, nothing stays in the solver for the caller.
+  nb::class_<CycleData>(m, "StepData", "What the last Solver.step(..., cycle) did.")
+      .def(nb::init<>())
+      .def_prop_ro("stepped", [](const CycleData& c) { return c.stepped; }, "Whether a step wrote it.")
+      .def_prop_ro("iterations", [](const CycleData& c) { return c.record.iterations; })
+      .def_prop_ro("alteration", [](const CycleData& c) { return c.record.alteration; })
+      .def_prop_ro("ratio", [](const CycleData& c) { return c.record.ratio; })
+      .def_prop_ro("converged", [](const CycleData& c) { return c.record.converged; })
+      .def_prop_ro("evaluations", [](const CycleData& c) { return c.record.evaluations; })
+      .def_prop_ro("residual", [](const CycleData& c) { return c.record.residual; })
+      .def_prop_ro("held", [](const CycleData& c) { return ByteVector(c.held); },
+                   "Joints held at a limit (clipped, with the clamp), uint8 (nv,).")
+      .def_prop_ro("scale", [](const CycleData& c) { return c.scale; }, "The task (or the clamp's velocity) scale.");
 
   nb::class_<Solver>(m, "Solver")
       .def(
@@ -434,8 +451,8 @@ NB_MODULE(_core, m) {
           "q0"_a, "x_d"_a, "dx_d"_a, "max_error"_a, "max_configuration"_a, "observer"_a = nb::none(),
           "The whole run; a dict of records. observer(k, q, iterations, alteration, ratio, converged, "
           "evaluations, residual) is called after each step.")
-      .def("step", &step, "q"_a, "x_d"_a, "dx_d"_a, "x_d_next"_a.none(), "dx_d_next"_a.none(), "out"_a,
-           "One control cycle into out (nq,): (iterations, alteration, ratio, converged, evaluations, residual).")
+      .def("step", &step, "q"_a, "x_d"_a, "dx_d"_a, "x_d_next"_a.none(), "dx_d_next"_a.none(), "out"_a, "cycle"_a,
+           "One control cycle: θ[k+1] into out (nq,), what the step did into cycle (a StepData).")
       .def("value", &Solver::value, "q"_a, "Task value f(q).")
       // the components one at a time (the tests' per-component oracle, clik_pin.reference)
       .def("task_kinematics", &Solver::task_kinematics, "q"_a, "(f(q), J(q)).")
@@ -471,8 +488,6 @@ NB_MODULE(_core, m) {
             return out;
           },
           "q"_a, "x_d"_a, "dx_d"_a, "Theorem 1's quantities along the run's configurations q (K+1, nq).")
-      .def("last_limits", &Solver::last_limits,
-           "Joints held at a limit in the last step, uint8 (nv,), and its task (or velocity) scale.")
       .def_prop_ro("evaluations", &Solver::evaluations);
 
   m.def(

@@ -27,26 +27,22 @@ struct SaturationConfig {
   Vector max_speed;                    // |θ̇_i| limit, inf where none, (nv,)
 };
 
-// One task of a stack: its kind, frame, frame B (relative tasks) and the rows a mask keeps.
-struct MemberConfig {
-  std::string task;
+// One task (clik_pin.tasks): its kind, frame, frame B (relative tasks) and the rows a mask keeps
+// (empty: all); for "external", the user's object (clik_pin.tasks.Task, bound as TaskBase) that
+// gives f and J (and, on a group of its own, ⊖ and ⊕), with its value width and dimension,
+// instead of a frame. The solver's task, and each task of a stack.
+struct TaskConfig {
+  std::string task = "pose";
   long frame_id = -1;
   long reference_id = -1;
   std::vector<long> rows;
-};
-
-struct SolverConfig {
-  // The task (clik_pin.tasks): its kind, frame and the rows a mask keeps (empty: all); for
-  // "external", the object that gives f and J (and, on a group of its own, ⊖ and ⊕), with the
-  // task's value width and dimension, instead of a frame.
-  std::string task = "pose";
-  long frame_id = -1;
-  std::vector<long> rows;
-  long reference_id = -1;              // frame B of a relative task
-  std::vector<MemberConfig> members;   // a "stack"'s tasks, in row order
   std::shared_ptr<ExternalTask> external;
   long external_size = 0;        // dim: entries of e, rows of J
   long external_value_size = 0;  // entries of x (= dim for a vector task)
+};
+
+struct SolverConfig : TaskConfig {
+  std::vector<TaskConfig> members;  // a "stack"'s tasks, in row order
   // The generalized inverse J# of eq. (9) and, for task priority, its null-space objective.
   std::string inverse = "minimum-norm";  // "minimum-norm", "damped", "singularity-robust", "external"
   std::shared_ptr<ExternalInverse> external_inverse;  // for "external"

@@ -1,7 +1,9 @@
 // What the core calls back instead of computing itself: a task, a generalized inverse or a
-// null-space objective of the user's, and an observer of each step (Python objects, called by
-// the bindings: PythonTask, PythonInverse, PythonObjective, PythonObserver). Everything else
-// (the law, the integrators, the solvers, the limits, the run loop) is the core's own.
+// null-space objective of the user's, and an observer of each step. The first three are the
+// bound base classes clik_pin._core.TaskBase, InverseBase and ObjectiveBase, which
+// clik_pin.tasks.Task, clik_pin.inverse.GeneralizedInverse and NullSpaceObjective derive from:
+// a Python subclass's methods are called through nanobind trampolines (bindings.cpp). Everything
+// else (the law, the integrators, the solvers, the limits, the run loop) is the core's own.
 #pragma once
 
 #include "clik_core/records.hpp"
@@ -15,9 +17,13 @@ namespace clik {
 // own (own_group()) gives its error e = x_d ⊖ x and its x ⊕ v too, eq. (8).
 struct ExternalTask {
   virtual ~ExternalTask() = default;
+  // What the task is, stated when a solver is built from it (the bindings, from
+  // clik_pin.backend): on a group of its own (own ⊖ and ⊕), and whether it gives ∂J/∂θ.
+  bool on_own_group = false;
+  bool gives_derivatives = false;
   // x = f(q), (value_size,), and J(q) = ∂x/∂θ in the tangent of the task, (dim, nv).
   virtual void kinematics(const Eigen::Ref<const Vector>& q, Vector& x, Matrix& jacobian) = 0;
-  virtual bool own_group() const { return false; }
+  bool own_group() const { return on_own_group; }
   // e = x_d ⊖ x, (dim,), into out.
   virtual void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x, Vector& out) {
     out = x_d - x;
@@ -27,10 +33,12 @@ struct ExternalTask {
   // For Newton (eq. 26) and Theorem 1's ν (eq. 16), when the task gives them (has_derivatives()):
   // ∂J/∂θ_i for every tangent direction i, nv matrices of (dim, nv), and E = ∂e/∂θ at fixed x_d,
   // (dim, nv) (−J for a vector task).
-  virtual bool has_derivatives() const { return false; }
+  bool has_derivatives() const { return gives_derivatives; }
   virtual std::vector<Matrix> jacobian_derivatives(const Eigen::Ref<const Vector>& q) = 0;
-  virtual Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
-                                const Matrix& jacobian) = 0;
+  virtual Matrix error_jacobian(const Eigen::Ref<const Vector>& /*x_d*/, const Eigen::Ref<const Vector>& /*x*/,
+                                const Matrix& jacobian) {
+    return -jacobian;
+  }
 };
 
 // A generalized inverse (a clik_pin.inverse.GeneralizedInverse subclass): Δθ = J#·t, eq. (9),
@@ -40,8 +48,10 @@ struct ExternalTask {
 // built-in inverses do.
 struct ExternalInverse {
   virtual ~ExternalInverse() = default;
+  // Whether apply_at has a term of its own, stated when a solver is built from it (bindings).
+  bool at_configuration = false;
   virtual Vector apply(const Matrix& jacobian, const Vector& task_vector) = 0;
-  virtual bool uses_configuration() const { return false; }
+  bool uses_configuration() const { return at_configuration; }
   virtual Vector apply_at(const Matrix& jacobian, const Vector& task_vector, const Vector& /*q*/) {
     return apply(jacobian, task_vector);
   }

@@ -28,6 +28,16 @@ struct StepRecord {
   double residual = NaN;
 };
 
+// What one control cycle did (Solver::step), kept by the caller beside its pin.Data (the
+// controller's clik_pin._core.StepData): the step's record, the joints held at a limit, (nv,)
+// (those the clamp clipped, with the clamp), and the task scale (the velocity scale, with the clamp).
+struct CycleData {
+  StepRecord record;
+  ByteVector held;
+  double scale = 1.0;
+  bool stepped = false;  // whether a cycle wrote it
+};
+
 // Why a run stopped; the Python side writes the message (simulate.StopRule).
 enum class Stop : int { none = 0, non_finite = 1, configuration = 2, error = 3, singular = 4 };
 

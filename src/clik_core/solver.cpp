@@ -79,20 +79,23 @@ Task make_frame_task(const std::string& kind, long frame_id, long reference_id, 
   return Task(task_kind_, frame, rows, model.nv, reference);
 }
 
-Task make_task(const SolverConfig& config, const Model& model) {
+// One task: a built-in kind on its frames, or the user's object (TaskConfig).
+Task make_one_task(const TaskConfig& config, const Model& model) {
   if (config.task == "external") {
     if (!config.rows.empty()) throw InvalidArgument("an external task takes no mask");
     return Task(config.external, config.external_value_size ? config.external_value_size : config.external_size,
                 config.external_size, model.nv);
   }
-  if (config.task == "stack") {
-    if (!config.rows.empty()) throw InvalidArgument("a stack takes no mask (its tasks do)");
-    std::vector<Task> members;
-    for (const MemberConfig& member : config.members)
-      members.push_back(make_frame_task(member.task, member.frame_id, member.reference_id, member.rows, model));
-    return Task(std::move(members), model.nv);
-  }
+  if (config.task == "stack") throw InvalidArgument("a stack's task cannot be a stack");
   return make_frame_task(config.task, config.frame_id, config.reference_id, config.rows, model);
+}
+
+Task make_task(const SolverConfig& config, const Model& model) {
+  if (config.task != "stack") return make_one_task(config, model);
+  if (!config.rows.empty()) throw InvalidArgument("a stack takes no mask (its tasks do)");
+  std::vector<Task> members;
+  for (const TaskConfig& member : config.members) members.push_back(make_one_task(member, model));
+  return Task(std::move(members), model.nv);
 }
 
 // The saturation's limits (backend.core_config, from saturation.VelocityBounds).
@@ -224,8 +227,8 @@ RunRecords Solver::run(const Vector& q0, const RowMatrix& x_d, const RowMatrix& 
                       : simulate(s.integrator, s.law, q0, rule, observer);
 }
 
-StepRecord Solver::step(const VectorRef& q, const VectorRef& x_d, const VectorRef& dx_d, const VectorRef* x_d_next,
-                        const VectorRef* dx_d_next, Eigen::Ref<Vector> out) {
+void Solver::step(const VectorRef& q, const VectorRef& x_d, const VectorRef& dx_d, const VectorRef* x_d_next,
+                  const VectorRef* dx_d_next, Eigen::Ref<Vector> out, CycleData& cycle) {
   State& s = *state_;
   s.check_model();
   ClikLaw& law = s.law;
@@ -249,29 +252,33 @@ StepRecord Solver::step(const VectorRef& q, const VectorRef& x_d, const VectorRe
     law.x_d.row(1) = law.task.integrate(x_d, s.integrator.dt * dx_d).transpose();
   }
   s.q_buffer = q;
-  StepRecord record = s.saturating ? s.saturating->step(s.q_buffer, 0) : s.integrator.step(s.q_buffer, 0);
-  out = record.q;
-  return record;
+  cycle.stepped = false;
+  cycle.record = s.saturating ? s.saturating->step(s.q_buffer, 0) : s.integrator.step(s.q_buffer, 0);
+  out = cycle.record.q;
+  held_limits(cycle);
+  cycle.stepped = true;
 }
 
 bool Solver::value_from_matrix(const Eigen::Ref<const Matrix>& m, Vector& out) const {
   return state_->law.task.value_from_matrix(m, state_->rotation_tolerance, out);
 }
 
-std::pair<ByteVector, double> Solver::last_limits() const {
+// The joints the step just taken held at a limit and its scale, into `cycle` (Solver::step).
+void Solver::held_limits(CycleData& cycle) const {
   const State& s = *state_;
-  ByteVector held = ByteVector::Zero(s.model->nv);
+  cycle.held.setZero(s.model->nv);
   if (s.saturating) {
-    for (Eigen::Index i = 0; i < held.size(); ++i) held[i] = s.saturating->last_saturated[i];
-    return {held, s.saturating->last_scale};
+    for (Eigen::Index i = 0; i < cycle.held.size(); ++i) cycle.held[i] = s.saturating->last_saturated[i];
+    cycle.scale = s.saturating->last_scale;
+    return;
   }
-  if (!s.space.limited) return {held, 1.0};
+  cycle.scale = s.space.limited ? s.space.last_scale : 1.0;
+  if (!s.space.limited) return;
   for (Eigen::Index i : s.space.last_clamped)
     for (pinocchio::JointIndex j = 1; j < s.model->joints.size(); ++j) {
       const auto& joint = s.model->joints[j];
-      if (joint.nq() == 1 && joint.nv() == 1 && joint.idx_q() == i) held[joint.idx_v()] = 1;
+      if (joint.nq() == 1 && joint.nv() == 1 && joint.idx_q() == i) cycle.held[joint.idx_v()] = 1;
     }
-  return {held, s.space.last_scale};
 }
 
 Vector Solver::value(const Vector& q) {

@@ -56,16 +56,14 @@ class Solver {
   RunRecords run(const Vector& q0, const RowMatrix& x_d, const RowMatrix& dx_d, double max_error,
                  double max_configuration, StepObserver* observer = nullptr);
 
-  // One control cycle θ[k] → θ[k+1] into `out`, (nq,). `x_d_next` / `dx_d_next` may be null:
-  // then x_d ⊕ T_s·Δx_d (for the methods that read step k+1) and Δx_d stand in.
-  StepRecord step(const VectorRef& q, const VectorRef& x_d, const VectorRef& dx_d, const VectorRef* x_d_next,
-                  const VectorRef* dx_d_next, Eigen::Ref<Vector> out);
+  // One control cycle θ[k] → θ[k+1] into `out`, (nq,), and what it did into `cycle`.
+  // `x_d_next` / `dx_d_next` may be null: then x_d ⊕ T_s·Δx_d (for the methods that read step
+  // k+1) and Δx_d stand in.
+  void step(const VectorRef& q, const VectorRef& x_d, const VectorRef& dx_d, const VectorRef* x_d_next,
+            const VectorRef* dx_d_next, Eigen::Ref<Vector> out, CycleData& cycle);
 
   // The stored task value of a target given as a matrix (Task::value_from_matrix), or false.
   bool value_from_matrix(const Eigen::Ref<const Matrix>& m, Vector& out) const;
-
-  // Joints held at a limit in the last step, (nv,) (clamped ones for the clamp), and its scale.
-  std::pair<ByteVector, double> last_limits() const;
 
   // Theorem 1's quantities along the configurations q (K+1, nq) of a run on this path (theorem1.cpp).
   RunBound bound_along(const RowMatrix& q, const RowMatrix& x_d, const RowMatrix& dx_d);
@@ -98,6 +96,7 @@ class Solver {
   struct State;  // the numerics (solver_state.hpp)
 
  private:
+  void held_limits(CycleData& cycle) const;
   // The law with its path set (solver.cpp): what Theorem 1's analysis (theorem1.cpp) reads, so
   // that unit needs law.hpp only, not the integrators and the saturation.
   ClikLaw& law_on_path(const RowMatrix& x_d, const RowMatrix& dx_d);
