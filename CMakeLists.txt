@@ -39,7 +39,7 @@ find_library(BOOST_SERIALIZATION_LIBRARY boost_serialization PATHS "${CMEEL_PREF
 # One unit per concept, so that the build compiles them in parallel: the bindings need no
 # Pinocchio algorithm (solver.hpp), the numerics are in solver.cpp and theorem1.cpp, the model's
 # deserialization (Boost serialization, the heaviest include) in model.cpp.
-nanobind_add_module(_core NB_STATIC
+nanobind_add_module(_core NB_STATIC NOMINSIZE
   src/clik_core/bindings.cpp
   src/clik_core/solver.cpp
   src/clik_core/theorem1.cpp
@@ -55,7 +55,7 @@ target_compile_definitions(_core PRIVATE
   BOOST_FUSION_INVOKE_MAX_ARITY=12
   CLIK_PIN_PINOCCHIO_VERSION="${PIN_VERSION}")
 # -ffp-contract=off: no fused multiply-adds, so the core rounds exactly like numpy (equality tests)
-target_compile_options(_core PRIVATE -Wall -Wextra -ffp-contract=off)
+target_compile_options(_core PRIVATE -O2 -Wall -Wextra -ffp-contract=off)
 target_link_libraries(_core PRIVATE "${PINOCCHIO_LIBRARY}" "${BOOST_SERIALIZATION_LIBRARY}" "${BOOST_PYTHON_LIBRARY}")
 # The wheel's libraries sit next to the package: site-packages/cmeel.prefix/lib.
 set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib" BUILD_WITH_INSTALL_RPATH ON)

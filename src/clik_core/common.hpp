@@ -1,6 +1,11 @@
 // Shared pieces of the numeric headers: Pinocchio's algorithms and two vector helpers.
 #pragma once
 
+// Pinocchio's Jlog3/Jlog6 fill their output through a const reference (PINOCCHIO_EIGEN_CONST_CAST),
+// which GCC's -Wmaybe-uninitialized cannot follow at -O2: a false positive inside Pinocchio's
+// headers, silenced for them only (our own code keeps the warning).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <pinocchio/algorithm/center-of-mass.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
@@ -8,6 +13,7 @@
 #include <pinocchio/algorithm/kinematics-derivatives.hpp>
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/spatial.hpp>
+#pragma GCC diagnostic pop
 
 #include <Eigen/Dense>
 
