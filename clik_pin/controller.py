@@ -139,6 +139,8 @@ class ClikController:
         self.k = 0
         self._lock = threading.Lock()
         self._warned_prediction = False
+        #: a pin.Motion is in the task's own frame: the core reads it as it is (a pose task's LOCAL twist)
+        self._motion_as_is = self.velocity_frame == pin.LOCAL and self.task.dim == 6
         self._build()
 
     # ------------------------------------------------------------------------------ building
@@ -284,10 +286,11 @@ class ClikController:
     def _given_samples(self, x_d: Any, dx_d: Any, x_d_next: Any, dx_d_next: Any) -> tuple[Any, Any, Any, Any]:
         """This cycle's samples as the engine takes them.
 
-        Pinocchio's types become the arrays they hold (``pin.SE3.homogeneous``,
-        ``pin.Quaternion.matrix()``, ``pin.Motion`` in the task's frame), which the core reads in
-        place; the rest passes as it is (the core refuses what it cannot read, and
-        :meth:`_checked` then converts it or names the problem).
+        The core reads Pinocchio's types as the C++ objects they wrap (a ``pin.SE3``, a
+        ``pin.Quaternion``, and a ``pin.Motion`` in the task's frame, ``velocity_frame=pin.LOCAL``)
+        and arrays in place; a twist in another frame is turned into the task's here. The rest
+        passes as it is (the core refuses what it cannot read, and :meth:`_checked` then converts
+        it or names the problem).
         """
         if x_d_next is None and self._needs_next and not self._warned_prediction:
             self._warned_prediction = True
@@ -298,10 +301,6 @@ class ClikController:
                 ClikWarning,
                 stacklevel=4,
             )
-        if type(x_d) is not np.ndarray:
-            x_d = _held_value(x_d)
-        if x_d_next is not None and type(x_d_next) is not np.ndarray:
-            x_d_next = _held_value(x_d_next)
         if self.velocity_frame is not None or type(dx_d) is pin.Motion:
             dx_d = self._velocity(dx_d, x_d, "dx_d")
         if dx_d_next is not None and (self.velocity_frame is not None or type(dx_d_next) is pin.Motion):
@@ -311,6 +310,8 @@ class ClikController:
     def _velocity(self, velocity: Any, x: Any, name: str) -> Any:
         """A task velocity in the task's own frame (module docstring), as the engine takes it."""
         frame = self.velocity_frame
+        if type(velocity) is pin.Motion and self._motion_as_is:
+            return velocity  # the core reads the twist it wraps
         if type(velocity) is pin.Motion:
             if frame is None:
                 raise InvalidArgument(
@@ -433,16 +434,6 @@ def _cycle_index(k: Any) -> int:
         return operator.index(k)
     except TypeError:
         raise InvalidArgument(f"k must be an integer cycle, got {k!r}") from None
-
-
-def _held_value(value: Any) -> Any:
-    """The array a Pinocchio pose or rotation holds (read in place by the core), else ``value``."""
-    kind = type(value)
-    if kind is pin.SE3:
-        return value.homogeneous
-    if kind is pin.Quaternion:
-        return value.matrix()
-    return value
 
 
 def _checked_velocity_frame(frame: Any, task: Task, path: DesiredPath | None) -> Any:

@@ -9,7 +9,10 @@ trapezoid.
 placo (a C++ QP IK on Pinocchio, ``KinematicsSolver`` with one frame task, joint and velocity
 limits on, one ``solve`` + ``update_kinematics`` per cycle) pins another pin, so it runs in its
 own venv (``--placo-python``), as a child process that times blocks of cycles when told to:
-the blocks of both are interleaved, so a load change on the shared machine hits both alike.
+the blocks of both are interleaved, so a load change on the shared machine hits both alike. Both
+processes run on one CPU (``--cpu``, the child inherits the affinity): the two CPUs of these
+machines differ in speed from minute to minute, and unpinned the ratio to placo read anywhere
+from 0.48 to 0.83 depending on which CPU each process landed on (0.82-0.83 pinned, either CPU).
 Figures are medians over the blocks [µs per cycle].
 
     python scripts/bench_controller.py --out results/bench/controller.json \
@@ -119,13 +122,25 @@ def our_cycles(method: str) -> dict[str, Callable[[int], float]]:
     return {name: timer(x, v) for name, (x, v) in forms.items()}
 
 
+def pin_to_cpu(cpu: int | None) -> int | None:
+    """Run on one CPU (and the placo child with us): ``cpu``, or the first allowed; ``None`` if not pinned."""
+    if cpu == -1 or not hasattr(os, "sched_setaffinity"):
+        return None
+    chosen = min(os.sched_getaffinity(0)) if cpu is None else cpu
+    os.sched_setaffinity(0, {chosen})
+    return chosen
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, required=True, help="JSON file of the figures")
     parser.add_argument("--placo-python", help="python of a venv with placo (pip install placo)")
     parser.add_argument("--cycles", type=int, default=500, help="cycles per block")
     parser.add_argument("--blocks", type=int, default=15, help="interleaved blocks (the median is over them)")
+    parser.add_argument("--cpu", type=int, default=None,
+                        help="the CPU both processes run on (default: the first this process may use; -1: not pinned)")
     args = parser.parse_args(argv)
+    cpu = pin_to_cpu(args.cpu)
 
     child = placo_child(args.placo_python) if args.placo_python else None
     timers = {f"{method}_{form}": fn for method in ("ee", "it") for form, fn in our_cycles(method).items()}
@@ -155,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     if "placo" in us:
         ratios["ee_se3_motion/placo"] = us["ee_se3_motion"] / us["placo"]
         ratios["ee_arrays/placo"] = us["ee_arrays"] / us["placo"]
-    report = {"us_per_cycle": us, "ratios": ratios, "cycles": args.cycles, "blocks": args.blocks}
+    report = {"us_per_cycle": us, "ratios": ratios, "cycles": args.cycles, "blocks": args.blocks, "cpu": cpu}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(report, indent=2) + "\n")
     for name, value in us.items():

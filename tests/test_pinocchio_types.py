@@ -91,6 +91,33 @@ def test_the_controller_takes_se3_and_motion(panda, start_and_target):
         np.testing.assert_allclose(q_type, q_array, rtol=0, atol=SAME)
 
 
+def test_the_core_reads_se3_quaternion_and_motion_as_the_objects_they_wrap(panda, start_and_target):
+    """No Python conversion: the core's own step takes them (it would refuse with BadInput otherwise), as
+    the arrays they hold, for a pose (SE3 + Motion) and an orientation task (Quaternion)."""
+    from clik_pin.backend import BadInput
+
+    start, target = start_and_target
+    for task, value, forms in (
+        ("pose", array_of(target), (target,)),
+        ("orientation", array_of(target)[3:], (pin.Quaternion(target.rotation),)),
+    ):
+        controller = ClikController(panda.model, "panda_hand", task=task, method="it",
+                                    velocity_frame=pin.LOCAL if task == "pose" else None)
+        engine = controller._engine
+        dim = controller.task.dim
+        velocity = np.linspace(0.01, 0.06, dim)
+        by_array, by_type = np.empty(panda.model.nq), np.empty(panda.model.nq)
+        engine.step(Q0, value, velocity, value, velocity, by_array, engine.cycle)
+        motion = pin.Motion(velocity) if dim == 6 else velocity
+        for form in forms:
+            engine.step(Q0, form, motion, form, motion, by_type, engine.cycle)
+            np.testing.assert_allclose(by_type, by_array, rtol=0, atol=SAME)
+        with pytest.raises(BadInput):  # what it cannot read goes to the Python checks
+            engine.step(Q0, object(), velocity, value, velocity, by_type, engine.cycle)
+    with pytest.raises(BadInput):  # a pin.Motion is for a 6-row task only
+        engine.step(Q0, value, pin.Motion.Zero(), value, velocity, by_type, engine.cycle)
+
+
 def test_frame_placements_of_a_position_task_come_from_forward_kinematics(panda):
     task = make_task("position", panda.model, "panda_hand")
     x0 = task.value(panda.model.createData(), Q0)

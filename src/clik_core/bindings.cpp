@@ -65,16 +65,48 @@ struct VectorInput : FloatView {
 };
 
 // A task value as the caller holds it: its stored form, a float64 vector of value_size read in
-// place, or a matrix the task turns into it (Task::value_from_matrix: a 4×4 pose, a 3×3
-// rotation, any strides, e.g. pin.SE3.homogeneous); anything else is BadInput.
-struct ValueInput : FloatView {
+// place; a matrix the task turns into it (Task::value_from_matrix: a 4×4 pose, a 3×3 rotation,
+// any strides); or a pin.SE3 or pin.Quaternion, read as the C++ object it wraps
+// (pinocchio_objects.cpp) and turned into it the same way. Anything else is BadInput.
+struct ValueInput {
+  std::optional<FloatView> view;
   Vector converted;
 
-  ValueInput(nb::handle object, const Solver& solver) : FloatView(object) {
-    if (is_vector(solver.value_size())) return;
-    if (view.ndim != 2 || !solver.value_from_matrix(matrix(), converted)) throw BadInput("bad task value");
+  ValueInput(nb::handle object, const Solver& solver) {
+    if (!PyObject_CheckBuffer(object.ptr())) {
+      Eigen::Matrix4d homogeneous;
+      Eigen::Matrix3d rotation;
+      bool read = false;
+      if (se3_in_python_object(object.ptr(), homogeneous))
+        read = solver.value_from_matrix(homogeneous, converted);
+      else if (quaternion_in_python_object(object.ptr(), rotation))
+        read = solver.value_from_matrix(rotation, converted);
+      if (!read) throw BadInput("bad task value");
+      return;
+    }
+    view.emplace(object);
+    if (view->is_vector(solver.value_size())) return;
+    if (view->view.ndim != 2 || !solver.value_from_matrix(view->matrix(), converted)) throw BadInput("bad task value");
   }
-  VectorRef value() const { return converted.size() ? VectorRef(converted) : VectorRef(vector()); }
+  VectorRef value() const { return view && !converted.size() ? VectorRef(view->vector()) : VectorRef(converted); }
+};
+
+// A task velocity: a float64 vector of dim read in place, or a pin.Motion (dim 6) as the
+// (linear, angular) 6-vector it wraps; the caller has put it in the task's frame (the controller
+// hands the core a pin.Motion only with velocity_frame=pin.LOCAL). Anything else is BadInput.
+struct VelocityInput {
+  std::optional<FloatView> view;
+  Eigen::Matrix<double, 6, 1> motion;
+
+  VelocityInput(nb::handle object, Eigen::Index dim) {
+    if (!PyObject_CheckBuffer(object.ptr())) {
+      if (dim != 6 || !motion_in_python_object(object.ptr(), motion)) throw BadInput("bad task velocity");
+      return;
+    }
+    view.emplace(object);
+    if (!view->is_vector(dim)) throw BadInput("bad vector");
+  }
+  VectorRef vector() const { return view ? VectorRef(view->vector()) : VectorRef(motion); }
 };
 
 // A clik_pin.exceptions.SingularJacobian raised in Python as the core's own, so that a run stops
@@ -335,11 +367,12 @@ nb::dict records_to_dict(RunRecords&& records) {
 void step(Solver& solver, nb::handle q, nb::handle x_d, nb::handle dx_d, nb::handle x_d_next, nb::handle dx_d_next,
           nb::handle out, CycleData& cycle) {
   const Eigen::Index dim = solver.dim();
-  const VectorInput q_in(q, solver.nq()), dx_in(dx_d, dim);
+  const VectorInput q_in(q, solver.nq());
+  const VelocityInput dx_in(dx_d, dim);
   const ValueInput x_in(x_d, solver);
   VectorInput q_out(out, solver.nq(), true);
   std::optional<ValueInput> x_next_in;
-  std::optional<VectorInput> dx_next_in;
+  std::optional<VelocityInput> dx_next_in;
   std::optional<VectorRef> x_next, dx_next;
   if (!x_d_next.is_none()) x_next.emplace(x_next_in.emplace(x_d_next, solver).value());
   if (!dx_d_next.is_none()) dx_next.emplace(dx_next_in.emplace(dx_d_next, dim).vector());

@@ -36,6 +36,13 @@ struct CoreModel {
 // is not one or pin's bindings are not those the core was built against (pinocchio_objects.cpp).
 const Model* model_in_python_object(void* python_object);
 
+// The same for the values a control cycle takes (pinocchio_objects.cpp): a pin.SE3 as its 4×4
+// homogeneous matrix, a pin.Quaternion as its 3×3 rotation, a pin.Motion as its 6-vector
+// (linear, angular); false when the object is not one (or not of the pin the core was built for).
+bool se3_in_python_object(void* python_object, Eigen::Matrix4d& homogeneous);
+bool quaternion_in_python_object(void* python_object, Eigen::Matrix3d& rotation);
+bool motion_in_python_object(void* python_object, Eigen::Matrix<double, 6, 1>& vector);
+
 using VectorRef = Eigen::Ref<const Vector>;
 
 class Solver {
