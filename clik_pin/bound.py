@@ -11,7 +11,14 @@ and limits (docs/core.md, "Your own task or inverse").
 
 from __future__ import annotations
 
+import importlib
 from typing import Any, ClassVar
+
+#: The compiled module (typed loosely: it has no stubs) and the bound bases it defines.
+_core: Any = importlib.import_module("clik_pin._core")
+TaskBase: Any = _core.TaskBase
+InverseBase: Any = _core.InverseBase
+ObjectiveBase: Any = _core.ObjectiveBase
 
 
 class CoreBound:
@@ -35,6 +42,7 @@ class CoreBound:
         )
 
     def __new__(cls, *args: Any, **kwargs: Any) -> Any:
+        """A new object with its C++ part built, or TypeError for a class with abstract methods left."""
         if cls._abstract:
             names = ", ".join(repr(name) for name in cls._abstract)
             raise TypeError(f"Can't instantiate abstract class {cls.__name__} without an implementation for {names}")

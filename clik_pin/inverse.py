@@ -21,8 +21,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from clik_pin import _core
-from clik_pin.bound import CoreBound
+from clik_pin.bound import CoreBound, InverseBase, ObjectiveBase
 from clik_pin.exceptions import InvalidArgument, SingularJacobian, UnknownName
 from clik_pin.validation import non_negative, positive
 
@@ -118,7 +117,7 @@ def _refines(rows: int, measure: float, gram: NDArray[np.float64]) -> bool:
     return not (rows > MAX_TASK_ROWS and 1.0 / np.linalg.cond(gram, 1) >= REFINE_RCOND)
 
 
-class GeneralizedInverse(CoreBound, _core.InverseBase):  # type: ignore[misc]
+class GeneralizedInverse(CoreBound, InverseBase):
     """Interface of a generalized inverse J# of eq. (9): Δθ = J#·t without forming J#.
 
     An object of the compiled core (``clik_pin._core.InverseBase``, :mod:`clik_pin.bound`): the
@@ -127,7 +126,7 @@ class GeneralizedInverse(CoreBound, _core.InverseBase):  # type: ignore[misc]
     """
 
     name: str
-    _core_base = _core.InverseBase
+    _core_base = InverseBase
 
     def __init__(self) -> None:
         """Nothing to set (the C++ part is built in ``__new__``)."""
@@ -323,7 +322,7 @@ class SingularityRobust(GeneralizedInverse):
         return {"inverse": self.name, "threshold": self.threshold, "max_damping": self.max_damping}
 
 
-class NullSpaceObjective(CoreBound, _core.ObjectiveBase):  # type: ignore[misc]
+class NullSpaceObjective(CoreBound, ObjectiveBase):
     """A secondary joint velocity z(θ) for redundant arms, projected into the null space of J.
 
     An object of the compiled core (``clik_pin._core.ObjectiveBase``): the core computes
@@ -331,7 +330,7 @@ class NullSpaceObjective(CoreBound, _core.ObjectiveBase):  # type: ignore[misc]
     """
 
     name: str
-    _core_base = _core.ObjectiveBase
+    _core_base = ObjectiveBase
 
     def __init__(self) -> None:
         """Nothing to set (the C++ part is built in ``__new__``)."""

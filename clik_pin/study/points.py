@@ -149,7 +149,7 @@ def build_problem(problem: Problem) -> Built:
     from clik_pin.defaults import default_frame_of, start_configuration
     from clik_pin.paths import geodesic, offset_target, pose_target, straight_line
     from clik_pin.robot import load_robot
-    from clik_pin.tasks import make_task
+    from clik_pin.tasks import MaskedTask, make_task
     from clik_pin.validation import as_vector, check_run_size
 
     if problem.tasks is not None:
@@ -172,7 +172,7 @@ def build_problem(problem: Problem) -> Built:
         start, displacement, per_step = problem.line
         path = straight_line(start, displacement, problem.steps, problem.dt, velocity_per_step=per_step)
     else:
-        kind = getattr(task, "task", task).kind
+        kind = (task.task if isinstance(task, MaskedTask) else task).kind
         x0 = task.value(robot.model.createData(), q0)
         if problem.target_pose is not None:
             target = pose_target(kind, problem.target_pose)

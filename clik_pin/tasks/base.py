@@ -9,8 +9,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from clik_pin import _core
-from clik_pin.bound import CoreBound
+from clik_pin.bound import CoreBound, TaskBase
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.robot import resolve_frame
 
@@ -61,7 +60,7 @@ def shape_of(value: Any) -> tuple[int, ...] | None:
         return None
 
 
-class Task(CoreBound, _core.TaskBase):  # type: ignore[misc]
+class Task(CoreBound, TaskBase):
     """A task: forward kinematics into the task space and its Jacobian.
 
     Subclasses set :attr:`dim` (the dimension of the task space, i.e. of task errors and
@@ -93,7 +92,7 @@ class Task(CoreBound, _core.TaskBase):  # type: ignore[misc]
         frame_id: Index of the task frame in ``model.frames``.
     """
 
-    _core_base = _core.TaskBase
+    _core_base = TaskBase
 
     #: The kind's name (a key of :data:`clik_pin.tasks.TASKS` for a registered kind).
     kind: str
