@@ -269,23 +269,25 @@ class _ReferenceEngine:
 
 @dataclass
 class ReferenceStepData:
-    """What a reference cycle did: the fields of ``clik_pin._core.StepData``."""
+    """What a reference cycle did, read as ``clik_pin._core.StepData`` is.
 
-    stepped: bool = False
-    iterations: int = 0
-    alteration: float = math.nan
-    ratio: float = math.nan
-    converged: bool = True
-    evaluations: int = 1
-    residual: float = math.nan
+    The step's record's fields (``iterations``, ``alteration``, ``ratio``, ``converged``,
+    ``evaluations``, ``residual``) are read through to :attr:`record`.
+    """
+
+    record: StepRecord = StepRecord(np.zeros(0))
     held: NDArray[np.bool_] | None = None
     scale: float = 1.0
+    stepped: bool = False
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("__") or name == "record":  # not there yet (copying, unpickling)
+            raise AttributeError(name)
+        return getattr(self.record, name)
 
     def fill(self, record: StepRecord, held: NDArray[np.bool_] | None, scale: float) -> None:
         """Take a step's record, its held joints (``None`` without limits) and its scale."""
-        self.iterations, self.alteration, self.ratio = record.iterations, record.alteration, record.ratio
-        self.converged, self.evaluations, self.residual = record.converged, record.evaluations, record.residual
-        self.held, self.scale, self.stepped = held, scale, True
+        self.record, self.held, self.scale, self.stepped = record, held, scale, True
 
 
 def run_bound(result: Result, law: ClikLaw) -> Any:
