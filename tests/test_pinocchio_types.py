@@ -118,6 +118,33 @@ def test_the_core_reads_se3_quaternion_and_motion_as_the_objects_they_wrap(panda
         engine.step(Q0, value, pin.Motion.Zero(), value, velocity, by_type, engine.cycle)
 
 
+def test_the_core_reads_lists_tuples_and_float32_without_the_python_checks(panda, start_and_target):
+    """q, x_d and dx_d as lists, tuples, float32 arrays, a strided float32 view and a 4×4 nested list: the
+    core's own step copies them (no BadInput), giving the float64 arrays' θ[k+1] (to float32's rounding)."""
+    from clik_pin.backend import BadInput
+
+    _, target = start_and_target
+    controller = ClikController(panda.model, "panda_hand", method="it")
+    engine = controller._engine
+    value, velocity = array_of(target), np.linspace(0.01, 0.06, 6)
+    expected, out = np.empty(panda.model.nq), np.empty(panda.model.nq)
+    engine.step(Q0, value, velocity, value, velocity, expected, engine.cycle)
+    for q, x, dx, tolerance in (
+        (list(Q0), list(value), list(velocity), SAME),
+        (tuple(Q0), tuple(value), tuple(velocity), SAME),
+        (Q0, target.homogeneous.tolist(), velocity, 1e-12),  # a 4×4 nested list, through the quaternion
+        (Q0.astype(np.float32), value.astype(np.float32), velocity.astype(np.float32), 1e-5),
+        (np.repeat(Q0, 2)[::2], np.repeat(value, 2).astype(np.float32)[::2], velocity, 1e-5),
+    ):
+        engine.step(q, x, dx, x, dx, out, engine.cycle)
+        np.testing.assert_allclose(out, expected, rtol=0, atol=tolerance)
+    for bad in (["a"] * 9, list(Q0[:3]), [list(Q0)] * 2):
+        with pytest.raises(BadInput):  # the Python checks then name the problem
+            engine.step(bad, value, velocity, value, velocity, out, engine.cycle)
+    with pytest.raises(Exception, match="q"):
+        controller.step(["a"] * 9, value, velocity, value, velocity)
+
+
 def test_frame_placements_of_a_position_task_come_from_forward_kinematics(panda):
     task = make_task("position", panda.model, "panda_hand")
     x0 = task.value(panda.model.createData(), Q0)

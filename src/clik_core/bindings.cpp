@@ -14,6 +14,7 @@
 #include <nanobind/stl/vector.h>
 #include <nanobind/trampoline.h>
 
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -23,30 +24,37 @@ using namespace nb::literals;
 namespace clik {
 namespace {
 
-// A float64 array read in place through the buffer protocol (any strides), or BadInput: the
-// Python checks then convert it or say what is wrong. The solver checks the entries are finite.
+// A float64 array read in place through the buffer protocol (positive strides, whole elements).
+// The solver checks the entries are finite.
 struct FloatView {
   Py_buffer view{};
+  bool opened = false;
 
-  explicit FloatView(nb::handle object, bool writable = false) {
+  FloatView() = default;
+  FloatView(nb::handle object, bool writable) {
+    if (!open(object, writable)) throw BadInput("not a float64 vector or matrix");
+  }
+  ~FloatView() {
+    if (opened) PyBuffer_Release(&view);
+  }
+  FloatView(const FloatView&) = delete;
+  FloatView& operator=(const FloatView&) = delete;
+
+  // Whether `object` is a float64 vector or matrix, now viewed (false, and no Python error set, otherwise).
+  bool open(nb::handle object, bool writable = false) {
     const int flags = PyBUF_STRIDES | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
     if (PyObject_GetBuffer(object.ptr(), &view, flags) != 0) {
       PyErr_Clear();
-      throw BadInput("not a float64 buffer");
+      return false;
     }
     const std::string format = view.format ? view.format : "";
     const bool is_double = view.itemsize == 8 && (format == "d" || format == "<d" || format == "=d");
     bool regular = is_double && (view.ndim == 1 || view.ndim == 2);
     for (int d = 0; regular && d < view.ndim; ++d) regular = view.strides[d] > 0 && view.strides[d] % 8 == 0;
-    if (!regular) {
-      PyBuffer_Release(&view);
-      throw BadInput("not a float64 vector or matrix");
-    }
+    if (!regular) PyBuffer_Release(&view);
+    opened = regular;
+    return regular;
   }
-  ~FloatView() { PyBuffer_Release(&view); }
-  FloatView(const FloatView&) = delete;
-  FloatView& operator=(const FloatView&) = delete;
-
   bool is_vector(Eigen::Index size) const { return view.ndim == 1 && view.shape[0] == size && view.strides[0] == 8; }
   Eigen::Map<const Vector> vector() const { return {static_cast<const double*>(view.buf), view.shape[0]}; }
   Eigen::Map<Vector> vector_mutable() { return {static_cast<double*>(view.buf), view.shape[0]}; }
@@ -57,56 +65,160 @@ struct FloatView {
   }
 };
 
-// A contiguous float64 vector of `size` entries, or BadInput.
-struct VectorInput : FloatView {
-  VectorInput(nb::handle object, Eigen::Index size, bool writable = false) : FloatView(object, writable) {
+// A Python number as a double, or false (no Python error left set).
+bool number(PyObject* item, double& out) {
+  out = PyFloat_AsDouble(item);
+  if (out == -1.0 && PyErr_Occurred()) {
+    PyErr_Clear();
+    return false;
+  }
+  return true;
+}
+
+// The numbers of an input that cannot be read in place, copied into `out` (a vector as one
+// column): a float32 or float64 buffer of one or two dimensions with any strides, or a list or
+// tuple of numbers or of equal rows of numbers. Returns its dimensions (1 or 2), or 0 for
+// anything else (the Python checks then convert it or name the problem).
+int copy_numbers(nb::handle object, Matrix& out) {
+  PyObject* o = object.ptr();
+  if (PyList_Check(o) || PyTuple_Check(o)) {
+    const Py_ssize_t rows = PySequence_Fast_GET_SIZE(o);
+    PyObject** items = PySequence_Fast_ITEMS(o);
+    if (rows == 0) return 0;
+    const bool nested = PyList_Check(items[0]) || PyTuple_Check(items[0]);
+    const Py_ssize_t cols = nested ? PySequence_Fast_GET_SIZE(items[0]) : 1;
+    out.resize(rows, cols);
+    for (Py_ssize_t i = 0; i < rows; ++i) {
+      if (!nested) {
+        if (!number(items[i], out(i, 0))) return 0;
+        continue;
+      }
+      PyObject* row = items[i];
+      if (!(PyList_Check(row) || PyTuple_Check(row)) || PySequence_Fast_GET_SIZE(row) != cols) return 0;
+      for (Py_ssize_t j = 0; j < cols; ++j)
+        if (!number(PySequence_Fast_ITEMS(row)[j], out(i, j))) return 0;
+    }
+    return nested ? 2 : 1;
+  }
+  if (!PyObject_CheckBuffer(o)) return 0;
+  Py_buffer view{};
+  if (PyObject_GetBuffer(o, &view, PyBUF_STRIDES | PyBUF_FORMAT) != 0) {
+    PyErr_Clear();
+    return 0;
+  }
+  std::string format = view.format ? view.format : "B";
+  if (!format.empty() && (format[0] == '<' || format[0] == '=' || format[0] == '@')) format.erase(0, 1);
+  const bool single = format == "f" && view.itemsize == 4, twice = format == "d" && view.itemsize == 8;
+  const int ndim = view.ndim;
+  if (!(single || twice) || ndim < 1 || ndim > 2) {
+    PyBuffer_Release(&view);
+    return 0;
+  }
+  out.resize(view.shape[0], ndim == 2 ? view.shape[1] : 1);
+  for (Eigen::Index i = 0; i < out.rows(); ++i)
+    for (Eigen::Index j = 0; j < out.cols(); ++j) {
+      const char* at = static_cast<const char*>(view.buf) + i * view.strides[0] + (ndim == 2 ? j * view.strides[1] : 0);
+      if (single) {
+        float value;
+        std::memcpy(&value, at, sizeof value);
+        out(i, j) = value;
+      } else {
+        std::memcpy(&out(i, j), at, sizeof(double));
+      }
+    }
+  PyBuffer_Release(&view);
+  return ndim;
+}
+
+// A vector of `size` entries: a contiguous float64 one read in place, or copied from what
+// copy_numbers reads (a float32 array, a strided view, a list or tuple), or BadInput.
+struct VectorInput {
+  FloatView view;
+  Vector copy;
+  bool in_place = false;
+
+  VectorInput(nb::handle object, Eigen::Index size) {
+    in_place = PyObject_CheckBuffer(object.ptr()) && view.open(object) && view.is_vector(size);
+    if (in_place) return;
+    Matrix numbers;
+    if (copy_numbers(object, numbers) != 1 || numbers.rows() != size) throw BadInput("bad vector");
+    copy = numbers.col(0);
+  }
+  VectorRef vector() const { return in_place ? VectorRef(view.vector()) : VectorRef(copy); }
+};
+
+// The caller's output: a contiguous, writable float64 vector of `size` entries, or BadInput.
+struct OutputVector : FloatView {
+  OutputVector(nb::handle object, Eigen::Index size) : FloatView(object, true) {
     if (!is_vector(size)) throw BadInput("bad vector");
   }
 };
 
 // A task value as the caller holds it: its stored form, a float64 vector of value_size read in
 // place; a matrix the task turns into it (Task::value_from_matrix: a 4×4 pose, a 3×3 rotation,
-// any strides); or a pin.SE3 or pin.Quaternion, read as the C++ object it wraps
-// (pinocchio_objects.cpp) and turned into it the same way. Anything else is BadInput.
+// any strides); a pin.SE3 or pin.Quaternion, read as the C++ object it wraps
+// (pinocchio_objects.cpp) and turned into it the same way; or either form as a float32 array or
+// a (nested) list, copied. Anything else is BadInput.
 struct ValueInput {
-  std::optional<FloatView> view;
+  FloatView view;
   Vector converted;
+  bool in_place = false;
 
   ValueInput(nb::handle object, const Solver& solver) {
-    if (!PyObject_CheckBuffer(object.ptr())) {
-      Eigen::Matrix4d homogeneous;
-      Eigen::Matrix3d rotation;
-      bool read = false;
-      if (se3_in_python_object(object.ptr(), homogeneous))
-        read = solver.value_from_matrix(homogeneous, converted);
-      else if (quaternion_in_python_object(object.ptr(), rotation))
-        read = solver.value_from_matrix(rotation, converted);
-      if (!read) throw BadInput("bad task value");
+    PyObject* o = object.ptr();
+    if (PyObject_CheckBuffer(o) && view.open(object)) {
+      in_place = view.is_vector(solver.value_size());
+      if (in_place || (view.view.ndim == 2 && solver.value_from_matrix(view.matrix(), converted))) return;
+      throw BadInput("bad task value");
+    }
+    Eigen::Matrix4d homogeneous;
+    Eigen::Matrix3d rotation;
+    if (se3_in_python_object(o, homogeneous)) {
+      if (solver.value_from_matrix(homogeneous, converted)) return;
+      throw BadInput("bad task value");
+    }
+    if (quaternion_in_python_object(o, rotation)) {
+      if (solver.value_from_matrix(rotation, converted)) return;
+      throw BadInput("bad task value");
+    }
+    Matrix numbers;
+    const int ndim = copy_numbers(object, numbers);
+    if (ndim == 1 && numbers.rows() == solver.value_size()) {
+      converted = numbers.col(0);
       return;
     }
-    view.emplace(object);
-    if (view->is_vector(solver.value_size())) return;
-    if (view->view.ndim != 2 || !solver.value_from_matrix(view->matrix(), converted)) throw BadInput("bad task value");
+    if (ndim == 2 && solver.value_from_matrix(numbers, converted)) return;
+    throw BadInput("bad task value");
   }
-  VectorRef value() const { return view && !converted.size() ? VectorRef(view->vector()) : VectorRef(converted); }
+  VectorRef value() const { return in_place ? VectorRef(view.vector()) : VectorRef(converted); }
 };
 
-// A task velocity: a float64 vector of dim read in place, or a pin.Motion (dim 6) as the
-// (linear, angular) 6-vector it wraps; the caller has put it in the task's frame (the controller
-// hands the core a pin.Motion only with velocity_frame=pin.LOCAL). Anything else is BadInput.
+// A task velocity: a float64 vector of dim read in place, a pin.Motion (dim 6) as the
+// (linear, angular) 6-vector it wraps (the caller has put it in the task's frame: the controller
+// hands the core a pin.Motion only with velocity_frame=pin.LOCAL), or a float32 array or a list,
+// copied. Anything else is BadInput.
 struct VelocityInput {
-  std::optional<FloatView> view;
-  Eigen::Matrix<double, 6, 1> motion;
+  FloatView view;
+  Vector copy;
+  bool in_place = false;
 
   VelocityInput(nb::handle object, Eigen::Index dim) {
-    if (!PyObject_CheckBuffer(object.ptr())) {
-      if (dim != 6 || !motion_in_python_object(object.ptr(), motion)) throw BadInput("bad task velocity");
+    PyObject* o = object.ptr();
+    if (PyObject_CheckBuffer(o) && view.open(object)) {
+      in_place = view.is_vector(dim);
+      if (in_place) return;
+      throw BadInput("bad vector");
+    }
+    Eigen::Matrix<double, 6, 1> motion;
+    if (dim == 6 && motion_in_python_object(o, motion)) {
+      copy = motion;
       return;
     }
-    view.emplace(object);
-    if (!view->is_vector(dim)) throw BadInput("bad vector");
+    Matrix numbers;
+    if (copy_numbers(object, numbers) != 1 || numbers.rows() != dim) throw BadInput("bad task velocity");
+    copy = numbers.col(0);
   }
-  VectorRef vector() const { return view ? VectorRef(view->vector()) : VectorRef(motion); }
+  VectorRef vector() const { return in_place ? VectorRef(view.vector()) : VectorRef(copy); }
 };
 
 // A clik_pin.exceptions.SingularJacobian raised in Python as the core's own, so that a run stops
@@ -370,7 +482,7 @@ void step(Solver& solver, nb::handle q, nb::handle x_d, nb::handle dx_d, nb::han
   const VectorInput q_in(q, solver.nq());
   const VelocityInput dx_in(dx_d, dim);
   const ValueInput x_in(x_d, solver);
-  VectorInput q_out(out, solver.nq(), true);
+  OutputVector q_out(out, solver.nq());
   std::optional<ValueInput> x_next_in;
   std::optional<VelocityInput> dx_next_in;
   std::optional<VectorRef> x_next, dx_next;
