@@ -241,3 +241,32 @@ def test_a_user_task_in_a_stack_runs_on_the_core_as_on_the_reference(panda, solv
     np.testing.assert_array_equal(runs["core"].iterations, runs["reference"].iterations)
     assert runs["core"].status == runs["reference"].status
     assert np.abs(runs["core"].error[-1]).max() < 2e-3  # [m]: both followed
+
+
+def test_a_script_with_its_own_task_and_a_global_controller_exits_quietly(tmp_path):
+    """No nanobind leak report on stderr when the interpreter exits (the controller, its solver and the
+    script's task class are torn down in the interpreter's order)."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "my_loop.py"
+    script.write_text(
+        "import numpy as np, clik_pin\n"
+        "from clik_pin.tasks import Task, PositionTask\n"
+        "class Height(Task):\n"
+        "    kind, dim, value_size = 'height', 1, 1\n"
+        "    def __init__(self, model, frame):\n"
+        "        super().__init__(model, frame)\n"
+        "        self.position = PositionTask(model, frame)\n"
+        "    def kinematics(self, data, q):\n"
+        "        p, J = self.position.kinematics(data, q)\n"
+        "        return p[2:], J[2:]\n"
+        "panda = clik_pin.load_robot('panda')\n"
+        "controller = clik_pin.ClikController(panda, None, task=Height(panda.model, 'panda_hand'), method='ee',\n"
+        "                                     limits=False)\n"
+        f"q = controller.step(np.array({PANDA_Q0.tolist()}), np.array([0.5]), np.zeros(1))\n"
+        "print('stepped', q.shape)\n"
+    )
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120, check=True)
+    assert "stepped (9,)" in done.stdout
+    assert "leaked" not in done.stderr, done.stderr
