@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from abc import abstractmethod
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 import pinocchio as pin
@@ -60,6 +60,13 @@ def shape_of(value: Any) -> tuple[int, ...] | None:
         return None
 
 
+class _NamedAfterClass:
+    """The ``kind`` of a task class that declares none: its class name (registering still needs one declared)."""
+
+    def __get__(self, instance: object, owner: type) -> str:
+        return owner.__name__
+
+
 class Task(CoreBound, TaskBase):
     """A task: forward kinematics into the task space and its Jacobian.
 
@@ -94,8 +101,9 @@ class Task(CoreBound, TaskBase):
 
     _core_base = TaskBase
 
-    #: The kind's name (a key of :data:`clik_pin.tasks.TASKS` for a registered kind).
-    kind: str
+    #: The kind's name (a key of :data:`clik_pin.tasks.TASKS` for a registered kind); a class of
+    #: yours that declares none is named after itself.
+    kind: str = cast(str, _NamedAfterClass())
     #: Dimension of the task space: of errors, velocities and Jacobian rows.
     dim: int
     #: Length of the stored task value x (``dim`` for a vector task, more on a Lie group).
