@@ -270,3 +270,35 @@ def test_a_script_with_its_own_task_and_a_global_controller_exits_quietly(tmp_pa
     done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120, check=True)
     assert "stepped (9,)" in done.stdout
     assert "leaked" not in done.stderr, done.stderr
+
+
+def test_the_example_of_docs_core_md_runs_as_written():
+    """docs/core.md's task of your own, run as written: the run follows its path on the core."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "core.md").read_text(encoding="utf-8")
+    section = text[text.index("## Your own task or inverse, on the core"):]
+    block = re.search(r"```python\n(.*?)```", section, flags=re.S)
+    assert block is not None
+    namespace: dict[str, object] = {}
+    exec(compile(block.group(1), "docs/core.md", "exec"), namespace)  # noqa: S102 - our own docs
+    result = namespace["result"]
+    assert result.status == "ok" and abs(result.error[-1, 0]) < 1e-3
+    assert isinstance(namespace["task"], _core.TaskBase)
+
+
+def test_a_cycle_through_the_core_is_collected(panda):
+    """A task that keeps the controller running it: controller → solver → task → controller. The solver shows
+    the collector the objects it holds (tp_traverse), so once nothing else refers to them, gc frees them all."""
+    import gc
+    import weakref
+
+    task = DistanceTask(panda.model, "panda_hand", CENTRE)
+    controller = clik_pin.ClikController(panda, None, task=task, method="ee", limits=False)
+    controller.step(PANDA_Q0, np.array([0.4]), np.zeros(1))
+    task.controller = controller  # the cycle
+    gone = [weakref.ref(task), weakref.ref(controller), weakref.ref(controller._engine.solver)]
+    del task, controller
+    gc.collect()
+    assert [ref() for ref in gone] == [None, None, None]

@@ -332,20 +332,40 @@ struct ObjectiveTrampoline : ExternalObjective {
   }
 };
 
-// The C++ object inside a Python instance of a bound base class, shared with the solver built
-// on it; the Python object stays alive as long as the solver holds it.
+// The Python objects a solver calls back (its task or a stack's, its inverse, its objective):
+// held by the solver's Python object (HeldSolver), where the garbage collector sees them.
+using HeldObjects = std::vector<nb::object>;
+
+// The C++ object inside a Python instance of a bound base class, for the solver built on it; the
+// Python object goes into `keep`, which keeps it alive as long as the solver.
 template <typename Base>
-std::shared_ptr<Base> held(const nb::object& object, const char* what) {
+std::shared_ptr<Base> held(const nb::object& object, const char* what, HeldObjects& keep) {
   Base* pointer = nullptr;
   if (!nb::try_cast<Base*>(object, pointer) || pointer == nullptr)
     throw InvalidArgument(std::string("core configuration: not a ") + what);
-  PyObject* owner = object.ptr();
-  Py_INCREF(owner);
-  return std::shared_ptr<Base>(pointer, [owner](Base*) {
-    nb::gil_scoped_acquire acquire;
-    Py_DECREF(owner);
-  });
+  keep.push_back(object);
+  return std::shared_ptr<Base>(pointer, [](Base*) {});
 }
+
+// The solver as Python holds it (clik_pin._core.Solver): with the Python objects it calls back,
+// visited by its tp_traverse, so that a cycle through them (e.g. a task that keeps the
+// controller running it) is one the collector can see and break (by clearing the Python objects
+// in it; the solver itself is then freed by its reference count).
+struct HeldSolver : Solver {
+  HeldObjects held;
+
+  HeldSolver(const CoreModel& model, const SolverConfig& config, HeldObjects objects)
+      : Solver(model, config), held(std::move(objects)) {}
+};
+
+int solver_traverse(PyObject* self, visitproc visit, void* arg) {
+  Py_VISIT(Py_TYPE(self));
+  if (!nb::inst_ready(self)) return 0;  // between __new__ and a finished __init__
+  for (const nb::object& object : nb::inst_ptr<HeldSolver>(self)->held) Py_VISIT(object.ptr());
+  return 0;
+}
+
+PyType_Slot solver_slots[] = {{Py_tp_traverse, reinterpret_cast<void*>(solver_traverse)}, {0, nullptr}};
 
 // A Python callable told of each step of a run: `function(k, q, iterations, alteration, ratio,
 // converged, evaluations, residual)`, with the GIL; what it raises ends the run.
@@ -372,11 +392,11 @@ T item(const nb::dict& config, const char* key) {
 }
 
 // One task's keys of clik_pin.backend's configuration (backend.task_config) into `out`.
-void read_task(const nb::dict& config, TaskConfig& out) {
+void read_task(const nb::dict& config, TaskConfig& out, HeldObjects& keep) {
   out.task = item<std::string>(config, "task");
   out.rows = item<std::vector<long>>(config, "rows");
   if (out.task == "external") {
-    out.external = held<ExternalTask>(item<nb::object>(config, "external"), "clik_pin.tasks.Task");
+    out.external = held<ExternalTask>(item<nb::object>(config, "external"), "clik_pin.tasks.Task", keep);
     out.external->on_own_group = item<bool>(config, "external_own_group");
     out.external->gives_derivatives = item<bool>(config, "external_derivatives");
     out.external_size = item<long>(config, "external_size");
@@ -388,12 +408,12 @@ void read_task(const nb::dict& config, TaskConfig& out) {
 }
 
 // clik_pin.backend.core_config's dict as the typed SolverConfig (config.hpp).
-SolverConfig config_from_dict(const nb::dict& config) {
+SolverConfig config_from_dict(const nb::dict& config, HeldObjects& keep) {
   SolverConfig out;
-  read_task(config, out);
+  read_task(config, out, keep);
   if (out.task == "stack")
     for (nb::handle member : item<nb::list>(config, "members"))
-      read_task(nb::cast<nb::dict>(member), out.members.emplace_back());
+      read_task(nb::cast<nb::dict>(member), out.members.emplace_back(), keep);
   if (config.contains("row_scale")) out.row_scale = item<Vector>(config, "row_scale");
   if (config.contains("level_sizes")) out.level_sizes = item<std::vector<long>>(config, "level_sizes");
   if (config.contains("level_threshold")) out.level_threshold = item<double>(config, "level_threshold");
@@ -408,13 +428,13 @@ SolverConfig config_from_dict(const nb::dict& config) {
     out.max_damping = item<double>(config, "max_damping");
   } else if (out.inverse == "external") {
     out.external_inverse = held<ExternalInverse>(item<nb::object>(config, "external_inverse"),
-                                                 "clik_pin.inverse.GeneralizedInverse");
+                                                 "clik_pin.inverse.GeneralizedInverse", keep);
     out.external_inverse->at_configuration = item<bool>(config, "external_inverse_at");
   }
   out.objective = item<std::string>(config, "objective");
   if (out.objective == "external") {
     out.external_objective = held<ExternalObjective>(item<nb::object>(config, "external_objective"),
-                                                     "clik_pin.inverse.NullSpaceObjective");
+                                                     "clik_pin.inverse.NullSpaceObjective", keep);
   } else if (out.objective != "none") {
     out.gain = item<double>(config, "gain");
     out.q_ref = item<Vector>(config, "q_ref");
@@ -578,13 +598,7 @@ NB_MODULE(_core, m) {
                    "Joints held at a limit (clipped, with the clamp), uint8 (nv,).")
       .def_prop_ro("scale", [](const CycleData& c) { return c.scale; }, "The task (or the clamp's velocity) scale.");
 
-  nb::class_<Solver>(m, "Solver")
-      .def(
-          "__init__",
-          [](Solver* self, const CoreModel& model, const nb::dict& config) {
-            new (self) Solver(model, config_from_dict(config));
-          },
-          "model"_a, "config"_a)
+  nb::class_<Solver>(m, "SolverBase", "The compiled solver's methods (built as a Solver).")
       .def(
           "run",
           [](Solver& solver, const Vector& q0, const RowMatrix& x_d, const RowMatrix& dx_d, double max_error,
@@ -639,6 +653,15 @@ NB_MODULE(_core, m) {
           },
           "q"_a, "x_d"_a, "dx_d"_a, "Theorem 1's quantities along the run's configurations q (K+1, nq).")
       .def_prop_ro("evaluations", &Solver::evaluations);
+  nb::class_<HeldSolver, Solver>(m, "Solver", nb::type_slots(solver_slots), nb::is_weak_referenceable())
+      .def(
+          "__init__",
+          [](HeldSolver* self, const CoreModel& model, const nb::dict& config) {
+            HeldObjects keep;
+            SolverConfig typed = config_from_dict(config, keep);
+            new (self) HeldSolver(model, typed, std::move(keep));
+          },
+          "model"_a, "config"_a, "A solver of a model for clik_pin.backend's configuration.");
 
   m.def(
       "run_batch",
