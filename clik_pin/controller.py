@@ -167,7 +167,8 @@ class ClikController:
         self._watch: _ModelWatch | None = None
         if not self._engine.follows_model:
             self._watch = _ModelWatch(model, whole=self._engine.whole_model_watch)
-        #: what the last cycle did, written by each step (the engine's StepData, beside self.data)
+        #: what the last cycle did, written by each step that succeeds (the engine's StepData, beside
+        #: self.data), and its θ[k+1] (None before the first)
         self._cycle = self._engine.cycle
         self._last_q: NDArray[np.float64] | None = None
 
@@ -356,20 +357,20 @@ class ClikController:
 
         With ``limits="clamp"``, the joints clipped after the step.
         """
-        if not self._cycle.stepped or self.stepper.mode == "off":
+        if self._last_q is None or self.stepper.mode == "off":
             return None
         return np.asarray(self._cycle.held, dtype=bool)
 
     @property
     def last_scale(self) -> float:
         """Task scale of the last step (1: the whole task followed; the velocity scale with the clamp)."""
-        return float(self._cycle.scale) if self._cycle.stepped else 1.0
+        return 1.0 if self._last_q is None else float(self._cycle.scale)
 
     @property
     def last_record(self) -> StepRecord | None:
         """The :class:`~clik_pin.integrators.StepRecord` of the last step (``None`` before the first)."""
         cycle = self._cycle
-        if self._last_q is None or not cycle.stepped:
+        if self._last_q is None:
             return None
         return StepRecord(self._last_q, int(cycle.iterations), float(cycle.alteration), float(cycle.ratio),
                           bool(cycle.converged), int(cycle.evaluations), float(cycle.residual))

@@ -260,7 +260,6 @@ class _ReferenceEngine:
         if x_next is None:
             x_next = self.task.integrate(x, self.dt * dx) if self.stepper.method.weight > 0.0 else x
         self.stepper.law.path = DesiredPath(x_d=np.stack([x, x_next]), dx_d=np.stack([dx, dx_next]), dt=self.dt)
-        cycle.stepped = False
         record = self.stepper.step(q, 0)
         out[:] = record.q
         held, scale = self.stepper.last_limits()
@@ -278,7 +277,6 @@ class ReferenceStepData:
     record: StepRecord = StepRecord(np.zeros(0))
     held: NDArray[np.bool_] | None = None
     scale: float = 1.0
-    stepped: bool = False
 
     def __getattr__(self, name: str) -> Any:
         if name.startswith("__") or name == "record":  # not there yet (copying, unpickling)
@@ -287,7 +285,7 @@ class ReferenceStepData:
 
     def fill(self, record: StepRecord, held: NDArray[np.bool_] | None, scale: float) -> None:
         """Take a step's record, its held joints (``None`` without limits) and its scale."""
-        self.record, self.held, self.scale, self.stepped = record, held, scale, True
+        self.record, self.held, self.scale = record, held, scale
 
 
 def run_bound(result: Result, law: ClikLaw) -> Any:

@@ -270,6 +270,21 @@ def test_controller_singular_configuration_is_the_same_error(elbow):
     assert messages[0] == messages[1]
 
 
+def test_a_step_that_fails_leaves_the_last_steps_record(elbow):
+    """The StepData a controller keeps is written only by a step that succeeds, on the core and the reference."""
+    for kind in CONTROLLERS:
+        controller = kind(elbow.model, "ee", task="position", limits=False)
+        assert controller.last_record is None and controller.last_saturated is None and controller.last_scale == 1.0
+        q = controller.step(ELBOW_Q0, controller.value(ELBOW_Q0) + 0.01, np.zeros(3))
+        before = controller.last_record
+        with pytest.raises(clik_pin.SingularJacobian):
+            controller.step(np.zeros(3), [0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
+        after = controller.last_record
+        assert after is not None and after.q is q
+        assert (after.iterations, after.evaluations, after.converged) == (
+            before.iterations, before.evaluations, before.converged)
+
+
 def test_without_its_extension_clik_pin_does_not_import_and_says_how_to_build_it(tmp_path):
     """No silent second engine: a missing compiled core is an ImportError that names the fix."""
     blocker = (

@@ -587,7 +587,6 @@ NB_MODULE(_core, m) {
   // Solver.step writes into the one it is given, nothing stays in the solver for the caller.
   nb::class_<CycleData>(m, "StepData", "What the last Solver.step(..., cycle) did.")
       .def(nb::init<>())
-      .def_prop_ro("stepped", [](const CycleData& c) { return c.stepped; }, "Whether a step wrote it.")
       .def_prop_ro("iterations", [](const CycleData& c) { return c.record.iterations; })
       .def_prop_ro("alteration", [](const CycleData& c) { return c.record.alteration; })
       .def_prop_ro("ratio", [](const CycleData& c) { return c.record.ratio; })

@@ -30,12 +30,12 @@ struct StepRecord {
 
 // What one control cycle did (Solver::step), kept by the caller beside its pin.Data (the
 // controller's clik_pin._core.StepData): the step's record, the joints held at a limit, (nv,)
-// (those the clamp clipped, with the clamp), and the task scale (the velocity scale, with the clamp).
+// (those the clamp clipped, with the clamp), and the task scale (the velocity scale, with the
+// clamp). A step that fails leaves the last one's.
 struct CycleData {
   StepRecord record;
   ByteVector held;
   double scale = 1.0;
-  bool stepped = false;  // whether a cycle wrote it
 };
 
 // Why a run stopped; the Python side writes the message (simulate.StopRule).

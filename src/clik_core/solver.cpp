@@ -252,11 +252,9 @@ void Solver::step(const VectorRef& q, const VectorRef& x_d, const VectorRef& dx_
     law.x_d.row(1) = law.task.integrate(x_d, s.integrator.dt * dx_d).transpose();
   }
   s.q_buffer = q;
-  cycle.stepped = false;
   cycle.record = s.saturating ? s.saturating->step(s.q_buffer, 0) : s.integrator.step(s.q_buffer, 0);
   out = cycle.record.q;
   held_limits(cycle);
-  cycle.stepped = true;
 }
 
 bool Solver::value_from_matrix(const Eigen::Ref<const Matrix>& m, Vector& out) const {
