@@ -131,15 +131,25 @@ int copy_numbers(nb::handle object, Matrix& out) {
 }
 
 // A vector of `size` entries: a contiguous float64 one read in place, or copied from what
-// copy_numbers reads (a float32 array, a strided view, a list or tuple), or BadInput.
+// copy_numbers reads (a float32 array, a strided view, a list or tuple); with `motion`, also a
+// pin.Motion of a 6-row task as the (linear, angular) 6-vector it wraps (the caller has put it
+// in the task's frame: the controller hands the core a pin.Motion only with
+// velocity_frame=pin.LOCAL). Anything else is BadInput.
 struct VectorInput {
   FloatView view;
   Vector copy;
   bool in_place = false;
 
-  VectorInput(nb::handle object, Eigen::Index size) {
-    in_place = PyObject_CheckBuffer(object.ptr()) && view.open(object) && view.is_vector(size);
+  VectorInput(nb::handle object, Eigen::Index size, bool motion = false) {
+    PyObject* o = object.ptr();
+    const bool buffer = PyObject_CheckBuffer(o);
+    in_place = buffer && view.open(object) && view.is_vector(size);
     if (in_place) return;
+    Eigen::Matrix<double, 6, 1> twist;
+    if (motion && !buffer && size == 6 && motion_in_python_object(o, twist)) {
+      copy = twist;
+      return;
+    }
     Matrix numbers;
     if (copy_numbers(object, numbers) != 1 || numbers.rows() != size) throw BadInput("bad vector");
     copy = numbers.col(0);
@@ -157,8 +167,8 @@ struct OutputVector : FloatView {
 // A task value as the caller holds it: its stored form, a float64 vector of value_size read in
 // place; a matrix the task turns into it (Task::value_from_matrix: a 4×4 pose, a 3×3 rotation,
 // any strides); a pin.SE3 or pin.Quaternion, read as the C++ object it wraps
-// (pinocchio_objects.cpp) and turned into it the same way; or either form as a float32 array or
-// a (nested) list, copied. Anything else is BadInput.
+// (pinocchio_objects.cpp) and turned into it the same way; or either form as a float32 array, a
+// strided view or a (nested) list, copied. Anything else is BadInput.
 struct ValueInput {
   FloatView view;
   Vector converted;
@@ -166,18 +176,22 @@ struct ValueInput {
 
   ValueInput(nb::handle object, const Solver& solver) {
     PyObject* o = object.ptr();
-    if (PyObject_CheckBuffer(o) && view.open(object)) {
+    const bool buffer = PyObject_CheckBuffer(o);
+    if (buffer && view.open(object)) {
       in_place = view.is_vector(solver.value_size());
-      if (in_place || (view.view.ndim == 2 && solver.value_from_matrix(view.matrix(), converted))) return;
-      throw BadInput("bad task value");
+      if (in_place) return;
+      if (view.view.ndim == 2) {
+        if (solver.value_from_matrix(view.matrix(), converted)) return;
+        throw BadInput("bad task value");
+      }
     }
     Eigen::Matrix4d homogeneous;
     Eigen::Matrix3d rotation;
-    if (se3_in_python_object(o, homogeneous)) {
+    if (!buffer && se3_in_python_object(o, homogeneous)) {
       if (solver.value_from_matrix(homogeneous, converted)) return;
       throw BadInput("bad task value");
     }
-    if (quaternion_in_python_object(o, rotation)) {
+    if (!buffer && quaternion_in_python_object(o, rotation)) {
       if (solver.value_from_matrix(rotation, converted)) return;
       throw BadInput("bad task value");
     }
@@ -191,34 +205,6 @@ struct ValueInput {
     throw BadInput("bad task value");
   }
   VectorRef value() const { return in_place ? VectorRef(view.vector()) : VectorRef(converted); }
-};
-
-// A task velocity: a float64 vector of dim read in place, a pin.Motion (dim 6) as the
-// (linear, angular) 6-vector it wraps (the caller has put it in the task's frame: the controller
-// hands the core a pin.Motion only with velocity_frame=pin.LOCAL), or a float32 array or a list,
-// copied. Anything else is BadInput.
-struct VelocityInput {
-  FloatView view;
-  Vector copy;
-  bool in_place = false;
-
-  VelocityInput(nb::handle object, Eigen::Index dim) {
-    PyObject* o = object.ptr();
-    if (PyObject_CheckBuffer(o) && view.open(object)) {
-      in_place = view.is_vector(dim);
-      if (in_place) return;
-      throw BadInput("bad vector");
-    }
-    Eigen::Matrix<double, 6, 1> motion;
-    if (dim == 6 && motion_in_python_object(o, motion)) {
-      copy = motion;
-      return;
-    }
-    Matrix numbers;
-    if (copy_numbers(object, numbers) != 1 || numbers.rows() != dim) throw BadInput("bad task velocity");
-    copy = numbers.col(0);
-  }
-  VectorRef vector() const { return in_place ? VectorRef(view.vector()) : VectorRef(copy); }
 };
 
 // A clik_pin.exceptions.SingularJacobian raised in Python as the core's own, so that a run stops
@@ -270,11 +256,7 @@ struct TaskTrampoline : ExternalTask {
       nb::handle self = nb_trampoline.base();
       if (!nb::hasattr(self, "model"))
         throw InvalidArgument("a task needs its pinocchio model as .model (clik_pin.tasks.Task.__init__ sets it)");
-      try {
-        workspace = self.attr("model").attr("createData")();
-      } catch (nb::python_error& error) {
-        rethrow_python(error);
-      }
+      workspace = self.attr("model").attr("createData")();
     }
     return workspace;
   }
@@ -499,15 +481,14 @@ nb::dict records_to_dict(RunRecords&& records) {
 void step(Solver& solver, nb::handle q, nb::handle x_d, nb::handle dx_d, nb::handle x_d_next, nb::handle dx_d_next,
           nb::handle out, CycleData& cycle) {
   const Eigen::Index dim = solver.dim();
-  const VectorInput q_in(q, solver.nq());
-  const VelocityInput dx_in(dx_d, dim);
+  const VectorInput q_in(q, solver.nq()), dx_in(dx_d, dim, true);
   const ValueInput x_in(x_d, solver);
   OutputVector q_out(out, solver.nq());
   std::optional<ValueInput> x_next_in;
-  std::optional<VelocityInput> dx_next_in;
+  std::optional<VectorInput> dx_next_in;
   std::optional<VectorRef> x_next, dx_next;
   if (!x_d_next.is_none()) x_next.emplace(x_next_in.emplace(x_d_next, solver).value());
-  if (!dx_d_next.is_none()) dx_next.emplace(dx_next_in.emplace(dx_d_next, dim).vector());
+  if (!dx_d_next.is_none()) dx_next.emplace(dx_next_in.emplace(dx_d_next, dim, true).vector());
   const VectorRef x_value = x_in.value();
   nb::gil_scoped_release release;
   solver.step(q_in.vector(), x_value, dx_in.vector(), x_next ? &*x_next : nullptr, dx_next ? &*dx_next : nullptr,
