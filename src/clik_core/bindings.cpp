@@ -502,11 +502,6 @@ NB_MODULE(_core, m) {
   using namespace clik;
   m.doc() = "The compiled CLIK core of clik_pin (see docs/core.md); use it through clik_pin.backend.";
   m.attr("PINOCCHIO_VERSION") = CLIK_PIN_PINOCCHIO_VERSION;
-  // A script that keeps a controller in a global and defines its task class in the same module holds
-  // the task through the solver (a reference the garbage collector does not see) until the
-  // interpreter exits; nanobind's leak report would then list them on every such exit although
-  // nothing outlives the process. tests/test_bound_classes.py runs such a script.
-  nb::set_leak_warnings(false);
 
   static nb::exception<BadInput> bad_input(m, "BadInput", PyExc_ValueError);
   static nb::exception<ModelChanged> model_changed(m, "ModelChanged", PyExc_RuntimeError);
