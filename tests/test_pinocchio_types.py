@@ -135,6 +135,7 @@ def test_the_core_reads_lists_tuples_and_float32_without_the_python_checks(panda
         (Q0, target.homogeneous.tolist(), velocity, 1e-12),  # a 4×4 nested list, through the quaternion
         (Q0.astype(np.float32), value.astype(np.float32), velocity.astype(np.float32), 1e-5),
         (np.repeat(Q0, 2)[::2], np.repeat(value, 2).astype(np.float32)[::2], velocity, 1e-5),
+        (Q0, np.repeat(value, 2)[::2], np.repeat(velocity, 2)[::2], SAME),  # strided float64 views
     ):
         engine.step(q, x, dx, x, dx, out, engine.cycle)
         np.testing.assert_allclose(out, expected, rtol=0, atol=tolerance)
