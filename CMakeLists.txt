@@ -36,12 +36,17 @@ find_library(BOOST_PYTHON_LIBRARY "boost_python${Python_VERSION_MAJOR}${Python_V
   PATHS "${CMEEL_PREFIX}/lib" NO_DEFAULT_PATH REQUIRED)
 find_library(BOOST_SERIALIZATION_LIBRARY boost_serialization PATHS "${CMEEL_PREFIX}/lib" NO_DEFAULT_PATH REQUIRED)
 
-# One unit per concept, so that the build compiles them in parallel: the bindings need no
-# Pinocchio algorithm (solver.hpp), the numerics are in solver.cpp and theorem1.cpp, the model's
-# deserialization (Boost serialization, the heaviest include) in model.cpp.
+# One unit per concept, each compiled once and in parallel with the others: the tasks, the
+# inverses and the law's derivatives in their own units (their headers only declare them), the
+# integrators, solvers, limits and run loop in solver.cpp, Theorem 1 in theorem1.cpp; the bindings
+# need no Pinocchio algorithm (solver.hpp); the model's deserialization (Boost serialization, the
+# heaviest include) is in model.cpp.
 nanobind_add_module(_core NB_STATIC NOMINSIZE
   src/clik_core/bindings.cpp
   src/clik_core/solver.cpp
+  src/clik_core/tasks.cpp
+  src/clik_core/inverse.cpp
+  src/clik_core/law.cpp
   src/clik_core/theorem1.cpp
   src/clik_core/model.cpp
   src/clik_core/pinocchio_objects.cpp)

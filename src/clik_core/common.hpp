@@ -1,4 +1,5 @@
-// Shared pieces of the numeric headers: Pinocchio's algorithms and two vector helpers.
+// Shared pieces of the numeric headers: Pinocchio's model, data and spatial algebra, and two vector
+// helpers. The units include the algorithms they call themselves (tasks.cpp, solver.cpp).
 #pragma once
 
 // Pinocchio's Jlog3/Jlog6 fill their output through a const reference (PINOCCHIO_EIGEN_CONST_CAST),
@@ -6,11 +7,7 @@
 // headers, silenced for them only (our own code keeps the warning).
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#include <pinocchio/algorithm/center-of-mass.hpp>
-#include <pinocchio/algorithm/frames.hpp>
-#include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
-#include <pinocchio/algorithm/kinematics-derivatives.hpp>
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/spatial.hpp>
 #pragma GCC diagnostic pop

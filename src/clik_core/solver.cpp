@@ -2,6 +2,8 @@
 // integrator and limits; whole runs and single control cycles.
 #include "clik_core/solver_state.hpp"
 
+#include <pinocchio/algorithm/frames.hpp>
+
 #include <cstring>
 
 namespace clik {
