@@ -94,7 +94,7 @@ def test_each_core_default_equals_its_python_twin(header, member, module, python
 
 def test_every_core_constant_has_a_twin_or_says_why_not():
     named = {name for _, name, _, _ in TWINS}
-    every = {name for header in sorted(CORE.glob("*.hpp")) for name in _constexprs(header.name)}
+    every = {name for unit in sorted([*CORE.glob("*.hpp"), *CORE.glob("*.cpp")]) for name in _constexprs(unit.name)}
     assert every - named - set(CORE_ONLY) == set()
     assert named <= every  # the table names constants that exist
 
@@ -104,8 +104,9 @@ def test_the_machine_epsilon_and_allclose_tolerances_are_numpys():
 
     assert _constexprs("inverse.hpp")["EPS"] == "std::numeric_limits<double>::epsilon()"
     assert clik_pin.inverse._EPS == float(np.finfo(float).eps)
-    # Task::value_from_matrix checks a 4×4's last row as numpy.allclose, which poses.pose_array calls
-    tasks = (CORE / "tasks.hpp").read_text()
+    # the pose task's value_from_matrix checks a 4×4's last row as numpy.allclose, which
+    # poses.pose_array calls
+    tasks = (CORE / "tasks.cpp").read_text()
     (atol, rtol) = re.findall(r"<= ([0-9.e-]+) \+ ([0-9.e-]+) \* std::abs\(last_row\[c\]\)", tasks)[0]
     defaults = inspect.signature(np.allclose).parameters
     assert (float(atol), float(rtol)) == (defaults["atol"].default, defaults["rtol"].default)

@@ -2,16 +2,13 @@
 
 The built-in kinds declare every fact of :data:`clik_pin.tasks.FACTS` in their own class body,
 the facts agree with the kinds' numerics (independent truths: Pinocchio's frame placement and
-Jacobian, finite differences of the error, the core's own list of task names in tasks.hpp), and
+Jacobian, finite differences of the error, the core's own table of kinds, `_core.task_kinds()`), and
 a kind defined and registered here, with no other file edited, is known to ``make_task``, the
 status (its units), the path builders (offsets, target poses), the default task of a path of
 its width and ``clik-pin run --task``.
 """
 
 from __future__ import annotations
-
-import re
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -40,7 +37,6 @@ from clik_pin.tasks import (
     value_width,
 )
 
-TASKS_HPP = Path(__file__).resolve().parents[1] / "src" / "clik_core" / "tasks.hpp"
 PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 2.8, 0.0, 0.0])
 
 
@@ -82,7 +78,7 @@ class HeightTask(Task):
 def test_every_registered_kind_declares_every_fact_itself(kind):
     cls = TASKS[kind]
     assert [fact for fact in FACTS if fact not in vars(cls)] == []
-    assert cls.kind == kind and cls.core_kind == kind  # the core names its TaskKinds as the CLI does
+    assert cls.kind == kind and cls.core_kind == kind  # the core names its kinds as the CLI does
     assert len(cls.axis_units) == cls.dim and set(cls.axis_units) <= {"m", "rad"}
 
 
@@ -92,14 +88,12 @@ def test_the_user_task_declares_its_facts_too():
     assert UserTask.core_kind is None and not UserTask.has_derivatives
 
 
-def test_the_core_kinds_are_the_names_tasks_hpp_knows_with_the_same_sizes():
-    source = TASKS_HPP.read_text()
-    enumerators = dict(re.findall(r'if \(name == "([a-z-]+)"\) return TaskKind::(\w+);', source))
+def test_the_core_kinds_are_the_names_its_table_knows_with_the_same_sizes():
+    # the core's own table of kinds (task_kinds in tasks.cpp), each size the one its class states
+    known = clik_pin._core.task_kinds()
     kinds = [*TASKS.values(), *STACK_ONLY_KINDS.values()]  # the frame tasks, and those only a stack takes
-    assert set(enumerators) == {cls.core_kind for cls in kinds}
-    sizes = {kind: (int(dim), int(size))
-             for kind, dim, size in re.findall(r"case TaskKind::(\w+): inner_dim = (\d+); value_size = (\d+);", source)}
-    assert {cls.core_kind: sizes[enumerators[cls.core_kind]] for cls in kinds} == {
+    assert set(known) == {cls.core_kind for cls in kinds}
+    assert {cls.core_kind: known[cls.core_kind] for cls in kinds} == {
         cls.core_kind: (cls.dim, cls.value_size) for cls in kinds
     }
 

@@ -112,8 +112,8 @@ class Task(CoreBound, TaskBase):
     #: tolerance), ``"rad"`` (angular, the angular tolerance) or ``""`` (unknown, as linear).
     #: ``None``: not known at all (a user task), every axis ``""``.
     axis_units: tuple[str, ...] | None = None
-    #: The name of this kind's ``TaskKind`` in the compiled core (``task_kind`` in
-    #: ``src/clik_core/tasks.hpp``), or ``None`` when the core has no type for it (it then calls
+    #: The name of this kind's class in the compiled core (its row of ``task_kinds`` in
+    #: ``src/clik_core/tasks.cpp``), or ``None`` when the core has no type for it (it then calls
     #: the task back, see docs/core.md). A subclass inherits it, but is the core's kind only when
     #: it overrides none of the kind's numerics (:func:`clik_pin.tasks.core_kind_of`).
     core_kind: ClassVar[str | None] = None

@@ -659,6 +659,16 @@ NB_MODULE(_core, m) {
       "Several whole runs in one call, the GIL released during them (distinct solvers only).");
 
   m.def(
+      "task_kinds",
+      []() {
+        nb::dict out;
+        for (const TaskKindSizes& kind : task_kind_sizes())
+          out[kind.name.c_str()] = nb::make_tuple(kind.dim, kind.value_size);
+        return out;
+      },
+      "The built-in task kinds the core computes: {name: (dim, value width)}.");
+
+  m.def(
       "bare_position_loop",
       [](const CoreModel& model, long frame_id, const Vector& q0, const RowMatrix& x_d, const RowMatrix& dx_d,
          double alpha, double dt) {

@@ -63,30 +63,28 @@ Inverse make_inverse(const SolverConfig& config, const Model& model, Eigen::Inde
 // task), masked to `mask_rows` (empty: all rows).
 Task make_frame_task(const std::string& kind, long frame_id, long reference_id, const std::vector<long>& mask_rows,
                      const Model& model) {
-  const TaskKind task_kind_ = task_kind(kind);
-  const bool relative = task_kind_ == TaskKind::relative_position || task_kind_ == TaskKind::relative_pose;
-  for (long frame : {frame_id, relative ? reference_id : 0L})
+  const TaskKindEntry& entry = task_kind(kind);
+  for (long frame : {frame_id, entry.relative ? reference_id : 0L})
     if (frame < 0 || frame >= static_cast<long>(model.nframes))
       throw InvalidArgument("frame id " + std::to_string(frame) + " is not in the model (it has " +
                             std::to_string(model.nframes) + " frames)");
-  const auto frame = static_cast<pinocchio::FrameIndex>(frame_id);
-  const auto reference = static_cast<pinocchio::FrameIndex>(relative ? reference_id : 0);
-  const Task unmasked(task_kind_, frame, {}, model.nv, reference);
   std::vector<Eigen::Index> rows;
   for (long row : mask_rows) {
-    if (row < 0 || row >= unmasked.inner_dim)
+    if (row < 0 || row >= entry.dim)
       throw InvalidArgument("mask row " + std::to_string(row) + " is not a row of the " + kind + " task");
     rows.push_back(row);
   }
-  return Task(task_kind_, frame, rows, model.nv, reference);
+  const auto frame = static_cast<pinocchio::FrameIndex>(frame_id);
+  const auto reference = static_cast<pinocchio::FrameIndex>(entry.relative ? reference_id : 0);
+  return Task(entry.make(frame, reference), rows, model.nv);
 }
 
 // One task: a built-in kind on its frames, or the user's object (TaskConfig).
 Task make_one_task(const TaskConfig& config, const Model& model) {
   if (config.task == "external") {
     if (!config.rows.empty()) throw InvalidArgument("an external task takes no mask");
-    return Task(config.external, config.external_value_size ? config.external_value_size : config.external_size,
-                config.external_size, model.nv);
+    const Eigen::Index values = config.external_value_size ? config.external_value_size : config.external_size;
+    return Task(external_task_function(config.external, values, config.external_size), {}, model.nv);
   }
   if (config.task == "stack") throw InvalidArgument("a stack's task cannot be a stack");
   return make_frame_task(config.task, config.frame_id, config.reference_id, config.rows, model);
@@ -289,6 +287,13 @@ Vector Solver::value(const Vector& q) {
 // The bench's floor (solver.hpp): the bare Pinocchio calls of an explicit Euler CLIK step on a
 // position task, eqs. (5) and (7), and nothing else. Here, beside the solver, because it
 // instantiates nothing the solver does not already (a unit of its own cost 45 s of compiling).
+std::vector<TaskKindSizes> task_kind_sizes() {
+  std::vector<TaskKindSizes> out;
+  for (const TaskKindEntry& kind : task_kinds())
+    out.push_back({kind.name, static_cast<long>(kind.dim), static_cast<long>(kind.value_size)});
+  return out;
+}
+
 Vector bare_position_loop(const CoreModel& core_model, long frame_id, const Vector& q0, const RowMatrix& x_d,
                           const RowMatrix& dx_d, double alpha, double dt) {
   const Model& model = *core_model.model;

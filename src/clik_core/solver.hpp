@@ -111,6 +111,13 @@ class Solver {
   std::unique_ptr<State> state_;
 };
 
+// The built-in task kinds (tasks.cpp's table): name, dim and value width of each.
+struct TaskKindSizes {
+  std::string name;
+  long dim, value_size;
+};
+std::vector<TaskKindSizes> task_kind_sizes();
+
 // The bench's floor (solver.cpp): N steps of explicit Euler on a 3D position task with the bare
 // Pinocchio calls (frame Jacobian, solve JJᵀ w = t, Δθ = Jᵀw, integrate), nothing else.
 Vector bare_position_loop(const CoreModel& model, long frame_id, const Vector& q0, const RowMatrix& x_d,

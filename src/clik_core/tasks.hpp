@@ -7,98 +7,105 @@
 // M = ᴼM_B⁻¹·ᴼM_A, with the LOCAL Jacobian J_A − Ad(M⁻¹)·J_B of that relative motion. A stack is
 // the tasks f = (f₁, …, f_m), J = (J₁; …; J_m) (clik_pin/tasks/stack.py); how its rows are
 // weighted and prioritised is the inverse's (inverse.hpp).
+//
+// Each kind is one class deriving from TaskFunction (tasks.cpp) and one row of the kinds' table
+// (task_kinds); Task adds what every kind shares: the mask and the stack.
 #pragma once
 
 #include "clik_core/common.hpp"
 #include "clik_core/external.hpp"
 
+#include <functional>
 #include <memory>
+#include <string>
 
 namespace clik {
 
-enum class TaskKind {
-  position, orientation, pose, planar_position, planar_pose, center_of_mass, relative_position, relative_pose, stack,
-  external
+// The workspaces of one kinematics pass, one per Task (a TaskFunction is shared and read-only):
+// the frame Jacobian (6, nv) of frame A and a relative task's of frame B, zero outside the
+// frames' support columns, which Pinocchio leaves as they are.
+struct TaskWorkspace {
+  Matrix6x frame_jacobian, reference_jacobian;
+  explicit TaskWorkspace(int nv) : frame_jacobian(Matrix6x::Zero(6, nv)), reference_jacobian(Matrix6x::Zero(6, nv)) {}
 };
 
-inline TaskKind task_kind(const std::string& name) {
-  if (name == "position") return TaskKind::position;
-  if (name == "orientation") return TaskKind::orientation;
-  if (name == "pose") return TaskKind::pose;
-  if (name == "planar-position") return TaskKind::planar_position;
-  if (name == "planar-pose") return TaskKind::planar_pose;
-  if (name == "com") return TaskKind::center_of_mass;
-  if (name == "relative-position") return TaskKind::relative_position;
-  if (name == "relative-pose") return TaskKind::relative_pose;
-  throw InvalidArgument("the compiled core has no task " + name);
-}
+// One kind of task, unmasked (the Python class of the same name in clik_pin.tasks): x = f(θ) of
+// value_size() entries, its Jacobian J (dim(), nv) in the task's tangent, e = x_d ⊖ x, x ⊕ v,
+// E = ∂e/∂θ and ∂J/∂θ. The defaults are those of a vector task: e = x_d − x (eq. 8),
+// x ⊕ v = x + v, E = −J.
+class TaskFunction {
+ public:
+  TaskFunction(Eigen::Index dim, Eigen::Index value_size) : dim_(dim), value_size_(value_size) {}
+  virtual ~TaskFunction() = default;
 
-// Python's a % b for floats (sign of b), used by wrap_angle.
-inline double python_mod(double a, double b) {
-  double mod = std::fmod(a, b);
-  if (mod != 0.0 && ((b < 0) != (mod < 0))) mod += b;
-  return mod;
-}
+  Eigen::Index dim() const { return dim_; }
+  Eigen::Index value_size() const { return value_size_; }
+  // x = f(q), (value_size,), and J(q), (dim, nv), into x and jacobian. `joints_done`: the joint
+  // pass at q (computeJointJacobians) is in `data` already (a stack runs it once for all).
+  virtual void kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, TaskWorkspace& work,
+                          Vector& x, Matrix& jacobian, bool joints_done) const = 0;
+  // e = x_d ⊖ x into `error`, sized (dim,).
+  virtual void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+                     Eigen::Ref<Vector> error) const {
+    error = x_d - x;
+  }
+  // x ⊕ v, (value_size,); v has shape (dim,).
+  virtual Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const { return x + v; }
+  // Whether E = −J (a mask keeps rows of E then); otherwise E needs the whole J.
+  virtual bool linear_error() const { return true; }
+  // E = ∂e/∂θ at fixed x_d, (dim, nv), from J.
+  virtual Matrix error_jacobian(const Eigen::Ref<const Vector>& /*x_d*/, const Eigen::Ref<const Vector>& /*x*/,
+                                const Matrix& jacobian) const {
+    return -jacobian;
+  }
+  // ∂J/∂θ_i for every tangent direction i: nv matrices of (dim, nv); InvalidArgument if the kind has none.
+  virtual std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data,
+                                                   const Eigen::Ref<const Vector>& q) const;
+  // The stored value of a target given as a matrix (Task::value_from_matrix); false: it takes none.
+  virtual bool value_from_matrix(const Eigen::Ref<const Matrix>& /*m*/, double /*tolerance*/, Vector& /*out*/) const {
+    return false;
+  }
 
-// Angle wrapped to [−π, π) (clik_pin.tasks.planar.wrap_angle).
-inline double wrap_angle(double angle) { return python_mod(angle + M_PI, 2.0 * M_PI) - M_PI; }
+ private:
+  Eigen::Index dim_, value_size_;
+};
 
-// Unit quaternion (qx, qy, qz, qw) of a rotation, qw ≥ 0 (tasks.orientation.rotation_to_quaternion).
-inline Eigen::Vector4d rotation_to_quaternion(const Eigen::Matrix3d& rotation) {
-  Eigen::Vector4d coeffs = Eigen::Quaterniond(rotation).coeffs();
-  return coeffs[3] < 0 ? Eigen::Vector4d(-coeffs) : coeffs;
-}
+// The built-in kinds by the name clik_pin's task classes give as core_kind: their sizes and how
+// one is built on frame A (and B, for a relative task). One row per kind (tasks.cpp).
+struct TaskKindEntry {
+  std::string name;
+  Eigen::Index dim, value_size;
+  bool relative;  // built on two frames
+  std::function<std::shared_ptr<const TaskFunction>(pinocchio::FrameIndex, pinocchio::FrameIndex)> make;
+};
+const std::vector<TaskKindEntry>& task_kinds();
+const TaskKindEntry& task_kind(const std::string& name);  // InvalidArgument for a name it does not know
 
-// Rotation of a stored quaternion (x, y, z, w), normalised first (tasks.orientation.quaternion_to_rotation).
-inline Eigen::Matrix3d quaternion_to_rotation(const Eigen::Ref<const Vector>& x) {
-  Eigen::Quaterniond quaternion(x[3], x[0], x[1], x[2]);
-  quaternion.normalize();
-  return quaternion.toRotationMatrix();
-}
+// A task of the user's (external.hpp) as a TaskFunction: values of `values` entries, `size` rows.
+std::shared_ptr<const TaskFunction> external_task_function(std::shared_ptr<ExternalTask> function,
+                                                           Eigen::Index values, Eigen::Index size);
 
-// SE3 of a stored pose (x, y, z, qx, qy, qz, qw), quaternion normalised (tasks.pose.pose_to_se3).
-inline pinocchio::SE3 pose_to_se3(const Eigen::Ref<const Vector>& x) {
-  Eigen::Vector4d coeffs = x.segment<4>(3);
-  coeffs /= coeffs.norm();
-  Eigen::Quaterniond quaternion(coeffs[3], coeffs[0], coeffs[1], coeffs[2]);
-  return pinocchio::SE3(quaternion.matrix(), x.head<3>());
-}
-
-// (x, y, z, qx, qy, qz, qw) of a placement, qw ≥ 0 (tasks.pose.se3_to_pose).
-inline Vector se3_to_pose(const pinocchio::SE3& placement) {
-  Vector x(7);
-  x.head<3>() = placement.translation();
-  x.tail<4>() = Eigen::Quaterniond(placement.rotation()).coeffs();
-  if (x[6] < 0) x.tail<4>() = -x.tail<4>();
-  return x;
-}
-
+// A task as the law sees it: one kind, masked to some of its rows, or a stack of such tasks.
 struct Task {
-  TaskKind kind;
-  pinocchio::FrameIndex frame_id;
-  pinocchio::FrameIndex reference_id = 0;  // frame B of a relative task
+  std::shared_ptr<const TaskFunction> function;  // null for a stack
   std::vector<Eigen::Index> rows;  // kept rows of e and J (all by default; MaskedTask otherwise)
   Eigen::Index inner_dim;          // dim of the unmasked task
   Eigen::Index value_size;
-  Matrix6x frame_jacobian;         // workspaces: the frame Jacobian, the unmasked task Jacobian
-  Matrix inner_jacobian;
-  Matrix6x reference_jacobian;             // a relative task's frame Jacobian of B
-  std::shared_ptr<ExternalTask> external;  // f and J of an external task (TaskKind::external)
+  TaskWorkspace workspace;
+  Matrix inner_jacobian;  // the unmasked Jacobian of a masked task
   // A stack's tasks, in row order, and where each one's value and rows start in the stack's.
   std::vector<Task> members;
   std::vector<Eigen::Index> value_offsets, row_offsets;
   std::vector<Vector> member_x;  // workspaces of the members' kinematics passes
   std::vector<Matrix> member_jacobian;
 
-  Task(TaskKind kind_, pinocchio::FrameIndex frame_id_, const std::vector<Eigen::Index>& mask_rows, int nv,
-       pinocchio::FrameIndex reference_id_ = 0);
-
-  // An external task (external.hpp) with values of `values` entries and `size` error rows, unmasked.
-  Task(std::shared_ptr<ExternalTask> function, Eigen::Index values, Eigen::Index size, int nv);
+  // One kind, masked to `mask_rows` (empty: all rows; InvalidArgument for a row it does not have).
+  Task(std::shared_ptr<const TaskFunction> function_, const std::vector<Eigen::Index>& mask_rows, int nv);
 
   // A stack of `tasks` (at least one; none of them a stack), unmasked: its value and rows are theirs in turn.
   Task(std::vector<Task> tasks, int nv);
 
+  bool stack() const { return function == nullptr; }
   Eigen::Index dim() const { return static_cast<Eigen::Index>(rows.size()); }
   bool masked() const { return dim() != inner_dim; }
 
@@ -129,23 +136,6 @@ struct Task {
 
   // ∂J/∂θ_i for every tangent direction i: out[i] has shape (dim, nv) (clik_pin.hessian).
   std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Eigen::Ref<const Vector>& q) const;
-
- private:
-  // The kept rows of unmasked derivatives out[k], (inner_dim, nv) each.
-  std::vector<Matrix> select_rows(std::vector<Matrix> out) const;
-
-  // ∂J_c/∂θ_k of the centre of mass (tasks.com.CenterOfMassTask.jacobian_derivatives): the mass-weighted
-  // ∂_k(Jv_j − [r_j]×Jω_j) = ∂_k Jv_j − [ω_{j,k} × r_j]×Jω_j − [r_j]×∂_k Jω_j over the bodies j.
-  static std::vector<Matrix> center_of_mass_derivatives(const Model& model, Data& data, const Eigen::Ref<const Vector>& q);
-
-  // ∂J/∂θ_k of a relative task (tasks.relative.relative_jacobian_derivatives): with N = M⁻¹ and
-  // u_k = J_B[:, k] − Ad(M)·J_A[:, k], ∂_k J = ∂_k J_A − Ad(N)·(ad(u_k)·J_B + ∂_k J_B); for the
-  // position, R_M·([ω_k]×·J[:3] + ∂_k J[:3]) with ω_k = J[3:, k].
-  std::vector<Matrix> relative_derivatives(const Model& model, Data& data, const Eigen::Ref<const Vector>& q) const;
-
-  // The unmasked error, (inner_dim,).
-  template <typename Out>
-  void full_error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x, Out& full) const;
 };
 
 }  // namespace clik
