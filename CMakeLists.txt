@@ -37,10 +37,11 @@ find_library(BOOST_PYTHON_LIBRARY "boost_python${Python_VERSION_MAJOR}${Python_V
 find_library(BOOST_SERIALIZATION_LIBRARY boost_serialization PATHS "${CMEEL_PREFIX}/lib" NO_DEFAULT_PATH REQUIRED)
 
 # One unit per concept, each compiled once and in parallel with the others: the tasks, the
-# inverses and the law's derivatives in their own units (their headers only declare them), the
+# inverses and the law's derivatives in units of their own (their headers only declare them); the
 # integrators, solvers, limits and run loop in solver.cpp, Theorem 1 in theorem1.cpp; the bindings
-# need no Pinocchio algorithm (solver.hpp); the model's deserialization (Boost serialization, the
-# heaviest include) is in model.cpp.
+# need no Pinocchio algorithm (solver.hpp); the model's deserialization (Boost serialization) is
+# in model.cpp. Each unit instantiates its own Eigen products and decompositions, so a unit more
+# is CPU more: splitting solver.cpp further made the build slower on two cores.
 nanobind_add_module(_core NB_STATIC NOMINSIZE
   src/clik_core/bindings.cpp
   src/clik_core/solver.cpp
@@ -52,6 +53,8 @@ nanobind_add_module(_core NB_STATIC NOMINSIZE
   src/clik_core/pinocchio_objects.cpp)
 target_include_directories(_core SYSTEM PRIVATE "${CMEEL_PREFIX}/include" "${CMEEL_PREFIX}/include/eigen3")
 target_include_directories(_core PRIVATE src)
+# Pinocchio's and Eigen's headers parsed once for all units, not once per unit (precompiled.hpp).
+target_precompile_headers(_core PRIVATE src/clik_core/precompiled.hpp)
 target_compile_definitions(_core PRIVATE
   # what pinocchio's own CMake target would set; the template instantiation flag makes the
   # core use the instances compiled into libpinocchio_default (shorter compile)

@@ -2,15 +2,9 @@
 // helpers. The units include the algorithms they call themselves (tasks.cpp, solver.cpp).
 #pragma once
 
-// Pinocchio's Jlog3/Jlog6 fill their output through a const reference (PINOCCHIO_EIGEN_CONST_CAST),
-// which GCC's -Wmaybe-uninitialized cannot follow at -O2: a false positive inside Pinocchio's
-// headers, silenced for them only (our own code keeps the warning).
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/spatial.hpp>
-#pragma GCC diagnostic pop
 
 #include <Eigen/Dense>
 

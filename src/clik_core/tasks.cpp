@@ -10,7 +10,7 @@
 namespace clik {
 
 std::vector<Matrix> TaskFunction::jacobian_derivatives(const Model& /*model*/, Data& /*data*/,
-                                                       const Eigen::Ref<const Vector>& /*q*/) const {
+                                                       const Vector& /*q*/) const {
   throw InvalidArgument("this task does not provide Jacobian derivatives");
 }
 
@@ -58,7 +58,7 @@ Vector se3_to_pose(const pinocchio::SE3& placement) {
 
 // The frame Jacobian in `reference` of frame A (and its placement in data.oMf): one
 // computeFrameJacobian at q, or from the joint pass already in `data`.
-void frame_pass(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, pinocchio::FrameIndex frame,
+void frame_pass(const Model& model, Data& data, const Vector& q, pinocchio::FrameIndex frame,
                 pinocchio::ReferenceFrame reference, bool joints_done, Matrix6x& jacobian) {
   if (joints_done && reference == pinocchio::LOCAL_WORLD_ALIGNED) {
     pinocchio::updateFramePlacement(model, data, frame);
@@ -75,7 +75,7 @@ void frame_pass(const Model& model, Data& data, const Eigen::Ref<const Vector>& 
 
 // ∂J/∂θ_i of the rows [offset, offset + dim) of frame `frame`'s Jacobian in `reference`
 // (clik_pin.hessian): Pinocchio's kinematic Hessian, one pass at q.
-std::vector<Matrix> frame_derivatives(const Model& model, Data& data, const Eigen::Ref<const Vector>& q,
+std::vector<Matrix> frame_derivatives(const Model& model, Data& data, const Vector& q,
                                       pinocchio::FrameIndex frame, pinocchio::ReferenceFrame reference,
                                       Eigen::Index offset, Eigen::Index dim) {
   pinocchio::computeJointJacobians(model, data, q);
@@ -101,7 +101,9 @@ Vector orientation_error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<c
 Matrix orientation_error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
                                   const Matrix& jacobian) {
   const Eigen::Matrix3d relative = quaternion_to_rotation(x).transpose() * quaternion_to_rotation(x_d);
-  Eigen::Matrix3d jlog;
+  // zeroed first: Jlog3 fills it through a const reference (PINOCCHIO_EIGEN_CONST_CAST), which
+  // GCC's -Wmaybe-uninitialized cannot follow
+  Eigen::Matrix3d jlog = Eigen::Matrix3d::Zero();
   pinocchio::Jlog3(relative, jlog);
   const Eigen::Matrix3d weighted = Eigen::Matrix3d(-jlog) * relative.transpose();
   return weighted * jacobian;
@@ -118,7 +120,7 @@ Vector pose_integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const 
 Matrix pose_error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
                            const Matrix& jacobian) {
   const pinocchio::SE3 relative = pose_to_se3(x).actInv(pose_to_se3(x_d));
-  Eigen::Matrix<double, 6, 6> jlog;
+  Eigen::Matrix<double, 6, 6> jlog = Eigen::Matrix<double, 6, 6>::Zero();  // as jlog above
   pinocchio::Jlog6(relative, jlog);
   const Eigen::Matrix<double, 6, 6> weighted = Eigen::Matrix<double, 6, 6>(-jlog) * relative.inverse().toActionMatrix();
   return weighted * jacobian;
@@ -167,14 +169,14 @@ class OnFrame : public TaskFunction {
 class PositionTask final : public OnFrame {
  public:
   explicit PositionTask(pinocchio::FrameIndex frame) : OnFrame(3, 3, frame) {}
-  void kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, TaskWorkspace& work, Vector& x,
+  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
                   Matrix& jacobian, bool joints_done) const override {
     frame_pass(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, joints_done, work.frame_jacobian);
     x = data.oMf[frame_].translation();
     jacobian = work.frame_jacobian.topRows<3>();
   }
   std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data,
-                                           const Eigen::Ref<const Vector>& q) const override {
+                                           const Vector& q) const override {
     return frame_derivatives(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, 0, 3);
   }
 };
@@ -183,13 +185,13 @@ class PositionTask final : public OnFrame {
 class PlanarPositionTask final : public OnFrame {
  public:
   explicit PlanarPositionTask(pinocchio::FrameIndex frame) : OnFrame(2, 2, frame) {}
-  void kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, TaskWorkspace& work, Vector& x,
+  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
                   Matrix& jacobian, bool joints_done) const override {
     frame_pass(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, joints_done, work.frame_jacobian);
     x = data.oMf[frame_].translation().head<2>();
     jacobian = work.frame_jacobian.topRows<2>();
   }
-  std::vector<Matrix> jacobian_derivatives(const Model&, Data&, const Eigen::Ref<const Vector>&) const override {
+  std::vector<Matrix> jacobian_derivatives(const Model&, Data&, const Vector&) const override {
     throw InvalidArgument("the planar tasks do not provide Jacobian derivatives");
   }
 };
@@ -198,7 +200,7 @@ class PlanarPositionTask final : public OnFrame {
 class PlanarPoseTask final : public OnFrame {
  public:
   explicit PlanarPoseTask(pinocchio::FrameIndex frame) : OnFrame(3, 3, frame) {}
-  void kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, TaskWorkspace& work, Vector& x,
+  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
                   Matrix& jacobian, bool joints_done) const override {
     frame_pass(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, joints_done, work.frame_jacobian);
     const pinocchio::SE3& placement = data.oMf[frame_];
@@ -222,7 +224,7 @@ class PlanarPoseTask final : public OnFrame {
     out[2] = wrap_angle(out[2]);
     return out;
   }
-  std::vector<Matrix> jacobian_derivatives(const Model&, Data&, const Eigen::Ref<const Vector>&) const override {
+  std::vector<Matrix> jacobian_derivatives(const Model&, Data&, const Vector&) const override {
     throw InvalidArgument("the planar tasks do not provide Jacobian derivatives");
   }
 };
@@ -231,7 +233,7 @@ class PlanarPoseTask final : public OnFrame {
 class OrientationTask final : public OnFrame {
  public:
   explicit OrientationTask(pinocchio::FrameIndex frame) : OnFrame(3, 4, frame) {}
-  void kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, TaskWorkspace& work, Vector& x,
+  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
                   Matrix& jacobian, bool joints_done) const override {
     frame_pass(model, data, q, frame_, pinocchio::LOCAL, joints_done, work.frame_jacobian);
     x = rotation_to_quaternion(data.oMf[frame_].rotation());
@@ -250,7 +252,7 @@ class OrientationTask final : public OnFrame {
     return orientation_error_jacobian(x_d, x, jacobian);
   }
   std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data,
-                                           const Eigen::Ref<const Vector>& q) const override {
+                                           const Vector& q) const override {
     return frame_derivatives(model, data, q, frame_, pinocchio::LOCAL, 3, 3);
   }
   bool value_from_matrix(const Eigen::Ref<const Matrix>& m, double tolerance, Vector& out) const override {
@@ -262,7 +264,7 @@ class OrientationTask final : public OnFrame {
 class PoseTask final : public OnFrame {
  public:
   explicit PoseTask(pinocchio::FrameIndex frame) : OnFrame(6, 7, frame) {}
-  void kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, TaskWorkspace& work, Vector& x,
+  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
                   Matrix& jacobian, bool joints_done) const override {
     frame_pass(model, data, q, frame_, pinocchio::LOCAL, joints_done, work.frame_jacobian);
     x = se3_to_pose(data.oMf[frame_]);
@@ -281,7 +283,7 @@ class PoseTask final : public OnFrame {
     return pose_error_jacobian(x_d, x, jacobian);
   }
   std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data,
-                                           const Eigen::Ref<const Vector>& q) const override {
+                                           const Vector& q) const override {
     return frame_derivatives(model, data, q, frame_, pinocchio::LOCAL, 0, 6);
   }
   bool value_from_matrix(const Eigen::Ref<const Matrix>& m, double tolerance, Vector& out) const override {
@@ -293,7 +295,7 @@ class PoseTask final : public OnFrame {
 class CenterOfMassTask final : public TaskFunction {
  public:
   CenterOfMassTask() : TaskFunction(3, 3) {}
-  void kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, TaskWorkspace& /*work*/,
+  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& /*work*/,
                   Vector& x, Matrix& jacobian, bool joints_done) const override {
     if (joints_done)
       pinocchio::jacobianCenterOfMass(model, data, false);
@@ -305,7 +307,7 @@ class CenterOfMassTask final : public TaskFunction {
   // ∂J_c/∂θ_k (CenterOfMassTask.jacobian_derivatives): the mass-weighted
   // ∂_k(Jv_j − [r_j]×Jω_j) = ∂_k Jv_j − [ω_{j,k} × r_j]×Jω_j − [r_j]×∂_k Jω_j over the bodies j.
   std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data,
-                                           const Eigen::Ref<const Vector>& q) const override {
+                                           const Vector& q) const override {
     const int nv = model.nv;
     pinocchio::computeJointJacobians(model, data, q);
     pinocchio::computeJointKinematicHessians(model, data, q);
@@ -346,7 +348,7 @@ class RelativeTask final : public TaskFunction {
  public:
   RelativeTask(bool pose, pinocchio::FrameIndex frame, pinocchio::FrameIndex reference)
       : TaskFunction(pose ? 6 : 3, pose ? 7 : 3), pose_(pose), frame_(frame), reference_(reference) {}
-  void kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, TaskWorkspace& work, Vector& x,
+  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
                   Matrix& jacobian, bool joints_done) const override {
     // M = ᴼM_B⁻¹·ᴼM_A; its LOCAL velocity is V_A − Ad(M⁻¹)·V_B, and d(p_M)/dt = R_M·v_local
     if (!joints_done) pinocchio::computeJointJacobians(model, data, q);
@@ -383,7 +385,7 @@ class RelativeTask final : public TaskFunction {
   // u_k = J_B[:, k] − Ad(M)·J_A[:, k], ∂_k J = ∂_k J_A − Ad(N)·(ad(u_k)·J_B + ∂_k J_B); for the
   // position, R_M·([ω_k]×·J[:3] + ∂_k J[:3]) with ω_k = J[3:, k].
   std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data,
-                                           const Eigen::Ref<const Vector>& q) const override {
+                                           const Vector& q) const override {
     const int nv = model.nv;
     pinocchio::computeJointJacobians(model, data, q);
     pinocchio::updateFramePlacements(model, data);
@@ -432,7 +434,7 @@ class ExternalTaskFunction final : public TaskFunction {
  public:
   ExternalTaskFunction(std::shared_ptr<ExternalTask> function, Eigen::Index values, Eigen::Index size)
       : TaskFunction(size, values), external_(std::move(function)) {}
-  void kinematics(const Model& model, Data& /*data*/, const Eigen::Ref<const Vector>& q, TaskWorkspace& /*work*/,
+  void kinematics(const Model& model, Data& /*data*/, const Vector& q, TaskWorkspace& /*work*/,
                   Vector& x, Matrix& jacobian, bool /*joints_done*/) const override {
     external_->kinematics(q, x, jacobian);
     if (x.size() != value_size() || jacobian.rows() != dim() || jacobian.cols() != model.nv)
@@ -470,7 +472,7 @@ class ExternalTaskFunction final : public TaskFunction {
     return out;
   }
   std::vector<Matrix> jacobian_derivatives(const Model& model, Data& /*data*/,
-                                           const Eigen::Ref<const Vector>& q) const override {
+                                           const Vector& q) const override {
     if (!external_->has_derivatives()) throw InvalidArgument("the user's task does not provide Jacobian derivatives");
     std::vector<Matrix> out = external_->jacobian_derivatives(q);
     bool valid = static_cast<int>(out.size()) == model.nv;
@@ -565,7 +567,7 @@ Task::Task(std::vector<Task> tasks, int nv) : inner_dim(0), value_size(0), works
   for (Eigen::Index i = 0; i < inner_dim; ++i) rows.push_back(i);
 }
 
-void Task::kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, Vector& x, Matrix& jacobian,
+void Task::kinematics(const Model& model, Data& data, const Vector& q, Vector& x, Matrix& jacobian,
                       bool joints_done) {
   if (stack()) {
     x.resize(value_size);
@@ -651,7 +653,7 @@ Matrix Task::error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Re
   return function->error_jacobian(x_d, x, jacobian);
 }
 
-std::vector<Matrix> Task::jacobian_derivatives(const Model& model, Data& data, const Eigen::Ref<const Vector>& q) const {
+std::vector<Matrix> Task::jacobian_derivatives(const Model& model, Data& data, const Vector& q) const {
   if (stack()) {
     const int nv = model.nv;
     std::vector<Matrix> out(nv, Matrix(dim(), nv));

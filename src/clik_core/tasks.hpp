@@ -42,7 +42,7 @@ class TaskFunction {
   Eigen::Index value_size() const { return value_size_; }
   // x = f(q), (value_size,), and J(q), (dim, nv), into x and jacobian. `joints_done`: the joint
   // pass at q (computeJointJacobians) is in `data` already (a stack runs it once for all).
-  virtual void kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, TaskWorkspace& work,
+  virtual void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work,
                           Vector& x, Matrix& jacobian, bool joints_done) const = 0;
   // e = x_d ⊖ x into `error`, sized (dim,).
   virtual void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
@@ -60,7 +60,7 @@ class TaskFunction {
   }
   // ∂J/∂θ_i for every tangent direction i: nv matrices of (dim, nv); InvalidArgument if the kind has none.
   virtual std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data,
-                                                   const Eigen::Ref<const Vector>& q) const;
+                                                   const Vector& q) const;
   // The stored value of a target given as a matrix (Task::value_from_matrix); false: it takes none.
   virtual bool value_from_matrix(const Eigen::Ref<const Matrix>& /*m*/, double /*tolerance*/, Vector& /*out*/) const {
     return false;
@@ -112,7 +112,7 @@ struct Task {
   // One kinematics pass at q: x = f(q), shape (value_size,), and J(q), shape (dim, nv).
   // Writes into x and jacobian (no allocation once they have their sizes). `joints_done`: the
   // joint pass at q (computeJointJacobians) is in `data` already (a stack runs it once for all).
-  void kinematics(const Model& model, Data& data, const Eigen::Ref<const Vector>& q, Vector& x, Matrix& jacobian,
+  void kinematics(const Model& model, Data& data, const Vector& q, Vector& x, Matrix& jacobian,
                   bool joints_done = false);
 
   // e = x_d ⊖ x, shape (dim,), into `out` (no allocation once it has its size).
@@ -135,7 +135,7 @@ struct Task {
                         const Matrix& jacobian) const;
 
   // ∂J/∂θ_i for every tangent direction i: out[i] has shape (dim, nv) (clik_pin.hessian).
-  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Eigen::Ref<const Vector>& q) const;
+  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const;
 };
 
 }  // namespace clik
