@@ -10,7 +10,7 @@ from clik_pin.paper.constants import INVERSE, SCENARIO_NAMES
 from clik_pin.paper.reproduce import DEFAULT_OUT, reproduce
 from clik_pin.study.sweep import default_workers
 
-EXAMPLES = """  clik-pin paper                      # everything into results/paper/ (about a minute on 2 cores)
+EXAMPLES = """  clik-pin paper                      # everything into results/paper/ (about 10 s on 2 cores)
   clik-pin paper --out /tmp/paper --quick --no-solvers --no-replays
   clik-pin paper --scenarios paper-consistent --workers 1
   clik-pin paper --resume             # after Ctrl-C: keep the finished runs
