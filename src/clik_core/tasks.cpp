@@ -175,8 +175,7 @@ class PositionTask final : public OnFrame {
     x = data.oMf[frame_].translation();
     jacobian = work.frame_jacobian.topRows<3>();
   }
-  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data,
-                                           const Vector& q) const override {
+  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override {
     return frame_derivatives(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, 0, 3);
   }
 };
@@ -251,8 +250,7 @@ class OrientationTask final : public OnFrame {
                         const Matrix& jacobian) const override {
     return orientation_error_jacobian(x_d, x, jacobian);
   }
-  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data,
-                                           const Vector& q) const override {
+  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override {
     return frame_derivatives(model, data, q, frame_, pinocchio::LOCAL, 3, 3);
   }
   bool value_from_matrix(const Eigen::Ref<const Matrix>& m, double tolerance, Vector& out) const override {
@@ -282,8 +280,7 @@ class PoseTask final : public OnFrame {
                         const Matrix& jacobian) const override {
     return pose_error_jacobian(x_d, x, jacobian);
   }
-  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data,
-                                           const Vector& q) const override {
+  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override {
     return frame_derivatives(model, data, q, frame_, pinocchio::LOCAL, 0, 6);
   }
   bool value_from_matrix(const Eigen::Ref<const Matrix>& m, double tolerance, Vector& out) const override {
@@ -306,8 +303,7 @@ class CenterOfMassTask final : public TaskFunction {
   }
   // ∂J_c/∂θ_k (CenterOfMassTask.jacobian_derivatives): the mass-weighted
   // ∂_k(Jv_j − [r_j]×Jω_j) = ∂_k Jv_j − [ω_{j,k} × r_j]×Jω_j − [r_j]×∂_k Jω_j over the bodies j.
-  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data,
-                                           const Vector& q) const override {
+  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override {
     const int nv = model.nv;
     pinocchio::computeJointJacobians(model, data, q);
     pinocchio::computeJointKinematicHessians(model, data, q);
@@ -384,8 +380,7 @@ class RelativeTask final : public TaskFunction {
   // ∂J/∂θ_k (tasks.relative.relative_jacobian_derivatives): with N = M⁻¹ and
   // u_k = J_B[:, k] − Ad(M)·J_A[:, k], ∂_k J = ∂_k J_A − Ad(N)·(ad(u_k)·J_B + ∂_k J_B); for the
   // position, R_M·([ω_k]×·J[:3] + ∂_k J[:3]) with ω_k = J[3:, k].
-  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data,
-                                           const Vector& q) const override {
+  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override {
     const int nv = model.nv;
     pinocchio::computeJointJacobians(model, data, q);
     pinocchio::updateFramePlacements(model, data);

@@ -59,8 +59,7 @@ class TaskFunction {
     return -jacobian;
   }
   // ∂J/∂θ_i for every tangent direction i: nv matrices of (dim, nv); InvalidArgument if the kind has none.
-  virtual std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data,
-                                                   const Vector& q) const;
+  virtual std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const;
   // The stored value of a target given as a matrix (Task::value_from_matrix); false: it takes none.
   virtual bool value_from_matrix(const Eigen::Ref<const Matrix>& /*m*/, double /*tolerance*/, Vector& /*out*/) const {
     return false;
