@@ -284,9 +284,7 @@ Vector Solver::value(const Vector& q) {
   return state_->law.evaluate(q).x;
 }
 
-// The bench's floor (solver.hpp): the bare Pinocchio calls of an explicit Euler CLIK step on a
-// position task, eqs. (5) and (7), and nothing else. Here, beside the solver, because it
-// instantiates nothing the solver does not already (a unit of its own cost 45 s of compiling).
+// The table of kinds as the bindings see it (solver.hpp), without tasks.hpp.
 std::vector<TaskKindSizes> task_kind_sizes() {
   std::vector<TaskKindSizes> out;
   for (const TaskKindEntry& kind : task_kinds())
@@ -294,6 +292,9 @@ std::vector<TaskKindSizes> task_kind_sizes() {
   return out;
 }
 
+// The bench's floor (solver.hpp): the bare Pinocchio calls of an explicit Euler CLIK step on a
+// position task, eqs. (5) and (7), and nothing else. Here, beside the solver, because it
+// instantiates nothing the solver does not already (a unit of its own cost 45 s of compiling).
 Vector bare_position_loop(const CoreModel& core_model, long frame_id, const Vector& q0, const RowMatrix& x_d,
                           const RowMatrix& dx_d, double alpha, double dt) {
   const Model& model = *core_model.model;
