@@ -207,6 +207,8 @@ def test_the_core_rejects_bad_configurations_without_aborting(elbow):
         backend.core.Solver(core_model, {**config, "frame_id": 999})
     with pytest.raises(clik_pin.InvalidArgument, match=r"no task cartwheel"):
         backend.core.Solver(core_model, {**config, "task": "cartwheel"})
+    with pytest.raises(clik_pin.InvalidArgument, match=r"mask row 3 is not a row of the position task"):
+        backend.core.Solver(core_model, {**config, "rows": [0, 3]})
     with pytest.raises(clik_pin.InvalidArgument, match=r"lacks 'alpha'"):
         backend.core.Solver(core_model, {key: value for key, value in config.items() if key != "alpha"})
     with pytest.raises(clik_pin.InvalidArgument, match=r"cannot read this model"):

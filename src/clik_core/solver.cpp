@@ -68,15 +68,10 @@ Task make_frame_task(const std::string& kind, long frame_id, long reference_id, 
     if (frame < 0 || frame >= static_cast<long>(model.nframes))
       throw InvalidArgument("frame id " + std::to_string(frame) + " is not in the model (it has " +
                             std::to_string(model.nframes) + " frames)");
-  std::vector<Eigen::Index> rows;
-  for (long row : mask_rows) {
-    if (row < 0 || row >= entry.dim)
-      throw InvalidArgument("mask row " + std::to_string(row) + " is not a row of the " + kind + " task");
-    rows.push_back(row);
-  }
+  const std::vector<Eigen::Index> rows(mask_rows.begin(), mask_rows.end());
   const auto frame = static_cast<pinocchio::FrameIndex>(frame_id);
   const auto reference = static_cast<pinocchio::FrameIndex>(entry.relative ? reference_id : 0);
-  return Task(entry.make(frame, reference), rows, model.nv);
+  return Task(entry.make(frame, reference), rows, model.nv, kind + " task");
 }
 
 // One task: a built-in kind on its frames, or the user's object (TaskConfig).

@@ -538,11 +538,12 @@ std::shared_ptr<const TaskFunction> external_task_function(std::shared_ptr<Exter
   return std::make_shared<const ExternalTaskFunction>(std::move(function), values, size);
 }
 
-Task::Task(std::shared_ptr<const TaskFunction> function_, const std::vector<Eigen::Index>& mask_rows, int nv)
+Task::Task(std::shared_ptr<const TaskFunction> function_, const std::vector<Eigen::Index>& mask_rows, int nv,
+           const std::string& what)
     : function(std::move(function_)), inner_dim(function->dim()), value_size(function->value_size()), workspace(nv) {
   for (Eigen::Index row : mask_rows)
     if (row < 0 || row >= inner_dim)
-      throw InvalidArgument("mask row " + std::to_string(row) + " is not a row of the task");
+      throw InvalidArgument("mask row " + std::to_string(row) + " is not a row of the " + what);
   rows = mask_rows;
   if (rows.empty())
     for (Eigen::Index i = 0; i < inner_dim; ++i) rows.push_back(i);

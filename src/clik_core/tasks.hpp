@@ -98,8 +98,10 @@ struct Task {
   std::vector<Vector> member_x;  // workspaces of the members' kinematics passes
   std::vector<Matrix> member_jacobian;
 
-  // One kind, masked to `mask_rows` (empty: all rows; InvalidArgument for a row it does not have).
-  Task(std::shared_ptr<const TaskFunction> function_, const std::vector<Eigen::Index>& mask_rows, int nv);
+  // One kind, masked to `mask_rows` (empty: all rows); InvalidArgument names `what` for a row it
+  // does not have.
+  Task(std::shared_ptr<const TaskFunction> function_, const std::vector<Eigen::Index>& mask_rows, int nv,
+       const std::string& what = "task");
 
   // A stack of `tasks` (at least one; none of them a stack), unmasked: its value and rows are theirs in turn.
   Task(std::vector<Task> tasks, int nv);
