@@ -180,25 +180,31 @@ class PositionTask final : public OnFrame {
   }
 };
 
-// The frame's (x, y) in the world plane (tasks.planar.PlanarPositionTask).
-class PlanarPositionTask final : public OnFrame {
+// A task on one frame in the world's (x, y) plane (tasks.planar): no Jacobian derivatives.
+class OnPlane : public OnFrame {
  public:
-  explicit PlanarPositionTask(pinocchio::FrameIndex frame) : OnFrame(2, 2, frame) {}
+  using OnFrame::OnFrame;
+  std::vector<Matrix> jacobian_derivatives(const Model&, Data&, const Vector&) const override {
+    throw InvalidArgument("the planar tasks do not provide Jacobian derivatives");
+  }
+};
+
+// The frame's (x, y) in the world plane (tasks.planar.PlanarPositionTask).
+class PlanarPositionTask final : public OnPlane {
+ public:
+  explicit PlanarPositionTask(pinocchio::FrameIndex frame) : OnPlane(2, 2, frame) {}
   void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
                   Matrix& jacobian, bool joints_done) const override {
     frame_pass(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, joints_done, work.frame_jacobian);
     x = data.oMf[frame_].translation().head<2>();
     jacobian = work.frame_jacobian.topRows<2>();
   }
-  std::vector<Matrix> jacobian_derivatives(const Model&, Data&, const Vector&) const override {
-    throw InvalidArgument("the planar tasks do not provide Jacobian derivatives");
-  }
 };
 
 // The frame's (x, y, yaw), yaw wrapped to [−π, π) (tasks.planar.PlanarPoseTask).
-class PlanarPoseTask final : public OnFrame {
+class PlanarPoseTask final : public OnPlane {
  public:
-  explicit PlanarPoseTask(pinocchio::FrameIndex frame) : OnFrame(3, 3, frame) {}
+  explicit PlanarPoseTask(pinocchio::FrameIndex frame) : OnPlane(3, 3, frame) {}
   void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
                   Matrix& jacobian, bool joints_done) const override {
     frame_pass(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, joints_done, work.frame_jacobian);
@@ -222,9 +228,6 @@ class PlanarPoseTask final : public OnFrame {
     Vector out = x + v;
     out[2] = wrap_angle(out[2]);
     return out;
-  }
-  std::vector<Matrix> jacobian_derivatives(const Model&, Data&, const Vector&) const override {
-    throw InvalidArgument("the planar tasks do not provide Jacobian derivatives");
   }
 };
 
