@@ -33,6 +33,8 @@ TWINS = [
     ("inverse.hpp", "MAX_TASK_ROWS", "clik_pin.inverse", "MAX_TASK_ROWS"),
     ("inverse.hpp", "REFINE_RCOND", "clik_pin.inverse", "REFINE_RCOND"),
     ("inverse.hpp", "PROJECTOR_RANK_TOLERANCE", "clik_pin.inverse", "PROJECTOR_RANK_TOLERANCE"),
+    # below it the recorded σ_min/σ_max is exact; the verdict's largest threshold on it
+    ("solver.hpp", "EXACT_MEASURE_BELOW", "clik_pin.status", "STRETCHED"),
 ]
 #: (header, struct member with its default, Python module, Python name): defaults of the core's
 #: configuration structs that mirror a Python constant.
@@ -97,6 +99,18 @@ def test_every_core_constant_has_a_twin_or_says_why_not():
     every = {name for unit in sorted([*CORE.glob("*.hpp"), *CORE.glob("*.cpp")]) for name in _constexprs(unit.name)}
     assert every - named - set(CORE_ONLY) == set()
     assert named <= every  # the table names constants that exist
+
+
+def test_the_verdict_reads_the_recorded_singular_measure_only_where_it_is_exact():
+    """status.assess compares σ_min/σ_max against NEAR_SINGULAR and STRETCHED only, and prints it
+    only below them; the core records the value exactly below EXACT_MEASURE_BELOW, and above it a
+    lower bound at least that large, so each of those comparisons comes out as with the value."""
+    import clik_pin.status as status
+
+    below = float(_constexprs("solver.hpp")["EXACT_MEASURE_BELOW"])
+    assert max(status.NEAR_SINGULAR, status.STRETCHED) <= below
+    source = inspect.getsource(status)
+    assert set(re.findall(r"measures(?:\[[^]]*\])? < (\w+)", source)) <= {"NEAR_SINGULAR", "STRETCHED"}
 
 
 def test_the_machine_epsilon_and_allclose_tolerances_are_numpys():

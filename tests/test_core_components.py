@@ -334,3 +334,48 @@ def test_the_saturation_against_the_reference_and_what_it_guarantees(kind):
                 np.testing.assert_allclose(jacobian @ velocity, scale * t, rtol=0, atol=1e-9)
             seen["scaled" if scale < 1 else "held" if held.any() else "free"] += 1
     assert all(count > 0 for count in seen.values()), seen
+
+
+def _jacobian_with_singular_values(rng: np.random.Generator, values: np.ndarray, columns: int) -> np.ndarray:
+    """A (len(values), columns) matrix with the given singular values and random singular vectors."""
+    rows = len(values)
+    u, _ = np.linalg.qr(rng.standard_normal((rows, rows)))
+    v, _ = np.linalg.qr(rng.standard_normal((columns, rows)))
+    return u @ np.diag(values) @ v.T
+
+
+@settings(max_examples=200, deadline=None)
+@given(rows=st.integers(1, 8), extra=st.integers(0, 3), seed=st.integers(0, 2**32 - 1),
+       log_ratio=st.floats(-9.0, 0.0), clustered=st.booleans())
+def test_the_recorded_singular_measure_is_exact_where_the_verdict_reads_it(rows, extra, seed, log_ratio, clustered):
+    """The σ_min/σ_max a run records (``_core.recorded_singular_measure``) against numpy's SVD, on
+    matrices of known singular values from ratio 1 down to 1e-9, spread or clustered at both ends:
+    equal to 1e-12 below ``EXACT_MEASURE_BELOW``; at or above it, a lower bound of the value that is
+    itself at or above the threshold and within a factor ``rows`` of the value (λ_min ≥ 1/tr(G⁻¹) ≥
+    λ_min/m, λ_max ≤ tr G ≤ m·λ_max for the m×m Gram matrix G)."""
+    rng = np.random.default_rng(seed)
+    smallest = 10.0 ** log_ratio
+    middle = np.full(max(rows - 2, 0), smallest) if clustered else 10.0 ** rng.uniform(log_ratio, 0.0, max(rows - 2, 0))
+    values = np.sort(np.concatenate([[1.0], middle, [smallest]]))[::-1] if rows > 1 else np.ones(1)
+    jacobian = 3.0 * _jacobian_with_singular_values(rng, values, rows + extra)
+    exact = np.linalg.svd(jacobian, compute_uv=False)
+    exact = exact[-1] / exact[0]
+    recorded = backend.core.recorded_singular_measure(jacobian)
+    threshold = backend.core.EXACT_MEASURE_BELOW
+    if exact < threshold:
+        assert recorded == pytest.approx(exact, rel=0, abs=1e-12)
+    else:
+        assert threshold <= recorded <= exact * (1 + 1e-12)
+        assert recorded >= exact / rows * (1 - 1e-12)
+
+
+def test_the_recorded_singular_measure_of_degenerate_jacobians():
+    """J = 0 records 0, a non-finite J NaN, a tall J (more rows than joints) σ_min/σ_max of its
+    rows' span as numpy computes it (exact: its Gram matrix is singular), a single row 1."""
+    measure = backend.core.recorded_singular_measure
+    assert measure(np.zeros((3, 7))) == 0.0
+    assert np.isnan(measure(np.full((3, 7), np.nan)))
+    tall = np.random.default_rng(3).standard_normal((6, 4))
+    values = np.linalg.svd(tall, compute_uv=False)
+    assert measure(tall) == pytest.approx(values[-1] / values[0], rel=0, abs=1e-12)
+    assert measure(np.array([[0.3, -2.0, 1.0]])) == 1.0

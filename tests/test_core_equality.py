@@ -15,6 +15,7 @@ import pytest
 from conftest import ENGINES, PANDA_Q0, assert_same, run_unconstrained
 
 import clik_pin
+from clik_pin import backend
 from clik_pin.inverse import DampedLeastSquares, JointCentering, Posture, SingularityRobust, TaskPriority
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
@@ -261,11 +262,24 @@ def core_measures(monkeypatch, **run_kwargs):
     return core, seen["measures"]
 
 
+def assert_recorded_measures(recorded, exact):
+    """The core's recorded σ_min/σ_max against numpy's SVD: equal to 1e-12 where the value is below
+    ``EXACT_MEASURE_BELOW`` (where the verdict reads it); at or above it, a lower bound of the value
+    no smaller than the threshold, so that every comparison the verdict makes comes out the same."""
+    threshold = backend.core.EXACT_MEASURE_BELOW
+    exact_part = exact < threshold
+    np.testing.assert_allclose(recorded[exact_part], exact[exact_part], rtol=0, atol=1e-12)
+    bounded = recorded[~exact_part]
+    assert np.all(bounded >= threshold - 1e-12) and np.all(bounded <= exact[~exact_part] + 1e-12)
+
+
 @pytest.mark.parametrize(("kind", "mask"), [("position", None), ("orientation", None), ("pose", None),
                                             ("pose", [1, 1, 1, 0, 0, 1])])
-def test_core_records_the_singular_measure_the_python_path_computes(panda, kind, mask, monkeypatch):
-    """σ_min/σ_max of the task Jacobian at every θ[k], from the core's own kinematics pass, equals
-    :func:`clik_pin.status.relative_singular_measures` on the trajectory (numpy's SVD), to 1e-12."""
+def test_core_records_the_singular_measure_the_verdict_reads(panda, kind, mask, monkeypatch):
+    """σ_min/σ_max of the task Jacobian at every θ[k], from the core's own kinematics pass, against
+    :func:`clik_pin.status.relative_singular_measures` on the trajectory (numpy's SVD): exact below
+    ``EXACT_MEASURE_BELOW``, a certified lower bound at or above it (:func:`assert_recorded_measures`),
+    and the same verdict as the exact measures give."""
     from clik_pin.status import relative_singular_measures
 
     task, path = panda_path(panda, kind, mask, n=40)
@@ -273,14 +287,15 @@ def test_core_records_the_singular_measure_the_python_path_computes(panda, kind,
                                    method="it", alpha=5.0)
     assert measures is not None and measures.shape == (core.q.shape[0],)
     expected = relative_singular_measures(task, core.q)
-    np.testing.assert_allclose(measures, expected, rtol=0, atol=1e-12)
+    assert_recorded_measures(measures, expected)
     assert np.all((measures > 0) & (measures <= 1))
 
 
 def test_the_singular_measure_stays_exact_into_a_singularity(monkeypatch):
     """UR5 stretched towards a target 0.5 m out of reach: σ_min/σ_max falls from ~0.36 to ~1e-7,
-    through the core's switch from the Gram matrix's eigenvalues to the SVD (1e-3); numpy's SVD
-    agrees to 1e-12 on both sides."""
+    through the core's switch from its certified bound to the exact value (``EXACT_MEASURE_BELOW``)
+    and from the Gram matrix's eigenvalues to the SVD (1e-3); numpy's SVD agrees to 1e-12 wherever
+    the value is exact, and the bound is below the value wherever it stands for it."""
     from clik_pin.status import relative_singular_measures
 
     ur5 = clik_pin.load_robot("ur5")
@@ -290,5 +305,6 @@ def test_the_singular_measure_stays_exact_into_a_singularity(monkeypatch):
     path = geodesic(x0, offset_target("position", x0, [0.5, 0.0, 0.0]), 300, 0.01, ops=task)
     core, measures = core_measures(monkeypatch, robot=ur5, frame="tool0", path=path, q0=q0, task=task, method="ee",
                                    alpha=5.0, inverse=SingularityRobust(), on_singular="stop")
-    assert np.nanmin(measures) < 1e-3 < np.nanmax(measures)  # both ways of computing it ran
-    np.testing.assert_allclose(measures, relative_singular_measures(task, core.q), rtol=0, atol=1e-12)
+    exact = relative_singular_measures(task, core.q)
+    assert np.nanmin(exact) < 1e-3 < backend.core.EXACT_MEASURE_BELOW < np.nanmax(exact)  # every way of computing it ran
+    assert_recorded_measures(measures, exact)

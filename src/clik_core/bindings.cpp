@@ -668,6 +668,10 @@ NB_MODULE(_core, m) {
       },
       "The built-in task kinds the core computes: {name: (dim, value width)}.");
 
+  m.def("recorded_singular_measure", &recorded_singular_measure, "jacobian"_a,
+        "σ_min/σ_max of J as a run records it for its verdict: the value below EXACT_MEASURE_BELOW, "
+        "a certified lower bound of it at or above.");
+  m.attr("EXACT_MEASURE_BELOW") = EXACT_MEASURE_BELOW;
   m.def(
       "bare_position_loop",
       [](const CoreModel& model, long frame_id, const Vector& q0, const RowMatrix& x_d, const RowMatrix& dx_d,

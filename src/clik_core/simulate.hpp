@@ -5,6 +5,7 @@
 #pragma once
 
 #include "clik_core/saturated.hpp"
+#include "clik_core/solver.hpp"
 
 #include <cstdint>
 
@@ -26,28 +27,6 @@ struct StopRule {
     return Stop::none;
   }
 };
-
-// Above this σ_min/σ_max the Gram matrix J·Jᵀ gives it to ~ε/(2·ratio) ≤ 5e-14; below, the SVD.
-constexpr double GRAM_MEASURE_FLOOR = 1e-3;
-
-// σ_min/σ_max of J (status.relative_singular_measures), 0 for J = 0, NaN for a non-finite J:
-// σ² are the eigenvalues of J·Jᵀ (m×m, a fraction of an SVD of J), except near singular, where
-// squaring κ(J) would cost digits and the SVD of J itself is used, as numpy's.
-inline double relative_singular_measure(const Matrix& jacobian) {
-  if (jacobian.size() == 0 || !jacobian.allFinite()) return NaN;
-  if (jacobian.rows() <= jacobian.cols()) {
-    const Eigen::SelfAdjointEigenSolver<Matrix> eigen(jacobian * jacobian.transpose(), Eigen::EigenvaluesOnly);
-    const Vector& squares = eigen.eigenvalues();  // ascending
-    const double largest = squares[squares.size() - 1];
-    if (eigen.info() == Eigen::Success && largest > 0.0 && squares[0] > 0.0) {
-      const double measure = std::sqrt(squares[0] / largest);
-      if (measure >= GRAM_MEASURE_FLOOR) return measure;
-    }
-  }
-  const Vector values = Eigen::JacobiSVD<Matrix>(jacobian).singularValues();
-  const double largest = values[0];
-  return largest > 0.0 ? values[values.size() - 1] / largest : 0.0;
-}
 
 // What the limits did in step k, into the records: the clamp of a limited space...
 inline void record_limits(const Integrator<ClikLaw>& integrator, RunRecords& out, int k) {
@@ -107,7 +86,7 @@ RunRecords simulate(Stepping& integrator, ClikLaw& law, const Vector& q0, const 
     out.error.row(k) = error.transpose();
     out.q.row(k) = q_k.transpose();
     out.x.row(k) = kinematics.x.transpose();
-    if (all_finite(q_k)) out.singular_measure[k] = relative_singular_measure(kinematics.jacobian);
+    if (all_finite(q_k)) out.singular_measure[k] = recorded_singular_measure(kinematics.jacobian);
     return rule.check(q_k, error, out.stop_value);
   };
 

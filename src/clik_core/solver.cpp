@@ -287,6 +287,62 @@ std::vector<TaskKindSizes> task_kind_sizes() {
   return out;
 }
 
+namespace {
+
+// Up to MAX_TASK_ROWS rows on the stack (no allocation per step); more on the heap.
+using GramMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, MAX_TASK_ROWS, MAX_TASK_ROWS>;
+
+// A lower bound of σ_min/σ_max from the Gram matrix G = J·Jᵀ (m×m), or 0 where G is not
+// numerically positive definite: σ²_min = λ_min(G) ≥ 1/tr(G⁻¹) (tr(G⁻¹) = Σ 1/λ_i) and
+// σ²_max = λ_max(G) ≤ min(tr G, ‖G‖∞); within a factor m of the value. tr(G⁻¹) = ‖L⁻¹‖²_F, G = LLᵀ.
+template <typename Gram>
+double singular_measure_floor(const Gram& gram) {
+  const Eigen::LLT<Gram> cholesky(gram);
+  if (cholesky.info() != Eigen::Success) return 0.0;
+  const Gram inverse_factor = cholesky.matrixL().solve(Gram::Identity(gram.rows(), gram.cols()));
+  const double inverse_trace = inverse_factor.squaredNorm();
+  const double largest = std::min(gram.trace(), gram.cwiseAbs().rowwise().sum().maxCoeff());
+  if (!(inverse_trace > 0.0 && largest > 0.0)) return 0.0;
+  return std::sqrt(1.0 / (inverse_trace * largest));
+}
+
+// σ_min/σ_max itself (status.relative_singular_measures): σ² are the eigenvalues of G = J·Jᵀ
+// (m×m, a fraction of an SVD of J), except near singular, where squaring κ(J) would cost digits
+// and the SVD of J itself is used, as numpy's.
+template <typename Gram>
+double exact_singular_measure(const Matrix& jacobian, const Gram& gram) {
+  if (jacobian.rows() <= jacobian.cols()) {
+    const Eigen::SelfAdjointEigenSolver<Matrix> eigen(gram, Eigen::EigenvaluesOnly);
+    const Vector& squares = eigen.eigenvalues();  // ascending
+    const double largest = squares[squares.size() - 1];
+    if (eigen.info() == Eigen::Success && largest > 0.0 && squares[0] > 0.0) {
+      const double measure = std::sqrt(squares[0] / largest);
+      if (measure >= GRAM_MEASURE_FLOOR) return measure;
+    }
+  }
+  const Vector values = Eigen::JacobiSVD<Matrix>(jacobian).singularValues();
+  const double largest = values[0];
+  return largest > 0.0 ? values[values.size() - 1] / largest : 0.0;
+}
+
+template <typename Gram>
+double recorded_measure(const Matrix& jacobian) {
+  const Gram gram = jacobian * jacobian.transpose();
+  if (jacobian.rows() <= jacobian.cols()) {
+    const double floor = singular_measure_floor(gram);
+    if (floor >= EXACT_MEASURE_BELOW) return floor;  // the verdict reads no more of it
+  }
+  return exact_singular_measure(jacobian, gram);
+}
+
+}  // namespace
+
+double recorded_singular_measure(const Matrix& jacobian) {
+  if (jacobian.size() == 0 || !jacobian.allFinite()) return NaN;
+  if (jacobian.rows() <= MAX_TASK_ROWS) return recorded_measure<GramMatrix>(jacobian);
+  return recorded_measure<Matrix>(jacobian);
+}
+
 // The bench's floor (solver.hpp): the bare Pinocchio calls of an explicit Euler CLIK step on a
 // position task, eqs. (5) and (7), and nothing else. Here, beside the solver, because it
 // instantiates nothing the solver does not already (a unit of its own cost 45 s of compiling).

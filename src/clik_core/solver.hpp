@@ -118,6 +118,18 @@ struct TaskKindSizes {
 };
 std::vector<TaskKindSizes> task_kind_sizes();
 
+// The verdict (status.assess) compares σ_min/σ_max of J only against thresholds at or below this
+// one (status.NEAR_SINGULAR, status.STRETCHED; tests/test_constants.py holds them to it).
+constexpr double EXACT_MEASURE_BELOW = 0.05;
+// Above this σ_min/σ_max the Gram matrix J·Jᵀ gives it to ~ε/(2·ratio) ≤ 5e-14; below, the SVD.
+constexpr double GRAM_MEASURE_FLOOR = 1e-3;
+
+// The σ_min/σ_max of J (dim, nv) a run records at θ[k] for its verdict (solver.cpp): NaN for a
+// non-finite J, 0 for J = 0; where a cheap certified lower bound (from J·Jᵀ: λ_min ≥ 1/tr((JJᵀ)⁻¹),
+// λ_max ≤ min(tr JJᵀ, ‖JJᵀ‖∞)) is at least EXACT_MEASURE_BELOW, that bound; else the value itself,
+// as status.relative_singular_measures (numpy's SVD) gives it, to 1e-12.
+double recorded_singular_measure(const Matrix& jacobian);
+
 // The bench's floor (solver.cpp): N steps of explicit Euler on a 3D position task with the bare
 // Pinocchio calls (frame Jacobian, solve JJᵀ w = t, Δθ = Jᵀw, integrate), nothing else.
 Vector bare_position_loop(const CoreModel& model, long frame_id, const Vector& q0, const RowMatrix& x_d,
