@@ -292,18 +292,38 @@ namespace {
 // Up to MAX_TASK_ROWS rows on the stack (no allocation per step); more on the heap.
 using GramMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, MAX_TASK_ROWS, MAX_TASK_ROWS>;
 
+// tr(G⁻¹) = Σ 1/λ_i of a positive definite G (m×m), or 0 where G is not numerically positive
+// definite: for m ≤ 3 the sum of G's principal (m−1)-minors over det G, else ‖L⁻¹‖²_F (G = LLᵀ).
+template <typename Gram>
+double inverse_trace(const Gram& g) {
+  const Eigen::Index rows = g.rows();
+  if (rows == 1) return g(0, 0) > 0.0 ? 1.0 / g(0, 0) : 0.0;
+  if (rows == 2) {
+    const double det = g(0, 0) * g(1, 1) - g(0, 1) * g(0, 1);
+    return g(0, 0) > 0.0 && det > 0.0 ? (g(0, 0) + g(1, 1)) / det : 0.0;
+  }
+  if (rows == 3) {
+    const double m01 = g(0, 0) * g(1, 1) - g(0, 1) * g(0, 1), m02 = g(0, 0) * g(2, 2) - g(0, 2) * g(0, 2),
+                 m12 = g(1, 1) * g(2, 2) - g(1, 2) * g(1, 2);
+    const double det = g(0, 0) * (g(1, 1) * g(2, 2) - g(1, 2) * g(1, 2)) -
+                       g(0, 1) * (g(0, 1) * g(2, 2) - g(0, 2) * g(1, 2)) +
+                       g(0, 2) * (g(0, 1) * g(1, 2) - g(0, 2) * g(1, 1));
+    return g(0, 0) > 0.0 && m01 > 0.0 && det > 0.0 ? (m01 + m02 + m12) / det : 0.0;  // Sylvester's criterion
+  }
+  const Eigen::LLT<Gram> cholesky(g);
+  if (cholesky.info() != Eigen::Success) return 0.0;
+  return Gram(cholesky.matrixL().solve(Gram::Identity(rows, rows))).squaredNorm();
+}
+
 // A lower bound of σ_min/σ_max from the Gram matrix G = J·Jᵀ (m×m), or 0 where G is not
-// numerically positive definite: σ²_min = λ_min(G) ≥ 1/tr(G⁻¹) (tr(G⁻¹) = Σ 1/λ_i) and
-// σ²_max = λ_max(G) ≤ min(tr G, ‖G‖∞); within a factor m of the value. tr(G⁻¹) = ‖L⁻¹‖²_F, G = LLᵀ.
+// numerically positive definite: σ²_min = λ_min(G) ≥ 1/tr(G⁻¹) and σ²_max = λ_max(G) ≤
+// min(tr G, ‖G‖∞); within a factor m of the value.
 template <typename Gram>
 double singular_measure_floor(const Gram& gram) {
-  const Eigen::LLT<Gram> cholesky(gram);
-  if (cholesky.info() != Eigen::Success) return 0.0;
-  const Gram inverse_factor = cholesky.matrixL().solve(Gram::Identity(gram.rows(), gram.cols()));
-  const double inverse_trace = inverse_factor.squaredNorm();
+  const double inverse_sum = inverse_trace(gram);
   const double largest = std::min(gram.trace(), gram.cwiseAbs().rowwise().sum().maxCoeff());
-  if (!(inverse_trace > 0.0 && largest > 0.0)) return 0.0;
-  return std::sqrt(1.0 / (inverse_trace * largest));
+  if (!(inverse_sum > 0.0 && largest > 0.0)) return 0.0;
+  return std::sqrt(1.0 / (inverse_sum * largest));
 }
 
 // σ_min/σ_max itself (status.relative_singular_measures): σ² are the eigenvalues of G = J·Jᵀ
@@ -327,7 +347,7 @@ double exact_singular_measure(const Matrix& jacobian, const Gram& gram) {
 
 template <typename Gram>
 double recorded_measure(const Matrix& jacobian) {
-  const Gram gram = jacobian * jacobian.transpose();
+  const Gram gram = jacobian.lazyProduct(jacobian.transpose());  // small: no blocked product
   if (jacobian.rows() <= jacobian.cols()) {
     const double floor = singular_measure_floor(gram);
     if (floor >= EXACT_MEASURE_BELOW) return floor;  // the verdict reads no more of it
