@@ -59,27 +59,33 @@ std::optional<SmallVector> solve_small(const Small& m, const Vector& rhs) {
       (c02 * u + (b * g - a * h) * v + (a * e - b * d) * w) / det;
   return out;
 }
-Vector Inverse::apply(const Matrix& jacobian, const Vector& task_vector) const {
-  if (prioritized()) return apply_levels(jacobian, task_vector);
-  if (row_scale.size() != 0)
-    return apply_primary(row_scale.asDiagonal() * jacobian, row_scale.cwiseProduct(task_vector));
-  return apply_primary(jacobian, task_vector);
+// ------------------------------------------------------------------ the kinds of generalized inverse
+
+Vector MinimumNorm::apply(const Matrix& jacobian, const Vector& task_vector) const {
+  const Eigen::Index rows = jacobian.rows(), columns = jacobian.cols();
+  if (rows > columns) {
+    throw InvalidArgument("the task has " + std::to_string(rows) + " dimensions but the robot only " +
+                          std::to_string(columns) +
+                          " degrees of freedom; no exact inverse exists: track fewer axes (a task mask) or use a "
+                          "damped inverse");
+  }
+  if (rows <= 3) {
+    const SmallMatrix gram = jacobian * jacobian.transpose();
+    return solve(jacobian, task_vector, gram_measure(gram), gram, nullptr);
+  }
+  const Matrix gram = jacobian * jacobian.transpose();
+  const Eigen::PartialPivLU<Matrix> lu(gram);  // one factorization for the measure and the solve
+  return solve(jacobian, task_vector, gram_measure(gram, &lu), gram, &lu);
 }
 
-std::pair<Vector, Vector> Inverse::apply_pair(const Matrix& jacobian, const Vector& first, const Vector& second) const {
+std::pair<Vector, Vector> MinimumNorm::apply_pair(const Matrix& jacobian, const Vector& first,
+                                                  const Vector& second) const {
   const Eigen::Index rows = jacobian.rows();
-  if (kind != InverseKind::minimum_norm || prioritized() || rows <= 3 || rows >= jacobian.cols())
-    return {apply(jacobian, first), apply(jacobian, second)};
-  Matrix scaled;
+  if (rows <= 3 || rows >= jacobian.cols()) return {apply(jacobian, first), apply(jacobian, second)};
   Matrix rhs(rows, 2);
   rhs.col(0) = first;
   rhs.col(1) = second;
-  if (row_scale.size() != 0) {
-    scaled = row_scale.asDiagonal() * jacobian;
-    rhs = row_scale.asDiagonal() * rhs;
-  }
-  const Matrix& used = row_scale.size() != 0 ? scaled : jacobian;
-  const Matrix gram = used * used.transpose();
+  const Matrix gram = jacobian * jacobian.transpose();
   const Eigen::PartialPivLU<Matrix> lu(gram);
   const double measure = gram_measure(gram, &lu);
   const bool refine = refines(rows, measure, &lu);
@@ -87,8 +93,106 @@ std::pair<Vector, Vector> Inverse::apply_pair(const Matrix& jacobian, const Vect
   for (Eigen::Index i = 0; i < rows; ++i) zero_pivot = zero_pivot || lu.matrixLU()(i, i) == 0.0;
   if (refine || !(measure >= threshold) || zero_pivot)  // the single solves raise or refine
     return {apply(jacobian, first), apply(jacobian, second)};
-  const Matrix out = used.transpose() * lu.solve(rhs);
+  const Matrix out = jacobian.transpose() * lu.solve(rhs);
   return {out.col(0), out.col(1)};
+}
+
+template <typename Gram>
+Vector MinimumNorm::solve(const Matrix& jacobian, const Vector& task_vector, double measure, const Gram& gram,
+                          const Eigen::PartialPivLU<Matrix>* lu) const {
+  const Eigen::Index rows = jacobian.rows(), columns = jacobian.cols();
+  const bool refine = refines(rows, measure, lu);
+  if (refine) {
+    // J = RᵀQᵀ with Jᵀ = QR: the minimum-norm (or exact) solution is Q·R⁻ᵀt, errors ∝ κ(J)
+    const double scale = jacobian.rowwise().norm().prod();
+    if (scale == 0.0) {  // a zero row: rank-deficient
+      if (!(0.0 >= threshold)) throw SingularJacobian(-1, 0.0);
+      if (rows == columns) return lu_solve(jacobian, task_vector);
+      throw SingularJacobian(-1, 0.0);
+    }
+    Eigen::HouseholderQR<Matrix> qr(jacobian.transpose());
+    const Matrix triangle = qr.matrixQR().topRows(rows).triangularView<Eigen::Upper>();
+    measure = triangle.diagonal().cwiseAbs().prod() / scale;
+    if (!(measure >= threshold)) throw SingularJacobian(-1, measure);
+    if (rows == columns) return lu_solve(jacobian, task_vector);
+    if (measure < EPS) throw SingularJacobian(-1, measure);
+    const Matrix orthonormal = qr.householderQ() * Matrix::Identity(columns, rows);
+    return orthonormal * lu_solve(triangle.transpose(), task_vector);
+  }
+  if (!(measure >= threshold)) throw SingularJacobian(-1, measure);
+  if (rows <= 3) {
+    if (rows == columns) {
+      auto solution = solve_small(jacobian, task_vector);
+      if (!solution) throw SingularJacobian(-1, 0.0);
+      return *solution;
+    }
+    auto w = solve_small(gram, task_vector);
+    if (!w) throw SingularJacobian(-1, 0.0);
+    return jacobian.transpose() * *w;
+  }
+  if (rows == columns) return lu_solve(jacobian, task_vector);
+  for (Eigen::Index i = 0; i < rows; ++i)
+    if (lu->matrixLU()(i, i) == 0.0) throw SingularJacobian(-1, 0.0);
+  return jacobian.transpose() * lu->solve(task_vector);
+}
+
+Vector DampedLeastSquares::apply(const Matrix& jacobian, const Vector& task_vector) const {
+  if (damping == 0.0) return jacobian.completeOrthogonalDecomposition().solve(task_vector);
+  const Matrix gram = jacobian * jacobian.transpose() +
+                      damping * damping * Matrix::Identity(jacobian.rows(), jacobian.rows());
+  return jacobian.transpose() * lu_solve(gram, task_vector);
+}
+
+Vector SingularityRobust::apply(const Matrix& jacobian, const Vector& task_vector) const {
+  return singularity_robust_solve(jacobian, task_vector, threshold, max_damping);
+}
+
+namespace {
+
+Vector checked_velocity(Vector velocity, Eigen::Index nv, const char* what) {
+  if (velocity.size() != nv)
+    throw InvalidArgument(std::string(what) + " must return shape (" + std::to_string(nv) + ",), got (" +
+                          std::to_string(velocity.size()) + ",)");
+  return velocity;
+}
+
+}  // namespace
+
+Vector UserInverse::apply(const Matrix& jacobian, const Vector& task_vector) const {
+  return checked_velocity(external->apply(jacobian, task_vector), jacobian.cols(), "a user inverse's apply(J, t)");
+}
+
+Vector UserInverse::apply_at(const Matrix& jacobian, const Vector& task_vector, const Vector& q) const {
+  return checked_velocity(external->apply_at(jacobian, task_vector, q), jacobian.cols(),
+                          "a user inverse's apply_at(J, t, q)");
+}
+
+Vector Posture::velocity(const Model& model, const Vector& q) const {
+  Vector target = q;
+  for (Eigen::Index i = 0; i < q.size(); ++i)
+    if (bounded[static_cast<std::size_t>(i)]) target[i] = q_ref[i];
+  return gain * pinocchio::difference(model, q, target);
+}
+
+Vector UserObjective::velocity(const Model& model, const Vector& q) const {
+  return checked_velocity(external->velocity(q), model.nv, "a null-space objective's velocity(q)");
+}
+
+// ------------------------------------------------------------------ the combination a law applies
+
+Vector Inverse::apply(const Matrix& jacobian, const Vector& task_vector) const {
+  if (prioritized()) return apply_levels(jacobian, task_vector);
+  if (row_scale.size() != 0)
+    return primary->apply(row_scale.asDiagonal() * jacobian, row_scale.cwiseProduct(task_vector));
+  return primary->apply(jacobian, task_vector);
+}
+
+std::pair<Vector, Vector> Inverse::apply_pair(const Matrix& jacobian, const Vector& first, const Vector& second) const {
+  if (prioritized()) return {apply(jacobian, first), apply(jacobian, second)};
+  if (row_scale.size() != 0)
+    return primary->apply_pair(row_scale.asDiagonal() * jacobian, row_scale.cwiseProduct(first),
+                               row_scale.cwiseProduct(second));
+  return primary->apply_pair(jacobian, first, second);
 }
 
 Vector Inverse::apply_levels(const Matrix& jacobian, const Vector& task_vector) const {
@@ -106,7 +210,7 @@ Vector Inverse::apply_levels(const Matrix& jacobian, const Vector& task_vector) 
     }
     row += size;
     if (level == 0) {
-      velocity = apply_primary(block, wanted);
+      velocity = primary->apply(block, wanted);
     } else {
       const Vector rest = wanted - block * velocity;  // t_l − J_l Δθ_{l−1}, with J_l itself
       block = block * projector;
@@ -204,117 +308,14 @@ void Inverse::level_damping_derivative(const Eigen::JacobiSVD<Matrix>& svd, cons
   }
 }
 
-Vector Inverse::apply_primary(const Matrix& jacobian, const Vector& task_vector) const {
-  switch (kind) {
-    case InverseKind::minimum_norm: return minimum_norm(jacobian, task_vector);
-    case InverseKind::damped: return damped(jacobian, task_vector);
-    case InverseKind::singularity_robust: return singularity_robust(jacobian, task_vector);
-    case InverseKind::external: {
-      Vector velocity = external->apply(jacobian, task_vector);
-      if (velocity.size() != jacobian.cols())
-        throw InvalidArgument("a user inverse's apply(J, t) must return shape (" + std::to_string(jacobian.cols()) +
-                              ",), got (" + std::to_string(velocity.size()) + ",)");
-      return velocity;
-    }
-  }
-  return Vector();
-}
-
 Vector Inverse::apply_at(const Model& model, const Matrix& jacobian, const Vector& task_vector, const Vector& q) const {
-  if (kind == InverseKind::external && external->uses_configuration()) {
-    Vector velocity = external->apply_at(jacobian, task_vector, q);
-    if (velocity.size() != jacobian.cols())
-      throw InvalidArgument("a user inverse's apply_at(J, t, q) must return shape (" +
-                            std::to_string(jacobian.cols()) + ",), got (" + std::to_string(velocity.size()) + ",)");
-    return velocity;
-  }
-  if (objective == ObjectiveKind::none) return apply(jacobian, task_vector);
-  if (objective == ObjectiveKind::external) {
-    const Vector z = external_objective->velocity(q);
-    if (z.size() != jacobian.cols())
-      throw InvalidArgument("a null-space objective's velocity(q) must return shape (" +
-                            std::to_string(jacobian.cols()) + ",), got (" + std::to_string(z.size()) + ",)");
-    return apply(jacobian, task_vector) + z - apply(jacobian, jacobian * z);
-  }
-  Vector target = q_ref;
-  if (objective == ObjectiveKind::joint_centering) {
-    target = q;
-    for (Eigen::Index i = 0; i < q.size(); ++i)
-      if (bounded[i]) target[i] = q_ref[i];
-  }
-  const Vector z = gain * pinocchio::difference(model, q, target);
+  if (primary->reads_configuration()) return primary->apply_at(jacobian, task_vector, q);
+  if (objective == nullptr) return apply(jacobian, task_vector);
+  const Vector z = objective->velocity(model, q);
   return apply(jacobian, task_vector) + z - apply(jacobian, jacobian * z);
 }
 
-Vector Inverse::minimum_norm(const Matrix& jacobian, const Vector& task_vector) const {
-  const Eigen::Index rows = jacobian.rows(), columns = jacobian.cols();
-  if (rows > columns) {
-    throw InvalidArgument("the task has " + std::to_string(rows) + " dimensions but the robot only " +
-                          std::to_string(columns) +
-                          " degrees of freedom; no exact inverse exists: track fewer axes (a task mask) or use a "
-                          "damped inverse");
-  }
-  if (rows <= 3) {
-    const SmallMatrix gram = jacobian * jacobian.transpose();
-    return minimum_norm_solve(jacobian, task_vector, gram_measure(gram), gram, nullptr);
-  }
-  const Matrix gram = jacobian * jacobian.transpose();
-  const Eigen::PartialPivLU<Matrix> lu(gram);  // one factorization for the measure and the solve
-  return minimum_norm_solve(jacobian, task_vector, gram_measure(gram, &lu), gram, &lu);
-}
-
-template <typename Gram>
-Vector Inverse::minimum_norm_solve(const Matrix& jacobian, const Vector& task_vector, double measure, const Gram& gram,
-                                 const Eigen::PartialPivLU<Matrix>* lu) const {
-  const Eigen::Index rows = jacobian.rows(), columns = jacobian.cols();
-  const bool refine = refines(rows, measure, lu);
-  if (refine) {
-    // J = RᵀQᵀ with Jᵀ = QR: the minimum-norm (or exact) solution is Q·R⁻ᵀt, errors ∝ κ(J)
-    const double scale = jacobian.rowwise().norm().prod();
-    if (scale == 0.0) {  // a zero row: rank-deficient
-      if (!(0.0 >= threshold)) throw SingularJacobian(-1, 0.0);
-      if (rows == columns) return lu_solve(jacobian, task_vector);
-      throw SingularJacobian(-1, 0.0);
-    }
-    Eigen::HouseholderQR<Matrix> qr(jacobian.transpose());
-    const Matrix triangle = qr.matrixQR().topRows(rows).triangularView<Eigen::Upper>();
-    measure = triangle.diagonal().cwiseAbs().prod() / scale;
-    if (!(measure >= threshold)) throw SingularJacobian(-1, measure);
-    if (rows == columns) return lu_solve(jacobian, task_vector);
-    if (measure < EPS) throw SingularJacobian(-1, measure);
-    const Matrix orthonormal = qr.householderQ() * Matrix::Identity(columns, rows);
-    return orthonormal * lu_solve(triangle.transpose(), task_vector);
-  }
-  if (!(measure >= threshold)) throw SingularJacobian(-1, measure);
-  if (rows <= 3) {
-    if (rows == columns) {
-      auto solution = solve_small(jacobian, task_vector);
-      if (!solution) throw SingularJacobian(-1, 0.0);
-      return *solution;
-    }
-    auto w = solve_small(gram, task_vector);
-    if (!w) throw SingularJacobian(-1, 0.0);
-    return jacobian.transpose() * *w;
-  }
-  if (rows == columns) return lu_solve(jacobian, task_vector);
-  for (Eigen::Index i = 0; i < rows; ++i)
-    if (lu->matrixLU()(i, i) == 0.0) throw SingularJacobian(-1, 0.0);
-  return jacobian.transpose() * lu->solve(task_vector);
-}
-
-Vector Inverse::damped(const Matrix& jacobian, const Vector& task_vector) const {
-  if (damping == 0.0) return jacobian.completeOrthogonalDecomposition().solve(task_vector);
-  const Matrix gram = jacobian * jacobian.transpose() +
-                      damping * damping * Matrix::Identity(jacobian.rows(), jacobian.rows());
-  return jacobian.transpose() * lu_solve(gram, task_vector);
-}
-
-Vector Inverse::singularity_robust(const Matrix& jacobian, const Vector& task_vector) const {
-  return singularity_robust_solve(jacobian, task_vector, threshold, damping);
-}
-
-Vector Inverse::singularity_robust_solve(const Matrix& jacobian, const Vector& task_vector, double threshold,
-                                         double damping) {
+Vector singularity_robust_solve(const Matrix& jacobian, const Vector& task_vector, double threshold, double damping) {
   Eigen::JacobiSVD<Matrix> svd(jacobian, Eigen::ComputeThinU | Eigen::ComputeThinV);
   const Vector& sigma = svd.singularValues();
   const double smallest = jacobian.rows() <= jacobian.cols() ? sigma[sigma.size() - 1] : 0.0;

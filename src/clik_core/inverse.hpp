@@ -38,23 +38,126 @@ inline Vector lu_solve(const Matrix& a, const Vector& b) {
   return lu.solve(b);
 }
 
-enum class InverseKind { minimum_norm, damped, singularity_robust, external };
-enum class ObjectiveKind { none, posture, joint_centering, external };
+// One generalized inverse J# of eq. (9) (clik_pin.inverse.GeneralizedInverse), read-only: one
+// subclass per kind below, and UserInverse around a Python one.
+class GeneralizedInverse {
+ public:
+  virtual ~GeneralizedInverse() = default;
+  // Δθ = J#·t, (nv,), for J (dim, nv) and t (dim,).
+  virtual Vector apply(const Matrix& jacobian, const Vector& task_vector) const = 0;
+  // Whether the inverse reads the configuration (a user's apply_at); then apply_at replaces the
+  // whole combination of Inverse::apply_at, as clik_pin.inverse does.
+  virtual bool reads_configuration() const { return false; }
+  virtual Vector apply_at(const Matrix& jacobian, const Vector& task_vector, const Vector& /*q*/) const {
+    return apply(jacobian, task_vector);
+  }
+  // (J#·t₁, J#·t₂): apply() twice, unless one factorization serves both (MinimumNorm).
+  virtual std::pair<Vector, Vector> apply_pair(const Matrix& jacobian, const Vector& first,
+                                               const Vector& second) const {
+    return {apply(jacobian, first), apply(jacobian, second)};
+  }
+};
 
+// Exact solve (square J) or minimum-norm Jᵀ(JJᵀ)⁻¹t (wide J); QR near singularities; J counts
+// as singular below `threshold` of its Hadamard ratio (clik_pin.inverse.MinimumNorm).
+class MinimumNorm final : public GeneralizedInverse {
+ public:
+  explicit MinimumNorm(double threshold_ = SINGULARITY_THRESHOLD) : threshold(threshold_) {}
+  Vector apply(const Matrix& jacobian, const Vector& task_vector) const override;
+  // One LU of J·Jᵀ and two right-hand sides for a wide J of more than 3 rows away from singularities
+  // (the same arithmetic as two solves); apply() twice otherwise. The saturation needs both for one J_F.
+  std::pair<Vector, Vector> apply_pair(const Matrix& jacobian, const Vector& first,
+                                       const Vector& second) const override;
+
+  // Whether the solve goes through the QR of Jᵀ instead of the LU of J·Jᵀ (`lu`, null for up to
+  // 3 rows): below REFINE_BELOW, unless a stack's J·Jᵀ is well conditioned (REFINE_RCOND).
+  static bool refines(Eigen::Index rows, double measure, const Eigen::PartialPivLU<Matrix>* lu) {
+    return measure < REFINE_BELOW && !(rows > MAX_TASK_ROWS && lu != nullptr && lu->rcond() >= REFINE_RCOND);
+  }
+
+ private:
+  template <typename Gram>
+  Vector solve(const Matrix& jacobian, const Vector& task_vector, double measure, const Gram& gram,
+               const Eigen::PartialPivLU<Matrix>* lu) const;
+
+  double threshold;
+};
+
+// Jᵀ(JJᵀ + λ²I)⁻¹t; least squares when λ = 0 (clik_pin.inverse.DampedLeastSquares).
+class DampedLeastSquares final : public GeneralizedInverse {
+ public:
+  explicit DampedLeastSquares(double damping_) : damping(damping_) {}
+  Vector apply(const Matrix& jacobian, const Vector& task_vector) const override;
+
+ private:
+  double damping;  // λ
+};
+
+// Σ σᵢ/(σᵢ² + λ²)·vᵢuᵢᵀt with λ² = λ_max²(1 − (σ_min/ε)²) below ε (clik_pin.inverse.SingularityRobust).
+class SingularityRobust final : public GeneralizedInverse {
+ public:
+  SingularityRobust(double threshold_, double max_damping_) : threshold(threshold_), max_damping(max_damping_) {}
+  Vector apply(const Matrix& jacobian, const Vector& task_vector) const override;
+
+ private:
+  double threshold;    // ε
+  double max_damping;  // λ_max
+};
+
+// The user's inverse (a clik_pin.inverse.GeneralizedInverse subclass, through its trampoline); its
+// results' shapes are checked.
+class UserInverse final : public GeneralizedInverse {
+ public:
+  explicit UserInverse(std::shared_ptr<ExternalInverse> external_) : external(std::move(external_)) {}
+  Vector apply(const Matrix& jacobian, const Vector& task_vector) const override;
+  bool reads_configuration() const override { return external->uses_configuration(); }
+  Vector apply_at(const Matrix& jacobian, const Vector& task_vector, const Vector& q) const override;
+
+ private:
+  std::shared_ptr<ExternalInverse> external;
+};
+
+// The null-space velocity z(θ), (nv,), of task priority (clik_pin.inverse.NullSpaceObjective).
+class NullSpaceObjective {
+ public:
+  virtual ~NullSpaceObjective() = default;
+  virtual Vector velocity(const Model& model, const Vector& q) const = 0;
+};
+
+// z = gain·(θ_ref ⊖ θ) with θ_ref's coordinates where `bounded` marks them and θ's elsewhere:
+// clik_pin.inverse.Posture marks them all, its subclass JointCentering the joints with limits.
+class Posture final : public NullSpaceObjective {
+ public:
+  Posture(double gain_, Vector q_ref_, std::vector<bool> bounded_)
+      : gain(gain_), q_ref(std::move(q_ref_)), bounded(std::move(bounded_)) {}
+  Vector velocity(const Model& model, const Vector& q) const override;
+
+ private:
+  double gain;
+  Vector q_ref;               // (nq,)
+  std::vector<bool> bounded;  // (nq,)
+};
+
+// The user's objective (a clik_pin.inverse.NullSpaceObjective subclass), its shape checked.
+class UserObjective final : public NullSpaceObjective {
+ public:
+  explicit UserObjective(std::shared_ptr<ExternalObjective> external_) : external(std::move(external_)) {}
+  Vector velocity(const Model& model, const Vector& q) const override;
+
+ private:
+  std::shared_ptr<ExternalObjective> external;
+};
+
+// The inverse a law applies: a GeneralizedInverse `primary`, combined with what a task stack and
+// task priority add (clik_pin.inverse.StackInverse, TaskPriority). The kinds are shared and
+// read-only, so copies of a solver share them.
 struct Inverse {
-  InverseKind kind = InverseKind::minimum_norm;
-  double threshold = SINGULARITY_THRESHOLD;  // minimum-norm: measure threshold; singularity-robust: ε
-  double damping = 0.0;                      // damped: λ; singularity-robust: λ_max
-  // TaskPriority: Δθ = J#t + (I − J#J) z(θ), z = gain·(θ_ref ⊖ θ) on the `bounded` coordinates
-  ObjectiveKind objective = ObjectiveKind::none;
-  double gain = 0.0;
-  Vector q_ref;
-  std::vector<bool> bounded;  // joint centring: coordinates pulled to q_ref (posture: all)
-  std::shared_ptr<ExternalInverse> external;  // the user's inverse (InverseKind::external)
-  std::shared_ptr<ExternalObjective> external_objective;  // the user's objective (ObjectiveKind::external)
+  std::shared_ptr<const GeneralizedInverse> primary = std::make_shared<MinimumNorm>();
+  // TaskPriority: Δθ = J#t + (I − J#J) z(θ); null: none.
+  std::shared_ptr<const NullSpaceObjective> objective;
   // A task stack's combination (clik_pin.inverse.StackInverse): row r of J and t scaled by
   // row_scale[r] = √w_r (in one level, the weighted least-squares step), and strict priorities over
-  // levels of level_sizes rows each, highest first (Siciliano–Slotine): level 1 by this inverse,
+  // levels of level_sizes rows each, highest first (Siciliano–Slotine): level 1 by `primary`,
   // each lower one in the null space of those above, singularity-robust with (level_threshold,
   // level_damping).
   Vector row_scale;                       // (dim,); empty: all weights 1
@@ -62,13 +165,13 @@ struct Inverse {
   double level_threshold = 0.05, level_damping = 0.05;
 
   bool prioritized() const { return level_sizes.size() > 1; }
+  // The minimum-norm primary inverse without an objective, which an exact law derivative (eq. 26) needs.
+  bool is_minimum_norm() const { return objective == nullptr && dynamic_cast<const MinimumNorm*>(primary.get()); }
 
   // Δθ = J#·t (GeneralizedInverse.apply; StackInverse.apply for a weighted or prioritised stack).
   Vector apply(const Matrix& jacobian, const Vector& task_vector) const;
 
-  // (J#·t₁, J#·t₂) with one factorization where that is the same arithmetic: the minimum-norm
-  // inverse of a wide J of more than 3 rows away from singularities (one LU of J·Jᵀ, two right-hand
-  // sides), weighted or not; apply() twice otherwise. The saturation needs both for one J_F.
+  // (J#·t₁, J#·t₂), weighted or not, with one factorization where the primary inverse has one.
   std::pair<Vector, Vector> apply_pair(const Matrix& jacobian, const Vector& first, const Vector& second) const;
 
   // Δθ₁ = J₁#t₁, Δθ_l = Δθ_{l−1} + (J_l P_{l−1})#(t_l − J_l Δθ_{l−1}), P_l = P_{l−1} − (J_l P_{l−1})⁺(J_l P_{l−1}),
@@ -90,33 +193,12 @@ struct Inverse {
   void level_damping_derivative(const Eigen::JacobiSVD<Matrix>& svd, const Matrix& block,
                                 const std::vector<Matrix>& d_block, double& lam2, Vector& d_lam2) const;
 
-  // The inverse of one level (GeneralizedInverse.apply of the primary inverse).
-  Vector apply_primary(const Matrix& jacobian, const Vector& task_vector) const;
-
   // Δθ at configuration q: adds the null-space objective of TaskPriority (apply_at).
   Vector apply_at(const Model& model, const Matrix& jacobian, const Vector& task_vector, const Vector& q) const;
-
-  // Whether the minimum-norm solve goes through the QR of Jᵀ instead of the LU of J·Jᵀ (`lu`, null
-  // for up to 3 rows): below REFINE_BELOW, unless a stack's J·Jᵀ is well conditioned (REFINE_RCOND).
-  static bool refines(Eigen::Index rows, double measure, const Eigen::PartialPivLU<Matrix>* lu) {
-    return measure < REFINE_BELOW && !(rows > MAX_TASK_ROWS && lu != nullptr && lu->rcond() >= REFINE_RCOND);
-  }
-
-  // Exact solve (square J) or minimum-norm Jᵀ(JJᵀ)⁻¹t (wide J); QR near singularities (MinimumNorm).
-  Vector minimum_norm(const Matrix& jacobian, const Vector& task_vector) const;
-
-  template <typename Gram>
-  Vector minimum_norm_solve(const Matrix& jacobian, const Vector& task_vector, double measure, const Gram& gram,
-                            const Eigen::PartialPivLU<Matrix>* lu) const;
-
-  // Jᵀ(JJᵀ + λ²I)⁻¹t; least squares when λ = 0 (DampedLeastSquares).
-  Vector damped(const Matrix& jacobian, const Vector& task_vector) const;
-
-  // Σ σᵢ/(σᵢ² + λ²)·vᵢuᵢᵀt with λ² = λ_max²(1 − (σ_min/ε)²) below ε (SingularityRobust).
-  Vector singularity_robust(const Matrix& jacobian, const Vector& task_vector) const;
-
-  static Vector singularity_robust_solve(const Matrix& jacobian, const Vector& task_vector, double threshold,
-                                         double damping);
 };
+
+// The singularity-robust solve with (ε, λ_max) = (threshold, damping): SingularityRobust's, and a
+// lower priority level's.
+Vector singularity_robust_solve(const Matrix& jacobian, const Vector& task_vector, double threshold, double damping);
 
 }  // namespace clik

@@ -11,7 +11,7 @@ Matrix ClikLaw::inverse_matrix(const Matrix& jacobian) const {
 }
 
 Matrix ClikLaw::exact_error_jacobian(const Kinematics& kinematics, int k) const {
-  if (inverse.kind != InverseKind::minimum_norm || inverse.objective != ObjectiveKind::none)
+  if (!inverse.is_minimum_norm())
     throw InvalidArgument("the exact law derivative needs the minimum-norm inverse");
   return task.error_jacobian(x_d.row(k).transpose(), kinematics.x, kinematics.jacobian);
 }

@@ -104,7 +104,7 @@ struct SaturatedLaw {
     for (Eigen::Index i = 0; i < nv; ++i)
       if (free[i]) index.push_back(i);
     const Matrix reduced = columns_of(jacobian, free);
-    if (law.inverse.prioritized() && law.inverse.objective == ObjectiveKind::none) {
+    if (law.inverse.prioritized() && law.inverse.objective == nullptr) {
       const Matrix rows_free = prioritized_rows(kinematics, dtheta, k, exact, d_jacobian, result, reduced);
       for (Eigen::Index j = 0; j < count; ++j) derivative.row(index[j]) = rows_free.row(j);
       return derivative;

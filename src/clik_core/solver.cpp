@@ -10,24 +10,32 @@ namespace clik {
 
 namespace {
 
+// The primary inverse of `config` by name (clik_pin.inverse.INVERSE_NAMES), or the user's.
+std::shared_ptr<const GeneralizedInverse> make_primary_inverse(const SolverConfig& config) {
+  if (config.inverse == "minimum-norm") return std::make_shared<MinimumNorm>(config.threshold);
+  if (config.inverse == "damped") return std::make_shared<DampedLeastSquares>(config.damping);
+  if (config.inverse == "singularity-robust")
+    return std::make_shared<SingularityRobust>(config.threshold, config.max_damping);
+  if (config.inverse == "external" && config.external_inverse)
+    return std::make_shared<UserInverse>(config.external_inverse);
+  throw InvalidArgument("the compiled core has no inverse " + config.inverse);
+}
+
+// Task priority's null-space objective of `config`, or null for none.
+std::shared_ptr<const NullSpaceObjective> make_objective(const SolverConfig& config, const Model& model) {
+  if (config.objective == "none") return nullptr;
+  if (config.objective == "external" && config.external_objective)
+    return std::make_shared<UserObjective>(config.external_objective);
+  if (config.objective != "posture" && config.objective != "joint-centering")
+    throw InvalidArgument("the compiled core has no null-space objective " + config.objective);
+  if (config.q_ref.size() != model.nq || static_cast<int>(config.bounded.size()) != model.nq)
+    throw InvalidArgument("the null-space objective's q_ref must have shape (" + std::to_string(model.nq) + ",)");
+  return std::make_shared<Posture>(config.gain, config.q_ref, config.bounded);
+}
+
 Inverse make_inverse(const SolverConfig& config, const Model& model, Eigen::Index task_dim) {
   Inverse inverse;
-  if (config.inverse == "minimum-norm") {
-    inverse.kind = InverseKind::minimum_norm;
-    inverse.threshold = config.threshold;
-  } else if (config.inverse == "damped") {
-    inverse.kind = InverseKind::damped;
-    inverse.damping = config.damping;
-  } else if (config.inverse == "singularity-robust") {
-    inverse.kind = InverseKind::singularity_robust;
-    inverse.threshold = config.threshold;
-    inverse.damping = config.max_damping;
-  } else if (config.inverse == "external" && config.external_inverse) {
-    inverse.kind = InverseKind::external;
-    inverse.external = config.external_inverse;
-  } else {
-    throw InvalidArgument("the compiled core has no inverse " + config.inverse);
-  }
+  inverse.primary = make_primary_inverse(config);
   const long rows = static_cast<long>(config.row_scale.size());
   long level_rows = 0;
   for (long size : config.level_sizes) {
@@ -42,20 +50,7 @@ Inverse make_inverse(const SolverConfig& config, const Model& model, Eigen::Inde
   inverse.row_scale = config.row_scale;
   inverse.level_threshold = config.level_threshold;
   inverse.level_damping = config.level_max_damping;
-  if (config.objective == "none") return inverse;
-  if (config.objective == "external" && config.external_objective) {
-    inverse.objective = ObjectiveKind::external;
-    inverse.external_objective = config.external_objective;
-    return inverse;
-  }
-  if (config.objective != "posture" && config.objective != "joint-centering")
-    throw InvalidArgument("the compiled core has no null-space objective " + config.objective);
-  inverse.objective = config.objective == "posture" ? ObjectiveKind::posture : ObjectiveKind::joint_centering;
-  inverse.gain = config.gain;
-  inverse.q_ref = config.q_ref;
-  inverse.bounded = config.bounded;
-  if (inverse.q_ref.size() != model.nq || static_cast<int>(inverse.bounded.size()) != model.nq)
-    throw InvalidArgument("the null-space objective's q_ref must have shape (" + std::to_string(model.nq) + ",)");
+  inverse.objective = make_objective(config, model);
   return inverse;
 }
 
