@@ -59,6 +59,21 @@ struct Space {
   }
 
   Vector difference(const Vector& q0, const Vector& q1) const { return pinocchio::difference(model, q0, q1); }
+
+  // The same into `out`, its buffer reused from call to call (the fixed-point iteration's).
+  void integrate(const Vector& q, const Vector& v, Vector& out) {
+    if (limited) {
+      out = integrate(q, v);
+      return;
+    }
+    out.resize(model.nq);
+    pinocchio::integrate(model, q, v, out);
+  }
+
+  void difference(const Vector& q0, const Vector& q1, Vector& out) const {
+    out.resize(model.nv);
+    pinocchio::difference(model, q0, q1, out);
+  }
 };
 
 // Eq. (11) with ψ of eq. (44): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1]) (base.update_law).
@@ -83,6 +98,7 @@ struct ImplicitProblem {
   double alpha;
   int evaluations;
   Vector explicit_part;  // (1−ϑ)Δθ[k], the explicit part of eq. (11): once per step
+  Vector step_buffer;    // T_s ψ of one evaluation of the update law
 
   ImplicitProblem(Law& law_, Space& space_, double dt_, double weight_, int k_, Vector q_k_, Vector dq_k_,
                   Vector q_guess_, double alpha_, int evaluations_)
@@ -92,6 +108,13 @@ struct ImplicitProblem {
 
   // The update law (11)/(43): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1]) (ImplicitProblem.update).
   Vector update(const Vector& dq_next) { return space.integrate(q_k, dt * (explicit_part + weight * dq_next)); }
+
+  // The same into `out`, without allocating once the buffers have their sizes.
+  void update(const Vector& dq_next, Vector& out) {
+    step_buffer = explicit_part + weight * dq_next;
+    step_buffer *= dt;
+    space.integrate(q_k, step_buffer, out);
+  }
 };
 
 }  // namespace clik

@@ -28,16 +28,21 @@ StepRecord fixed_point(ImplicitProblem<Law>& problem, const IterationRule& rule)
   double alteration = NaN, previous = NaN, ratio = NaN;
   bool converged = false, stopped = false;
   int iterations = 0;
+  Vector q_new, change;  // reused from iteration to iteration
   for (int m = 1; m <= max_iterations; ++m) {
     iterations = m;
     problem.law.evaluate(q_tilde, problem.law.scratch);
     const Vector dq_next = problem.law.velocity(problem.law.scratch, k1);  // eq. (14)
     ++evaluations;
-    Vector q_new = problem.update(dq_next);  // eq. (15)
-    alteration = q_new.size() ? max_abs(problem.space.difference(q_tilde, q_new)) : 0.0;
+    problem.update(dq_next, q_new);  // eq. (15)
+    alteration = 0.0;
+    if (q_new.size()) {
+      problem.space.difference(q_tilde, q_new, change);
+      alteration = max_abs(change);
+    }
     if (previous > ROUND_OFF_ALTERATION && alteration > ROUND_OFF_ALTERATION) ratio = alteration / previous;
     previous = alteration;
-    q_tilde = std::move(q_new);
+    q_tilde.swap(q_new);
     if (!std::isfinite(alteration)) {
       stopped = true;
       break;
