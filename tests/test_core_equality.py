@@ -306,5 +306,5 @@ def test_the_singular_measure_stays_exact_into_a_singularity(monkeypatch):
     core, measures = core_measures(monkeypatch, robot=ur5, frame="tool0", path=path, q0=q0, task=task, method="ee",
                                    alpha=5.0, inverse=SingularityRobust(), on_singular="stop")
     exact = relative_singular_measures(task, core.q)
-    assert np.nanmin(exact) < 1e-3 < backend.core.EXACT_MEASURE_BELOW < np.nanmax(exact)  # every way of computing it ran
+    assert np.nanmin(exact) < 1e-3 < backend.core.EXACT_MEASURE_BELOW < np.nanmax(exact)  # each route ran
     assert_recorded_measures(measures, exact)

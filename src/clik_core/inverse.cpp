@@ -5,8 +5,8 @@ namespace clik {
 
 // Hadamard ratio sqrt(det G)/sqrt(∏ G_ii) of the Gram matrix G = J·Jᵀ (inverse._gram_measure): the
 // core's own closed form for 1 to 3 rows, any size from the LU factors of G.
-template <typename Gram>
-double gram_measure(const Gram& gram, const Eigen::PartialPivLU<Matrix>* lu = nullptr) {
+template <typename Gram, typename Lu = Eigen::PartialPivLU<Matrix>>
+double gram_measure(const Gram& gram, const Lu* lu = nullptr) {
   const Eigen::Index rows = gram.rows();
   double scale, det;
   if (rows == 1) {
@@ -71,10 +71,16 @@ Vector MinimumNorm::apply(const Matrix& jacobian, const Vector& task_vector) con
   }
   if (rows <= 3) {
     const SmallMatrix gram = jacobian * jacobian.transpose();
-    return solve(jacobian, task_vector, gram_measure(gram), gram, nullptr);
+    return solve(jacobian, task_vector, gram_measure(gram), gram, static_cast<const Eigen::PartialPivLU<Matrix>*>(nullptr));
   }
-  const Matrix gram = jacobian * jacobian.transpose();
-  const Eigen::PartialPivLU<Matrix> lu(gram);  // one factorization for the measure and the solve
+  if (rows <= MAX_TASK_ROWS) return factor_and_solve<TaskGram>(jacobian, task_vector);
+  return factor_and_solve<Matrix>(jacobian, task_vector);
+}
+
+template <typename Gram>
+Vector MinimumNorm::factor_and_solve(const Matrix& jacobian, const Vector& task_vector) const {
+  const Gram gram = jacobian.lazyProduct(jacobian.transpose());
+  const Eigen::PartialPivLU<Gram> lu(gram);  // one factorization for the measure and the solve
   return solve(jacobian, task_vector, gram_measure(gram, &lu), gram, &lu);
 }
 
@@ -82,11 +88,19 @@ std::pair<Vector, Vector> MinimumNorm::apply_pair(const Matrix& jacobian, const 
                                                   const Vector& second) const {
   const Eigen::Index rows = jacobian.rows();
   if (rows <= 3 || rows >= jacobian.cols()) return {apply(jacobian, first), apply(jacobian, second)};
+  if (rows <= MAX_TASK_ROWS) return factor_and_solve_pair<TaskGram>(jacobian, first, second);
+  return factor_and_solve_pair<Matrix>(jacobian, first, second);
+}
+
+template <typename Gram>
+std::pair<Vector, Vector> MinimumNorm::factor_and_solve_pair(const Matrix& jacobian, const Vector& first,
+                                                             const Vector& second) const {
+  const Eigen::Index rows = jacobian.rows();
   Matrix rhs(rows, 2);
   rhs.col(0) = first;
   rhs.col(1) = second;
-  const Matrix gram = jacobian * jacobian.transpose();
-  const Eigen::PartialPivLU<Matrix> lu(gram);
+  const Gram gram = jacobian.lazyProduct(jacobian.transpose());
+  const Eigen::PartialPivLU<Gram> lu(gram);
   const double measure = gram_measure(gram, &lu);
   const bool refine = refines(rows, measure, &lu);
   bool zero_pivot = false;
@@ -97,9 +111,9 @@ std::pair<Vector, Vector> MinimumNorm::apply_pair(const Matrix& jacobian, const 
   return {out.col(0), out.col(1)};
 }
 
-template <typename Gram>
+template <typename Gram, typename Lu>
 Vector MinimumNorm::solve(const Matrix& jacobian, const Vector& task_vector, double measure, const Gram& gram,
-                          const Eigen::PartialPivLU<Matrix>* lu) const {
+                          const Lu* lu) const {
   const Eigen::Index rows = jacobian.rows(), columns = jacobian.cols();
   const bool refine = refines(rows, measure, lu);
   if (refine) {

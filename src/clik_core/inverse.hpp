@@ -28,6 +28,7 @@ constexpr double PROJECTOR_RANK_TOLERANCE = 1e-10;
 
 using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;  // on the stack
 using SmallVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1>;
+using TaskGram = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, MAX_TASK_ROWS, MAX_TASK_ROWS>;
 
 // LU solve that reports an exactly singular matrix as numpy does (LinAlgError -> singular).
 inline Vector lu_solve(const Matrix& a, const Vector& b) {
@@ -65,20 +66,30 @@ class MinimumNorm final : public GeneralizedInverse {
   explicit MinimumNorm(double threshold_ = SINGULARITY_THRESHOLD) : threshold(threshold_) {}
   Vector apply(const Matrix& jacobian, const Vector& task_vector) const override;
   // One LU of J·Jᵀ and two right-hand sides for a wide J of more than 3 rows away from singularities
-  // (the same arithmetic as two solves); apply() twice otherwise. The saturation needs both for one J_F.
+  // (the same factorization as two solves); apply() twice otherwise. The saturation needs both for one J_F.
   std::pair<Vector, Vector> apply_pair(const Matrix& jacobian, const Vector& first,
                                        const Vector& second) const override;
 
   // Whether the solve goes through the QR of Jᵀ instead of the LU of J·Jᵀ (`lu`, null for up to
   // 3 rows): below REFINE_BELOW, unless a stack's J·Jᵀ is well conditioned (REFINE_RCOND).
-  static bool refines(Eigen::Index rows, double measure, const Eigen::PartialPivLU<Matrix>* lu) {
+  template <typename Lu>
+  static bool refines(Eigen::Index rows, double measure, const Lu* lu) {
     return measure < REFINE_BELOW && !(rows > MAX_TASK_ROWS && lu != nullptr && lu->rcond() >= REFINE_RCOND);
   }
 
  private:
+  // J·Jᵀ and its LU for up to MAX_TASK_ROWS rows (one task): on the stack, from the coefficient
+  // product (Eigen's blocked product and LU cost more than they save at this size); a stack's
+  // larger J·Jᵀ on the heap.
   template <typename Gram>
+  Vector factor_and_solve(const Matrix& jacobian, const Vector& task_vector) const;
+  template <typename Gram>
+  std::pair<Vector, Vector> factor_and_solve_pair(const Matrix& jacobian, const Vector& first,
+                                                  const Vector& second) const;
+
+  template <typename Gram, typename Lu>
   Vector solve(const Matrix& jacobian, const Vector& task_vector, double measure, const Gram& gram,
-               const Eigen::PartialPivLU<Matrix>* lu) const;
+               const Lu* lu) const;
 
   double threshold;
 };

@@ -284,9 +284,6 @@ std::vector<TaskKindSizes> task_kind_sizes() {
 
 namespace {
 
-// Up to MAX_TASK_ROWS rows on the stack (no allocation per step); more on the heap.
-using GramMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, MAX_TASK_ROWS, MAX_TASK_ROWS>;
-
 // tr(G⁻¹) = Σ 1/λ_i of a positive definite G (m×m), or 0 where G is not numerically positive
 // definite: for m ≤ 3 the sum of G's principal (m−1)-minors over det G, else ‖L⁻¹‖²_F (G = LLᵀ).
 template <typename Gram>
@@ -354,7 +351,7 @@ double recorded_measure(const Matrix& jacobian) {
 
 double recorded_singular_measure(const Matrix& jacobian) {
   if (jacobian.size() == 0 || !jacobian.allFinite()) return NaN;
-  if (jacobian.rows() <= MAX_TASK_ROWS) return recorded_measure<GramMatrix>(jacobian);
+  if (jacobian.rows() <= MAX_TASK_ROWS) return recorded_measure<TaskGram>(jacobian);  // no allocation per step
   return recorded_measure<Matrix>(jacobian);
 }
 
