@@ -48,6 +48,7 @@ MEMBER_TWINS = [
 #: constexprs of the core with no Python twin, and why.
 CORE_ONLY = {
     "GRAM_MEASURE_FLOOR": "the core's σ_min/σ_max via J·Jᵀ above it; status.py always takes numpy's SVD",
+    "BOUND_ROUND_OFF": "the recorded measure's bound stands for it only this far above EXACT_MEASURE_BELOW",
     "EPS": "std::numeric_limits<double>::epsilon(), checked against inverse._EPS below",
     "NaN": "quiet NaN",
     "inf": "infinity",

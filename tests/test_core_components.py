@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from test_core_equality import continuous_arm
 from test_core_properties import JOINTS, serial_arm
@@ -347,6 +347,10 @@ def _jacobian_with_singular_values(rng: np.random.Generator, values: np.ndarray,
 @settings(max_examples=200, deadline=None)
 @given(rows=st.integers(1, 8), extra=st.integers(0, 3), seed=st.integers(0, 2**32 - 1),
        log_ratio=st.floats(-9.0, 0.0), clustered=st.booleans())
+# two singular values at 1e-9 of the largest: J·Jᵀ's minors and determinant are all round-off, and
+# their ratio looked like a well-conditioned λ_min (a bound of 0.073 for 1e-9) until the bound took
+# tr(G⁻¹) from a backward-stable factorization instead
+@example(rows=3, extra=0, seed=0, log_ratio=-9.0, clustered=True)
 def test_the_recorded_singular_measure_is_exact_where_the_verdict_reads_it(rows, extra, seed, log_ratio, clustered):
     """The σ_min/σ_max a run records (``_core.recorded_singular_measure``) against numpy's SVD, on
     matrices of known singular values from ratio 1 down to 1e-9, spread or clustered at both ends:

@@ -284,27 +284,41 @@ std::vector<TaskKindSizes> task_kind_sizes() {
 
 namespace {
 
-// tr(G⁻¹) = Σ 1/λ_i of a positive definite G (m×m), or 0 where G is not numerically positive
-// definite: for m ≤ 3 the sum of G's principal (m−1)-minors over det G, else ‖L⁻¹‖²_F (G = LLᵀ).
+// The bound's relative round-off allowance: it stands for the value only this far above the cutoff.
+constexpr double BOUND_ROUND_OFF = 1e-9;
+
+// tr(G⁻¹) = Σ 1/λ_i of a positive definite G (m×m), from G = L·D·Lᵀ (L unit lower triangular,
+// no pivoting): tr(G⁻¹) = Σ_i ‖row i of L⁻¹‖²/d_i; 0 where a pivot d_i is not > 0. The factorization
+// is backward stable, so a numerically singular G shows as a pivot at round-off level (a huge
+// trace, a tiny bound), where ratios of its minors to its determinant, both round-off, would not.
 template <typename Gram>
 double inverse_trace(const Gram& g) {
-  const Eigen::Index rows = g.rows();
-  if (rows == 1) return g(0, 0) > 0.0 ? 1.0 / g(0, 0) : 0.0;
-  if (rows == 2) {
-    const double det = g(0, 0) * g(1, 1) - g(0, 1) * g(0, 1);
-    return g(0, 0) > 0.0 && det > 0.0 ? (g(0, 0) + g(1, 1)) / det : 0.0;
+  const Eigen::Index m = g.rows();
+  Gram lower = Gram::Identity(m, m);
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, Gram::MaxRowsAtCompileTime, 1> pivots(m);
+  for (Eigen::Index j = 0; j < m; ++j) {
+    double pivot = g(j, j);
+    for (Eigen::Index k = 0; k < j; ++k) pivot -= lower(j, k) * lower(j, k) * pivots[k];
+    if (!(pivot > 0.0)) return 0.0;
+    pivots[j] = pivot;
+    for (Eigen::Index i = j + 1; i < m; ++i) {
+      double entry = g(i, j);
+      for (Eigen::Index k = 0; k < j; ++k) entry -= lower(i, k) * lower(j, k) * pivots[k];
+      lower(i, j) = entry / pivot;
+    }
   }
-  if (rows == 3) {
-    const double m01 = g(0, 0) * g(1, 1) - g(0, 1) * g(0, 1), m02 = g(0, 0) * g(2, 2) - g(0, 2) * g(0, 2),
-                 m12 = g(1, 1) * g(2, 2) - g(1, 2) * g(1, 2);
-    const double det = g(0, 0) * (g(1, 1) * g(2, 2) - g(1, 2) * g(1, 2)) -
-                       g(0, 1) * (g(0, 1) * g(2, 2) - g(0, 2) * g(1, 2)) +
-                       g(0, 2) * (g(0, 1) * g(1, 2) - g(0, 2) * g(1, 1));
-    return g(0, 0) > 0.0 && m01 > 0.0 && det > 0.0 ? (m01 + m02 + m12) / det : 0.0;  // Sylvester's criterion
+  double trace = 0.0;
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, Gram::MaxRowsAtCompileTime, 1> row(m);  // row i of L⁻¹
+  for (Eigen::Index i = 0; i < m; ++i) {  // r·L = e_iᵀ by back substitution, r_k = 0 for k > i
+    row[i] = 1.0;
+    for (Eigen::Index j = i - 1; j >= 0; --j) {
+      double entry = 0.0;
+      for (Eigen::Index k = j + 1; k <= i; ++k) entry -= row[k] * lower(k, j);
+      row[j] = entry;
+    }
+    trace += row.head(i + 1).squaredNorm() / pivots[i];
   }
-  const Eigen::LLT<Gram> cholesky(g);
-  if (cholesky.info() != Eigen::Success) return 0.0;
-  return Gram(cholesky.matrixL().solve(Gram::Identity(rows, rows))).squaredNorm();
+  return trace;
 }
 
 // A lower bound of σ_min/σ_max from the Gram matrix G = J·Jᵀ (m×m), or 0 where G is not
@@ -342,7 +356,7 @@ double recorded_measure(const Matrix& jacobian) {
   const Gram gram = jacobian.lazyProduct(jacobian.transpose());  // small: no blocked product
   if (jacobian.rows() <= jacobian.cols()) {
     const double floor = singular_measure_floor(gram);
-    if (floor >= EXACT_MEASURE_BELOW) return floor;  // the verdict reads no more of it
+    if (floor >= EXACT_MEASURE_BELOW * (1.0 + BOUND_ROUND_OFF)) return floor;  // the verdict reads no more of it
   }
   return exact_singular_measure(jacobian, gram);
 }
