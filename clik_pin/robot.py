@@ -245,14 +245,12 @@ def resolve_frame(model: pin.Model, frame: str | int) -> int:
     Raises:
         FrameNotFound: If the frame does not exist; the message lists the frames.
     """
-    names = [f.name for f in model.frames]
     if isinstance(frame, (int, np.integer)) and not isinstance(frame, (bool, np.bool_)):
-        if 0 <= frame < len(names):
+        if 0 <= frame < model.nframes:
             return int(frame)
-        raise FrameNotFound(frame, names)
-    if not isinstance(frame, str) or frame not in names:
-        raise FrameNotFound(frame, names)
-    return names.index(frame)
+    elif isinstance(frame, str) and model.existFrame(frame):
+        return int(model.getFrameId(frame))  # the first frame of that name, as the list's index()
+    raise FrameNotFound(frame, [f.name for f in model.frames])
 
 
 def _sha256(path: Path) -> str:

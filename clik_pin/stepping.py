@@ -74,14 +74,17 @@ class Stepping(Protocol):
         ...
 
 
-def limit_mode(limits: LimitsSpec, model: pin.Model) -> str:
+def limit_mode(limits: LimitsSpec, model: pin.Model, model_limits: JointLimits | None = None) -> str:
     """The mode of a ``limits`` option for ``model`` (see the module docstring).
+
+    ``model_limits`` are ``JointLimits.from_model(model)`` when the caller has them already.
 
     Raises:
         InvalidArgument: For an unknown mode.
     """
     if limits is None or limits is True:
-        return "saturate" if bool(np.any(JointLimits.from_model(model).bounded)) else "off"
+        model_limits = JointLimits.from_model(model) if model_limits is None else model_limits
+        return "saturate" if bool(np.any(model_limits.bounded)) else "off"
     if limits is False:
         return "off"
     if isinstance(limits, JointLimits):
@@ -129,6 +132,8 @@ class Stepper:
         max_speed: The speed limits kept, shape (nv,), or ``None`` (0 on a held base).
         base: The model's floating base, or ``None`` (see the module docstring).
         base_held: Whether the steps hold :attr:`base` (always ``False`` without one).
+        model_limits: The model's own position limits (:meth:`JointLimits.from_model`), kept
+            or not; ``None`` when not known.
     """
 
     law: ClikLaw
@@ -140,6 +145,7 @@ class Stepper:
     max_speed: NDArray[np.float64] | None
     base: FloatingBase | None = None
     base_held: bool = False
+    model_limits: JointLimits | None = None
 
     def step(self, q_k: NDArray[np.float64], k: int, kinematics: Any = None) -> StepRecord:
         """θ[k+1] from θ[k] (see :meth:`Integrator.step`; ``kinematics`` at θ[k] if already made)."""
@@ -217,7 +223,8 @@ def make_stepper(
         InvalidArgument: For bad options, or ``limits="clamp"`` on a held floating base.
     """
     model = task.model
-    mode = limit_mode(limits, model)
+    model_limits = JointLimits.from_model(model)  # once: the mode, the limits kept, the crossing warning
+    mode = limit_mode(limits, model, model_limits)
     speeds_given = velocity_limits is not None and not (isinstance(velocity_limits, str) and velocity_limits == "off")
     if mode == "off" and limits is None and speeds_given:
         mode = "saturate"  # speed limits only, on a model without position limits
@@ -240,7 +247,7 @@ def make_stepper(
     rule = getattr(solver_obj, "rule", None)
     if method_obj.implicit and rule is not None:  # checked before the core casts M = floor(5(1+α)) to an int
         rule.budget(float(alpha))
-    joint_limits = limits if isinstance(limits, JointLimits) else JointLimits.from_model(model)
+    joint_limits = limits if isinstance(limits, JointLimits) else model_limits
     integrator: Integrator | SaturatingIntegrator
     if hold:
         assert base is not None
@@ -258,7 +265,7 @@ def make_stepper(
         integrator = Integrator(method_obj, law, PinocchioSpace(model), path.dt, solver=solver_obj)
     kept_speed = None if mode == "off" else max_speed  # with limits off, the box holds only the base
     return Stepper(law, integrator, method_obj, solver_obj, mode, None if mode == "off" else joint_limits, kept_speed,
-                   base=base, base_held=hold)
+                   base=base, base_held=hold, model_limits=model_limits)
 
 
 class LimitRecorder:
@@ -414,5 +421,5 @@ def _unkept_limits(stepper: Stepper) -> JointLimits | None:
     """The model's position limits when the run did not keep them (for the crossing warning)."""
     if stepper.mode != "off":
         return None
-    limits = JointLimits.from_model(stepper.law.task.model)
+    limits = stepper.model_limits or JointLimits.from_model(stepper.law.task.model)
     return limits if bool(np.any(limits.bounded)) else None
