@@ -302,17 +302,27 @@ def _inverse_config(inverse: GeneralizedInverse) -> dict[str, Any]:
         config.update(level_sizes=list(inverse.level_sizes), level_threshold=float(inverse.lower.threshold),
                       level_max_damping=float(inverse.lower.max_damping))
         inverse = inverse.primary
+    config["inverse"] = core_inverse(inverse)
     if is_external_inverse(inverse):
-        config.update(inverse="external", external_inverse=inverse,
-                      external_inverse_at=type(inverse).apply_at is not GeneralizedInverse.apply_at)
-    elif type(inverse) is MinimumNorm:
-        config.update(inverse="minimum-norm", threshold=inverse.threshold)
-    elif type(inverse) is DampedLeastSquares:
-        config.update(inverse="damped", damping=inverse.damping)
-    else:
-        assert type(inverse) is SingularityRobust
-        config.update(inverse="singularity-robust", threshold=inverse.threshold, max_damping=inverse.max_damping)
+        config["external_inverse_at"] = type(inverse).apply_at is not GeneralizedInverse.apply_at
     return config
+
+
+def core_inverse(inverse: GeneralizedInverse) -> Any:
+    """The core's object for one plain inverse (a stack's or task priority's primary one).
+
+    The bound kind of the same name (``_core.MinimumNorm``, ``_core.DampedLeastSquares``,
+    ``_core.SingularityRobust``) with its parameters, or a user's inverse itself, which the core
+    calls back.
+    """
+    if is_external_inverse(inverse):
+        return inverse
+    if type(inverse) is MinimumNorm:
+        return core.MinimumNorm(float(inverse.threshold))
+    if type(inverse) is DampedLeastSquares:
+        return core.DampedLeastSquares(float(inverse.damping))
+    assert type(inverse) is SingularityRobust
+    return core.SingularityRobust(float(inverse.threshold), float(inverse.max_damping))
 
 
 def _objective_config(objective: NullSpaceObjective) -> dict[str, Any]:

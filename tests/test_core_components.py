@@ -114,6 +114,37 @@ def test_task_value_jacobian_error_and_integrate(robot, kind):
                                    atol=REFERENCE_TOL)
 
 
+@pytest.mark.parametrize("name", ["minimum-norm", "damped", "singularity-robust"])
+def test_each_bound_inverse_kind_against_the_reference(name):
+    """The core's inverse kinds as bound classes (``_core.MinimumNorm``, …, what a solver is built
+    from: ``backend.core_inverse``) on their own: J#·t against the plain class of the same name, to
+    1e-12, for square and wide J, well conditioned or nearly singular (σ_min/σ_max 1, 1e-2, 1e-6); the
+    minimum-norm one also against ``np.linalg.pinv``; and a singular J raises as the reference does.
+    Round-off grows with κ(J) in both (LAPACK there, Eigen here), so the tolerance does too."""
+    reference = inverses(panda_model())[name]
+    bound = backend.core_inverse(reference)
+    assert isinstance(bound, backend.core.GeneralizedInverse) and type(bound).__name__ == type(reference).__name__
+    rng = np.random.default_rng(5)
+    for rows, columns in ((3, 3), (3, 7), (6, 9), (2, 6)):
+        for smallest in (1.0, 1e-2, 1e-6):
+            u, _ = np.linalg.qr(rng.standard_normal((rows, rows)))
+            v, _ = np.linalg.qr(rng.standard_normal((columns, rows)))
+            jacobian = (u * np.r_[np.ones(rows - 1), smallest]) @ v.T
+            t = rng.standard_normal(rows)
+            conditioned = max(REFERENCE_TOL, 1e-14 / smallest)  # round-off grows with κ(J) = 1/smallest
+            np.testing.assert_allclose(bound.apply(jacobian, t), reference.apply(jacobian, t), rtol=conditioned,
+                                       atol=REFERENCE_TOL)
+            if name == "minimum-norm":
+                np.testing.assert_allclose(bound.apply(jacobian, t), np.linalg.pinv(jacobian) @ t, rtol=0,
+                                           atol=1e-9 / smallest)
+    singular = np.array([[1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 1.0, 1.0]])
+    if name == "minimum-norm":
+        with pytest.raises(clik_pin.SingularJacobian):
+            reference.apply(singular, np.ones(3))
+        with pytest.raises(clik_pin.SingularJacobian):
+            bound.apply(singular, np.ones(3))
+
+
 @pytest.mark.parametrize(("robot", "kind"), [case for case in CASES if case[1] in ("position", "orientation", "pose")])
 def test_task_error_jacobian_and_jacobian_derivatives(robot, kind):
     """E = ∂e/∂θ at fixed x_d (Newton's eq. 26) and ∂J/∂θ_i (Theorem 1's ν, eq. 16)."""

@@ -3,6 +3,7 @@
 // theorem1.cpp, model.cpp, pinocchio_objects.cpp), so the build runs them in parallel.
 // clik_pin/backend.py is its only caller.
 #include "clik_core/errors.hpp"
+#include "clik_core/inverse.hpp"
 #include "clik_core/solver.hpp"
 
 #include <nanobind/eigen/dense.h>
@@ -400,18 +401,13 @@ SolverConfig config_from_dict(const nb::dict& config, HeldObjects& keep) {
   if (config.contains("level_sizes")) out.level_sizes = item<std::vector<long>>(config, "level_sizes");
   if (config.contains("level_threshold")) out.level_threshold = item<double>(config, "level_threshold");
   if (config.contains("level_max_damping")) out.level_max_damping = item<double>(config, "level_max_damping");
-  out.inverse = item<std::string>(config, "inverse");
-  if (out.inverse == "minimum-norm") {
-    out.threshold = item<double>(config, "threshold");
-  } else if (out.inverse == "damped") {
-    out.damping = item<double>(config, "damping");
-  } else if (out.inverse == "singularity-robust") {
-    out.threshold = item<double>(config, "threshold");
-    out.max_damping = item<double>(config, "max_damping");
-  } else if (out.inverse == "external") {
-    out.external_inverse = held<ExternalInverse>(item<nb::object>(config, "external_inverse"),
-                                                 "clik_pin.inverse.GeneralizedInverse", keep);
-    out.external_inverse->at_configuration = item<bool>(config, "external_inverse_at");
+  const nb::object inverse = item<nb::object>(config, "inverse");
+  if (nb::isinstance<GeneralizedInverse>(inverse)) {  // a built-in kind, bound below
+    out.inverse = held<GeneralizedInverse>(inverse, "clik_pin._core inverse", keep);
+  } else {  // the user's, called back through its trampoline
+    std::shared_ptr<ExternalInverse> external = held<ExternalInverse>(inverse, "clik_pin.inverse.GeneralizedInverse", keep);
+    external->at_configuration = item<bool>(config, "external_inverse_at");
+    out.inverse = std::make_shared<UserInverse>(std::move(external));
   }
   out.objective = item<std::string>(config, "objective");
   if (out.objective == "external") {
@@ -535,6 +531,21 @@ NB_MODULE(_core, m) {
                                                      "Base of clik_pin.inverse.NullSpaceObjective: the core calls "
                                                      "velocity(q).")
       .def(nb::init<>());
+
+  // The built-in kinds of generalized inverse J# of eq. (9) (inverse.hpp), each Δθ = J#·t by
+  // apply(J, t); clik_pin.backend builds one from clik_pin.inverse's plain classes of the same name.
+  nb::class_<GeneralizedInverse>(m, "GeneralizedInverse", "A built-in generalized inverse J# of eq. (9).")
+      .def("apply", &GeneralizedInverse::apply, "jacobian"_a, "task_vector"_a,
+           "Δθ = J#·t, (nv,), for J (dim, nv) and t (dim,).");
+  nb::class_<MinimumNorm, GeneralizedInverse>(m, "MinimumNorm",
+                                              "Jᵀ(JJᵀ)⁻¹t (J⁻¹t when square); singular below `threshold` of "
+                                              "the Hadamard ratio of J·Jᵀ.")
+      .def(nb::init<double>(), "threshold"_a = SINGULARITY_THRESHOLD);
+  nb::class_<DampedLeastSquares, GeneralizedInverse>(m, "DampedLeastSquares", "Jᵀ(JJᵀ + λ²I)⁻¹t.")
+      .def(nb::init<double>(), "damping"_a);
+  nb::class_<SingularityRobust, GeneralizedInverse>(m, "SingularityRobust",
+                                                    "Damped by λ² = λ_max²(1 − (σ_min/ε)²) below σ_min = ε.")
+      .def(nb::init<double, double>(), "threshold"_a, "max_damping"_a);
 
   nb::class_<CoreModel>(m, "Model")
       .def(nb::init<const std::string&>(), "serialized"_a, "A copy of a model from pin.Model.saveToString().")

@@ -14,6 +14,8 @@
 
 namespace clik {
 
+class GeneralizedInverse;  // inverse.hpp
+
 // Joint limits clamped after each ⊕ (clik_pin.limits.LimitedSpace).
 struct ClampConfig {
   Vector lower, upper;  // (nq,), ∓inf where unbounded
@@ -43,12 +45,9 @@ struct TaskConfig {
 
 struct SolverConfig : TaskConfig {
   std::vector<TaskConfig> members;  // a "stack"'s tasks, in row order
-  // The generalized inverse J# of eq. (9) and, for task priority, its null-space objective.
-  std::string inverse = "minimum-norm";  // "minimum-norm", "damped", "singularity-robust", "external"
-  std::shared_ptr<ExternalInverse> external_inverse;  // for "external"
-  double threshold = 0.0;                // minimum-norm: measure threshold; singularity-robust: ε
-  double damping = 0.0;                  // damped: λ
-  double max_damping = 0.0;              // singularity-robust: λ_max
+  // The generalized inverse J# of eq. (9): a bound kind (clik_pin._core.MinimumNorm, …) or the
+  // user's (UserInverse); and, for task priority, its null-space objective.
+  std::shared_ptr<const GeneralizedInverse> inverse;
   std::string objective = "none";        // "none", "posture", "joint-centering", "external"
   std::shared_ptr<ExternalObjective> external_objective;  // for "external"
   double gain = 0.0;                     // objective gain [1/s]

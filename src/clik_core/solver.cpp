@@ -10,17 +10,6 @@ namespace clik {
 
 namespace {
 
-// The primary inverse of `config` by name (clik_pin.inverse.INVERSE_NAMES), or the user's.
-std::shared_ptr<const GeneralizedInverse> make_primary_inverse(const SolverConfig& config) {
-  if (config.inverse == "minimum-norm") return std::make_shared<MinimumNorm>(config.threshold);
-  if (config.inverse == "damped") return std::make_shared<DampedLeastSquares>(config.damping);
-  if (config.inverse == "singularity-robust")
-    return std::make_shared<SingularityRobust>(config.threshold, config.max_damping);
-  if (config.inverse == "external" && config.external_inverse)
-    return std::make_shared<UserInverse>(config.external_inverse);
-  throw InvalidArgument("the compiled core has no inverse " + config.inverse);
-}
-
 // Task priority's null-space objective of `config`, or null for none.
 std::shared_ptr<const NullSpaceObjective> make_objective(const SolverConfig& config, const Model& model) {
   if (config.objective == "none") return nullptr;
@@ -35,7 +24,8 @@ std::shared_ptr<const NullSpaceObjective> make_objective(const SolverConfig& con
 
 Inverse make_inverse(const SolverConfig& config, const Model& model, Eigen::Index task_dim) {
   Inverse inverse;
-  inverse.primary = make_primary_inverse(config);
+  if (!config.inverse) throw InvalidArgument("the core configuration has no inverse");
+  inverse.primary = config.inverse;
   const long rows = static_cast<long>(config.row_scale.size());
   long level_rows = 0;
   for (long size : config.level_sizes) {
