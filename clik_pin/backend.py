@@ -292,9 +292,9 @@ def _task_config(task: Task) -> dict[str, Any]:
 
 
 def _inverse_config(inverse: GeneralizedInverse) -> dict[str, Any]:
-    config: dict[str, Any] = {"objective": "none"}
+    config: dict[str, Any] = {"objective": None}
     if type(inverse) is TaskPriority:
-        config.update(_objective_config(inverse.objective))
+        config["objective"] = core_objective(inverse.objective)
         inverse = inverse.primary
     if type(inverse) is StackInverse:  # a stack's weights and levels around its first level's inverse
         if inverse.row_scale is not None:
@@ -325,18 +325,18 @@ def core_inverse(inverse: GeneralizedInverse) -> Any:
     return core.SingularityRobust(float(inverse.threshold), float(inverse.max_damping))
 
 
-def _objective_config(objective: NullSpaceObjective) -> dict[str, Any]:
-    """The core's description of task priority's null-space objective (one of the user's is called back)."""
+def core_objective(objective: NullSpaceObjective) -> Any:
+    """The core's object for task priority's null-space objective.
+
+    ``_core.Posture`` for :class:`~clik_pin.inverse.Posture` (every coordinate pulled) and
+    :class:`~clik_pin.inverse.JointCentering` (the limited ones), or a user's objective itself,
+    which the core calls back.
+    """
     if type(objective) not in (Posture, JointCentering):
-        return {"objective": "external", "external_objective": objective}
+        return objective
     assert isinstance(objective, Posture)
     bounded = objective.bounded if type(objective) is JointCentering else np.ones(objective.q_ref.size, dtype=bool)
-    return {
-        "objective": objective.name,
-        "gain": float(objective.gain),
-        "q_ref": np.asarray(objective.q_ref, dtype=float),
-        "bounded": [bool(b) for b in bounded],
-    }
+    return core.Posture(float(objective.gain), np.asarray(objective.q_ref, dtype=float), [bool(b) for b in bounded])
 
 
 def _solver_config(solver: ImplicitSolver | None) -> dict[str, Any]:

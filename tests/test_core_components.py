@@ -145,6 +145,27 @@ def test_each_bound_inverse_kind_against_the_reference(name):
             bound.apply(singular, np.ones(3))
 
 
+@pytest.mark.parametrize("name", ["task-priority posture", "task-priority centring"])
+def test_each_bound_objective_against_the_reference(name):
+    """The core's null-space objective as a bound class (``_core.Posture``, what a solver is built
+    from: ``backend.core_objective``): z(θ) against the plain ``Posture`` / ``JointCentering``, to
+    1e-12, on panda and on the continuous-joint arm (whose θ ⊖ θ_ref is an angle on the circle);
+    and a q_ref of another model's size is refused with the reference's message."""
+    for model in (panda_model(), continuous_arm()):
+        reference = inverses(model)[name].objective
+        bound = backend.core_objective(reference)
+        assert isinstance(bound, backend.core.NullSpaceObjective)
+        core_model = backend.core_model(model)
+        rng = np.random.default_rng(11)
+        for _ in range(5):
+            q = pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq)) if model.nq == model.nv else \
+                pin.integrate(model, pin.neutral(model), rng.uniform(-2.0, 2.0, model.nv))
+            np.testing.assert_allclose(bound.velocity(core_model, q), reference.velocity(q), rtol=0, atol=REFERENCE_TOL)
+    wrong = backend.core.Posture(1.0, np.zeros(3), [True] * 3)
+    with pytest.raises(clik_pin.InvalidArgument, match=r"q_ref must have shape \(9,\)"):
+        wrong.velocity(backend.core_model(panda_model()), np.zeros(9))
+
+
 @pytest.mark.parametrize(("robot", "kind"), [case for case in CASES if case[1] in ("position", "orientation", "pose")])
 def test_task_error_jacobian_and_jacobian_derivatives(robot, kind):
     """E = ∂e/∂θ at fixed x_d (Newton's eq. 26) and ∂J/∂θ_i (Theorem 1's ν, eq. 16)."""

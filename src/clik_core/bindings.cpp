@@ -409,14 +409,12 @@ SolverConfig config_from_dict(const nb::dict& config, HeldObjects& keep) {
     external->at_configuration = item<bool>(config, "external_inverse_at");
     out.inverse = std::make_shared<UserInverse>(std::move(external));
   }
-  out.objective = item<std::string>(config, "objective");
-  if (out.objective == "external") {
-    out.external_objective = held<ExternalObjective>(item<nb::object>(config, "external_objective"),
-                                                     "clik_pin.inverse.NullSpaceObjective", keep);
-  } else if (out.objective != "none") {
-    out.gain = item<double>(config, "gain");
-    out.q_ref = item<Vector>(config, "q_ref");
-    out.bounded = item<std::vector<bool>>(config, "bounded");
+  const nb::object objective = item<nb::object>(config, "objective");
+  if (nb::isinstance<NullSpaceObjective>(objective)) {  // a built-in one, bound below
+    out.objective = held<NullSpaceObjective>(objective, "clik_pin._core objective", keep);
+  } else if (!objective.is_none()) {  // the user's, called back through its trampoline
+    out.objective = std::make_shared<UserObjective>(
+        held<ExternalObjective>(objective, "clik_pin.inverse.NullSpaceObjective", keep));
   }
   if (config.contains("rotation_tolerance")) out.rotation_tolerance = item<double>(config, "rotation_tolerance");
   out.alpha = item<double>(config, "alpha");
@@ -546,6 +544,20 @@ NB_MODULE(_core, m) {
   nb::class_<SingularityRobust, GeneralizedInverse>(m, "SingularityRobust",
                                                     "Damped by λ² = λ_max²(1 − (σ_min/ε)²) below σ_min = ε.")
       .def(nb::init<double, double>(), "threshold"_a, "max_damping"_a);
+
+  // Task priority's null-space velocity z(θ) (inverse.hpp): Posture pulls the coordinates that
+  // `bounded` marks towards q_ref (all for clik_pin.inverse.Posture, the limited ones for JointCentering).
+  nb::class_<NullSpaceObjective>(m, "NullSpaceObjective", "A built-in null-space objective z(θ) of task priority.");
+  nb::class_<Posture, NullSpaceObjective>(m, "Posture", "z = gain·(θ_ref ⊖ θ) on the coordinates `bounded` marks.")
+      .def(nb::init<double, Vector, std::vector<bool>>(), "gain"_a, "q_ref"_a, "bounded"_a)
+      .def(
+          "velocity",
+          [](const Posture& posture, const CoreModel& model, const Vector& q) {
+            posture.check(*model.model);
+            if (q.size() != model.nq()) throw InvalidArgument("q must have shape (" + std::to_string(model.nq()) + ",)");
+            return posture.velocity(*model.model, q);
+          },
+          "model"_a, "q"_a, "z(θ), (nv,), on `model` (a clik_pin._core.Model).");
 
   nb::class_<CoreModel>(m, "Model")
       .def(nb::init<const std::string&>(), "serialized"_a, "A copy of a model from pin.Model.saveToString().")

@@ -15,6 +15,7 @@
 namespace clik {
 
 class GeneralizedInverse;  // inverse.hpp
+class NullSpaceObjective;
 
 // Joint limits clamped after each ⊕ (clik_pin.limits.LimitedSpace).
 struct ClampConfig {
@@ -48,11 +49,7 @@ struct SolverConfig : TaskConfig {
   // The generalized inverse J# of eq. (9): a bound kind (clik_pin._core.MinimumNorm, …) or the
   // user's (UserInverse); and, for task priority, its null-space objective.
   std::shared_ptr<const GeneralizedInverse> inverse;
-  std::string objective = "none";        // "none", "posture", "joint-centering", "external"
-  std::shared_ptr<ExternalObjective> external_objective;  // for "external"
-  double gain = 0.0;                     // objective gain [1/s]
-  Vector q_ref;                          // objective posture, (nq,)
-  std::vector<bool> bounded;             // coordinates the objective pulls, (nq,)
+  std::shared_ptr<const NullSpaceObjective> objective;  // a bound Posture, the user's, or null: none
   // A stack's weights (√w per row, empty: all 1) and priority levels (rows per level).
   Vector row_scale;
   std::vector<long> level_sizes;

@@ -188,6 +188,11 @@ Vector Posture::velocity(const Model& model, const Vector& q) const {
   return gain * pinocchio::difference(model, q, target);
 }
 
+void Posture::check(const Model& model) const {
+  if (q_ref.size() != model.nq || static_cast<Eigen::Index>(bounded.size()) != model.nq)
+    throw InvalidArgument("the null-space objective's q_ref must have shape (" + std::to_string(model.nq) + ",)");
+}
+
 Vector UserObjective::velocity(const Model& model, const Vector& q) const {
   return checked_velocity(external->velocity(q), model.nv, "a null-space objective's velocity(q)");
 }

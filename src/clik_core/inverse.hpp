@@ -133,6 +133,8 @@ class NullSpaceObjective {
  public:
   virtual ~NullSpaceObjective() = default;
   virtual Vector velocity(const Model& model, const Vector& q) const = 0;
+  // Throws InvalidArgument where the objective does not fit `model` (when a solver is built).
+  virtual void check(const Model& /*model*/) const {}
 };
 
 // z = gain·(θ_ref ⊖ θ) with θ_ref's coordinates where `bounded` marks them and θ's elsewhere:
@@ -142,6 +144,7 @@ class Posture final : public NullSpaceObjective {
   Posture(double gain_, Vector q_ref_, std::vector<bool> bounded_)
       : gain(gain_), q_ref(std::move(q_ref_)), bounded(std::move(bounded_)) {}
   Vector velocity(const Model& model, const Vector& q) const override;
+  void check(const Model& model) const override;
 
  private:
   double gain;

@@ -10,18 +10,6 @@ namespace clik {
 
 namespace {
 
-// Task priority's null-space objective of `config`, or null for none.
-std::shared_ptr<const NullSpaceObjective> make_objective(const SolverConfig& config, const Model& model) {
-  if (config.objective == "none") return nullptr;
-  if (config.objective == "external" && config.external_objective)
-    return std::make_shared<UserObjective>(config.external_objective);
-  if (config.objective != "posture" && config.objective != "joint-centering")
-    throw InvalidArgument("the compiled core has no null-space objective " + config.objective);
-  if (config.q_ref.size() != model.nq || static_cast<int>(config.bounded.size()) != model.nq)
-    throw InvalidArgument("the null-space objective's q_ref must have shape (" + std::to_string(model.nq) + ",)");
-  return std::make_shared<Posture>(config.gain, config.q_ref, config.bounded);
-}
-
 Inverse make_inverse(const SolverConfig& config, const Model& model, Eigen::Index task_dim) {
   Inverse inverse;
   if (!config.inverse) throw InvalidArgument("the core configuration has no inverse");
@@ -40,7 +28,8 @@ Inverse make_inverse(const SolverConfig& config, const Model& model, Eigen::Inde
   inverse.row_scale = config.row_scale;
   inverse.level_threshold = config.level_threshold;
   inverse.level_damping = config.level_max_damping;
-  inverse.objective = make_objective(config, model);
+  inverse.objective = config.objective;
+  if (inverse.objective) inverse.objective->check(model);
   return inverse;
 }
 
