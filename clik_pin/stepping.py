@@ -74,16 +74,13 @@ class Stepping(Protocol):
         ...
 
 
-def limit_mode(limits: LimitsSpec, model: pin.Model, model_limits: JointLimits | None = None) -> str:
-    """The mode of a ``limits`` option for ``model`` (see the module docstring).
-
-    ``model_limits`` are ``JointLimits.from_model(model)`` when the caller has them already.
+def limit_mode(limits: LimitsSpec, model_limits: JointLimits) -> str:
+    """The mode of a ``limits`` option for a model whose own limits are ``model_limits`` (see the module docstring).
 
     Raises:
         InvalidArgument: For an unknown mode.
     """
     if limits is None or limits is True:
-        model_limits = JointLimits.from_model(model) if model_limits is None else model_limits
         return "saturate" if bool(np.any(model_limits.bounded)) else "off"
     if limits is False:
         return "off"
@@ -130,10 +127,9 @@ class Stepper:
         mode: ``"saturate"``, ``"clamp"`` or ``"off"``.
         joint_limits: The position limits kept (``None`` with ``mode="off"``).
         max_speed: The speed limits kept, shape (nv,), or ``None`` (0 on a held base).
+        model_limits: The model's own position limits (:meth:`JointLimits.from_model`), kept or not.
         base: The model's floating base, or ``None`` (see the module docstring).
         base_held: Whether the steps hold :attr:`base` (always ``False`` without one).
-        model_limits: The model's own position limits (:meth:`JointLimits.from_model`), kept
-            or not; ``None`` when not known.
     """
 
     law: ClikLaw
@@ -143,9 +139,9 @@ class Stepper:
     mode: str
     joint_limits: JointLimits | None
     max_speed: NDArray[np.float64] | None
+    model_limits: JointLimits
     base: FloatingBase | None = None
     base_held: bool = False
-    model_limits: JointLimits | None = None
 
     def step(self, q_k: NDArray[np.float64], k: int, kinematics: Any = None) -> StepRecord:
         """θ[k+1] from θ[k] (see :meth:`Integrator.step`; ``kinematics`` at θ[k] if already made)."""
@@ -224,7 +220,7 @@ def make_stepper(
     """
     model = task.model
     model_limits = JointLimits.from_model(model)  # once: the mode, the limits kept, the crossing warning
-    mode = limit_mode(limits, model, model_limits)
+    mode = limit_mode(limits, model_limits)
     speeds_given = velocity_limits is not None and not (isinstance(velocity_limits, str) and velocity_limits == "off")
     if mode == "off" and limits is None and speeds_given:
         mode = "saturate"  # speed limits only, on a model without position limits
@@ -265,7 +261,7 @@ def make_stepper(
         integrator = Integrator(method_obj, law, PinocchioSpace(model), path.dt, solver=solver_obj)
     kept_speed = None if mode == "off" else max_speed  # with limits off, the box holds only the base
     return Stepper(law, integrator, method_obj, solver_obj, mode, None if mode == "off" else joint_limits, kept_speed,
-                   base=base, base_held=hold, model_limits=model_limits)
+                   model_limits, base=base, base_held=hold)
 
 
 class LimitRecorder:
@@ -421,5 +417,5 @@ def _unkept_limits(stepper: Stepper) -> JointLimits | None:
     """The model's position limits when the run did not keep them (for the crossing warning)."""
     if stepper.mode != "off":
         return None
-    limits = stepper.model_limits or JointLimits.from_model(stepper.law.task.model)
+    limits = stepper.model_limits
     return limits if bool(np.any(limits.bounded)) else None

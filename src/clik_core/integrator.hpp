@@ -106,10 +106,8 @@ struct ImplicitProblem {
         q_guess(std::move(q_guess_)), alpha(alpha_), evaluations(evaluations_),
         explicit_part((1.0 - weight_) * dq_k) {}
 
-  // The update law (11)/(43): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1]) (ImplicitProblem.update).
-  Vector update(const Vector& dq_next) { return space.integrate(q_k, dt * (explicit_part + weight * dq_next)); }
-
-  // The same into `out`, without allocating once the buffers have their sizes.
+  // The update law (11)/(43): θ[k] ⊕ T_s((1−ϑ)Δθ[k] + ϑΔθ[k+1]) (ImplicitProblem.update), into
+  // `out`, without allocating once the buffers have their sizes.
   void update(const Vector& dq_next, Vector& out) {
     step_buffer = explicit_part + weight * dq_next;
     step_buffer *= dt;

@@ -69,9 +69,10 @@ Vector MinimumNorm::apply(const Matrix& jacobian, const Vector& task_vector) con
                           " degrees of freedom; no exact inverse exists: track fewer axes (a task mask) or use a "
                           "damped inverse");
   }
-  if (rows <= 3) {
+  if (rows <= 3) {  // closed forms, no LU
     const SmallMatrix gram = jacobian * jacobian.transpose();
-    return solve(jacobian, task_vector, gram_measure(gram), gram, static_cast<const Eigen::PartialPivLU<Matrix>*>(nullptr));
+    const Eigen::PartialPivLU<Matrix>* no_lu = nullptr;
+    return solve(jacobian, task_vector, gram_measure(gram), gram, no_lu);
   }
   if (rows <= MAX_TASK_ROWS) return factor_and_solve<TaskGram>(jacobian, task_vector);
   return factor_and_solve<Matrix>(jacobian, task_vector);

@@ -265,6 +265,8 @@ namespace {
 
 // The bound's relative round-off allowance: it stands for the value only this far above the cutoff.
 constexpr double BOUND_ROUND_OFF = 1e-9;
+// Above this σ_min/σ_max the Gram matrix J·Jᵀ gives it to ~ε/(2·ratio) ≤ 5e-14; below, the SVD.
+constexpr double GRAM_MEASURE_FLOOR = 1e-3;
 
 // tr(G⁻¹) = Σ 1/λ_i of a positive definite G (m×m), from G = L·D·Lᵀ (L unit lower triangular,
 // no pivoting): tr(G⁻¹) = Σ_i ‖row i of L⁻¹‖²/d_i; 0 where a pivot d_i is not > 0. The factorization

@@ -121,8 +121,6 @@ std::vector<TaskKindSizes> task_kind_sizes();
 // The verdict (status.assess) compares σ_min/σ_max of J only against thresholds at or below this
 // one (status.NEAR_SINGULAR, status.STRETCHED; tests/test_constants.py holds them to it).
 constexpr double EXACT_MEASURE_BELOW = 0.05;
-// Above this σ_min/σ_max the Gram matrix J·Jᵀ gives it to ~ε/(2·ratio) ≤ 5e-14; below, the SVD.
-constexpr double GRAM_MEASURE_FLOOR = 1e-3;
 
 // The σ_min/σ_max of J (dim, nv) a run records at θ[k] for its verdict (solver.cpp): NaN for a
 // non-finite J, 0 for J = 0; where a cheap certified lower bound (from J·Jᵀ: λ_min ≥ 1/tr((JJᵀ)⁻¹),
