@@ -63,7 +63,7 @@ from clik_pin.poses import ROTATION_TOLERANCE
 from clik_pin.result import RunRecord
 from clik_pin.saturation import VelocityBounds
 from clik_pin.stops import StopRule, core_stop_reason
-from clik_pin.tasks import MaskedTask, RelativePoseTask, RelativePositionTask, Task, TaskStack, core_kind_of
+from clik_pin.tasks import MaskedTask, Task, TaskStack, core_kind_of
 
 _PRIMARY_INVERSES = (MinimumNorm, DampedLeastSquares, SingularityRobust)
 
@@ -242,7 +242,7 @@ def core_config(
     """
     task = law.task
     task_config = (
-        {"task": "stack", "rows": [], "members": [_task_config(m.task) for m in task.members]}
+        {"rows": [], "members": [_task_config(m.task) for m in task.members]}
         if type(task) is TaskStack else _task_config(task)
     )
     config: dict[str, Any] = {
@@ -273,22 +273,19 @@ def core_config(
 def _task_config(task: Task) -> dict[str, Any]:
     """The core's description of one task (the solver's, or a stack's member).
 
-    A built-in kind: its name, frame (and frame B), the rows a mask keeps. Any other task: the
-    :class:`~clik_pin.tasks.Task` object itself, which the core calls back (:mod:`clik_pin.bound`),
-    with its widths and what it gives.
+    A built-in kind: its bound object (:meth:`~clik_pin.tasks.Task.core_function`) and the rows
+    a mask keeps. Any other task: the :class:`~clik_pin.tasks.Task` object itself, which the core
+    calls back (:mod:`clik_pin.bound`), with its widths and what it gives.
     """
     if is_external_task(task):
         return {
-            "task": "external", "rows": [], "external": task, "external_size": task.dim,
+            "task": task, "rows": [], "external_size": task.dim,
             "external_value_size": task.value_size, "external_own_group": not is_vector_task(task),
             "external_derivatives": gives_derivatives(task),
         }
     inner = task.task if type(task) is MaskedTask else task
     rows = [int(i) for i in task.indices] if type(task) is MaskedTask else []
-    config: dict[str, Any] = {"task": core_kind_of(type(inner)), "frame_id": int(task.frame_id), "rows": rows}
-    if isinstance(inner, (RelativePoseTask, RelativePositionTask)):
-        config["reference_id"] = int(inner.reference_id)
-    return config
+    return {"task": inner.core_function(), "rows": rows}
 
 
 def _inverse_config(inverse: GeneralizedInverse) -> dict[str, Any]:

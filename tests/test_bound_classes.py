@@ -80,7 +80,7 @@ def test_tasks_inverses_and_objectives_are_the_cores_objects(panda):
     assert isinstance(MinimumNorm(), _core.InverseBase)
     assert isinstance(Posture(panda.model, PANDA_Q0), _core.ObjectiveBase)
     config = backend.core_config(distance_law(task, panda), get_method("ee"), None, PinocchioSpace(panda.model), 0.01)
-    assert config["external"] is task  # the object itself, not a wrapper of its methods
+    assert config["task"] is task  # the object itself, not a wrapper of its methods
 
 
 def distance_law(task, panda):

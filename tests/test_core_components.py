@@ -20,7 +20,7 @@ from test_core_equality import continuous_arm
 from test_core_properties import JOINTS, serial_arm
 
 import clik_pin
-from clik_pin import backend
+from clik_pin import backend, tasks
 from clik_pin.integrators import PinocchioSpace, get_method
 from clik_pin.inverse import DampedLeastSquares, JointCentering, MinimumNorm, Posture, SingularityRobust, TaskPriority
 from clik_pin.law import ClikLaw
@@ -112,6 +112,69 @@ def test_task_value_jacobian_error_and_integrate(robot, kind):
         np.testing.assert_allclose(solver.task_error(moved, x_core), v, rtol=0, atol=1e-12)
         np.testing.assert_allclose(solver.task_error(moved, x_core), task.error(moved, x_ref), rtol=0,
                                    atol=REFERENCE_TOL)
+
+
+def reference_task(kind: str, model: pin.Model, frame: str):
+    """The plain-Python task of ``kind`` on ``frame`` (a relative kind on panda's hand relative to
+    its link 1, which joint 1 moves; the centre of mass on no frame)."""
+    if kind == "com":
+        return tasks.CenterOfMassTask(model)
+    if kind.startswith("relative-"):
+        cls = tasks.RelativePoseTask if kind == "relative-pose" else tasks.RelativePositionTask
+        return cls(model, frame, relative_to="panda_link1")
+    return make_task(kind, model, frame)
+
+
+BOUND_TASK_CASES = [("panda", kind) for kind in ("position", "orientation", "pose", "planar-position", "planar-pose",
+                                                 "com", "relative-position", "relative-pose")] + [
+    ("continuous", kind) for kind in ("position", "orientation", "pose")] + [("elbow3r", "position")]
+
+
+@pytest.mark.parametrize(("robot", "kind"), BOUND_TASK_CASES)
+def test_each_bound_task_kind_against_the_reference_and_finite_differences(robot, kind):
+    """The core's task kinds as bound classes (``_core.PositionTask``, …, what a solver is built
+    from: ``Task.core_function``) on their own: f(θ), J(θ), ⊖, ⊕, E = ∂e/∂θ and ∂J/∂θ_i against
+    the plain class of the same kind to 1e-12, and J, E and ∂J/∂θ_i against central finite
+    differences; a kind without derivatives says so; bad frames and shapes are refused."""
+    make, frame, _ = ROBOTS[robot]
+    model = make()
+    task = reference_task(kind, model, frame)
+    bound = task.core_function()
+    core_model = backend.core_model(model)
+    data = model.createData()
+    assert (bound.kind, bound.dim, bound.value_size) == (kind, task.dim, task.value_size)
+    for q in configurations(model, task):
+        x, jacobian = bound.kinematics(core_model, q)
+        x_ref, jacobian_ref = task.kinematics(data, q)
+        np.testing.assert_allclose(x, x_ref, rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(jacobian, jacobian_ref, rtol=0, atol=REFERENCE_TOL)
+        fd = tangent_fd(model, lambda qq, x0=x: bound.error(bound.kinematics(core_model, qq)[0], x0), q)
+        np.testing.assert_allclose(jacobian, fd, rtol=0, atol=FD_TOL)
+        v = np.linspace(-0.2, 0.3, task.dim)
+        x_d = bound.integrate(x, v)
+        np.testing.assert_allclose(x_d, task.integrate(x_ref, v), rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(bound.error(x_d, x), v, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(bound.error(x_d, x), task.error(x_d, x_ref), rtol=0, atol=REFERENCE_TOL)
+        error_jacobian = bound.error_jacobian(x_d, x, jacobian)
+        np.testing.assert_allclose(error_jacobian, task.error_jacobian(x_d, x, jacobian), rtol=0, atol=REFERENCE_TOL)
+        fd = tangent_fd(model, lambda qq, x_d=x_d: bound.error(x_d, bound.kinematics(core_model, qq)[0]), q)
+        np.testing.assert_allclose(error_jacobian, fd, rtol=0, atol=FD_TOL)
+        if not task.has_derivatives:
+            with pytest.raises(clik_pin.InvalidArgument, match="do not provide Jacobian derivatives"):
+                bound.jacobian_derivatives(core_model, q)
+            continue
+        derivatives = np.array(bound.jacobian_derivatives(core_model, q))  # [i] = ∂J/∂θ_i, (nv, dim, nv)
+        np.testing.assert_allclose(derivatives, task.jacobian_derivatives(data, q), rtol=0, atol=REFERENCE_TOL)
+        fd = tangent_fd(model, lambda qq: bound.kinematics(core_model, qq)[1], q)
+        np.testing.assert_allclose(derivatives, np.moveaxis(fd, -1, 0), rtol=0, atol=FD_TOL)
+    with pytest.raises(clik_pin.InvalidArgument, match=rf"q must have shape \({model.nq},\)"):
+        bound.kinematics(core_model, np.zeros(model.nq + 1))
+    with pytest.raises(clik_pin.InvalidArgument, match=rf"task value must have shape \({task.value_size},\)"):
+        bound.error(np.zeros(task.value_size + 1), x)
+    if kind != "com":
+        with pytest.raises(clik_pin.InvalidArgument, match=rf"frame id {model.nframes} is not in the model"):
+            type(bound)(*([model.nframes] * (2 if kind.startswith("relative-") else 1))).kinematics(
+                core_model, pin.neutral(model))
 
 
 @pytest.mark.parametrize("name", ["minimum-norm", "damped", "singularity-robust"])

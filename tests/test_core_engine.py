@@ -204,8 +204,10 @@ def test_the_core_rejects_bad_configurations_without_aborting(elbow):
     law = ClikLaw(make_task("position", elbow.model, "ee"), elbow_line(elbow), 1.0)
     config = backend.core_config(law, get_method("ee"), None, PinocchioSpace(elbow.model), 0.05)
     with pytest.raises(clik_pin.InvalidArgument, match=r"frame id 999 is not in the model"):
-        backend.core.Solver(core_model, {**config, "frame_id": 999})
-    with pytest.raises(clik_pin.InvalidArgument, match=r"no task cartwheel"):
+        backend.core.Solver(core_model, {**config, "task": backend.core.PositionTask(999)})
+    with pytest.raises(clik_pin.InvalidArgument, match=r"reference frame id 99 is not in the model"):
+        backend.core.Solver(core_model, {**config, "task": backend.core.RelativePoseTask(1, 99)})
+    with pytest.raises(clik_pin.InvalidArgument, match=r"not a clik_pin.tasks.Task"):
         backend.core.Solver(core_model, {**config, "task": "cartwheel"})
     with pytest.raises(clik_pin.InvalidArgument, match=r"mask row 3 is not a row of the position task"):
         backend.core.Solver(core_model, {**config, "rows": [0, 3]})

@@ -2,7 +2,7 @@
 
 The built-in kinds declare every fact of :data:`clik_pin.tasks.FACTS` in their own class body,
 the facts agree with the kinds' numerics (independent truths: Pinocchio's frame placement and
-Jacobian, finite differences of the error, the core's own table of kinds, `_core.task_kinds()`), and
+Jacobian, finite differences of the error, the core's bound class of each kind), and
 a kind defined and registered here, with no other file edited, is known to ``make_task``, the
 status (its units), the path builders (offsets, target poses), the default task of a path of
 its width and ``clik-pin run --task``.
@@ -15,7 +15,7 @@ import pinocchio as pin
 import pytest
 
 import clik_pin
-from clik_pin import defaults
+from clik_pin import defaults, tasks
 from clik_pin.cli import main
 from clik_pin.exceptions import InvalidArgument, UnknownName
 from clik_pin.paths import offset_target, pose_target
@@ -88,14 +88,27 @@ def test_the_user_task_declares_its_facts_too():
     assert UserTask.core_kind is None and not UserTask.has_derivatives
 
 
-def test_the_core_kinds_are_the_names_its_table_knows_with_the_same_sizes():
-    # the core's own table of kinds (task_kinds in tasks.cpp), each size the one its class states
-    known = clik_pin._core.task_kinds()
+def built_in_task(cls, model, frame="panda_hand"):
+    """One task of the built-in kind ``cls`` on panda (a relative kind relative to link 4)."""
+    if cls in (tasks.RelativePoseTask, tasks.RelativePositionTask):
+        return cls(model, frame, relative_to="panda_link4")
+    return cls(model) if cls is tasks.CenterOfMassTask else cls(model, frame)
+
+
+def test_each_core_kind_is_a_bound_class_of_the_same_name_kind_and_sizes(panda):
+    # the core's type of each kind (core_function), each name and size the one its class states;
+    # and every bound kind in the core is one of them
     kinds = [*TASKS.values(), *STACK_ONLY_KINDS.values()]  # the frame tasks, and those only a stack takes
-    assert set(known) == {cls.core_kind for cls in kinds}
-    assert {cls.core_kind: known[cls.core_kind] for cls in kinds} == {
-        cls.core_kind: (cls.dim, cls.value_size) for cls in kinds
-    }
+    for cls in kinds:
+        bound = built_in_task(cls, panda.model).core_function()
+        assert isinstance(bound, clik_pin._core.TaskFunction) and type(bound).__name__ == cls.__name__
+        assert (bound.kind, bound.dim, bound.value_size) == (cls.core_kind, cls.dim, cls.value_size)
+    bound_kinds = {name for name, value in vars(clik_pin._core).items()
+                   if isinstance(value, type) and issubclass(value, clik_pin._core.TaskFunction)
+                   and value is not clik_pin._core.TaskFunction}
+    assert bound_kinds == {cls.__name__ for cls in kinds}
+    with pytest.raises(InvalidArgument, match="the compiled core has no type for a 'height' task"):
+        HeightTask(panda.model, "panda_hand").core_function()
 
 
 # ------------------------------------------------------------------ the facts agree with the numerics

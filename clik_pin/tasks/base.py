@@ -112,10 +112,11 @@ class Task(CoreBound, TaskBase):
     #: tolerance), ``"rad"`` (angular, the angular tolerance) or ``""`` (unknown, as linear).
     #: ``None``: not known at all (a user task), every axis ``""``.
     axis_units: tuple[str, ...] | None = None
-    #: The name of this kind's class in the compiled core (its row of ``task_kinds`` in
-    #: ``src/clik_core/tasks.cpp``), or ``None`` when the core has no type for it (it then calls
-    #: the task back, see docs/core.md). A subclass inherits it, but is the core's kind only when
-    #: it overrides none of the kind's numerics (:func:`clik_pin.tasks.core_kind_of`).
+    #: The kind's name in the compiled core (the ``kind`` of its bound class, which
+    #: :meth:`core_function` builds, ``src/clik_core/tasks.hpp``), or ``None`` when the core has
+    #: no type for it (it then calls the task back, see docs/core.md). A subclass inherits it, but
+    #: is the core's kind only when it overrides none of the kind's numerics
+    #: (:func:`clik_pin.tasks.core_kind_of`).
     core_kind: ClassVar[str | None] = None
     #: Whether :meth:`jacobian_derivatives` is implemented (Newton's eq. 26, Theorem 1's ν); a
     #: subclass that does not say is given whether it has the method.
@@ -184,6 +185,18 @@ class Task(CoreBound, TaskBase):
         an orientation (:func:`clik_pin.tasks.value_width`); False in the base class.
         """
         return False
+
+    def core_function(self) -> Any:
+        """The compiled core's object of this task's kind, on its frames (e.g. ``_core.PositionTask(frame_id)``).
+
+        Each kind with a :attr:`core_kind` defines it; the core computes a task of such a class
+        itself when the class overrides none of the kind's numerics
+        (:func:`clik_pin.tasks.core_kind_of`).
+
+        Raises:
+            InvalidArgument: For a task the core has no type for (it calls such a task back).
+        """
+        raise InvalidArgument(f"the compiled core has no type for a {self._kind_name()!r} task; it calls it back")
 
     @classmethod
     def _kind_name(cls) -> str:

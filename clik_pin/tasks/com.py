@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin.bound import _core
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.hessian import joint_jacobian_derivatives
 from clik_pin.tasks.base import Task, require_degrees_of_freedom
@@ -30,6 +33,10 @@ class CenterOfMassTask(Task):
     has_derivatives = True
     vector_error = True
     pose_parts = ("position",)
+
+    def core_function(self) -> Any:
+        """The core's ``_core.CenterOfMassTask``."""
+        return _core.CenterOfMassTask()
 
     def __init__(self, model: pin.Model, frame: str | int | None = None) -> None:
         require_degrees_of_freedom(model)

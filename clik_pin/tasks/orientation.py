@@ -14,10 +14,13 @@ body angular velocity ω_d [rad/s] (in the desired frame's axes; at zero error t
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin.bound import _core
 from clik_pin.hessian import frame_jacobian_derivatives
 from clik_pin.tasks.base import Task, local_frame_kinematics, shape_of
 
@@ -51,6 +54,10 @@ class OrientationTask(Task):
     vector_error = False
     world_position = False
     pose_parts = ("rotation",)
+
+    def core_function(self) -> Any:
+        """The core's ``_core.OrientationTask`` on this task's frame."""
+        return _core.OrientationTask(self.frame_id)
 
     @classmethod
     def offset_value(

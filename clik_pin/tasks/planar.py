@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin.bound import _core
 from clik_pin.tasks.base import Task
 
 
@@ -28,6 +30,10 @@ class PlanarPositionTask(Task):
     vector_error = True
     world_position = False
     pose_parts = ("position",)
+
+    def core_function(self) -> Any:
+        """The core's ``_core.PlanarPositionTask`` on this task's frame."""
+        return _core.PlanarPositionTask(self.frame_id)
 
     @classmethod
     def offset_value(
@@ -70,6 +76,10 @@ class PlanarPoseTask(Task):
     vector_error = True
     world_position = False
     pose_parts = ("position", "rotation")
+
+    def core_function(self) -> Any:
+        """The core's ``_core.PlanarPoseTask`` on this task's frame."""
+        return _core.PlanarPoseTask(self.frame_id)
 
     @classmethod
     def offset_value(

@@ -20,10 +20,13 @@ The value x is stored as (x, y, z, qx, qy, qz, qw), ``value_size`` 7 (``pin.SE3T
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin.bound import _core
 from clik_pin.hessian import frame_jacobian_derivatives
 from clik_pin.tasks.base import Task, local_frame_kinematics, shape_of
 from clik_pin.tasks.orientation import quaternion_to_rotation, rotation_to_quaternion
@@ -70,6 +73,10 @@ class PoseTask(Task):
     vector_error = False
     world_position = True
     pose_parts = ("position", "rotation")
+
+    def core_function(self) -> Any:
+        """The core's ``_core.PoseTask`` on this task's frame."""
+        return _core.PoseTask(self.frame_id)
 
     @classmethod
     def offset_value(

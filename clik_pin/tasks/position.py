@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin.bound import _core
 from clik_pin.hessian import frame_jacobian_derivatives
 from clik_pin.tasks.base import Task
 
@@ -27,6 +30,10 @@ class PositionTask(Task):
     vector_error = True
     world_position = True
     pose_parts = ("position",)
+
+    def core_function(self) -> Any:
+        """The core's ``_core.PositionTask`` on this task's frame."""
+        return _core.PositionTask(self.frame_id)
 
     @classmethod
     def offset_value(

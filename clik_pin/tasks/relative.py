@@ -14,12 +14,13 @@ R_M·([ω_k]×·J[:3] + ∂_k J[:3]) with ω_k = J[3:, k].
 
 from __future__ import annotations
 
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin.bound import _core
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.hessian import frame_jacobian_derivatives
 from clik_pin.robot import resolve_frame
@@ -89,6 +90,10 @@ class RelativePoseTask(_Relative, PoseTask):
     has_derivatives = True
     world_position = False
 
+    def core_function(self) -> Any:
+        """The core's ``_core.RelativePoseTask`` on frame A (``frame_id``) and frame B (``reference_id``)."""
+        return _core.RelativePoseTask(self.frame_id, self.reference_id)
+
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """M as (position, quaternion), shape (7,), and J_A − Ad(M⁻¹)·J_B, shape (6, nv)."""
         relative, jacobian = relative_kinematics(self.model, data, q, self.frame_id, self.reference_id)
@@ -116,6 +121,10 @@ class RelativePositionTask(_Relative, Task):
     has_derivatives = True
     vector_error = True
     pose_parts = ("position",)
+
+    def core_function(self) -> Any:
+        """The core's ``_core.RelativePositionTask`` on frame A (``frame_id``) and frame B (``reference_id``)."""
+        return _core.RelativePositionTask(self.frame_id, self.reference_id)
 
     @classmethod
     def offset_value(

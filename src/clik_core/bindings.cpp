@@ -5,6 +5,7 @@
 #include "clik_core/errors.hpp"
 #include "clik_core/inverse.hpp"
 #include "clik_core/solver.hpp"
+#include "clik_core/tasks.hpp"
 
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
@@ -364,6 +365,21 @@ struct PythonObserver : StepObserver {
   }
 };
 
+// InvalidArgument unless `task` reads frames of `model` and q is one of its configurations (a
+// bound task's component methods).
+void checked_configuration(const TaskFunction& task, const CoreModel& model, const Vector& q) {
+  task.check(*model.model);
+  if (q.size() != model.nq()) throw InvalidArgument("q must have shape (" + std::to_string(model.nq()) + ",)");
+}
+
+// InvalidArgument unless each of `values` is a value of `task`, (value_size,).
+void checked_values(const TaskFunction& task, std::initializer_list<const Vector*> values) {
+  for (const Vector* value : values)
+    if (value->size() != task.value_size())
+      throw InvalidArgument("a " + std::string(task.kind()) + " task value must have shape (" +
+                            std::to_string(task.value_size()) + ",)");
+}
+
 template <typename T>
 T item(const nb::dict& config, const char* key) {
   if (!config.contains(key)) throw InvalidArgument(std::string("core configuration lacks '") + key + "'");
@@ -374,29 +390,33 @@ T item(const nb::dict& config, const char* key) {
   }
 }
 
-// One task's keys of clik_pin.backend's configuration (backend.task_config) into `out`.
+// One task's keys of clik_pin.backend's configuration (backend.task_config) into `out`: "task",
+// a bound kind (clik_pin._core.TaskFunction) or the user's clik_pin.tasks.Task, called back.
 void read_task(const nb::dict& config, TaskConfig& out, HeldObjects& keep) {
-  out.task = item<std::string>(config, "task");
   out.rows = item<std::vector<long>>(config, "rows");
-  if (out.task == "external") {
-    out.external = held<ExternalTask>(item<nb::object>(config, "external"), "clik_pin.tasks.Task", keep);
-    out.external->on_own_group = item<bool>(config, "external_own_group");
-    out.external->gives_derivatives = item<bool>(config, "external_derivatives");
-    out.external_size = item<long>(config, "external_size");
-    out.external_value_size = item<long>(config, "external_value_size");
-  } else if (out.task != "stack") {
-    out.frame_id = item<long>(config, "frame_id");
-    if (config.contains("reference_id")) out.reference_id = item<long>(config, "reference_id");
+  const nb::object task = item<nb::object>(config, "task");
+  if (nb::isinstance<TaskFunction>(task)) {  // a built-in kind, bound below
+    out.function = held<const TaskFunction>(task, "clik_pin._core task", keep);
+    return;
   }
+  if (!out.rows.empty()) throw InvalidArgument("an external task takes no mask");
+  std::shared_ptr<ExternalTask> external = held<ExternalTask>(task, "clik_pin.tasks.Task", keep);
+  external->on_own_group = item<bool>(config, "external_own_group");
+  external->gives_derivatives = item<bool>(config, "external_derivatives");
+  const long size = item<long>(config, "external_size"), values = item<long>(config, "external_value_size");
+  out.function = external_task_function(std::move(external), values ? values : size, size);
 }
 
 // clik_pin.backend.core_config's dict as the typed SolverConfig (config.hpp).
 SolverConfig config_from_dict(const nb::dict& config, HeldObjects& keep) {
   SolverConfig out;
-  read_task(config, out, keep);
-  if (out.task == "stack")
+  if (config.contains("members")) {  // a stack
+    out.rows = item<std::vector<long>>(config, "rows");
     for (nb::handle member : item<nb::list>(config, "members"))
       read_task(nb::cast<nb::dict>(member), out.members.emplace_back(), keep);
+  } else {
+    read_task(config, out, keep);
+  }
   if (config.contains("row_scale")) out.row_scale = item<Vector>(config, "row_scale");
   if (config.contains("level_sizes")) out.level_sizes = item<std::vector<long>>(config, "level_sizes");
   if (config.contains("level_threshold")) out.level_threshold = item<double>(config, "level_threshold");
@@ -559,6 +579,78 @@ NB_MODULE(_core, m) {
           },
           "model"_a, "q"_a, "z(θ), (nv,), on `model` (a clik_pin._core.Model).");
 
+  // The built-in task kinds (tasks.hpp), each with its component methods on a clik_pin._core.Model
+  // (tests/test_core_components.py holds them to clik_pin.tasks' plain classes and to finite
+  // differences); clik_pin.tasks' classes build one with core_function().
+  nb::class_<TaskFunction>(m, "TaskFunction", "A built-in task kind: x = f(θ), J(θ), e = x_d ⊖ x (eq. 8), x ⊕ v.")
+      .def_prop_ro("kind", [](const TaskFunction& task) { return std::string(task.kind()); },
+                   "The kind's name, as clik_pin's task class gives it (core_kind).")
+      .def_prop_ro("dim", [](const TaskFunction& task) { return static_cast<long>(task.dim()); },
+                   "Entries of e and rows of J.")
+      .def_prop_ro("value_size", [](const TaskFunction& task) { return static_cast<long>(task.value_size()); },
+                   "Entries of a task value x.")
+      .def(
+          "kinematics",
+          [](const TaskFunction& task, const CoreModel& model, const Vector& q) {
+            checked_configuration(task, model, q);
+            Data data(*model.model);
+            TaskWorkspace work(model.nv());
+            Vector x;
+            Matrix jacobian;
+            task.kinematics(*model.model, data, q, work, x, jacobian, false);
+            return std::make_pair(x, jacobian);
+          },
+          "model"_a, "q"_a, "(x, J): f(q), (value_size,), and J(q), (dim, nv).")
+      .def(
+          "error",
+          [](const TaskFunction& task, const Vector& x_d, const Vector& x) {
+            checked_values(task, {&x_d, &x});
+            Vector out(task.dim());
+            task.error(x_d, x, out);
+            return out;
+          },
+          "x_d"_a, "x"_a, "e = x_d ⊖ x, (dim,) (eq. 8).")
+      .def(
+          "integrate",
+          [](const TaskFunction& task, const Vector& x, const Vector& v) {
+            checked_values(task, {&x});
+            if (v.size() != task.dim()) throw InvalidArgument("v must have shape (" + std::to_string(task.dim()) + ",)");
+            return task.integrate(x, v);
+          },
+          "x"_a, "v"_a, "x ⊕ v, (value_size,), for v of shape (dim,).")
+      .def(
+          "error_jacobian",
+          [](const TaskFunction& task, const Vector& x_d, const Vector& x, const Matrix& jacobian) {
+            checked_values(task, {&x_d, &x});
+            if (jacobian.rows() != task.dim())
+              throw InvalidArgument("J must have " + std::to_string(task.dim()) + " rows");
+            return task.error_jacobian(x_d, x, jacobian);
+          },
+          "x_d"_a, "x"_a, "jacobian"_a, "E = ∂e/∂θ at fixed x_d, (dim, nv), from J.")
+      .def(
+          "jacobian_derivatives",
+          [](const TaskFunction& task, const CoreModel& model, const Vector& q) {
+            checked_configuration(task, model, q);
+            Data data(*model.model);
+            return task.jacobian_derivatives(*model.model, data, q);
+          },
+          "model"_a, "q"_a, "∂J/∂θ_i for each tangent direction i: nv arrays of (dim, nv).");
+  nb::class_<PositionTask, TaskFunction>(m, "PositionTask", "The frame's world position [m], LOCAL_WORLD_ALIGNED.")
+      .def(nb::init<pinocchio::FrameIndex>(), "frame_id"_a);
+  nb::class_<OrientationTask, TaskFunction>(m, "OrientationTask", "The frame's orientation (qx, qy, qz, qw), LOCAL.")
+      .def(nb::init<pinocchio::FrameIndex>(), "frame_id"_a);
+  nb::class_<PoseTask, TaskFunction>(m, "PoseTask", "The frame's placement (x, y, z, qx, qy, qz, qw), LOCAL.")
+      .def(nb::init<pinocchio::FrameIndex>(), "frame_id"_a);
+  nb::class_<PlanarPositionTask, TaskFunction>(m, "PlanarPositionTask", "The frame's (x, y) in the world plane [m].")
+      .def(nb::init<pinocchio::FrameIndex>(), "frame_id"_a);
+  nb::class_<PlanarPoseTask, TaskFunction>(m, "PlanarPoseTask", "The frame's (x, y, yaw), yaw in [−π, π).")
+      .def(nb::init<pinocchio::FrameIndex>(), "frame_id"_a);
+  nb::class_<CenterOfMassTask, TaskFunction>(m, "CenterOfMassTask", "The centre of mass, world [m].").def(nb::init<>());
+  nb::class_<RelativePositionTask, TaskFunction>(m, "RelativePositionTask", "Frame A's position in frame B [m].")
+      .def(nb::init<pinocchio::FrameIndex, pinocchio::FrameIndex>(), "frame_id"_a, "reference_id"_a);
+  nb::class_<RelativePoseTask, TaskFunction>(m, "RelativePoseTask", "Frame A's pose in frame B, LOCAL.")
+      .def(nb::init<pinocchio::FrameIndex, pinocchio::FrameIndex>(), "frame_id"_a, "reference_id"_a);
+
   nb::class_<CoreModel>(m, "Model")
       .def(nb::init<const std::string&>(), "serialized"_a, "A copy of a model from pin.Model.saveToString().")
       .def_static(
@@ -680,16 +772,6 @@ NB_MODULE(_core, m) {
       },
       "solvers"_a, "q0s"_a, "x_ds"_a, "dx_ds"_a, "max_error"_a, "max_configuration"_a,
       "Several whole runs in one call, the GIL released during them (distinct solvers only).");
-
-  m.def(
-      "task_kinds",
-      []() {
-        nb::dict out;
-        for (const TaskKindSizes& kind : task_kind_sizes())
-          out[kind.name.c_str()] = nb::make_tuple(kind.dim, kind.value_size);
-        return out;
-      },
-      "The built-in task kinds the core computes: {name: (dim, value width)}.");
 
   m.def("recorded_singular_measure", &recorded_singular_measure, "jacobian"_a,
         "σ_min/σ_max of J as a run records it for its verdict: the value below EXACT_MEASURE_BELOW, "

@@ -16,6 +16,7 @@ namespace clik {
 
 class GeneralizedInverse;  // inverse.hpp
 class NullSpaceObjective;
+class TaskFunction;  // tasks.hpp
 
 // Joint limits clamped after each ⊕ (clik_pin.limits.LimitedSpace).
 struct ClampConfig {
@@ -30,22 +31,16 @@ struct SaturationConfig {
   Vector max_speed;                    // |θ̇_i| limit, inf where none, (nv,)
 };
 
-// One task (clik_pin.tasks): its kind, frame, frame B (relative tasks) and the rows a mask keeps
-// (empty: all); for "external", the user's object (clik_pin.tasks.Task, bound as TaskBase) that
-// gives f and J (and, on a group of its own, ⊖ and ⊕), with its value width and dimension,
-// instead of a frame. The solver's task, and each task of a stack.
+// One task (clik_pin.tasks): a bound kind (clik_pin._core.PositionTask, …) or the user's task
+// around its Python object (external_task_function), and the rows a mask keeps (empty: all). The
+// solver's task, and each task of a stack.
 struct TaskConfig {
-  std::string task = "pose";
-  long frame_id = -1;
-  long reference_id = -1;
+  std::shared_ptr<const TaskFunction> function;  // null for a stack
   std::vector<long> rows;
-  std::shared_ptr<ExternalTask> external;
-  long external_size = 0;        // dim: entries of e, rows of J
-  long external_value_size = 0;  // entries of x (= dim for a vector task)
 };
 
 struct SolverConfig : TaskConfig {
-  std::vector<TaskConfig> members;  // a "stack"'s tasks, in row order
+  std::vector<TaskConfig> members;  // a stack's tasks, in row order (function is null)
   // The generalized inverse J# of eq. (9): a bound kind (clik_pin._core.MinimumNorm, …) or the
   // user's (UserInverse); and, for task priority, its null-space objective.
   std::shared_ptr<const GeneralizedInverse> inverse;

@@ -33,34 +33,16 @@ Inverse make_inverse(const SolverConfig& config, const Model& model, Eigen::Inde
   return inverse;
 }
 
-// A frame task of `kind` (a built-in kind's name) on frame_id (and reference_id for a relative
-// task), masked to `mask_rows` (empty: all rows).
-Task make_frame_task(const std::string& kind, long frame_id, long reference_id, const std::vector<long>& mask_rows,
-                     const Model& model) {
-  const TaskKindEntry& entry = task_kind(kind);
-  for (long frame : {frame_id, entry.relative ? reference_id : 0L})
-    if (frame < 0 || frame >= static_cast<long>(model.nframes))
-      throw InvalidArgument("frame id " + std::to_string(frame) + " is not in the model (it has " +
-                            std::to_string(model.nframes) + " frames)");
-  const std::vector<Eigen::Index> rows(mask_rows.begin(), mask_rows.end());
-  const auto frame = static_cast<pinocchio::FrameIndex>(frame_id);
-  const auto reference = static_cast<pinocchio::FrameIndex>(entry.relative ? reference_id : 0);
-  return Task(entry.make(frame, reference), rows, model.nv, kind + " task");
-}
-
-// One task: a built-in kind on its frames, or the user's object (TaskConfig).
+// One task: its kind, checked against the model, masked to the config's rows.
 Task make_one_task(const TaskConfig& config, const Model& model) {
-  if (config.task == "external") {
-    if (!config.rows.empty()) throw InvalidArgument("an external task takes no mask");
-    const Eigen::Index values = config.external_value_size ? config.external_value_size : config.external_size;
-    return Task(external_task_function(config.external, values, config.external_size), {}, model.nv);
-  }
-  if (config.task == "stack") throw InvalidArgument("a stack's task cannot be a stack");
-  return make_frame_task(config.task, config.frame_id, config.reference_id, config.rows, model);
+  if (!config.function) throw InvalidArgument("a stack's task cannot be a stack");
+  config.function->check(model);
+  const std::vector<Eigen::Index> rows(config.rows.begin(), config.rows.end());
+  return Task(config.function, rows, model.nv, std::string(config.function->kind()) + " task");
 }
 
 Task make_task(const SolverConfig& config, const Model& model) {
-  if (config.task != "stack") return make_one_task(config, model);
+  if (config.function) return make_one_task(config, model);
   if (!config.rows.empty()) throw InvalidArgument("a stack takes no mask (its tasks do)");
   std::vector<Task> members;
   for (const TaskConfig& member : config.members) members.push_back(make_one_task(member, model));
@@ -251,14 +233,6 @@ void Solver::held_limits(CycleData& cycle) const {
 Vector Solver::value(const Vector& q) {
   check_vector(q, state_->model->nq);
   return state_->law.evaluate(q).x;
-}
-
-// The table of kinds as the bindings see it (solver.hpp), without tasks.hpp.
-std::vector<TaskKindSizes> task_kind_sizes() {
-  std::vector<TaskKindSizes> out;
-  for (const TaskKindEntry& kind : task_kinds())
-    out.push_back({kind.name, static_cast<long>(kind.dim), static_cast<long>(kind.value_size)});
-  return out;
 }
 
 namespace {

@@ -111,13 +111,6 @@ class Solver {
   std::unique_ptr<State> state_;
 };
 
-// The built-in task kinds (tasks.cpp's table): name, dim and value width of each.
-struct TaskKindSizes {
-  std::string name;
-  long dim, value_size;
-};
-std::vector<TaskKindSizes> task_kind_sizes();
-
 // The verdict (status.assess) compares σ_min/σ_max of J only against thresholds at or below this
 // one (status.NEAR_SINGULAR, status.STRETCHED; tests/test_constants.py holds them to it).
 constexpr double EXACT_MEASURE_BELOW = 0.05;

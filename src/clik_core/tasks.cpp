@@ -1,5 +1,5 @@
-// The task kinds (one class each, as the Python classes of clik_pin.tasks), their table, and the
-// mask and stack every kind shares (tasks.hpp), compiled once.
+// The task kinds (one class each, as the Python classes of clik_pin.tasks) and the mask and stack
+// every kind shares (tasks.hpp), compiled once.
 #include "clik_core/tasks.hpp"
 
 #include <pinocchio/algorithm/center-of-mass.hpp>
@@ -155,283 +155,13 @@ bool pose_from_matrix(const Eigen::Ref<const Matrix>& m, bool pose, double toler
   return true;
 }
 
-// A task on one frame (clik_pin.tasks.base.FrameTask).
-class OnFrame : public TaskFunction {
- public:
-  OnFrame(Eigen::Index dim, Eigen::Index value_size, pinocchio::FrameIndex frame)
-      : TaskFunction(dim, value_size), frame_(frame) {}
-
- protected:
-  pinocchio::FrameIndex frame_;
-};
-
-// The frame's world position, LOCAL_WORLD_ALIGNED (tasks.position.PositionTask).
-class PositionTask final : public OnFrame {
- public:
-  explicit PositionTask(pinocchio::FrameIndex frame) : OnFrame(3, 3, frame) {}
-  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
-                  Matrix& jacobian, bool joints_done) const override {
-    frame_pass(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, joints_done, work.frame_jacobian);
-    x = data.oMf[frame_].translation();
-    jacobian = work.frame_jacobian.topRows<3>();
-  }
-  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override {
-    return frame_derivatives(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, 0, 3);
-  }
-};
-
-// A task on one frame in the world's (x, y) plane (tasks.planar): no Jacobian derivatives.
-class OnPlane : public OnFrame {
- public:
-  using OnFrame::OnFrame;
-  std::vector<Matrix> jacobian_derivatives(const Model&, Data&, const Vector&) const override {
-    throw InvalidArgument("the planar tasks do not provide Jacobian derivatives");
-  }
-};
-
-// The frame's (x, y) in the world plane (tasks.planar.PlanarPositionTask).
-class PlanarPositionTask final : public OnPlane {
- public:
-  explicit PlanarPositionTask(pinocchio::FrameIndex frame) : OnPlane(2, 2, frame) {}
-  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
-                  Matrix& jacobian, bool joints_done) const override {
-    frame_pass(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, joints_done, work.frame_jacobian);
-    x = data.oMf[frame_].translation().head<2>();
-    jacobian = work.frame_jacobian.topRows<2>();
-  }
-};
-
-// The frame's (x, y, yaw), yaw wrapped to [−π, π) (tasks.planar.PlanarPoseTask).
-class PlanarPoseTask final : public OnPlane {
- public:
-  explicit PlanarPoseTask(pinocchio::FrameIndex frame) : OnPlane(3, 3, frame) {}
-  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
-                  Matrix& jacobian, bool joints_done) const override {
-    frame_pass(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, joints_done, work.frame_jacobian);
-    const pinocchio::SE3& placement = data.oMf[frame_];
-    const Matrix6x& frame_jacobian = work.frame_jacobian;
-    // yaw = atan2(R10, R00); d(yaw)/dt = ω_z − r_z (r_x ω_x + r_y ω_y)/(r_x² + r_y²)
-    const double rx = placement.rotation()(0, 0), ry = placement.rotation()(1, 0), rz = placement.rotation()(2, 0);
-    const double planar_norm2 = rx * rx + ry * ry;
-    jacobian.resize(3, frame_jacobian.cols());
-    jacobian.topRows<2>() = frame_jacobian.topRows<2>();
-    jacobian.row(2) = frame_jacobian.row(5) - rz * (rx * frame_jacobian.row(3) + ry * frame_jacobian.row(4)) / planar_norm2;
-    x.resize(3);
-    x << placement.translation()[0], placement.translation()[1], std::atan2(ry, rx);
-  }
-  void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
-             Eigen::Ref<Vector> error) const override {
-    error = x_d - x;
-    error[2] = wrap_angle(error[2]);
-  }
-  Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const override {
-    Vector out = x + v;
-    out[2] = wrap_angle(out[2]);
-    return out;
-  }
-};
-
-// The frame's orientation as a unit quaternion, LOCAL (tasks.orientation.OrientationTask).
-class OrientationTask final : public OnFrame {
- public:
-  explicit OrientationTask(pinocchio::FrameIndex frame) : OnFrame(3, 4, frame) {}
-  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
-                  Matrix& jacobian, bool joints_done) const override {
-    frame_pass(model, data, q, frame_, pinocchio::LOCAL, joints_done, work.frame_jacobian);
-    x = rotation_to_quaternion(data.oMf[frame_].rotation());
-    jacobian = work.frame_jacobian.bottomRows<3>();
-  }
-  void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
-             Eigen::Ref<Vector> error) const override {
-    error = orientation_error(x_d, x);
-  }
-  Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const override {
-    return rotation_to_quaternion(quaternion_to_rotation(x) * pinocchio::exp3(Eigen::Vector3d(v)));
-  }
-  bool linear_error() const override { return false; }
-  Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
-                        const Matrix& jacobian) const override {
-    return orientation_error_jacobian(x_d, x, jacobian);
-  }
-  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override {
-    return frame_derivatives(model, data, q, frame_, pinocchio::LOCAL, 3, 3);
-  }
-  bool value_from_matrix(const Eigen::Ref<const Matrix>& m, double tolerance, Vector& out) const override {
-    return pose_from_matrix(m, false, tolerance, out);
-  }
-};
-
-// The frame's placement (x, y, z, qx, qy, qz, qw), LOCAL (tasks.pose.PoseTask).
-class PoseTask final : public OnFrame {
- public:
-  explicit PoseTask(pinocchio::FrameIndex frame) : OnFrame(6, 7, frame) {}
-  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
-                  Matrix& jacobian, bool joints_done) const override {
-    frame_pass(model, data, q, frame_, pinocchio::LOCAL, joints_done, work.frame_jacobian);
-    x = se3_to_pose(data.oMf[frame_]);
-    jacobian = work.frame_jacobian;
-  }
-  void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
-             Eigen::Ref<Vector> error) const override {
-    error = pose_error(x_d, x);
-  }
-  Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const override {
-    return pose_integrate(x, v);
-  }
-  bool linear_error() const override { return false; }
-  Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
-                        const Matrix& jacobian) const override {
-    return pose_error_jacobian(x_d, x, jacobian);
-  }
-  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override {
-    return frame_derivatives(model, data, q, frame_, pinocchio::LOCAL, 0, 6);
-  }
-  bool value_from_matrix(const Eigen::Ref<const Matrix>& m, double tolerance, Vector& out) const override {
-    return pose_from_matrix(m, true, tolerance, out);
-  }
-};
-
-// Pinocchio's centre of mass, world, [m] (tasks.com.CenterOfMassTask).
-class CenterOfMassTask final : public TaskFunction {
- public:
-  CenterOfMassTask() : TaskFunction(3, 3) {}
-  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& /*work*/,
-                  Vector& x, Matrix& jacobian, bool joints_done) const override {
-    if (joints_done)
-      pinocchio::jacobianCenterOfMass(model, data, false);
-    else
-      pinocchio::jacobianCenterOfMass(model, data, q, false);
-    x = data.com[0];
-    jacobian = data.Jcom;
-  }
-  // ∂J_c/∂θ_k (CenterOfMassTask.jacobian_derivatives): the mass-weighted
-  // ∂_k(Jv_j − [r_j]×Jω_j) = ∂_k Jv_j − [ω_{j,k} × r_j]×Jω_j − [r_j]×∂_k Jω_j over the bodies j.
-  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override {
-    const int nv = model.nv;
-    pinocchio::computeJointJacobians(model, data, q);
-    pinocchio::computeJointKinematicHessians(model, data, q);
-    double total = 0.0;
-    for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(model.njoints); ++j)
-      total += model.inertias[j].mass();
-    std::vector<Matrix> out(nv, Matrix::Zero(3, nv));
-    pinocchio::Tensor<double, 3> hessian(6, nv, nv);
-    Matrix6x joint(6, nv);
-    Matrix d_linear(3, nv), d_angular(3, nv);
-    for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(model.njoints); ++j) {
-      const double mass = model.inertias[j].mass();
-      if (mass == 0.0) continue;
-      hessian.setZero();
-      joint.setZero();
-      pinocchio::getJointKinematicHessian(model, data, j, pinocchio::LOCAL_WORLD_ALIGNED, hessian);
-      pinocchio::getJointJacobian(model, data, j, pinocchio::LOCAL_WORLD_ALIGNED, joint);
-      const Eigen::Vector3d lever = data.oMi[j].rotation() * model.inertias[j].lever();
-      const Eigen::Matrix3d lever_cross = pinocchio::skew(lever);
-      for (int k = 0; k < nv; ++k) {
-        for (int r = 0; r < 3; ++r)
-          for (int c = 0; c < nv; ++c) {
-            d_linear(r, c) = hessian(r, c, k);
-            d_angular(r, c) = hessian(3 + r, c, k);
-          }
-        const Eigen::Vector3d moved = Eigen::Vector3d(joint.col(k).tail<3>()).cross(lever);
-        out[k] += (mass / total) *
-                  (d_linear - pinocchio::skew(moved) * joint.bottomRows<3>() - lever_cross * d_angular);
-      }
-    }
-    return out;
-  }
-};
-
-// Frame A's placement in frame B, M = ᴼM_B⁻¹·ᴼM_A, with the LOCAL Jacobian J_A − Ad(M⁻¹)·J_B of
-// that relative motion (tasks.relative): its position (pose = false) or its pose.
-class RelativeTask final : public TaskFunction {
- public:
-  RelativeTask(bool pose, pinocchio::FrameIndex frame, pinocchio::FrameIndex reference)
-      : TaskFunction(pose ? 6 : 3, pose ? 7 : 3), pose_(pose), frame_(frame), reference_(reference) {}
-  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
-                  Matrix& jacobian, bool joints_done) const override {
-    // M = ᴼM_B⁻¹·ᴼM_A; its LOCAL velocity is V_A − Ad(M⁻¹)·V_B, and d(p_M)/dt = R_M·v_local
-    if (!joints_done) pinocchio::computeJointJacobians(model, data, q);
-    const pinocchio::SE3& placement = pinocchio::updateFramePlacement(model, data, frame_);
-    const pinocchio::SE3& reference = pinocchio::updateFramePlacement(model, data, reference_);
-    pinocchio::getFrameJacobian(model, data, frame_, pinocchio::LOCAL, work.frame_jacobian);
-    pinocchio::getFrameJacobian(model, data, reference_, pinocchio::LOCAL, work.reference_jacobian);
-    const pinocchio::SE3 relative = reference.actInv(placement);
-    const Matrix6x local = work.frame_jacobian - relative.inverse().toActionMatrix() * work.reference_jacobian;
-    if (pose_) {
-      x = se3_to_pose(relative);
-      jacobian = local;
-    } else {
-      x = relative.translation();
-      jacobian = relative.rotation() * local.topRows<3>();
-    }
-  }
-  void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
-             Eigen::Ref<Vector> error) const override {
-    if (pose_)
-      error = pose_error(x_d, x);
-    else
-      error = x_d - x;
-  }
-  Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const override {
-    return pose_ ? pose_integrate(x, v) : Vector(x + v);
-  }
-  bool linear_error() const override { return !pose_; }
-  Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
-                        const Matrix& jacobian) const override {
-    return pose_ ? pose_error_jacobian(x_d, x, jacobian) : Matrix(-jacobian);
-  }
-  // ∂J/∂θ_k (tasks.relative.relative_jacobian_derivatives): with N = M⁻¹ and
-  // u_k = J_B[:, k] − Ad(M)·J_A[:, k], ∂_k J = ∂_k J_A − Ad(N)·(ad(u_k)·J_B + ∂_k J_B); for the
-  // position, R_M·([ω_k]×·J[:3] + ∂_k J[:3]) with ω_k = J[3:, k].
-  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override {
-    const int nv = model.nv;
-    pinocchio::computeJointJacobians(model, data, q);
-    pinocchio::updateFramePlacements(model, data);
-    pinocchio::computeJointKinematicHessians(model, data, q);
-    const pinocchio::SE3 relative = data.oMf[reference_].actInv(data.oMf[frame_]);
-    Matrix6x jacobian_a = Matrix6x::Zero(6, nv), jacobian_b = Matrix6x::Zero(6, nv);
-    pinocchio::getFrameJacobian(model, data, frame_, pinocchio::LOCAL, jacobian_a);
-    pinocchio::getFrameJacobian(model, data, reference_, pinocchio::LOCAL, jacobian_b);
-    pinocchio::Tensor<double, 3> hessian_a(6, nv, nv), hessian_b(6, nv, nv);
-    hessian_a.setZero();
-    hessian_b.setZero();
-    pinocchio::getFrameKinematicHessian(model, data, frame_, pinocchio::LOCAL, hessian_a);
-    pinocchio::getFrameKinematicHessian(model, data, reference_, pinocchio::LOCAL, hessian_b);
-    const Eigen::Matrix<double, 6, 6> inverse_action = relative.inverse().toActionMatrix();
-    const Eigen::Matrix<double, 6, 6> action = relative.toActionMatrix();
-    const Matrix6x local = jacobian_a - inverse_action * jacobian_b;
-    std::vector<Matrix> out(nv);
-    Matrix6x d_a(6, nv), d_b(6, nv);
-    for (int k = 0; k < nv; ++k) {
-      for (int r = 0; r < 6; ++r)
-        for (int c = 0; c < nv; ++c) {
-          d_a(r, c) = hessian_a(r, c, k);
-          d_b(r, c) = hessian_b(r, c, k);
-        }
-      const Eigen::Matrix<double, 6, 1> u = jacobian_b.col(k) - action * jacobian_a.col(k);
-      const Eigen::Matrix<double, 6, 6> u_cross = pinocchio::Motion(u).toActionMatrix();
-      const Matrix6x d_local = d_a - inverse_action * (u_cross * jacobian_b + d_b);
-      if (pose_) {
-        out[k] = d_local;
-      } else {
-        const Eigen::Vector3d omega = local.col(k).tail<3>();
-        out[k] = relative.rotation() * (pinocchio::skew(omega) * local.topRows<3>() + d_local.topRows<3>());
-      }
-    }
-    return out;
-  }
-
- private:
-  bool pose_;
-  pinocchio::FrameIndex frame_, reference_;
-};
-
 // A task of the user's, called back (external.hpp): f and J, and ⊖, ⊕ and E on a Lie group of
 // its own; what it returns is checked against its sizes here.
 class ExternalTaskFunction final : public TaskFunction {
  public:
   ExternalTaskFunction(std::shared_ptr<ExternalTask> function, Eigen::Index values, Eigen::Index size)
       : TaskFunction(size, values), external_(std::move(function)) {}
+  const char* kind() const override { return "external"; }
   void kinematics(const Model& model, Data& /*data*/, const Vector& q, TaskWorkspace& /*work*/,
                   Vector& x, Matrix& jacobian, bool /*joints_done*/) const override {
     external_->kinematics(q, x, jacobian);
@@ -486,50 +216,252 @@ class ExternalTaskFunction final : public TaskFunction {
   std::shared_ptr<ExternalTask> external_;
 };
 
-// A kind's row of the table: its sizes are those its class states.
-template <typename Kind>
-TaskKindEntry on_frame(const std::string& name) {
-  const Kind probe(0);
-  return {name, probe.dim(), probe.value_size(), false,
-          [](pinocchio::FrameIndex frame, pinocchio::FrameIndex) { return std::make_shared<const Kind>(frame); }};
-}
-
-TaskKindEntry relative(const std::string& name, bool pose) {
-  const RelativeTask probe(pose, 0, 0);
-  return {name, probe.dim(), probe.value_size(), true,
-          [pose](pinocchio::FrameIndex frame, pinocchio::FrameIndex reference) {
-            return std::make_shared<const RelativeTask>(pose, frame, reference);
-          }};
-}
-
-TaskKindEntry center_of_mass(const std::string& name) {
-  const CenterOfMassTask probe;
-  return {name, probe.dim(), probe.value_size(), false,
-          [](pinocchio::FrameIndex, pinocchio::FrameIndex) { return std::make_shared<const CenterOfMassTask>(); }};
+// InvalidArgument unless `frame` is one of the model's frames.
+void check_frame(const Model& model, pinocchio::FrameIndex frame, const char* what) {
+  if (frame >= model.frames.size())
+    throw InvalidArgument(std::string(what) + " id " + std::to_string(frame) + " is not in the model (it has " +
+                          std::to_string(model.nframes) + " frames)");
 }
 
 }  // namespace
 
-// The built-in kinds, by the names of clik_pin's core_kind (tests/test_task_rooms.py holds the
-// names and sizes to the Python classes').
-const std::vector<TaskKindEntry>& task_kinds() {
-  static const std::vector<TaskKindEntry> kinds = {
-      on_frame<PositionTask>("position"),
-      on_frame<OrientationTask>("orientation"),
-      on_frame<PoseTask>("pose"),
-      on_frame<PlanarPositionTask>("planar-position"),
-      on_frame<PlanarPoseTask>("planar-pose"),
-      center_of_mass("com"),
-      relative("relative-position", false),
-      relative("relative-pose", true),
-  };
-  return kinds;
+// The built-in kinds (tasks.hpp).
+
+void OnFrame::check(const Model& model) const { check_frame(model, frame_, "frame"); }
+
+void PositionTask::kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
+                              Matrix& jacobian, bool joints_done) const {
+  frame_pass(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, joints_done, work.frame_jacobian);
+  x = data.oMf[frame_].translation();
+  jacobian = work.frame_jacobian.topRows<3>();
 }
 
-const TaskKindEntry& task_kind(const std::string& name) {
-  for (const TaskKindEntry& kind : task_kinds())
-    if (kind.name == name) return kind;
-  throw InvalidArgument("the compiled core has no task " + name);
+std::vector<Matrix> PositionTask::jacobian_derivatives(const Model& model, Data& data, const Vector& q) const {
+  return frame_derivatives(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, 0, 3);
+}
+
+std::vector<Matrix> OnPlane::jacobian_derivatives(const Model&, Data&, const Vector&) const {
+  throw InvalidArgument("the planar tasks do not provide Jacobian derivatives");
+}
+
+void PlanarPositionTask::kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work,
+                                    Vector& x, Matrix& jacobian, bool joints_done) const {
+  frame_pass(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, joints_done, work.frame_jacobian);
+  x = data.oMf[frame_].translation().head<2>();
+  jacobian = work.frame_jacobian.topRows<2>();
+}
+
+void PlanarPoseTask::kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
+                                Matrix& jacobian, bool joints_done) const {
+  frame_pass(model, data, q, frame_, pinocchio::LOCAL_WORLD_ALIGNED, joints_done, work.frame_jacobian);
+  const pinocchio::SE3& placement = data.oMf[frame_];
+  const Matrix6x& frame_jacobian = work.frame_jacobian;
+  // yaw = atan2(R10, R00); d(yaw)/dt = ω_z − r_z (r_x ω_x + r_y ω_y)/(r_x² + r_y²)
+  const double rx = placement.rotation()(0, 0), ry = placement.rotation()(1, 0), rz = placement.rotation()(2, 0);
+  const double planar_norm2 = rx * rx + ry * ry;
+  jacobian.resize(3, frame_jacobian.cols());
+  jacobian.topRows<2>() = frame_jacobian.topRows<2>();
+  jacobian.row(2) = frame_jacobian.row(5) - rz * (rx * frame_jacobian.row(3) + ry * frame_jacobian.row(4)) / planar_norm2;
+  x.resize(3);
+  x << placement.translation()[0], placement.translation()[1], std::atan2(ry, rx);
+}
+
+void PlanarPoseTask::error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+                           Eigen::Ref<Vector> error) const {
+  error = x_d - x;
+  error[2] = wrap_angle(error[2]);
+}
+
+Vector PlanarPoseTask::integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const {
+  Vector out = x + v;
+  out[2] = wrap_angle(out[2]);
+  return out;
+}
+
+void OrientationTask::kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
+                                 Matrix& jacobian, bool joints_done) const {
+  frame_pass(model, data, q, frame_, pinocchio::LOCAL, joints_done, work.frame_jacobian);
+  x = rotation_to_quaternion(data.oMf[frame_].rotation());
+  jacobian = work.frame_jacobian.bottomRows<3>();
+}
+
+void OrientationTask::error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+                            Eigen::Ref<Vector> error) const {
+  error = orientation_error(x_d, x);
+}
+
+Vector OrientationTask::integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const {
+  return rotation_to_quaternion(quaternion_to_rotation(x) * pinocchio::exp3(Eigen::Vector3d(v)));
+}
+
+Matrix OrientationTask::error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+                                       const Matrix& jacobian) const {
+  return orientation_error_jacobian(x_d, x, jacobian);
+}
+
+std::vector<Matrix> OrientationTask::jacobian_derivatives(const Model& model, Data& data, const Vector& q) const {
+  return frame_derivatives(model, data, q, frame_, pinocchio::LOCAL, 3, 3);
+}
+
+bool OrientationTask::value_from_matrix(const Eigen::Ref<const Matrix>& m, double tolerance, Vector& out) const {
+  return pose_from_matrix(m, false, tolerance, out);
+}
+
+void PoseTask::kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
+                          Matrix& jacobian, bool joints_done) const {
+  frame_pass(model, data, q, frame_, pinocchio::LOCAL, joints_done, work.frame_jacobian);
+  x = se3_to_pose(data.oMf[frame_]);
+  jacobian = work.frame_jacobian;
+}
+
+void PoseTask::error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+                     Eigen::Ref<Vector> error) const {
+  error = pose_error(x_d, x);
+}
+
+Vector PoseTask::integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const {
+  return pose_integrate(x, v);
+}
+
+Matrix PoseTask::error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+                                const Matrix& jacobian) const {
+  return pose_error_jacobian(x_d, x, jacobian);
+}
+
+std::vector<Matrix> PoseTask::jacobian_derivatives(const Model& model, Data& data, const Vector& q) const {
+  return frame_derivatives(model, data, q, frame_, pinocchio::LOCAL, 0, 6);
+}
+
+bool PoseTask::value_from_matrix(const Eigen::Ref<const Matrix>& m, double tolerance, Vector& out) const {
+  return pose_from_matrix(m, true, tolerance, out);
+}
+
+void CenterOfMassTask::kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& /*work*/,
+                                  Vector& x, Matrix& jacobian, bool joints_done) const {
+  if (joints_done)
+    pinocchio::jacobianCenterOfMass(model, data, false);
+  else
+    pinocchio::jacobianCenterOfMass(model, data, q, false);
+  x = data.com[0];
+  jacobian = data.Jcom;
+}
+
+// ∂J_c/∂θ_k (CenterOfMassTask.jacobian_derivatives): the mass-weighted
+// ∂_k(Jv_j − [r_j]×Jω_j) = ∂_k Jv_j − [ω_{j,k} × r_j]×Jω_j − [r_j]×∂_k Jω_j over the bodies j.
+std::vector<Matrix> CenterOfMassTask::jacobian_derivatives(const Model& model, Data& data, const Vector& q) const {
+  const int nv = model.nv;
+  pinocchio::computeJointJacobians(model, data, q);
+  pinocchio::computeJointKinematicHessians(model, data, q);
+  double total = 0.0;
+  for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(model.njoints); ++j)
+    total += model.inertias[j].mass();
+  std::vector<Matrix> out(nv, Matrix::Zero(3, nv));
+  pinocchio::Tensor<double, 3> hessian(6, nv, nv);
+  Matrix6x joint(6, nv);
+  Matrix d_linear(3, nv), d_angular(3, nv);
+  for (pinocchio::JointIndex j = 1; j < static_cast<pinocchio::JointIndex>(model.njoints); ++j) {
+    const double mass = model.inertias[j].mass();
+    if (mass == 0.0) continue;
+    hessian.setZero();
+    joint.setZero();
+    pinocchio::getJointKinematicHessian(model, data, j, pinocchio::LOCAL_WORLD_ALIGNED, hessian);
+    pinocchio::getJointJacobian(model, data, j, pinocchio::LOCAL_WORLD_ALIGNED, joint);
+    const Eigen::Vector3d lever = data.oMi[j].rotation() * model.inertias[j].lever();
+    const Eigen::Matrix3d lever_cross = pinocchio::skew(lever);
+    for (int k = 0; k < nv; ++k) {
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < nv; ++c) {
+          d_linear(r, c) = hessian(r, c, k);
+          d_angular(r, c) = hessian(3 + r, c, k);
+        }
+      const Eigen::Vector3d moved = Eigen::Vector3d(joint.col(k).tail<3>()).cross(lever);
+      out[k] += (mass / total) *
+                (d_linear - pinocchio::skew(moved) * joint.bottomRows<3>() - lever_cross * d_angular);
+    }
+  }
+  return out;
+}
+
+void RelativeTask::check(const Model& model) const {
+  check_frame(model, frame_, "frame");
+  check_frame(model, reference_, "reference frame");
+}
+
+void RelativeTask::kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
+                              Matrix& jacobian, bool joints_done) const {
+  // M = ᴼM_B⁻¹·ᴼM_A; its LOCAL velocity is V_A − Ad(M⁻¹)·V_B, and d(p_M)/dt = R_M·v_local
+  if (!joints_done) pinocchio::computeJointJacobians(model, data, q);
+  const pinocchio::SE3& placement = pinocchio::updateFramePlacement(model, data, frame_);
+  const pinocchio::SE3& reference = pinocchio::updateFramePlacement(model, data, reference_);
+  pinocchio::getFrameJacobian(model, data, frame_, pinocchio::LOCAL, work.frame_jacobian);
+  pinocchio::getFrameJacobian(model, data, reference_, pinocchio::LOCAL, work.reference_jacobian);
+  const pinocchio::SE3 relative = reference.actInv(placement);
+  const Matrix6x local = work.frame_jacobian - relative.inverse().toActionMatrix() * work.reference_jacobian;
+  if (pose_) {
+    x = se3_to_pose(relative);
+    jacobian = local;
+  } else {
+    x = relative.translation();
+    jacobian = relative.rotation() * local.topRows<3>();
+  }
+}
+
+void RelativeTask::error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+                         Eigen::Ref<Vector> error) const {
+  if (pose_)
+    error = pose_error(x_d, x);
+  else
+    error = x_d - x;
+}
+
+Vector RelativeTask::integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const {
+  return pose_ ? pose_integrate(x, v) : Vector(x + v);
+}
+
+Matrix RelativeTask::error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+                                    const Matrix& jacobian) const {
+  return pose_ ? pose_error_jacobian(x_d, x, jacobian) : Matrix(-jacobian);
+}
+
+// ∂J/∂θ_k (tasks.relative.relative_jacobian_derivatives): with N = M⁻¹ and
+// u_k = J_B[:, k] − Ad(M)·J_A[:, k], ∂_k J = ∂_k J_A − Ad(N)·(ad(u_k)·J_B + ∂_k J_B); for the
+// position, R_M·([ω_k]×·J[:3] + ∂_k J[:3]) with ω_k = J[3:, k].
+std::vector<Matrix> RelativeTask::jacobian_derivatives(const Model& model, Data& data, const Vector& q) const {
+  const int nv = model.nv;
+  pinocchio::computeJointJacobians(model, data, q);
+  pinocchio::updateFramePlacements(model, data);
+  pinocchio::computeJointKinematicHessians(model, data, q);
+  const pinocchio::SE3 relative = data.oMf[reference_].actInv(data.oMf[frame_]);
+  Matrix6x jacobian_a = Matrix6x::Zero(6, nv), jacobian_b = Matrix6x::Zero(6, nv);
+  pinocchio::getFrameJacobian(model, data, frame_, pinocchio::LOCAL, jacobian_a);
+  pinocchio::getFrameJacobian(model, data, reference_, pinocchio::LOCAL, jacobian_b);
+  pinocchio::Tensor<double, 3> hessian_a(6, nv, nv), hessian_b(6, nv, nv);
+  hessian_a.setZero();
+  hessian_b.setZero();
+  pinocchio::getFrameKinematicHessian(model, data, frame_, pinocchio::LOCAL, hessian_a);
+  pinocchio::getFrameKinematicHessian(model, data, reference_, pinocchio::LOCAL, hessian_b);
+  const Eigen::Matrix<double, 6, 6> inverse_action = relative.inverse().toActionMatrix();
+  const Eigen::Matrix<double, 6, 6> action = relative.toActionMatrix();
+  const Matrix6x local = jacobian_a - inverse_action * jacobian_b;
+  std::vector<Matrix> out(nv);
+  Matrix6x d_a(6, nv), d_b(6, nv);
+  for (int k = 0; k < nv; ++k) {
+    for (int r = 0; r < 6; ++r)
+      for (int c = 0; c < nv; ++c) {
+        d_a(r, c) = hessian_a(r, c, k);
+        d_b(r, c) = hessian_b(r, c, k);
+      }
+    const Eigen::Matrix<double, 6, 1> u = jacobian_b.col(k) - action * jacobian_a.col(k);
+    const Eigen::Matrix<double, 6, 6> u_cross = pinocchio::Motion(u).toActionMatrix();
+    const Matrix6x d_local = d_a - inverse_action * (u_cross * jacobian_b + d_b);
+    if (pose_) {
+      out[k] = d_local;
+    } else {
+      const Eigen::Vector3d omega = local.col(k).tail<3>();
+      out[k] = relative.rotation() * (pinocchio::skew(omega) * local.topRows<3>() + d_local.topRows<3>());
+    }
+  }
+  return out;
 }
 
 std::shared_ptr<const TaskFunction> external_task_function(std::shared_ptr<ExternalTask> function,

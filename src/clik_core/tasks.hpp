@@ -8,14 +8,13 @@
 // the tasks f = (f₁, …, f_m), J = (J₁; …; J_m) (clik_pin/tasks/stack.py); how its rows are
 // weighted and prioritised is the inverse's (inverse.hpp).
 //
-// Each kind is one class deriving from TaskFunction (tasks.cpp) and one row of the kinds' table
-// (task_kinds); Task adds what every kind shares: the mask and the stack.
+// Each kind is one class deriving from TaskFunction, declared here (bound as clik_pin._core.PositionTask,
+// …, bindings.cpp) and defined in tasks.cpp; Task adds what every kind shares: the mask and the stack.
 #pragma once
 
 #include "clik_core/common.hpp"
 #include "clik_core/external.hpp"
 
-#include <functional>
 #include <memory>
 #include <string>
 
@@ -40,6 +39,11 @@ class TaskFunction {
 
   Eigen::Index dim() const { return dim_; }
   Eigen::Index value_size() const { return value_size_; }
+  // The kind's name, that of clik_pin's task class (core_kind); "external" for the user's.
+  virtual const char* kind() const = 0;
+  // InvalidArgument unless the frames the task reads are frames of `model` (a solver checks once,
+  // when it is built, as the bound component methods do at each call).
+  virtual void check(const Model& /*model*/) const {}
   // x = f(q), (value_size,), and J(q), (dim, nv), into x and jacobian. `joints_done`: the joint
   // pass at q (computeJointJacobians) is in `data` already (a stack runs it once for all).
   virtual void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work,
@@ -69,16 +73,143 @@ class TaskFunction {
   Eigen::Index dim_, value_size_;
 };
 
-// The built-in kinds by the name clik_pin's task classes give as core_kind: their sizes and how
-// one is built on frame A (and B, for a relative task). One row per kind (tasks.cpp).
-struct TaskKindEntry {
-  std::string name;
-  Eigen::Index dim, value_size;
-  bool relative;  // built on two frames
-  std::function<std::shared_ptr<const TaskFunction>(pinocchio::FrameIndex, pinocchio::FrameIndex)> make;
+// The built-in kinds, each the C++ class of clik_pin.tasks' Python class of the same name (which
+// is its plain reference). Read-only once built: one object may serve many solvers at once.
+
+// A task on one frame (clik_pin.tasks.base.FrameTask).
+class OnFrame : public TaskFunction {
+ public:
+  OnFrame(Eigen::Index dim, Eigen::Index value_size, pinocchio::FrameIndex frame)
+      : TaskFunction(dim, value_size), frame_(frame) {}
+  pinocchio::FrameIndex frame() const { return frame_; }
+  void check(const Model& model) const override;
+
+ protected:
+  pinocchio::FrameIndex frame_;
 };
-const std::vector<TaskKindEntry>& task_kinds();
-const TaskKindEntry& task_kind(const std::string& name);  // InvalidArgument for a name it does not know
+
+// The frame's world position, LOCAL_WORLD_ALIGNED (tasks.position.PositionTask).
+class PositionTask final : public OnFrame {
+ public:
+  explicit PositionTask(pinocchio::FrameIndex frame) : OnFrame(3, 3, frame) {}
+  const char* kind() const override { return "position"; }
+  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
+                  Matrix& jacobian, bool joints_done) const override;
+  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override;
+};
+
+// A task on one frame in the world's (x, y) plane (tasks.planar): no Jacobian derivatives.
+class OnPlane : public OnFrame {
+ public:
+  using OnFrame::OnFrame;
+  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override;
+};
+
+// The frame's (x, y) in the world plane (tasks.planar.PlanarPositionTask).
+class PlanarPositionTask final : public OnPlane {
+ public:
+  explicit PlanarPositionTask(pinocchio::FrameIndex frame) : OnPlane(2, 2, frame) {}
+  const char* kind() const override { return "planar-position"; }
+  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
+                  Matrix& jacobian, bool joints_done) const override;
+};
+
+// The frame's (x, y, yaw), yaw wrapped to [−π, π) (tasks.planar.PlanarPoseTask).
+class PlanarPoseTask final : public OnPlane {
+ public:
+  explicit PlanarPoseTask(pinocchio::FrameIndex frame) : OnPlane(3, 3, frame) {}
+  const char* kind() const override { return "planar-pose"; }
+  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
+                  Matrix& jacobian, bool joints_done) const override;
+  void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+             Eigen::Ref<Vector> error) const override;
+  Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const override;
+};
+
+// The frame's orientation as a unit quaternion, LOCAL (tasks.orientation.OrientationTask).
+class OrientationTask final : public OnFrame {
+ public:
+  explicit OrientationTask(pinocchio::FrameIndex frame) : OnFrame(3, 4, frame) {}
+  const char* kind() const override { return "orientation"; }
+  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
+                  Matrix& jacobian, bool joints_done) const override;
+  void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+             Eigen::Ref<Vector> error) const override;
+  Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const override;
+  bool linear_error() const override { return false; }
+  Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+                        const Matrix& jacobian) const override;
+  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override;
+  bool value_from_matrix(const Eigen::Ref<const Matrix>& m, double tolerance, Vector& out) const override;
+};
+
+// The frame's placement (x, y, z, qx, qy, qz, qw), LOCAL (tasks.pose.PoseTask).
+class PoseTask final : public OnFrame {
+ public:
+  explicit PoseTask(pinocchio::FrameIndex frame) : OnFrame(6, 7, frame) {}
+  const char* kind() const override { return "pose"; }
+  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
+                  Matrix& jacobian, bool joints_done) const override;
+  void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+             Eigen::Ref<Vector> error) const override;
+  Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const override;
+  bool linear_error() const override { return false; }
+  Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+                        const Matrix& jacobian) const override;
+  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override;
+  bool value_from_matrix(const Eigen::Ref<const Matrix>& m, double tolerance, Vector& out) const override;
+};
+
+// Pinocchio's centre of mass, world, [m] (tasks.com.CenterOfMassTask).
+class CenterOfMassTask final : public TaskFunction {
+ public:
+  CenterOfMassTask() : TaskFunction(3, 3) {}
+  const char* kind() const override { return "com"; }
+  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
+                  Matrix& jacobian, bool joints_done) const override;
+  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override;
+};
+
+// Frame A's placement in frame B, M = ᴼM_B⁻¹·ᴼM_A, with the LOCAL Jacobian J_A − Ad(M⁻¹)·J_B of
+// that relative motion (tasks.relative): its position or its pose (the two kinds below).
+class RelativeTask : public TaskFunction {
+ public:
+  pinocchio::FrameIndex frame() const { return frame_; }
+  pinocchio::FrameIndex reference() const { return reference_; }
+  void check(const Model& model) const override;
+  void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
+                  Matrix& jacobian, bool joints_done) const override;
+  void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+             Eigen::Ref<Vector> error) const override;
+  Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const override;
+  bool linear_error() const override { return !pose_; }
+  Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
+                        const Matrix& jacobian) const override;
+  std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override;
+
+ protected:
+  RelativeTask(bool pose, pinocchio::FrameIndex frame, pinocchio::FrameIndex reference)
+      : TaskFunction(pose ? 6 : 3, pose ? 7 : 3), pose_(pose), frame_(frame), reference_(reference) {}
+
+ private:
+  bool pose_;
+  pinocchio::FrameIndex frame_, reference_;
+};
+
+// Frame A's position in frame B (tasks.relative.RelativePositionTask).
+class RelativePositionTask final : public RelativeTask {
+ public:
+  RelativePositionTask(pinocchio::FrameIndex frame, pinocchio::FrameIndex reference)
+      : RelativeTask(false, frame, reference) {}
+  const char* kind() const override { return "relative-position"; }
+};
+
+// Frame A's pose in frame B (tasks.relative.RelativePoseTask).
+class RelativePoseTask final : public RelativeTask {
+ public:
+  RelativePoseTask(pinocchio::FrameIndex frame, pinocchio::FrameIndex reference) : RelativeTask(true, frame, reference) {}
+  const char* kind() const override { return "relative-pose"; }
+};
 
 // A task of the user's (external.hpp) as a TaskFunction: values of `values` entries, `size` rows.
 std::shared_ptr<const TaskFunction> external_task_function(std::shared_ptr<ExternalTask> function,
