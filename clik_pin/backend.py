@@ -39,13 +39,13 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
+from numpy.typing import NDArray
 
 from clik_pin import _BUILD_HINT
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators import FixedPoint, IterationRule, Newton, PinocchioSpace, QuasiNewton, get_method
 from clik_pin.integrators.base import ImplicitSolver, StepRecord
 from clik_pin.integrators.methods import Method
-from clik_pin.integrators.newton import newton_budget
 from clik_pin.inverse import (
     DampedLeastSquares,
     GeneralizedInverse,
@@ -235,74 +235,95 @@ def core_config(
     dt: float,
     bounds: VelocityBounds | None = None,
 ) -> dict[str, Any]:
-    """The core's configuration of a covered run (see :func:`uncovered`).
+    """The keyword arguments of ``_core.Solver(model, **config)`` for a covered run (see :func:`uncovered`).
 
-    ``bounds`` are the limits the steps keep as constraints (SNS, :mod:`clik_pin.saturated`);
-    ``None`` for none (a :class:`~clik_pin.limits.LimitedSpace` ``space`` clamps instead).
+    One bound object per concept: the task (:func:`core_task`), J# (:func:`core_law_inverse`),
+    the method's row of the weight table (``_core.Method``), the implicit solver
+    (:func:`core_solver`) and the joint limits (:func:`core_limits`), with α, T_s and the
+    tolerance of a rotation given as a matrix. ``bounds`` are the limits the steps keep as
+    constraints (SNS, :mod:`clik_pin.saturated`); ``None`` for none (a
+    :class:`~clik_pin.limits.LimitedSpace` ``space`` clamps instead).
     """
-    task = law.task
-    task_config = (
-        {"rows": [], "members": [_task_config(m.task) for m in task.members]}
-        if type(task) is TaskStack else _task_config(task)
-    )
-    config: dict[str, Any] = {
-        **task_config,
+    return {
+        "task": core_task(law.task),
+        "inverse": core_law_inverse(law.inverse),
         "alpha": float(law.alpha),
-        "weight": float(method.weight),
-        "implicit": bool(method.implicit),
+        "method": core.Method(float(method.weight), bool(method.implicit)),
         "dt": float(dt),
+        "solver": core_solver(solver),
+        "limits": core_limits(space, bounds),
         "rotation_tolerance": ROTATION_TOLERANCE,
-        **_inverse_config(law.inverse),
-        **_solver_config(solver),
     }
-    if type(space) is LimitedSpace:
-        config["lower"] = np.asarray(space.limits.lower, dtype=float)
-        config["upper"] = np.asarray(space.limits.upper, dtype=float)
-        config["max_step"] = np.zeros(0) if space.max_step is None else np.asarray(space.max_step, dtype=float)
-    if bounds is not None:
-        config["saturation"] = {
-            "q_index": [int(i) for i in bounds.q_index],
-            "v_index": [int(i) for i in bounds.v_index],
-            "lower": np.asarray(bounds.lower, dtype=float),
-            "upper": np.asarray(bounds.upper, dtype=float),
-            "max_speed": np.asarray(bounds.max_speed, dtype=float),
-        }
-    return config
 
 
-def _task_config(task: Task) -> dict[str, Any]:
-    """The core's description of one task (the solver's, or a stack's member).
+def core_limits(space: object, bounds: VelocityBounds | None) -> Any:
+    """The core's object for the joint limits a run keeps, or ``None`` for none.
 
-    A built-in kind: its bound object (:meth:`~clik_pin.tasks.Task.core_function`) and the rows
-    a mask keeps. Any other task: the :class:`~clik_pin.tasks.Task` object itself, which the core
-    calls back (:mod:`clik_pin.bound`), with its widths and what it gives.
+    ``_core.SaturationLimits`` of the limits the steps keep as constraints (SNS, ``bounds``), or
+    ``_core.ClampLimits`` of a :class:`~clik_pin.limits.LimitedSpace` ``space``, which clamps.
     """
+    if bounds is not None and type(space) is LimitedSpace:
+        raise InvalidArgument("the joint limits are either clamped or saturated, not both")
+    if bounds is not None:
+        return core.SaturationLimits(
+            [int(i) for i in bounds.q_index], [int(i) for i in bounds.v_index], np.asarray(bounds.lower, dtype=float),
+            np.asarray(bounds.upper, dtype=float), np.asarray(bounds.max_speed, dtype=float))
+    if type(space) is LimitedSpace:
+        max_step = np.zeros(0) if space.max_step is None else np.asarray(space.max_step, dtype=float)
+        lower, upper = (np.asarray(bound, dtype=float) for bound in (space.limits.lower, space.limits.upper))
+        return core.ClampLimits(lower, upper, max_step)
+    return None
+
+
+def core_task(task: Task) -> Any:
+    """The core's ``_core.Task`` of a task: what a solver runs, and the core's f, J, ⊖ and ⊕ of it.
+
+    A built-in kind is its bound object (:meth:`~clik_pin.tasks.Task.core_function`), masked to
+    the rows a :class:`~clik_pin.tasks.MaskedTask` keeps; a :class:`~clik_pin.tasks.TaskStack`
+    the stack of its members'; any other task the :class:`~clik_pin.tasks.Task` object itself,
+    which the core calls back (:mod:`clik_pin.bound`), with its widths and what it gives.
+    """
+    nv = int(task.model.nv)
+    if type(task) is TaskStack:
+        return core.Task.stack([core_task(member.task) for member in task.members], nv)
     if is_external_task(task):
-        return {
-            "task": task, "rows": [], "external_size": task.dim,
-            "external_value_size": task.value_size, "external_own_group": not is_vector_task(task),
-            "external_derivatives": gives_derivatives(task),
-        }
-    inner = task.task if type(task) is MaskedTask else task
-    rows = [int(i) for i in task.indices] if type(task) is MaskedTask else []
-    return {"task": inner.core_function(), "rows": rows}
+        return core.Task.user(task, int(task.value_size), int(task.dim), not is_vector_task(task),
+                              gives_derivatives(task), nv)
+    if type(task) is MaskedTask:
+        return core.Task(task.task.core_function(), [int(i) for i in task.indices], nv)
+    return core.Task(task.core_function(), [], nv)
 
 
-def _inverse_config(inverse: GeneralizedInverse) -> dict[str, Any]:
-    config: dict[str, Any] = {"objective": None}
+def task_kinematics(task: Task, q: npt.ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """f(q), shape (value_size,), and J(q), shape (dim, nv), of ``task`` on its model, by the core.
+
+    The run's own numbers (:func:`core_task`): what a run starts from (a path's first value, the
+    arm's reach) is what its steps compute.
+    """
+    x, jacobian = core_task(task).kinematics(core_model(task.model), np.asarray(q, dtype=float))
+    return np.asarray(x), np.asarray(jacobian)
+
+
+def core_law_inverse(inverse: GeneralizedInverse) -> Any:
+    """The core's ``_core.Inverse``: J# of eq. (9) as the law applies it.
+
+    Its primary inverse (:func:`core_inverse`); a :class:`~clik_pin.inverse.StackInverse`'s row
+    weights and levels around it; a :class:`~clik_pin.inverse.TaskPriority`'s objective
+    (:func:`core_objective`).
+    """
+    objective = None
     if type(inverse) is TaskPriority:
-        config["objective"] = core_objective(inverse.objective)
+        objective = core_objective(inverse.objective)
         inverse = inverse.primary
+    stack: dict[str, Any] = {}
     if type(inverse) is StackInverse:  # a stack's weights and levels around its first level's inverse
         if inverse.row_scale is not None:
-            config["row_scale"] = np.asarray(inverse.row_scale, dtype=float)
-        config.update(level_sizes=list(inverse.level_sizes), level_threshold=float(inverse.lower.threshold),
-                      level_max_damping=float(inverse.lower.max_damping))
+            stack["row_scale"] = np.asarray(inverse.row_scale, dtype=float)
+        stack.update(level_sizes=[int(size) for size in inverse.level_sizes],
+                     level_threshold=float(inverse.lower.threshold), level_max_damping=float(inverse.lower.max_damping))
         inverse = inverse.primary
-    config["inverse"] = core_inverse(inverse)
-    if is_external_inverse(inverse):
-        config["external_inverse_at"] = type(inverse).apply_at is not GeneralizedInverse.apply_at
-    return config
+    user_apply_at = is_external_inverse(inverse) and type(inverse).apply_at is not GeneralizedInverse.apply_at
+    return core.Inverse(core_inverse(inverse), objective, **stack, user_apply_at=user_apply_at)
 
 
 def core_inverse(inverse: GeneralizedInverse) -> Any:
@@ -336,19 +357,32 @@ def core_objective(objective: NullSpaceObjective) -> Any:
     return core.Posture(float(objective.gain), np.asarray(objective.q_ref, dtype=float), [bool(b) for b in bounded])
 
 
-def _solver_config(solver: ImplicitSolver | None) -> dict[str, Any]:
-    rule = getattr(solver, "rule", None) or IterationRule.from_paper()
-    config: dict[str, Any] = {
-        "solver": "fixed-point" if solver is None else solver.name,
-        "paper": rule.paper,
-        "count": rule.count or 0,
-        "tol": float("nan") if rule.tol is None else rule.tol,
-        "cap": rule.cap,
-    }
-    if isinstance(solver, (Newton, QuasiNewton)):
-        cap, tol = newton_budget(solver.rule)
-        config.update(guess=solver.guess, residual=solver.residual_space, newton_cap=cap, newton_tol=tol)
-    return config
+def core_rule(rule: IterationRule) -> Any:
+    """The core's ``_core.IterationRule`` of a plain :class:`~clik_pin.integrators.IterationRule`."""
+    if rule.paper:
+        return core.IterationRule.from_paper()
+    if rule.count is not None:
+        return core.IterationRule.fixed(int(rule.count))
+    assert rule.tol is not None  # the third form: IterationRule.tolerance
+    return core.IterationRule.tolerance(float(rule.tol), int(rule.cap))
+
+
+def core_solver(solver: ImplicitSolver | None) -> Any:
+    """The core's object for an implicit solver, or ``None`` for none.
+
+    ``_core.FixedPoint``, ``_core.Newton`` or ``_core.QuasiNewton`` with its rule (and guess and
+    residual space); ``None`` stands for Algorithm 1 under eq. (52), which an explicit method
+    never calls.
+    """
+    if solver is None:
+        return None
+    rule = core_rule(getattr(solver, "rule", None) or IterationRule.from_paper())
+    if type(solver) is Newton:
+        return core.Newton(rule, solver.guess, solver.residual_space)
+    if type(solver) is QuasiNewton:
+        return core.QuasiNewton(rule, solver.guess)
+    assert type(solver) is FixedPoint
+    return core.FixedPoint(rule)
 
 
 def make_solver(
@@ -366,7 +400,7 @@ def make_solver(
     """
     assert core is not None
     handed_over = core_model(law.task.model) if model is None else model
-    return core.Solver(handed_over, core_config(law, method, solver, space, dt, bounds))
+    return core.Solver(handed_over, **core_config(law, method, solver, space, dt, bounds))
 
 
 # ----------------------------------------------------------------------------------- Theorem 1

@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 
 from clik_pin import backend as backend_module
 from clik_pin import defaults
-from clik_pin.backend import BadInput, ModelChanged, check_covered
+from clik_pin.backend import BadInput, ModelChanged, check_covered, core_task, task_kinematics
 from clik_pin.backend import make_solver as make_core_solver
 from clik_pin.exceptions import ClikWarning, InvalidArgument
 from clik_pin.integrators import StepRecord
@@ -377,11 +377,11 @@ class ClikController:
 
     def value(self, q: npt.ArrayLike) -> NDArray[np.float64]:
         """Task value f(q), shape (value_size,)."""
-        return self.task.value(self.data, as_vector(q, "q", self.model.nq))
+        return task_kinematics(self.task, as_vector(q, "q", self.model.nq))[0]
 
     def error(self, q: npt.ArrayLike, x_d: Any) -> NDArray[np.float64]:
         """Task error x_d ⊖ f(q), shape (dim,); ``x_d`` in any form :meth:`step` takes."""
-        return self.task.error(task_value(x_d, self.task.value_size, "x_d"), self.value(q))
+        return np.asarray(core_task(self.task).error(task_value(x_d, self.task.value_size, "x_d"), self.value(q)))
 
 
 # ---------------------------------------------------------------------------------- engines

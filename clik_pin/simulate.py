@@ -23,7 +23,7 @@ import pinocchio as pin
 
 from clik_pin import defaults
 from clik_pin._version import __version__
-from clik_pin.backend import check_covered, simulate_core
+from clik_pin.backend import check_covered, simulate_core, task_kinematics
 from clik_pin.exceptions import ClikError, InvalidArgument, SingularJacobian
 from clik_pin.integrators import StepRecord
 from clik_pin.integrators.base import ImplicitSolver
@@ -197,7 +197,7 @@ def prepare_run(
     else:
         q0 = as_vector(q0, "q0", loaded.model.nq)
     if not isinstance(path, DesiredPath):  # a target: the geodesic to it from where θ[0] puts the frame
-        start = task_obj.value(loaded.model.createData(), q0)
+        start = task_kinematics(task_obj, q0)[0]
         target = task_value(path, task_obj.value_size, "the target")
         path = geodesic(start, target, defaults.TARGET_STEPS, defaults.DT, ops=task_obj)
     stepper = make_stepper(task_obj, path, **spec.stepper_options())

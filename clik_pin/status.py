@@ -68,6 +68,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from clik_pin.backend import task_kinematics
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.limits import DEFAULT_MAX_SPEED, JointLimits, default_speed_limits  # noqa: F401 - re-exported
 from clik_pin.result import STATUSES
@@ -682,7 +683,7 @@ def _out_of_reach(
         return []
     origin, reach = bound
     goal = np.asarray(target[:3], dtype=float)
-    end = np.asarray(task.value(data, q[-1])[:3], dtype=float)
+    end = task_kinematics(task, q[-1])[0][:3]
     distance = float(np.linalg.norm(goal - origin))
     short = float(np.linalg.norm(goal - end))
     joint = task.model.names[int(task.model.frames[int(task.frame_id)].parentJoint)]

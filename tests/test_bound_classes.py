@@ -12,6 +12,7 @@ named).
 from __future__ import annotations
 
 import copy
+import gc
 import pickle
 
 import numpy as np
@@ -80,7 +81,12 @@ def test_tasks_inverses_and_objectives_are_the_cores_objects(panda):
     assert isinstance(MinimumNorm(), _core.InverseBase)
     assert isinstance(Posture(panda.model, PANDA_Q0), _core.ObjectiveBase)
     config = backend.core_config(distance_law(task, panda), get_method("ee"), None, PinocchioSpace(panda.model), 0.01)
-    assert config["task"] is task  # the object itself, not a wrapper of its methods
+    bound = config["task"]  # a _core.Task around the object itself, not a wrapper of its methods,
+    assert isinstance(bound, _core.Task) and task in gc.get_referents(bound)  # which the collector sees
+    x, jacobian = bound.kinematics(backend.core_model(panda.model), PANDA_Q0)  # called back
+    x_ref, jacobian_ref = task.kinematics(panda.model.createData(), PANDA_Q0)
+    np.testing.assert_array_equal(x, x_ref)
+    np.testing.assert_array_equal(jacobian, jacobian_ref)
 
 
 def distance_law(task, panda):
@@ -143,7 +149,7 @@ def test_newton_on_the_core_uses_the_distance_tasks_derivatives(panda):
     task = DistanceTask(panda.model, "panda_hand", CENTRE)
     law = distance_law(task, panda)
     config = backend.core_config(law, get_method("ie"), Newton(), PinocchioSpace(panda.model), 0.01)
-    solver = backend.core.Solver(backend.core_model(panda.model), config)
+    solver = backend.core.Solver(backend.core_model(panda.model), **config)
     x_d, dx_d = law.path.x_d[3], law.path.dx_d[3]
     exact = solver.law_velocity_jacobian(PANDA_Q0, x_d, dx_d, True)
     step = 1e-6

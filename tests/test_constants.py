@@ -23,8 +23,8 @@ TWINS = [
     ("solvers.hpp", "ROUND_OFF_ALTERATION", "clik_pin.integrators.fixed_point", "ROUND_OFF_ALTERATION"),
     ("solvers.hpp", "ROUND_OFF_ALTERATION", "clik_pin.integrators.newton", "ROUND_OFF_STEP"),
     ("solvers.hpp", "CONVERGED_ALTERATION", "clik_pin.integrators.iteration", "CONVERGED_ALTERATION"),
-    ("solvers.hpp", "DEFAULT_NEWTON_TOL", "clik_pin.integrators.newton", "DEFAULT_TOL"),
-    ("solvers.hpp", "DEFAULT_NEWTON_CAP", "clik_pin.integrators.newton", "DEFAULT_NEWTON_CAP"),
+    ("implicit_solvers.hpp", "DEFAULT_NEWTON_TOL", "clik_pin.integrators.newton", "DEFAULT_TOL"),
+    ("implicit_solvers.hpp", "DEFAULT_NEWTON_CAP", "clik_pin.integrators.newton", "DEFAULT_NEWTON_CAP"),
     ("solvers.hpp", "MAX_HALVINGS", "clik_pin.integrators.newton", "MAX_HALVINGS"),
     ("saturation.hpp", "BOX_SLACK", "clik_pin.saturation", "BOX_SLACK"),
     ("saturated.hpp", "CLIP_TOLERANCE", "clik_pin.saturated", "CLIP_TOLERANCE"),
@@ -41,8 +41,7 @@ TWINS = [
 MEMBER_TWINS = [
     ("simulate.hpp", "max_error", "clik_pin.stops", "MAX_ERROR"),
     ("simulate.hpp", "max_configuration", "clik_pin.stops", "MAX_CONFIGURATION"),
-    ("integrator.hpp", "cap", "clik_pin.integrators.iteration", "DEFAULT_CAP"),
-    ("config.hpp", "cap", "clik_pin.integrators.iteration", "DEFAULT_CAP"),
+    ("implicit_solvers.hpp", "cap", "clik_pin.integrators.iteration", "DEFAULT_CAP"),
     ("config.hpp", "rotation_tolerance", "clik_pin.poses", "ROTATION_TOLERANCE"),
 ]
 #: constexprs of the core with no Python twin, and why.

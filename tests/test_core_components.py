@@ -21,10 +21,21 @@ from test_core_properties import JOINTS, serial_arm
 
 import clik_pin
 from clik_pin import backend, tasks
-from clik_pin.integrators import PinocchioSpace, get_method
-from clik_pin.inverse import DampedLeastSquares, JointCentering, MinimumNorm, Posture, SingularityRobust, TaskPriority
+from clik_pin.integrators import FixedPoint, IterationRule, Newton, PinocchioSpace, QuasiNewton, get_method
+from clik_pin.integrators.newton import newton_budget
+from clik_pin.inverse import (
+    DampedLeastSquares,
+    JointCentering,
+    MinimumNorm,
+    Posture,
+    SingularityRobust,
+    StackInverse,
+    TaskPriority,
+)
 from clik_pin.law import ClikLaw
+from clik_pin.limits import JointLimits, LimitedSpace
 from clik_pin.paths import DesiredPath
+from clik_pin.saturation import VelocityBounds
 from clik_pin.tasks import make_task
 
 REFERENCE_TOL = 1e-12  # the same operations in C++ and numpy: round-off only
@@ -177,6 +188,49 @@ def test_each_bound_task_kind_against_the_reference_and_finite_differences(robot
                 core_model, pin.neutral(model))
 
 
+def test_the_bound_task_masks_and_stacks_as_the_reference():
+    """``_core.Task``, what a solver runs (``backend.core_task``): a masked pose and a stack of a
+    masked position, an orientation and the centre of mass on panda, against the plain
+    ``MaskedTask`` and ``TaskStack`` to 1e-12 (f, J, ⊖, ⊕, E = ∂e/∂θ, ∂J/∂θ_i), J and E against
+    finite differences; the masked pose refuses E as the reference does, and a task refuses a
+    model of another size."""
+    model = panda_model()
+    masked = make_task("pose", model, "panda_hand", mask=[1, 1, 1, 0, 0, 1])
+    stack = tasks.TaskStack([make_task("position", model, "panda_hand", mask=[1, 0, 1]),
+                             make_task("orientation", model, "panda_link6"), tasks.CenterOfMassTask(model)])
+    core_model = backend.core_model(model)
+    data = model.createData()
+    for task, stacked in ((masked, 0), (stack, 3)):
+        bound = backend.core_task(task)
+        assert (bound.dim, bound.value_size, bound.nv, bound.stack_size) == (task.dim, task.value_size, model.nv,
+                                                                              stacked)
+        for q in configurations(model):
+            x, jacobian = bound.kinematics(core_model, q)
+            x_ref, jacobian_ref = task.kinematics(data, q)
+            np.testing.assert_allclose(x, x_ref, rtol=0, atol=REFERENCE_TOL)
+            np.testing.assert_allclose(jacobian, jacobian_ref, rtol=0, atol=REFERENCE_TOL)
+            fd = tangent_fd(model, lambda qq, x0=x, b=bound: b.error(b.kinematics(core_model, qq)[0], x0), q)
+            np.testing.assert_allclose(jacobian, fd, rtol=0, atol=FD_TOL)
+            v = np.linspace(-0.2, 0.3, task.dim)
+            x_d = bound.integrate(x, v)
+            np.testing.assert_allclose(x_d, task.integrate(x_ref, v), rtol=0, atol=REFERENCE_TOL)
+            np.testing.assert_allclose(bound.error(x_d, x), task.error(x_d, x_ref), rtol=0, atol=REFERENCE_TOL)
+            if task is masked:  # a mask on a Lie group keeps no exact E (Newton refuses it, as the reference)
+                with pytest.raises(clik_pin.InvalidArgument, match="masked task needs the full inner Jacobian"):
+                    bound.error_jacobian(core_model, q, x_d)
+            else:
+                error_jacobian = bound.error_jacobian(core_model, q, x_d)
+                np.testing.assert_allclose(error_jacobian, task.error_jacobian(x_d, x_ref, jacobian_ref), rtol=0,
+                                           atol=REFERENCE_TOL)
+                fd = tangent_fd(model, lambda qq, x_d=x_d, b=bound: b.error(x_d, b.kinematics(core_model, qq)[0]), q)
+                np.testing.assert_allclose(error_jacobian, fd, rtol=0, atol=FD_TOL)
+            np.testing.assert_allclose(np.array(bound.jacobian_derivatives(core_model, q)),
+                                       task.jacobian_derivatives(data, q), rtol=0, atol=REFERENCE_TOL)
+    elbow = clik_pin.load_robot("elbow3r").model
+    with pytest.raises(clik_pin.InvalidArgument, match=r"built for a model with nv = 9, not 3"):
+        backend.core_task(masked).kinematics(backend.core_model(elbow), pin.neutral(elbow))
+
+
 @pytest.mark.parametrize("name", ["minimum-norm", "damped", "singularity-robust"])
 def test_each_bound_inverse_kind_against_the_reference(name):
     """The core's inverse kinds as bound classes (``_core.MinimumNorm``, …, what a solver is built
@@ -229,6 +283,72 @@ def test_each_bound_objective_against_the_reference(name):
         wrong.velocity(backend.core_model(panda_model()), np.zeros(9))
 
 
+def test_the_bound_joint_limits_carry_the_reference_limits_and_a_solver_checks_them():
+    """The joint limits a solver is built with (``_core.ClampLimits``, ``_core.SaturationLimits``:
+    ``backend.core_limits``) hold what the plain ``LimitedSpace`` and ``VelocityBounds`` hold; a
+    solver refuses limits of another model's sizes, and a run keeps one kind of limits, not both.
+    (What the clamp and the saturation do is held to the reference run by run in
+    tests/test_core_equality.py and tests/test_core_saturation.py.)"""
+    model = panda_model()
+    limits = JointLimits.from_model(model)
+    speeds = np.full(model.nv, 1.5)
+    space = LimitedSpace(PinocchioSpace(model), limits, velocity_limits=speeds, dt=0.01)
+    clamp = backend.core_limits(space, None)
+    assert type(clamp) is backend.core.ClampLimits
+    np.testing.assert_array_equal(clamp.lower, limits.lower)
+    np.testing.assert_array_equal(clamp.upper, limits.upper)
+    np.testing.assert_array_equal(clamp.max_step, space.max_step)
+    bounds = VelocityBounds(model, speeds)
+    saturation = backend.core_limits(PinocchioSpace(model), bounds)
+    assert type(saturation) is backend.core.SaturationLimits
+    assert (saturation.q_index, saturation.v_index) == (list(bounds.q_index), list(bounds.v_index))
+    for name in ("lower", "upper", "max_speed"):
+        np.testing.assert_array_equal(getattr(saturation, name), getattr(bounds, name))
+    assert backend.core_limits(PinocchioSpace(model), None) is None
+    with pytest.raises(clik_pin.InvalidArgument, match="either clamped or saturated, not both"):
+        backend.core_limits(space, bounds)
+    _, _, law, _ = build("panda", "position")
+    config = backend.core_config(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
+    core_model = backend.core_model(model)
+    with pytest.raises(clik_pin.InvalidArgument, match=r"joint limits must have shape \(nq,\)"):
+        backend.core.Solver(core_model, **{**config, "limits": backend.core.ClampLimits(np.zeros(3), np.ones(3),
+                                                                                   np.zeros(0))})
+    with pytest.raises(clik_pin.InvalidArgument, match="must index"):
+        backend.core.Solver(core_model, **{**config, "limits": backend.core.SaturationLimits(
+            [model.nq], [0], np.zeros(1), np.ones(1), np.full(model.nv, np.inf))})
+    with pytest.raises(clik_pin.InvalidArgument, match="limits are a clik_pin._core.ClampLimits, a SaturationLimits or None"):
+        backend.core.Solver(core_model, **{**config, "limits": "clamp"})
+
+
+@pytest.mark.parametrize("text", ["paper", "7", "tol:1e-9,cap:40"])
+def test_each_bound_iteration_rule_and_solver_against_the_reference(text):
+    """The core's iteration rule and implicit solvers as bound classes (``_core.IterationRule``,
+    ``_core.FixedPoint``, ``_core.Newton``, ``_core.QuasiNewton``: what a solver is built from,
+    ``backend.core_solver``): Algorithm 1's budget (eq. 52 for the paper's rule) and a Newton
+    solve's cap and tolerance against the plain classes, and bad arguments refused."""
+    rule = IterationRule.parse(text)
+    bound = backend.core_rule(rule)
+    for alpha in (0.0, 0.3, 2.5, 9.6, 19.9):
+        assert bound.budget(alpha) == rule.budget(alpha)
+    assert bound.newton_budget() == newton_budget(rule)
+    fixed_point = backend.core_solver(FixedPoint(rule))
+    assert type(fixed_point) is backend.core.FixedPoint and fixed_point.rule.budget(3.0) == rule.budget(3.0)
+    newton = backend.core_solver(Newton(rule, guess="predictor", residual="task"))
+    assert (type(newton), newton.exact, newton.guess, newton.residual) == (backend.core.Newton, True, "predictor", "task")
+    assert (newton.cap, newton.tol) == newton_budget(rule)
+    quasi = backend.core_solver(QuasiNewton(rule))
+    assert (type(quasi), quasi.exact, quasi.guess, quasi.residual) == (backend.core.QuasiNewton, False, "current", "joint")
+    assert isinstance(quasi, backend.core.ImplicitSolver) and backend.core_solver(None) is None
+    with pytest.raises(clik_pin.InvalidArgument, match="too many iterations per step"):
+        backend.core.IterationRule.from_paper().budget(1e12)
+    with pytest.raises(clik_pin.InvalidArgument, match="unknown Newton guess 'sideways'"):
+        backend.core.Newton(bound, guess="sideways")
+    with pytest.raises(clik_pin.InvalidArgument, match="unknown residual space 'cartesian'"):
+        backend.core.Newton(bound, residual="cartesian")
+    with pytest.raises(clik_pin.InvalidArgument, match="iteration count must be at least 1"):
+        backend.core.IterationRule.fixed(0)
+
+
 @pytest.mark.parametrize(("robot", "kind"), [case for case in CASES if case[1] in ("position", "orientation", "pose")])
 def test_task_error_jacobian_and_jacobian_derivatives(robot, kind):
     """E = ∂e/∂θ at fixed x_d (Newton's eq. 26) and ∂J/∂θ_i (Theorem 1's ν, eq. 16)."""
@@ -261,14 +381,19 @@ def inverses(model):
 @pytest.mark.parametrize("name", ["minimum-norm", "damped", "singularity-robust", "task-priority posture",
                                   "task-priority centring"])
 def test_each_inverse_against_the_reference_and_its_closed_form(name):
+    """J# as the law applies it (``_core.Inverse``: ``backend.core_law_inverse``), with task
+    priority's objective, against the reference and the closed forms."""
     model = panda_model()
+    core_model = backend.core_model(model)
     for kind in ("position", "pose"):
         inverse = inverses(model)[name]
         _, task, _, solver = build("panda", kind, inverse=inverse)
+        bound = backend.core_law_inverse(inverse)
         for q in configurations(model, task):
             _, jacobian = solver.task_kinematics(q)
             t = np.linspace(-0.3, 0.4, task.dim)
-            core = solver.inverse_apply(jacobian, t, q)
+            core = bound.apply(core_model, jacobian, t, q)
+            np.testing.assert_array_equal(core, solver.inverse_apply(jacobian, t, q))  # what the solver runs
             np.testing.assert_allclose(core, inverse.apply_at(jacobian, t, q), rtol=REFERENCE_TOL, atol=REFERENCE_TOL)
             pinv = np.linalg.pinv(jacobian)
             z = np.zeros(model.nv)
@@ -282,6 +407,30 @@ def test_each_inverse_against_the_reference_and_its_closed_form(name):
                 np.testing.assert_allclose(core, expected, rtol=0, atol=1e-9)
             if name in ("minimum-norm", "task-priority posture"):  # the exact inverses follow the task
                 np.testing.assert_allclose(jacobian @ core, t, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("levels", [(6,), (3, 3), (2, 3, 1)])
+@pytest.mark.parametrize("weighted", [False, True])
+def test_the_bound_stack_inverse_against_the_reference(levels, weighted):
+    """A stack's J# (``_core.Inverse`` with row weights √w and priority levels) against the plain
+    ``StackInverse`` to 1e-12 on random 6×9 Jacobians (σ_min/σ_max down to 1e-2), and the strict
+    priority it promises: with an exact first level, J₁·Δθ = t₁."""
+    rng = np.random.default_rng(3)
+    model = panda_model()
+    core_model = backend.core_model(model)
+    row_scale = rng.uniform(0.5, 2.0, 6) if weighted else None
+    reference = StackInverse(MinimumNorm(), levels, row_scale)
+    bound = backend.core_law_inverse(reference)
+    for smallest in (1.0, 1e-1, 1e-2):
+        u, _ = np.linalg.qr(rng.standard_normal((6, 6)))
+        v, _ = np.linalg.qr(rng.standard_normal((9, 6)))
+        jacobian = (u * np.geomspace(1.0, smallest, 6)) @ v.T
+        t = rng.standard_normal(6)
+        q = pin.neutral(model)
+        core = bound.apply(core_model, jacobian, t, q)
+        np.testing.assert_allclose(core, reference.apply(jacobian, t), rtol=0, atol=REFERENCE_TOL / smallest)
+        first = levels[0]
+        np.testing.assert_allclose(jacobian[:first] @ core, t[:first], rtol=0, atol=1e-9 / smallest)
 
 
 @pytest.mark.parametrize(("robot", "kind"), [case for case in CASES if case[1] in ("position", "orientation", "pose")])

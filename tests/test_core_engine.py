@@ -203,19 +203,32 @@ def test_the_core_rejects_bad_configurations_without_aborting(elbow):
     core_model = backend.core_model(elbow.model)
     law = ClikLaw(make_task("position", elbow.model, "ee"), elbow_line(elbow), 1.0)
     config = backend.core_config(law, get_method("ee"), None, PinocchioSpace(elbow.model), 0.05)
+    core = backend.core
     with pytest.raises(clik_pin.InvalidArgument, match=r"frame id 999 is not in the model"):
-        backend.core.Solver(core_model, {**config, "task": backend.core.PositionTask(999)})
+        core.Solver(core_model, **{**config, "task": core.Task(core.PositionTask(999), [], 3)})
     with pytest.raises(clik_pin.InvalidArgument, match=r"reference frame id 99 is not in the model"):
-        backend.core.Solver(core_model, {**config, "task": backend.core.RelativePoseTask(1, 99)})
-    with pytest.raises(clik_pin.InvalidArgument, match=r"not a clik_pin.tasks.Task"):
-        backend.core.Solver(core_model, {**config, "task": "cartwheel"})
+        core.Solver(core_model, **{**config, "task": core.Task(core.RelativePoseTask(1, 99), [], 3)})
+    with pytest.raises(clik_pin.InvalidArgument, match=r"built for a model with nv = 9, not 3"):
+        core.Solver(core_model, **{**config, "task": core.Task(core.PositionTask(1), [], 9)})
+    with pytest.raises(TypeError, match=r"incompatible function arguments"):  # nanobind's, naming the types
+        core.Solver(core_model, **{**config, "task": "cartwheel"})
+    with pytest.raises(clik_pin.InvalidArgument, match=r"cover its 3 rows"):
+        core.Solver(core_model, **{**config, "inverse": core.Inverse(core.MinimumNorm(), row_scale=np.ones(2))})
+    with pytest.raises(clik_pin.InvalidArgument, match=r"row weights must be finite and > 0"):
+        core.Inverse(core.MinimumNorm(), row_scale=np.array([1.0, 0.0, 1.0]))
+    with pytest.raises(clik_pin.InvalidArgument, match=r"a priority level needs at least one row"):
+        core.Inverse(core.MinimumNorm(), level_sizes=[3, 0])
+    with pytest.raises(clik_pin.InvalidArgument, match=r"implicit solver is a clik_pin._core.FixedPoint"):
+        core.Solver(core_model, **{**config, "solver": "newton"})
     with pytest.raises(clik_pin.InvalidArgument, match=r"mask row 3 is not a row of the position task"):
-        backend.core.Solver(core_model, {**config, "rows": [0, 3]})
-    with pytest.raises(clik_pin.InvalidArgument, match=r"lacks 'alpha'"):
-        backend.core.Solver(core_model, {key: value for key, value in config.items() if key != "alpha"})
+        core.Task(core.PositionTask(1), [0, 3], 3)
+    with pytest.raises(clik_pin.InvalidArgument, match=r"a stack's tasks must be built for the same model"):
+        core.Task.stack([core.Task(core.PositionTask(1), [], 3), core.Task(core.PositionTask(1), [], 9)], 3)
+    with pytest.raises(TypeError, match=r"incompatible function arguments"):
+        backend.core.Solver(core_model, **{key: value for key, value in config.items() if key != "alpha"})
     with pytest.raises(clik_pin.InvalidArgument, match=r"cannot read this model"):
         backend.core.Model("22 serialization::archive 20 garbage")
-    solver = backend.core.Solver(core_model, config)
+    solver = backend.core.Solver(core_model, **config)
     path = elbow_line(elbow)
     with pytest.raises(backend.core.BadInput):
         solver.run(np.zeros(2), path.x_d, path.dx_d, 1e6, 1e6)

@@ -30,6 +30,7 @@ from typing import Any, ClassVar, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from clik_pin.backend import task_kinematics
 from clik_pin.exceptions import ClikError, InvalidArgument
 from clik_pin.integrators import IterationRule, get_method
 from clik_pin.study.sweep import Schema, number_key
@@ -173,7 +174,7 @@ def build_problem(problem: Problem) -> Built:
         path = straight_line(start, displacement, problem.steps, problem.dt, velocity_per_step=per_step)
     else:
         kind = (task.task if isinstance(task, MaskedTask) else task).kind
-        x0 = task.value(robot.model.createData(), q0)
+        x0 = task_kinematics(task, q0)[0]
         if problem.target_pose is not None:
             target = pose_target(kind, problem.target_pose)
         else:
@@ -203,7 +204,7 @@ def _build_stack_problem(problem: Problem) -> Built:
     else:
         q0 = start_configuration(robot)
     check_run_size(problem.steps, robot.model.nq, stack.value_size + stack.dim)
-    start = stack.value(robot.model.createData(), q0)
+    start = task_kinematics(stack, q0)[0]
     path = geodesic(start, stack_target(stack, task_file.tasks, start), problem.steps, problem.dt, ops=stack,
                     scaling=problem.scaling)
     return Built(robot=robot, task=stack, path=path, q0=q0)

@@ -342,14 +342,41 @@ struct HeldSolver : Solver {
       : Solver(model, config), held(std::move(objects)) {}
 };
 
-int solver_traverse(PyObject* self, visitproc visit, void* arg) {
+// tp_traverse of a bound type whose C++ object keeps Python objects in `held`.
+template <typename Holder>
+int held_traverse(PyObject* self, visitproc visit, void* arg) {
   Py_VISIT(Py_TYPE(self));
   if (!nb::inst_ready(self)) return 0;  // between __new__ and a finished __init__
-  for (const nb::object& object : nb::inst_ptr<HeldSolver>(self)->held) Py_VISIT(object.ptr());
+  for (const nb::object& object : nb::inst_ptr<Holder>(self)->held) Py_VISIT(object.ptr());
   return 0;
 }
 
-PyType_Slot solver_slots[] = {{Py_tp_traverse, reinterpret_cast<void*>(solver_traverse)}, {0, nullptr}};
+PyType_Slot solver_slots[] = {{Py_tp_traverse, reinterpret_cast<void*>(held_traverse<HeldSolver>)}, {0, nullptr}};
+
+// A task as Python holds it (clik_pin._core.Task): one kind, masked, or a stack, with the Python
+// objects whose C++ parts it uses (bound kinds, a user's tasks), visited by its tp_traverse as
+// a solver's are. A solver built on it runs on a copy and holds the same objects.
+struct BoundTask {
+  Task task;
+  HeldObjects held;
+};
+
+PyType_Slot task_slots[] = {{Py_tp_traverse, reinterpret_cast<void*>(held_traverse<BoundTask>)}, {0, nullptr}};
+
+// J# as the law applies it, as Python holds it (clik_pin._core.Inverse): with the Python objects
+// of its primary inverse and objective (bound kinds, or a user's, called back).
+struct BoundInverse {
+  Inverse inverse;
+  HeldObjects held;
+};
+
+PyType_Slot inverse_slots[] = {{Py_tp_traverse, reinterpret_cast<void*>(held_traverse<BoundInverse>)}, {0, nullptr}};
+
+// InvalidArgument unless `task` runs on `model` and q is one of its configurations.
+void checked_configuration(const Task& task, const CoreModel& model, const Vector& q) {
+  task.check(*model.model);
+  if (q.size() != model.nq()) throw InvalidArgument("q must have shape (" + std::to_string(model.nq()) + ",)");
+}
 
 // A Python callable told of each step of a run: `function(k, q, iterations, alteration, ratio,
 // converged, evaluations, residual)`, with the GIL; what it raises ends the run.
@@ -380,88 +407,30 @@ void checked_values(const TaskFunction& task, std::initializer_list<const Vector
                             std::to_string(task.value_size()) + ",)");
 }
 
-template <typename T>
-T item(const nb::dict& config, const char* key) {
-  if (!config.contains(key)) throw InvalidArgument(std::string("core configuration lacks '") + key + "'");
-  try {
-    return nb::cast<T>(config[key]);
-  } catch (const nb::cast_error&) {
-    throw InvalidArgument(std::string("core configuration: '") + key + "' has the wrong type");
-  }
-}
-
-// One task's keys of clik_pin.backend's configuration (backend.task_config) into `out`: "task",
-// a bound kind (clik_pin._core.TaskFunction) or the user's clik_pin.tasks.Task, called back.
-void read_task(const nb::dict& config, TaskConfig& out, HeldObjects& keep) {
-  out.rows = item<std::vector<long>>(config, "rows");
-  const nb::object task = item<nb::object>(config, "task");
-  if (nb::isinstance<TaskFunction>(task)) {  // a built-in kind, bound below
-    out.function = held<const TaskFunction>(task, "clik_pin._core task", keep);
-    return;
-  }
-  if (!out.rows.empty()) throw InvalidArgument("an external task takes no mask");
-  std::shared_ptr<ExternalTask> external = held<ExternalTask>(task, "clik_pin.tasks.Task", keep);
-  external->on_own_group = item<bool>(config, "external_own_group");
-  external->gives_derivatives = item<bool>(config, "external_derivatives");
-  const long size = item<long>(config, "external_size"), values = item<long>(config, "external_value_size");
-  out.function = external_task_function(std::move(external), values ? values : size, size);
-}
-
-// clik_pin.backend.core_config's dict as the typed SolverConfig (config.hpp).
-SolverConfig config_from_dict(const nb::dict& config, HeldObjects& keep) {
+// A solver's typed configuration (config.hpp) from the bound objects clik_pin.backend.core_config
+// gives; the Python objects they use go into `keep`, which the solver holds.
+SolverConfig solver_config(const BoundTask& task, const BoundInverse& inverse, double alpha, const Method& method,
+                           double dt, const ImplicitSolver* solver, const nb::object& solver_object,
+                           const nb::object& limits, double rotation_tolerance, HeldObjects& keep) {
   SolverConfig out;
-  if (config.contains("members")) {  // a stack
-    out.rows = item<std::vector<long>>(config, "rows");
-    for (nb::handle member : item<nb::list>(config, "members"))
-      read_task(nb::cast<nb::dict>(member), out.members.emplace_back(), keep);
-  } else {
-    read_task(config, out, keep);
+  out.task = std::make_shared<const Task>(task.task);
+  keep.insert(keep.end(), task.held.begin(), task.held.end());
+  out.inverse = std::make_shared<const Inverse>(inverse.inverse);
+  keep.insert(keep.end(), inverse.held.begin(), inverse.held.end());
+  out.alpha = alpha;
+  out.method = method;
+  out.dt = dt;
+  if (solver != nullptr) {
+    keep.push_back(solver_object);
+    out.solver = std::shared_ptr<const ImplicitSolver>(solver, [](const ImplicitSolver*) {});
   }
-  if (config.contains("row_scale")) out.row_scale = item<Vector>(config, "row_scale");
-  if (config.contains("level_sizes")) out.level_sizes = item<std::vector<long>>(config, "level_sizes");
-  if (config.contains("level_threshold")) out.level_threshold = item<double>(config, "level_threshold");
-  if (config.contains("level_max_damping")) out.level_max_damping = item<double>(config, "level_max_damping");
-  const nb::object inverse = item<nb::object>(config, "inverse");
-  if (nb::isinstance<GeneralizedInverse>(inverse)) {  // a built-in kind, bound below
-    out.inverse = held<GeneralizedInverse>(inverse, "clik_pin._core inverse", keep);
-  } else {  // the user's, called back through its trampoline
-    std::shared_ptr<ExternalInverse> external = held<ExternalInverse>(inverse, "clik_pin.inverse.GeneralizedInverse", keep);
-    external->at_configuration = item<bool>(config, "external_inverse_at");
-    out.inverse = std::make_shared<UserInverse>(std::move(external));
-  }
-  const nb::object objective = item<nb::object>(config, "objective");
-  if (nb::isinstance<NullSpaceObjective>(objective)) {  // a built-in one, bound below
-    out.objective = held<NullSpaceObjective>(objective, "clik_pin._core objective", keep);
-  } else if (!objective.is_none()) {  // the user's, called back through its trampoline
-    out.objective = std::make_shared<UserObjective>(
-        held<ExternalObjective>(objective, "clik_pin.inverse.NullSpaceObjective", keep));
-  }
-  if (config.contains("rotation_tolerance")) out.rotation_tolerance = item<double>(config, "rotation_tolerance");
-  out.alpha = item<double>(config, "alpha");
-  out.weight = item<double>(config, "weight");
-  out.implicit = item<bool>(config, "implicit");
-  out.dt = item<double>(config, "dt");
-  out.solver = item<std::string>(config, "solver");
-  out.paper = item<bool>(config, "paper");
-  out.count = item<int>(config, "count");
-  out.tol = item<double>(config, "tol");
-  out.cap = item<int>(config, "cap");
-  if (out.solver == "newton" || out.solver == "quasi-newton") {
-    out.guess = item<std::string>(config, "guess");
-    out.residual = item<std::string>(config, "residual");
-    out.newton_cap = item<int>(config, "newton_cap");
-    out.newton_tol = item<double>(config, "newton_tol");
-  }
-  if (config.contains("lower"))
-    out.clamp = ClampConfig{item<Vector>(config, "lower"), item<Vector>(config, "upper"),
-                            item<Vector>(config, "max_step")};
-  if (config.contains("saturation")) {
-    const nb::dict saturation = item<nb::dict>(config, "saturation");
-    out.saturation = SaturationConfig{item<std::vector<long>>(saturation, "q_index"),
-                                      item<std::vector<long>>(saturation, "v_index"),
-                                      item<Vector>(saturation, "lower"), item<Vector>(saturation, "upper"),
-                                      item<Vector>(saturation, "max_speed")};
-  }
+  if (nb::isinstance<ClampLimits>(limits))
+    out.clamp = nb::cast<ClampLimits>(limits);
+  else if (nb::isinstance<SaturationLimits>(limits))
+    out.saturation = nb::cast<SaturationLimits>(limits);
+  else if (!limits.is_none())
+    throw InvalidArgument("a solver's limits are a clik_pin._core.ClampLimits, a SaturationLimits or None");
+  out.rotation_tolerance = rotation_tolerance;
   return out;
 }
 
@@ -578,6 +547,247 @@ NB_MODULE(_core, m) {
             return posture.velocity(*model.model, q);
           },
           "model"_a, "q"_a, "z(θ), (nv,), on `model` (a clik_pin._core.Model).");
+
+  // J# of eq. (9) as the law applies it (inverse.hpp's Inverse): one primary inverse (a bound kind
+  // or the user's), a stack's row weights √w and priority levels, task priority's objective z(θ);
+  // clik_pin.backend.core_law_inverse builds one from clik_pin.inverse's plain classes.
+  nb::class_<BoundInverse>(m, "Inverse", nb::type_slots(inverse_slots),
+                           "J# as the law applies it: a primary inverse, a stack's weights and levels, an objective.")
+      .def(
+          "__init__",
+          [](BoundInverse* self, const nb::object& primary, const nb::object& objective, const Vector& row_scale,
+             const std::vector<long>& level_sizes, double level_threshold, double level_max_damping,
+             bool user_apply_at) {
+            HeldObjects keep;
+            Inverse inverse;
+            if (nb::isinstance<GeneralizedInverse>(primary)) {  // a built-in kind
+              inverse.primary = held<GeneralizedInverse>(primary, "clik_pin._core inverse", keep);
+            } else {  // the user's, called back through its trampoline
+              std::shared_ptr<ExternalInverse> external =
+                  held<ExternalInverse>(primary, "clik_pin.inverse.GeneralizedInverse", keep);
+              external->at_configuration = user_apply_at;
+              inverse.primary = std::make_shared<UserInverse>(std::move(external));
+            }
+            if (nb::isinstance<NullSpaceObjective>(objective))  // a built-in one
+              inverse.objective = held<NullSpaceObjective>(objective, "clik_pin._core objective", keep);
+            else if (!objective.is_none())  // the user's, called back
+              inverse.objective = std::make_shared<UserObjective>(
+                  held<ExternalObjective>(objective, "clik_pin.inverse.NullSpaceObjective", keep));
+            for (long size : level_sizes) {
+              if (size < 1) throw InvalidArgument("a priority level needs at least one row");
+              inverse.level_sizes.push_back(size);
+            }
+            if (!(row_scale.array() > 0.0).all() || !all_finite(row_scale))
+              throw InvalidArgument("a stack's row weights must be finite and > 0");
+            inverse.row_scale = row_scale;
+            inverse.level_threshold = level_threshold;
+            inverse.level_damping = level_max_damping;
+            new (self) BoundInverse{std::move(inverse), std::move(keep)};
+          },
+          "primary"_a, "objective"_a = nb::none(), "row_scale"_a = Vector(), "level_sizes"_a = std::vector<long>(),
+          "level_threshold"_a = 0.05, "level_max_damping"_a = 0.05, "user_apply_at"_a = false,
+          "`primary` (a clik_pin._core.GeneralizedInverse, or the user's clik_pin.inverse.GeneralizedInverse, "
+          "whose apply_at(J, t, q) is called when `user_apply_at`); task priority's `objective`; a stack's "
+          "row weights √w (empty: all 1) and priority levels (rows per level, highest first; lower levels "
+          "singularity-robust with `level_threshold` and `level_max_damping`).")
+      .def(
+          "apply",
+          [](const BoundInverse& self, const CoreModel& model, const Matrix& jacobian, const Vector& task_vector,
+             const Vector& q) {
+            if (jacobian.rows() != task_vector.size() || jacobian.cols() != model.nv() || q.size() != model.nq())
+              throw InvalidArgument("apply needs J (m, nv), t (m,) and q (nq,) of the model");
+            if (self.inverse.objective) self.inverse.objective->check(*model.model);
+            return self.inverse.apply_at(*model.model, jacobian, task_vector, q);
+          },
+          "model"_a, "jacobian"_a, "task_vector"_a, "q"_a,
+          "Δθ = J#·t at q, (nv,), with task priority's (I − J#J)·z(θ), eq. (9).");
+
+  // A task as the law sees it (tasks.hpp's Task): one kind masked to some of its rows, a user's
+  // task, or a stack of such tasks, for the models of tangent dimension nv; what a solver is
+  // built on (clik_pin.backend.core_task builds one from clik_pin.tasks' classes), with the
+  // component methods of a kind.
+  nb::class_<BoundTask>(m, "Task", nb::type_slots(task_slots),
+                        "A task as the law sees it: one kind, masked to some rows, a user's task, or a stack.")
+      .def(
+          "__init__",
+          [](BoundTask* self, const nb::object& function, const std::vector<long>& rows, int nv) {
+            HeldObjects keep;
+            std::shared_ptr<const TaskFunction> kind = held<TaskFunction>(function, "clik_pin._core task kind", keep);
+            const std::vector<Eigen::Index> mask(rows.begin(), rows.end());
+            new (self) BoundTask{Task(kind, mask, nv, std::string(kind->kind()) + " task"), std::move(keep)};
+          },
+          "function"_a, "rows"_a, "nv"_a,
+          "The kind `function` (a clik_pin._core.TaskFunction) masked to `rows` of its error (empty: all).")
+      .def_static(
+          "user",
+          [](const nb::object& task, long value_size, long dim, bool own_group, bool derivatives, int nv) {
+            HeldObjects keep;
+            std::shared_ptr<ExternalTask> external = held<ExternalTask>(task, "clik_pin.tasks.Task", keep);
+            external->on_own_group = own_group;
+            external->gives_derivatives = derivatives;
+            return BoundTask{Task(external_task_function(std::move(external), value_size, dim), {}, nv),
+                             std::move(keep)};
+          },
+          "task"_a, "value_size"_a, "dim"_a, "own_group"_a, "derivatives"_a, "nv"_a,
+          "A user's clik_pin.tasks.Task, called back: f and J, and on a group of its own (own_group) "
+          "its error, integrate and error_jacobian; its jacobian_derivatives when it gives them.")
+      .def_static(
+          "stack",
+          [](const nb::list& tasks, int nv) {
+            std::vector<Task> members;
+            HeldObjects keep;
+            for (nb::handle member : tasks) {
+              const BoundTask* bound = nullptr;
+              if (!nb::try_cast<const BoundTask*>(member, bound) || bound == nullptr)
+                throw InvalidArgument("a stack's tasks must be clik_pin._core.Task objects");
+              members.push_back(bound->task);
+              keep.insert(keep.end(), bound->held.begin(), bound->held.end());
+            }
+            return BoundTask{Task(std::move(members), nv), std::move(keep)};
+          },
+          "tasks"_a, "nv"_a, "The stack f = (f₁, …, f_m), J = (J₁; …; J_m) of `tasks`, in row order.")
+      .def_prop_ro("dim", [](const BoundTask& t) { return static_cast<long>(t.task.dim()); }, "Entries of e.")
+      .def_prop_ro("value_size", [](const BoundTask& t) { return static_cast<long>(t.task.value_size); })
+      .def_prop_ro("nv", [](const BoundTask& t) { return t.task.nv; })
+      .def_prop_ro("stack_size", [](const BoundTask& t) { return static_cast<long>(t.task.members.size()); },
+                   "How many tasks it stacks (0: one kind).")
+      .def_prop_ro("rows", [](const BoundTask& t) { return t.task.rows; }, "The kept rows of the kind's error.")
+      .def(
+          "kinematics",
+          [](BoundTask& self, const CoreModel& model, const Vector& q) {
+            checked_configuration(self.task, model, q);
+            Data data(*model.model);
+            Vector x;
+            Matrix jacobian;
+            self.task.kinematics(*model.model, data, q, x, jacobian);
+            return std::make_pair(x, jacobian);
+          },
+          "model"_a, "q"_a, "(x, J): f(q), (value_size,), and J(q), (dim, nv).")
+      .def(
+          "error",
+          [](const BoundTask& self, const Vector& x_d, const Vector& x) {
+            if (x_d.size() != self.task.value_size || x.size() != self.task.value_size)
+              throw InvalidArgument("a task value must have shape (" + std::to_string(self.task.value_size) + ",)");
+            return self.task.error(x_d, x);
+          },
+          "x_d"_a, "x"_a, "e = x_d ⊖ x, (dim,) (eq. 8).")
+      .def(
+          "integrate",
+          [](const BoundTask& self, const Vector& x, const Vector& v) {
+            if (x.size() != self.task.value_size || v.size() != self.task.dim())
+              throw InvalidArgument("x must have shape (" + std::to_string(self.task.value_size) + ",) and v (" +
+                                    std::to_string(self.task.dim()) + ",)");
+            return self.task.integrate(x, v);
+          },
+          "x"_a, "v"_a, "x ⊕ v, (value_size,).")
+      .def(
+          "error_jacobian",
+          [](BoundTask& self, const CoreModel& model, const Vector& q, const Vector& x_d) {
+            checked_configuration(self.task, model, q);
+            if (x_d.size() != self.task.value_size)
+              throw InvalidArgument("x_d must have shape (" + std::to_string(self.task.value_size) + ",)");
+            Data data(*model.model);
+            Vector x;
+            Matrix jacobian;
+            self.task.kinematics(*model.model, data, q, x, jacobian);  // a mask's E needs the whole J at q
+            return self.task.error_jacobian(x_d, x, jacobian);
+          },
+          "model"_a, "q"_a, "x_d"_a, "E = ∂e/∂θ of e(θ) = x_d ⊖ f(θ) at q, (dim, nv).")
+      .def(
+          "jacobian_derivatives",
+          [](const BoundTask& self, const CoreModel& model, const Vector& q) {
+            checked_configuration(self.task, model, q);
+            Data data(*model.model);
+            return self.task.jacobian_derivatives(*model.model, data, q);
+          },
+          "model"_a, "q"_a, "∂J/∂θ_i for each tangent direction i: nv arrays of (dim, nv).");
+
+  // The joint limits a solver keeps (config.hpp): clamped after each ⊕, or saturated (SNS) inside
+  // every step; clik_pin.backend builds them from clik_pin.limits.LimitedSpace and
+  // clik_pin.saturation.VelocityBounds. A solver checks their sizes against its model once.
+  nb::class_<ClampLimits>(m, "ClampLimits", "Joint limits clamped after each ⊕, with a velocity limit per step.")
+      .def(nb::init<Vector, Vector, Vector>(), "lower"_a, "upper"_a, "max_step"_a,
+           "θ_min, θ_max (nq,), ∓inf where unbounded; the velocity limits · T_s (nv,), or empty for none.")
+      .def_ro("lower", &ClampLimits::lower)
+      .def_ro("upper", &ClampLimits::upper)
+      .def_ro("max_step", &ClampLimits::max_step);
+  nb::class_<SaturationLimits>(m, "SaturationLimits", "Joint limits kept as constraints of the step (SNS).")
+      .def(nb::init<std::vector<long>, std::vector<long>, Vector, Vector, Vector>(), "q_index"_a, "v_index"_a,
+           "lower"_a, "upper"_a, "max_speed"_a,
+           "The configuration and tangent index of each bounded coordinate, its θ_min and θ_max (b,), and "
+           "|θ̇| limits (nv,), inf where none.")
+      .def_ro("q_index", &SaturationLimits::q_index)
+      .def_ro("v_index", &SaturationLimits::v_index)
+      .def_ro("lower", &SaturationLimits::lower)
+      .def_ro("upper", &SaturationLimits::upper)
+      .def_ro("max_speed", &SaturationLimits::max_speed);
+
+  // The method's row of the weight table (11), the iteration rule of eq. (52) and the implicit
+  // solvers (implicit_solvers.hpp); clik_pin.backend builds them from clik_pin.integrators'
+  // plain classes of the same names.
+  nb::class_<Method>(m, "Method", "One row of the weight table (11): ϑ and whether Δθ[k+1] is solved for.")
+      .def(nb::init<double, bool>(), "weight"_a, "implicit"_a)
+      .def_ro("weight", &Method::weight, "ϑ ∈ [0, 1].")
+      .def_ro("implicit", &Method::implicit, "Whether Δθ[k+1] is solved for (Algorithm 1).");
+  nb::class_<IterationRule>(m, "IterationRule", "How many iterations an implicit step does.")
+      .def_static("from_paper", []() { return IterationRule(); }, "M = ⌊5(1+α)⌋, eq. (52).")
+      .def_static(
+          "fixed",
+          [](int count) {
+            if (count < 1) throw InvalidArgument("an iteration count must be at least 1");
+            return IterationRule{false, count, NaN};
+          },
+          "count"_a, "Exactly `count` iterations.")
+      .def_static(
+          "tolerance",
+          [](double tol, int cap) {
+            if (!(tol > 0.0) || !std::isfinite(tol) || cap < 1)
+              throw InvalidArgument("an iteration tolerance must be finite and > 0, its cap at least 1");
+            return IterationRule{false, 0, tol, cap};
+          },
+          "tol"_a, "cap"_a, "Until the alteration is at most `tol` [rad], at most `cap` times (step 4).")
+      .def_ro("paper", &IterationRule::paper)
+      .def_ro("count", &IterationRule::count, "The fixed count, 0 for none.")
+      .def_ro("tol", &IterationRule::tol, "The tolerance [rad], NaN for none.")
+      .def_ro("cap", &IterationRule::cap)
+      .def(
+          "budget",
+          [](const IterationRule& rule, double alpha) {
+            const auto [iterations, tol] = rule.budget(alpha);
+            return std::make_pair(iterations, std::isnan(tol) ? std::optional<double>() : std::optional<double>(tol));
+          },
+          "alpha"_a, "(max_iterations, tol or None) of Algorithm 1 at gain α [1/s].")
+      .def("newton_budget", &IterationRule::newton_budget, "(cap, tol [rad]) of a Newton-type solve.");
+  nb::class_<ImplicitSolver>(m, "ImplicitSolver", "A solver of the implicit equation of a step, eqs. (10)-(11).");
+  nb::class_<FixedPoint, ImplicitSolver>(m, "FixedPoint", "Algorithm 1: the fixed-point iteration of eqs. (14)-(15).")
+      .def(nb::init<IterationRule>(), "rule"_a)
+      .def_ro("rule", &FixedPoint::rule);
+  const auto guess_current = [](const std::string& guess) {
+    if (guess != "current" && guess != "predictor")
+      throw InvalidArgument("unknown Newton guess '" + guess + "'; use 'current' or 'predictor'");
+    return guess == "current";
+  };
+  nb::class_<Newton, ImplicitSolver>(m, "Newton", "Damped Newton iteration with the derivative of eq. (26).")
+      .def(
+          "__init__",
+          [guess_current](Newton* self, const IterationRule& rule, const std::string& guess, const std::string& residual) {
+            if (residual != "joint" && residual != "task")
+              throw InvalidArgument("unknown residual space '" + residual + "'; use 'joint' or 'task'");
+            new (self) Newton(rule, guess_current(guess), residual == "task");
+          },
+          "rule"_a, "guess"_a = "current", "residual"_a = "joint")
+      .def_ro("exact", &Newton::exact)
+      .def_ro("cap", &Newton::cap)
+      .def_ro("tol", &Newton::tol, "[rad] on ‖δ‖∞.")
+      .def_prop_ro("guess", [](const Newton& n) { return std::string(n.guess_current ? "current" : "predictor"); })
+      .def_prop_ro("residual", [](const Newton& n) { return std::string(n.task_residual ? "task" : "joint"); });
+  nb::class_<QuasiNewton, Newton>(m, "QuasiNewton", "Eq. (26) without its Hessian term: ∂Δθ/∂θ ≈ −αJ#J.")
+      .def(
+          "__init__",
+          [guess_current](QuasiNewton* self, const IterationRule& rule, const std::string& guess) {
+            new (self) QuasiNewton(rule, guess_current(guess));
+          },
+          "rule"_a, "guess"_a = "current");
 
   // The built-in task kinds (tasks.hpp), each with its component methods on a clik_pin._core.Model
   // (tests/test_core_components.py holds them to clik_pin.tasks' plain classes and to finite
@@ -746,12 +956,24 @@ NB_MODULE(_core, m) {
   nb::class_<HeldSolver, Solver>(m, "Solver", nb::type_slots(solver_slots), nb::is_weak_referenceable())
       .def(
           "__init__",
-          [](HeldSolver* self, const CoreModel& model, const nb::dict& config) {
+          [](HeldSolver* self, const CoreModel& model, const BoundTask& task, const BoundInverse& inverse,
+             double alpha, const Method& method, double dt, const nb::object& solver, const nb::object& limits,
+             double rotation_tolerance) {
+            const ImplicitSolver* implicit = nullptr;
+            if (!solver.is_none() && (!nb::try_cast<const ImplicitSolver*>(solver, implicit) || implicit == nullptr))
+              throw InvalidArgument("a solver's implicit solver is a clik_pin._core.FixedPoint, Newton, QuasiNewton "
+                                    "or None");
             HeldObjects keep;
-            SolverConfig typed = config_from_dict(config, keep);
-            new (self) HeldSolver(model, typed, std::move(keep));
+            const SolverConfig config = solver_config(task, inverse, alpha, method, dt, implicit, solver, limits,
+                                                      rotation_tolerance, keep);
+            new (self) HeldSolver(model, config, std::move(keep));
           },
-          "model"_a, "config"_a, "A solver of a model for clik_pin.backend's configuration.");
+          "model"_a, nb::kw_only(), "task"_a, "inverse"_a, "alpha"_a, "method"_a, "dt"_a, "solver"_a = nb::none(),
+          "limits"_a = nb::none(), "rotation_tolerance"_a = SolverConfig().rotation_tolerance,
+          "A solver of `model` (a clik_pin._core.Model) for the bound objects of one CLIK solver: the task, "
+          "J# (eq. 9), the gain α [1/s], the method's row of the weight table (11), T_s [s], the implicit "
+          "solver (None: Algorithm 1 under eq. 52), the joint limits (None: none) and the tolerance on RᵀR = I "
+          "of a target given as a matrix (clik_pin.backend.core_config gives them all).");
 
   m.def(
       "run_batch",

@@ -2,31 +2,10 @@
 // (clik_pin/integrators/base.py, methods.py, iteration.py, space.py, and clik_pin/limits.py).
 #pragma once
 
+#include "clik_core/config.hpp"
 #include "clik_core/law.hpp"
 
 namespace clik {
-
-// One method of the weight table (methods.METHODS): ϑ and whether Δθ[k+1] is solved for.
-struct Method {
-  double weight;  // ϑ: 0 ee, ½ et/it, 1 ie, ϑ theta
-  bool implicit;
-};
-
-// How many iterations an implicit step does (iteration.IterationRule).
-struct IterationRule {
-  bool paper = true;  // M = ⌊5(1+α)⌋, eq. (52)
-  int count = 0;      // a fixed count when > 0
-  double tol = NaN;   // a tolerance on the alteration (NaN: none), with `cap`
-  int cap = 1000;
-
-  bool has_tol() const { return !std::isnan(tol); }
-  // (max_iterations, tol) for gain alpha [1/s] (IterationRule.budget).
-  std::pair<int, double> budget(double alpha) const {
-    if (paper) return {static_cast<int>(std::floor(5.0 * (1.0 + alpha))), NaN};
-    if (count > 0) return {count, NaN};
-    return {cap, tol};
-  }
-};
 
 // θ ⊕ v and θ1 ⊖ θ0 of the model (space.PinocchioSpace), with the joint limits of
 // limits.LimitedSpace when set: clamp(θ ⊕ s·v) with s = min(1, min_i v̇_max,i T_s / |v_i|).

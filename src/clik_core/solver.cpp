@@ -10,47 +10,28 @@ namespace clik {
 
 namespace {
 
-Inverse make_inverse(const SolverConfig& config, const Model& model, Eigen::Index task_dim) {
-  Inverse inverse;
-  if (!config.inverse) throw InvalidArgument("the core configuration has no inverse");
-  inverse.primary = config.inverse;
-  const long rows = static_cast<long>(config.row_scale.size());
-  long level_rows = 0;
-  for (long size : config.level_sizes) {
-    if (size < 1) throw InvalidArgument("a priority level needs at least one row");
-    level_rows += size;
-    inverse.level_sizes.push_back(size);
-  }
-  if ((rows != 0 && rows != task_dim) || (level_rows != 0 && level_rows != task_dim) ||
-      !(config.row_scale.array() > 0.0).all() || !all_finite(config.row_scale))
-    throw InvalidArgument("a stack's row weights and levels must cover its " + std::to_string(task_dim) +
-                          " rows, with weights > 0");
-  inverse.row_scale = config.row_scale;
-  inverse.level_threshold = config.level_threshold;
-  inverse.level_damping = config.level_max_damping;
-  inverse.objective = config.objective;
+// The configuration's inverse, checked against the task's rows and the model once.
+Inverse checked_inverse(const SolverConfig& config, const Model& model, Eigen::Index task_dim) {
+  if (!config.inverse) throw InvalidArgument("core configuration lacks its inverse");
+  const Inverse& inverse = *config.inverse;
+  const auto rows = inverse.row_scale.size();
+  Eigen::Index level_rows = 0;
+  for (Eigen::Index size : inverse.level_sizes) level_rows += size;
+  if ((rows != 0 && rows != task_dim) || (level_rows != 0 && level_rows != task_dim))
+    throw InvalidArgument("a stack's row weights and levels must cover its " + std::to_string(task_dim) + " rows");
   if (inverse.objective) inverse.objective->check(model);
   return inverse;
 }
 
-// One task: its kind, checked against the model, masked to the config's rows.
-Task make_one_task(const TaskConfig& config, const Model& model) {
-  if (!config.function) throw InvalidArgument("a stack's task cannot be a stack");
-  config.function->check(model);
-  const std::vector<Eigen::Index> rows(config.rows.begin(), config.rows.end());
-  return Task(config.function, rows, model.nv, std::string(config.function->kind()) + " task");
-}
-
-Task make_task(const SolverConfig& config, const Model& model) {
-  if (config.function) return make_one_task(config, model);
-  if (!config.rows.empty()) throw InvalidArgument("a stack takes no mask (its tasks do)");
-  std::vector<Task> members;
-  for (const TaskConfig& member : config.members) members.push_back(make_one_task(member, model));
-  return Task(std::move(members), model.nv);
+// The configuration's task, checked against the model once (its nv and every kind's frames).
+const Task& checked_task(const SolverConfig& config, const Model& model) {
+  if (!config.task) throw InvalidArgument("core configuration lacks its task");
+  config.task->check(model);
+  return *config.task;
 }
 
 // The saturation's limits (backend.core_config, from saturation.VelocityBounds).
-VelocityBounds make_bounds(const SaturationConfig& config, const Model& model) {
+VelocityBounds make_bounds(const SaturationLimits& config, const Model& model) {
   VelocityBounds bounds;
   for (long i : config.q_index) bounds.q_index.push_back(i);
   for (long i : config.v_index) bounds.v_index.push_back(i);
@@ -67,27 +48,26 @@ VelocityBounds make_bounds(const SaturationConfig& config, const Model& model) {
   return bounds;
 }
 
-IterationRule make_rule(const SolverConfig& config) {
-  IterationRule rule;
-  rule.paper = config.paper;
-  rule.count = config.count;
-  rule.tol = config.tol;
-  rule.cap = config.cap;
-  return rule;
-}
-
 void check_vector(const VectorRef& v, Eigen::Index size) {
   if (v.size() != size || !all_finite(v)) throw BadInput("bad input");
 }
 
 }  // namespace
 
+// The implicit solvers (implicit_solvers.hpp) on the two laws a step solves.
+StepRecord FixedPoint::solve(ImplicitProblem<ClikLaw>& problem) const { return fixed_point(problem, rule); }
+StepRecord FixedPoint::solve(ImplicitProblem<SaturatedLaw>& problem) const { return fixed_point(problem, rule); }
+StepRecord Newton::solve(ImplicitProblem<ClikLaw>& problem) const { return NewtonIteration{*this}.solve(problem); }
+StepRecord Newton::solve(ImplicitProblem<SaturatedLaw>& problem) const {
+  return NewtonIteration{*this}.solve(problem);
+}
+
 Solver::State::State(std::shared_ptr<const Model> model_, const SolverConfig& config)
     : model(std::move(model_)),
-      law(*model, make_task(config, *model), Inverse(), config.alpha),
+      law(*model, checked_task(config, *model), Inverse(), config.alpha),
       space(*model),
-      integrator{Method{config.weight, config.implicit}, law, space, config.dt, SolverKind::fixed_point,
-                 make_rule(config), Newton{}},
+      integrator{config.method, law, space, config.dt,
+                 config.solver ? config.solver : std::make_shared<const FixedPoint>()},
       nq(model->nq),
       nv(model->nv),
       njoints(model->njoints),
@@ -97,22 +77,11 @@ Solver::State::State(std::shared_ptr<const Model> model_, const SolverConfig& co
       lower_velocity(model->lowerVelocityLimit),
       upper_velocity(model->upperVelocityLimit),
       rotation_tolerance(config.rotation_tolerance) {
-  law.inverse = make_inverse(config, *model, law.task.dim());  // a stack's weights and levels cover its rows
-  if (config.solver == "newton" || config.solver == "quasi-newton") {
-    integrator.solver = config.solver == "newton" ? SolverKind::newton : SolverKind::quasi_newton;
-    Newton& newton = integrator.newton;
-    newton.exact = config.solver == "newton";
-    newton.guess_current = config.guess == "current";
-    newton.task_residual = config.residual == "task";
-    newton.cap = config.newton_cap;
-    newton.tol = config.newton_tol;
-  } else if (config.solver != "fixed-point") {
-    throw InvalidArgument("the compiled core has no solver " + config.solver);
-  }
+  law.inverse = checked_inverse(config, *model, law.task.dim());  // a stack's weights and levels cover its rows
   if (config.clamp && config.saturation)
     throw InvalidArgument("the joint limits are either clamped or saturated, not both");
   if (config.clamp) {
-    const ClampConfig& clamp = *config.clamp;
+    const ClampLimits& clamp = *config.clamp;
     if (clamp.lower.size() != model->nq || clamp.upper.size() != model->nq ||
         (clamp.max_step.size() != 0 && clamp.max_step.size() != model->nv))
       throw InvalidArgument("joint limits must have shape (nq,) and velocity limits (nv,)");
@@ -124,8 +93,7 @@ Solver::State::State(std::shared_ptr<const Model> model_, const SolverConfig& co
   if (config.saturation) {
     saturated_law = std::make_unique<SaturatedLaw>(law, make_bounds(*config.saturation, *model), integrator.dt);
     saturating = std::make_unique<SaturatingIntegrator>(
-        Integrator<SaturatedLaw>{integrator.method, *saturated_law, space, integrator.dt, integrator.solver,
-                                 integrator.rule, integrator.newton},
+        Integrator<SaturatedLaw>{integrator.method, *saturated_law, space, integrator.dt, integrator.solver},
         *saturated_law);
   }
 }

@@ -2,7 +2,10 @@
 // (clik_pin/integrators/fixed_point.py, newton.py, and Integrator in base.py).
 #pragma once
 
+#include "clik_core/implicit_solvers.hpp"
 #include "clik_core/integrator.hpp"
+
+#include <memory>
 
 namespace clik {
 
@@ -10,12 +13,8 @@ namespace clik {
 constexpr double ROUND_OFF_ALTERATION = 1e-13;  // [rad]
 // With a fixed iteration count, a step counts as converged below this last alteration.
 constexpr double CONVERGED_ALTERATION = 1e-8;  // [rad]
-// Newton: step tolerance and cap when the rule gives none; most halvings while backtracking.
-constexpr double DEFAULT_NEWTON_TOL = 1e-12;  // [rad]
-constexpr int DEFAULT_NEWTON_CAP = 50;
+// Newton: most halvings while backtracking.
 constexpr int MAX_HALVINGS = 30;
-
-enum class SolverKind { fixed_point, newton, quasi_newton };
 
 // Algorithm 1, steps 2-4: iterate eq. (14) Δθ̃[k+1] = J#(θ̃)·t(θ̃, k+1) and eq. (15)
 // θ̃[k+1] = θ[k] ⊕ T_s ψ(Δθ[k], Δθ̃[k+1]) from the guess of step 1 (FixedPoint.solve).
@@ -56,14 +55,10 @@ StepRecord fixed_point(ImplicitProblem<Law>& problem, const IterationRule& rule)
   return StepRecord{q_tilde, iterations, alteration, ratio, converged, evaluations, alteration};
 }
 
-// Damped Newton iteration on R(z) = (z ⊖ θ[k]) − T_s(1−ϑ)Δθ[k] − T_sϑΔθ(z, k+1) = 0
-// (newton._NewtonBase); exact = false is the quasi-Newton ∂Δθ/∂θ ≈ −αJ#J.
-struct Newton {
-  bool exact = true;
-  bool guess_current = true;   // "current" (θ[k]) or "predictor" (Algorithm 1's step 1)
-  bool task_residual = false;  // residual="task": R_t = J(z)·R(z)
-  int cap = DEFAULT_NEWTON_CAP;
-  double tol = DEFAULT_NEWTON_TOL;
+// The damped Newton iteration of a Newton or QuasiNewton (implicit_solvers.hpp) on one problem
+// (newton._NewtonBase).
+struct NewtonIteration {
+  const Newton& parameters;
 
   struct State {
     Vector z;
@@ -80,7 +75,7 @@ struct Newton {
     Vector dq = law.velocity(kinematics, problem.k + 1);  // eq. (14)
     const Vector base = problem.space.difference(problem.q_k, z) - problem.dt * problem.explicit_part;
     Vector r = base - problem.dt * problem.weight * dq;
-    const double merit = task_residual ? (kinematics.jacobian * r).norm() : r.norm();
+    const double merit = parameters.task_residual ? (kinematics.jacobian * r).norm() : r.norm();
     return State{z, std::move(kinematics), std::move(dq), std::move(r), merit};
   }
 
@@ -100,7 +95,7 @@ struct Newton {
     Law& law = problem.law;
     const double c = problem.dt * problem.weight;
     const Vector& r = current.r;
-    if (!exact) {
+    if (!parameters.exact) {
       // dR/dδ ≈ I + cα P; its inverse is N + P/(1 + cα)
       if (!(law.alpha > 0)) return {-r, 0};
       const Matrix projector = -law.velocity_jacobian(current.kinematics, current.dq, problem.k + 1, false) / law.alpha;
@@ -110,7 +105,7 @@ struct Newton {
     const std::vector<Matrix> d_jacobian = law.jacobian_derivatives(current.kinematics);
     const Matrix d_velocity = law.velocity_jacobian(current.kinematics, current.dq, problem.k + 1, true, &d_jacobian);
     const Matrix d_residual = difference_jacobian(problem, current.z) - c * d_velocity;
-    if (!task_residual) return {-lu_solve(d_residual, r), 1};
+    if (!parameters.task_residual) return {-lu_solve(d_residual, r), 1};
     const Matrix& jacobian = current.kinematics.jacobian;
     const Eigen::Index nv = r.size();
     if (jacobian.rows() != nv)
@@ -126,7 +121,7 @@ struct Newton {
   StepRecord solve(ImplicitProblem<Law>& problem) const {
     Space& space = problem.space;
     int evaluations = problem.evaluations;
-    const Vector z0 = guess_current ? problem.q_k : problem.q_guess;
+    const Vector z0 = parameters.guess_current ? problem.q_k : problem.q_guess;
     State current = state(problem, z0);
     ++evaluations;
     bool converged = false;
@@ -135,7 +130,7 @@ struct Newton {
     Vector z_final = z0;
     while (true) {
       if (!std::isfinite(current.merit)) break;
-      if (iterations >= cap) break;
+      if (iterations >= parameters.cap) break;
       ++iterations;
       Vector delta;
       try {
@@ -147,7 +142,7 @@ struct Newton {
       }
       const double norm = delta.size() ? max_abs(delta) : 0.0;
       if (!std::isfinite(norm)) break;
-      if (norm <= tol) {  // converged: take the last, sub-tolerance step unevaluated
+      if (norm <= parameters.tol) {  // converged: take the last, sub-tolerance step unevaluated
         z_final = space.integrate(current.z, delta);
         previous = step_norm;
         step_norm = norm;
@@ -191,9 +186,7 @@ struct Integrator {
   Law& law;
   Space& space;
   double dt;
-  SolverKind solver;
-  IterationRule rule;
-  Newton newton;
+  std::shared_ptr<const ImplicitSolver> solver;  // never null
 
   // θ[k+1] from θ[k]; `kinematics_k` is the pass at θ[k] when the caller already made it.
   StepRecord step(const Vector& q_k, int k, const Kinematics* kinematics_k = nullptr) {
@@ -207,8 +200,7 @@ struct Integrator {
     Vector q_guess = update_law(space, q_k, dt, weight, dq_k, weight > 0.0 ? &dq_guess : nullptr);  // eq. (11)
     if (!method.implicit) return StepRecord{q_guess};
     ImplicitProblem<Law> problem(law, space, dt, weight, k, q_k, dq_k, std::move(q_guess), law.alpha, 1);
-    if (solver == SolverKind::fixed_point) return fixed_point(problem, rule);
-    return newton.solve(problem);
+    return solver->solve(problem);
   }
 };
 

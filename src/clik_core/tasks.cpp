@@ -473,9 +473,12 @@ std::shared_ptr<const TaskFunction> external_task_function(std::shared_ptr<Exter
   return std::make_shared<const ExternalTaskFunction>(std::move(function), values, size);
 }
 
-Task::Task(std::shared_ptr<const TaskFunction> function_, const std::vector<Eigen::Index>& mask_rows, int nv,
+Task::Task(std::shared_ptr<const TaskFunction> function_, const std::vector<Eigen::Index>& mask_rows, int nv_,
            const std::string& what)
-    : function(std::move(function_)), inner_dim(function->dim()), value_size(function->value_size()), workspace(nv) {
+    : function(std::move(function_)), inner_dim(0), value_size(0), workspace(nv_), nv(nv_) {
+  if (!function) throw InvalidArgument("a task needs its kind");
+  inner_dim = function->dim();
+  value_size = function->value_size();
   for (Eigen::Index row : mask_rows)
     if (row < 0 || row >= inner_dim)
       throw InvalidArgument("mask row " + std::to_string(row) + " is not a row of the " + what);
@@ -484,10 +487,12 @@ Task::Task(std::shared_ptr<const TaskFunction> function_, const std::vector<Eige
     for (Eigen::Index i = 0; i < inner_dim; ++i) rows.push_back(i);
 }
 
-Task::Task(std::vector<Task> tasks, int nv) : inner_dim(0), value_size(0), workspace(0), members(std::move(tasks)) {
+Task::Task(std::vector<Task> tasks, int nv_)
+    : inner_dim(0), value_size(0), workspace(0), members(std::move(tasks)), nv(nv_) {
   if (members.empty()) throw InvalidArgument("a stack needs at least one task");
   for (const Task& member : members) {
     if (member.stack()) throw InvalidArgument("a stack's task cannot be a stack");
+    if (member.nv != nv) throw InvalidArgument("a stack's tasks must be built for the same model");
     value_offsets.push_back(value_size);
     row_offsets.push_back(inner_dim);
     value_size += member.value_size;
@@ -496,6 +501,14 @@ Task::Task(std::vector<Task> tasks, int nv) : inner_dim(0), value_size(0), works
     member_jacobian.emplace_back(Matrix::Zero(member.dim(), nv));
   }
   for (Eigen::Index i = 0; i < inner_dim; ++i) rows.push_back(i);
+}
+
+void Task::check(const Model& model) const {
+  if (model.nv != nv)
+    throw InvalidArgument("the task was built for a model with nv = " + std::to_string(nv) + ", not " +
+                          std::to_string(model.nv));
+  if (function) function->check(model);
+  for (const Task& member : members) member.check(model);
 }
 
 void Task::kinematics(const Model& model, Data& data, const Vector& q, Vector& x, Matrix& jacobian,

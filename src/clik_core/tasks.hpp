@@ -229,13 +229,18 @@ struct Task {
   std::vector<Vector> member_x;  // workspaces of the members' kinematics passes
   std::vector<Matrix> member_jacobian;
 
+  int nv;  // the tangent dimension of the models it runs on (its workspaces' columns)
+
   // One kind, masked to `mask_rows` (empty: all rows); InvalidArgument names `what` for a row it
   // does not have.
-  Task(std::shared_ptr<const TaskFunction> function_, const std::vector<Eigen::Index>& mask_rows, int nv,
+  Task(std::shared_ptr<const TaskFunction> function_, const std::vector<Eigen::Index>& mask_rows, int nv_,
        const std::string& what = "task");
 
   // A stack of `tasks` (at least one; none of them a stack), unmasked: its value and rows are theirs in turn.
-  Task(std::vector<Task> tasks, int nv);
+  Task(std::vector<Task> tasks, int nv_);
+
+  // InvalidArgument unless the task runs on `model`: its nv, and the frames of each kind in it.
+  void check(const Model& model) const;
 
   bool stack() const { return function == nullptr; }
   Eigen::Index dim() const { return static_cast<Eigen::Index>(rows.size()); }
