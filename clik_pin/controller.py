@@ -149,7 +149,7 @@ class ClikController:
         """The stepper and the engine that runs it, from the model as it is now."""
         model = self.model
         law_path = self.path if self.path is not None else DesiredPath(
-            x_d=np.tile(self.task.value(self.data, pin.neutral(model)), (2, 1)),
+            x_d=np.tile(task_kinematics(self.task, pin.neutral(model))[0], (2, 1)),
             dx_d=np.zeros((2, self.task.dim)),
             dt=self.dt,
         )

@@ -1,6 +1,7 @@
 """The compiled core one component at a time, against the reference and against independent truths.
 
-Each bound component (``_core.Solver``'s task, inverse and law probes) is held against the
+Each bound component (``_core.Task``, ``_core.Inverse`` and the kinds in them, through
+``core_probe.CoreProbe``; ``_core.Solver``'s law probes) is held against the
 plain-Python reference (``clik_pin.tasks``, ``clik_pin.inverse``, ``clik_pin.law``: the same
 numerics, written to be read) to 1e-12, and against something that does not share its code:
 central finite differences along the configuration space (θ ⊕ h·e_i) for J, E = ∂e/∂θ, ∂J/∂θ_i
@@ -16,6 +17,7 @@ import pinocchio as pin
 import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
+from core_probe import CoreProbe
 from test_core_equality import continuous_arm
 from test_core_properties import JOINTS, serial_arm
 
@@ -105,23 +107,24 @@ def tangent_fd(model, function, q, step: float = STEP):
 
 @pytest.mark.parametrize(("robot", "kind"), CASES)
 def test_task_value_jacobian_error_and_integrate(robot, kind):
-    model, task, _, solver = build(robot, kind)
+    model, task, law, _ = build(robot, kind)
+    probe = CoreProbe(law)
     data = model.createData()
     for q in configurations(model, task):
-        x_core, jacobian_core = solver.task_kinematics(q)
+        x_core, jacobian_core = probe.task_kinematics(q)
         x_ref, jacobian_ref = task.kinematics(data, q)
         np.testing.assert_allclose(x_core, x_ref, rtol=0, atol=REFERENCE_TOL)
         np.testing.assert_allclose(jacobian_core, jacobian_ref, rtol=0, atol=REFERENCE_TOL)
         # J against finite differences of the task value, read through ⊖ in the task's own tangent
         x0 = x_core
-        fd = tangent_fd(model, lambda qq, x0=x0: solver.task_error(solver.task_kinematics(qq)[0], x0), q)
+        fd = tangent_fd(model, lambda qq, x0=x0: probe.task_error(probe.task_kinematics(qq)[0], x0), q)
         np.testing.assert_allclose(jacobian_core, fd, rtol=0, atol=FD_TOL)
         # ⊖ undoes ⊕, and both agree with the reference
         v = np.linspace(-0.2, 0.3, task.dim)
-        moved = solver.task_integrate(x_core, v)
+        moved = probe.task_integrate(x_core, v)
         np.testing.assert_allclose(moved, task.integrate(x_ref, v), rtol=0, atol=REFERENCE_TOL)
-        np.testing.assert_allclose(solver.task_error(moved, x_core), v, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(solver.task_error(moved, x_core), task.error(moved, x_ref), rtol=0,
+        np.testing.assert_allclose(probe.task_error(moved, x_core), v, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(probe.task_error(moved, x_core), task.error(moved, x_ref), rtol=0,
                                    atol=REFERENCE_TOL)
 
 
@@ -316,7 +319,7 @@ def test_the_bound_joint_limits_carry_the_reference_limits_and_a_solver_checks_t
     with pytest.raises(clik_pin.InvalidArgument, match="must index"):
         backend.core.Solver(core_model, **{**config, "limits": backend.core.SaturationLimits(
             [model.nq], [0], np.zeros(1), np.ones(1), np.full(model.nv, np.inf))})
-    with pytest.raises(clik_pin.InvalidArgument, match="limits are a clik_pin._core.ClampLimits, a SaturationLimits or None"):
+    with pytest.raises(clik_pin.InvalidArgument, match="limits are a clik_pin._core.ClampLimits, a SaturationLimits"):
         backend.core.Solver(core_model, **{**config, "limits": "clamp"})
 
 
@@ -334,10 +337,12 @@ def test_each_bound_iteration_rule_and_solver_against_the_reference(text):
     fixed_point = backend.core_solver(FixedPoint(rule))
     assert type(fixed_point) is backend.core.FixedPoint and fixed_point.rule.budget(3.0) == rule.budget(3.0)
     newton = backend.core_solver(Newton(rule, guess="predictor", residual="task"))
-    assert (type(newton), newton.exact, newton.guess, newton.residual) == (backend.core.Newton, True, "predictor", "task")
+    assert (type(newton), newton.exact) == (backend.core.Newton, True)
+    assert (newton.guess, newton.residual) == ("predictor", "task")
     assert (newton.cap, newton.tol) == newton_budget(rule)
     quasi = backend.core_solver(QuasiNewton(rule))
-    assert (type(quasi), quasi.exact, quasi.guess, quasi.residual) == (backend.core.QuasiNewton, False, "current", "joint")
+    assert (type(quasi), quasi.exact) == (backend.core.QuasiNewton, False)
+    assert (quasi.guess, quasi.residual) == ("current", "joint")
     assert isinstance(quasi, backend.core.ImplicitSolver) and backend.core_solver(None) is None
     with pytest.raises(clik_pin.InvalidArgument, match="too many iterations per step"):
         backend.core.IterationRule.from_paper().budget(1e12)
@@ -352,18 +357,19 @@ def test_each_bound_iteration_rule_and_solver_against_the_reference(text):
 @pytest.mark.parametrize(("robot", "kind"), [case for case in CASES if case[1] in ("position", "orientation", "pose")])
 def test_task_error_jacobian_and_jacobian_derivatives(robot, kind):
     """E = ∂e/∂θ at fixed x_d (Newton's eq. 26) and ∂J/∂θ_i (Theorem 1's ν, eq. 16)."""
-    model, task, _, solver = build(robot, kind)
+    model, task, law, _ = build(robot, kind)
+    probe = CoreProbe(law)
     data = model.createData()
     for q in configurations(model, task):
-        x, jacobian = solver.task_kinematics(q)
-        x_d = solver.task_integrate(x, np.linspace(0.1, -0.15, task.dim))  # a target off the current value
-        error_jacobian = solver.task_error_jacobian(x_d, x, jacobian)
+        x, jacobian = probe.task_kinematics(q)
+        x_d = probe.task_integrate(x, np.linspace(0.1, -0.15, task.dim))  # a target off the current value
+        error_jacobian = probe.task_error_jacobian(q, x_d)
         np.testing.assert_allclose(error_jacobian, task.error_jacobian(x_d, x, jacobian), rtol=0, atol=REFERENCE_TOL)
-        fd = tangent_fd(model, lambda qq, x_d=x_d: solver.task_error(x_d, solver.task_kinematics(qq)[0]), q)
+        fd = tangent_fd(model, lambda qq, x_d=x_d: probe.task_error(x_d, probe.task_kinematics(qq)[0]), q)
         np.testing.assert_allclose(error_jacobian, fd, rtol=0, atol=FD_TOL)
-        derivatives = np.array(solver.task_jacobian_derivatives(q))  # [i] = ∂J/∂θ_i, (nv, dim, nv)
+        derivatives = np.array(probe.task_jacobian_derivatives(q))  # [i] = ∂J/∂θ_i, (nv, dim, nv)
         np.testing.assert_allclose(derivatives, task.jacobian_derivatives(data, q), rtol=0, atol=REFERENCE_TOL)
-        fd = tangent_fd(model, lambda qq: solver.task_kinematics(qq)[1], q)  # (dim, nv, nv), [..., i]
+        fd = tangent_fd(model, lambda qq: probe.task_kinematics(qq)[1], q)  # (dim, nv, nv), [..., i]
         np.testing.assert_allclose(derivatives, np.moveaxis(fd, -1, 0), rtol=0, atol=FD_TOL)
 
 
@@ -387,13 +393,13 @@ def test_each_inverse_against_the_reference_and_its_closed_form(name):
     core_model = backend.core_model(model)
     for kind in ("position", "pose"):
         inverse = inverses(model)[name]
-        _, task, _, solver = build("panda", kind, inverse=inverse)
+        _, task, law, _ = build("panda", kind, inverse=inverse)
+        probe = CoreProbe(law)
         bound = backend.core_law_inverse(inverse)
         for q in configurations(model, task):
-            _, jacobian = solver.task_kinematics(q)
+            _, jacobian = probe.task_kinematics(q)
             t = np.linspace(-0.3, 0.4, task.dim)
             core = bound.apply(core_model, jacobian, t, q)
-            np.testing.assert_array_equal(core, solver.inverse_apply(jacobian, t, q))  # what the solver runs
             np.testing.assert_allclose(core, inverse.apply_at(jacobian, t, q), rtol=REFERENCE_TOL, atol=REFERENCE_TOL)
             pinv = np.linalg.pinv(jacobian)
             z = np.zeros(model.nv)
@@ -438,12 +444,13 @@ def test_the_law_and_its_derivative_eq_26(robot, kind):
     """Δθ = J#(Δx_d + α(x_d ⊖ f)) (eqs. 8-9) and its exact derivative ∂Δθ/∂θ (eq. 26) by finite differences."""
     alpha = 4.0
     model, task, law, solver = build(robot, kind, alpha=alpha)
+    probe = CoreProbe(law)
     for q in configurations(model, task):
-        x, jacobian = solver.task_kinematics(q)
-        x_d = solver.task_integrate(x, np.linspace(0.05, -0.08, task.dim))
+        x, jacobian = probe.task_kinematics(q)
+        x_d = probe.task_integrate(x, np.linspace(0.05, -0.08, task.dim))
         dx_d = np.linspace(0.2, -0.1, task.dim)
         velocity = solver.law_velocity(q, x_d, dx_d)
-        expected = np.linalg.pinv(jacobian) @ (dx_d + alpha * solver.task_error(x_d, x))
+        expected = np.linalg.pinv(jacobian) @ (dx_d + alpha * probe.task_error(x_d, x))
         np.testing.assert_allclose(velocity, expected, rtol=0, atol=1e-9)
         law.path = DesiredPath(x_d=np.stack([x_d, x_d]), dx_d=np.stack([dx_d, dx_d]), dt=0.01)
         kinematics = law.evaluate(q)
@@ -468,15 +475,16 @@ def test_random_arms_task_and_law_derivatives(kinds, data, kind):
     x = task.value(model.createData(), pin.neutral(model))
     law = ClikLaw(task, DesiredPath(x_d=np.stack([x, x]), dx_d=np.zeros((2, task.dim)), dt=0.01), 2.0)
     solver = backend.make_solver(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
+    probe = CoreProbe(law)
     q = pin.integrate(model, pin.neutral(model), np.array(data.draw(
         st.lists(st.floats(-1.0, 1.0), min_size=model.nv, max_size=model.nv))))
-    x, jacobian = solver.task_kinematics(q)
+    x, jacobian = probe.task_kinematics(q)
     if np.linalg.svd(jacobian, compute_uv=False)[-1] < 1e-2:
         return  # near a singularity finite differences of J# say little
     np.testing.assert_allclose(jacobian, task.kinematics(model.createData(), q)[1], rtol=0, atol=REFERENCE_TOL)
-    fd = tangent_fd(model, lambda qq: solver.task_error(solver.task_kinematics(qq)[0], x), q)
+    fd = tangent_fd(model, lambda qq: probe.task_error(probe.task_kinematics(qq)[0], x), q)
     np.testing.assert_allclose(jacobian, fd, rtol=0, atol=FD_TOL)
-    x_d = solver.task_integrate(x, np.full(task.dim, 0.02))
+    x_d = probe.task_integrate(x, np.full(task.dim, 0.02))
     dx_d = np.zeros(task.dim)
     exact = solver.law_velocity_jacobian(q, x_d, dx_d, True)
     fd = tangent_fd(model, lambda qq: solver.law_velocity(qq, x_d, dx_d), q)
@@ -524,7 +532,8 @@ def test_one_step_of_each_method_and_solver(method, solver):
                    iterations="tol:1e-13,cap:200")
     core = clik_pin.ClikController(model, "panda_hand", **options)
     plain = ReferenceController(model, "panda_hand", **options)
-    _, task, _, probe = build("panda", "pose", alpha=alpha)
+    _, task, law, solver = build("panda", "pose", alpha=alpha)
+    probe = CoreProbe(law)
     for q in configurations(model, task, count=2):
         x = probe.task_kinematics(q)[0]
         x_d = probe.task_integrate(x, np.linspace(0.02, -0.03, 6))
@@ -533,9 +542,9 @@ def test_one_step_of_each_method_and_solver(method, solver):
         q_core = core.step(q, x_d, dx_d, x_next, dx_d)
         q_plain = plain.step(q, x_d, dx_d, x_next, dx_d)
         np.testing.assert_allclose(q_core, q_plain, rtol=0, atol=1e-12)
-        first = _law_at(probe, q, x_d, dx_d)
+        first = _law_at(solver, q, x_d, dx_d)
         later = q if method in ("ee", "et") else q_core  # eq. (13) at θ[k]; the implicit solution
-        second = _law_at(probe, later, x_next, dx_d)
+        second = _law_at(solver, later, x_next, dx_d)
         expected = pin.integrate(model, q, dt * ((1.0 - weight) * first + weight * second))
         np.testing.assert_allclose(q_core, expected, rtol=0, atol=1e-11)
 
@@ -562,9 +571,10 @@ def test_the_saturation_against_the_reference_and_what_it_guarantees(kind):
     else:
         _, task, law, solver = build("panda", kind)
     inverse = law.inverse
+    probe = CoreProbe(law)
     seen = {"free": 0, "held": 0, "scaled": 0}
     for q in configurations(model, task, count=3):
-        _, jacobian = solver.task_kinematics(q)
+        _, jacobian = probe.task_kinematics(q)
         t = np.linspace(-0.6, 0.8, task.dim)
         free = inverse.apply(jacobian, t)
         for width in (10.0 * np.abs(free).max(), 0.5 * np.abs(free).max(), 0.05 * np.abs(free).max()):

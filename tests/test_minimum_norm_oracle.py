@@ -12,8 +12,8 @@ Both implementations are held to the same truths, none of which shares their cod
   forward-error bound of the route taken, J·Δθ = t, and Δθ in the row space of J
   (``np.linalg.pinv(J)·J·Δθ = Δθ``), also near singularities where J·Jᵀ has lost its digits.
 
-The core's inverse is read through the ``_core.Solver.inverse_apply`` probe of a solver built for
-an arm with as many joints as J has columns (as ``tests/test_core_components.py`` builds them);
+The core's inverse is read through its ``_core.Inverse`` (what a solver is built on), on an arm
+with as many joints as J has columns (as ``tests/test_core_components.py`` builds them);
 its measure is the one a ``SingularJacobian`` carries when the threshold is above every measure.
 """
 
@@ -30,10 +30,7 @@ from test_core_properties import serial_arm
 
 from clik_pin import backend
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
-from clik_pin.integrators import PinocchioSpace, get_method
 from clik_pin.inverse import REFINE_BELOW, SINGULARITY_THRESHOLD, MinimumNorm, singularity_measure
-from clik_pin.law import ClikLaw
-from clik_pin.paths import DesiredPath
 from clik_pin.tasks import make_task
 
 EPS = float(np.finfo(float).eps)
@@ -52,16 +49,11 @@ Inverse = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 @cache
 def core_probe(columns: int, threshold: float = SINGULARITY_THRESHOLD):
-    """The core's minimum-norm J#·t for J of ``columns`` columns: a solver on an arm of that many joints."""
+    """The core's minimum-norm J#·t for J of ``columns`` columns: its ``_core.Inverse``, on an arm of as many joints."""
     model = serial_arm(["RX"] * columns, [0.2] * columns)
-    mask = [1] * min(columns, 3) + [0] * (3 - min(columns, 3))
-    task = make_task("position", model, "tip", mask=mask)
-    x = task.value(model.createData(), pin.neutral(model))
-    path = DesiredPath(x_d=np.stack([x, x]), dx_d=np.zeros((2, task.dim)), dt=0.01)
-    law = ClikLaw(task, path, 1.0, inverse=MinimumNorm(threshold))
-    solver = backend.make_solver(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
-    q = pin.neutral(model)
-    return lambda jacobian, task_vector: np.asarray(solver.inverse_apply(jacobian, task_vector, q))
+    inverse = backend.core_law_inverse(MinimumNorm(threshold))
+    core_model, q = backend.core_model(model), pin.neutral(model)
+    return lambda jacobian, task_vector: np.asarray(inverse.apply(core_model, jacobian, task_vector, q))
 
 
 def inverses(columns: int, threshold: float = SINGULARITY_THRESHOLD) -> dict[str, Inverse]:

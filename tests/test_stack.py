@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from core_probe import CoreProbe
 from test_core_components import REFERENCE_TOL, configurations, tangent_fd
 
 import clik_pin
@@ -80,12 +81,13 @@ def test_one_weighted_level_is_the_weighted_least_squares_step(elbow):
         stack = TaskStack([StackedTask(PositionTask(elbow, "ee"), "tip", weight),
                            StackedTask(PositionTask(elbow, "link3"), "elbow", 1.0)])
         law, solver = core_and_law(stack, DampedLeastSquares(0.0))
+        probe = CoreProbe(law)
         for q in configurations(elbow, count=3):
-            _, jacobian = solver.task_kinematics(q)
+            _, jacobian = probe.task_kinematics(q)
             t = np.linspace(-0.3, 0.4, stack.dim)
             w = np.diag(np.repeat([weight, 1.0], 3))
             expected = np.linalg.solve(jacobian.T @ w @ jacobian, jacobian.T @ w @ t)
-            core = solver.inverse_apply(jacobian, t, q)
+            core = probe.inverse_apply(jacobian, t, q)
             np.testing.assert_allclose(core, expected, rtol=0, atol=1e-9)
             np.testing.assert_allclose(core, law.inverse.apply(jacobian, t), rtol=0, atol=REFERENCE_TOL)
             steps.setdefault(weight, []).append(core)
@@ -102,15 +104,16 @@ def test_priorities_keep_the_higher_level_whatever_the_lower_asks(panda):
     stack = priority_stack(panda)
     assert [m.name for m in stack.members] == ["high", "low"] and stack.level_sizes() == (3, 3)
     law, solver = core_and_law(stack)
+    probe = CoreProbe(law)
     assert isinstance(law.inverse, StackInverse) and law.inverse.prioritized
     high, low = stack.member("high").rows, stack.member("low").rows
     tracked = 0
     for q in configurations(panda, stack, count=6):
-        _, jacobian = solver.task_kinematics(q)
+        _, jacobian = probe.task_kinematics(q)
         t_high = np.array([0.1, -0.2, 0.05])
         for t_low in (np.array([0.3, 0.1, -0.2]), np.array([-2.0, 1.5, 0.7])):
             t = np.concatenate([t_high, t_low])
-            core = solver.inverse_apply(jacobian, t, q)
+            core = probe.inverse_apply(jacobian, t, q)
             np.testing.assert_allclose(core, law.inverse.apply(jacobian, t), rtol=1e-10, atol=REFERENCE_TOL)
             np.testing.assert_allclose(jacobian[high] @ core, t_high, rtol=0, atol=1e-12)
         # 7 joints, 6 rows: where the null space of the hand's position reaches the orientation well
@@ -118,7 +121,7 @@ def test_priorities_keep_the_higher_level_whatever_the_lower_asks(panda):
         projector = np.eye(panda.nv) - np.linalg.pinv(jacobian[high]) @ jacobian[high]
         if np.linalg.svd(jacobian[low] @ projector, compute_uv=False)[-1] >= 0.05:
             tracked += 1
-            np.testing.assert_allclose(jacobian[low] @ solver.inverse_apply(jacobian, t, q), t_low, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(jacobian[low] @ probe.inverse_apply(jacobian, t, q), t_low, rtol=0, atol=1e-9)
     assert tracked >= 1
 
 
@@ -127,10 +130,11 @@ def test_a_conflicting_lower_level_is_damped_not_forced(elbow):
     stack = TaskStack([StackedTask(PositionTask(elbow, "ee"), "tip", 1.0, 1),
                        StackedTask(PositionTask(elbow, "link3"), "elbow", 1.0, 2)])
     law, solver = core_and_law(stack)
+    probe = CoreProbe(law)
     for q in configurations(elbow, PositionTask(elbow, "ee"), count=3):
-        _, jacobian = solver.task_kinematics(q)
+        _, jacobian = probe.task_kinematics(q)
         t = np.array([0.1, -0.1, 0.05, 5.0, 5.0, 5.0])
-        core = solver.inverse_apply(jacobian, t, q)
+        core = probe.inverse_apply(jacobian, t, q)
         np.testing.assert_allclose(jacobian[:3] @ core, t[:3], rtol=0, atol=1e-12)
         np.testing.assert_allclose(core, law.inverse.apply(jacobian, t), rtol=0, atol=1e-10)
 
@@ -141,8 +145,9 @@ def test_newton_stack_derivative_eq_26_against_finite_differences(panda):
     stack = TaskStack([StackedTask(PositionTask(panda, "panda_hand"), "hand", 4.0),
                        StackedTask(OrientationTask(panda, "panda_hand"), "grip", 0.25)])
     law, solver = core_and_law(stack, alpha=alpha)
+    probe = CoreProbe(law)
     for q in configurations(panda, stack, count=3):
-        check_law_derivative(panda, law, solver, q, *sample(solver, stack, q), fd_tol=1e-5)
+        check_law_derivative(panda, law, solver, q, *sample(probe, stack, q), fd_tol=1e-5)
 
 
 def check_law_derivative(model, law, solver, q, x_d, dx_d, fd_tol):
@@ -190,10 +195,10 @@ def prioritized_case(model, case):
     return stack, law, solver
 
 
-def sample(solver, stack, q):
-    """A desired value and velocity near f(q), of the stack's sizes."""
-    x, _ = solver.task_kinematics(q)
-    return solver.task_integrate(x, np.linspace(0.05, -0.08, stack.dim)), np.linspace(0.2, -0.1, stack.dim)
+def sample(probe, stack, q):
+    """A desired value and velocity near f(q), of the stack's sizes (``probe``: the law's CoreProbe)."""
+    x, _ = probe.task_kinematics(q)
+    return probe.task_integrate(x, np.linspace(0.05, -0.08, stack.dim)), np.linspace(0.2, -0.1, stack.dim)
 
 
 @pytest.mark.parametrize("case", ["two levels", "damped", "rank-deficient"])
@@ -204,8 +209,9 @@ def test_newton_prioritized_stack_derivative_against_finite_differences(panda, c
     quasi-Newton's −αJ#J is far from it (the test would notice a derivative that fell back to it).
     """
     stack, law, solver = prioritized_case(panda, case)
+    probe = CoreProbe(law)
     for q in configurations(panda, stack.members[0].task, count=3):  # the first level well conditioned
-        x_d, dx_d = sample(solver, stack, q)
+        x_d, dx_d = sample(probe, stack, q)
         exact, kinematics = check_law_derivative(panda, law, solver, q, x_d, dx_d, fd_tol=1e-6)
         if case == "damped":  # level 2 full rank with 0 < σ_min < ε: λ varies with θ
             block = (law.inverse.row_scale[:, None] * kinematics.jacobian)[3:6]
@@ -234,13 +240,14 @@ def test_newton_prioritized_derivative_with_held_joints_against_finite_differenc
     one task), core against reference.
     """
     stack, law, solver = prioritized_case(panda, "two levels")
+    probe = CoreProbe(law)
     saturated = SaturatedLaw(law, VelocityBounds(panda), 1.0)
     turn = np.array([0.05, -0.04, 0.03, 1.5, -1.2, 0.9])  # a small hand motion, a large turn: levels get scaled
     checked, levels_scaled = 0, set()
     for q in configurations(panda, stack.members[0].task, count=4):
-        near = sample(solver, stack, q)
+        near = sample(probe, stack, q)
         for fraction in (None, 0.4, 0.2, 0.1):
-            x_d, dx_d = near if fraction is None else (solver.task_kinematics(q)[0], turn)
+            x_d, dx_d = near if fraction is None else (probe.task_kinematics(q)[0], turn)
             law.path = DesiredPath(x_d=np.stack([x_d, x_d]), dx_d=np.stack([dx_d, dx_d]), dt=0.01)
             free_velocity = solver.law_velocity(q, x_d, dx_d)
             if fraction is None:
@@ -279,10 +286,11 @@ def test_newton_refuses_tasks_without_derivatives(panda):
 
 def test_centre_of_mass_against_pinocchio_and_finite_differences(panda):
     task = CenterOfMassTask(panda)
-    _, solver = core_and_law(task)
+    law, solver = core_and_law(task)
+    probe = CoreProbe(law)
     data = panda.createData()
     for q in configurations(panda, count=3):
-        x, jacobian = solver.task_kinematics(q)
+        x, jacobian = probe.task_kinematics(q)
         np.testing.assert_allclose(x, pin.centerOfMass(panda, panda.createData(), q), rtol=0, atol=1e-15)
         np.testing.assert_allclose(jacobian, pin.jacobianCenterOfMass(panda, panda.createData(), q), rtol=0, atol=1e-15)
         x_ref, jacobian_ref = task.kinematics(data, q)
@@ -290,9 +298,9 @@ def test_centre_of_mass_against_pinocchio_and_finite_differences(panda):
         np.testing.assert_allclose(jacobian, jacobian_ref, rtol=0, atol=REFERENCE_TOL)
         fd = tangent_fd(panda, lambda qq: pin.centerOfMass(panda, panda.createData(), qq), q)
         np.testing.assert_allclose(jacobian, fd, rtol=0, atol=2e-9)
-        derivatives = np.array(solver.task_jacobian_derivatives(q))  # (nv, 3, nv), [k] = ∂J/∂θ_k
+        derivatives = np.array(probe.task_jacobian_derivatives(q))  # (nv, 3, nv), [k] = ∂J/∂θ_k
         np.testing.assert_allclose(derivatives, task.jacobian_derivatives(data, q), rtol=0, atol=REFERENCE_TOL)
-        fd = tangent_fd(panda, lambda qq: solver.task_kinematics(qq)[1], q)
+        fd = tangent_fd(panda, lambda qq: probe.task_kinematics(qq)[1], q)
         np.testing.assert_allclose(derivatives, np.moveaxis(fd, -1, 0), rtol=0, atol=2e-6)
 
 
@@ -306,28 +314,29 @@ def test_relative_task_follows_both_frames(talos, kind):
     """Value, J and ∂J against the reference and finite differences; moving both frames (the base) changes nothing."""
     model = talos.model
     task = kind(model, "gripper_left_base_link", "gripper_right_base_link")
-    _, solver = core_and_law(task)
+    law, solver = core_and_law(task)
+    probe = CoreProbe(law)
     data = model.createData()
     for q in configurations(model, count=2):
-        x, jacobian = solver.task_kinematics(q)
+        x, jacobian = probe.task_kinematics(q)
         x_ref, jacobian_ref = task.kinematics(data, q)
         np.testing.assert_allclose(x, x_ref, rtol=0, atol=REFERENCE_TOL)
         np.testing.assert_allclose(jacobian, jacobian_ref, rtol=0, atol=REFERENCE_TOL)
-        fd = tangent_fd(model, lambda qq, x=x: solver.task_error(solver.task_kinematics(qq)[0], x), q)
+        fd = tangent_fd(model, lambda qq, x=x: probe.task_error(probe.task_kinematics(qq)[0], x), q)
         np.testing.assert_allclose(jacobian, fd, rtol=0, atol=2e-6)
         base_move = np.zeros(model.nv)
         base_move[:6] = [0.3, -0.2, 0.1, 0.4, -0.3, 0.5]
         moved = pin.integrate(model, q, base_move)
-        np.testing.assert_allclose(solver.task_error(solver.task_kinematics(moved)[0], x), 0.0, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(probe.task_error(probe.task_kinematics(moved)[0], x), 0.0, rtol=0, atol=1e-12)
         np.testing.assert_allclose(jacobian[:, :6], 0.0, rtol=0, atol=1e-12)
-        derivatives = np.array(solver.task_jacobian_derivatives(q))
+        derivatives = np.array(probe.task_jacobian_derivatives(q))
         np.testing.assert_allclose(derivatives, task.jacobian_derivatives(data, q), rtol=0, atol=REFERENCE_TOL)
-        fd = tangent_fd(model, lambda qq: solver.task_kinematics(qq)[1], q)
+        fd = tangent_fd(model, lambda qq: probe.task_kinematics(qq)[1], q)
         np.testing.assert_allclose(derivatives, np.moveaxis(fd, -1, 0), rtol=0, atol=2e-6)
-        x_d = solver.task_integrate(x, np.linspace(0.05, -0.04, task.dim))
-        error_jacobian = solver.task_error_jacobian(x_d, x, jacobian)
+        x_d = probe.task_integrate(x, np.linspace(0.05, -0.04, task.dim))
+        error_jacobian = probe.task_error_jacobian(q, x_d)
         np.testing.assert_allclose(error_jacobian, task.error_jacobian(x_d, x, jacobian), rtol=0, atol=REFERENCE_TOL)
-        fd = tangent_fd(model, lambda qq, x_d=x_d: solver.task_error(x_d, solver.task_kinematics(qq)[0]), q)
+        fd = tangent_fd(model, lambda qq, x_d=x_d: probe.task_error(x_d, probe.task_kinematics(qq)[0]), q)
         np.testing.assert_allclose(error_jacobian, fd, rtol=0, atol=2e-6)
 
 
@@ -467,10 +476,11 @@ def test_a_prioritized_stack_under_tight_limits_scales_its_lowest_level_first(pa
 
     stack = priority_stack(panda)
     law, solver = core_and_law(stack)
+    probe = CoreProbe(law)
     high = stack.member("high").rows
     kept_whole = 0
     for q in configurations(panda, stack, count=3):
-        _, jacobian = solver.task_kinematics(q)
+        _, jacobian = probe.task_kinematics(q)
         t = np.array([0.05, -0.04, 0.03, 1.5, -1.2, 0.9])  # a small hand motion, a large turn
         free = law.inverse.apply(jacobian, t)
         for fraction in (0.3, 0.15, 0.08):

@@ -917,17 +917,7 @@ NB_MODULE(_core, m) {
           "evaluations, residual) is called after each step.")
       .def("step", &step, "q"_a, "x_d"_a, "dx_d"_a, "x_d_next"_a.none(), "dx_d_next"_a.none(), "out"_a, "cycle"_a,
            "One control cycle: θ[k+1] into out (nq,), what the step did into cycle (a StepData).")
-      .def("value", &Solver::value, "q"_a, "Task value f(q).")
-      // the components one at a time (the tests' per-component oracle, clik_pin.reference)
-      .def("task_kinematics", &Solver::task_kinematics, "q"_a, "(f(q), J(q)).")
-      .def("task_error", &Solver::task_error, "x_d"_a, "x"_a, "e = x_d ⊖ x (eq. 8).")
-      .def("task_integrate", &Solver::task_integrate, "x"_a, "v"_a, "x ⊕ v.")
-      .def("task_error_jacobian", &Solver::task_error_jacobian, "x_d"_a, "x"_a, "jacobian"_a,
-           "∂e/∂θ at fixed x_d, (dim, nv).")
-      .def("task_jacobian_derivatives", &Solver::task_jacobian_derivatives, "q"_a,
-           "∂J/∂θ_i for each tangent direction i: a list of nv (dim, nv) matrices.")
-      .def("inverse_apply", &Solver::inverse_apply, "jacobian"_a, "task_vector"_a, "q"_a,
-           "Δθ = J#·t at q (with task priority's null-space term), eq. (9).")
+      // the step's own components one at a time (the tests' per-component oracle, clik_pin.reference)
       .def("saturation_apply", &Solver::saturation_apply, "jacobian"_a, "task_vector"_a, "lower"_a, "upper"_a,
            "The SNS saturation (Δθ, held, s, critical) of J·Δθ = s·t in [lower, upper].")
       .def("law_velocity", &Solver::law_velocity, "q"_a, "x_d"_a, "dx_d"_a, "lower"_a = Vector(),

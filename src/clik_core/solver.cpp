@@ -198,11 +198,6 @@ void Solver::held_limits(CycleData& cycle) const {
     }
 }
 
-Vector Solver::value(const Vector& q) {
-  check_vector(q, state_->model->nq);
-  return state_->law.evaluate(q).x;
-}
-
 namespace {
 
 // The bound's relative round-off allowance: it stands for the value only this far above the cutoff.
@@ -318,48 +313,6 @@ Vector bare_position_loop(const CoreModel& core_model, long frame_id, const Vect
 }
 
 // ---------------------------------------------------------------- the components one at a time
-
-std::pair<Vector, Matrix> Solver::task_kinematics(const Vector& q) {
-  State& s = *state_;
-  check_vector(q, s.model->nq);
-  Kinematics kinematics = s.law.evaluate(q);
-  return {kinematics.x, kinematics.jacobian};
-}
-
-Vector Solver::task_error(const Vector& x_d, const Vector& x) const {
-  const Task& task = state_->law.task;
-  check_vector(x_d, task.value_size);
-  check_vector(x, task.value_size);
-  return task.error(x_d, x);
-}
-
-Vector Solver::task_integrate(const Vector& x, const Vector& v) const {
-  const Task& task = state_->law.task;
-  check_vector(x, task.value_size);
-  check_vector(v, task.dim());
-  return task.integrate(x, v);
-}
-
-Matrix Solver::task_error_jacobian(const Vector& x_d, const Vector& x, const Matrix& jacobian) const {
-  const Task& task = state_->law.task;
-  check_vector(x_d, task.value_size);
-  check_vector(x, task.value_size);
-  if (jacobian.rows() != task.dim() || jacobian.cols() != state_->model->nv) throw BadInput("bad Jacobian");
-  return task.error_jacobian(x_d, x, jacobian);
-}
-
-std::vector<Matrix> Solver::task_jacobian_derivatives(const Vector& q) {
-  State& s = *state_;
-  check_vector(q, s.model->nq);
-  return s.law.jacobian_derivatives(s.law.evaluate(q));
-}
-
-Vector Solver::inverse_apply(const Matrix& jacobian, const Vector& task_vector, const Vector& q) const {
-  const State& s = *state_;
-  check_vector(q, s.model->nq);
-  if (jacobian.cols() != s.model->nv || task_vector.size() != jacobian.rows()) throw BadInput("bad J or t");
-  return s.law.inverse.apply_at(*s.model, jacobian, task_vector, q);
-}
 
 std::tuple<Vector, ByteVector, double, int> Solver::saturation_apply(const Matrix& jacobian, const Vector& task_vector,
                                                                      const Vector& lower, const Vector& upper) const {

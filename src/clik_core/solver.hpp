@@ -75,20 +75,10 @@ class Solver {
   // Theorem 1's quantities along the configurations q (K+1, nq) of a run on this path (theorem1.cpp).
   RunBound bound_along(const RowMatrix& q, const RowMatrix& x_d, const RowMatrix& dx_d);
 
-  // The task value f(q), (value_size,).
-  Vector value(const Vector& q);
-
-  // The components one at a time, for the tests' per-component oracle (clik_pin.reference):
-  // the task's f(q) and J(q), (value_size,) and (dim, nv); e = x_d ⊖ x (eq. 8); x ⊕ v; E = ∂e/∂θ
-  // at fixed x_d, (dim, nv); ∂J/∂θ_i, nv matrices (dim, nv); the inverse's Δθ = J#·t at q (with
-  // task priority's null-space term), eq. (9); the law's Δθ(q) at one sample x_d, Δx_d, eq. (9);
+  // The components a run's step takes beyond its task and inverse (clik_pin._core.Task and Inverse
+  // have theirs), one at a time, for the tests' per-component oracle (clik_pin.reference): the
+  // SNS saturation with this solver's inverse; the law's Δθ(q) at one sample x_d, Δx_d, eq. (9);
   // and ∂Δθ/∂θ there, (nv, nv), eq. (26) (exact) or −αJ#J (not).
-  std::pair<Vector, Matrix> task_kinematics(const Vector& q);
-  Vector task_error(const Vector& x_d, const Vector& x) const;
-  Vector task_integrate(const Vector& x, const Vector& v) const;
-  Matrix task_error_jacobian(const Vector& x_d, const Vector& x, const Matrix& jacobian) const;
-  std::vector<Matrix> task_jacobian_derivatives(const Vector& q);
-  Vector inverse_apply(const Matrix& jacobian, const Vector& task_vector, const Vector& q) const;
   // The SNS saturation of J·Δθ = s·t in the velocity box [lower, upper] (saturation.hpp, Flacco
   // et al. 2015 Alg. 1) with this solver's inverse: (Δθ (nv,), held coordinates (nv,), s, critical).
   std::tuple<Vector, ByteVector, double, int> saturation_apply(const Matrix& jacobian, const Vector& task_vector,
