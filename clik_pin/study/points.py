@@ -640,11 +640,12 @@ def check_points(points: list[StudyPoint] | tuple[StudyPoint, ...]) -> None:
 
 
 def _check_inverse(built: Built, inverse: Any) -> None:
-    """Apply ``inverse`` once at θ[0], as the first step will: its usage errors now, a singular start later."""
+    """Apply ``inverse`` once at θ[0] on the core, as the first step will: usage errors now, a singular start later."""
+    from clik_pin.backend import core_law_inverse, core_model
     from clik_pin.exceptions import SingularJacobian
 
-    _, jacobian = built.task.kinematics(built.robot.model.createData(), built.q0)
+    jacobian = task_kinematics(built.task, built.q0)[1]
     try:
-        inverse.apply(jacobian, np.zeros(jacobian.shape[0]))
+        core_law_inverse(inverse).apply(core_model(built.robot.model), jacobian, np.zeros(jacobian.shape[0]), built.q0)
     except SingularJacobian:
         pass  # a run outcome (status singular), not bad input
