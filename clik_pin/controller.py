@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 
 from clik_pin import backend as backend_module
 from clik_pin import defaults
-from clik_pin.backend import BadInput, ModelChanged, check_covered, core_task, task_kinematics
+from clik_pin.backend import BadInput, ModelChanged, check_covered, core_model, core_task, task_kinematics
 from clik_pin.backend import make_solver as make_core_solver
 from clik_pin.exceptions import ClikWarning, InvalidArgument
 from clik_pin.integrators import StepRecord
@@ -381,7 +381,9 @@ class ClikController:
 
     def error(self, q: npt.ArrayLike, x_d: Any) -> NDArray[np.float64]:
         """Task error x_d ⊖ f(q), shape (dim,); ``x_d`` in any form :meth:`step` takes."""
-        return np.asarray(core_task(self.task).error(task_value(x_d, self.task.value_size, "x_d"), self.value(q)))
+        bound = core_task(self.task)
+        x = bound.kinematics(core_model(self.model), as_vector(q, "q", self.model.nq))[0]
+        return np.asarray(bound.error(task_value(x_d, self.task.value_size, "x_d"), x))
 
 
 # ---------------------------------------------------------------------------------- engines

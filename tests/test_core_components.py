@@ -147,16 +147,18 @@ BOUND_TASK_CASES = [("panda", kind) for kind in ("position", "orientation", "pos
 @pytest.mark.parametrize(("robot", "kind"), BOUND_TASK_CASES)
 def test_each_bound_task_kind_against_the_reference_and_finite_differences(robot, kind):
     """The core's task kinds as bound classes (``_core.PositionTask``, …, what a solver is built
-    from: ``Task.core_function``) on their own: f(θ), J(θ), ⊖, ⊕, E = ∂e/∂θ and ∂J/∂θ_i against
+    from: ``Task.core_function``), each in a ``_core.Task`` of its own (no mask): f(θ), J(θ), ⊖, ⊕,
+    E = ∂e/∂θ and ∂J/∂θ_i against
     the plain class of the same kind to 1e-12, and J, E and ∂J/∂θ_i against central finite
     differences; a kind without derivatives says so; bad frames and shapes are refused."""
     make, frame, _ = ROBOTS[robot]
     model = make()
     task = reference_task(kind, model, frame)
-    bound = task.core_function()
+    kind_object = task.core_function()
+    assert (kind_object.kind, kind_object.dim, kind_object.value_size) == (kind, task.dim, task.value_size)
+    bound = backend.core.Task(kind_object, [], model.nv)
     core_model = backend.core_model(model)
     data = model.createData()
-    assert (bound.kind, bound.dim, bound.value_size) == (kind, task.dim, task.value_size)
     for q in configurations(model, task):
         x, jacobian = bound.kinematics(core_model, q)
         x_ref, jacobian_ref = task.kinematics(data, q)
@@ -169,7 +171,7 @@ def test_each_bound_task_kind_against_the_reference_and_finite_differences(robot
         np.testing.assert_allclose(x_d, task.integrate(x_ref, v), rtol=0, atol=REFERENCE_TOL)
         np.testing.assert_allclose(bound.error(x_d, x), v, rtol=0, atol=1e-12)
         np.testing.assert_allclose(bound.error(x_d, x), task.error(x_d, x_ref), rtol=0, atol=REFERENCE_TOL)
-        error_jacobian = bound.error_jacobian(x_d, x, jacobian)
+        error_jacobian = bound.error_jacobian(core_model, q, x_d)
         np.testing.assert_allclose(error_jacobian, task.error_jacobian(x_d, x, jacobian), rtol=0, atol=REFERENCE_TOL)
         fd = tangent_fd(model, lambda qq, x_d=x_d: bound.error(x_d, bound.kinematics(core_model, qq)[0]), q)
         np.testing.assert_allclose(error_jacobian, fd, rtol=0, atol=FD_TOL)
@@ -187,8 +189,8 @@ def test_each_bound_task_kind_against_the_reference_and_finite_differences(robot
         bound.error(np.zeros(task.value_size + 1), x)
     if kind != "com":
         with pytest.raises(clik_pin.InvalidArgument, match=rf"frame id {model.nframes} is not in the model"):
-            type(bound)(*([model.nframes] * (2 if kind.startswith("relative-") else 1))).kinematics(
-                core_model, pin.neutral(model))
+            backend.core.Task(type(kind_object)(*([model.nframes] * (2 if kind.startswith("relative-") else 1))), [],
+                              model.nv).kinematics(core_model, pin.neutral(model))
 
 
 def test_the_bound_task_masks_and_stacks_as_the_reference():

@@ -372,9 +372,11 @@ struct BoundInverse {
 
 PyType_Slot inverse_slots[] = {{Py_tp_traverse, reinterpret_cast<void*>(held_traverse<BoundInverse>)}, {0, nullptr}};
 
-// InvalidArgument unless `task` runs on `model` and q is one of its configurations.
-void checked_configuration(const Task& task, const CoreModel& model, const Vector& q) {
-  task.check(*model.model);
+// InvalidArgument unless `part` (a Task, an objective: what has check(model)) runs on `model` and
+// q is one of its configurations.
+template <typename Part>
+void checked_configuration(const Part& part, const CoreModel& model, const Vector& q) {
+  part.check(*model.model);
   if (q.size() != model.nq()) throw InvalidArgument("q must have shape (" + std::to_string(model.nq()) + ",)");
 }
 
@@ -392,26 +394,11 @@ struct PythonObserver : StepObserver {
   }
 };
 
-// InvalidArgument unless `task` reads frames of `model` and q is one of its configurations (a
-// bound task's component methods).
-void checked_configuration(const TaskFunction& task, const CoreModel& model, const Vector& q) {
-  task.check(*model.model);
-  if (q.size() != model.nq()) throw InvalidArgument("q must have shape (" + std::to_string(model.nq()) + ",)");
-}
-
-// InvalidArgument unless each of `values` is a value of `task`, (value_size,).
-void checked_values(const TaskFunction& task, std::initializer_list<const Vector*> values) {
-  for (const Vector* value : values)
-    if (value->size() != task.value_size())
-      throw InvalidArgument("a " + std::string(task.kind()) + " task value must have shape (" +
-                            std::to_string(task.value_size()) + ",)");
-}
-
 // A solver's typed configuration (config.hpp) from the bound objects clik_pin.backend.core_config
 // gives; the Python objects they use go into `keep`, which the solver holds.
 SolverConfig solver_config(const BoundTask& task, const BoundInverse& inverse, double alpha, const Method& method,
-                           double dt, const ImplicitSolver* solver, const nb::object& solver_object,
-                           const nb::object& limits, double rotation_tolerance, HeldObjects& keep) {
+                           double dt, const nb::object& solver, const nb::object& limits, double rotation_tolerance,
+                           HeldObjects& keep) {
   SolverConfig out;
   out.task = std::make_shared<const Task>(task.task);
   keep.insert(keep.end(), task.held.begin(), task.held.end());
@@ -420,9 +407,10 @@ SolverConfig solver_config(const BoundTask& task, const BoundInverse& inverse, d
   out.alpha = alpha;
   out.method = method;
   out.dt = dt;
-  if (solver != nullptr) {
-    keep.push_back(solver_object);
-    out.solver = std::shared_ptr<const ImplicitSolver>(solver, [](const ImplicitSolver*) {});
+  if (!solver.is_none()) {
+    if (!nb::isinstance<ImplicitSolver>(solver))
+      throw InvalidArgument("a solver's implicit solver is a clik_pin._core.FixedPoint, Newton, QuasiNewton or None");
+    out.solver = held<ImplicitSolver>(solver, "clik_pin._core solver", keep);
   }
   if (nb::isinstance<ClampLimits>(limits))
     out.clamp = nb::cast<ClampLimits>(limits);
@@ -542,8 +530,7 @@ NB_MODULE(_core, m) {
       .def(
           "velocity",
           [](const Posture& posture, const CoreModel& model, const Vector& q) {
-            posture.check(*model.model);
-            if (q.size() != model.nq()) throw InvalidArgument("q must have shape (" + std::to_string(model.nq()) + ",)");
+            checked_configuration(posture, model, q);
             return posture.velocity(*model.model, q);
           },
           "model"_a, "q"_a, "z(θ), (nv,), on `model` (a clik_pin._core.Model).");
@@ -789,62 +776,16 @@ NB_MODULE(_core, m) {
           },
           "rule"_a, "guess"_a = "current");
 
-  // The built-in task kinds (tasks.hpp), each with its component methods on a clik_pin._core.Model
-  // (tests/test_core_components.py holds them to clik_pin.tasks' plain classes and to finite
-  // differences); clik_pin.tasks' classes build one with core_function().
+  // The built-in task kinds (tasks.hpp); clik_pin.tasks' classes build one with core_function(). A
+  // kind's numbers are those of a clik_pin._core.Task of it (below), which has the component
+  // methods (tests/test_core_components.py holds them to the plain classes and to finite differences).
   nb::class_<TaskFunction>(m, "TaskFunction", "A built-in task kind: x = f(θ), J(θ), e = x_d ⊖ x (eq. 8), x ⊕ v.")
       .def_prop_ro("kind", [](const TaskFunction& task) { return std::string(task.kind()); },
                    "The kind's name, as clik_pin's task class gives it (core_kind).")
       .def_prop_ro("dim", [](const TaskFunction& task) { return static_cast<long>(task.dim()); },
                    "Entries of e and rows of J.")
       .def_prop_ro("value_size", [](const TaskFunction& task) { return static_cast<long>(task.value_size()); },
-                   "Entries of a task value x.")
-      .def(
-          "kinematics",
-          [](const TaskFunction& task, const CoreModel& model, const Vector& q) {
-            checked_configuration(task, model, q);
-            Data data(*model.model);
-            TaskWorkspace work(model.nv());
-            Vector x;
-            Matrix jacobian;
-            task.kinematics(*model.model, data, q, work, x, jacobian, false);
-            return std::make_pair(x, jacobian);
-          },
-          "model"_a, "q"_a, "(x, J): f(q), (value_size,), and J(q), (dim, nv).")
-      .def(
-          "error",
-          [](const TaskFunction& task, const Vector& x_d, const Vector& x) {
-            checked_values(task, {&x_d, &x});
-            Vector out(task.dim());
-            task.error(x_d, x, out);
-            return out;
-          },
-          "x_d"_a, "x"_a, "e = x_d ⊖ x, (dim,) (eq. 8).")
-      .def(
-          "integrate",
-          [](const TaskFunction& task, const Vector& x, const Vector& v) {
-            checked_values(task, {&x});
-            if (v.size() != task.dim()) throw InvalidArgument("v must have shape (" + std::to_string(task.dim()) + ",)");
-            return task.integrate(x, v);
-          },
-          "x"_a, "v"_a, "x ⊕ v, (value_size,), for v of shape (dim,).")
-      .def(
-          "error_jacobian",
-          [](const TaskFunction& task, const Vector& x_d, const Vector& x, const Matrix& jacobian) {
-            checked_values(task, {&x_d, &x});
-            if (jacobian.rows() != task.dim())
-              throw InvalidArgument("J must have " + std::to_string(task.dim()) + " rows");
-            return task.error_jacobian(x_d, x, jacobian);
-          },
-          "x_d"_a, "x"_a, "jacobian"_a, "E = ∂e/∂θ at fixed x_d, (dim, nv), from J.")
-      .def(
-          "jacobian_derivatives",
-          [](const TaskFunction& task, const CoreModel& model, const Vector& q) {
-            checked_configuration(task, model, q);
-            Data data(*model.model);
-            return task.jacobian_derivatives(*model.model, data, q);
-          },
-          "model"_a, "q"_a, "∂J/∂θ_i for each tangent direction i: nv arrays of (dim, nv).");
+                   "Entries of a task value x.");
   nb::class_<PositionTask, TaskFunction>(m, "PositionTask", "The frame's world position [m], LOCAL_WORLD_ALIGNED.")
       .def(nb::init<pinocchio::FrameIndex>(), "frame_id"_a);
   nb::class_<OrientationTask, TaskFunction>(m, "OrientationTask", "The frame's orientation (qx, qy, qz, qw), LOCAL.")
@@ -949,13 +890,9 @@ NB_MODULE(_core, m) {
           [](HeldSolver* self, const CoreModel& model, const BoundTask& task, const BoundInverse& inverse,
              double alpha, const Method& method, double dt, const nb::object& solver, const nb::object& limits,
              double rotation_tolerance) {
-            const ImplicitSolver* implicit = nullptr;
-            if (!solver.is_none() && (!nb::try_cast<const ImplicitSolver*>(solver, implicit) || implicit == nullptr))
-              throw InvalidArgument("a solver's implicit solver is a clik_pin._core.FixedPoint, Newton, QuasiNewton "
-                                    "or None");
             HeldObjects keep;
-            const SolverConfig config = solver_config(task, inverse, alpha, method, dt, implicit, solver, limits,
-                                                      rotation_tolerance, keep);
+            const SolverConfig config =
+                solver_config(task, inverse, alpha, method, dt, solver, limits, rotation_tolerance, keep);
             new (self) HeldSolver(model, config, std::move(keep));
           },
           "model"_a, nb::kw_only(), "task"_a, "inverse"_a, "alpha"_a, "method"_a, "dt"_a, "solver"_a = nb::none(),

@@ -91,8 +91,12 @@ class Newton : public ImplicitSolver {
 
  protected:
   Newton(const IterationRule& rule, bool guess_current_, bool task_residual_, bool exact_)
-      : exact(exact_), guess_current(guess_current_), task_residual(task_residual_),
-        cap(rule.newton_budget().first), tol(rule.newton_budget().second) {}
+      : Newton(rule.newton_budget(), guess_current_, task_residual_, exact_) {}
+
+ private:
+  Newton(std::pair<int, double> budget, bool guess_current_, bool task_residual_, bool exact_)
+      : exact(exact_), guess_current(guess_current_), task_residual(task_residual_), cap(budget.first),
+        tol(budget.second) {}
 };
 
 // Quasi-Newton: eq. (26) without its Hessian term, on the joint-space residual (newton.QuasiNewton).
