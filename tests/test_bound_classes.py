@@ -19,11 +19,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import ENGINES, PANDA_Q0, SAME_RUN_TOL, run_on
+from core_probe import CoreProbe
 
 import clik_pin
 from clik_pin import _core, backend
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.integrators import Newton, PinocchioSpace, get_method
+from clik_pin.integrators import PinocchioSpace, get_method
 from clik_pin.inverse import GeneralizedInverse, MinimumNorm, NullSpaceObjective, Posture
 from clik_pin.law import ClikLaw
 from clik_pin.paths import straight_line
@@ -148,18 +149,17 @@ def test_newton_on_the_core_uses_the_distance_tasks_derivatives(panda):
     """The core's exact law derivative (eq. 26) through the user's ∂J/∂θ, against differences of its Δθ(θ)."""
     task = DistanceTask(panda.model, "panda_hand", CENTRE)
     law = distance_law(task, panda)
-    config = backend.core_config(law, get_method("ie"), Newton(), PinocchioSpace(panda.model), 0.01)
-    solver = backend.core.Solver(backend.core_model(panda.model), **config)
+    probe = CoreProbe(law)  # the law a Newton step of the core differentiates
     x_d, dx_d = law.path.x_d[3], law.path.dx_d[3]
-    exact = solver.law_velocity_jacobian(PANDA_Q0, x_d, dx_d, True)
+    exact = probe.law_velocity_jacobian(PANDA_Q0, x_d, dx_d, True)
     step = 1e-6
     differences = np.column_stack([
-        (solver.law_velocity(pin.integrate(panda.model, PANDA_Q0, step * e), x_d, dx_d)
-         - solver.law_velocity(pin.integrate(panda.model, PANDA_Q0, -step * e), x_d, dx_d)) / (2 * step)
+        (probe.law_velocity(pin.integrate(panda.model, PANDA_Q0, step * e), x_d, dx_d)
+         - probe.law_velocity(pin.integrate(panda.model, PANDA_Q0, -step * e), x_d, dx_d)) / (2 * step)
         for e in np.eye(panda.model.nv)
     ])
     np.testing.assert_allclose(exact, differences, atol=1e-6)
-    assert not np.allclose(exact, solver.law_velocity_jacobian(PANDA_Q0, x_d, dx_d, False), atol=1e-3)
+    assert not np.allclose(exact, probe.law_velocity_jacobian(PANDA_Q0, x_d, dx_d, False), atol=1e-3)
 
 
 class ScaledInverse(GeneralizedInverse):

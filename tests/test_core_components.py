@@ -1,7 +1,7 @@
 """The compiled core one component at a time, against the reference and against independent truths.
 
-Each bound component (``_core.Task``, ``_core.Inverse`` and the kinds in them, through
-``core_probe.CoreProbe``; ``_core.Solver``'s law probes) is held against the
+Each bound component (``_core.Task``, ``_core.Inverse`` and the kinds in them, ``_core.ClikLaw``
+and ``_core.saturate``, through ``core_probe.CoreProbe``) is held against the
 plain-Python reference (``clik_pin.tasks``, ``clik_pin.inverse``, ``clik_pin.law``: the same
 numerics, written to be read) to 1e-12, and against something that does not share its code:
 central finite differences along the configuration space (θ ⊕ h·e_i) for J, E = ∂e/∂θ, ∂J/∂θ_i
@@ -15,9 +15,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from core_probe import CoreProbe
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
-from core_probe import CoreProbe
 from test_core_equality import continuous_arm
 from test_core_properties import JOINTS, serial_arm
 
@@ -86,7 +86,7 @@ def configurations(model: pin.Model, task=None, count: int = 3) -> list[np.ndarr
 
 
 def build(robot: str, kind: str, inverse=None, alpha: float = 3.0):
-    """The reference law of ``kind`` on ``robot`` and the core's solver of the same law."""
+    """The model, task and reference law of ``kind`` on ``robot`` (the core's are ``CoreProbe(law)``)."""
     make, frame, _ = ROBOTS[robot]
     model = make()
     task = make_task("pose", model, frame, mask=[1, 1, 1, 0, 0, 1]) if kind == "masked-pose" else make_task(
@@ -94,8 +94,7 @@ def build(robot: str, kind: str, inverse=None, alpha: float = 3.0):
     x = task.value(model.createData(), pin.neutral(model))
     path = DesiredPath(x_d=np.stack([x, x]), dx_d=np.zeros((2, task.dim)), dt=0.01)
     law = ClikLaw(task, path, alpha, inverse=inverse)
-    solver = backend.make_solver(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
-    return model, task, law, solver
+    return model, task, law
 
 
 def tangent_fd(model, function, q, step: float = STEP):
@@ -107,7 +106,7 @@ def tangent_fd(model, function, q, step: float = STEP):
 
 @pytest.mark.parametrize(("robot", "kind"), CASES)
 def test_task_value_jacobian_error_and_integrate(robot, kind):
-    model, task, law, _ = build(robot, kind)
+    model, task, law = build(robot, kind)
     probe = CoreProbe(law)
     data = model.createData()
     for q in configurations(model, task):
@@ -312,7 +311,7 @@ def test_the_bound_joint_limits_carry_the_reference_limits_and_a_solver_checks_t
     assert backend.core_limits(PinocchioSpace(model), None) is None
     with pytest.raises(clik_pin.InvalidArgument, match="either clamped or saturated, not both"):
         backend.core_limits(space, bounds)
-    _, _, law, _ = build("panda", "position")
+    _, _, law = build("panda", "position")
     config = backend.core_config(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
     core_model = backend.core_model(model)
     with pytest.raises(clik_pin.InvalidArgument, match=r"joint limits must have shape \(nq,\)"):
@@ -359,7 +358,7 @@ def test_each_bound_iteration_rule_and_solver_against_the_reference(text):
 @pytest.mark.parametrize(("robot", "kind"), [case for case in CASES if case[1] in ("position", "orientation", "pose")])
 def test_task_error_jacobian_and_jacobian_derivatives(robot, kind):
     """E = ∂e/∂θ at fixed x_d (Newton's eq. 26) and ∂J/∂θ_i (Theorem 1's ν, eq. 16)."""
-    model, task, law, _ = build(robot, kind)
+    model, task, law = build(robot, kind)
     probe = CoreProbe(law)
     data = model.createData()
     for q in configurations(model, task):
@@ -395,7 +394,7 @@ def test_each_inverse_against_the_reference_and_its_closed_form(name):
     core_model = backend.core_model(model)
     for kind in ("position", "pose"):
         inverse = inverses(model)[name]
-        _, task, law, _ = build("panda", kind, inverse=inverse)
+        _, task, law = build("panda", kind, inverse=inverse)
         probe = CoreProbe(law)
         bound = backend.core_law_inverse(inverse)
         for q in configurations(model, task):
@@ -445,25 +444,25 @@ def test_the_bound_stack_inverse_against_the_reference(levels, weighted):
 def test_the_law_and_its_derivative_eq_26(robot, kind):
     """Δθ = J#(Δx_d + α(x_d ⊖ f)) (eqs. 8-9) and its exact derivative ∂Δθ/∂θ (eq. 26) by finite differences."""
     alpha = 4.0
-    model, task, law, solver = build(robot, kind, alpha=alpha)
+    model, task, law = build(robot, kind, alpha=alpha)
     probe = CoreProbe(law)
     for q in configurations(model, task):
         x, jacobian = probe.task_kinematics(q)
         x_d = probe.task_integrate(x, np.linspace(0.05, -0.08, task.dim))
         dx_d = np.linspace(0.2, -0.1, task.dim)
-        velocity = solver.law_velocity(q, x_d, dx_d)
+        velocity = probe.law_velocity(q, x_d, dx_d)
         expected = np.linalg.pinv(jacobian) @ (dx_d + alpha * probe.task_error(x_d, x))
         np.testing.assert_allclose(velocity, expected, rtol=0, atol=1e-9)
         law.path = DesiredPath(x_d=np.stack([x_d, x_d]), dx_d=np.stack([dx_d, dx_d]), dt=0.01)
         kinematics = law.evaluate(q)
         np.testing.assert_allclose(velocity, law.velocity(kinematics, 0), rtol=0, atol=REFERENCE_TOL)
-        exact = solver.law_velocity_jacobian(q, x_d, dx_d, True)
+        exact = probe.law_velocity_jacobian(q, x_d, dx_d, True)
         reference = law.velocity_jacobian(kinematics, law.velocity(kinematics, 0), 0)
         np.testing.assert_allclose(exact, reference, rtol=0, atol=1e-10)
-        fd = tangent_fd(model, lambda qq, x_d=x_d, dx_d=dx_d: solver.law_velocity(qq, x_d, dx_d), q)
+        fd = tangent_fd(model, lambda qq, x_d=x_d, dx_d=dx_d: probe.law_velocity(qq, x_d, dx_d), q)
         np.testing.assert_allclose(exact, fd, rtol=0, atol=1e-5)
         projector = np.linalg.pinv(jacobian) @ jacobian
-        np.testing.assert_allclose(solver.law_velocity_jacobian(q, x_d, dx_d, False), -alpha * projector,
+        np.testing.assert_allclose(probe.law_velocity_jacobian(q, x_d, dx_d, False), -alpha * projector,
                                    rtol=0, atol=1e-9)
 
 
@@ -476,7 +475,6 @@ def test_random_arms_task_and_law_derivatives(kinds, data, kind):
     task = make_task(kind, model, "tip")
     x = task.value(model.createData(), pin.neutral(model))
     law = ClikLaw(task, DesiredPath(x_d=np.stack([x, x]), dx_d=np.zeros((2, task.dim)), dt=0.01), 2.0)
-    solver = backend.make_solver(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
     probe = CoreProbe(law)
     q = pin.integrate(model, pin.neutral(model), np.array(data.draw(
         st.lists(st.floats(-1.0, 1.0), min_size=model.nv, max_size=model.nv))))
@@ -488,8 +486,8 @@ def test_random_arms_task_and_law_derivatives(kinds, data, kind):
     np.testing.assert_allclose(jacobian, fd, rtol=0, atol=FD_TOL)
     x_d = probe.task_integrate(x, np.full(task.dim, 0.02))
     dx_d = np.zeros(task.dim)
-    exact = solver.law_velocity_jacobian(q, x_d, dx_d, True)
-    fd = tangent_fd(model, lambda qq: solver.law_velocity(qq, x_d, dx_d), q)
+    exact = probe.law_velocity_jacobian(q, x_d, dx_d, True)
+    fd = tangent_fd(model, lambda qq: probe.law_velocity(qq, x_d, dx_d), q)
     np.testing.assert_allclose(exact, fd, rtol=0, atol=1e-4 * max(1.0, np.abs(exact).max()))
 
 
@@ -507,10 +505,6 @@ def test_the_reference_is_what_the_tests_compare_and_nothing_at_run_time_imports
 
 
 # ------------------------------------------------------------------ one step of each method and solver
-
-
-def _law_at(solver, q, x_d, dx_d):
-    return solver.law_velocity(q, x_d, dx_d)
 
 
 @pytest.mark.parametrize("method", ["ee", "ie", "et", "it", "theta"])
@@ -534,7 +528,7 @@ def test_one_step_of_each_method_and_solver(method, solver):
                    iterations="tol:1e-13,cap:200")
     core = clik_pin.ClikController(model, "panda_hand", **options)
     plain = ReferenceController(model, "panda_hand", **options)
-    _, task, law, solver = build("panda", "pose", alpha=alpha)
+    _, task, law = build("panda", "pose", alpha=alpha)
     probe = CoreProbe(law)
     for q in configurations(model, task, count=2):
         x = probe.task_kinematics(q)[0]
@@ -544,9 +538,9 @@ def test_one_step_of_each_method_and_solver(method, solver):
         q_core = core.step(q, x_d, dx_d, x_next, dx_d)
         q_plain = plain.step(q, x_d, dx_d, x_next, dx_d)
         np.testing.assert_allclose(q_core, q_plain, rtol=0, atol=1e-12)
-        first = _law_at(solver, q, x_d, dx_d)
+        first = probe.law_velocity(q, x_d, dx_d)
         later = q if method in ("ee", "et") else q_core  # eq. (13) at θ[k]; the implicit solution
-        second = _law_at(solver, later, x_next, dx_d)
+        second = probe.law_velocity(later, x_next, dx_d)
         expected = pin.integrate(model, q, dt * ((1.0 - weight) * first + weight * second))
         np.testing.assert_allclose(q_core, expected, rtol=0, atol=1e-11)
 
@@ -569,9 +563,8 @@ def test_the_saturation_against_the_reference_and_what_it_guarantees(kind):
         task = TaskStack([StackedTask(PositionTask(model, "panda_hand"), "hand", 1.0, 1),
                           StackedTask(OrientationTask(model, "panda_hand"), "grip", 1.0, 2)])
         law = ClikLaw(task, DesiredPath(x_d=np.zeros((2, 7)), dx_d=np.zeros((2, 6)), dt=0.01), 3.0)
-        solver = backend.make_solver(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
     else:
-        _, task, law, solver = build("panda", kind)
+        _, task, law = build("panda", kind)
     inverse = law.inverse
     probe = CoreProbe(law)
     seen = {"free": 0, "held": 0, "scaled": 0}
@@ -585,7 +578,7 @@ def test_the_saturation_against_the_reference_and_what_it_guarantees(kind):
             if width < 0.1 * np.abs(free).max():
                 upper[:] = width
             lower = -upper
-            velocity, held, scale, critical = solver.saturation_apply(jacobian, t, lower, upper)
+            velocity, held, scale, critical = probe.saturate(jacobian, t, lower, upper)
             levels = task.level_sizes() if isinstance(task, TaskStack) else ()
             reference = saturate(jacobian, t, lower, upper, inverse.apply, level_sizes=levels)
             np.testing.assert_allclose(velocity, reference.velocity, rtol=1e-10, atol=1e-11)

@@ -18,9 +18,8 @@ from core_probe import CoreProbe
 from test_core_components import REFERENCE_TOL, configurations, tangent_fd
 
 import clik_pin
-from clik_pin import backend, defaults
+from clik_pin import defaults
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.integrators import PinocchioSpace, get_method
 from clik_pin.inverse import DampedLeastSquares, MinimumNorm, SingularityRobust, StackInverse
 from clik_pin.law import ClikLaw
 from clik_pin.paths import DesiredPath
@@ -41,12 +40,12 @@ from clik_pin.tasks import (
 
 
 def core_and_law(task, inverse=None, alpha: float = 3.0):
-    """The reference law of ``task`` (its stack's inverse combined) and the core's solver of it."""
+    """The reference law of ``task`` (its stack's inverse combined), at the task's neutral value."""
     model = task.model
     x = task.value(model.createData(), pin.neutral(model))
     path = DesiredPath(x_d=np.stack([x, x]), dx_d=np.zeros((2, task.dim)), dt=0.01)
     law = ClikLaw(task, path, alpha, inverse=inverse if inverse is not None else MinimumNorm())  # combined there
-    return law, backend.make_solver(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
+    return law
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +79,7 @@ def test_one_weighted_level_is_the_weighted_least_squares_step(elbow):
     for weight in (1.0, 9.0):
         stack = TaskStack([StackedTask(PositionTask(elbow, "ee"), "tip", weight),
                            StackedTask(PositionTask(elbow, "link3"), "elbow", 1.0)])
-        law, solver = core_and_law(stack, DampedLeastSquares(0.0))
+        law = core_and_law(stack, DampedLeastSquares(0.0))
         probe = CoreProbe(law)
         for q in configurations(elbow, count=3):
             _, jacobian = probe.task_kinematics(q)
@@ -103,7 +102,7 @@ def priority_stack(model, lower_kind="orientation"):
 def test_priorities_keep_the_higher_level_whatever_the_lower_asks(panda):
     stack = priority_stack(panda)
     assert [m.name for m in stack.members] == ["high", "low"] and stack.level_sizes() == (3, 3)
-    law, solver = core_and_law(stack)
+    law = core_and_law(stack)
     probe = CoreProbe(law)
     assert isinstance(law.inverse, StackInverse) and law.inverse.prioritized
     high, low = stack.member("high").rows, stack.member("low").rows
@@ -129,7 +128,7 @@ def test_a_conflicting_lower_level_is_damped_not_forced(elbow):
     """On 3 joints a second position task has no null space left: the tip is kept, the elbow waits."""
     stack = TaskStack([StackedTask(PositionTask(elbow, "ee"), "tip", 1.0, 1),
                        StackedTask(PositionTask(elbow, "link3"), "elbow", 1.0, 2)])
-    law, solver = core_and_law(stack)
+    law = core_and_law(stack)
     probe = CoreProbe(law)
     for q in configurations(elbow, PositionTask(elbow, "ee"), count=3):
         _, jacobian = probe.task_kinematics(q)
@@ -144,19 +143,19 @@ def test_newton_stack_derivative_eq_26_against_finite_differences(panda):
     alpha = 4.0
     stack = TaskStack([StackedTask(PositionTask(panda, "panda_hand"), "hand", 4.0),
                        StackedTask(OrientationTask(panda, "panda_hand"), "grip", 0.25)])
-    law, solver = core_and_law(stack, alpha=alpha)
+    law = core_and_law(stack, alpha=alpha)
     probe = CoreProbe(law)
     for q in configurations(panda, stack, count=3):
-        check_law_derivative(panda, law, solver, q, *sample(probe, stack, q), fd_tol=1e-5)
+        check_law_derivative(panda, law, probe, q, *sample(probe, stack, q), fd_tol=1e-5)
 
 
-def check_law_derivative(model, law, solver, q, x_d, dx_d, fd_tol):
+def check_law_derivative(model, law, probe, q, x_d, dx_d, fd_tol):
     """The core's ∂Δθ/∂θ at one sample against central differences of its Δθ(θ) and against the reference's.
 
     Returns the core's derivative and the reference law's kinematics at q.
     """
-    exact = solver.law_velocity_jacobian(q, x_d, dx_d, True)
-    fd = tangent_fd(model, lambda qq: solver.law_velocity(qq, x_d, dx_d), q)
+    exact = probe.law_velocity_jacobian(q, x_d, dx_d, True)
+    fd = tangent_fd(model, lambda qq: probe.law_velocity(qq, x_d, dx_d), q)
     np.testing.assert_allclose(exact, fd, rtol=0, atol=fd_tol)
     law.path = DesiredPath(x_d=np.stack([x_d, x_d]), dx_d=np.stack([dx_d, dx_d]), dt=0.01)
     kinematics = law.evaluate(q)
@@ -166,7 +165,7 @@ def check_law_derivative(model, law, solver, q, x_d, dx_d, fd_tol):
 
 
 def prioritized_case(model, case):
-    """A prioritized stack on panda and its reference law and core solver, for Newton's derivative.
+    """A prioritized stack on panda and its reference law, for Newton's derivative.
 
     ``two levels``: the hand's position over its orientation (3 + 3 rows, 7 joints). ``damped``:
     three weighted levels; the second's damping is active and varies with σ_min (ε = 3), so
@@ -191,8 +190,7 @@ def prioritized_case(model, case):
     law = ClikLaw(stack, path, 3.0, inverse=MinimumNorm())
     if lower is not None:
         law.inverse.lower = lower
-    solver = backend.make_solver(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
-    return stack, law, solver
+    return stack, law
 
 
 def sample(probe, stack, q):
@@ -208,17 +206,17 @@ def test_newton_prioritized_stack_derivative_against_finite_differences(panda, c
     The core against finite differences of its own Δθ(θ) and against the reference's derivative;
     quasi-Newton's −αJ#J is far from it (the test would notice a derivative that fell back to it).
     """
-    stack, law, solver = prioritized_case(panda, case)
+    stack, law = prioritized_case(panda, case)
     probe = CoreProbe(law)
     for q in configurations(panda, stack.members[0].task, count=3):  # the first level well conditioned
         x_d, dx_d = sample(probe, stack, q)
-        exact, kinematics = check_law_derivative(panda, law, solver, q, x_d, dx_d, fd_tol=1e-6)
+        exact, kinematics = check_law_derivative(panda, law, probe, q, x_d, dx_d, fd_tol=1e-6)
         if case == "damped":  # level 2 full rank with 0 < σ_min < ε: λ varies with θ
             block = (law.inverse.row_scale[:, None] * kinematics.jacobian)[3:6]
             high = law.inverse.row_scale[:3, None] * kinematics.jacobian[:3]
             block = block @ (np.eye(panda.nv) - np.linalg.pinv(high) @ high)
             assert 1e-3 < np.linalg.svd(block, compute_uv=False)[-1] < 3.0, "∂(λ²) would go untested"
-        assert np.abs(solver.law_velocity_jacobian(q, x_d, dx_d, False) - exact).max() > 1e-2
+        assert np.abs(probe.law_velocity_jacobian(q, x_d, dx_d, False) - exact).max() > 1e-2
 
 
 def held_box(velocity):
@@ -239,7 +237,7 @@ def test_newton_prioritized_derivative_with_held_joints_against_finite_differenc
     boxes tight enough that a level is scaled (s < 1, held set and s fixed in the derivative, as for
     one task), core against reference.
     """
-    stack, law, solver = prioritized_case(panda, "two levels")
+    stack, law = prioritized_case(panda, "two levels")
     probe = CoreProbe(law)
     saturated = SaturatedLaw(law, VelocityBounds(panda), 1.0)
     turn = np.array([0.05, -0.04, 0.03, 1.5, -1.2, 0.9])  # a small hand motion, a large turn: levels get scaled
@@ -249,7 +247,7 @@ def test_newton_prioritized_derivative_with_held_joints_against_finite_differenc
         for fraction in (None, 0.4, 0.2, 0.1):
             x_d, dx_d = near if fraction is None else (probe.task_kinematics(q)[0], turn)
             law.path = DesiredPath(x_d=np.stack([x_d, x_d]), dx_d=np.stack([dx_d, dx_d]), dt=0.01)
-            free_velocity = solver.law_velocity(q, x_d, dx_d)
+            free_velocity = probe.law_velocity(q, x_d, dx_d)
             if fraction is None:
                 lower, upper = held_box(free_velocity)
             else:
@@ -258,15 +256,15 @@ def test_newton_prioritized_derivative_with_held_joints_against_finite_differenc
             saturated.set_box(lower, upper, 0)
             kinematics = law.evaluate(q)
             result = saturated.saturation(kinematics, 0)
-            core = solver.law_velocity_jacobian(q, x_d, dx_d, True, lower, upper)
+            core = probe.law_velocity_jacobian(q, x_d, dx_d, True, lower, upper)
             reference = saturated.velocity_jacobian(kinematics, result.velocity, 0)
-            np.testing.assert_allclose(solver.law_velocity(q, x_d, dx_d, lower, upper), result.velocity,
+            np.testing.assert_allclose(probe.law_velocity(q, x_d, dx_d, lower, upper), result.velocity,
                                        rtol=0, atol=1e-11)
             np.testing.assert_allclose(core, reference, rtol=0, atol=1e-9)
             if fraction is None:
                 assert result.saturated.any() and result.scale == 1.0
                 fd = tangent_fd(panda, lambda qq, x_d=x_d, dx_d=dx_d, lower=lower, upper=upper:
-                                solver.law_velocity(qq, x_d, dx_d, lower, upper), q)
+                                probe.law_velocity(qq, x_d, dx_d, lower, upper), q)
                 np.testing.assert_allclose(core, fd, rtol=0, atol=1e-6)
                 assert np.all(core[result.saturated] == 0.0)  # a held joint's velocity is its bound's
                 checked += 1
@@ -286,7 +284,7 @@ def test_newton_refuses_tasks_without_derivatives(panda):
 
 def test_centre_of_mass_against_pinocchio_and_finite_differences(panda):
     task = CenterOfMassTask(panda)
-    law, solver = core_and_law(task)
+    law = core_and_law(task)
     probe = CoreProbe(law)
     data = panda.createData()
     for q in configurations(panda, count=3):
@@ -314,7 +312,7 @@ def test_relative_task_follows_both_frames(talos, kind):
     """Value, J and ∂J against the reference and finite differences; moving both frames (the base) changes nothing."""
     model = talos.model
     task = kind(model, "gripper_left_base_link", "gripper_right_base_link")
-    law, solver = core_and_law(task)
+    law = core_and_law(task)
     probe = CoreProbe(law)
     data = model.createData()
     for q in configurations(model, count=2):
@@ -475,7 +473,7 @@ def test_a_prioritized_stack_under_tight_limits_scales_its_lowest_level_first(pa
     from clik_pin.saturation import saturate
 
     stack = priority_stack(panda)
-    law, solver = core_and_law(stack)
+    law = core_and_law(stack)
     probe = CoreProbe(law)
     high = stack.member("high").rows
     kept_whole = 0
@@ -487,7 +485,7 @@ def test_a_prioritized_stack_under_tight_limits_scales_its_lowest_level_first(pa
             upper = np.full(panda.nv, fraction * np.abs(free).max())
             lower = -upper
             reference = saturate(jacobian, t, lower, upper, law.inverse.apply, level_sizes=stack.level_sizes())
-            velocity, held, scale, critical = solver.saturation_apply(jacobian, t, lower, upper)
+            velocity, held, scale, critical = probe.saturate(jacobian, t, lower, upper)
             np.testing.assert_allclose(velocity, reference.velocity, rtol=1e-10, atol=1e-11)
             assert scale == pytest.approx(reference.scale, abs=1e-12)
             assert np.all(velocity >= lower - 1e-12) and np.all(velocity <= upper + 1e-12)

@@ -372,6 +372,15 @@ struct BoundInverse {
 
 PyType_Slot inverse_slots[] = {{Py_tp_traverse, reinterpret_cast<void*>(held_traverse<BoundInverse>)}, {0, nullptr}};
 
+// The law (8)-(9) as Python holds it (clik_pin._core.ClikLaw): with the Python objects of its task
+// and inverse, as a solver holds them.
+struct BoundLaw {
+  LawAtSample law;
+  HeldObjects held;
+};
+
+PyType_Slot law_slots[] = {{Py_tp_traverse, reinterpret_cast<void*>(held_traverse<BoundLaw>)}, {0, nullptr}};
+
 // InvalidArgument unless `part` (a Task, an objective: what has check(model)) runs on `model` and
 // q is one of its configurations.
 template <typename Part>
@@ -689,6 +698,46 @@ NB_MODULE(_core, m) {
           },
           "model"_a, "q"_a, "∂J/∂θ_i for each tangent direction i: nv arrays of (dim, nv).");
 
+  // The law (8)-(9) of a bound task and inverse on its own, one sample at a time, with the SNS
+  // saturation of a step with joint limits: what a solver's step evaluates, for the tests'
+  // per-component oracle (clik_pin.law.ClikLaw and clik_pin.saturation are the plain versions).
+  nb::class_<BoundLaw>(m, "ClikLaw", nb::type_slots(law_slots),
+                       "The CLIK law Δθ = J#(θ)·(Δx_d + α(x_d ⊖ f(θ))), eqs. (8)-(9), one sample at a time.")
+      .def(
+          "__init__",
+          [](BoundLaw* self, const CoreModel& model, const BoundTask& task, const BoundInverse& inverse, double alpha) {
+            HeldObjects keep(task.held);
+            keep.insert(keep.end(), inverse.held.begin(), inverse.held.end());
+            new (self) BoundLaw{LawAtSample(model, std::make_shared<const Task>(task.task),
+                                            std::make_shared<const Inverse>(inverse.inverse), alpha),
+                                std::move(keep)};
+          },
+          "model"_a, "task"_a, "inverse"_a, "alpha"_a,
+          "The law of `task` (a clik_pin._core.Task) with J# `inverse` (a clik_pin._core.Inverse) at the "
+          "gain α [1/s] on `model` (a clik_pin._core.Model).")
+      .def(
+          "velocity",
+          [](BoundLaw& self, const Vector& q, const Vector& x_d, const Vector& dx_d, const Vector& lower,
+             const Vector& upper) { return self.law.velocity(q, x_d, dx_d, lower, upper); },
+          "q"_a, "x_d"_a, "dx_d"_a, "lower"_a = Vector(), "upper"_a = Vector(),
+          "Δθ(q), (nv,), eq. (9), at the sample x_d (value_size,), Δx_d (dim,); saturated (SNS) into the "
+          "velocity box [lower, upper] when one is given.")
+      .def(
+          "velocity_jacobian",
+          [](BoundLaw& self, const Vector& q, const Vector& x_d, const Vector& dx_d, bool exact, const Vector& lower,
+             const Vector& upper) { return self.law.velocity_jacobian(q, x_d, dx_d, exact, lower, upper); },
+          "q"_a, "x_d"_a, "dx_d"_a, "exact"_a, "lower"_a = Vector(), "upper"_a = Vector(),
+          "∂Δθ/∂θ there, (nv, nv): eq. (26) (exact) or −αJ#J (not); the saturated law's when a box is given.")
+      .def_prop_ro("evaluations", [](const BoundLaw& self) { return self.law.evaluations(); },
+                   "Kinematics passes so far.");
+  m.def(
+      "saturate",
+      [](const Matrix& jacobian, const Vector& task_vector, const Vector& lower, const Vector& upper,
+         const BoundInverse& inverse) { return sns_saturation(jacobian, task_vector, lower, upper, inverse.inverse); },
+      "jacobian"_a, "task_vector"_a, "lower"_a, "upper"_a, "inverse"_a,
+      "The SNS saturation of J·Δθ = s·t in the velocity box [lower, upper] with J# `inverse` (a "
+      "clik_pin._core.Inverse; Flacco et al. 2015, Alg. 1): (Δθ (nv,), held (nv,) uint8, s, critical).");
+
   // The joint limits a solver keeps (config.hpp): clamped after each ⊕, or saturated (SNS) inside
   // every step; clik_pin.backend builds them from clik_pin.limits.LimitedSpace and
   // clik_pin.saturation.VelocityBounds. A solver checks their sizes against its model once.
@@ -858,14 +907,6 @@ NB_MODULE(_core, m) {
           "evaluations, residual) is called after each step.")
       .def("step", &step, "q"_a, "x_d"_a, "dx_d"_a, "x_d_next"_a.none(), "dx_d_next"_a.none(), "out"_a, "cycle"_a,
            "One control cycle: θ[k+1] into out (nq,), what the step did into cycle (a StepData).")
-      // the step's own components one at a time (the tests' per-component oracle, clik_pin.reference)
-      .def("saturation_apply", &Solver::saturation_apply, "jacobian"_a, "task_vector"_a, "lower"_a, "upper"_a,
-           "The SNS saturation (Δθ, held, s, critical) of J·Δθ = s·t in [lower, upper].")
-      .def("law_velocity", &Solver::law_velocity, "q"_a, "x_d"_a, "dx_d"_a, "lower"_a = Vector(),
-           "upper"_a = Vector(), "Δθ(q) of eq. (9) at one sample; saturated into [lower, upper] when given.")
-      .def("law_velocity_jacobian", &Solver::law_velocity_jacobian, "q"_a, "x_d"_a, "dx_d"_a, "exact"_a,
-           "lower"_a = Vector(), "upper"_a = Vector(),
-           "∂Δθ/∂θ at one sample, (nv, nv): eq. (26) (exact) or −αJ#J; the saturated law's when a box is given.")
       .def(
           "run_bound",
           [](Solver& solver, const RowMatrix& q, const RowMatrix& x_d, const RowMatrix& dx_d) {

@@ -314,56 +314,87 @@ Vector bare_position_loop(const CoreModel& core_model, long frame_id, const Vect
 
 // ---------------------------------------------------------------- the components one at a time
 
-std::tuple<Vector, ByteVector, double, int> Solver::saturation_apply(const Matrix& jacobian, const Vector& task_vector,
-                                                                     const Vector& lower, const Vector& upper) const {
-  const State& s = *state_;
-  const Eigen::Index nv = s.model->nv;
-  if (jacobian.cols() != nv || task_vector.size() != jacobian.rows() || lower.size() != nv || upper.size() != nv ||
-      !(lower.array() <= 0.0).all() || !(upper.array() >= 0.0).all())
-    throw BadInput("bad J, t or velocity box");
-  const Inverse& inverse = s.law.inverse;
+namespace {
+// A velocity box [lower, upper] around zero of a model's nv coordinates, or BadInput.
+void check_box(const Vector& lower, const Vector& upper, Eigen::Index nv) {
+  if (lower.size() != nv || upper.size() != nv || !(lower.array() <= 0.0).all() || !(upper.array() >= 0.0).all())
+    throw BadInput("a velocity box needs lower <= 0 <= upper, (" + std::to_string(nv) + ",) each");
+}
+}  // namespace
+
+std::tuple<Vector, ByteVector, double, int> sns_saturation(const Matrix& jacobian, const Vector& task_vector,
+                                                           const Vector& lower, const Vector& upper,
+                                                           const Inverse& inverse) {
+  Eigen::Index level_rows = 0;
+  for (Eigen::Index size : inverse.level_sizes) level_rows += size;
+  if (task_vector.size() != jacobian.rows() || (level_rows != 0 && level_rows != jacobian.rows()) ||
+      (inverse.row_scale.size() != 0 && inverse.row_scale.size() != jacobian.rows()))
+    throw BadInput("J (m, nv) and t (m,) must match each other and the inverse's rows");
+  check_box(lower, upper, jacobian.cols());
   const Saturation result = saturate(jacobian, task_vector, lower, upper, inverse, inverse.apply(jacobian, task_vector));
   return {result.velocity, result.saturated.cast<std::uint8_t>().matrix(), result.scale, result.critical};
 }
 
-namespace {
-// The law at one sample (a one-row path) and its kinematics at q.
-Kinematics law_at_sample(Solver::State& s, const Vector& q, const Vector& x_d, const Vector& dx_d) {
-  check_vector(q, s.model->nq);
-  s.set_path(RowMatrix(x_d.transpose()), RowMatrix(dx_d.transpose()));
-  return s.law.evaluate(q);
-}
-}  // namespace
+struct LawAtSample::State {
+  std::shared_ptr<const Model> model;
+  ClikLaw law;
 
-namespace {
-// The law at one sample inside the velocity box [lower, upper] (SNS), for the saturated probes.
-SaturatedLaw saturated_at(Solver::State& s, const Vector& lower, const Vector& upper) {
-  const Eigen::Index nv = s.model->nv;
-  if (lower.size() != nv || upper.size() != nv || !(lower.array() <= 0.0).all() || !(upper.array() >= 0.0).all())
-    throw BadInput("bad velocity box");
-  SaturatedLaw saturated(s.law, VelocityBounds{}, 1.0);
-  saturated.lower = lower;
-  saturated.upper = upper;
-  saturated.set_box(0);
-  return saturated;
-}
-}  // namespace
+  State(std::shared_ptr<const Model> model_, const SolverConfig& config)
+      : model(std::move(model_)), law(*model, checked_task(config, *model), Inverse(), config.alpha) {
+    law.inverse = checked_inverse(config, *model, law.task.dim());
+  }
 
-Vector Solver::law_velocity(const Vector& q, const Vector& x_d, const Vector& dx_d, const Vector& lower,
-                            const Vector& upper) {
+  // The law's path set to the one sample x_d, Δx_d, and its kinematics at q.
+  Kinematics at_sample(const Vector& q, const Vector& x_d, const Vector& dx_d) {
+    check_vector(q, model->nq);
+    if (x_d.size() != law.task.value_size || dx_d.size() != law.task.dim())
+      throw BadInput("x_d must have shape (" + std::to_string(law.task.value_size) + ",) and dx_d (" +
+                     std::to_string(law.task.dim()) + ",)");
+    law.x_d = x_d.transpose();
+    law.dx_d = dx_d.transpose();
+    return law.evaluate(q);
+  }
+
+  // The law inside the velocity box [lower, upper] (SNS), at step 0 of the one-sample path.
+  SaturatedLaw saturated(const Vector& lower, const Vector& upper) {
+    check_box(lower, upper, model->nv);
+    SaturatedLaw out(law, VelocityBounds{}, 1.0);
+    out.lower = lower;
+    out.upper = upper;
+    out.set_box(0);
+    return out;
+  }
+};
+
+LawAtSample::LawAtSample(const CoreModel& model, std::shared_ptr<const Task> task,
+                         std::shared_ptr<const Inverse> inverse, double alpha) {
+  SolverConfig config;
+  config.task = std::move(task);
+  config.inverse = std::move(inverse);
+  config.alpha = alpha;
+  state_ = std::make_unique<State>(model.model, config);
+}
+
+LawAtSample::~LawAtSample() = default;
+LawAtSample::LawAtSample(LawAtSample&&) noexcept = default;
+
+long LawAtSample::evaluations() const { return state_->law.evaluations; }
+
+Vector LawAtSample::velocity(const Vector& q, const Vector& x_d, const Vector& dx_d, const Vector& lower,
+                             const Vector& upper) {
   State& s = *state_;
-  const Kinematics kinematics = law_at_sample(s, q, x_d, dx_d);
+  const Kinematics kinematics = s.at_sample(q, x_d, dx_d);
   if (lower.size() == 0 && upper.size() == 0) return s.law.velocity(kinematics, 0);
-  return saturated_at(s, lower, upper).velocity(kinematics, 0);
+  return s.saturated(lower, upper).velocity(kinematics, 0);
 }
 
-Matrix Solver::law_velocity_jacobian(const Vector& q, const Vector& x_d, const Vector& dx_d, bool exact,
-                                     const Vector& lower, const Vector& upper) {
+Matrix LawAtSample::velocity_jacobian(const Vector& q, const Vector& x_d, const Vector& dx_d, bool exact,
+                                      const Vector& lower, const Vector& upper) {
   State& s = *state_;
-  const Kinematics kinematics = law_at_sample(s, q, x_d, dx_d);
+  const Kinematics kinematics = s.at_sample(q, x_d, dx_d);
   if (lower.size() == 0 && upper.size() == 0)
     return s.law.velocity_jacobian(kinematics, s.law.velocity(kinematics, 0), 0, exact);
-  SaturatedLaw saturated = saturated_at(s, lower, upper);
+  SaturatedLaw saturated = s.saturated(lower, upper);
   return saturated.velocity_jacobian(kinematics, saturated.velocity(kinematics, 0), 0, exact);
 }
 

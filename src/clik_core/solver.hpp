@@ -75,21 +75,6 @@ class Solver {
   // Theorem 1's quantities along the configurations q (K+1, nq) of a run on this path (theorem1.cpp).
   RunBound bound_along(const RowMatrix& q, const RowMatrix& x_d, const RowMatrix& dx_d);
 
-  // The components a run's step takes beyond its task and inverse (clik_pin._core.Task and Inverse
-  // have theirs), one at a time, for the tests' per-component oracle (clik_pin.reference): the
-  // SNS saturation with this solver's inverse; the law's Δθ(q) at one sample x_d, Δx_d, eq. (9);
-  // and ∂Δθ/∂θ there, (nv, nv), eq. (26) (exact) or −αJ#J (not).
-  // The SNS saturation of J·Δθ = s·t in the velocity box [lower, upper] (saturation.hpp, Flacco
-  // et al. 2015 Alg. 1) with this solver's inverse: (Δθ (nv,), held coordinates (nv,), s, critical).
-  std::tuple<Vector, ByteVector, double, int> saturation_apply(const Matrix& jacobian, const Vector& task_vector,
-                                                               const Vector& lower, const Vector& upper) const;
-  // The last two with a velocity box [lower, upper] ((nv,) each; both empty for none): the law
-  // saturated into it by SNS (saturated.hpp), and its derivative with the held set fixed.
-  Vector law_velocity(const Vector& q, const Vector& x_d, const Vector& dx_d, const Vector& lower,
-                      const Vector& upper);
-  Matrix law_velocity_jacobian(const Vector& q, const Vector& x_d, const Vector& dx_d, bool exact,
-                               const Vector& lower, const Vector& upper);
-
   struct State;  // the numerics (solver_state.hpp)
 
  private:
@@ -100,6 +85,42 @@ class Solver {
 
   std::unique_ptr<State> state_;
 };
+
+// The law (8)-(9) of a task and J# at the gain α [1/s] on `model`, one sample x_d, Δx_d at a time,
+// with the numerics a Solver's step runs (solver.cpp): the tests' per-component oracle of the law
+// (clik_pin._core.ClikLaw, held against clik_pin.law.ClikLaw and finite differences).
+class LawAtSample {
+ public:
+  LawAtSample(const CoreModel& model, std::shared_ptr<const Task> task, std::shared_ptr<const Inverse> inverse,
+              double alpha);
+  ~LawAtSample();
+  LawAtSample(LawAtSample&&) noexcept;
+  LawAtSample(const LawAtSample&) = delete;
+  LawAtSample& operator=(const LawAtSample&) = delete;
+
+  long evaluations() const;  // kinematics passes so far
+
+  // Δθ(q) = J#(q)·(Δx_d + α(x_d ⊖ f(q))), (nv,), eq. (9), at x_d (value_size,), Δx_d (dim,); with a
+  // velocity box [lower, upper] ((nv,) each; both empty for none) saturated into it by SNS, as a
+  // step with joint limits saturates it (saturated.hpp).
+  Vector velocity(const Vector& q, const Vector& x_d, const Vector& dx_d, const Vector& lower, const Vector& upper);
+  // ∂Δθ/∂θ there, (nv, nv): eq. (26) (exact) or −αJ#J (not); with a box, the saturated law's, its
+  // held set fixed.
+  Matrix velocity_jacobian(const Vector& q, const Vector& x_d, const Vector& dx_d, bool exact, const Vector& lower,
+                           const Vector& upper);
+
+  struct State;  // solver.cpp
+
+ private:
+  std::unique_ptr<State> state_;
+};
+
+// The SNS saturation of J·Δθ = s·t, J (m, nv), t (m,), in the velocity box [lower, upper] (nv,)
+// with J# `inverse` (saturation.hpp, Flacco et al. 2015, Alg. 1), as a step with joint limits
+// runs it: (Δθ (nv,), held coordinates (nv,), the task scale s, the critical coordinate or −1).
+std::tuple<Vector, ByteVector, double, int> sns_saturation(const Matrix& jacobian, const Vector& task_vector,
+                                                           const Vector& lower, const Vector& upper,
+                                                           const Inverse& inverse);
 
 // The verdict (status.assess) compares σ_min/σ_max of J only against thresholds at or below this
 // one (status.NEAR_SINGULAR, status.STRETCHED; tests/test_constants.py holds them to it).
