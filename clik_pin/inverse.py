@@ -374,8 +374,9 @@ class Posture(NullSpaceObjective):
 class JointCentering(Posture):
     """Joint centring: a posture at the middle of each joint's position limits.
 
-    Coordinates without finite limits (continuous joints, free-flyer bases) keep their current
-    value (z = 0 there).
+    Coordinates without finite limits, and those of joints whose configuration is not a vector
+    (nq ≠ nv: free-flyer bases, spherical, planar and continuous joints, whose midpoint of limits
+    is no configuration, e.g. a quaternion of zeros), keep their current value (z = 0 there).
 
     Args:
         model: The Pinocchio model.
@@ -386,7 +387,9 @@ class JointCentering(Posture):
 
     def __init__(self, model: pin.Model, gain: float = 1.0) -> None:
         lower, upper = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
-        self.bounded = np.isfinite(lower) & np.isfinite(upper) & (upper - lower < 1e10)
+        with np.errstate(over="ignore"):  # a free flyer's ±DBL_MAX limits span inf: unbounded
+            limited = np.isfinite(lower) & np.isfinite(upper) & (upper - lower < 1e10)
+        self.bounded = limited & _vector_coordinates(model)
         super().__init__(model, pin.neutral(model), gain)
         self.q_ref[self.bounded] = 0.5 * (lower + upper)[self.bounded]
 
@@ -395,6 +398,15 @@ class JointCentering(Posture):
         target = np.array(q, dtype=float)
         target[self.bounded] = self.q_ref[self.bounded]
         return self.gain * pin.difference(self.model, q, target)
+
+
+def _vector_coordinates(model: pin.Model) -> NDArray[np.bool_]:
+    """Which configuration coordinates, shape (nq,), belong to joints with nq = nv (revolute, prismatic)."""
+    vector = np.zeros(model.nq, dtype=bool)
+    for joint in list(model.joints)[1:]:
+        if joint.nq == joint.nv:
+            vector[joint.idx_q:joint.idx_q + joint.nq] = True
+    return vector
 
 
 class TaskPriority(GeneralizedInverse):

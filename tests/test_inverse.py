@@ -144,3 +144,27 @@ def test_null_space_objective_moves_the_posture_but_keeps_the_task(panda_line, o
     assert distance(prioritised.q[-1]) < 0.8 * distance(plain.q[-1])
     assert prioritised.max_error_norm < 1e-4  # [m]: the task is still tracked
     assert prioritised.max_error_norm < 10 * plain.max_error_norm + 1e-6
+
+
+def test_joint_centering_leaves_a_floating_base_and_continuous_joints_alone():
+    """talos' free flyer has finite limits (±1 in its URDF): their midpoint would be a quaternion of zeros.
+
+    Only the coordinates of joints with nq = nv are centred; the objective is finite everywhere, zero on
+    the base, and a task-priority run on talos keeps its quaternion a unit one.
+    """
+    robot = clik_pin.load_robot("talos")
+    model = robot.model
+    assert np.isfinite(model.lowerPositionLimit[:7]).all()  # what made the base look limited
+    centering = JointCentering(model)
+    assert not centering.bounded[:7].any() and centering.bounded[7:].any()
+    q = pin.neutral(model)
+    z = centering.velocity(q)
+    assert np.isfinite(z).all() and np.all(z[:6] == 0.0) and np.abs(z[6:]).max() > 0.0
+    arm = clik_pin.load_robot("elbow3r").model  # no free flyer: every limited joint is centred as before
+    assert np.array_equal(JointCentering(arm).bounded, np.isfinite(arm.lowerPositionLimit))
+    frame = "gripper_left_base_link"
+    start = clik_pin.backend.task_kinematics(make_task("position", model, frame), q)[0]
+    path = geodesic(start, start + np.array([0.03, 0.0, 0.02]), 20, 0.01)
+    result = clik_pin.run(robot, frame, path, q, task="position", inverse=TaskPriority(centering), warn=False)
+    assert result.status == "ok" and np.isfinite(result.q).all()
+    np.testing.assert_allclose(np.linalg.norm(result.q[:, 3:7], axis=1), 1.0, atol=1e-12)
