@@ -49,8 +49,9 @@ struct FloatView {
       PyErr_Clear();
       return false;
     }
-    const std::string format = view.format ? view.format : "";
-    const bool is_double = view.itemsize == 8 && (format == "d" || format == "<d" || format == "=d");
+    const char* format = view.format ? view.format : "";  // no std::string: this runs on every control cycle
+    const bool is_double = view.itemsize == 8 && (std::strcmp(format, "d") == 0 || std::strcmp(format, "<d") == 0 ||
+                                                  std::strcmp(format, "=d") == 0);
     bool regular = is_double && (view.ndim == 1 || view.ndim == 2);
     for (int d = 0; regular && d < view.ndim; ++d) regular = view.strides[d] > 0 && view.strides[d] % 8 == 0;
     if (!regular) PyBuffer_Release(&view);
