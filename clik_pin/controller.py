@@ -347,6 +347,9 @@ class ClikController:
                 task_velocity(dx_next, task.dim, "dx_d_next"), "dx_d_next", task.dim
             ),
         )
+        for value, name in ((checked[0], "x_d"), (checked[2], "x_d_next")):
+            if value is not None:
+                task.check_values(value[None], name)
         return as_vector(q, "q", self.model.nq), checked
 
     # ------------------------------------------------------------------------------ records

@@ -73,6 +73,7 @@ class ClikLaw:
                 f"the {task.kind} task needs x_d of width {task.value_size} and dx_d of width {task.dim}, "
                 f"got {path.x_d.shape[1]} and {path.dx_d.shape[1]}"
             )
+        task.check_values(path.x_d, "x_d")  # a pose's quaternions must be rotations'
         self.task = task
         self.path = path
         self.alpha = non_negative(alpha, "alpha", " [1/s]")

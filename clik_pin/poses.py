@@ -63,6 +63,26 @@ def rotation_to_quaternion_array(rotation: Any, name: str = "rotation") -> NDArr
     return -coeffs if coeffs[3] < 0 else coeffs
 
 
+def check_unit_quaternions(quaternions: NDArray[np.float64], name: str = "x_d") -> None:
+    """Refuse quaternions (qx, qy, qz, qw), shape (n, 4), that are not a rotation's: |‖q‖ − 1| > ROTATION_TOLERANCE.
+
+    Raises:
+        InvalidArgument: Naming the first such row and its norm (a zero or non-finite quaternion included).
+    """
+    norms = np.linalg.norm(quaternions, axis=1)
+    bad = np.flatnonzero(~(np.abs(norms - 1.0) <= ROTATION_TOLERANCE))
+    if bad.size:
+        row = int(bad[0])
+        where = f" (row {row})" if quaternions.shape[0] > 1 else ""
+        if not np.all(np.isfinite(quaternions[row])):
+            raise InvalidArgument(f"{name} must be finite; its quaternion{where} is {quaternions[row].tolist()}")
+        raise InvalidArgument(
+            f"{name}'s quaternion (qx, qy, qz, qw){where} is {quaternions[row].tolist()}, of norm {norms[row]:.6g}: "
+            f"a rotation's has norm 1 (within {ROTATION_TOLERANCE:g}); normalize it, or give a pin.SE3 or "
+            "pin.Quaternion"
+        )
+
+
 def pose_array(pose: Any, name: str = "pose") -> NDArray[np.float64]:
     """(x, y, z, qx, qy, qz, qw), shape (7,), of a pose in any form of the module docstring.
 

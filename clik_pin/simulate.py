@@ -199,6 +199,7 @@ def prepare_run(
     if not isinstance(path, DesiredPath):  # a target: the geodesic to it from where θ[0] puts the frame
         start = task_kinematics(task_obj, q0)[0]
         target = task_value(path, task_obj.value_size, "the target")
+        task_obj.check_values(target[None], "the target")
         path = geodesic(start, target, defaults.TARGET_STEPS, defaults.DT, ops=task_obj)
     stepper = make_stepper(task_obj, path, **spec.stepper_options())
     if stepper.joint_limits is not None:

@@ -562,7 +562,8 @@ def test_the_saturation_against_the_reference_and_what_it_guarantees(kind):
     if kind == "stack of two levels":
         task = TaskStack([StackedTask(PositionTask(model, "panda_hand"), "hand", 1.0, 1),
                           StackedTask(OrientationTask(model, "panda_hand"), "grip", 1.0, 2)])
-        law = ClikLaw(task, DesiredPath(x_d=np.zeros((2, 7)), dx_d=np.zeros((2, 6)), dt=0.01), 3.0)
+        x = np.tile(task.value(model.createData(), pin.neutral(model)), (2, 1))  # the grip's quaternion a unit one
+        law = ClikLaw(task, DesiredPath(x_d=x, dx_d=np.zeros((2, 6)), dt=0.01), 3.0)
     else:
         _, task, law = build("panda", kind)
     inverse = law.inverse

@@ -103,6 +103,7 @@ def test_each_core_kind_is_a_bound_class_of_the_same_name_kind_and_sizes(panda):
         bound = built_in_task(cls, panda.model).core_function()
         assert isinstance(bound, clik_pin._core.TaskFunction) and type(bound).__name__ == cls.__name__
         assert (bound.kind, bound.dim, bound.value_size) == (cls.core_kind, cls.dim, cls.value_size)
+        assert cls.quaternions_at == (() if bound.quaternion_at < 0 else (bound.quaternion_at,))
     bound_kinds = {name for name, value in vars(clik_pin._core).items()
                    if isinstance(value, type) and issubclass(value, clik_pin._core.TaskFunction)
                    and value is not clik_pin._core.TaskFunction}

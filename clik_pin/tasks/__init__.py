@@ -28,7 +28,7 @@ from clik_pin.tasks.user import UserTask
 #: :func:`register` checks the ones without a default and their consistency.
 FACTS = (
     "kind", "dim", "value_size", "axis_units", "core_kind", "has_derivatives", "vector_error",
-    "world_position", "pose_parts", "offset_value", "pose_value", "reads_target",
+    "world_position", "pose_parts", "quaternions_at", "offset_value", "pose_value", "reads_target",
 )
 #: The facts :func:`register` requires a kind to declare itself (the others have defaults in :class:`Task`).
 REQUIRED_FACTS = ("kind", "dim", "value_size", "axis_units")

@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 from clik_pin.bound import CoreBound, TaskBase
 from clik_pin.exceptions import InvalidArgument
+from clik_pin.poses import check_unit_quaternions
 from clik_pin.robot import resolve_frame
 
 
@@ -131,12 +132,26 @@ class Task(CoreBound, TaskBase):
     #: Which parts of a world pose the value holds: ``"position"``, ``"rotation"`` (``clik-pin run
     #: --target-pose`` refuses the parts a task would ignore, and asks for those it needs).
     pose_parts: tuple[str, ...] = ()
+    #: Where the value holds unit quaternions (qx, qy, qz, qw): the first entry of each (a pose:
+    #: ``(3,)``; an orientation: ``(0,)``). The values a run or a controller is given are refused
+    #: when one of these is not a rotation's (:meth:`check_values`).
+    quaternions_at: tuple[int, ...] = ()
 
     def __init__(self, model: pin.Model, frame: str | int) -> None:
         require_degrees_of_freedom(model)
         self.model = model
         self.frame_id = resolve_frame(model, frame)
         self.frame = model.frames[self.frame_id].name
+
+    def check_values(self, values: NDArray[np.float64], name: str = "x_d") -> None:
+        """Refuse task values, shape (n, value_size), whose quaternions are not unit ones (:attr:`quaternions_at`).
+
+        Raises:
+            InvalidArgument: Naming the row and the norm, for a quaternion with |‖q‖ − 1| above
+                :data:`clik_pin.poses.ROTATION_TOLERANCE` (a zero or non-finite one included).
+        """
+        for start in self.quaternions_at:
+            check_unit_quaternions(np.asarray(values, dtype=float)[:, start:start + 4], name)
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)

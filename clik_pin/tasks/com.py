@@ -33,6 +33,7 @@ class CenterOfMassTask(Task):
     has_derivatives = True
     vector_error = True
     pose_parts = ("position",)
+    quaternions_at = ()
 
     def core_function(self) -> Any:
         """The core's ``_core.CenterOfMassTask``."""

@@ -52,6 +52,7 @@ class MaskedTask(Task):
         self.has_derivatives = task.has_derivatives
         self.vector_error = task.vector_error
         self.pose_parts = task.pose_parts
+        self.quaternions_at = task.quaternions_at  # a mask keeps the inner value whole
 
     def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """f(θ) and J(θ) of eqs. (8)-(9).

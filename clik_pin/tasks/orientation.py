@@ -54,6 +54,7 @@ class OrientationTask(Task):
     vector_error = False
     world_position = False
     pose_parts = ("rotation",)
+    quaternions_at = (0,)
 
     def core_function(self) -> Any:
         """The core's ``_core.OrientationTask`` on this task's frame."""

@@ -30,6 +30,7 @@ class PlanarPositionTask(Task):
     vector_error = True
     world_position = False
     pose_parts = ("position",)
+    quaternions_at = ()
 
     def core_function(self) -> Any:
         """The core's ``_core.PlanarPositionTask`` on this task's frame."""
@@ -76,6 +77,7 @@ class PlanarPoseTask(Task):
     vector_error = True
     world_position = False
     pose_parts = ("position", "rotation")
+    quaternions_at = ()  # yaw, an angle
 
     def core_function(self) -> Any:
         """The core's ``_core.PlanarPoseTask`` on this task's frame."""

@@ -73,6 +73,7 @@ class PoseTask(Task):
     vector_error = False
     world_position = True
     pose_parts = ("position", "rotation")
+    quaternions_at = (3,)
 
     def core_function(self) -> Any:
         """The core's ``_core.PoseTask`` on this task's frame."""

@@ -30,6 +30,7 @@ class PositionTask(Task):
     vector_error = True
     world_position = True
     pose_parts = ("position",)
+    quaternions_at = ()
 
     def core_function(self) -> Any:
         """The core's ``_core.PositionTask`` on this task's frame."""

@@ -121,6 +121,7 @@ class RelativePositionTask(_Relative, Task):
     has_derivatives = True
     vector_error = True
     pose_parts = ("position",)
+    quaternions_at = ()
 
     def core_function(self) -> Any:
         """The core's ``_core.RelativePositionTask`` on frame A (``frame_id``) and frame B (``reference_id``)."""

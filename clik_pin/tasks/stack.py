@@ -120,6 +120,7 @@ class TaskStack(Task):
         self.has_derivatives = all(member.task.has_derivatives for member in members)
         self.vector_error = all(member.task.vector_error for member in members)
         self.pose_parts = ()
+        self.quaternions_at = tuple(member.values.start + at for member in members for at in member.task.quaternions_at)
 
     # ------------------------------------------------------------------ how the rows combine
 

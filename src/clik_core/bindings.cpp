@@ -835,7 +835,9 @@ NB_MODULE(_core, m) {
       .def_prop_ro("dim", [](const TaskFunction& task) { return static_cast<long>(task.dim()); },
                    "Entries of e and rows of J.")
       .def_prop_ro("value_size", [](const TaskFunction& task) { return static_cast<long>(task.value_size()); },
-                   "Entries of a task value x.");
+                   "Entries of a task value x.")
+      .def_prop_ro("quaternion_at", [](const TaskFunction& task) { return static_cast<long>(task.quaternion_at()); },
+                   "The first entry of the unit quaternion x holds, or -1 (quaternions_at).");
   nb::class_<PositionTask, TaskFunction>(m, "PositionTask", "The frame's world position [m], LOCAL_WORLD_ALIGNED.")
       .def(nb::init<pinocchio::FrameIndex>(), "frame_id"_a);
   nb::class_<OrientationTask, TaskFunction>(m, "OrientationTask", "The frame's orientation (qx, qy, qz, qw), LOCAL.")

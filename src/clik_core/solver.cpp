@@ -157,6 +157,10 @@ void Solver::step(const VectorRef& q, const VectorRef& x_d, const VectorRef& dx_
   check_vector(dx_d, dim);
   if (x_d_next) check_vector(*x_d_next, value_size);
   if (dx_d_next) check_vector(*dx_d_next, dim);
+  // a pose's or orientation's quaternion must be a rotation's (ClikController._checked names the problem)
+  if (!law.task.unit_quaternions(x_d, s.rotation_tolerance) ||
+      (x_d_next && !law.task.unit_quaternions(*x_d_next, s.rotation_tolerance)))
+    throw BadInput("not a unit quaternion");
   if (out.size() != s.model->nq) throw BadInput("bad output");
   if (law.x_d.rows() != 2 || law.x_d.cols() != value_size || law.dx_d.cols() != dim) {
     law.x_d.resize(2, value_size);

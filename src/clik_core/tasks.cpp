@@ -565,6 +565,16 @@ bool Task::value_from_matrix(const Eigen::Ref<const Matrix>& m, double tolerance
   return !stack() && function->value_from_matrix(m, tolerance, out);
 }
 
+bool Task::unit_quaternions(const Eigen::Ref<const Vector>& x, double tolerance) const {
+  if (stack()) {
+    for (std::size_t i = 0; i < members.size(); ++i)
+      if (!members[i].unit_quaternions(x.segment(value_offsets[i], members[i].value_size), tolerance)) return false;
+    return true;
+  }
+  const Eigen::Index at = function->quaternion_at();
+  return at < 0 || std::abs(x.segment<4>(at).norm() - 1.0) <= tolerance;
+}
+
 Vector Task::integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const {
   if (stack()) {
     Vector out(value_size);

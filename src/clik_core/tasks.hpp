@@ -64,6 +64,9 @@ class TaskFunction {
   }
   // ∂J/∂θ_i for every tangent direction i: nv matrices of (dim, nv); InvalidArgument if the kind has none.
   virtual std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const;
+  // Where the value holds a unit quaternion (qx, qy, qz, qw): its first entry; −1: nowhere
+  // (tasks.Task.quaternion_at).
+  virtual Eigen::Index quaternion_at() const { return -1; }
   // The stored value of a target given as a matrix (Task::value_from_matrix); false: it takes none.
   virtual bool value_from_matrix(const Eigen::Ref<const Matrix>& /*m*/, double /*tolerance*/, Vector& /*out*/) const {
     return false;
@@ -131,6 +134,7 @@ class OrientationTask final : public OnFrame {
  public:
   explicit OrientationTask(pinocchio::FrameIndex frame) : OnFrame(3, 4, frame) {}
   const char* kind() const override { return "orientation"; }
+  Eigen::Index quaternion_at() const override { return 0; }
   void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
                   Matrix& jacobian, bool joints_done) const override;
   void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
@@ -148,6 +152,7 @@ class PoseTask final : public OnFrame {
  public:
   explicit PoseTask(pinocchio::FrameIndex frame) : OnFrame(6, 7, frame) {}
   const char* kind() const override { return "pose"; }
+  Eigen::Index quaternion_at() const override { return 3; }
   void kinematics(const Model& model, Data& data, const Vector& q, TaskWorkspace& work, Vector& x,
                   Matrix& jacobian, bool joints_done) const override;
   void error(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
@@ -183,6 +188,7 @@ class RelativeTask : public TaskFunction {
              Eigen::Ref<Vector> error) const override;
   Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const override;
   bool linear_error() const override { return !pose_; }
+  Eigen::Index quaternion_at() const override { return pose_ ? 3 : -1; }
   Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
                         const Matrix& jacobian) const override;
   std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const override;
@@ -262,6 +268,9 @@ struct Task {
   // when the task takes no matrix or this one is not a pose or rotation (RᵀR = I within
   // `tolerance` in the Frobenius norm, det R > 0, last row 0 0 0 1 as numpy.allclose has it).
   bool value_from_matrix(const Eigen::Ref<const Matrix>& m, double tolerance, Vector& out) const;
+
+  // Whether every quaternion in the value x (value_size,) has |‖q‖ − 1| ≤ tolerance (false for NaN).
+  bool unit_quaternions(const Eigen::Ref<const Vector>& x, double tolerance) const;
 
   // x ⊕ v (the inverse of error), shape (value_size,); v has shape (dim,).
   Vector integrate(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& v) const;
