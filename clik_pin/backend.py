@@ -30,8 +30,6 @@ readable reference the tests hold the core against (:mod:`clik_pin.reference`).
 
 from __future__ import annotations
 
-import importlib
-import importlib.metadata
 from collections import OrderedDict
 from collections.abc import Callable
 from typing import Any
@@ -41,7 +39,8 @@ import numpy.typing as npt
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from clik_pin import _BUILD_HINT
+from clik_pin.compiled import core
+from clik_pin.core_task import core_task, gives_derivatives
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators import FixedPoint, IterationRule, Newton, PinocchioSpace, QuasiNewton, get_method
 from clik_pin.integrators.base import ImplicitSolver, StepRecord
@@ -63,42 +62,11 @@ from clik_pin.poses import ROTATION_TOLERANCE
 from clik_pin.result import RunRecord
 from clik_pin.saturation import VelocityBounds
 from clik_pin.stops import StopRule, core_stop_reason
-from clik_pin.tasks import MaskedTask, Task, TaskStack, core_kind_of
+from clik_pin.tasks import MaskedTask, Task, TaskStack
 
 _PRIMARY_INVERSES = (MinimumNorm, DampedLeastSquares, SingularityRobust)
 
 
-def _load_core() -> Any:
-    """The compiled module ``clik_pin._core``.
-
-    Raises:
-        ImportError: If it is not built, does not load, or was built against another pin than
-            the one installed (its libpinocchio ABI would not match); the message says how to fix it.
-    """
-    try:
-        _core_build = importlib.import_module("clik_pin._core_build")
-    except ImportError:
-        raise ImportError(f"clik_pin's compiled core is not built: {_BUILD_HINT}") from None
-    installed = importlib.metadata.version("pin")
-    if installed != _core_build.PIN_VERSION:
-        raise ImportError(
-            f"clik_pin's compiled core was built against pin {_core_build.PIN_VERSION} but pin {installed} is "
-            f"installed (libpinocchio's ABI differs between versions): reinstall clik-pin (pip install -e .) "
-            f"or install pin=={_core_build.PIN_VERSION}"
-        )
-    try:
-        return importlib.import_module("clik_pin._core")
-    except ImportError as error:
-        raise ImportError(f"clik_pin's compiled core does not load ({error}): {_BUILD_HINT}") from None
-
-
-#: The compiled module ``clik_pin._core``.
-core: Any = _load_core()
-
-#: The core's refusal of an input it cannot read in place (the Python checks then name the problem).
-BadInput: type[Exception] = core.BadInput
-#: The core's notice that a borrowed model's limits or structure changed since a solver was built.
-ModelChanged: type[Exception] = core.ModelChanged
 
 
 def uncovered(law: ClikLaw, solver: ImplicitSolver | None, space: object) -> str:
@@ -158,30 +126,6 @@ def _stack_primary(inverse: GeneralizedInverse) -> GeneralizedInverse:
     if type(inverse) is TaskPriority:
         inverse = inverse.primary
     return inverse.primary if type(inverse) is StackInverse else inverse
-
-
-def is_external_task(task: Task) -> bool:
-    """Whether the core runs ``task`` by calling it back: any task it does not compute itself.
-
-    A :class:`~clik_pin.tasks.UserTask`, a :class:`~clik_pin.tasks.Task` subclass (also of a
-    built-in task, when it overrides what that task computes), or a mask on one: the core calls
-    its ``kinematics`` for f and J and, when it is not a vector task (:func:`is_vector_task`),
-    its ``error`` and ``integrate``.
-    """
-    inner = task.task if type(task) is MaskedTask else task
-    return core_kind_of(type(inner)) is None
-
-
-def gives_derivatives(task: Task) -> bool:
-    """Whether ``task`` (under its mask) gives :meth:`~clik_pin.tasks.Task.jacobian_derivatives` (Newton, Theorem 1)."""
-    inner = task.task if isinstance(task, MaskedTask) else task
-    return bool(inner.has_derivatives)
-
-
-def is_vector_task(task: Task) -> bool:
-    """Whether ``task`` has the base class's vector error x_d − x and x + v, with ``value_size == dim``."""
-    kind = type(task)
-    return kind.error is Task.error and kind.integrate is Task.integrate and task.value_size == task.dim
 
 
 def is_external_inverse(inverse: GeneralizedInverse) -> bool:
@@ -273,25 +217,6 @@ def core_limits(space: object, bounds: VelocityBounds | None) -> Any:
         lower, upper = (np.asarray(bound, dtype=float) for bound in (space.limits.lower, space.limits.upper))
         return core.ClampLimits(lower, upper, max_step)
     return None
-
-
-def core_task(task: Task) -> Any:
-    """The core's ``_core.Task`` of a task: what a solver runs, and the core's f, J, ⊖ and ⊕ of it.
-
-    A built-in kind is its bound object (:meth:`~clik_pin.tasks.Task.core_function`), masked to
-    the rows a :class:`~clik_pin.tasks.MaskedTask` keeps; a :class:`~clik_pin.tasks.TaskStack`
-    the stack of its members'; any other task the :class:`~clik_pin.tasks.Task` object itself,
-    which the core calls back (:mod:`clik_pin.bound`), with its widths and what it gives.
-    """
-    nv = int(task.model.nv)
-    if type(task) is TaskStack:
-        return core.Task.stack([core_task(member.task) for member in task.members], nv)
-    if is_external_task(task):
-        return core.Task.user(task, int(task.value_size), int(task.dim), not is_vector_task(task),
-                              gives_derivatives(task), nv)
-    if type(task) is MaskedTask:
-        return core.Task(task.task.core_function(), [int(i) for i in task.indices], nv)
-    return core.Task(task.core_function(), [], nv)
 
 
 def task_kinematics(task: Task, q: npt.ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -49,8 +49,10 @@ from numpy.typing import NDArray
 
 from clik_pin import backend as backend_module
 from clik_pin import defaults
-from clik_pin.backend import BadInput, ModelChanged, check_covered, core_model, core_task, task_kinematics
+from clik_pin.backend import check_covered, core_model, task_kinematics
 from clik_pin.backend import make_solver as make_core_solver
+from clik_pin.compiled import BadInput, ModelChanged
+from clik_pin.core_task import core_task
 from clik_pin.exceptions import ClikWarning, InvalidArgument
 from clik_pin.integrators import StepRecord
 from clik_pin.paths import DesiredPath

@@ -123,21 +123,32 @@ class _VectorOps:
 
 
 class _PoseOps:
-    """SE(3) poses as (position, quaternion), body-frame twists (see :mod:`clik_pin.tasks.pose`)."""
+    """SE(3) poses as (position, quaternion), body-frame twists: a pose task's ⊖ and ⊕, by the compiled core."""
 
     value_size = 7
 
-    @staticmethod
-    def error(x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-        from clik_pin.tasks.pose import pose_difference
+    def __init__(self) -> None:
+        from clik_pin.compiled import core
 
-        return pose_difference(x_d, x)
+        # a pose kind's ⊖ and ⊕ read no model: any frame index and tangent size do
+        self._pose = core.Task(core.PoseTask(0), [], 1)
 
-    @staticmethod
-    def integrate(x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-        from clik_pin.tasks.pose import pose_integrate
+    def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(self._pose.error(np.asarray(x_d, dtype=float), np.asarray(x, dtype=float)))
 
-        return pose_integrate(x, v)
+    def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(self._pose.integrate(np.asarray(x, dtype=float), np.asarray(v, dtype=float)))
+
+
+def _core_ops(ops: Any) -> Any:
+    """A task's ⊖ and ⊕ as its run computes them (its ``_core.Task``, :mod:`clik_pin.core_task`); other ops as given."""
+    from clik_pin.tasks import Task
+
+    if not isinstance(ops, Task):
+        return ops
+    from clik_pin.core_task import core_task
+
+    return core_task(ops)
 
 
 def time_scaling(kind: str, n_steps: int, dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -219,7 +230,7 @@ def geodesic(
         return DesiredPath(x_d=whole.x_d, dx_d=whole.dx_d[:, ops.indices], dt=dt)
     if ops is None and (_is_pose(start) or _is_pose(target)):
         ops = _PoseOps()
-    ops = ops if ops is not None else _VectorOps()
+    ops = _core_ops(ops) if ops is not None else _VectorOps()
     start = _as_value(start, ops, "start")
     target = as_vector(_as_value(target, ops, "target"), "target", start.shape[0])
     s, s_dot = time_scaling(scaling, n_steps, dt)
@@ -342,7 +353,7 @@ def from_samples(
                 f"x_d has {samples.shape[0]} samples but dx_d has {velocities.shape[0]}; give one velocity per sample"
             )
         return DesiredPath(x_d=samples, dx_d=velocities, dt=dt)
-    ops = ops if ops is not None else _VectorOps()
+    ops = _core_ops(ops) if ops is not None else _VectorOps()
     last = samples.shape[0] - 1
 
     def chart(k: int, j: int) -> NDArray[np.float64]:

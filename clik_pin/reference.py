@@ -47,7 +47,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from clik_pin.backend import BadInput
+from clik_pin.compiled import BadInput
 from clik_pin.controller import ClikController
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import StepRecord

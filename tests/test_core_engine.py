@@ -371,13 +371,15 @@ def test_the_cli_has_no_backend_option(capsys):
 
 def test_another_pin_than_the_build_fails_with_the_fix(monkeypatch):
     """libpinocchio's ABI changes between versions: loading the core against another pin must not happen."""
-    real_version = backend.importlib.metadata.version
-    monkeypatch.setattr(backend.importlib.metadata, "version",
+    from clik_pin import compiled
+
+    real_version = compiled.importlib.metadata.version
+    monkeypatch.setattr(compiled.importlib.metadata, "version",
                         lambda name: "9.9.9" if name == "pin" else real_version(name))
     built = importlib.import_module("clik_pin._core_build").PIN_VERSION
     expected = rf"built against pin {re.escape(built)} but pin 9\.9\.9 is installed.*reinstall"
     with pytest.raises(ImportError, match=expected):
-        backend._load_core()
+        compiled._load_core()
 
 
 def test_the_environment_variable_is_gone(elbow, monkeypatch):
@@ -607,3 +609,44 @@ def test_a_solver_of_the_users_is_refused_by_name(elbow):
         run_unconstrained(elbow, "ee", elbow_line(elbow), ELBOW_Q0, method="it", solver=MySolver())
     with pytest.raises(clik_pin.InvalidArgument, match=r"the solver is a MySolver"):
         clik_pin.ClikController(elbow.model, "ee", task="position", method="it", solver=MySolver())
+
+
+def test_nothing_at_run_time_calls_a_built_in_tasks_plain_numerics(panda, monkeypatch):
+    """The plain tasks are the tests' oracle only: with every one of their numerics made to raise,
+    runs (a pose target, a masked pose, a stack), the paths they need and a controller still work.
+
+    Paths included: a geodesic's samples take the task's ⊖ and ⊕ from its ``_core.Task``, a pose
+    path without a task from a bound pose kind (``clik_pin.core_task``, ``paths._PoseOps``).
+    """
+    from clik_pin import paths, tasks
+    from clik_pin.poses import placements_of
+    from clik_pin.tasks import pose as pose_module
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a plain task's numerics were called at run time")
+
+    kinds = [*tasks.TASKS.values(), *tasks.STACK_ONLY_KINDS.values(), tasks.MaskedTask, tasks.TaskStack]
+    for cls in kinds:
+        for name in tasks.NUMERICS:
+            if name in vars(cls):
+                monkeypatch.setattr(cls, name, refuse)
+    monkeypatch.setattr(pose_module, "pose_difference", refuse)
+    monkeypatch.setattr(pose_module, "pose_integrate", refuse)
+    start = pin.SE3(pin.rpy.rpyToMatrix(0.1, -0.2, 0.3), np.array([0.4, 0.1, 0.5]))
+    goal = start * pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, 0.2), np.array([0.03, 0.0, -0.02]))
+    assert clik_pin.run(panda, "panda_hand", goal, task="pose", warn=False).status in ("ok", "missed")
+    masked = make_task("pose", panda.model, "panda_hand", mask=[1, 1, 1, 0, 0, 1])
+    assert clik_pin.run(panda, None, goal, task=masked, warn=False).q.shape[1] == panda.model.nq
+    stack = tasks.TaskStack([tasks.StackedTask(tasks.PositionTask(panda.model, "panda_hand"), "reach", 1.0),
+                             tasks.StackedTask(tasks.OrientationTask(panda.model, "panda_hand"), "grip", 0.5)])
+    x0 = backend.task_kinematics(stack, PANDA_Q0)[0]
+    assert clik_pin.run(panda, None, geodesic(x0, x0, 20, 0.01, ops=stack), PANDA_Q0, task=stack,
+                        warn=False).status == "ok"
+    path = paths.pose_path(start, goal, 20, 0.01)
+    samples = paths.from_samples(placements_of(path.x_d), 0.01)  # a list of pin.SE3, no task
+    np.testing.assert_allclose(samples.x_d, path.x_d, rtol=0, atol=1e-12)
+    samples = paths.from_samples(path.x_d, 0.01, ops=make_task("pose", panda.model, "panda_hand"))
+    np.testing.assert_allclose(samples.x_d, path.x_d, rtol=0, atol=1e-12)
+    controller = clik_pin.ClikController(panda, "panda_hand", task="pose")
+    controller.step(PANDA_Q0, path.x_d[1], path.dx_d[1], path.x_d[2], path.dx_d[2])
+    assert np.isfinite(controller.error(PANDA_Q0, path.x_d[1])).all()

@@ -94,7 +94,7 @@ def test_the_controller_takes_se3_and_motion(panda, start_and_target):
 def test_the_core_reads_se3_quaternion_and_motion_as_the_objects_they_wrap(panda, start_and_target):
     """No Python conversion: the core's own step takes them (it would refuse with BadInput otherwise), as
     the arrays they hold, for a pose (SE3 + Motion) and an orientation task (Quaternion)."""
-    from clik_pin.backend import BadInput
+    from clik_pin.compiled import BadInput
 
     start, target = start_and_target
     for task, value, forms in (
@@ -121,7 +121,7 @@ def test_the_core_reads_se3_quaternion_and_motion_as_the_objects_they_wrap(panda
 def test_the_core_reads_lists_tuples_and_float32_without_the_python_checks(panda, start_and_target):
     """q, x_d and dx_d as lists, tuples, float32 arrays, a strided float32 view and a 4×4 nested list: the
     core's own step copies them (no BadInput), giving the float64 arrays' θ[k+1] (to float32's rounding)."""
-    from clik_pin.backend import BadInput
+    from clik_pin.compiled import BadInput
 
     _, target = start_and_target
     controller = ClikController(panda.model, "panda_hand", method="it")
