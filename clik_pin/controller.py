@@ -31,7 +31,7 @@ controller.
 Threads. One controller may be called from several threads: its steps run one at a time (a
 lock). Separate controllers step in parallel: the compiled core releases the GIL.
 
-No global state: each solver owns its task, law, integrator and exactly one ``pin.Data``.
+No global state: each solver owns its task, law, compiled solver and exactly one ``pin.Data``.
 """
 
 from __future__ import annotations
@@ -157,7 +157,6 @@ class ClikController:
         )
         self.stepper: Stepper = make_stepper(self.task, law_path, data=self.data, **self._options)
         self.law = self.stepper.law
-        self.integrator = self.stepper.integrator
         self._needs_next = self.stepper.method.weight > 0.0
         self._shape = _shape_of(model)
         self._engine = self._make_engine()
@@ -181,10 +180,10 @@ class ClikController:
             InvalidArgument: For what the core does not run (:func:`clik_pin.backend.uncovered`).
         """
         implicit_solver = self.stepper.solver if self.stepper.method.implicit else None
-        check_covered(self.law, implicit_solver, self.integrator.space)
+        check_covered(self.law, implicit_solver, self.stepper.space)
         handed_over = backend_module.core_model(self.law.task.model)
         solver = make_core_solver(
-            self.law, self.stepper.method, implicit_solver, self.integrator.space, self.dt, self.stepper.bounds,
+            self.law, self.stepper.method, implicit_solver, self.stepper.space, self.dt, self.stepper.bounds,
             model=handed_over,
         )
         return _CoreEngine(solver, follows_model=bool(handed_over.borrowed))

@@ -567,3 +567,9 @@ def make_inverse(name: str, damping: float | None = None) -> GeneralizedInverse:
     if name == "singularity-robust":
         return SingularityRobust(max_damping=damping)
     raise InvalidArgument(f"the {name} inverse has no damping; use --inverse damped or singularity-robust")
+
+
+def priority_level_sizes(inverse: GeneralizedInverse) -> tuple[int, ...]:
+    """A task stack's rows per priority level (its :class:`StackInverse`, also under task priority), or ()."""
+    stacked = inverse.primary if isinstance(inverse, TaskPriority) else inverse
+    return stacked.level_sizes if isinstance(stacked, StackInverse) and stacked.prioritized else ()

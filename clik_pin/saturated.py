@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import Integrator, StepRecord
-from clik_pin.inverse import GeneralizedInverse, StackInverse, TaskPriority
+from clik_pin.inverse import StackInverse, priority_level_sizes
 from clik_pin.law import ClikLaw, Kinematics
 from clik_pin.saturation import BOX_SLACK, Saturation, VelocityBounds, box_excess, saturate
 from clik_pin.stack_derivative import prioritized_velocity_jacobian
@@ -96,7 +96,7 @@ class SaturatedLaw:
             try:
                 result = saturate(
                     kinematics.jacobian, task_vector, self.lower, self.upper, inverse.apply, velocity=unconstrained,
-                    level_sizes=_level_sizes(inverse),
+                    level_sizes=priority_level_sizes(inverse),
                 )
             except SingularJacobian as error:
                 raise SingularJacobian(k, error.measure) from None
@@ -215,7 +215,7 @@ class SaturatedLaw:
         """
         held = np.zeros(self.bounds.nv, dtype=bool)
         scale = 1.0
-        levels = len(_level_sizes(self.law.inverse))
+        levels = len(priority_level_sizes(self.law.inverse))
         level_scale = np.ones(levels)
         for result in (self._first, self._last[2] if self._last is not None else None):
             if result is not None:
@@ -249,7 +249,7 @@ class SaturatingIntegrator:
         self.space = integrator.space
         self.last_saturated = np.zeros(law.bounds.nv, dtype=bool)
         self.last_scale = 1.0
-        self.last_level_scale = np.ones(len(_level_sizes(law.law.inverse)))
+        self.last_level_scale = np.ones(len(priority_level_sizes(law.law.inverse)))
 
     def step(self, q_k: NDArray[np.float64], k: int, kinematics: Kinematics | None = None) -> StepRecord:
         """θ[k+1] from θ[k], inside the limits (see :meth:`Integrator.step`).
@@ -282,8 +282,3 @@ def _row_scales(result: Saturation, level_sizes: tuple[int, ...]) -> NDArray[np.
     """
     return np.repeat(result.level_scales(len(level_sizes)), level_sizes)
 
-
-def _level_sizes(inverse: GeneralizedInverse) -> tuple[int, ...]:
-    """A task stack's rows per priority level (its :class:`~clik_pin.inverse.StackInverse`), or ()."""
-    stacked = inverse.primary if isinstance(inverse, TaskPriority) else inverse
-    return stacked.level_sizes if isinstance(stacked, StackInverse) and stacked.prioritized else ()

@@ -145,7 +145,7 @@ class PreparedRun:
     @property
     def space(self) -> object:
         """The configuration space the steps move on (clamped by limits, or not)."""
-        return self.stepper.integrator.space
+        return self.stepper.space
 
 
 def prepare_run(

@@ -50,7 +50,7 @@ from clik_pin.integrators import Integrator, PinocchioSpace, StepRecord, get_met
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.integrators.iteration import IterationRule
 from clik_pin.integrators.methods import Method
-from clik_pin.inverse import GeneralizedInverse
+from clik_pin.inverse import GeneralizedInverse, priority_level_sizes
 from clik_pin.law import ClikLaw
 from clik_pin.limits import FloatingBase, JointLimits, LimitedSpace, LimitLog, default_speed_limits, floating_base
 from clik_pin.paths import DesiredPath
@@ -117,31 +117,47 @@ def speed_bounds(
 
 @dataclass
 class Stepper:
-    """A law and the integrator that steps it, with the limits they keep.
+    """A law, a method, a solver and the limits they keep: what a run's or a controller's core is built from.
+
+    The compiled core steps it (:mod:`clik_pin.backend` reads these fields); the plain integrator
+    of the same description (:attr:`integrator`) is built only when the reference asks for it.
 
     Attributes:
-        law: The CLIK law (unconstrained; :attr:`integrator` may wrap it).
-        integrator: Steps θ[k] → θ[k+1] (an :class:`Integrator` or :class:`SaturatingIntegrator`).
+        law: The CLIK law (unconstrained; the limits wrap it): its task, path, α and inverse.
         method: The integration method.
         solver: The implicit solver.
         mode: ``"saturate"``, ``"clamp"`` or ``"off"``.
         joint_limits: The position limits kept (``None`` with ``mode="off"``).
         max_speed: The speed limits kept, shape (nv,), or ``None`` (0 on a held base).
         model_limits: The model's own position limits (:meth:`JointLimits.from_model`), kept or not.
+        space: The configuration space the steps integrate on: a :class:`LimitedSpace` with
+            ``mode="clamp"`` (it clamps after each ⊕), else a :class:`PinocchioSpace`.
+        bounds: The limits the steps keep as constraints (SNS): ``None`` unless ``mode="saturate"``
+            or a base is held.
         base: The model's floating base, or ``None`` (see the module docstring).
         base_held: Whether the steps hold :attr:`base` (always ``False`` without one).
     """
 
     law: ClikLaw
-    integrator: Integrator | SaturatingIntegrator
     method: Method
     solver: ImplicitSolver
     mode: str
     joint_limits: JointLimits | None
     max_speed: NDArray[np.float64] | None
     model_limits: JointLimits
+    space: PinocchioSpace | LimitedSpace
+    bounds: VelocityBounds | None = None
     base: FloatingBase | None = None
     base_held: bool = False
+
+    @functools.cached_property
+    def integrator(self) -> Integrator | SaturatingIntegrator:
+        """The plain integrator of this description, θ[k] → θ[k+1] (the reference's; the core never builds it)."""
+        if self.bounds is None:
+            return Integrator(self.method, self.law, self.space, self.law.path.dt, solver=self.solver)
+        saturated = SaturatedLaw(self.law, self.bounds, self.law.path.dt)
+        inner = Integrator(self.method, saturated, self.space, self.law.path.dt, solver=self.solver)
+        return SaturatingIntegrator(inner, saturated)
 
     def step(self, q_k: NDArray[np.float64], k: int, kinematics: Any = None) -> StepRecord:
         """θ[k+1] from θ[k] (see :meth:`Integrator.step`; ``kinematics`` at θ[k] if already made)."""
@@ -171,13 +187,6 @@ class Stepper:
             if joint.nq == 1 and joint.nv == 1:
                 index[joint.idx_q] = joint.idx_v
         return index
-
-    @property
-    def bounds(self) -> VelocityBounds | None:
-        """The limits the steps keep as constraints (SNS): ``None`` unless ``mode="saturate"`` or a base is held."""
-        if isinstance(self.integrator, SaturatingIntegrator):
-            return self.integrator.law.bounds
-        return None
 
     def describe(self) -> dict[str, object]:
         """JSON-ready description of the limits."""
@@ -244,24 +253,19 @@ def make_stepper(
     if method_obj.implicit and rule is not None:  # checked before the core casts M = floor(5(1+α)) to an int
         rule.budget(float(alpha))
     joint_limits = limits if isinstance(limits, JointLimits) else model_limits
-    integrator: Integrator | SaturatingIntegrator
     if hold:
         assert base is not None
         max_speed = np.full(model.nv, np.inf) if max_speed is None else np.array(max_speed, dtype=float)
         max_speed[base.v_index] = 0.0
+    bounds = None
+    space: PinocchioSpace | LimitedSpace = PinocchioSpace(model)
     if mode == "saturate" or hold:
         bounds = VelocityBounds(model, max_speed, limits=joint_limits, position=mode == "saturate")
-        saturated = SaturatedLaw(law, bounds, path.dt)
-        inner = Integrator(method_obj, saturated, PinocchioSpace(model), path.dt, solver=solver_obj)
-        integrator = SaturatingIntegrator(inner, saturated)
     elif mode == "clamp":
-        space = LimitedSpace(PinocchioSpace(model), joint_limits, velocity_limits=max_speed, dt=path.dt)
-        integrator = Integrator(method_obj, law, space, path.dt, solver=solver_obj)
-    else:
-        integrator = Integrator(method_obj, law, PinocchioSpace(model), path.dt, solver=solver_obj)
+        space = LimitedSpace(space, joint_limits, velocity_limits=max_speed, dt=path.dt)
     kept_speed = None if mode == "off" else max_speed  # with limits off, the box holds only the base
-    return Stepper(law, integrator, method_obj, solver_obj, mode, None if mode == "off" else joint_limits, kept_speed,
-                   model_limits, base=base, base_held=hold)
+    return Stepper(law, method_obj, solver_obj, mode, None if mode == "off" else joint_limits, kept_speed,
+                   model_limits, space, bounds, base=base, base_held=hold)
 
 
 class LimitRecorder:
@@ -285,8 +289,7 @@ class LimitRecorder:
         self.stepper = stepper
         self.saturated = np.zeros((n_steps, stepper.law.task.model.nv), dtype=bool)
         self.task_scale = np.ones(n_steps)
-        integrator = stepper.integrator
-        levels = integrator.last_level_scale.size if isinstance(integrator, SaturatingIntegrator) else 0
+        levels = len(priority_level_sizes(stepper.law.inverse)) if stepper.bounds is not None else 0
         self.level_scale = np.ones((n_steps, levels))
         self.callback = callback
         #: The clamp's summary log (``result.meta["limits"]``), with ``mode="clamp"``.

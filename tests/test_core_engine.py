@@ -650,3 +650,27 @@ def test_nothing_at_run_time_calls_a_built_in_tasks_plain_numerics(panda, monkey
     controller = clik_pin.ClikController(panda, "panda_hand", task="pose")
     controller.step(PANDA_Q0, path.x_d[1], path.dx_d[1], path.x_d[2], path.dx_d[2])
     assert np.isfinite(controller.error(PANDA_Q0, path.x_d[1])).all()
+
+
+@pytest.mark.parametrize("limits", ["saturate", "clamp", "off"])
+def test_runs_and_controllers_build_no_plain_integrator(panda, limits, monkeypatch):
+    """What a run or a controller builds is the core's description (``stepping.Stepper``); the plain
+    integrator, saturated law and saturating integrator are the reference's, built when it steps."""
+    from clik_pin import integrators, saturated
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a plain integrator was built at run time")
+
+    for cls in (integrators.Integrator, saturated.SaturatedLaw, saturated.SaturatingIntegrator):
+        monkeypatch.setattr(cls, "__init__", refuse)
+    goal = np.array([0.35, 0.05, 0.55])
+    for method, solver in (("ee", "fixed-point"), ("it", "fixed-point"), ("ie", "newton")):
+        result = clik_pin.run(panda, "panda_hand", goal, PANDA_Q0, task="position", method=method, solver=solver,
+                              limits=limits, warn=False)
+        assert np.isfinite(result.q).all()
+    controller = clik_pin.ClikController(panda, "panda_hand", task="position", method="it", limits=limits)
+    x = controller.value(PANDA_Q0)
+    assert np.isfinite(controller.step(PANDA_Q0, x, np.zeros(3), x, np.zeros(3))).all()
+    with pytest.raises(AssertionError, match="plain integrator"):  # the reference builds its own
+        ReferenceController(panda, "panda_hand", task="position", limits=limits).step(PANDA_Q0, x, np.zeros(3),
+                                                                                      x, np.zeros(3))
