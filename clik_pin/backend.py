@@ -56,7 +56,7 @@ from clik_pin.inverse import (
     StackInverse,
     TaskPriority,
 )
-from clik_pin.law import NO_EXACT_DERIVATIVE, ClikLaw
+from clik_pin.law_spec import NO_EXACT_DERIVATIVE, LawSpec
 from clik_pin.limits import LimitedSpace, LimitLog
 from clik_pin.poses import ROTATION_TOLERANCE
 from clik_pin.result import RunRecord
@@ -67,12 +67,20 @@ from clik_pin.tasks import MaskedTask, Task, TaskStack
 _PRIMARY_INVERSES = (MinimumNorm, DampedLeastSquares, SingularityRobust)
 
 
+def _is_plain_law(law: object) -> bool:
+    """Whether ``law`` is the reference's :class:`clik_pin.law.ClikLaw` itself, not a subclass of it.
+
+    It holds the same description, and the tests hand one over; it is told by name, since the
+    runtime does not import the reference.
+    """
+    kind = type(law)
+    return kind.__module__ == "clik_pin.law" and kind.__qualname__ == "ClikLaw"
 
 
-def uncovered(law: ClikLaw, solver: ImplicitSolver | None, space: object) -> str:
+def uncovered(law: LawSpec, solver: ImplicitSolver | None, space: object) -> str:
     """What of this combination the core does not run, or ``""`` if it runs all of it."""
-    if type(law) is not ClikLaw:
-        return f"the law is a {type(law).__name__}, not a ClikLaw (the core runs the law of eqs. 8-9)"
+    if type(law) is not LawSpec and not _is_plain_law(law):
+        return f"the law is a {type(law).__name__}, not a LawSpec (the core runs the law of eqs. 8-9)"
     task = law.task
     inner = task.task if type(task) is MaskedTask else task
     if solver is not None and type(solver) not in (FixedPoint, Newton, QuasiNewton):
@@ -106,7 +114,7 @@ def uncovered(law: ClikLaw, solver: ImplicitSolver | None, space: object) -> str
     return ""
 
 
-def check_covered(law: ClikLaw, solver: ImplicitSolver | None, space: object) -> None:
+def check_covered(law: LawSpec, solver: ImplicitSolver | None, space: object) -> None:
     """Raise what :func:`uncovered` finds.
 
     Raises:
@@ -172,7 +180,7 @@ def core_model(model: pin.Model) -> Any:
 
 
 def core_config(
-    law: ClikLaw,
+    law: LawSpec,
     method: Method,
     solver: ImplicitSolver | None,
     space: object,
@@ -311,7 +319,7 @@ def core_solver(solver: ImplicitSolver | None) -> Any:
 
 
 def make_solver(
-    law: ClikLaw,
+    law: LawSpec,
     method: Method,
     solver: ImplicitSolver | None,
     space: object,
@@ -331,7 +339,7 @@ def make_solver(
 # ----------------------------------------------------------------------------------- Theorem 1
 
 
-def run_bound_records(law: ClikLaw, q: npt.NDArray[np.float64]) -> dict[str, Any]:
+def run_bound_records(law: LawSpec, q: npt.NDArray[np.float64]) -> dict[str, Any]:
     """Theorem 1's quantities along ``q`` (K+1, nq), from the core (``theorem1.hpp``).
 
     The entries of :class:`clik_pin.study.theorem1.RunBound` the run gives: ``eta``, ``nu``,
@@ -354,7 +362,7 @@ def run_bound_records(law: ClikLaw, q: npt.NDArray[np.float64]) -> dict[str, Any
 
 
 def run_records(
-    law: ClikLaw,
+    law: LawSpec,
     method: Method,
     solver: ImplicitSolver | None,
     space: object,
@@ -383,7 +391,7 @@ def fill_limit_log(log: LimitLog, records: dict[str, Any]) -> None:
 
 
 def simulate_core(
-    law: ClikLaw,
+    law: LawSpec,
     method: Method,
     solver: ImplicitSolver | None,
     space: object,

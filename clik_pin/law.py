@@ -10,14 +10,10 @@ from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.inverse import GeneralizedInverse, MinimumNorm, StackInverse
+from clik_pin.law_spec import NO_EXACT_DERIVATIVE, LawSpec
 from clik_pin.paths import DesiredPath
 from clik_pin.stack_derivative import prioritized_velocity_jacobian
 from clik_pin.tasks.base import Task
-from clik_pin.tasks.stack import TaskStack
-from clik_pin.validation import non_negative
-
-#: The way out when the exact law derivative (Newton's solver) is not available for a task.
-NO_EXACT_DERIVATIVE = "Newton's exact derivative is not available for it: use the quasi-newton or fixed-point solver"
 
 
 class Kinematics(NamedTuple):
@@ -68,21 +64,19 @@ class ClikLaw:
         inverse: GeneralizedInverse | None = None,
         data: pin.Data | None = None,
     ) -> None:
-        if path.x_d.shape[1] != task.value_size or path.dx_d.shape[1] != task.dim:
-            raise InvalidArgument(
-                f"the {task.kind} task needs x_d of width {task.value_size} and dx_d of width {task.dim}, "
-                f"got {path.x_d.shape[1]} and {path.dx_d.shape[1]}"
-            )
-        task.check_values(path.x_d, "x_d")  # a pose's quaternions must be rotations'
-        self.task = task
-        self.path = path
-        self.alpha = non_negative(alpha, "alpha", " [1/s]")
-        self.inverse = inverse if inverse is not None else MinimumNorm()
-        if isinstance(task, TaskStack):  # a stack's weights and levels are its inverse's (tasks/stack.py)
-            self.inverse = task.combine(self.inverse)
+        spec = LawSpec.make(task, path, alpha, inverse)  # the checks, and a stack's inverse combined
+        self.task = spec.task
+        self.path = spec.path
+        self.alpha = spec.alpha
+        self.inverse = spec.inverse
         self.data = data if data is not None else task.model.createData()
         self.evaluations = 0
         self.derivative_evaluations = 0
+
+    @classmethod
+    def of(cls, spec: LawSpec, data: pin.Data | None = None) -> ClikLaw:
+        """The plain law of a :class:`~clik_pin.law_spec.LawSpec` (its inverse combined already)."""
+        return cls(spec.task, spec.path, spec.alpha, inverse=spec.inverse, data=data)
 
     @property
     def n_steps(self) -> int:

@@ -89,7 +89,7 @@ def run(
                            callback=callback)
     meta = {**prepared.meta, "engine": "reference"}
     result = simulate(
-        prepared.law, prepared.stepper, prepared.q0, on_singular=on_singular, stop_rule=stop_rule,
+        prepared.stepper.reference_law, prepared.stepper, prepared.q0, on_singular=on_singular, stop_rule=stop_rule,
         params=prepared.params, meta=meta, callback=prepared.recorder, limit_log=prepared.recorder.log,
     )
     return judge(result, prepared.stepper, prepared.recorder, tolerance=chosen.tolerance, warn=warn)
@@ -259,7 +259,8 @@ class _ReferenceEngine:
             dx_next = dx
         if x_next is None:
             x_next = self.task.integrate(x, self.dt * dx) if self.stepper.method.weight > 0.0 else x
-        self.stepper.law.path = DesiredPath(x_d=np.stack([x, x_next]), dx_d=np.stack([dx, dx_next]), dt=self.dt)
+        self.stepper.reference_law.path = DesiredPath(x_d=np.stack([x, x_next]), dx_d=np.stack([dx, dx_next]),
+                                                      dt=self.dt)
         record = self.stepper.step(q, 0)
         out[:] = record.q
         held, scale = self.stepper.last_limits()

@@ -27,7 +27,7 @@ from clik_pin.backend import check_covered, simulate_core, task_kinematics
 from clik_pin.exceptions import ClikError, InvalidArgument, SingularJacobian
 from clik_pin.integrators import StepRecord
 from clik_pin.integrators.base import ImplicitSolver
-from clik_pin.law import ClikLaw
+from clik_pin.law_spec import LawSpec
 from clik_pin.paths import DesiredPath, geodesic
 from clik_pin.poses import task_value
 from clik_pin.result import Result, RunRecord
@@ -133,8 +133,8 @@ class PreparedRun:
     recorder: LimitRecorder
 
     @property
-    def law(self) -> ClikLaw:
-        """The run's law."""
+    def law(self) -> LawSpec:
+        """The run's law (its description: task, path, α, inverse)."""
         return self.stepper.law
 
     @property
@@ -275,8 +275,8 @@ class GainRuns:
         #: The iteration rule whose budget each α must fit (implicit methods), else ``None``.
         self._rule = rule if prepared.stepper.method.implicit else None
 
-    def law(self, alpha: float) -> ClikLaw:
-        """The run's law at gain ``alpha`` (its task, path and inverse; the template's ``pin.Data``).
+    def law(self, alpha: float) -> LawSpec:
+        """The run's law at gain ``alpha`` (its task, path and inverse).
 
         Raises:
             InvalidArgument: For a negative or non-finite α, or one whose iteration budget does not fit.
@@ -284,10 +284,9 @@ class GainRuns:
         gain = non_negative(alpha, "alpha", " [1/s]")
         if self._rule is not None:
             self._rule.budget(gain)
-        law = self.prepared.law
-        return ClikLaw(law.task, law.path, gain, inverse=self.spec.inverse, data=law.data)
+        return self.prepared.law.at_gain(gain)
 
-    def records(self, alpha: float, law: ClikLaw | None = None) -> RunRecord:
+    def records(self, alpha: float, law: LawSpec | None = None) -> RunRecord:
         """The core's records of the run at gain ``alpha`` (``law``: :meth:`law` of it, if already made).
 
         ``diverged`` is as a :class:`~clik_pin.result.Result` has it (a stop at a singular

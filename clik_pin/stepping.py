@@ -46,16 +46,15 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import ClikWarning, InvalidArgument, SingularJacobian
-from clik_pin.integrators import Integrator, PinocchioSpace, StepRecord, get_method, make_solver
+from clik_pin.integrators import PinocchioSpace, StepRecord, get_method, make_solver
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.integrators.iteration import IterationRule
 from clik_pin.integrators.methods import Method
 from clik_pin.inverse import GeneralizedInverse, priority_level_sizes
-from clik_pin.law import ClikLaw
+from clik_pin.law_spec import LawSpec
 from clik_pin.limits import FloatingBase, JointLimits, LimitedSpace, LimitLog, default_speed_limits, floating_base
 from clik_pin.paths import DesiredPath
 from clik_pin.result import Result, RunRecord
-from clik_pin.saturated import SaturatedLaw, SaturatingIntegrator
 from clik_pin.saturation import VelocityBounds
 from clik_pin.status import Gain, Tolerance, assess
 from clik_pin.tasks import Task
@@ -123,7 +122,7 @@ class Stepper:
     of the same description (:attr:`integrator`) is built only when the reference asks for it.
 
     Attributes:
-        law: The CLIK law (unconstrained; the limits wrap it): its task, path, α and inverse.
+        law: The CLIK law's description (unconstrained; the limits wrap it): task, path, α, inverse.
         method: The integration method.
         solver: The implicit solver.
         mode: ``"saturate"``, ``"clamp"`` or ``"off"``.
@@ -138,7 +137,7 @@ class Stepper:
         base_held: Whether the steps hold :attr:`base` (always ``False`` without one).
     """
 
-    law: ClikLaw
+    law: LawSpec
     method: Method
     solver: ImplicitSolver
     mode: str
@@ -149,15 +148,30 @@ class Stepper:
     bounds: VelocityBounds | None = None
     base: FloatingBase | None = None
     base_held: bool = False
+    data: pin.Data | None = None  # the pin.Data the plain law works in (None: its own)
 
     @functools.cached_property
-    def integrator(self) -> Integrator | SaturatingIntegrator:
-        """The plain integrator of this description, θ[k] → θ[k+1] (the reference's; the core never builds it)."""
+    def reference_law(self) -> Any:
+        """The plain law of :attr:`law` (:class:`clik_pin.law.ClikLaw`, the reference's; the core never builds it)."""
+        from clik_pin.law import ClikLaw
+
+        return ClikLaw.of(self.law, self.data)
+
+    @functools.cached_property
+    def integrator(self) -> Any:
+        """The plain integrator of this description, θ[k] → θ[k+1], on :attr:`reference_law` (the reference's).
+
+        An :class:`~clik_pin.integrators.Integrator`, or a
+        :class:`~clik_pin.saturated.SaturatingIntegrator` when the steps keep :attr:`bounds`.
+        """
+        from clik_pin.integrators import Integrator
+        from clik_pin.saturated import SaturatedLaw, SaturatingIntegrator
+
+        law, dt = self.reference_law, self.law.path.dt
         if self.bounds is None:
-            return Integrator(self.method, self.law, self.space, self.law.path.dt, solver=self.solver)
-        saturated = SaturatedLaw(self.law, self.bounds, self.law.path.dt)
-        inner = Integrator(self.method, saturated, self.space, self.law.path.dt, solver=self.solver)
-        return SaturatingIntegrator(inner, saturated)
+            return Integrator(self.method, law, self.space, dt, solver=self.solver)
+        saturated = SaturatedLaw(law, self.bounds, dt)
+        return SaturatingIntegrator(Integrator(self.method, saturated, self.space, dt, solver=self.solver), saturated)
 
     def step(self, q_k: NDArray[np.float64], k: int, kinematics: Any = None) -> StepRecord:
         """θ[k+1] from θ[k] (see :meth:`Integrator.step`; ``kinematics`` at θ[k] if already made)."""
@@ -169,7 +183,7 @@ class Stepper:
         With ``mode="clamp"`` the joints are those clipped after ⊕ and the scale is the
         velocity scaling of the step.
         """
-        if isinstance(self.integrator, SaturatingIntegrator):
+        if self.bounds is not None:  # a SaturatingIntegrator
             return self.integrator.last_saturated, self.integrator.last_scale
         space = self.integrator.space
         if isinstance(space, LimitedSpace):
@@ -247,7 +261,7 @@ def make_stepper(
             "the base move"
         )
     method_obj = get_method(method, theta)
-    law = ClikLaw(task, path, alpha, inverse=inverse, data=data)
+    law = LawSpec.make(task, path, alpha, inverse)
     solver_obj = solver if isinstance(solver, ImplicitSolver) else make_solver(solver, iterations)
     rule = getattr(solver_obj, "rule", None)
     if method_obj.implicit and rule is not None:  # checked before the core casts M = floor(5(1+α)) to an int
@@ -265,7 +279,7 @@ def make_stepper(
         space = LimitedSpace(space, joint_limits, velocity_limits=max_speed, dt=path.dt)
     kept_speed = None if mode == "off" else max_speed  # with limits off, the box holds only the base
     return Stepper(law, method_obj, solver_obj, mode, None if mode == "off" else joint_limits, kept_speed,
-                   model_limits, space, bounds, base=base, base_held=hold)
+                   model_limits, space, bounds, base=base, base_held=hold, data=data)
 
 
 class LimitRecorder:
@@ -302,11 +316,10 @@ class LimitRecorder:
         if held is not None:
             self.saturated[k] = held
             self.task_scale[k] = scale
-        integrator = self.stepper.integrator
-        if self.level_scale.shape[1] and isinstance(integrator, SaturatingIntegrator):
-            self.level_scale[k] = integrator.last_level_scale
-        if self.log is not None and isinstance(self.stepper.integrator.space, LimitedSpace):
-            self.log.record(k, self.stepper.integrator.space)
+        if self.level_scale.shape[1]:  # levels only under the saturation: a SaturatingIntegrator
+            self.level_scale[k] = self.stepper.integrator.last_level_scale
+        if self.log is not None and isinstance(self.stepper.space, LimitedSpace):
+            self.log.record(k, self.stepper.space)
         if self.callback is not None:
             self.callback(k, record)
 

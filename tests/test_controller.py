@@ -58,7 +58,7 @@ def test_each_solver_has_its_own_data(arm):
     data = model.createData()
     first = ClikController(model, "effector_body", data=data)
     second = ClikController(model, "effector_body")
-    assert first.data is data and first.law.data is data and second.data is not data
+    assert first.data is data and first.stepper.data is data and second.data is not data
 
 
 def test_wrong_shapes_are_named(arm):

@@ -492,16 +492,22 @@ def test_random_arms_task_and_law_derivatives(kinds, data, kind):
 
 
 def test_the_reference_is_what_the_tests_compare_and_nothing_at_run_time_imports_it():
+    """A run (with its limits saturated) and a controller's cycle load neither the reference's runs nor
+    its law, saturated law and stack derivative (their core is built from ``law_spec.LawSpec``)."""
     import subprocess
     import sys
 
+    plain = ["clik_pin.reference", "clik_pin.law", "clik_pin.saturated", "clik_pin.stack_derivative"]
     code = ("import sys, clik_pin, numpy as np\n"
             "clik_pin.run('elbow3r', 'ee', clik_pin.straight_line([0, -1, 1], [0, 0.1, 0], 5, 0.1), "
             "[0, 0, 1.57], warn=False)\n"
-            "c = clik_pin.ClikController('elbow3r', 'ee', task='position')\n"
-            "print('clik_pin.reference' in sys.modules)")
+            "clik_pin.run('panda', 'panda_hand', np.array([0.35, 0.05, 0.55]), task='position', warn=False)\n"
+            "c = clik_pin.ClikController('elbow3r', 'ee', task='position', method='et')\n"
+            "x = c.value([0, 0.3, 1.5])\n"
+            "c.step([0, 0.3, 1.5], x, np.zeros(3), x, np.zeros(3))\n"
+            f"print([name for name in {plain!r} if name in sys.modules])")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert done.stdout.strip() == "False", done.stderr
+    assert done.stdout.strip() == "[]", done.stdout + done.stderr
 
 
 # ------------------------------------------------------------------ one step of each method and solver

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from clik_pin.cli.common import add_method_options, add_quiet, add_robot_options, add_subparser, run_named_scenario
-from clik_pin.law import ClikLaw
+from clik_pin.law_spec import LawSpec
 from clik_pin.paper.scenarios import get_scenario
 from clik_pin.robot import load_robot
 from clik_pin.study.theorem1 import run_bound
@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     task = make_task(scenario.task, robot.model, args.frame or scenario.frame)
     result = run_named_scenario(args, robot, task=task)
-    quantities = run_bound(result, ClikLaw(task, scenario.path, args.alpha))
+    quantities = run_bound(result, LawSpec.make(task, scenario.path, args.alpha))
     weight = float(result.params["weight"])
     bound = quantities.bound(weight)
     holds = quantities.holds(weight)

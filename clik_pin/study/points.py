@@ -518,7 +518,7 @@ def evaluate_point(point: RunPoint, bound: bool = True) -> Row:
     Raises:
         ClikError: Only with a layout whose ``failures`` is ``"raise"``: the run's error.
     """
-    from clik_pin.law import ClikLaw
+    from clik_pin.law_spec import LawSpec
     from clik_pin.simulate import run
     from clik_pin.study.theorem1 import run_bound
 
@@ -581,7 +581,7 @@ def evaluate_point(point: RunPoint, bound: bool = True) -> Row:
     if bound and (method.implicit or explicit_columns):
         try:
             if law is None:
-                law = ClikLaw(built.task, built.path, point.alpha, inverse=inverse)
+                law = LawSpec.make(built.task, built.path, point.alpha, inverse)
             quantities = run_bound(result, law)
         except (NotImplementedError, ClikError):
             quantities = None  # the task has no Jacobian derivatives: not measured

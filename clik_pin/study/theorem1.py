@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from clik_pin.backend import run_bound_records
-from clik_pin.law import ClikLaw
+from clik_pin.law_spec import LawSpec
 from clik_pin.result import Result, RunRecord
 
 
@@ -106,7 +106,7 @@ def inf_norm(matrix: NDArray[np.float64]) -> float:
     return float(np.max(np.sum(np.abs(matrix), axis=-1)))
 
 
-def run_bound(result: Result | RunRecord, law: ClikLaw) -> RunBound:
+def run_bound(result: Result | RunRecord, law: LawSpec) -> RunBound:
     """Evaluate Theorem 1's η, ν, ‖Δθ[k+1]‖∞ and the exact map derivative along ``result``.
 
     Computed by the compiled core (``theorem1.hpp``; :func:`clik_pin.reference.run_bound` is the
