@@ -68,13 +68,13 @@ _PRIMARY_INVERSES = (MinimumNorm, DampedLeastSquares, SingularityRobust)
 
 
 def _is_plain_law(law: object) -> bool:
-    """Whether ``law`` is the reference's :class:`clik_pin.law.ClikLaw` itself, not a subclass of it.
+    """Whether ``law`` is the reference's :class:`clik_pin.reference.law.ClikLaw` itself, not a subclass of it.
 
     It holds the same description, and the tests hand one over; it is told by name, since the
     runtime does not import the reference.
     """
     kind = type(law)
-    return kind.__module__ == "clik_pin.law" and kind.__qualname__ == "ClikLaw"
+    return kind.__module__ == "clik_pin.reference.law" and kind.__qualname__ == "ClikLaw"
 
 
 def uncovered(law: LawSpec, solver: ImplicitSolver | None, space: object) -> str:
@@ -193,7 +193,7 @@ def core_config(
     the method's row of the weight table (``_core.Method``), the implicit solver
     (:func:`core_solver`) and the joint limits (:func:`core_limits`), with α, T_s and the
     tolerance of a rotation given as a matrix. ``bounds`` are the limits the steps keep as
-    constraints (SNS, :mod:`clik_pin.saturated`); ``None`` for none (a
+    constraints (SNS, :mod:`clik_pin.reference.saturated`); ``None`` for none (a
     :class:`~clik_pin.limits.LimitedSpace` ``space`` clamps instead).
     """
     return {
@@ -412,7 +412,7 @@ def simulate_core(
     ``callback(k, record)``, if given, is called by the core after each step.
 
     ``bounds`` saturates the joint limits in every step (SNS, as
-    :class:`~clik_pin.saturated.SaturatingIntegrator` does). ``step_records``, if given, receives
+    :class:`~clik_pin.reference.saturated.SaturatingIntegrator` does). ``step_records``, if given, receives
     the records the :class:`~clik_pin.result.Result` does not hold: ``"singular_measure"``,
     σ_min/σ_max of the task Jacobian at each kept θ[k], shape (K+1,), from the core's kinematics
     pass (what :func:`clik_pin.status.relative_singular_measures` computes again on the Python

@@ -151,7 +151,7 @@ class GeneralizedInverse(CoreBound, InverseBase):
     ) -> NDArray[np.float64]:
         """Δθ at configuration ``q``: :meth:`apply` unless the inverse adds a secondary objective.
 
-        :class:`~clik_pin.law.ClikLaw` calls this; :class:`TaskPriority` overrides it to add a
+        :class:`~clik_pin.reference.law.ClikLaw` calls this; :class:`TaskPriority` overrides it to add a
         null-space velocity that depends on ``q``.
         """
         return self.apply(jacobian, task_vector)

@@ -1,7 +1,7 @@
 """The CLIK law's description, eqs. (8)-(9): its task, desired path, gain α and inverse J#, checked once.
 
 What a run's and a controller's compiled solver is built from (:mod:`clik_pin.backend`), and what
-the plain law of the reference computes with (:class:`clik_pin.law.ClikLaw` is built on one). It
+the plain law of the reference computes with (:class:`clik_pin.reference.law.ClikLaw` is built on one). It
 holds no numerics and no ``pin.Data``, so building one per gain of a study costs only its checks.
 """
 

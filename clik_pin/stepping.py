@@ -152,8 +152,8 @@ class Stepper:
 
     @functools.cached_property
     def reference_law(self) -> Any:
-        """The plain law of :attr:`law` (:class:`clik_pin.law.ClikLaw`, the reference's; the core never builds it)."""
-        from clik_pin.law import ClikLaw
+        """The plain law of :attr:`law` (:class:`clik_pin.reference.law.ClikLaw`; the core never builds it)."""
+        from clik_pin.reference.law import ClikLaw
 
         return ClikLaw.of(self.law, self.data)
 
@@ -162,10 +162,10 @@ class Stepper:
         """The plain integrator of this description, θ[k] → θ[k+1], on :attr:`reference_law` (the reference's).
 
         An :class:`~clik_pin.integrators.Integrator`, or a
-        :class:`~clik_pin.saturated.SaturatingIntegrator` when the steps keep :attr:`bounds`.
+        :class:`~clik_pin.reference.saturated.SaturatingIntegrator` when the steps keep :attr:`bounds`.
         """
         from clik_pin.integrators import Integrator
-        from clik_pin.saturated import SaturatedLaw, SaturatingIntegrator
+        from clik_pin.reference.saturated import SaturatedLaw, SaturatingIntegrator
 
         law, dt = self.reference_law, self.law.path.dt
         if self.bounds is None:

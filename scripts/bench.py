@@ -40,7 +40,7 @@ import pinocchio as pin
 
 import clik_pin
 from clik_pin.integrators import SOLVERS, Integrator, IterationRule, PinocchioSpace, get_method, make_solver
-from clik_pin.law import ClikLaw
+from clik_pin.reference.law import ClikLaw
 from clik_pin.paper import run_scenario
 from clik_pin.paper.constants import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, PAPER_START
 from clik_pin.paths import DesiredPath, straight_line

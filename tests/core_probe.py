@@ -14,7 +14,7 @@ from clik_pin import backend
 
 
 class CoreProbe:
-    """The bound task, inverse and law of ``law`` (a ``clik_pin.law.ClikLaw``), on its task's model."""
+    """The bound task, inverse and law of ``law`` (a ``clik_pin.reference.law.ClikLaw``), on its task's model."""
 
     def __init__(self, law):
         self.model = backend.core_model(law.task.model)

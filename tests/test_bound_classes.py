@@ -26,7 +26,7 @@ from clik_pin import _core, backend
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators import PinocchioSpace, get_method
 from clik_pin.inverse import GeneralizedInverse, MinimumNorm, NullSpaceObjective, Posture
-from clik_pin.law import ClikLaw
+from clik_pin.reference.law import ClikLaw
 from clik_pin.paths import straight_line
 from clik_pin.tasks import PositionTask, Task, make_task
 

@@ -27,7 +27,7 @@ TWINS = [
     ("implicit_solvers.hpp", "DEFAULT_NEWTON_CAP", "clik_pin.integrators.newton", "DEFAULT_NEWTON_CAP"),
     ("solvers.hpp", "MAX_HALVINGS", "clik_pin.integrators.newton", "MAX_HALVINGS"),
     ("saturation.hpp", "BOX_SLACK", "clik_pin.saturation", "BOX_SLACK"),
-    ("saturated.hpp", "CLIP_TOLERANCE", "clik_pin.saturated", "CLIP_TOLERANCE"),
+    ("saturated.hpp", "CLIP_TOLERANCE", "clik_pin.reference.saturated", "CLIP_TOLERANCE"),
     ("inverse.hpp", "SINGULARITY_THRESHOLD", "clik_pin.inverse", "SINGULARITY_THRESHOLD"),
     ("inverse.hpp", "REFINE_BELOW", "clik_pin.inverse", "REFINE_BELOW"),
     ("inverse.hpp", "MAX_TASK_ROWS", "clik_pin.inverse", "MAX_TASK_ROWS"),

@@ -2,7 +2,7 @@
 
 Each bound component (``_core.Task``, ``_core.Inverse`` and the kinds in them, ``_core.ClikLaw``
 and ``_core.saturate``, through ``core_probe.CoreProbe``) is held against the
-plain-Python reference (``clik_pin.tasks``, ``clik_pin.inverse``, ``clik_pin.law``: the same
+plain-Python reference (``clik_pin.tasks``, ``clik_pin.inverse``, ``clik_pin.reference.law``: the same
 numerics, written to be read) to 1e-12, and against something that does not share its code:
 central finite differences along the configuration space (θ ⊕ h·e_i) for J, E = ∂e/∂θ, ∂J/∂θ_i
 and eq. (26)'s ∂Δθ/∂θ; ``np.linalg.pinv`` and the damped normal equations for the inverses;
@@ -34,7 +34,7 @@ from clik_pin.inverse import (
     StackInverse,
     TaskPriority,
 )
-from clik_pin.law import ClikLaw
+from clik_pin.reference.law import ClikLaw
 from clik_pin.limits import JointLimits, LimitedSpace
 from clik_pin.paths import DesiredPath
 from clik_pin.saturation import VelocityBounds
@@ -497,7 +497,7 @@ def test_the_reference_is_what_the_tests_compare_and_nothing_at_run_time_imports
     import subprocess
     import sys
 
-    plain = ["clik_pin.reference", "clik_pin.law", "clik_pin.saturated", "clik_pin.stack_derivative"]
+    plain = ["clik_pin.reference", "clik_pin.reference.law", "clik_pin.reference.saturated", "clik_pin.reference.stack_derivative"]
     code = ("import sys, clik_pin, numpy as np\n"
             "clik_pin.run('elbow3r', 'ee', clik_pin.straight_line([0, -1, 1], [0, 0.1, 0], 5, 0.1), "
             "[0, 0, 1.57], warn=False)\n"

@@ -17,7 +17,7 @@ import clik_pin
 from clik_pin import backend
 from clik_pin.integrators import FixedPoint, PinocchioSpace, get_method
 from clik_pin.inverse import GeneralizedInverse
-from clik_pin.law import ClikLaw
+from clik_pin.reference.law import ClikLaw
 from clik_pin.paths import geodesic, offset_target, straight_line
 from clik_pin.reference import ReferenceController
 from clik_pin.simulate import run_batch
@@ -656,7 +656,8 @@ def test_nothing_at_run_time_calls_a_built_in_tasks_plain_numerics(panda, monkey
 def test_runs_and_controllers_build_no_plain_integrator(panda, limits, monkeypatch):
     """What a run or a controller builds is the core's description (``stepping.Stepper``); the plain
     integrator, saturated law and saturating integrator are the reference's, built when it steps."""
-    from clik_pin import integrators, saturated
+    from clik_pin import integrators
+    from clik_pin.reference import saturated
 
     def refuse(*args, **kwargs):
         raise AssertionError("a plain integrator was built at run time")

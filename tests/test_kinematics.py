@@ -19,7 +19,7 @@ import pytest
 
 import clik_pin
 from clik_pin import PositionTask, SingularJacobian, load_robot, straight_line
-from clik_pin.law import ClikLaw
+from clik_pin.reference.law import ClikLaw
 from clik_pin.paper import get_scenario
 from clik_pin.tools.screw import ScrewArm, ScrewJoint, urdf_string
 

@@ -36,7 +36,7 @@ def _core_modules() -> list[str]:
 
 def test_core_modules_import_no_study_paper_or_matplotlib() -> None:
     core = _core_modules()
-    assert "clik_pin.law" in core and "clik_pin.integrators.fixed_point" in core
+    assert "clik_pin.reference.law" in core and "clik_pin.integrators.fixed_point" in core
     loaded = _modules_after("\n".join(f"import {name}" for name in core) + "\nimport clik_pin\nclik_pin.run")
     assert [name for name in loaded if name.startswith(NOT_CORE)] == []
 

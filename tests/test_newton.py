@@ -28,7 +28,7 @@ from clik_pin.integrators import (
     get_method,
     make_solver,
 )
-from clik_pin.law import ClikLaw
+from clik_pin.reference.law import ClikLaw
 from clik_pin.paths import DesiredPath, straight_line
 from clik_pin.tools.screw import ScrewArm, ScrewJoint, elbow3r_arm, ur5_arm, urdf_string
 from clik_pin.tasks import make_task

@@ -23,8 +23,8 @@ from clik_pin.integrators import FixedPoint, ImplicitProblem, IterationRule, Vec
 PACKAGE = Path(__file__).resolve().parents[1] / "clik_pin"
 #: The modules of the plain reference (docs/core.md, "The plain reference").
 REFERENCE_MODULES = sorted(
-    [PACKAGE / "inverse.py", PACKAGE / "law.py", PACKAGE / "hessian.py", PACKAGE / "saturation.py",
-     PACKAGE / "saturated.py", PACKAGE / "reference.py", *(PACKAGE / "integrators").glob("*.py"),
+    [PACKAGE / "inverse.py", PACKAGE / "hessian.py", PACKAGE / "saturation.py",
+     *(PACKAGE / "reference").glob("*.py"), *(PACKAGE / "integrators").glob("*.py"),
      *(PACKAGE / "tasks").glob("*.py")]
 )
 

@@ -8,9 +8,9 @@ import pytest
 
 import clik_pin
 from clik_pin.integrators import PinocchioSpace
-from clik_pin.law import ClikLaw
+from clik_pin.reference.law import ClikLaw
 from clik_pin.paths import geodesic, offset_target
-from clik_pin.saturated import SaturatedLaw
+from clik_pin.reference.saturated import SaturatedLaw
 from clik_pin.saturation import VelocityBounds, saturate, task_scale
 from clik_pin.tasks import make_task
 

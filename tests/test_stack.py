@@ -21,9 +21,9 @@ import clik_pin
 from clik_pin import defaults
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.inverse import DampedLeastSquares, MinimumNorm, SingularityRobust, StackInverse
-from clik_pin.law import ClikLaw
+from clik_pin.reference.law import ClikLaw
 from clik_pin.paths import DesiredPath
-from clik_pin.saturated import SaturatedLaw
+from clik_pin.reference.saturated import SaturatedLaw
 from clik_pin.saturation import VelocityBounds
 from clik_pin.tasks import (
     CenterOfMassTask,

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import clik_pin
-from clik_pin.law import ClikLaw
+from clik_pin.reference.law import ClikLaw
 from clik_pin.paper import run_scenario
 from clik_pin.paper.margins import margins
 from clik_pin.paper.scenarios import get_scenario

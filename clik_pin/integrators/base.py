@@ -1,7 +1,7 @@
 """The shared integrator: the update law (11) and Algorithm 1's first step, for every method.
 
 An integrator sees only a velocity law (``evaluate(q)`` and ``velocity(kinematics, k)``, see
-:class:`clik_pin.law.ClikLaw`), the sample period ``dt`` and a configuration space (⊕, ⊖);
+:class:`clik_pin.reference.law.ClikLaw`), the sample period ``dt`` and a configuration space (⊕, ⊖);
 never Pinocchio directly. Analytic laws on :class:`~clik_pin.integrators.space.VectorSpace`
 plug in for tests.
 """
@@ -23,7 +23,7 @@ from clik_pin.validation import positive
 
 
 class VelocityLaw(Protocol):
-    """What integrators and implicit solvers read of a CLIK law (see :class:`clik_pin.law.ClikLaw`).
+    """What integrators and implicit solvers read of a CLIK law (see :class:`clik_pin.reference.law.ClikLaw`).
 
     Attributes:
         alpha: Feedback gain α ≥ 0 [1/s]: the one place it is declared (Algorithm 1's iteration

@@ -16,7 +16,7 @@ flyers) work. With dR/dδ = D_⊖ - T_sϑ ∂Δθ/∂θ (D_⊖ = ∂(z ⊖ θ[k]
 a vector space):
 
 - :class:`Newton` uses the full law derivative, eq. (26) generalised to wide J and to each task's
-  own error Jacobian (:meth:`clik_pin.law.ClikLaw.velocity_jacobian`), with ∂J/∂θ_i from
+  own error Jacobian (:meth:`clik_pin.reference.law.ClikLaw.velocity_jacobian`), with ∂J/∂θ_i from
   Pinocchio's kinematic Hessian. Converges quadratically.
 - :class:`QuasiNewton` drops eq. (26)'s Hessian term, ∂Δθ/∂θ ≈ -αP (P = J#J, = I for square
   J), so dR/dδ ≈ I + T_sϑα·P (taking D_⊖ ≈ I), inverted in closed form. This is a

@@ -21,7 +21,7 @@ The same quantities give the exact derivative of the fixed-point map at θ[k+1] 
 .. math::
     ∂_θ φ = T_s ϑ\, D, \qquad D = ∂Δθ/∂θ \text{ at } θ[k+1],
 
-the law's own derivative (:meth:`clik_pin.law.ClikLaw.velocity_jacobian`; for a square J and a
+the law's own derivative (:meth:`clik_pin.reference.law.ClikLaw.velocity_jacobian`; for a square J and a
 vector task D_{·,i} = −J#(∂_{θ_i}J)Δθ − α e_i, eq. 26), whose spectral radius decides whether the
 iteration is locally a contraction, and whose ∞-norm is what eq. (27) bounds. It is exact for the
 minimum-norm inverse only; with another inverse ρ and the norm are NaN (not measured).

@@ -12,7 +12,7 @@ from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.inverse import GeneralizedInverse, MinimumNorm, StackInverse
 from clik_pin.law_spec import NO_EXACT_DERIVATIVE, LawSpec
 from clik_pin.paths import DesiredPath
-from clik_pin.stack_derivative import prioritized_velocity_jacobian
+from clik_pin.reference.stack_derivative import prioritized_velocity_jacobian
 from clik_pin.tasks.base import Task
 
 
@@ -132,7 +132,7 @@ class ClikLaw:
         """
         inverse = self.inverse
         if isinstance(inverse, StackInverse):
-            inverse = inverse.primary  # every level of a stack differentiates (clik_pin.stack_derivative)
+            inverse = inverse.primary  # every level of a stack differentiates (clik_pin.reference.stack_derivative)
         if not isinstance(inverse, MinimumNorm):
             raise InvalidArgument(
                 f"the exact law derivative needs the minimum-norm inverse, not {inverse.name!r}; "
@@ -170,7 +170,7 @@ class ClikLaw:
         J# = Jᵀ(JJᵀ)⁻¹, ∂_i J# = −J#(∂_i J)J# + N(∂_i J)ᵀ(JJᵀ)⁻¹ with N = I − J#J adds the
         null-space term N(∂_i J)ᵀ w, w = (JJᵀ)⁻¹t (Δθ = Jᵀw). A stack with priority levels
         differentiates through its levels' recursion, projectors included
-        (:func:`clik_pin.stack_derivative.prioritized_velocity_jacobian`). Derivatives are along the
+        (:func:`clik_pin.reference.stack_derivative.prioritized_velocity_jacobian`). Derivatives are along the
         tangent space, θ ⊕ ε e_i, so they hold for nq ≠ nv models too.
 
         Args:

@@ -1,6 +1,6 @@
 """The CLIK law and step with joint limits as constraints (SNS, see :mod:`clik_pin.saturation`).
 
-:class:`SaturatedLaw` wraps a :class:`~clik_pin.law.ClikLaw`: every velocity it hands to an
+:class:`SaturatedLaw` wraps a :class:`~clik_pin.reference.law.ClikLaw`: every velocity it hands to an
 integrator, Δθ[k] of eq. (12) and each Δθ̃[k+1] of eqs. (13)-(14) inside the implicit
 iteration or a Newton solve, is saturated into the velocity box of the current step. The box
 belongs to θ[k] and is set by :class:`SaturatingIntegrator` before each step, so the update
@@ -16,9 +16,9 @@ from numpy.typing import NDArray
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import Integrator, StepRecord
 from clik_pin.inverse import StackInverse, priority_level_sizes
-from clik_pin.law import ClikLaw, Kinematics
+from clik_pin.reference.law import ClikLaw, Kinematics
+from clik_pin.reference.stack_derivative import prioritized_velocity_jacobian
 from clik_pin.saturation import BOX_SLACK, Saturation, VelocityBounds, box_excess, saturate
-from clik_pin.stack_derivative import prioritized_velocity_jacobian
 
 #: A final θ[k+1] further than this outside the limits (an unconverged Newton step) is a clamp.
 CLIP_TOLERANCE = 1e-9  # [rad or m]
@@ -186,7 +186,7 @@ class SaturatedLaw:
         With the held set S, the scale s and the scaled level fixed, Δθ_F = J_F#(D·t − J·Δθ_S)
         (:func:`~clik_pin.saturation.saturate`), D = diag of the rows' scales (:func:`_row_scales`),
         and J_F# the stack's prioritized inverse on the free columns: its derivative is that of
-        the levels' recursion (:func:`~clik_pin.stack_derivative.prioritized_velocity_jacobian`)
+        the levels' recursion (:func:`~clik_pin.reference.stack_derivative.prioritized_velocity_jacobian`)
         with ∂_i r = D·α·E e_i − (∂_i J)Δθ_S; −α J_F#·D·J when not ``exact``.
         """
         inverse = self.law.inverse

@@ -12,14 +12,14 @@ each equation lives:
 - J# of eq. (9) — :mod:`clik_pin.inverse` (:class:`~clik_pin.inverse.MinimumNorm` with its
   singularity measure, damped, singularity-robust, task priority, a stack's levels);
 - the law t(θ, k) of eq. (8), Δθ = J#t of eq. (9) and its derivative, eqs. (23)-(26) —
-  :mod:`clik_pin.law`;
+  :mod:`clik_pin.reference.law`;
 - the methods' weights ϑ (eqs. 5, 35, 39, 43) — :mod:`clik_pin.integrators.methods`; the update
   law (11) with ψ of eq. (44) and Algorithm 1's step 1 (eqs. 12-13) —
   :mod:`clik_pin.integrators.base`; steps 2-4 (eqs. 14-15) — :mod:`clik_pin.integrators.fixed_point`,
   the iteration count M of eq. (52) — :mod:`clik_pin.integrators.iteration`; Newton and
   quasi-Newton on the implicit equation — :mod:`clik_pin.integrators.newton`;
 - joint limits as constraints (SNS, Flacco et al. 2015) — :mod:`clik_pin.saturation`,
-  :mod:`clik_pin.saturated`;
+  :mod:`clik_pin.reference.saturated`;
 - the run loop k = 0..N−1 and Theorem 1's η, ν, ‖Δθ[k+1]‖∞ (eqs. 16-17) — this module.
 
 This module runs them whole, so that tests can hold the core against them:
@@ -51,9 +51,9 @@ from clik_pin.compiled import BadInput
 from clik_pin.controller import ClikController
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import StepRecord
-from clik_pin.law import ClikLaw
 from clik_pin.limits import LimitLog
 from clik_pin.paths import DesiredPath
+from clik_pin.reference.law import ClikLaw
 from clik_pin.result import Result
 from clik_pin.simulate import ON_SINGULAR, prepare_run
 from clik_pin.spec import ClikSpec
