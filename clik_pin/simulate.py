@@ -36,7 +36,7 @@ from clik_pin.spec import ClikSpec
 from clik_pin.stepping import LimitRecorder, Stepper, judge, make_stepper
 from clik_pin.stops import StopRule
 from clik_pin.tasks import Task, TaskStack, make_task, value_width
-from clik_pin.validation import as_vector, non_negative
+from clik_pin.validation import as_vector
 
 ON_SINGULAR = ("raise", "stop")
 
@@ -281,10 +281,10 @@ class GainRuns:
         Raises:
             InvalidArgument: For a negative or non-finite α, or one whose iteration budget does not fit.
         """
-        gain = non_negative(alpha, "alpha", " [1/s]")
+        law = self.prepared.law.at_gain(alpha)  # checks α
         if self._rule is not None:
-            self._rule.budget(gain)
-        return self.prepared.law.at_gain(gain)
+            self._rule.budget(law.alpha)
+        return law
 
     def records(self, alpha: float, law: LawSpec | None = None) -> RunRecord:
         """The core's records of the run at gain ``alpha`` (``law``: :meth:`law` of it, if already made).

@@ -195,7 +195,7 @@ struct Inverse {
   // ∂Δθ/∂θ_i of apply_levels along each direction i, (n, d), its first level minimum-norm: the
   // recursion B_l = A_l P_{l−1}, ρ_l = b_l − A_l v_{l−1}, G_l = B_lB_lᵀ + λ_l²I, v_l = v_{l−1} + B_lᵀG_l⁻¹ρ_l,
   // P_l = P_{l−1} − B_l⁺B_l (A = S·J, b = S·r) differentiated line by line (eq. 26 through the levels;
-  // clik_pin.stack_derivative, docs/stacks.md): ∂v_l = ∂v_{l−1} + ∂B_lᵀw + B_lᵀG_l⁻¹(∂ρ_l − ∂B_lB_lᵀw
+  // clik_pin.reference.stack_derivative, docs/stacks.md): ∂v_l = ∂v_{l−1} + ∂B_lᵀw + B_lᵀG_l⁻¹(∂ρ_l − ∂B_lB_lᵀw
   // − B_l∂B_lᵀw − ∂(λ_l²)w), ∂P_l = ∂P_{l−1} − (N_l∂B_lᵀB_l⁺ᵀ + B_l⁺∂B_lN_l). d_jacobian[i] = ∂_iJ,
   // (m, n); d_task.col(i) = ∂_i r, (m,).
   Matrix levels_derivative(const Matrix& jacobian, const Vector& task_vector, const std::vector<Matrix>& d_jacobian,

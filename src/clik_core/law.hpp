@@ -1,4 +1,4 @@
-// The CLIK law, eqs. (8)-(9): Δθ = J#(θ)·(Δx_d[k] + α·(x_d[k] ⊖ f(θ))) (clik_pin/law.py).
+// The CLIK law, eqs. (8)-(9): Δθ = J#(θ)·(Δx_d[k] + α·(x_d[k] ⊖ f(θ))) (clik_pin/reference/law.py).
 #pragma once
 
 #include "clik_core/inverse.hpp"

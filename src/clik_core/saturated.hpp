@@ -1,5 +1,5 @@
 // The CLIK law and step with joint limits as constraints (SNS, saturation.hpp)
-// (clik_pin/saturated.py).
+// (clik_pin/reference/saturated.py).
 //
 // SaturatedLaw wraps the ClikLaw: every velocity it hands to an integrator, Δθ[k] of eq. (12)
 // and each Δθ̃[k+1] of eqs. (13)-(14) inside the implicit iteration or a Newton solve, is

@@ -88,7 +88,7 @@ class Solver {
 
 // The law (8)-(9) of a task and J# at the gain α [1/s] on `model`, one sample x_d, Δx_d at a time,
 // with the numerics a Solver's step runs (solver.cpp): the tests' per-component oracle of the law
-// (clik_pin._core.ClikLaw, held against clik_pin.law.ClikLaw and finite differences).
+// (clik_pin._core.ClikLaw, held against clik_pin.reference.law.ClikLaw and finite differences).
 class LawAtSample {
  public:
   LawAtSample(const CoreModel& model, std::shared_ptr<const Task> task, std::shared_ptr<const Inverse> inverse,

@@ -65,7 +65,7 @@ class TaskFunction {
   // ∂J/∂θ_i for every tangent direction i: nv matrices of (dim, nv); InvalidArgument if the kind has none.
   virtual std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const;
   // Where the value holds a unit quaternion (qx, qy, qz, qw): its first entry; −1: nowhere
-  // (tasks.Task.quaternion_at).
+  // (tasks.Task.quaternions_at).
   virtual Eigen::Index quaternion_at() const { return -1; }
   // The stored value of a target given as a matrix (Task::value_from_matrix); false: it takes none.
   virtual bool value_from_matrix(const Eigen::Ref<const Matrix>& /*m*/, double /*tolerance*/, Vector& /*out*/) const {
