@@ -66,7 +66,7 @@ LimitsSpec = bool | str | JointLimits | None
 
 
 class Stepping(Protocol):
-    """Anything that steps θ[k] → θ[k+1] like :meth:`Integrator.step`."""
+    """Anything that steps θ[k] → θ[k+1] like :meth:`clik_pin.reference.integrator.Integrator.step`."""
 
     def step(self, q_k: NDArray[np.float64], k: int, kinematics: Any = None) -> StepRecord:
         """θ[k+1] from θ[k] (``kinematics``: a pass at θ[k] already made, or ``None``)."""
@@ -161,10 +161,10 @@ class Stepper:
     def integrator(self) -> Any:
         """The plain integrator of this description, θ[k] → θ[k+1], on :attr:`reference_law` (the reference's).
 
-        An :class:`~clik_pin.integrators.Integrator`, or a
+        An :class:`~clik_pin.reference.integrator.Integrator`, or a
         :class:`~clik_pin.reference.saturated.SaturatingIntegrator` when the steps keep :attr:`bounds`.
         """
-        from clik_pin.integrators import Integrator
+        from clik_pin.reference.integrator import Integrator
         from clik_pin.reference.saturated import SaturatedLaw, SaturatingIntegrator
 
         law, dt = self.reference_law, self.law.path.dt

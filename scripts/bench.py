@@ -39,7 +39,8 @@ import numpy as np
 import pinocchio as pin
 
 import clik_pin
-from clik_pin.integrators import SOLVERS, Integrator, IterationRule, PinocchioSpace, get_method, make_solver
+from clik_pin.integrators import SOLVERS, IterationRule, PinocchioSpace, get_method, make_solver
+from clik_pin.reference.integrator import Integrator
 from clik_pin.reference.law import ClikLaw
 from clik_pin.paper import run_scenario
 from clik_pin.paper.constants import PAPER_DISPLACEMENT, PAPER_DT, PAPER_N, PAPER_Q0, PAPER_START

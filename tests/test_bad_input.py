@@ -237,7 +237,8 @@ def test_jacobian_with_nan_counts_as_singular():
 
 
 def test_implicit_method_without_solver_is_a_clik_error():
-    from clik_pin.integrators import Integrator, VectorSpace, get_method
+    from clik_pin.integrators import VectorSpace, get_method
+    from clik_pin.reference.integrator import Integrator
 
     with pytest.raises(InvalidArgument, match="needs an implicit solver"):
         Integrator(get_method("ie"), law=None, space=VectorSpace(1), dt=0.1)

@@ -20,12 +20,11 @@ CORE = Path(__file__).resolve().parents[1] / "src" / "clik_core"
 
 #: (header, C++ name, Python module, Python name): each pair defined once in its language.
 TWINS = [
-    ("solvers.hpp", "ROUND_OFF_ALTERATION", "clik_pin.integrators.fixed_point", "ROUND_OFF_ALTERATION"),
-    ("solvers.hpp", "ROUND_OFF_ALTERATION", "clik_pin.integrators.newton", "ROUND_OFF_STEP"),
+    ("solvers.hpp", "ROUND_OFF_ALTERATION", "clik_pin.reference.integrator", "ROUND_OFF_ALTERATION"),
     ("solvers.hpp", "CONVERGED_ALTERATION", "clik_pin.integrators.iteration", "CONVERGED_ALTERATION"),
     ("implicit_solvers.hpp", "DEFAULT_NEWTON_TOL", "clik_pin.integrators.newton", "DEFAULT_TOL"),
     ("implicit_solvers.hpp", "DEFAULT_NEWTON_CAP", "clik_pin.integrators.newton", "DEFAULT_NEWTON_CAP"),
-    ("solvers.hpp", "MAX_HALVINGS", "clik_pin.integrators.newton", "MAX_HALVINGS"),
+    ("solvers.hpp", "MAX_HALVINGS", "clik_pin.reference.integrator", "MAX_HALVINGS"),
     ("saturation.hpp", "BOX_SLACK", "clik_pin.saturation", "BOX_SLACK"),
     ("saturated.hpp", "CLIP_TOLERANCE", "clik_pin.reference.saturated", "CLIP_TOLERANCE"),
     ("inverse.hpp", "SINGULARITY_THRESHOLD", "clik_pin.inverse", "SINGULARITY_THRESHOLD"),

@@ -656,13 +656,12 @@ def test_nothing_at_run_time_calls_a_built_in_tasks_plain_numerics(panda, monkey
 def test_runs_and_controllers_build_no_plain_integrator(panda, limits, monkeypatch):
     """What a run or a controller builds is the core's description (``stepping.Stepper``); the plain
     integrator, saturated law and saturating integrator are the reference's, built when it steps."""
-    from clik_pin import integrators
-    from clik_pin.reference import saturated
+    from clik_pin.reference import integrator, saturated
 
     def refuse(*args, **kwargs):
         raise AssertionError("a plain integrator was built at run time")
 
-    for cls in (integrators.Integrator, saturated.SaturatedLaw, saturated.SaturatingIntegrator):
+    for cls in (integrator.Integrator, saturated.SaturatedLaw, saturated.SaturatingIntegrator):
         monkeypatch.setattr(cls, "__init__", refuse)
     goal = np.array([0.35, 0.05, 0.55])
     for method, solver in (("ee", "fixed-point"), ("it", "fixed-point"), ("ie", "newton")):

@@ -24,7 +24,8 @@ import numpy as np
 import pytest
 
 import clik_pin
-from clik_pin.integrators import METHOD_NAMES, FixedPoint, Integrator, IterationRule, VectorSpace, get_method
+from clik_pin.integrators import METHOD_NAMES, FixedPoint, IterationRule, VectorSpace, get_method
+from clik_pin.reference.integrator import Integrator
 from clik_pin.paper import run_scenario
 from conftest import LinearLaw, resting_law
 

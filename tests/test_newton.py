@@ -20,7 +20,6 @@ from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators import (
     SOLVERS,
     FixedPoint,
-    Integrator,
     Newton,
     PinocchioSpace,
     QuasiNewton,
@@ -28,6 +27,7 @@ from clik_pin.integrators import (
     get_method,
     make_solver,
 )
+from clik_pin.reference.integrator import Integrator
 from clik_pin.reference.law import ClikLaw
 from clik_pin.paths import DesiredPath, straight_line
 from clik_pin.tools.screw import ScrewArm, ScrewJoint, elbow3r_arm, ur5_arm, urdf_string

@@ -18,13 +18,14 @@ import pinocchio as pin
 import pytest
 from conftest import Kinematics, LinearLaw
 
-from clik_pin.integrators import FixedPoint, ImplicitProblem, IterationRule, VectorSpace, update_law
+from clik_pin.integrators import FixedPoint, IterationRule, VectorSpace
+from clik_pin.reference.integrator import ImplicitProblem, solve, update_law
 
 PACKAGE = Path(__file__).resolve().parents[1] / "clik_pin"
 #: The modules of the plain reference (docs/core.md, "The plain reference").
 REFERENCE_MODULES = sorted(
     [PACKAGE / "inverse.py", PACKAGE / "hessian.py", PACKAGE / "saturation.py",
-     *(PACKAGE / "reference").glob("*.py"), *(PACKAGE / "integrators").glob("*.py"),
+     *(PACKAGE / "reference").glob("*.py"),
      *(PACKAGE / "tasks").glob("*.py")]
 )
 
@@ -52,7 +53,7 @@ def test_the_implicit_step_update_is_the_update_law(weight: float) -> None:
 @pytest.mark.parametrize("weight", [0.5, 1.0])
 def test_fixed_point_reaches_analytic_implicit_step(weight: float) -> None:
     a, dt, q_k = 3.0, 0.1, np.array([1.0, -2.0, 0.5])
-    record = FixedPoint(IterationRule.tolerance(1e-14)).solve(make_problem(LinearLaw(a), q_k, weight, dt))
+    record = solve(FixedPoint(IterationRule.tolerance(1e-14)), make_problem(LinearLaw(a), q_k, weight, dt))
     # θ⁺ = θ + T_s((1−ϑ)(−aθ) + ϑ(−aθ⁺))  ⇒  θ⁺ = θ(1 − (1−ϑ)aT_s) / (1 + ϑaT_s)
     expected = q_k * (1.0 - (1.0 - weight) * a * dt) / (1.0 + weight * a * dt)
     np.testing.assert_allclose(record.q, expected, rtol=1e-12)
@@ -79,7 +80,7 @@ def test_fixed_point_stops_on_non_finite_alteration(bad: list[float]) -> None:
     """The alteration ‖·‖∞ keeps a NaN wherever it is (Python's max would skip one not first)."""
     law = NonFiniteLaw(np.array(bad))
     problem = make_problem(law, np.zeros(len(bad)), 0.5, 0.1)
-    record = FixedPoint(IterationRule.fixed(10)).solve(problem)
+    record = solve(FixedPoint(IterationRule.fixed(10)), problem)
     assert record.iterations == 1
     assert not math.isfinite(record.alteration) and not record.converged
     change = problem.q_guess - record.q

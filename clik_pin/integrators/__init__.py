@@ -1,11 +1,14 @@
-"""Integration methods (the update law 11) and solvers of the implicit step."""
+"""Integration methods (their weights ϑ in the update law 11) and the solvers of the implicit step, as configurations.
+
+The core integrates; the plain integrator is :mod:`clik_pin.reference.integrator`.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
 from clik_pin.exceptions import UnknownName
-from clik_pin.integrators.base import ImplicitProblem, ImplicitSolver, Integrator, StepRecord, update_law
+from clik_pin.integrators.base import ImplicitSolver, StepRecord
 from clik_pin.integrators.fixed_point import FixedPoint
 from clik_pin.integrators.iteration import IterationRule
 from clik_pin.integrators.methods import METHOD_NAMES, METHODS, Method, get_method
@@ -37,9 +40,7 @@ __all__ = [
     "SOLVERS",
     "ConfigurationSpace",
     "FixedPoint",
-    "ImplicitProblem",
     "ImplicitSolver",
-    "Integrator",
     "IterationRule",
     "Method",
     "Newton",
@@ -49,5 +50,4 @@ __all__ = [
     "VectorSpace",
     "get_method",
     "make_solver",
-    "update_law",
 ]

@@ -15,9 +15,10 @@ each equation lives:
   :mod:`clik_pin.reference.law`;
 - the methods' weights ϑ (eqs. 5, 35, 39, 43) — :mod:`clik_pin.integrators.methods`; the update
   law (11) with ψ of eq. (44) and Algorithm 1's step 1 (eqs. 12-13) —
-  :mod:`clik_pin.integrators.base`; steps 2-4 (eqs. 14-15) — :mod:`clik_pin.integrators.fixed_point`,
-  the iteration count M of eq. (52) — :mod:`clik_pin.integrators.iteration`; Newton and
-  quasi-Newton on the implicit equation — :mod:`clik_pin.integrators.newton`;
+  :mod:`clik_pin.reference.integrator` (``update_law``, ``Integrator``); steps 2-4 (eqs. 14-15) —
+  its ``fixed_point``, the iteration count M of eq. (52) — :mod:`clik_pin.integrators.iteration`;
+  Newton and quasi-Newton on the implicit equation — its ``newton`` (the solvers' configurations
+  are :mod:`clik_pin.integrators`);
 - joint limits as constraints (SNS, Flacco et al. 2015) — :mod:`clik_pin.saturation`,
   :mod:`clik_pin.reference.saturated`;
 - the run loop k = 0..N−1 and Theorem 1's η, ν, ‖Δθ[k+1]‖∞ (eqs. 16-17) — this module.
@@ -116,7 +117,7 @@ def simulate(
     Args:
         law: The CLIK law (task, path, gain, inverse).
         integrator: The method and solver, built on the same law (an
-            :class:`~clik_pin.integrators.Integrator`, or anything with its ``step``).
+            :class:`~clik_pin.reference.integrator.Integrator`, or anything with its ``step``).
         q0: θ[0], shape (nq,).
         on_singular: ``"raise"`` (default) re-raises :class:`SingularJacobian` naming the
             step; ``"stop"`` ends the run there and marks it (for sweeps).

@@ -14,8 +14,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
-from clik_pin.integrators import Integrator, StepRecord
+from clik_pin.integrators import StepRecord
 from clik_pin.inverse import StackInverse, priority_level_sizes
+from clik_pin.reference.integrator import Integrator
 from clik_pin.reference.law import ClikLaw, Kinematics
 from clik_pin.reference.stack_derivative import prioritized_velocity_jacobian
 from clik_pin.saturation import BOX_SLACK, Saturation, VelocityBounds, box_excess, saturate

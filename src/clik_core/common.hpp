@@ -24,7 +24,7 @@ using Model = pinocchio::Model;
 using Data = pinocchio::Data;
 using Matrix6x = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 
-// ‖v‖∞, NaN if any entry is NaN (the alteration of clik_pin.integrators.fixed_point).
+// ‖v‖∞, NaN if any entry is NaN (the alteration of clik_pin.reference.integrator.fixed_point).
 inline double max_abs(const Eigen::Ref<const Vector>& v) {
   double largest = 0.0;
   for (Eigen::Index i = 0; i < v.size(); ++i) {

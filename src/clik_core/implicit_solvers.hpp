@@ -1,4 +1,4 @@
-// The implicit step's solvers (clik_pin/integrators/fixed_point.py, newton.py) and the rule of
+// The implicit step's solvers (their configurations clik_pin/integrators/fixed_point.py, newton.py) and the rule of
 // how many iterations they do (iteration.py), one class each, bound as clik_pin._core.FixedPoint,
 // Newton and QuasiNewton. Declared apart from their numerics (solvers.hpp), which solver.cpp
 // instantiates for the two laws a step solves (the CLIK law, and the saturated one of

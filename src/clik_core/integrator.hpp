@@ -1,5 +1,5 @@
 // The shared integrator: the update law (11) and Algorithm 1's first step for every method
-// (clik_pin/integrators/base.py, methods.py, iteration.py, space.py, and clik_pin/limits.py).
+// (clik_pin/reference/integrator.py; clik_pin/integrators/methods.py, iteration.py, space.py, and clik_pin/limits.py).
 #pragma once
 
 #include "clik_core/config.hpp"

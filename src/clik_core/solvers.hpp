@@ -1,5 +1,5 @@
 // Solvers of the implicit step and the integrator that calls them
-// (clik_pin/integrators/fixed_point.py, newton.py, and Integrator in base.py).
+// (fixed_point, newton and Integrator in clik_pin/reference/integrator.py).
 #pragma once
 
 #include "clik_core/implicit_solvers.hpp"
@@ -17,7 +17,7 @@ constexpr double CONVERGED_ALTERATION = 1e-8;  // [rad]
 constexpr int MAX_HALVINGS = 30;
 
 // Algorithm 1, steps 2-4: iterate eq. (14) Δθ̃[k+1] = J#(θ̃)·t(θ̃, k+1) and eq. (15)
-// θ̃[k+1] = θ[k] ⊕ T_s ψ(Δθ[k], Δθ̃[k+1]) from the guess of step 1 (FixedPoint.solve).
+// θ̃[k+1] = θ[k] ⊕ T_s ψ(Δθ[k], Δθ̃[k+1]) from the guess of step 1 (reference.integrator.fixed_point).
 template <typename Law>
 StepRecord fixed_point(ImplicitProblem<Law>& problem, const IterationRule& rule) {
   const auto [max_iterations, tol] = rule.budget(problem.alpha);
@@ -176,7 +176,7 @@ struct NewtonIteration {
   }
 };
 
-// One integration method applied to the law (base.Integrator): Δθ[k] from eq. (12) and, for
+// One integration method applied to the law (reference.integrator.Integrator): Δθ[k] from eq. (12) and, for
 // ϑ > 0, the first guess Δθ[k+1] from eq. (13), both at θ[k] from one kinematics pass, put into
 // the update law (11); implicit methods hand that guess to their solver. `Law` is the CLIK law
 // or the saturated one (saturated.hpp).
