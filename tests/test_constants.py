@@ -25,7 +25,7 @@ TWINS = [
     ("implicit_solvers.hpp", "DEFAULT_NEWTON_TOL", "clik_pin.integrators.newton", "DEFAULT_TOL"),
     ("implicit_solvers.hpp", "DEFAULT_NEWTON_CAP", "clik_pin.integrators.newton", "DEFAULT_NEWTON_CAP"),
     ("solvers.hpp", "MAX_HALVINGS", "clik_pin.reference.integrator", "MAX_HALVINGS"),
-    ("saturation.hpp", "BOX_SLACK", "clik_pin.saturation", "BOX_SLACK"),
+    ("saturation.hpp", "BOX_SLACK", "clik_pin.reference.sns", "BOX_SLACK"),
     ("saturated.hpp", "CLIP_TOLERANCE", "clik_pin.reference.saturated", "CLIP_TOLERANCE"),
     ("inverse.hpp", "SINGULARITY_THRESHOLD", "clik_pin.inverse", "SINGULARITY_THRESHOLD"),
     ("inverse.hpp", "REFINE_BELOW", "clik_pin.inverse", "REFINE_BELOW"),

@@ -561,7 +561,7 @@ def test_the_saturation_against_the_reference_and_what_it_guarantees(kind):
     Boxes of three widths: wide (nothing held, s = 1, Δθ = J#t), tight on a few joints (joints held,
     the task still followed, s = 1), tight on all (the task scaled, s < 1).
     """
-    from clik_pin.saturation import saturate
+    from clik_pin.reference.sns import saturate
     from clik_pin.tasks import OrientationTask, PositionTask, StackedTask, TaskStack
 
     model = panda_model()

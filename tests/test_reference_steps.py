@@ -24,7 +24,7 @@ from clik_pin.reference.integrator import ImplicitProblem, solve, update_law
 PACKAGE = Path(__file__).resolve().parents[1] / "clik_pin"
 #: The modules of the plain reference (docs/core.md, "The plain reference").
 REFERENCE_MODULES = sorted(
-    [PACKAGE / "inverse.py", PACKAGE / "hessian.py", PACKAGE / "saturation.py",
+    [PACKAGE / "inverse.py", PACKAGE / "hessian.py",
      *(PACKAGE / "reference").glob("*.py"),
      *(PACKAGE / "tasks").glob("*.py")]
 )

@@ -11,7 +11,8 @@ from clik_pin.integrators import PinocchioSpace
 from clik_pin.reference.law import ClikLaw
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.reference.saturated import SaturatedLaw
-from clik_pin.saturation import VelocityBounds, saturate, task_scale
+from clik_pin.reference.sns import saturate, task_scale
+from clik_pin.saturation import VelocityBounds
 from clik_pin.tasks import make_task
 
 #: Round-off of a small least-squares solve.

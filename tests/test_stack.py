@@ -470,7 +470,7 @@ def test_a_prioritized_stack_under_tight_limits_scales_its_lowest_level_first(pa
     (the fallback without priorities) misses it. Where the hand alone does not fit the held set,
     its level is scaled (and the orientation's dropped).
     """
-    from clik_pin.saturation import saturate
+    from clik_pin.reference.sns import saturate
 
     stack = priority_stack(panda)
     law = core_and_law(stack)

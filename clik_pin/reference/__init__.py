@@ -19,7 +19,7 @@ each equation lives:
   its ``fixed_point``, the iteration count M of eq. (52) — :mod:`clik_pin.integrators.iteration`;
   Newton and quasi-Newton on the implicit equation — its ``newton`` (the solvers' configurations
   are :mod:`clik_pin.integrators`);
-- joint limits as constraints (SNS, Flacco et al. 2015) — :mod:`clik_pin.saturation`,
+- joint limits as constraints (SNS, Flacco et al. 2015) — :mod:`clik_pin.reference.sns`,
   :mod:`clik_pin.reference.saturated`;
 - the run loop k = 0..N−1 and Theorem 1's η, ν, ‖Δθ[k+1]‖∞ (eqs. 16-17) — this module.
 

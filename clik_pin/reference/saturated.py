@@ -18,8 +18,9 @@ from clik_pin.integrators import StepRecord
 from clik_pin.inverse import StackInverse, priority_level_sizes
 from clik_pin.reference.integrator import Integrator
 from clik_pin.reference.law import ClikLaw, Kinematics
+from clik_pin.reference.sns import BOX_SLACK, Saturation, box_excess, saturate
 from clik_pin.reference.stack_derivative import prioritized_velocity_jacobian
-from clik_pin.saturation import BOX_SLACK, Saturation, VelocityBounds, box_excess, saturate
+from clik_pin.saturation import VelocityBounds
 
 #: A final θ[k+1] further than this outside the limits (an unconverged Newton step) is a clamp.
 CLIP_TOLERANCE = 1e-9  # [rad or m]
@@ -185,7 +186,7 @@ class SaturatedLaw:
         r"""The free joints' rows of ∂Δθ/∂θ under a prioritized stack's limits, shape (nf, nv).
 
         With the held set S, the scale s and the scaled level fixed, Δθ_F = J_F#(D·t − J·Δθ_S)
-        (:func:`~clik_pin.saturation.saturate`), D = diag of the rows' scales (:func:`_row_scales`),
+        (:func:`~clik_pin.reference.sns.saturate`), D = diag of the rows' scales (:func:`_row_scales`),
         and J_F# the stack's prioritized inverse on the free columns: its derivative is that of
         the levels' recursion (:func:`~clik_pin.reference.stack_derivative.prioritized_velocity_jacobian`)
         with ∂_i r = D·α·E e_i − (∂_i J)Δθ_S; −α J_F#·D·J when not ``exact``.
@@ -278,7 +279,7 @@ class SaturatingIntegrator:
 def _row_scales(result: Saturation, level_sizes: tuple[int, ...]) -> NDArray[np.float64]:
     """The scale of each row of t in a saturated step, shape (m,): each level's on its rows.
 
-    The levels' scales are :meth:`~clik_pin.saturation.Saturation.level_scales` (1 above the scaled
+    The levels' scales are :meth:`~clik_pin.reference.sns.Saturation.level_scales` (1 above the scaled
     level, s on it and 0 below; s for all without one).
     """
     return np.repeat(result.level_scales(len(level_sizes)), level_sizes)

@@ -701,7 +701,7 @@ NB_MODULE(_core, m) {
 
   // The law (8)-(9) of a bound task and inverse on its own, one sample at a time, with the SNS
   // saturation of a step with joint limits: what a solver's step evaluates, for the tests'
-  // per-component oracle (clik_pin.reference.law.ClikLaw and clik_pin.saturation are the plain versions).
+  // per-component oracle (clik_pin.reference.law.ClikLaw and clik_pin.reference.sns are the plain versions).
   nb::class_<BoundLaw>(m, "ClikLaw", nb::type_slots(law_slots),
                        "The CLIK law Δθ = J#(θ)·(Δx_d + α(x_d ⊖ f(θ))), eqs. (8)-(9), one sample at a time.")
       .def(

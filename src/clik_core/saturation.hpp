@@ -1,5 +1,5 @@
 // Joint limits as constraints of the step: saturation in the null space (SNS)
-// (clik_pin/saturation.py).
+// (clik_pin/reference/sns.py; the box is clik_pin/saturation.py).
 //
 // A step θ[k+1] = θ[k] ⊕ T_s·ψ (update law 11) keeps every bounded joint inside its limits and
 // below its speed limit when each velocity the law hands to the update lies in the box
