@@ -38,7 +38,7 @@ import functools
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -63,14 +63,6 @@ from clik_pin.validation import as_vector
 LIMIT_MODES = ("saturate", "clamp", "off")
 
 LimitsSpec = bool | str | JointLimits | None
-
-
-class Stepping(Protocol):
-    """Anything that steps θ[k] → θ[k+1] like :meth:`clik_pin.reference.integrator.Integrator.step`."""
-
-    def step(self, q_k: NDArray[np.float64], k: int, kinematics: Any = None) -> StepRecord:
-        """θ[k+1] from θ[k] (``kinematics``: a pass at θ[k] already made, or ``None``)."""
-        ...
 
 
 def limit_mode(limits: LimitsSpec, model_limits: JointLimits) -> str:
@@ -118,8 +110,8 @@ def speed_bounds(
 class Stepper:
     """A law, a method, a solver and the limits they keep: what a run's or a controller's core is built from.
 
-    The compiled core steps it (:mod:`clik_pin.backend` reads these fields); the plain integrator
-    of the same description (:attr:`integrator`) is built only when the reference asks for it.
+    The compiled core steps it (:mod:`clik_pin.backend` reads these fields); the reference steps
+    the same description plainly (:class:`clik_pin.reference.stepper.ReferenceStepper`).
 
     Attributes:
         law: The CLIK law's description (unconstrained; the limits wrap it): task, path, α, inverse.
@@ -148,52 +140,10 @@ class Stepper:
     bounds: VelocityBounds | None = None
     base: FloatingBase | None = None
     base_held: bool = False
-    data: pin.Data | None = None  # the pin.Data the plain law works in (None: its own)
+    data: pin.Data | None = None  # the pin.Data the reference's law works in (None: its own)
 
     @functools.cached_property
-    def reference_law(self) -> Any:
-        """The plain law of :attr:`law` (:class:`clik_pin.reference.law.ClikLaw`; the core never builds it)."""
-        from clik_pin.reference.law import ClikLaw
-
-        return ClikLaw.of(self.law, self.data)
-
-    @functools.cached_property
-    def integrator(self) -> Any:
-        """The plain integrator of this description, θ[k] → θ[k+1], on :attr:`reference_law` (the reference's).
-
-        An :class:`~clik_pin.reference.integrator.Integrator`, or a
-        :class:`~clik_pin.reference.saturated.SaturatingIntegrator` when the steps keep :attr:`bounds`.
-        """
-        from clik_pin.reference.integrator import Integrator
-        from clik_pin.reference.saturated import SaturatedLaw, SaturatingIntegrator
-
-        law, dt = self.reference_law, self.law.path.dt
-        if self.bounds is None:
-            return Integrator(self.method, law, self.space, dt, solver=self.solver)
-        saturated = SaturatedLaw(law, self.bounds, dt)
-        return SaturatingIntegrator(Integrator(self.method, saturated, self.space, dt, solver=self.solver), saturated)
-
-    def step(self, q_k: NDArray[np.float64], k: int, kinematics: Any = None) -> StepRecord:
-        """θ[k+1] from θ[k] (see :meth:`Integrator.step`; ``kinematics`` at θ[k] if already made)."""
-        return self.integrator.step(q_k, k, kinematics)
-
-    def last_limits(self) -> tuple[NDArray[np.bool_] | None, float]:
-        """Joints held at a bound and task scale of the last step; ``(None, 1.0)`` without limits.
-
-        With ``mode="clamp"`` the joints are those clipped after ⊕ and the scale is the
-        velocity scaling of the step.
-        """
-        if self.bounds is not None:  # a SaturatingIntegrator
-            return self.integrator.last_saturated, self.integrator.last_scale
-        space = self.integrator.space
-        if isinstance(space, LimitedSpace):
-            held = np.zeros(self.law.task.model.nv, dtype=bool)
-            held[self._v_of_q[space.last_clamped]] = True
-            return held, space.last_scale
-        return None, 1.0
-
-    @functools.cached_property
-    def _v_of_q(self) -> NDArray[np.int64]:
+    def v_of_q(self) -> NDArray[np.int64]:
         """Tangent index of each configuration index of a scalar joint (−1 elsewhere)."""
         model = self.law.task.model
         index = np.full(model.nq, -1, dtype=np.int64)
@@ -283,12 +233,16 @@ def make_stepper(
 
 
 class LimitRecorder:
-    """A run callback that keeps, per step, the joints held at a limit and the task scale.
+    """Per step of a run, the joints held at a limit and the task scale.
+
+    Filled from the core's per-step records (:meth:`fill_from_core`), or step by step by the
+    reference (:meth:`clik_pin.reference.stepper.ReferenceStepper.recording`).
 
     Args:
         stepper: The run's stepper.
         n_steps: N.
-        callback: Called after recording, as ``callback(k, record)`` (e.g. a progress bar).
+        callback: The run's callback, called as ``callback(k, record)`` after each step (e.g. a
+            progress bar).
 
     Attributes:
         saturated: Shape (N, nv).
@@ -310,19 +264,6 @@ class LimitRecorder:
         clamping = stepper.mode == "clamp" and stepper.joint_limits is not None
         self.log = LimitLog(names=stepper.joint_limits.names) if clamping and stepper.joint_limits else None
 
-    def __call__(self, k: int, record: StepRecord) -> None:
-        """Record step k."""
-        held, scale = self.stepper.last_limits()
-        if held is not None:
-            self.saturated[k] = held
-            self.task_scale[k] = scale
-        if self.level_scale.shape[1]:  # levels only under the saturation: a SaturatingIntegrator
-            self.level_scale[k] = self.stepper.integrator.last_level_scale
-        if self.log is not None and isinstance(self.stepper.space, LimitedSpace):
-            self.log.record(k, self.stepper.space)
-        if self.callback is not None:
-            self.callback(k, record)
-
     def fill_from_core(self, records: dict[str, Any]) -> None:
         """The per-step records of a run on the compiled core.
 
@@ -340,7 +281,7 @@ class LimitRecorder:
                 self.level_scale[:steps] = level_scale[:steps]
             return
         clamped = np.asarray(records.get("clamped", np.zeros((0, 0))), dtype=bool)
-        v_of_q = self.stepper._v_of_q
+        v_of_q = self.stepper.v_of_q
         for k in range(min(clamped.shape[0], self.saturated.shape[0])):
             columns = v_of_q[np.flatnonzero(clamped[k])]
             self.saturated[k, columns[columns >= 0]] = True

@@ -54,11 +54,13 @@ from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import StepRecord
 from clik_pin.limits import LimitLog
 from clik_pin.paths import DesiredPath
+from clik_pin.reference.integrator import Stepping
 from clik_pin.reference.law import ClikLaw
+from clik_pin.reference.stepper import ReferenceStepper
 from clik_pin.result import Result
 from clik_pin.simulate import ON_SINGULAR, prepare_run
 from clik_pin.spec import ClikSpec
-from clik_pin.stepping import Stepper, Stepping, judge
+from clik_pin.stepping import Stepper, judge
 from clik_pin.stops import NON_FINITE, StopRule
 from clik_pin.tasks import Task
 from clik_pin.validation import as_vector
@@ -89,9 +91,10 @@ def run(
     prepared = prepare_run(robot, frame, path, q0, chosen, on_singular=on_singular, extra_params=extra_params,
                            callback=callback)
     meta = {**prepared.meta, "engine": "reference"}
+    stepper = ReferenceStepper(prepared.stepper)
     result = simulate(
-        prepared.stepper.reference_law, prepared.stepper, prepared.q0, on_singular=on_singular, stop_rule=stop_rule,
-        params=prepared.params, meta=meta, callback=prepared.recorder, limit_log=prepared.recorder.log,
+        stepper.law, stepper, prepared.q0, on_singular=on_singular, stop_rule=stop_rule, params=prepared.params,
+        meta=meta, callback=stepper.recording(prepared.recorder), limit_log=prepared.recorder.log,
     )
     return judge(result, prepared.stepper, prepared.recorder, tolerance=chosen.tolerance, warn=warn)
 
@@ -243,7 +246,7 @@ class _ReferenceEngine:
     whole_model_watch = False
 
     def __init__(self, stepper: Stepper, task: Task, dt: float) -> None:
-        self.stepper = stepper
+        self.reference = ReferenceStepper(stepper)
         self.task = task
         self.dt = dt
         self.cycle = ReferenceStepData()
@@ -259,12 +262,11 @@ class _ReferenceEngine:
         if dx_next is None:
             dx_next = dx
         if x_next is None:
-            x_next = self.task.integrate(x, self.dt * dx) if self.stepper.method.weight > 0.0 else x
-        self.stepper.reference_law.path = DesiredPath(x_d=np.stack([x, x_next]), dx_d=np.stack([dx, dx_next]),
-                                                      dt=self.dt)
-        record = self.stepper.step(q, 0)
+            x_next = self.task.integrate(x, self.dt * dx) if self.reference.stepper.method.weight > 0.0 else x
+        self.reference.law.path = DesiredPath(x_d=np.stack([x, x_next]), dx_d=np.stack([dx, dx_next]), dt=self.dt)
+        record = self.reference.step(q, 0)
         out[:] = record.q
-        held, scale = self.stepper.last_limits()
+        held, scale = self.reference.last_limits()
         cycle.fill(record, held, scale)
 
 

@@ -102,6 +102,14 @@ ROUND_OFF_ALTERATION = 1e-13  # [rad]
 MAX_HALVINGS = 30
 
 
+class Stepping(Protocol):
+    """Anything that steps θ[k] → θ[k+1] like :meth:`Integrator.step`."""
+
+    def step(self, q_k: NDArray[np.float64], k: int, kinematics: Any = None) -> StepRecord:
+        """θ[k+1] from θ[k] (``kinematics``: a pass at θ[k] already made, or ``None``)."""
+        ...
+
+
 class VelocityLaw(Protocol):
     """What the integrator and the implicit solvers read of a CLIK law (see :class:`clik_pin.reference.law.ClikLaw`).
 
