@@ -46,15 +46,12 @@ from clik_pin.integrators import FixedPoint, IterationRule, Newton, PinocchioSpa
 from clik_pin.integrators.base import ImplicitSolver, StepRecord
 from clik_pin.integrators.methods import Method
 from clik_pin.inverse import (
-    DampedLeastSquares,
     GeneralizedInverse,
-    JointCentering,
     MinimumNorm,
-    NullSpaceObjective,
-    Posture,
-    SingularityRobust,
     StackInverse,
     TaskPriority,
+    core_law_inverse,
+    is_external_inverse,
 )
 from clik_pin.law_spec import NO_EXACT_DERIVATIVE, LawSpec
 from clik_pin.limits import LimitedSpace, LimitLog
@@ -63,8 +60,6 @@ from clik_pin.result import RunRecord
 from clik_pin.saturation import VelocityBounds
 from clik_pin.stops import StopRule, core_stop_reason
 from clik_pin.tasks import MaskedTask, Task, TaskStack
-
-_PRIMARY_INVERSES = (MinimumNorm, DampedLeastSquares, SingularityRobust)
 
 
 def _is_plain_law(law: object) -> bool:
@@ -134,17 +129,6 @@ def _stack_primary(inverse: GeneralizedInverse) -> GeneralizedInverse:
     if type(inverse) is TaskPriority:
         inverse = inverse.primary
     return inverse.primary if type(inverse) is StackInverse else inverse
-
-
-def is_external_inverse(inverse: GeneralizedInverse) -> bool:
-    """Whether the core runs ``inverse`` by calling its ``apply(J, t)`` back: one that is not built in.
-
-    Any :class:`~clik_pin.inverse.GeneralizedInverse` but the built-in minimum-norm, damped,
-    singularity-robust and task-priority ones (a subclass of one of them is the user's); the
-    core calls its ``apply_at(J, t, q)`` too when it overrides it.
-    """
-    built_in = (TaskPriority, StackInverse, *_PRIMARY_INVERSES)
-    return isinstance(inverse, GeneralizedInverse) and type(inverse) not in built_in
 
 
 # ----------------------------------------------------------------------------------- conversion
@@ -235,59 +219,6 @@ def task_kinematics(task: Task, q: npt.ArrayLike) -> tuple[NDArray[np.float64], 
     """
     x, jacobian = core_task(task).kinematics(core_model(task.model), np.asarray(q, dtype=float))
     return np.asarray(x), np.asarray(jacobian)
-
-
-def core_law_inverse(inverse: GeneralizedInverse) -> Any:
-    """The core's ``_core.Inverse``: J# of eq. (9) as the law applies it.
-
-    Its primary inverse (:func:`core_inverse`); a :class:`~clik_pin.inverse.StackInverse`'s row
-    weights and levels around it; a :class:`~clik_pin.inverse.TaskPriority`'s objective
-    (:func:`core_objective`).
-    """
-    objective = None
-    if type(inverse) is TaskPriority:
-        objective = core_objective(inverse.objective)
-        inverse = inverse.primary
-    stack: dict[str, Any] = {}
-    if type(inverse) is StackInverse:  # a stack's weights and levels around its first level's inverse
-        if inverse.row_scale is not None:
-            stack["row_scale"] = np.asarray(inverse.row_scale, dtype=float)
-        stack.update(level_sizes=[int(size) for size in inverse.level_sizes],
-                     level_threshold=float(inverse.lower.threshold), level_max_damping=float(inverse.lower.max_damping))
-        inverse = inverse.primary
-    user_apply_at = is_external_inverse(inverse) and type(inverse).apply_at is not GeneralizedInverse.apply_at
-    return core.Inverse(core_inverse(inverse), objective, **stack, user_apply_at=user_apply_at)
-
-
-def core_inverse(inverse: GeneralizedInverse) -> Any:
-    """The core's object for one plain inverse (a stack's or task priority's primary one).
-
-    The bound kind of the same name (``_core.MinimumNorm``, ``_core.DampedLeastSquares``,
-    ``_core.SingularityRobust``) with its parameters, or a user's inverse itself, which the core
-    calls back.
-    """
-    if is_external_inverse(inverse):
-        return inverse
-    if type(inverse) is MinimumNorm:
-        return core.MinimumNorm(float(inverse.threshold))
-    if type(inverse) is DampedLeastSquares:
-        return core.DampedLeastSquares(float(inverse.damping))
-    assert type(inverse) is SingularityRobust
-    return core.SingularityRobust(float(inverse.threshold), float(inverse.max_damping))
-
-
-def core_objective(objective: NullSpaceObjective) -> Any:
-    """The core's object for task priority's null-space objective.
-
-    ``_core.Posture`` for :class:`~clik_pin.inverse.Posture` (every coordinate pulled) and
-    :class:`~clik_pin.inverse.JointCentering` (the limited ones), or a user's objective itself,
-    which the core calls back.
-    """
-    if type(objective) not in (Posture, JointCentering):
-        return objective
-    assert isinstance(objective, Posture)
-    bounded = objective.bounded if type(objective) is JointCentering else np.ones(objective.q_ref.size, dtype=bool)
-    return core.Posture(float(objective.gain), np.asarray(objective.q_ref, dtype=float), [bool(b) for b in bounded])
 
 
 def core_rule(rule: IterationRule) -> Any:

@@ -1,120 +1,45 @@
-"""Generalized inverses J# of the task Jacobian, applied without forming an explicit inverse.
+"""Generalized inverses J# of the task Jacobian (eq. 9): what each one is, and the core's object of it.
 
 The CLIK step (eq. 9) needs Δθ = J#(θ)·t. An inverse here is an object with a method
 ``apply(J, t) -> Δθ``. The default, :class:`MinimumNorm`, solves J·Δθ = t exactly for a
 square J and returns the minimum-norm solution Δθ = Jᵀ(JJᵀ)⁻¹t for a redundant arm
-(more joints than task dimensions). Damped inverses plug in through the same interface.
+(more joints than task dimensions). Damped inverses plug in through the same interface, and so
+does yours (a :class:`GeneralizedInverse` subclass, called back by the core).
 
-This module is part of clik_pin's plain reference (:mod:`clik_pin.reference`): plain NumPy, one
-expression per formula, held against by the tests. The compiled core (``src/clik_core/inverse.hpp``)
-implements the same definitions — the measure, its threshold, the QR refinement and its constants,
-the errors — with fast paths of its own (closed forms for up to three rows).
+The built-in kinds compute on the compiled core (``src/clik_core/inverse.hpp``): their ``apply``
+is the core's, through the object :func:`core_law_inverse` builds. Their plain-NumPy reference,
+written as the definitions, is :mod:`clik_pin.reference.inverse`.
 """
 
 from __future__ import annotations
 
-import math
 from abc import abstractmethod
-from typing import cast
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from clik_pin.bound import CoreBound, InverseBase, ObjectiveBase
-from clik_pin.exceptions import InvalidArgument, SingularJacobian, UnknownName
+from clik_pin.bound import CoreBound, InverseBase, ObjectiveBase, _core
+from clik_pin.exceptions import InvalidArgument, UnknownName
 from clik_pin.validation import non_negative, positive
 
-#: Below this singularity measure (see :func:`singularity_measure`) J counts as singular.
+#: Below this singularity measure (:func:`clik_pin.reference.inverse.singularity_measure`, the
+#: Hadamard ratio of J·Jᵀ) J counts as singular.
 SINGULARITY_THRESHOLD = 1e-10  # [-], a ratio in [0, 1]
-#: Below this the Gram-matrix value of the measure is recomputed from a QR factorization:
-#: forming J·Jᵀ squares the condition number, so near zero its det carries round-off of
-#: about √ε ≈ 1.5e-8 in the ratio, far above :data:`SINGULARITY_THRESHOLD`.
-REFINE_BELOW = 1e-4  # [-]
-#: A single task has at most this many rows; a stack's Hadamard ratio falls with its row count
-#: even where J is well conditioned, so beyond it J·Jᵀ is refined only when its reciprocal
-#: condition number (1-norm) is below :data:`REFINE_RCOND`, where the LU would lose 8 digits.
-MAX_TASK_ROWS = 6
-REFINE_RCOND = 1e-8  # [-]
-_EPS = float(np.finfo(float).eps)
 
 
-def singularity_measure(jacobian: NDArray[np.float64]) -> float:
-    """Scale-free distance of a wide or square Jacobian from singularity, in [0, 1].
+def _checked(jacobian: Any, task_vector: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """J, shape (m, n), and t, shape (m,), as float arrays (from any array-like), for the core's ``apply``.
 
-    The Hadamard ratio sqrt(det(J·Jᵀ)) / ∏ᵢ‖Jᵢ‖ of the rows Jᵢ: 1 when the rows are
-    orthogonal, 0 when they are linearly dependent (J loses rank). It does not change when a
-    row is scaled, so mixed units (metres and radians) do not distort it. J# of eq. (9) exists
-    where it is positive; :class:`MinimumNorm` refuses J below :data:`SINGULARITY_THRESHOLD`.
-
-    Computed from the Gram matrix G = J·Jᵀ (:func:`_gram_measure`). Round-off in det(G) is about
-    ε·∏ᵢ‖Jᵢ‖², which puts an absolute error of about √ε ≈ 1e-8 on the ratio; so below
-    :data:`REFINE_BELOW` it is recomputed as ∏|Rᵢᵢ| / ∏ᵢ‖Jᵢ‖ from a QR factorization Jᵀ = QR
-    (:func:`_qr_measure`), accurate to about ε.
-
-    Args:
-        jacobian: Task Jacobian J, shape (m, n) with m ≤ n, in task units per joint unit.
-
-    Returns:
-        The ratio [-]; 0.0 when a row is zero.
+    Raises:
+        InvalidArgument: When J is not a matrix or t not a vector of its m rows.
     """
-    measure = _gram_measure(jacobian @ jacobian.T)
-    return _qr_measure(jacobian) if measure < REFINE_BELOW else measure
-
-
-def _gram_measure(gram: NDArray[np.float64]) -> float:
-    """The Hadamard ratio sqrt(det G / ∏ᵢ Gᵢᵢ) of a Gram matrix G = J·Jᵀ, shape (m, m), in [0, 1].
-
-    Gᵢᵢ = ‖Jᵢ‖², so this is sqrt(det(J·Jᵀ)) / ∏ᵢ‖Jᵢ‖ (:func:`singularity_measure`); a det that
-    round-off makes negative counts as 0. Returns 0.0 when a row of J is zero.
-    """
-    scale = float(np.prod(np.diagonal(gram)))
-    if scale == 0.0:
-        return 0.0
-    det = float(np.linalg.det(gram))
-    return math.sqrt(max(det, 0.0)) / math.sqrt(scale)
-
-
-def _qr_measure(jacobian: NDArray[np.float64]) -> float:
-    """The Hadamard ratio ∏|Rᵢᵢ| / ∏ᵢ‖Jᵢ‖ with Jᵀ = QR (Householder), shape (m, n): accurate to about ε near zero.
-
-    |det R| = sqrt(det(J·Jᵀ)), so this is the ratio of :func:`singularity_measure` without
-    squaring κ(J). Returns 0.0 when a row of J is zero.
-    """
-    return _qr_factors(jacobian)[0]
-
-
-def _qr_factors(
-    jacobian: NDArray[np.float64],
-) -> tuple[float, NDArray[np.float64] | None, NDArray[np.float64] | None]:
-    """The Hadamard ratio from Jᵀ = QR, and Q, shape (n, m), and R, shape (m, m), of J, shape (m, n).
-
-    Returns:
-        ``(ratio, Q, R)``; ``(0.0, None, None)`` when a row of J is zero.
-    """
-    scale = float(np.prod(np.linalg.norm(jacobian, axis=1)))
-    if scale == 0.0:
-        return 0.0, None, None
-    orthonormal, triangle = np.linalg.qr(jacobian.T)
-    return float(np.prod(np.abs(np.diagonal(triangle)))) / scale, orthonormal, triangle
-
-
-def _refines(rows: int, measure: float, gram: NDArray[np.float64]) -> bool:
-    """Whether the minimum-norm solve goes through the QR of Jᵀ instead of J·Jᵀ (``refines`` in ``inverse.hpp``).
-
-    Below :data:`REFINE_BELOW` J·Jᵀ has lost the accuracy of J (its round-off grows with κ(J)²),
-    unless J has more rows than a single task (:data:`MAX_TASK_ROWS`: a stack, whose Hadamard
-    ratio falls with its row count) and G = J·Jᵀ is still well conditioned (reciprocal 1-norm
-    condition number ≥ :data:`REFINE_RCOND`).
-
-    Args:
-        rows: m, the rows of J.
-        measure: :func:`_gram_measure` of G [-].
-        gram: G = J·Jᵀ, shape (m, m).
-    """
-    if not measure < REFINE_BELOW:
-        return False
-    return not (rows > MAX_TASK_ROWS and 1.0 / np.linalg.cond(gram, 1) >= REFINE_RCOND)
+    jacobian, task_vector = np.asarray(jacobian, dtype=float), np.asarray(task_vector, dtype=float)
+    if jacobian.ndim != 2 or task_vector.shape != (jacobian.shape[0],):
+        raise InvalidArgument(f"J# needs J of shape (m, n) and t of shape (m,), got {jacobian.shape} and "
+                              f"{task_vector.shape}")
+    return jacobian, task_vector
 
 
 class GeneralizedInverse(CoreBound, InverseBase):
@@ -151,14 +76,10 @@ class GeneralizedInverse(CoreBound, InverseBase):
     ) -> NDArray[np.float64]:
         """Δθ at configuration ``q``: :meth:`apply` unless the inverse adds a secondary objective.
 
-        :class:`~clik_pin.reference.law.ClikLaw` calls this; :class:`TaskPriority` overrides it to add a
-        null-space velocity that depends on ``q``.
+        The core calls it back on a user's inverse that overrides it; :class:`TaskPriority`
+        overrides it to add a null-space velocity that depends on ``q``.
         """
         return self.apply(jacobian, task_vector)
-
-    def matrix(self, jacobian: NDArray[np.float64]) -> NDArray[np.float64]:
-        """J# as a matrix, shape (n, m), column j = J#·e_j: for analysis (η ≥ ‖J#‖∞ of Theorem 1)."""
-        return np.column_stack([self.apply(jacobian, column) for column in np.eye(jacobian.shape[0])])
 
     def describe(self) -> dict[str, object]:
         """JSON-ready description."""
@@ -168,15 +89,13 @@ class GeneralizedInverse(CoreBound, InverseBase):
 class MinimumNorm(GeneralizedInverse):
     r"""J# of eq. (9) for a full-row-rank J: the exact J⁻¹ (square J) or the minimum-norm Jᵀ(JJᵀ)⁻¹ (wide J).
 
-    Δθ = J#t is the solution of J·Δθ = t of least ‖Δθ‖₂. Away from singularities (measure ≥
-    :data:`REFINE_BELOW`) a square J is solved by LU (``np.linalg.solve``) and a wide one through
-    the Gram matrix, Δθ = Jᵀ·solve(J·Jᵀ, t). Closer to one (:func:`_refines`) J·Jᵀ has lost the
-    digits (its round-off grows with κ(J)²), so the measure is taken from Jᵀ = QR and a wide J is
-    solved as Δθ = Q·R⁻ᵀt (J = RᵀQᵀ); a square J keeps its LU solve, whose error already grows
-    with κ(J) only.
+    Δθ = J#t is the solution of J·Δθ = t of least ‖Δθ‖₂, solved without forming J# (through J·Jᵀ,
+    or a QR factorization of Jᵀ near a singularity: :func:`clik_pin.reference.inverse.minimum_norm`).
 
     Args:
-        threshold: J counts as singular when :func:`singularity_measure` falls below this [-].
+        threshold: J counts as singular when its singularity measure (the Hadamard ratio
+            sqrt(det(J·Jᵀ)) / ∏ᵢ‖Jᵢ‖, :func:`clik_pin.reference.inverse.singularity_measure`) falls
+            below this [-].
     """
 
     name = "minimum-norm"
@@ -185,7 +104,7 @@ class MinimumNorm(GeneralizedInverse):
         self.threshold = float(threshold)
 
     def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Δθ = J⁻¹t (square J) or Jᵀ(JJᵀ)⁻¹t (wide J) of eq. (9).
+        """Δθ = J⁻¹t (square J) or Jᵀ(JJᵀ)⁻¹t (wide J) of eq. (9), on the core.
 
         Args:
             jacobian: J, shape (m, n) with m ≤ n, in task units per joint unit (e.g. [m/rad]).
@@ -195,38 +114,14 @@ class MinimumNorm(GeneralizedInverse):
             Δθ, shape (n,), in joint units (e.g. [rad]).
 
         Raises:
-            SingularJacobian: Below the threshold, or when LAPACK finds J exactly singular
-                (possible with ``threshold=0``).
+            SingularJacobian: Below the threshold, or when J is exactly singular.
             InvalidArgument: For a tall J (more task dimensions than joints).
         """
-        try:
-            return self._apply(jacobian, task_vector)
-        except np.linalg.LinAlgError:
-            raise SingularJacobian(None, 0.0) from None
+        return np.asarray(self.core_inverse().apply(*_checked(jacobian, task_vector)))
 
-    def _apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
-        rows, columns = jacobian.shape
-        if rows > columns:
-            raise InvalidArgument(
-                f"the task has {rows} dimensions but the robot only {columns} degrees of freedom; "
-                "no exact inverse exists: track fewer axes (a task mask) or use a damped inverse"
-            )
-        gram = jacobian @ jacobian.T
-        measure = _gram_measure(gram)
-        if _refines(rows, measure, gram):
-            measure, orthonormal, triangle = _qr_factors(jacobian)
-            if not measure >= self.threshold:  # also catches NaN entries
-                raise SingularJacobian(None, measure)
-            if rows == columns:
-                return cast(NDArray[np.float64], np.linalg.solve(jacobian, task_vector))
-            if orthonormal is None or triangle is None or measure < _EPS:  # rank-deficient, threshold ≈ 0
-                raise SingularJacobian(None, measure)
-            return orthonormal @ np.linalg.solve(triangle.T, task_vector)  # J = RᵀQᵀ: Δθ = Q·R⁻ᵀt
-        if not measure >= self.threshold:  # also catches NaN entries
-            raise SingularJacobian(None, measure)
-        if rows == columns:
-            return cast(NDArray[np.float64], np.linalg.solve(jacobian, task_vector))
-        return jacobian.T @ np.linalg.solve(gram, task_vector)
+    def core_inverse(self) -> Any:
+        """The core's object of this kind, ``clik_pin._core.MinimumNorm(threshold)``."""
+        return _core.MinimumNorm(float(self.threshold))
 
     def describe(self) -> dict[str, object]:
         """JSON-ready description."""
@@ -250,16 +145,17 @@ class DampedLeastSquares(GeneralizedInverse):
         self.damping = non_negative(damping, "damping (λ)")
 
     def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Δθ = Jᵀ(JJᵀ + λ²I)⁻¹t, shape (n,) [joint units], for J# of eq. (9); ``np.linalg.lstsq`` when λ = 0.
+        """Δθ = Jᵀ(JJᵀ + λ²I)⁻¹t, shape (n,) [joint units], for J# of eq. (9), on the core (least squares when λ = 0).
 
         Args:
             jacobian: J, shape (m, n) (any m: also tall or singular).
             task_vector: t of eq. (8), shape (m,).
         """
-        if self.damping == 0.0:
-            return cast(NDArray[np.float64], np.linalg.lstsq(jacobian, task_vector, rcond=None)[0])
-        gram = jacobian @ jacobian.T + self.damping**2 * np.eye(jacobian.shape[0])
-        return jacobian.T @ np.linalg.solve(gram, task_vector)
+        return np.asarray(self.core_inverse().apply(*_checked(jacobian, task_vector)))
+
+    def core_inverse(self) -> Any:
+        """The core's object of this kind, ``clik_pin._core.DampedLeastSquares(damping)``."""
+        return _core.DampedLeastSquares(float(self.damping))
 
     def describe(self) -> dict[str, object]:
         """JSON-ready description."""
@@ -283,9 +179,6 @@ class SingularityRobust(GeneralizedInverse):
     Args:
         threshold: ε > 0, the singular value below which damping starts [task unit/joint unit].
         max_damping: λ_max > 0, the damping at an exact singularity.
-
-    Attributes:
-        last_damping: λ used by the last call (for diagnostics).
     """
 
     name = "singularity-robust"
@@ -293,29 +186,19 @@ class SingularityRobust(GeneralizedInverse):
     def __init__(self, threshold: float = 0.05, max_damping: float = 0.05) -> None:
         self.threshold = positive(threshold, "threshold (ε)")
         self.max_damping = positive(max_damping, "max_damping (λ_max)")
-        self.last_damping = 0.0
-
-    def damping(self, smallest_singular_value: float) -> float:
-        """λ = λ_max·sqrt(1 − (σ_min/ε)²) below ε, else 0 (the class docstring), for σ_min [task unit/joint unit]."""
-        if smallest_singular_value >= self.threshold:
-            return 0.0
-        return self.max_damping * math.sqrt(1.0 - (smallest_singular_value / self.threshold) ** 2)
 
     def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Δθ = Σ σᵢ/(σᵢ² + λ²)·vᵢuᵢᵀt, shape (n,) [joint units], for J# of eq. (9), from ``np.linalg.svd``.
+        """Δθ = Σ σᵢ/(σᵢ² + λ²)·vᵢuᵢᵀt, shape (n,) [joint units], for J# of eq. (9), on the core.
 
         Args:
             jacobian: J, shape (m, n) (any m; a tall J has σ_min = 0, so full damping).
             task_vector: t of eq. (8), shape (m,).
         """
-        u, sigma, vt = np.linalg.svd(jacobian, full_matrices=False)
-        smallest = float(sigma[-1]) if jacobian.shape[0] <= jacobian.shape[1] else 0.0
-        self.last_damping = lam = self.damping(smallest)
-        if lam > 0.0:
-            gains = sigma / (sigma**2 + lam**2)
-        else:
-            gains = np.divide(1.0, sigma, out=np.zeros_like(sigma), where=sigma > 0)
-        return vt.T @ (gains * (u.T @ task_vector))
+        return np.asarray(self.core_inverse().apply(*_checked(jacobian, task_vector)))
+
+    def core_inverse(self) -> Any:
+        """The core's object of this kind, ``clik_pin._core.SingularityRobust(threshold, max_damping)``."""
+        return _core.SingularityRobust(float(self.threshold), float(self.max_damping))
 
     def describe(self) -> dict[str, object]:
         """JSON-ready description."""
@@ -453,11 +336,6 @@ class TaskPriority(GeneralizedInverse):
         return {"inverse": self.name, "primary": self.primary.describe(), **self.objective.describe()}
 
 
-#: A level's singular values below this fraction of its largest leave the null space to the
-#: levels below (``PROJECTOR_RANK_TOLERANCE`` in ``src/clik_core/inverse.hpp``).
-PROJECTOR_RANK_TOLERANCE = 1e-10
-
-
 class StackInverse(GeneralizedInverse):
     r"""How a task stack's rows combine (:mod:`clik_pin.tasks.stack`): weights within a level, strict priorities across.
 
@@ -501,32 +379,8 @@ class StackInverse(GeneralizedInverse):
         return len(self.level_sizes) > 1
 
     def apply(self, jacobian: NDArray[np.float64], task_vector: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Δθ = J#·t of the stack, shape (nv,) (see the class docstring)."""
-        if self.row_scale is not None:
-            jacobian = self.row_scale[:, None] * jacobian
-            task_vector = self.row_scale * task_vector
-        if not self.prioritized:
-            return self.primary.apply(jacobian, task_vector)
-        nv = jacobian.shape[1]
-        velocity = np.zeros(nv)
-        projector = np.eye(nv)
-        start = 0
-        for level, size in enumerate(self.level_sizes):
-            block, wanted = jacobian[start:start + size], task_vector[start:start + size]
-            start += size
-            if level == 0:
-                velocity = self.primary.apply(block, wanted)
-            else:
-                rest = wanted - block @ velocity  # t_l − J_l Δθ_{l−1}, with J_l itself
-                block = block @ projector
-                velocity = velocity + self.lower.apply(block, rest)
-            if level + 1 < len(self.level_sizes):
-                _, sigma, vt = np.linalg.svd(block, full_matrices=False)
-                rank = int(np.count_nonzero(sigma > PROJECTOR_RANK_TOLERANCE * sigma[0])) if sigma.size else 0
-                if rank == nv:
-                    break  # no null space left: the lower levels get nothing
-                projector = projector - vt[:rank].T @ vt[:rank]
-        return velocity
+        """Δθ = J#·t of the stack, shape (nv,) (see the class docstring), on the core."""
+        return np.asarray(core_law_inverse(self).apply(*_checked(jacobian, task_vector)))
 
     def describe(self) -> dict[str, object]:
         """JSON-ready description."""
@@ -573,3 +427,69 @@ def priority_level_sizes(inverse: GeneralizedInverse) -> tuple[int, ...]:
     """A task stack's rows per priority level (its :class:`StackInverse`, also under task priority), or ()."""
     stacked = inverse.primary if isinstance(inverse, TaskPriority) else inverse
     return stacked.level_sizes if isinstance(stacked, StackInverse) and stacked.prioritized else ()
+
+
+# ------------------------------------------------------------------------- the core's objects
+
+#: The built-in kinds of a primary inverse, each with its core object (``core_inverse``).
+PRIMARY_KINDS = (MinimumNorm, DampedLeastSquares, SingularityRobust)
+
+
+def is_external_inverse(inverse: GeneralizedInverse) -> bool:
+    """Whether the core runs ``inverse`` by calling its ``apply(J, t)`` back: one that is not built in.
+
+    Any :class:`GeneralizedInverse` but the built-in minimum-norm, damped, singularity-robust,
+    task-priority and stack ones (a subclass of one of them is the user's); the core calls its
+    ``apply_at(J, t, q)`` too when it overrides it.
+    """
+    built_in = (TaskPriority, StackInverse, *PRIMARY_KINDS)
+    return isinstance(inverse, GeneralizedInverse) and type(inverse) not in built_in
+
+
+def core_inverse(inverse: GeneralizedInverse) -> Any:
+    """The core's object for one plain inverse (a stack's or task priority's primary one).
+
+    The bound kind of the same name (``_core.MinimumNorm``, ``_core.DampedLeastSquares``,
+    ``_core.SingularityRobust``, from the class's ``core_inverse``), or a user's inverse itself,
+    which the core calls back.
+    """
+    if is_external_inverse(inverse):
+        return inverse
+    if not isinstance(inverse, PRIMARY_KINDS):
+        raise InvalidArgument(f"a {inverse.name} inverse cannot be a primary inverse; use one of minimum-norm, "
+                              "damped, singularity-robust or your own")
+    return inverse.core_inverse()
+
+
+def core_objective(objective: NullSpaceObjective) -> Any:
+    """The core's object for task priority's null-space objective.
+
+    ``_core.Posture`` for :class:`Posture` (every coordinate pulled) and :class:`JointCentering`
+    (the limited ones), or a user's objective itself, which the core calls back.
+    """
+    if type(objective) not in (Posture, JointCentering):
+        return objective
+    assert isinstance(objective, Posture)
+    bounded = objective.bounded if type(objective) is JointCentering else np.ones(objective.q_ref.size, dtype=bool)
+    return _core.Posture(float(objective.gain), np.asarray(objective.q_ref, dtype=float), [bool(b) for b in bounded])
+
+
+def core_law_inverse(inverse: GeneralizedInverse) -> Any:
+    """The core's ``_core.Inverse``: J# of eq. (9) as the law applies it.
+
+    Its primary inverse (:func:`core_inverse`); a :class:`StackInverse`'s row weights and levels
+    around it; a :class:`TaskPriority`'s objective (:func:`core_objective`).
+    """
+    objective = None
+    if type(inverse) is TaskPriority:
+        objective = core_objective(inverse.objective)
+        inverse = inverse.primary
+    stack: dict[str, Any] = {}
+    if type(inverse) is StackInverse:  # a stack's weights and levels around its first level's inverse
+        if inverse.row_scale is not None:
+            stack["row_scale"] = np.asarray(inverse.row_scale, dtype=float)
+        stack.update(level_sizes=[int(size) for size in inverse.level_sizes],
+                     level_threshold=float(inverse.lower.threshold), level_max_damping=float(inverse.lower.max_damping))
+        inverse = inverse.primary
+    user_apply_at = is_external_inverse(inverse) and type(inverse).apply_at is not GeneralizedInverse.apply_at
+    return _core.Inverse(core_inverse(inverse), objective, **stack, user_apply_at=user_apply_at)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from clik_pin import backend
+from clik_pin.inverse import core_law_inverse
 
 
 class CoreProbe:
@@ -19,7 +20,7 @@ class CoreProbe:
     def __init__(self, law):
         self.model = backend.core_model(law.task.model)
         self.task = backend.core_task(law.task)
-        self.inverse = backend.core_law_inverse(law.inverse)
+        self.inverse = core_law_inverse(law.inverse)
         self.law = backend.core.ClikLaw(self.model, self.task, self.inverse, law.alpha)
 
     def task_kinematics(self, q):

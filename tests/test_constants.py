@@ -28,10 +28,10 @@ TWINS = [
     ("saturation.hpp", "BOX_SLACK", "clik_pin.reference.sns", "BOX_SLACK"),
     ("saturated.hpp", "CLIP_TOLERANCE", "clik_pin.reference.saturated", "CLIP_TOLERANCE"),
     ("inverse.hpp", "SINGULARITY_THRESHOLD", "clik_pin.inverse", "SINGULARITY_THRESHOLD"),
-    ("inverse.hpp", "REFINE_BELOW", "clik_pin.inverse", "REFINE_BELOW"),
-    ("inverse.hpp", "MAX_TASK_ROWS", "clik_pin.inverse", "MAX_TASK_ROWS"),
-    ("inverse.hpp", "REFINE_RCOND", "clik_pin.inverse", "REFINE_RCOND"),
-    ("inverse.hpp", "PROJECTOR_RANK_TOLERANCE", "clik_pin.inverse", "PROJECTOR_RANK_TOLERANCE"),
+    ("inverse.hpp", "REFINE_BELOW", "clik_pin.reference.inverse", "REFINE_BELOW"),
+    ("inverse.hpp", "MAX_TASK_ROWS", "clik_pin.reference.inverse", "MAX_TASK_ROWS"),
+    ("inverse.hpp", "REFINE_RCOND", "clik_pin.reference.inverse", "REFINE_RCOND"),
+    ("inverse.hpp", "PROJECTOR_RANK_TOLERANCE", "clik_pin.reference.inverse", "PROJECTOR_RANK_TOLERANCE"),
     # below it the recorded σ_min/σ_max is exact; the verdict's largest threshold on it
     ("solver.hpp", "EXACT_MEASURE_BELOW", "clik_pin.status", "STRETCHED"),
 ]
@@ -47,7 +47,7 @@ MEMBER_TWINS = [
 CORE_ONLY = {
     "GRAM_MEASURE_FLOOR": "the core's σ_min/σ_max via J·Jᵀ above it; status.py always takes numpy's SVD",
     "BOUND_ROUND_OFF": "the recorded measure's bound stands for it only this far above EXACT_MEASURE_BELOW",
-    "EPS": "std::numeric_limits<double>::epsilon(), checked against inverse._EPS below",
+    "EPS": "std::numeric_limits<double>::epsilon(), checked against reference.inverse._EPS below",
     "NaN": "quiet NaN",
     "inf": "infinity",
 }
@@ -113,10 +113,10 @@ def test_the_verdict_reads_the_recorded_singular_measure_only_where_it_is_exact(
 
 
 def test_the_machine_epsilon_and_allclose_tolerances_are_numpys():
-    import clik_pin.inverse
+    import clik_pin.reference.inverse
 
     assert _constexprs("inverse.hpp")["EPS"] == "std::numeric_limits<double>::epsilon()"
-    assert clik_pin.inverse._EPS == float(np.finfo(float).eps)
+    assert clik_pin.reference.inverse._EPS == float(np.finfo(float).eps)
     # the pose task's value_from_matrix checks a 4×4's last row as numpy.allclose, which
     # poses.pose_array calls
     tasks = (CORE / "tasks.cpp").read_text()

@@ -22,6 +22,8 @@ from test_core_equality import continuous_arm
 from test_core_properties import JOINTS, serial_arm
 
 import clik_pin
+import clik_pin.inverse
+from clik_pin.reference import inverse as plain
 from clik_pin import backend, tasks
 from clik_pin.integrators import FixedPoint, IterationRule, Newton, PinocchioSpace, QuasiNewton, get_method
 from clik_pin.integrators.newton import newton_budget
@@ -238,12 +240,12 @@ def test_the_bound_task_masks_and_stacks_as_the_reference():
 @pytest.mark.parametrize("name", ["minimum-norm", "damped", "singularity-robust"])
 def test_each_bound_inverse_kind_against_the_reference(name):
     """The core's inverse kinds as bound classes (``_core.MinimumNorm``, …, what a solver is built
-    from: ``backend.core_inverse``) on their own: J#·t against the plain class of the same name, to
+    from: ``clik_pin.inverse.core_inverse``) on their own: J#·t against the plain class of the same name, to
     1e-12, for square and wide J, well conditioned or nearly singular (σ_min/σ_max 1, 1e-2, 1e-6); the
     minimum-norm one also against ``np.linalg.pinv``; and a singular J raises as the reference does.
     Round-off grows with κ(J) in both (LAPACK there, Eigen here), so the tolerance does too."""
     reference = inverses(panda_model())[name]
-    bound = backend.core_inverse(reference)
+    bound = clik_pin.inverse.core_inverse(reference)
     assert isinstance(bound, backend.core.GeneralizedInverse) and type(bound).__name__ == type(reference).__name__
     rng = np.random.default_rng(5)
     for rows, columns in ((3, 3), (3, 7), (6, 9), (2, 6)):
@@ -253,7 +255,7 @@ def test_each_bound_inverse_kind_against_the_reference(name):
             jacobian = (u * np.r_[np.ones(rows - 1), smallest]) @ v.T
             t = rng.standard_normal(rows)
             conditioned = max(REFERENCE_TOL, 1e-14 / smallest)  # round-off grows with κ(J) = 1/smallest
-            np.testing.assert_allclose(bound.apply(jacobian, t), reference.apply(jacobian, t), rtol=conditioned,
+            np.testing.assert_allclose(bound.apply(jacobian, t), plain.apply(reference, jacobian, t), rtol=conditioned,
                                        atol=REFERENCE_TOL)
             if name == "minimum-norm":
                 np.testing.assert_allclose(bound.apply(jacobian, t), np.linalg.pinv(jacobian) @ t, rtol=0,
@@ -261,7 +263,7 @@ def test_each_bound_inverse_kind_against_the_reference(name):
     singular = np.array([[1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 1.0, 1.0]])
     if name == "minimum-norm":
         with pytest.raises(clik_pin.SingularJacobian):
-            reference.apply(singular, np.ones(3))
+            plain.apply(reference, singular, np.ones(3))
         with pytest.raises(clik_pin.SingularJacobian):
             bound.apply(singular, np.ones(3))
 
@@ -269,12 +271,12 @@ def test_each_bound_inverse_kind_against_the_reference(name):
 @pytest.mark.parametrize("name", ["task-priority posture", "task-priority centring"])
 def test_each_bound_objective_against_the_reference(name):
     """The core's null-space objective as a bound class (``_core.Posture``, what a solver is built
-    from: ``backend.core_objective``): z(θ) against the plain ``Posture`` / ``JointCentering``, to
+    from: ``clik_pin.inverse.core_objective``): z(θ) against the plain ``Posture`` / ``JointCentering``, to
     1e-12, on panda and on the continuous-joint arm (whose θ ⊖ θ_ref is an angle on the circle);
     and a q_ref of another model's size is refused with the reference's message."""
     for model in (panda_model(), continuous_arm()):
         reference = inverses(model)[name].objective
-        bound = backend.core_objective(reference)
+        bound = clik_pin.inverse.core_objective(reference)
         assert isinstance(bound, backend.core.NullSpaceObjective)
         core_model = backend.core_model(model)
         rng = np.random.default_rng(11)
@@ -388,7 +390,7 @@ def inverses(model):
 @pytest.mark.parametrize("name", ["minimum-norm", "damped", "singularity-robust", "task-priority posture",
                                   "task-priority centring"])
 def test_each_inverse_against_the_reference_and_its_closed_form(name):
-    """J# as the law applies it (``_core.Inverse``: ``backend.core_law_inverse``), with task
+    """J# as the law applies it (``_core.Inverse``: ``clik_pin.inverse.core_law_inverse``), with task
     priority's objective, against the reference and the closed forms."""
     model = panda_model()
     core_model = backend.core_model(model)
@@ -396,12 +398,12 @@ def test_each_inverse_against_the_reference_and_its_closed_form(name):
         inverse = inverses(model)[name]
         _, task, law = build("panda", kind, inverse=inverse)
         probe = CoreProbe(law)
-        bound = backend.core_law_inverse(inverse)
+        bound = clik_pin.inverse.core_law_inverse(inverse)
         for q in configurations(model, task):
             _, jacobian = probe.task_kinematics(q)
             t = np.linspace(-0.3, 0.4, task.dim)
             core = bound.apply(core_model, jacobian, t, q)
-            np.testing.assert_allclose(core, inverse.apply_at(jacobian, t, q), rtol=REFERENCE_TOL, atol=REFERENCE_TOL)
+            np.testing.assert_allclose(core, plain.apply_at(inverse, jacobian, t, q), rtol=REFERENCE_TOL, atol=REFERENCE_TOL)
             pinv = np.linalg.pinv(jacobian)
             z = np.zeros(model.nv)
             if name.startswith("task-priority"):
@@ -427,7 +429,7 @@ def test_the_bound_stack_inverse_against_the_reference(levels, weighted):
     core_model = backend.core_model(model)
     row_scale = rng.uniform(0.5, 2.0, 6) if weighted else None
     reference = StackInverse(MinimumNorm(), levels, row_scale)
-    bound = backend.core_law_inverse(reference)
+    bound = clik_pin.inverse.core_law_inverse(reference)
     for smallest in (1.0, 1e-1, 1e-2):
         u, _ = np.linalg.qr(rng.standard_normal((6, 6)))
         v, _ = np.linalg.qr(rng.standard_normal((9, 6)))
@@ -435,7 +437,7 @@ def test_the_bound_stack_inverse_against_the_reference(levels, weighted):
         t = rng.standard_normal(6)
         q = pin.neutral(model)
         core = bound.apply(core_model, jacobian, t, q)
-        np.testing.assert_allclose(core, reference.apply(jacobian, t), rtol=0, atol=REFERENCE_TOL / smallest)
+        np.testing.assert_allclose(core, plain.apply(reference, jacobian, t), rtol=0, atol=REFERENCE_TOL / smallest)
         first = levels[0]
         np.testing.assert_allclose(jacobian[:first] @ core, t[:first], rtol=0, atol=1e-9 / smallest)
 
@@ -578,7 +580,7 @@ def test_the_saturation_against_the_reference_and_what_it_guarantees(kind):
     for q in configurations(model, task, count=3):
         _, jacobian = probe.task_kinematics(q)
         t = np.linspace(-0.6, 0.8, task.dim)
-        free = inverse.apply(jacobian, t)
+        free = plain.apply(inverse, jacobian, t)
         for width in (10.0 * np.abs(free).max(), 0.5 * np.abs(free).max(), 0.05 * np.abs(free).max()):
             upper = np.full(model.nv, 10.0 * np.abs(free).max())
             upper[:3] = width
@@ -587,7 +589,7 @@ def test_the_saturation_against_the_reference_and_what_it_guarantees(kind):
             lower = -upper
             velocity, held, scale, critical = probe.saturate(jacobian, t, lower, upper)
             levels = task.level_sizes() if isinstance(task, TaskStack) else ()
-            reference = saturate(jacobian, t, lower, upper, inverse.apply, level_sizes=levels)
+            reference = saturate(jacobian, t, lower, upper, lambda j, v: plain.apply(inverse, j, v), level_sizes=levels)
             np.testing.assert_allclose(velocity, reference.velocity, rtol=1e-10, atol=1e-11)
             assert np.array_equal(held.astype(bool), reference.saturated)
             assert scale == pytest.approx(reference.scale, abs=1e-12) and critical == reference.critical

@@ -19,34 +19,44 @@ from clik_pin.inverse import (
     make_inverse,
 )
 from clik_pin.paths import geodesic
+from clik_pin.reference import inverse as plain
 from clik_pin.tasks import make_task
 
 SEED = 11
 EXACT = 1e-10  # round-off tolerance of dense 3x3..7x7 solves
+#: J#·t of an inverse on each engine: its own ``apply`` (the core's) and the plain reference's.
+ENGINES = {
+    "core": lambda inverse, jacobian, t: inverse.apply(jacobian, t),
+    "reference": plain.apply,
+}
 
 
-def test_damped_least_squares_minimises_the_damped_objective():
+@pytest.mark.parametrize("engine", sorted(ENGINES))
+def test_damped_least_squares_minimises_the_damped_objective(engine):
     rng = np.random.default_rng(SEED)
     jacobian, t = rng.normal(size=(3, 5)), rng.normal(size=3)
     lam = 0.3
     # Independent truth: the augmented least-squares problem min ‖[J; λI]x − [t; 0]‖.
     augmented = np.vstack([jacobian, lam * np.eye(5)])
     truth = np.linalg.lstsq(augmented, np.r_[t, np.zeros(5)], rcond=None)[0]
-    np.testing.assert_allclose(DampedLeastSquares(lam).apply(jacobian, t), truth, atol=EXACT)
+    np.testing.assert_allclose(ENGINES[engine](DampedLeastSquares(lam), jacobian, t), truth, atol=EXACT)
 
 
-def test_singularity_robust_is_exact_far_from_singularities_and_bounded_at_them():
+@pytest.mark.parametrize("engine", sorted(ENGINES))
+def test_singularity_robust_is_exact_far_from_singularities_and_bounded_at_them(engine):
     rng = np.random.default_rng(SEED)
     jacobian, t = rng.normal(size=(3, 3)), rng.normal(size=3)
     inverse = SingularityRobust(threshold=1e-3, max_damping=0.1)
-    np.testing.assert_allclose(inverse.apply(jacobian, t), np.linalg.solve(jacobian, t), atol=EXACT)
-    assert inverse.last_damping == 0.0
+    apply = ENGINES[engine]
+    np.testing.assert_allclose(apply(inverse, jacobian, t), np.linalg.solve(jacobian, t), atol=EXACT)
     singular = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]])  # exactly rank 2
-    dq = inverse.apply(singular, t)
-    assert inverse.last_damping == pytest.approx(0.1)
+    dq = apply(inverse, singular, t)
     assert np.all(np.isfinite(dq)) and np.linalg.norm(dq) <= gain_bound(inverse) * np.linalg.norm(t) + EXACT
+    # at σ_min = 0 the damping is λ_max: the step is the damped least-squares one with λ = 0.1
+    assert plain.singularity_robust_damping(0.0, inverse.threshold, inverse.max_damping) == pytest.approx(0.1)
+    np.testing.assert_allclose(dq, apply(DampedLeastSquares(0.1), singular, t), atol=EXACT)
     with pytest.raises(SingularJacobian, match="singular"):
-        MinimumNorm().apply(singular, t)
+        apply(MinimumNorm(), singular, t)
 
 
 def gain_bound(inverse: SingularityRobust) -> float:
@@ -168,3 +178,25 @@ def test_joint_centering_leaves_a_floating_base_and_continuous_joints_alone():
     result = clik_pin.run(robot, frame, path, q, task="position", inverse=TaskPriority(centering), warn=False)
     assert result.status == "ok" and np.isfinite(result.q).all()
     np.testing.assert_allclose(np.linalg.norm(result.q[:, 3:7], axis=1), 1.0, atol=1e-12)
+
+
+def test_a_subclass_that_keeps_a_kinds_apply_is_that_kind_called_back():
+    """A user's subclass of a built-in kind is called back by the core (it might override anything);
+    one that keeps the kind's ``apply`` computes the kind's J#·t on the core, with no recursion, and
+    the reference treats it as the kind."""
+
+    class Mine(MinimumNorm):
+        name = "mine"
+
+    arm = clik_pin.load_robot("elbow3r")
+    assert clik_pin.inverse.is_external_inverse(Mine()) and not clik_pin.inverse.is_external_inverse(MinimumNorm())
+    rng = np.random.default_rng(SEED)
+    jacobian, t = rng.normal(size=(2, 3)), rng.normal(size=2)
+    np.testing.assert_array_equal(Mine().apply(jacobian, t), MinimumNorm().apply(jacobian, t))
+    np.testing.assert_allclose(plain.apply(Mine(), jacobian, t), np.linalg.pinv(jacobian) @ t, rtol=0, atol=EXACT)
+    q0 = np.array([0.0, 0.3, 1.2])
+    start = clik_pin.backend.task_kinematics(make_task("position", arm.model, "ee"), q0)[0]
+    path = geodesic(start, start + np.array([0.02, 0.0, -0.02]), 10, 0.1)
+    mine = clik_pin.run(arm, "ee", path, q0, task="position", inverse=Mine(), limits=False, warn=False)
+    kind = clik_pin.run(arm, "ee", path, q0, task="position", limits=False, warn=False)
+    np.testing.assert_allclose(mine.q, kind.q, rtol=0, atol=1e-13)

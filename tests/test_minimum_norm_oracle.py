@@ -30,7 +30,8 @@ from test_core_properties import serial_arm
 
 from clik_pin import backend
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
-from clik_pin.inverse import REFINE_BELOW, SINGULARITY_THRESHOLD, MinimumNorm, singularity_measure
+from clik_pin.inverse import SINGULARITY_THRESHOLD, MinimumNorm, core_law_inverse
+from clik_pin.reference.inverse import REFINE_BELOW, minimum_norm, singularity_measure
 from clik_pin.tasks import make_task
 
 EPS = float(np.finfo(float).eps)
@@ -51,14 +52,15 @@ Inverse = Callable[[np.ndarray, np.ndarray], np.ndarray]
 def core_probe(columns: int, threshold: float = SINGULARITY_THRESHOLD):
     """The core's minimum-norm J#·t for J of ``columns`` columns: its ``_core.Inverse``, on an arm of as many joints."""
     model = serial_arm(["RX"] * columns, [0.2] * columns)
-    inverse = backend.core_law_inverse(MinimumNorm(threshold))
+    inverse = core_law_inverse(MinimumNorm(threshold))
     core_model, q = backend.core_model(model), pin.neutral(model)
     return lambda jacobian, task_vector: np.asarray(inverse.apply(core_model, jacobian, task_vector, q))
 
 
 def inverses(columns: int, threshold: float = SINGULARITY_THRESHOLD) -> dict[str, Inverse]:
     """The core's and the reference's minimum-norm J#·t with ``threshold``."""
-    return {"core": core_probe(columns, threshold), "reference": MinimumNorm(threshold).apply}
+    return {"core": core_probe(columns, threshold),
+            "reference": lambda jacobian, task_vector: minimum_norm(jacobian, task_vector, threshold)}
 
 
 def core_measure(jacobian: np.ndarray) -> float:
@@ -264,5 +266,8 @@ def test_a_diagonal_jacobian_is_inverted_exactly(engine: str) -> None:
     np.testing.assert_array_equal(inverses(2)[engine](jacobian, np.array([1.0, 1.0])), [0.5, 0.25])
 
 
-def test_the_reference_takes_a_list_task_vector() -> None:
-    np.testing.assert_array_equal(MinimumNorm().apply(np.array([[2.0, 0.0], [0.0, 4.0]]), [1.0, 1.0]), [0.5, 0.25])
+@pytest.mark.parametrize("engine", ["core", "reference"])
+def test_minimum_norm_takes_a_list_task_vector(engine: str) -> None:
+    """``MinimumNorm().apply`` (the core's) and the reference both read t as a list."""
+    apply = MinimumNorm().apply if engine == "core" else lambda jacobian, t: minimum_norm(jacobian, t, 1e-10)
+    np.testing.assert_array_equal(apply(np.array([[2.0, 0.0], [0.0, 4.0]]), [1.0, 1.0]), [0.5, 0.25])

@@ -18,6 +18,7 @@ from core_probe import CoreProbe
 from test_core_components import REFERENCE_TOL, configurations, tangent_fd
 
 import clik_pin
+from clik_pin.reference import inverse as plain
 from clik_pin import defaults
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.inverse import DampedLeastSquares, MinimumNorm, SingularityRobust, StackInverse
@@ -88,7 +89,7 @@ def test_one_weighted_level_is_the_weighted_least_squares_step(elbow):
             expected = np.linalg.solve(jacobian.T @ w @ jacobian, jacobian.T @ w @ t)
             core = probe.inverse_apply(jacobian, t, q)
             np.testing.assert_allclose(core, expected, rtol=0, atol=1e-9)
-            np.testing.assert_allclose(core, law.inverse.apply(jacobian, t), rtol=0, atol=REFERENCE_TOL)
+            np.testing.assert_allclose(core, plain.apply(law.inverse, jacobian, t), rtol=0, atol=REFERENCE_TOL)
             steps.setdefault(weight, []).append(core)
     assert np.abs(np.array(steps[9.0]) - np.array(steps[1.0])).max() > 1e-3  # the weight moves the step
 
@@ -113,7 +114,7 @@ def test_priorities_keep_the_higher_level_whatever_the_lower_asks(panda):
         for t_low in (np.array([0.3, 0.1, -0.2]), np.array([-2.0, 1.5, 0.7])):
             t = np.concatenate([t_high, t_low])
             core = probe.inverse_apply(jacobian, t, q)
-            np.testing.assert_allclose(core, law.inverse.apply(jacobian, t), rtol=1e-10, atol=REFERENCE_TOL)
+            np.testing.assert_allclose(core, plain.apply(law.inverse, jacobian, t), rtol=1e-10, atol=REFERENCE_TOL)
             np.testing.assert_allclose(jacobian[high] @ core, t_high, rtol=0, atol=1e-12)
         # 7 joints, 6 rows: where the null space of the hand's position reaches the orientation well
         # (σ_min(J_low·P_high) ≥ ε, the singularity-robust threshold: no damping), it is tracked exactly
@@ -135,7 +136,7 @@ def test_a_conflicting_lower_level_is_damped_not_forced(elbow):
         t = np.array([0.1, -0.1, 0.05, 5.0, 5.0, 5.0])
         core = probe.inverse_apply(jacobian, t, q)
         np.testing.assert_allclose(jacobian[:3] @ core, t[:3], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(core, law.inverse.apply(jacobian, t), rtol=0, atol=1e-10)
+        np.testing.assert_allclose(core, plain.apply(law.inverse, jacobian, t), rtol=0, atol=1e-10)
 
 
 def test_newton_stack_derivative_eq_26_against_finite_differences(panda):
@@ -480,11 +481,12 @@ def test_a_prioritized_stack_under_tight_limits_scales_its_lowest_level_first(pa
     for q in configurations(panda, stack, count=3):
         _, jacobian = probe.task_kinematics(q)
         t = np.array([0.05, -0.04, 0.03, 1.5, -1.2, 0.9])  # a small hand motion, a large turn
-        free = law.inverse.apply(jacobian, t)
+        free = plain.apply(law.inverse, jacobian, t)
         for fraction in (0.3, 0.15, 0.08):
             upper = np.full(panda.nv, fraction * np.abs(free).max())
             lower = -upper
-            reference = saturate(jacobian, t, lower, upper, law.inverse.apply, level_sizes=stack.level_sizes())
+            reference = saturate(jacobian, t, lower, upper, lambda j, v: plain.apply(law.inverse, j, v),
+                                 level_sizes=stack.level_sizes())
             velocity, held, scale, critical = probe.saturate(jacobian, t, lower, upper)
             np.testing.assert_allclose(velocity, reference.velocity, rtol=1e-10, atol=1e-11)
             assert scale == pytest.approx(reference.scale, abs=1e-12)

@@ -48,6 +48,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
+import clik_pin.reference.inverse as plain_inverse
 from clik_pin.compiled import BadInput
 from clik_pin.controller import ClikController
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
@@ -313,7 +314,7 @@ def run_bound(result: Result, law: ClikLaw) -> Any:
         nu = max(nu, max(inf_norm(derivative) for derivative in derivatives))  # eq. (16)
         kinematics = law.evaluate(q)
         try:
-            pseudo_inverse = inverse.matrix(kinematics.jacobian)
+            pseudo_inverse = plain_inverse.matrix(inverse, kinematics.jacobian)
         except SingularJacobian:
             eta = math.inf
             continue

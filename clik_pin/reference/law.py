@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+import clik_pin.reference.inverse as plain_inverse
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.inverse import GeneralizedInverse, MinimumNorm, StackInverse
 from clik_pin.law_spec import NO_EXACT_DERIVATIVE, LawSpec
@@ -101,7 +102,8 @@ class ClikLaw:
             SingularJacobian: If J(θ) is singular; the error names step ``k``.
         """
         try:
-            return self.inverse.apply_at(kinematics.jacobian, self.task_vector(kinematics, k), kinematics.q)
+            task_vector = self.task_vector(kinematics, k)
+            return plain_inverse.apply_at(self.inverse, kinematics.jacobian, task_vector, kinematics.q)
         except SingularJacobian as error:
             raise SingularJacobian(k, error.measure) from None
 
@@ -198,7 +200,7 @@ class ClikLaw:
                 self.alpha * self.exact_error_jacobian(kinematics, k),
             )
         try:
-            projector = np.eye(nv) if square else self.inverse.matrix(jacobian) @ jacobian
+            projector = np.eye(nv) if square else plain_inverse.matrix(self.inverse, jacobian) @ jacobian
         except SingularJacobian as error:
             raise SingularJacobian(k, error.measure) from None
         if not exact:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+import clik_pin.reference.inverse as plain_inverse
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.integrators import StepRecord
 from clik_pin.inverse import StackInverse, priority_level_sizes
@@ -97,7 +98,8 @@ class SaturatedLaw:
             task_vector = self.law.task_vector(kinematics, k)
             try:
                 result = saturate(
-                    kinematics.jacobian, task_vector, self.lower, self.upper, inverse.apply, velocity=unconstrained,
+                    kinematics.jacobian, task_vector, self.lower, self.upper,
+                    lambda jacobian, t: plain_inverse.apply(inverse, jacobian, t), velocity=unconstrained,
                     level_sizes=priority_level_sizes(inverse),
                 )
             except SingularJacobian as error:
@@ -159,7 +161,7 @@ class SaturatedLaw:
             )
             return derivative
         reduced = jacobian[:, free]
-        pinv = self.law.inverse.matrix(reduced)  # (nf, m)
+        pinv = plain_inverse.matrix(self.law.inverse, reduced)  # (nf, m)
         if not exact:
             derivative[free] = -result.scale * self.law.alpha * (pinv @ jacobian)
             return derivative
@@ -199,7 +201,7 @@ class SaturatedLaw:
         row_scales = _row_scales(result, inverse.level_sizes)
         reduced = jacobian[:, free]
         if not exact:
-            return -self.law.alpha * (inverse.matrix(reduced) @ (row_scales[:, None] * jacobian))
+            return -self.law.alpha * (plain_inverse.matrix(inverse, reduced) @ (row_scales[:, None] * jacobian))
         error_jacobian = self.law.exact_error_jacobian(kinematics, k)
         d_jacobian = self.law.jacobian_derivatives(kinematics) if jacobian_derivatives is None else jacobian_derivatives
         held_velocity = np.where(result.saturated, np.asarray(dtheta, dtype=float), 0.0)

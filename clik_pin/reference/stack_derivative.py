@@ -35,7 +35,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.inverse import PROJECTOR_RANK_TOLERANCE, StackInverse
+from clik_pin.inverse import StackInverse
+from clik_pin.reference.inverse import PROJECTOR_RANK_TOLERANCE, singularity_robust_damping
 
 
 def prioritized_velocity_jacobian(
@@ -116,7 +117,7 @@ def _damping(
     lower = inverse.lower
     size, n = d_block.shape[1:]
     smallest = float(sigma[-1]) if size <= n else 0.0
-    lam = lower.damping(smallest)
+    lam = singularity_robust_damping(smallest, lower.threshold, lower.max_damping)
     if lam == 0.0 and (size > n or smallest == 0.0):
         raise InvalidArgument(
             "Newton's derivative of a rank-deficient priority level needs its damping (level_max_damping > 0)"

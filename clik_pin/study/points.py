@@ -641,8 +641,9 @@ def check_points(points: list[StudyPoint] | tuple[StudyPoint, ...]) -> None:
 
 def _check_inverse(built: Built, inverse: Any) -> None:
     """Apply ``inverse`` once at θ[0] on the core, as the first step will: usage errors now, a singular start later."""
-    from clik_pin.backend import core_law_inverse, core_model
+    from clik_pin.backend import core_model
     from clik_pin.exceptions import SingularJacobian
+    from clik_pin.inverse import core_law_inverse
 
     jacobian = task_kinematics(built.task, built.q0)[1]
     try:

@@ -520,8 +520,13 @@ NB_MODULE(_core, m) {
   // The built-in kinds of generalized inverse J# of eq. (9) (inverse.hpp), each Δθ = J#·t by
   // apply(J, t); clik_pin.backend builds one from clik_pin.inverse's plain classes of the same name.
   nb::class_<GeneralizedInverse>(m, "GeneralizedInverse", "A built-in generalized inverse J# of eq. (9).")
-      .def("apply", &GeneralizedInverse::apply, "jacobian"_a, "task_vector"_a,
-           "Δθ = J#·t, (nv,), for J (dim, nv) and t (dim,).");
+      .def(
+          "apply",
+          [](const GeneralizedInverse& inverse, const Matrix& jacobian, const Vector& task_vector) {
+            if (jacobian.rows() != task_vector.size()) throw InvalidArgument("apply needs J (m, n) and t (m,)");
+            return inverse.apply(jacobian, task_vector);
+          },
+          "jacobian"_a, "task_vector"_a, "Δθ = J#·t, (nv,), for J (dim, nv) and t (dim,).");
   nb::class_<MinimumNorm, GeneralizedInverse>(m, "MinimumNorm",
                                               "Jᵀ(JJᵀ)⁻¹t (J⁻¹t when square); singular below `threshold` of "
                                               "the Hadamard ratio of J·Jᵀ.")
@@ -593,11 +598,27 @@ NB_MODULE(_core, m) {
              const Vector& q) {
             if (jacobian.rows() != task_vector.size() || jacobian.cols() != model.nv() || q.size() != model.nq())
               throw InvalidArgument("apply needs J (m, nv), t (m,) and q (nq,) of the model");
+            if (!self.inverse.covers_rows(jacobian.rows()))
+              throw InvalidArgument("a stack's row weights and levels must cover the " +
+                                    std::to_string(jacobian.rows()) + " rows of J");
             if (self.inverse.objective) self.inverse.objective->check(*model.model);
             return self.inverse.apply_at(*model.model, jacobian, task_vector, q);
           },
           "model"_a, "jacobian"_a, "task_vector"_a, "q"_a,
-          "Δθ = J#·t at q, (nv,), with task priority's (I − J#J)·z(θ), eq. (9).");
+          "Δθ = J#·t at q, (nv,), with task priority's (I − J#J)·z(θ), eq. (9).")
+      .def(
+          "apply",
+          [](const BoundInverse& self, const Matrix& jacobian, const Vector& task_vector) {
+            if (jacobian.rows() != task_vector.size()) throw InvalidArgument("apply needs J (m, n) and t (m,)");
+            if (!self.inverse.covers_rows(jacobian.rows()))
+              throw InvalidArgument("a stack's row weights and levels must cover the " +
+                                    std::to_string(jacobian.rows()) + " rows of J");
+            if (self.inverse.objective)
+              throw InvalidArgument("task priority's objective needs the configuration: apply(model, J, t, q)");
+            return self.inverse.apply(jacobian, task_vector);
+          },
+          "jacobian"_a, "task_vector"_a,
+          "Δθ = J#·t, (n,), with a stack's row weights and priority levels (no objective), eq. (9).");
 
   // A task as the law sees it (tasks.hpp's Task): one kind masked to some of its rows, a user's
   // task, or a stack of such tasks, for the models of tangent dimension nv; what a solver is

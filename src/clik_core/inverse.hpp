@@ -1,4 +1,5 @@
-// Generalized inverses Δθ = J#·t of eq. (9), applied without forming J# (clik_pin/inverse.py).
+// Generalized inverses Δθ = J#·t of eq. (9), applied without forming J# (the reference is
+// clik_pin/reference/inverse.py; the kinds' parameters are clik_pin/inverse.py).
 #pragma once
 
 #include "clik_core/common.hpp"
@@ -13,17 +14,17 @@
 namespace clik {
 
 // Below this Hadamard ratio J counts as singular; below REFINE_BELOW the ratio is recomputed from
-// a QR factorization (J·Jᵀ squares κ(J)), as in clik_pin.inverse.
+// a QR factorization (J·Jᵀ squares κ(J)), as in clik_pin.reference.inverse.
 constexpr double SINGULARITY_THRESHOLD = 1e-10;
 constexpr double REFINE_BELOW = 1e-4;
 // A stack's J has more rows than one task's 6, and its Hadamard ratio falls with the row count
 // even where J is well conditioned; there the LU of J·Jᵀ is refined only when its reciprocal
-// condition number falls below REFINE_RCOND (clik_pin.inverse.REFINE_RCOND, MAX_TASK_ROWS).
+// condition number falls below REFINE_RCOND (clik_pin.reference.inverse.REFINE_RCOND, MAX_TASK_ROWS).
 constexpr int MAX_TASK_ROWS = 6;
 constexpr double REFINE_RCOND = 1e-8;
 constexpr double EPS = std::numeric_limits<double>::epsilon();
 // A level's singular values below this fraction of its largest leave the null space to the levels
-// below (clik_pin.inverse.PROJECTOR_RANK_TOLERANCE).
+// below (clik_pin.reference.inverse.PROJECTOR_RANK_TOLERANCE).
 constexpr double PROJECTOR_RANK_TOLERANCE = 1e-10;
 
 using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 3>;  // on the stack
@@ -179,6 +180,12 @@ struct Inverse {
   double level_threshold = 0.05, level_damping = 0.05;
 
   bool prioritized() const { return level_sizes.size() > 1; }
+  // Whether the row weights and priority levels, where it has them, are for `rows` rows.
+  bool covers_rows(Eigen::Index rows) const {
+    Eigen::Index level_rows = 0;
+    for (Eigen::Index size : level_sizes) level_rows += size;
+    return (row_scale.size() == 0 || row_scale.size() == rows) && (level_rows == 0 || level_rows == rows);
+  }
   // The minimum-norm primary inverse without an objective, which an exact law derivative (eq. 26) needs.
   bool is_minimum_norm() const { return objective == nullptr && dynamic_cast<const MinimumNorm*>(primary.get()); }
 

@@ -10,18 +10,11 @@ namespace clik {
 
 namespace {
 
-// Whether a stack's row weights and priority levels, where the inverse has them, are for `rows` rows.
-bool covers_rows(const Inverse& inverse, Eigen::Index rows) {
-  Eigen::Index level_rows = 0;
-  for (Eigen::Index size : inverse.level_sizes) level_rows += size;
-  return (inverse.row_scale.size() == 0 || inverse.row_scale.size() == rows) && (level_rows == 0 || level_rows == rows);
-}
-
 // The configuration's inverse, checked against the task's rows and the model once.
 Inverse checked_inverse(const SolverConfig& config, const Model& model, Eigen::Index task_dim) {
   if (!config.inverse) throw InvalidArgument("core configuration lacks its inverse");
   const Inverse& inverse = *config.inverse;
-  if (!covers_rows(inverse, task_dim))
+  if (!inverse.covers_rows(task_dim))
     throw InvalidArgument("a stack's row weights and levels must cover its " + std::to_string(task_dim) + " rows");
   if (inverse.objective) inverse.objective->check(model);
   return inverse;
@@ -333,7 +326,7 @@ void check_box(const Vector& lower, const Vector& upper, Eigen::Index nv) {
 std::tuple<Vector, ByteVector, double, int> sns_saturation(const Matrix& jacobian, const Vector& task_vector,
                                                            const Vector& lower, const Vector& upper,
                                                            const Inverse& inverse) {
-  if (task_vector.size() != jacobian.rows() || !covers_rows(inverse, jacobian.rows()))
+  if (task_vector.size() != jacobian.rows() || !inverse.covers_rows(jacobian.rows()))
     throw BadInput("J (m, nv) and t (m,) must match each other and the inverse's rows");
   check_box(lower, upper, jacobian.cols());
   const Saturation result = saturate(jacobian, task_vector, lower, upper, inverse, inverse.apply(jacobian, task_vector));
