@@ -30,16 +30,14 @@ readable reference the tests hold the core against (:mod:`clik_pin.reference`).
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import pinocchio as pin
 from numpy.typing import NDArray
 
-from clik_pin.compiled import core
+from clik_pin.compiled import core, core_model
 from clik_pin.core_task import core_task, gives_derivatives
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.integrators import FixedPoint, IterationRule, Newton, PinocchioSpace, QuasiNewton, get_method
@@ -132,36 +130,6 @@ def _stack_primary(inverse: GeneralizedInverse) -> GeneralizedInverse:
 
 
 # ----------------------------------------------------------------------------------- conversion
-
-#: The core's models by ``id`` of the ``pin.Model``, each with a copy to detect later changes.
-_models: OrderedDict[int, tuple[pin.Model, Any]] = OrderedDict()
-_MODEL_CACHE = 8
-
-
-def core_model(model: pin.Model) -> Any:
-    """The core's model of ``model``: the ``pin.Model`` itself, or a copy where it cannot be read in place.
-
-    The core reads the C++ model inside the ``pin.Model`` object (``_core.Model.borrow``), so its
-    solvers see the model as it is at each step, as Pinocchio's functions do (``.borrowed`` is
-    true). Where that is not possible (a pin whose bindings the core cannot read), the model is
-    handed over as ``model.saveToString()``, cached: a model seen before and equal to it
-    (``pin.Model.__eq__``) reuses its copy, so a changed model, or a new one at a reused address,
-    is handed over again.
-    """
-    assert core is not None
-    borrowed = core.Model.borrow(model)
-    if borrowed is not None:
-        return borrowed
-    cached = _models.get(id(model))
-    if cached is not None and cached[0] == model:
-        _models.move_to_end(id(model))
-        return cached[1]
-    handed_over = core.Model(model.saveToString())
-    _models[id(model)] = (pin.Model(model), handed_over)
-    while len(_models) > _MODEL_CACHE:
-        _models.popitem(last=False)
-    return handed_over
-
 
 def core_config(
     law: LawSpec,

@@ -26,7 +26,8 @@ class CoreBound:
 
     The C++ base is constructed in ``__new__``, before any ``__init__``, so that a subclass works
     whether or not its ``__init__`` calls its parent's. Pickling and copying keep the Python
-    attributes (``__getstate__``) and build a new C++ part (with no workspace yet).
+    attributes (``__getstate__``, but not those named ``_cached_…``: the core's objects a task keeps) and
+    build a new C++ part (with no workspace yet).
     ``@abstractmethod`` is kept as :class:`abc.ABC` would (a nanobind type cannot also be an
     ``ABCMeta``): a class that leaves one unimplemented cannot be instantiated.
     """
@@ -51,7 +52,7 @@ class CoreBound:
         return self
 
     def __getstate__(self) -> dict[str, Any]:
-        return dict(vars(self))
+        return {name: value for name, value in vars(self).items() if not name.startswith("_cached_")}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         vars(self).update(state)

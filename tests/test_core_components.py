@@ -24,6 +24,7 @@ from test_core_properties import JOINTS, serial_arm
 import clik_pin
 import clik_pin.inverse
 from clik_pin.reference import inverse as plain
+from clik_pin.reference import tasks as plain_tasks
 from clik_pin import backend, tasks
 from clik_pin.integrators import FixedPoint, IterationRule, Newton, PinocchioSpace, QuasiNewton, get_method
 from clik_pin.integrators.newton import newton_budget
@@ -78,7 +79,7 @@ def configurations(model: pin.Model, task=None, count: int = 3) -> list[np.ndarr
         q = pin.integrate(model, middle, rng.uniform(-1.2, 1.2, model.nv))
         q[bounded] = np.clip(q[bounded], lower[bounded], upper[bounded])
         if task is not None:
-            values = np.linalg.svd(task.kinematics(data, q)[1], compute_uv=False)
+            values = np.linalg.svd(plain_tasks.kinematics(task, data, q)[1], compute_uv=False)
             if values[-1] < 0.05 * values[0]:
                 continue
         out.append(q)
@@ -113,7 +114,7 @@ def test_task_value_jacobian_error_and_integrate(robot, kind):
     data = model.createData()
     for q in configurations(model, task):
         x_core, jacobian_core = probe.task_kinematics(q)
-        x_ref, jacobian_ref = task.kinematics(data, q)
+        x_ref, jacobian_ref = plain_tasks.kinematics(task, data, q)
         np.testing.assert_allclose(x_core, x_ref, rtol=0, atol=REFERENCE_TOL)
         np.testing.assert_allclose(jacobian_core, jacobian_ref, rtol=0, atol=REFERENCE_TOL)
         # J against finite differences of the task value, read through ⊖ in the task's own tangent
@@ -123,9 +124,9 @@ def test_task_value_jacobian_error_and_integrate(robot, kind):
         # ⊖ undoes ⊕, and both agree with the reference
         v = np.linspace(-0.2, 0.3, task.dim)
         moved = probe.task_integrate(x_core, v)
-        np.testing.assert_allclose(moved, task.integrate(x_ref, v), rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(moved, plain_tasks.integrate(task, x_ref, v), rtol=0, atol=REFERENCE_TOL)
         np.testing.assert_allclose(probe.task_error(moved, x_core), v, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(probe.task_error(moved, x_core), task.error(moved, x_ref), rtol=0,
+        np.testing.assert_allclose(probe.task_error(moved, x_core), plain_tasks.error(task, moved, x_ref), rtol=0,
                                    atol=REFERENCE_TOL)
 
 
@@ -162,18 +163,18 @@ def test_each_bound_task_kind_against_the_reference_and_finite_differences(robot
     data = model.createData()
     for q in configurations(model, task):
         x, jacobian = bound.kinematics(core_model, q)
-        x_ref, jacobian_ref = task.kinematics(data, q)
+        x_ref, jacobian_ref = plain_tasks.kinematics(task, data, q)
         np.testing.assert_allclose(x, x_ref, rtol=0, atol=REFERENCE_TOL)
         np.testing.assert_allclose(jacobian, jacobian_ref, rtol=0, atol=REFERENCE_TOL)
         fd = tangent_fd(model, lambda qq, x0=x: bound.error(bound.kinematics(core_model, qq)[0], x0), q)
         np.testing.assert_allclose(jacobian, fd, rtol=0, atol=FD_TOL)
         v = np.linspace(-0.2, 0.3, task.dim)
         x_d = bound.integrate(x, v)
-        np.testing.assert_allclose(x_d, task.integrate(x_ref, v), rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(x_d, plain_tasks.integrate(task, x_ref, v), rtol=0, atol=REFERENCE_TOL)
         np.testing.assert_allclose(bound.error(x_d, x), v, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(bound.error(x_d, x), task.error(x_d, x_ref), rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(bound.error(x_d, x), plain_tasks.error(task, x_d, x_ref), rtol=0, atol=REFERENCE_TOL)
         error_jacobian = bound.error_jacobian(core_model, q, x_d)
-        np.testing.assert_allclose(error_jacobian, task.error_jacobian(x_d, x, jacobian), rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(error_jacobian, plain_tasks.error_jacobian(task, x_d, x, jacobian), rtol=0, atol=REFERENCE_TOL)
         fd = tangent_fd(model, lambda qq, x_d=x_d: bound.error(x_d, bound.kinematics(core_model, qq)[0]), q)
         np.testing.assert_allclose(error_jacobian, fd, rtol=0, atol=FD_TOL)
         if not task.has_derivatives:
@@ -181,7 +182,7 @@ def test_each_bound_task_kind_against_the_reference_and_finite_differences(robot
                 bound.jacobian_derivatives(core_model, q)
             continue
         derivatives = np.array(bound.jacobian_derivatives(core_model, q))  # [i] = ∂J/∂θ_i, (nv, dim, nv)
-        np.testing.assert_allclose(derivatives, task.jacobian_derivatives(data, q), rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(derivatives, plain_tasks.jacobian_derivatives(task, data, q), rtol=0, atol=REFERENCE_TOL)
         fd = tangent_fd(model, lambda qq: bound.kinematics(core_model, qq)[1], q)
         np.testing.assert_allclose(derivatives, np.moveaxis(fd, -1, 0), rtol=0, atol=FD_TOL)
     with pytest.raises(clik_pin.InvalidArgument, match=rf"q must have shape \({model.nq},\)"):
@@ -192,6 +193,47 @@ def test_each_bound_task_kind_against_the_reference_and_finite_differences(robot
         with pytest.raises(clik_pin.InvalidArgument, match=rf"frame id {model.nframes} is not in the model"):
             backend.core.Task(type(kind_object)(*([model.nframes] * (2 if kind.startswith("relative-") else 1))), [],
                               model.nv).kinematics(core_model, pin.neutral(model))
+
+
+def test_a_kinds_own_methods_are_the_cores_and_follow_its_model():
+    """A built-in kind's ``kinematics``, ``error``, ``integrate``, ``error_jacobian`` and
+    ``jacobian_derivatives`` are the core's (equal to the reference to 1e-12), through a bound task
+    the task keeps: it follows a model that gains a frame, a task moved to another frame, and a
+    pickled copy (which keeps no core object)."""
+    import pickle
+
+    model = pin.Model(panda_model())
+    task = make_task("pose", model, "panda_hand")
+    data = model.createData()
+    q = configurations(model, task, count=1)[0]
+    x, jacobian = task.kinematics(data, q)
+
+    def assert_reference(task, q):
+        x, jacobian = task.kinematics(None, q)
+        x_ref, jacobian_ref = plain_tasks.kinematics(task, model.createData(), q)
+        np.testing.assert_allclose(x, x_ref, rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(jacobian, jacobian_ref, rtol=0, atol=REFERENCE_TOL)
+        v = np.linspace(-0.2, 0.3, task.dim)
+        x_d = task.integrate(x, v)
+        np.testing.assert_allclose(x_d, plain_tasks.integrate(task, x, v), rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(task.error(x_d, x), plain_tasks.error(task, x_d, x), rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(task.error_jacobian(x_d, x, jacobian),
+                                   plain_tasks.error_jacobian(task, x_d, x, jacobian), rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(task.jacobian_derivatives(None, q),
+                                   plain_tasks.jacobian_derivatives(task, model.createData(), q), rtol=0,
+                                   atol=REFERENCE_TOL)
+
+    assert_reference(task, q)
+    hand = model.frames[task.frame_id]
+    offset = pin.SE3(pin.rpy.rpyToMatrix(0.3, -0.2, 0.1), np.array([0.05, 0.0, 0.1]))
+    model.addFrame(pin.Frame("tool", hand.parentJoint, task.frame_id, hand.placement * offset, pin.OP_FRAME))
+    np.testing.assert_array_equal(task.kinematics(data, q)[1], jacobian)  # a new frame: the same hand
+    task.frame_id, task.frame = model.getFrameId("tool"), "tool"
+    assert not np.allclose(task.kinematics(data, q)[0], x)  # the task follows its new frame
+    assert_reference(task, q)
+    copied = pickle.loads(pickle.dumps(task))
+    assert "_cached_core_task" not in vars(copied)
+    np.testing.assert_array_equal(copied.kinematics(None, q)[0], task.kinematics(None, q)[0])
 
 
 def test_the_bound_task_masks_and_stacks_as_the_reference():
@@ -212,26 +254,26 @@ def test_the_bound_task_masks_and_stacks_as_the_reference():
                                                                               stacked)
         for q in configurations(model):
             x, jacobian = bound.kinematics(core_model, q)
-            x_ref, jacobian_ref = task.kinematics(data, q)
+            x_ref, jacobian_ref = plain_tasks.kinematics(task, data, q)
             np.testing.assert_allclose(x, x_ref, rtol=0, atol=REFERENCE_TOL)
             np.testing.assert_allclose(jacobian, jacobian_ref, rtol=0, atol=REFERENCE_TOL)
             fd = tangent_fd(model, lambda qq, x0=x, b=bound: b.error(b.kinematics(core_model, qq)[0], x0), q)
             np.testing.assert_allclose(jacobian, fd, rtol=0, atol=FD_TOL)
             v = np.linspace(-0.2, 0.3, task.dim)
             x_d = bound.integrate(x, v)
-            np.testing.assert_allclose(x_d, task.integrate(x_ref, v), rtol=0, atol=REFERENCE_TOL)
-            np.testing.assert_allclose(bound.error(x_d, x), task.error(x_d, x_ref), rtol=0, atol=REFERENCE_TOL)
+            np.testing.assert_allclose(x_d, plain_tasks.integrate(task, x_ref, v), rtol=0, atol=REFERENCE_TOL)
+            np.testing.assert_allclose(bound.error(x_d, x), plain_tasks.error(task, x_d, x_ref), rtol=0, atol=REFERENCE_TOL)
             if task is masked:  # a mask on a Lie group keeps no exact E (Newton refuses it, as the reference)
                 with pytest.raises(clik_pin.InvalidArgument, match="masked task needs the full inner Jacobian"):
                     bound.error_jacobian(core_model, q, x_d)
             else:
                 error_jacobian = bound.error_jacobian(core_model, q, x_d)
-                np.testing.assert_allclose(error_jacobian, task.error_jacobian(x_d, x_ref, jacobian_ref), rtol=0,
+                np.testing.assert_allclose(error_jacobian, plain_tasks.error_jacobian(task, x_d, x_ref, jacobian_ref), rtol=0,
                                            atol=REFERENCE_TOL)
                 fd = tangent_fd(model, lambda qq, x_d=x_d, b=bound: b.error(x_d, b.kinematics(core_model, qq)[0]), q)
                 np.testing.assert_allclose(error_jacobian, fd, rtol=0, atol=FD_TOL)
             np.testing.assert_allclose(np.array(bound.jacobian_derivatives(core_model, q)),
-                                       task.jacobian_derivatives(data, q), rtol=0, atol=REFERENCE_TOL)
+                                       plain_tasks.jacobian_derivatives(task, data, q), rtol=0, atol=REFERENCE_TOL)
     elbow = clik_pin.load_robot("elbow3r").model
     with pytest.raises(clik_pin.InvalidArgument, match=r"built for a model with nv = 9, not 3"):
         backend.core_task(masked).kinematics(backend.core_model(elbow), pin.neutral(elbow))
@@ -367,11 +409,11 @@ def test_task_error_jacobian_and_jacobian_derivatives(robot, kind):
         x, jacobian = probe.task_kinematics(q)
         x_d = probe.task_integrate(x, np.linspace(0.1, -0.15, task.dim))  # a target off the current value
         error_jacobian = probe.task_error_jacobian(q, x_d)
-        np.testing.assert_allclose(error_jacobian, task.error_jacobian(x_d, x, jacobian), rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(error_jacobian, plain_tasks.error_jacobian(task, x_d, x, jacobian), rtol=0, atol=REFERENCE_TOL)
         fd = tangent_fd(model, lambda qq, x_d=x_d: probe.task_error(x_d, probe.task_kinematics(qq)[0]), q)
         np.testing.assert_allclose(error_jacobian, fd, rtol=0, atol=FD_TOL)
         derivatives = np.array(probe.task_jacobian_derivatives(q))  # [i] = ∂J/∂θ_i, (nv, dim, nv)
-        np.testing.assert_allclose(derivatives, task.jacobian_derivatives(data, q), rtol=0, atol=REFERENCE_TOL)
+        np.testing.assert_allclose(derivatives, plain_tasks.jacobian_derivatives(task, data, q), rtol=0, atol=REFERENCE_TOL)
         fd = tangent_fd(model, lambda qq: probe.task_kinematics(qq)[1], q)  # (dim, nv, nv), [..., i]
         np.testing.assert_allclose(derivatives, np.moveaxis(fd, -1, 0), rtol=0, atol=FD_TOL)
 
@@ -483,7 +525,7 @@ def test_random_arms_task_and_law_derivatives(kinds, data, kind):
     x, jacobian = probe.task_kinematics(q)
     if np.linalg.svd(jacobian, compute_uv=False)[-1] < 1e-2:
         return  # near a singularity finite differences of J# say little
-    np.testing.assert_allclose(jacobian, task.kinematics(model.createData(), q)[1], rtol=0, atol=REFERENCE_TOL)
+    np.testing.assert_allclose(jacobian, plain_tasks.kinematics(task, model.createData(), q)[1], rtol=0, atol=REFERENCE_TOL)
     fd = tangent_fd(model, lambda qq: probe.task_error(probe.task_kinematics(qq)[0], x), q)
     np.testing.assert_allclose(jacobian, fd, rtol=0, atol=FD_TOL)
     x_d = probe.task_integrate(x, np.full(task.dim, 0.02))

@@ -620,7 +620,7 @@ def test_nothing_at_run_time_calls_a_built_in_tasks_plain_numerics(panda, monkey
     """
     from clik_pin import paths, tasks
     from clik_pin.poses import placements_of
-    from clik_pin.tasks import pose as pose_module
+    from clik_pin.reference import tasks as plain_tasks
 
     def refuse(*args, **kwargs):
         raise AssertionError("a plain task's numerics were called at run time")
@@ -630,8 +630,8 @@ def test_nothing_at_run_time_calls_a_built_in_tasks_plain_numerics(panda, monkey
         for name in tasks.NUMERICS:
             if name in vars(cls):
                 monkeypatch.setattr(cls, name, refuse)
-    monkeypatch.setattr(pose_module, "pose_difference", refuse)
-    monkeypatch.setattr(pose_module, "pose_integrate", refuse)
+    for name in ("kinematics", "error", "integrate", "error_jacobian", "jacobian_derivatives"):
+        monkeypatch.setattr(plain_tasks, name, refuse)  # the reference's, which nothing at run time calls
     start = pin.SE3(pin.rpy.rpyToMatrix(0.1, -0.2, 0.3), np.array([0.4, 0.1, 0.5]))
     goal = start * pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, 0.2), np.array([0.03, 0.0, -0.02]))
     assert clik_pin.run(panda, "panda_hand", goal, task="pose", warn=False).status in ("ok", "missed")

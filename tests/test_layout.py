@@ -1,7 +1,9 @@
-"""The layout of issue 11: the core imports no study, no paper and no matplotlib; imports stay light."""
+"""The layout of issues 11 and 19: the core imports no study, no paper and no matplotlib; imports stay light;
+no import circles; the paper's equations are computed by the compiled core and written out only in the reference."""
 
 from __future__ import annotations
 
+import ast
 import importlib
 import json
 import pkgutil
@@ -160,3 +162,59 @@ def test_no_import_circles_in_the_package() -> None:
                     seen.add(following)
                     stack.append((following, [*trail, following]))
     assert circles == []
+
+
+#: Calls that compute the paper's equations (f, J, e of eq. 8, J# of eq. 9, eq. 26's ∂J/∂θ_i): the
+#: core computes them, and the plain reference (clik_pin.reference) writes them out for the tests.
+#: Norms, a result's singular values and Pinocchio's ⊕/⊖ stay where results are judged and shown.
+EQUATION_CALLS = {
+    "np.linalg.solve", "np.linalg.pinv", "np.linalg.lstsq", "np.linalg.qr", "np.linalg.inv",
+    "pin.computeFrameJacobian", "pin.getFrameJacobian", "pin.computeJointJacobians", "pin.jacobianCenterOfMass",
+    "pin.computeJointKinematicHessians", "pin.getFrameKinematicHessian", "pin.getJointKinematicHessian",
+    "pin.log6", "pin.log3", "pin.exp6", "pin.exp3", "pin.Jlog6", "pin.Jlog3", "pin.dDifference",
+}
+
+
+def _calls_in(path: Path) -> set[str]:
+    """The dotted names ``a.b.c`` called in a module."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Call):
+            parts, target = [], node.func
+            while isinstance(target, ast.Attribute):
+                parts.append(target.attr)
+                target = target.value
+            if isinstance(target, ast.Name):
+                found.add(".".join([target.id, *reversed(parts)]))
+    return found
+
+
+def test_no_module_outside_the_core_and_the_reference_computes_the_papers_equations() -> None:
+    """Issue 19: the numerics are the compiled core's; their plain version is clik_pin.reference only."""
+    reference = CORE_PACKAGE / "reference"
+    assert _calls_in(reference / "tasks.py") & EQUATION_CALLS  # the check sees such calls
+    computing = {
+        str(path.relative_to(CORE_PACKAGE.parent)): sorted(_calls_in(path) & EQUATION_CALLS)
+        for path in CORE_PACKAGE.rglob("*.py") if reference not in path.parents
+    }
+    assert {path: calls for path, calls in computing.items() if calls} == {}
+
+
+def test_nothing_at_run_time_imports_the_reference() -> None:
+    """No module outside clik_pin.reference imports it (also inside functions), and a run, a
+    controller's step load none of it."""
+    importers = sorted(name for name, imported in _package_imports().items()
+                       if not name.startswith("clik_pin.reference")
+                       and any(i == "clik_pin.reference" or i.startswith("clik_pin.reference.") for i in imported))
+    assert importers == []
+    loaded = _modules_after(
+        "import numpy as np, clik_pin\n"
+        "arm = clik_pin.load_robot('elbow3r')\n"
+        "q0 = np.array([0.0, 0.3, 1.2])\n"
+        "for method, solver in (('ee', 'fixed-point'), ('it', 'newton'), ('ie', 'quasi-newton')):\n"
+        "    clik_pin.run(arm, 'ee', np.array([0.2, 0.1, 0.3]), q0, task='position', method=method, solver=solver,\n"
+        "                 warn=False)\n"
+        "controller = clik_pin.ClikController(arm, 'ee', task='position')\n"
+        "controller.step(q0, np.array([0.2, 0.1, 0.3]), np.zeros(3))\n"
+    )
+    assert [name for name in loaded if name.startswith("clik_pin.reference")] == []

@@ -18,7 +18,7 @@ from clik_pin.paths import (
     time_scaling,
 )
 from clik_pin.tasks import OrientationTask, PlanarPoseTask, PoseTask
-from clik_pin.tasks.pose import pose_difference, pose_to_se3, se3_to_pose
+from clik_pin.tasks.pose import pose_to_se3, se3_to_pose
 
 N = 400
 DT = 0.01  # [s]
@@ -26,6 +26,11 @@ DT = 0.01  # [s]
 #: paths below and T_s = 0.01 s this is below 2e-4 relative to the largest speed. A wrong
 #: velocity convention (e.g. world instead of body twist) is off by O(1).
 FD_TOL = 2e-4
+
+
+def pose_difference(x_d, x):
+    """x_d ⊖ x = log6(M⁻¹·M_d), shape (6,), of poses stored as (position, quaternion)."""
+    return np.array(pin.log6(pose_to_se3(x).actInv(pose_to_se3(x_d))).vector)
 
 
 def assert_consistent(path, difference=lambda a, b: a - b):

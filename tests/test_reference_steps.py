@@ -23,11 +23,7 @@ from clik_pin.reference.integrator import ImplicitProblem, solve, update_law
 
 PACKAGE = Path(__file__).resolve().parents[1] / "clik_pin"
 #: The modules of the plain reference (docs/core.md, "The plain reference").
-REFERENCE_MODULES = sorted(
-    [PACKAGE / "inverse.py", PACKAGE / "hessian.py",
-     *(PACKAGE / "reference").glob("*.py"),
-     *(PACKAGE / "tasks").glob("*.py")]
-)
+REFERENCE_MODULES = sorted((PACKAGE / "reference").glob("*.py"))
 
 
 def make_problem(law: LinearLaw, q_k: np.ndarray, weight: float, dt: float) -> ImplicitProblem:
@@ -87,24 +83,30 @@ def test_fixed_point_stops_on_non_finite_alteration(bad: list[float]) -> None:
     assert math.isnan(record.alteration) == bool(np.any(np.isnan(change)))
 
 
+@pytest.mark.parametrize("engine", ["core", "reference"])
 @pytest.mark.parametrize("robot_name, frame", [("elbow3r", "ee"), ("panda", "panda_hand")])
-def test_position_jacobian_derivatives_layout(robot_name: str, frame: str) -> None:
-    # [i] must be ∂J/∂θ_i: compare with central finite differences of the task Jacobian
+def test_position_jacobian_derivatives_layout(robot_name: str, frame: str, engine: str) -> None:
+    # [i] must be ∂J/∂θ_i: compare with central finite differences of the task Jacobian, on the
+    # task's own methods (the core's) and on the reference's
+    from clik_pin.reference import tasks as plain
     from clik_pin.robot import load_robot
     from clik_pin.tasks import make_task
 
     robot = load_robot(robot_name)
     task = make_task("position", robot.model, frame)
     data = robot.model.createData()
+    kinematics = task.kinematics if engine == "core" else lambda data, q: plain.kinematics(task, data, q)
+    derivatives_of = task.jacobian_derivatives if engine == "core" else \
+        lambda data, q: plain.jacobian_derivatives(task, data, q)
     q = pin.neutral(robot.model) + 0.3
-    derivatives = task.jacobian_derivatives(data, q)
+    derivatives = derivatives_of(data, q)
     assert derivatives.shape == (robot.model.nv, 3, robot.model.nv) and derivatives.flags.c_contiguous
     step = 1e-6
     for i in range(robot.model.nv):
         dq = np.zeros(robot.model.nv)
         dq[i] = step
-        plus = task.kinematics(data, pin.integrate(robot.model, q, dq))[1].copy()
-        minus = task.kinematics(data, pin.integrate(robot.model, q, -dq))[1].copy()
+        plus = kinematics(data, pin.integrate(robot.model, q, dq))[1].copy()
+        minus = kinematics(data, pin.integrate(robot.model, q, -dq))[1].copy()
         np.testing.assert_allclose(derivatives[i], (plus - minus) / (2 * step), atol=1e-7)
 
 

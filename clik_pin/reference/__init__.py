@@ -6,11 +6,11 @@ Inverse Kinematics Algorithm with Implicit Numerical Integration*): plain NumPy 
 expression per formula, no speed tricks, each function citing the equation it implements. Where
 each equation lives:
 
-- the task f(θ), J(θ) and the error x_d ⊖ f(θ) of eq. (8) — :mod:`clik_pin.tasks` (one module per
-  kind: ``position``, ``orientation``, ``pose``, ``planar``, ``masked``; stacks in ``stack``);
-  ∂J/∂θ_i of eq. (16) and eq. (26) — ``Task.jacobian_derivatives`` via :mod:`clik_pin.hessian`;
-- J# of eq. (9) — :mod:`clik_pin.inverse` (:class:`~clik_pin.inverse.MinimumNorm` with its
-  singularity measure, damped, singularity-robust, task priority, a stack's levels);
+- the task f(θ), J(θ), the error x_d ⊖ f(θ) of eq. (8), x ⊕ v and ∂e/∂θ of each kind, a mask and a
+  stack — :mod:`clik_pin.reference.tasks` (what each kind is: :mod:`clik_pin.tasks`); ∂J/∂θ_i of
+  eq. (16) and eq. (26) — its ``jacobian_derivatives``, via :mod:`clik_pin.reference.hessian`;
+- J# of eq. (9) — :mod:`clik_pin.reference.inverse` (minimum-norm with its singularity measure,
+  damped, singularity-robust, task priority, a stack's levels; the kinds: :mod:`clik_pin.inverse`);
 - the law t(θ, k) of eq. (8), Δθ = J#t of eq. (9) and its derivative, eqs. (23)-(26) —
   :mod:`clik_pin.reference.law`;
 - the methods' weights ϑ (eqs. 5, 35, 39, 43) — :mod:`clik_pin.integrators.methods`; the update
@@ -49,6 +49,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 import clik_pin.reference.inverse as plain_inverse
+import clik_pin.reference.tasks as plain_tasks
 from clik_pin.compiled import BadInput
 from clik_pin.controller import ClikController
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
@@ -164,7 +165,7 @@ def simulate(
     def record_state(k: int, q_k: npt.NDArray[np.float64]) -> str:
         nonlocal kinematics
         kinematics = law.evaluate(q_k)
-        errors[k] = law.task.error(path.x_d[k], kinematics.x)
+        errors[k] = plain_tasks.error(law.task, path.x_d[k], kinematics.x)
         qs[k], xs[k] = q_k, kinematics.x
         return rule.check(q_k, errors[k])
 
@@ -263,7 +264,8 @@ class _ReferenceEngine:
         if dx_next is None:
             dx_next = dx
         if x_next is None:
-            x_next = self.task.integrate(x, self.dt * dx) if self.reference.stepper.method.weight > 0.0 else x
+            moves = self.reference.stepper.method.weight > 0.0
+            x_next = plain_tasks.integrate(self.task, x, self.dt * dx) if moves else x
         self.reference.law.path = DesiredPath(x_d=np.stack([x, x_next]), dx_d=np.stack([dx, dx_next]), dt=self.dt)
         record = self.reference.step(q, 0)
         out[:] = record.q
@@ -310,7 +312,7 @@ def run_bound(result: Result, law: ClikLaw) -> Any:
     radius = np.full(steps, math.inf)
     norm = np.full(steps, math.inf)
     for k, q in enumerate(result.q):
-        derivatives = task.jacobian_derivatives(data, q)  # (nv, dim, nv), [i] = ∂J/∂θ_i
+        derivatives = plain_tasks.jacobian_derivatives(task, data, q)  # (nv, dim, nv), [i] = ∂J/∂θ_i
         nu = max(nu, max(inf_norm(derivative) for derivative in derivatives))  # eq. (16)
         kinematics = law.evaluate(q)
         try:

@@ -9,6 +9,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 import clik_pin.reference.inverse as plain_inverse
+import clik_pin.reference.tasks as plain_tasks
 from clik_pin.exceptions import InvalidArgument, SingularJacobian
 from clik_pin.inverse import GeneralizedInverse, MinimumNorm, StackInverse
 from clik_pin.law_spec import NO_EXACT_DERIVATIVE, LawSpec
@@ -87,12 +88,12 @@ class ClikLaw:
     def evaluate(self, q: NDArray[np.float64]) -> Kinematics:
         """One kinematics pass at ``q``: f(q) and J(q)."""
         self.evaluations += 1
-        x, jacobian = self.task.kinematics(self.data, q)
+        x, jacobian = plain_tasks.kinematics(self.task, self.data, q)
         return Kinematics(q=q, x=x, jacobian=jacobian)
 
     def task_vector(self, kinematics: Kinematics, k: int) -> NDArray[np.float64]:
         """t(θ, k) of eq. (8), shape (dim,)."""
-        error = self.task.error(self.path.x_d[k], kinematics.x)
+        error = plain_tasks.error(self.task, self.path.x_d[k], kinematics.x)
         return self.path.dx_d[k] + self.alpha * error
 
     def velocity(self, kinematics: Kinematics, k: int) -> NDArray[np.float64]:
@@ -120,7 +121,7 @@ class ClikLaw:
         """
         self.derivative_evaluations += 1
         try:
-            return self.task.jacobian_derivatives(self.data, kinematics.q)
+            return plain_tasks.jacobian_derivatives(self.task, self.data, kinematics.q)
         except NotImplementedError as error:
             raise InvalidArgument(f"{error}; {NO_EXACT_DERIVATIVE}") from None
 
@@ -141,7 +142,7 @@ class ClikLaw:
                 "use the quasi-newton solver or the minimum-norm inverse"
             )
         try:
-            return self.task.error_jacobian(self.path.x_d[k], kinematics.x, kinematics.jacobian)
+            return plain_tasks.error_jacobian(self.task, self.path.x_d[k], kinematics.x, kinematics.jacobian)
         except NotImplementedError as error:
             raise InvalidArgument(f"{error}; {NO_EXACT_DERIVATIVE}") from None
 

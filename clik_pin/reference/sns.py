@@ -1,15 +1,9 @@
 r"""Saturation in the null space (SNS), plainly: a velocity inside the step's box that follows the task.
 
-A step θ[k+1] = θ[k] ⊕ T_s·ψ (update law 11) keeps every bounded joint inside its limits and
-below its speed limit when each velocity the law hands to the update lies in the box
-
-.. math::
-    \dot θ_{min,i} = \max\big(-\dot θ_{max,i},\ (θ_{min,i} - θ_i[k]) / T_s\big), \qquad
-    \dot θ_{max,i} = \min\big(\dot θ_{max,i},\ (θ_{max,i} - θ_i[k]) / T_s\big),
-
-fixed for the whole step: ψ = (1−ϑ)Δθ[k] + ϑΔθ[k+1] is a convex combination of two velocities
-in the box, so it is in the box too, for every method, at every fixed-point iterate (eq. 15)
-and at every Newton iterate whose velocity the law evaluates.
+Each step keeps every bounded joint inside its limits and below its speed limit by handing the
+update law (11) only velocities inside a box fixed for the step, from θ[k]
+(:meth:`clik_pin.saturation.VelocityBounds.box`, whose module says why that box suffices for
+every method and iterate).
 
 :func:`saturate` finds such a velocity for the law's task vector t (eq. 8) by the SNS scheme of
 Flacco, De Luca and Khatib (*Control of redundant robots under hard joint constraints:
@@ -19,8 +13,7 @@ re-solve the task with the remaining joints, J_F#·(t − J_S·Δθ_S); when no 
 the task (fewer free joints than task dimensions, or a singular reduced Jacobian), scale the
 task, t → s·t with the largest s ∈ [0, 1] any tried joint set allows, and record s.
 
-The box is :meth:`clik_pin.saturation.VelocityBounds.box`. The core's is ``sns_saturation`` in
-``src/clik_core/saturation.hpp``, bound as ``clik_pin._core.saturate``.
+The core's is ``saturate`` in ``src/clik_core/saturation.hpp``, bound as ``clik_pin._core.saturate``.
 """
 
 from __future__ import annotations

@@ -9,7 +9,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from clik_pin.bound import CoreBound, TaskBase
+from clik_pin.bound import CoreBound, TaskBase, _core
+from clik_pin.compiled import core_model
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.poses import check_unit_quaternions
 from clik_pin.robot import resolve_frame
@@ -36,29 +37,69 @@ def require_degrees_of_freedom(model: pin.Model) -> None:
         )
 
 
-def local_frame_kinematics(
-    model: pin.Model, data: pin.Data, q: NDArray[np.float64], frame_id: int
-) -> tuple[pin.SE3, NDArray[np.float64]]:
-    """World placement of a frame and its 6×nv Jacobian in ``pin.LOCAL``, from one joint pass.
-
-    pin 4.1's ``computeFrameJacobian(..., LOCAL)`` leaves ``data.oMi``/``data.oMf`` stale, so
-    this runs the joint pass (forward kinematics and joint Jacobians) and reads the frame from it.
-
-    Raises:
-        InvalidArgument: If the model has no degrees of freedom (Pinocchio would crash).
-    """
-    require_degrees_of_freedom(model)
-    pin.computeJointJacobians(model, data, q)
-    placement = pin.updateFramePlacement(model, data, frame_id)
-    return placement, pin.getFrameJacobian(model, data, frame_id, pin.LOCAL)
-
-
 def shape_of(value: Any) -> tuple[int, ...] | None:
     """``np.shape(value)``, or ``None`` for a ragged value (e.g. a (position, rotation) pair) numpy cannot shape."""
     try:
         return tuple(np.shape(value))
     except ValueError:
         return None
+
+
+def _on_core(task: Task) -> tuple[Any, Any]:
+    """The core's object of a built-in kind's task (its ``core_function``, unmasked) and of its model.
+
+    The object is kept on the task (with its Pinocchio workspace, made at the first call) while the
+    task's frames and model stay those it was made for; it is not pickled (:class:`CoreBound`).
+    """
+    key = (task.frame_id, getattr(task, "reference_id", None), id(task.model), int(task.model.nv))
+    cached = vars(task).get("_cached_core_task")
+    if cached is None or cached[0] != key:
+        cached = (key, _core.Task(task.core_function(), [], key[3]))
+        vars(task)["_cached_core_task"] = cached
+    return cached[1], core_model(task.model)
+
+
+def _floats(value: Any) -> NDArray[np.float64]:
+    return np.asarray(value, dtype=float)
+
+
+# What a built-in kind computes, on the core: each kind's class takes those of these that its
+# kind has (e.g. ``kinematics = core_kinematics``); the plain versions are clik_pin.reference.tasks.
+
+
+def core_kinematics(
+    self: Task, data: pin.Data, q: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """f(θ), shape (value_size,), and J(θ), shape (dim, nv), of eqs. (8)-(9), computed by the core.
+
+    ``data`` is not written: the core keeps a workspace of its own (a user's task uses ``data``).
+    """
+    task, model = _on_core(self)
+    x, jacobian = task.kinematics(model, _floats(q))
+    return np.asarray(x), np.asarray(jacobian)
+
+
+def core_jacobian_derivatives(self: Task, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """∂J/∂θ_i (eq. 16's ν, eq. 26) for every tangent direction i, shape (nv, dim, nv), computed by the core."""
+    task, model = _on_core(self)
+    return np.ascontiguousarray(np.stack([np.asarray(d) for d in task.jacobian_derivatives(model, _floats(q))]))
+
+
+def core_error(self: Task, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The error x_d ⊖ f(θ) of eq. (8), shape (dim,), on the kind's group, computed by the core."""
+    return np.asarray(_on_core(self)[0].error(_floats(x_d), _floats(x)))
+
+
+def core_integrate(self: Task, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """X ⊕ v on the kind's group, shape (value_size,), computed by the core."""
+    return np.asarray(_on_core(self)[0].integrate(_floats(x), _floats(v)))
+
+
+def core_error_jacobian(
+    self: Task, x_d: NDArray[np.float64], x: NDArray[np.float64], jacobian: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """∂e/∂θ of e(θ) = x_d ⊖ f(θ) at fixed x_d, shape (dim, nv), computed by the core."""
+    return np.asarray(_on_core(self)[0].error_jacobian(_floats(x_d), _floats(x), _floats(jacobian)))
 
 
 class _NamedAfterClass:

@@ -10,8 +10,7 @@ from numpy.typing import NDArray
 
 from clik_pin.bound import _core
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.hessian import joint_jacobian_derivatives
-from clik_pin.tasks.base import Task, require_degrees_of_freedom
+from clik_pin.tasks.base import Task, core_jacobian_derivatives, core_kinematics, require_degrees_of_freedom
 
 
 class CenterOfMassTask(Task):
@@ -39,6 +38,10 @@ class CenterOfMassTask(Task):
         """The core's ``_core.CenterOfMassTask``."""
         return _core.CenterOfMassTask()
 
+    # what the kind computes, on the core (plainly: clik_pin.reference.tasks)
+    kinematics = core_kinematics
+    jacobian_derivatives = core_jacobian_derivatives
+
     def __init__(self, model: pin.Model, frame: str | int | None = None) -> None:
         require_degrees_of_freedom(model)
         total = sum(model.inertias[j].mass for j in range(1, model.njoints))
@@ -63,31 +66,6 @@ class CenterOfMassTask(Task):
     def pose_value(cls, position: NDArray[np.float64], rpy: NDArray[np.float64]) -> NDArray[np.float64]:
         """The pose's position, shape (3,) [m]."""
         return np.array(position, dtype=float)
-
-    def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Centre of mass, shape (3,) [m], and its Jacobian, shape (3, nv) [m/rad]."""
-        jacobian = pin.jacobianCenterOfMass(self.model, data, q, False)
-        return data.com[0].copy(), np.array(jacobian)
-
-    def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """∂J_c/∂θ_k, shape (nv, 3, nv) (see the class docstring)."""
-        model, world = self.model, pin.LOCAL_WORLD_ALIGNED
-        pin.computeJointJacobians(model, data, q)
-        pin.computeJointKinematicHessians(model, data, q)
-        masses = [model.inertias[j].mass for j in range(1, model.njoints)]
-        total = float(sum(masses))
-        out = np.zeros((model.nv, 3, model.nv))
-        for j, mass in enumerate(masses, start=1):
-            if mass == 0.0:
-                continue
-            hessian = joint_jacobian_derivatives(model, data, j, world)
-            jacobian = pin.getJointJacobian(model, data, j, world)
-            lever = data.oMi[j].rotation @ model.inertias[j].lever
-            for k in range(model.nv):
-                moved = np.cross(jacobian[3:, k], lever)
-                out[k] += (mass / total) * (hessian[:3, :, k] - pin.skew(moved) @ jacobian[3:]
-                                            - pin.skew(lever) @ hessian[3:, :, k])
-        return out
 
     def describe(self) -> dict[str, object]:
         """JSON-ready description."""

@@ -21,8 +21,15 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.bound import _core
-from clik_pin.hessian import frame_jacobian_derivatives
-from clik_pin.tasks.base import Task, local_frame_kinematics, shape_of
+from clik_pin.tasks.base import (
+    Task,
+    core_error,
+    core_error_jacobian,
+    core_integrate,
+    core_jacobian_derivatives,
+    core_kinematics,
+    shape_of,
+)
 
 
 def quaternion_to_rotation(x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -60,6 +67,13 @@ class OrientationTask(Task):
         """The core's ``_core.OrientationTask`` on this task's frame."""
         return _core.OrientationTask(self.frame_id)
 
+    # what the kind computes, on the core (plainly: clik_pin.reference.tasks)
+    kinematics = core_kinematics
+    error = core_error
+    integrate = core_integrate
+    error_jacobian = core_error_jacobian
+    jacobian_derivatives = core_jacobian_derivatives
+
     @classmethod
     def offset_value(
         cls, start: NDArray[np.float64], offset: NDArray[np.float64], rpy: NDArray[np.float64]
@@ -76,31 +90,3 @@ class OrientationTask(Task):
     def reads_target(cls, target: object) -> bool:
         """A ``pin.Quaternion`` or a 3×3 rotation matrix (:func:`clik_pin.poses.task_value`)."""
         return isinstance(target, pin.Quaternion) or shape_of(target) == (3, 3)
-
-    def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """f(θ) and J(θ) of eqs. (8)-(9).
-
-        Frame quaternion, shape (4,), and local angular Jacobian, shape (3, nv) [rad/rad].
-        """
-        placement, jacobian = local_frame_kinematics(self.model, data, q, self.frame_id)
-        return rotation_to_quaternion(placement.rotation), jacobian[3:]
-
-    def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The error x_d − f(θ) of eq. (8) on SO(3): e = Log(Rᵀ·R_d), shape (3,) [rad], in the current frame's axes."""
-        return np.array(pin.log3(quaternion_to_rotation(x).T @ quaternion_to_rotation(x_d)))
-
-    def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-        """R·Exp(v) as a quaternion, shape (4,)."""
-        return rotation_to_quaternion(quaternion_to_rotation(x) @ pin.exp3(np.asarray(v, dtype=float)))
-
-    def error_jacobian(
-        self, x_d: NDArray[np.float64], x: NDArray[np.float64], jacobian: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """∂e/∂θ = −Jlog3(E)·Eᵀ·J with E = Rᵀ·R_d, shape (3, nv)."""
-        relative = quaternion_to_rotation(x).T @ quaternion_to_rotation(x_d)
-        return -pin.Jlog3(relative) @ relative.T @ jacobian
-
-    def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """∂J/∂θ_i (eq. 16's ν, eq. 26) of the local angular Jacobian, shape (nv, 3, nv)."""
-        hessian = frame_jacobian_derivatives(self.model, data, q, self.frame_id, pin.LOCAL)
-        return np.ascontiguousarray(np.moveaxis(hessian[3:], 2, 0))

@@ -6,11 +6,10 @@ import math
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.bound import _core
-from clik_pin.tasks.base import Task
+from clik_pin.tasks.base import Task, core_error, core_integrate, core_kinematics
 
 
 def wrap_angle(angle: NDArray[np.float64] | float) -> NDArray[np.float64] | float:
@@ -36,6 +35,9 @@ class PlanarPositionTask(Task):
         """The core's ``_core.PlanarPositionTask`` on this task's frame."""
         return _core.PlanarPositionTask(self.frame_id)
 
+    # what the kind computes, on the core (plainly: clik_pin.reference.tasks)
+    kinematics = core_kinematics
+
     @classmethod
     def offset_value(
         cls, start: NDArray[np.float64], offset: NDArray[np.float64], rpy: NDArray[np.float64]
@@ -52,12 +54,6 @@ class PlanarPositionTask(Task):
     def reads_target(cls, target: object) -> bool:
         """False: a plain (2,) array."""
         return False
-
-    def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """f(θ) and J(θ) of eqs. (8)-(9): (x, y), shape (2,) [m], and J, shape (2, nv) [m/rad]."""
-        jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
-        return data.oMf[self.frame_id].translation[:2].copy(), jacobian[:2]
-
 
 class PlanarPoseTask(Task):
     """World (x, y) of a frame origin [m] and the yaw of its x axis [rad].
@@ -83,6 +79,11 @@ class PlanarPoseTask(Task):
         """The core's ``_core.PlanarPoseTask`` on this task's frame."""
         return _core.PlanarPoseTask(self.frame_id)
 
+    # what the kind computes, on the core (plainly: clik_pin.reference.tasks)
+    kinematics = core_kinematics
+    error = core_error
+    integrate = core_integrate
+
     @classmethod
     def offset_value(
         cls, start: NDArray[np.float64], offset: NDArray[np.float64], rpy: NDArray[np.float64]
@@ -99,25 +100,3 @@ class PlanarPoseTask(Task):
     def reads_target(cls, target: object) -> bool:
         """False: a plain (3,) array."""
         return False
-
-    def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """f(θ) and J(θ) of eqs. (8)-(9): (x, y, yaw), shape (3,) ([m], [rad]), and J, shape (3, nv)."""
-        jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
-        placement = data.oMf[self.frame_id]
-        rx, ry, rz = placement.rotation[:, 0]
-        planar_norm2 = rx * rx + ry * ry
-        yaw_row = jacobian[5] - rz * (rx * jacobian[3] + ry * jacobian[4]) / planar_norm2
-        x = np.array([placement.translation[0], placement.translation[1], math.atan2(ry, rx)])
-        return x, np.vstack([jacobian[:2], yaw_row])
-
-    def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The error x_d − f(θ) of eq. (8): (x_d − x, y_d − y, wrap(yaw_d − yaw)), shape (3,) ([m], [rad])."""
-        e = np.asarray(x_d, dtype=float) - x
-        e[2] = wrap_angle(e[2])
-        return e
-
-    def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-        """X + v with the yaw wrapped, shape (3,)."""
-        out = np.asarray(x, dtype=float) + v
-        out[2] = wrap_angle(out[2])
-        return out

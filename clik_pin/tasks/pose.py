@@ -27,8 +27,15 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.bound import _core
-from clik_pin.hessian import frame_jacobian_derivatives
-from clik_pin.tasks.base import Task, local_frame_kinematics, shape_of
+from clik_pin.tasks.base import (
+    Task,
+    core_error,
+    core_error_jacobian,
+    core_integrate,
+    core_jacobian_derivatives,
+    core_kinematics,
+    shape_of,
+)
 from clik_pin.tasks.orientation import quaternion_to_rotation, rotation_to_quaternion
 
 
@@ -45,16 +52,6 @@ def se3_to_pose(placement: pin.SE3) -> NDArray[np.float64]:
     if x[6] < 0:
         x[3:] = -x[3:]
     return x
-
-
-def pose_difference(x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-    """x_d ⊖ x = log6(M⁻¹·M_d), shape (6,): (linear [m], angular [rad]) in the frame of x."""
-    return np.array(pin.log6(pose_to_se3(x).actInv(pose_to_se3(x_d))).vector)
-
-
-def pose_integrate(x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """X ⊕ v = M·Exp(v) as (position, quaternion), shape (7,)."""
-    return se3_to_pose(pose_to_se3(x) * pin.exp6(np.asarray(v, dtype=float)))
 
 
 class PoseTask(Task):
@@ -79,6 +76,13 @@ class PoseTask(Task):
         """The core's ``_core.PoseTask`` on this task's frame."""
         return _core.PoseTask(self.frame_id)
 
+    # what the kind computes, on the core (plainly: clik_pin.reference.tasks)
+    kinematics = core_kinematics
+    error = core_error
+    integrate = core_integrate
+    error_jacobian = core_error_jacobian
+    jacobian_derivatives = core_jacobian_derivatives
+
     @classmethod
     def offset_value(
         cls, start: NDArray[np.float64], offset: NDArray[np.float64], rpy: NDArray[np.float64]
@@ -97,34 +101,3 @@ class PoseTask(Task):
         """A ``pin.SE3``, a 4×4 homogeneous matrix or a (position, rotation) pair (as ``poses.pose_array`` reads)."""
         pair = isinstance(target, tuple) and len(target) == 2
         return pair or isinstance(target, pin.SE3) or shape_of(target) == (4, 4)
-
-    def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """f(θ) and J(θ) of eqs. (8)-(9).
-
-        Frame pose, shape (7,), and local frame Jacobian, shape (6, nv) ([m/rad]; [rad/rad]).
-        """
-        placement, jacobian = local_frame_kinematics(self.model, data, q, self.frame_id)
-        return se3_to_pose(placement), jacobian
-
-    def error(self, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The error x_d − f(θ) of eq. (8) on SE(3).
-
-        The twist e = log6(M⁻¹·M_d), shape (6,): (linear [m], angular [rad]) in the current frame.
-        """
-        return pose_difference(x_d, x)
-
-    def integrate(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-        """M·Exp(v) as (position, quaternion), shape (7,)."""
-        return pose_integrate(x, v)
-
-    def error_jacobian(
-        self, x_d: NDArray[np.float64], x: NDArray[np.float64], jacobian: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """∂e/∂θ = −Jlog6(E)·Ad(E⁻¹)·J with E = M⁻¹·M_d, shape (6, nv)."""
-        relative = pose_to_se3(x).actInv(pose_to_se3(x_d))
-        return -pin.Jlog6(relative) @ relative.inverse().action @ jacobian
-
-    def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """∂J/∂θ_i (eq. 16's ν, eq. 26) of the local frame Jacobian, shape (nv, 6, nv)."""
-        hessian = frame_jacobian_derivatives(self.model, data, q, self.frame_id, pin.LOCAL)
-        return np.ascontiguousarray(np.moveaxis(hessian, 2, 0))

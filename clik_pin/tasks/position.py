@@ -5,12 +5,10 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.bound import _core
-from clik_pin.hessian import frame_jacobian_derivatives
-from clik_pin.tasks.base import Task
+from clik_pin.tasks.base import Task, core_jacobian_derivatives, core_kinematics
 
 
 class PositionTask(Task):
@@ -36,6 +34,10 @@ class PositionTask(Task):
         """The core's ``_core.PositionTask`` on this task's frame."""
         return _core.PositionTask(self.frame_id)
 
+    # what the kind computes, on the core (plainly: clik_pin.reference.tasks)
+    kinematics = core_kinematics
+    jacobian_derivatives = core_jacobian_derivatives
+
     @classmethod
     def offset_value(
         cls, start: NDArray[np.float64], offset: NDArray[np.float64], rpy: NDArray[np.float64]
@@ -52,19 +54,3 @@ class PositionTask(Task):
     def reads_target(cls, target: object) -> bool:
         """False: a position target is a plain (3,) array (a ``pin.SE3`` is refused, naming its translation)."""
         return False
-
-    def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """f(θ) and J(θ) of eqs. (8)-(9).
-
-        Frame position, shape (3,) [m], and world-aligned linear Jacobian, shape (3, nv) [m/rad].
-        """
-        jacobian = pin.computeFrameJacobian(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
-        return data.oMf[self.frame_id].translation.copy(), jacobian[:3]  # a view into data otherwise
-
-    def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """∂J/∂θ_i (eq. 16's ν, eq. 26) of the linear world-aligned Jacobian, shape (nv, 3, nv) [m/rad²].
-
-        From the kinematic Hessian (:func:`clik_pin.hessian.frame_jacobian_derivatives`).
-        """
-        hessian = frame_jacobian_derivatives(self.model, data, q, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
-        return np.ascontiguousarray(np.moveaxis(hessian[:3], 2, 0))  # [i] = hessian[:3, :, i]

@@ -22,40 +22,9 @@ from numpy.typing import NDArray
 
 from clik_pin.bound import _core
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.hessian import frame_jacobian_derivatives
 from clik_pin.robot import resolve_frame
-from clik_pin.tasks.base import Task
-from clik_pin.tasks.pose import PoseTask, se3_to_pose
-
-
-def relative_kinematics(
-    model: pin.Model, data: pin.Data, q: NDArray[np.float64], frame_id: int, reference_id: int
-) -> tuple[pin.SE3, NDArray[np.float64]]:
-    """M = ᴼM_B⁻¹·ᴼM_A and its LOCAL Jacobian J_A − Ad(M⁻¹)·J_B, shape (6, nv), from one joint pass."""
-    pin.computeJointJacobians(model, data, q)
-    placement = pin.updateFramePlacement(model, data, frame_id)
-    reference = pin.updateFramePlacement(model, data, reference_id)
-    relative = reference.actInv(placement)
-    jacobian_a = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL)
-    jacobian_b = pin.getFrameJacobian(model, data, reference_id, pin.LOCAL)
-    return relative, jacobian_a - relative.inverse().action @ jacobian_b
-
-
-def relative_jacobian_derivatives(
-    model: pin.Model, data: pin.Data, q: NDArray[np.float64], frame_id: int, reference_id: int
-) -> tuple[pin.SE3, NDArray[np.float64], NDArray[np.float64]]:
-    """M, its LOCAL Jacobian J (6, nv) and ∂J/∂θ_k, shape (nv, 6, nv) (see the module docstring)."""
-    relative, jacobian = relative_kinematics(model, data, q, frame_id, reference_id)
-    hessian_a = frame_jacobian_derivatives(model, data, q, frame_id, pin.LOCAL)
-    hessian_b = frame_jacobian_derivatives(model, data, q, reference_id, pin.LOCAL)
-    jacobian_a = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL)
-    jacobian_b = pin.getFrameJacobian(model, data, reference_id, pin.LOCAL)
-    inverse_action, action = relative.inverse().action, relative.action
-    out = np.empty((model.nv, 6, model.nv))
-    for k in range(model.nv):
-        u = pin.Motion(jacobian_b[:, k] - action @ jacobian_a[:, k]).action
-        out[k] = hessian_a[:, :, k] - inverse_action @ (u @ jacobian_b + hessian_b[:, :, k])
-    return relative, jacobian, out
+from clik_pin.tasks.base import Task, core_jacobian_derivatives, core_kinematics
+from clik_pin.tasks.pose import PoseTask
 
 
 class _Relative:
@@ -94,16 +63,6 @@ class RelativePoseTask(_Relative, PoseTask):
         """The core's ``_core.RelativePoseTask`` on frame A (``frame_id``) and frame B (``reference_id``)."""
         return _core.RelativePoseTask(self.frame_id, self.reference_id)
 
-    def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """M as (position, quaternion), shape (7,), and J_A − Ad(M⁻¹)·J_B, shape (6, nv)."""
-        relative, jacobian = relative_kinematics(self.model, data, q, self.frame_id, self.reference_id)
-        return se3_to_pose(relative), jacobian
-
-    def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """∂J/∂θ_k of J_A − Ad(M⁻¹)·J_B, shape (nv, 6, nv)."""
-        return relative_jacobian_derivatives(self.model, data, q, self.frame_id, self.reference_id)[2]
-
-
 class RelativePositionTask(_Relative, Task):
     """Position of ``frame``'s origin in ``relative_to``'s axes, x = R_Bᵀ(p_A − p_B) [m].
 
@@ -127,22 +86,13 @@ class RelativePositionTask(_Relative, Task):
         """The core's ``_core.RelativePositionTask`` on frame A (``frame_id``) and frame B (``reference_id``)."""
         return _core.RelativePositionTask(self.frame_id, self.reference_id)
 
+    # what the kind computes, on the core (plainly: clik_pin.reference.tasks)
+    kinematics = core_kinematics
+    jacobian_derivatives = core_jacobian_derivatives
+
     @classmethod
     def offset_value(
         cls, start: NDArray[np.float64], offset: NDArray[np.float64], rpy: NDArray[np.float64]
     ) -> NDArray[np.float64]:
         """Start + offset (in B's axes), shape (3,) [m]."""
         return start + offset
-
-    def kinematics(self, data: pin.Data, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """R_Bᵀ(p_A − p_B), shape (3,) [m], and R_M·(J_A − Ad(M⁻¹)·J_B)[:3], shape (3, nv)."""
-        relative, jacobian = relative_kinematics(self.model, data, q, self.frame_id, self.reference_id)
-        return np.array(relative.translation), relative.rotation @ jacobian[:3]
-
-    def jacobian_derivatives(self, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """∂_k(R_M·J[:3]) = R_M·([ω_k]×·J[:3] + ∂_k J[:3]), shape (nv, 3, nv)."""
-        relative, jacobian, derivatives = relative_jacobian_derivatives(
-            self.model, data, q, self.frame_id, self.reference_id)
-        rotation = relative.rotation
-        return np.stack([rotation @ (pin.skew(jacobian[3:, k]) @ jacobian[:3] + derivatives[k, :3])
-                         for k in range(self.model.nv)])

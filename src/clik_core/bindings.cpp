@@ -16,8 +16,11 @@
 #include <nanobind/stl/vector.h>
 #include <nanobind/trampoline.h>
 
+#include <algorithm>
 #include <cstring>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace nb = nanobind;
@@ -358,8 +361,25 @@ PyType_Slot solver_slots[] = {{Py_tp_traverse, reinterpret_cast<void*>(held_trav
 // objects whose C++ parts it uses (bound kinds, a user's tasks), visited by its tp_traverse as
 // a solver's are. A solver built on it runs on a copy and holds the same objects.
 struct BoundTask {
+  BoundTask(Task task_, HeldObjects held_) : task(std::move(task_)), held(std::move(held_)) {}
+
   Task task;
   HeldObjects held;
+  // The Pinocchio workspace of the component methods, made at the first call on a model and again
+  // when they are called on another model (or one whose joints or frames changed).
+  std::unique_ptr<Data> data;
+  const Model* data_model = nullptr;
+  int data_sizes[4] = {0, 0, 0, 0};  // njoints, nframes, nq, nv of the model it was made for
+
+  Data& workspace(const Model& model) {
+    const int sizes[4] = {model.njoints, model.nframes, model.nq, model.nv};
+    if (!data || data_model != &model || !std::equal(sizes, sizes + 4, data_sizes)) {
+      data = std::make_unique<Data>(model);
+      data_model = &model;
+      std::copy(sizes, sizes + 4, data_sizes);
+    }
+    return *data;
+  }
 };
 
 PyType_Slot task_slots[] = {{Py_tp_traverse, reinterpret_cast<void*>(held_traverse<BoundTask>)}, {0, nullptr}};
@@ -674,7 +694,7 @@ NB_MODULE(_core, m) {
           "kinematics",
           [](BoundTask& self, const CoreModel& model, const Vector& q) {
             checked_configuration(self.task, model, q);
-            Data data(*model.model);
+            Data& data = self.workspace(*model.model);
             Vector x;
             Matrix jacobian;
             self.task.kinematics(*model.model, data, q, x, jacobian);
@@ -704,7 +724,7 @@ NB_MODULE(_core, m) {
             checked_configuration(self.task, model, q);
             if (x_d.size() != self.task.value_size)
               throw InvalidArgument("x_d must have shape (" + std::to_string(self.task.value_size) + ",)");
-            Data data(*model.model);
+            Data& data = self.workspace(*model.model);
             Vector x;
             Matrix jacobian;
             self.task.kinematics(*model.model, data, q, x, jacobian);  // a mask's E needs the whole J at q
@@ -712,10 +732,22 @@ NB_MODULE(_core, m) {
           },
           "model"_a, "q"_a, "x_d"_a, "E = ∂e/∂θ of e(θ) = x_d ⊖ f(θ) at q, (dim, nv).")
       .def(
+          "error_jacobian",
+          [](const BoundTask& self, const Vector& x_d, const Vector& x, const Matrix& jacobian) {
+            if (x_d.size() != self.task.value_size || x.size() != self.task.value_size)
+              throw InvalidArgument("a task value must have shape (" + std::to_string(self.task.value_size) + ",)");
+            if (jacobian.rows() != self.task.dim() || jacobian.cols() != self.task.nv)
+              throw InvalidArgument("J must have shape (" + std::to_string(self.task.dim()) + ", " +
+                                    std::to_string(self.task.nv) + ")");
+            return self.task.error_jacobian(x_d, x, jacobian);
+          },
+          "x_d"_a, "x"_a, "jacobian"_a, "E = ∂e/∂θ of e(θ) = x_d ⊖ f(θ) from x = f(θ) and J(θ), (dim, nv); a masked Lie-group task "
+          "has none (InvalidArgument).")
+      .def(
           "jacobian_derivatives",
-          [](const BoundTask& self, const CoreModel& model, const Vector& q) {
+          [](BoundTask& self, const CoreModel& model, const Vector& q) {
             checked_configuration(self.task, model, q);
-            Data data(*model.model);
+            Data& data = self.workspace(*model.model);
             return self.task.jacobian_derivatives(*model.model, data, q);
           },
           "model"_a, "q"_a, "∂J/∂θ_i for each tangent direction i: nv arrays of (dim, nv).");
