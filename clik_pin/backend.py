@@ -60,19 +60,9 @@ from clik_pin.stops import StopRule, core_stop_reason
 from clik_pin.tasks import MaskedTask, Task, TaskStack
 
 
-def _is_plain_law(law: object) -> bool:
-    """Whether ``law`` is the reference's :class:`clik_pin.reference.law.ClikLaw` itself, not a subclass of it.
-
-    It holds the same description, and the tests hand one over; it is told by name, since the
-    runtime does not import the reference.
-    """
-    kind = type(law)
-    return kind.__module__ == "clik_pin.reference.law" and kind.__qualname__ == "ClikLaw"
-
-
 def uncovered(law: LawSpec, solver: ImplicitSolver | None, space: object) -> str:
     """What of this combination the core does not run, or ``""`` if it runs all of it."""
-    if type(law) is not LawSpec and not _is_plain_law(law):
+    if type(law) is not LawSpec:
         return f"the law is a {type(law).__name__}, not a LawSpec (the core runs the law of eqs. 8-9)"
     task = law.task
     inner = task.task if type(task) is MaskedTask else task

@@ -356,7 +356,7 @@ def test_the_bound_joint_limits_carry_the_reference_limits_and_a_solver_checks_t
     with pytest.raises(clik_pin.InvalidArgument, match="either clamped or saturated, not both"):
         backend.core_limits(space, bounds)
     _, _, law = build("panda", "position")
-    config = backend.core_config(law, get_method("ee"), None, PinocchioSpace(model), 0.01)
+    config = backend.core_config(law.spec, get_method("ee"), None, PinocchioSpace(model), 0.01)
     core_model = backend.core_model(model)
     with pytest.raises(clik_pin.InvalidArgument, match=r"joint limits must have shape \(nq,\)"):
         backend.core.Solver(core_model, **{**config, "limits": backend.core.ClampLimits(np.zeros(3), np.ones(3),

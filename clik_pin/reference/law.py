@@ -75,6 +75,11 @@ class ClikLaw:
         self.evaluations = 0
         self.derivative_evaluations = 0
 
+    @property
+    def spec(self) -> LawSpec:
+        """The description of this law (its task, path, α and inverse), what the core is built from."""
+        return LawSpec(self.task, self.path, self.alpha, self.inverse)
+
     @classmethod
     def of(cls, spec: LawSpec, data: pin.Data | None = None) -> ClikLaw:
         """The plain law of a :class:`~clik_pin.law_spec.LawSpec` (its inverse combined already)."""

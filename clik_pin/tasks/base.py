@@ -55,7 +55,7 @@ def _on_core(task: Task) -> tuple[Any, Any]:
     cached = vars(task).get("_cached_core_task")
     if cached is None or cached[0] != key:
         cached = (key, _core.Task(task.core_function(), [], key[3]))
-        vars(task)["_cached_core_task"] = cached
+        task.__dict__["_cached_core_task"] = cached
     return cached[1], core_model(task.model)
 
 
