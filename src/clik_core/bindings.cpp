@@ -538,7 +538,7 @@ NB_MODULE(_core, m) {
       .def(nb::init<>());
 
   // The built-in kinds of generalized inverse J# of eq. (9) (inverse.hpp), each Δθ = J#·t by
-  // apply(J, t); clik_pin.backend builds one from clik_pin.inverse's plain classes of the same name.
+  // apply(J, t); each class of clik_pin.inverse builds its own (core_inverse()).
   nb::class_<GeneralizedInverse>(m, "GeneralizedInverse", "A built-in generalized inverse J# of eq. (9).")
       .def(
           "apply",
@@ -572,7 +572,7 @@ NB_MODULE(_core, m) {
 
   // J# of eq. (9) as the law applies it (inverse.hpp's Inverse): one primary inverse (a bound kind
   // or the user's), a stack's row weights √w and priority levels, task priority's objective z(θ);
-  // clik_pin.backend.core_law_inverse builds one from clik_pin.inverse's plain classes.
+  // clik_pin.inverse.core_law_inverse builds one from clik_pin.inverse's classes.
   nb::class_<BoundInverse>(m, "Inverse", nb::type_slots(inverse_slots),
                            "J# as the law applies it: a primary inverse, a stack's weights and levels, an objective.")
       .def(
@@ -814,7 +814,7 @@ NB_MODULE(_core, m) {
 
   // The method's row of the weight table (11), the iteration rule of eq. (52) and the implicit
   // solvers (implicit_solvers.hpp); clik_pin.backend builds them from clik_pin.integrators'
-  // plain classes of the same names.
+  // configurations of the same names.
   nb::class_<Method>(m, "Method", "One row of the weight table (11): ϑ and whether Δθ[k+1] is solved for.")
       .def(nb::init<double, bool>(), "weight"_a, "implicit"_a)
       .def_ro("weight", &Method::weight, "ϑ ∈ [0, 1].")
@@ -881,7 +881,7 @@ NB_MODULE(_core, m) {
 
   // The built-in task kinds (tasks.hpp); clik_pin.tasks' classes build one with core_function(). A
   // kind's numbers are those of a clik_pin._core.Task of it (below), which has the component
-  // methods (tests/test_core_components.py holds them to the plain classes and to finite differences).
+  // methods (tests/test_core_components.py holds them to clik_pin.reference.tasks and to finite differences).
   nb::class_<TaskFunction>(m, "TaskFunction", "A built-in task kind: x = f(θ), J(θ), e = x_d ⊖ x (eq. 8), x ⊕ v.")
       .def_prop_ro("kind", [](const TaskFunction& task) { return std::string(task.kind()); },
                    "The kind's name, as clik_pin's task class gives it (core_kind).")

@@ -179,7 +179,7 @@ inline Saturation lowest_level_first(const Matrix& jacobian, const Vector& task_
 }
 
 // A velocity Δθ in [lower, upper] that follows J·Δθ = s·t with the largest s it can
-// (saturation.saturate; Flacco et al. 2015, Algorithm 1): Δθ = Δθ_S + J_F#(s·t − J·Δθ_S), with
+// (reference.sns.saturate; Flacco et al. 2015, Algorithm 1): Δθ = Δθ_S + J_F#(s·t − J·Δθ_S), with
 // Δθ_S the velocities of the joints held at a bound and J_F the columns of the free ones.
 // `velocity` is the unconstrained Δθ (J#·t plus any null-space objective); J_F# is the
 // primary inverse (Inverse::apply). Throws SingularJacobian if J_F# with all joints free does not exist.

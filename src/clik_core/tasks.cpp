@@ -74,7 +74,7 @@ void frame_pass(const Model& model, Data& data, const Vector& q, pinocchio::Fram
 }
 
 // ∂J/∂θ_i of the rows [offset, offset + dim) of frame `frame`'s Jacobian in `reference`
-// (clik_pin.hessian): Pinocchio's kinematic Hessian, one pass at q.
+// (clik_pin.reference.hessian): Pinocchio's kinematic Hessian, one pass at q.
 std::vector<Matrix> frame_derivatives(const Model& model, Data& data, const Vector& q,
                                       pinocchio::FrameIndex frame, pinocchio::ReferenceFrame reference,
                                       Eigen::Index offset, Eigen::Index dim) {

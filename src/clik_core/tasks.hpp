@@ -280,7 +280,7 @@ struct Task {
   Matrix error_jacobian(const Eigen::Ref<const Vector>& x_d, const Eigen::Ref<const Vector>& x,
                         const Matrix& jacobian) const;
 
-  // ∂J/∂θ_i for every tangent direction i: out[i] has shape (dim, nv) (clik_pin.hessian).
+  // ∂J/∂θ_i for every tangent direction i: out[i] has shape (dim, nv) (clik_pin.reference.hessian).
   std::vector<Matrix> jacobian_derivatives(const Model& model, Data& data, const Vector& q) const;
 };
 
