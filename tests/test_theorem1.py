@@ -34,7 +34,7 @@ def test_inf_norm_is_the_largest_row_sum() -> None:
 def test_nu_matches_finite_differences_of_the_jacobian() -> None:
     law = _law("paper", 5.0)
     result = run_scenario("paper", method="it", alpha=5.0)
-    quantities = run_bound(result, law)
+    quantities = run_bound(result, law.spec)
     nu = 0.0
     for q in result.q:
         for i in range(3):
@@ -51,7 +51,7 @@ def test_map_derivative_matches_finite_differences() -> None:
     alpha = 8.0
     law = _law("paper-consistent", alpha)
     result = run_scenario("paper-consistent", method="ie", alpha=alpha)
-    quantities = run_bound(result, law)
+    quantities = run_bound(result, law.spec)
     k = 10
     q = result.q[k + 1]
     columns = []
@@ -71,7 +71,7 @@ def test_map_derivative_matches_finite_differences() -> None:
 def test_bound_is_the_formula_of_eq_46() -> None:
     law = _law("paper", 3.0)
     result = run_scenario("paper", method="theta", theta=0.65, alpha=3.0)
-    q = run_bound(result, law)
+    q = run_bound(result, law.spec)
     assert q.bound(0.65) == pytest.approx(1 / (0.1 * 0.65) - 3 * q.nu * q.eta * q.dtheta_next)
     assert q.bound(1.0) == pytest.approx(10.0 - 3 * q.nu * q.eta * q.dtheta_next)
     assert q.bound(0.0) == math.inf
@@ -100,7 +100,7 @@ def test_theorem1_lies_below_the_contraction_loss() -> None:
 def _bounds_on_both(result, law):
     from clik_pin import reference
 
-    return reference.run_bound(result, law), run_bound(result, law)
+    return reference.run_bound(result, law), run_bound(result, law.spec)
 
 
 def _assert_same_bound(python, core) -> None:
