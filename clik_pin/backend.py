@@ -21,11 +21,10 @@ own for e = x_d ⊖ x and x ⊕ v; generalized inverses of the user's
 override it, ``apply_at(J, t, q)``; null-space objectives for ``velocity(q)``; and a run's
 per-step ``callback``. Everything else (the law, the integrators, the solvers, the limits and
 the loop) is the core's own. Newton and Theorem 1 call back a user task's ``jacobian_derivatives``
-(and, on its own group, ``error_jacobian``) when it gives them. Not run: solvers, laws or
-configuration spaces of the user's (:func:`check_covered` names them).
+(and, on its own group, ``error_jacobian``) when it gives them. Not run: solvers or laws of the
+user's (:func:`check_covered` names them).
 
-The Python modules of the numerics (tasks, inverse, law, integrators, saturation) are the
-readable reference the tests hold the core against (:mod:`clik_pin.reference`).
+The plain-NumPy reference the tests hold the core against is :mod:`clik_pin.reference`.
 """
 
 from __future__ import annotations
@@ -40,7 +39,7 @@ from numpy.typing import NDArray
 from clik_pin.compiled import core, core_model
 from clik_pin.core_task import core_task, gives_derivatives
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.integrators import FixedPoint, IterationRule, Newton, PinocchioSpace, QuasiNewton, get_method
+from clik_pin.integrators import FixedPoint, IterationRule, Newton, QuasiNewton, get_method
 from clik_pin.integrators.base import ImplicitSolver, StepRecord
 from clik_pin.integrators.methods import Method
 from clik_pin.inverse import (
@@ -52,7 +51,7 @@ from clik_pin.inverse import (
     is_external_inverse,
 )
 from clik_pin.law_spec import NO_EXACT_DERIVATIVE, LawSpec
-from clik_pin.limits import LimitedSpace, LimitLog
+from clik_pin.limits import JointClamp, LimitLog
 from clik_pin.poses import ROTATION_TOLERANCE
 from clik_pin.result import RunRecord
 from clik_pin.saturation import VelocityBounds
@@ -60,7 +59,7 @@ from clik_pin.stops import StopRule, core_stop_reason
 from clik_pin.tasks import MaskedTask, Task, TaskStack
 
 
-def uncovered(law: LawSpec, solver: ImplicitSolver | None, space: object) -> str:
+def uncovered(law: LawSpec, solver: ImplicitSolver | None) -> str:
     """What of this combination the core does not run, or ``""`` if it runs all of it."""
     if type(law) is not LawSpec:
         return f"the law is a {type(law).__name__}, not a LawSpec (the core runs the law of eqs. 8-9)"
@@ -90,20 +89,16 @@ def uncovered(law: LawSpec, solver: ImplicitSolver | None, space: object) -> str
                 return (f"the stack's task {missing.name!r} ({missing.task.kind}) does not provide Jacobian "
                         f"derivatives; {NO_EXACT_DERIVATIVE}")
             return f"the {inner.kind} task does not provide Jacobian derivatives; {NO_EXACT_DERIVATIVE}"
-    if type(space) is LimitedSpace:
-        space = space.space
-    if type(space) is not PinocchioSpace:
-        return f"the configuration space is a {type(space).__name__}; the core runs on a Pinocchio model's"
     return ""
 
 
-def check_covered(law: LawSpec, solver: ImplicitSolver | None, space: object) -> None:
+def check_covered(law: LawSpec, solver: ImplicitSolver | None) -> None:
     """Raise what :func:`uncovered` finds.
 
     Raises:
         InvalidArgument: Naming what the core does not run and the way out.
     """
-    reason = uncovered(law, solver, space)
+    reason = uncovered(law, solver)
     if reason:
         raise InvalidArgument(reason)
 
@@ -125,7 +120,7 @@ def core_config(
     law: LawSpec,
     method: Method,
     solver: ImplicitSolver | None,
-    space: object,
+    clamp: JointClamp | None,
     dt: float,
     bounds: VelocityBounds | None = None,
 ) -> dict[str, Any]:
@@ -135,8 +130,8 @@ def core_config(
     the method's row of the weight table (``_core.Method``), the implicit solver
     (:func:`core_solver`) and the joint limits (:func:`core_limits`), with α, T_s and the
     tolerance of a rotation given as a matrix. ``bounds`` are the limits the steps keep as
-    constraints (SNS, :mod:`clik_pin.reference.saturated`); ``None`` for none (a
-    :class:`~clik_pin.limits.LimitedSpace` ``space`` clamps instead).
+    constraints (SNS, :mod:`clik_pin.reference.saturated`); ``None`` for none (``clamp`` may clamp
+    instead).
     """
     return {
         "task": core_task(law.task),
@@ -145,26 +140,26 @@ def core_config(
         "method": core.Method(float(method.weight), bool(method.implicit)),
         "dt": float(dt),
         "solver": core_solver(solver),
-        "limits": core_limits(space, bounds),
+        "limits": core_limits(clamp, bounds),
         "rotation_tolerance": ROTATION_TOLERANCE,
     }
 
 
-def core_limits(space: object, bounds: VelocityBounds | None) -> Any:
+def core_limits(clamp: JointClamp | None, bounds: VelocityBounds | None) -> Any:
     """The core's object for the joint limits a run keeps, or ``None`` for none.
 
     ``_core.SaturationLimits`` of the limits the steps keep as constraints (SNS, ``bounds``), or
-    ``_core.ClampLimits`` of a :class:`~clik_pin.limits.LimitedSpace` ``space``, which clamps.
+    ``_core.ClampLimits`` of a :class:`~clik_pin.limits.JointClamp`, which clamps.
     """
-    if bounds is not None and type(space) is LimitedSpace:
+    if bounds is not None and clamp is not None:
         raise InvalidArgument("the joint limits are either clamped or saturated, not both")
     if bounds is not None:
         return core.SaturationLimits(
             [int(i) for i in bounds.q_index], [int(i) for i in bounds.v_index], np.asarray(bounds.lower, dtype=float),
             np.asarray(bounds.upper, dtype=float), np.asarray(bounds.max_speed, dtype=float))
-    if type(space) is LimitedSpace:
-        max_step = np.zeros(0) if space.max_step is None else np.asarray(space.max_step, dtype=float)
-        lower, upper = (np.asarray(bound, dtype=float) for bound in (space.limits.lower, space.limits.upper))
+    if clamp is not None:
+        max_step = np.zeros(0) if clamp.max_step is None else np.asarray(clamp.max_step, dtype=float)
+        lower, upper = (np.asarray(bound, dtype=float) for bound in (clamp.limits.lower, clamp.limits.upper))
         return core.ClampLimits(lower, upper, max_step)
     return None
 
@@ -211,7 +206,7 @@ def make_solver(
     law: LawSpec,
     method: Method,
     solver: ImplicitSolver | None,
-    space: object,
+    clamp: JointClamp | None,
     dt: float,
     bounds: VelocityBounds | None = None,
     model: Any = None,
@@ -222,7 +217,7 @@ def make_solver(
     """
     assert core is not None
     handed_over = core_model(law.task.model) if model is None else model
-    return core.Solver(handed_over, **core_config(law, method, solver, space, dt, bounds))
+    return core.Solver(handed_over, **core_config(law, method, solver, clamp, dt, bounds))
 
 
 # ----------------------------------------------------------------------------------- Theorem 1
@@ -238,12 +233,11 @@ def run_bound_records(law: LawSpec, q: npt.NDArray[np.float64]) -> dict[str, Any
         NotImplementedError: For a task without Jacobian derivatives (the planar tasks, a user's).
         InvalidArgument: For what the core does not run (:func:`uncovered`).
     """
-    space = PinocchioSpace(law.task.model)
-    check_covered(law, None, space)
+    check_covered(law, None)
     if not gives_derivatives(law.task):
         raise NotImplementedError(f"the {law.task.kind} task does not provide Jacobian derivatives (Theorem 1's ν)")
     path = law.path
-    solver = make_solver(law, get_method("ee"), None, space, path.dt)
+    solver = make_solver(law, get_method("ee"), None, None, path.dt)
     return dict(solver.run_bound(np.ascontiguousarray(q, dtype=float), path.x_d, path.dx_d))
 
 
@@ -254,7 +248,7 @@ def run_records(
     law: LawSpec,
     method: Method,
     solver: ImplicitSolver | None,
-    space: object,
+    clamp: JointClamp | None,
     dt: float,
     q0: npt.NDArray[np.float64],
     stop_rule: StopRule,
@@ -262,7 +256,7 @@ def run_records(
     callback: Callable[[int, StepRecord], None] | None = None,
 ) -> dict[str, Any]:
     """The core's records of one whole run (see :func:`simulate_core`)."""
-    core_solver = make_solver(law, method, solver, space, dt, bounds)
+    core_solver = make_solver(law, method, solver, clamp, dt, bounds)
     path = law.path
     observer = None
     if callback is not None:
@@ -273,7 +267,7 @@ def run_records(
 
 
 def fill_limit_log(log: LimitLog, records: dict[str, Any]) -> None:
-    """Replay what the limits did, step by step, into ``log`` (as :meth:`LimitLog.record` does)."""
+    """Replay what the limits did, step by step, into ``log``."""
     clamped, scale = records["clamped"], records["scale"]
     for k in range(int(records["recorded_steps"])):
         log.note(k, np.flatnonzero(clamped[k]), float(scale[k]))
@@ -283,7 +277,7 @@ def simulate_core(
     law: LawSpec,
     method: Method,
     solver: ImplicitSolver | None,
-    space: object,
+    clamp: JointClamp | None,
     q0: npt.NDArray[np.float64],
     *,
     on_singular: str,
@@ -305,7 +299,7 @@ def simulate_core(
     the records the :class:`~clik_pin.result.Result` does not hold: ``"singular_measure"``,
     σ_min/σ_max of the task Jacobian at each kept θ[k], shape (K+1,), from the core's kinematics
     pass (what :func:`clik_pin.status.relative_singular_measures` computes again on the Python
-    path); for a limited space the per-step ``"clamped"`` (K, nq) and ``"scale"`` (K,), and with
+    path); with ``clamp`` the per-step ``"clamped"`` (K, nq) and ``"scale"`` (K,), and with
     ``bounds`` the per-step ``"saturated"`` (K, nv) and task ``"scale"`` (K,), and a prioritized
     stack's ``"level_scale"`` (K, L) (for :class:`clik_pin.stepping.LimitRecorder`).
 
@@ -313,7 +307,7 @@ def simulate_core(
         SingularJacobian: With ``on_singular="raise"``.
     """
     path = law.path
-    records = run_records(law, method, solver, space, path.dt, q0, stop_rule, bounds, callback)
+    records = run_records(law, method, solver, clamp, path.dt, q0, stop_rule, bounds, callback)
     reason = core_stop_reason(records, stop_rule, on_singular)
     if limit_log is not None:
         fill_limit_log(limit_log, records)

@@ -180,10 +180,10 @@ class ClikController:
             InvalidArgument: For what the core does not run (:func:`clik_pin.backend.uncovered`).
         """
         implicit_solver = self.stepper.solver if self.stepper.method.implicit else None
-        check_covered(self.law, implicit_solver, self.stepper.space)
+        check_covered(self.law, implicit_solver)
         handed_over = backend_module.core_model(self.law.task.model)
         solver = make_core_solver(
-            self.law, self.stepper.method, implicit_solver, self.stepper.space, self.dt, self.stepper.bounds,
+            self.law, self.stepper.method, implicit_solver, self.stepper.clamp, self.dt, self.stepper.bounds,
             model=handed_over,
         )
         return _CoreEngine(solver, follows_model=bool(handed_over.borrowed))

@@ -1,7 +1,7 @@
 r"""Joint limits: position limits kept by clamping after each ⊕, optional velocity limits.
 
-Mechanism (documented choice: *clamp after the step*). :class:`LimitedSpace` wraps a
-configuration space and replaces its ⊕ by
+Mechanism (documented choice: *clamp after the step*). :class:`JointClamp` describes a
+configuration space whose ⊕ is replaced by
 
 .. math::
     θ ⊕_{lim} v = \mathrm{clamp}(θ ⊕ (s·v),\ θ_{min},\ θ_{max}),
@@ -15,8 +15,9 @@ alike never leave the limits: the implicit iteration then converges to the fixed
 clamped map. Only scalar joints (revolute, prismatic; ``nq = nv = 1``) with finite limits are
 clamped; continuous joints and free-flyer or planar bases have no position limits.
 
-Clamping means the path is not followed while a joint sits on a bound; :class:`LimitedSpace`
-records what it did on its last ⊕ so a run can report it (see :func:`clik_pin.simulate.run`).
+Clamping means the path is not followed while a joint sits on a bound; the core records what
+each ⊕ did so a run can report it (:class:`LimitLog`, :func:`clik_pin.simulate.run`). The core
+clamps; the plain ⊕ is :class:`clik_pin.reference.clamp.LimitedSpace`.
 """
 
 from __future__ import annotations
@@ -29,7 +30,6 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import InvalidArgument
-from clik_pin.integrators.space import ConfigurationSpace
 from clik_pin.validation import as_vector, positive
 
 #: Limits at or beyond this magnitude count as "no limit" (URDF continuous joints, pin defaults).
@@ -155,59 +155,41 @@ class JointLimits:
             )
 
 
-class LimitedSpace:
-    """A configuration space whose ⊕ respects joint position (and optionally velocity) limits.
+@dataclass(frozen=True)
+class JointClamp:
+    """Joint limits kept by clamping θ after each ⊕, with the step's velocity scaled to a speed limit.
 
-    Args:
-        space: The underlying space (e.g. :class:`~clik_pin.integrators.PinocchioSpace`).
-        limits: Position limits.
-        velocity_limits: |θ̇_i| ≤ this, shape (nv,) [rad/s or m/s]; ``None`` for none.
-        dt: T_s [s], needed with ``velocity_limits`` (the step v is T_s·ψ).
+    What ``limits="clamp"`` keeps (:mod:`clik_pin.stepping`): each step θ[k] ⊕ T_s·ψ is first scaled
+    by the largest s ≤ 1 that keeps |s·T_s·ψ_i| ≤ ``max_step[i]``, then clipped into ``limits``. The
+    core clamps (``_core.ClampLimits``); the reference's ⊕ is
+    :class:`clik_pin.reference.clamp.LimitedSpace`.
 
     Attributes:
-        last_clamped: Coordinates clipped by the last :meth:`integrate` (indices into q).
-        last_scale: The velocity scaling s of the last :meth:`integrate` (1 when none).
+        limits: Position limits.
+        max_step: The largest |Δθ_i| of one step, speed limit × T_s, shape (nv,) [rad or m]; ``None``
+            for no speed limit.
     """
 
-    def __init__(
-        self,
-        space: ConfigurationSpace,
-        limits: JointLimits,
-        *,
-        velocity_limits: npt.ArrayLike | None = None,
-        dt: float | None = None,
-    ) -> None:
-        self.space = space
-        self.limits = limits
-        self.nq, self.nv = space.nq, space.nv
-        self.max_step: NDArray[np.float64] | None = None
-        if velocity_limits is not None:
-            if dt is None:
-                raise InvalidArgument("velocity limits need the sample period dt to bound the step")
-            speeds = as_vector(velocity_limits, "velocity_limits", self.nv)
-            if np.any(speeds <= 0):
-                raise InvalidArgument("velocity limits must be positive [rad/s]; drop a joint's limit with inf")
-            self.max_step = speeds * positive(dt, "dt", " [s]")
-        self.last_clamped: NDArray[np.int64] = np.zeros(0, dtype=np.int64)
-        self.last_scale = 1.0
+    limits: JointLimits
+    max_step: NDArray[np.float64] | None = None
 
-    def integrate(self, q: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-        """clamp(q ⊕ s·v): velocity-scaled, then clipped into the position limits."""
-        scale = 1.0
-        if self.max_step is not None:
-            magnitude = np.abs(v)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ratios = np.where(magnitude > self.max_step, self.max_step / magnitude, 1.0)
-            scale = float(np.min(ratios, initial=1.0))
-        moved = self.space.integrate(q, scale * v if scale < 1.0 else v)
-        clamped = self.limits.clamp(moved)
-        self.last_clamped = np.flatnonzero(clamped != moved)
-        self.last_scale = scale
-        return clamped
+    @classmethod
+    def of(
+        cls, limits: JointLimits, nv: int, *, velocity_limits: npt.ArrayLike | None = None, dt: float | None = None
+    ) -> JointClamp:
+        """The clamp of ``limits`` with speed limits |θ̇_i| ≤ ``velocity_limits`` [rad/s or m/s] at T_s = ``dt``.
 
-    def difference(self, q0: NDArray[np.float64], q1: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The underlying q1 ⊖ q0."""
-        return self.space.difference(q0, q1)
+        Raises:
+            InvalidArgument: For speed limits without ``dt``, of the wrong shape, or not positive.
+        """
+        if velocity_limits is None:
+            return cls(limits)
+        if dt is None:
+            raise InvalidArgument("velocity limits need the sample period dt to bound the step")
+        speeds = as_vector(velocity_limits, "velocity_limits", nv)
+        if np.any(speeds <= 0):
+            raise InvalidArgument("velocity limits must be positive [rad/s]; drop a joint's limit with inf")
+        return cls(limits, speeds * positive(dt, "dt", " [s]"))
 
 
 @dataclass
@@ -219,10 +201,6 @@ class LimitLog:
     scaled_steps: list[int] = field(default_factory=list)
     joints: set[str] = field(default_factory=set)
     min_scale: float = 1.0
-
-    def record(self, k: int, space: LimitedSpace) -> None:
-        """Note the last ⊕ of step k (the one that produced θ[k+1])."""
-        self.note(k, space.last_clamped, space.last_scale)
 
     def note(self, k: int, clamped: NDArray[np.int64], scale: float) -> None:
         """Note that step k clipped the configuration coordinates ``clamped`` and scaled its velocity by ``scale``."""

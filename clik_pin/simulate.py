@@ -101,10 +101,10 @@ def run(
     chosen = ClikSpec.of(spec, overrides)
     prepared = prepare_run(robot, frame, path, q0, chosen, on_singular=on_singular, extra_params=extra_params,
                            callback=callback)
-    check_covered(prepared.law, prepared.implicit_solver, prepared.space)
+    check_covered(prepared.law, prepared.implicit_solver)
     step_records: dict[str, Any] = {}
     records = simulate_core(
-        prepared.law, prepared.stepper.method, prepared.implicit_solver, prepared.space, prepared.q0,
+        prepared.law, prepared.stepper.method, prepared.implicit_solver, prepared.stepper.clamp, prepared.q0,
         on_singular=on_singular, stop_rule=stop_rule or StopRule(), params=prepared.params, meta=prepared.meta,
         limit_log=prepared.recorder.log, step_records=step_records, bounds=prepared.stepper.bounds,
         callback=callback,
@@ -141,11 +141,6 @@ class PreparedRun:
     def implicit_solver(self) -> ImplicitSolver | None:
         """The implicit solver, or ``None`` for an explicit method."""
         return self.stepper.solver if self.stepper.method.implicit else None
-
-    @property
-    def space(self) -> object:
-        """The configuration space the steps move on (clamped by limits, or not)."""
-        return self.stepper.space
 
 
 def prepare_run(
@@ -266,7 +261,7 @@ class GainRuns:
         stop_rule: StopRule | None = None,
     ) -> None:
         prepared = prepare_run(robot, frame, path, q0, spec, on_singular=on_singular)
-        check_covered(prepared.law, prepared.implicit_solver, prepared.space)
+        check_covered(prepared.law, prepared.implicit_solver)
         self.prepared = prepared
         self.spec = spec
         self.on_singular = on_singular
@@ -299,7 +294,7 @@ class GainRuns:
         law = law if law is not None else self.law(alpha)
         prepared = self.prepared
         records = simulate_core(
-            law, prepared.stepper.method, prepared.implicit_solver, prepared.space, prepared.q0,
+            law, prepared.stepper.method, prepared.implicit_solver, prepared.stepper.clamp, prepared.q0,
             on_singular=self.on_singular, stop_rule=self.stop_rule, params={}, meta={},
             bounds=prepared.stepper.bounds,
         )

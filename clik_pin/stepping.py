@@ -6,7 +6,7 @@ controller loop over a path reproduces a run on it.
 
 Joint limits (``limits``):
     ``"saturate"`` keeps them as constraints of each step (SNS, :mod:`clik_pin.saturation`);
-    ``"clamp"`` clips θ after each ⊕ (:class:`clik_pin.limits.LimitedSpace`; the frame leaves
+    ``"clamp"`` clips θ after each ⊕ (:class:`clik_pin.limits.JointClamp`; the frame leaves
     the path while a joint sits on a bound); ``"off"`` ignores them. ``None`` or ``True`` means
     ``"saturate"`` when the model has finite position limits, else ``"off"``; ``False`` means
     ``"off"``; a :class:`~clik_pin.limits.JointLimits` saturates on those limits.
@@ -46,13 +46,13 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from clik_pin.exceptions import ClikWarning, InvalidArgument, SingularJacobian
-from clik_pin.integrators import PinocchioSpace, StepRecord, get_method, make_solver
+from clik_pin.integrators import StepRecord, get_method, make_solver
 from clik_pin.integrators.base import ImplicitSolver
 from clik_pin.integrators.iteration import IterationRule
 from clik_pin.integrators.methods import Method
 from clik_pin.inverse import GeneralizedInverse, priority_level_sizes
 from clik_pin.law_spec import LawSpec
-from clik_pin.limits import FloatingBase, JointLimits, LimitedSpace, LimitLog, default_speed_limits, floating_base
+from clik_pin.limits import FloatingBase, JointClamp, JointLimits, LimitLog, default_speed_limits, floating_base
 from clik_pin.paths import DesiredPath
 from clik_pin.result import Result, RunRecord
 from clik_pin.saturation import VelocityBounds
@@ -121,8 +121,8 @@ class Stepper:
         joint_limits: The position limits kept (``None`` with ``mode="off"``).
         max_speed: The speed limits kept, shape (nv,), or ``None`` (0 on a held base).
         model_limits: The model's own position limits (:meth:`JointLimits.from_model`), kept or not.
-        space: The configuration space the steps integrate on: a :class:`LimitedSpace` with
-            ``mode="clamp"`` (it clamps after each ⊕), else a :class:`PinocchioSpace`.
+        clamp: The limits the steps keep by clamping θ after each ⊕ (:class:`JointClamp`): ``None``
+            unless ``mode="clamp"``.
         bounds: The limits the steps keep as constraints (SNS): ``None`` unless ``mode="saturate"``
             or a base is held.
         base: The model's floating base, or ``None`` (see the module docstring).
@@ -136,7 +136,7 @@ class Stepper:
     joint_limits: JointLimits | None
     max_speed: NDArray[np.float64] | None
     model_limits: JointLimits
-    space: PinocchioSpace | LimitedSpace
+    clamp: JointClamp | None
     bounds: VelocityBounds | None = None
     base: FloatingBase | None = None
     base_held: bool = False
@@ -222,14 +222,14 @@ def make_stepper(
         max_speed = np.full(model.nv, np.inf) if max_speed is None else np.array(max_speed, dtype=float)
         max_speed[base.v_index] = 0.0
     bounds = None
-    space: PinocchioSpace | LimitedSpace = PinocchioSpace(model)
+    clamp = None
     if mode == "saturate" or hold:
         bounds = VelocityBounds(model, max_speed, limits=joint_limits, position=mode == "saturate")
     elif mode == "clamp":
-        space = LimitedSpace(space, joint_limits, velocity_limits=max_speed, dt=path.dt)
+        clamp = JointClamp.of(joint_limits, model.nv, velocity_limits=max_speed, dt=path.dt)
     kept_speed = None if mode == "off" else max_speed  # with limits off, the box holds only the base
     return Stepper(law, method_obj, solver_obj, mode, None if mode == "off" else joint_limits, kept_speed,
-                   model_limits, space, bounds, base=base, base_held=hold, data=data)
+                   model_limits, clamp, bounds, base=base, base_held=hold, data=data)
 
 
 class LimitRecorder:

@@ -81,7 +81,7 @@ def test_tasks_inverses_and_objectives_are_the_cores_objects(panda):
     assert isinstance(make_task("pose", panda.model, "panda_hand"), _core.TaskBase)
     assert isinstance(MinimumNorm(), _core.InverseBase)
     assert isinstance(Posture(panda.model, PANDA_Q0), _core.ObjectiveBase)
-    config = backend.core_config(distance_law(task, panda).spec, get_method("ee"), None, PinocchioSpace(panda.model), 0.01)
+    config = backend.core_config(distance_law(task, panda).spec, get_method("ee"), None, None, 0.01)
     bound = config["task"]  # a _core.Task around the object itself, not a wrapper of its methods,
     assert isinstance(bound, _core.Task) and task in gc.get_referents(bound)  # which the collector sees
     x, jacobian = bound.kinematics(backend.core_model(panda.model), PANDA_Q0)  # called back

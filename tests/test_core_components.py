@@ -38,7 +38,7 @@ from clik_pin.inverse import (
     TaskPriority,
 )
 from clik_pin.reference.law import ClikLaw
-from clik_pin.limits import JointLimits, LimitedSpace
+from clik_pin.limits import JointClamp, JointLimits
 from clik_pin.paths import DesiredPath
 from clik_pin.saturation import VelocityBounds
 from clik_pin.tasks import make_task
@@ -333,30 +333,31 @@ def test_each_bound_objective_against_the_reference(name):
 
 def test_the_bound_joint_limits_carry_the_reference_limits_and_a_solver_checks_them():
     """The joint limits a solver is built with (``_core.ClampLimits``, ``_core.SaturationLimits``:
-    ``backend.core_limits``) hold what the plain ``LimitedSpace`` and ``VelocityBounds`` hold; a
+    ``backend.core_limits``) hold what the ``JointClamp`` and ``VelocityBounds`` hold; a
     solver refuses limits of another model's sizes, and a run keeps one kind of limits, not both.
     (What the clamp and the saturation do is held to the reference run by run in
     tests/test_core_equality.py and tests/test_core_saturation.py.)"""
     model = panda_model()
     limits = JointLimits.from_model(model)
     speeds = np.full(model.nv, 1.5)
-    space = LimitedSpace(PinocchioSpace(model), limits, velocity_limits=speeds, dt=0.01)
-    clamp = backend.core_limits(space, None)
+    description = JointClamp.of(limits, model.nv, velocity_limits=speeds, dt=0.01)
+    np.testing.assert_array_equal(description.max_step, speeds * 0.01)
+    clamp = backend.core_limits(description, None)
     assert type(clamp) is backend.core.ClampLimits
     np.testing.assert_array_equal(clamp.lower, limits.lower)
     np.testing.assert_array_equal(clamp.upper, limits.upper)
-    np.testing.assert_array_equal(clamp.max_step, space.max_step)
+    np.testing.assert_array_equal(clamp.max_step, description.max_step)
     bounds = VelocityBounds(model, speeds)
-    saturation = backend.core_limits(PinocchioSpace(model), bounds)
+    saturation = backend.core_limits(None, bounds)
     assert type(saturation) is backend.core.SaturationLimits
     assert (saturation.q_index, saturation.v_index) == (list(bounds.q_index), list(bounds.v_index))
     for name in ("lower", "upper", "max_speed"):
         np.testing.assert_array_equal(getattr(saturation, name), getattr(bounds, name))
-    assert backend.core_limits(PinocchioSpace(model), None) is None
+    assert backend.core_limits(None, None) is None
     with pytest.raises(clik_pin.InvalidArgument, match="either clamped or saturated, not both"):
-        backend.core_limits(space, bounds)
+        backend.core_limits(description, bounds)
     _, _, law = build("panda", "position")
-    config = backend.core_config(law.spec, get_method("ee"), None, PinocchioSpace(model), 0.01)
+    config = backend.core_config(law.spec, get_method("ee"), None, None, 0.01)
     core_model = backend.core_model(model)
     with pytest.raises(clik_pin.InvalidArgument, match=r"joint limits must have shape \(nq,\)"):
         backend.core.Solver(core_model, **{**config, "limits": backend.core.ClampLimits(np.zeros(3), np.ones(3),

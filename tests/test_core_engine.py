@@ -202,7 +202,7 @@ def test_the_core_rejects_bad_configurations_without_aborting(elbow):
     """Direct misuse of the extension raises Python errors, never a C++ abort."""
     core_model = backend.core_model(elbow.model)
     law = ClikLaw(make_task("position", elbow.model, "ee"), elbow_line(elbow), 1.0)
-    config = backend.core_config(law.spec, get_method("ee"), None, PinocchioSpace(elbow.model), 0.05)
+    config = backend.core_config(law.spec, get_method("ee"), None, None, 0.05)
     core = backend.core
     with pytest.raises(clik_pin.InvalidArgument, match=r"frame id 999 is not in the model"):
         core.Solver(core_model, **{**config, "task": core.Task(core.PositionTask(999), [], 3)})

@@ -17,7 +17,8 @@ import clik_pin
 from clik_pin.defaults import start_configuration
 from clik_pin.exceptions import ClikWarning, InvalidArgument
 from clik_pin.integrators import METHOD_NAMES, PinocchioSpace
-from clik_pin.limits import JointLimits, LimitedSpace
+from clik_pin.limits import JointClamp, JointLimits
+from clik_pin.reference.clamp import LimitedSpace
 from clik_pin.paths import geodesic, offset_target
 from clik_pin.tasks import make_task
 
@@ -132,7 +133,7 @@ def test_limited_space_clamps_only_scalar_joints():
     model.addJoint(free, pin.JointModelRZ(), pin.SE3.Identity(), "j1", np.zeros(1), np.ones(1), -np.ones(1), np.ones(1))
     limits = JointLimits.from_model(model)
     assert limits.bounded.tolist() == [False] * 7 + [True]
-    space = LimitedSpace(PinocchioSpace(model), limits)
+    space = LimitedSpace(PinocchioSpace(model), JointClamp(limits))
     q = space.integrate(pin.neutral(model), np.r_[np.zeros(3), 4.0, 0, 0, 5.0])
     assert q[-1] == 1.0 and list(space.last_clamped) == [7]
     np.testing.assert_allclose(np.linalg.norm(q[3:7]), 1.0, atol=1e-12)

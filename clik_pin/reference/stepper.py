@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from clik_pin.integrators import StepRecord
-from clik_pin.limits import LimitedSpace
+from clik_pin.integrators import PinocchioSpace, StepRecord
+from clik_pin.reference.clamp import LimitedSpace
 from clik_pin.reference.integrator import Integrator
 from clik_pin.reference.law import ClikLaw
 from clik_pin.reference.saturated import SaturatedLaw, SaturatingIntegrator
@@ -33,6 +33,8 @@ class ReferenceStepper:
     Attributes:
         stepper: The description.
         law: The reference law of ``stepper.law`` (its ``path`` may be replaced between steps).
+        space: The configuration space the steps move on: the model's, clamped
+            (:class:`~clik_pin.reference.clamp.LimitedSpace`) when the description clamps.
         integrator: The plain integrator on :attr:`law`, saturating when the description keeps
             limits as constraints (``stepper.bounds``).
     """
@@ -41,13 +43,16 @@ class ReferenceStepper:
         self.stepper = stepper
         self.law = ClikLaw.of(stepper.law, stepper.data)
         dt = stepper.law.path.dt
+        model_space = PinocchioSpace(stepper.law.task.model)
+        self.space: PinocchioSpace | LimitedSpace = (
+            model_space if stepper.clamp is None else LimitedSpace(model_space, stepper.clamp))
         self.integrator: Integrator | SaturatingIntegrator
         if stepper.bounds is None:
-            self.integrator = Integrator(stepper.method, self.law, stepper.space, dt, solver=stepper.solver)
+            self.integrator = Integrator(stepper.method, self.law, self.space, dt, solver=stepper.solver)
         else:
             saturated = SaturatedLaw(self.law, stepper.bounds, dt)
             self.integrator = SaturatingIntegrator(
-                Integrator(stepper.method, saturated, stepper.space, dt, solver=stepper.solver), saturated
+                Integrator(stepper.method, saturated, self.space, dt, solver=stepper.solver), saturated
             )
 
     def step(self, q_k: NDArray[np.float64], k: int, kinematics: Any = None) -> StepRecord:
@@ -62,7 +67,7 @@ class ReferenceStepper:
         """
         if isinstance(self.integrator, SaturatingIntegrator):
             return self.integrator.last_saturated, self.integrator.last_scale
-        space = self.stepper.space
+        space = self.space
         if isinstance(space, LimitedSpace):
             held = np.zeros(self.stepper.law.task.model.nv, dtype=bool)
             held[self.stepper.v_of_q[space.last_clamped]] = True
@@ -79,9 +84,9 @@ class ReferenceStepper:
                 recorder.task_scale[k] = scale
             if recorder.level_scale.shape[1] and isinstance(self.integrator, SaturatingIntegrator):
                 recorder.level_scale[k] = self.integrator.last_level_scale
-            space = self.stepper.space
+            space = self.space
             if recorder.log is not None and isinstance(space, LimitedSpace):
-                recorder.log.record(k, space)
+                recorder.log.note(k, space.last_clamped, space.last_scale)  # the ⊕ that made θ[k+1]
             if recorder.callback is not None:
                 recorder.callback(k, step)
 

@@ -793,7 +793,7 @@ NB_MODULE(_core, m) {
       "clik_pin._core.Inverse; Flacco et al. 2015, Alg. 1): (Δθ (nv,), held (nv,) uint8, s, critical).");
 
   // The joint limits a solver keeps (config.hpp): clamped after each ⊕, or saturated (SNS) inside
-  // every step; clik_pin.backend builds them from clik_pin.limits.LimitedSpace and
+  // every step; clik_pin.backend builds them from clik_pin.limits.JointClamp and
   // clik_pin.saturation.VelocityBounds. A solver checks their sizes against its model once.
   nb::class_<ClampLimits>(m, "ClampLimits", "Joint limits clamped after each ⊕, with a velocity limit per step.")
       .def(nb::init<Vector, Vector, Vector>(), "lower"_a, "upper"_a, "max_step"_a,

@@ -18,7 +18,7 @@ namespace clik {
 struct Inverse;  // inverse.hpp
 struct Task;  // tasks.hpp
 
-// Joint limits clamped after each ⊕ (clik_pin.limits.LimitedSpace), bound as clik_pin._core.ClampLimits.
+// Joint limits clamped after each ⊕ (clik_pin.limits.JointClamp), bound as clik_pin._core.ClampLimits.
 struct ClampLimits {
   Vector lower, upper;  // (nq,), ∓inf where unbounded
   Vector max_step;      // (nv,) velocity limits · T_s; empty for none

@@ -8,7 +8,7 @@
 namespace clik {
 
 // θ ⊕ v and θ1 ⊖ θ0 of the model (space.PinocchioSpace), with the joint limits of
-// limits.LimitedSpace when set: clamp(θ ⊕ s·v) with s = min(1, min_i v̇_max,i T_s / |v_i|).
+// limits.JointClamp when set (reference.clamp.LimitedSpace): clamp(θ ⊕ s·v) with s = min(1, min_i v̇_max,i T_s / |v_i|).
 struct Space {
   const Model& model;
   bool limited = false;
