@@ -45,8 +45,8 @@ def shape_of(value: Any) -> tuple[int, ...] | None:
         return None
 
 
-def _on_core(task: Task) -> tuple[Any, Any]:
-    """The core's object of a built-in kind's task (its ``core_function``, unmasked) and of its model.
+def _on_core(task: Task) -> Any:
+    """The core's object of a built-in kind's task (its ``core_function``, unmasked).
 
     The object is kept on the task (with its Pinocchio workspace, made at the first call) while the
     task's frames and model stay those it was made for; it is not pickled (:class:`CoreBound`).
@@ -56,7 +56,7 @@ def _on_core(task: Task) -> tuple[Any, Any]:
     if cached is None or cached[0] != key:
         cached = (key, _core.Task(task.core_function(), [], key[3]))
         task.__dict__["_cached_core_task"] = cached
-    return cached[1], core_model(task.model)
+    return cached[1]
 
 
 def _floats(value: Any) -> NDArray[np.float64]:
@@ -74,32 +74,31 @@ def core_kinematics(
 
     ``data`` is not written: the core keeps a workspace of its own (a user's task uses ``data``).
     """
-    task, model = _on_core(self)
-    x, jacobian = task.kinematics(model, _floats(q))
+    x, jacobian = _on_core(self).kinematics(core_model(self.model), _floats(q))
     return np.asarray(x), np.asarray(jacobian)
 
 
 def core_jacobian_derivatives(self: Task, data: pin.Data, q: NDArray[np.float64]) -> NDArray[np.float64]:
     """∂J/∂θ_i (eq. 16's ν, eq. 26) for every tangent direction i, shape (nv, dim, nv), computed by the core."""
-    task, model = _on_core(self)
-    return np.ascontiguousarray(np.stack([np.asarray(d) for d in task.jacobian_derivatives(model, _floats(q))]))
+    derivatives = _on_core(self).jacobian_derivatives(core_model(self.model), _floats(q))
+    return np.ascontiguousarray(np.stack([np.asarray(d) for d in derivatives]))
 
 
 def core_error(self: Task, x_d: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
     """The error x_d ⊖ f(θ) of eq. (8), shape (dim,), on the kind's group, computed by the core."""
-    return np.asarray(_on_core(self)[0].error(_floats(x_d), _floats(x)))
+    return np.asarray(_on_core(self).error(_floats(x_d), _floats(x)))
 
 
 def core_integrate(self: Task, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
     """X ⊕ v on the kind's group, shape (value_size,), computed by the core."""
-    return np.asarray(_on_core(self)[0].integrate(_floats(x), _floats(v)))
+    return np.asarray(_on_core(self).integrate(_floats(x), _floats(v)))
 
 
 def core_error_jacobian(
     self: Task, x_d: NDArray[np.float64], x: NDArray[np.float64], jacobian: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """∂e/∂θ of e(θ) = x_d ⊖ f(θ) at fixed x_d, shape (dim, nv), computed by the core."""
-    return np.asarray(_on_core(self)[0].error_jacobian(_floats(x_d), _floats(x), _floats(jacobian)))
+    return np.asarray(_on_core(self).error_jacobian(_floats(x_d), _floats(x), _floats(jacobian)))
 
 
 class _NamedAfterClass:
