@@ -70,7 +70,7 @@ Vector MinimumNorm::apply(const Matrix& jacobian, const Vector& task_vector) con
                           "damped inverse");
   }
   if (rows <= 3) {  // closed forms, no LU
-    const SmallMatrix gram = jacobian * jacobian.transpose();
+    const SmallMatrix gram = gram_matrix<SmallMatrix>(jacobian);
     const Eigen::PartialPivLU<Matrix>* no_lu = nullptr;
     return solve(jacobian, task_vector, gram_measure(gram), gram, no_lu);
   }
@@ -80,7 +80,7 @@ Vector MinimumNorm::apply(const Matrix& jacobian, const Vector& task_vector) con
 
 template <typename Gram>
 Vector MinimumNorm::factor_and_solve(const Matrix& jacobian, const Vector& task_vector) const {
-  const Gram gram = jacobian.lazyProduct(jacobian.transpose());
+  const Gram gram = gram_matrix<Gram>(jacobian);
   const Eigen::PartialPivLU<Gram> lu(gram);  // one factorization for the measure and the solve
   return solve(jacobian, task_vector, gram_measure(gram, &lu), gram, &lu);
 }
@@ -100,7 +100,7 @@ std::pair<Vector, Vector> MinimumNorm::factor_and_solve_pair(const Matrix& jacob
   Matrix rhs(rows, 2);
   rhs.col(0) = first;
   rhs.col(1) = second;
-  const Gram gram = jacobian.lazyProduct(jacobian.transpose());
+  const Gram gram = gram_matrix<Gram>(jacobian);
   const Eigen::PartialPivLU<Gram> lu(gram);
   const double measure = gram_measure(gram, &lu);
   const bool refine = refines(rows, measure, &lu);

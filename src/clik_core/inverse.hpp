@@ -31,6 +31,23 @@ using SmallMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 3, 
 using SmallVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1>;
 using TaskGram = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, MAX_TASK_ROWS, MAX_TASK_ROWS>;
 
+// The Gram matrix G = J·Jᵀ (m×m) of J (m, nv), m ≤ Gram's largest size. Up to 3 rows: the lower
+// triangle as dot products, mirrored (Eigen's lazy product, which evaluates all m² entries through
+// its generic kernel, took 2-3× as long there); more rows: the lazy product (as fast as the loops).
+template <typename Gram>
+Gram gram_matrix(const Matrix& jacobian) {
+  const Eigen::Index m = jacobian.rows(), n = jacobian.cols();
+  if (m > 3) return jacobian.lazyProduct(jacobian.transpose());
+  Gram gram(m, m);
+  for (Eigen::Index i = 0; i < m; ++i)
+    for (Eigen::Index j = 0; j <= i; ++j) {
+      double sum = 0.0;
+      for (Eigen::Index k = 0; k < n; ++k) sum += jacobian(i, k) * jacobian(j, k);
+      gram(i, j) = gram(j, i) = sum;
+    }
+  return gram;
+}
+
 // LU solve that reports an exactly singular matrix as numpy does (LinAlgError -> singular).
 inline Vector lu_solve(const Matrix& a, const Vector& b) {
   Eigen::PartialPivLU<Matrix> lu(a);

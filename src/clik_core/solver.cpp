@@ -235,7 +235,9 @@ double inverse_trace(const Gram& g) {
       for (Eigen::Index k = j + 1; k <= i; ++k) entry -= row[k] * lower(k, j);
       row[j] = entry;
     }
-    trace += row.head(i + 1).squaredNorm() / pivots[i];
+    double squares = 0.0;  // ‖row‖², summed in a loop (Eigen's packets read past a 3-row bound, says GCC)
+    for (Eigen::Index k = 0; k <= i; ++k) squares += row[k] * row[k];
+    trace += squares / pivots[i];
   }
   return trace;
 }
@@ -272,7 +274,7 @@ double exact_singular_measure(const Matrix& jacobian, const Gram& gram) {
 
 template <typename Gram>
 double recorded_measure(const Matrix& jacobian) {
-  const Gram gram = jacobian.lazyProduct(jacobian.transpose());  // small: no blocked product
+  const Gram gram = gram_matrix<Gram>(jacobian);
   if (jacobian.rows() <= jacobian.cols()) {
     const double floor = singular_measure_floor(gram);
     if (floor >= EXACT_MEASURE_BELOW * (1.0 + BOUND_ROUND_OFF)) return floor;  // the verdict reads no more of it
@@ -284,7 +286,9 @@ double recorded_measure(const Matrix& jacobian) {
 
 double recorded_singular_measure(const Matrix& jacobian) {
   if (jacobian.size() == 0 || !jacobian.allFinite()) return NaN;
-  if (jacobian.rows() <= MAX_TASK_ROWS) return recorded_measure<TaskGram>(jacobian);  // no allocation per step
+  // no allocation per step; a task of up to 3 rows (positions, orientations) in the smaller type
+  if (jacobian.rows() <= 3) return recorded_measure<SmallMatrix>(jacobian);
+  if (jacobian.rows() <= MAX_TASK_ROWS) return recorded_measure<TaskGram>(jacobian);
   return recorded_measure<Matrix>(jacobian);
 }
 

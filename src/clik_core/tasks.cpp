@@ -57,19 +57,17 @@ Vector se3_to_pose(const pinocchio::SE3& placement) {
 }
 
 // The frame Jacobian in `reference` of frame A (and its placement in data.oMf): one
-// computeFrameJacobian at q, or from the joint pass already in `data`.
+// computeFrameJacobian at q (a pass over A's supporting joints only), or from the joint pass
+// already in `data` (clik_pin.reference.tasks: joint Jacobians, frame placement, frame Jacobian).
 void frame_pass(const Model& model, Data& data, const Vector& q, pinocchio::FrameIndex frame,
                 pinocchio::ReferenceFrame reference, bool joints_done, Matrix6x& jacobian) {
-  if (joints_done && reference == pinocchio::LOCAL_WORLD_ALIGNED) {
+  if (joints_done) {
     pinocchio::updateFramePlacement(model, data, frame);
     pinocchio::getFrameJacobian(model, data, frame, reference, jacobian);
-  } else if (reference == pinocchio::LOCAL_WORLD_ALIGNED) {
-    pinocchio::computeFrameJacobian(model, data, q, frame, reference, jacobian);
   } else {
-    // tasks.base.local_frame_kinematics: joint pass, frame placement, LOCAL frame Jacobian
-    if (!joints_done) pinocchio::computeJointJacobians(model, data, q);
-    pinocchio::updateFramePlacement(model, data, frame);
-    pinocchio::getFrameJacobian(model, data, frame, reference, jacobian);
+    pinocchio::computeFrameJacobian(model, data, q, frame, reference, jacobian);
+    // in LOCAL it runs backwards from A's joint and leaves A's world placement in iMf of the universe
+    if (reference == pinocchio::LOCAL) data.oMf[frame] = data.iMf[0];
   }
 }
 
