@@ -71,6 +71,8 @@ VELOCITY_FRAMES = {
     pin.WORLD: "pin.WORLD",
     pin.LOCAL_WORLD_ALIGNED: "pin.LOCAL_WORLD_ALIGNED",
 }
+_MOTION = pin.Motion  # looked up once: step() tests each sample's type
+
 
 class ClikController:
     """One CLIK step θ[k] → θ[k+1] per call, for a robot and a task frame.
@@ -244,7 +246,11 @@ class ClikController:
             if q is None:
                 raise InvalidArgument(f"q must be the configuration θ[k], shape ({self.model.nq},), got None")
             if self.path is None and x_d is not None and dx_d is not None and k is None:
-                samples = self._given_samples(x_d, dx_d, x_d_next, dx_d_next)
+                if (x_d_next is not None or not self._needs_next) and (self._motion_as_is or (
+                        self.velocity_frame is None and type(dx_d) is not _MOTION and type(dx_d_next) is not _MOTION)):
+                    samples = (x_d, dx_d, x_d_next, dx_d_next)  # as the engine takes them (_given_samples)
+                else:
+                    samples = self._given_samples(x_d, dx_d, x_d_next, dx_d_next)
                 cycle = None
             else:
                 samples, cycle = self._path_samples(x_d, dx_d, k)

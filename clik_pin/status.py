@@ -152,6 +152,9 @@ def axis_units(task: Task) -> tuple[str, ...]:
 def off_path(error: NDArray[np.float64], units: tuple[str, ...], tolerance: Tolerance) -> NDArray[np.bool_]:
     """Which rows of ``error`` (shape (K+1, dim)) are outside the tolerance, shape (K+1,)."""
     angular = np.array([unit == "rad" for unit in units], dtype=bool)
+    if not angular.any():  # one unit (a position task's): the rows' norms as they are
+        with np.errstate(invalid="ignore"):
+            return ~(np.linalg.norm(error, axis=1) <= tolerance.linear)
     outside = np.zeros(error.shape[0], dtype=bool)
     with np.errstate(invalid="ignore"):
         if np.any(~angular):
@@ -530,7 +533,10 @@ def _speed_warnings(
     steps = np.abs(joint_steps(model, q))
     allowed = max_speed * dt
     with np.errstate(invalid="ignore"):
-        too_fast = ~(steps <= allowed * (1.0 + SPEED_SLACK))
+        within = steps <= allowed * (1.0 + SPEED_SLACK)  # False for a NaN step: too fast below
+        if within.all():  # the usual case: no step too fast
+            return [], False
+        too_fast = ~within
     rows = np.flatnonzero(np.any(too_fast, axis=1))
     if not rows.size:  # no step too fast, so none ran away (that is RUNAWAY_FACTOR times too fast)
         return [], False
@@ -751,6 +757,8 @@ def _level_scales_text(level_scale: NDArray[np.float64] | None) -> str:
 def _crossed_limits(limits: JointLimits, q: NDArray[np.float64]) -> list[dict[str, object]]:
     """One warning at the first step where θ left position limits the run did not keep."""
     with np.errstate(invalid="ignore"):
+        if np.all(q >= limits.lower) and np.all(q <= limits.upper):
+            return []  # the usual case (a NaN fails these, and counts as no crossing below)
         outside = (q < limits.lower) | (q > limits.upper)
     rows = np.flatnonzero(np.any(outside, axis=1))
     if not rows.size:

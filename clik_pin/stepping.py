@@ -281,6 +281,8 @@ class LimitRecorder:
                 self.level_scale[:steps] = level_scale[:steps]
             return
         clamped = np.asarray(records.get("clamped", np.zeros((0, 0))), dtype=bool)
+        if not clamped.size:  # a run without limits
+            return
         v_of_q = self.stepper.v_of_q
         for k in range(min(clamped.shape[0], self.saturated.shape[0])):
             columns = v_of_q[np.flatnonzero(clamped[k])]

@@ -118,3 +118,22 @@ def test_joint_steps_are_pinocchios_difference_step_by_step(name):
     expected = np.array([pin.difference(model, q[k], q[k + 1]) for k in range(5)])
     np.testing.assert_array_equal(joint_steps(model, q), expected)
     assert joint_steps(model, q[:1]).shape == (0, model.nv)
+
+
+def test_speed_and_crossing_checks_see_past_a_nan_row(ur5):
+    """A NaN row fails the one-reduction shortcut of both checks; the full check still finds the rest."""
+    from clik_pin.limits import JointLimits
+    from clik_pin.status import _crossed_limits, _speed_warnings, joint_names, speed_limits
+
+    _, q = _trajectory(ur5, 6)
+    names, speeds = joint_names(ur5.model), speed_limits(ur5.model)
+    assert _speed_warnings(ur5.model, q, DT, speeds, names) == ([], False)  # the shortcut
+    limits = JointLimits.from_model(ur5.model)
+    assert _crossed_limits(limits, q) == []
+    q[2, 0] = np.nan  # a non-finite step counts as too fast (not ≤ its bound), and crosses no limit
+    (warning,), _ = _speed_warnings(ur5.model, q, DT, speeds, names)
+    assert warning["step"] == 1 and "'shoulder_pan_joint'" in warning["message"]
+    assert _crossed_limits(limits, q) == []
+    q[4, 1] = limits.upper[1] + 0.25  # and a crossing past the NaN row is found, at its row
+    (crossing,) = _crossed_limits(limits, q)
+    assert crossing["step"] == 4 and "'shoulder_lift_joint'" in crossing["message"]

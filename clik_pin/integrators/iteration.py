@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 from clik_pin.exceptions import InvalidArgument
 from clik_pin.validation import bounded_int, finite, positive
@@ -68,6 +69,13 @@ class IterationRule:
             return text
         if isinstance(text, int) and not isinstance(text, bool):
             return cls.fixed(text)
+        if type(text) is str and cls is IterationRule:  # a rule is immutable: each text is read once
+            return _parsed_text(text)
+        return cls._read(text)
+
+    @classmethod
+    def _read(cls, text: object) -> IterationRule:
+        """:meth:`parse` of a text (or anything that ``str`` makes one of)."""
         spec = str(text).strip().lower()
         if spec == "paper":
             return cls.from_paper()
@@ -119,3 +127,9 @@ class IterationRule:
         if self.count is not None:
             return str(self.count)
         return f"tol:{self.tol:g},cap:{self.cap}"
+
+
+@lru_cache(maxsize=64)
+def _parsed_text(text: str) -> IterationRule:
+    """``IterationRule.parse(text)``, remembered (a run's spec, stepper and solver each parse the same text)."""
+    return IterationRule._read(text)
