@@ -149,18 +149,33 @@ def axis_units(task: Task) -> tuple[str, ...]:
     return tuple(units) if units is not None else ("",) * task.dim
 
 
+def row_norms(values: NDArray[np.float64]) -> NDArray[np.float64]:
+    """‖row‖₂ of each row of ``values`` (K, d), shape (K,): ``np.linalg.norm(values, axis=1)``, bit for bit.
+
+    For d < 8 numpy sums each row's squares in order, which a sum over the columns repeats at a
+    third of the cost (its reduction along a short axis is slow); from 8 columns numpy sums pairwise.
+    """
+    columns = values.shape[1]
+    if not 0 < columns < 8:
+        return np.linalg.norm(values, axis=1)
+    squares = values[:, 0] * values[:, 0]
+    for j in range(1, columns):
+        squares += values[:, j] * values[:, j]
+    return np.sqrt(squares)
+
+
 def off_path(error: NDArray[np.float64], units: tuple[str, ...], tolerance: Tolerance) -> NDArray[np.bool_]:
     """Which rows of ``error`` (shape (K+1, dim)) are outside the tolerance, shape (K+1,)."""
     angular = np.array([unit == "rad" for unit in units], dtype=bool)
     if not angular.any():  # one unit (a position task's): the rows' norms as they are
         with np.errstate(invalid="ignore"):
-            return ~(np.linalg.norm(error, axis=1) <= tolerance.linear)
+            return ~(row_norms(error) <= tolerance.linear)
     outside = np.zeros(error.shape[0], dtype=bool)
     with np.errstate(invalid="ignore"):
         if np.any(~angular):
-            outside |= ~(np.linalg.norm(error[:, ~angular], axis=1) <= tolerance.linear)
+            outside |= ~(row_norms(error[:, ~angular]) <= tolerance.linear)
         if np.any(angular):
-            outside |= ~(np.linalg.norm(error[:, angular], axis=1) <= tolerance.angular)
+            outside |= ~(row_norms(error[:, angular]) <= tolerance.angular)
     return outside
 
 
@@ -330,7 +345,7 @@ def assess(
     tolerance = tolerance or Tolerance()
     names = joint_names(model)
     warnings: list[dict[str, object]] = []
-    norms = np.linalg.norm(error, axis=1) if error.size else np.zeros(error.shape[0])
+    norms = row_norms(error) if error.size else np.zeros(error.shape[0])
     final_error = float(norms[-1]) if norms.size else math.nan
     max_error = float(np.max(norms)) if norms.size else math.nan
     past_bound = gain.past_bound(dt) if gain is not None else ""

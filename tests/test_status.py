@@ -137,3 +137,14 @@ def test_speed_and_crossing_checks_see_past_a_nan_row(ur5):
     q[4, 1] = limits.upper[1] + 0.25  # and a crossing past the NaN row is found, at its row
     (crossing,) = _crossed_limits(limits, q)
     assert crossing["step"] == 4 and "'shoulder_lift_joint'" in crossing["message"]
+
+
+@pytest.mark.parametrize("columns", [0, 1, 2, 3, 6, 7, 8, 12])
+def test_row_norms_are_numpys_bit_for_bit(columns):
+    from clik_pin.status import row_norms
+
+    rng = np.random.default_rng(columns)
+    values = rng.standard_normal((500, columns)) * 10.0 ** rng.uniform(-12, 6, size=(500, 1))
+    if columns:
+        values[7, 0], values[9, -1], values[11] = np.nan, np.inf, 0.0
+    np.testing.assert_array_equal(row_norms(values), np.linalg.norm(values, axis=1))
