@@ -114,8 +114,11 @@ def test_lazy_names_are_the_objects_even_after_their_modules_load() -> None:
     assert isinstance(clik_pin.simulate, types.ModuleType)  # not public: the submodule, as in any package
 
 
-def _package_imports() -> dict[str, set[str]]:
-    """Each module of clik_pin → the clik_pin modules it imports at run time (also inside functions)."""
+def _package_imports(annotations: bool = False) -> dict[str, set[str]]:
+    """Each module of clik_pin → the clik_pin modules it imports at run time (also inside functions).
+
+    With ``annotations``, also those it imports for its annotations only (``if TYPE_CHECKING:``).
+    """
     import ast
 
     modules = {}
@@ -130,7 +133,7 @@ def _package_imports() -> dict[str, set[str]]:
         type_only = {id(n) for block in ast.walk(tree) if isinstance(block, ast.If)
                      and getattr(block.test, "id", None) == "TYPE_CHECKING" for n in ast.walk(block)}
         for node in ast.walk(tree):
-            if id(node) in type_only:  # imports for annotations only: no import at run time
+            if id(node) in type_only and not annotations:  # imports for annotations only: none at run time
                 continue
             if isinstance(node, ast.ImportFrom):
                 base = package
@@ -147,9 +150,15 @@ def _package_imports() -> dict[str, set[str]]:
 
 
 def test_no_import_circles_in_the_package() -> None:
-    """No module imports, directly or through others, a module that imports it (function-level imports count)."""
-    graph = _package_imports()
+    """No module imports, directly or through others, a module that imports it.
+
+    Function-level imports count, and so do imports for annotations only: a module that names
+    another's type in its signatures depends on it as much (the replay page takes a protocol of
+    what it reads of a recorded scene, not the recorder that writes pages with it).
+    """
+    graph = _package_imports(annotations=True)
     assert "clik_pin.stops" in graph["clik_pin.backend"]  # the graph sees imports
+    assert "clik_pin.robot" in graph["clik_pin.cli.common"]  # and those under TYPE_CHECKING only
     circles = []
     for start in graph:
         stack, seen = [(start, [start])], set()

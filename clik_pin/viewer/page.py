@@ -22,7 +22,7 @@ import html
 import json
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -31,8 +31,21 @@ from clik_pin.viewer.animation import MAX_FRAMES, key_indices
 from clik_pin.viewer.blobs import referenced_blobs, viewer_js_path
 from clik_pin.viewer.colors import to_hex
 
-if TYPE_CHECKING:
-    from clik_pin.viewer.recorder import RecordingWindow
+
+class RecordedScene(Protocol):
+    """What the page packs of a recorded scene (:class:`~clik_pin.viewer.recorder.RecordingWindow` is one).
+
+    The page reads only these two, so it needs no import of the recorder (which imports the page
+    to write its own bare page).
+    """
+
+    def commands(self) -> list[bytes]:
+        """The packed commands that rebuild the scene, in replay order."""
+        ...
+
+    def blobs(self) -> list[tuple[str, bytes]]:
+        """The unique mesh file contents, ``(kind, bytes)``, indexed as the commands reference them."""
+        ...
 
 #: Most points per run in the error plot (each the largest error of its span of steps).
 PLOT_POINTS = 1500
@@ -248,7 +261,7 @@ def page_data(replay, max_frames: int | None = MAX_FRAMES, *, play: bool = True)
     }
 
 
-def payload(window: RecordingWindow) -> tuple[str, dict[str, Any]]:
+def payload(window: RecordedScene) -> tuple[str, dict[str, Any]]:
     """Pack the window's meshes and commands into one gzip stream, base64 encoded.
 
     Returns:
@@ -269,7 +282,7 @@ def _script_text(text: str) -> str:
     return text.replace("</", "<\\/")
 
 
-def page_html(window: RecordingWindow, data: dict[str, Any] | None, title: str = "clik_pin replay") -> str:
+def page_html(window: RecordedScene, data: dict[str, Any] | None, title: str = "clik_pin replay") -> str:
     """Return the self-contained replay page.
 
     Args:
