@@ -442,7 +442,7 @@ def _status(
                    f"{bound}{tasks_off_path(error[-1], task, tolerance)}")
         warnings.append(_warning(len(outside) - 1, "missed", message))
     else:
-        norms = np.linalg.norm(error, axis=1)
+        norms = row_norms(error)
         message = (
             f"the run left its path at k={left_at} (‖e‖ up to {float(np.max(norms[left_at:])):.3g}, tolerance "
             f"{bound}) and ended at ‖e‖ = {final_error:.3g}{tasks_off_path(error[left_at], task, tolerance)}"

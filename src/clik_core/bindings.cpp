@@ -410,6 +410,13 @@ void checked_configuration(const Part& part, const CoreModel& model, const Vecto
   if (q.size() != model.nq()) throw InvalidArgument("q must have shape (" + std::to_string(model.nq()) + ",)");
 }
 
+// InvalidArgument unless the row weights and priority levels of `inverse`, where it has them, are
+// for the `rows` rows of the J it is applied to.
+void checked_rows(const Inverse& inverse, Eigen::Index rows) {
+  if (!inverse.covers_rows(rows))
+    throw InvalidArgument("a stack's row weights and levels must cover the " + std::to_string(rows) + " rows of J");
+}
+
 // A Python callable told of each step of a run: `function(k, q, iterations, alteration, ratio,
 // converged, evaluations, residual)`, with the GIL; what it raises ends the run.
 struct PythonObserver : StepObserver {
@@ -618,9 +625,7 @@ NB_MODULE(_core, m) {
              const Vector& q) {
             if (jacobian.rows() != task_vector.size() || jacobian.cols() != model.nv() || q.size() != model.nq())
               throw InvalidArgument("apply needs J (m, nv), t (m,) and q (nq,) of the model");
-            if (!self.inverse.covers_rows(jacobian.rows()))
-              throw InvalidArgument("a stack's row weights and levels must cover the " +
-                                    std::to_string(jacobian.rows()) + " rows of J");
+            checked_rows(self.inverse, jacobian.rows());
             if (self.inverse.objective) self.inverse.objective->check(*model.model);
             return self.inverse.apply_at(*model.model, jacobian, task_vector, q);
           },
@@ -630,9 +635,7 @@ NB_MODULE(_core, m) {
           "apply",
           [](const BoundInverse& self, const Matrix& jacobian, const Vector& task_vector) {
             if (jacobian.rows() != task_vector.size()) throw InvalidArgument("apply needs J (m, n) and t (m,)");
-            if (!self.inverse.covers_rows(jacobian.rows()))
-              throw InvalidArgument("a stack's row weights and levels must cover the " +
-                                    std::to_string(jacobian.rows()) + " rows of J");
+            checked_rows(self.inverse, jacobian.rows());
             if (self.inverse.objective)
               throw InvalidArgument("task priority's objective needs the configuration: apply(model, J, t, q)");
             return self.inverse.apply(jacobian, task_vector);
